@@ -1,0 +1,311 @@
+//! The arm definition people edit: a RON file read with serde, validated into an [`ik::Chain`].
+//!
+//! Free of Bevy types, so the scene and the command line read arms the same way.
+
+use std::fmt;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::ik;
+
+/// The arm shipped in `assets/arm.ron`, built into the binary so the scene can always start.
+pub const BUILTIN_ARM_RON: &str = include_str!("../assets/arm.ron");
+
+/// Longest chain a file may describe; more links than this is taken for a mistake.
+pub const MAX_LINKS: usize = 64;
+
+/// Widest joint range a file may give, degrees (either bound).
+pub const MAX_LIMIT_DEG: f64 = 360.0;
+
+/// An arm file as written: see `assets/arm.ron` for a commented example.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmFile {
+    /// Display name.
+    pub name: String,
+    /// Bottom centre of the first link, world units.
+    pub base: (f64, f64),
+    /// Length of the straight arm, world units; link lengths are ratios scaled to this.
+    pub reach: f64,
+    /// Where the target starts, world units.
+    pub initial_target: (f64, f64),
+    /// The world square the window always shows whole.
+    pub canvas: CanvasDef,
+    /// The links from the base outwards.
+    pub links: Vec<LinkDef>,
+}
+
+/// An axis-aligned rectangle of the world, world units.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CanvasDef {
+    /// Lower-left corner.
+    pub min: (f64, f64),
+    /// Upper-right corner.
+    pub max: (f64, f64),
+}
+
+/// One link of an arm file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkDef {
+    /// Display name.
+    pub name: String,
+    /// Relative length (any positive unit; scaled so the lengths sum to `reach`).
+    pub length_ratio: f64,
+    /// Drawn width, world units.
+    pub width: f64,
+    /// Lower joint limit, degrees, clockwise positive.
+    pub min_deg: f64,
+    /// Upper joint limit, degrees, clockwise positive.
+    pub max_deg: f64,
+}
+
+/// What is wrong with one field of a parsed file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Problem {
+    /// The field, as a path into the file (`links[2].min_deg`).
+    pub field: String,
+    /// What is wrong and what is expected.
+    pub message: String,
+}
+
+impl fmt::Display for Problem {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.field, self.message)
+    }
+}
+
+/// Why an arm file could not be used. Every variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum ArmFileError {
+    /// The file could not be read.
+    #[error("{path}: cannot read the arm file: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What the OS said.
+        source: std::io::Error,
+    },
+    /// The text is not a valid arm in RON (syntax, unknown or missing field, wrong type).
+    #[error("{path}:{line}:{column}: {message}")]
+    Syntax {
+        /// The file.
+        path: String,
+        /// 1-based line of the error.
+        line: usize,
+        /// 1-based column of the error.
+        column: usize,
+        /// What the parser said.
+        message: String,
+    },
+    /// The file parsed, but some values cannot make an arm.
+    #[error("{path}: {}", problems.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))]
+    Invalid {
+        /// The file.
+        path: String,
+        /// Every problem found, in file order.
+        problems: Vec<Problem>,
+    },
+}
+
+impl ArmFile {
+    /// Reads and validates the arm file at `path`.
+    pub fn load(path: &Path) -> Result<Self, ArmFileError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ArmFileError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::parse(&text, &path.display().to_string())
+    }
+
+    /// Parses and validates RON text; `origin` names it in errors.
+    pub fn parse(text: &str, origin: &str) -> Result<Self, ArmFileError> {
+        let file: Self = ron::from_str(text).map_err(|e| ArmFileError::Syntax {
+            path: origin.to_owned(),
+            line: e.span.start.line,
+            column: e.span.start.col,
+            message: e.code.to_string(),
+        })?;
+        let problems = file.problems();
+        if problems.is_empty() {
+            Ok(file)
+        } else {
+            Err(ArmFileError::Invalid {
+                path: origin.to_owned(),
+                problems,
+            })
+        }
+    }
+
+    /// The arm built into the binary.
+    pub fn builtin() -> Self {
+        Self::parse(BUILTIN_ARM_RON, "built-in arm")
+            .expect("assets/arm.ron is valid: the test `builtin_arm_is_valid` checks it")
+    }
+
+    /// Every value that cannot make an arm, in file order.
+    pub fn problems(&self) -> Vec<Problem> {
+        let mut out = Vec::new();
+        let mut bad = |field: String, message: String| out.push(Problem { field, message });
+        let finite2 = |p: (f64, f64)| p.0.is_finite() && p.1.is_finite();
+
+        if !finite2(self.base) {
+            bad(
+                "base".into(),
+                format!("must be a finite point, got {:?}", self.base),
+            );
+        }
+        if !(self.reach.is_finite() && self.reach > 0.0) {
+            bad(
+                "reach".into(),
+                format!("must be a finite length > 0, got {}", self.reach),
+            );
+        }
+        if !finite2(self.initial_target) {
+            bad(
+                "initial_target".into(),
+                format!("must be a finite point, got {:?}", self.initial_target),
+            );
+        }
+        let c = self.canvas;
+        if !(finite2(c.min) && finite2(c.max)) {
+            bad("canvas".into(), "corners must be finite points".into());
+        } else if !(c.min.0 < c.max.0 && c.min.1 < c.max.1) {
+            bad(
+                "canvas".into(),
+                format!(
+                    "is empty: min {:?} must be below and left of max {:?}",
+                    c.min, c.max
+                ),
+            );
+        } else if finite2(self.base) && !self.canvas_contains(self.base) {
+            bad(
+                "canvas".into(),
+                format!("does not contain the base {:?}", self.base),
+            );
+        }
+        if self.links.is_empty() {
+            bad("links".into(), "the chain needs at least one link".into());
+        }
+        if self.links.len() > MAX_LINKS {
+            bad(
+                "links".into(),
+                format!(
+                    "has {} links; at most {MAX_LINKS} are supported",
+                    self.links.len()
+                ),
+            );
+        }
+        for (i, link) in self.links.iter().enumerate() {
+            let at = |f: &str| format!("links[{i}].{f}");
+            if !(link.length_ratio.is_finite() && link.length_ratio > 0.0) {
+                bad(
+                    at("length_ratio"),
+                    format!("must be a finite number > 0, got {}", link.length_ratio),
+                );
+            }
+            if !(link.width.is_finite() && link.width > 0.0) {
+                bad(
+                    at("width"),
+                    format!("must be a finite width > 0, got {}", link.width),
+                );
+            }
+            for (name, v) in [("min_deg", link.min_deg), ("max_deg", link.max_deg)] {
+                if !(v.is_finite() && v.abs() <= MAX_LIMIT_DEG) {
+                    bad(
+                        at(name),
+                        format!(
+                            "must be within [-{MAX_LIMIT_DEG}, {MAX_LIMIT_DEG}] degrees, got {v}"
+                        ),
+                    );
+                }
+            }
+            if link.min_deg > link.max_deg {
+                bad(
+                    at("min_deg"),
+                    format!(
+                        "is above max_deg ({} > {}): swap them",
+                        link.min_deg, link.max_deg
+                    ),
+                );
+            }
+        }
+        out
+    }
+
+    fn canvas_contains(&self, p: (f64, f64)) -> bool {
+        let c = self.canvas;
+        (c.min.0..=c.max.0).contains(&p.0) && (c.min.1..=c.max.1).contains(&p.1)
+    }
+
+    /// Link lengths in world units: the ratios scaled so that they sum to `reach`.
+    pub fn lengths(&self) -> impl Iterator<Item = f64> + '_ {
+        let total: f64 = self.links.iter().map(|l| l.length_ratio).sum();
+        self.links
+            .iter()
+            .map(move |l| l.length_ratio / total * self.reach)
+    }
+
+    /// The solver's view of this arm, with its limits.
+    pub fn chain(&self) -> ik::Chain {
+        ik::Chain {
+            base: ik::Point::new(self.base.0, self.base.1),
+            links: self
+                .links
+                .iter()
+                .zip(self.lengths())
+                .map(|(l, length)| ik::Link {
+                    length,
+                    limits: ik::Limits::from_degrees(l.min_deg, l.max_deg),
+                })
+                .collect(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn builtin_arm_is_valid() {
+        let arm = ArmFile::parse(BUILTIN_ARM_RON, "assets/arm.ron").unwrap();
+        assert_eq!(arm.links.len(), 5);
+        let chain = arm.chain();
+        assert!((chain.reach() - 3.9).abs() < 1e-12);
+        let tip = chain.tip(&[0.0; 5]);
+        assert!((tip.x - 0.5).abs() < 1e-12 && (tip.y - 2.7).abs() < 1e-12);
+    }
+
+    #[test]
+    fn syntax_error_names_line_and_column() {
+        let err =
+            ArmFile::parse("(\n  name: \"x\",\n  base: (0.5 -1.2),\n)", "bad.ron").unwrap_err();
+        let text = err.to_string();
+        assert!(text.starts_with("bad.ron:3:"), "{text}");
+    }
+
+    #[test]
+    fn unknown_field_is_named() {
+        let text = BUILTIN_ARM_RON.replace("reach:", "rech:");
+        let err = ArmFile::parse(&text, "typo.ron").unwrap_err().to_string();
+        assert!(err.contains("typo.ron:") && err.contains("rech"), "{err}");
+    }
+
+    #[test]
+    fn bad_values_name_their_fields() {
+        let mut arm = ArmFile::builtin();
+        arm.links[1].length_ratio = -1.0;
+        arm.links[2].min_deg = 10.0;
+        arm.links[2].max_deg = -10.0;
+        arm.reach = f64::NAN;
+        let fields: Vec<String> = arm.problems().into_iter().map(|p| p.field).collect();
+        assert_eq!(
+            fields,
+            ["reach", "links[1].length_ratio", "links[2].min_deg"],
+            "{fields:?}"
+        );
+    }
+}

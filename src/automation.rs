@@ -1,0 +1,157 @@
+//! What the scene does by itself for scripts and CI: screenshots (at a frame, and on F12),
+//! exit after a number of frames or seconds, and frame-time figures at exit.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use bevy::app::AppExit;
+use bevy::diagnostic::FrameCount;
+use bevy::prelude::*;
+use bevy::render::view::screenshot::{Screenshot, save_to_disk};
+
+use crate::cli::SceneOptions;
+use crate::scene::SolverTiming;
+
+/// The automation asked for on the command line.
+#[derive(Resource, Debug, Clone, Default)]
+pub struct Automation {
+    /// Base path of screenshots.
+    pub screenshot: Option<PathBuf>,
+    /// Frame at which to take one.
+    pub screenshot_frame: Option<u32>,
+    /// Frame after which to exit.
+    pub exit_after_frames: Option<u32>,
+    /// Seconds after which to exit.
+    pub exit_after_seconds: Option<f64>,
+    /// Print frame-time figures at exit.
+    pub frame_stats: bool,
+}
+
+impl From<&SceneOptions> for Automation {
+    fn from(o: &SceneOptions) -> Self {
+        Self {
+            screenshot: o.screenshot.clone(),
+            screenshot_frame: o.screenshot_frame,
+            exit_after_frames: o.exit_after_frames,
+            exit_after_seconds: o.exit_after_seconds,
+            frame_stats: o.frame_stats,
+        }
+    }
+}
+
+/// Frame times seen so far, and screenshots taken.
+#[derive(Resource, Debug, Default)]
+struct Record {
+    frames: Vec<Duration>,
+    solver: Vec<Duration>,
+    key_shots: u32,
+    announced_ready: bool,
+}
+
+pub(super) fn plugin(app: &mut App) {
+    app.init_resource::<Automation>()
+        .init_resource::<Record>()
+        .add_systems(Last, (record, take_screenshots, exit_when_done).chain());
+}
+
+/// The `k`-th F12 screenshot's path: `shot.png` → `shot-k.png`.
+pub fn numbered(path: &Path, k: u32) -> PathBuf {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "screenshot".into());
+    let ext = path
+        .extension()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "png".into());
+    path.with_file_name(format!("{stem}-{k}.{ext}"))
+}
+
+fn record(
+    time: Res<Time<Real>>,
+    frame: Res<FrameCount>,
+    timing: Res<SolverTiming>,
+    mut rec: ResMut<Record>,
+) {
+    // The first frames include start-up work; they say nothing of the steady frame rate.
+    if frame.0 > 10 {
+        rec.frames.push(time.delta());
+        rec.solver.push(timing.this_frame);
+    }
+    if frame.0 == 3 && !rec.announced_ready {
+        rec.announced_ready = true;
+        println!("arm_ik: ready");
+    }
+}
+
+fn take_screenshots(
+    mut commands: Commands,
+    frame: Res<FrameCount>,
+    keys: Option<Res<ButtonInput<KeyCode>>>,
+    auto: Res<Automation>,
+    mut rec: ResMut<Record>,
+) {
+    let Some(base) = &auto.screenshot else {
+        return;
+    };
+    let mut shoot = |path: PathBuf| {
+        println!("arm_ik: screenshot {}", path.display());
+        commands
+            .spawn(Screenshot::primary_window())
+            .observe(save_to_disk(path));
+    };
+    if auto.screenshot_frame == Some(frame.0) {
+        shoot(base.clone());
+    }
+    if keys.is_some_and(|k| k.just_pressed(KeyCode::F12)) {
+        rec.key_shots += 1;
+        shoot(numbered(base, rec.key_shots));
+    }
+}
+
+fn exit_when_done(
+    frame: Res<FrameCount>,
+    time: Res<Time<Real>>,
+    auto: Res<Automation>,
+    rec: Res<Record>,
+    mut exit: MessageWriter<AppExit>,
+) {
+    let by_frames = auto.exit_after_frames.is_some_and(|n| frame.0 >= n);
+    let by_time = auto
+        .exit_after_seconds
+        .is_some_and(|s| time.elapsed_secs_f64() >= s);
+    if !(by_frames || by_time) {
+        return;
+    }
+    if auto.frame_stats {
+        print_stats(&rec);
+    }
+    exit.write(AppExit::Success);
+}
+
+/// Median and 99th percentile, milliseconds.
+fn percentiles(samples: &[Duration]) -> Option<(f64, f64)> {
+    if samples.is_empty() {
+        return None;
+    }
+    let mut ms: Vec<f64> = samples.iter().map(|d| d.as_secs_f64() * 1e3).collect();
+    ms.sort_by(f64::total_cmp);
+    let at = |q: f64| ms[((ms.len() - 1) as f64 * q).round() as usize];
+    Some((at(0.5), at(0.99)))
+}
+
+fn print_stats(rec: &Record) {
+    let Some((median, p99)) = percentiles(&rec.frames) else {
+        println!("arm_ik: frame stats: no frames recorded");
+        return;
+    };
+    let (solver_median, solver_p99) = percentiles(&rec.solver).unwrap_or((0.0, 0.0));
+    let total: f64 = rec.frames.iter().map(Duration::as_secs_f64).sum();
+    let solver_total: f64 = rec.solver.iter().map(Duration::as_secs_f64).sum();
+    println!(
+        "arm_ik: frame stats: {} frames, frame time median {median:.2} ms, p99 {p99:.2} ms; \
+         solver median {solver_median:.4} ms, p99 {solver_p99:.4} ms, {:.3} % of frame time",
+        rec.frames.len(),
+        100.0 * solver_total / total.max(f64::MIN_POSITIVE)
+    );
+}

@@ -1,0 +1,62 @@
+//! The command line: with no subcommand the scene opens; `solve` runs the same solver
+//! headless and prints the result.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+pub mod solve;
+
+/// An interactive inverse-kinematics playground: the arm-ik report's 5-link right arm.
+#[derive(Debug, Clone, Parser)]
+#[command(version, about)]
+pub struct Cli {
+    /// Arm definition (RON) to load.
+    #[arg(
+        long,
+        value_name = "FILE",
+        default_value = "assets/arm.ron",
+        global = true
+    )]
+    pub arm: PathBuf,
+    /// What to do; none opens the scene.
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    /// Options of the scene.
+    #[command(flatten)]
+    pub scene: SceneOptions,
+}
+
+/// The subcommands.
+#[derive(Debug, Clone, Subcommand)]
+pub enum Command {
+    /// Solve for one target or a file of targets, without opening a window.
+    Solve(solve::SolveArgs),
+}
+
+/// How the scene's window opens, and what it does by itself (for automation).
+#[derive(Debug, Clone, Args)]
+pub struct SceneOptions {
+    /// Window width, logical pixels.
+    #[arg(long, default_value_t = 1280)]
+    pub width: u32,
+    /// Window height, logical pixels.
+    #[arg(long, default_value_t = 800)]
+    pub height: u32,
+    /// Where screenshots go: taken at `--screenshot-frame`, and on F12 (as PATH-1.png,
+    /// PATH-2.png, … beside it).
+    #[arg(long, value_name = "PATH")]
+    pub screenshot: Option<PathBuf>,
+    /// Take a screenshot at this frame (needs `--screenshot`).
+    #[arg(long, value_name = "N", requires = "screenshot")]
+    pub screenshot_frame: Option<u32>,
+    /// Exit after this many frames.
+    #[arg(long, value_name = "N")]
+    pub exit_after_frames: Option<u32>,
+    /// Exit after this many seconds.
+    #[arg(long, value_name = "S")]
+    pub exit_after_seconds: Option<f64>,
+    /// Print frame-time and solver-time figures when the scene exits.
+    #[arg(long)]
+    pub frame_stats: bool,
+}

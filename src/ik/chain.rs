@@ -1,0 +1,262 @@
+//! Planar chains: points, links with limits, forward kinematics and the analytic Jacobian.
+
+use std::ops::{Add, AddAssign, Mul, Sub};
+
+/// A point or vector in the plane, in world units (y up).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Point {
+    /// Horizontal coordinate, world units, positive to the right.
+    pub x: f64,
+    /// Vertical coordinate, world units, positive up.
+    pub y: f64,
+}
+
+impl Point {
+    /// The origin.
+    pub const ZERO: Self = Self { x: 0.0, y: 0.0 };
+
+    /// A point from its coordinates.
+    pub const fn new(x: f64, y: f64) -> Self {
+        Self { x, y }
+    }
+
+    /// Euclidean length of the vector.
+    pub fn length(self) -> f64 {
+        self.x.hypot(self.y)
+    }
+
+    /// Euclidean distance to `other`.
+    pub fn distance(self, other: Self) -> f64 {
+        (self - other).length()
+    }
+
+    /// Dot product.
+    pub fn dot(self, other: Self) -> f64 {
+        self.x * other.x + self.y * other.y
+    }
+
+    /// Whether both coordinates are finite.
+    pub fn is_finite(self) -> bool {
+        self.x.is_finite() && self.y.is_finite()
+    }
+}
+
+impl Add for Point {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        Self::new(self.x + o.x, self.y + o.y)
+    }
+}
+
+impl AddAssign for Point {
+    fn add_assign(&mut self, o: Self) {
+        self.x += o.x;
+        self.y += o.y;
+    }
+}
+
+impl Sub for Point {
+    type Output = Self;
+    fn sub(self, o: Self) -> Self {
+        Self::new(self.x - o.x, self.y - o.y)
+    }
+}
+
+impl Mul<f64> for Point {
+    type Output = Self;
+    fn mul(self, s: f64) -> Self {
+        Self::new(self.x * s, self.y * s)
+    }
+}
+
+/// The range a joint angle may take, in radians, clockwise positive. `min <= max`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// Smallest allowed angle, radians.
+    pub min: f64,
+    /// Largest allowed angle, radians.
+    pub max: f64,
+}
+
+impl Limits {
+    /// No limit at all.
+    pub const FREE: Self = Self {
+        min: f64::NEG_INFINITY,
+        max: f64::INFINITY,
+    };
+
+    /// Limits from degrees, the unit people edit.
+    pub fn from_degrees(min: f64, max: f64) -> Self {
+        Self {
+            min: min.to_radians(),
+            max: max.to_radians(),
+        }
+    }
+
+    /// `angle` moved into the range. A NaN angle becomes the value nearest 0 in range, so a
+    /// bad number can never stick in the chain.
+    pub fn clamp(self, angle: f64) -> f64 {
+        if angle.is_nan() {
+            return 0.0_f64.clamp(self.min, self.max);
+        }
+        angle.clamp(self.min, self.max)
+    }
+
+    /// Whether `angle` lies in the range.
+    pub fn contains(self, angle: f64) -> bool {
+        self.min <= angle && angle <= self.max
+    }
+}
+
+/// One rigid link of a chain and the joint at its bottom end that turns it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Link {
+    /// Length from the joint (bottom centre) to the next joint (top centre), world units, > 0.
+    pub length: f64,
+    /// Range of the joint angle relative to the parent link, radians, clockwise positive.
+    pub limits: Limits,
+}
+
+/// A planar chain of links rooted at a fixed base point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Chain {
+    /// Position of the first joint (the bottom centre of the first link), world units.
+    pub base: Point,
+    /// The links from the base outwards.
+    pub links: Vec<Link>,
+}
+
+impl Chain {
+    /// Number of links (and joints).
+    pub fn len(&self) -> usize {
+        self.links.len()
+    }
+
+    /// Whether the chain has no link.
+    pub fn is_empty(&self) -> bool {
+        self.links.is_empty()
+    }
+
+    /// Length of the straight chain, world units.
+    pub fn reach(&self) -> f64 {
+        self.links.iter().map(|l| l.length).sum()
+    }
+
+    /// Forward kinematics: the end effector (top centre of the last link) for `angles`.
+    pub fn tip(&self, angles: &[f64]) -> Point {
+        let mut heading = 0.0;
+        let mut p = self.base;
+        for (link, &a) in self.links.iter().zip(angles) {
+            heading += a;
+            p += direction(heading) * link.length;
+        }
+        p
+    }
+
+    /// Forward kinematics writing every pivot: `pivots[i]` is the bottom centre of link `i`.
+    /// Returns the end effector. `pivots` must be at least as long as the chain.
+    pub fn pivots(&self, angles: &[f64], pivots: &mut [Point]) -> Point {
+        let mut heading = 0.0;
+        let mut p = self.base;
+        for ((link, &a), pivot) in self.links.iter().zip(angles).zip(pivots.iter_mut()) {
+            *pivot = p;
+            heading += a;
+            p += direction(heading) * link.length;
+        }
+        p
+    }
+
+    /// The analytic Jacobian of the end effector: `columns[i]` = dE/dθᵢ.
+    ///
+    /// With clockwise-positive angles the rotation axis is (0, 0, −1), so the column is
+    /// (0, 0, −1) × (E − Pᵢ) = ((E − Pᵢ).y, −(E − Pᵢ).x), the report's formula. Returns E.
+    pub fn jacobian(&self, angles: &[f64], pivots: &mut [Point], columns: &mut [Point]) -> Point {
+        let tip = self.pivots(angles, pivots);
+        for (pivot, column) in pivots.iter().zip(columns.iter_mut()) {
+            let r = tip - *pivot;
+            *column = Point::new(r.y, -r.x);
+        }
+        tip
+    }
+
+    /// Moves every angle into its joint's limits.
+    pub fn clamp_to_limits(&self, angles: &mut [f64]) {
+        for (link, a) in self.links.iter().zip(angles.iter_mut()) {
+            *a = link.limits.clamp(*a);
+        }
+    }
+}
+
+/// Unit direction of a link whose absolute heading is `heading` radians clockwise from +y.
+fn direction(heading: f64) -> Point {
+    let (s, c) = heading.sin_cos();
+    Point::new(s, c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn arm() -> Chain {
+        let ratios = [0.7, 13.5, 11.0, 3.5, 4.0];
+        let scale = 3.9 / ratios.iter().sum::<f64>();
+        Chain {
+            base: Point::new(0.5, -1.2),
+            links: ratios
+                .iter()
+                .map(|r| Link {
+                    length: r * scale,
+                    limits: Limits::FREE,
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn rest_pose_points_straight_up() {
+        let tip = arm().tip(&[0.0; 5]);
+        assert!((tip.x - 0.5).abs() < 1e-12, "{tip:?}");
+        assert!((tip.y - 2.7).abs() < 1e-12, "{tip:?}");
+    }
+
+    #[test]
+    fn positive_angle_turns_clockwise() {
+        let chain = arm();
+        let tip = chain.tip(&[std::f64::consts::FRAC_PI_2, 0.0, 0.0, 0.0, 0.0]);
+        // Clockwise from up is towards +x.
+        assert!((tip.x - (0.5 + 3.9)).abs() < 1e-12, "{tip:?}");
+        assert!((tip.y + 1.2).abs() < 1e-12, "{tip:?}");
+    }
+
+    #[test]
+    fn jacobian_matches_finite_differences() {
+        let chain = arm();
+        let angles = [0.1, -0.7, -1.2, 0.4, -0.3];
+        let mut pivots = [Point::ZERO; 5];
+        let mut columns = [Point::ZERO; 5];
+        chain.jacobian(&angles, &mut pivots, &mut columns);
+        let h = 1e-6;
+        for i in 0..5 {
+            let mut plus = angles;
+            let mut minus = angles;
+            plus[i] += h;
+            minus[i] -= h;
+            let numeric = (chain.tip(&plus) - chain.tip(&minus)) * (0.5 / h);
+            assert!(
+                numeric.distance(columns[i]) < 1e-6,
+                "column {i}: analytic {:?} numeric {numeric:?}",
+                columns[i]
+            );
+        }
+    }
+
+    #[test]
+    fn clamp_handles_nan_and_bounds() {
+        let l = Limits::from_degrees(-15.0, 15.0);
+        assert_eq!(l.clamp(1.0), 15f64.to_radians());
+        assert_eq!(l.clamp(-1.0), (-15f64).to_radians());
+        assert_eq!(l.clamp(f64::NAN), 0.0);
+        let positive = Limits::from_degrees(10.0, 20.0);
+        assert_eq!(positive.clamp(f64::NAN), 10f64.to_radians());
+    }
+}

@@ -1,0 +1,842 @@
+//! The iterative Jacobian solvers: the report's pseudo-inverse with clamping, and two
+//! stronger methods built on it.
+//!
+//! One [`Run`] is one attempt to reach one target: it is started at each retarget and then
+//! advanced one iteration at a time, so a caller can spread it over frames (the scene) or
+//! run it to the end (the command line, tests, benchmark). Each iteration:
+//!
+//! 1. forward kinematics gives the end effector E and every pivot Pᵢ;
+//! 2. the distance D = |T − E| is compared with the best seen (whose pose is remembered),
+//!    with the threshold, the iteration cap and the stall checks;
+//! 3. the Jacobian's columns are Jᵢ = (0, 0, −1) × (E − Pᵢ);
+//! 4. Δθ = J⁺ ΔE with ΔE = step_fraction × (T − E) and the damped right inverse
+//!    J⁺ = Jᵀ (J Jᵀ + λ² I)⁻¹. The report writes (JᵀJ)⁻¹Jᵀ, but JᵀJ is n×n of rank at most
+//!    2 and has no inverse; the right inverse is the Moore–Penrose inverse when J has full
+//!    row rank, and λ = 0 gives exactly that;
+//! 5. θ ← θ + Δθ, each angle then held in its limits when constraints are on.
+//!
+//! The [`Method`]s differ in steps 4 and 5 (see there). A run that ends short of the
+//! threshold leaves the chain in the best pose it saw. No iteration allocates: the scratch
+//! buffers are sized when a run starts.
+
+use super::chain::{Chain, Point};
+
+/// How each iteration turns the error into joint updates.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// The report's method: constant damping (0 in its preset), then every angle clamped
+    /// into its limits. A clamped joint's share of the step is simply lost.
+    Report,
+    /// Damped least squares whose damping adapts to the pose: λ grows from 0 to `damping`
+    /// as the smallest singular value of J falls below a quarter of the reach, and each
+    /// iteration's task step and joint step are bounded, so full steps converge in a few
+    /// iterations without vibrating. Limits are clamped as in `Report`.
+    Dls,
+    /// `Dls` plus limits handled in the solve: a joint that the step would push past its
+    /// limit is held there and removed from the Jacobian, and the step is solved again with
+    /// the other joints, in the same iteration. A run that stalls short of a target within
+    /// reach restarts from other in-limit poses (up to `restarts` times), keeping the best.
+    #[default]
+    LimitAware,
+}
+
+impl Method {
+    /// Every method, in the order people read about them.
+    pub const ALL: [Self; 3] = [Self::Report, Self::Dls, Self::LimitAware];
+
+    /// The name used on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Report => "report",
+            Self::Dls => "dls",
+            Self::LimitAware => "limit-aware",
+        }
+    }
+
+    /// The method called `name`, if any.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|m| m.name() == name)
+    }
+}
+
+/// The knobs of the solver. Lengths are in world units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolverSettings {
+    /// The update rule.
+    pub method: Method,
+    /// Damping λ, world units: constant for `Report` (0 is the report's undamped method),
+    /// the largest value the adaptive damping reaches for the other methods.
+    pub damping: f64,
+    /// Fraction of the remaining error asked of each iteration (the report's 1/100), in (0, 1].
+    pub step_fraction: f64,
+    /// A run ends reached when the distance is at or below this, world units.
+    pub threshold: f64,
+    /// A run ends best effort after this many iterations in all (the report's 10,000).
+    pub max_iterations: u32,
+    /// A run ends best effort (stalled) when its best distance has improved by less than
+    /// [`STALL_IMPROVEMENT`] (relative) over this many iterations, or as soon as the joints
+    /// stop moving ([`STILL_MOTION`]); 0 turns both checks off.
+    pub stall_window: u32,
+    /// Whether joint limits are applied.
+    pub constraints: bool,
+    /// `LimitAware` only: how many times a stalled run may restart from another pose.
+    pub restarts: u32,
+}
+
+/// The relative improvement of the best distance that a stall window must show.
+pub const STALL_IMPROVEMENT: f64 = 1e-6;
+
+/// A run whose largest joint change in one iteration falls below this (radians) has come to
+/// rest short of its target (held by limits, or the best it can do) and ends as stalled.
+pub const STILL_MOTION: f64 = 1e-10;
+
+/// Adaptive damping starts when J's smallest singular value falls below this share of the
+/// chain's reach.
+const SINGULAR_REGION: f64 = 0.25;
+
+/// `Dls` and `LimitAware` ask at most this share of the reach of one iteration…
+const MAX_TASK_STEP: f64 = 0.25;
+
+/// …and turn no joint by more than this in one iteration, radians.
+const MAX_JOINT_STEP: f64 = 0.5;
+
+/// A rejected step (one that increased the distance) adds at least this damping, as a share
+/// of reach², growing tenfold per rejection; accepted steps shrink it threefold.
+const MIN_BOOST: f64 = 1e-4;
+
+/// Damping beyond this share of reach² finds no descent: the run has stalled.
+const MAX_BOOST: f64 = 1e8;
+
+impl Default for SolverSettings {
+    /// The best method at full steps: what the command line and benchmark use.
+    fn default() -> Self {
+        Self::for_method(Method::LimitAware)
+    }
+}
+
+impl SolverSettings {
+    /// The report's method exactly: undamped, 1/100 steps, clamping, 10,000 iterations and
+    /// no stall detection.
+    pub fn report() -> Self {
+        Self {
+            method: Method::Report,
+            damping: 0.0,
+            step_fraction: 0.01,
+            threshold: 1e-3,
+            max_iterations: 10_000,
+            stall_window: 0,
+            constraints: true,
+            restarts: 0,
+        }
+    }
+
+    /// Each method's own preset: the report's for `Report`, full steps for the others.
+    pub fn for_method(method: Method) -> Self {
+        match method {
+            Method::Report => Self::report(),
+            Method::Dls | Method::LimitAware => Self {
+                method,
+                damping: 0.5,
+                step_fraction: 1.0,
+                threshold: 1e-3,
+                max_iterations: 10_000,
+                stall_window: 20,
+                constraints: true,
+                restarts: if method == Method::LimitAware { 12 } else { 0 },
+            },
+        }
+    }
+}
+
+/// Why a run ended short of its threshold.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EndReason {
+    /// The best distance stopped improving (an unreachable target, or stuck on limits).
+    Stalled,
+    /// The iteration cap was reached.
+    IterationCap,
+}
+
+/// Where a run stands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RunStatus {
+    /// Still iterating towards the target.
+    Moving,
+    /// The distance fell to the threshold.
+    Reached,
+    /// The run ended short of the threshold; the chain shows the best pose seen.
+    BestEffort(EndReason),
+}
+
+impl RunStatus {
+    /// Whether the run has ended.
+    pub fn is_finished(self) -> bool {
+        self != Self::Moving
+    }
+
+    /// `"reached"`, `"best_effort"` or `"moving"`, as the command line prints it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Moving => "moving",
+            Self::Reached => "reached",
+            Self::BestEffort(_) => "best_effort",
+        }
+    }
+}
+
+/// A target that cannot be solved for.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("target ({x}, {y}) is not a finite point")]
+pub struct NonFiniteTarget {
+    /// The rejected x.
+    pub x: f64,
+    /// The rejected y.
+    pub y: f64,
+}
+
+/// The state of one attempt to reach one target.
+#[derive(Clone, Debug)]
+pub struct Run {
+    target: Point,
+    iterations: u32,
+    distance: f64,
+    best_distance: f64,
+    best_angles: Vec<f64>,
+    status: RunStatus,
+    window_best: f64,
+    window_iterations: u32,
+    restarts: u32,
+    damping_used: f64,
+    boost: f64,
+    accepted_distance: f64,
+    accepted: Vec<f64>,
+    pivots: Vec<Point>,
+    columns: Vec<Point>,
+    held: Vec<bool>,
+}
+
+impl Default for Run {
+    fn default() -> Self {
+        Self {
+            target: Point::ZERO,
+            iterations: 0,
+            distance: 0.0,
+            best_distance: 0.0,
+            best_angles: Vec::new(),
+            status: RunStatus::Reached,
+            window_best: 0.0,
+            window_iterations: 0,
+            restarts: 0,
+            damping_used: 0.0,
+            boost: 0.0,
+            accepted_distance: f64::INFINITY,
+            accepted: Vec::new(),
+            pivots: Vec::new(),
+            columns: Vec::new(),
+            held: Vec::new(),
+        }
+    }
+}
+
+impl Run {
+    /// The target of this run, world units.
+    pub fn target(&self) -> Point {
+        self.target
+    }
+
+    /// Iterations (angle updates) done so far, over all restarts.
+    pub fn iterations(&self) -> u32 {
+        self.iterations
+    }
+
+    /// Distance from the end effector to the target at the last evaluation, world units.
+    pub fn distance(&self) -> f64 {
+        self.distance
+    }
+
+    /// Smallest distance seen in this run, world units.
+    pub fn best_distance(&self) -> f64 {
+        self.best_distance
+    }
+
+    /// The angles of the best pose seen, radians.
+    pub fn best_angles(&self) -> &[f64] {
+        &self.best_angles
+    }
+
+    /// Where the run stands.
+    pub fn status(&self) -> RunStatus {
+        self.status
+    }
+
+    /// How many times this run restarted from another pose.
+    pub fn restarts(&self) -> u32 {
+        self.restarts
+    }
+
+    /// The damping λ of the last iteration, world units.
+    pub fn damping_used(&self) -> f64 {
+        self.damping_used
+    }
+
+    /// Starts a run from `angles` towards `target`. The scratch buffers are sized here, so
+    /// that no iteration allocates.
+    pub fn start(
+        &mut self,
+        chain: &Chain,
+        angles: &[f64],
+        target: Point,
+        settings: &SolverSettings,
+    ) -> Result<RunStatus, NonFiniteTarget> {
+        if !target.is_finite() {
+            return Err(NonFiniteTarget {
+                x: target.x,
+                y: target.y,
+            });
+        }
+        let n = chain.len();
+        self.pivots.resize(n, Point::ZERO);
+        self.columns.resize(n, Point::ZERO);
+        self.held.resize(n, false);
+        self.best_angles.clear();
+        self.best_angles.extend_from_slice(&angles[..n]);
+        self.accepted.clear();
+        self.accepted.extend_from_slice(&angles[..n]);
+        self.accepted_distance = f64::INFINITY;
+        self.boost = 0.0;
+        self.target = target;
+        self.iterations = 0;
+        self.restarts = 0;
+        self.damping_used = 0.0;
+        self.distance = chain.tip(angles).distance(target);
+        self.best_distance = self.distance;
+        self.window_best = self.distance;
+        self.window_iterations = 0;
+        self.status = if self.distance <= settings.threshold {
+            RunStatus::Reached
+        } else {
+            RunStatus::Moving
+        };
+        Ok(self.status)
+    }
+
+    /// Runs at most `budget` iterations; returns how many were done.
+    pub fn advance(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+        budget: u32,
+    ) -> u32 {
+        let before = self.iterations;
+        for _ in 0..budget {
+            if self.iterate(chain, angles, settings).is_finished() {
+                break;
+            }
+        }
+        self.iterations - before
+    }
+
+    /// Runs to the end (reached or best effort).
+    pub fn finish(&mut self, chain: &Chain, angles: &mut [f64], settings: &SolverSettings) {
+        while !self.iterate(chain, angles, settings).is_finished() {}
+    }
+
+    /// One iteration: evaluate the pose, end (or restart) the run if it should, else update
+    /// `angles`.
+    pub fn iterate(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+    ) -> RunStatus {
+        if self.status.is_finished() {
+            return self.status;
+        }
+        let tip = chain.jacobian(angles, &mut self.pivots, &mut self.columns);
+        let distance = tip.distance(self.target);
+        self.distance = distance;
+        if distance < self.best_distance {
+            self.best_distance = distance;
+            self.best_angles.copy_from_slice(angles);
+        }
+        if distance <= settings.threshold {
+            self.status = RunStatus::Reached;
+            return self.status;
+        }
+        if self.iterations >= settings.max_iterations {
+            return self.end(angles, EndReason::IterationCap);
+        }
+        let mut tip = tip;
+        if settings.method != Method::Report {
+            let reach2 = chain.reach() * chain.reach();
+            if distance > self.accepted_distance {
+                // The last step made things worse: undo it and step again from the last
+                // good pose with more damping (Levenberg–Marquardt), which turns the step
+                // towards plain gradient descent.
+                angles.copy_from_slice(&self.accepted);
+                self.distance = self.accepted_distance;
+                self.boost = (self.boost * 10.0).max(MIN_BOOST * reach2);
+                if self.boost > MAX_BOOST * reach2 {
+                    return self.stalled(chain, angles, settings);
+                }
+                tip = chain.jacobian(angles, &mut self.pivots, &mut self.columns);
+            } else {
+                self.accepted_distance = distance;
+                self.accepted.copy_from_slice(angles);
+                self.boost = if self.boost > MIN_BOOST * reach2 {
+                    self.boost / 3.0
+                } else {
+                    0.0
+                };
+            }
+        }
+        if settings.stall_window > 0 {
+            self.window_iterations += 1;
+            if self.window_iterations >= settings.stall_window {
+                if self.best_distance > self.window_best * (1.0 - STALL_IMPROVEMENT) {
+                    return self.stalled(chain, angles, settings);
+                }
+                self.window_best = self.best_distance;
+                self.window_iterations = 0;
+            }
+        }
+
+        let motion = match settings.method {
+            Method::Report => self.clamped_step(chain, angles, settings, tip, false),
+            Method::Dls => self.clamped_step(chain, angles, settings, tip, true),
+            Method::LimitAware if settings.constraints => {
+                self.limit_aware_step(chain, angles, settings, tip)
+            }
+            Method::LimitAware => self.clamped_step(chain, angles, settings, tip, true),
+        };
+        self.iterations += 1;
+        if settings.stall_window > 0 && motion < STILL_MOTION {
+            return self.stalled(chain, angles, settings);
+        }
+        self.status
+    }
+
+    /// The task step ΔE of this iteration, bounded for the adaptive methods.
+    fn task_step(
+        &self,
+        chain: &Chain,
+        settings: &SolverSettings,
+        tip: Point,
+        bounded: bool,
+    ) -> Point {
+        let e = (self.target - tip) * settings.step_fraction;
+        let cap = MAX_TASK_STEP * chain.reach();
+        let len = e.length();
+        if bounded && len > cap {
+            e * (cap / len)
+        } else {
+            e
+        }
+    }
+
+    /// The damping for this pose: constant for `Report`, adaptive otherwise.
+    fn damping(
+        &self,
+        chain: &Chain,
+        settings: &SolverSettings,
+        adaptive: bool,
+        normal: Normal,
+    ) -> f64 {
+        if !adaptive {
+            return settings.damping;
+        }
+        let region = SINGULAR_REGION * chain.reach();
+        let sigma_min2 = normal.smallest_eigenvalue();
+        let share = (1.0 - sigma_min2 / (region * region)).max(0.0);
+        settings.damping * share.sqrt()
+    }
+
+    /// `Report` and `Dls`: solve with every joint, then clamp. Returns the largest change.
+    fn clamped_step(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+        tip: Point,
+        adaptive: bool,
+    ) -> f64 {
+        let e = self.task_step(chain, settings, tip, adaptive);
+        let normal = Normal::of(&self.columns, None);
+        let lambda = self.damping(chain, settings, adaptive, normal);
+        let lambda2 = lambda * lambda + self.boost;
+        self.damping_used = lambda2.sqrt();
+        let y = normal.solve(lambda2, e);
+        let scale = if adaptive {
+            joint_step_scale(&self.columns, None, y)
+        } else {
+            1.0
+        };
+        let mut motion: f64 = 0.0;
+        for ((angle, column), link) in angles.iter_mut().zip(&self.columns).zip(&chain.links) {
+            let mut next = *angle + column.dot(y) * scale;
+            if settings.constraints {
+                next = link.limits.clamp(next);
+            }
+            motion = motion.max((next - *angle).abs());
+            *angle = next;
+        }
+        motion
+    }
+
+    /// `LimitAware`: joints that the step would push past a limit are held there and
+    /// dropped from the Jacobian; the step is solved again with the rest.
+    fn limit_aware_step(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+        tip: Point,
+    ) -> f64 {
+        let e = self.task_step(chain, settings, tip, true);
+        self.held.fill(false);
+        let mut y = Point::ZERO;
+        let mut scale = 1.0;
+        let mut lambda = 0.0;
+        // Each pass holds at least one more joint or ends, so n + 1 passes suffice.
+        for _ in 0..=chain.len() {
+            let normal = Normal::of(&self.columns, Some(&self.held));
+            lambda = (self.damping(chain, settings, true, normal).powi(2) + self.boost).sqrt();
+            y = normal.solve(lambda * lambda, e);
+            scale = joint_step_scale(&self.columns, Some(&self.held), y);
+            let mut newly_held = false;
+            for (i, (column, link)) in self.columns.iter().zip(&chain.links).enumerate() {
+                if self.held[i] {
+                    continue;
+                }
+                let next = angles[i] + column.dot(y) * scale;
+                if !link.limits.contains(next) {
+                    self.held[i] = true;
+                    newly_held = true;
+                }
+            }
+            if !newly_held {
+                break;
+            }
+        }
+        self.damping_used = lambda;
+        let mut motion: f64 = 0.0;
+        for (i, (column, link)) in self.columns.iter().zip(&chain.links).enumerate() {
+            // A held joint goes to the limit it was pushing against and stays there.
+            let next = link.limits.clamp(angles[i] + column.dot(y) * scale);
+            motion = motion.max((next - angles[i]).abs());
+            angles[i] = next;
+        }
+        motion
+    }
+
+    /// The run has stopped improving: restart from another pose if allowed, else end.
+    fn stalled(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+    ) -> RunStatus {
+        let within_reach = self.target.distance(chain.base) <= chain.reach();
+        if settings.method == Method::LimitAware
+            && within_reach
+            && self.restarts < settings.restarts
+        {
+            self.restarts += 1;
+            restart_pose(
+                chain,
+                self.target,
+                self.restarts,
+                settings.constraints,
+                angles,
+            );
+            self.accepted_distance = f64::INFINITY;
+            self.boost = 0.0;
+            self.window_best = f64::INFINITY;
+            self.window_iterations = 0;
+            return self.status;
+        }
+        self.end(angles, EndReason::Stalled)
+    }
+
+    fn end(&mut self, angles: &mut [f64], reason: EndReason) -> RunStatus {
+        angles[..self.best_angles.len()].copy_from_slice(&self.best_angles);
+        self.distance = self.best_distance;
+        self.status = RunStatus::BestEffort(reason);
+        self.status
+    }
+}
+
+/// J Jᵀ over the joints not held: [[a, b], [b, c]].
+#[derive(Clone, Copy, Debug)]
+struct Normal {
+    a: f64,
+    b: f64,
+    c: f64,
+}
+
+impl Normal {
+    fn of(columns: &[Point], held: Option<&[bool]>) -> Self {
+        let (mut a, mut b, mut c) = (0.0, 0.0, 0.0);
+        for (i, j) in columns.iter().enumerate() {
+            if held.is_some_and(|h| h[i]) {
+                continue;
+            }
+            a += j.x * j.x;
+            b += j.x * j.y;
+            c += j.y * j.y;
+        }
+        Self { a, b, c }
+    }
+
+    /// The smaller eigenvalue: the square of J's smallest singular value.
+    fn smallest_eigenvalue(self) -> f64 {
+        let mean = 0.5 * (self.a + self.c);
+        let half_gap = (0.5 * (self.a - self.c)).hypot(self.b);
+        (mean - half_gap).max(0.0)
+    }
+
+    /// y = (J Jᵀ + λ² I)⁻¹ e. Where that is singular (the straight chain with λ = 0) a
+    /// damping of one millionth of the trace is added, so the step stays finite.
+    fn solve(self, lambda2: f64, e: Point) -> Point {
+        let trace = self.a + self.c;
+        let mut lambda2 = lambda2;
+        let mut det = (self.a + lambda2) * (self.c + lambda2) - self.b * self.b;
+        if det.is_nan() || det <= 1e-12 * trace * trace {
+            lambda2 += 1e-6 * trace + f64::MIN_POSITIVE;
+            det = (self.a + lambda2) * (self.c + lambda2) - self.b * self.b;
+        }
+        let (a, c) = (self.a + lambda2, self.c + lambda2);
+        Point::new(
+            (c * e.x - self.b * e.y) / det,
+            (a * e.y - self.b * e.x) / det,
+        )
+    }
+}
+
+/// y = (J Jᵀ + λ² I)⁻¹ e for the 2×n Jacobian whose columns are `columns`; Δθᵢ = Jᵢ · y.
+pub fn damped_right_inverse(columns: &[Point], damping: f64, e: Point) -> Point {
+    Normal::of(columns, None).solve(damping * damping, e)
+}
+
+/// The factor (≤ 1) that keeps every free joint's change within [`MAX_JOINT_STEP`].
+fn joint_step_scale(columns: &[Point], held: Option<&[bool]>, y: Point) -> f64 {
+    let mut largest: f64 = 0.0;
+    for (i, j) in columns.iter().enumerate() {
+        if held.is_some_and(|h| h[i]) {
+            continue;
+        }
+        largest = largest.max(j.dot(y).abs());
+    }
+    if largest > MAX_JOINT_STEP {
+        MAX_JOINT_STEP / largest
+    } else {
+        1.0
+    }
+}
+
+/// A pseudo-random in-limit pose for restart number `k`, the same for the same target and
+/// `k` (so runs are reproducible). Unlimited joints draw from [−π, π].
+fn restart_pose(chain: &Chain, target: Point, k: u32, constraints: bool, angles: &mut [f64]) {
+    let mut state = target.x.to_bits()
+        ^ target.y.to_bits().rotate_left(29)
+        ^ (u64::from(k) << 48)
+        ^ 0x9E37_79B9_7F4A_7C15;
+    for (angle, link) in angles.iter_mut().zip(&chain.links) {
+        // xorshift64*
+        state ^= state >> 12;
+        state ^= state << 25;
+        state ^= state >> 27;
+        let unit = (state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64;
+        let (lo, hi) = if constraints {
+            (
+                link.limits.min.max(-std::f64::consts::PI),
+                link.limits.max.min(std::f64::consts::PI),
+            )
+        } else {
+            (-std::f64::consts::PI, std::f64::consts::PI)
+        };
+        *angle = if lo <= hi {
+            lo + unit * (hi - lo)
+        } else {
+            link.limits.clamp(0.0)
+        };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arm_file::ArmFile;
+
+    fn report_arm(constrained: bool) -> Chain {
+        let mut chain = ArmFile::builtin().chain();
+        if !constrained {
+            for l in &mut chain.links {
+                l.limits = crate::ik::Limits::FREE;
+            }
+        }
+        chain
+    }
+
+    fn solve(chain: &Chain, settings: &SolverSettings, target: Point) -> (Run, Vec<f64>) {
+        let mut angles = vec![0.0; chain.len()];
+        let mut run = Run::default();
+        run.start(chain, &angles, target, settings).unwrap();
+        run.finish(chain, &mut angles, settings);
+        (run, angles)
+    }
+
+    #[test]
+    fn right_inverse_is_an_inverse_at_a_regular_pose() {
+        let chain = report_arm(false);
+        let angles = [0.1, -0.7, -1.2, 0.4, -0.3];
+        let mut pivots = [Point::ZERO; 5];
+        let mut columns = [Point::ZERO; 5];
+        chain.jacobian(&angles, &mut pivots, &mut columns);
+        // J · J⁺ applied to each unit vector must give it back.
+        for e in [Point::new(1.0, 0.0), Point::new(0.0, 1.0)] {
+            let y = damped_right_inverse(&columns, 0.0, e);
+            let mut back = Point::ZERO;
+            for j in &columns {
+                back += *j * j.dot(y);
+            }
+            assert!(back.distance(e) < 1e-9, "J J⁺ e = {back:?}, e = {e:?}");
+        }
+    }
+
+    #[test]
+    fn singular_pose_gives_a_finite_step() {
+        let chain = report_arm(false);
+        let mut pivots = [Point::ZERO; 5];
+        let mut columns = [Point::ZERO; 5];
+        chain.jacobian(&[0.0; 5], &mut pivots, &mut columns);
+        let y = damped_right_inverse(&columns, 0.0, Point::new(0.3, -0.2));
+        assert!(y.is_finite(), "{y:?}");
+    }
+
+    #[test]
+    fn every_method_reaches_a_reachable_target_within_limits() {
+        let chain = report_arm(true);
+        let target = Point::new(-1.0, 1.5);
+        for method in Method::ALL {
+            let settings = SolverSettings::for_method(method);
+            // Bent a little: the undamped report method cannot leave the straight
+            // (singular) rest pose towards a target below the tip.
+            let mut angles = [0.0, -0.2, -0.4, -0.2, 0.0];
+            let mut run = Run::default();
+            run.start(&chain, &angles, target, &settings).unwrap();
+            while !run.iterate(&chain, &mut angles, &settings).is_finished() {
+                for (a, l) in angles.iter().zip(&chain.links) {
+                    assert!(
+                        l.limits.contains(*a),
+                        "{method:?}: {a} outside {:?}",
+                        l.limits
+                    );
+                }
+            }
+            assert_eq!(run.status(), RunStatus::Reached, "{method:?}");
+            assert!(chain.tip(&angles).distance(target) <= settings.threshold);
+        }
+    }
+
+    #[test]
+    fn full_steps_converge_in_few_iterations() {
+        let chain = report_arm(true);
+        let settings = SolverSettings {
+            threshold: 1e-4,
+            ..SolverSettings::for_method(Method::Dls)
+        };
+        let (run, _) = solve(&chain, &settings, Point::new(-1.0, 1.5));
+        assert_eq!(run.status(), RunStatus::Reached);
+        assert!(run.iterations() < 30, "{} iterations", run.iterations());
+    }
+
+    #[test]
+    fn unreachable_target_ends_in_the_best_pose_straight_towards_it() {
+        let target = Point::new(4.0, 4.0);
+        for constrained in [false, true] {
+            let chain = report_arm(constrained);
+            for method in [Method::Dls, Method::LimitAware] {
+                let (run, angles) = solve(&chain, &SolverSettings::for_method(method), target);
+                assert!(matches!(run.status(), RunStatus::BestEffort(_)));
+                assert_eq!(angles.as_slice(), run.best_angles());
+                let best = chain.tip(&angles).distance(target);
+                // Unconstrained, the optimum is the straight arm pointing at the target.
+                // With limits the collar bone stops at 15°, and the rest points at the
+                // target from the collar bone's end.
+                let straight = if constrained {
+                    let collar = chain.links[0];
+                    let (s, c) = collar.limits.max.sin_cos();
+                    let shoulder = chain.base + Point::new(s, c) * collar.length;
+                    shoulder.distance(target) - (chain.reach() - collar.length)
+                } else {
+                    chain.base.distance(target) - chain.reach()
+                };
+                assert!(
+                    best >= straight - 1e-9,
+                    "better than the optimum? {best} < {straight}"
+                );
+                // Clamping loses the share of a joint held at its limit; solving without
+                // it does not.
+                let slack = if method == Method::LimitAware {
+                    1e-3
+                } else {
+                    1e-2
+                };
+                assert!(
+                    best - straight < slack,
+                    "{method:?} {constrained}: best {best}, straight {straight}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn limit_aware_escapes_where_clamping_sticks() {
+        // Low in the right half: reachable only by bending the upper arm hard forward.
+        let chain = report_arm(true);
+        let target = Point::new(1.8, -0.6);
+        let (clamped, _) = solve(&chain, &SolverSettings::for_method(Method::Dls), target);
+        let (aware, angles) = solve(
+            &chain,
+            &SolverSettings::for_method(Method::LimitAware),
+            target,
+        );
+        assert!(aware.best_distance() <= clamped.best_distance() + 1e-12);
+        for (a, l) in angles.iter().zip(&chain.links) {
+            assert!(l.limits.contains(*a));
+        }
+    }
+
+    #[test]
+    fn report_method_with_zero_damping_stays_finite() {
+        let chain = report_arm(true);
+        let (run, angles) = solve(&chain, &SolverSettings::report(), Point::new(0.5, 3.9));
+        assert_eq!(run.status(), RunStatus::BestEffort(EndReason::IterationCap));
+        assert!(angles.iter().all(|a| a.is_finite()));
+    }
+
+    #[test]
+    fn non_finite_target_is_rejected() {
+        let chain = report_arm(true);
+        let mut run = Run::default();
+        let err = run
+            .start(
+                &chain,
+                &[0.0; 5],
+                Point::new(f64::NAN, 0.0),
+                &SolverSettings::default(),
+            )
+            .unwrap_err();
+        assert!(err.to_string().contains("not a finite point"));
+    }
+
+    #[test]
+    fn method_names_round_trip() {
+        for m in Method::ALL {
+            assert_eq!(Method::from_name(m.name()), Some(m));
+        }
+        assert_eq!(Method::from_name("nope"), None);
+    }
+}

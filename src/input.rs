@@ -1,0 +1,119 @@
+//! Mouse input: a left click on the canvas becomes a [`Retarget`] message.
+//!
+//! Runs in `RunFixedMainLoop` before the fixed loop, so `FixedUpdate` sees each click
+//! exactly once whether a frame runs zero, one or several fixed steps.
+
+use bevy::prelude::*;
+use bevy::window::PrimaryWindow;
+
+use crate::IkSystems;
+use crate::scene::{Canvas, Retarget};
+
+pub(super) fn plugin(app: &mut App) {
+    app.init_resource::<UiLayout>()
+        .configure_sets(
+            RunFixedMainLoop,
+            IkSystems::Input.in_set(RunFixedMainLoopSystems::BeforeFixedMainLoop),
+        )
+        .add_systems(RunFixedMainLoop, click_to_retarget.in_set(IkSystems::Input));
+}
+
+/// What the UI covers of the window, written by the UI each frame.
+#[derive(Resource, Debug, Clone, Copy, Default, PartialEq, Reflect)]
+#[reflect(Resource)]
+pub struct UiLayout {
+    /// Width of the inspector panel on the right edge, logical pixels.
+    pub right_panel: f32,
+    /// Height of any banner across the top edge, logical pixels.
+    pub top_banner: f32,
+    /// Whether the pointer is over an egui area (a click there is the UI's).
+    pub pointer_over_ui: bool,
+}
+
+/// The part of a window of logical size `window` left for the canvas, logical pixels
+/// (origin top-left, y down). Never negative in size.
+pub fn canvas_viewport(window: Vec2, layout: &UiLayout) -> Rect {
+    let right = (window.x - layout.right_panel.max(0.0)).max(0.0);
+    let top = layout.top_banner.clamp(0.0, window.y.max(0.0));
+    Rect::new(0.0, top, right, window.y.max(top))
+}
+
+/// The world point under `cursor` (logical pixels, y down) when `canvas` is shown whole and
+/// centred in `viewport`, letterboxed as Bevy's `ScalingMode::AutoMin` does. `None` when the
+/// cursor is outside the viewport; a point outside the canvas square is clamped onto it.
+pub fn cursor_to_world(cursor: Vec2, viewport: Rect, canvas: Rect) -> Option<Vec2> {
+    if viewport.width() <= 0.0 || viewport.height() <= 0.0 || !viewport.contains(cursor) {
+        return None;
+    }
+    let world_per_px = (canvas.width() / viewport.width()).max(canvas.height() / viewport.height());
+    let offset = cursor - viewport.center();
+    let world = canvas.center() + Vec2::new(offset.x, -offset.y) * world_per_px;
+    world
+        .is_finite()
+        .then(|| world.clamp(canvas.min, canvas.max))
+}
+
+fn click_to_retarget(
+    buttons: Option<Res<ButtonInput<MouseButton>>>,
+    window: Query<&Window, With<PrimaryWindow>>,
+    layout: Res<UiLayout>,
+    canvas: Option<Res<Canvas>>,
+    mut retarget: MessageWriter<Retarget>,
+) {
+    let (Some(buttons), Some(canvas)) = (buttons, canvas) else {
+        return;
+    };
+    if !buttons.just_pressed(MouseButton::Left) || layout.pointer_over_ui {
+        return;
+    }
+    let Ok(window) = window.single() else {
+        return;
+    };
+    // A minimized window reports no cursor; a cursor outside the window, none either.
+    let Some(cursor) = window.cursor_position() else {
+        return;
+    };
+    let viewport = canvas_viewport(window.size(), &layout);
+    if let Some(target) = cursor_to_world(cursor, viewport, canvas.0) {
+        retarget.write(Retarget { target });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const CANVAS: Rect = Rect {
+        min: Vec2::new(-3.0, -3.0),
+        max: Vec2::new(4.0, 4.0),
+    };
+
+    #[test]
+    fn centre_of_viewport_is_centre_of_canvas() {
+        let viewport = Rect::new(0.0, 0.0, 980.0, 800.0);
+        let w = cursor_to_world(viewport.center(), viewport, CANVAS).unwrap();
+        assert!(w.distance(Vec2::new(0.5, 0.5)) < 1e-5, "{w}");
+    }
+
+    #[test]
+    fn letterboxed_corners_map_to_canvas_corners() {
+        // Wider than tall: the square fills the height, centred horizontally.
+        let viewport = Rect::new(0.0, 0.0, 1000.0, 700.0);
+        let top_left = cursor_to_world(Vec2::new(150.0, 0.0), viewport, CANVAS).unwrap();
+        assert!(top_left.distance(Vec2::new(-3.0, 4.0)) < 1e-4, "{top_left}");
+        let bottom_right = cursor_to_world(Vec2::new(850.0, 700.0), viewport, CANVAS).unwrap();
+        assert!(
+            bottom_right.distance(Vec2::new(4.0, -3.0)) < 1e-4,
+            "{bottom_right}"
+        );
+    }
+
+    #[test]
+    fn outside_the_square_is_clamped_and_outside_the_viewport_is_none() {
+        let viewport = Rect::new(0.0, 0.0, 1000.0, 700.0);
+        let left = cursor_to_world(Vec2::new(10.0, 350.0), viewport, CANVAS).unwrap();
+        assert_eq!(left.x, -3.0);
+        assert!(cursor_to_world(Vec2::new(1001.0, 350.0), viewport, CANVAS).is_none());
+        assert!(cursor_to_world(Vec2::ZERO, Rect::new(0.0, 0.0, 0.0, 0.0), CANVAS).is_none());
+    }
+}

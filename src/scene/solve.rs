@@ -1,0 +1,300 @@
+//! The solver systems: requests applied and iterations run in `FixedUpdate`, joint angles
+//! written to the links' `Transform`s after the fixed loop.
+
+use std::time::{Duration, Instant};
+
+use bevy::prelude::*;
+
+use super::{Arm, ArmSolver, IkTarget, Joint, ResetPose, RestartRun, Retarget, TargetMarker};
+use crate::IkSystems;
+use crate::ik;
+
+/// Upper bound on iterations per fixed tick, so that no setting can freeze a frame.
+pub const MAX_ITERATIONS_PER_TICK: u32 = 20_000;
+
+pub(super) fn plugin(app: &mut App) {
+    app.init_resource::<IkSettings>()
+        .init_resource::<SolverTiming>()
+        .add_systems(First, |mut t: ResMut<SolverTiming>| {
+            t.this_frame = Duration::ZERO
+        })
+        .configure_sets(
+            FixedUpdate,
+            (IkSystems::ReadTarget, IkSystems::Solve).chain(),
+        )
+        .configure_sets(
+            RunFixedMainLoop,
+            IkSystems::WriteBack.in_set(RunFixedMainLoopSystems::AfterFixedMainLoop),
+        )
+        .add_systems(FixedUpdate, apply_requests.in_set(IkSystems::ReadTarget))
+        .add_systems(FixedUpdate, step_solvers.in_set(IkSystems::Solve))
+        .add_systems(RunFixedMainLoop, write_back.in_set(IkSystems::WriteBack));
+}
+
+/// The solver's update rule, as the inspector offers it (see [`ik::Method`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Reflect)]
+pub enum SolverMethod {
+    /// The report's pseudo-inverse with clamping.
+    Report,
+    /// Adaptive damped least squares with bounded steps, clamping.
+    Dls,
+    /// Adaptive damped least squares with limits in the solve and restarts.
+    #[default]
+    LimitAware,
+}
+
+impl SolverMethod {
+    /// Every method, in the order the inspector lists them.
+    pub const ALL: [Self; 3] = [Self::Report, Self::Dls, Self::LimitAware];
+
+    /// The solver's own method.
+    pub fn ik(self) -> ik::Method {
+        match self {
+            Self::Report => ik::Method::Report,
+            Self::Dls => ik::Method::Dls,
+            Self::LimitAware => ik::Method::LimitAware,
+        }
+    }
+
+    /// Name shown to people.
+    pub fn label(self) -> &'static str {
+        self.ik().name()
+    }
+}
+
+/// The solver settings the inspector edits (lengths in world units).
+#[derive(Resource, Debug, Clone, Copy, PartialEq, Reflect)]
+#[reflect(Resource)]
+pub struct IkSettings {
+    /// The update rule.
+    pub method: SolverMethod,
+    /// `limit-aware` only: restarts from other poses allowed after a stall.
+    pub restarts: u32,
+    /// Damping λ of the right inverse, world units; 0 is the report's undamped method.
+    pub damping: f64,
+    /// Share of the remaining error each iteration asks for, in (0, 1]; the report's 0.01.
+    pub step_fraction: f64,
+    /// Distance at which a run counts as reached, world units.
+    pub threshold: f64,
+    /// Iterations after which a run ends best effort.
+    pub max_iterations: u32,
+    /// Iterations without 0.1 % improvement after which a run ends best effort; 0 = never.
+    pub stall_window: u32,
+    /// Iterations run per fixed tick (64 ticks a second), at most [`MAX_ITERATIONS_PER_TICK`].
+    pub iterations_per_tick: u32,
+    /// Whether joint limits are applied.
+    pub constraints: bool,
+    /// Blend the display between fixed ticks (off shows the raw fixed steps).
+    pub smoothing: bool,
+}
+
+impl Default for IkSettings {
+    /// The best method, animated: the report's 1/100 step fraction, so that a retarget across
+    /// the canvas takes about 1.5 s at 8 iterations a tick.
+    fn default() -> Self {
+        let s = ik::SolverSettings::for_method(ik::Method::LimitAware);
+        Self {
+            method: SolverMethod::LimitAware,
+            restarts: s.restarts,
+            damping: s.damping,
+            step_fraction: 0.01,
+            threshold: s.threshold,
+            max_iterations: s.max_iterations,
+            stall_window: 200,
+            iterations_per_tick: 8,
+            constraints: s.constraints,
+            smoothing: true,
+        }
+    }
+}
+
+impl IkSettings {
+    /// The report's method exactly, animated as in the report (1/100 steps).
+    pub fn report() -> Self {
+        let s = ik::SolverSettings::report();
+        Self {
+            method: SolverMethod::Report,
+            restarts: s.restarts,
+            damping: s.damping,
+            step_fraction: s.step_fraction,
+            threshold: s.threshold,
+            max_iterations: s.max_iterations,
+            stall_window: s.stall_window,
+            ..Self::default()
+        }
+    }
+}
+
+impl IkSettings {
+    /// The settings as the solver takes them, with every out-of-range value mended
+    /// (NaN or negative damping and threshold become 0, the step fraction is kept in
+    /// (0, 1]), so that nothing typed into the inspector can break a run.
+    pub fn solver(&self) -> ik::SolverSettings {
+        let non_negative = |v: f64| if v.is_finite() && v > 0.0 { v } else { 0.0 };
+        let step_fraction = if self.step_fraction.is_finite() && self.step_fraction > 0.0 {
+            self.step_fraction.min(1.0)
+        } else {
+            ik::SolverSettings::default().step_fraction
+        };
+        ik::SolverSettings {
+            method: self.method.ik(),
+            restarts: self.restarts,
+            damping: non_negative(self.damping),
+            step_fraction,
+            threshold: non_negative(self.threshold),
+            max_iterations: self.max_iterations,
+            stall_window: self.stall_window,
+            constraints: self.constraints,
+        }
+    }
+
+    /// Iterations per tick within `1..=MAX_ITERATIONS_PER_TICK`.
+    pub fn budget(&self) -> u32 {
+        self.iterations_per_tick.clamp(1, MAX_ITERATIONS_PER_TICK)
+    }
+}
+
+/// Copies the joints' angles and limits into the solver (limits enforced when on).
+fn gather(arm: &Arm, solver: &mut ArmSolver, joints: &Query<&mut Joint>, constraints: bool) {
+    let ArmSolver { chain, angles, .. } = solver;
+    for ((entity, link), angle) in arm
+        .links
+        .iter()
+        .zip(&mut chain.links)
+        .zip(angles.iter_mut())
+    {
+        if let Ok(joint) = joints.get(*entity) {
+            link.limits = joint.limits();
+            *angle = if constraints {
+                link.limits.clamp(joint.angle)
+            } else if joint.angle.is_finite() {
+                joint.angle
+            } else {
+                0.0
+            };
+        }
+    }
+}
+
+/// Copies the solver's angles back into the joints (touching only those that changed).
+fn scatter(arm: &Arm, angles: &[f64], joints: &mut Query<&mut Joint>) {
+    for (entity, &angle) in arm.links.iter().zip(angles) {
+        if let Ok(mut joint) = joints.get_mut(*entity)
+            && joint.angle != angle
+        {
+            joint.angle = angle;
+        }
+    }
+}
+
+/// Applies retarget, restart and reset requests: each starts a new run.
+fn apply_requests(
+    mut retargets: MessageReader<Retarget>,
+    mut restarts: MessageReader<RestartRun>,
+    mut resets: MessageReader<ResetPose>,
+    settings: Res<IkSettings>,
+    mut arms: Query<(&Arm, &mut IkTarget, &mut ArmSolver)>,
+    mut joints: Query<&mut Joint>,
+) {
+    let new_target = retargets
+        .read()
+        .map(|r| r.target)
+        .filter(|t| t.is_finite())
+        .last();
+    let restart = restarts.read().count() > 0;
+    let reset = resets.read().count() > 0;
+    if new_target.is_none() && !restart && !reset {
+        return;
+    }
+    let solver_settings = settings.solver();
+    for (arm, mut target, mut solver) in &mut arms {
+        if let Some(t) = new_target {
+            target.0 = t;
+        }
+        if reset {
+            for entity in &arm.links {
+                if let Ok(mut joint) = joints.get_mut(*entity) {
+                    joint.angle = joint.limits().clamp(0.0);
+                }
+            }
+        }
+        let solver = &mut *solver;
+        gather(arm, solver, &joints, solver_settings.constraints);
+        scatter(arm, &solver.angles, &mut joints);
+        solver.previous.clone_from(&solver.angles);
+        let goal = ik::Point::new(target.0.x as f64, target.0.y as f64);
+        // Targets were filtered to finite points above.
+        let _ = solver
+            .run
+            .start(&solver.chain, &solver.angles, goal, &solver_settings);
+    }
+}
+
+/// Wall-clock time spent in the solver system, for the frame-time figures.
+#[derive(Resource, Debug, Default, Clone, Copy)]
+pub struct SolverTiming {
+    /// Summed over this frame's fixed ticks.
+    pub this_frame: Duration,
+}
+
+/// Runs this tick's iterations on every arm.
+fn step_solvers(
+    settings: Res<IkSettings>,
+    mut timing: ResMut<SolverTiming>,
+    mut arms: Query<(&Arm, &mut ArmSolver)>,
+    mut joints: Query<&mut Joint>,
+) {
+    let started = Instant::now();
+    let solver_settings = settings.solver();
+    let budget = settings.budget();
+    for (arm, mut solver) in &mut arms {
+        let solver = &mut *solver;
+        gather(arm, solver, &joints, solver_settings.constraints);
+        solver.previous.clone_from(&solver.angles);
+        let ArmSolver {
+            chain, angles, run, ..
+        } = solver;
+        run.advance(chain, angles, &solver_settings, budget);
+        scatter(arm, &solver.angles, &mut joints);
+    }
+    timing.this_frame += started.elapsed();
+}
+
+/// Writes each link's rotation from its joint angle, blended between the last two fixed
+/// steps when smoothing is on, and places each target marker.
+fn write_back(
+    time: Res<Time<Fixed>>,
+    settings: Res<IkSettings>,
+    arms: Query<(&Arm, &ArmSolver)>,
+    targets: Query<&IkTarget>,
+    mut links: Query<(&Joint, &mut Transform), Without<TargetMarker>>,
+    mut markers: Query<(&TargetMarker, &mut Transform)>,
+) {
+    let blend = if settings.smoothing {
+        time.overstep_fraction_f64()
+    } else {
+        1.0
+    };
+    for (arm, solver) in &arms {
+        for (i, entity) in arm.links.iter().enumerate() {
+            let Ok((joint, mut transform)) = links.get_mut(*entity) else {
+                continue;
+            };
+            let current = joint.angle;
+            let before = solver.previous.get(i).copied().unwrap_or(current);
+            let shown = before + (current - before) * blend;
+            let rotation = Quat::from_rotation_z(-(shown as f32));
+            if transform.rotation != rotation {
+                transform.rotation = rotation;
+            }
+        }
+    }
+    for (marker, mut transform) in &mut markers {
+        if let Ok(target) = targets.get(marker.arm) {
+            let at = target.0.extend(transform.translation.z);
+            if transform.translation != at {
+                transform.translation = at;
+            }
+        }
+    }
+}

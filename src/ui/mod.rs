@@ -1,0 +1,339 @@
+//! The egui inspector: run status, solver settings, per-joint limits, and an optional
+//! world inspector (F2). Systems run in `EguiPrimaryContextPass`.
+
+use bevy::input::common_conditions::input_toggle_active;
+use bevy::prelude::*;
+use bevy::window::PrimaryWindow;
+use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
+use bevy_inspector_egui::quick::WorldInspectorPlugin;
+
+use crate::ik::{EndReason, RunStatus};
+use crate::input::{UiLayout, canvas_viewport, cursor_to_world};
+use crate::scene::{
+    Arm, ArmLoadError, ArmSolver, ArmSource, Canvas, IkSettings, IkTarget, Joint,
+    MAX_ITERATIONS_PER_TICK, ResetPose, RestartRun, SolverMethod,
+};
+
+/// Width of the inspector panel, logical pixels.
+pub const PANEL_WIDTH: f32 = 310.0;
+
+pub(super) fn plugin(app: &mut App) {
+    app.add_plugins(EguiPlugin::default())
+        .add_plugins(WorldInspectorPlugin::new().run_if(input_toggle_active(false, KeyCode::F2)))
+        .add_systems(EguiPrimaryContextPass, inspector_panel);
+}
+
+#[allow(clippy::too_many_arguments)]
+fn inspector_panel(
+    mut contexts: EguiContexts,
+    mut layout: ResMut<UiLayout>,
+    mut settings: ResMut<IkSettings>,
+    mut load_error: ResMut<ArmLoadError>,
+    source: Res<ArmSource>,
+    canvas: Res<Canvas>,
+    window: Query<&Window, With<PrimaryWindow>>,
+    arms: Query<(&Arm, &ArmSolver, &IkTarget)>,
+    mut joints: Query<(&Name, &mut Joint)>,
+    mut restart: MessageWriter<RestartRun>,
+    mut reset: MessageWriter<ResetPose>,
+) -> Result {
+    let ctx = contexts.ctx_mut()?;
+    let mut root = egui::Ui::new(
+        ctx.clone(),
+        "root".into(),
+        egui::UiBuilder::new()
+            .layer_id(egui::LayerId::background())
+            .max_rect(ctx.viewport_rect()),
+    );
+
+    let mut banner = 0.0;
+    if let Some(message) = load_error.0.clone() {
+        let response = egui::Panel::top("arm_error").show_inside(&mut root, |ui| {
+            ui.horizontal_wrapped(|ui| {
+                ui.colored_label(egui::Color32::from_rgb(255, 110, 100), "⚠ Arm file error:");
+                ui.label(message);
+                if ui.button("Dismiss").clicked() {
+                    load_error.0 = None;
+                }
+            });
+        });
+        banner = response.response.rect.height();
+    }
+
+    let cursor_world = window.single().ok().and_then(|w| {
+        let viewport = canvas_viewport(w.size(), &layout);
+        w.cursor_position()
+            .and_then(|c| cursor_to_world(c, viewport, canvas.0))
+    });
+
+    let mut changed_run = false;
+    let mut wants_reset = false;
+    let panel = egui::Panel::right("inspector")
+        .resizable(false)
+        .exact_size(PANEL_WIDTH)
+        .show_inside(&mut root, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| {
+                ui.heading("Arm IK");
+                ui.label(match &source.path {
+                    Some(p) => format!("{} — {}", source.file.name, p.display()),
+                    None => format!("{} — built in", source.file.name),
+                });
+                ui.separator();
+                if let Ok((arm, solver, target)) = arms.single() {
+                    status_section(ui, arm, solver, target, &settings, cursor_world);
+                    ui.separator();
+                    changed_run |= joints_section(ui, arm, &mut joints, settings.constraints);
+                }
+                ui.separator();
+                let (restart_needed, reset_needed) = solver_section(ui, &mut settings);
+                changed_run |= restart_needed;
+                wants_reset |= reset_needed;
+                ui.separator();
+                controls_section(ui);
+            });
+        });
+
+    if changed_run {
+        restart.write(RestartRun);
+    }
+    if wants_reset {
+        reset.write(ResetPose);
+    }
+
+    let over_window = ctx
+        .input(|i| i.pointer.interact_pos())
+        .and_then(|p| ctx.layer_id_at(p))
+        .is_some_and(|layer| layer.order != egui::Order::Background);
+    layout.right_panel = panel.response.rect.width();
+    layout.top_banner = banner;
+    layout.pointer_over_ui = over_window || ctx.egui_is_using_pointer();
+    Ok(())
+}
+
+fn status_section(
+    ui: &mut egui::Ui,
+    arm: &Arm,
+    solver: &ArmSolver,
+    target: &IkTarget,
+    settings: &IkSettings,
+    cursor: Option<Vec2>,
+) {
+    let run = &solver.run;
+    let (text, colour) = match run.status() {
+        RunStatus::Moving => ("→ moving", egui::Color32::from_rgb(250, 210, 80)),
+        RunStatus::Reached => ("✔ reached", egui::Color32::from_rgb(110, 220, 120)),
+        RunStatus::BestEffort(EndReason::Stalled) => (
+            "⚠ best effort: stalled (unreachable or held by limits)",
+            egui::Color32::from_rgb(250, 150, 70),
+        ),
+        RunStatus::BestEffort(EndReason::IterationCap) => (
+            "⚠ best effort: iteration cap reached",
+            egui::Color32::from_rgb(250, 150, 70),
+        ),
+    };
+    ui.strong("Status");
+    ui.colored_label(colour, text);
+    let tip = solver.chain.tip(&solver.angles);
+    egui::Grid::new("status").num_columns(2).show(ui, |ui| {
+        ui.label("iterations");
+        ui.label(format!(
+            "{} / {}",
+            run.iterations(),
+            settings.max_iterations
+        ));
+        ui.end_row();
+        ui.label("distance");
+        ui.label(format!("{:.5}", run.distance()));
+        ui.end_row();
+        ui.label("best distance");
+        ui.label(format!("{:.5}", run.best_distance()));
+        ui.end_row();
+        ui.label("damping in use");
+        ui.label(format!("λ = {:.4}", run.damping_used()));
+        ui.end_row();
+        ui.label("restarts");
+        ui.label(format!("{} / {}", run.restarts(), settings.restarts));
+        ui.end_row();
+        ui.label("threshold");
+        ui.label(format!("{:.5}", settings.threshold));
+        ui.end_row();
+        ui.label("target");
+        ui.label(format!("({:.3}, {:.3})", target.0.x, target.0.y));
+        ui.end_row();
+        ui.label("tip");
+        ui.label(format!("({:.3}, {:.3})", tip.x, tip.y));
+        ui.end_row();
+        ui.label("cursor");
+        ui.label(match cursor {
+            Some(c) => format!("({:.3}, {:.3})", c.x, c.y),
+            None => "—".to_owned(),
+        });
+        ui.end_row();
+        ui.label("links");
+        ui.label(format!("{}", arm.links.len()));
+        ui.end_row();
+    });
+}
+
+/// Per-joint angle and limits in degrees. Returns whether a limit changed.
+fn joints_section(
+    ui: &mut egui::Ui,
+    arm: &Arm,
+    joints: &mut Query<(&Name, &mut Joint)>,
+    constraints: bool,
+) -> bool {
+    let mut changed = false;
+    ui.strong("Joints (degrees, clockwise positive)");
+    egui::Grid::new("joints")
+        .num_columns(4)
+        .striped(true)
+        .show(ui, |ui| {
+            ui.label("joint");
+            ui.label("angle");
+            ui.label("min");
+            ui.label("max");
+            ui.end_row();
+            for entity in &arm.links {
+                let Ok((name, mut joint)) = joints.get_mut(*entity) else {
+                    continue;
+                };
+                ui.label(name.as_str());
+                ui.label(format!("{:7.1}", joint.angle.to_degrees()));
+                let mut min = joint.min.to_degrees();
+                let mut max = joint.max.to_degrees();
+                let min_edit = ui.add(
+                    egui::DragValue::new(&mut min)
+                        .range(-360.0..=360.0)
+                        .speed(0.5)
+                        .fixed_decimals(1),
+                );
+                let max_edit = ui.add(
+                    egui::DragValue::new(&mut max)
+                        .range(-360.0..=360.0)
+                        .speed(0.5)
+                        .fixed_decimals(1),
+                );
+                ui.end_row();
+                if min_edit.changed() || max_edit.changed() {
+                    // Keep min <= max by moving the other bound along.
+                    if min_edit.changed() && min > max {
+                        max = min;
+                    }
+                    if max_edit.changed() && max < min {
+                        min = max;
+                    }
+                    joint.min = min.to_radians();
+                    joint.max = max.to_radians();
+                    if constraints {
+                        joint.angle = joint.limits().clamp(joint.angle);
+                    }
+                    changed = true;
+                }
+            }
+        });
+    changed
+}
+
+/// The solver's knobs. Returns (restart the run, reset the pose).
+fn solver_section(ui: &mut egui::Ui, settings: &mut IkSettings) -> (bool, bool) {
+    let mut restart = false;
+    let mut reset = false;
+    ui.strong("Solver");
+    egui::Grid::new("solver").num_columns(2).show(ui, |ui| {
+        ui.label("method").on_hover_text(
+            "report: pseudo-inverse + clamping (the report)\n\
+             dls: adaptive damping, bounded steps, clamping\n\
+             limit-aware: dls with joints at a limit taken out of the solve, and restarts",
+        );
+        egui::ComboBox::from_id_salt("method")
+            .selected_text(settings.method.label())
+            .show_ui(ui, |ui| {
+                for m in SolverMethod::ALL {
+                    restart |= ui
+                        .selectable_value(&mut settings.method, m, m.label())
+                        .changed();
+                }
+            });
+        ui.end_row();
+        ui.label("damping λ").on_hover_text(
+            "report: the constant λ (0 is the report's undamped pseudo-inverse)\n\
+             dls, limit-aware: the largest λ, reached at singular poses",
+        );
+        ui.add(
+            egui::DragValue::new(&mut settings.damping)
+                .range(0.0..=10.0)
+                .speed(0.002)
+                .max_decimals(4),
+        );
+        ui.end_row();
+        ui.label("step fraction")
+            .on_hover_text("share of the remaining error asked of each iteration (report: 0.01)");
+        ui.add(egui::Slider::new(&mut settings.step_fraction, 0.001..=1.0).logarithmic(true));
+        ui.end_row();
+        ui.label("threshold").on_hover_text("distance that counts as reached, world units");
+        ui.add(
+            egui::DragValue::new(&mut settings.threshold)
+                .range(0.0..=1.0)
+                .speed(0.0001)
+                .max_decimals(5),
+        );
+        ui.end_row();
+        ui.label("iteration cap");
+        ui.add(egui::DragValue::new(&mut settings.max_iterations).range(0..=10_000_000));
+        ui.end_row();
+        ui.label("stall window")
+            .on_hover_text("a run that improves less than 0.1 % over this many iterations ends best effort; 0 never");
+        ui.add(egui::DragValue::new(&mut settings.stall_window).range(0..=1_000_000));
+        ui.end_row();
+        ui.label("restarts")
+            .on_hover_text("limit-aware: tries from other poses after a stall short of a target within reach");
+        ui.add(egui::DragValue::new(&mut settings.restarts).range(0..=1000));
+        ui.end_row();
+        ui.label("iterations / tick").on_hover_text("64 fixed ticks a second");
+        ui.add(
+            egui::Slider::new(&mut settings.iterations_per_tick, 1..=MAX_ITERATIONS_PER_TICK)
+                .logarithmic(true),
+        );
+        ui.end_row();
+    });
+    restart |= ui
+        .checkbox(&mut settings.constraints, "joint limits (constraints)")
+        .changed();
+    ui.checkbox(&mut settings.smoothing, "smooth display between ticks");
+    ui.horizontal(|ui| {
+        if ui
+            .button("Reset pose")
+            .on_hover_text("back to the straight rest pose, then solve again")
+            .clicked()
+        {
+            reset = true;
+        }
+        if ui
+            .button("Report's method")
+            .on_hover_text("λ = 0, 1/100 steps, clamping, no stall detection: the report exactly")
+            .clicked()
+        {
+            *settings = IkSettings {
+                constraints: settings.constraints,
+                iterations_per_tick: settings.iterations_per_tick,
+                smoothing: settings.smoothing,
+                ..IkSettings::report()
+            };
+            restart = true;
+        }
+        if ui.button("Defaults").clicked() {
+            *settings = IkSettings::default();
+            restart = true;
+        }
+    });
+    (restart, reset)
+}
+
+fn controls_section(ui: &mut egui::Ui) {
+    ui.strong("Controls");
+    ui.label(
+        "Left click on the canvas: move the target (clicks beside the square land on its edge).",
+    );
+    ui.label("Edit limits above; a limit moved past a joint clamps it and the arm re-solves.");
+    ui.label("F2: world inspector (raw components, radians).");
+}

@@ -1,0 +1,237 @@
+//! What the window draws: the letterboxed canvas, a grid, the links (blue polygons with a
+//! green envelope), joint pivots and the target star. Windowed runs only.
+
+use bevy::asset::RenderAssetUsages;
+use bevy::camera::ScalingMode;
+use bevy::mesh::{Indices, PrimitiveTopology};
+use bevy::prelude::*;
+use bevy::window::PrimaryWindow;
+
+use crate::input::{UiLayout, canvas_viewport};
+use crate::scene::{Canvas, LinkShape, TargetMarker};
+
+pub(super) fn plugin(app: &mut App) {
+    app.insert_resource(ClearColor(LETTERBOX))
+        .add_systems(Startup, spawn_camera)
+        .add_systems(
+            Update,
+            (
+                fit_camera_to_canvas,
+                draw_canvas,
+                dress_links,
+                dress_targets,
+            ),
+        );
+}
+
+/// Outside the canvas square.
+const LETTERBOX: Color = Color::srgb(0.055, 0.058, 0.07);
+/// The canvas square.
+const CANVAS_FILL: Color = Color::srgb(0.11, 0.12, 0.145);
+const GRID: Color = Color::srgb(0.19, 0.205, 0.24);
+const AXES: Color = Color::srgb(0.33, 0.36, 0.42);
+/// The report's colours: blue links in a green envelope, a yellow star.
+const LINK_FILL: Color = Color::srgb(0.22, 0.42, 0.86);
+const LINK_ENVELOPE: Color = Color::srgb(0.2, 0.78, 0.32);
+const PIVOT: Color = Color::srgb(0.05, 0.07, 0.12);
+const STAR: Color = Color::srgb(1.0, 0.86, 0.1);
+const STAR_EDGE: Color = Color::srgb(0.55, 0.35, 0.0);
+
+/// Width of the green envelope around a link, world units.
+const ENVELOPE: f32 = 0.022;
+/// Outer radius of the target star, world units.
+const STAR_RADIUS: f32 = 0.16;
+
+fn spawn_camera(mut commands: Commands) {
+    commands.spawn((
+        Name::new("Camera"),
+        Camera2d,
+        Projection::Orthographic(OrthographicProjection::default_2d()),
+    ));
+}
+
+/// Keeps the whole canvas visible, centred in the part of the window the panel leaves free,
+/// whatever the window's size: the same mapping as [`crate::input::cursor_to_world`].
+fn fit_camera_to_canvas(
+    window: Query<&Window, With<PrimaryWindow>>,
+    layout: Res<UiLayout>,
+    canvas: Res<Canvas>,
+    camera: Single<(&mut Projection, &mut Transform), With<Camera2d>>,
+) {
+    let Ok(window) = window.single() else {
+        return;
+    };
+    let size = window.size();
+    let viewport = canvas_viewport(size, &layout);
+    if viewport.width() < 1.0 || viewport.height() < 1.0 {
+        // Minimized or tiny: keep the last good framing rather than divide by zero.
+        return;
+    }
+    let canvas = canvas.0;
+    let world_per_px = (canvas.width() / viewport.width()).max(canvas.height() / viewport.height());
+    let window_centre = size / 2.0;
+    let shift = viewport.center() - window_centre;
+    let centre = canvas.center() - Vec2::new(shift.x, -shift.y) * world_per_px;
+    let (mut projection, mut transform) = camera.into_inner();
+    let (width, height) = (size.x * world_per_px, size.y * world_per_px);
+    if let Projection::Orthographic(ortho) = &mut *projection {
+        let unchanged = matches!(ortho.scaling_mode,
+            ScalingMode::Fixed { width: w, height: h } if w == width && h == height);
+        if !unchanged {
+            ortho.scaling_mode = ScalingMode::Fixed { width, height };
+        }
+    }
+    let at = centre.extend(transform.translation.z);
+    if transform.translation != at {
+        transform.translation = at;
+    }
+}
+
+fn draw_canvas(
+    mut gizmos: Gizmos,
+    canvas: Res<Canvas>,
+    mut spawned: Local<bool>,
+    mut commands: Commands,
+    mut meshes: ResMut<Assets<Mesh>>,
+    mut materials: ResMut<Assets<ColorMaterial>>,
+) {
+    let c = canvas.0;
+    if !*spawned {
+        *spawned = true;
+        commands.spawn((
+            Name::new("Canvas"),
+            Mesh2d(meshes.add(Rectangle::new(c.width(), c.height()))),
+            MeshMaterial2d(materials.add(CANVAS_FILL)),
+            Transform::from_translation(c.center().extend(-10.0)),
+        ));
+    }
+    let (x0, x1) = (c.min.x.ceil() as i32, c.max.x.floor() as i32);
+    for x in x0..=x1 {
+        let colour = if x == 0 { AXES } else { GRID };
+        gizmos.line_2d(
+            Vec2::new(x as f32, c.min.y),
+            Vec2::new(x as f32, c.max.y),
+            colour,
+        );
+    }
+    let (y0, y1) = (c.min.y.ceil() as i32, c.max.y.floor() as i32);
+    for y in y0..=y1 {
+        let colour = if y == 0 { AXES } else { GRID };
+        gizmos.line_2d(
+            Vec2::new(c.min.x, y as f32),
+            Vec2::new(c.max.x, y as f32),
+            colour,
+        );
+    }
+}
+
+/// Gives each new link its envelope, fill and pivot as child meshes.
+fn dress_links(
+    mut commands: Commands,
+    links: Query<(Entity, &LinkShape), Added<LinkShape>>,
+    mut meshes: ResMut<Assets<Mesh>>,
+    mut materials: ResMut<Assets<ColorMaterial>>,
+) {
+    if links.is_empty() {
+        return;
+    }
+    let fill = materials.add(LINK_FILL);
+    let envelope = materials.add(LINK_ENVELOPE);
+    let pivot = materials.add(PIVOT);
+    for (entity, shape) in &links {
+        let (w, l) = (shape.width, shape.length);
+        commands.entity(entity).with_children(|parent| {
+            parent.spawn((
+                Mesh2d(meshes.add(fan_mesh(&link_outline(
+                    w + 2.0 * ENVELOPE,
+                    l + 2.0 * ENVELOPE,
+                    -ENVELOPE,
+                )))),
+                MeshMaterial2d(envelope.clone()),
+                Transform::default(),
+            ));
+            parent.spawn((
+                Mesh2d(meshes.add(fan_mesh(&link_outline(w, l, 0.0)))),
+                MeshMaterial2d(fill.clone()),
+                Transform::from_xyz(0.0, 0.0, 0.002),
+            ));
+            parent.spawn((
+                Mesh2d(meshes.add(Circle::new((w * 0.16).max(0.012)))),
+                MeshMaterial2d(pivot.clone()),
+                Transform::from_xyz(0.0, 0.0, 0.004),
+            ));
+        });
+    }
+}
+
+/// Gives each new target marker its star.
+fn dress_targets(
+    mut commands: Commands,
+    markers: Query<Entity, Added<TargetMarker>>,
+    mut meshes: ResMut<Assets<Mesh>>,
+    mut materials: ResMut<Assets<ColorMaterial>>,
+) {
+    for entity in &markers {
+        let edge = fan_mesh(&star_outline(STAR_RADIUS * 1.25, STAR_RADIUS * 0.55));
+        let star = fan_mesh(&star_outline(STAR_RADIUS, STAR_RADIUS * 0.42));
+        commands.entity(entity).with_children(|parent| {
+            parent.spawn((
+                Mesh2d(meshes.add(edge)),
+                MeshMaterial2d(materials.add(STAR_EDGE)),
+                Transform::default(),
+            ));
+            parent.spawn((
+                Mesh2d(meshes.add(star)),
+                MeshMaterial2d(materials.add(STAR)),
+                Transform::from_xyz(0.0, 0.0, 0.01),
+            ));
+        });
+    }
+}
+
+/// A link's outline, counter-clockwise: `width` at the bottom, tapering to 85 % at the
+/// top, corners chamfered, from `y0` to `y0 + length` along +y.
+fn link_outline(width: f32, length: f32, y0: f32) -> Vec<Vec2> {
+    let (hb, ht) = (width / 2.0, width * 0.85 / 2.0);
+    let c = (width * 0.25).min(length * 0.25);
+    let y1 = y0 + length;
+    vec![
+        Vec2::new(-hb + c, y0),
+        Vec2::new(hb - c, y0),
+        Vec2::new(hb, y0 + c),
+        Vec2::new(ht, y1 - c),
+        Vec2::new(ht - c, y1),
+        Vec2::new(-ht + c, y1),
+        Vec2::new(-ht, y1 - c),
+        Vec2::new(-hb, y0 + c),
+    ]
+}
+
+/// A five-pointed star's outline, counter-clockwise, one point up.
+fn star_outline(outer: f32, inner: f32) -> Vec<Vec2> {
+    (0..10)
+        .map(|i| {
+            let r = if i % 2 == 0 { outer } else { inner };
+            let a = std::f32::consts::FRAC_PI_2 + i as f32 * std::f32::consts::PI / 5.0;
+            Vec2::new(a.cos(), a.sin()) * r
+        })
+        .collect()
+}
+
+/// A triangle fan from the centroid over a star-shaped outline.
+fn fan_mesh(outline: &[Vec2]) -> Mesh {
+    let centre = outline.iter().copied().sum::<Vec2>() / outline.len() as f32;
+    let mut positions = vec![[centre.x, centre.y, 0.0]];
+    positions.extend(outline.iter().map(|p| [p.x, p.y, 0.0]));
+    let n = outline.len() as u32;
+    let indices: Vec<u32> = (0..n).flat_map(|i| [0, 1 + i, 1 + (i + 1) % n]).collect();
+    let count = positions.len();
+    Mesh::new(
+        PrimitiveTopology::TriangleList,
+        RenderAssetUsages::default(),
+    )
+    .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, positions)
+    .with_inserted_attribute(Mesh::ATTRIBUTE_NORMAL, vec![[0.0, 0.0, 1.0]; count])
+    .with_inserted_attribute(Mesh::ATTRIBUTE_UV_0, vec![[0.0, 0.0]; count])
+    .with_inserted_indices(Indices::U32(indices))
+}

@@ -1,0 +1,244 @@
+//! The headless scene: `MinimalPlugins` + the project's core plugin, one fixed tick per
+//! `app.update()` (manual time of exactly one fixed step), no window or GPU.
+//!
+//! Frame timeline of every test: update N runs `Input` (clicks -> `Retarget`), then the fixed
+//! loop once (`ReadTarget` -> `Solve`: `iterations_per_tick` iterations), then `WriteBack`
+//! and transform propagation in `PostUpdate`.
+
+use bevy::input::ButtonState;
+use bevy::input::InputPlugin;
+use bevy::input::mouse::MouseButtonInput;
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy::window::{PrimaryWindow, WindowResolution};
+
+use arm_ik::ArmIkPlugin;
+use arm_ik::ik::{self, RunStatus};
+use arm_ik::input::UiLayout;
+use arm_ik::scene::{Arm, ArmSolver, ArmTip, IkSettings, IkTarget, Joint, RestartRun, Retarget};
+
+const WINDOW: (u32, u32) = (1280, 800);
+
+fn create_app() -> App {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, TransformPlugin, InputPlugin))
+        .add_plugins(ArmIkPlugin::default());
+    let step = app.world().resource::<Time<Fixed>>().timestep();
+    app.insert_resource(TimeUpdateStrategy::ManualDuration(step));
+    app.world_mut().spawn((
+        Window {
+            resolution: WindowResolution::new(WINDOW.0, WINDOW.1),
+            ..default()
+        },
+        PrimaryWindow,
+    ));
+    // Startup, and the first frame whose time delta is still zero.
+    app.update();
+    app.update();
+    app
+}
+
+fn arm(app: &mut App) -> (Arm, ArmSolver, Vec2) {
+    let mut q = app.world_mut().query::<(&Arm, &ArmSolver, &IkTarget)>();
+    let (arm, solver, target) = q.single(app.world()).expect("one arm");
+    (arm.clone(), solver.clone(), target.0)
+}
+
+fn joints(app: &mut App) -> Vec<Joint> {
+    let (arm, _, _) = arm(app);
+    arm.links
+        .iter()
+        .map(|e| *app.world().get::<Joint>(*e).expect("link has a joint"))
+        .collect()
+}
+
+fn set_constraints(app: &mut App, on: bool) {
+    app.world_mut().resource_mut::<IkSettings>().constraints = on;
+}
+
+fn retarget(app: &mut App, x: f32, y: f32) {
+    app.world_mut().write_message(Retarget {
+        target: Vec2::new(x, y),
+    });
+}
+
+/// Updates until the run ends, checking the limits at every tick; returns the final status.
+fn run_to_end(app: &mut App) -> RunStatus {
+    let limits_on = app.world().resource::<IkSettings>().constraints;
+    for _ in 0..5_000 {
+        app.update();
+        if limits_on {
+            for j in joints(app) {
+                assert!(
+                    j.min <= j.angle && j.angle <= j.max,
+                    "angle {} outside [{}, {}]",
+                    j.angle,
+                    j.min,
+                    j.max
+                );
+            }
+        }
+        let (_, solver, _) = arm(app);
+        if solver.run.status().is_finished() {
+            // One more tick so the display blend has caught up with the final pose.
+            app.update();
+            return solver.run.status();
+        }
+    }
+    panic!("run did not end in 5,000 ticks");
+}
+
+fn tip_world(app: &mut App) -> Vec2 {
+    let mut q = app
+        .world_mut()
+        .query_filtered::<&GlobalTransform, With<ArmTip>>();
+    q.single(app.world()).unwrap().translation().truncate()
+}
+
+fn solver_tip(app: &mut App) -> ik::Point {
+    let (_, solver, _) = arm(app);
+    solver.chain.tip(&solver.angles)
+}
+
+#[test]
+fn reachable_target_is_reached_and_the_drawn_tip_is_the_solvers() {
+    let mut app = create_app();
+    retarget(&mut app, -1.0, 1.5);
+    assert_eq!(run_to_end(&mut app), RunStatus::Reached);
+    let (_, solver, _) = arm(&mut app);
+    assert!(solver.run.distance() <= 1e-3, "{}", solver.run.distance());
+    let drawn = tip_world(&mut app);
+    let solved = solver_tip(&mut app);
+    assert!(
+        (drawn.x as f64 - solved.x).abs() < 1e-4 && (drawn.y as f64 - solved.y).abs() < 1e-4,
+        "drawn tip {drawn} vs solver tip {solved:?}"
+    );
+}
+
+#[test]
+fn a_retarget_is_spread_over_ticks() {
+    let mut app = create_app();
+    retarget(&mut app, -1.5, 0.5);
+    app.update();
+    let (_, solver, _) = arm(&mut app);
+    assert_eq!(solver.run.status(), RunStatus::Moving);
+    let per_tick = app.world().resource::<IkSettings>().iterations_per_tick;
+    assert_eq!(solver.run.iterations(), per_tick);
+}
+
+#[test]
+fn unreachable_target_ends_best_effort_nearly_straight_towards_it() {
+    let mut app = create_app();
+    retarget(&mut app, 4.0, 4.0);
+    let status = run_to_end(&mut app);
+    assert!(matches!(status, RunStatus::BestEffort(_)), "{status:?}");
+    let (_, solver, target) = arm(&mut app);
+    assert_eq!(solver.angles.as_slice(), solver.run.best_angles());
+    let base = solver.chain.base;
+    let to_target = ik::Point::new(target.x as f64, target.y as f64) - base;
+    let straight = base + to_target * (solver.chain.reach() / to_target.length());
+    let tip = solver_tip(&mut app);
+    assert!(
+        tip.distance(straight) < 0.02,
+        "tip {tip:?}, straight arm would end at {straight:?}"
+    );
+    let drawn = tip_world(&mut app);
+    assert!((drawn.x as f64 - tip.x).abs() < 1e-4 && (drawn.y as f64 - tip.y).abs() < 1e-4);
+}
+
+/// The report's figure 3: low in the right half, the limits keep the arm from bending there.
+#[test]
+fn figure_3_target_needs_the_constraints_off() {
+    let target = (2.2, -1.6);
+    let mut app = create_app();
+    retarget(&mut app, target.0, target.1);
+    let with_limits = run_to_end(&mut app);
+    assert!(
+        matches!(with_limits, RunStatus::BestEffort(_)),
+        "{with_limits:?}"
+    );
+
+    let mut app = create_app();
+    set_constraints(&mut app, false);
+    retarget(&mut app, target.0, target.1);
+    assert_eq!(run_to_end(&mut app), RunStatus::Reached);
+}
+
+fn click_at(app: &mut App, cursor: Option<Vec2>) {
+    let mut q = app
+        .world_mut()
+        .query_filtered::<(Entity, &mut Window), With<PrimaryWindow>>();
+    let (window, mut w) = q.single_mut(app.world_mut()).unwrap();
+    w.set_cursor_position(cursor);
+    for state in [ButtonState::Pressed, ButtonState::Released] {
+        app.world_mut().write_message(MouseButtonInput {
+            button: MouseButton::Left,
+            state,
+            window,
+        });
+        app.update();
+    }
+}
+
+#[test]
+fn a_left_click_moves_the_target_to_the_world_point_under_the_cursor() {
+    let mut app = create_app();
+    // 1280x800 with no panel: the 7x7 canvas fills the height, 800/7 px per unit, centred.
+    let px_per_unit = WINDOW.1 as f32 / 7.0;
+    let world = Vec2::new(-1.0, 2.0);
+    let cursor = Vec2::new(
+        WINDOW.0 as f32 / 2.0 + (world.x - 0.5) * px_per_unit,
+        WINDOW.1 as f32 / 2.0 - (world.y - 0.5) * px_per_unit,
+    );
+    click_at(&mut app, Some(cursor));
+    let (_, solver, target) = arm(&mut app);
+    assert!(target.distance(world) < 1e-3, "target {target}");
+    assert!(solver.run.target().distance(ik::Point::new(-1.0, 2.0)) < 1e-3);
+}
+
+#[test]
+fn clicks_without_a_cursor_or_over_the_ui_do_not_retarget() {
+    let mut app = create_app();
+    let (_, _, before) = arm(&mut app);
+    click_at(&mut app, None);
+    assert_eq!(arm(&mut app).2, before);
+
+    app.world_mut().resource_mut::<UiLayout>().pointer_over_ui = true;
+    click_at(&mut app, Some(Vec2::new(300.0, 300.0)));
+    assert_eq!(arm(&mut app).2, before);
+
+    app.world_mut().resource_mut::<UiLayout>().pointer_over_ui = false;
+    app.world_mut().resource_mut::<UiLayout>().right_panel = 300.0;
+    click_at(&mut app, Some(Vec2::new(1100.0, 300.0)));
+    assert_eq!(arm(&mut app).2, before, "a click on the panel's area");
+}
+
+#[test]
+fn editing_a_limit_clamps_the_angle_and_the_run_goes_on() {
+    let mut app = create_app();
+    retarget(&mut app, -1.0, 1.5);
+    run_to_end(&mut app);
+    let (arm_links, _, _) = arm(&mut app);
+    let upper_arm = arm_links.links[1];
+    let before = app.world().get::<Joint>(upper_arm).unwrap().angle;
+    // Squeeze the upper arm's range so that its current angle lies outside it.
+    let new_max = before - 0.3;
+    {
+        let mut joint = app.world_mut().get_mut::<Joint>(upper_arm).unwrap();
+        joint.max = new_max;
+        joint.min = new_max - 0.2;
+    }
+    app.world_mut().write_message(RestartRun);
+    app.update();
+    let after = app.world().get::<Joint>(upper_arm).unwrap().angle;
+    assert!(
+        after <= new_max + 1e-12,
+        "angle {after} above the new max {new_max}"
+    );
+    let (_, solver, _) = arm(&mut app);
+    assert!(
+        solver.run.iterations() > 0,
+        "the run restarted and iterates"
+    );
+    run_to_end(&mut app);
+}
