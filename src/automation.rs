@@ -1,5 +1,6 @@
 //! What the scene does by itself for scripts and CI: screenshots (at a frame, and on F12),
-//! exit after a number of frames or seconds, and frame-time figures at exit.
+//! exit after a number of frames or seconds (or on Ctrl+Q), frame-time figures at exit, and
+//! a `ready` line on stdout giving where the canvas is on screen.
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -9,8 +10,11 @@ use bevy::diagnostic::FrameCount;
 use bevy::prelude::*;
 use bevy::render::view::screenshot::{Screenshot, save_to_disk};
 
+use bevy::window::PrimaryWindow;
+
 use crate::cli::SceneOptions;
-use crate::scene::SolverTiming;
+use crate::input::{UiLayout, canvas_viewport, world_to_cursor};
+use crate::scene::{ArmSolver, Canvas, SolverTiming};
 
 /// The automation asked for on the command line.
 #[derive(Resource, Debug, Clone, Default)]
@@ -51,7 +55,10 @@ struct Record {
 pub(super) fn plugin(app: &mut App) {
     app.init_resource::<Automation>()
         .init_resource::<Record>()
-        .add_systems(Last, (record, take_screenshots, exit_when_done).chain());
+        .add_systems(
+            Last,
+            (record, report_runs, take_screenshots, exit_when_done).chain(),
+        );
 }
 
 /// The `k`-th F12 screenshot's path: `shot.png` → `shot-k.png`.
@@ -67,10 +74,16 @@ pub fn numbered(path: &Path, k: u32) -> PathBuf {
     path.with_file_name(format!("{stem}-{k}.{ext}"))
 }
 
+/// Frame at which the scene says it is ready: the panel has been laid out by then.
+const READY_FRAME: u32 = 5;
+
 fn record(
     time: Res<Time<Real>>,
     frame: Res<FrameCount>,
     timing: Res<SolverTiming>,
+    layout: Res<UiLayout>,
+    canvas: Res<Canvas>,
+    window: Query<&Window, With<PrimaryWindow>>,
     mut rec: ResMut<Record>,
 ) {
     // The first frames include start-up work; they say nothing of the steady frame rate.
@@ -78,9 +91,48 @@ fn record(
         rec.frames.push(time.delta());
         rec.solver.push(timing.this_frame);
     }
-    if frame.0 == 3 && !rec.announced_ready {
+    if frame.0 >= READY_FRAME && !rec.announced_ready {
         rec.announced_ready = true;
-        println!("arm_ik: ready");
+        // Where the canvas is on screen, so that scripts can click world points.
+        if let Ok(window) = window.single() {
+            let viewport = canvas_viewport(window.size(), &layout);
+            let c = canvas.0;
+            let top_left = world_to_cursor(Vec2::new(c.min.x, c.max.y), viewport, c);
+            let bottom_right = world_to_cursor(Vec2::new(c.max.x, c.min.y), viewport, c);
+            println!(
+                "arm_ik: ready canvas_px={},{},{},{} world={},{},{},{} panel_px={}",
+                top_left.x,
+                top_left.y,
+                bottom_right.x,
+                bottom_right.y,
+                c.min.x,
+                c.min.y,
+                c.max.x,
+                c.max.y,
+                layout.right_panel
+            );
+        }
+    }
+}
+
+/// Prints a line when a run ends, so a script can wait for the arm to settle.
+fn report_runs(arms: Query<&ArmSolver>, mut reported: Local<Vec<u64>>) {
+    reported.resize(arms.iter().len(), 0);
+    for (solver, last) in arms.iter().zip(reported.iter_mut()) {
+        let status = solver.run.status();
+        if status.is_finished() && *last != solver.runs_started {
+            *last = solver.runs_started;
+            let t = solver.run.target();
+            println!(
+                "arm_ik: run {} target={},{} distance={} iterations={} restarts={}",
+                status.name(),
+                t.x,
+                t.y,
+                solver.run.distance(),
+                solver.run.iterations(),
+                solver.run.restarts()
+            );
+        }
     }
 }
 
@@ -95,6 +147,12 @@ fn take_screenshots(
         return;
     };
     let mut shoot = |path: PathBuf| {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty())
+            && let Err(e) = std::fs::create_dir_all(dir)
+        {
+            error!("cannot create {} for screenshots: {e}", dir.display());
+            return;
+        }
         println!("arm_ik: screenshot {}", path.display());
         commands
             .spawn(Screenshot::primary_window())
@@ -112,6 +170,7 @@ fn take_screenshots(
 fn exit_when_done(
     frame: Res<FrameCount>,
     time: Res<Time<Real>>,
+    keys: Option<Res<ButtonInput<KeyCode>>>,
     auto: Res<Automation>,
     rec: Res<Record>,
     mut exit: MessageWriter<AppExit>,
@@ -120,7 +179,12 @@ fn exit_when_done(
     let by_time = auto
         .exit_after_seconds
         .is_some_and(|s| time.elapsed_secs_f64() >= s);
-    if !(by_frames || by_time) {
+    // A scripted Ctrl+Q may press and release both keys within one frame.
+    let by_key = keys.is_some_and(|k| {
+        let ctrl = [KeyCode::ControlLeft, KeyCode::ControlRight];
+        (k.any_pressed(ctrl) || k.any_just_released(ctrl)) && k.just_pressed(KeyCode::KeyQ)
+    });
+    if !(by_frames || by_time || by_key) {
         return;
     }
     if auto.frame_stats {

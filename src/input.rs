@@ -53,6 +53,14 @@ pub fn cursor_to_world(cursor: Vec2, viewport: Rect, canvas: Rect) -> Option<Vec
         .then(|| world.clamp(canvas.min, canvas.max))
 }
 
+/// The window pixel (logical, y down) showing world point `world`: the inverse of
+/// [`cursor_to_world`] inside the canvas.
+pub fn world_to_cursor(world: Vec2, viewport: Rect, canvas: Rect) -> Vec2 {
+    let px_per_world = (viewport.width() / canvas.width()).min(viewport.height() / canvas.height());
+    let offset = (world - canvas.center()) * px_per_world;
+    viewport.center() + Vec2::new(offset.x, -offset.y)
+}
+
 fn click_to_retarget(
     buttons: Option<Res<ButtonInput<MouseButton>>>,
     window: Query<&Window, With<PrimaryWindow>>,
@@ -106,6 +114,20 @@ mod tests {
             bottom_right.distance(Vec2::new(4.0, -3.0)) < 1e-4,
             "{bottom_right}"
         );
+    }
+
+    #[test]
+    fn world_to_cursor_inverts_cursor_to_world() {
+        let viewport = Rect::new(0.0, 40.0, 970.0, 800.0);
+        for world in [
+            Vec2::new(-1.0, 1.5),
+            Vec2::new(3.9, -2.9),
+            Vec2::new(0.5, 0.5),
+        ] {
+            let px = world_to_cursor(world, viewport, CANVAS);
+            let back = cursor_to_world(px, viewport, CANVAS).unwrap();
+            assert!(back.distance(world) < 1e-4, "{world} -> {px} -> {back}");
+        }
     }
 
     #[test]

@@ -86,6 +86,7 @@ pub fn scene_app(arm: &Path, options: &cli::SceneOptions) -> App {
         },
         ArmIkViewPlugin,
     ))
-    .insert_resource(automation::Automation::from(options));
+    .insert_resource(automation::Automation::from(options))
+    .insert_resource(view::Antialiasing(options.msaa));
     app
 }

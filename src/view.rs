@@ -12,6 +12,7 @@ use crate::scene::{Canvas, LinkShape, TargetMarker};
 
 pub(super) fn plugin(app: &mut App) {
     app.insert_resource(ClearColor(LETTERBOX))
+        .init_resource::<Antialiasing>()
         .add_systems(Startup, spawn_camera)
         .add_systems(
             Update,
@@ -42,11 +43,28 @@ const ENVELOPE: f32 = 0.022;
 /// Outer radius of the target star, world units.
 const STAR_RADIUS: f32 = 0.16;
 
-fn spawn_camera(mut commands: Commands) {
+/// Multisample count for the world camera: 1 (off), 2 or 4.
+#[derive(Resource, Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Antialiasing(pub u32);
+
+impl Default for Antialiasing {
+    /// Off: under software rendering 4× MSAA doubles the frame time (25 → 55 ms here).
+    fn default() -> Self {
+        Self(1)
+    }
+}
+
+fn spawn_camera(mut commands: Commands, antialiasing: Res<Antialiasing>) {
+    let msaa = match antialiasing.0 {
+        2 => Msaa::Sample2,
+        4 => Msaa::Sample4,
+        _ => Msaa::Off,
+    };
     commands.spawn((
         Name::new("Camera"),
         Camera2d,
         Projection::Orthographic(OrthographicProjection::default_2d()),
+        msaa,
     ));
 }
 

@@ -59,4 +59,15 @@ pub struct SceneOptions {
     /// Print frame-time and solver-time figures when the scene exits.
     #[arg(long)]
     pub frame_stats: bool,
+    /// Multisample anti-aliasing: 1 (off, the default: software renderers halve their frame
+    /// rate with it), 2 or 4 (smoother edges on a GPU).
+    #[arg(long, default_value_t = 1, value_parser = parse_msaa)]
+    pub msaa: u32,
+}
+
+fn parse_msaa(s: &str) -> Result<u32, String> {
+    match s {
+        "1" | "2" | "4" => Ok(s.parse().expect("a listed number")),
+        _ => Err(format!("{s:?}: use 1 (off), 2 or 4")),
+    }
 }

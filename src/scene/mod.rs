@@ -93,6 +93,8 @@ pub struct ArmSolver {
     pub previous: Vec<f64>,
     /// The current run.
     pub run: ik::Run,
+    /// How many runs this arm has started (the first, at spawn, is 1).
+    pub runs_started: u64,
 }
 
 /// A joint at the bottom centre of its link.
@@ -248,6 +250,7 @@ pub fn spawn_arm(commands: &mut Commands, file: &ArmFile) -> Entity {
             angles: rest.clone(),
             previous: rest,
             run,
+            runs_started: 1,
         },
     ));
     base

@@ -223,6 +223,7 @@ fn apply_requests(
         scatter(arm, &solver.angles, &mut joints);
         solver.previous.clone_from(&solver.angles);
         let goal = ik::Point::new(target.0.x as f64, target.0.y as f64);
+        solver.runs_started += 1;
         // Targets were filtered to finite points above.
         let _ = solver
             .run

@@ -1,0 +1,400 @@
+//! End to end, as a person uses it: the real binary in a real X window (Xvfb, software
+//! Vulkan), real mouse clicks from xdotool, screenshots taken by the scene (F12), pixels
+//! checked. Screenshots and frame-time figures are kept in `target/e2e/`.
+//!
+//! Timeline: start Xvfb -> start `arm_ik` -> wait for its `ready` line (which says where the
+//! canvas is on screen) -> click a reachable point -> wait for `run reached` -> F12 ->
+//! click an unreachable point -> wait for `run best_effort` -> F12 -> Ctrl+Q, read the
+//! frame-time line.
+//!
+//! Needs `Xvfb`, `xdotool` and a Vulkan driver (`.ci/run` installs them). Where `Xvfb` is
+//! missing the test says so and passes, except under CI (`CI` set), where it fails.
+//! `ARM_IK_UPDATE_SCREENSHOT=1` copies the first screenshot to `docs/screenshot.png`.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+use std::time::{Duration, Instant};
+
+/// Kills the child when dropped, so a failed check leaves no process behind.
+struct Killed(Child);
+
+impl Drop for Killed {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn have(tool: &str) -> bool {
+    Command::new("sh")
+        .args(["-c", &format!("command -v {tool}")])
+        .stdout(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+fn start_xvfb() -> (Killed, String) {
+    let display = (90..200)
+        .find(|n| {
+            !Path::new(&format!("/tmp/.X11-unix/X{n}")).exists()
+                && !Path::new(&format!("/tmp/.X{n}-lock")).exists()
+        })
+        .expect("a free X display number");
+    let child = Command::new("Xvfb")
+        .args([
+            format!(":{display}"),
+            "-screen".into(),
+            "0".into(),
+            "1280x800x24".into(),
+            "-nolisten".into(),
+            "tcp".into(),
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("check 'Xvfb starts' failed: cannot run Xvfb");
+    let socket = format!("/tmp/.X11-unix/X{display}");
+    let started = Instant::now();
+    while !Path::new(&socket).exists() {
+        assert!(
+            started.elapsed() < Duration::from_secs(20),
+            "check 'Xvfb starts' failed: no socket {socket} after 20 s"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    (Killed(child), format!(":{display}"))
+}
+
+/// The scene's stdout, line by line.
+struct Lines(Receiver<String>);
+
+impl Lines {
+    fn wait_for(&self, prefix: &str, timeout: Duration, check: &str) -> String {
+        let deadline = Instant::now() + timeout;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.0.recv_timeout(left) {
+                Ok(line) if line.starts_with(prefix) => return line,
+                Ok(_) => continue,
+                Err(RecvTimeoutError::Timeout) => {
+                    panic!("check '{check}' failed: no line starting {prefix:?} within {timeout:?}")
+                }
+                Err(RecvTimeoutError::Disconnected) => {
+                    panic!("check '{check}' failed: the scene exited (see target/e2e/scene.log)")
+                }
+            }
+        }
+    }
+}
+
+fn xdotool(display: &str, args: &[&str]) -> String {
+    let out = Command::new("xdotool")
+        .env("DISPLAY", display)
+        .args(args)
+        .output()
+        .expect("xdotool runs");
+    assert!(
+        out.status.success(),
+        "xdotool {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).trim().to_owned()
+}
+
+/// Maps world points to window pixels from the scene's `ready` line.
+struct Mapping {
+    px: [f32; 4],
+    world: [f32; 4],
+    panel: f32,
+}
+
+impl Mapping {
+    fn parse(line: &str) -> Self {
+        let field = |name: &str| -> Vec<f32> {
+            let value = line
+                .split_whitespace()
+                .find_map(|w| w.strip_prefix(name))
+                .unwrap_or_else(|| panic!("ready line lacks {name}: {line}"));
+            value
+                .split(',')
+                .map(|v| v.parse().expect("a number"))
+                .collect()
+        };
+        let px = field("canvas_px=");
+        let world = field("world=");
+        Self {
+            px: [px[0], px[1], px[2], px[3]],
+            world: [world[0], world[1], world[2], world[3]],
+            panel: field("panel_px=")[0],
+        }
+    }
+
+    /// World (x, y) to window pixel (x right, y down).
+    fn to_px(&self, x: f32, y: f32) -> (f32, f32) {
+        let [x0, y0, x1, y1] = self.px;
+        let [wx0, wy0, wx1, wy1] = self.world;
+        (
+            x0 + (x - wx0) / (wx1 - wx0) * (x1 - x0),
+            y0 + (wy1 - y) / (wy1 - wy0) * (y1 - y0),
+        )
+    }
+}
+
+struct Shot {
+    width: usize,
+    height: usize,
+    rgb: Vec<[u8; 3]>,
+}
+
+impl Shot {
+    /// Reads a PNG, waiting for the scene to finish writing it.
+    fn load(path: &Path) -> Self {
+        let started = Instant::now();
+        loop {
+            if let Some(shot) = Self::try_load(path) {
+                return shot;
+            }
+            assert!(
+                started.elapsed() < Duration::from_secs(20),
+                "check 'screenshot written' failed: {} missing or unreadable after 20 s",
+                path.display()
+            );
+            std::thread::sleep(Duration::from_millis(200));
+        }
+    }
+
+    fn try_load(path: &Path) -> Option<Self> {
+        let decoder = png::Decoder::new(BufReader::new(std::fs::File::open(path).ok()?));
+        let mut reader = decoder.read_info().ok()?;
+        let mut buf = vec![0; reader.output_buffer_size()?];
+        let info = reader.next_frame(&mut buf).ok()?;
+        let channels = info.color_type.samples();
+        let rgb = buf[..info.buffer_size()]
+            .chunks(channels)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect();
+        Some(Self {
+            width: info.width as usize,
+            height: info.height as usize,
+            rgb,
+        })
+    }
+
+    /// How many pixels within `radius` of (x, y) satisfy `pred`.
+    fn count_near(&self, (x, y): (f32, f32), radius: f32, pred: impl Fn([u8; 3]) -> bool) -> usize {
+        let mut n = 0;
+        let r = radius.ceil() as i64;
+        for dy in -r..=r {
+            for dx in -r..=r {
+                if (dx * dx + dy * dy) as f32 > radius * radius {
+                    continue;
+                }
+                let (px, py) = (x.round() as i64 + dx, y.round() as i64 + dy);
+                if px < 0 || py < 0 || px >= self.width as i64 || py >= self.height as i64 {
+                    continue;
+                }
+                if pred(self.rgb[py as usize * self.width + px as usize]) {
+                    n += 1;
+                }
+            }
+        }
+        n
+    }
+
+    fn count_in(&self, x0: usize, x1: usize, pred: impl Fn([u8; 3]) -> bool) -> usize {
+        (0..self.height)
+            .flat_map(|y| (x0..x1.min(self.width)).map(move |x| (x, y)))
+            .filter(|&(x, y)| pred(self.rgb[y * self.width + x]))
+            .count()
+    }
+}
+
+fn yellow(c: [u8; 3]) -> bool {
+    c[0] > 200 && c[1] > 170 && c[2] < 110
+}
+
+fn blue(c: [u8; 3]) -> bool {
+    c[2] > 170 && c[0] < 110 && c[1] > 70 && c[1] < 150
+}
+
+fn green(c: [u8; 3]) -> bool {
+    c[1] > 150 && c[0] < 120 && c[2] < 130
+}
+
+fn arm(c: [u8; 3]) -> bool {
+    blue(c) || green(c)
+}
+
+fn text(c: [u8; 3]) -> bool {
+    c.iter().all(|&v| v > 150)
+}
+
+/// Checks of one screenshot: the star at the target, the arm drawn, the panel drawn.
+fn check_common(shot: &Shot, star: (f32, f32), map: &Mapping, name: &str) {
+    let stars = shot.count_near(star, 10.0, yellow);
+    assert!(
+        stars >= 60,
+        "check '{name}: yellow star at the clicked point' failed: {stars} yellow pixels within 10 px of {star:?}"
+    );
+    let blues = shot.count_in(0, shot.width, blue);
+    assert!(
+        blues >= 3000,
+        "check '{name}: blue arm pixels present' failed: {blues}"
+    );
+    let greens = shot.count_in(0, shot.width, green);
+    assert!(
+        greens >= 500,
+        "check '{name}: green envelope pixels present' failed: {greens}"
+    );
+    let panel_x = shot.width - map.panel as usize;
+    let texts = shot.count_in(panel_x + 4, shot.width, text);
+    assert!(
+        texts >= 1000,
+        "check '{name}: inspector panel drawn' failed: {texts} text pixels right of x = {panel_x}"
+    );
+}
+
+#[test]
+fn a_person_clicks_and_the_arm_reaches() {
+    if !have("Xvfb") || !have("xdotool") {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "check 'tools present' failed: Xvfb and xdotool are needed (apt-get install xvfb xdotool mesa-vulkan-drivers)"
+        );
+        eprintln!(
+            "skipped: Xvfb or xdotool not installed (apt-get install xvfb xdotool mesa-vulkan-drivers)"
+        );
+        return;
+    }
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let out = root.join("target/e2e");
+    std::fs::create_dir_all(&out).unwrap();
+    for k in 1..=2 {
+        let _ = std::fs::remove_file(out.join(format!("window-{k}.png")));
+    }
+    let (_xvfb, display) = start_xvfb();
+
+    let log = std::fs::File::create(out.join("scene.log")).unwrap();
+    let mut scene = Command::new(env!("CARGO_BIN_EXE_arm_ik"))
+        .current_dir(&root)
+        .env("DISPLAY", &display)
+        .env_remove("WAYLAND_DISPLAY")
+        .args([
+            "--width",
+            "1280",
+            "--height",
+            "800",
+            "--frame-stats",
+            "--exit-after-seconds",
+            "240",
+        ])
+        .arg("--screenshot")
+        .arg(out.join("window.png"))
+        .stdout(Stdio::piped())
+        .stderr(log)
+        .spawn()
+        .expect("the scene binary starts");
+    let stdout = scene.stdout.take().unwrap();
+    let scene = Killed(scene);
+    let (tx, rx) = channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let lines = Lines(rx);
+
+    let ready = lines.wait_for("arm_ik: ready", Duration::from_secs(120), "first frame");
+    let map = Mapping::parse(&ready);
+    let window = xdotool(&display, &["search", "--name", "^Arm IK$"]);
+    let window = window
+        .lines()
+        .next()
+        .expect("the scene's window")
+        .to_owned();
+    xdotool(&display, &["windowfocus", &window]);
+
+    let click = |world: (f32, f32)| -> (f32, f32) {
+        let (x, y) = map.to_px(world.0, world.1);
+        let (xs, ys) = (format!("{}", x.round()), format!("{}", y.round()));
+        xdotool(
+            &display,
+            &["mousemove", "--window", &window, &xs, &ys, "click", "1"],
+        );
+        (x.round(), y.round())
+    };
+    let shoot = |k: u32| -> Shot {
+        // The display blend trails the solver by one fixed tick.
+        std::thread::sleep(Duration::from_millis(300));
+        xdotool(&display, &["key", "F12"]);
+        lines.wait_for(
+            "arm_ik: screenshot",
+            Duration::from_secs(20),
+            "screenshot taken",
+        );
+        Shot::load(&out.join(format!("window-{k}.png")))
+    };
+
+    // A reachable point up and to the left.
+    let star = click((-1.0, 1.5));
+    lines.wait_for(
+        "arm_ik: run reached",
+        Duration::from_secs(60),
+        "arm reaches a reachable click",
+    );
+    let shot = shoot(1);
+    check_common(&shot, star, &map, "reachable");
+    let tip = shot.count_near(star, 24.0, arm);
+    assert!(
+        tip >= 40,
+        "check 'reachable: arm tip at the star' failed: {tip} arm pixels within 24 px of the star"
+    );
+    if std::env::var_os("ARM_IK_UPDATE_SCREENSHOT").is_some() {
+        std::fs::create_dir_all(root.join("docs")).unwrap();
+        std::fs::copy(out.join("window-1.png"), root.join("docs/screenshot.png")).unwrap();
+    }
+
+    // Far beyond the 3.9 reach, up and to the left: the arm ends stretched towards it.
+    let target = (-2.8_f32, 3.8_f32);
+    let star = click(target);
+    lines.wait_for(
+        "arm_ik: run best_effort",
+        Duration::from_secs(60),
+        "arm gives up on an unreachable click",
+    );
+    let shot = shoot(2);
+    check_common(&shot, star, &map, "unreachable");
+    let base = (0.5_f32, -1.2_f32);
+    let (dx, dy) = (target.0 - base.0, target.1 - base.1);
+    let len = (dx * dx + dy * dy).sqrt();
+    for s in [0.2_f32, 0.4, 0.6, 0.8, 0.95] {
+        let along = 3.9 * s / len;
+        let p = map.to_px(base.0 + dx * along, base.1 + dy * along);
+        let n = shot.count_near(p, 5.0, arm);
+        assert!(
+            n >= 5,
+            "check 'unreachable: arm stretched towards the target' failed at {:.0} % of the reach, pixel {p:?}: {n} arm pixels",
+            s * 100.0
+        );
+    }
+    let beyond = map.to_px(base.0 + dx * 4.3 / len, base.1 + dy * 4.3 / len);
+    assert_eq!(
+        shot.count_near(beyond, 4.0, arm),
+        0,
+        "check 'unreachable: nothing drawn past the reach' failed"
+    );
+
+    xdotool(&display, &["key", "ctrl+q"]);
+    let stats = lines.wait_for(
+        "arm_ik: frame stats",
+        Duration::from_secs(30),
+        "scene exits on Ctrl+Q",
+    );
+    std::fs::write(out.join("frame-stats.txt"), format!("{stats}\n")).unwrap();
+    eprintln!("{stats}");
+    drop(scene);
+}
