@@ -242,3 +242,40 @@ fn editing_a_limit_clamps_the_angle_and_the_run_goes_on() {
     );
     run_to_end(&mut app);
 }
+
+/// The same solver behind the scene and the command line: the report's method spread over
+/// fixed ticks lands on exactly the angles `solve --method report` prints.
+#[test]
+fn report_method_in_the_scene_matches_solve_on_the_command_line() {
+    use arm_ik::arm_file::ArmFile;
+    use arm_ik::cli::solve::{solve_one, start_pose};
+
+    // Exactly representable in f32, so the scene's target is the command line's.
+    let target = (-1.25_f32, 1.75_f32);
+    let mut app = create_app();
+    *app.world_mut().resource_mut::<IkSettings>() = IkSettings::report();
+    retarget(&mut app, target.0, target.1);
+    run_to_end(&mut app);
+    let scene: Vec<f64> = joints(&mut app)
+        .iter()
+        .map(|j| j.angle.to_degrees())
+        .collect();
+
+    let file = ArmFile::builtin();
+    let chain = file.chain();
+    let start = start_pose(&chain, &file, None, true).unwrap();
+    let cli = solve_one(
+        &chain,
+        &start,
+        ik::Point::new(target.0 as f64, target.1 as f64),
+        &ik::SolverSettings::report(),
+    )
+    .unwrap();
+    assert_eq!(
+        scene, cli.angles_deg,
+        "scene {scene:?} vs command line {:?}",
+        cli.angles_deg
+    );
+    let (_, solver, _) = arm(&mut app);
+    assert_eq!(solver.run.iterations(), cli.iterations);
+}

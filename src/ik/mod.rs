@@ -10,6 +10,9 @@
 mod chain;
 mod solver;
 
+#[cfg(test)]
+mod proptests;
+
 pub use chain::{Chain, Limits, Link, Point};
 pub use solver::{
     EndReason, Method, NonFiniteTarget, Run, RunStatus, STALL_IMPROVEMENT, STILL_MOTION,

@@ -34,8 +34,9 @@ pub enum Method {
     Dls,
     /// `Dls` plus limits handled in the solve: a joint that the step would push past its
     /// limit is held there and removed from the Jacobian, and the step is solved again with
-    /// the other joints, in the same iteration. A run that stalls short of a target within
-    /// reach restarts from other in-limit poses (up to `restarts` times), keeping the best.
+    /// the other joints, in the same iteration. A run that stalls makes more attempts (up to
+    /// `restarts`): one with plain clamping from its start pose, so that it is never worse
+    /// than `Dls`, then from pseudo-random in-limit poses; it keeps the best of all.
     #[default]
     LimitAware,
 }
@@ -64,14 +65,17 @@ impl Method {
 pub struct SolverSettings {
     /// The update rule.
     pub method: Method,
-    /// Damping λ, world units: constant for `Report` (0 is the report's undamped method),
-    /// the largest value the adaptive damping reaches for the other methods.
+    /// Damping. `Report`: the constant λ, world units (0 is the report's undamped method).
+    /// `Dls` and `LimitAware`: the largest λ the adaptive damping reaches, as a share of the
+    /// chain's reach, so that the same setting suits a chain of any size.
     pub damping: f64,
     /// Fraction of the remaining error asked of each iteration (the report's 1/100), in (0, 1].
     pub step_fraction: f64,
     /// A run ends reached when the distance is at or below this, world units.
     pub threshold: f64,
-    /// A run ends best effort after this many iterations in all (the report's 10,000).
+    /// A run ends best effort after this many iterations (the report's 10,000); for
+    /// `LimitAware` this bounds each attempt, so a run does at most
+    /// (`restarts` + 1) × `max_iterations`.
     pub max_iterations: u32,
     /// A run ends best effort (stalled) when its best distance has improved by less than
     /// [`STALL_IMPROVEMENT`] (relative) over this many iterations, or as soon as the joints
@@ -79,7 +83,8 @@ pub struct SolverSettings {
     pub stall_window: u32,
     /// Whether joint limits are applied.
     pub constraints: bool,
-    /// `LimitAware` only: how many times a stalled run may restart from another pose.
+    /// `LimitAware` only: how many more attempts a run may make after one stalls or reaches
+    /// the cap (the first with plain clamping from the start pose, then from other poses).
     pub restarts: u32,
 }
 
@@ -136,7 +141,7 @@ impl SolverSettings {
             Method::Report => Self::report(),
             Method::Dls | Method::LimitAware => Self {
                 method,
-                damping: 0.5,
+                damping: 0.13,
                 step_fraction: 1.0,
                 threshold: 1e-3,
                 max_iterations: 10_000,
@@ -207,6 +212,10 @@ pub struct Run {
     window_iterations: u32,
     restarts: u32,
     damping_used: f64,
+    attempt_rule: Method,
+    attempt_iterations: u32,
+    attempt_best: f64,
+    start_angles: Vec<f64>,
     boost: f64,
     accepted_distance: f64,
     accepted: Vec<f64>,
@@ -228,6 +237,10 @@ impl Default for Run {
             window_iterations: 0,
             restarts: 0,
             damping_used: 0.0,
+            attempt_rule: Method::LimitAware,
+            attempt_iterations: 0,
+            attempt_best: 0.0,
+            start_angles: Vec::new(),
             boost: 0.0,
             accepted_distance: f64::INFINITY,
             accepted: Vec::new(),
@@ -302,14 +315,19 @@ impl Run {
         self.best_angles.extend_from_slice(&angles[..n]);
         self.accepted.clear();
         self.accepted.extend_from_slice(&angles[..n]);
+        self.start_angles.clear();
+        self.start_angles.extend_from_slice(&angles[..n]);
         self.accepted_distance = f64::INFINITY;
         self.boost = 0.0;
+        self.attempt_rule = settings.method;
+        self.attempt_iterations = 0;
         self.target = target;
         self.iterations = 0;
         self.restarts = 0;
         self.damping_used = 0.0;
         self.distance = chain.tip(angles).distance(target);
         self.best_distance = self.distance;
+        self.attempt_best = self.distance;
         self.window_best = self.distance;
         self.window_iterations = 0;
         self.status = if self.distance <= settings.threshold {
@@ -360,12 +378,13 @@ impl Run {
             self.best_distance = distance;
             self.best_angles.copy_from_slice(angles);
         }
+        self.attempt_best = self.attempt_best.min(distance);
         if distance <= settings.threshold {
             self.status = RunStatus::Reached;
             return self.status;
         }
-        if self.iterations >= settings.max_iterations {
-            return self.end(angles, EndReason::IterationCap);
+        if self.attempt_iterations >= settings.max_iterations {
+            return self.attempt_over(chain, angles, settings, EndReason::IterationCap);
         }
         let mut tip = tip;
         if settings.method != Method::Report {
@@ -378,7 +397,7 @@ impl Run {
                 self.distance = self.accepted_distance;
                 self.boost = (self.boost * 10.0).max(MIN_BOOST * reach2);
                 if self.boost > MAX_BOOST * reach2 {
-                    return self.stalled(chain, angles, settings);
+                    return self.attempt_over(chain, angles, settings, EndReason::Stalled);
                 }
                 tip = chain.jacobian(angles, &mut self.pivots, &mut self.columns);
             } else {
@@ -394,15 +413,15 @@ impl Run {
         if settings.stall_window > 0 {
             self.window_iterations += 1;
             if self.window_iterations >= settings.stall_window {
-                if self.best_distance > self.window_best * (1.0 - STALL_IMPROVEMENT) {
-                    return self.stalled(chain, angles, settings);
+                if self.attempt_best > self.window_best * (1.0 - STALL_IMPROVEMENT) {
+                    return self.attempt_over(chain, angles, settings, EndReason::Stalled);
                 }
-                self.window_best = self.best_distance;
+                self.window_best = self.attempt_best;
                 self.window_iterations = 0;
             }
         }
 
-        let motion = match settings.method {
+        let motion = match self.attempt_rule {
             Method::Report => self.clamped_step(chain, angles, settings, tip, false),
             Method::Dls => self.clamped_step(chain, angles, settings, tip, true),
             Method::LimitAware if settings.constraints => {
@@ -411,8 +430,9 @@ impl Run {
             Method::LimitAware => self.clamped_step(chain, angles, settings, tip, true),
         };
         self.iterations += 1;
+        self.attempt_iterations += 1;
         if settings.stall_window > 0 && motion < STILL_MOTION {
-            return self.stalled(chain, angles, settings);
+            return self.attempt_over(chain, angles, settings, EndReason::Stalled);
         }
         self.status
     }
@@ -449,7 +469,7 @@ impl Run {
         let region = SINGULAR_REGION * chain.reach();
         let sigma_min2 = normal.smallest_eigenvalue();
         let share = (1.0 - sigma_min2 / (region * region)).max(0.0);
-        settings.damping * share.sqrt()
+        settings.damping * chain.reach() * share.sqrt()
     }
 
     /// `Report` and `Dls`: solve with every joint, then clamp. Returns the largest change.
@@ -530,19 +550,25 @@ impl Run {
         motion
     }
 
-    /// The run has stopped improving: restart from another pose if allowed, else end.
-    fn stalled(
+    /// This attempt has stalled or used its iterations. `LimitAware` then tries again, up to
+    /// `restarts` times: first with plain clamping from the run's start pose (so that it is
+    /// never worse than clamping alone), then from pseudo-random in-limit poses; the run
+    /// ends when none is left, in the best pose of all attempts.
+    fn attempt_over(
         &mut self,
         chain: &Chain,
         angles: &mut [f64],
         settings: &SolverSettings,
+        reason: EndReason,
     ) -> RunStatus {
-        let within_reach = self.target.distance(chain.base) <= chain.reach();
-        if settings.method == Method::LimitAware
-            && within_reach
-            && self.restarts < settings.restarts
-        {
-            self.restarts += 1;
+        if settings.method != Method::LimitAware || self.restarts >= settings.restarts {
+            return self.end(angles, reason);
+        }
+        self.restarts += 1;
+        if self.restarts == 1 && settings.constraints {
+            angles.copy_from_slice(&self.start_angles);
+            self.attempt_rule = Method::Dls;
+        } else {
             restart_pose(
                 chain,
                 self.target,
@@ -550,13 +576,25 @@ impl Run {
                 settings.constraints,
                 angles,
             );
-            self.accepted_distance = f64::INFINITY;
-            self.boost = 0.0;
-            self.window_best = f64::INFINITY;
-            self.window_iterations = 0;
-            return self.status;
+            self.attempt_rule = Method::LimitAware;
         }
-        self.end(angles, EndReason::Stalled)
+        // Each attempt starts as a fresh run would.
+        let distance = chain.tip(angles).distance(self.target);
+        self.distance = distance;
+        self.accepted_distance = f64::INFINITY;
+        self.boost = 0.0;
+        self.attempt_best = distance;
+        self.window_best = distance;
+        self.window_iterations = 0;
+        self.attempt_iterations = 0;
+        if distance < self.best_distance {
+            self.best_distance = distance;
+            self.best_angles.copy_from_slice(angles);
+        }
+        if distance <= settings.threshold {
+            self.status = RunStatus::Reached;
+        }
+        self.status
     }
 
     fn end(&mut self, angles: &mut [f64], reason: EndReason) -> RunStatus {

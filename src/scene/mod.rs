@@ -128,6 +128,15 @@ impl Joint {
     }
 }
 
+/// Which arm a link belongs to, and where in its chain.
+#[derive(Component, Debug, Clone, Copy, PartialEq, Eq, Reflect)]
+pub struct JointOf {
+    /// The arm's base entity.
+    pub arm: Entity,
+    /// Position in the chain, 0 at the base.
+    pub index: usize,
+}
+
 /// The rigid part of a link.
 #[derive(Component, Debug, Clone, PartialEq, Reflect)]
 pub struct LinkShape {
@@ -225,6 +234,7 @@ pub fn spawn_arm(commands: &mut Commands, file: &ArmFile) -> Entity {
                     length: link.length as f32,
                     width: def.width as f32,
                 },
+                JointOf { arm: base, index },
                 link_transform(previous_length, angle),
                 Visibility::default(),
                 ChildOf(parent),

@@ -5,7 +5,9 @@ use std::time::{Duration, Instant};
 
 use bevy::prelude::*;
 
-use super::{Arm, ArmSolver, IkTarget, Joint, ResetPose, RestartRun, Retarget, TargetMarker};
+use super::{
+    Arm, ArmSolver, IkTarget, Joint, JointOf, ResetPose, RestartRun, Retarget, TargetMarker,
+};
 use crate::IkSystems;
 use crate::ik;
 
@@ -27,7 +29,12 @@ pub(super) fn plugin(app: &mut App) {
             IkSystems::WriteBack.in_set(RunFixedMainLoopSystems::AfterFixedMainLoop),
         )
         .add_systems(FixedUpdate, apply_requests.in_set(IkSystems::ReadTarget))
-        .add_systems(FixedUpdate, step_solvers.in_set(IkSystems::Solve))
+        .add_systems(
+            FixedUpdate,
+            (step_solvers, write_joint_angles)
+                .chain()
+                .in_set(IkSystems::Solve),
+        )
         .add_systems(RunFixedMainLoop, write_back.in_set(IkSystems::WriteBack));
 }
 
@@ -155,7 +162,7 @@ impl IkSettings {
 }
 
 /// Copies the joints' angles and limits into the solver (limits enforced when on).
-fn gather(arm: &Arm, solver: &mut ArmSolver, joints: &Query<&mut Joint>, constraints: bool) {
+fn gather(arm: &Arm, solver: &mut ArmSolver, joints: &Query<&Joint>, constraints: bool) {
     let ArmSolver { chain, angles, .. } = solver;
     for ((entity, link), angle) in arm
         .links
@@ -219,7 +226,12 @@ fn apply_requests(
             }
         }
         let solver = &mut *solver;
-        gather(arm, solver, &joints, solver_settings.constraints);
+        gather(
+            arm,
+            solver,
+            &joints.as_readonly(),
+            solver_settings.constraints,
+        );
         scatter(arm, &solver.angles, &mut joints);
         solver.previous.clone_from(&solver.angles);
         let goal = ik::Point::new(target.0.x as f64, target.0.y as f64);
@@ -238,17 +250,17 @@ pub struct SolverTiming {
     pub this_frame: Duration,
 }
 
-/// Runs this tick's iterations on every arm.
+/// Runs this tick's iterations on every arm, arms in parallel.
 fn step_solvers(
     settings: Res<IkSettings>,
     mut timing: ResMut<SolverTiming>,
     mut arms: Query<(&Arm, &mut ArmSolver)>,
-    mut joints: Query<&mut Joint>,
+    joints: Query<&Joint>,
 ) {
     let started = Instant::now();
     let solver_settings = settings.solver();
     let budget = settings.budget();
-    for (arm, mut solver) in &mut arms {
+    arms.par_iter_mut().for_each(|(arm, mut solver)| {
         let solver = &mut *solver;
         gather(arm, solver, &joints, solver_settings.constraints);
         solver.previous.clone_from(&solver.angles);
@@ -256,8 +268,25 @@ fn step_solvers(
             chain, angles, run, ..
         } = solver;
         run.advance(chain, angles, &solver_settings, budget);
-        scatter(arm, &solver.angles, &mut joints);
-    }
+    });
+    timing.this_frame += started.elapsed();
+}
+
+/// Copies each arm's solved angles into its joints (touching only those that changed).
+fn write_joint_angles(
+    mut timing: ResMut<SolverTiming>,
+    arms: Query<&ArmSolver>,
+    mut joints: Query<(&JointOf, &mut Joint)>,
+) {
+    let started = Instant::now();
+    joints.par_iter_mut().for_each(|(of, mut joint)| {
+        if let Ok(solver) = arms.get(of.arm)
+            && let Some(&angle) = solver.angles.get(of.index)
+            && joint.angle != angle
+        {
+            joint.angle = angle;
+        }
+    });
     timing.this_frame += started.elapsed();
 }
 

@@ -256,8 +256,8 @@ fn solver_section(ui: &mut egui::Ui, settings: &mut IkSettings) -> (bool, bool) 
             });
         ui.end_row();
         ui.label("damping λ").on_hover_text(
-            "report: the constant λ (0 is the report's undamped pseudo-inverse)\n\
-             dls, limit-aware: the largest λ, reached at singular poses",
+            "report: the constant λ, world units (0 is the report's undamped pseudo-inverse)\n\
+             dls, limit-aware: the largest λ, as a share of the reach, reached at singular poses",
         );
         ui.add(
             egui::DragValue::new(&mut settings.damping)

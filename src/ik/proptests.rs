@@ -1,0 +1,114 @@
+//! Property tests over random chains, limits, targets and methods.
+
+use proptest::prelude::*;
+use proptest::test_runner::FileFailurePersistence;
+
+use super::{Chain, Limits, Link, Method, Point, Run, STALL_IMPROVEMENT, SolverSettings};
+
+/// A chain of 1 to 8 links with lengths in [0.05, 2] and either random limits (some
+/// narrow, some not containing 0) or none.
+fn chain() -> impl Strategy<Value = Chain> {
+    let link = (
+        0.05_f64..2.0,
+        -200.0_f64..200.0,
+        0.0_f64..220.0,
+        any::<bool>(),
+    )
+        .prop_map(|(length, lo, width, free)| Link {
+            length,
+            limits: if free {
+                Limits::FREE
+            } else {
+                Limits::from_degrees(lo, (lo + width).min(360.0))
+            },
+        });
+    (
+        prop::collection::vec(link, 1..=8),
+        -2.0_f64..2.0,
+        -2.0_f64..2.0,
+    )
+        .prop_map(|(links, x, y)| Chain {
+            base: Point::new(x, y),
+            links,
+        })
+}
+
+/// A target anywhere within 1.5 reaches of the base, many of them out of reach.
+fn target_for(chain: &Chain) -> impl Strategy<Value = Point> + use<> {
+    let (base, r) = (chain.base, 1.5 * chain.reach());
+    (-r..r, -r..r).prop_map(move |(dx, dy)| base + Point::new(dx, dy))
+}
+
+fn method() -> impl Strategy<Value = Method> {
+    prop::sample::select(Method::ALL.to_vec())
+}
+
+fn rest(chain: &Chain) -> Vec<f64> {
+    chain.links.iter().map(|l| l.limits.clamp(0.0)).collect()
+}
+
+/// A short run budget keeps the report method (which rarely stalls) quick.
+fn settings(method: Method) -> SolverSettings {
+    SolverSettings {
+        max_iterations: 2_000,
+        ..SolverSettings::for_method(method)
+    }
+}
+
+fn final_distance(chain: &Chain, method: Method, target: Point) -> f64 {
+    let s = settings(method);
+    let mut angles = rest(chain);
+    let mut run = Run::default();
+    run.start(chain, &angles, target, &s).unwrap();
+    run.finish(chain, &mut angles, &s);
+    chain.tip(&angles).distance(target)
+}
+
+proptest! {
+    // Failures are kept beside this file (proptests.regressions) and re-run first.
+    #![proptest_config(ProptestConfig {
+        cases: 256,
+        failure_persistence: Some(Box::new(FileFailurePersistence::WithSource("regressions"))),
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn angles_stay_finite_and_within_limits_and_the_end_is_no_worse_than_the_start(
+        (chain, target) in chain().prop_flat_map(|c| { let t = target_for(&c); (Just(c), t) }),
+        method in method(),
+    ) {
+        let s = settings(method);
+        let mut angles = rest(&chain);
+        let start = chain.tip(&angles).distance(target);
+        let mut run = Run::default();
+        run.start(&chain, &angles, target, &s).unwrap();
+        while !run.iterate(&chain, &mut angles, &s).is_finished() {
+            for (a, l) in angles.iter().zip(&chain.links) {
+                prop_assert!(a.is_finite(), "non-finite angle {a}");
+                prop_assert!(l.limits.contains(*a), "{a} outside {:?}", l.limits);
+            }
+        }
+        for (a, l) in angles.iter().zip(&chain.links) {
+            prop_assert!(a.is_finite() && l.limits.contains(*a));
+        }
+        let end = chain.tip(&angles).distance(target);
+        prop_assert!(end <= start + 1e-12, "ended at {end}, started at {start}");
+        prop_assert!((end - run.distance()).abs() < 1e-9, "reported {} but is {end}", run.distance());
+    }
+
+    #[test]
+    fn limit_aware_is_never_worse_than_clamping_alone(
+        (chain, target) in chain().prop_flat_map(|c| { let t = target_for(&c); (Just(c), t) }),
+    ) {
+        let clamped = final_distance(&chain, Method::Dls, target);
+        let aware = final_distance(&chain, Method::LimitAware, target);
+        let threshold = settings(Method::LimitAware).threshold;
+        if clamped <= threshold {
+            prop_assert!(aware <= threshold, "clamping reached ({clamped}), limit-aware did not ({aware})");
+        } else {
+            // Both stop within the stall test's relative precision of where they settle.
+            let slack = 1e-9 + STALL_IMPROVEMENT * clamped;
+            prop_assert!(aware <= clamped + slack, "limit-aware {aware} vs clamping {clamped}");
+        }
+    }
+}
