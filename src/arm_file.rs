@@ -18,6 +18,17 @@ pub const MAX_LINKS: usize = 64;
 /// Widest joint range a file may give, degrees (either bound).
 pub const MAX_LIMIT_DEG: f64 = 360.0;
 
+/// Upper bound on solver iterations per fixed tick, so that no setting can freeze a frame.
+pub const MAX_ITERATIONS_PER_TICK: u32 = 20_000;
+
+/// The presets shipped in `assets/`, as (label, path relative to the crate root).
+pub const PRESETS: [(&str, &str); 4] = [
+    ("Right arm (report)", "assets/arm.ron"),
+    ("Right arm, unconstrained", "assets/arm-unconstrained.ron"),
+    ("Left arm (mirror image)", "assets/arm-left.ron"),
+    ("Tentacle (12 links)", "assets/arm-long.ron"),
+];
+
 /// An arm file as written: see `assets/arm.ron` for a commented example.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -34,6 +45,33 @@ pub struct ArmFile {
     pub canvas: CanvasDef,
     /// The links from the base outwards.
     pub links: Vec<LinkDef>,
+    /// Solver settings saved with the arm (optional; the scene's defaults otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub solver: Option<SolverFile>,
+}
+
+/// Solver settings as saved in an arm file (see `ik::SolverSettings` for their meaning).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverFile {
+    /// `report`, `dls` or `limit-aware`.
+    pub method: String,
+    /// Damping: world units for `report`, a share of the reach for the others.
+    pub damping: f64,
+    /// Share of the remaining error asked of each iteration, in (0, 1].
+    pub step_fraction: f64,
+    /// Distance that counts as reached, world units, ≥ 0.
+    pub threshold: f64,
+    /// Iteration cap.
+    pub max_iterations: u32,
+    /// Stall window in iterations; 0 never stalls.
+    pub stall_window: u32,
+    /// Further attempts after a stall (`limit-aware`).
+    pub restarts: u32,
+    /// Iterations per fixed tick in the scene, 1 to [`MAX_ITERATIONS_PER_TICK`].
+    pub iterations_per_tick: u32,
+    /// Whether joint limits are applied.
+    pub constraints: bool,
 }
 
 /// An axis-aligned rectangle of the world, world units.
@@ -232,7 +270,68 @@ impl ArmFile {
                 );
             }
         }
+        if let Some(solver) = &self.solver {
+            if ik::Method::from_name(&solver.method).is_none() {
+                bad(
+                    "solver.method".into(),
+                    format!(
+                        "unknown method {:?}: use report, dls or limit-aware",
+                        solver.method
+                    ),
+                );
+            }
+            if !(solver.damping.is_finite() && solver.damping >= 0.0) {
+                bad(
+                    "solver.damping".into(),
+                    format!("must be finite and >= 0, got {}", solver.damping),
+                );
+            }
+            if !(solver.step_fraction > 0.0 && solver.step_fraction <= 1.0) {
+                bad(
+                    "solver.step_fraction".into(),
+                    format!("must be in (0, 1], got {}", solver.step_fraction),
+                );
+            }
+            if !(solver.threshold.is_finite() && solver.threshold >= 0.0) {
+                bad(
+                    "solver.threshold".into(),
+                    format!("must be finite and >= 0, got {}", solver.threshold),
+                );
+            }
+            if !(1..=MAX_ITERATIONS_PER_TICK).contains(&solver.iterations_per_tick) {
+                bad(
+                    "solver.iterations_per_tick".into(),
+                    format!(
+                        "must be 1 to {MAX_ITERATIONS_PER_TICK}, got {}",
+                        solver.iterations_per_tick
+                    ),
+                );
+            }
+        }
         out
+    }
+
+    /// Writes this arm as commented-free pretty RON to `path`, atomically: to a temporary
+    /// file beside it, then renamed over it, so an interrupted save leaves the old file.
+    pub fn save(&self, path: &Path) -> Result<(), ArmFileError> {
+        let io = |source| ArmFileError::Io {
+            path: path.display().to_string(),
+            source,
+        };
+        let text = ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::default())
+            .map_err(|e| io(std::io::Error::other(e.to_string())))?;
+        let mut tmp = path.as_os_str().to_owned();
+        tmp.push(".tmp");
+        let tmp = std::path::PathBuf::from(tmp);
+        std::fs::write(
+            &tmp,
+            format!("// Saved by arm_ik; schema as in assets/arm.ron.\n{text}\n"),
+        )
+        .map_err(io)?;
+        std::fs::rename(&tmp, path).map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            io(e)
+        })
     }
 
     fn canvas_contains(&self, p: (f64, f64)) -> bool {

@@ -8,8 +8,10 @@ use bevy::prelude::*;
 use crate::arm_file::ArmFile;
 use crate::ik;
 
+mod files;
 mod solve;
 
+pub use files::{ArmNotice, LoadArm, SaveArm, current_arm_file};
 pub use solve::{IkSettings, MAX_ITERATIONS_PER_TICK, SolverMethod, SolverTiming};
 
 pub(super) fn plugin(app: &mut App) {
@@ -18,6 +20,7 @@ pub(super) fn plugin(app: &mut App) {
         .add_message::<ResetPose>()
         .add_systems(Startup, spawn_scene_arm);
     solve::plugin(app);
+    files::plugin(app);
 }
 
 /// The arm file in use, and where it came from.
@@ -174,14 +177,29 @@ pub struct RestartRun;
 #[derive(Message, Debug, Clone, Copy, Default, PartialEq)]
 pub struct ResetPose;
 
-fn spawn_scene_arm(mut commands: Commands, source: Res<ArmSource>) {
-    let file = &source.file;
-    commands.insert_resource(Canvas(Rect::new(
+/// The canvas of `file` as a world rectangle.
+pub fn canvas_rect(file: &ArmFile) -> Rect {
+    Rect::new(
         file.canvas.min.0 as f32,
         file.canvas.min.1 as f32,
         file.canvas.max.0 as f32,
         file.canvas.max.1 as f32,
-    )));
+    )
+}
+
+fn spawn_scene_arm(
+    mut commands: Commands,
+    source: Res<ArmSource>,
+    mut settings: ResMut<IkSettings>,
+    mut restart: MessageWriter<RestartRun>,
+) {
+    let file = &source.file;
+    commands.insert_resource(Canvas(canvas_rect(file)));
+    if let Some(saved) = &file.solver {
+        *settings = settings.with_file(saved);
+    }
+    // The run spawn_arm starts uses the solver's own defaults; restart it with the scene's.
+    restart.write(RestartRun);
     let arm = spawn_arm(&mut commands, file);
     commands.spawn((
         Name::new("Target"),

@@ -11,8 +11,8 @@ use super::{
 use crate::IkSystems;
 use crate::ik;
 
-/// Upper bound on iterations per fixed tick, so that no setting can freeze a frame.
-pub const MAX_ITERATIONS_PER_TICK: u32 = 20_000;
+pub use crate::arm_file::MAX_ITERATIONS_PER_TICK;
+use crate::arm_file::SolverFile;
 
 pub(super) fn plugin(app: &mut App) {
     app.init_resource::<IkSettings>()
@@ -152,6 +152,41 @@ impl IkSettings {
             max_iterations: self.max_iterations,
             stall_window: self.stall_window,
             constraints: self.constraints,
+        }
+    }
+
+    /// The settings as an arm file saves them.
+    pub fn to_file(&self) -> SolverFile {
+        SolverFile {
+            method: self.method.label().to_owned(),
+            damping: self.damping,
+            step_fraction: self.step_fraction,
+            threshold: self.threshold,
+            max_iterations: self.max_iterations,
+            stall_window: self.stall_window,
+            restarts: self.restarts,
+            iterations_per_tick: self.iterations_per_tick,
+            constraints: self.constraints,
+        }
+    }
+
+    /// These settings with those of a (validated) arm file; smoothing is the scene's own.
+    pub fn with_file(&self, file: &SolverFile) -> Self {
+        let method = SolverMethod::ALL
+            .into_iter()
+            .find(|m| m.label() == file.method)
+            .unwrap_or(self.method);
+        Self {
+            method,
+            damping: file.damping,
+            step_fraction: file.step_fraction,
+            threshold: file.threshold,
+            max_iterations: file.max_iterations,
+            stall_window: file.stall_window,
+            restarts: file.restarts,
+            iterations_per_tick: file.iterations_per_tick,
+            constraints: file.constraints,
+            smoothing: self.smoothing,
         }
     }
 

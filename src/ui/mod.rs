@@ -7,11 +7,12 @@ use bevy::window::PrimaryWindow;
 use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
 use bevy_inspector_egui::quick::WorldInspectorPlugin;
 
+use crate::arm_file::PRESETS;
 use crate::ik::{EndReason, RunStatus};
 use crate::input::{UiLayout, canvas_viewport, cursor_to_world};
 use crate::scene::{
-    Arm, ArmLoadError, ArmSolver, ArmSource, Canvas, IkSettings, IkTarget, Joint,
-    MAX_ITERATIONS_PER_TICK, ResetPose, RestartRun, SolverMethod,
+    Arm, ArmLoadError, ArmNotice, ArmSolver, ArmSource, Canvas, IkSettings, IkTarget, Joint,
+    LoadArm, MAX_ITERATIONS_PER_TICK, ResetPose, RestartRun, SaveArm, SolverMethod,
 };
 
 /// Width of the inspector panel, logical pixels.
@@ -20,7 +21,75 @@ pub const PANEL_WIDTH: f32 = 310.0;
 pub(super) fn plugin(app: &mut App) {
     app.add_plugins(EguiPlugin::default())
         .add_plugins(WorldInspectorPlugin::new().run_if(input_toggle_active(false, KeyCode::F2)))
+        .init_resource::<FileField>()
         .add_systems(EguiPrimaryContextPass, inspector_panel);
+}
+
+/// The path typed into the inspector's file field.
+#[derive(Resource, Debug, Clone, PartialEq, Eq)]
+struct FileField(String);
+
+impl Default for FileField {
+    fn default() -> Self {
+        Self("assets/my-arm.ron".into())
+    }
+}
+
+/// What the file section asks for.
+enum FileRequest {
+    Load(std::path::PathBuf),
+    Save(std::path::PathBuf),
+}
+
+/// Presets, and load/save of any path.
+fn files_section(
+    ui: &mut egui::Ui,
+    field: &mut FileField,
+    source: &ArmSource,
+    notice: Option<&str>,
+) -> Option<FileRequest> {
+    let mut request = None;
+    ui.strong("Arm files");
+    let current = source.path.as_ref().map(|p| p.display().to_string());
+    egui::ComboBox::from_id_salt("preset")
+        .selected_text(
+            PRESETS
+                .iter()
+                .find(|(_, path)| current.as_deref() == Some(*path))
+                .map_or("preset…", |(label, _)| label),
+        )
+        .show_ui(ui, |ui| {
+            for (label, path) in PRESETS {
+                if ui
+                    .selectable_label(current.as_deref() == Some(path), label)
+                    .clicked()
+                {
+                    request = Some(FileRequest::Load(path.into()));
+                }
+            }
+        });
+    ui.horizontal(|ui| {
+        ui.add(egui::TextEdit::singleline(&mut field.0).desired_width(170.0));
+        if ui
+            .button("Load")
+            .on_hover_text("replace the arm with this file's")
+            .clicked()
+        {
+            request = Some(FileRequest::Load(field.0.clone().into()));
+        }
+        if ui
+            .button("Save")
+            .on_hover_text("the arm with its edited limits, the target and the solver settings")
+            .clicked()
+        {
+            request = Some(FileRequest::Save(field.0.clone().into()));
+        }
+    });
+    if let Some(text) = notice {
+        ui.weak(text);
+    }
+    ui.weak("The file in use reloads by itself when saved.");
+    request
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -36,6 +105,12 @@ fn inspector_panel(
     mut joints: Query<(&Name, &mut Joint)>,
     mut restart: MessageWriter<RestartRun>,
     mut reset: MessageWriter<ResetPose>,
+    mut files: (
+        ResMut<FileField>,
+        Res<ArmNotice>,
+        MessageWriter<LoadArm>,
+        MessageWriter<SaveArm>,
+    ),
 ) -> Result {
     let ctx = contexts.ctx_mut()?;
     let mut root = egui::Ui::new(
@@ -88,6 +163,17 @@ fn inspector_panel(
                 let (restart_needed, reset_needed) = solver_section(ui, &mut settings);
                 changed_run |= restart_needed;
                 wants_reset |= reset_needed;
+                ui.separator();
+                let (field, notice, load, save) = &mut files;
+                match files_section(ui, field, &source, notice.0.as_deref()) {
+                    Some(FileRequest::Load(path)) => {
+                        load.write(LoadArm { path });
+                    }
+                    Some(FileRequest::Save(path)) => {
+                        save.write(SaveArm { path });
+                    }
+                    None => {}
+                }
                 ui.separator();
                 controls_section(ui);
             });

@@ -1,0 +1,629 @@
+//! `cargo bench`: solver quality and speed on the report's arm, against the `k` crate, and
+//! the scene's solver system with many arms. Prints tables and writes the same figures to
+//! `target/bench/solvers.json`.
+//!
+//! A custom harness rather than criterion: the figures are distributions over 10,000
+//! different targets (solve rate, p99 iterations, median and p99 time with failures
+//! included, gap to the true optimum), which criterion's one-closure model does not give.
+//! Every solver sees the same seeded targets in the same run, so ratios compare like with
+//! like on a noisy shared machine. `ARM_IK_BENCH_TARGETS=N` shrinks the sets for a quick look.
+
+// The counting allocator below is the one piece of unsafe code: a GlobalAlloc is unsafe
+// to implement, and it only forwards to the system allocator.
+#![allow(unsafe_code)]
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use arm_ik::ArmIkPlugin;
+use arm_ik::arm_file::ArmFile;
+use arm_ik::ik::{Chain, Method, Point, Run, RunStatus, SolverSettings};
+use arm_ik::scene::{Arm, ArmSolver, IkSettings, IkTarget, SolverTiming, spawn_arm};
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use serde_json::{Value, json};
+
+/// Counts heap allocations, to show that solver iterations make none.
+struct Counting;
+
+static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// SplitMix64: a tiny seeded generator, so every solver sees the same targets.
+struct Rng(u64);
+
+impl Rng {
+    fn next_f64(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next_f64()
+    }
+}
+
+const TOLERANCE: f64 = 1e-4;
+
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+}
+
+fn sorted(mut v: Vec<f64>) -> Vec<f64> {
+    v.sort_by(f64::total_cmp);
+    v
+}
+
+fn rest(chain: &Chain) -> Vec<f64> {
+    chain.links.iter().map(|l| l.limits.clamp(0.0)).collect()
+}
+
+fn settings(method: Method) -> SolverSettings {
+    SolverSettings {
+        threshold: TOLERANCE,
+        ..SolverSettings::for_method(method)
+    }
+}
+
+/// One method over a target set: final distances, iterations, times.
+struct Outcome {
+    distances: Vec<f64>,
+    iterations: Vec<f64>,
+    micros: Vec<f64>,
+    total_iterations: u64,
+    total_time: Duration,
+    allocations: u64,
+}
+
+fn run_method(chain: &Chain, method: Method, targets: &[Point]) -> Outcome {
+    let s = settings(method);
+    let start = rest(chain);
+    let mut angles = start.clone();
+    let mut run = Run::default();
+    let mut out = Outcome {
+        distances: Vec::with_capacity(targets.len()),
+        iterations: Vec::with_capacity(targets.len()),
+        micros: Vec::with_capacity(targets.len()),
+        total_iterations: 0,
+        total_time: Duration::ZERO,
+        allocations: 0,
+    };
+    // Warm the scratch buffers once; later starts reuse them.
+    run.start(chain, &angles, targets[0], &s).unwrap();
+    for &target in targets {
+        angles.copy_from_slice(&start);
+        let before = ALLOCATIONS.load(Ordering::Relaxed);
+        let t0 = Instant::now();
+        run.start(chain, &angles, target, &s).unwrap();
+        run.finish(chain, &mut angles, &s);
+        let dt = t0.elapsed();
+        out.allocations += ALLOCATIONS.load(Ordering::Relaxed) - before;
+        out.total_time += dt;
+        out.total_iterations += u64::from(run.iterations());
+        out.micros.push(dt.as_secs_f64() * 1e6);
+        out.iterations.push(f64::from(run.iterations()));
+        out.distances.push(chain.tip(&angles).distance(target));
+    }
+    out
+}
+
+/// The `k` crate's chain for the same arm: revolute joints about −z (clockwise positive),
+/// each at the top centre of its parent, the same limits, a fixed tip.
+fn k_chain(file: &ArmFile) -> k::SerialChain<f64> {
+    use k::nalgebra::{Translation3, Vector3};
+    let chain = file.chain();
+    let mut nodes: Vec<k::Node<f64>> = Vec::new();
+    let mut offset = Translation3::new(chain.base.x, chain.base.y, 0.0);
+    for (i, link) in chain.links.iter().enumerate() {
+        let node: k::Node<f64> = k::NodeBuilder::new()
+            .name(&format!("joint{i}"))
+            .joint_type(k::JointType::Rotational {
+                axis: -Vector3::z_axis(),
+            })
+            .translation(offset)
+            .limits(Some(k::joint::Range::new(link.limits.min, link.limits.max)))
+            .finalize()
+            .into();
+        if let Some(parent) = nodes.last() {
+            node.set_parent(parent);
+        }
+        nodes.push(node);
+        offset = Translation3::new(0.0, link.length, 0.0);
+    }
+    let tip: k::Node<f64> = k::NodeBuilder::new()
+        .name("tip")
+        .joint_type(k::JointType::Fixed)
+        .translation(offset)
+        .finalize()
+        .into();
+    tip.set_parent(nodes.last().expect("the arm has links"));
+    k::SerialChain::from_end(&tip)
+}
+
+struct KOutcome {
+    solved: usize,
+    claimed: usize,
+    micros: Vec<f64>,
+}
+
+fn run_k(file: &ArmFile, solver: &k::JacobianIkSolver<f64>, targets: &[Point]) -> KOutcome {
+    use k::InverseKinematicsSolver;
+    use k::nalgebra::{Isometry3, Translation3, UnitQuaternion};
+    let arm = k_chain(file);
+    let chain = file.chain();
+    let start = rest(&chain);
+    let constraints = k::Constraints {
+        position_z: false,
+        rotation_x: false,
+        rotation_y: false,
+        rotation_z: false,
+        ..k::Constraints::default()
+    };
+    let mut out = KOutcome {
+        solved: 0,
+        claimed: 0,
+        micros: Vec::with_capacity(targets.len()),
+    };
+    for &target in targets {
+        arm.set_joint_positions_clamped(&start);
+        let pose = Isometry3::from_parts(
+            Translation3::new(target.x, target.y, 0.0),
+            UnitQuaternion::identity(),
+        );
+        let t0 = Instant::now();
+        let result = solver.solve_with_constraints(&arm, &pose, &constraints);
+        out.micros.push(t0.elapsed().as_secs_f64() * 1e6);
+        out.claimed += usize::from(result.is_ok());
+        // Judged by the same rule as ours: our forward kinematics of k's angles.
+        let angles = arm.joint_positions();
+        if chain.tip(&angles).distance(target) <= TOLERANCE {
+            out.solved += 1;
+        }
+    }
+    out
+}
+
+/// The true smallest distance to each target under the limits: a dense grid over joint
+/// space binned by tip position, then projected gradient descent (independent of the
+/// solvers under test) from the grid poses nearest the target.
+struct Optimum {
+    cell: f64,
+    origin: Point,
+    cols: usize,
+    rows: usize,
+    poses: Vec<[f64; 8]>,
+    grid: Vec<u32>,
+}
+
+const EMPTY: u32 = u32::MAX;
+
+impl Optimum {
+    fn build(chain: &Chain) -> Self {
+        let n = chain.len();
+        assert!(n <= 8, "the reference search handles up to 8 joints");
+        let samples: Vec<usize> = chain
+            .links
+            .iter()
+            .map(|l| ((l.limits.max - l.limits.min).to_degrees() / 7.5).ceil() as usize + 1)
+            .collect();
+        let cell = 0.01;
+        let r = chain.reach();
+        let origin = Point::new(chain.base.x - r, chain.base.y - r);
+        let (cols, rows) = ((2.0 * r / cell) as usize + 1, (2.0 * r / cell) as usize + 1);
+        let mut grid = vec![EMPTY; cols * rows];
+        let mut poses = Vec::new();
+        let mut index = vec![0usize; n];
+        let mut angles = [0.0; 8];
+        'all: loop {
+            for j in 0..n {
+                let l = chain.links[j].limits;
+                angles[j] = l.min + (l.max - l.min) * index[j] as f64 / (samples[j] - 1) as f64;
+            }
+            let tip = chain.tip(&angles[..n]);
+            let (cx, cy) = (
+                ((tip.x - origin.x) / cell) as usize,
+                ((tip.y - origin.y) / cell) as usize,
+            );
+            if cx < cols && cy < rows && grid[cy * cols + cx] == EMPTY {
+                grid[cy * cols + cx] = poses.len() as u32;
+                poses.push(angles);
+            }
+            for j in 0..n {
+                index[j] += 1;
+                if index[j] < samples[j] {
+                    continue 'all;
+                }
+                index[j] = 0;
+            }
+            break;
+        }
+        Self {
+            cell,
+            origin,
+            cols,
+            rows,
+            poses,
+            grid,
+        }
+    }
+
+    fn distance(&self, chain: &Chain, target: Point) -> f64 {
+        let n = chain.len();
+        let (tx, ty) = (
+            (target.x - self.origin.x) / self.cell,
+            (target.y - self.origin.y) / self.cell,
+        );
+        let (cx, cy) = (tx.floor() as i64, ty.floor() as i64);
+        // Grow a square ring until it holds poses, then take three rings more.
+        let mut candidates: Vec<(f64, u32)> = Vec::new();
+        let mut found_at = None;
+        let max_ring = (self.cols.max(self.rows) as i64) * 2;
+        for ring in 0..max_ring {
+            if found_at.is_some_and(|f| ring > f + 3) {
+                break;
+            }
+            for dy in -ring..=ring {
+                for dx in -ring..=ring {
+                    if dx.abs() != ring && dy.abs() != ring {
+                        continue;
+                    }
+                    let (x, y) = (cx + dx, cy + dy);
+                    if x < 0 || y < 0 || x as usize >= self.cols || y as usize >= self.rows {
+                        continue;
+                    }
+                    let id = self.grid[y as usize * self.cols + x as usize];
+                    if id != EMPTY {
+                        let d = chain.tip(&self.poses[id as usize][..n]).distance(target);
+                        candidates.push((d, id));
+                        found_at.get_or_insert(ring);
+                    }
+                }
+            }
+        }
+        candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut best = candidates.first().map_or(f64::INFINITY, |c| c.0);
+        for &(_, id) in candidates.iter().take(8) {
+            let mut angles = self.poses[id as usize];
+            best = best.min(refine(chain, &mut angles[..n], target));
+        }
+        best
+    }
+}
+
+/// Projected gradient descent on ½|T − E|² inside the joint box, with backtracking.
+fn refine(chain: &Chain, angles: &mut [f64], target: Point) -> f64 {
+    let n = angles.len();
+    let mut pivots = vec![Point::ZERO; n];
+    let mut columns = vec![Point::ZERO; n];
+    let mut trial = angles.to_vec();
+    let mut step = 0.1;
+    let mut tip = chain.jacobian(angles, &mut pivots, &mut columns);
+    let mut f = 0.5 * (target - tip).dot(target - tip);
+    for _ in 0..3_000 {
+        let e = target - tip;
+        let mut accepted = false;
+        for _ in 0..40 {
+            for i in 0..n {
+                // The gradient of ½|T − E|² is −Jᵢ · (T − E).
+                trial[i] = chain.links[i]
+                    .limits
+                    .clamp(angles[i] + step * columns[i].dot(e));
+            }
+            let t = chain.tip(&trial);
+            let ft = 0.5 * (target - t).dot(target - t);
+            if ft < f {
+                angles.copy_from_slice(&trial);
+                let gain = f - ft;
+                f = ft;
+                tip = chain.jacobian(angles, &mut pivots, &mut columns);
+                step *= 2.0;
+                accepted = gain > 1e-20;
+                break;
+            }
+            step *= 0.5;
+        }
+        if !accepted {
+            break;
+        }
+    }
+    (2.0 * f).sqrt()
+}
+
+fn method_table_row(name: &str, o: &Outcome) -> Value {
+    let solved = o.distances.iter().filter(|&&d| d <= TOLERANCE).count();
+    let it = sorted(o.iterations.clone());
+    let us = sorted(o.micros.clone());
+    let mean_it = it.iter().sum::<f64>() / it.len() as f64;
+    let ns_per_iteration = o.total_time.as_secs_f64() * 1e9 / o.total_iterations.max(1) as f64;
+    println!(
+        "  {name:<12} {:>8.2} % {:>9.1} {:>9.0} {:>11.2} {:>11.2} {:>9.1} {:>7}",
+        100.0 * solved as f64 / o.distances.len() as f64,
+        mean_it,
+        quantile(&it, 0.99),
+        quantile(&us, 0.5),
+        quantile(&us, 0.99),
+        ns_per_iteration,
+        o.allocations
+    );
+    json!({
+        "method": name,
+        "solve_rate": solved as f64 / o.distances.len() as f64,
+        "iterations_mean": mean_it,
+        "iterations_p99": quantile(&it, 0.99),
+        "time_median_us": quantile(&us, 0.5),
+        "time_p99_us": quantile(&us, 0.99),
+        "ns_per_iteration": ns_per_iteration,
+        "heap_allocations_while_solving": o.allocations,
+    })
+}
+
+fn ecs_scale(file: &ArmFile, targets: &[Point], arms: usize) -> Value {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, TransformPlugin))
+        .add_plugins(ArmIkPlugin::default());
+    let step = app.world().resource::<Time<Fixed>>().timestep();
+    app.insert_resource(TimeUpdateStrategy::ManualDuration(step));
+    app.update();
+    {
+        let world = app.world_mut();
+        let mut commands = world.commands();
+        for _ in 1..arms {
+            spawn_arm(&mut commands, file);
+        }
+        world.flush();
+    }
+    let settings = app.world().resource::<IkSettings>().solver();
+    let mut q = app
+        .world_mut()
+        .query::<(&Arm, &mut IkTarget, &mut ArmSolver)>();
+    for (i, (_, mut target, mut solver)) in q.iter_mut(app.world_mut()).enumerate() {
+        let t = targets[i % targets.len()];
+        target.0 = Vec2::new(t.x as f32, t.y as f32);
+        let solver = &mut *solver;
+        let goal = Point::new(f64::from(target.0.x), f64::from(target.0.y));
+        solver
+            .run
+            .start(&solver.chain, &solver.angles, goal, &settings)
+            .unwrap();
+    }
+    // The first update also runs no fixed step (zero delta); then one tick per update.
+    app.update();
+    let mut solver_ms = Vec::new();
+    let mut frame_ms = Vec::new();
+    for _ in 0..30 {
+        let t0 = Instant::now();
+        app.update();
+        frame_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+        solver_ms.push(
+            app.world()
+                .resource::<SolverTiming>()
+                .this_frame
+                .as_secs_f64()
+                * 1e3,
+        );
+    }
+    let moving = app
+        .world_mut()
+        .query::<&ArmSolver>()
+        .iter(app.world())
+        .filter(|s| s.run.status() == RunStatus::Moving)
+        .count();
+    let solver_ms = sorted(solver_ms);
+    let frame_ms = sorted(frame_ms);
+    let per_tick = quantile(&solver_ms, 0.5);
+    println!(
+        "  {arms:>6} {:>12.3} {:>12.3} {:>12.1} {:>10}",
+        per_tick,
+        quantile(&frame_ms, 0.5),
+        per_tick * 1e6 / arms as f64,
+        moving
+    );
+    json!({
+        "arms": arms,
+        "solver_ms_per_tick_median": per_tick,
+        "update_ms_median": quantile(&frame_ms, 0.5),
+        "solver_ns_per_arm": per_tick * 1e6 / arms as f64,
+        "iterations_per_tick": app.world().resource::<IkSettings>().iterations_per_tick,
+        "still_moving_after_32_ticks": moving,
+    })
+}
+
+fn main() {
+    // `cargo bench` passes `--bench`; a filter argument is not supported.
+    let count: usize = std::env::var("ARM_IK_BENCH_TARGETS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(10_000);
+    let file = ArmFile::builtin();
+    let chain = file.chain();
+    let mut rng = Rng(0x5EED_2026);
+
+    println!(
+        "arm_ik solver benchmark: the report's arm and limits, {count} targets a set, tolerance {TOLERANCE}"
+    );
+    println!(
+        "machine: {} logical CPUs; one run, every solver on the same seeded targets",
+        std::thread::available_parallelism().map_or(0, |n| n.get())
+    );
+
+    // 1. Reachable: forward kinematics of uniform in-limit configurations.
+    let reachable: Vec<Point> = (0..count)
+        .map(|_| {
+            let angles: Vec<f64> = chain
+                .links
+                .iter()
+                .map(|l| rng.range(l.limits.min, l.limits.max))
+                .collect();
+            chain.tip(&angles)
+        })
+        .collect();
+    println!("\n1. reachable targets, from the rest pose");
+    println!(
+        "  {:<12} {:>10} {:>9} {:>9} {:>11} {:>11} {:>9} {:>7}",
+        "method", "solved", "it mean", "it p99", "median µs", "p99 µs", "ns/iter", "allocs"
+    );
+    let mut reach_rows = Vec::new();
+    let mut medians = Vec::new();
+    for method in Method::ALL {
+        let o = run_method(&chain, method, &reachable);
+        medians.push((method, quantile(&sorted(o.micros.clone()), 0.5)));
+        reach_rows.push(method_table_row(method.name(), &o));
+    }
+
+    // 2. The peer, on the same chain, limits and targets.
+    println!("\n2. the k crate's JacobianIkSolver on the same targets");
+    println!(
+        "  {:<34} {:>10} {:>12} {:>11} {:>11}",
+        "settings", "solved", "k says ok", "median µs", "p99 µs"
+    );
+    let best_median = medians
+        .iter()
+        .find(|(m, _)| *m == Method::LimitAware)
+        .map(|(_, t)| *t)
+        .unwrap();
+    let mut k_rows = Vec::new();
+    for (name, solver) in [
+        ("default (1e-3, 10 tries)", k::JacobianIkSolver::default()),
+        (
+            "tuned (1e-4, 100 tries)",
+            k::JacobianIkSolver::new(TOLERANCE, 1.0, 0.5, 100),
+        ),
+    ] {
+        let o = run_k(&file, &solver, &reachable);
+        let us = sorted(o.micros);
+        let median = quantile(&us, 0.5);
+        println!(
+            "  {name:<34} {:>8.2} % {:>10.2} % {:>11.2} {:>11.2}   k median / limit-aware median = {:.1}",
+            100.0 * o.solved as f64 / count as f64,
+            100.0 * o.claimed as f64 / count as f64,
+            median,
+            quantile(&us, 0.99),
+            median / best_median
+        );
+        k_rows.push(json!({
+            "settings": name,
+            "solve_rate": o.solved as f64 / count as f64,
+            "k_reported_ok_rate": o.claimed as f64 / count as f64,
+            "time_median_us": median,
+            "time_p99_us": quantile(&us, 0.99),
+            "median_ratio_k_over_limit_aware": median / best_median,
+        }));
+    }
+
+    // 3. Any target in the canvas, against the true optimum under the limits.
+    let canvas = file.canvas;
+    let anywhere: Vec<Point> = (0..count)
+        .map(|_| {
+            Point::new(
+                rng.range(canvas.min.0, canvas.max.0),
+                rng.range(canvas.min.1, canvas.max.1),
+            )
+        })
+        .collect();
+    let t0 = Instant::now();
+    let optimum = Optimum::build(&chain);
+    let best: Vec<f64> = anywhere
+        .iter()
+        .map(|&t| optimum.distance(&chain, t))
+        .collect();
+    let reachable_share = best.iter().filter(|&&d| d <= TOLERANCE).count() as f64 / count as f64;
+    println!(
+        "\n3. any target in the canvas: gap above the true optimum ({} grid poses, search {:.1} s; {:.1} % of targets reachable)",
+        optimum.poses.len(),
+        t0.elapsed().as_secs_f64(),
+        100.0 * reachable_share
+    );
+    println!(
+        "  {:<12} {:>12} {:>12} {:>14} {:>14}",
+        "method", "gap mean", "gap p99", "within 1e-3", "below optimum"
+    );
+    let mut any_rows = Vec::new();
+    for method in Method::ALL {
+        let o = run_method(&chain, method, &anywhere);
+        let gaps: Vec<f64> = o
+            .distances
+            .iter()
+            .zip(&best)
+            .map(|(d, b)| (d - b).max(0.0))
+            .collect();
+        let below = o
+            .distances
+            .iter()
+            .zip(&best)
+            .filter(|(d, b)| **d < **b - 1e-9)
+            .count();
+        let within = gaps.iter().filter(|&&g| g <= 1e-3).count() as f64 / count as f64;
+        let gaps = sorted(gaps);
+        let mean = gaps.iter().sum::<f64>() / count as f64;
+        println!(
+            "  {:<12} {:>12.2e} {:>12.2e} {:>12.2} % {:>14}",
+            method.name(),
+            mean,
+            quantile(&gaps, 0.99),
+            100.0 * within,
+            below
+        );
+        any_rows.push(json!({
+            "method": method.name(),
+            "gap_mean": mean,
+            "gap_p99": quantile(&gaps, 0.99),
+            "share_within_1e-3": within,
+            "targets_below_reference_optimum": below,
+        }));
+    }
+
+    // 4. The scene's FixedUpdate solver system with many arms, each its own target.
+    println!(
+        "\n4. the scene's solver system (IkSystems::Solve) per fixed tick, {} iterations a tick, headless",
+        IkSettings::default().iterations_per_tick
+    );
+    println!(
+        "  {:>6} {:>12} {:>12} {:>12} {:>10}",
+        "arms", "solver ms", "update ms", "ns per arm", "moving"
+    );
+    let ecs_rows: Vec<Value> = [1, 100, 1_000, 10_000]
+        .into_iter()
+        .map(|n| ecs_scale(&file, &reachable, n))
+        .collect();
+
+    let report = json!({
+        "targets_per_set": count,
+        "tolerance": TOLERANCE,
+        "logical_cpus": std::thread::available_parallelism().map_or(0, |n| n.get()),
+        "reachable": reach_rows,
+        "peer_k": k_rows,
+        "any_target": {"reachable_share": reachable_share, "methods": any_rows},
+        "ecs": ecs_rows,
+    });
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench");
+    std::fs::create_dir_all(&dir).expect("target/bench can be created");
+    let path = dir.join("solvers.json");
+    std::fs::write(
+        &path,
+        serde_json::to_string_pretty(&report).expect("figures serialize"),
+    )
+    .expect("the figures can be written");
+    println!("\nfigures written to {}", path.display());
+}

@@ -1,0 +1,235 @@
+//! Arm files in the running scene: hot reload of the file in use, loading another (a preset
+//! or any path) and saving the current arm with its edited limits and solver settings.
+//!
+//! A file that fails to load never replaces the arm: the error goes to [`ArmLoadError`]
+//! (the UI's banner) and the log, and the last good arm stays.
+
+use std::path::{Path, PathBuf};
+use std::time::SystemTime;
+
+use bevy::prelude::*;
+
+use super::{
+    Arm, ArmLoadError, ArmSource, Canvas, IkSettings, IkTarget, Joint, RestartRun, TargetMarker,
+    spawn_arm,
+};
+use crate::arm_file::{ArmFile, LinkDef};
+
+pub(super) fn plugin(app: &mut App) {
+    app.add_message::<LoadArm>()
+        .add_message::<SaveArm>()
+        .init_resource::<ArmNotice>()
+        .init_resource::<ArmWatch>()
+        .add_systems(Update, (watch_arm_file, load_arms, save_arms).chain());
+}
+
+/// Replaces the arm with the one in `path`, taking its solver settings if it has any.
+#[derive(Message, Debug, Clone, PartialEq, Eq)]
+pub struct LoadArm {
+    /// The arm file.
+    pub path: PathBuf,
+}
+
+/// Saves the current arm, its limits and the solver settings to `path`.
+#[derive(Message, Debug, Clone, PartialEq, Eq)]
+pub struct SaveArm {
+    /// Where to write.
+    pub path: PathBuf,
+}
+
+/// The last good news about arm files (saved, reloaded), for the UI.
+#[derive(Resource, Debug, Default, Clone, PartialEq, Eq)]
+pub struct ArmNotice(pub Option<String>);
+
+/// When the file in use was last seen modified, and when it was last looked at.
+#[derive(Resource, Debug, Default)]
+pub struct ArmWatch {
+    seen: Option<(PathBuf, Option<SystemTime>)>,
+    since_check: f32,
+}
+
+/// How often the file in use is looked at, seconds.
+const WATCH_PERIOD: f32 = 0.25;
+
+fn modified(path: &Path) -> Option<SystemTime> {
+    std::fs::metadata(path).and_then(|m| m.modified()).ok()
+}
+
+/// Reloads the arm file in use when its modification time changes, keeping the target and
+/// the solver settings.
+#[allow(clippy::too_many_arguments)]
+fn watch_arm_file(
+    time: Res<Time>,
+    mut watch: ResMut<ArmWatch>,
+    mut source: ResMut<ArmSource>,
+    mut error: ResMut<ArmLoadError>,
+    mut notice: ResMut<ArmNotice>,
+    mut commands: Commands,
+    arms: Query<(Entity, &IkTarget), With<Arm>>,
+    mut markers: Query<&mut TargetMarker>,
+    mut restart: MessageWriter<RestartRun>,
+) {
+    watch.since_check += time.delta_secs();
+    if watch.since_check < WATCH_PERIOD {
+        return;
+    }
+    watch.since_check = 0.0;
+    let Some(path) = source.path.clone() else {
+        return;
+    };
+    let now = modified(&path);
+    let changed = match &watch.seen {
+        Some((seen_path, seen)) => seen_path != &path || *seen != now,
+        None => false,
+    };
+    watch.seen = Some((path.clone(), now));
+    if !changed {
+        return;
+    }
+    match ArmFile::load(&path) {
+        Ok(file) => {
+            let kept = arms.iter().next().map(|(_, t)| t.0);
+            replace_arm(&mut commands, &arms, &mut markers, &file, kept);
+            restart.write(RestartRun);
+            info!("reloaded {}", path.display());
+            notice.0 = Some(format!("reloaded {}", path.display()));
+            error.0 = None;
+            source.file = file;
+        }
+        Err(e) => {
+            let message = format!("{e} (keeping the arm loaded before)");
+            error!("{message}");
+            error.0 = Some(message);
+        }
+    }
+}
+
+/// Loads the arm files asked for; the last request of a frame wins.
+#[allow(clippy::too_many_arguments)]
+fn load_arms(
+    mut requests: MessageReader<LoadArm>,
+    mut source: ResMut<ArmSource>,
+    mut settings: ResMut<IkSettings>,
+    mut error: ResMut<ArmLoadError>,
+    mut notice: ResMut<ArmNotice>,
+    mut watch: ResMut<ArmWatch>,
+    mut commands: Commands,
+    arms: Query<(Entity, &IkTarget), With<Arm>>,
+    mut markers: Query<&mut TargetMarker>,
+    mut restart: MessageWriter<RestartRun>,
+) {
+    let Some(request) = requests.read().last().cloned() else {
+        return;
+    };
+    match ArmFile::load(&request.path) {
+        Ok(file) => {
+            replace_arm(&mut commands, &arms, &mut markers, &file, None);
+            if let Some(saved) = &file.solver {
+                *settings = settings.with_file(saved);
+            }
+            restart.write(RestartRun);
+            notice.0 = Some(format!("loaded {}", request.path.display()));
+            error.0 = None;
+            watch.seen = Some((request.path.clone(), modified(&request.path)));
+            *source = ArmSource {
+                path: Some(request.path),
+                file,
+            };
+        }
+        Err(e) => {
+            let message = format!("{e} (keeping the arm loaded before)");
+            error!("{message}");
+            error.0 = Some(message);
+        }
+    }
+}
+
+/// Saves the current arm where asked.
+fn save_arms(
+    mut requests: MessageReader<SaveArm>,
+    source: Res<ArmSource>,
+    settings: Res<IkSettings>,
+    mut error: ResMut<ArmLoadError>,
+    mut notice: ResMut<ArmNotice>,
+    arms: Query<(&Arm, &IkTarget)>,
+    joints: Query<&Joint>,
+) {
+    for request in requests.read() {
+        let Ok((arm, target)) = arms.single() else {
+            continue;
+        };
+        let current: Vec<Joint> = arm
+            .links
+            .iter()
+            .filter_map(|e| joints.get(*e).ok().copied())
+            .collect();
+        let file = current_arm_file(&source.file, &current, target.0, &settings);
+        match file.save(&request.path) {
+            Ok(()) => {
+                info!("saved {}", request.path.display());
+                notice.0 = Some(format!("saved {}", request.path.display()));
+            }
+            Err(e) => {
+                error!("{e}");
+                error.0 = Some(e.to_string());
+            }
+        }
+    }
+}
+
+/// Degrees as saved: rounded to 1e-9°, so that a radian value read from a file in whole
+/// degrees saves as those degrees again.
+fn saved_degrees(radians: f64) -> f64 {
+    (radians.to_degrees() * 1e9).round() / 1e9
+}
+
+/// The arm file for the scene as it stands: `loaded` with the joints' current limits, the
+/// current target as the initial one, and the solver settings.
+pub fn current_arm_file(
+    loaded: &ArmFile,
+    joints: &[Joint],
+    target: Vec2,
+    settings: &IkSettings,
+) -> ArmFile {
+    let links = loaded
+        .links
+        .iter()
+        .zip(joints)
+        .map(|(def, joint)| {
+            let limits = joint.limits();
+            LinkDef {
+                min_deg: saved_degrees(limits.min),
+                max_deg: saved_degrees(limits.max),
+                ..def.clone()
+            }
+        })
+        .collect();
+    ArmFile {
+        initial_target: (f64::from(target.x), f64::from(target.y)),
+        links,
+        solver: Some(settings.to_file()),
+        ..loaded.clone()
+    }
+}
+
+/// Despawns the arm(s) and spawns `file`'s, pointing the target markers at it. The new arm
+/// reaches for `keep` if given, else for the file's initial target.
+fn replace_arm(
+    commands: &mut Commands,
+    arms: &Query<(Entity, &IkTarget), With<Arm>>,
+    markers: &mut Query<&mut TargetMarker>,
+    file: &ArmFile,
+    keep: Option<Vec2>,
+) {
+    for (entity, _) in arms {
+        commands.entity(entity).despawn();
+    }
+    let arm = spawn_arm(commands, file);
+    if let Some(target) = keep {
+        commands.entity(arm).insert(IkTarget(target));
+    }
+    for mut marker in markers.iter_mut() {
+        marker.arm = arm;
+    }
+    commands.insert_resource(Canvas(super::canvas_rect(file)));
+}
