@@ -393,18 +393,249 @@ mod tests {
         assert!(err.contains("typo.ron:") && err.contains("rech"), "{err}");
     }
 
+    fn field_errors(edit: impl FnOnce(&mut ArmFile)) -> Vec<String> {
+        let mut arm = ArmFile::builtin();
+        edit(&mut arm);
+        let text = ron::ser::to_string(&arm).unwrap();
+        match ArmFile::parse(&text, "edited.ron") {
+            Err(ArmFileError::Invalid { path, problems }) => {
+                assert_eq!(path, "edited.ron");
+                problems.into_iter().map(|p| p.field).collect()
+            }
+            other => panic!("expected an invalid-value error, got {other:?}"),
+        }
+    }
+
     #[test]
     fn bad_values_name_their_fields() {
-        let mut arm = ArmFile::builtin();
-        arm.links[1].length_ratio = -1.0;
-        arm.links[2].min_deg = 10.0;
-        arm.links[2].max_deg = -10.0;
-        arm.reach = f64::NAN;
-        let fields: Vec<String> = arm.problems().into_iter().map(|p| p.field).collect();
+        let fields = field_errors(|arm| {
+            arm.links[1].length_ratio = -1.0;
+            arm.links[2].min_deg = 10.0;
+            arm.links[2].max_deg = -10.0;
+            arm.reach = f64::NAN;
+        });
         assert_eq!(
             fields,
             ["reach", "links[1].length_ratio", "links[2].min_deg"],
             "{fields:?}"
         );
+    }
+
+    #[test]
+    fn each_kind_of_bad_value_is_caught() {
+        type Edit = Box<dyn FnOnce(&mut ArmFile)>;
+        let cases: Vec<(&str, Edit)> = vec![
+            (
+                "links[0].length_ratio",
+                Box::new(|a| a.links[0].length_ratio = 0.0),
+            ),
+            (
+                "links[0].length_ratio",
+                Box::new(|a| a.links[0].length_ratio = f64::INFINITY),
+            ),
+            ("links[3].width", Box::new(|a| a.links[3].width = 0.0)),
+            ("links[4].min_deg", Box::new(|a| a.links[4].min_deg = 50.0)),
+            ("links[1].max_deg", Box::new(|a| a.links[1].max_deg = 400.0)),
+            (
+                "links[1].min_deg",
+                Box::new(|a| a.links[1].min_deg = -361.0),
+            ),
+            ("links", Box::new(|a| a.links.clear())),
+            (
+                "links",
+                Box::new(|a| a.links = vec![a.links[0].clone(); MAX_LINKS + 1]),
+            ),
+            ("reach", Box::new(|a| a.reach = 0.0)),
+            ("canvas", Box::new(|a| a.canvas.max = a.canvas.min)),
+            ("canvas", Box::new(|a| a.base = (10.0, 0.0))),
+            (
+                "initial_target",
+                Box::new(|a| a.initial_target = (f64::NAN, 0.0)),
+            ),
+            (
+                "solver.method",
+                Box::new(|a| {
+                    a.solver = Some(SolverFile {
+                        method: "magic".into(),
+                        damping: 0.1,
+                        step_fraction: 0.5,
+                        threshold: 1e-3,
+                        max_iterations: 10,
+                        stall_window: 10,
+                        restarts: 0,
+                        iterations_per_tick: 8,
+                        constraints: true,
+                    })
+                }),
+            ),
+        ];
+        for (field, edit) in cases {
+            let fields = field_errors(edit);
+            assert!(
+                fields.iter().any(|f| f == field),
+                "expected {field}, got {fields:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn missing_field_names_it() {
+        let text = BUILTIN_ARM_RON.replace("reach: 3.9,", "");
+        let err = ArmFile::parse(&text, "short.ron").unwrap_err().to_string();
+        assert!(
+            err.starts_with("short.ron:") && err.contains("reach"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn unreadable_file_names_it() {
+        let err = ArmFile::load(Path::new("/nonexistent/arm.ron"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with("/nonexistent/arm.ron: cannot read"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn presets_are_valid() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        for (label, path) in PRESETS {
+            let arm = ArmFile::load(&root.join(path)).unwrap_or_else(|e| panic!("{label}: {e}"));
+            assert_eq!(arm.name, label);
+        }
+        let long = ArmFile::load(&root.join("assets/arm-long.ron")).unwrap();
+        assert!(long.links.len() >= 10);
+    }
+
+    #[test]
+    fn save_then_load_gives_the_same_arm_and_leaves_no_temporary_file() {
+        let dir = std::env::temp_dir().join(format!("arm_ik-save-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("saved.ron");
+        let mut arm = ArmFile::builtin();
+        arm.links[2].min_deg = -123.456789;
+        arm.solver = Some(SolverFile {
+            method: "dls".into(),
+            damping: 0.2,
+            step_fraction: 0.05,
+            threshold: 1e-4,
+            max_iterations: 500,
+            stall_window: 30,
+            restarts: 3,
+            iterations_per_tick: 16,
+            constraints: false,
+        });
+        arm.save(&path).unwrap();
+        assert_eq!(ArmFile::load(&path).unwrap(), arm);
+        let leftovers: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(leftovers, [std::ffi::OsString::from("saved.ron")]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
+
+#[cfg(test)]
+mod proptests {
+    use proptest::prelude::*;
+    use proptest::test_runner::FileFailurePersistence;
+
+    use super::*;
+    use crate::ik::{Point, Run, SolverSettings};
+
+    /// Values people might type: ordinary ones, zero, negatives, huge, NaN, infinities.
+    fn number() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            6 => -400.0_f64..400.0,
+            1 => Just(0.0),
+            1 => Just(f64::NAN),
+            1 => Just(f64::INFINITY),
+            1 => Just(-1e300),
+        ]
+    }
+
+    fn link() -> impl Strategy<Value = LinkDef> {
+        (number(), number(), number(), number()).prop_map(
+            |(length_ratio, width, min_deg, max_deg)| LinkDef {
+                name: "link".into(),
+                length_ratio,
+                width,
+                min_deg,
+                max_deg,
+            },
+        )
+    }
+
+    fn arm() -> impl Strategy<Value = ArmFile> {
+        (
+            (number(), number()),
+            number(),
+            (number(), number()),
+            (number(), number(), number(), number()),
+            prop::collection::vec(link(), 0..12),
+        )
+            .prop_map(
+                |(base, reach, initial_target, (a, b, c, d), links)| ArmFile {
+                    name: "generated".into(),
+                    base,
+                    reach,
+                    initial_target,
+                    canvas: CanvasDef {
+                        min: (a, b),
+                        max: (c, d),
+                    },
+                    links,
+                    solver: None,
+                },
+            )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig {
+            cases: 512,
+            failure_persistence: Some(Box::new(FileFailurePersistence::WithSource("regressions"))),
+            ..ProptestConfig::default()
+        })]
+
+        #[test]
+        fn any_text_parses_or_errors_without_panicking(text in ".{0,200}") {
+            let _ = ArmFile::parse(&text, "fuzz.ron");
+        }
+
+        #[test]
+        fn generated_files_are_either_rejected_naming_a_field_or_solve_within_limits(
+            arm in arm(),
+            tx in -5.0_f64..5.0,
+            ty in -5.0_f64..5.0,
+        ) {
+            let text = ron::ser::to_string(&arm).unwrap();
+            match ArmFile::parse(&text, "generated.ron") {
+                Err(ArmFileError::Invalid { problems, .. }) => {
+                    prop_assert!(!problems.is_empty());
+                    for p in &problems {
+                        prop_assert!(!p.field.is_empty() && !p.message.is_empty());
+                    }
+                }
+                // RON has no literal for some values (NaN round-trips, inf may not): a syntax
+                // error with a position is an acceptable answer too.
+                Err(ArmFileError::Syntax { line, .. }) => prop_assert!(line >= 1),
+                Err(other) => prop_assert!(false, "unexpected {other}"),
+                Ok(valid) => {
+                    let chain = valid.chain();
+                    let mut angles: Vec<f64> = chain.links.iter().map(|l| l.limits.clamp(0.0)).collect();
+                    let settings = SolverSettings { max_iterations: 300, ..SolverSettings::default() };
+                    let mut run = Run::default();
+                    run.start(&chain, &angles, Point::new(tx, ty), &settings).unwrap();
+                    run.finish(&chain, &mut angles, &settings);
+                    for (a, l) in angles.iter().zip(&chain.links) {
+                        prop_assert!(a.is_finite() && l.limits.contains(*a));
+                    }
+                }
+            }
+        }
     }
 }

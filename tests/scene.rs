@@ -279,3 +279,181 @@ fn report_method_in_the_scene_matches_solve_on_the_command_line() {
     let (_, solver, _) = arm(&mut app);
     assert_eq!(solver.run.iterations(), cli.iterations);
 }
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("arm_ik-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn app_with_arm(path: &std::path::Path) -> App {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, TransformPlugin, InputPlugin))
+        .add_plugins(ArmIkPlugin {
+            arm: Some(path.to_path_buf()),
+        });
+    let step = app.world().resource::<Time<Fixed>>().timestep();
+    app.insert_resource(TimeUpdateStrategy::ManualDuration(step));
+    app.update();
+    app.update();
+    app
+}
+
+fn updates(app: &mut App, n: usize) {
+    for _ in 0..n {
+        app.update();
+    }
+}
+
+/// Hot reload: a bad save keeps the old arm and shows the error; a good save rebuilds the
+/// arm within a second (64 ticks), keeping the target.
+#[test]
+fn saving_the_arm_file_reloads_it_and_a_bad_save_keeps_the_old_arm() {
+    use arm_ik::arm_file::BUILTIN_ARM_RON;
+    use arm_ik::scene::ArmLoadError;
+
+    let dir = temp_dir("reload");
+    let path = dir.join("arm.ron");
+    std::fs::write(&path, BUILTIN_ARM_RON).unwrap();
+    let mut app = app_with_arm(&path);
+    retarget(&mut app, -1.0, 1.0);
+    updates(&mut app, 5);
+    let (_, _, target) = arm(&mut app);
+
+    std::fs::write(&path, BUILTIN_ARM_RON.replace("reach: 3.9", "reach: -3.9")).unwrap();
+    updates(&mut app, 64);
+    let error = app.world().resource::<ArmLoadError>().0.clone();
+    let error = error.expect("the bad save is reported");
+    assert!(
+        error.contains("arm.ron") && error.contains("reach"),
+        "{error}"
+    );
+    assert_eq!(joints(&mut app).len(), 5, "the old arm stays");
+
+    let narrower = BUILTIN_ARM_RON.replace(
+        "min_deg: -100.0, max_deg: 80.0",
+        "min_deg: -50.0, max_deg: 40.0",
+    );
+    std::fs::write(&path, narrower).unwrap();
+    updates(&mut app, 64);
+    assert_eq!(
+        app.world().resource::<ArmLoadError>().0,
+        None,
+        "a good save clears the error"
+    );
+    let upper = joints(&mut app)[1];
+    assert!(
+        (upper.min - (-50f64).to_radians()).abs() < 1e-12
+            && (upper.max - 40f64.to_radians()).abs() < 1e-12
+    );
+    assert_eq!(arm(&mut app).2, target, "the target is kept");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Save from the scene, load it back: the same limits, target and settings.
+#[test]
+fn a_saved_arm_loads_back_identically() {
+    use arm_ik::arm_file::BUILTIN_ARM_RON;
+    use arm_ik::scene::{LoadArm, SaveArm, SolverMethod};
+
+    let dir = temp_dir("save");
+    let path = dir.join("arm.ron");
+    std::fs::write(&path, BUILTIN_ARM_RON).unwrap();
+    let mut app = app_with_arm(&path);
+    {
+        let mut settings = app.world_mut().resource_mut::<IkSettings>();
+        settings.method = SolverMethod::Dls;
+        settings.step_fraction = 0.05;
+        settings.restarts = 2;
+    }
+    let (links, _, _) = arm(&mut app);
+    app.world_mut()
+        .get_mut::<Joint>(links.links[3])
+        .unwrap()
+        .max = 33.3_f64.to_radians();
+    retarget(&mut app, -1.5, 0.25);
+    updates(&mut app, 3);
+    let before_joints: Vec<(f64, f64)> = joints(&mut app).iter().map(|j| (j.min, j.max)).collect();
+    let before_settings = *app.world().resource::<IkSettings>();
+    let before_target = arm(&mut app).2;
+
+    let saved = dir.join("saved.ron");
+    app.world_mut().write_message(SaveArm {
+        path: saved.clone(),
+    });
+    updates(&mut app, 2);
+    *app.world_mut().resource_mut::<IkSettings>() = IkSettings::default();
+    app.world_mut().write_message(LoadArm {
+        path: saved.clone(),
+    });
+    updates(&mut app, 2);
+
+    let after_joints: Vec<(f64, f64)> = joints(&mut app).iter().map(|j| (j.min, j.max)).collect();
+    assert_eq!(after_joints, before_joints);
+    assert_eq!(*app.world().resource::<IkSettings>(), before_settings);
+    assert_eq!(arm(&mut app).2, before_target);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Settings at their extremes: no panic, angles finite and within limits.
+#[test]
+fn extreme_settings_do_not_break_the_scene() {
+    let extremes = [
+        IkSettings {
+            threshold: 0.0,
+            ..IkSettings::default()
+        },
+        IkSettings {
+            max_iterations: 0,
+            ..IkSettings::default()
+        },
+        IkSettings {
+            max_iterations: u32::MAX,
+            stall_window: 0,
+            ..IkSettings::default()
+        },
+        IkSettings {
+            iterations_per_tick: u32::MAX,
+            ..IkSettings::default()
+        },
+        IkSettings {
+            damping: 0.0,
+            ..IkSettings::default()
+        },
+        IkSettings {
+            damping: 1e9,
+            ..IkSettings::default()
+        },
+        IkSettings {
+            damping: f64::NAN,
+            step_fraction: f64::NAN,
+            threshold: f64::NAN,
+            ..IkSettings::default()
+        },
+        IkSettings {
+            step_fraction: 0.0,
+            ..IkSettings::default()
+        },
+        IkSettings::report(),
+    ];
+    for settings in extremes {
+        let mut app = create_app();
+        *app.world_mut().resource_mut::<IkSettings>() = settings;
+        let (links, _, _) = arm(&mut app);
+        {
+            // min = max for one joint.
+            let mut joint = app.world_mut().get_mut::<Joint>(links.links[2]).unwrap();
+            joint.min = -0.5;
+            joint.max = -0.5;
+        }
+        app.world_mut().write_message(RestartRun);
+        retarget(&mut app, 3.5, -2.5);
+        updates(&mut app, 20);
+        for j in joints(&mut app) {
+            assert!(
+                j.angle.is_finite() && j.min <= j.angle && j.angle <= j.max,
+                "{settings:?}: {j:?}"
+            );
+        }
+    }
+}

@@ -17,6 +17,9 @@ use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
 use std::time::{Duration, Instant};
 
+/// The window tests share the CPU-bound software renderer: one at a time.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// Kills the child when dropped, so a failed check leaves no process behind.
 struct Killed(Child);
 
@@ -256,30 +259,32 @@ fn check_common(shot: &Shot, star: (f32, f32), map: &Mapping, name: &str) {
     );
 }
 
-#[test]
-fn a_person_clicks_and_the_arm_reaches() {
-    if !have("Xvfb") || !have("xdotool") {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "check 'tools present' failed: Xvfb and xdotool are needed (apt-get install xvfb xdotool mesa-vulkan-drivers)"
-        );
-        eprintln!(
-            "skipped: Xvfb or xdotool not installed (apt-get install xvfb xdotool mesa-vulkan-drivers)"
-        );
-        return;
+/// Whether the window tests can run here; under CI they must.
+fn tools_present() -> bool {
+    if have("Xvfb") && have("xdotool") {
+        return true;
     }
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let out = root.join("target/e2e");
-    std::fs::create_dir_all(&out).unwrap();
-    for k in 1..=2 {
-        let _ = std::fs::remove_file(out.join(format!("window-{k}.png")));
-    }
-    let (_xvfb, display) = start_xvfb();
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "check 'tools present' failed: Xvfb and xdotool are needed (apt-get install xvfb xdotool mesa-vulkan-drivers)"
+    );
+    eprintln!(
+        "skipped: Xvfb or xdotool not installed (apt-get install xvfb xdotool mesa-vulkan-drivers)"
+    );
+    false
+}
 
-    let log = std::fs::File::create(out.join("scene.log")).unwrap();
+/// Starts the scene on `display` in `cwd` with `args`; stderr goes to `log`.
+fn start_scene(
+    display: &str,
+    cwd: &Path,
+    log: &Path,
+    args: &[&std::ffi::OsStr],
+) -> (Killed, Lines) {
+    let log = std::fs::File::create(log).unwrap();
     let mut scene = Command::new(env!("CARGO_BIN_EXE_arm_ik"))
-        .current_dir(&root)
-        .env("DISPLAY", &display)
+        .current_dir(cwd)
+        .env("DISPLAY", display)
         .env_remove("WAYLAND_DISPLAY")
         .args([
             "--width",
@@ -290,14 +295,12 @@ fn a_person_clicks_and_the_arm_reaches() {
             "--exit-after-seconds",
             "240",
         ])
-        .arg("--screenshot")
-        .arg(out.join("window.png"))
+        .args(args)
         .stdout(Stdio::piped())
         .stderr(log)
         .spawn()
         .expect("the scene binary starts");
     let stdout = scene.stdout.take().unwrap();
-    let scene = Killed(scene);
     let (tx, rx) = channel();
     std::thread::spawn(move || {
         for line in BufReader::new(stdout).lines().map_while(Result::ok) {
@@ -306,7 +309,29 @@ fn a_person_clicks_and_the_arm_reaches() {
             }
         }
     });
-    let lines = Lines(rx);
+    (Killed(scene), Lines(rx))
+}
+
+#[test]
+fn a_person_clicks_and_the_arm_reaches() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    if !tools_present() {
+        return;
+    }
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let out = root.join("target/e2e");
+    std::fs::create_dir_all(&out).unwrap();
+    for k in 1..=2 {
+        let _ = std::fs::remove_file(out.join(format!("window-{k}.png")));
+    }
+    let (_xvfb, display) = start_xvfb();
+    let shot_path = out.join("window.png");
+    let (scene, lines) = start_scene(
+        &display,
+        &root,
+        &out.join("scene.log"),
+        &["--screenshot".as_ref(), shot_path.as_os_str()],
+    );
 
     let ready = lines.wait_for("arm_ik: ready", Duration::from_secs(120), "first frame");
     let map = Mapping::parse(&ready);
@@ -397,4 +422,155 @@ fn a_person_clicks_and_the_arm_reaches() {
     std::fs::write(out.join("frame-stats.txt"), format!("{stats}\n")).unwrap();
     eprintln!("{stats}");
     drop(scene);
+}
+
+/// Waits until `path` contains `needle` (the scene's log), failing with `check` otherwise.
+fn wait_for_log(path: &Path, needle: &str, timeout: Duration, check: &str) {
+    let started = Instant::now();
+    loop {
+        if std::fs::read_to_string(path).is_ok_and(|t| t.contains(needle)) {
+            return;
+        }
+        assert!(
+            started.elapsed() < timeout,
+            "check '{check}' failed: {needle:?} not in {} after {timeout:?}",
+            path.display()
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+/// Bad input must not hurt: a bad save of the arm file, a good save, the window resized to
+/// 1×1 and back, then a thousand clicks anywhere (the panel's buttons included); the scene
+/// keeps running, draws, and quits cleanly.
+#[test]
+fn the_scene_survives_bad_files_resizes_and_a_thousand_clicks() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    if !tools_present() {
+        return;
+    }
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    // The scene runs in a scratch folder, so that a click on Save writes there.
+    let work = root.join("target/e2e/robust");
+    let _ = std::fs::remove_dir_all(&work);
+    std::fs::create_dir_all(&work).unwrap();
+    let arm_path = work.join("arm.ron");
+    let good = std::fs::read_to_string(root.join("assets/arm.ron")).unwrap();
+    std::fs::write(&arm_path, &good).unwrap();
+    let log = work.join("scene.log");
+    let shot = work.join("robust.png");
+    let (_xvfb, display) = start_xvfb();
+    let (mut scene, lines) = start_scene(
+        &display,
+        &work,
+        &log,
+        &[
+            "--arm".as_ref(),
+            arm_path.as_os_str(),
+            "--screenshot".as_ref(),
+            shot.as_os_str(),
+        ],
+    );
+    let ready = lines.wait_for("arm_ik: ready", Duration::from_secs(120), "first frame");
+    let map = Mapping::parse(&ready);
+    let window = xdotool(&display, &["search", "--name", "^Arm IK$"]);
+    let window = window
+        .lines()
+        .next()
+        .expect("the scene's window")
+        .to_owned();
+    xdotool(&display, &["windowfocus", &window]);
+
+    std::fs::write(&arm_path, good.replace("links: [", "links: [ oops")).unwrap();
+    wait_for_log(
+        &log,
+        "keeping the arm loaded before",
+        Duration::from_secs(10),
+        "bad save reported",
+    );
+    std::fs::write(&arm_path, good.replace("max_deg: 80.0", "max_deg: 60.0")).unwrap();
+    wait_for_log(
+        &log,
+        "reloaded",
+        Duration::from_secs(10),
+        "good save reloads",
+    );
+
+    xdotool(&display, &["windowsize", &window, "1", "1"]);
+    std::thread::sleep(Duration::from_secs(1));
+    xdotool(&display, &["windowsize", &window, "1280", "800"]);
+    std::thread::sleep(Duration::from_secs(1));
+    assert!(
+        scene.0.try_wait().unwrap().is_none(),
+        "check 'survives a 1x1 window' failed: the scene exited"
+    );
+
+    // A thousand clicks, spread over the whole window, in batches of one xdotool call.
+    let mut seed = 12345_u64;
+    for _ in 0..10 {
+        let mut args: Vec<String> = Vec::new();
+        for _ in 0..100 {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let x = (seed >> 33) % 1280;
+            let y = (seed >> 13) % 800;
+            args.extend(["mousemove", "--window", &window].map(String::from));
+            args.extend([x.to_string(), y.to_string(), "click".into(), "1".into()]);
+        }
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        xdotool(&display, &args);
+        assert!(
+            scene.0.try_wait().unwrap().is_none(),
+            "check 'survives a thousand clicks' failed: the scene exited"
+        );
+    }
+    // Back to a known state, then look at it.
+    xdotool(&display, &["windowfocus", &window]);
+    let star = map.to_px(-1.0, 1.5);
+    xdotool(
+        &display,
+        &[
+            "mousemove",
+            "--window",
+            &window,
+            &star.0.to_string(),
+            &star.1.to_string(),
+            "click",
+            "1",
+        ],
+    );
+    std::thread::sleep(Duration::from_secs(3));
+    xdotool(&display, &["key", "F12"]);
+    lines.wait_for(
+        "arm_ik: screenshot",
+        Duration::from_secs(20),
+        "screenshot taken",
+    );
+    let picture = Shot::load(&work.join("robust-1.png"));
+    let yellows = picture.count_in(0, picture.width, yellow);
+    assert!(
+        yellows >= 60,
+        "check 'star still drawn' failed: {yellows} yellow pixels"
+    );
+    let arms = picture.count_in(0, picture.width, arm);
+    assert!(
+        arms >= 2000,
+        "check 'arm still drawn' failed: {arms} arm pixels"
+    );
+
+    xdotool(&display, &["key", "ctrl+q"]);
+    lines.wait_for(
+        "arm_ik: frame stats",
+        Duration::from_secs(30),
+        "scene exits on Ctrl+Q",
+    );
+    let status = scene.0.wait().unwrap();
+    assert!(status.success(), "check 'clean exit' failed: {status}");
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(
+        !text.contains("panicked"),
+        "check 'no panic' failed: see {}",
+        log.display()
+    );
 }

@@ -41,10 +41,9 @@ pub struct SaveArm {
 #[derive(Resource, Debug, Default, Clone, PartialEq, Eq)]
 pub struct ArmNotice(pub Option<String>);
 
-/// When the file in use was last seen modified, and when it was last looked at.
+/// When the file in use was last looked at, seconds ago.
 #[derive(Resource, Debug, Default)]
 pub struct ArmWatch {
-    seen: Option<(PathBuf, Option<SystemTime>)>,
     since_check: f32,
 }
 
@@ -78,14 +77,11 @@ fn watch_arm_file(
         return;
     };
     let now = modified(&path);
-    let changed = match &watch.seen {
-        Some((seen_path, seen)) => seen_path != &path || *seen != now,
-        None => false,
-    };
-    watch.seen = Some((path.clone(), now));
-    if !changed {
+    if now == source.modified {
         return;
     }
+    // Whatever the outcome, this version of the file has been seen.
+    source.modified = now;
     match ArmFile::load(&path) {
         Ok(file) => {
             let kept = arms.iter().next().map(|(_, t)| t.0);
@@ -112,7 +108,6 @@ fn load_arms(
     mut settings: ResMut<IkSettings>,
     mut error: ResMut<ArmLoadError>,
     mut notice: ResMut<ArmNotice>,
-    mut watch: ResMut<ArmWatch>,
     mut commands: Commands,
     arms: Query<(Entity, &IkTarget), With<Arm>>,
     mut markers: Query<&mut TargetMarker>,
@@ -130,8 +125,8 @@ fn load_arms(
             restart.write(RestartRun);
             notice.0 = Some(format!("loaded {}", request.path.display()));
             error.0 = None;
-            watch.seen = Some((request.path.clone(), modified(&request.path)));
             *source = ArmSource {
+                modified: modified(&request.path),
                 path: Some(request.path),
                 file,
             };

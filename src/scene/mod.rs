@@ -30,6 +30,8 @@ pub struct ArmSource {
     pub path: Option<PathBuf>,
     /// The validated definition.
     pub file: ArmFile,
+    /// The file's modification time when it was read, to notice later saves.
+    pub modified: Option<std::time::SystemTime>,
 }
 
 /// The last error from loading an arm file, for the UI's banner; `None` when all is well.
@@ -43,11 +45,13 @@ impl ArmSource {
         let Some(path) = path else {
             return (Self::builtin(), ArmLoadError(None));
         };
+        let modified = std::fs::metadata(&path).and_then(|m| m.modified()).ok();
         match ArmFile::load(&path) {
             Ok(file) => (
                 Self {
                     path: Some(path),
                     file,
+                    modified,
                 },
                 ArmLoadError(None),
             ),
@@ -63,6 +67,7 @@ impl ArmSource {
         Self {
             path: None,
             file: ArmFile::builtin(),
+            modified: None,
         }
     }
 }
