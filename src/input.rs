@@ -7,7 +7,7 @@ use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 
 use crate::IkSystems;
-use crate::scene::{Canvas, Retarget};
+use crate::scene::{Canvas, IkSettings, ResetPose, RestartRun, Retarget, SolverControl};
 
 pub(super) fn plugin(app: &mut App) {
     app.init_resource::<UiLayout>()
@@ -15,7 +15,10 @@ pub(super) fn plugin(app: &mut App) {
             RunFixedMainLoop,
             IkSystems::Input.in_set(RunFixedMainLoopSystems::BeforeFixedMainLoop),
         )
-        .add_systems(RunFixedMainLoop, click_to_retarget.in_set(IkSystems::Input));
+        .add_systems(
+            RunFixedMainLoop,
+            (click_to_retarget, keyboard_controls).in_set(IkSystems::Input),
+        );
 }
 
 /// What the UI covers of the window, written by the UI each frame.
@@ -28,6 +31,10 @@ pub struct UiLayout {
     pub top_banner: f32,
     /// Whether the pointer is over an egui area (a click there is the UI's).
     pub pointer_over_ui: bool,
+    /// Whether a text field has the keyboard (keys then are the UI's).
+    pub keyboard_taken: bool,
+    /// Whether the help overlay is shown (F1).
+    pub help: bool,
 }
 
 /// The part of a window of logical size `window` left for the canvas, logical pixels
@@ -61,17 +68,27 @@ pub fn world_to_cursor(world: Vec2, viewport: Rect, canvas: Rect) -> Vec2 {
     viewport.center() + Vec2::new(offset.x, -offset.y)
 }
 
+/// A press on the canvas retargets; holding the button and moving drags the target (follow
+/// mode), each move starting a new run from the current pose.
 fn click_to_retarget(
     buttons: Option<Res<ButtonInput<MouseButton>>>,
     window: Query<&Window, With<PrimaryWindow>>,
     layout: Res<UiLayout>,
     canvas: Option<Res<Canvas>>,
+    mut dragging: Local<Option<Vec2>>,
     mut retarget: MessageWriter<Retarget>,
 ) {
     let (Some(buttons), Some(canvas)) = (buttons, canvas) else {
         return;
     };
-    if !buttons.just_pressed(MouseButton::Left) || layout.pointer_over_ui {
+    // A scripted click may press and release within one frame: just_pressed still counts.
+    let pressed_now = buttons.just_pressed(MouseButton::Left);
+    if !pressed_now && !buttons.pressed(MouseButton::Left) {
+        *dragging = None;
+        return;
+    }
+    // A press that began on the UI stays the UI's until released.
+    if pressed_now && layout.pointer_over_ui || !pressed_now && dragging.is_none() {
         return;
     }
     let Ok(window) = window.single() else {
@@ -82,8 +99,50 @@ fn click_to_retarget(
         return;
     };
     let viewport = canvas_viewport(window.size(), &layout);
-    if let Some(target) = cursor_to_world(cursor, viewport, canvas.0) {
+    let Some(target) = cursor_to_world(cursor, viewport, canvas.0) else {
+        return;
+    };
+    if pressed_now || *dragging != Some(target) {
+        *dragging = Some(target);
         retarget.write(Retarget { target });
+    }
+    if !buttons.pressed(MouseButton::Left) {
+        *dragging = None;
+    }
+}
+
+/// Space pauses and resumes, `.` steps one iteration (pausing), R resets the pose, C turns
+/// the constraints on or off, F1 shows the help overlay.
+fn keyboard_controls(
+    keys: Option<Res<ButtonInput<KeyCode>>>,
+    mut layout: ResMut<UiLayout>,
+    mut control: ResMut<SolverControl>,
+    mut settings: ResMut<IkSettings>,
+    mut reset: MessageWriter<ResetPose>,
+    mut restart: MessageWriter<RestartRun>,
+) {
+    let Some(keys) = keys else {
+        return;
+    };
+    if layout.keyboard_taken {
+        return;
+    }
+    if keys.just_pressed(KeyCode::Space) {
+        control.paused = !control.paused;
+    }
+    if keys.just_pressed(KeyCode::Period) {
+        control.paused = true;
+        control.steps += 1;
+    }
+    if keys.just_pressed(KeyCode::KeyR) {
+        reset.write(ResetPose);
+    }
+    if keys.just_pressed(KeyCode::KeyC) {
+        settings.constraints = !settings.constraints;
+        restart.write(RestartRun);
+    }
+    if keys.just_pressed(KeyCode::F1) {
+        layout.help = !layout.help;
     }
 }
 

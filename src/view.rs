@@ -7,12 +7,14 @@ use bevy::mesh::{Indices, PrimitiveTopology};
 use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 
+use crate::ik::{Point, manipulability};
 use crate::input::{UiLayout, canvas_viewport};
-use crate::scene::{Canvas, LinkShape, TargetMarker};
+use crate::scene::{Arm, ArmSolver, Canvas, Joint, LinkShape, TargetMarker};
 
 pub(super) fn plugin(app: &mut App) {
     app.insert_resource(ClearColor(LETTERBOX))
         .init_resource::<Antialiasing>()
+        .init_resource::<Overlays>()
         .add_systems(Startup, spawn_camera)
         .add_systems(
             Update,
@@ -22,7 +24,9 @@ pub(super) fn plugin(app: &mut App) {
                 dress_links,
                 dress_targets,
             ),
-        );
+        )
+        // After propagation, so the overlays sit on the links as drawn this frame.
+        .add_systems(PostUpdate, draw_overlays.after(TransformSystems::Propagate));
 }
 
 /// Outside the canvas square.
@@ -42,6 +46,106 @@ const STAR_EDGE: Color = Color::srgb(0.55, 0.35, 0.0);
 const ENVELOPE: f32 = 0.022;
 /// Outer radius of the target star, world units.
 const STAR_RADIUS: f32 = 0.16;
+
+/// Which teaching overlays are drawn on the arm.
+#[derive(Resource, Debug, Clone, Copy, PartialEq, Eq, Reflect)]
+#[reflect(Resource)]
+pub struct Overlays {
+    /// Each joint's limit arc at its pivot; saturated joints ringed in orange.
+    pub limits: bool,
+    /// A faint ghost of the best pose of the run so far.
+    pub ghost: bool,
+    /// The manipulability ellipse at the tip.
+    pub ellipse: bool,
+}
+
+impl Default for Overlays {
+    fn default() -> Self {
+        Self {
+            limits: true,
+            ghost: true,
+            ellipse: true,
+        }
+    }
+}
+
+const LIMIT_ARC: Color = Color::srgba(0.45, 0.8, 0.95, 0.55);
+const SATURATED: Color = Color::srgb(1.0, 0.55, 0.15);
+const GHOST: Color = Color::srgba(0.9, 0.9, 1.0, 0.35);
+const ELLIPSE: Color = Color::srgba(0.95, 0.5, 0.9, 0.8);
+
+/// Limit arcs, saturated joints, the best pose and the manipulability ellipse.
+fn draw_overlays(
+    mut gizmos: Gizmos,
+    overlays: Res<Overlays>,
+    arms: Query<(&Arm, &ArmSolver)>,
+    links: Query<(&GlobalTransform, &Transform, &Joint, &LinkShape)>,
+) {
+    for (arm, solver) in &arms {
+        if overlays.limits {
+            for entity in &arm.links {
+                let Ok((global, local, joint, shape)) = links.get(*entity) else {
+                    continue;
+                };
+                let pivot = global.translation().truncate();
+                let world = global.rotation().to_euler(EulerRot::XYZ).2;
+                let parent = world - local.rotation.to_euler(EulerRot::XYZ).2;
+                let limits = joint.limits();
+                let (lo, hi) = (limits.min as f32, limits.max as f32);
+                let span = (hi - lo).min(std::f32::consts::TAU);
+
+                let radius = (shape.width * 0.9).max(0.09);
+                let saturated = (joint.angle - limits.min).abs() < 1e-6
+                    || (joint.angle - limits.max).abs() < 1e-6;
+                let colour = if saturated { SATURATED } else { LIMIT_ARC };
+                // Joint angles are clockwise; a gizmo arc starts at its rotated +y and sweeps
+                // counter-clockwise, so it starts at the clockwise-most bound.
+                gizmos
+                    .arc_2d(
+                        Isometry2d::new(pivot, Rot2::radians(parent - hi)),
+                        span,
+                        radius,
+                        colour,
+                    )
+                    .resolution(48);
+                if saturated {
+                    gizmos.circle_2d(
+                        Isometry2d::from_translation(pivot),
+                        radius * 0.55,
+                        SATURATED,
+                    );
+                }
+            }
+        }
+        let n = solver.chain.len();
+        let mut pivots = vec![Point::ZERO; n];
+        if overlays.ghost && solver.run.best_angles().len() == n {
+            let tip = solver.chain.pivots(solver.run.best_angles(), &mut pivots);
+            let points = pivots
+                .iter()
+                .chain(std::iter::once(&tip))
+                .map(|p| Vec2::new(p.x as f32, p.y as f32));
+            gizmos.linestrip_2d(points, GHOST);
+        }
+        if overlays.ellipse {
+            let mut columns = vec![Point::ZERO; n];
+            let tip = solver
+                .chain
+                .jacobian(&solver.angles, &mut pivots, &mut columns);
+            let (big, small, angle) = manipulability(&columns);
+            // Scaled so the report's arm shows an ellipse about its hand's size.
+            let scale = 0.25 / solver.chain.reach().max(1e-9);
+            gizmos.ellipse_2d(
+                Isometry2d::new(
+                    Vec2::new(tip.x as f32, tip.y as f32),
+                    Rot2::radians(angle as f32),
+                ),
+                Vec2::new((big * scale) as f32, (small * scale).max(1e-3) as f32),
+                ELLIPSE,
+            );
+        }
+    }
+}
 
 /// Multisample count for the world camera: 1 (off), 2 or 4.
 #[derive(Resource, Debug, Clone, Copy, PartialEq, Eq)]

@@ -457,3 +457,154 @@ fn extreme_settings_do_not_break_the_scene() {
         }
     }
 }
+
+/// The convergence plot's data: the run's distances from its start, iterations increasing,
+/// ending at the run's final distance; the run before kept as the previous one.
+#[test]
+fn the_convergence_history_follows_the_run() {
+    use arm_ik::scene::RunHistory;
+
+    let mut app = create_app();
+    retarget(&mut app, -1.0, 1.5);
+    run_to_end(&mut app);
+    retarget(&mut app, -1.5, 0.5);
+    run_to_end(&mut app);
+    let mut q = app.world_mut().query::<(&RunHistory, &ArmSolver)>();
+    let (history, solver) = q.single(app.world()).unwrap();
+    let first = history.current.first().copied().unwrap();
+    let last = history.current.last().copied().unwrap();
+    assert_eq!(first.0, 0);
+    assert!(
+        first.1 > 1.0,
+        "starts at the retarget's distance, {first:?}"
+    );
+    assert_eq!(last, (solver.run.iterations(), solver.run.distance()));
+    assert!(history.current.windows(2).all(|w| w[0].0 < w[1].0));
+    assert!(!history.previous.is_empty(), "the previous run is kept");
+    assert!(
+        history.previous.last().unwrap().1 <= 1e-3,
+        "which was reached"
+    );
+}
+
+/// Follow mode: holding the button and moving drags the target; each move starts a new run
+/// from the current pose (a warm start), so a small move costs few iterations.
+#[test]
+fn dragging_moves_the_target_and_each_run_starts_from_the_current_pose() {
+    let mut app = create_app();
+    let px_per_unit = WINDOW.1 as f32 / 7.0;
+    let to_px = |x: f32, y: f32| {
+        Vec2::new(
+            WINDOW.0 as f32 / 2.0 + (x - 0.5) * px_per_unit,
+            WINDOW.1 as f32 / 2.0 - (y - 0.5) * px_per_unit,
+        )
+    };
+    let window = {
+        let mut q = app
+            .world_mut()
+            .query_filtered::<Entity, With<PrimaryWindow>>();
+        q.single(app.world()).unwrap()
+    };
+    let set_cursor = |app: &mut App, p: Vec2| {
+        let mut w = app.world_mut().get_mut::<Window>(window).unwrap();
+        w.set_cursor_position(Some(p));
+    };
+    set_cursor(&mut app, to_px(-1.0, 1.5));
+    app.world_mut().write_message(MouseButtonInput {
+        button: MouseButton::Left,
+        state: ButtonState::Pressed,
+        window,
+    });
+    app.update();
+    run_to_end(&mut app);
+    let cold = arm(&mut app).1.run.iterations();
+    let settled: Vec<f64> = joints(&mut app).iter().map(|j| j.angle).collect();
+    // Drag a little while holding the button.
+    set_cursor(&mut app, to_px(-1.05, 1.45));
+    app.update();
+    let (_, solver, target) = arm(&mut app);
+    assert!(
+        target.distance(Vec2::new(-1.05, 1.45)) < 1e-2,
+        "the target follows: {target}"
+    );
+    assert!(solver.run.iterations() <= 8, "one tick into the new run");
+    let moved: f64 = joints(&mut app)
+        .iter()
+        .zip(&settled)
+        .map(|(j, a)| (j.angle - a).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        moved < 0.05,
+        "warm start: the arm went on from where it was ({moved} rad)"
+    );
+    assert_eq!(run_to_end(&mut app), RunStatus::Reached);
+    let (_, solver, _) = arm(&mut app);
+    assert!(
+        solver.run.iterations() < cold,
+        "a small drag costs less than the run from rest: {} vs {cold}",
+        solver.run.iterations()
+    );
+    // Released: moving the cursor no longer moves the target.
+    app.world_mut().write_message(MouseButtonInput {
+        button: MouseButton::Left,
+        state: ButtonState::Released,
+        window,
+    });
+    app.update();
+    set_cursor(&mut app, to_px(1.0, 1.0));
+    app.update();
+    assert!(arm(&mut app).2.distance(Vec2::new(-1.05, 1.45)) < 1e-2);
+}
+
+/// Space pauses, `.` steps exactly one iteration, C turns the limits off, R resets.
+#[test]
+fn keyboard_pauses_steps_and_toggles() {
+    let mut app = create_app();
+    use bevy::input::keyboard::{Key, KeyboardInput};
+    let window = {
+        let mut q = app
+            .world_mut()
+            .query_filtered::<Entity, With<PrimaryWindow>>();
+        q.single(app.world()).unwrap()
+    };
+    // Through the input path, as a key press from the window would come.
+    let press = move |app: &mut App, key: KeyCode| {
+        for state in [ButtonState::Pressed, ButtonState::Released] {
+            app.world_mut().write_message(KeyboardInput {
+                key_code: key,
+                logical_key: Key::Unidentified(bevy::input::keyboard::NativeKey::Unidentified),
+                state,
+                text: None,
+                repeat: false,
+                window,
+            });
+            app.update();
+        }
+    };
+    retarget(&mut app, -1.0, 1.5);
+    app.update();
+    press(&mut app, KeyCode::Space);
+    let before = arm(&mut app).1.run.iterations();
+    updates(&mut app, 5);
+    assert_eq!(arm(&mut app).1.run.iterations(), before, "paused");
+    press(&mut app, KeyCode::Period);
+    updates(&mut app, 3);
+    assert_eq!(arm(&mut app).1.run.iterations(), before + 1, "one step");
+    press(&mut app, KeyCode::Space);
+    updates(&mut app, 2);
+    assert!(arm(&mut app).1.run.iterations() > before + 1, "resumed");
+
+    assert!(app.world().resource::<IkSettings>().constraints);
+    press(&mut app, KeyCode::KeyC);
+    assert!(!app.world().resource::<IkSettings>().constraints);
+    let runs = arm(&mut app).1.runs_started;
+    press(&mut app, KeyCode::KeyR);
+    let (_, solver, _) = arm(&mut app);
+    assert!(solver.runs_started > runs, "R starts a new run");
+    // Two ticks after the reset, the arm is still near the straight rest pose.
+    let bent: f64 = joints(&mut app)
+        .iter()
+        .map(|j| j.angle.abs())
+        .fold(0.0, f64::max);
+    assert!(bent < 0.2, "reset to rest: largest angle {bent}");
+}

@@ -187,6 +187,31 @@ impl Chain {
     }
 }
 
+/// The manipulability ellipse of a 2×n Jacobian given by its columns: the singular values
+/// σ₁ ≥ σ₂ of J (how far the tip moves per radian of joint motion along the ellipse's
+/// axes) and the angle of the σ₁ axis from +x, radians counter-clockwise. σ₂ = 0 at a
+/// singular pose (the straight arm).
+pub fn manipulability(columns: &[Point]) -> (f64, f64, f64) {
+    let (mut a, mut b, mut c) = (0.0, 0.0, 0.0);
+    for j in columns {
+        a += j.x * j.x;
+        b += j.x * j.y;
+        c += j.y * j.y;
+    }
+    let mean = 0.5 * (a + c);
+    let half_gap = (0.5 * (a - c)).hypot(b);
+    let (big, small) = (mean + half_gap, (mean - half_gap).max(0.0));
+    // The eigenvector of J Jᵀ for its larger eigenvalue.
+    let angle = if b == 0.0 && a >= c {
+        0.0
+    } else if b == 0.0 {
+        std::f64::consts::FRAC_PI_2
+    } else {
+        (big - a).atan2(b)
+    };
+    (big.sqrt(), small.sqrt(), angle)
+}
+
 /// Unit direction of a link whose absolute heading is `heading` radians clockwise from +y.
 fn direction(heading: f64) -> Point {
     let (s, c) = heading.sin_cos();
@@ -248,6 +273,29 @@ mod tests {
                 columns[i]
             );
         }
+    }
+
+    #[test]
+    fn manipulability_is_flat_at_the_straight_pose_and_round_when_folded() {
+        let chain = arm();
+        let mut pivots = [Point::ZERO; 5];
+        let mut columns = [Point::ZERO; 5];
+        chain.jacobian(&[0.0; 5], &mut pivots, &mut columns);
+        let (big, small, angle) = manipulability(&columns);
+        // Straight up: the tip can only move sideways.
+        assert!(small < 1e-9 && big > 1.0, "{big} {small}");
+        assert!(angle.abs() < 1e-9, "{angle}");
+        // The singular values are those of J: J Jᵀ's eigenvalues are their squares.
+        chain.jacobian(&[0.1, -0.7, -1.2, 0.4, -0.3], &mut pivots, &mut columns);
+        let (big, small, angle) = manipulability(&columns);
+        let axis = Point::new(angle.cos(), angle.sin());
+        let stretch: f64 = columns
+            .iter()
+            .map(|j| j.dot(axis).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!((stretch - big).abs() < 1e-9, "{stretch} vs {big}");
+        assert!(small > 0.1 && small <= big);
     }
 
     #[test]

@@ -13,7 +13,7 @@ mod solver;
 #[cfg(test)]
 mod proptests;
 
-pub use chain::{Chain, Limits, Link, Point};
+pub use chain::{Chain, Limits, Link, Point, manipulability};
 pub use solver::{
     EndReason, Method, NonFiniteTarget, Run, RunStatus, STALL_IMPROVEMENT, STILL_MOTION,
     SolverSettings, damped_right_inverse,

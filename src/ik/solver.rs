@@ -222,7 +222,16 @@ pub struct Run {
     pivots: Vec<Point>,
     columns: Vec<Point>,
     held: Vec<bool>,
+    /// The full-step search an animated `LimitAware` run makes when it stalls (kept so that
+    /// its buffers are reused), and the pose it found, which the run then glides to.
+    search: Option<Box<Run>>,
+    search_angles: Vec<f64>,
+    gliding: bool,
 }
+
+/// While gliding to a pose found by the search, no joint turns more than this per iteration,
+/// radians (at 8 iterations a tick, 64 ticks a second: about 10 rad/s).
+const GLIDE_STEP: f64 = 0.02;
 
 impl Default for Run {
     fn default() -> Self {
@@ -247,6 +256,9 @@ impl Default for Run {
             pivots: Vec::new(),
             columns: Vec::new(),
             held: Vec::new(),
+            search: None,
+            search_angles: Vec::new(),
+            gliding: false,
         }
     }
 }
@@ -321,6 +333,9 @@ impl Run {
         self.boost = 0.0;
         self.attempt_rule = settings.method;
         self.attempt_iterations = 0;
+        self.gliding = false;
+        self.search_angles.clear();
+        self.search_angles.extend_from_slice(&angles[..n]);
         self.target = target;
         self.iterations = 0;
         self.restarts = 0;
@@ -370,6 +385,9 @@ impl Run {
     ) -> RunStatus {
         if self.status.is_finished() {
             return self.status;
+        }
+        if self.gliding {
+            return self.glide(chain, angles, settings);
         }
         let tip = chain.jacobian(angles, &mut self.pivots, &mut self.columns);
         let distance = tip.distance(self.target);
@@ -564,6 +582,9 @@ impl Run {
         if settings.method != Method::LimitAware || self.restarts >= settings.restarts {
             return self.end(angles, reason);
         }
+        if settings.step_fraction < 1.0 {
+            return self.search_then_glide(chain, angles, settings, reason);
+        }
         self.restarts += 1;
         if self.restarts == 1 && settings.constraints {
             angles.copy_from_slice(&self.start_angles);
@@ -594,6 +615,67 @@ impl Run {
         if distance <= settings.threshold {
             self.status = RunStatus::Reached;
         }
+        self.status
+    }
+
+    /// An animated run (step fraction < 1) does not replay its other attempts one slow step
+    /// at a time: it runs them at full steps in a search of its own, from its start pose,
+    /// and if that finds a better pose the arm glides there in joint space.
+    fn search_then_glide(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+        reason: EndReason,
+    ) -> RunStatus {
+        let full = SolverSettings {
+            step_fraction: 1.0,
+            ..*settings
+        };
+        let search = self.search.get_or_insert_with(Box::default);
+        self.search_angles.copy_from_slice(&self.start_angles);
+        // The target was checked when this run started.
+        let _ = search.start(chain, &self.search_angles, self.target, &full);
+        search.finish(chain, &mut self.search_angles, &full);
+        self.iterations = self.iterations.saturating_add(search.iterations());
+        self.restarts = search.restarts();
+        if search.best_distance() < self.best_distance {
+            self.search_angles.copy_from_slice(search.best_angles());
+            self.gliding = true;
+            return self.status;
+        }
+        self.end(angles, reason)
+    }
+
+    /// One step of the glide to the pose the search found.
+    fn glide(&mut self, chain: &Chain, angles: &mut [f64], settings: &SolverSettings) -> RunStatus {
+        let largest = angles
+            .iter()
+            .zip(&self.search_angles)
+            .map(|(a, g)| (g - a).abs())
+            .fold(0.0, f64::max);
+        if largest <= GLIDE_STEP {
+            angles.copy_from_slice(&self.search_angles);
+        } else {
+            let share = GLIDE_STEP / largest;
+            for (a, g) in angles.iter_mut().zip(&self.search_angles) {
+                *a += (g - *a) * share;
+            }
+        }
+        self.iterations = self.iterations.saturating_add(1);
+        self.distance = chain.tip(angles).distance(self.target);
+        if largest > GLIDE_STEP {
+            return self.status;
+        }
+        self.gliding = false;
+        // The search's pose is the best of the run.
+        self.best_distance = self.distance;
+        self.best_angles.copy_from_slice(angles);
+        self.status = if self.distance <= settings.threshold {
+            RunStatus::Reached
+        } else {
+            RunStatus::BestEffort(EndReason::Stalled)
+        };
         self.status
     }
 

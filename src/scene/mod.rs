@@ -12,7 +12,10 @@ mod files;
 mod solve;
 
 pub use files::{ArmNotice, LoadArm, SaveArm, current_arm_file};
-pub use solve::{IkSettings, MAX_ITERATIONS_PER_TICK, SolverMethod, SolverTiming};
+pub use solve::{
+    HISTORY_POINTS, IkSettings, MAX_ITERATIONS_PER_TICK, RunHistory, SolverControl, SolverMethod,
+    SolverTiming,
+};
 
 pub(super) fn plugin(app: &mut App) {
     app.add_message::<Retarget>()
@@ -275,7 +278,10 @@ pub fn spawn_arm(commands: &mut Commands, file: &ArmFile) -> Entity {
             ChildOf(parent),
         ))
         .id();
+    let mut history = RunHistory::default();
+    history.begin(run.distance());
     commands.entity(base).insert((
+        history,
         Arm { links, tip },
         IkTarget(target),
         ArmSolver {

@@ -17,6 +17,7 @@ use crate::arm_file::SolverFile;
 pub(super) fn plugin(app: &mut App) {
     app.init_resource::<IkSettings>()
         .init_resource::<SolverTiming>()
+        .init_resource::<SolverControl>()
         .add_systems(First, |mut t: ResMut<SolverTiming>| {
             t.this_frame = Duration::ZERO
         })
@@ -235,7 +236,7 @@ fn apply_requests(
     mut restarts: MessageReader<RestartRun>,
     mut resets: MessageReader<ResetPose>,
     settings: Res<IkSettings>,
-    mut arms: Query<(&Arm, &mut IkTarget, &mut ArmSolver)>,
+    mut arms: Query<(&Arm, &mut IkTarget, &mut ArmSolver, Option<&mut RunHistory>)>,
     mut joints: Query<&mut Joint>,
 ) {
     let new_target = retargets
@@ -249,7 +250,7 @@ fn apply_requests(
         return;
     }
     let solver_settings = settings.solver();
-    for (arm, mut target, mut solver) in &mut arms {
+    for (arm, mut target, mut solver, history) in &mut arms {
         if let Some(t) = new_target {
             target.0 = t;
         }
@@ -275,6 +276,54 @@ fn apply_requests(
         let _ = solver
             .run
             .start(&solver.chain, &solver.angles, goal, &solver_settings);
+        if let Some(mut history) = history {
+            history.begin(solver.run.distance());
+        }
+    }
+}
+
+/// Pause and single-step, for watching a run iteration by iteration.
+#[derive(Resource, Debug, Default, Clone, Copy, PartialEq, Eq, Reflect)]
+#[reflect(Resource)]
+pub struct SolverControl {
+    /// While paused no iterations run, except those asked for by `steps`.
+    pub paused: bool,
+    /// Iterations still to run while paused (one per press of `.`).
+    pub steps: u32,
+}
+
+/// Most points a run's convergence history keeps; beyond, every other point is dropped.
+pub const HISTORY_POINTS: usize = 4_096;
+
+/// Distance against iteration for an arm's current run and the one before, for the plot.
+#[derive(Component, Debug, Default, Clone, PartialEq)]
+pub struct RunHistory {
+    /// (iteration, distance in world units) of the current run, from its start.
+    pub current: Vec<(u32, f64)>,
+    /// The same for the previous run.
+    pub previous: Vec<(u32, f64)>,
+}
+
+impl RunHistory {
+    /// Begins a new run's history at `distance`; the current one becomes the previous.
+    pub fn begin(&mut self, distance: f64) {
+        self.previous = std::mem::take(&mut self.current);
+        self.current.push((0, distance));
+    }
+
+    /// Adds a point, thinning the history when it grows past [`HISTORY_POINTS`].
+    pub fn record(&mut self, iteration: u32, distance: f64) {
+        if self.current.last().is_some_and(|&(i, _)| i == iteration) {
+            return;
+        }
+        if self.current.len() >= HISTORY_POINTS {
+            let mut keep = false;
+            self.current.retain(|_| {
+                keep = !keep;
+                keep
+            });
+        }
+        self.current.push((iteration, distance));
     }
 }
 
@@ -289,20 +338,31 @@ pub struct SolverTiming {
 fn step_solvers(
     settings: Res<IkSettings>,
     mut timing: ResMut<SolverTiming>,
-    mut arms: Query<(&Arm, &mut ArmSolver)>,
+    mut control: ResMut<SolverControl>,
+    mut arms: Query<(&Arm, &mut ArmSolver, Option<&mut RunHistory>)>,
     joints: Query<&Joint>,
 ) {
     let started = Instant::now();
     let solver_settings = settings.solver();
-    let budget = settings.budget();
-    arms.par_iter_mut().for_each(|(arm, mut solver)| {
+    let budget = if control.paused {
+        let steps = control.steps.min(settings.budget());
+        control.steps -= steps;
+        steps
+    } else {
+        settings.budget()
+    };
+    arms.par_iter_mut().for_each(|(arm, mut solver, history)| {
         let solver = &mut *solver;
         gather(arm, solver, &joints, solver_settings.constraints);
         solver.previous.clone_from(&solver.angles);
         let ArmSolver {
             chain, angles, run, ..
         } = solver;
-        run.advance(chain, angles, &solver_settings, budget);
+        if run.advance(chain, angles, &solver_settings, budget) > 0
+            && let Some(mut history) = history
+        {
+            history.record(run.iterations(), run.distance());
+        }
     });
     timing.this_frame += started.elapsed();
 }

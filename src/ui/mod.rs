@@ -12,7 +12,8 @@ use crate::ik::{EndReason, RunStatus};
 use crate::input::{UiLayout, canvas_viewport, cursor_to_world};
 use crate::scene::{
     Arm, ArmLoadError, ArmNotice, ArmSolver, ArmSource, Canvas, IkSettings, IkTarget, Joint,
-    LoadArm, MAX_ITERATIONS_PER_TICK, ResetPose, RestartRun, SaveArm, SolverMethod,
+    LoadArm, MAX_ITERATIONS_PER_TICK, ResetPose, RestartRun, RunHistory, SaveArm, SolverControl,
+    SolverMethod,
 };
 
 /// Width of the inspector panel, logical pixels.
@@ -101,7 +102,9 @@ fn inspector_panel(
     source: Res<ArmSource>,
     canvas: Res<Canvas>,
     window: Query<&Window, With<PrimaryWindow>>,
-    arms: Query<(&Arm, &ArmSolver, &IkTarget)>,
+    arms: Query<(&Arm, &ArmSolver, &IkTarget, &RunHistory)>,
+    mut control: ResMut<SolverControl>,
+    mut overlays: ResMut<crate::view::Overlays>,
     mut joints: Query<(&Name, &mut Joint)>,
     mut restart: MessageWriter<RestartRun>,
     mut reset: MessageWriter<ResetPose>,
@@ -154,8 +157,35 @@ fn inspector_panel(
                     None => format!("{} — built in", source.file.name),
                 });
                 ui.separator();
-                if let Ok((arm, solver, target)) = arms.single() {
+                if let Ok((arm, solver, target, history)) = arms.single() {
                     status_section(ui, arm, solver, target, &settings, cursor_world);
+                    ui.horizontal(|ui| {
+                        let label = if control.paused {
+                            "▶ Resume (space)"
+                        } else {
+                            "⏸ Pause (space)"
+                        };
+                        if ui.button(label).clicked() {
+                            control.paused = !control.paused;
+                        }
+                        if ui
+                            .button("Step (.)")
+                            .on_hover_text("one iteration, paused")
+                            .clicked()
+                        {
+                            control.paused = true;
+                            control.steps += 1;
+                        }
+                    });
+                    convergence_plot(ui, history, settings.threshold);
+                    ui.horizontal(|ui| {
+                        ui.label("show");
+                        ui.checkbox(&mut overlays.limits, "limit arcs");
+                        ui.checkbox(&mut overlays.ghost, "best pose");
+                        ui.checkbox(&mut overlays.ellipse, "ellipse");
+                    })
+                    .response
+                    .on_hover_text("limit arcs at the pivots (orange: joint at its limit), the best pose of the run, the manipulability ellipse at the tip (its axes: how far the tip moves per radian)");
                     ui.separator();
                     changed_run |= joints_section(ui, arm, &mut joints, settings.constraints);
                 }
@@ -186,6 +216,10 @@ fn inspector_panel(
         reset.write(ResetPose);
     }
 
+    if layout.help {
+        help_overlay(ctx, &mut layout.help);
+    }
+
     let over_window = ctx
         .input(|i| i.pointer.interact_pos())
         .and_then(|p| ctx.layer_id_at(p))
@@ -193,8 +227,88 @@ fn inspector_panel(
     layout.right_panel = panel.response.rect.width();
     layout.top_banner = banner;
     layout.pointer_over_ui = over_window || ctx.egui_is_using_pointer();
+    layout.keyboard_taken = ctx.egui_wants_keyboard_input();
     Ok(())
 }
+
+/// Distance against iteration, log scale, with the threshold; the previous run faint.
+fn convergence_plot(ui: &mut egui::Ui, history: &RunHistory, threshold: f64) {
+    use egui_plot::{HLine, Line, Plot, PlotPoints};
+    let log = |d: f64| d.max(1e-12).log10();
+    let points = |run: &[(u32, f64)]| -> PlotPoints<'static> {
+        run.iter().map(|&(i, d)| [f64::from(i), log(d)]).collect()
+    };
+    Plot::new("convergence")
+        .height(130.0)
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .include_y(log(threshold.max(1e-6)) - 0.5)
+        .include_y(0.0)
+        .x_axis_label("iteration")
+        .y_axis_formatter(|mark, _| format!("1e{:.0}", mark.value))
+        .show(ui, |plot| {
+            plot.line(
+                Line::new("previous run", points(&history.previous))
+                    .color(egui::Color32::from_rgba_unmultiplied(150, 150, 160, 90)),
+            );
+            plot.line(
+                Line::new("distance", points(&history.current))
+                    .color(egui::Color32::from_rgb(250, 210, 80)),
+            );
+            if threshold > 0.0 {
+                plot.hline(
+                    HLine::new("threshold", log(threshold))
+                        .color(egui::Color32::from_rgb(110, 220, 120)),
+                );
+            }
+        });
+}
+
+/// Every control, on F1.
+fn help_overlay(ctx: &egui::Context, open: &mut bool) {
+    egui::Window::new("Controls (F1)")
+        .open(open)
+        .collapsible(false)
+        .resizable(false)
+        .anchor(egui::Align2::CENTER_CENTER, egui::vec2(-150.0, 0.0))
+        .show(ctx, |ui| {
+            egui::Grid::new("help")
+                .num_columns(2)
+                .striped(true)
+                .show(ui, |ui| {
+                    for (key, what) in HELP {
+                        ui.strong(key);
+                        ui.label(what);
+                        ui.end_row();
+                    }
+                });
+        });
+}
+
+/// The controls, as the help overlay lists them.
+pub const HELP: [(&str, &str); 11] = [
+    (
+        "left click",
+        "move the target there; a new run starts from the current pose",
+    ),
+    (
+        "left drag",
+        "follow mode: the target follows the pointer, the arm follows it",
+    ),
+    ("space", "pause / resume the solver"),
+    (".", "one iteration (pauses)"),
+    ("R", "reset the pose to rest and solve again"),
+    ("C", "joint limits on / off"),
+    ("F1", "this help"),
+    ("F2", "world inspector (raw components, radians)"),
+    ("F12", "screenshot (with --screenshot PATH)"),
+    ("Ctrl+Q", "quit"),
+    (
+        "panel",
+        "limits, solver settings, arm files; clicks on it never move the target",
+    ),
+];
 
 fn status_section(
     ui: &mut egui::Ui,
@@ -417,9 +531,6 @@ fn solver_section(ui: &mut egui::Ui, settings: &mut IkSettings) -> (bool, bool) 
 
 fn controls_section(ui: &mut egui::Ui) {
     ui.strong("Controls");
-    ui.label(
-        "Left click on the canvas: move the target (clicks beside the square land on its edge).",
-    );
-    ui.label("Edit limits above; a limit moved past a joint clamps it and the arm re-solves.");
-    ui.label("F2: world inspector (raw components, radians).");
+    ui.label("Click or drag on the canvas to move the target (beside the square: its edge).");
+    ui.label("Space pause · . step · R reset · C limits · F1 help · F2 world inspector");
 }
