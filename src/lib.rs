@@ -88,5 +88,6 @@ pub fn scene_app(arm: &Path, options: &cli::SceneOptions) -> App {
     ))
     .insert_resource(automation::Automation::from(options))
     .insert_resource(view::Antialiasing(options.msaa));
+    app.world_mut().resource_mut::<view::ReachMap>().enabled = options.reach_map;
     app
 }

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand};
 
+pub mod reach;
 pub mod solve;
 
 /// An interactive inverse-kinematics playground: the arm-ik report's 5-link right arm.
@@ -32,6 +33,8 @@ pub struct Cli {
 pub enum Command {
     /// Solve for one target or a file of targets, without opening a window.
     Solve(solve::SolveArgs),
+    /// Write the reachability map (as the scene's overlay shows it) to a PNG.
+    Reach(reach::ReachArgs),
 }
 
 /// How the scene's window opens, and what it does by itself (for automation).
@@ -59,6 +62,9 @@ pub struct SceneOptions {
     /// Print frame-time and solver-time figures when the scene exits.
     #[arg(long)]
     pub frame_stats: bool,
+    /// Start with the reachability map shown.
+    #[arg(long)]
+    pub reach_map: bool,
     /// Multisample anti-aliasing: 1 (off, the default: software renderers halve their frame
     /// rate with it), 2 or 4 (smoother edges on a GPU).
     #[arg(long, default_value_t = 1, value_parser = parse_msaa)]

@@ -8,6 +8,7 @@
 //! direction is world +y, so the rest pose (all zeros) is the straight arm pointing up.
 
 mod chain;
+pub mod reach;
 mod solver;
 
 #[cfg(test)]

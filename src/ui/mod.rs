@@ -105,6 +105,7 @@ fn inspector_panel(
     arms: Query<(&Arm, &ArmSolver, &IkTarget, &RunHistory)>,
     mut control: ResMut<SolverControl>,
     mut overlays: ResMut<crate::view::Overlays>,
+    mut reach_map: ResMut<crate::view::ReachMap>,
     mut joints: Query<(&Name, &mut Joint)>,
     mut restart: MessageWriter<RestartRun>,
     mut reset: MessageWriter<ResetPose>,
@@ -186,6 +187,13 @@ fn inspector_panel(
                     })
                     .response
                     .on_hover_text("limit arcs at the pivots (orange: joint at its limit), the best pose of the run, the manipulability ellipse at the tip (its axes: how far the tip moves per radian)");
+                    ui.horizontal(|ui| {
+                        ui.checkbox(&mut reach_map.enabled, "reachability map")
+                            .on_hover_text("green: reached, amber: within 0.25, red: further, under the current limits");
+                        if let Some((done, rows)) = reach_map.progress {
+                            ui.add(egui::ProgressBar::new(done as f32 / rows.max(1) as f32).desired_width(110.0).show_percentage());
+                        }
+                    });
                     ui.separator();
                     changed_run |= joints_section(ui, arm, &mut joints, settings.constraints);
                 }

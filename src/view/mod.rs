@@ -7,11 +7,16 @@ use bevy::mesh::{Indices, PrimitiveTopology};
 use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 
+mod reach;
+
+pub use reach::{MAP_CELLS, ReachMap};
+
 use crate::ik::{Point, manipulability};
 use crate::input::{UiLayout, canvas_viewport};
 use crate::scene::{Arm, ArmSolver, Canvas, Joint, LinkShape, TargetMarker};
 
 pub(super) fn plugin(app: &mut App) {
+    reach::plugin(app);
     app.insert_resource(ClearColor(LETTERBOX))
         .init_resource::<Antialiasing>()
         .init_resource::<Overlays>()
