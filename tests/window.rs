@@ -106,6 +106,25 @@ fn xdotool(display: &str, args: &[&str]) -> String {
     String::from_utf8_lossy(&out.stdout).trim().to_owned()
 }
 
+/// The scene's X window id, focused so that keys reach it.
+fn focus_scene_window(display: &str) -> String {
+    let found = xdotool(display, &["search", "--name", "^Arm IK$"]);
+    let window = found.lines().next().expect("the scene's window").to_owned();
+    xdotool(display, &["windowfocus", &window]);
+    window
+}
+
+/// Presses F12 and reads the screenshot the scene writes to `path`.
+fn screenshot(display: &str, lines: &Lines, path: &Path) -> Shot {
+    xdotool(display, &["key", "F12"]);
+    lines.wait_for(
+        "arm_ik: screenshot",
+        Duration::from_secs(20),
+        "screenshot taken",
+    );
+    Shot::load(path)
+}
+
 /// Maps world points to window pixels from the scene's `ready` line.
 struct Mapping {
     px: [f32; 4],
@@ -335,13 +354,7 @@ fn a_person_clicks_and_the_arm_reaches() {
 
     let ready = lines.wait_for("arm_ik: ready", Duration::from_secs(120), "first frame");
     let map = Mapping::parse(&ready);
-    let window = xdotool(&display, &["search", "--name", "^Arm IK$"]);
-    let window = window
-        .lines()
-        .next()
-        .expect("the scene's window")
-        .to_owned();
-    xdotool(&display, &["windowfocus", &window]);
+    let window = focus_scene_window(&display);
 
     let click = |world: (f32, f32)| -> (f32, f32) {
         let (x, y) = map.to_px(world.0, world.1);
@@ -355,13 +368,7 @@ fn a_person_clicks_and_the_arm_reaches() {
     let shoot = |k: u32| -> Shot {
         // The display blend trails the solver by one fixed tick.
         std::thread::sleep(Duration::from_millis(300));
-        xdotool(&display, &["key", "F12"]);
-        lines.wait_for(
-            "arm_ik: screenshot",
-            Duration::from_secs(20),
-            "screenshot taken",
-        );
-        Shot::load(&out.join(format!("window-{k}.png")))
+        screenshot(&display, &lines, &out.join(format!("window-{k}.png")))
     };
 
     // A reachable point up and to the left.
@@ -473,13 +480,7 @@ fn the_scene_survives_bad_files_resizes_and_a_thousand_clicks() {
     );
     let ready = lines.wait_for("arm_ik: ready", Duration::from_secs(120), "first frame");
     let map = Mapping::parse(&ready);
-    let window = xdotool(&display, &["search", "--name", "^Arm IK$"]);
-    let window = window
-        .lines()
-        .next()
-        .expect("the scene's window")
-        .to_owned();
-    xdotool(&display, &["windowfocus", &window]);
+    let window = focus_scene_window(&display);
 
     std::fs::write(&arm_path, good.replace("links: [", "links: [ oops")).unwrap();
     wait_for_log(
@@ -541,13 +542,7 @@ fn the_scene_survives_bad_files_resizes_and_a_thousand_clicks() {
         ],
     );
     std::thread::sleep(Duration::from_secs(3));
-    xdotool(&display, &["key", "F12"]);
-    lines.wait_for(
-        "arm_ik: screenshot",
-        Duration::from_secs(20),
-        "screenshot taken",
-    );
-    let picture = Shot::load(&work.join("robust-1.png"));
+    let picture = screenshot(&display, &lines, &work.join("robust-1.png"));
     let yellows = picture.count_in(0, picture.width, yellow);
     assert!(
         yellows >= 60,
