@@ -89,5 +89,11 @@ pub fn scene_app(arm: &Path, options: &cli::SceneOptions) -> App {
     .insert_resource(automation::Automation::from(options))
     .insert_resource(view::Antialiasing(options.msaa));
     app.world_mut().resource_mut::<view::ReachMap>().enabled = options.reach_map;
+    if let Some(method) = options.compare {
+        *app.world_mut().resource_mut::<scene::CompareSettings>() = scene::CompareSettings {
+            enabled: true,
+            method,
+        };
+    }
     app
 }

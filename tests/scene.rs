@@ -15,7 +15,9 @@ use bevy::window::{PrimaryWindow, WindowResolution};
 use arm_ik::ArmIkPlugin;
 use arm_ik::ik::{self, RunStatus};
 use arm_ik::input::UiLayout;
-use arm_ik::scene::{Arm, ArmSolver, ArmTip, IkSettings, IkTarget, Joint, RestartRun, Retarget};
+use arm_ik::scene::{
+    Arm, ArmSolver, ArmTip, Comparison, IkSettings, IkTarget, Joint, RestartRun, Retarget,
+};
 
 const WINDOW: (u32, u32) = (1280, 800);
 
@@ -39,7 +41,9 @@ fn create_app() -> App {
 }
 
 fn arm(app: &mut App) -> (Arm, ArmSolver, Vec2) {
-    let mut q = app.world_mut().query::<(&Arm, &ArmSolver, &IkTarget)>();
+    let mut q = app
+        .world_mut()
+        .query_filtered::<(&Arm, &ArmSolver, &IkTarget), Without<Comparison>>();
     let (arm, solver, target) = q.single(app.world()).expect("one arm");
     (arm.clone(), solver.clone(), target.0)
 }
@@ -607,4 +611,49 @@ fn keyboard_pauses_steps_and_toggles() {
         .map(|j| j.angle.abs())
         .fold(0.0, f64::max);
     assert!(bent < 0.2, "reset to rest: largest angle {bent}");
+}
+
+/// Compare: a second arm with the report's method starts from the main arm's pose and
+/// solves the same target; near the report's hard corner it ends further away.
+#[test]
+fn the_comparison_arm_solves_the_same_target_from_the_same_start() {
+    use arm_ik::scene::{CompareSettings, SolverMethod};
+
+    let mut app = create_app();
+    retarget(&mut app, -1.0, 1.5);
+    run_to_end(&mut app);
+    *app.world_mut().resource_mut::<CompareSettings>() = CompareSettings {
+        enabled: true,
+        method: SolverMethod::Report,
+    };
+    updates(&mut app, 2);
+    let main_pose: Vec<f64> = joints(&mut app).iter().map(|j| j.angle).collect();
+    let mut q = app
+        .world_mut()
+        .query::<(&ArmSolver, &Comparison, &IkTarget)>();
+    let (solver, comparison, target) = q.single(app.world()).expect("a comparison arm");
+    assert_eq!(comparison.method, SolverMethod::Report);
+    assert_eq!(target.0, Vec2::new(-1.0, 1.5), "the same target");
+    for (a, b) in solver.run.best_angles().iter().zip(&main_pose) {
+        assert!((a - b).abs() < 1e-9, "started from the main arm's pose");
+    }
+
+    retarget(&mut app, 1.8, -0.6);
+    run_to_end(&mut app);
+    for _ in 0..2_000 {
+        let mut q = app.world_mut().query::<&ArmSolver>();
+        if q.iter(app.world()).all(|s| s.run.status().is_finished()) {
+            break;
+        }
+        app.update();
+    }
+    let main = arm(&mut app).1.run.best_distance();
+    let mut q = app.world_mut().query::<(&ArmSolver, &Comparison)>();
+    let (report, _) = q.single(app.world()).unwrap();
+    assert!(report.run.status().is_finished());
+    assert!(
+        main <= report.run.best_distance() + 1e-9,
+        "limit-aware {main} vs report {}",
+        report.run.best_distance()
+    );
 }

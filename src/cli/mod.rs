@@ -65,6 +65,9 @@ pub struct SceneOptions {
     /// Start with the reachability map shown.
     #[arg(long)]
     pub reach_map: bool,
+    /// Start with a see-through comparison arm using this method (report, dls, limit-aware).
+    #[arg(long, value_name = "METHOD", value_parser = parse_scene_method)]
+    pub compare: Option<crate::scene::SolverMethod>,
     /// Multisample anti-aliasing: 1 (off, the default: software renderers halve their frame
     /// rate with it), 2 or 4 (smoother edges on a GPU).
     #[arg(long, default_value_t = 1, value_parser = parse_msaa)]
@@ -76,4 +79,11 @@ fn parse_msaa(s: &str) -> Result<u32, String> {
         "1" | "2" | "4" => Ok(s.parse().expect("a listed number")),
         _ => Err(format!("{s:?}: use 1 (off), 2 or 4")),
     }
+}
+
+fn parse_scene_method(s: &str) -> Result<crate::scene::SolverMethod, String> {
+    crate::scene::SolverMethod::ALL
+        .into_iter()
+        .find(|m| m.label() == s)
+        .ok_or_else(|| format!("unknown method {s:?}; use report, dls or limit-aware"))
 }

@@ -10,8 +10,8 @@ use std::time::SystemTime;
 use bevy::prelude::*;
 
 use super::{
-    Arm, ArmLoadError, ArmSource, Canvas, IkSettings, IkTarget, Joint, RestartRun, TargetMarker,
-    spawn_arm,
+    Arm, ArmLoadError, ArmSource, Canvas, Comparison, IkSettings, IkTarget, Joint, RestartRun,
+    TargetMarker, spawn_arm,
 };
 use crate::arm_file::{ArmFile, LinkDef};
 
@@ -146,7 +146,7 @@ fn save_arms(
     settings: Res<IkSettings>,
     mut error: ResMut<ArmLoadError>,
     mut notice: ResMut<ArmNotice>,
-    arms: Query<(&Arm, &IkTarget)>,
+    arms: Query<(&Arm, &IkTarget), Without<Comparison>>,
     joints: Query<&Joint>,
 ) {
     for request in requests.read() {

@@ -8,9 +8,11 @@ use bevy::prelude::*;
 use crate::arm_file::ArmFile;
 use crate::ik;
 
+mod compare;
 mod files;
 mod solve;
 
+pub use compare::{CompareSettings, Comparison};
 pub use files::{ArmNotice, LoadArm, SaveArm, current_arm_file};
 pub use solve::{
     HISTORY_POINTS, IkSettings, MAX_ITERATIONS_PER_TICK, RunHistory, SolverControl, SolverMethod,
@@ -24,6 +26,7 @@ pub(super) fn plugin(app: &mut App) {
         .add_systems(Startup, spawn_scene_arm);
     solve::plugin(app);
     files::plugin(app);
+    compare::plugin(app);
 }
 
 /// The arm file in use, and where it came from.

@@ -6,7 +6,8 @@ use std::time::{Duration, Instant};
 use bevy::prelude::*;
 
 use super::{
-    Arm, ArmSolver, IkTarget, Joint, JointOf, ResetPose, RestartRun, Retarget, TargetMarker,
+    Arm, ArmSolver, Comparison, IkTarget, Joint, JointOf, ResetPose, RestartRun, Retarget,
+    TargetMarker,
 };
 use crate::IkSystems;
 use crate::ik;
@@ -236,7 +237,13 @@ fn apply_requests(
     mut restarts: MessageReader<RestartRun>,
     mut resets: MessageReader<ResetPose>,
     settings: Res<IkSettings>,
-    mut arms: Query<(&Arm, &mut IkTarget, &mut ArmSolver, Option<&mut RunHistory>)>,
+    mut arms: Query<(
+        &Arm,
+        &mut IkTarget,
+        &mut ArmSolver,
+        Option<&mut RunHistory>,
+        Option<&Comparison>,
+    )>,
     mut joints: Query<&mut Joint>,
 ) {
     let new_target = retargets
@@ -249,10 +256,27 @@ fn apply_requests(
     if new_target.is_none() && !restart && !reset {
         return;
     }
-    let solver_settings = settings.solver();
-    for (arm, mut target, mut solver, history) in &mut arms {
+    // Main arms first: a comparison arm starts each run from the main arm's pose.
+    let mut main_start: Option<Vec<f64>> = None;
+    let mut order: Vec<_> = arms.iter_mut().collect();
+    order.sort_by_key(|item| item.4.is_some());
+    for (arm, mut target, mut solver, history, comparison) in order {
+        let solver_settings = match comparison {
+            Some(c) => settings.compared_with(c.method).solver(),
+            None => settings.solver(),
+        };
         if let Some(t) = new_target {
             target.0 = t;
+        }
+        if comparison.is_some()
+            && let Some(start) = &main_start
+            && start.len() == arm.links.len()
+        {
+            for (entity, &angle) in arm.links.iter().zip(start) {
+                if let Ok(mut joint) = joints.get_mut(*entity) {
+                    joint.angle = angle;
+                }
+            }
         }
         if reset {
             for entity in &arm.links {
@@ -270,6 +294,9 @@ fn apply_requests(
         );
         scatter(arm, &solver.angles, &mut joints);
         solver.previous.clone_from(&solver.angles);
+        if comparison.is_none() {
+            main_start = Some(solver.angles.clone());
+        }
         let goal = ik::Point::new(target.0.x as f64, target.0.y as f64);
         solver.runs_started += 1;
         // Targets were filtered to finite points above.
@@ -339,11 +366,16 @@ fn step_solvers(
     settings: Res<IkSettings>,
     mut timing: ResMut<SolverTiming>,
     mut control: ResMut<SolverControl>,
-    mut arms: Query<(&Arm, &mut ArmSolver, Option<&mut RunHistory>)>,
+    mut arms: Query<(
+        &Arm,
+        &mut ArmSolver,
+        Option<&mut RunHistory>,
+        Option<&Comparison>,
+    )>,
     joints: Query<&Joint>,
 ) {
     let started = Instant::now();
-    let solver_settings = settings.solver();
+    let main_settings = settings.solver();
     let budget = if control.paused {
         let steps = control.steps.min(settings.budget());
         control.steps -= steps;
@@ -351,19 +383,24 @@ fn step_solvers(
     } else {
         settings.budget()
     };
-    arms.par_iter_mut().for_each(|(arm, mut solver, history)| {
-        let solver = &mut *solver;
-        gather(arm, solver, &joints, solver_settings.constraints);
-        solver.previous.clone_from(&solver.angles);
-        let ArmSolver {
-            chain, angles, run, ..
-        } = solver;
-        if run.advance(chain, angles, &solver_settings, budget) > 0
-            && let Some(mut history) = history
-        {
-            history.record(run.iterations(), run.distance());
-        }
-    });
+    arms.par_iter_mut()
+        .for_each(|(arm, mut solver, history, comparison)| {
+            let solver_settings = match comparison {
+                Some(c) => settings.compared_with(c.method).solver(),
+                None => main_settings,
+            };
+            let solver = &mut *solver;
+            gather(arm, solver, &joints, solver_settings.constraints);
+            solver.previous.clone_from(&solver.angles);
+            let ArmSolver {
+                chain, angles, run, ..
+            } = solver;
+            if run.advance(chain, angles, &solver_settings, budget) > 0
+                && let Some(mut history) = history
+            {
+                history.record(run.iterations(), run.distance());
+            }
+        });
     timing.this_frame += started.elapsed();
 }
 

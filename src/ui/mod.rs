@@ -11,9 +11,9 @@ use crate::arm_file::PRESETS;
 use crate::ik::{EndReason, RunStatus};
 use crate::input::{UiLayout, canvas_viewport, cursor_to_world};
 use crate::scene::{
-    Arm, ArmLoadError, ArmNotice, ArmSolver, ArmSource, Canvas, IkSettings, IkTarget, Joint,
-    LoadArm, MAX_ITERATIONS_PER_TICK, ResetPose, RestartRun, RunHistory, SaveArm, SolverControl,
-    SolverMethod,
+    Arm, ArmLoadError, ArmNotice, ArmSolver, ArmSource, Canvas, CompareSettings, Comparison,
+    IkSettings, IkTarget, Joint, LoadArm, MAX_ITERATIONS_PER_TICK, ResetPose, RestartRun,
+    RunHistory, SaveArm, SolverControl, SolverMethod,
 };
 
 /// Width of the inspector panel, logical pixels.
@@ -102,10 +102,10 @@ fn inspector_panel(
     source: Res<ArmSource>,
     canvas: Res<Canvas>,
     window: Query<&Window, With<PrimaryWindow>>,
-    arms: Query<(&Arm, &ArmSolver, &IkTarget, &RunHistory)>,
+    arms: Query<(&Arm, &ArmSolver, &IkTarget, &RunHistory), Without<Comparison>>,
+    mut comparing: (Query<(&ArmSolver, &Comparison)>, ResMut<CompareSettings>),
     mut control: ResMut<SolverControl>,
-    mut overlays: ResMut<crate::view::Overlays>,
-    mut reach_map: ResMut<crate::view::ReachMap>,
+    mut view: (ResMut<crate::view::Overlays>, ResMut<crate::view::ReachMap>),
     mut joints: Query<(&Name, &mut Joint)>,
     mut restart: MessageWriter<RestartRun>,
     mut reset: MessageWriter<ResetPose>,
@@ -179,6 +179,9 @@ fn inspector_panel(
                         }
                     });
                     convergence_plot(ui, history, settings.threshold);
+                    let (compared, compare) = &mut comparing;
+                    compare_section(ui, compare, compared.iter().next());
+                    let (overlays, reach_map) = &mut view;
                     ui.horizontal(|ui| {
                         ui.label("show");
                         ui.checkbox(&mut overlays.limits, "limit arcs");
@@ -237,6 +240,36 @@ fn inspector_panel(
     layout.pointer_over_ui = over_window || ctx.egui_is_using_pointer();
     layout.keyboard_taken = ctx.egui_wants_keyboard_input();
     Ok(())
+}
+
+/// The comparison arm: on or off, its method, and how it is doing.
+fn compare_section(
+    ui: &mut egui::Ui,
+    compare: &mut CompareSettings,
+    arm: Option<(&ArmSolver, &Comparison)>,
+) {
+    ui.horizontal(|ui| {
+        ui.checkbox(&mut compare.enabled, "compare with")
+            .on_hover_text("a see-through second arm solving the same targets from the same start with another method");
+        egui::ComboBox::from_id_salt("compare_method")
+            .selected_text(compare.method.label())
+            .show_ui(ui, |ui| {
+                for m in SolverMethod::ALL {
+                    ui.selectable_value(&mut compare.method, m, m.label());
+                }
+            });
+    });
+    if let Some((solver, comparison)) = arm {
+        let run = &solver.run;
+        ui.label(format!(
+            "{}: {} · distance {:.5} · best {:.5} · {} iterations",
+            comparison.method.label(),
+            run.status().name().replace('_', " "),
+            run.distance(),
+            run.best_distance(),
+            run.iterations()
+        ));
+    }
 }
 
 /// Distance against iteration, log scale, with the threshold; the previous run faint.

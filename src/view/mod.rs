@@ -13,7 +13,7 @@ pub use reach::{MAP_CELLS, ReachMap};
 
 use crate::ik::{Point, manipulability};
 use crate::input::{UiLayout, canvas_viewport};
-use crate::scene::{Arm, ArmSolver, Canvas, Joint, LinkShape, TargetMarker};
+use crate::scene::{Arm, ArmSolver, Canvas, Comparison, Joint, JointOf, LinkShape, TargetMarker};
 
 pub(super) fn plugin(app: &mut App) {
     reach::plugin(app);
@@ -83,7 +83,7 @@ const ELLIPSE: Color = Color::srgba(0.95, 0.5, 0.9, 0.8);
 fn draw_overlays(
     mut gizmos: Gizmos,
     overlays: Res<Overlays>,
-    arms: Query<(&Arm, &ArmSolver)>,
+    arms: Query<(&Arm, &ArmSolver), Without<Comparison>>,
     links: Query<(&GlobalTransform, &Transform, &Joint, &LinkShape)>,
 ) {
     for (arm, solver) in &arms {
@@ -255,17 +255,38 @@ fn draw_canvas(
 /// Gives each new link its envelope, fill and pivot as child meshes.
 fn dress_links(
     mut commands: Commands,
-    links: Query<(Entity, &LinkShape), Added<LinkShape>>,
+    links: Query<(Entity, &LinkShape, &JointOf), Added<LinkShape>>,
+    compared: Query<(), With<Comparison>>,
     mut meshes: ResMut<Assets<Mesh>>,
     mut materials: ResMut<Assets<ColorMaterial>>,
 ) {
     if links.is_empty() {
         return;
     }
-    let fill = materials.add(LINK_FILL);
-    let envelope = materials.add(LINK_ENVELOPE);
-    let pivot = materials.add(PIVOT);
-    for (entity, shape) in &links {
+    let solid = (
+        materials.add(LINK_FILL),
+        materials.add(LINK_ENVELOPE),
+        materials.add(PIVOT),
+    );
+    // The comparison arm: the same colours, see-through.
+    let mut see_through = |c: Color| {
+        materials.add(ColorMaterial {
+            color: c.with_alpha(0.35),
+            alpha_mode: bevy::sprite_render::AlphaMode2d::Blend,
+            ..default()
+        })
+    };
+    let ghost = (
+        see_through(LINK_FILL),
+        see_through(LINK_ENVELOPE),
+        see_through(PIVOT),
+    );
+    for (entity, shape, of) in &links {
+        let (fill, envelope, pivot) = if compared.contains(of.arm) {
+            &ghost
+        } else {
+            &solid
+        };
         let (w, l) = (shape.width, shape.length);
         commands.entity(entity).with_children(|parent| {
             parent.spawn((

@@ -12,7 +12,7 @@ use bevy::render::render_resource::{Extent3d, TextureDimension, TextureFormat};
 use bevy::tasks::{AsyncComputeTaskPool, Task, futures::check_ready};
 
 use crate::ik::{Chain, Point, reach};
-use crate::scene::{ArmSolver, Canvas, IkSettings};
+use crate::scene::{ArmSolver, Canvas, Comparison, IkSettings};
 
 pub(super) fn plugin(app: &mut App) {
     app.init_resource::<ReachMap>()
@@ -64,7 +64,7 @@ fn update_reach_map(
     mut map: ResMut<ReachMap>,
     settings: Res<IkSettings>,
     canvas: Res<Canvas>,
-    arms: Query<&ArmSolver>,
+    arms: Query<&ArmSolver, Without<Comparison>>,
     mut images: ResMut<Assets<Image>>,
     mut sprites: Query<(&mut Sprite, &mut Visibility)>,
 ) {
