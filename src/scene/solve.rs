@@ -231,19 +231,22 @@ fn scatter(arm: &Arm, angles: &[f64], joints: &mut Query<&mut Joint>) {
     }
 }
 
+/// What applying a request touches on each arm.
+type ArmRequestData = (
+    &'static Arm,
+    &'static mut IkTarget,
+    &'static mut ArmSolver,
+    Option<&'static mut RunHistory>,
+    Option<&'static Comparison>,
+);
+
 /// Applies retarget, restart and reset requests: each starts a new run.
 fn apply_requests(
     mut retargets: MessageReader<Retarget>,
     mut restarts: MessageReader<RestartRun>,
     mut resets: MessageReader<ResetPose>,
     settings: Res<IkSettings>,
-    mut arms: Query<(
-        &Arm,
-        &mut IkTarget,
-        &mut ArmSolver,
-        Option<&mut RunHistory>,
-        Option<&Comparison>,
-    )>,
+    mut arms: Query<ArmRequestData>,
     mut joints: Query<&mut Joint>,
 ) {
     let new_target = retargets
