@@ -550,23 +550,37 @@ fn main() {
         .collect();
     let reachable_share = best.iter().filter(|&&d| d <= TOLERANCE).count() as f64 / count as f64;
     println!(
-        "\n3. any target in the canvas: gap above the true optimum ({} grid poses, search {:.1} s; {:.1} % of targets reachable)",
+        "\n3. any target in the canvas: gap above the best known distance (search: {} grid poses + projected gradient, {:.1} s; {:.1} % of targets reachable)",
         optimum.poses.len(),
         t0.elapsed().as_secs_f64(),
         100.0 * reachable_share
     );
     println!(
         "  {:<12} {:>12} {:>12} {:>14} {:>14}",
-        "method", "gap mean", "gap p99", "within 1e-3", "below optimum"
+        "method", "gap mean", "gap p99", "within 1e-3", "beat search"
     );
+    // The reference is a pose the search found, so it bounds the true optimum from above;
+    // where a method found a closer pose, that one is the better bound. Gaps against the best
+    // known are therefore lower bounds on the true gaps, and the tightest this run can give.
+    let outcomes: Vec<(Method, Outcome)> = Method::ALL
+        .into_iter()
+        .map(|m| (m, run_method(&chain, m, &anywhere)))
+        .collect();
+    let best_known: Vec<f64> = (0..count)
+        .map(|i| {
+            outcomes
+                .iter()
+                .map(|(_, o)| o.distances[i])
+                .fold(best[i], f64::min)
+        })
+        .collect();
     let mut any_rows = Vec::new();
-    for method in Method::ALL {
-        let o = run_method(&chain, method, &anywhere);
+    for (method, o) in &outcomes {
         let gaps: Vec<f64> = o
             .distances
             .iter()
-            .zip(&best)
-            .map(|(d, b)| (d - b).max(0.0))
+            .zip(&best_known)
+            .map(|(d, b)| d - b)
             .collect();
         let below = o
             .distances
@@ -590,7 +604,7 @@ fn main() {
             "gap_mean": mean,
             "gap_p99": quantile(&gaps, 0.99),
             "share_within_1e-3": within,
-            "targets_below_reference_optimum": below,
+            "targets_closer_than_the_search": below,
         }));
     }
 

@@ -712,7 +712,8 @@ impl Normal {
     /// The smaller eigenvalue: the square of J's smallest singular value.
     fn smallest_eigenvalue(self) -> f64 {
         let mean = 0.5 * (self.a + self.c);
-        let half_gap = (0.5 * (self.a - self.c)).hypot(self.b);
+        let h = 0.5 * (self.a - self.c);
+        let half_gap = (h * h + self.b * self.b).sqrt();
         (mean - half_gap).max(0.0)
     }
 
