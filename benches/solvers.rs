@@ -381,7 +381,7 @@ fn method_table_row(name: &str, o: &Outcome) -> Value {
 
 fn ecs_scale(file: &ArmFile, targets: &[Point], arms: usize) -> Value {
     let mut app = App::new();
-    app.add_plugins((MinimalPlugins, TransformPlugin))
+    app.add_plugins((MinimalPlugins.set(arm_ik::task_pools()), TransformPlugin))
         .add_plugins(ArmIkPlugin::default());
     let step = app.world().resource::<Time<Fixed>>().timestep();
     app.insert_resource(TimeUpdateStrategy::ManualDuration(step));

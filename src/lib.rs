@@ -69,17 +69,33 @@ impl Plugin for ArmIkViewPlugin {
     }
 }
 
+/// Task pools with every core in the compute pool, which runs the solver's parallel
+/// iteration over arms. Bevy's default leaves a 2-core machine one compute thread (a
+/// quarter each to I/O and async compute, at least one each).
+pub fn task_pools() -> TaskPoolPlugin {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut options = TaskPoolOptions::default();
+    options.compute.min_threads = cores;
+    TaskPoolPlugin {
+        task_pool_options: options,
+    }
+}
+
 /// The windowed scene, as `cargo run` opens it.
 pub fn scene_app(arm: &Path, options: &cli::SceneOptions) -> App {
     let mut app = App::new();
-    app.add_plugins(DefaultPlugins.set(WindowPlugin {
-        primary_window: Some(Window {
-            title: "Arm IK".into(),
-            resolution: (options.width.max(1), options.height.max(1)).into(),
-            ..default()
-        }),
-        ..default()
-    }))
+    app.add_plugins(
+        DefaultPlugins
+            .set(WindowPlugin {
+                primary_window: Some(Window {
+                    title: "Arm IK".into(),
+                    resolution: (options.width.max(1), options.height.max(1)).into(),
+                    ..default()
+                }),
+                ..default()
+            })
+            .set(task_pools()),
+    )
     .add_plugins((
         ArmIkPlugin {
             arm: Some(arm.to_path_buf()),

@@ -216,55 +216,8 @@ pub fn manipulability(columns: &[Point]) -> (f64, f64, f64) {
 
 /// Unit direction of a link whose absolute heading is `heading` radians clockwise from +y.
 fn direction(heading: f64) -> Point {
-    let (s, c) = sin_cos(heading);
+    let (s, c) = heading.sin_cos();
     Point::new(s, c)
-}
-
-/// sin and cos together, for the headings of forward kinematics (|x| up to about 10⁵).
-///
-/// Forward kinematics is most of an iteration's cost, and `f64::sin_cos` makes two separate
-/// library calls. This reduces x by multiples of π/2 (Cody–Waite: π/2 as a 33-bit head,
-/// whose multiples are exact, plus its tail) and
-/// evaluates both Taylor polynomials on [−π/4, π/4] from one r²; a test holds it within
-/// 4·10⁻¹⁶ of the library's values.
-pub fn sin_cos(x: f64) -> (f64, f64) {
-    const TWO_OVER_PI: f64 = std::f64::consts::FRAC_2_PI;
-    // π/2 = P1 + P2, P1 with 33 significant bits so that k · P1 is exact for |k| < 2²⁰.
-    const P1: f64 = 1.570_796_326_734_125_6;
-    const P2: f64 = 6.077_100_506_506_192e-11;
-    if !x.is_finite() || x.abs() > 1e5 {
-        return x.sin_cos();
-    }
-    let k = (x * TWO_OVER_PI).round();
-    let r = (x - k * P1) - k * P2;
-    let r2 = r * r;
-    // Taylor series to r¹⁷ and r¹⁸: the first omitted terms are below 2⁻⁵⁵ on [−π/4, π/4].
-    let s = r
-        * (1.0
-            + r2 * (-1.0 / 6.0
-                + r2 * (1.0 / 120.0
-                    + r2 * (-1.0 / 5040.0
-                        + r2 * (1.0 / 362_880.0
-                            + r2 * (-1.0 / 39_916_800.0
-                                + r2 * (1.0 / 6_227_020_800.0
-                                    + r2 * (-1.0 / 1_307_674_368_000.0
-                                        + r2 * (1.0 / 355_687_428_096_000.0)))))))));
-    let c = 1.0
-        + r2 * (-0.5
-            + r2 * (1.0 / 24.0
-                + r2 * (-1.0 / 720.0
-                    + r2 * (1.0 / 40_320.0
-                        + r2 * (-1.0 / 3_628_800.0
-                            + r2 * (1.0 / 479_001_600.0
-                                + r2 * (-1.0 / 87_178_291_200.0
-                                    + r2 * (1.0 / 20_922_789_888_000.0
-                                        + r2 * (-1.0 / 6_402_373_705_728_000.0)))))))));
-    match (k as i64).rem_euclid(4) {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
-    }
 }
 
 #[cfg(test)]
@@ -345,43 +298,6 @@ mod tests {
             .sqrt();
         assert!((stretch - big).abs() < 1e-9, "{stretch} vs {big}");
         assert!(small > 0.1 && small <= big);
-    }
-
-    #[test]
-    fn sin_cos_matches_the_library() {
-        let mut worst: f64 = 0.0;
-        let mut x = -200.0;
-        while x < 200.0 {
-            let (s, c) = sin_cos(x);
-            let (ls, lc) = x.sin_cos();
-            worst = worst.max((s - ls).abs()).max((c - lc).abs());
-            x += 0.000_731;
-        }
-        assert!(worst < 4e-16, "largest difference {worst:e}");
-        for x in [
-            0.0,
-            -0.0,
-            std::f64::consts::FRAC_PI_2,
-            1e5,
-            1e6,
-            f64::NAN,
-            f64::INFINITY,
-        ] {
-            let (s, c) = sin_cos(x);
-            let (ls, lc) = x.sin_cos();
-            assert!(
-                s.to_bits() == ls.to_bits()
-                    || (s - ls).abs() < 1e-15
-                    || (s.is_nan() && ls.is_nan()),
-                "{x}"
-            );
-            assert!(
-                c.to_bits() == lc.to_bits()
-                    || (c - lc).abs() < 1e-15
-                    || (c.is_nan() && lc.is_nan()),
-                "{x}"
-            );
-        }
     }
 
     #[test]
