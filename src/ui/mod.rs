@@ -159,7 +159,7 @@ fn inspector_panel(
                 });
                 ui.separator();
                 if let Ok((arm, solver, target, history)) = arms.single() {
-                    status_section(ui, arm, solver, target, &settings, cursor_world);
+                    status_section(ui, arm, solver, target, &settings, cursor_world, control.paused);
                     ui.horizontal(|ui| {
                         let label = if control.paused {
                             "▶ Resume (space)"
@@ -358,10 +358,15 @@ fn status_section(
     target: &IkTarget,
     settings: &IkSettings,
     cursor: Option<Vec2>,
+    paused: bool,
 ) {
     let run = &solver.run;
     let (text, colour) = match run.status() {
-        RunStatus::Moving => ("→ moving", egui::Color32::from_rgb(250, 210, 80)),
+        RunStatus::Moving if paused => (
+            "⏸ paused (space resumes)",
+            egui::Color32::from_rgb(150, 190, 250),
+        ),
+        RunStatus::Moving => ("▶ moving", egui::Color32::from_rgb(250, 210, 80)),
         RunStatus::Reached => ("✔ reached", egui::Color32::from_rgb(110, 220, 120)),
         RunStatus::BestEffort(EndReason::Stalled) => (
             "⚠ best effort: stalled (unreachable or held by limits)",
