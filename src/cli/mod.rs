@@ -87,3 +87,12 @@ fn parse_scene_method(s: &str) -> Result<crate::scene::SolverMethod, String> {
         .find(|m| m.label() == s)
         .ok_or_else(|| format!("unknown method {s:?}; use report, dls or limit-aware"))
 }
+
+/// The arm file for a subcommand; on failure the error is printed and the exit code (2)
+/// returned.
+fn load_arm(path: &std::path::Path) -> Result<crate::arm_file::ArmFile, i32> {
+    crate::arm_file::ArmFile::load(path).map_err(|e| {
+        eprintln!("error: {e}");
+        2
+    })
+}

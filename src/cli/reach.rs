@@ -5,7 +5,6 @@ use std::sync::atomic::AtomicU32;
 
 use clap::Args;
 
-use crate::arm_file::ArmFile;
 use crate::ik::{Point, reach};
 
 /// Options of `reach`.
@@ -24,12 +23,9 @@ pub struct ReachArgs {
 
 /// Runs `reach`; returns the process exit code.
 pub fn run(arm: &Path, args: &ReachArgs) -> i32 {
-    let file = match ArmFile::load(arm) {
+    let file = match super::load_arm(arm) {
         Ok(f) => f,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return 2;
-        }
+        Err(code) => return code,
     };
     let grid = reach::Grid {
         min: Point::new(file.canvas.min.0, file.canvas.min.1),

@@ -180,12 +180,9 @@ pub fn start_pose(
 
 /// Runs `solve`; returns the process exit code.
 pub fn run(arm: &Path, args: &SolveArgs) -> i32 {
-    let file = match ArmFile::load(arm) {
+    let file = match super::load_arm(arm) {
         Ok(f) => f,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return 2;
-        }
+        Err(code) => return code,
     };
     let chain = {
         let mut c = file.chain();

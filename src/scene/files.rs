@@ -7,6 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
 
+use bevy::ecs::system::SystemParam;
 use bevy::prelude::*;
 
 use super::{
@@ -54,19 +55,67 @@ fn modified(path: &Path) -> Option<SystemTime> {
     std::fs::metadata(path).and_then(|m| m.modified()).ok()
 }
 
+/// What replacing the arm touches: shared by reload and load.
+#[derive(SystemParam)]
+struct ArmSwap<'w, 's> {
+    commands: Commands<'w, 's>,
+    arms: Query<'w, 's, (Entity, &'static IkTarget, Has<Comparison>), With<Arm>>,
+    markers: Query<'w, 's, &'static mut TargetMarker>,
+    restart: MessageWriter<'w, RestartRun>,
+    error: ResMut<'w, ArmLoadError>,
+    notice: ResMut<'w, ArmNotice>,
+}
+
+impl ArmSwap<'_, '_> {
+    /// The main arm's target.
+    fn target(&self) -> Option<Vec2> {
+        self.arms
+            .iter()
+            .find(|(_, _, compared)| !compared)
+            .map(|(_, t, _)| t.0)
+    }
+
+    /// Puts the arm read from `path` in place of the current one (reaching for `keep`, or
+    /// the file's initial target) and returns it; or reports why it could not be read and
+    /// keeps the arm there is.
+    fn swap(&mut self, path: &Path, keep: Option<Vec2>, done: &str) -> Option<ArmFile> {
+        match ArmFile::load(path) {
+            Ok(file) => {
+                for (entity, _, _) in &self.arms {
+                    self.commands.entity(entity).despawn();
+                }
+                let arm = spawn_arm(&mut self.commands, &file);
+                if let Some(target) = keep {
+                    self.commands.entity(arm).insert(IkTarget(target));
+                }
+                for mut marker in self.markers.iter_mut() {
+                    marker.arm = arm;
+                }
+                self.commands
+                    .insert_resource(Canvas(super::canvas_rect(&file)));
+                self.restart.write(RestartRun);
+                info!("{done} {}", path.display());
+                self.notice.0 = Some(format!("{done} {}", path.display()));
+                self.error.0 = None;
+                Some(file)
+            }
+            Err(e) => {
+                let message = format!("{e} (keeping the arm loaded before)");
+                error!("{message}");
+                self.error.0 = Some(message);
+                None
+            }
+        }
+    }
+}
+
 /// Reloads the arm file in use when its modification time changes, keeping the target and
 /// the solver settings.
-#[allow(clippy::too_many_arguments)]
 fn watch_arm_file(
     time: Res<Time>,
     mut watch: ResMut<ArmWatch>,
     mut source: ResMut<ArmSource>,
-    mut error: ResMut<ArmLoadError>,
-    mut notice: ResMut<ArmNotice>,
-    mut commands: Commands,
-    arms: Query<(Entity, &IkTarget), With<Arm>>,
-    mut markers: Query<&mut TargetMarker>,
-    mut restart: MessageWriter<RestartRun>,
+    mut swap: ArmSwap,
 ) {
     watch.since_check += time.delta_secs();
     if watch.since_check < WATCH_PERIOD {
@@ -82,60 +131,32 @@ fn watch_arm_file(
     }
     // Whatever the outcome, this version of the file has been seen.
     source.modified = now;
-    match ArmFile::load(&path) {
-        Ok(file) => {
-            let kept = arms.iter().next().map(|(_, t)| t.0);
-            replace_arm(&mut commands, &arms, &mut markers, &file, kept);
-            restart.write(RestartRun);
-            info!("reloaded {}", path.display());
-            notice.0 = Some(format!("reloaded {}", path.display()));
-            error.0 = None;
-            source.file = file;
-        }
-        Err(e) => {
-            let message = format!("{e} (keeping the arm loaded before)");
-            error!("{message}");
-            error.0 = Some(message);
-        }
+    let kept = swap.target();
+    if let Some(file) = swap.swap(&path, kept, "reloaded") {
+        source.file = file;
     }
 }
 
-/// Loads the arm files asked for; the last request of a frame wins.
-#[allow(clippy::too_many_arguments)]
+/// Loads the arm files asked for, with their solver settings; the last request of a frame
+/// wins.
 fn load_arms(
     mut requests: MessageReader<LoadArm>,
     mut source: ResMut<ArmSource>,
     mut settings: ResMut<IkSettings>,
-    mut error: ResMut<ArmLoadError>,
-    mut notice: ResMut<ArmNotice>,
-    mut commands: Commands,
-    arms: Query<(Entity, &IkTarget), With<Arm>>,
-    mut markers: Query<&mut TargetMarker>,
-    mut restart: MessageWriter<RestartRun>,
+    mut swap: ArmSwap,
 ) {
     let Some(request) = requests.read().last().cloned() else {
         return;
     };
-    match ArmFile::load(&request.path) {
-        Ok(file) => {
-            replace_arm(&mut commands, &arms, &mut markers, &file, None);
-            if let Some(saved) = &file.solver {
-                *settings = settings.with_file(saved);
-            }
-            restart.write(RestartRun);
-            notice.0 = Some(format!("loaded {}", request.path.display()));
-            error.0 = None;
-            *source = ArmSource {
-                modified: modified(&request.path),
-                path: Some(request.path),
-                file,
-            };
+    if let Some(file) = swap.swap(&request.path, None, "loaded") {
+        if let Some(saved) = &file.solver {
+            *settings = settings.with_file(saved);
         }
-        Err(e) => {
-            let message = format!("{e} (keeping the arm loaded before)");
-            error!("{message}");
-            error.0 = Some(message);
-        }
+        *source = ArmSource {
+            modified: modified(&request.path),
+            path: Some(request.path),
+            file,
+        };
     }
 }
 
@@ -205,26 +226,4 @@ pub fn current_arm_file(
         solver: Some(settings.to_file()),
         ..loaded.clone()
     }
-}
-
-/// Despawns the arm(s) and spawns `file`'s, pointing the target markers at it. The new arm
-/// reaches for `keep` if given, else for the file's initial target.
-fn replace_arm(
-    commands: &mut Commands,
-    arms: &Query<(Entity, &IkTarget), With<Arm>>,
-    markers: &mut Query<&mut TargetMarker>,
-    file: &ArmFile,
-    keep: Option<Vec2>,
-) {
-    for (entity, _) in arms {
-        commands.entity(entity).despawn();
-    }
-    let arm = spawn_arm(commands, file);
-    if let Some(target) = keep {
-        commands.entity(arm).insert(IkTarget(target));
-    }
-    for mut marker in markers.iter_mut() {
-        marker.arm = arm;
-    }
-    commands.insert_resource(Canvas(super::canvas_rect(file)));
 }
