@@ -501,45 +501,58 @@ fn the_scene_survives_bad_files_resizes_and_a_thousand_clicks() {
     std::thread::sleep(Duration::from_secs(1));
     xdotool(&display, &["windowsize", &window, "1280", "800"]);
     std::thread::sleep(Duration::from_secs(1));
-    assert!(
-        scene.0.try_wait().unwrap().is_none(),
-        "check 'survives a 1x1 window' failed: the scene exited"
-    );
+    if let Some(status) = scene.0.try_wait().unwrap() {
+        panic!(
+            "check 'survives a 1x1 window' failed: the scene exited ({status}); see {}",
+            log.display()
+        );
+    }
 
-    // A thousand clicks, spread over the whole window, in batches of one xdotool call.
+    // A thousand clicks, spread over the whole window, in batches of one xdotool call. They
+    // go to screen positions over the window (not to its id), so what is checked is that
+    // the scene survives them, whatever X does with the window meanwhile.
+    let geometry = xdotool(&display, &["getwindowgeometry", "--shell", &window]);
+    let origin = |key: &str| -> u64 {
+        geometry
+            .lines()
+            .find_map(|l| l.strip_prefix(key))
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0)
+    };
+    let (ox, oy) = (origin("X="), origin("Y="));
     let mut seed = 12345_u64;
-    for _ in 0..10 {
+    for batch in 0..10 {
         let mut args: Vec<String> = Vec::new();
         for _ in 0..100 {
             seed = seed
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
-            let x = (seed >> 33) % 1280;
-            let y = (seed >> 13) % 800;
-            args.extend(["mousemove", "--window", &window].map(String::from));
-            args.extend([x.to_string(), y.to_string(), "click".into(), "1".into()]);
+            let x = ox + (seed >> 33) % 1280;
+            let y = oy + (seed >> 13) % 800;
+            args.extend([
+                "mousemove".into(),
+                x.to_string(),
+                y.to_string(),
+                "click".into(),
+                "1".into(),
+            ]);
         }
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
         xdotool(&display, &args);
-        assert!(
-            scene.0.try_wait().unwrap().is_none(),
-            "check 'survives a thousand clicks' failed: the scene exited"
-        );
+        if let Some(status) = scene.0.try_wait().unwrap() {
+            panic!(
+                "check 'survives a thousand clicks' failed: the scene exited ({status}) during batch {batch}; see {}",
+                log.display()
+            );
+        }
     }
-    // Back to a known state, then look at it.
-    xdotool(&display, &["windowfocus", &window]);
+    // Back to a known state, then look at it. (Keyboard focus stays on the scene's window:
+    // with no window manager, clicks do not move it.)
     let star = map.to_px(-1.0, 1.5);
+    let (sx, sy) = (ox + star.0.round() as u64, oy + star.1.round() as u64);
     xdotool(
         &display,
-        &[
-            "mousemove",
-            "--window",
-            &window,
-            &star.0.to_string(),
-            &star.1.to_string(),
-            "click",
-            "1",
-        ],
+        &["mousemove", &sx.to_string(), &sy.to_string(), "click", "1"],
     );
     std::thread::sleep(Duration::from_secs(3));
     let picture = screenshot(&display, &lines, &work.join("robust-1.png"));
