@@ -154,8 +154,6 @@ pub struct JointOf {
 /// The rigid part of a link.
 #[derive(Component, Debug, Clone, PartialEq, Reflect)]
 pub struct LinkShape {
-    /// Position in the chain, 0 at the base.
-    pub index: usize,
     /// Length from this joint to the next, world units.
     pub length: f32,
     /// Drawn width, world units.
@@ -259,7 +257,6 @@ pub fn spawn_arm(commands: &mut Commands, file: &ArmFile) -> Entity {
                     max: link.limits.max,
                 },
                 LinkShape {
-                    index,
                     length: link.length as f32,
                     width: def.width as f32,
                 },

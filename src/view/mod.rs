@@ -85,6 +85,7 @@ fn draw_overlays(
     overlays: Res<Overlays>,
     arms: Query<(&Arm, &ArmSolver), Without<Comparison>>,
     links: Query<(&GlobalTransform, &Transform, &Joint, &LinkShape)>,
+    mut scratch: Local<(Vec<Point>, Vec<Point>)>,
 ) {
     for (arm, solver) in &arms {
         if overlays.limits {
@@ -123,9 +124,11 @@ fn draw_overlays(
             }
         }
         let n = solver.chain.len();
-        let mut pivots = vec![Point::ZERO; n];
+        let (pivots, columns) = &mut *scratch;
+        pivots.resize(n, Point::ZERO);
+        columns.resize(n, Point::ZERO);
         if overlays.ghost && solver.run.best_angles().len() == n {
-            let tip = solver.chain.pivots(solver.run.best_angles(), &mut pivots);
+            let tip = solver.chain.pivots(solver.run.best_angles(), pivots);
             let points = pivots
                 .iter()
                 .chain(std::iter::once(&tip))
@@ -133,11 +136,8 @@ fn draw_overlays(
             gizmos.linestrip_2d(points, GHOST);
         }
         if overlays.ellipse {
-            let mut columns = vec![Point::ZERO; n];
-            let tip = solver
-                .chain
-                .jacobian(&solver.angles, &mut pivots, &mut columns);
-            let (big, small, angle) = manipulability(&columns);
+            let tip = solver.chain.jacobian(&solver.angles, pivots, columns);
+            let (big, small, angle) = manipulability(columns);
             // Scaled so the report's arm shows an ellipse about its hand's size.
             let scale = 0.25 / solver.chain.reach().max(1e-9);
             gizmos.ellipse_2d(
