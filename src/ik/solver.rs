@@ -211,7 +211,8 @@ pub struct Run {
     window_best: f64,
     window_iterations: u32,
     restarts: u32,
-    damping_used: f64,
+    damping2_used: f64,
+    reach: f64,
     attempt_rule: Method,
     attempt_iterations: u32,
     attempt_best: f64,
@@ -245,7 +246,8 @@ impl Default for Run {
             window_best: 0.0,
             window_iterations: 0,
             restarts: 0,
-            damping_used: 0.0,
+            damping2_used: 0.0,
+            reach: 0.0,
             attempt_rule: Method::LimitAware,
             attempt_iterations: 0,
             attempt_best: 0.0,
@@ -301,7 +303,7 @@ impl Run {
 
     /// The damping λ of the last iteration, world units.
     pub fn damping_used(&self) -> f64 {
-        self.damping_used
+        self.damping2_used.sqrt()
     }
 
     /// Starts a run from `angles` towards `target`. The scratch buffers are sized here, so
@@ -339,7 +341,8 @@ impl Run {
         self.target = target;
         self.iterations = 0;
         self.restarts = 0;
-        self.damping_used = 0.0;
+        self.damping2_used = 0.0;
+        self.reach = chain.reach();
         self.distance = chain.tip(angles).distance(target);
         self.best_distance = self.distance;
         self.attempt_best = self.distance;
@@ -406,7 +409,7 @@ impl Run {
         }
         let mut tip = tip;
         if settings.method != Method::Report {
-            let reach2 = chain.reach() * chain.reach();
+            let reach2 = self.reach * self.reach;
             if distance > self.accepted_distance {
                 // The last step made things worse: undo it and step again from the last
                 // good pose with more damping (Levenberg–Marquardt), which turns the step
@@ -456,15 +459,9 @@ impl Run {
     }
 
     /// The task step ΔE of this iteration, bounded for the adaptive methods.
-    fn task_step(
-        &self,
-        chain: &Chain,
-        settings: &SolverSettings,
-        tip: Point,
-        bounded: bool,
-    ) -> Point {
+    fn task_step(&self, settings: &SolverSettings, tip: Point, bounded: bool) -> Point {
         let e = (self.target - tip) * settings.step_fraction;
-        let cap = MAX_TASK_STEP * chain.reach();
+        let cap = MAX_TASK_STEP * self.reach;
         let len = e.length();
         if bounded && len > cap {
             e * (cap / len)
@@ -473,21 +470,16 @@ impl Run {
         }
     }
 
-    /// The damping for this pose: constant for `Report`, adaptive otherwise.
-    fn damping(
-        &self,
-        chain: &Chain,
-        settings: &SolverSettings,
-        adaptive: bool,
-        normal: Normal,
-    ) -> f64 {
+    /// λ² for this pose, Levenberg–Marquardt boost included: constant for `Report`,
+    /// adaptive otherwise. (Squared throughout: no square root on the per-iteration path.)
+    fn damping2(&self, settings: &SolverSettings, adaptive: bool, normal: Normal) -> f64 {
         if !adaptive {
-            return settings.damping;
+            return settings.damping * settings.damping + self.boost;
         }
-        let region = SINGULAR_REGION * chain.reach();
-        let sigma_min2 = normal.smallest_eigenvalue();
-        let share = (1.0 - sigma_min2 / (region * region)).max(0.0);
-        settings.damping * chain.reach() * share.sqrt()
+        let reach2 = self.reach * self.reach;
+        let region2 = SINGULAR_REGION * SINGULAR_REGION * reach2;
+        let share = (1.0 - normal.smallest_eigenvalue() / region2).max(0.0);
+        settings.damping * settings.damping * reach2 * share + self.boost
     }
 
     /// `Report` and `Dls`: solve with every joint, then clamp. Returns the largest change.
@@ -499,11 +491,10 @@ impl Run {
         tip: Point,
         adaptive: bool,
     ) -> f64 {
-        let e = self.task_step(chain, settings, tip, adaptive);
+        let e = self.task_step(settings, tip, adaptive);
         let normal = Normal::of(&self.columns, None);
-        let lambda = self.damping(chain, settings, adaptive, normal);
-        let lambda2 = lambda * lambda + self.boost;
-        self.damping_used = lambda2.sqrt();
+        let lambda2 = self.damping2(settings, adaptive, normal);
+        self.damping2_used = lambda2;
         let y = normal.solve(lambda2, e);
         let scale = if adaptive {
             joint_step_scale(&self.columns, None, y)
@@ -531,16 +522,16 @@ impl Run {
         settings: &SolverSettings,
         tip: Point,
     ) -> f64 {
-        let e = self.task_step(chain, settings, tip, true);
+        let e = self.task_step(settings, tip, true);
         self.held.fill(false);
         let mut y = Point::ZERO;
         let mut scale = 1.0;
-        let mut lambda = 0.0;
+        let mut lambda2 = 0.0;
         // Each pass holds at least one more joint or ends, so n + 1 passes suffice.
         for _ in 0..=chain.len() {
             let normal = Normal::of(&self.columns, Some(&self.held));
-            lambda = (self.damping(chain, settings, true, normal).powi(2) + self.boost).sqrt();
-            y = normal.solve(lambda * lambda, e);
+            lambda2 = self.damping2(settings, true, normal);
+            y = normal.solve(lambda2, e);
             scale = joint_step_scale(&self.columns, Some(&self.held), y);
             let mut newly_held = false;
             for (i, (column, link)) in self.columns.iter().zip(&chain.links).enumerate() {
@@ -557,7 +548,7 @@ impl Run {
                 break;
             }
         }
-        self.damping_used = lambda;
+        self.damping2_used = lambda2;
         let mut motion: f64 = 0.0;
         for (i, (column, link)) in self.columns.iter().zip(&chain.links).enumerate() {
             // A held joint goes to the limit it was pushing against and stays there.
@@ -728,9 +719,10 @@ impl Normal {
             det = (self.a + lambda2) * (self.c + lambda2) - self.b * self.b;
         }
         let (a, c) = (self.a + lambda2, self.c + lambda2);
+        let inv = 1.0 / det;
         Point::new(
-            (c * e.x - self.b * e.y) / det,
-            (a * e.y - self.b * e.x) / det,
+            (c * e.x - self.b * e.y) * inv,
+            (a * e.y - self.b * e.x) * inv,
         )
     }
 }
