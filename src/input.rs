@@ -1,4 +1,5 @@
-//! Mouse input: a left click on the canvas becomes a [`Retarget`] message.
+//! Input: a left click (or a drag) on the canvas becomes a [`Retarget`] message; keys pause,
+//! step, reset, toggle the limits and the help overlay.
 //!
 //! Runs in `RunFixedMainLoop` before the fixed loop, so `FixedUpdate` sees each click
 //! exactly once whether a frame runs zero, one or several fixed steps.

@@ -3,10 +3,13 @@
 //!
 //! - [`ik`]: the solver, plain Rust over slices, shared by every front end;
 //! - [`arm_file`]: the RON arm definition and its validation;
-//! - [`scene`]: the ECS arm (entities, components, the `FixedUpdate` solver systems);
-//! - [`input`]: mouse clicks turned into retarget messages;
-//! - [`view`] and [`ui`]: what is drawn, and the egui inspector (windowed runs only);
-//! - [`cli`]: the command line.
+//! - [`scene`]: the ECS arm (entities, components, the `FixedUpdate` solver systems, arm
+//!   files in the running scene, the comparison arm);
+//! - [`input`]: clicks, drags and keys turned into messages and controls;
+//! - [`view`] and [`ui`]: what is drawn (arm, overlays, reachability map) and the egui
+//!   inspector (windowed runs only);
+//! - [`automation`]: screenshots, exit and frame-time figures for scripts and CI;
+//! - [`cli`]: the command line (`solve`, `reach`).
 //!
 //! [`ArmIkPlugin`] is the headless core that tests add to `MinimalPlugins`;
 //! [`ArmIkViewPlugin`] adds rendering and the inspector on top of `DefaultPlugins`.
