@@ -76,10 +76,6 @@ fn sorted(mut v: Vec<f64>) -> Vec<f64> {
     v
 }
 
-fn rest(chain: &Chain) -> Vec<f64> {
-    chain.links.iter().map(|l| l.limits.clamp(0.0)).collect()
-}
-
 fn settings(method: Method) -> SolverSettings {
     SolverSettings {
         threshold: TOLERANCE,
@@ -99,7 +95,7 @@ struct Outcome {
 
 fn run_method(chain: &Chain, method: Method, targets: &[Point]) -> Outcome {
     let s = settings(method);
-    let start = rest(chain);
+    let start = chain.rest_pose(true);
     let mut angles = start.clone();
     let mut run = Run::default();
     let mut out = Outcome {
@@ -173,7 +169,7 @@ fn run_k(file: &ArmFile, solver: &k::JacobianIkSolver<f64>, targets: &[Point]) -
     use k::nalgebra::{Isometry3, Translation3, UnitQuaternion};
     let arm = k_chain(file);
     let chain = file.chain();
-    let start = rest(&chain);
+    let start = chain.rest_pose(true);
     let constraints = k::Constraints {
         position_z: false,
         rotation_x: false,

@@ -626,7 +626,7 @@ mod proptests {
                 Err(other) => prop_assert!(false, "unexpected {other}"),
                 Ok(valid) => {
                     let chain = valid.chain();
-                    let mut angles: Vec<f64> = chain.links.iter().map(|l| l.limits.clamp(0.0)).collect();
+                    let mut angles = chain.rest_pose(true);
                     let settings = SolverSettings { max_iterations: 300, ..SolverSettings::default() };
                     let mut run = Run::default();
                     run.start(&chain, &angles, Point::new(tx, ty), &settings).unwrap();

@@ -142,17 +142,7 @@ pub fn start_pose(
     constraints: bool,
 ) -> Result<Vec<f64>, String> {
     let Some(from) = from else {
-        return Ok(chain
-            .links
-            .iter()
-            .map(|l| {
-                if constraints {
-                    l.limits.clamp(0.0)
-                } else {
-                    0.0
-                }
-            })
-            .collect());
+        return Ok(chain.rest_pose(constraints));
     };
     if from.len() != chain.len() {
         return Err(format!(

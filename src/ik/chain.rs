@@ -138,6 +138,15 @@ impl Chain {
         self.links.is_empty()
     }
 
+    /// The rest pose runs start from: the straight arm (every angle 0), each angle clamped
+    /// into its limits when `constraints` is on.
+    pub fn rest_pose(&self, constraints: bool) -> Vec<f64> {
+        self.links
+            .iter()
+            .map(|l| if constraints { l.limits.clamp(0.0) } else { 0.0 })
+            .collect()
+    }
+
     /// Length of the straight chain, world units.
     pub fn reach(&self) -> f64 {
         self.links.iter().map(|l| l.length).sum()

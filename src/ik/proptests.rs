@@ -43,10 +43,6 @@ fn method() -> impl Strategy<Value = Method> {
     prop::sample::select(Method::ALL.to_vec())
 }
 
-fn rest(chain: &Chain) -> Vec<f64> {
-    chain.links.iter().map(|l| l.limits.clamp(0.0)).collect()
-}
-
 /// A short run budget keeps the report method (which rarely stalls) quick.
 fn settings(method: Method) -> SolverSettings {
     SolverSettings {
@@ -57,7 +53,7 @@ fn settings(method: Method) -> SolverSettings {
 
 fn final_distance(chain: &Chain, method: Method, target: Point) -> f64 {
     let s = settings(method);
-    let mut angles = rest(chain);
+    let mut angles = chain.rest_pose(true);
     let mut run = Run::default();
     run.start(chain, &angles, target, &s).unwrap();
     run.finish(chain, &mut angles, &s);
@@ -78,7 +74,7 @@ proptest! {
         method in method(),
     ) {
         let s = settings(method);
-        let mut angles = rest(&chain);
+        let mut angles = chain.rest_pose(true);
         let start = chain.tip(&angles).distance(target);
         let mut run = Run::default();
         run.start(&chain, &angles, target, &s).unwrap();

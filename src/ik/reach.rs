@@ -105,17 +105,7 @@ pub fn reach_map(
     done: &AtomicU32,
     cancel: &dyn Fn() -> bool,
 ) -> Vec<f64> {
-    let rest: Vec<f64> = chain
-        .links
-        .iter()
-        .map(|l| {
-            if settings.constraints {
-                l.limits.clamp(0.0)
-            } else {
-                0.0
-            }
-        })
-        .collect();
+    let rest = chain.rest_pose(settings.constraints);
     let mut warm = rest.clone();
     let mut run = Run::default();
     let mut out = vec![f64::INFINITY; (grid.cols * grid.rows) as usize];
@@ -184,7 +174,7 @@ mod tests {
         }
         // …and the solver from the rest pose alone does no better.
         let target = grid.centre(3, 5);
-        let mut angles: Vec<f64> = chain.links.iter().map(|l| l.limits.clamp(0.0)).collect();
+        let mut angles = chain.rest_pose(true);
         let mut run = Run::default();
         run.start(&chain, &angles, target, &settings).unwrap();
         run.finish(&chain, &mut angles, &settings);

@@ -51,7 +51,7 @@ pub struct ArmWatch {
 /// How often the file in use is looked at, seconds.
 const WATCH_PERIOD: f32 = 0.25;
 
-fn modified(path: &Path) -> Option<SystemTime> {
+pub(super) fn modified(path: &Path) -> Option<SystemTime> {
     std::fs::metadata(path).and_then(|m| m.modified()).ok()
 }
 

@@ -51,7 +51,7 @@ impl ArmSource {
         let Some(path) = path else {
             return (Self::builtin(), ArmLoadError(None));
         };
-        let modified = std::fs::metadata(&path).and_then(|m| m.modified()).ok();
+        let modified = files::modified(&path);
         match ArmFile::load(&path) {
             Ok(file) => (
                 Self {
@@ -225,7 +225,7 @@ fn spawn_scene_arm(
 /// Spawns the arm of `file` at rest, reaching for its initial target; returns the base entity.
 pub fn spawn_arm(commands: &mut Commands, file: &ArmFile) -> Entity {
     let chain = file.chain();
-    let rest: Vec<f64> = chain.links.iter().map(|l| l.limits.clamp(0.0)).collect();
+    let rest = chain.rest_pose(true);
     let target = Vec2::new(file.initial_target.0 as f32, file.initial_target.1 as f32);
     let mut run = ik::Run::default();
     // The target comes from a validated file, so it is finite.
