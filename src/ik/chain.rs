@@ -97,10 +97,12 @@ impl Limits {
     /// `angle` moved into the range. A NaN angle becomes the value nearest 0 in range, so a
     /// bad number can never stick in the chain.
     pub fn clamp(self, angle: f64) -> f64 {
+        // `max` then `min` rather than `f64::clamp`, whose check of min ≤ max (which every
+        // `Limits` holds) costs a branch in every iteration's hot loop.
         if angle.is_nan() {
-            return 0.0_f64.clamp(self.min, self.max);
+            return 0.0_f64.max(self.min).min(self.max);
         }
-        angle.clamp(self.min, self.max)
+        angle.max(self.min).min(self.max)
     }
 
     /// Whether `angle` lies in the range.
@@ -154,24 +156,37 @@ impl Chain {
 
     /// Forward kinematics: the end effector (top centre of the last link) for `angles`.
     pub fn tip(&self, angles: &[f64]) -> Point {
-        let mut heading = 0.0;
-        let mut p = self.base;
-        for (link, &a) in self.links.iter().zip(angles) {
-            heading += a;
-            p += direction(heading) * link.length;
-        }
-        p
+        self.walk(angles, |_, _| ())
     }
 
     /// Forward kinematics writing every pivot: `pivots[i]` is the bottom centre of link `i`.
     /// Returns the end effector. `pivots` must be at least as long as the chain.
     pub fn pivots(&self, angles: &[f64], pivots: &mut [Point]) -> Point {
+        self.walk(angles, |i, p| pivots[i] = p)
+    }
+
+    /// Forward kinematics, calling `at(i, pivot)` for each link's pivot; returns the end
+    /// effector. The headings' sines and cosines are taken [`LANES`] at a time, so that the
+    /// polynomial kernels run side by side in vector registers.
+    #[inline]
+    fn walk(&self, angles: &[f64], mut at: impl FnMut(usize, Point)) -> Point {
+        let n = self.links.len().min(angles.len());
         let mut heading = 0.0;
         let mut p = self.base;
-        for ((link, &a), pivot) in self.links.iter().zip(angles).zip(pivots.iter_mut()) {
-            *pivot = p;
-            heading += a;
-            p += direction(heading) * link.length;
+        let mut i = 0;
+        while i < n {
+            let m = (n - i).min(LANES);
+            let mut h = [0.0; LANES];
+            for (slot, &a) in h.iter_mut().zip(&angles[i..i + m]) {
+                heading += a;
+                *slot = heading;
+            }
+            let (sin, cos) = sin_cos_lanes(h);
+            for (k, link) in self.links[i..i + m].iter().enumerate() {
+                at(i + k, p);
+                p += Point::new(sin[k], cos[k]) * link.length;
+            }
+            i += m;
         }
         p
     }
@@ -223,10 +238,80 @@ pub fn manipulability(columns: &[Point]) -> (f64, f64, f64) {
     (big.sqrt(), small.sqrt(), angle)
 }
 
-/// Unit direction of a link whose absolute heading is `heading` radians clockwise from +y.
-fn direction(heading: f64) -> Point {
-    let (s, c) = heading.sin_cos();
-    Point::new(s, c)
+/// How many headings forward kinematics takes at once: two f64s fill a vector register of
+/// x86-64's baseline (SSE2).
+const LANES: usize = 2;
+
+/// sin and cos of each of `x`, without libm calls: a reduction by π/2 (Cody–Waite, three
+/// parts) and fdlibm's minimax kernels on [−π/4, π/4], within an ulp or two of the standard
+/// library. Branch-free for |x| < [`KERNEL_RANGE`] (every heading a chain turns through), so
+/// that the lanes run side by side in vector registers; if any lane is beyond (or NaN), the
+/// whole group goes to the standard library instead.
+#[inline]
+fn sin_cos_lanes(x: [f64; LANES]) -> ([f64; LANES], [f64; LANES]) {
+    let mut sin = [0.0; LANES];
+    let mut cos = [0.0; LANES];
+    if x.iter().all(|v| v.abs() < KERNEL_RANGE) {
+        for k in 0..LANES {
+            (sin[k], cos[k]) = sin_cos_kernel(x[k]);
+        }
+    } else {
+        for k in 0..LANES {
+            (sin[k], cos[k]) = x[k].sin_cos();
+        }
+    }
+    (sin, cos)
+}
+
+/// |x| below which [`sin_cos_kernel`] is accurate (its reduction loses nothing there).
+const KERNEL_RANGE: f64 = 1.0e6;
+
+/// The branch-free part of [`sin_cos_lanes`], for |x| < [`KERNEL_RANGE`].
+#[inline(always)]
+fn sin_cos_kernel(x: f64) -> (f64, f64) {
+    // fdlibm's π/2 in three parts, each with trailing zero bits so that q·part is exact.
+    const PIO2_1: f64 = 1.570_796_326_734_125_614_17e0;
+    const PIO2_2: f64 = 6.077_100_506_303_965_976_6e-11;
+    const PIO2_3: f64 = 2.022_266_248_711_166_455_8e-21;
+    // fdlibm's __kernel_sin and __kernel_cos coefficients.
+    const S: [f64; 6] = [
+        -1.666_666_666_666_663_243_48e-1,
+        8.333_333_333_322_489_461_36e-3,
+        -1.984_126_982_985_794_931_69e-4,
+        2.755_731_370_707_006_767_89e-6,
+        -2.505_076_025_340_686_341_92e-8,
+        1.589_690_995_211_550_118_47e-10,
+    ];
+    const C: [f64; 6] = [
+        4.166_666_666_666_660_190_37e-2,
+        -1.388_888_888_887_410_957_49e-3,
+        2.480_158_728_947_672_941_2e-5,
+        -2.755_731_435_139_066_330_9e-7,
+        2.087_572_321_298_174_827_98e-9,
+        -1.135_964_755_778_819_482_94e-11,
+    ];
+    // Round to nearest by adding and subtracting 1.5·2⁵²: branch-free, and without the
+    // libm call that `round` is on x86-64's baseline. The sum's low mantissa bits are q
+    // modulo 2⁵¹, so its two lowest give the quadrant.
+    const SHIFTER: f64 = 6_755_399_441_055_744.0;
+    let shifted = x * std::f64::consts::FRAC_2_PI + SHIFTER;
+    let q = shifted - SHIFTER;
+    let quadrant = shifted.to_bits();
+    let r = ((x - q * PIO2_1) - q * PIO2_2) - q * PIO2_3;
+    let z = r * r;
+    let sin = r + r * z * (S[0] + z * (S[1] + z * (S[2] + z * (S[3] + z * (S[4] + z * S[5])))));
+    let cos = 1.0 - 0.5 * z
+        + z * z * (C[0] + z * (C[1] + z * (C[2] + z * (C[3] + z * (C[4] + z * C[5])))));
+    // (sin x, cos x) is (sin r, cos r) for quadrant 0, (cos r, −sin r) for 1, (−sin r,
+    // −cos r) for 2, (−cos r, sin r) for 3: a swap on bit 0, then sign flips, done on the
+    // bits so that no lane branches.
+    let swap = 0u64.wrapping_sub(quadrant & 1);
+    let (sin, cos) = (sin.to_bits(), cos.to_bits());
+    let s = (sin & !swap) | (cos & swap);
+    let c = (cos & !swap) | (sin & swap);
+    let s_sign = (quadrant & 2) << 62;
+    let c_sign = (quadrant.wrapping_add(1) & 2) << 62;
+    (f64::from_bits(s ^ s_sign), f64::from_bits(c ^ c_sign))
 }
 
 #[cfg(test)]
@@ -246,6 +331,37 @@ mod tests {
                 })
                 .collect(),
         }
+    }
+
+    #[test]
+    fn sin_cos_lanes_match_the_standard_library() {
+        // Every quadrant, both signs, the quadrant edges and far beyond any chain's
+        // headings; then the standard library's own range (≥ KERNEL_RANGE) and NaN.
+        let mut worst: f64 = 0.0;
+        let mut check = |x: [f64; LANES]| {
+            let (s, c) = sin_cos_lanes(x);
+            for k in 0..LANES {
+                let (s0, c0) = x[k].sin_cos();
+                if s0.is_nan() {
+                    assert!(s[k].is_nan() && c[k].is_nan(), "{x:?}");
+                    continue;
+                }
+                worst = worst.max((s[k] - s0).abs()).max((c[k] - c0).abs());
+            }
+        };
+        for i in -200_000..200_000 {
+            let x = f64::from(i) * 1.3e-4;
+            check([x, -x * 7.77]);
+        }
+        for k in -64..64 {
+            let edge = f64::from(k) * std::f64::consts::FRAC_PI_4;
+            check([edge, edge.next_up()]);
+        }
+        check([123_456.789, -999_999.0]);
+        check([2.0e6, 0.5]);
+        check([f64::NAN, 1.0]);
+        check([f64::INFINITY, -1.0]);
+        assert!(worst <= 4.0 * f64::EPSILON, "largest difference {worst:e}");
     }
 
     #[test]

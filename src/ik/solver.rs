@@ -223,6 +223,7 @@ pub struct Run {
     pivots: Vec<Point>,
     columns: Vec<Point>,
     held: Vec<bool>,
+    deltas: Vec<f64>,
     /// The full-step search an animated `LimitAware` run makes when it stalls (kept so that
     /// its buffers are reused), and the pose it found, which the run then glides to.
     search: Option<Box<Run>>,
@@ -258,6 +259,7 @@ impl Default for Run {
             pivots: Vec::new(),
             columns: Vec::new(),
             held: Vec::new(),
+            deltas: Vec::new(),
             search: None,
             search_angles: Vec::new(),
             gliding: false,
@@ -325,6 +327,7 @@ impl Run {
         self.pivots.resize(n, Point::ZERO);
         self.columns.resize(n, Point::ZERO);
         self.held.resize(n, false);
+        self.deltas.resize(n, 0.0);
         self.best_angles.clear();
         self.best_angles.extend_from_slice(&angles[..n]);
         self.accepted.clear();
@@ -476,10 +479,7 @@ impl Run {
         if !adaptive {
             return settings.damping * settings.damping + self.boost;
         }
-        let reach2 = self.reach * self.reach;
-        let region2 = SINGULAR_REGION * SINGULAR_REGION * reach2;
-        let share = (1.0 - normal.smallest_eigenvalue() / region2).max(0.0);
-        settings.damping * settings.damping * reach2 * share + self.boost
+        adaptive_damping2(settings, self.reach, self.boost, normal)
     }
 
     /// `Report` and `Dls`: solve with every joint, then clamp. Returns the largest change.
@@ -523,24 +523,40 @@ impl Run {
         tip: Point,
     ) -> f64 {
         let e = self.task_step(settings, tip, true);
-        self.held.fill(false);
+        let n = chain.len();
+        let (reach, boost) = (self.reach, self.boost);
+        // Equal-length views, so that the loops below index without bounds checks.
+        let columns = &self.columns[..n];
+        let held = &mut self.held[..n];
+        let deltas = &mut self.deltas[..n];
+        let angles = &mut angles[..n];
+        let links = &chain.links[..n];
+        held.fill(false);
         let mut y = Point::ZERO;
         let mut scale = 1.0;
         let mut lambda2 = 0.0;
         // Each pass holds at least one more joint or ends, so n + 1 passes suffice.
-        for _ in 0..=chain.len() {
-            let normal = Normal::of(&self.columns, Some(&self.held));
-            lambda2 = self.damping2(settings, true, normal);
+        for _ in 0..=n {
+            let normal = Normal::of(columns, Some(held));
+            lambda2 = adaptive_damping2(settings, reach, boost, normal);
             y = normal.solve(lambda2, e);
-            scale = joint_step_scale(&self.columns, Some(&self.held), y);
-            let mut newly_held = false;
-            for (i, (column, link)) in self.columns.iter().zip(&chain.links).enumerate() {
-                if self.held[i] {
-                    continue;
+            // Each joint's change, then the factor that bounds the largest free one.
+            let mut largest: f64 = 0.0;
+            for i in 0..n {
+                deltas[i] = columns[i].dot(y);
+                if !held[i] {
+                    largest = largest.max(deltas[i].abs());
                 }
-                let next = angles[i] + column.dot(y) * scale;
-                if !link.limits.contains(next) {
-                    self.held[i] = true;
+            }
+            scale = if largest > MAX_JOINT_STEP {
+                MAX_JOINT_STEP / largest
+            } else {
+                1.0
+            };
+            let mut newly_held = false;
+            for i in 0..n {
+                if !held[i] && !links[i].limits.contains(angles[i] + deltas[i] * scale) {
+                    held[i] = true;
                     newly_held = true;
                 }
             }
@@ -550,9 +566,9 @@ impl Run {
         }
         self.damping2_used = lambda2;
         let mut motion: f64 = 0.0;
-        for (i, (column, link)) in self.columns.iter().zip(&chain.links).enumerate() {
+        for i in 0..n {
             // A held joint goes to the limit it was pushing against and stays there.
-            let next = link.limits.clamp(angles[i] + column.dot(y) * scale);
+            let next = links[i].limits.clamp(angles[i] + deltas[i] * scale);
             motion = motion.max((next - angles[i]).abs());
             angles[i] = next;
         }
@@ -700,12 +716,15 @@ impl Normal {
         Self { a, b, c }
     }
 
-    /// The smaller eigenvalue: the square of J's smallest singular value.
-    fn smallest_eigenvalue(self) -> f64 {
+    /// The smaller eigenvalue if it is below `limit`, else `None`; the square root is taken
+    /// only in the first case.
+    fn smallest_eigenvalue_below(self, limit: f64) -> Option<f64> {
         let mean = 0.5 * (self.a + self.c);
         let h = 0.5 * (self.a - self.c);
-        let half_gap = (h * h + self.b * self.b).sqrt();
-        (mean - half_gap).max(0.0)
+        let gap2 = h * h + self.b * self.b;
+        // mean − √gap2 < limit  ⇔  mean − limit < 0, or (mean − limit)² < gap2.
+        let over = mean - limit;
+        (over < 0.0 || over * over < gap2).then(|| (mean - gap2.sqrt()).max(0.0))
     }
 
     /// y = (J Jᵀ + λ² I)⁻¹ e. Where that is singular (the straight chain with λ = 0) a
@@ -725,6 +744,19 @@ impl Normal {
             (a * e.y - self.b * e.x) * inv,
         )
     }
+}
+
+/// The adaptive λ² for a chain of `reach` at a pose whose J Jᵀ is `normal`: 0 away from
+/// singular poses, growing to `settings.damping`² · reach² at a singular one; plus `boost`.
+fn adaptive_damping2(settings: &SolverSettings, reach: f64, boost: f64, normal: Normal) -> f64 {
+    let reach2 = reach * reach;
+    let region2 = SINGULAR_REGION * SINGULAR_REGION * reach2;
+    // Away from singular poses (the common case) no square root is taken.
+    let share = match normal.smallest_eigenvalue_below(region2) {
+        Some(smallest) => (1.0 - smallest / region2).max(0.0),
+        None => 0.0,
+    };
+    settings.damping * settings.damping * reach2 * share + boost
 }
 
 /// y = (J Jᵀ + λ² I)⁻¹ e for the 2×n Jacobian whose columns are `columns`; Δθᵢ = Jᵢ · y.
