@@ -734,7 +734,9 @@ impl Normal {
         let mut lambda2 = lambda2;
         let mut det = (self.a + lambda2) * (self.c + lambda2) - self.b * self.b;
         if det.is_nan() || det <= 1e-12 * trace * trace {
-            lambda2 += 1e-6 * trace + f64::MIN_POSITIVE;
+            // 1e-150 rather than the smallest f64: its square (the determinant when the
+            // trace is 0, every joint held with no damping) must not underflow to 0.
+            lambda2 += 1e-6 * trace + 1e-150;
             det = (self.a + lambda2) * (self.c + lambda2) - self.b * self.b;
         }
         let (a, c) = (self.a + lambda2, self.c + lambda2);
@@ -858,6 +860,23 @@ mod tests {
         chain.jacobian(&[0.0; 5], &mut pivots, &mut columns);
         let y = damped_right_inverse(&columns, 0.0, Point::new(0.3, -0.2));
         assert!(y.is_finite(), "{y:?}");
+    }
+
+    #[test]
+    fn every_joint_held_without_damping_gives_a_finite_step() {
+        // The limit-aware step with every joint held solves with J Jᵀ = 0; undamped, that
+        // once gave NaN (0 · ∞), which clamping turned into a jump to the rest pose. Now
+        // y is finite and along e, so each held joint's Jᵢ · y points the way it pushes.
+        let e = Point::new(0.3, -0.2);
+        let y = Normal {
+            a: 0.0,
+            b: 0.0,
+            c: 0.0,
+        }
+        .solve(0.0, e);
+        assert!(y.is_finite(), "{y:?}");
+        assert!(y.dot(e) > 0.0, "{y:?}");
+        assert!((y.x * e.y - y.y * e.x).abs() <= 1e-12 * y.length() * e.length(), "{y:?}");
     }
 
     #[test]
