@@ -446,6 +446,36 @@ fn ecs_scale(file: &ArmFile, targets: &[Point], arms: usize) -> Value {
     })
 }
 
+/// Targets that can be reached: the tips of uniformly random in-limit poses.
+fn reachable_targets(chain: &Chain, rng: &mut Rng, count: usize) -> Vec<Point> {
+    (0..count)
+        .map(|_| {
+            let angles: Vec<f64> = chain
+                .links
+                .iter()
+                .map(|l| rng.range(l.limits.min, l.limits.max))
+                .collect();
+            chain.tip(&angles)
+        })
+        .collect()
+}
+
+/// 4. The scene's FixedUpdate solver system with many arms, each its own target.
+fn ecs_section(file: &ArmFile, targets: &[Point]) -> Vec<Value> {
+    println!(
+        "\n4. the scene's solver system (IkSystems::Solve) per fixed tick, {} iterations a tick, headless",
+        IkSettings::default().iterations_per_tick
+    );
+    println!(
+        "  {:>6} {:>12} {:>12} {:>12} {:>10}",
+        "arms", "solver ms", "update ms", "ns per arm", "moving"
+    );
+    [1, 100, 1_000, 10_000]
+        .into_iter()
+        .map(|n| ecs_scale(file, targets, n))
+        .collect()
+}
+
 fn main() {
     // `cargo bench` passes `--bench`; a filter argument is not supported.
     let count: usize = std::env::var("ARM_IK_BENCH_TARGETS")
@@ -464,17 +494,15 @@ fn main() {
         std::thread::available_parallelism().map_or(0, |n| n.get())
     );
 
+    // For a quick look at the many-arms figures alone: no other section, no JSON written.
+    if std::env::var_os("ARM_IK_BENCH_ECS_ONLY").is_some() {
+        let reachable = reachable_targets(&chain, &mut rng, count);
+        ecs_section(&file, &reachable);
+        return;
+    }
+
     // 1. Reachable: forward kinematics of uniform in-limit configurations.
-    let reachable: Vec<Point> = (0..count)
-        .map(|_| {
-            let angles: Vec<f64> = chain
-                .links
-                .iter()
-                .map(|l| rng.range(l.limits.min, l.limits.max))
-                .collect();
-            chain.tip(&angles)
-        })
-        .collect();
+    let reachable = reachable_targets(&chain, &mut rng, count);
     println!("\n1. reachable targets, from the rest pose");
     println!(
         "  {:<12} {:>10} {:>9} {:>9} {:>11} {:>11} {:>9} {:>7}",
@@ -604,19 +632,7 @@ fn main() {
         }));
     }
 
-    // 4. The scene's FixedUpdate solver system with many arms, each its own target.
-    println!(
-        "\n4. the scene's solver system (IkSystems::Solve) per fixed tick, {} iterations a tick, headless",
-        IkSettings::default().iterations_per_tick
-    );
-    println!(
-        "  {:>6} {:>12} {:>12} {:>12} {:>10}",
-        "arms", "solver ms", "update ms", "ns per arm", "moving"
-    );
-    let ecs_rows: Vec<Value> = [1, 100, 1_000, 10_000]
-        .into_iter()
-        .map(|n| ecs_scale(&file, &reachable, n))
-        .collect();
+    let ecs_rows = ecs_section(&file, &reachable);
 
     let report = json!({
         "targets_per_set": count,
