@@ -145,7 +145,13 @@ impl Chain {
     pub fn rest_pose(&self, constraints: bool) -> Vec<f64> {
         self.links
             .iter()
-            .map(|l| if constraints { l.limits.clamp(0.0) } else { 0.0 })
+            .map(|l| {
+                if constraints {
+                    l.limits.clamp(0.0)
+                } else {
+                    0.0
+                }
+            })
             .collect()
     }
 
@@ -268,6 +274,10 @@ const KERNEL_RANGE: f64 = 1.0e6;
 
 /// The branch-free part of [`sin_cos_lanes`], for |x| < [`KERNEL_RANGE`].
 #[inline(always)]
+#[allow(
+    clippy::excessive_precision,
+    reason = "the constants as fdlibm publishes them; each rounds to the f64 it names"
+)]
 fn sin_cos_kernel(x: f64) -> (f64, f64) {
     // fdlibm's π/2 in three parts, each with trailing zero bits so that q·part is exact.
     const PIO2_1: f64 = 1.570_796_326_734_125_614_17e0;

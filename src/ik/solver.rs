@@ -532,14 +532,13 @@ impl Run {
         let angles = &mut angles[..n];
         let links = &chain.links[..n];
         held.fill(false);
-        let mut y = Point::ZERO;
         let mut scale = 1.0;
         let mut lambda2 = 0.0;
         // Each pass holds at least one more joint or ends, so n + 1 passes suffice.
         for _ in 0..=n {
             let normal = Normal::of(columns, Some(held));
             lambda2 = adaptive_damping2(settings, reach, boost, normal);
-            y = normal.solve(lambda2, e);
+            let y = normal.solve(lambda2, e);
             // Each joint's change, then the factor that bounds the largest free one.
             let mut largest: f64 = 0.0;
             for i in 0..n {
@@ -876,7 +875,10 @@ mod tests {
         .solve(0.0, e);
         assert!(y.is_finite(), "{y:?}");
         assert!(y.dot(e) > 0.0, "{y:?}");
-        assert!((y.x * e.y - y.y * e.x).abs() <= 1e-12 * y.length() * e.length(), "{y:?}");
+        assert!(
+            (y.x * e.y - y.y * e.x).abs() <= 1e-12 * y.length() * e.length(),
+            "{y:?}"
+        );
     }
 
     #[test]
