@@ -444,7 +444,7 @@ fn joints_section(
                     continue;
                 };
                 ui.label(name.as_str());
-                ui.label(format!("{:7.1}", joint.angle.to_degrees()));
+                ui.label(degrees_label(joint.angle));
                 let mut min = joint.min.to_degrees();
                 let mut max = joint.max.to_degrees();
                 let min_edit = ui.add(
@@ -579,4 +579,25 @@ fn controls_section(ui: &mut egui::Ui) {
     ui.strong("Controls");
     ui.label("Click or drag on the canvas to move the target (beside the square: its edge).");
     ui.label("Space pause · . step · R reset · C limits · F1 help · F2 world inspector");
+}
+
+/// An angle in radians as the inspector shows it: degrees to one decimal, never "-0.0" (a
+/// joint resting a hair's breadth below 0 at its limit reads 0.0).
+fn degrees_label(radians: f64) -> String {
+    let tenths = (radians.to_degrees() * 10.0).round();
+    // Adding 0.0 turns −0.0 into +0.0.
+    format!("{:7.1}", tenths / 10.0 + 0.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::degrees_label;
+
+    #[test]
+    fn angles_read_in_degrees_without_a_negative_zero() {
+        assert_eq!(degrees_label(-1e-9).trim(), "0.0");
+        assert_eq!(degrees_label(-0.0).trim(), "0.0");
+        assert_eq!(degrees_label(std::f64::consts::FRAC_PI_2).trim(), "90.0");
+        assert_eq!(degrees_label(-0.8_f64.to_radians()).trim(), "-0.8");
+    }
 }
