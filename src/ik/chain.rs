@@ -97,12 +97,18 @@ impl Limits {
     /// `angle` moved into the range. A NaN angle becomes the value nearest 0 in range, so a
     /// bad number can never stick in the chain.
     pub fn clamp(self, angle: f64) -> f64 {
-        // `max` then `min` rather than `f64::clamp`, whose check of min ≤ max (which every
-        // `Limits` holds) costs a branch in every iteration's hot loop.
+        // Plain comparisons rather than `f64::clamp` (whose check of min ≤ max every
+        // `Limits` holds) or `max`/`min` (whose NaN care is done above): this is in every
+        // iteration's innermost loop.
         if angle.is_nan() {
             return 0.0_f64.max(self.min).min(self.max);
         }
-        angle.max(self.min).min(self.max)
+        let above_min = if angle < self.min { self.min } else { angle };
+        if above_min > self.max {
+            self.max
+        } else {
+            above_min
+        }
     }
 
     /// Whether `angle` lies in the range.

@@ -542,9 +542,10 @@ impl Run {
             // Each joint's change, then the factor that bounds the largest free one.
             let mut largest: f64 = 0.0;
             for i in 0..n {
-                deltas[i] = columns[i].dot(y);
-                if !held[i] {
-                    largest = largest.max(deltas[i].abs());
+                let delta = columns[i].dot(y);
+                deltas[i] = delta;
+                if !held[i] && delta.abs() > largest {
+                    largest = delta.abs();
                 }
             }
             scale = if largest > MAX_JOINT_STEP {
@@ -568,7 +569,10 @@ impl Run {
         for i in 0..n {
             // A held joint goes to the limit it was pushing against and stays there.
             let next = links[i].limits.clamp(angles[i] + deltas[i] * scale);
-            motion = motion.max((next - angles[i]).abs());
+            let change = (next - angles[i]).abs();
+            if change > motion {
+                motion = change;
+            }
             angles[i] = next;
         }
         motion
