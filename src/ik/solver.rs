@@ -34,7 +34,8 @@ pub enum Method {
     Dls,
     /// `Dls` plus limits handled in the solve: a joint that the step would push past its
     /// limit is held there and removed from the Jacobian, and the step is solved again with
-    /// the other joints, in the same iteration. A run that stalls makes more attempts (up to
+    /// the other joints, in the same iteration; a held joint is freed again when the step
+    /// would move it back inside. A run that stalls makes more attempts (up to
     /// `restarts`): one with plain clamping from its start pose, so that it is never worse
     /// than `Dls`, then from pseudo-random in-limit poses; it keeps the best of all.
     #[default]
@@ -326,6 +327,7 @@ impl Run {
         let n = chain.len();
         self.pivots.resize(n, Point::ZERO);
         self.columns.resize(n, Point::ZERO);
+        self.held.clear();
         self.held.resize(n, false);
         self.deltas.resize(n, 0.0);
         self.best_angles.clear();
@@ -514,7 +516,8 @@ impl Run {
     }
 
     /// `LimitAware`: joints that the step would push past a limit are held there and
-    /// dropped from the Jacobian; the step is solved again with the rest.
+    /// dropped from the Jacobian; the step is solved again with the rest. Held joints stay
+    /// held into the next iteration until a step would move them back inside.
     fn limit_aware_step(
         &mut self,
         chain: &Chain,
@@ -531,11 +534,12 @@ impl Run {
         let deltas = &mut self.deltas[..n];
         let angles = &mut angles[..n];
         let links = &chain.links[..n];
-        held.fill(false);
         let mut scale = 1.0;
         let mut lambda2 = 0.0;
-        // Each pass holds at least one more joint or ends, so n + 1 passes suffice.
-        for _ in 0..=n {
+        // The held set carries over from the last iteration (a joint at its limit usually
+        // stays there). Each pass holds the free joints the step would push past a limit,
+        // or else frees the held ones it would move back inside; 2n + 1 passes bound it.
+        for _ in 0..=2 * n {
             let normal = Normal::of(columns, Some(held));
             lambda2 = adaptive_damping2(settings, reach, boost, normal);
             let y = normal.solve(lambda2, e);
@@ -553,14 +557,22 @@ impl Run {
             } else {
                 1.0
             };
-            let mut newly_held = false;
+            let mut changed = false;
             for i in 0..n {
                 if !held[i] && !links[i].limits.contains(angles[i] + deltas[i] * scale) {
                     held[i] = true;
-                    newly_held = true;
+                    changed = true;
                 }
             }
-            if !newly_held {
+            if !changed {
+                for i in 0..n {
+                    if held[i] && links[i].limits.contains(angles[i] + deltas[i] * scale) {
+                        held[i] = false;
+                        changed = true;
+                    }
+                }
+            }
+            if !changed {
                 break;
             }
         }
@@ -614,6 +626,7 @@ impl Run {
         self.distance = distance;
         self.accepted_distance = f64::INFINITY;
         self.boost = 0.0;
+        self.held.fill(false);
         self.attempt_best = distance;
         self.window_best = distance;
         self.window_iterations = 0;
