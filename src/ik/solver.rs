@@ -499,7 +499,11 @@ impl Run {
         self.damping2_used = lambda2;
         let y = normal.solve(lambda2, e);
         let scale = if adaptive {
-            joint_step_scale(&self.columns, None, y)
+            step_scale(
+                self.columns
+                    .iter()
+                    .fold(0.0, |largest: f64, j| largest.max(j.dot(y).abs())),
+            )
         } else {
             1.0
         };
@@ -552,11 +556,7 @@ impl Run {
                     largest = delta.abs();
                 }
             }
-            scale = if largest > MAX_JOINT_STEP {
-                MAX_JOINT_STEP / largest
-            } else {
-                1.0
-            };
+            scale = step_scale(largest);
             let mut changed = false;
             for i in 0..n {
                 if !held[i] && !links[i].limits.contains(angles[i] + deltas[i] * scale) {
@@ -782,15 +782,9 @@ pub fn damped_right_inverse(columns: &[Point], damping: f64, e: Point) -> Point 
     Normal::of(columns, None).solve(damping * damping, e)
 }
 
-/// The factor (≤ 1) that keeps every free joint's change within [`MAX_JOINT_STEP`].
-fn joint_step_scale(columns: &[Point], held: Option<&[bool]>, y: Point) -> f64 {
-    let mut largest: f64 = 0.0;
-    for (i, j) in columns.iter().enumerate() {
-        if held.is_some_and(|h| h[i]) {
-            continue;
-        }
-        largest = largest.max(j.dot(y).abs());
-    }
+/// The factor (≤ 1) that brings a step whose largest joint change is `largest` within
+/// [`MAX_JOINT_STEP`].
+fn step_scale(largest: f64) -> f64 {
     if largest > MAX_JOINT_STEP {
         MAX_JOINT_STEP / largest
     } else {
