@@ -17,6 +17,7 @@ use arm_ik::ik::{self, RunStatus};
 use arm_ik::input::UiLayout;
 use arm_ik::scene::{
     Arm, ArmSolver, ArmTip, Comparison, IkSettings, IkTarget, Joint, RestartRun, Retarget,
+    SolverControl,
 };
 
 const WINDOW: (u32, u32) = (1280, 800);
@@ -245,6 +246,44 @@ fn editing_a_limit_clamps_the_angle_and_the_run_goes_on() {
         "the run restarted and iterates"
     );
     run_to_end(&mut app);
+}
+
+/// An edit made straight to a `Joint` mid-run (as the world inspector makes it), with no
+/// restart: the solver takes the new angle and limits at the next tick, and keeps them.
+#[test]
+fn a_joint_edited_mid_run_reaches_the_solver_without_a_restart() {
+    let mut app = create_app();
+    retarget(&mut app, -1.0, 1.5);
+    updates(&mut app, 5);
+    app.world_mut().resource_mut::<SolverControl>().paused = true;
+    updates(&mut app, 2);
+    let (arm_links, _, _) = arm(&mut app);
+    let (upper_arm, forearm) = (arm_links.links[1], arm_links.links[2]);
+    app.world_mut().get_mut::<Joint>(forearm).unwrap().angle = -1.0;
+    app.update();
+    let (_, solver, _) = arm(&mut app);
+    assert_eq!(solver.angles[2], -1.0, "the solver took the edited angle");
+    assert_eq!(app.world().get::<Joint>(forearm).unwrap().angle, -1.0);
+    // Limits that leave the current angle outside: clamped into them at once.
+    let before = app.world().get::<Joint>(upper_arm).unwrap().angle;
+    {
+        let mut joint = app.world_mut().get_mut::<Joint>(upper_arm).unwrap();
+        joint.min = before + 0.2;
+        joint.max = before + 0.4;
+    }
+    app.update();
+    let (_, solver, _) = arm(&mut app);
+    assert_eq!(solver.chain.links[1].limits.min, before + 0.2);
+    assert_eq!(solver.angles[1], before + 0.2, "clamped to the new min");
+    assert_eq!(
+        app.world().get::<Joint>(upper_arm).unwrap().angle,
+        before + 0.2
+    );
+    // The run goes on from there within the new limits.
+    app.world_mut().resource_mut::<SolverControl>().paused = false;
+    run_to_end(&mut app);
+    let (_, solver, _) = arm(&mut app);
+    assert!(solver.run.iterations() > 0);
 }
 
 /// The same solver behind the scene and the command line: the report's method spread over

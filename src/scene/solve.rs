@@ -3,6 +3,8 @@
 
 use std::time::{Duration, Instant};
 
+use bevy::ecs::change_detection::Tick;
+use bevy::ecs::system::SystemChangeTick;
 use bevy::prelude::*;
 
 use super::{
@@ -30,7 +32,13 @@ pub(super) fn plugin(app: &mut App) {
             RunFixedMainLoop,
             IkSystems::WriteBack.in_set(RunFixedMainLoopSystems::AfterFixedMainLoop),
         )
-        .add_systems(FixedUpdate, apply_requests.in_set(IkSystems::ReadTarget))
+        .init_resource::<JointSync>()
+        .add_systems(
+            FixedUpdate,
+            (read_joint_edits, apply_requests)
+                .chain()
+                .in_set(IkSystems::ReadTarget),
+        )
         .add_systems(
             FixedUpdate,
             (step_solvers, write_joint_angles)
@@ -200,22 +208,58 @@ impl IkSettings {
 
 /// Copies the joints' angles and limits into the solver (limits enforced when on).
 fn gather(arm: &Arm, solver: &mut ArmSolver, joints: &Query<&Joint>, constraints: bool) {
-    let ArmSolver { chain, angles, .. } = solver;
-    for ((entity, link), angle) in arm
-        .links
-        .iter()
-        .zip(&mut chain.links)
-        .zip(angles.iter_mut())
-    {
+    for (index, entity) in arm.links.iter().enumerate() {
         if let Ok(joint) = joints.get(*entity) {
-            link.limits = joint.limits();
-            *angle = if constraints {
-                link.limits.clamp(joint.angle)
-            } else if joint.angle.is_finite() {
-                joint.angle
-            } else {
-                0.0
-            };
+            take_joint(solver, index, joint, constraints);
+        }
+    }
+}
+
+/// Copies one joint's angle and limits into its place in the solver.
+fn take_joint(solver: &mut ArmSolver, index: usize, joint: &Joint, constraints: bool) {
+    let (Some(link), Some(angle)) = (
+        solver.chain.links.get_mut(index),
+        solver.angles.get_mut(index),
+    ) else {
+        return;
+    };
+    link.limits = joint.limits();
+    *angle = if constraints {
+        link.limits.clamp(joint.angle)
+    } else if joint.angle.is_finite() {
+        joint.angle
+    } else {
+        0.0
+    };
+}
+
+/// The change tick at which [`write_joint_angles`] last ran: a joint changed after it was
+/// edited by something else (the inspector, reflection, another system).
+#[derive(Resource, Debug, Default)]
+struct JointSync {
+    written: Tick,
+}
+
+/// Copies the joints edited since the solver last wrote them into their arms' solvers (all
+/// of them when the settings change, e.g. limits switched on). Scanning change ticks is much
+/// cheaper than reading every joint of every arm each tick, which with 10,000 arms took
+/// about a tenth of the solver's tick.
+fn read_joint_edits(
+    sync: Res<JointSync>,
+    ticks: SystemChangeTick,
+    settings: Res<IkSettings>,
+    joints: Query<(&JointOf, Ref<Joint>)>,
+    mut arms: Query<&mut ArmSolver>,
+) {
+    let everything = settings.is_changed();
+    for (of, joint) in &joints {
+        let edited = joint
+            .last_changed()
+            .is_newer_than(sync.written, ticks.this_run());
+        if (everything || edited)
+            && let Ok(mut solver) = arms.get_mut(of.arm)
+        {
+            take_joint(&mut solver, of.index, &joint, settings.constraints);
         }
     }
 }
@@ -369,13 +413,7 @@ fn step_solvers(
     settings: Res<IkSettings>,
     mut timing: ResMut<SolverTiming>,
     mut control: ResMut<SolverControl>,
-    mut arms: Query<(
-        &Arm,
-        &mut ArmSolver,
-        Option<&mut RunHistory>,
-        Option<&Comparison>,
-    )>,
-    joints: Query<&Joint>,
+    mut arms: Query<(&mut ArmSolver, Option<&mut RunHistory>, Option<&Comparison>)>,
 ) {
     let started = Instant::now();
     let main_settings = settings.solver();
@@ -387,13 +425,12 @@ fn step_solvers(
         settings.budget()
     };
     arms.par_iter_mut()
-        .for_each(|(arm, mut solver, history, comparison)| {
+        .for_each(|(mut solver, history, comparison)| {
             let solver_settings = match comparison {
                 Some(c) => settings.compared_with(c.method).solver(),
                 None => main_settings,
             };
             let solver = &mut *solver;
-            gather(arm, solver, &joints, solver_settings.constraints);
             solver.previous.clone_from(&solver.angles);
             let ArmSolver {
                 chain, angles, run, ..
@@ -407,21 +444,35 @@ fn step_solvers(
     timing.this_frame += started.elapsed();
 }
 
-/// Copies each arm's solved angles into its joints (touching only those that changed).
+/// Copies each arm's solved angles into its joints (touching only those that changed), and
+/// notes the tick for [`read_joint_edits`]. An arm's links are spawned together, so they
+/// mostly come one after another: each batch keeps the last arm it looked up.
 fn write_joint_angles(
     mut timing: ResMut<SolverTiming>,
+    mut sync: ResMut<JointSync>,
+    ticks: SystemChangeTick,
     arms: Query<&ArmSolver>,
     mut joints: Query<(&JointOf, &mut Joint)>,
 ) {
     let started = Instant::now();
-    joints.par_iter_mut().for_each(|(of, mut joint)| {
-        if let Ok(solver) = arms.get(of.arm)
-            && let Some(&angle) = solver.angles.get(of.index)
-            && joint.angle != angle
-        {
-            joint.angle = angle;
-        }
-    });
+    joints.par_iter_mut().for_each_init(
+        || None::<(Entity, &ArmSolver)>,
+        |last, (of, mut joint)| {
+            let solver = match *last {
+                Some((arm, solver)) if arm == of.arm => solver,
+                _ => match arms.get(of.arm) {
+                    Ok(solver) => last.insert((of.arm, solver)).1,
+                    Err(_) => return,
+                },
+            };
+            if let Some(&angle) = solver.angles.get(of.index)
+                && joint.angle != angle
+            {
+                joint.angle = angle;
+            }
+        },
+    );
+    sync.written = ticks.this_run();
     timing.this_frame += started.elapsed();
 }
 
