@@ -460,8 +460,44 @@ fn reachable_targets(chain: &Chain, rng: &mut Rng, count: usize) -> Vec<Point> {
         .collect()
 }
 
-/// 4. The scene's FixedUpdate solver system with many arms, each its own target.
-fn ecs_section(file: &ArmFile, targets: &[Point]) -> Vec<Value> {
+/// The same runs as the scene's solver system does for `arms` arms (same chain, targets,
+/// settings and iterations a tick), kept in plain vectors and split over `threads` scoped
+/// threads: what the machine gives without the ECS, so the ECS figure can be read against it.
+fn plain_loop(file: &ArmFile, targets: &[Point], arms: usize, threads: usize) -> f64 {
+    let chain = file.chain();
+    let scene = IkSettings::default();
+    let (settings, budget) = (scene.solver(), scene.budget());
+    let rest = chain.rest_pose(settings.constraints);
+    let mut state: Vec<(Vec<f64>, Run)> = (0..arms)
+        .map(|i| {
+            let mut run = Run::default();
+            run.start(&chain, &rest, targets[i % targets.len()], &settings)
+                .unwrap();
+            (rest.clone(), run)
+        })
+        .collect();
+    let per_thread = arms.div_ceil(threads.max(1));
+    let mut ticks = Vec::new();
+    for _ in 0..30 {
+        let t0 = Instant::now();
+        std::thread::scope(|scope| {
+            for part in state.chunks_mut(per_thread) {
+                let (chain, settings) = (&chain, &settings);
+                scope.spawn(move || {
+                    for (angles, run) in part {
+                        run.advance(chain, angles, settings, budget);
+                    }
+                });
+            }
+        });
+        ticks.push(t0.elapsed().as_secs_f64() * 1e3);
+    }
+    quantile(&sorted(ticks), 0.5)
+}
+
+/// Section 4: the scene's FixedUpdate solver system with many arms, each its own target;
+/// then the same runs for the most arms without the ECS, on one thread and on every core.
+fn ecs_section(file: &ArmFile, targets: &[Point]) -> (Vec<Value>, Value) {
     println!(
         "\n4. the scene's solver system (IkSystems::Solve) per fixed tick, {} iterations a tick, headless",
         IkSettings::default().iterations_per_tick
@@ -470,10 +506,26 @@ fn ecs_section(file: &ArmFile, targets: &[Point]) -> Vec<Value> {
         "  {:>6} {:>12} {:>12} {:>12} {:>10}",
         "arms", "solver ms", "update ms", "ns per arm", "moving"
     );
-    [1, 100, 1_000, 10_000]
+    let rows = [1, 100, 1_000, 10_000]
         .into_iter()
         .map(|n| ecs_scale(file, targets, n))
-        .collect()
+        .collect();
+    let arms = 10_000;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let one = plain_loop(file, targets, arms, 1);
+    let all = plain_loop(file, targets, arms, cores);
+    println!(
+        "  the same {arms} runs in plain vectors, no ECS: {one:.3} ms a tick on 1 thread, \
+         {all:.3} ms on {cores} threads ({:.2}x)",
+        one / all
+    );
+    let plain = json!({
+        "arms": arms,
+        "ms_per_tick_one_thread_median": one,
+        "threads": cores,
+        "ms_per_tick_all_threads_median": all,
+    });
+    (rows, plain)
 }
 
 fn main() {
@@ -497,7 +549,7 @@ fn main() {
     // For a quick look at the many-arms figures alone: no other section, no JSON written.
     if std::env::var_os("ARM_IK_BENCH_ECS_ONLY").is_some() {
         let reachable = reachable_targets(&chain, &mut rng, count);
-        ecs_section(&file, &reachable);
+        let _ = ecs_section(&file, &reachable);
         return;
     }
 
@@ -632,7 +684,7 @@ fn main() {
         }));
     }
 
-    let ecs_rows = ecs_section(&file, &reachable);
+    let (ecs_rows, plain_loop) = ecs_section(&file, &reachable);
 
     let report = json!({
         "targets_per_set": count,
@@ -642,6 +694,7 @@ fn main() {
         "peer_k": k_rows,
         "any_target": {"reachable_share": reachable_share, "methods": any_rows},
         "ecs": ecs_rows,
+        "plain_loop_no_ecs": plain_loop,
     });
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("target/bench");
     std::fs::create_dir_all(&dir).expect("target/bench can be created");
