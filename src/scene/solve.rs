@@ -3,6 +3,7 @@
 
 use std::time::{Duration, Instant};
 
+use bevy::ecs::batching::BatchingStrategy;
 use bevy::ecs::change_detection::Tick;
 use bevy::ecs::system::SystemChangeTick;
 use bevy::prelude::*;
@@ -408,6 +409,16 @@ pub struct SolverTiming {
     pub this_frame: Duration,
 }
 
+/// How the parallel solver systems split their work: several batches a thread, so that when
+/// a shared machine holds one core back, the others take its batches (with one batch a
+/// thread the tick waits for the late one), but no batch smaller than `min`, so that a
+/// batch is worth the task it costs.
+fn batches(min: usize) -> BatchingStrategy {
+    BatchingStrategy::new()
+        .batches_per_thread(8)
+        .min_batch_size(min)
+}
+
 /// Runs this tick's iterations on every arm, arms in parallel.
 fn step_solvers(
     settings: Res<IkSettings>,
@@ -424,8 +435,8 @@ fn step_solvers(
     } else {
         settings.budget()
     };
-    arms.par_iter_mut()
-        .for_each(|(mut solver, history, comparison)| {
+    arms.par_iter_mut().batching_strategy(batches(16)).for_each(
+        |(mut solver, history, comparison)| {
             let solver_settings = match comparison {
                 Some(c) => settings.compared_with(c.method).solver(),
                 None => main_settings,
@@ -440,7 +451,8 @@ fn step_solvers(
             {
                 history.record(run.iterations(), run.distance());
             }
-        });
+        },
+    );
     timing.this_frame += started.elapsed();
 }
 
@@ -455,23 +467,26 @@ fn write_joint_angles(
     mut joints: Query<(&JointOf, &mut Joint)>,
 ) {
     let started = Instant::now();
-    joints.par_iter_mut().for_each_init(
-        || None::<(Entity, &ArmSolver)>,
-        |last, (of, mut joint)| {
-            let solver = match *last {
-                Some((arm, solver)) if arm == of.arm => solver,
-                _ => match arms.get(of.arm) {
-                    Ok(solver) => last.insert((of.arm, solver)).1,
-                    Err(_) => return,
-                },
-            };
-            if let Some(&angle) = solver.angles.get(of.index)
-                && joint.angle != angle
-            {
-                joint.angle = angle;
-            }
-        },
-    );
+    joints
+        .par_iter_mut()
+        .batching_strategy(batches(256))
+        .for_each_init(
+            || None::<(Entity, &ArmSolver)>,
+            |last, (of, mut joint)| {
+                let solver = match *last {
+                    Some((arm, solver)) if arm == of.arm => solver,
+                    _ => match arms.get(of.arm) {
+                        Ok(solver) => last.insert((of.arm, solver)).1,
+                        Err(_) => return,
+                    },
+                };
+                if let Some(&angle) = solver.angles.get(of.index)
+                    && joint.angle != angle
+                {
+                    joint.angle = angle;
+                }
+            },
+        );
     sync.written = ticks.this_run();
     timing.this_frame += started.elapsed();
 }
