@@ -101,7 +101,7 @@ pub const STILL_MOTION: f64 = 1e-10;
 const SINGULAR_REGION: f64 = 0.25;
 
 /// `Dls` and `LimitAware` ask at most this share of the reach of one iteration…
-const MAX_TASK_STEP: f64 = 0.25;
+const MAX_TASK_STEP: f64 = 0.5;
 
 /// …and turn no joint by more than this in one iteration, radians.
 const MAX_JOINT_STEP: f64 = 0.5;
