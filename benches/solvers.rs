@@ -164,9 +164,49 @@ struct KOutcome {
     micros: Vec<f64>,
 }
 
-fn run_k(file: &ArmFile, solver: &k::JacobianIkSolver<f64>, targets: &[Point]) -> KOutcome {
-    use k::InverseKinematicsSolver;
-    use k::nalgebra::{Isometry3, Translation3, UnitQuaternion};
+/// Our best method timed in the same loop as the peer, target by target just before it, so
+/// that the ratio of the two medians compares them under the same machine conditions (this
+/// machine's speed drifts between one section and the next).
+struct SideBySide<'a> {
+    chain: &'a Chain,
+    settings: SolverSettings,
+    run: Run,
+    start: Vec<f64>,
+    angles: Vec<f64>,
+    micros: Vec<f64>,
+}
+
+impl<'a> SideBySide<'a> {
+    fn new(chain: &'a Chain, targets: usize) -> Self {
+        let start = chain.rest_pose(true);
+        Self {
+            chain,
+            settings: settings(Method::LimitAware),
+            run: Run::default(),
+            angles: start.clone(),
+            start,
+            micros: Vec::with_capacity(targets),
+        }
+    }
+
+    fn time(&mut self, target: Point) {
+        self.angles.copy_from_slice(&self.start);
+        let t0 = Instant::now();
+        self.run
+            .start(self.chain, &self.angles, target, &self.settings)
+            .unwrap();
+        self.run
+            .finish(self.chain, &mut self.angles, &self.settings);
+        self.micros.push(t0.elapsed().as_secs_f64() * 1e6);
+    }
+}
+
+fn run_k(
+    file: &ArmFile,
+    solver: &k::JacobianIkSolver<f64>,
+    targets: &[Point],
+    ours: &mut SideBySide,
+) -> KOutcome {
     let arm = k_chain(file);
     let chain = file.chain();
     let start = chain.rest_pose(true);
@@ -182,14 +222,41 @@ fn run_k(file: &ArmFile, solver: &k::JacobianIkSolver<f64>, targets: &[Point]) -
         claimed: 0,
         micros: Vec::with_capacity(targets.len()),
     };
-    for &target in targets {
-        arm.set_joint_positions_clamped(&start);
+    // Alternating in blocks rather than target by target, so that neither runs with the
+    // other's data in its caches.
+    for block in targets.chunks(SIDE_BY_SIDE_BLOCK) {
+        for &target in block {
+            ours.time(target);
+        }
+        for &target in block {
+            k_one(&arm, &chain, &start, solver, &constraints, target, &mut out);
+        }
+    }
+    out
+}
+
+/// Targets each solver takes in turn before the other's turn, in the peer comparison.
+const SIDE_BY_SIDE_BLOCK: usize = 100;
+
+fn k_one(
+    arm: &k::SerialChain<f64>,
+    chain: &Chain,
+    start: &[f64],
+    solver: &k::JacobianIkSolver<f64>,
+    constraints: &k::Constraints,
+    target: Point,
+    out: &mut KOutcome,
+) {
+    use k::InverseKinematicsSolver;
+    use k::nalgebra::{Isometry3, Translation3, UnitQuaternion};
+    {
+        arm.set_joint_positions_clamped(start);
         let pose = Isometry3::from_parts(
             Translation3::new(target.x, target.y, 0.0),
             UnitQuaternion::identity(),
         );
         let t0 = Instant::now();
-        let result = solver.solve_with_constraints(&arm, &pose, &constraints);
+        let result = solver.solve_with_constraints(arm, &pose, constraints);
         out.micros.push(t0.elapsed().as_secs_f64() * 1e6);
         out.claimed += usize::from(result.is_ok());
         // Judged by the same rule as ours: our forward kinematics of k's angles.
@@ -198,7 +265,6 @@ fn run_k(file: &ArmFile, solver: &k::JacobianIkSolver<f64>, targets: &[Point]) -
             out.solved += 1;
         }
     }
-    out
 }
 
 /// The true smallest distance to each target under the limits: a dense grid over joint
@@ -561,10 +627,8 @@ fn main() {
         "method", "solved", "it mean", "it p99", "median µs", "p99 µs", "ns/iter", "allocs"
     );
     let mut reach_rows = Vec::new();
-    let mut medians = Vec::new();
     for method in Method::ALL {
         let o = run_method(&chain, method, &reachable);
-        medians.push((method, quantile(&sorted(o.micros.clone()), 0.5)));
         reach_rows.push(method_table_row(method.name(), &o));
     }
 
@@ -574,11 +638,6 @@ fn main() {
         "  {:<34} {:>10} {:>12} {:>11} {:>11}",
         "settings", "solved", "k says ok", "median µs", "p99 µs"
     );
-    let best_median = medians
-        .iter()
-        .find(|(m, _)| *m == Method::LimitAware)
-        .map(|(_, t)| *t)
-        .unwrap();
     let mut k_rows = Vec::new();
     for (name, solver) in [
         ("default (1e-3, 10 tries)", k::JacobianIkSolver::default()),
@@ -587,16 +646,19 @@ fn main() {
             k::JacobianIkSolver::new(TOLERANCE, 1.0, 0.5, 100),
         ),
     ] {
-        let o = run_k(&file, &solver, &reachable);
+        let mut ours = SideBySide::new(&chain, count);
+        let o = run_k(&file, &solver, &reachable, &mut ours);
         let us = sorted(o.micros);
         let median = quantile(&us, 0.5);
+        let best_median = quantile(&sorted(ours.micros), 0.5);
         println!(
-            "  {name:<34} {:>8.2} % {:>10.2} % {:>11.2} {:>11.2}   k median / limit-aware median = {:.1}",
+            "  {name:<34} {:>8.2} % {:>10.2} % {:>11.2} {:>11.2}   k median / limit-aware median = {:.1} (limit-aware {:.2} µs in the same loop)",
             100.0 * o.solved as f64 / count as f64,
             100.0 * o.claimed as f64 / count as f64,
             median,
             quantile(&us, 0.99),
-            median / best_median
+            median / best_median,
+            best_median
         );
         k_rows.push(json!({
             "settings": name,
@@ -604,6 +666,7 @@ fn main() {
             "k_reported_ok_rate": o.claimed as f64 / count as f64,
             "time_median_us": median,
             "time_p99_us": quantile(&us, 0.99),
+            "limit_aware_time_median_us_same_loop": best_median,
             "median_ratio_k_over_limit_aware": median / best_median,
         }));
     }
