@@ -251,7 +251,9 @@ fn read_joint_edits(
     settings: Res<IkSettings>,
     joints: Query<(&JointOf, Ref<Joint>)>,
     mut arms: Query<&mut ArmSolver>,
+    mut timing: ResMut<SolverTiming>,
 ) {
+    let started = Instant::now();
     let everything = settings.is_changed();
     for (of, joint) in &joints {
         let edited = joint
@@ -263,6 +265,7 @@ fn read_joint_edits(
             take_joint(&mut solver, of.index, &joint, settings.constraints);
         }
     }
+    timing.this_frame += started.elapsed();
 }
 
 /// Copies the solver's angles back into the joints (touching only those that changed).
@@ -293,7 +296,9 @@ fn apply_requests(
     settings: Res<IkSettings>,
     mut arms: Query<ArmRequestData>,
     mut joints: Query<&mut Joint>,
+    mut timing: ResMut<SolverTiming>,
 ) {
+    let started = Instant::now();
     let new_target = retargets
         .read()
         .map(|r| r.target)
@@ -302,6 +307,7 @@ fn apply_requests(
     let restart = restarts.read().count() > 0;
     let reset = resets.read().count() > 0;
     if new_target.is_none() && !restart && !reset {
+        timing.this_frame += started.elapsed();
         return;
     }
     // Main arms first: a comparison arm starts each run from the main arm's pose.
@@ -355,6 +361,7 @@ fn apply_requests(
             history.begin(solver.run.distance());
         }
     }
+    timing.this_frame += started.elapsed();
 }
 
 /// Pause and single-step, for watching a run iteration by iteration.
@@ -402,7 +409,8 @@ impl RunHistory {
     }
 }
 
-/// Wall-clock time spent in the solver system, for the frame-time figures.
+/// Wall-clock time spent in the solver systems (edits and requests read, iterations run,
+/// joints written), for the frame-time and many-arms figures.
 #[derive(Resource, Debug, Default, Clone, Copy)]
 pub struct SolverTiming {
     /// Summed over this frame's fixed ticks.
