@@ -16,6 +16,6 @@ mod proptests;
 
 pub use chain::{Chain, Limits, Link, Point, manipulability};
 pub use solver::{
-    EndReason, Method, NonFiniteTarget, Run, RunStatus, STALL_IMPROVEMENT, STILL_MOTION,
-    SolverSettings, damped_right_inverse,
+    ANIMATED_STALL_SHARE, EndReason, Method, NonFiniteTarget, Run, RunStatus, STALL_IMPROVEMENT,
+    STILL_MOTION, SolverSettings, damped_right_inverse,
 };

@@ -79,8 +79,9 @@ pub struct SolverSettings {
     /// (`restarts` + 1) × `max_iterations`.
     pub max_iterations: u32,
     /// A run ends best effort (stalled) when its best distance has improved by less than
-    /// [`STALL_IMPROVEMENT`] (relative) over this many iterations, or as soon as the joints
-    /// stop moving ([`STILL_MOTION`]); 0 turns both checks off.
+    /// [`STALL_IMPROVEMENT`] (relative) over this many iterations — at a step fraction below
+    /// 1, by less than [`ANIMATED_STALL_SHARE`] of what a healthy run gains — or as soon as
+    /// the joints stop moving ([`STILL_MOTION`]); 0 turns both checks off.
     pub stall_window: u32,
     /// Whether joint limits are applied.
     pub constraints: bool,
@@ -91,6 +92,15 @@ pub struct SolverSettings {
 
 /// The relative improvement of the best distance that a stall window must show.
 pub const STALL_IMPROVEMENT: f64 = 1e-6;
+
+/// An animated run (step fraction f < 1) must do better: a healthy one shrinks its distance
+/// by about f each iteration, 1 − (1 − f)^window over a window (87 % over the scene's 200
+/// iterations at 1/100), and one that gains less than this share of that is crawling along
+/// its limits into a local minimum. It ends its attempt there, which in the scene starts
+/// the full-step search. (Measured on 2,000 reachable targets of the report's arm: the
+/// slowest tenth of runs went from 1,900 visible iterations or more to 940, the slowest
+/// hundredth from 7,900 to 1,600, with the same targets reached.)
+pub const ANIMATED_STALL_SHARE: f64 = 0.1;
 
 /// A run whose largest joint change in one iteration falls below this (radians) has come to
 /// rest short of its target (held by limits, or the best it can do) and ends as stalled.
@@ -439,7 +449,7 @@ impl Run {
         if settings.stall_window > 0 {
             self.window_iterations += 1;
             if self.window_iterations >= settings.stall_window {
-                if self.attempt_best > self.window_best * (1.0 - STALL_IMPROVEMENT) {
+                if self.attempt_best > self.window_best * (1.0 - stall_improvement(settings)) {
                     return self.attempt_over(chain, angles, settings, EndReason::Stalled);
                 }
                 self.window_best = self.attempt_best;
@@ -782,6 +792,16 @@ pub fn damped_right_inverse(columns: &[Point], damping: f64, e: Point) -> Point 
     Normal::of(columns, None).solve(damping * damping, e)
 }
 
+/// The relative improvement a stall window must show (see [`ANIMATED_STALL_SHARE`]).
+fn stall_improvement(settings: &SolverSettings) -> f64 {
+    if settings.step_fraction >= 1.0 {
+        return STALL_IMPROVEMENT;
+    }
+    let window = i32::try_from(settings.stall_window).unwrap_or(i32::MAX);
+    let healthy = 1.0 - (1.0 - settings.step_fraction).powi(window);
+    (ANIMATED_STALL_SHARE * healthy).max(STALL_IMPROVEMENT)
+}
+
 /// The factor (≤ 1) that brings a step whose largest joint change is `largest` within
 /// [`MAX_JOINT_STEP`].
 fn step_scale(largest: f64) -> f64 {
@@ -984,6 +1004,30 @@ mod tests {
         for (a, l) in angles.iter().zip(&chain.links) {
             assert!(l.limits.contains(*a));
         }
+    }
+
+    /// Straight in front of the rest pose: the animated run bends the hand and finger back
+    /// and crawls along their limits. Its stall check hands over to the full-step search
+    /// after a few windows (with the 10⁻⁶ check of full steps it crawled for 1,738
+    /// iterations, 3.4 s in the scene, before finding the way).
+    #[test]
+    fn an_animated_run_crawling_along_its_limits_hands_over_to_the_search() {
+        let chain = report_arm(true);
+        let settings = SolverSettings {
+            step_fraction: 0.01,
+            stall_window: 200,
+            ..SolverSettings::for_method(Method::LimitAware)
+        };
+        let mut angles = chain.rest_pose(true);
+        let mut run = Run::default();
+        run.start(&chain, &angles, Point::new(0.631, 1.375), &settings)
+            .unwrap();
+        let mut shown = 0;
+        while !run.iterate(&chain, &mut angles, &settings).is_finished() {
+            shown += 1;
+        }
+        assert_eq!(run.status(), RunStatus::Reached);
+        assert!(shown < 1_000, "{shown} iterations before reaching");
     }
 
     #[test]

@@ -96,7 +96,8 @@ pub struct IkSettings {
     pub threshold: f64,
     /// Iterations after which a run ends best effort.
     pub max_iterations: u32,
-    /// Iterations without 0.1 % improvement after which a run ends best effort; 0 = never.
+    /// Iterations without enough improvement after which a run ends best effort (see
+    /// [`ik::ANIMATED_STALL_SHARE`]); 0 = never.
     pub stall_window: u32,
     /// Iterations run per fixed tick (64 ticks a second), at most [`MAX_ITERATIONS_PER_TICK`].
     pub iterations_per_tick: u32,

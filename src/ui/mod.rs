@@ -528,7 +528,7 @@ fn solver_section(ui: &mut egui::Ui, settings: &mut IkSettings) -> (bool, bool) 
         ui.add(egui::DragValue::new(&mut settings.max_iterations).range(0..=10_000_000));
         ui.end_row();
         ui.label("stall window")
-            .on_hover_text("a run that improves less than 0.1 % over this many iterations ends best effort; 0 never");
+            .on_hover_text("a run that gains less than a tenth of a healthy run's progress over this many iterations (10⁻⁶ at full steps) ends best effort; 0 never");
         ui.add(egui::DragValue::new(&mut settings.stall_window).range(0..=1_000_000));
         ui.end_row();
         ui.label("restarts")
