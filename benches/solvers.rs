@@ -495,9 +495,11 @@ fn ecs_scale(file: &ArmFile, targets: &[Point], arms: usize) -> Value {
     let solver_ms = sorted(solver_ms);
     let frame_ms = sorted(frame_ms);
     let per_tick = quantile(&solver_ms, 0.5);
+    let worst = solver_ms.last().copied().unwrap_or(f64::NAN);
     println!(
-        "  {arms:>6} {:>12.3} {:>12.3} {:>12.1} {:>10}",
+        "  {arms:>6} {:>12.3} {:>12.3} {:>12.3} {:>12.1} {:>10}",
         per_tick,
+        worst,
         quantile(&frame_ms, 0.5),
         per_tick * 1e6 / arms as f64,
         moving
@@ -505,6 +507,7 @@ fn ecs_scale(file: &ArmFile, targets: &[Point], arms: usize) -> Value {
     json!({
         "arms": arms,
         "solver_ms_per_tick_median": per_tick,
+        "solver_ms_worst_tick": worst,
         "update_ms_median": quantile(&frame_ms, 0.5),
         "solver_ns_per_arm": per_tick * 1e6 / arms as f64,
         "iterations_per_tick": app.world().resource::<IkSettings>().iterations_per_tick,
@@ -569,8 +572,8 @@ fn ecs_section(file: &ArmFile, targets: &[Point]) -> (Vec<Value>, Value) {
         IkSettings::default().iterations_per_tick
     );
     println!(
-        "  {:>6} {:>12} {:>12} {:>12} {:>10}",
-        "arms", "solver ms", "update ms", "ns per arm", "moving"
+        "  {:>6} {:>12} {:>12} {:>12} {:>12} {:>10}",
+        "arms", "solver ms", "worst tick", "update ms", "ns per arm", "moving"
     );
     let rows = [1, 100, 1_000, 10_000]
         .into_iter()
