@@ -239,12 +239,20 @@ pub struct Run {
     /// its buffers are reused), and the pose it found, which the run then glides to.
     search: Option<Box<Run>>,
     search_angles: Vec<f64>,
+    /// While the search runs: why the attempt before it ended.
+    searching: Option<EndReason>,
     gliding: bool,
 }
 
 /// While gliding to a pose found by the search, no joint turns more than this per iteration,
 /// radians (at 8 iterations a tick, 64 ticks a second: about 10 rad/s).
 const GLIDE_STEP: f64 = 0.02;
+
+/// An animated run's search takes this many of its full-step iterations for each iteration
+/// of the run (1,024 a tick at the scene's 8), so that no tick pays for a whole search: the
+/// median search (about 220 iterations) ends within the tick it starts in, a long one
+/// (10,000) within ten ticks, while the arm holds still.
+const SEARCH_CHUNK: u32 = 128;
 
 impl Default for Run {
     fn default() -> Self {
@@ -273,6 +281,7 @@ impl Default for Run {
             deltas: Vec::new(),
             search: None,
             search_angles: Vec::new(),
+            searching: None,
             gliding: false,
         }
     }
@@ -314,6 +323,12 @@ impl Run {
         self.restarts
     }
 
+    /// Whether the run is searching at full steps for a better pose to glide to (an animated
+    /// run that stalled); the arm holds still meanwhile.
+    pub fn searching(&self) -> bool {
+        self.searching.is_some()
+    }
+
     /// The damping λ of the last iteration, world units.
     pub fn damping_used(&self) -> f64 {
         self.damping2_used.sqrt()
@@ -351,6 +366,7 @@ impl Run {
         self.attempt_rule = settings.method;
         self.attempt_iterations = 0;
         self.gliding = false;
+        self.searching = None;
         self.search_angles.clear();
         self.search_angles.extend_from_slice(&angles[..n]);
         self.target = target;
@@ -403,6 +419,9 @@ impl Run {
     ) -> RunStatus {
         if self.status.is_finished() {
             return self.status;
+        }
+        if let Some(reason) = self.searching {
+            return self.search_step(chain, angles, settings, reason);
         }
         if self.gliding {
             return self.glide(chain, angles, settings);
@@ -653,7 +672,8 @@ impl Run {
 
     /// An animated run (step fraction < 1) does not replay its other attempts one slow step
     /// at a time: it runs them at full steps in a search of its own, from its start pose,
-    /// and if that finds a better pose the arm glides there in joint space.
+    /// [`SEARCH_CHUNK`] iterations at a time, and if that finds a better pose the arm glides
+    /// there in joint space.
     fn search_then_glide(
         &mut self,
         chain: &Chain,
@@ -669,9 +689,33 @@ impl Run {
         self.search_angles.copy_from_slice(&self.start_angles);
         // The target was checked when this run started.
         let _ = search.start(chain, &self.search_angles, self.target, &full);
-        search.finish(chain, &mut self.search_angles, &full);
-        self.iterations = self.iterations.saturating_add(search.iterations());
+        self.searching = Some(reason);
+        self.search_step(chain, angles, settings, reason)
+    }
+
+    /// One share of the search; when it is over, the glide to what it found (if better).
+    fn search_step(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+        reason: EndReason,
+    ) -> RunStatus {
+        let full = SolverSettings {
+            step_fraction: 1.0,
+            ..*settings
+        };
+        let Some(search) = self.search.as_mut() else {
+            self.searching = None;
+            return self.end(angles, reason);
+        };
+        let done = search.advance(chain, &mut self.search_angles, &full, SEARCH_CHUNK);
+        self.iterations = self.iterations.saturating_add(done);
         self.restarts = search.restarts();
+        if !search.status().is_finished() {
+            return self.status;
+        }
+        self.searching = None;
         if search.best_distance() < self.best_distance {
             self.search_angles.copy_from_slice(search.best_angles());
             self.gliding = true;
@@ -1028,6 +1072,38 @@ mod tests {
         }
         assert_eq!(run.status(), RunStatus::Reached);
         assert!(shown < 1_000, "{shown} iterations before reaching");
+    }
+
+    /// The search an animated run makes when it stalls is spread over its iterations, at
+    /// most [`SEARCH_CHUNK`] of the search's a call, and the arm holds still meanwhile.
+    #[test]
+    fn an_animated_runs_search_is_spread_over_its_iterations() {
+        let chain = report_arm(true);
+        let settings = SolverSettings {
+            step_fraction: 0.01,
+            stall_window: 200,
+            ..SolverSettings::for_method(Method::LimitAware)
+        };
+        let mut angles = chain.rest_pose(true);
+        let mut run = Run::default();
+        run.start(&chain, &angles, Point::new(-2.8, 3.8), &settings)
+            .unwrap();
+        let mut calls_searching = 0;
+        loop {
+            let (before, pose) = (run.iterations(), angles.clone());
+            let was_searching = run.searching();
+            let status = run.iterate(&chain, &mut angles, &settings);
+            assert!(run.iterations() - before <= SEARCH_CHUNK, "one call did a whole search");
+            if was_searching && run.searching() {
+                calls_searching += 1;
+                assert_eq!(angles, pose, "the arm moved while searching");
+            }
+            if status.is_finished() {
+                break;
+            }
+        }
+        assert!(calls_searching > 1, "the search took {calls_searching} calls");
+        assert!(run.best_distance() <= chain.tip(&chain.rest_pose(true)).distance(run.target()));
     }
 
     #[test]

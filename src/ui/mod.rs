@@ -366,6 +366,10 @@ fn status_section(
             "⏸ paused (space resumes)",
             egui::Color32::from_rgb(150, 190, 250),
         ),
+        RunStatus::Moving if run.searching() => (
+            "▶ searching at full steps for a way out",
+            egui::Color32::from_rgb(250, 210, 80),
+        ),
         RunStatus::Moving => ("▶ moving", egui::Color32::from_rgb(250, 210, 80)),
         RunStatus::Reached => ("✔ reached", egui::Color32::from_rgb(110, 220, 120)),
         RunStatus::BestEffort(EndReason::Stalled) => (
