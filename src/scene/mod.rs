@@ -95,8 +95,8 @@ pub struct Arm {
 #[derive(Component, Debug, Clone, Copy, PartialEq, Reflect)]
 pub struct IkTarget(pub Vec2);
 
-/// The solver's working state for one arm (not reflected: it is scratch, rebuilt from the
-/// joints every tick).
+/// The solver's working state for one arm (not reflected: it is scratch, kept in step with
+/// the joints, whose edits it reads each tick).
 #[derive(Component, Debug, Clone)]
 pub struct ArmSolver {
     /// The chain as the solver sees it: base, lengths, and limits copied from the joints.
@@ -278,7 +278,7 @@ pub fn spawn_arm(commands: &mut Commands, file: &ArmFile) -> Entity {
             ChildOf(parent),
         ))
         .id();
-    let mut history = RunHistory::default();
+    let mut history = RunHistory::new();
     history.begin(run.distance());
     commands.entity(base).insert((
         history,

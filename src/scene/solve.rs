@@ -387,10 +387,25 @@ pub struct RunHistory {
     pub previous: Vec<(u32, f64)>,
 }
 
+/// Points each of a history's two buffers holds from the start: a run of 1,000 animated
+/// iterations records about 130 (one a tick), so most runs never grow them — with many arms
+/// they would otherwise all grow in the same ticks.
+const HISTORY_RESERVE: usize = 256;
+
 impl RunHistory {
-    /// Begins a new run's history at `distance`; the current one becomes the previous.
+    /// An empty history with room for a typical run in both buffers.
+    pub fn new() -> Self {
+        Self {
+            current: Vec::with_capacity(HISTORY_RESERVE),
+            previous: Vec::with_capacity(HISTORY_RESERVE),
+        }
+    }
+
+    /// Begins a new run's history at `distance`; the current one becomes the previous (the
+    /// buffers swap, so neither is given up).
     pub fn begin(&mut self, distance: f64) {
-        self.previous = std::mem::take(&mut self.current);
+        std::mem::swap(&mut self.previous, &mut self.current);
+        self.current.clear();
         self.current.push((0, distance));
     }
 
