@@ -1093,7 +1093,10 @@ mod tests {
             let (before, pose) = (run.iterations(), angles.clone());
             let was_searching = run.searching();
             let status = run.iterate(&chain, &mut angles, &settings);
-            assert!(run.iterations() - before <= SEARCH_CHUNK, "one call did a whole search");
+            assert!(
+                run.iterations() - before <= SEARCH_CHUNK,
+                "one call did a whole search"
+            );
             if was_searching && run.searching() {
                 calls_searching += 1;
                 assert_eq!(angles, pose, "the arm moved while searching");
@@ -1102,7 +1105,10 @@ mod tests {
                 break;
             }
         }
-        assert!(calls_searching > 1, "the search took {calls_searching} calls");
+        assert!(
+            calls_searching > 1,
+            "the search took {calls_searching} calls"
+        );
         assert!(run.best_distance() <= chain.tip(&chain.rest_pose(true)).distance(run.target()));
     }
 
