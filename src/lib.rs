@@ -36,7 +36,8 @@ pub mod view;
 pub enum IkSystems {
     /// Mouse and keyboard turned into messages.
     Input,
-    /// Retarget, restart and reset messages applied to the arms' runs.
+    /// Joints edited from outside the solver read into it; retarget, restart and reset
+    /// messages applied to the arms' runs.
     ReadTarget,
     /// Solver iterations on each arm.
     Solve,
