@@ -146,6 +146,14 @@ impl SolverSettings {
         }
     }
 
+    /// These settings with full steps: what an animated run's search uses.
+    fn at_full_steps(&self) -> Self {
+        Self {
+            step_fraction: 1.0,
+            ..*self
+        }
+    }
+
     /// Each method's own preset: the report's for `Report`, full steps for the others.
     pub fn for_method(method: Method) -> Self {
         match method {
@@ -681,10 +689,7 @@ impl Run {
         settings: &SolverSettings,
         reason: EndReason,
     ) -> RunStatus {
-        let full = SolverSettings {
-            step_fraction: 1.0,
-            ..*settings
-        };
+        let full = settings.at_full_steps();
         let search = self.search.get_or_insert_with(Box::default);
         self.search_angles.copy_from_slice(&self.start_angles);
         // The target was checked when this run started.
@@ -701,10 +706,7 @@ impl Run {
         settings: &SolverSettings,
         reason: EndReason,
     ) -> RunStatus {
-        let full = SolverSettings {
-            step_fraction: 1.0,
-            ..*settings
-        };
+        let full = settings.at_full_steps();
         let Some(search) = self.search.as_mut() else {
             self.searching = None;
             return self.end(angles, reason);
@@ -1050,22 +1052,27 @@ mod tests {
         }
     }
 
-    /// Straight in front of the rest pose: the animated run bends the hand and finger back
-    /// and crawls along their limits. Its stall check hands over to the full-step search
-    /// after a few windows (with the 10⁻⁶ check of full steps it crawled for 1,738
-    /// iterations, 3.4 s in the scene, before finding the way).
-    #[test]
-    fn an_animated_run_crawling_along_its_limits_hands_over_to_the_search() {
+    /// The report's arm at rest, with the scene's animated settings, starting a run to `target`.
+    fn animated_run(target: Point) -> (Chain, SolverSettings, Vec<f64>, Run) {
         let chain = report_arm(true);
         let settings = SolverSettings {
             step_fraction: 0.01,
             stall_window: 200,
             ..SolverSettings::for_method(Method::LimitAware)
         };
-        let mut angles = chain.rest_pose(true);
+        let angles = chain.rest_pose(true);
         let mut run = Run::default();
-        run.start(&chain, &angles, Point::new(0.631, 1.375), &settings)
-            .unwrap();
+        run.start(&chain, &angles, target, &settings).unwrap();
+        (chain, settings, angles, run)
+    }
+
+    /// Straight in front of the rest pose: the animated run bends the hand and finger back
+    /// and crawls along their limits. Its stall check hands over to the full-step search
+    /// after a few windows (with the 10⁻⁶ check of full steps it crawled for 1,738
+    /// iterations, 3.4 s in the scene, before finding the way).
+    #[test]
+    fn an_animated_run_crawling_along_its_limits_hands_over_to_the_search() {
+        let (chain, settings, mut angles, mut run) = animated_run(Point::new(0.631, 1.375));
         let mut shown = 0;
         while !run.iterate(&chain, &mut angles, &settings).is_finished() {
             shown += 1;
@@ -1078,16 +1085,7 @@ mod tests {
     /// most [`SEARCH_CHUNK`] of the search's a call, and the arm holds still meanwhile.
     #[test]
     fn an_animated_runs_search_is_spread_over_its_iterations() {
-        let chain = report_arm(true);
-        let settings = SolverSettings {
-            step_fraction: 0.01,
-            stall_window: 200,
-            ..SolverSettings::for_method(Method::LimitAware)
-        };
-        let mut angles = chain.rest_pose(true);
-        let mut run = Run::default();
-        run.start(&chain, &angles, Point::new(-2.8, 3.8), &settings)
-            .unwrap();
+        let (chain, settings, mut angles, mut run) = animated_run(Point::new(-2.8, 3.8));
         let mut calls_searching = 0;
         loop {
             let (before, pose) = (run.iterations(), angles.clone());
