@@ -243,9 +243,10 @@ struct JointSync {
 }
 
 /// Copies the joints edited since the solver last wrote them into their arms' solvers (all
-/// of them when the settings change, e.g. limits switched on). Scanning change ticks is much
-/// cheaper than reading every joint of every arm each tick, which with 10,000 arms took
-/// about a tenth of the solver's tick.
+/// of them when the settings change, e.g. limits switched on), instead of looking every
+/// joint up through its arm each tick. The scan of change ticks is sequential: about 0.3 ms
+/// for 50,000 joints here, and a parallel one was slower (its tasks cost more than they
+/// save).
 fn read_joint_edits(
     sync: Res<JointSync>,
     ticks: SystemChangeTick,
