@@ -109,12 +109,8 @@ fn run_method(chain: &Chain, method: Method, targets: &[Point]) -> Outcome {
     // Warm the scratch buffers once; later starts reuse them.
     run.start(chain, &angles, targets[0], &s).unwrap();
     for &target in targets {
-        angles.copy_from_slice(&start);
         let before = ALLOCATIONS.load(Ordering::Relaxed);
-        let t0 = Instant::now();
-        run.start(chain, &angles, target, &s).unwrap();
-        run.finish(chain, &mut angles, &s);
-        let dt = t0.elapsed();
+        let dt = timed_solve(chain, &s, &mut run, &start, &mut angles, target);
         out.allocations += ALLOCATIONS.load(Ordering::Relaxed) - before;
         out.total_time += dt;
         out.total_iterations += u64::from(run.iterations());
@@ -123,6 +119,23 @@ fn run_method(chain: &Chain, method: Method, targets: &[Point]) -> Outcome {
         out.distances.push(chain.tip(&angles).distance(target));
     }
     out
+}
+
+/// One solve from `start` to `target` to its end, reusing `run`'s buffers; the time of the
+/// solve alone (setting `angles` to `start` is not timed).
+fn timed_solve(
+    chain: &Chain,
+    settings: &SolverSettings,
+    run: &mut Run,
+    start: &[f64],
+    angles: &mut [f64],
+    target: Point,
+) -> Duration {
+    angles.copy_from_slice(start);
+    let t0 = Instant::now();
+    run.start(chain, angles, target, settings).unwrap();
+    run.finish(chain, angles, settings);
+    t0.elapsed()
 }
 
 /// The `k` crate's chain for the same arm: revolute joints about −z (clockwise positive),
@@ -164,9 +177,9 @@ struct KOutcome {
     micros: Vec<f64>,
 }
 
-/// Our best method timed in the same loop as the peer, target by target just before it, so
-/// that the ratio of the two medians compares them under the same machine conditions (this
-/// machine's speed drifts between one section and the next).
+/// Our best method timed in the same loop as the peer, in turns of [`SIDE_BY_SIDE_BLOCK`]
+/// targets, so that the ratio of the two medians compares them under the same machine
+/// conditions (this machine's speed drifts between one section and the next).
 struct SideBySide<'a> {
     chain: &'a Chain,
     settings: SolverSettings,
@@ -190,14 +203,15 @@ impl<'a> SideBySide<'a> {
     }
 
     fn time(&mut self, target: Point) {
-        self.angles.copy_from_slice(&self.start);
-        let t0 = Instant::now();
-        self.run
-            .start(self.chain, &self.angles, target, &self.settings)
-            .unwrap();
-        self.run
-            .finish(self.chain, &mut self.angles, &self.settings);
-        self.micros.push(t0.elapsed().as_secs_f64() * 1e6);
+        let dt = timed_solve(
+            self.chain,
+            &self.settings,
+            &mut self.run,
+            &self.start,
+            &mut self.angles,
+            target,
+        );
+        self.micros.push(dt.as_secs_f64() * 1e6);
     }
 }
 
@@ -249,21 +263,19 @@ fn k_one(
 ) {
     use k::InverseKinematicsSolver;
     use k::nalgebra::{Isometry3, Translation3, UnitQuaternion};
-    {
-        arm.set_joint_positions_clamped(start);
-        let pose = Isometry3::from_parts(
-            Translation3::new(target.x, target.y, 0.0),
-            UnitQuaternion::identity(),
-        );
-        let t0 = Instant::now();
-        let result = solver.solve_with_constraints(arm, &pose, constraints);
-        out.micros.push(t0.elapsed().as_secs_f64() * 1e6);
-        out.claimed += usize::from(result.is_ok());
-        // Judged by the same rule as ours: our forward kinematics of k's angles.
-        let angles = arm.joint_positions();
-        if chain.tip(&angles).distance(target) <= TOLERANCE {
-            out.solved += 1;
-        }
+    arm.set_joint_positions_clamped(start);
+    let pose = Isometry3::from_parts(
+        Translation3::new(target.x, target.y, 0.0),
+        UnitQuaternion::identity(),
+    );
+    let t0 = Instant::now();
+    let result = solver.solve_with_constraints(arm, &pose, constraints);
+    out.micros.push(t0.elapsed().as_secs_f64() * 1e6);
+    out.claimed += usize::from(result.is_ok());
+    // Judged by the same rule as ours: our forward kinematics of k's angles.
+    let angles = arm.joint_positions();
+    if chain.tip(&angles).distance(target) <= TOLERANCE {
+        out.solved += 1;
     }
 }
 

@@ -247,9 +247,17 @@ pub struct Run {
     /// its buffers are reused), and the pose it found, which the run then glides to.
     search: Option<Box<Run>>,
     search_angles: Vec<f64>,
-    /// While the search runs: why the attempt before it ended.
-    searching: Option<EndReason>,
-    gliding: bool,
+    phase: Phase,
+}
+
+/// What an iteration of a run does: a Jacobian step, or, for an animated run that stalled,
+/// a share of its full-step search, then the glide to the pose the search found.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Phase {
+    Stepping,
+    /// Why the attempt before the search ended.
+    Searching(EndReason),
+    Gliding,
 }
 
 /// While gliding to a pose found by the search, no joint turns more than this per iteration,
@@ -289,8 +297,7 @@ impl Default for Run {
             deltas: Vec::new(),
             search: None,
             search_angles: Vec::new(),
-            searching: None,
-            gliding: false,
+            phase: Phase::Stepping,
         }
     }
 }
@@ -334,7 +341,7 @@ impl Run {
     /// Whether the run is searching at full steps for a better pose to glide to (an animated
     /// run that stalled); the arm holds still meanwhile.
     pub fn searching(&self) -> bool {
-        self.searching.is_some()
+        matches!(self.phase, Phase::Searching(_))
     }
 
     /// The damping λ of the last iteration, world units.
@@ -373,8 +380,7 @@ impl Run {
         self.boost = 0.0;
         self.attempt_rule = settings.method;
         self.attempt_iterations = 0;
-        self.gliding = false;
-        self.searching = None;
+        self.phase = Phase::Stepping;
         self.search_angles.clear();
         self.search_angles.extend_from_slice(&angles[..n]);
         self.target = target;
@@ -428,11 +434,10 @@ impl Run {
         if self.status.is_finished() {
             return self.status;
         }
-        if let Some(reason) = self.searching {
-            return self.search_step(chain, angles, settings, reason);
-        }
-        if self.gliding {
-            return self.glide(chain, angles, settings);
+        match self.phase {
+            Phase::Searching(reason) => return self.search_step(chain, angles, settings, reason),
+            Phase::Gliding => return self.glide(chain, angles, settings),
+            Phase::Stepping => {}
         }
         let tip = chain.jacobian(angles, &mut self.pivots, &mut self.columns);
         let distance = tip.distance(self.target);
@@ -694,7 +699,7 @@ impl Run {
         self.search_angles.copy_from_slice(&self.start_angles);
         // The target was checked when this run started.
         let _ = search.start(chain, &self.search_angles, self.target, &full);
-        self.searching = Some(reason);
+        self.phase = Phase::Searching(reason);
         self.search_step(chain, angles, settings, reason)
     }
 
@@ -708,7 +713,8 @@ impl Run {
     ) -> RunStatus {
         let full = settings.at_full_steps();
         let Some(search) = self.search.as_mut() else {
-            self.searching = None;
+            // Not reached: the search is made before the phase is set.
+            self.phase = Phase::Stepping;
             return self.end(angles, reason);
         };
         let done = search.advance(chain, &mut self.search_angles, &full, SEARCH_CHUNK);
@@ -717,12 +723,12 @@ impl Run {
         if !search.status().is_finished() {
             return self.status;
         }
-        self.searching = None;
         if search.best_distance() < self.best_distance {
             self.search_angles.copy_from_slice(search.best_angles());
-            self.gliding = true;
+            self.phase = Phase::Gliding;
             return self.status;
         }
+        self.phase = Phase::Stepping;
         self.end(angles, reason)
     }
 
@@ -746,7 +752,7 @@ impl Run {
         if largest > GLIDE_STEP {
             return self.status;
         }
-        self.gliding = false;
+        self.phase = Phase::Stepping;
         // The search's pose is the best of the run.
         self.best_distance = self.distance;
         self.best_angles.copy_from_slice(angles);
