@@ -19,7 +19,10 @@ use std::time::{Duration, Instant};
 use arm_ik::ArmIkPlugin;
 use arm_ik::arm_file::ArmFile;
 use arm_ik::ik::{Chain, Method, Point, Run, RunStatus, SolverSettings};
-use arm_ik::scene::{Arm, ArmSolver, IkSettings, IkTarget, SolverTiming, spawn_arm};
+use arm_ik::plugin::{IkChain, IkChainSolver, IkTarget};
+use arm_ik::scene::{
+    Arm, SCENE_ITERATIONS_PER_TICK, SolverTiming, file_chain, scene_settings, spawn_arm,
+};
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use serde_json::{Value, json};
@@ -460,27 +463,19 @@ fn ecs_scale(file: &ArmFile, targets: &[Point], arms: usize) -> Value {
     let step = app.world().resource::<Time<Fixed>>().timestep();
     app.insert_resource(TimeUpdateStrategy::ManualDuration(step));
     app.update();
+    let point = |t: Point| Vec2::new(t.x as f32, t.y as f32);
     {
         let world = app.world_mut();
         let mut commands = world.commands();
-        for _ in 1..arms {
-            spawn_arm(&mut commands, file);
+        for i in 1..arms {
+            let chain = file_chain(file, Some(point(targets[i % targets.len()])));
+            spawn_arm(&mut commands, file, chain, None, false);
         }
         world.flush();
     }
-    let settings = app.world().resource::<IkSettings>().solver();
-    let mut q = app
-        .world_mut()
-        .query::<(&Arm, &mut IkTarget, &mut ArmSolver)>();
-    for (i, (_, mut target, mut solver)) in q.iter_mut(app.world_mut()).enumerate() {
-        let t = targets[i % targets.len()];
-        target.0 = Vec2::new(t.x as f32, t.y as f32);
-        let solver = &mut *solver;
-        let goal = Point::new(f64::from(target.0.x), f64::from(target.0.y));
-        solver
-            .run
-            .start(&solver.chain, &solver.angles, goal, &settings)
-            .unwrap();
+    let mut main = app.world_mut().query_filtered::<&mut IkChain, With<Arm>>();
+    if let Some(mut chain) = main.iter_mut(app.world_mut()).next() {
+        chain.target = IkTarget::Point(point(targets[0]));
     }
     // The first update also runs no fixed step (zero delta); then one tick per update.
     app.update();
@@ -500,9 +495,9 @@ fn ecs_scale(file: &ArmFile, targets: &[Point], arms: usize) -> Value {
     }
     let moving = app
         .world_mut()
-        .query::<&ArmSolver>()
+        .query::<&IkChainSolver>()
         .iter(app.world())
-        .filter(|s| s.run.status() == RunStatus::Moving)
+        .filter(|s| s.run().status() == RunStatus::Moving)
         .count();
     let solver_ms = sorted(solver_ms);
     let frame_ms = sorted(frame_ms);
@@ -522,7 +517,7 @@ fn ecs_scale(file: &ArmFile, targets: &[Point], arms: usize) -> Value {
         "solver_ms_worst_tick": worst,
         "update_ms_median": quantile(&frame_ms, 0.5),
         "solver_ns_per_arm": per_tick * 1e6 / arms as f64,
-        "iterations_per_tick": app.world().resource::<IkSettings>().iterations_per_tick,
+        "iterations_per_tick": SCENE_ITERATIONS_PER_TICK,
         "still_moving_after_32_ticks": moving,
     })
 }
@@ -546,8 +541,10 @@ fn reachable_targets(chain: &Chain, rng: &mut Rng, count: usize) -> Vec<Point> {
 /// threads: what the machine gives without the ECS, so the ECS figure can be read against it.
 fn plain_loop(file: &ArmFile, targets: &[Point], arms: usize, threads: usize) -> f64 {
     let chain = file.chain();
-    let scene = IkSettings::default();
-    let (settings, budget) = (scene.solver(), scene.budget());
+    let (settings, budget) = (
+        scene_settings(Method::default()).mended(),
+        SCENE_ITERATIONS_PER_TICK,
+    );
     let rest = chain.rest_pose(settings.constraints);
     let mut state: Vec<(Vec<f64>, Run)> = (0..arms)
         .map(|i| {
@@ -580,8 +577,8 @@ fn plain_loop(file: &ArmFile, targets: &[Point], arms: usize, threads: usize) ->
 /// then the same runs for the most arms without the ECS, on one thread and on every core.
 fn ecs_section(file: &ArmFile, targets: &[Point]) -> (Vec<Value>, Value) {
     println!(
-        "\n4. the scene's solver system (IkSystems::Solve) per fixed tick, {} iterations a tick, headless",
-        IkSettings::default().iterations_per_tick
+        "\n4. the IK plugin's systems (IkSystems::Prepare..Writeback) per fixed tick, {} iterations a tick, headless",
+        SCENE_ITERATIONS_PER_TICK
     );
     println!(
         "  {:>6} {:>12} {:>12} {:>12} {:>12} {:>10}",

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::ik;
+use crate::ik::{self, MAX_COORDINATE};
 
 /// The arm shipped in `assets/arm.ron`, built into the binary so the scene can always start.
 pub const BUILTIN_ARM_RON: &str = include_str!("../assets/arm.ron");
@@ -187,29 +187,36 @@ impl ArmFile {
     pub fn problems(&self) -> Vec<Problem> {
         let mut out = Vec::new();
         let mut bad = |field: String, message: String| out.push(Problem { field, message });
-        let finite2 = |p: (f64, f64)| p.0.is_finite() && p.1.is_finite();
+        // Within ±MAX_COORDINATE (which NaN is not), so that no distance can overflow.
+        let finite2 = |p: (f64, f64)| p.0.abs() <= MAX_COORDINATE && p.1.abs() <= MAX_COORDINATE;
 
         if !finite2(self.base) {
             bad(
                 "base".into(),
-                format!("must be a finite point, got {:?}", self.base),
+                format!("must be a finite point within ±1e12, got {:?}", self.base),
             );
         }
-        if !(self.reach.is_finite() && self.reach > 0.0) {
+        if !(self.reach > 0.0 && self.reach <= MAX_COORDINATE) {
             bad(
                 "reach".into(),
-                format!("must be a finite length > 0, got {}", self.reach),
+                format!("must be a length > 0 and at most 1e12, got {}", self.reach),
             );
         }
         if !finite2(self.initial_target) {
             bad(
                 "initial_target".into(),
-                format!("must be a finite point, got {:?}", self.initial_target),
+                format!(
+                    "must be a finite point within ±1e12, got {:?}",
+                    self.initial_target
+                ),
             );
         }
         let c = self.canvas;
         if !(finite2(c.min) && finite2(c.max)) {
-            bad("canvas".into(), "corners must be finite points".into());
+            bad(
+                "canvas".into(),
+                "corners must be finite points within ±1e12".into(),
+            );
         } else if !(c.min.0 < c.max.0 && c.min.1 < c.max.1) {
             bad(
                 "canvas".into(),
@@ -238,10 +245,13 @@ impl ArmFile {
         }
         for (i, link) in self.links.iter().enumerate() {
             let at = |f: &str| format!("links[{i}].{f}");
-            if !(link.length_ratio.is_finite() && link.length_ratio > 0.0) {
+            if !(link.length_ratio > 0.0 && link.length_ratio <= MAX_COORDINATE) {
                 bad(
                     at("length_ratio"),
-                    format!("must be a finite number > 0, got {}", link.length_ratio),
+                    format!(
+                        "must be a number > 0 and at most 1e12, got {}",
+                        link.length_ratio
+                    ),
                 );
             }
             if !(link.width.is_finite() && link.width > 0.0) {

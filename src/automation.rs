@@ -14,7 +14,8 @@ use bevy::window::PrimaryWindow;
 
 use crate::cli::SceneOptions;
 use crate::input::{UiLayout, canvas_viewport, world_to_cursor};
-use crate::scene::{ArmSolver, Canvas, SolverTiming};
+use crate::plugin::{IkChainSolver, IkStatus};
+use crate::scene::{Arm, Canvas, SolverTiming};
 
 /// The automation asked for on the command line.
 #[derive(Resource, Debug, Clone, Default)]
@@ -116,21 +117,21 @@ fn record(
 }
 
 /// Prints a line when a run ends, so a script can wait for the arm to settle.
-fn report_runs(arms: Query<&ArmSolver>, mut reported: Local<Vec<u64>>) {
+fn report_runs(arms: Query<(&IkChainSolver, &IkStatus), With<Arm>>, mut reported: Local<Vec<u64>>) {
     reported.resize(arms.iter().len(), 0);
-    for (solver, last) in arms.iter().zip(reported.iter_mut()) {
-        let status = solver.run.status();
-        if status.is_finished() && *last != solver.runs_started {
-            *last = solver.runs_started;
-            let t = solver.run.target();
+    for ((solver, status), last) in arms.iter().zip(reported.iter_mut()) {
+        let run = solver.run();
+        if run.status().is_finished() && *last != status.runs {
+            *last = status.runs;
+            let t = run.target();
             println!(
                 "arm_ik: run {} target={},{} distance={} iterations={} restarts={}",
-                status.name(),
+                run.status().name(),
                 t.x,
                 t.y,
-                solver.run.distance(),
-                solver.run.iterations(),
-                solver.run.restarts()
+                run.distance(),
+                run.iterations(),
+                run.restarts()
             );
         }
     }

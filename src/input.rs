@@ -7,18 +7,19 @@
 use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 
-use crate::IkSystems;
-use crate::scene::{Canvas, IkSettings, ResetPose, RestartRun, Retarget, SolverControl};
+use crate::SceneSystems;
+use crate::plugin::{IkChain, IkControl};
+use crate::scene::{Arm, Canvas, Comparison, ResetPose, Retarget};
 
 pub(super) fn plugin(app: &mut App) {
     app.init_resource::<UiLayout>()
         .configure_sets(
             RunFixedMainLoop,
-            IkSystems::Input.in_set(RunFixedMainLoopSystems::BeforeFixedMainLoop),
+            SceneSystems::Input.in_set(RunFixedMainLoopSystems::BeforeFixedMainLoop),
         )
         .add_systems(
             RunFixedMainLoop,
-            (click_to_retarget, keyboard_controls).in_set(IkSystems::Input),
+            (click_to_retarget, keyboard_controls).in_set(SceneSystems::Input),
         );
 }
 
@@ -117,10 +118,9 @@ fn click_to_retarget(
 fn keyboard_controls(
     keys: Option<Res<ButtonInput<KeyCode>>>,
     mut layout: ResMut<UiLayout>,
-    mut control: ResMut<SolverControl>,
-    mut settings: ResMut<IkSettings>,
+    mut control: ResMut<IkControl>,
+    mut main: Query<&mut IkChain, (With<Arm>, Without<Comparison>)>,
     mut reset: MessageWriter<ResetPose>,
-    mut restart: MessageWriter<RestartRun>,
 ) {
     let Some(keys) = keys else {
         return;
@@ -139,8 +139,11 @@ fn keyboard_controls(
         reset.write(ResetPose);
     }
     if keys.just_pressed(KeyCode::KeyC) {
-        settings.constraints = !settings.constraints;
-        restart.write(RestartRun);
+        // The comparison arm follows the main arm's settings; a change of settings starts
+        // a new run, with every joint clamped when the limits come on.
+        for mut chain in &mut main {
+            chain.settings.constraints = !chain.settings.constraints;
+        }
     }
     if keys.just_pressed(KeyCode::F1) {
         layout.help = !layout.help;

@@ -13,12 +13,10 @@ use bevy::time::TimeUpdateStrategy;
 use bevy::window::{PrimaryWindow, WindowResolution};
 
 use arm_ik::ArmIkPlugin;
-use arm_ik::ik::{self, RunStatus};
+use arm_ik::ik::{self, RunStatus, SolverSettings};
 use arm_ik::input::UiLayout;
-use arm_ik::scene::{
-    Arm, ArmSolver, ArmTip, Comparison, IkSettings, IkTarget, Joint, RestartRun, Retarget,
-    SolverControl,
-};
+use arm_ik::plugin::{IkChain, IkChainSolver, IkControl, IkJoint, IkStatus, IkTarget};
+use arm_ik::scene::{Arm, Comparison, RestartRun, Retarget};
 
 const WINDOW: (u32, u32) = (1280, 800);
 
@@ -41,24 +39,77 @@ fn create_app() -> App {
     app
 }
 
-fn arm(app: &mut App) -> (Arm, ArmSolver, Vec2) {
-    let mut q = app
-        .world_mut()
-        .query_filtered::<(&Arm, &ArmSolver, &IkTarget), Without<Comparison>>();
-    let (arm, solver, target) = q.single(app.world()).expect("one arm");
-    (arm.clone(), solver.clone(), target.0)
+/// The main arm's link entities, root first.
+struct Links {
+    links: Vec<Entity>,
 }
 
-fn joints(app: &mut App) -> Vec<Joint> {
+/// What the plugin holds for the main arm.
+#[derive(Clone)]
+struct Solver {
+    run: ik::Run,
+    angles: Vec<f64>,
+    chain: ik::Chain,
+    runs_started: u64,
+}
+
+fn main_chain(app: &mut App) -> Entity {
+    let mut q = app
+        .world_mut()
+        .query_filtered::<Entity, (With<Arm>, Without<Comparison>)>();
+    q.single(app.world()).expect("one main arm")
+}
+
+fn arm(app: &mut App) -> (Links, Solver, Vec2) {
+    let entity = main_chain(app);
+    let world = app.world();
+    let solver = world.get::<IkChainSolver>(entity).expect("measured");
+    let status = world.get::<IkStatus>(entity).expect("a status");
+    let chain = world.get::<IkChain>(entity).expect("a chain");
+    let IkTarget::Point(target) = chain.target else {
+        panic!("the scene's targets are points")
+    };
+    (
+        Links {
+            links: solver.joints().to_vec(),
+        },
+        Solver {
+            run: solver.run().clone(),
+            angles: solver.angles().to_vec(),
+            chain: solver.chain().clone(),
+            runs_started: status.runs,
+        },
+        target,
+    )
+}
+
+fn joints(app: &mut App) -> Vec<IkJoint> {
     let (arm, _, _) = arm(app);
     arm.links
         .iter()
-        .map(|e| *app.world().get::<Joint>(*e).expect("link has a joint"))
+        .map(|e| *app.world().get::<IkJoint>(*e).expect("link has a joint"))
         .collect()
 }
 
+fn settings(app: &mut App) -> SolverSettings {
+    let entity = main_chain(app);
+    app.world().get::<IkChain>(entity).unwrap().settings
+}
+
+fn set_settings(app: &mut App, settings: SolverSettings) {
+    let entity = main_chain(app);
+    app.world_mut().get_mut::<IkChain>(entity).unwrap().settings = settings;
+}
+
 fn set_constraints(app: &mut App, on: bool) {
-    app.world_mut().resource_mut::<IkSettings>().constraints = on;
+    let s = settings(app);
+    set_settings(
+        app,
+        SolverSettings {
+            constraints: on,
+            ..s
+        },
+    );
 }
 
 fn retarget(app: &mut App, x: f32, y: f32) {
@@ -69,7 +120,7 @@ fn retarget(app: &mut App, x: f32, y: f32) {
 
 /// Updates until the run ends, checking the limits at every tick; returns the final status.
 fn run_to_end(app: &mut App) -> RunStatus {
-    let limits_on = app.world().resource::<IkSettings>().constraints;
+    let limits_on = settings(app).constraints;
     for _ in 0..5_000 {
         app.update();
         if limits_on {
@@ -94,10 +145,9 @@ fn run_to_end(app: &mut App) -> RunStatus {
 }
 
 fn tip_world(app: &mut App) -> Vec2 {
-    let mut q = app
-        .world_mut()
-        .query_filtered::<&GlobalTransform, With<ArmTip>>();
-    q.single(app.world()).unwrap().translation().truncate()
+    let entity = main_chain(app);
+    let global = app.world().get::<GlobalTransform>(entity).unwrap();
+    global.translation().truncate()
 }
 
 fn solver_tip(app: &mut App) -> ik::Point {
@@ -127,7 +177,12 @@ fn a_retarget_is_spread_over_ticks() {
     app.update();
     let (_, solver, _) = arm(&mut app);
     assert_eq!(solver.run.status(), RunStatus::Moving);
-    let per_tick = app.world().resource::<IkSettings>().iterations_per_tick;
+    let entity = main_chain(&mut app);
+    let per_tick = app
+        .world()
+        .get::<IkChain>(entity)
+        .unwrap()
+        .iterations_per_tick;
     assert_eq!(solver.run.iterations(), per_tick);
 }
 
@@ -225,19 +280,19 @@ fn editing_a_limit_clamps_the_angle_and_the_run_goes_on() {
     run_to_end(&mut app);
     let (arm_links, _, _) = arm(&mut app);
     let upper_arm = arm_links.links[1];
-    let before = app.world().get::<Joint>(upper_arm).unwrap().angle;
+    let before = app.world().get::<IkJoint>(upper_arm).unwrap().angle;
     // Squeeze the upper arm's range so that its current angle lies outside it.
     let new_max = before - 0.3;
     {
-        let mut joint = app.world_mut().get_mut::<Joint>(upper_arm).unwrap();
+        let mut joint = app.world_mut().get_mut::<IkJoint>(upper_arm).unwrap();
         joint.max = new_max;
         joint.min = new_max - 0.2;
     }
     app.world_mut().write_message(RestartRun);
     app.update();
-    let after = app.world().get::<Joint>(upper_arm).unwrap().angle;
+    let after = app.world().get::<IkJoint>(upper_arm).unwrap().angle;
     assert!(
-        after <= new_max + 1e-12,
+        after <= new_max,
         "angle {after} above the new max {new_max}"
     );
     let (_, solver, _) = arm(&mut app);
@@ -248,46 +303,53 @@ fn editing_a_limit_clamps_the_angle_and_the_run_goes_on() {
     run_to_end(&mut app);
 }
 
-/// An edit made straight to a `Joint` mid-run (as the world inspector makes it), with no
+/// An edit made straight to an `IkJoint` mid-run (as the world inspector makes it), with no
 /// restart: the solver takes the new angle and limits at the next tick, and keeps them.
 #[test]
 fn a_joint_edited_mid_run_reaches_the_solver_without_a_restart() {
     let mut app = create_app();
     retarget(&mut app, -1.0, 1.5);
     updates(&mut app, 5);
-    app.world_mut().resource_mut::<SolverControl>().paused = true;
+    app.world_mut().resource_mut::<IkControl>().paused = true;
     updates(&mut app, 2);
     let (arm_links, _, _) = arm(&mut app);
     let (upper_arm, forearm) = (arm_links.links[1], arm_links.links[2]);
-    app.world_mut().get_mut::<Joint>(forearm).unwrap().angle = -1.0;
+    app.world_mut().get_mut::<IkJoint>(forearm).unwrap().angle = -1.0;
     app.update();
     let (_, solver, _) = arm(&mut app);
     assert_eq!(solver.angles[2], -1.0, "the solver took the edited angle");
-    assert_eq!(app.world().get::<Joint>(forearm).unwrap().angle, -1.0);
+    assert_eq!(app.world().get::<IkJoint>(forearm).unwrap().angle, -1.0);
     // Limits that leave the current angle outside: clamped into them at once.
-    let before = app.world().get::<Joint>(upper_arm).unwrap().angle;
+    let before = app.world().get::<IkJoint>(upper_arm).unwrap().angle;
+    let new_min = before + 0.2;
     {
-        let mut joint = app.world_mut().get_mut::<Joint>(upper_arm).unwrap();
-        joint.min = before + 0.2;
+        let mut joint = app.world_mut().get_mut::<IkJoint>(upper_arm).unwrap();
+        joint.min = new_min;
         joint.max = before + 0.4;
     }
     app.update();
     let (_, solver, _) = arm(&mut app);
-    assert_eq!(solver.chain.links[1].limits.min, before + 0.2);
-    assert_eq!(solver.angles[1], before + 0.2, "clamped to the new min");
+    assert_eq!(solver.chain.links[1].limits.min, f64::from(new_min));
     assert_eq!(
-        app.world().get::<Joint>(upper_arm).unwrap().angle,
-        before + 0.2
+        solver.angles[1],
+        f64::from(new_min),
+        "clamped to the new min"
+    );
+    assert_eq!(
+        app.world().get::<IkJoint>(upper_arm).unwrap().angle,
+        new_min
     );
     // The run goes on from there within the new limits.
-    app.world_mut().resource_mut::<SolverControl>().paused = false;
+    app.world_mut().resource_mut::<IkControl>().paused = false;
     run_to_end(&mut app);
     let (_, solver, _) = arm(&mut app);
     assert!(solver.run.iterations() > 0);
 }
 
 /// The same solver behind the scene and the command line: the report's method spread over
-/// fixed ticks lands on exactly the angles `solve --method report` prints.
+/// fixed ticks lands on exactly the angles `solve --method report` finds on the chain the
+/// scene measured from its links' `Transform`s — which is the arm file's chain to f32
+/// precision.
 #[test]
 fn report_method_in_the_scene_matches_solve_on_the_command_line() {
     use arm_ik::arm_file::ArmFile;
@@ -296,31 +358,36 @@ fn report_method_in_the_scene_matches_solve_on_the_command_line() {
     // Exactly representable in f32, so the scene's target is the command line's.
     let target = (-1.25_f32, 1.75_f32);
     let mut app = create_app();
-    *app.world_mut().resource_mut::<IkSettings>() = IkSettings::report();
+    set_settings(&mut app, SolverSettings::report());
+    app.update();
     retarget(&mut app, target.0, target.1);
     run_to_end(&mut app);
-    let scene: Vec<f64> = joints(&mut app)
-        .iter()
-        .map(|j| j.angle.to_degrees())
-        .collect();
+    let (_, scene, _) = arm(&mut app);
 
     let file = ArmFile::builtin();
-    let chain = file.chain();
-    let start = start_pose(&chain, &file, None, true).unwrap();
+    let from_file = file.chain();
+    assert_eq!(scene.chain.len(), from_file.len());
+    assert!(scene.chain.base.distance(from_file.base) < 1e-6);
+    for (measured, defined) in scene.chain.links.iter().zip(&from_file.links) {
+        assert!((measured.length - defined.length).abs() < 1e-6);
+        assert!((measured.limits.min - defined.limits.min).abs() < 1e-6);
+        assert!((measured.limits.max - defined.limits.max).abs() < 1e-6);
+    }
+    let start = start_pose(&scene.chain, &file, None, true).unwrap();
     let cli = solve_one(
-        &chain,
+        &scene.chain,
         &start,
         ik::Point::new(target.0 as f64, target.1 as f64),
-        &ik::SolverSettings::report(),
+        &SolverSettings::report(),
     )
     .unwrap();
+    let scene_deg: Vec<f64> = scene.angles.iter().map(|a| a.to_degrees()).collect();
     assert_eq!(
-        scene, cli.angles_deg,
-        "scene {scene:?} vs command line {:?}",
+        scene_deg, cli.angles_deg,
+        "scene {scene_deg:?} vs command line {:?}",
         cli.angles_deg
     );
-    let (_, solver, _) = arm(&mut app);
-    assert_eq!(solver.run.iterations(), cli.iterations);
+    assert_eq!(scene.run.iterations(), cli.iterations);
 }
 
 fn temp_dir(name: &str) -> std::path::PathBuf {
@@ -386,8 +453,8 @@ fn saving_the_arm_file_reloads_it_and_a_bad_save_keeps_the_old_arm() {
     );
     let upper = joints(&mut app)[1];
     assert!(
-        (upper.min - (-50f64).to_radians()).abs() < 1e-12
-            && (upper.max - 40f64.to_radians()).abs() < 1e-12
+        (f64::from(upper.min) - (-50f64).to_radians()).abs() < 1e-6
+            && (f64::from(upper.max) - 40f64.to_radians()).abs() < 1e-6
     );
     assert_eq!(arm(&mut app).2, target, "the target is kept");
     std::fs::remove_dir_all(&dir).unwrap();
@@ -397,27 +464,28 @@ fn saving_the_arm_file_reloads_it_and_a_bad_save_keeps_the_old_arm() {
 #[test]
 fn a_saved_arm_loads_back_identically() {
     use arm_ik::arm_file::BUILTIN_ARM_RON;
-    use arm_ik::scene::{LoadArm, SaveArm, SolverMethod};
+    use arm_ik::scene::{LoadArm, SaveArm, scene_settings};
 
     let dir = temp_dir("save");
     let path = dir.join("arm.ron");
     std::fs::write(&path, BUILTIN_ARM_RON).unwrap();
     let mut app = app_with_arm(&path);
-    {
-        let mut settings = app.world_mut().resource_mut::<IkSettings>();
-        settings.method = SolverMethod::Dls;
-        settings.step_fraction = 0.05;
-        settings.restarts = 2;
-    }
+    let edited = SolverSettings {
+        method: ik::Method::Dls,
+        step_fraction: 0.05,
+        restarts: 2,
+        ..settings(&mut app)
+    };
+    set_settings(&mut app, edited);
     let (links, _, _) = arm(&mut app);
     app.world_mut()
-        .get_mut::<Joint>(links.links[3])
+        .get_mut::<IkJoint>(links.links[3])
         .unwrap()
-        .max = 33.3_f64.to_radians();
+        .max = 33.3_f64.to_radians() as f32;
     retarget(&mut app, -1.5, 0.25);
     updates(&mut app, 3);
-    let before_joints: Vec<(f64, f64)> = joints(&mut app).iter().map(|j| (j.min, j.max)).collect();
-    let before_settings = *app.world().resource::<IkSettings>();
+    let before_joints: Vec<(f32, f32)> = joints(&mut app).iter().map(|j| (j.min, j.max)).collect();
+    let before_settings = settings(&mut app);
     let before_target = arm(&mut app).2;
 
     let saved = dir.join("saved.ron");
@@ -425,15 +493,15 @@ fn a_saved_arm_loads_back_identically() {
         path: saved.clone(),
     });
     updates(&mut app, 2);
-    *app.world_mut().resource_mut::<IkSettings>() = IkSettings::default();
+    set_settings(&mut app, scene_settings(ik::Method::default()));
     app.world_mut().write_message(LoadArm {
         path: saved.clone(),
     });
     updates(&mut app, 2);
 
-    let after_joints: Vec<(f64, f64)> = joints(&mut app).iter().map(|j| (j.min, j.max)).collect();
+    let after_joints: Vec<(f32, f32)> = joints(&mut app).iter().map(|j| (j.min, j.max)).collect();
     assert_eq!(after_joints, before_joints);
-    assert_eq!(*app.world().resource::<IkSettings>(), before_settings);
+    assert_eq!(settings(&mut app), before_settings);
     assert_eq!(arm(&mut app).2, before_target);
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -441,51 +509,79 @@ fn a_saved_arm_loads_back_identically() {
 /// Settings at their extremes: no panic, angles finite and within limits.
 #[test]
 fn extreme_settings_do_not_break_the_scene() {
+    use arm_ik::scene::{SCENE_ITERATIONS_PER_TICK, scene_settings};
+
+    let base = scene_settings(ik::Method::default());
+    let per_tick = SCENE_ITERATIONS_PER_TICK;
     let extremes = [
-        IkSettings {
-            threshold: 0.0,
-            ..IkSettings::default()
-        },
-        IkSettings {
-            max_iterations: 0,
-            ..IkSettings::default()
-        },
-        IkSettings {
-            max_iterations: u32::MAX,
-            stall_window: 0,
-            ..IkSettings::default()
-        },
-        IkSettings {
-            iterations_per_tick: u32::MAX,
-            ..IkSettings::default()
-        },
-        IkSettings {
-            damping: 0.0,
-            ..IkSettings::default()
-        },
-        IkSettings {
-            damping: 1e9,
-            ..IkSettings::default()
-        },
-        IkSettings {
-            damping: f64::NAN,
-            step_fraction: f64::NAN,
-            threshold: f64::NAN,
-            ..IkSettings::default()
-        },
-        IkSettings {
-            step_fraction: 0.0,
-            ..IkSettings::default()
-        },
-        IkSettings::report(),
+        (
+            SolverSettings {
+                threshold: 0.0,
+                ..base
+            },
+            per_tick,
+        ),
+        (
+            SolverSettings {
+                max_iterations: 0,
+                ..base
+            },
+            per_tick,
+        ),
+        (
+            SolverSettings {
+                max_iterations: u32::MAX,
+                stall_window: 0,
+                ..base
+            },
+            per_tick,
+        ),
+        (base, u32::MAX),
+        (base, 0),
+        (
+            SolverSettings {
+                damping: 0.0,
+                ..base
+            },
+            per_tick,
+        ),
+        (
+            SolverSettings {
+                damping: 1e9,
+                ..base
+            },
+            per_tick,
+        ),
+        (
+            SolverSettings {
+                damping: f64::NAN,
+                step_fraction: f64::NAN,
+                threshold: f64::NAN,
+                ..base
+            },
+            per_tick,
+        ),
+        (
+            SolverSettings {
+                step_fraction: 0.0,
+                ..base
+            },
+            per_tick,
+        ),
+        (SolverSettings::report(), per_tick),
     ];
-    for settings in extremes {
+    for (settings, per_tick) in extremes {
         let mut app = create_app();
-        *app.world_mut().resource_mut::<IkSettings>() = settings;
+        let entity = main_chain(&mut app);
+        {
+            let mut chain = app.world_mut().get_mut::<IkChain>(entity).unwrap();
+            chain.settings = settings;
+            chain.iterations_per_tick = per_tick;
+        }
         let (links, _, _) = arm(&mut app);
         {
             // min = max for one joint.
-            let mut joint = app.world_mut().get_mut::<Joint>(links.links[2]).unwrap();
+            let mut joint = app.world_mut().get_mut::<IkJoint>(links.links[2]).unwrap();
             joint.min = -0.5;
             joint.max = -0.5;
         }
@@ -495,7 +591,7 @@ fn extreme_settings_do_not_break_the_scene() {
         for j in joints(&mut app) {
             assert!(
                 j.angle.is_finite() && j.min <= j.angle && j.angle <= j.max,
-                "{settings:?}: {j:?}"
+                "{settings:?} {per_tick}: {j:?}"
             );
         }
     }
@@ -512,8 +608,14 @@ fn the_convergence_history_follows_the_run() {
     run_to_end(&mut app);
     retarget(&mut app, -1.5, 0.5);
     run_to_end(&mut app);
-    let mut q = app.world_mut().query::<(&RunHistory, &ArmSolver)>();
+    let mut q = app.world_mut().query::<(&RunHistory, &IkChainSolver)>();
     let (history, solver) = q.single(app.world()).unwrap();
+    let solver = Solver {
+        run: solver.run().clone(),
+        angles: solver.angles().to_vec(),
+        chain: solver.chain().clone(),
+        runs_started: 0,
+    };
     let first = history.current.first().copied().unwrap();
     let last = history.current.last().copied().unwrap();
     assert_eq!(first.0, 0);
@@ -561,7 +663,7 @@ fn dragging_moves_the_target_and_each_run_starts_from_the_current_pose() {
     app.update();
     run_to_end(&mut app);
     let cold = arm(&mut app).1.run.iterations();
-    let settled: Vec<f64> = joints(&mut app).iter().map(|j| j.angle).collect();
+    let settled: Vec<f32> = joints(&mut app).iter().map(|j| j.angle).collect();
     // Drag a little while holding the button.
     set_cursor(&mut app, to_px(-1.05, 1.45));
     app.update();
@@ -571,11 +673,11 @@ fn dragging_moves_the_target_and_each_run_starts_from_the_current_pose() {
         "the target follows: {target}"
     );
     assert!(solver.run.iterations() <= 8, "one tick into the new run");
-    let moved: f64 = joints(&mut app)
+    let moved: f32 = joints(&mut app)
         .iter()
         .zip(&settled)
         .map(|(j, a)| (j.angle - a).abs())
-        .fold(0.0, f64::max);
+        .fold(0.0, f32::max);
     assert!(
         moved < 0.05,
         "warm start: the arm went on from where it was ({moved} rad)"
@@ -637,18 +739,18 @@ fn keyboard_pauses_steps_and_toggles() {
     updates(&mut app, 2);
     assert!(arm(&mut app).1.run.iterations() > before + 1, "resumed");
 
-    assert!(app.world().resource::<IkSettings>().constraints);
+    assert!(settings(&mut app).constraints);
     press(&mut app, KeyCode::KeyC);
-    assert!(!app.world().resource::<IkSettings>().constraints);
+    assert!(!settings(&mut app).constraints);
     let runs = arm(&mut app).1.runs_started;
     press(&mut app, KeyCode::KeyR);
     let (_, solver, _) = arm(&mut app);
     assert!(solver.runs_started > runs, "R starts a new run");
     // Two ticks after the reset, the arm is still near the straight rest pose.
-    let bent: f64 = joints(&mut app)
+    let bent: f32 = joints(&mut app)
         .iter()
         .map(|j| j.angle.abs())
-        .fold(0.0, f64::max);
+        .fold(0.0, f32::max);
     assert!(bent < 0.2, "reset to rest: largest angle {bent}");
 }
 
@@ -656,43 +758,50 @@ fn keyboard_pauses_steps_and_toggles() {
 /// solves the same target; near the report's hard corner it ends further away.
 #[test]
 fn the_comparison_arm_solves_the_same_target_from_the_same_start() {
-    use arm_ik::scene::{CompareSettings, SolverMethod};
+    use arm_ik::scene::CompareSettings;
 
     let mut app = create_app();
     retarget(&mut app, -1.0, 1.5);
     run_to_end(&mut app);
     *app.world_mut().resource_mut::<CompareSettings>() = CompareSettings {
         enabled: true,
-        method: SolverMethod::Report,
+        method: ik::Method::Report,
     };
     updates(&mut app, 2);
-    let main_pose: Vec<f64> = joints(&mut app).iter().map(|j| j.angle).collect();
+    let main_pose: Vec<f32> = joints(&mut app).iter().map(|j| j.angle).collect();
     let mut q = app
         .world_mut()
-        .query::<(&ArmSolver, &Comparison, &IkTarget)>();
-    let (solver, comparison, target) = q.single(app.world()).expect("a comparison arm");
-    assert_eq!(comparison.method, SolverMethod::Report);
-    assert_eq!(target.0, Vec2::new(-1.0, 1.5), "the same target");
-    for (a, b) in solver.run.best_angles().iter().zip(&main_pose) {
-        assert!((a - b).abs() < 1e-9, "started from the main arm's pose");
+        .query::<(&IkChainSolver, &Comparison, &IkChain)>();
+    let (solver, comparison, chain) = q.single(app.world()).expect("a comparison arm");
+    assert_eq!(comparison.method, ik::Method::Report);
+    assert_eq!(
+        chain.target,
+        IkTarget::Point(Vec2::new(-1.0, 1.5)),
+        "the same target"
+    );
+    for (a, b) in solver.run().best_angles().iter().zip(&main_pose) {
+        assert!(
+            (a - f64::from(*b)).abs() < 1e-6,
+            "started from the main arm's pose"
+        );
     }
 
     retarget(&mut app, 1.8, -0.6);
     run_to_end(&mut app);
     for _ in 0..2_000 {
-        let mut q = app.world_mut().query::<&ArmSolver>();
-        if q.iter(app.world()).all(|s| s.run.status().is_finished()) {
+        let mut q = app.world_mut().query::<&IkChainSolver>();
+        if q.iter(app.world()).all(|s| s.run().status().is_finished()) {
             break;
         }
         app.update();
     }
     let main = arm(&mut app).1.run.best_distance();
-    let mut q = app.world_mut().query::<(&ArmSolver, &Comparison)>();
+    let mut q = app.world_mut().query::<(&IkChainSolver, &Comparison)>();
     let (report, _) = q.single(app.world()).unwrap();
-    assert!(report.run.status().is_finished());
+    assert!(report.run().status().is_finished());
     assert!(
-        main <= report.run.best_distance() + 1e-9,
+        main <= report.run().best_distance() + 1e-9,
         "limit-aware {main} vs report {}",
-        report.run.best_distance()
+        report.run().best_distance()
     );
 }

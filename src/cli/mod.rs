@@ -67,7 +67,7 @@ pub struct SceneOptions {
     pub reach_map: bool,
     /// Start with a see-through comparison arm using this method (report, dls, limit-aware).
     #[arg(long, value_name = "METHOD", value_parser = parse_scene_method)]
-    pub compare: Option<crate::scene::SolverMethod>,
+    pub compare: Option<crate::ik::Method>,
     /// Multisample anti-aliasing: 1 (off, the default: software renderers halve their frame
     /// rate with it), 2 or 4 (smoother edges on a GPU).
     #[arg(long, default_value_t = 1, value_parser = parse_msaa)]
@@ -81,11 +81,8 @@ fn parse_msaa(s: &str) -> Result<u32, String> {
     }
 }
 
-fn parse_scene_method(s: &str) -> Result<crate::scene::SolverMethod, String> {
-    crate::scene::SolverMethod::ALL
-        .into_iter()
-        .find(|m| m.label() == s)
-        .ok_or_else(|| format!("unknown method {s:?}; use report, dls or limit-aware"))
+fn parse_scene_method(s: &str) -> Result<crate::ik::Method, String> {
+    solve::parse_method(s)
 }
 
 /// The arm file for a subcommand; on failure the error is printed and the exit code (2)

@@ -8,6 +8,7 @@ use serde::Serialize;
 
 use crate::arm_file::ArmFile;
 use crate::ik::{self, Method, Point, Run, SolverSettings};
+use crate::targets::{parse_line, parse_point};
 
 /// Options of `solve`.
 #[derive(Debug, Clone, Args)]
@@ -44,22 +45,7 @@ pub struct SolveArgs {
     pub json: bool,
 }
 
-fn parse_point(s: &str) -> Result<(f64, f64), String> {
-    let parts: Vec<&str> = s.split([',', ' ']).filter(|p| !p.is_empty()).collect();
-    let [x, y] = parts.as_slice() else {
-        return Err(format!("expected X,Y, got {s:?}"));
-    };
-    let num = |v: &str| {
-        v.trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|f| f.is_finite())
-            .ok_or_else(|| format!("{v:?} is not a finite number"))
-    };
-    Ok((num(x)?, num(y)?))
-}
-
-fn parse_method(s: &str) -> Result<Method, String> {
+pub(super) fn parse_method(s: &str) -> Result<Method, String> {
     Method::from_name(s).ok_or_else(|| {
         let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
         format!("unknown method {s:?}; use one of {}", names.join(", "))
@@ -273,11 +259,10 @@ fn run_batch(
                 continue;
             }
         };
-        let text = line.split('#').next().unwrap_or("").trim();
-        if text.is_empty() {
+        let Some(point) = parse_line(&line) else {
             continue;
-        }
-        let result = parse_point(text)
+        };
+        let result = point
             .map_err(|e| format!("{}:{number}: {e}", path.display()))
             .and_then(|(x, y)| solve_one(chain, start, Point::new(x, y), settings));
         let written = match result {
@@ -302,19 +287,6 @@ fn run_batch(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn points_parse_with_comma_or_space_and_reject_junk() {
-        assert_eq!(parse_point("1.5,-2").unwrap(), (1.5, -2.0));
-        assert_eq!(parse_point("1.5 -2").unwrap(), (1.5, -2.0));
-        assert!(parse_point("1.5").is_err());
-        assert!(
-            parse_point("a,b")
-                .unwrap_err()
-                .contains("not a finite number")
-        );
-        assert!(parse_point("nan,0").is_err());
-    }
 
     #[test]
     fn tip_recomputed_from_printed_angles_matches() {

@@ -2,6 +2,10 @@
 
 use std::ops::{Add, AddAssign, Mul, Sub};
 
+/// The largest coordinate or length the crate takes, world units: a target, a base or a
+/// reach beyond it is refused, so that no distance (whose square is taken) can overflow.
+pub const MAX_COORDINATE: f64 = 1e12;
+
 /// A point or vector in the plane, in world units (y up).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Point {

@@ -14,8 +14,8 @@ mod solver;
 #[cfg(test)]
 mod proptests;
 
-pub use chain::{Chain, Limits, Link, Point, manipulability};
+pub use chain::{Chain, Limits, Link, MAX_COORDINATE, Point, manipulability};
 pub use solver::{
-    ANIMATED_STALL_SHARE, EndReason, Method, NonFiniteTarget, Run, RunStatus, STALL_IMPROVEMENT,
+    ANIMATED_STALL_SHARE, BadTarget, EndReason, Method, Run, RunStatus, STALL_IMPROVEMENT,
     STILL_MOTION, SolverSettings, damped_right_inverse,
 };

@@ -19,10 +19,11 @@
 //! threshold leaves the chain in the best pose it saw. No iteration allocates: the scratch
 //! buffers are sized when a run starts.
 
-use super::chain::{Chain, Point};
+use super::chain::{Chain, MAX_COORDINATE, Point};
 
 /// How each iteration turns the error into joint updates.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 pub enum Method {
     /// The report's method: constant damping (0 in its preset), then every angle clamped
     /// into its limits. A clamped joint's share of the step is simply lost.
@@ -63,6 +64,7 @@ impl Method {
 
 /// The knobs of the solver. Lengths are in world units.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 pub struct SolverSettings {
     /// The update rule.
     pub method: Method,
@@ -154,6 +156,24 @@ impl SolverSettings {
         }
     }
 
+    /// These settings with every out-of-range value mended (a NaN or negative damping or
+    /// threshold becomes 0, the step fraction is kept in (0, 1], the default's if it is not
+    /// a positive number), so that nothing typed into an inspector can break a run.
+    pub fn mended(&self) -> Self {
+        let non_negative = |v: f64| if v.is_finite() && v > 0.0 { v } else { 0.0 };
+        let step_fraction = if self.step_fraction.is_finite() && self.step_fraction > 0.0 {
+            self.step_fraction.min(1.0)
+        } else {
+            Self::default().step_fraction
+        };
+        Self {
+            damping: non_negative(self.damping),
+            step_fraction,
+            threshold: non_negative(self.threshold),
+            ..*self
+        }
+    }
+
     /// Each method's own preset: the report's for `Report`, full steps for the others.
     pub fn for_method(method: Method) -> Self {
         match method {
@@ -208,10 +228,11 @@ impl RunStatus {
     }
 }
 
-/// A target that cannot be solved for.
+/// A target that cannot be solved for: not finite, or so far out (beyond
+/// [`MAX_COORDINATE`]) that distances to it would overflow.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
-#[error("target ({x}, {y}) is not a finite point")]
-pub struct NonFiniteTarget {
+#[error("target ({x}, {y}) is not a finite point within ±1e12 world units")]
+pub struct BadTarget {
     /// The rejected x.
     pub x: f64,
     /// The rejected y.
@@ -357,9 +378,9 @@ impl Run {
         angles: &[f64],
         target: Point,
         settings: &SolverSettings,
-    ) -> Result<RunStatus, NonFiniteTarget> {
-        if !target.is_finite() {
-            return Err(NonFiniteTarget {
+    ) -> Result<RunStatus, BadTarget> {
+        if !(target.x.abs() <= MAX_COORDINATE && target.y.abs() <= MAX_COORDINATE) {
+            return Err(BadTarget {
                 x: target.x,
                 y: target.y,
             });
@@ -1137,6 +1158,16 @@ mod tests {
             )
             .unwrap_err();
         assert!(err.to_string().contains("not a finite point"));
+        // Finite, but its distance would overflow to infinity.
+        let far = Point::new(1e308, 1e308);
+        assert!(
+            run.start(&chain, &[0.0; 5], far, &SolverSettings::default())
+                .is_err()
+        );
+        let edge = Point::new(MAX_COORDINATE, -MAX_COORDINATE);
+        run.start(&chain, &[0.0; 5], edge, &SolverSettings::default())
+            .unwrap();
+        assert!(run.distance().is_finite());
     }
 
     #[test]

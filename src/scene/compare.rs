@@ -1,13 +1,16 @@
-//! Compare: a second arm, drawn translucent, solving the same targets from the same start
-//! poses with another method, so that two methods can be watched side by side.
+//! Compare: a second arm, drawn see-through, solving the same targets from the same start
+//! poses with another method, so that two methods can be watched side by side. To the
+//! plugin it is just another chain with other settings.
 
 use bevy::prelude::*;
 
-use super::{Arm, ArmSource, IkSettings, IkTarget, RestartRun, SolverMethod, spawn_arm};
+use super::{Arm, ArmSource, RestartRun, scene_settings, spawn_arm};
+use crate::ik::{Method, SolverSettings};
+use crate::plugin::{IkChain, IkChainSolver, IkJoint};
 
 pub(super) fn plugin(app: &mut App) {
     app.init_resource::<CompareSettings>()
-        .add_systems(Update, sync_comparison);
+        .add_systems(Update, (sync_comparison, follow_main_settings).chain());
 }
 
 /// Whether a comparison arm is shown, and which method it uses.
@@ -17,7 +20,7 @@ pub struct CompareSettings {
     /// Show the comparison arm.
     pub enabled: bool,
     /// Its method.
-    pub method: SolverMethod,
+    pub method: Method,
 }
 
 impl Default for CompareSettings {
@@ -25,38 +28,46 @@ impl Default for CompareSettings {
     fn default() -> Self {
         Self {
             enabled: false,
-            method: SolverMethod::Report,
+            method: Method::Report,
         }
     }
 }
 
-/// Marks the comparison arm and names its method.
+/// Marks the comparison arm (on its chain entity) and names its method.
 #[derive(Component, Debug, Clone, Copy, PartialEq, Eq, Reflect)]
+#[reflect(Component)]
 pub struct Comparison {
     /// The method this arm solves with.
-    pub method: SolverMethod,
+    pub method: Method,
 }
 
-impl IkSettings {
-    /// These settings with `method` instead, using that method's own damping and stall
-    /// presets where the two differ (the report's λ = 0 and no stall detection).
-    pub fn compared_with(&self, method: SolverMethod) -> Self {
-        let mut s = *self;
-        s.method = method;
-        if method == SolverMethod::Report {
-            let report = Self::report();
-            s.damping = report.damping;
-            s.stall_window = report.stall_window;
-            s.restarts = report.restarts;
-        } else if self.method == SolverMethod::Report {
-            let defaults = Self::default();
-            s.damping = defaults.damping;
-            s.stall_window = defaults.stall_window;
-            s.restarts = defaults.restarts;
-        }
-        s
+/// The main arm's settings with `method` instead, using that method's own damping, stall
+/// window and restarts where the two differ (the report's λ = 0 and no stall detection).
+pub fn compared_with(main: &SolverSettings, method: Method) -> SolverSettings {
+    let mut s = *main;
+    s.method = method;
+    let own = if method == Method::Report {
+        Some(SolverSettings::report())
+    } else if main.method == Method::Report {
+        Some(scene_settings(method))
+    } else {
+        None
+    };
+    if let Some(own) = own {
+        s.damping = own.damping;
+        s.stall_window = own.stall_window;
+        s.restarts = own.restarts;
     }
+    s
 }
+
+/// The main arm: its chain, and its solver state once the plugin has measured it.
+type MainArm<'w, 's> = Query<
+    'w,
+    's,
+    (&'static IkChain, Option<&'static IkChainSolver>),
+    (With<Arm>, Without<Comparison>),
+>;
 
 /// Spawns, updates or despawns the comparison arm to match [`CompareSettings`]. A new one
 /// starts in the main arm's pose, reaching for its target.
@@ -64,37 +75,64 @@ fn sync_comparison(
     mut commands: Commands,
     compare: Res<CompareSettings>,
     source: Res<ArmSource>,
-    main: Query<(&Arm, &IkTarget), Without<Comparison>>,
-    mut existing: Query<(Entity, &mut Comparison)>,
+    main: MainArm,
+    joints: Query<&IkJoint>,
+    mut existing: Query<(&Arm, &mut Comparison, &mut IkChain)>,
     mut restart: MessageWriter<RestartRun>,
 ) {
+    let Ok((main_chain, main_solver)) = main.single() else {
+        return;
+    };
     match (compare.enabled, existing.iter_mut().next()) {
-        (false, Some((entity, _))) => {
-            commands.entity(entity).despawn();
+        (false, Some((arm, _, _))) => {
+            commands.entity(arm.root).despawn();
         }
-        (true, Some((_, mut comparison))) => {
+        (true, Some((_, mut comparison, mut chain))) => {
             if comparison.method != compare.method {
                 comparison.method = compare.method;
+                chain.settings = compared_with(&main_chain.settings, compare.method);
                 restart.write(RestartRun);
             }
         }
         (true, None) => {
-            let Ok((_, target)) = main.single() else {
-                return;
+            let start: Vec<f32> = main_solver
+                .map(|s| {
+                    s.joints()
+                        .iter()
+                        .filter_map(|&e| joints.get(e).ok().map(|j| j.angle))
+                        .collect()
+                })
+                .unwrap_or_default();
+            let chain = IkChain {
+                settings: compared_with(&main_chain.settings, compare.method),
+                ..main_chain.clone()
             };
-            let entity = spawn_arm(&mut commands, &source.file);
+            let entity = spawn_arm(&mut commands, &source.file, chain, Some(&start), true);
             commands.entity(entity).insert((
                 Name::new("Comparison arm"),
                 Comparison {
                     method: compare.method,
                 },
-                IkTarget(target.0),
-                // Behind the main arm.
-                Transform::from_xyz(source.file.base.0 as f32, source.file.base.1 as f32, -0.5),
             ));
-            // The main arm's pose is copied in when this restart is applied.
-            restart.write(RestartRun);
         }
         (false, None) => {}
+    }
+}
+
+/// The comparison arm takes the main arm's settings, with its own method, whenever the main
+/// arm's change (the inspector and the keys edit the main arm).
+fn follow_main_settings(
+    main: MainArm,
+    mut compared: Query<(&Comparison, &mut IkChain), With<IkChainSolver>>,
+) {
+    let Ok((main_chain, _)) = main.single() else {
+        return;
+    };
+    for (comparison, mut chain) in &mut compared {
+        let wanted = compared_with(&main_chain.settings, comparison.method);
+        if chain.settings != wanted || chain.iterations_per_tick != main_chain.iterations_per_tick {
+            chain.settings = wanted;
+            chain.iterations_per_tick = main_chain.iterations_per_tick;
+        }
     }
 }

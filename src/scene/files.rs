@@ -10,11 +10,10 @@ use std::time::SystemTime;
 use bevy::ecs::system::SystemParam;
 use bevy::prelude::*;
 
-use super::{
-    Arm, ArmLoadError, ArmSource, Canvas, Comparison, IkSettings, IkTarget, Joint, RestartRun,
-    TargetMarker, spawn_arm,
-};
-use crate::arm_file::{ArmFile, LinkDef};
+use super::{Arm, ArmLoadError, ArmSource, Canvas, Comparison, MainArm, file_chain, spawn_arm};
+use crate::arm_file::{ArmFile, LinkDef, SolverFile};
+use crate::ik::SolverSettings;
+use crate::plugin::{IkChain, IkChainSolver, IkJoint};
 
 pub(super) fn plugin(app: &mut App) {
     app.add_message::<LoadArm>()
@@ -59,41 +58,37 @@ pub(super) fn modified(path: &Path) -> Option<SystemTime> {
 #[derive(SystemParam)]
 struct ArmSwap<'w, 's> {
     commands: Commands<'w, 's>,
-    arms: Query<'w, 's, (Entity, &'static IkTarget, Has<Comparison>), With<Arm>>,
-    markers: Query<'w, 's, &'static mut TargetMarker>,
-    restart: MessageWriter<'w, RestartRun>,
+    arms: Query<'w, 's, (&'static Arm, &'static IkChain, Has<Comparison>)>,
     error: ResMut<'w, ArmLoadError>,
     notice: ResMut<'w, ArmNotice>,
 }
 
 impl ArmSwap<'_, '_> {
-    /// The main arm's target.
-    fn target(&self) -> Option<Vec2> {
+    /// The main arm's chain.
+    fn main_chain(&self) -> Option<IkChain> {
         self.arms
             .iter()
             .find(|(_, _, compared)| !compared)
-            .map(|(_, t, _)| t.0)
+            .map(|(_, chain, _)| chain.clone())
     }
 
-    /// Puts the arm read from `path` in place of the current one (reaching for `keep`, or
-    /// the file's initial target) and returns it; or reports why it could not be read and
-    /// keeps the arm there is.
-    fn swap(&mut self, path: &Path, keep: Option<Vec2>, done: &str) -> Option<ArmFile> {
+    /// Puts the arm read from `path` in place of the current ones, with the chain `chain`
+    /// makes of the new file, and returns the file; or reports why it could not be read
+    /// and keeps the arms there are. (A comparison arm comes back on its own.)
+    fn swap(
+        &mut self,
+        path: &Path,
+        chain: impl FnOnce(&ArmFile) -> IkChain,
+        done: &str,
+    ) -> Option<ArmFile> {
         match ArmFile::load(path) {
             Ok(file) => {
-                for (entity, _, _) in &self.arms {
-                    self.commands.entity(entity).despawn();
+                for (arm, _, _) in &self.arms {
+                    self.commands.entity(arm.root).despawn();
                 }
-                let arm = spawn_arm(&mut self.commands, &file);
-                if let Some(target) = keep {
-                    self.commands.entity(arm).insert(IkTarget(target));
-                }
-                for mut marker in self.markers.iter_mut() {
-                    marker.arm = arm;
-                }
+                spawn_arm(&mut self.commands, &file, chain(&file), None, false);
                 self.commands
                     .insert_resource(Canvas(super::canvas_rect(&file)));
-                self.restart.write(RestartRun);
                 info!("{done} {}", path.display());
                 self.notice.0 = Some(format!("{done} {}", path.display()));
                 self.error.0 = None;
@@ -131,8 +126,9 @@ fn watch_arm_file(
     }
     // Whatever the outcome, this version of the file has been seen.
     source.modified = now;
-    let kept = swap.target();
-    if let Some(file) = swap.swap(&path, kept, "reloaded") {
+    let kept = swap.main_chain();
+    let chain = |file: &ArmFile| kept.unwrap_or_else(|| file_chain(file, None));
+    if let Some(file) = swap.swap(&path, chain, "reloaded") {
         source.file = file;
     }
 }
@@ -142,16 +138,12 @@ fn watch_arm_file(
 fn load_arms(
     mut requests: MessageReader<LoadArm>,
     mut source: ResMut<ArmSource>,
-    mut settings: ResMut<IkSettings>,
     mut swap: ArmSwap,
 ) {
     let Some(request) = requests.read().last().cloned() else {
         return;
     };
-    if let Some(file) = swap.swap(&request.path, None, "loaded") {
-        if let Some(saved) = &file.solver {
-            *settings = settings.with_file(saved);
-        }
+    if let Some(file) = swap.swap(&request.path, |file| file_chain(file, None), "loaded") {
         *source = ArmSource {
             modified: modified(&request.path),
             path: Some(request.path),
@@ -164,22 +156,31 @@ fn load_arms(
 fn save_arms(
     mut requests: MessageReader<SaveArm>,
     source: Res<ArmSource>,
-    settings: Res<IkSettings>,
     mut error: ResMut<ArmLoadError>,
     mut notice: ResMut<ArmNotice>,
-    arms: Query<(&Arm, &IkTarget), Without<Comparison>>,
-    joints: Query<&Joint>,
+    arms: Query<(&IkChain, &IkChainSolver), MainArm>,
+    joints: Query<&IkJoint>,
 ) {
     for request in requests.read() {
-        let Ok((arm, target)) = arms.single() else {
+        let Ok((chain, solver)) = arms.single() else {
             continue;
         };
-        let current: Vec<Joint> = arm
-            .links
+        let current: Vec<IkJoint> = solver
+            .joints()
             .iter()
             .filter_map(|e| joints.get(*e).ok().copied())
             .collect();
-        let file = current_arm_file(&source.file, &current, target.0, &settings);
+        let target = super::target_point(chain).unwrap_or(Vec2::new(
+            source.file.initial_target.0 as f32,
+            source.file.initial_target.1 as f32,
+        ));
+        let file = current_arm_file(
+            &source.file,
+            &current,
+            target,
+            &chain.settings,
+            chain.iterations_per_tick,
+        );
         match file.save(&request.path) {
             Ok(()) => {
                 info!("saved {}", request.path.display());
@@ -193,19 +194,20 @@ fn save_arms(
     }
 }
 
-/// Degrees as saved: rounded to 1e-9°, so that a radian value read from a file in whole
-/// degrees saves as those degrees again.
+/// Degrees as saved: rounded to 1e-5°, finer than the f32 radians a joint holds resolve,
+/// so that a limit read from a file in whole degrees saves as those degrees again.
 fn saved_degrees(radians: f64) -> f64 {
-    (radians.to_degrees() * 1e9).round() / 1e9
+    (radians.to_degrees() * 1e5).round() / 1e5
 }
 
 /// The arm file for the scene as it stands: `loaded` with the joints' current limits, the
 /// current target as the initial one, and the solver settings.
 pub fn current_arm_file(
     loaded: &ArmFile,
-    joints: &[Joint],
+    joints: &[IkJoint],
     target: Vec2,
-    settings: &IkSettings,
+    settings: &SolverSettings,
+    iterations_per_tick: u32,
 ) -> ArmFile {
     let links = loaded
         .links
@@ -223,7 +225,7 @@ pub fn current_arm_file(
     ArmFile {
         initial_target: (f64::from(target.x), f64::from(target.y)),
         links,
-        solver: Some(settings.to_file()),
+        solver: Some(SolverFile::from_settings(settings, iterations_per_tick)),
         ..loaded.clone()
     }
 }

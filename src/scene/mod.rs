@@ -1,12 +1,18 @@
-//! The ECS arm: a base entity, one entity per link carrying its [`Joint`] and [`LinkShape`],
-//! each a child of the previous so that transform propagation places it, and a tip marker.
+//! The playground's arm, built on the plugin like any game's: one entity per link carrying
+//! its [`IkJoint`] and [`LinkShape`], each a child of the previous so that transform
+//! propagation places it, and the tip entity carrying the [`IkChain`] (marked [`Arm`]).
+//!
+//! The plugin ([`crate::plugin::IkPlugin`]) solves every chain; this module spawns arms
+//! from arm files, turns the playground's requests (retarget, restart, reset) into edits
+//! of those components, records the convergence history and keeps the comparison arm.
 
 use std::path::PathBuf;
 
 use bevy::prelude::*;
 
-use crate::arm_file::ArmFile;
-use crate::ik;
+use crate::arm_file::{ArmFile, SolverFile};
+use crate::ik::{Method, SolverSettings};
+use crate::plugin::{IkChain, IkJoint, IkTarget};
 
 mod compare;
 mod files;
@@ -14,10 +20,7 @@ mod solve;
 
 pub use compare::{CompareSettings, Comparison};
 pub use files::{ArmNotice, LoadArm, SaveArm, current_arm_file};
-pub use solve::{
-    HISTORY_POINTS, IkSettings, MAX_ITERATIONS_PER_TICK, RunHistory, SolverControl, SolverMethod,
-    SolverTiming,
-};
+pub use solve::{HISTORY_POINTS, MAX_ITERATIONS_PER_TICK, RunHistory, SolverTiming};
 
 pub(super) fn plugin(app: &mut App) {
     app.add_message::<Retarget>()
@@ -82,94 +85,34 @@ impl ArmSource {
 #[derive(Resource, Debug, Clone, Copy, PartialEq, Reflect)]
 pub struct Canvas(pub Rect);
 
-/// Marks the base of an arm, and lists its links in chain order.
-#[derive(Component, Debug, Clone, Reflect)]
-pub struct Arm {
-    /// The link entities, from the base outwards.
-    pub links: Vec<Entity>,
-    /// The tip marker entity (top centre of the last link).
-    pub tip: Entity,
-}
-
-/// Where an arm is reaching, world units.
-#[derive(Component, Debug, Clone, Copy, PartialEq, Reflect)]
-pub struct IkTarget(pub Vec2);
-
-/// The solver's working state for one arm (not reflected: it is scratch, kept in step with
-/// the joints, whose edits it reads each tick).
-#[derive(Component, Debug, Clone)]
-pub struct ArmSolver {
-    /// The chain as the solver sees it: base, lengths, and limits copied from the joints.
-    pub chain: ik::Chain,
-    /// Joint angles at the end of the last fixed step, radians.
-    pub angles: Vec<f64>,
-    /// Joint angles at the end of the fixed step before, radians (for display blending).
-    pub previous: Vec<f64>,
-    /// The current run.
-    pub run: ik::Run,
-    /// How many runs this arm has started (the first, at spawn, is 1).
-    pub runs_started: u64,
-}
-
-/// A joint at the bottom centre of its link.
-#[derive(Component, Debug, Clone, Copy, PartialEq, Reflect)]
-pub struct Joint {
-    /// Angle relative to the parent link, radians, clockwise positive, 0 = straight on.
-    pub angle: f64,
-    /// Lower limit, radians, clockwise positive.
-    pub min: f64,
-    /// Upper limit, radians, clockwise positive; `min <= max`.
-    pub max: f64,
-}
-
-impl Joint {
-    /// The limits as the solver takes them; a swapped or NaN pair is mended, never trusted.
-    pub fn limits(&self) -> ik::Limits {
-        let min = if self.min.is_nan() {
-            f64::NEG_INFINITY
-        } else {
-            self.min
-        };
-        let max = if self.max.is_nan() {
-            f64::INFINITY
-        } else {
-            self.max
-        };
-        ik::Limits {
-            min: min.min(max),
-            max: max.max(min),
-        }
-    }
-}
-
-/// Which arm a link belongs to, and where in its chain.
+/// A playground arm, on its chain entity (the tip): the arm file's name and where the
+/// arm's hierarchy starts, so that it can be replaced whole.
 #[derive(Component, Debug, Clone, Copy, PartialEq, Eq, Reflect)]
-pub struct JointOf {
-    /// The arm's base entity.
-    pub arm: Entity,
-    /// Position in the chain, 0 at the base.
-    pub index: usize,
+#[reflect(Component)]
+pub struct Arm {
+    /// The first link's entity, the root of the arm's hierarchy.
+    pub root: Entity,
 }
 
-/// The rigid part of a link.
+/// The query filter for the main arm's chain entity (not the comparison arm).
+pub type MainArm = (With<Arm>, Without<Comparison>);
+
+/// The rigid part of a link, as drawn.
 #[derive(Component, Debug, Clone, PartialEq, Reflect)]
+#[reflect(Component)]
 pub struct LinkShape {
     /// Length from this joint to the next, world units.
     pub length: f32,
     /// Drawn width, world units.
     pub width: f32,
+    /// Drawn see-through (the comparison arm's links).
+    pub see_through: bool,
 }
 
-/// The end effector: the top centre of the last link.
+/// The marker drawn at the main arm's target.
 #[derive(Component, Debug, Clone, Copy, Default, Reflect)]
-pub struct ArmTip;
-
-/// The marker drawn at an arm's target.
-#[derive(Component, Debug, Clone, Copy, Reflect)]
-pub struct TargetMarker {
-    /// The arm whose target this shows.
-    pub arm: Entity,
-}
+#[reflect(Component)]
+pub struct TargetMarker;
 
 /// Moves the target of every arm to `target` (world units) and starts a new run.
 #[derive(Message, Debug, Clone, Copy, PartialEq)]
@@ -178,7 +121,7 @@ pub struct Retarget {
     pub target: Vec2,
 }
 
-/// Starts a new run towards the current target (after limits or settings were edited).
+/// Starts new runs towards the current target from the current pose.
 #[derive(Message, Debug, Clone, Copy, Default, PartialEq)]
 pub struct RestartRun;
 
@@ -196,23 +139,72 @@ pub fn canvas_rect(file: &ArmFile) -> Rect {
     )
 }
 
-fn spawn_scene_arm(
-    mut commands: Commands,
-    source: Res<ArmSource>,
-    mut settings: ResMut<IkSettings>,
-    mut restart: MessageWriter<RestartRun>,
-) {
+/// Iterations per fixed tick in the scene unless an arm file says otherwise: at the
+/// report's 1/100 step a retarget across the canvas then settles in about 1.5 s.
+pub const SCENE_ITERATIONS_PER_TICK: u32 = 8;
+
+/// The scene's solver settings for `method`: that method's preset, animated (the report's
+/// 1/100 step, a stall window of 200 iterations) for every method but the report's, whose
+/// preset is animated already.
+pub fn scene_settings(method: Method) -> SolverSettings {
+    match method {
+        Method::Report => SolverSettings::report(),
+        _ => SolverSettings {
+            step_fraction: 0.01,
+            stall_window: 200,
+            ..SolverSettings::for_method(method)
+        },
+    }
+}
+
+/// The solver settings and iterations per tick an arm file saves, or the scene's defaults.
+pub fn file_settings(file: &ArmFile) -> (SolverSettings, u32) {
+    match &file.solver {
+        Some(saved) => saved.settings(),
+        None => (scene_settings(Method::default()), SCENE_ITERATIONS_PER_TICK),
+    }
+}
+
+impl SolverFile {
+    /// The settings as the solver takes them, and the iterations per tick (validated
+    /// files only: an unknown method name falls back to the default).
+    pub fn settings(&self) -> (SolverSettings, u32) {
+        let settings = SolverSettings {
+            method: Method::from_name(&self.method).unwrap_or_default(),
+            damping: self.damping,
+            step_fraction: self.step_fraction,
+            threshold: self.threshold,
+            max_iterations: self.max_iterations,
+            stall_window: self.stall_window,
+            constraints: self.constraints,
+            restarts: self.restarts,
+        };
+        (settings, self.iterations_per_tick)
+    }
+
+    /// What a file saves for `settings` and `iterations_per_tick`.
+    pub fn from_settings(settings: &SolverSettings, iterations_per_tick: u32) -> Self {
+        Self {
+            method: settings.method.name().to_owned(),
+            damping: settings.damping,
+            step_fraction: settings.step_fraction,
+            threshold: settings.threshold,
+            max_iterations: settings.max_iterations,
+            stall_window: settings.stall_window,
+            restarts: settings.restarts,
+            iterations_per_tick,
+            constraints: settings.constraints,
+        }
+    }
+}
+
+fn spawn_scene_arm(mut commands: Commands, source: Res<ArmSource>) {
     let file = &source.file;
     commands.insert_resource(Canvas(canvas_rect(file)));
-    if let Some(saved) = &file.solver {
-        *settings = settings.with_file(saved);
-    }
-    // The run spawn_arm starts uses the solver's own defaults; restart it with the scene's.
-    restart.write(RestartRun);
-    let arm = spawn_arm(&mut commands, file);
+    spawn_arm(&mut commands, file, file_chain(file, None), None, false);
     commands.spawn((
         Name::new("Target"),
-        TargetMarker { arm },
+        TargetMarker,
         Transform::from_xyz(
             file.initial_target.0 as f32,
             file.initial_target.1 as f32,
@@ -222,85 +214,98 @@ fn spawn_scene_arm(
     ));
 }
 
-/// Spawns the arm of `file` at rest, reaching for its initial target; returns the base entity.
-pub fn spawn_arm(commands: &mut Commands, file: &ArmFile) -> Entity {
-    let chain = file.chain();
-    let rest = chain.rest_pose(true);
-    let target = Vec2::new(file.initial_target.0 as f32, file.initial_target.1 as f32);
-    let mut run = ik::Run::default();
-    // The target comes from a validated file, so it is finite.
-    let _ = run.start(
-        &chain,
-        &rest,
-        ik::Point::new(target.x as f64, target.y as f64),
-        &ik::SolverSettings::default(),
-    );
+/// The chain an arm file asks for: its saved solver settings (or the scene's), reaching for
+/// `target` or else the file's initial target.
+pub fn file_chain(file: &ArmFile, target: Option<Vec2>) -> IkChain {
+    let (settings, per_tick) = file_settings(file);
+    let initial = Vec2::new(file.initial_target.0 as f32, file.initial_target.1 as f32);
+    IkChain::to_point(target.unwrap_or(initial))
+        .with_settings(settings)
+        .with_iterations_per_tick(per_tick)
+}
 
-    let base = commands
-        .spawn((
-            Name::new(file.name.clone()),
-            Transform::from_xyz(chain.base.x as f32, chain.base.y as f32, 0.0),
-            Visibility::default(),
-        ))
-        .id();
-    let mut parent = base;
-    let mut links = Vec::with_capacity(file.links.len());
+/// Spawns the arm of `file` with `chain` on its tip, its joints at rest or at `start`
+/// (radians, clockwise positive, one per joint), drawn `see_through` behind a main arm;
+/// returns the chain (tip) entity.
+pub fn spawn_arm(
+    commands: &mut Commands,
+    file: &ArmFile,
+    chain: IkChain,
+    start: Option<&[f32]>,
+    see_through: bool,
+) -> Entity {
+    let geometry = file.chain();
+    let rest = geometry.rest_pose(true);
+    let mut parent = None;
     let mut previous_length = 0.0;
-    for (index, ((def, link), &angle)) in file.links.iter().zip(&chain.links).zip(&rest).enumerate()
+    let mut root = Entity::PLACEHOLDER;
+    for (index, ((def, link), &angle)) in file
+        .links
+        .iter()
+        .zip(&geometry.links)
+        .zip(&rest)
+        .enumerate()
     {
-        let entity = commands
-            .spawn((
-                Name::new(def.name.clone()),
-                Joint {
-                    angle,
-                    min: link.limits.min,
-                    max: link.limits.max,
-                },
-                LinkShape {
-                    length: link.length as f32,
-                    width: def.width as f32,
-                },
-                JointOf { arm: base, index },
-                link_transform(previous_length, angle),
-                Visibility::default(),
-                ChildOf(parent),
-            ))
-            .id();
-        links.push(entity);
-        parent = entity;
+        // The root link stands at the base in the world (a see-through one behind); each
+        // other one at the top centre of its parent, a little in front of it.
+        let transform = if index == 0 {
+            let depth = if see_through { -0.5 } else { 0.0 };
+            Transform::from_xyz(geometry.base.x as f32, geometry.base.y as f32, depth)
+        } else {
+            Transform::from_xyz(0.0, previous_length, LINK_DEPTH_STEP)
+        };
+        let angle = start
+            .filter(|s| s.len() == file.links.len())
+            .map_or(angle as f32, |s| s[index]);
+        let mut entity = commands.spawn((
+            Name::new(def.name.clone()),
+            IkJoint {
+                angle,
+                min: link.limits.min as f32,
+                max: link.limits.max as f32,
+            },
+            LinkShape {
+                length: link.length as f32,
+                width: def.width as f32,
+                see_through,
+            },
+            transform,
+            Visibility::default(),
+        ));
+        if let Some(parent) = parent {
+            entity.insert(ChildOf(parent));
+        } else {
+            root = entity.id();
+        }
+        parent = Some(entity.id());
         previous_length = link.length as f32;
     }
-    let tip = commands
-        .spawn((
-            Name::new("Tip"),
-            ArmTip,
-            Transform::from_xyz(0.0, previous_length, 0.0),
-            ChildOf(parent),
-        ))
-        .id();
-    let mut history = RunHistory::new();
-    history.begin(run.distance());
-    commands.entity(base).insert((
-        history,
-        Arm { links, tip },
-        IkTarget(target),
-        ArmSolver {
-            chain,
-            angles: rest.clone(),
-            previous: rest,
-            run,
-            runs_started: 1,
-        },
+    let mut tip = commands.spawn((
+        Name::new(file.name.clone()),
+        Arm { root },
+        chain,
+        RunHistory::new(),
+        Transform::from_xyz(0.0, previous_length, 0.0),
+        Visibility::default(),
     ));
-    base
+    if let Some(parent) = parent {
+        tip.insert(ChildOf(parent));
+    }
+    tip.id()
 }
 
 /// Depth step between a link and its child, so each link draws over its parent.
 pub const LINK_DEPTH_STEP: f32 = 0.01;
 
-/// A link's local transform: at the top centre of its parent (`parent_length` up the
-/// parent's +y), turned clockwise by `angle` radians.
-pub fn link_transform(parent_length: f32, angle: f64) -> Transform {
-    Transform::from_xyz(0.0, parent_length, LINK_DEPTH_STEP)
-        .with_rotation(Quat::from_rotation_z(-(angle as f32)))
+/// The rest angle of a joint with `limits`: 0, or the nearest limit.
+pub fn rest_angle(joint: &IkJoint) -> f32 {
+    joint.limits().clamp(0.0) as f32
+}
+
+/// The target a chain reaches for, if it is a point.
+pub fn target_point(chain: &IkChain) -> Option<Vec2> {
+    match chain.target {
+        IkTarget::Point(p) => Some(p),
+        _ => None,
+    }
 }

@@ -7,13 +7,16 @@ use bevy::window::PrimaryWindow;
 use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
 use bevy_inspector_egui::quick::WorldInspectorPlugin;
 
+use bevy::ecs::system::SystemParam;
+
 use crate::arm_file::PRESETS;
-use crate::ik::{EndReason, RunStatus};
+use crate::ik::{EndReason, Method, RunStatus, SolverSettings};
 use crate::input::{UiLayout, canvas_viewport, cursor_to_world};
+use crate::plugin::{IkChain, IkChainSolver, IkControl, IkDisplay, IkJoint};
 use crate::scene::{
-    Arm, ArmLoadError, ArmNotice, ArmSolver, ArmSource, Canvas, CompareSettings, Comparison,
-    IkSettings, IkTarget, Joint, LoadArm, MAX_ITERATIONS_PER_TICK, ResetPose, RestartRun,
-    RunHistory, SaveArm, SolverControl, SolverMethod,
+    ArmLoadError, ArmNotice, ArmSource, Canvas, CompareSettings, Comparison, LoadArm,
+    MAX_ITERATIONS_PER_TICK, MainArm, ResetPose, RunHistory, SCENE_ITERATIONS_PER_TICK, SaveArm,
+    scene_settings, target_point,
 };
 
 /// Width of the inspector panel, logical pixels.
@@ -93,28 +96,60 @@ fn files_section(
     request
 }
 
-#[allow(clippy::too_many_arguments)]
+/// The main arm as the inspector shows and edits it: its chain, the plugin's state for it,
+/// its history and its joints; the comparison arm beside it.
+#[derive(SystemParam)]
+struct ArmPanel<'w, 's> {
+    main: Query<
+        'w,
+        's,
+        (
+            &'static mut IkChain,
+            &'static IkChainSolver,
+            &'static RunHistory,
+        ),
+        MainArm,
+    >,
+    compared: Query<'w, 's, (&'static IkChainSolver, &'static Comparison)>,
+    compare: ResMut<'w, CompareSettings>,
+    joints: Query<'w, 's, (&'static Name, &'static mut IkJoint)>,
+    control: ResMut<'w, IkControl>,
+    display: ResMut<'w, IkDisplay>,
+    reset: MessageWriter<'w, ResetPose>,
+}
+
+/// The overlays' switches.
+#[derive(SystemParam)]
+struct ViewSwitches<'w> {
+    overlays: ResMut<'w, crate::view::Overlays>,
+    reach_map: ResMut<'w, crate::view::ReachMap>,
+}
+
+/// The arm-file section: the path typed, the last notice, and the requests it sends.
+#[derive(SystemParam)]
+struct FilePanel<'w> {
+    field: ResMut<'w, FileField>,
+    notice: Res<'w, ArmNotice>,
+    source: Res<'w, ArmSource>,
+    load: MessageWriter<'w, LoadArm>,
+    save: MessageWriter<'w, SaveArm>,
+}
+
+/// Where the pointer is in the world, for the status's cursor line.
+#[derive(SystemParam)]
+struct Pointer<'w, 's> {
+    canvas: Res<'w, Canvas>,
+    window: Query<'w, 's, &'static Window, With<PrimaryWindow>>,
+}
+
 fn inspector_panel(
     mut contexts: EguiContexts,
     mut layout: ResMut<UiLayout>,
-    mut settings: ResMut<IkSettings>,
     mut load_error: ResMut<ArmLoadError>,
-    source: Res<ArmSource>,
-    canvas: Res<Canvas>,
-    window: Query<&Window, With<PrimaryWindow>>,
-    arms: Query<(&Arm, &ArmSolver, &IkTarget, &RunHistory), Without<Comparison>>,
-    mut comparing: (Query<(&ArmSolver, &Comparison)>, ResMut<CompareSettings>),
-    mut control: ResMut<SolverControl>,
-    mut view: (ResMut<crate::view::Overlays>, ResMut<crate::view::ReachMap>),
-    mut joints: Query<(&Name, &mut Joint)>,
-    mut restart: MessageWriter<RestartRun>,
-    mut reset: MessageWriter<ResetPose>,
-    mut files: (
-        ResMut<FileField>,
-        Res<ArmNotice>,
-        MessageWriter<LoadArm>,
-        MessageWriter<SaveArm>,
-    ),
+    pointer: Pointer,
+    mut arm: ArmPanel,
+    mut view: ViewSwitches,
+    mut files: FilePanel,
 ) -> Result {
     let ctx = contexts.ctx_mut()?;
     let mut root = egui::Ui::new(
@@ -139,13 +174,12 @@ fn inspector_panel(
         banner = response.response.rect.height();
     }
 
-    let cursor_world = window.single().ok().and_then(|w| {
+    let cursor_world = pointer.window.single().ok().and_then(|w| {
         let viewport = canvas_viewport(w.size(), &layout);
         w.cursor_position()
-            .and_then(|c| cursor_to_world(c, viewport, canvas.0))
+            .and_then(|c| cursor_to_world(c, viewport, pointer.canvas.0))
     });
 
-    let mut changed_run = false;
     let mut wants_reset = false;
     let panel = egui::Panel::right("inspector")
         .resizable(false)
@@ -153,13 +187,15 @@ fn inspector_panel(
         .show_inside(&mut root, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
                 ui.heading("Arm IK");
+                let source = &files.source;
                 ui.label(match &source.path {
                     Some(p) => format!("{} — {}", source.file.name, p.display()),
                     None => format!("{} — built in", source.file.name),
                 });
                 ui.separator();
-                if let Ok((arm, solver, target, history)) = arms.single() {
-                    status_section(ui, arm, solver, target, &settings, cursor_world, control.paused);
+                let control = &mut *arm.control;
+                if let Ok((mut chain, solver, history)) = arm.main.single_mut() {
+                    status_section(ui, &chain, solver, cursor_world, control.paused);
                     ui.horizontal(|ui| {
                         let label = if control.paused {
                             "▶ Resume (space)"
@@ -178,10 +214,9 @@ fn inspector_panel(
                             control.steps += 1;
                         }
                     });
-                    convergence_plot(ui, history, settings.threshold);
-                    let (compared, compare) = &mut comparing;
-                    compare_section(ui, compare, compared.iter().next());
-                    let (overlays, reach_map) = &mut view;
+                    convergence_plot(ui, history, chain.settings.threshold);
+                    compare_section(ui, &mut arm.compare, arm.compared.iter().next());
+                    let ViewSwitches { overlays, reach_map } = &mut view;
                     ui.horizontal(|ui| {
                         ui.label("show");
                         ui.checkbox(&mut overlays.limits, "limit arcs");
@@ -198,15 +233,13 @@ fn inspector_panel(
                         }
                     });
                     ui.separator();
-                    changed_run |= joints_section(ui, arm, &mut joints, settings.constraints);
+                    joints_section(ui, solver, &mut arm.joints, chain.settings.constraints);
+                    ui.separator();
+                    wants_reset |= solver_section(ui, &mut chain, &mut arm.display.smoothing);
                 }
                 ui.separator();
-                let (restart_needed, reset_needed) = solver_section(ui, &mut settings);
-                changed_run |= restart_needed;
-                wants_reset |= reset_needed;
-                ui.separator();
-                let (field, notice, load, save) = &mut files;
-                match files_section(ui, field, &source, notice.0.as_deref()) {
+                let FilePanel { field, notice, source, load, save } = &mut files;
+                match files_section(ui, field, source, notice.0.as_deref()) {
                     Some(FileRequest::Load(path)) => {
                         load.write(LoadArm { path });
                     }
@@ -220,11 +253,8 @@ fn inspector_panel(
             });
         });
 
-    if changed_run {
-        restart.write(RestartRun);
-    }
     if wants_reset {
-        reset.write(ResetPose);
+        arm.reset.write(ResetPose);
     }
 
     if layout.help {
@@ -246,24 +276,24 @@ fn inspector_panel(
 fn compare_section(
     ui: &mut egui::Ui,
     compare: &mut CompareSettings,
-    arm: Option<(&ArmSolver, &Comparison)>,
+    arm: Option<(&IkChainSolver, &Comparison)>,
 ) {
     ui.horizontal(|ui| {
         ui.checkbox(&mut compare.enabled, "compare with")
             .on_hover_text("a see-through second arm solving the same targets from the same start with another method");
         egui::ComboBox::from_id_salt("compare_method")
-            .selected_text(compare.method.label())
+            .selected_text(compare.method.name())
             .show_ui(ui, |ui| {
-                for m in SolverMethod::ALL {
-                    ui.selectable_value(&mut compare.method, m, m.label());
+                for m in Method::ALL {
+                    ui.selectable_value(&mut compare.method, m, m.name());
                 }
             });
     });
     if let Some((solver, comparison)) = arm {
-        let run = &solver.run;
+        let run = solver.run();
         ui.label(format!(
             "{}: {} · distance {:.5} · best {:.5} · {} iterations",
-            comparison.method.label(),
+            comparison.method.name(),
             run.status().name().replace('_', " "),
             run.distance(),
             run.best_distance(),
@@ -353,14 +383,14 @@ pub const HELP: [(&str, &str); 11] = [
 
 fn status_section(
     ui: &mut egui::Ui,
-    arm: &Arm,
-    solver: &ArmSolver,
-    target: &IkTarget,
-    settings: &IkSettings,
+    chain: &IkChain,
+    solver: &IkChainSolver,
     cursor: Option<Vec2>,
     paused: bool,
 ) {
-    let run = &solver.run;
+    let run = solver.run();
+    let settings = &chain.settings;
+    let target = target_point(chain).unwrap_or(Vec2::NAN);
     let (text, colour) = match run.status() {
         RunStatus::Moving if paused => (
             "⏸ paused (space resumes)",
@@ -383,7 +413,7 @@ fn status_section(
     };
     ui.strong("Status");
     ui.colored_label(colour, text);
-    let tip = solver.chain.tip(&solver.angles);
+    let tip = solver.tip_world();
     egui::Grid::new("status").num_columns(2).show(ui, |ui| {
         ui.label("iterations");
         ui.label(format!(
@@ -408,7 +438,7 @@ fn status_section(
         ui.label(format!("{:.5}", settings.threshold));
         ui.end_row();
         ui.label("target");
-        ui.label(format!("({:.3}, {:.3})", target.0.x, target.0.y));
+        ui.label(format!("({:.3}, {:.3})", target.x, target.y));
         ui.end_row();
         ui.label("tip");
         ui.label(format!("({:.3}, {:.3})", tip.x, tip.y));
@@ -420,19 +450,19 @@ fn status_section(
         });
         ui.end_row();
         ui.label("links");
-        ui.label(format!("{}", arm.links.len()));
+        ui.label(format!("{}", solver.joints().len()));
         ui.end_row();
     });
 }
 
-/// Per-joint angle and limits in degrees. Returns whether a limit changed.
+/// Per-joint angle and limits in degrees; an edit reaches the plugin, which starts a new
+/// run from there.
 fn joints_section(
     ui: &mut egui::Ui,
-    arm: &Arm,
-    joints: &mut Query<(&Name, &mut Joint)>,
+    solver: &IkChainSolver,
+    joints: &mut Query<(&Name, &mut IkJoint)>,
     constraints: bool,
-) -> bool {
-    let mut changed = false;
+) {
     ui.strong("Joints (degrees, clockwise positive)");
     egui::Grid::new("joints")
         .num_columns(4)
@@ -443,12 +473,12 @@ fn joints_section(
             ui.label("min");
             ui.label("max");
             ui.end_row();
-            for entity in &arm.links {
+            for entity in solver.joints() {
                 let Ok((name, mut joint)) = joints.get_mut(*entity) else {
                     continue;
                 };
                 ui.label(name.as_str());
-                ui.label(degrees_label(joint.angle));
+                ui.label(degrees_label(f64::from(joint.angle)));
                 let mut min = joint.min.to_degrees();
                 let mut max = joint.max.to_degrees();
                 let min_edit = ui.add(
@@ -475,19 +505,22 @@ fn joints_section(
                     joint.min = min.to_radians();
                     joint.max = max.to_radians();
                     if constraints {
-                        joint.angle = joint.limits().clamp(joint.angle);
+                        joint.angle = joint.limits().clamp(f64::from(joint.angle)) as f32;
                     }
-                    changed = true;
                 }
             }
         });
-    changed
 }
 
-/// The solver's knobs. Returns (restart the run, reset the pose).
-fn solver_section(ui: &mut egui::Ui, settings: &mut IkSettings) -> (bool, bool) {
-    let mut restart = false;
+/// The main chain's solver settings and iterations per tick, and the display's smoothing;
+/// a changed setting starts a new run (the plugin sees it). Returns whether to reset the
+/// pose.
+fn solver_section(ui: &mut egui::Ui, chain: &mut Mut<IkChain>, smoothing: &mut bool) -> bool {
     let mut reset = false;
+    // Edited on a copy and written back only when changed, so that an untouched panel
+    // leaves the chain unchanged.
+    let mut settings: SolverSettings = chain.settings;
+    let mut per_tick = chain.iterations_per_tick;
     ui.strong("Solver");
     egui::Grid::new("solver").num_columns(2).show(ui, |ui| {
         ui.label("method").on_hover_text(
@@ -496,12 +529,10 @@ fn solver_section(ui: &mut egui::Ui, settings: &mut IkSettings) -> (bool, bool) 
              limit-aware: dls with joints at a limit taken out of the solve, and restarts",
         );
         egui::ComboBox::from_id_salt("method")
-            .selected_text(settings.method.label())
+            .selected_text(settings.method.name())
             .show_ui(ui, |ui| {
-                for m in SolverMethod::ALL {
-                    restart |= ui
-                        .selectable_value(&mut settings.method, m, m.label())
-                        .changed();
+                for m in Method::ALL {
+                    ui.selectable_value(&mut settings.method, m, m.name());
                 }
             });
         ui.end_row();
@@ -541,15 +572,13 @@ fn solver_section(ui: &mut egui::Ui, settings: &mut IkSettings) -> (bool, bool) 
         ui.end_row();
         ui.label("iterations / tick").on_hover_text("64 fixed ticks a second");
         ui.add(
-            egui::Slider::new(&mut settings.iterations_per_tick, 1..=MAX_ITERATIONS_PER_TICK)
+            egui::Slider::new(&mut per_tick, 1..=MAX_ITERATIONS_PER_TICK)
                 .logarithmic(true),
         );
         ui.end_row();
     });
-    restart |= ui
-        .checkbox(&mut settings.constraints, "joint limits (constraints)")
-        .changed();
-    ui.checkbox(&mut settings.smoothing, "smooth display between ticks");
+    ui.checkbox(&mut settings.constraints, "joint limits (constraints)");
+    ui.checkbox(smoothing, "smooth display between ticks");
     ui.horizontal(|ui| {
         if ui
             .button("Reset pose")
@@ -563,20 +592,23 @@ fn solver_section(ui: &mut egui::Ui, settings: &mut IkSettings) -> (bool, bool) 
             .on_hover_text("λ = 0, 1/100 steps, clamping, no stall detection: the report exactly")
             .clicked()
         {
-            *settings = IkSettings {
+            settings = SolverSettings {
                 constraints: settings.constraints,
-                iterations_per_tick: settings.iterations_per_tick,
-                smoothing: settings.smoothing,
-                ..IkSettings::report()
+                ..SolverSettings::report()
             };
-            restart = true;
         }
         if ui.button("Defaults").clicked() {
-            *settings = IkSettings::default();
-            restart = true;
+            settings = scene_settings(Method::default());
+            per_tick = SCENE_ITERATIONS_PER_TICK;
         }
     });
-    (restart, reset)
+    if settings != chain.settings {
+        chain.settings = settings;
+    }
+    if per_tick != chain.iterations_per_tick {
+        chain.iterations_per_tick = per_tick;
+    }
+    reset
 }
 
 fn controls_section(ui: &mut egui::Ui) {

@@ -13,7 +13,8 @@ pub use reach::{MAP_CELLS, ReachMap};
 
 use crate::ik::{Point, manipulability};
 use crate::input::{UiLayout, canvas_viewport};
-use crate::scene::{Arm, ArmSolver, Canvas, Comparison, Joint, JointOf, LinkShape, TargetMarker};
+use crate::plugin::{IkChainSolver, IkJoint};
+use crate::scene::{Arm, Canvas, Comparison, LinkShape, TargetMarker};
 
 pub(super) fn plugin(app: &mut App) {
     reach::plugin(app);
@@ -25,6 +26,7 @@ pub(super) fn plugin(app: &mut App) {
             Update,
             (
                 fit_camera_to_canvas,
+                fill_canvas,
                 draw_canvas,
                 dress_links,
                 dress_targets,
@@ -83,13 +85,13 @@ const ELLIPSE: Color = Color::srgba(0.95, 0.5, 0.9, 0.8);
 fn draw_overlays(
     mut gizmos: Gizmos,
     overlays: Res<Overlays>,
-    arms: Query<(&Arm, &ArmSolver), Without<Comparison>>,
-    links: Query<(&GlobalTransform, &Transform, &Joint, &LinkShape)>,
+    arms: Query<&IkChainSolver, (With<Arm>, Without<Comparison>)>,
+    links: Query<(&GlobalTransform, &Transform, &IkJoint, &LinkShape)>,
     mut scratch: Local<(Vec<Point>, Vec<Point>)>,
 ) {
-    for (arm, solver) in &arms {
+    for solver in &arms {
         if overlays.limits {
-            for entity in &arm.links {
+            for entity in solver.joints() {
                 let Ok((global, local, joint, shape)) = links.get(*entity) else {
                     continue;
                 };
@@ -101,8 +103,9 @@ fn draw_overlays(
                 let span = (hi - lo).min(std::f32::consts::TAU);
 
                 let radius = (shape.width * 0.9).max(0.09);
-                let saturated = (joint.angle - limits.min).abs() < 1e-6
-                    || (joint.angle - limits.max).abs() < 1e-6;
+                let angle = f64::from(joint.angle);
+                let saturated =
+                    (angle - limits.min).abs() < 1e-6 || (angle - limits.max).abs() < 1e-6;
                 let colour = if saturated { SATURATED } else { LIMIT_ARC };
                 // Joint angles are clockwise; a gizmo arc starts at its rotated +y and sweeps
                 // counter-clockwise, so it starts at the clockwise-most bound.
@@ -123,28 +126,28 @@ fn draw_overlays(
                 }
             }
         }
-        let n = solver.chain.len();
+        let (chain, run) = (solver.chain(), solver.run());
+        let n = chain.len();
         let (pivots, columns) = &mut *scratch;
         pivots.resize(n, Point::ZERO);
         columns.resize(n, Point::ZERO);
-        if overlays.ghost && solver.run.best_angles().len() == n {
-            let tip = solver.chain.pivots(solver.run.best_angles(), pivots);
+        if overlays.ghost && run.best_angles().len() == n {
+            let tip = chain.pivots(run.best_angles(), pivots);
             let points = pivots
                 .iter()
                 .chain(std::iter::once(&tip))
-                .map(|p| Vec2::new(p.x as f32, p.y as f32));
+                .map(|p| solver.to_world(*p));
             gizmos.linestrip_2d(points, GHOST);
         }
         if overlays.ellipse {
-            let tip = solver.chain.jacobian(&solver.angles, pivots, columns);
+            // The playground's arms are solved in the world's frame, so the ellipse's axes
+            // are world directions.
+            let tip = chain.jacobian(solver.angles(), pivots, columns);
             let (big, small, angle) = manipulability(columns);
             // Scaled so the report's arm shows an ellipse about its hand's size.
-            let scale = 0.25 / solver.chain.reach().max(1e-9);
+            let scale = 0.25 / chain.reach().max(1e-9);
             gizmos.ellipse_2d(
-                Isometry2d::new(
-                    Vec2::new(tip.x as f32, tip.y as f32),
-                    Rot2::radians(angle as f32),
-                ),
+                Isometry2d::new(solver.to_world(tip), Rot2::radians(angle as f32)),
                 Vec2::new((big * scale) as f32, (small * scale).max(1e-3) as f32),
                 ELLIPSE,
             );
@@ -214,24 +217,46 @@ fn fit_camera_to_canvas(
     }
 }
 
-fn draw_canvas(
-    mut gizmos: Gizmos,
+/// The filled square behind the arm; one, resized to each new canvas.
+#[derive(Component, Debug, Clone, Copy, Default)]
+struct CanvasFill;
+
+/// Spawns the canvas fill (a unit square) once, and scales it over the canvas whenever the
+/// canvas changes (a new arm file brings its own).
+fn fill_canvas(
     canvas: Res<Canvas>,
-    mut spawned: Local<bool>,
+    mut fill: Query<&mut Transform, With<CanvasFill>>,
     mut commands: Commands,
     mut meshes: ResMut<Assets<Mesh>>,
     mut materials: ResMut<Assets<ColorMaterial>>,
 ) {
     let c = canvas.0;
-    if !*spawned {
-        *spawned = true;
-        commands.spawn((
-            Name::new("Canvas"),
-            Mesh2d(meshes.add(Rectangle::new(c.width(), c.height()))),
-            MeshMaterial2d(materials.add(CANVAS_FILL)),
-            Transform::from_translation(c.center().extend(-10.0)),
-        ));
+    let placed = Transform::from_translation(c.center().extend(-10.0)).with_scale(Vec3::new(
+        c.width(),
+        c.height(),
+        1.0,
+    ));
+    match fill.single_mut() {
+        Ok(mut transform) => {
+            if canvas.is_changed() && *transform != placed {
+                *transform = placed;
+            }
+        }
+        Err(_) => {
+            commands.spawn((
+                Name::new("Canvas"),
+                CanvasFill,
+                Mesh2d(meshes.add(Rectangle::new(1.0, 1.0))),
+                MeshMaterial2d(materials.add(CANVAS_FILL)),
+                placed,
+            ));
+        }
     }
+}
+
+/// The grid and axes over the canvas.
+fn draw_canvas(mut gizmos: Gizmos, canvas: Res<Canvas>) {
+    let c = canvas.0;
     let (x0, x1) = (c.min.x.ceil() as i32, c.max.x.floor() as i32);
     for x in x0..=x1 {
         let colour = if x == 0 { AXES } else { GRID };
@@ -255,8 +280,7 @@ fn draw_canvas(
 /// Gives each new link its envelope, fill and pivot as child meshes.
 fn dress_links(
     mut commands: Commands,
-    links: Query<(Entity, &LinkShape, &JointOf), Added<LinkShape>>,
-    compared: Query<(), With<Comparison>>,
+    links: Query<(Entity, &LinkShape), Added<LinkShape>>,
     mut meshes: ResMut<Assets<Mesh>>,
     mut materials: ResMut<Assets<ColorMaterial>>,
 ) {
@@ -281,12 +305,8 @@ fn dress_links(
         see_through(LINK_ENVELOPE),
         see_through(PIVOT),
     );
-    for (entity, shape, of) in &links {
-        let (fill, envelope, pivot) = if compared.contains(of.arm) {
-            &ghost
-        } else {
-            &solid
-        };
+    for (entity, shape) in &links {
+        let (fill, envelope, pivot) = if shape.see_through { &ghost } else { &solid };
         let (w, l) = (shape.width, shape.length);
         commands.entity(entity).with_children(|parent| {
             parent.spawn((
@@ -382,4 +402,39 @@ fn fan_mesh(outline: &[Vec2]) -> Mesh {
     .with_inserted_attribute(Mesh::ATTRIBUTE_NORMAL, vec![[0.0, 0.0, 1.0]; count])
     .with_inserted_attribute(Mesh::ATTRIBUTE_UV_0, vec![[0.0, 0.0]; count])
     .with_inserted_indices(Indices::U32(indices))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A new arm file brings a new canvas: the fill follows it rather than staying where
+    /// the first arm's canvas was.
+    #[test]
+    fn the_canvas_fill_follows_a_new_canvas() {
+        let mut app = App::new();
+        app.add_plugins(MinimalPlugins)
+            .init_resource::<Assets<Mesh>>()
+            .init_resource::<Assets<ColorMaterial>>()
+            .insert_resource(Canvas(Rect::new(-3.0, -3.0, 4.0, 4.0)))
+            .add_systems(Update, fill_canvas);
+        app.update();
+        app.update();
+        let fill = |app: &mut App| {
+            let mut q = app
+                .world_mut()
+                .query_filtered::<&Transform, With<CanvasFill>>();
+            let all: Vec<Transform> = q.iter(app.world()).copied().collect();
+            assert_eq!(all.len(), 1, "one canvas fill");
+            all[0]
+        };
+        let first = fill(&mut app);
+        assert_eq!(first.translation.truncate(), Vec2::new(0.5, 0.5));
+        assert_eq!(first.scale.truncate(), Vec2::new(7.0, 7.0));
+        app.insert_resource(Canvas(Rect::new(-10.0, -2.0, 10.0, 8.0)));
+        app.update();
+        let second = fill(&mut app);
+        assert_eq!(second.translation.truncate(), Vec2::new(0.0, 3.0));
+        assert_eq!(second.scale.truncate(), Vec2::new(20.0, 10.0));
+    }
 }

@@ -12,7 +12,8 @@ use bevy::render::render_resource::{Extent3d, TextureDimension, TextureFormat};
 use bevy::tasks::{AsyncComputeTaskPool, Task, futures::check_ready};
 
 use crate::ik::{Chain, Point, reach};
-use crate::scene::{ArmSolver, Canvas, Comparison, IkSettings};
+use crate::plugin::{IkChain, IkChainSolver};
+use crate::scene::{Canvas, MainArm};
 
 pub(super) fn plugin(app: &mut App) {
     app.init_resource::<ReachMap>()
@@ -62,9 +63,8 @@ fn key(chain: &Chain, constraints: bool, canvas: Rect) -> u64 {
 fn update_reach_map(
     mut commands: Commands,
     mut map: ResMut<ReachMap>,
-    settings: Res<IkSettings>,
     canvas: Res<Canvas>,
-    arms: Query<&ArmSolver, Without<Comparison>>,
+    arms: Query<(&IkChain, &IkChainSolver), MainArm>,
     mut images: ResMut<Assets<Image>>,
     mut sprites: Query<(&mut Sprite, &mut Visibility)>,
 ) {
@@ -86,15 +86,16 @@ fn update_reach_map(
         map.progress = None;
         return;
     }
-    let Ok(solver) = arms.single() else {
+    let Ok((ik_chain, solver)) = arms.single() else {
         return;
     };
-    let wanted = key(&solver.chain, settings.constraints, canvas.0);
+    let constraints = ik_chain.settings.constraints;
+    let wanted = key(solver.chain(), constraints, canvas.0);
     if map.shown_key != Some(wanted) && map.job.as_ref().is_none_or(|j| j.key != wanted) {
         if let Some(old) = map.job.take() {
             old.cancel.store(true, Ordering::Relaxed);
         }
-        let chain = solver.chain.clone();
+        let chain = solver.chain().clone();
         let c = canvas.0;
         let grid = reach::Grid {
             min: Point::new(f64::from(c.min.x), f64::from(c.min.y)),
@@ -102,7 +103,7 @@ fn update_reach_map(
             cols: MAP_CELLS,
             rows: MAP_CELLS,
         };
-        let solve = reach::map_settings(settings.constraints);
+        let solve = reach::map_settings(constraints);
         let rows = Arc::new(AtomicU32::new(0));
         let cancel = Arc::new(AtomicBool::new(false));
         let (r, x) = (rows.clone(), cancel.clone());
@@ -145,6 +146,10 @@ fn update_reach_map(
         Some((mut sprite, _)) => {
             sprite.image = image;
             sprite.custom_size = Some(c.size());
+            // A new arm file may bring another canvas.
+            commands
+                .entity(map.sprite.expect("a sprite was found"))
+                .insert(Transform::from_translation(c.center().extend(-5.0)));
         }
         None => {
             let entity = commands

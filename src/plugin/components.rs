@@ -1,0 +1,268 @@
+//! The components a game puts on its own entities, and the event a chain sends when a run
+//! ends.
+
+use bevy::prelude::*;
+
+use crate::ik::{self, EndReason, SolverSettings};
+
+/// A revolute joint at this entity's origin, turning it about its parent's z axis.
+///
+/// The pose the hierarchy has when its chain is first solved is the joint's rest pose
+/// (angle 0); `angle` and the limits are measured from it. Angles are in radians,
+/// **clockwise positive** (the convention of the whole crate), so `min` is how far the
+/// joint may turn counter-clockwise (usually negative) and `max` how far clockwise.
+///
+/// The solver writes `angle` every tick; a game may write it, or the limits, at any time
+/// and the chain picks the edit up at its next tick (starting a new run from there).
+#[derive(Component, Debug, Clone, Copy, PartialEq, Reflect)]
+#[reflect(Component, Debug, Clone, PartialEq)]
+#[require(Transform)]
+pub struct IkJoint {
+    /// Angle from the rest pose, radians, clockwise positive.
+    pub angle: f32,
+    /// Lower limit, radians, clockwise positive (`-f32::INFINITY` for none).
+    pub min: f32,
+    /// Upper limit, radians, clockwise positive (`f32::INFINITY` for none); `min <= max`.
+    pub max: f32,
+}
+
+impl Default for IkJoint {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl IkJoint {
+    /// A joint without limits, at its rest pose.
+    pub const fn new() -> Self {
+        Self {
+            angle: 0.0,
+            min: f32::NEG_INFINITY,
+            max: f32::INFINITY,
+        }
+    }
+
+    /// This joint limited to `[min, max]`, radians from the rest pose, clockwise positive.
+    pub const fn with_limits(self, min: f32, max: f32) -> Self {
+        Self { min, max, ..self }
+    }
+
+    /// This joint limited to `[min, max]`, in degrees, clockwise positive.
+    pub fn with_limits_deg(self, min: f32, max: f32) -> Self {
+        self.with_limits(min.to_radians(), max.to_radians())
+    }
+
+    /// This joint starting at `angle` radians from its rest pose (clockwise positive).
+    pub const fn with_angle(self, angle: f32) -> Self {
+        Self { angle, ..self }
+    }
+
+    /// The limits as the solver takes them, in radians from the rest pose: a swapped pair
+    /// is put in order and a NaN bound means no bound, so no value can break a run.
+    pub fn limits(&self) -> ik::Limits {
+        let min = if self.min.is_nan() {
+            f64::NEG_INFINITY
+        } else {
+            f64::from(self.min)
+        };
+        let max = if self.max.is_nan() {
+            f64::INFINITY
+        } else {
+            f64::from(self.max)
+        };
+        ik::Limits {
+            min: min.min(max),
+            max: max.max(min),
+        }
+    }
+}
+
+/// What a chain reaches for.
+#[derive(Debug, Clone, Copy, PartialEq, Reflect)]
+pub enum IkTarget {
+    /// Nothing: the chain holds its pose.
+    None,
+    /// A fixed point in the world, world units.
+    Point(Vec2),
+    /// Another entity's origin, followed as it moves (read from its `Transform` and its
+    /// ancestors'; an entity that is gone holds the chain where it is).
+    Entity(Entity),
+}
+
+/// The end of a chain of [`IkJoint`]s: this entity's origin plus `offset` (in its own
+/// frame) is the end effector, and it reaches for `target`.
+///
+/// The chain's joints are the [`IkJoint`]s among this entity and its ancestors, nearest
+/// first, up to `max_joints` of them (0: all of them up to the root) and never one that
+/// already belongs to another chain. The plugin finds them when the chain is added and
+/// links them to it with the [`IkJointOf`] relationship; link lengths and rest directions
+/// are read from the hierarchy's `Transform`s then, so any skeleton works. Insert the
+/// component again to re-read a changed hierarchy.
+#[derive(Component, Debug, Clone, PartialEq, Reflect)]
+#[reflect(Component, Debug, Clone, PartialEq)]
+#[require(IkStatus, Transform)]
+pub struct IkChain {
+    /// What the end effector reaches for.
+    pub target: IkTarget,
+    /// The end effector in this entity's frame, local units (e.g. the length of a hand
+    /// whose entity is the wrist joint).
+    pub offset: Vec2,
+    /// How many joints up the hierarchy belong to the chain; 0 takes every joint up to the
+    /// root.
+    pub max_joints: u32,
+    /// The solver's settings: method, damping, step fraction, threshold (world units),
+    /// iteration cap, stall window, restarts, constraints on or off.
+    pub settings: SolverSettings,
+    /// Solver iterations this chain may run per tick of the plugin's schedule, ≥ 1; a run
+    /// that needs more goes on over later ticks.
+    pub iterations_per_tick: u32,
+}
+
+impl Default for IkChain {
+    fn default() -> Self {
+        Self::new(IkTarget::None)
+    }
+}
+
+impl IkChain {
+    /// Iterations per tick unless set otherwise: a typical full-step solve (about ten
+    /// iterations) ends within its first tick, a hard one within a few.
+    pub const DEFAULT_ITERATIONS_PER_TICK: u32 = 64;
+
+    /// A chain reaching for `target` with the default solver (`limit-aware` at full steps).
+    pub fn new(target: IkTarget) -> Self {
+        Self {
+            target,
+            offset: Vec2::ZERO,
+            max_joints: 0,
+            settings: SolverSettings::default(),
+            iterations_per_tick: Self::DEFAULT_ITERATIONS_PER_TICK,
+        }
+    }
+
+    /// A chain reaching for a fixed world point.
+    pub fn to_point(point: Vec2) -> Self {
+        Self::new(IkTarget::Point(point))
+    }
+
+    /// A chain following another entity.
+    pub fn following(entity: Entity) -> Self {
+        Self::new(IkTarget::Entity(entity))
+    }
+
+    /// This chain with its end effector at `offset` in this entity's frame.
+    pub fn with_offset(self, offset: Vec2) -> Self {
+        Self { offset, ..self }
+    }
+
+    /// This chain with at most `joints` joints (0: every joint up to the root).
+    pub fn with_max_joints(self, joints: u32) -> Self {
+        Self {
+            max_joints: joints,
+            ..self
+        }
+    }
+
+    /// This chain with other solver settings.
+    pub fn with_settings(self, settings: SolverSettings) -> Self {
+        Self { settings, ..self }
+    }
+
+    /// This chain with another iteration budget per tick (at least 1 is used).
+    pub fn with_iterations_per_tick(self, iterations: u32) -> Self {
+        Self {
+            iterations_per_tick: iterations,
+            ..self
+        }
+    }
+}
+
+/// A member joint of a chain: which chain entity it belongs to. Inserted by the plugin;
+/// Bevy keeps the chain's [`IkChainJoints`] in step with it.
+#[derive(Component, Debug, Clone, Copy, PartialEq, Eq, Reflect)]
+#[reflect(Component, Debug, PartialEq)]
+#[relationship(relationship_target = IkChainJoints, allow_self_referential)]
+pub struct IkJointOf(#[entities] pub Entity);
+
+/// The joints of a chain (on the chain's entity), in no particular order: the solver
+/// orders them by the hierarchy, root first.
+#[derive(Component, Debug, Default, PartialEq, Eq, Reflect)]
+#[reflect(Component, Debug)]
+#[relationship_target(relationship = IkJointOf)]
+pub struct IkChainJoints(Vec<Entity>);
+
+/// Where a chain's current run stands.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Reflect)]
+pub enum IkState {
+    /// No run yet: no target, or the chain has not been solved yet.
+    #[default]
+    Idle,
+    /// Iterating towards the target.
+    Moving,
+    /// The end effector is within the threshold of the target.
+    Reached,
+    /// The run ended short of the target, holding the best pose it found.
+    BestEffort(IkEndReason),
+    /// The chain cannot be solved as it stands (see [`IkStatus::problem`]).
+    Invalid,
+}
+
+/// Why a run ended short of its target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Reflect)]
+pub enum IkEndReason {
+    /// The distance stopped improving: out of reach, or held by the joint limits.
+    Stalled,
+    /// The iteration cap was used up.
+    IterationCap,
+}
+
+impl From<EndReason> for IkEndReason {
+    fn from(reason: EndReason) -> Self {
+        match reason {
+            EndReason::Stalled => Self::Stalled,
+            EndReason::IterationCap => Self::IterationCap,
+        }
+    }
+}
+
+impl IkState {
+    /// Whether a run has ended (reached or best effort).
+    pub fn is_finished(self) -> bool {
+        matches!(self, Self::Reached | Self::BestEffort(_))
+    }
+}
+
+/// How a chain's current run is doing, for game code to read. Written by the plugin.
+#[derive(Component, Debug, Clone, Default, PartialEq, Reflect)]
+#[reflect(Component, Debug, Default, PartialEq)]
+pub struct IkStatus {
+    /// Where the run stands.
+    pub state: IkState,
+    /// Iterations the current run has done (over all its restarts).
+    pub iterations: u32,
+    /// Distance from the end effector to the target at the last tick, world units.
+    pub distance: f32,
+    /// Smallest distance the current run has seen, world units.
+    pub best_distance: f32,
+    /// Runs this chain has started (a run starts at each new target or edit).
+    pub runs: u64,
+    /// Number of joints in the chain.
+    pub joints: u32,
+    /// Why the chain cannot be solved, when `state` is `Invalid`.
+    pub problem: Option<String>,
+}
+
+/// Sent to a chain's entity when one of its runs ends, reached or best effort (a run that
+/// starts already within the threshold sends none). Observe it on the entity
+/// (`commands.entity(chain).observe(..)`) or globally (`app.add_observer(..)`).
+#[derive(EntityEvent, Debug, Clone, Copy, PartialEq)]
+pub struct IkRunEnded {
+    /// The chain's entity.
+    pub entity: Entity,
+    /// How the run ended: [`IkState::Reached`] or [`IkState::BestEffort`].
+    pub state: IkState,
+    /// Iterations the run took.
+    pub iterations: u32,
+    /// Final distance to the target, world units.
+    pub distance: f32,
+}

@@ -1,0 +1,121 @@
+//! The IK as a Bevy plugin for any 2D hierarchy: put an [`IkJoint`] on each joint entity
+//! of a parent/child hierarchy (sprites, meshes, plain `Transform`s), an [`IkChain`] on the
+//! entity whose origin (plus an offset) should reach, and add [`IkPlugin`].
+//!
+//! ```no_run
+//! use bevy::prelude::*;
+//! use arm_ik::prelude::*;
+//!
+//! fn spawn(mut commands: Commands) {
+//!     // Upper arm, forearm, hand: each joint at its parent's far end.
+//!     let shoulder = commands.spawn((Transform::default(), IkJoint::new())).id();
+//!     let elbow = commands
+//!         .spawn((
+//!             Transform::from_xyz(0.0, 100.0, 0.0),
+//!             IkJoint::new().with_limits_deg(-150.0, 0.0),
+//!             ChildOf(shoulder),
+//!         ))
+//!         .id();
+//!     commands.spawn((
+//!         Transform::from_xyz(0.0, 80.0, 0.0),
+//!         IkJoint::new().with_limits_deg(-60.0, 60.0),
+//!         IkChain::to_point(Vec2::new(90.0, 60.0)).with_offset(Vec2::new(0.0, 30.0)),
+//!         ChildOf(elbow),
+//!     ));
+//! }
+//!
+//! App::new()
+//!     .add_plugins((DefaultPlugins, IkPlugin::default()))
+//!     .add_systems(Startup, spawn)
+//!     .run();
+//! ```
+//!
+//! Each tick of the plugin's schedule (`FixedUpdate` unless [`IkPlugin::new`] says
+//! otherwise), in [`IkSystems`] order: new chains are measured from the hierarchy and their
+//! joints linked to them ([`IkJointOf`] / [`IkChainJoints`]); each chain's target and any
+//! edited joint or setting are read, starting a new run from the current pose; every chain
+//! runs up to [`IkChain::iterations_per_tick`] iterations, chains in parallel; the angles
+//! are written to the joints, [`IkStatus`] is updated and [`IkRunEnded`] is sent for runs
+//! that ended. In `PostUpdate`, before transform propagation, each joint's `Transform` is
+//! turned to its angle, blended between the last two fixed ticks ([`IkDisplay`]).
+//!
+//! The plugin spawns nothing, reads no input and draws nothing.
+
+use bevy::ecs::intern::Interned;
+use bevy::ecs::schedule::ScheduleLabel;
+use bevy::prelude::*;
+
+mod components;
+mod systems;
+
+pub use components::{
+    IkChain, IkChainJoints, IkEndReason, IkJoint, IkJointOf, IkRunEnded, IkState, IkStatus,
+    IkTarget,
+};
+pub use systems::{IkChainSolver, IkControl, IkDisplay};
+
+/// The plugin's system sets, chained in its schedule in this order.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum IkSystems {
+    /// New chains measured; targets, edited joints and settings read; runs started.
+    Prepare,
+    /// Solver iterations on every chain, in parallel.
+    Solve,
+    /// Angles written to the [`IkJoint`]s, [`IkStatus`] updated, [`IkRunEnded`] sent.
+    Writeback,
+    /// In `PostUpdate`, before `TransformSystems::Propagate`: the joints' `Transform`s
+    /// turned to their (blended) angles.
+    Display,
+}
+
+/// Solves every [`IkChain`] in the world each tick of `schedule`.
+pub struct IkPlugin {
+    schedule: Interned<dyn ScheduleLabel>,
+}
+
+impl Default for IkPlugin {
+    /// Solving in `FixedUpdate`, the display blended between ticks.
+    fn default() -> Self {
+        Self::new(FixedUpdate)
+    }
+}
+
+impl IkPlugin {
+    /// The plugin solving in `schedule` (`FixedUpdate`, `Update`, or one of your own).
+    pub fn new(schedule: impl ScheduleLabel) -> Self {
+        Self {
+            schedule: schedule.intern(),
+        }
+    }
+}
+
+impl Plugin for IkPlugin {
+    fn build(&self, app: &mut App) {
+        let fixed = self.schedule == FixedUpdate.intern();
+        app.insert_resource(IkDisplay { smoothing: fixed })
+            .init_resource::<IkControl>()
+            .add_observer(systems::remeasure_on_insert)
+            .configure_sets(
+                self.schedule,
+                (IkSystems::Prepare, IkSystems::Solve, IkSystems::Writeback).chain(),
+            )
+            .configure_sets(
+                PostUpdate,
+                IkSystems::Display.before(TransformSystems::Propagate),
+            )
+            .add_systems(
+                self.schedule,
+                (
+                    (systems::build_chains, systems::read_chains)
+                        .chain()
+                        .in_set(IkSystems::Prepare),
+                    systems::solve_chains.in_set(IkSystems::Solve),
+                    systems::write_joints.in_set(IkSystems::Writeback),
+                ),
+            )
+            .add_systems(
+                PostUpdate,
+                systems::display_joints.in_set(IkSystems::Display),
+            );
+    }
+}

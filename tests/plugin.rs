@@ -1,0 +1,350 @@
+//! The plugin on hand-built hierarchies, through its public API only: `MinimalPlugins`,
+//! `TransformPlugin` and `IkPlugin`, one fixed tick per `app.update()` (manual time of
+//! exactly one fixed step).
+//!
+//! Frame timeline of every test: update N runs the fixed loop once (`IkSystems::Prepare`
+//! measures new chains and reads targets and edits, `Solve` iterates, `Writeback` writes
+//! the joints' angles and sends `IkRunEnded`), then in `PostUpdate` `IkSystems::Display`
+//! turns the joints' `Transform`s and Bevy propagates them to `GlobalTransform`.
+
+use std::sync::{Arc, Mutex};
+
+use arm_ik::prelude::*;
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+
+fn create_app() -> App {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, TransformPlugin, IkPlugin::default()));
+    let step = app.world().resource::<Time<Fixed>>().timestep();
+    app.insert_resource(TimeUpdateStrategy::ManualDuration(step));
+    // The first frame's time delta is zero: no fixed tick yet.
+    app.update();
+    app
+}
+
+/// A skeleton under a rotated, moved, scaled body: three joints with unequal links whose
+/// rest directions are not straight on (each child sits off its parent's axis), the last
+/// joint carrying the chain with the end effector at an offset. Returns (joints, chain).
+fn spawn_skeleton(app: &mut App, target: IkTarget) -> (Vec<Entity>, Entity) {
+    let world = app.world_mut();
+    let body = world
+        .spawn(
+            Transform::from_xyz(4.0, -2.0, 0.0)
+                .with_rotation(Quat::from_rotation_z(0.4))
+                .with_scale(Vec3::splat(1.5)),
+        )
+        .id();
+    let shoulder = world
+        .spawn((
+            IkJoint::new().with_limits(-1.2, 1.0),
+            Transform::from_xyz(0.5, 0.2, 0.0).with_rotation(Quat::from_rotation_z(-0.3)),
+            ChildOf(body),
+        ))
+        .id();
+    let elbow = world
+        .spawn((
+            IkJoint::new().with_limits(-2.0, 0.2),
+            // 2.5 long, 0.6 rad off the shoulder's axis.
+            Transform::from_xyz(2.5 * 0.6f32.sin(), 2.5 * 0.6f32.cos(), 0.0)
+                .with_rotation(Quat::from_rotation_z(0.25)),
+            ChildOf(shoulder),
+        ))
+        .id();
+    // A rigid, non-joint piece between the elbow and the wrist.
+    let spacer = world
+        .spawn((
+            Transform::from_xyz(0.0, 0.8, 0.0).with_rotation(Quat::from_rotation_z(-0.5)),
+            ChildOf(elbow),
+        ))
+        .id();
+    let wrist = world
+        .spawn((
+            IkJoint::new().with_limits(-0.8, 0.8),
+            Transform::from_xyz(0.3, 0.6, 0.0),
+            ChildOf(spacer),
+            IkChain::new(target).with_offset(Vec2::new(0.15, 0.7)),
+        ))
+        .id();
+    (vec![shoulder, elbow, wrist], wrist)
+}
+
+fn joint(app: &App, e: Entity) -> IkJoint {
+    *app.world().get::<IkJoint>(e).expect("a joint")
+}
+
+fn status(app: &App, chain: Entity) -> IkStatus {
+    app.world()
+        .get::<IkStatus>(chain)
+        .expect("a status")
+        .clone()
+}
+
+/// The end effector as Bevy draws it: the chain entity's propagated transform applied to
+/// its offset.
+fn drawn_tip(app: &App, chain: Entity) -> Vec2 {
+    let offset = app.world().get::<IkChain>(chain).unwrap().offset;
+    let global = app.world().get::<GlobalTransform>(chain).unwrap();
+    global.transform_point(offset.extend(0.0)).truncate()
+}
+
+fn set_target(app: &mut App, chain: Entity, target: IkTarget) {
+    app.world_mut().get_mut::<IkChain>(chain).unwrap().target = target;
+}
+
+fn assert_within_limits(app: &App, joints: &[Entity]) {
+    for &e in joints {
+        let j = joint(app, e);
+        assert!(
+            j.min <= j.angle && j.angle <= j.max,
+            "angle {} outside [{}, {}]",
+            j.angle,
+            j.min,
+            j.max
+        );
+    }
+}
+
+/// Updates until the chain's run ends, checking the limits at every tick.
+fn run_to_end(app: &mut App, chain: Entity, joints: &[Entity]) -> IkStatus {
+    for _ in 0..2_000 {
+        app.update();
+        assert_within_limits(app, joints);
+        let s = status(app, chain);
+        if s.state.is_finished() {
+            return s;
+        }
+    }
+    panic!(
+        "the run did not end in 2,000 ticks: {:?}",
+        status(app, chain)
+    );
+}
+
+/// A reachable target: where Bevy's own propagation puts the end effector with the joints
+/// turned to `angles` (in their limits), the solver not involved.
+fn tip_at(app: &mut App, joints: &[Entity], chain: Entity, angles: &[f32]) -> Vec2 {
+    for (&e, &a) in joints.iter().zip(angles) {
+        app.world_mut().get_mut::<IkJoint>(e).unwrap().angle = a;
+    }
+    app.update();
+    app.update();
+    drawn_tip(app, chain)
+}
+
+#[test]
+fn a_skeleton_with_unequal_links_and_rest_angles_reaches_its_target_within_limits() {
+    let mut app = create_app();
+    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
+    app.update();
+    assert_eq!(status(&app, chain).joints, 3, "{:?}", status(&app, chain));
+    let rest_tip = drawn_tip(&app, chain);
+    let target = tip_at(&mut app, &joints, chain, &[0.7, -1.5, 0.5]);
+    assert!(
+        target.distance(rest_tip) > 1.0,
+        "the target is the rest pose"
+    );
+    tip_at(&mut app, &joints, chain, &[0.0, 0.0, 0.0]);
+    assert!(
+        drawn_tip(&app, chain).distance(rest_tip) < 1e-4,
+        "back at rest"
+    );
+
+    set_target(&mut app, chain, IkTarget::Point(target));
+    let end = run_to_end(&mut app, chain, &joints);
+    assert_eq!(end.state, IkState::Reached, "{end:?}");
+    assert!(end.iterations > 0);
+    // The threshold is 1e-3 world units; the drawn tip is one display update behind.
+    app.update();
+    let tip = drawn_tip(&app, chain);
+    assert!(
+        tip.distance(target) < 2e-3,
+        "drawn tip {tip} vs target {target}"
+    );
+}
+
+#[test]
+fn two_chains_do_not_disturb_each_other() {
+    let mut app = create_app();
+    let (joints_a, a) = spawn_skeleton(&mut app, IkTarget::None);
+    let (joints_b, b) = spawn_skeleton(&mut app, IkTarget::None);
+    app.update();
+    let target = tip_at(&mut app, &joints_a, a, &[0.4, -1.0, 0.3]);
+    for &e in &joints_a {
+        app.world_mut().get_mut::<IkJoint>(e).unwrap().angle = 0.0;
+    }
+    set_target(&mut app, a, IkTarget::Point(target));
+    assert_eq!(run_to_end(&mut app, a, &joints_a).state, IkState::Reached);
+    let settled: Vec<IkJoint> = joints_a.iter().map(|&e| joint(&app, e)).collect();
+    let runs_a = status(&app, a).runs;
+
+    // B chases targets around A's for a while.
+    for k in 0..40 {
+        let t = k as f32 * 0.3;
+        set_target(
+            &mut app,
+            b,
+            IkTarget::Point(target + Vec2::new(t.cos(), t.sin()) * 0.8),
+        );
+        app.update();
+        assert_within_limits(&app, &joints_b);
+    }
+    assert!(status(&app, b).runs >= 40, "{:?}", status(&app, b));
+    let now: Vec<IkJoint> = joints_a.iter().map(|&e| joint(&app, e)).collect();
+    assert_eq!(now, settled, "B's runs moved A");
+    assert_eq!(status(&app, a).runs, runs_a, "B's runs restarted A");
+    assert_eq!(status(&app, a).state, IkState::Reached);
+}
+
+#[test]
+fn a_chain_follows_a_moving_entity_target() {
+    let mut app = create_app();
+    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
+    app.update();
+    let centre = tip_at(&mut app, &joints, chain, &[0.3, -1.2, 0.2]);
+    let ball = app
+        .world_mut()
+        .spawn(Transform::from_translation(centre.extend(0.0)))
+        .id();
+    set_target(&mut app, chain, IkTarget::Entity(ball));
+    let mut worst: f32 = 0.0;
+    for k in 0..240 {
+        // A slow circle (about 0.1 world units a tick) around a reachable point.
+        let t = k as f32 * 0.05;
+        let at = centre + Vec2::new(t.cos() - 1.0, t.sin()) * 0.5;
+        app.world_mut()
+            .get_mut::<Transform>(ball)
+            .unwrap()
+            .translation = at.extend(0.0);
+        app.update();
+        assert_within_limits(&app, &joints);
+        if k >= 20 {
+            // The solver saw the ball where it was at this tick's start.
+            let s = status(&app, chain);
+            worst = worst.max(s.distance);
+        }
+    }
+    assert!(worst < 2e-3, "fell {worst} behind the ball");
+    assert!(status(&app, chain).runs > 200, "{:?}", status(&app, chain));
+}
+
+#[test]
+fn the_status_and_the_end_of_run_event_say_what_happened() {
+    let mut app = create_app();
+    let ended: Arc<Mutex<Vec<IkRunEnded>>> = Arc::default();
+    let seen = ended.clone();
+    app.add_observer(move |event: On<IkRunEnded>| seen.lock().unwrap().push(*event));
+    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
+    app.update();
+    assert_eq!(status(&app, chain).state, IkState::Idle);
+    let reachable = tip_at(&mut app, &joints, chain, &[0.5, -0.9, 0.0]);
+    for &e in &joints {
+        app.world_mut().get_mut::<IkJoint>(e).unwrap().angle = 0.0;
+    }
+    app.update();
+    assert!(ended.lock().unwrap().is_empty(), "no run yet: {ended:?}");
+
+    set_target(&mut app, chain, IkTarget::Point(reachable));
+    let end = run_to_end(&mut app, chain, &joints);
+    {
+        let events = ended.lock().unwrap();
+        assert_eq!(events.len(), 1, "{events:?}");
+        let e = events[0];
+        assert_eq!((e.entity, e.state), (chain, IkState::Reached));
+        assert_eq!(e.iterations, end.iterations);
+        assert!(e.distance <= 1e-3 && e.distance == end.distance);
+    }
+
+    // Far beyond the reach: best effort, and the end effector as close as it got.
+    let far = Vec2::new(400.0, 300.0);
+    set_target(&mut app, chain, IkTarget::Point(far));
+    let end = run_to_end(&mut app, chain, &joints);
+    assert!(matches!(end.state, IkState::BestEffort(_)), "{end:?}");
+    app.update();
+    let events = ended.lock().unwrap();
+    assert_eq!(events.len(), 2, "{events:?}");
+    assert_eq!(events[1].state, end.state);
+    let tip = drawn_tip(&app, chain);
+    assert!(
+        (tip.distance(far) - end.distance).abs() < 1e-2,
+        "status says {}, drawn {}",
+        end.distance,
+        tip.distance(far)
+    );
+    assert!(end.best_distance <= end.distance + 1e-6);
+}
+
+#[test]
+fn a_bad_target_or_a_chain_without_joints_is_reported_and_the_app_runs_on() {
+    let mut app = create_app();
+    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::Point(Vec2::new(f32::NAN, 1.0)));
+    let lonely = app
+        .world_mut()
+        .spawn((Transform::default(), IkChain::to_point(Vec2::ONE)))
+        .id();
+    app.update();
+    let s = status(&app, chain);
+    assert_eq!(s.state, IkState::Invalid, "{s:?}");
+    assert!(
+        s.problem
+            .as_deref()
+            .unwrap_or("")
+            .contains("not a finite point"),
+        "{s:?}"
+    );
+    let l = status(&app, lonely);
+    assert_eq!(l.state, IkState::Invalid, "{l:?}");
+    assert!(
+        l.problem.as_deref().unwrap_or("").contains("no IkJoint"),
+        "{l:?}"
+    );
+    // The joints hold their pose, and a good target afterwards is solved.
+    assert!(joints.iter().all(|&e| joint(&app, e).angle == 0.0));
+    let good = tip_at(&mut app, &joints, chain, &[0.2, -0.5, 0.1]);
+    for &e in &joints {
+        app.world_mut().get_mut::<IkJoint>(e).unwrap().angle = 0.0;
+    }
+    set_target(&mut app, chain, IkTarget::Point(good));
+    assert_eq!(run_to_end(&mut app, chain, &joints).state, IkState::Reached);
+    assert_eq!(status(&app, chain).problem, None);
+}
+
+#[test]
+fn a_limit_edited_mid_run_clamps_the_joint_and_the_chain_solves_on() {
+    let mut app = create_app();
+    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
+    app.update();
+    let target = tip_at(&mut app, &joints, chain, &[0.6, -1.6, 0.4]);
+    set_target(&mut app, chain, IkTarget::Point(target));
+    assert_eq!(run_to_end(&mut app, chain, &joints).state, IkState::Reached);
+    let elbow = joints[1];
+    assert!(joint(&app, elbow).angle < -1.0);
+    // Tighten the elbow so that its solved angle is outside.
+    let runs = status(&app, chain).runs;
+    app.world_mut().get_mut::<IkJoint>(elbow).unwrap().min = -0.5;
+    app.update();
+    assert!(joint(&app, elbow).angle >= -0.5, "{:?}", joint(&app, elbow));
+    assert_eq!(status(&app, chain).runs, runs + 1, "the edit starts a run");
+    let end = run_to_end(&mut app, chain, &joints);
+    assert!(end.state.is_finished());
+    assert!(joint(&app, elbow).angle >= -0.5);
+}
+
+#[test]
+fn chain_membership_is_a_relationship_bevy_keeps() {
+    let mut app = create_app();
+    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
+    app.update();
+    for &e in &joints {
+        assert_eq!(app.world().get::<IkJointOf>(e), Some(&IkJointOf(chain)));
+    }
+    let members = app
+        .world()
+        .get::<IkChainJoints>(chain)
+        .expect("chain joints");
+    let mut listed: Vec<Entity> = members.iter().collect();
+    listed.sort();
+    let mut expected = joints.clone();
+    expected.sort();
+    assert_eq!(listed, expected);
+}
