@@ -47,31 +47,11 @@ pub struct ArmFile {
     pub links: Vec<LinkDef>,
     /// Solver settings saved with the arm (optional; the scene's defaults otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub solver: Option<SolverFile>,
-}
-
-/// Solver settings as saved in an arm file (see `ik::SolverSettings` for their meaning).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SolverFile {
-    /// `report`, `dls` or `limit-aware`.
-    pub method: String,
-    /// Damping: world units for `report`, a share of the reach for the others.
-    pub damping: f64,
-    /// Share of the remaining error asked of each iteration, in (0, 1].
-    pub step_fraction: f64,
-    /// Distance that counts as reached, world units, ≥ 0.
-    pub threshold: f64,
-    /// Iteration cap.
-    pub max_iterations: u32,
-    /// Stall window in iterations; 0 never stalls.
-    pub stall_window: u32,
-    /// Further attempts after a stall (`limit-aware`).
-    pub restarts: u32,
-    /// Iterations per fixed tick in the scene, 1 to [`MAX_ITERATIONS_PER_TICK`].
-    pub iterations_per_tick: u32,
-    /// Whether joint limits are applied.
-    pub constraints: bool,
+    pub solver: Option<ik::SolverSettings>,
+    /// Solver iterations per fixed tick in the scene, 1 to [`MAX_ITERATIONS_PER_TICK`]
+    /// (optional; the scene's default otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub iterations_per_tick: Option<u32>,
 }
 
 /// An axis-aligned rectangle of the world, world units.
@@ -281,15 +261,6 @@ impl ArmFile {
             }
         }
         if let Some(solver) = &self.solver {
-            if ik::Method::from_name(&solver.method).is_none() {
-                bad(
-                    "solver.method".into(),
-                    format!(
-                        "unknown method {:?}: use report, dls or limit-aware",
-                        solver.method
-                    ),
-                );
-            }
             if !(solver.damping.is_finite() && solver.damping >= 0.0) {
                 bad(
                     "solver.damping".into(),
@@ -308,15 +279,14 @@ impl ArmFile {
                     format!("must be finite and >= 0, got {}", solver.threshold),
                 );
             }
-            if !(1..=MAX_ITERATIONS_PER_TICK).contains(&solver.iterations_per_tick) {
-                bad(
-                    "solver.iterations_per_tick".into(),
-                    format!(
-                        "must be 1 to {MAX_ITERATIONS_PER_TICK}, got {}",
-                        solver.iterations_per_tick
-                    ),
-                );
-            }
+        }
+        if let Some(per_tick) = self.iterations_per_tick
+            && !(1..=MAX_ITERATIONS_PER_TICK).contains(&per_tick)
+        {
+            bad(
+                "iterations_per_tick".into(),
+                format!("must be 1 to {MAX_ITERATIONS_PER_TICK}, got {per_tick}"),
+            );
         }
         out
     }
@@ -463,20 +433,17 @@ mod tests {
                 Box::new(|a| a.initial_target = (f64::NAN, 0.0)),
             ),
             (
-                "solver.method",
+                "solver.step_fraction",
                 Box::new(|a| {
-                    a.solver = Some(SolverFile {
-                        method: "magic".into(),
-                        damping: 0.1,
-                        step_fraction: 0.5,
-                        threshold: 1e-3,
-                        max_iterations: 10,
-                        stall_window: 10,
-                        restarts: 0,
-                        iterations_per_tick: 8,
-                        constraints: true,
+                    a.solver = Some(ik::SolverSettings {
+                        step_fraction: 1.5,
+                        ..ik::SolverSettings::default()
                     })
                 }),
+            ),
+            (
+                "iterations_per_tick",
+                Box::new(|a| a.iterations_per_tick = Some(0)),
             ),
         ];
         for (field, edit) in cases {
@@ -486,6 +453,19 @@ mod tests {
                 "expected {field}, got {fields:?}"
             );
         }
+    }
+
+    #[test]
+    fn an_unknown_method_is_named_with_the_ones_there_are() {
+        let text = BUILTIN_ARM_RON.replace(
+            "\n)",
+            "\n    solver: Some((method: \"magic\", damping: 0.1, step_fraction: 1.0, threshold: 0.001,\n        max_iterations: 10, stall_window: 10, constraints: true, restarts: 0)),\n)",
+        );
+        let err = ArmFile::parse(&text, "m.ron").unwrap_err().to_string();
+        assert!(
+            err.starts_with("m.ron:") && err.contains("\"magic\"") && err.contains("limit-aware"),
+            "{err}"
+        );
     }
 
     #[test]
@@ -527,17 +507,17 @@ mod tests {
         let path = dir.join("saved.ron");
         let mut arm = ArmFile::builtin();
         arm.links[2].min_deg = -123.456789;
-        arm.solver = Some(SolverFile {
-            method: "dls".into(),
+        arm.solver = Some(ik::SolverSettings {
+            method: ik::Method::Dls,
             damping: 0.2,
             step_fraction: 0.05,
             threshold: 1e-4,
             max_iterations: 500,
             stall_window: 30,
             restarts: 3,
-            iterations_per_tick: 16,
             constraints: false,
         });
+        arm.iterations_per_tick = Some(16);
         arm.save(&path).unwrap();
         assert_eq!(ArmFile::load(&path).unwrap(), arm);
         let leftovers: Vec<_> = std::fs::read_dir(&dir)
@@ -600,6 +580,7 @@ mod proptests {
                     },
                     links,
                     solver: None,
+                    iterations_per_tick: None,
                 },
             )
     }

@@ -62,8 +62,29 @@ impl Method {
     }
 }
 
+/// Written by its name (`"limit-aware"`), as people type it in arm files.
+impl serde::Serialize for Method {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.name())
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Method {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(deserializer)?;
+        Self::from_name(&name).ok_or_else(|| {
+            let names: Vec<&str> = Self::ALL.iter().map(|m| m.name()).collect();
+            serde::de::Error::custom(format!("unknown method {name:?}: use {}", names.join(", ")))
+        })
+    }
+}
+
 /// The knobs of the solver. Lengths are in world units.
-#[derive(Clone, Copy, Debug, PartialEq)]
+///
+/// The one settings type of the crate: the command line, the benchmark, the plugin's
+/// [`IkChain`](crate::plugin) and arm files (its `solver` section, in RON) all take it.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 #[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 pub struct SolverSettings {
     /// The update rule.

@@ -106,9 +106,7 @@ impl Plugin for IkPlugin {
             .add_systems(
                 self.schedule,
                 (
-                    (systems::build_chains, systems::read_chains)
-                        .chain()
-                        .in_set(IkSystems::Prepare),
+                    systems::prepare_chains.in_set(IkSystems::Prepare),
                     systems::solve_chains.in_set(IkSystems::Solve),
                     systems::write_joints.in_set(IkSystems::Writeback),
                 ),

@@ -2,6 +2,7 @@
 //! read, iterations run (chains in parallel), angles written to the joints, and the joints'
 //! `Transform`s turned for display.
 
+use bevy::ecs::batching::BatchingStrategy;
 use bevy::ecs::change_detection::Tick;
 use bevy::ecs::system::SystemChangeTick;
 use bevy::math::Affine3A;
@@ -122,28 +123,50 @@ fn relative_affine(
     }
 }
 
+/// The joints as measuring and reading a chain see them.
+type Joints<'w, 's> = Query<
+    'w,
+    's,
+    (
+        Ref<'static, IkJoint>,
+        &'static Transform,
+        Option<&'static IkJointRest>,
+        Option<&'static IkJointOf>,
+    ),
+>;
+
 /// Called when an [`IkChain`] is inserted (again): the chain is measured afresh next tick.
 pub(super) fn remeasure_on_insert(insert: On<Insert, IkChain>, mut commands: Commands) {
     commands.entity(insert.entity).remove::<IkChainSolver>();
 }
 
-/// Finds each new chain's joints up the hierarchy, links them to it, and measures the
-/// chain's links and rest directions from the `Transform`s.
-pub(super) fn build_chains(
+/// Reads each chain's frame, target and edited joints, starting a new run when the target
+/// moved, a joint or the chain's settings were edited, or none has run yet; and measures
+/// each new chain (finding its joints up the hierarchy, linking them to it, and reading
+/// its links and rest directions from the `Transform`s), which is then read the same way.
+pub(super) fn prepare_chains(
     mut commands: Commands,
     ticks: SystemChangeTick,
-    mut chains: Query<(Entity, &IkChain, &mut IkStatus), Without<IkChainSolver>>,
-    joints: Query<(
-        &IkJoint,
-        &Transform,
-        Option<&IkJointRest>,
-        Option<&IkJointOf>,
-    )>,
+    mut chains: Query<(Entity, &IkChain, &mut IkChainSolver, &mut IkStatus)>,
+    mut new: Query<(Entity, &IkChain, &mut IkStatus), Without<IkChainSolver>>,
+    joints: Joints,
     parents: Query<&ChildOf>,
     hierarchy: Hierarchy,
 ) {
+    let this_run = ticks.this_run();
+    for (entity, chain, mut solver, mut status) in &mut chains {
+        read_chain(
+            &mut commands,
+            this_run,
+            (entity, chain),
+            &mut solver,
+            &mut status,
+            &joints,
+            &hierarchy,
+        );
+    }
     let mut claimed = HashSet::new();
-    for (entity, chain, mut status) in &mut chains {
+    for (entity, chain, mut status) in &mut new {
         let mut members = Vec::new();
         let mut at = Some(entity);
         while let Some(e) = at {
@@ -162,7 +185,7 @@ pub(super) fn build_chains(
         members.reverse();
         match measure(entity, chain, &members, &joints, &parents, &hierarchy) {
             Ok(mut solver) => {
-                solver.written = ticks.this_run();
+                solver.written = this_run;
                 claimed.extend(members.iter().copied());
                 for (&joint, rotation) in members.iter().zip(&solver.rest_rotation) {
                     commands
@@ -174,6 +197,15 @@ pub(super) fn build_chains(
                     runs: status.runs,
                     ..IkStatus::default()
                 };
+                read_chain(
+                    &mut commands,
+                    this_run,
+                    (entity, chain),
+                    &mut solver,
+                    &mut status,
+                    &joints,
+                    &hierarchy,
+                );
                 commands.entity(entity).insert(solver);
             }
             Err(problem) => {
@@ -196,12 +228,7 @@ fn measure(
     end: Entity,
     chain: &IkChain,
     members: &[Entity],
-    joints: &Query<(
-        &IkJoint,
-        &Transform,
-        Option<&IkJointRest>,
-        Option<&IkJointOf>,
-    )>,
+    joints: &Joints,
     parents: &Query<&ChildOf>,
     hierarchy: &Hierarchy,
 ) -> Result<IkChainSolver, String> {
@@ -295,36 +322,33 @@ fn wrap_angle(a: f64) -> f64 {
     }
 }
 
-/// Reads each chain's frame, target and edited joints, and starts a new run when the
-/// target moved, a joint or the chain's settings were edited, or none has run yet.
-pub(super) fn read_chains(
-    mut commands: Commands,
-    ticks: SystemChangeTick,
-    mut chains: Query<(Entity, &IkChain, &mut IkChainSolver, &mut IkStatus)>,
-    joints: Query<Ref<IkJoint>>,
-    hierarchy: Hierarchy,
+/// One chain's part of [`prepare_chains`] once it is measured.
+fn read_chain(
+    commands: &mut Commands,
+    this_run: Tick,
+    (entity, chain): (Entity, &IkChain),
+    solver: &mut IkChainSolver,
+    status: &mut IkStatus,
+    joints: &Joints,
+    hierarchy: &Hierarchy,
 ) {
-    for (entity, chain, mut solver, mut status) in &mut chains {
-        let solver = &mut *solver;
+    {
         if (chain.offset, chain.max_joints) != (solver.seen.1, solver.seen.2) {
             // The chain's shape changed: measure it again next tick.
             commands.entity(entity).remove::<IkChainSolver>();
-            continue;
+            return;
         }
         let frame = match solver.parent {
-            Some(parent) => relative_affine(&hierarchy, None, parent, false),
+            Some(parent) => relative_affine(hierarchy, None, parent, false),
             None => Some(Affine3A::IDENTITY),
         };
         let Some(frame) = frame else {
-            continue;
+            return;
         };
         let scale = f64::from(Vec3::from(frame.matrix3.x_axis).length());
         if !(scale.is_finite() && scale > 0.0) {
-            set_invalid(
-                &mut status,
-                "the chain's parent has a zero or non-finite scale",
-            );
-            continue;
+            set_invalid(status, "the chain's parent has a zero or non-finite scale");
+            return;
         }
         solver.frame = frame;
         solver.scale = scale;
@@ -335,14 +359,10 @@ pub(super) fn read_chains(
         let mut edited = resettled;
         let constraints = chain.settings.constraints;
         for (i, &joint_entity) in solver.joints.iter().enumerate() {
-            let Ok(joint) = joints.get(joint_entity) else {
+            let Ok((joint, ..)) = joints.get(joint_entity) else {
                 continue;
             };
-            if !resettled
-                && !joint
-                    .last_changed()
-                    .is_newer_than(solver.written, ticks.this_run())
-            {
+            if !resettled && !joint.last_changed().is_newer_than(solver.written, this_run) {
                 continue;
             }
             edited = true;
@@ -368,14 +388,14 @@ pub(super) fn read_chains(
         let target_world = match chain.target {
             IkTarget::None => None,
             IkTarget::Point(p) => Some(p),
-            IkTarget::Entity(e) => relative_affine(&hierarchy, None, e, false)
+            IkTarget::Entity(e) => relative_affine(hierarchy, None, e, false)
                 .map(|a| Vec3::from(a.translation).truncate()),
         };
         let Some(target_world) = target_world else {
             if edited {
                 solver.previous.clone_from(&solver.angles);
             }
-            continue;
+            return;
         };
         let local = frame
             .inverse()
@@ -385,7 +405,7 @@ pub(super) fn read_chains(
         let goal = Point::new(local.x, local.y);
         let moved = !solver.running || solver.run.target() != goal;
         if !(edited || moved) {
-            continue;
+            return;
         }
         let settings = frame_settings(&chain.settings, scale);
         solver.previous.clone_from(&solver.angles);
@@ -398,11 +418,11 @@ pub(super) fn read_chains(
                 solver.ended = false;
                 status.runs += 1;
                 status.problem = None;
-                write_status(&mut status, solver, run_status);
+                write_status(status, solver, run_status);
             }
             Err(e) => {
                 solver.running = false;
-                set_invalid(&mut status, &e.to_string());
+                set_invalid(status, &e.to_string());
             }
         }
     }
@@ -458,31 +478,47 @@ pub(super) fn solve_chains(
     } else {
         u32::MAX
     };
-    chains
-        .par_iter_mut()
-        .for_each(|(chain, mut solver, mut status)| {
-            let solver = &mut *solver;
-            solver.previous.clone_from(&solver.angles);
-            if !solver.running || solver.run.status().is_finished() {
-                return;
-            }
-            let settings = frame_settings(&chain.settings, solver.scale);
-            let budget = chain.iterations_per_tick.max(1).min(allowance);
-            if budget == 0 {
-                return;
-            }
-            let IkChainSolver {
-                chain: geometry,
-                angles,
-                run,
-                ..
-            } = solver;
-            run.advance(geometry, angles, &settings, budget);
-            let run_status = run.status();
-            solver.ended = run_status.is_finished();
-            write_status(&mut status, solver, run_status);
-        });
+    let step = |(chain, mut solver, mut status): (&IkChain, Mut<IkChainSolver>, Mut<IkStatus>)| {
+        let solver = &mut *solver;
+        solver.previous.clone_from(&solver.angles);
+        if !solver.running || solver.run.status().is_finished() {
+            return;
+        }
+        let settings = frame_settings(&chain.settings, solver.scale);
+        let budget = chain.iterations_per_tick.max(1).min(allowance);
+        if budget == 0 {
+            return;
+        }
+        let IkChainSolver {
+            chain: geometry,
+            angles,
+            run,
+            ..
+        } = solver;
+        run.advance(geometry, angles, &settings, budget);
+        let run_status = run.status();
+        solver.ended = run_status.is_finished();
+        write_status(&mut status, solver, run_status);
+    };
+    // A few chains are solved faster in place than by tasks on other threads.
+    if chains.iter().len() <= MIN_BATCH {
+        chains.iter_mut().for_each(step);
+    } else {
+        chains
+            .par_iter_mut()
+            .batching_strategy(
+                BatchingStrategy::new()
+                    .batches_per_thread(8)
+                    .min_batch_size(MIN_BATCH),
+            )
+            .for_each(step);
+    }
 }
+
+/// The fewest chains a parallel task takes. Several batches a thread, so that when a shared
+/// machine holds one core back the others take its batches, but none so small that it is
+/// not worth its task.
+const MIN_BATCH: usize = 16;
 
 /// Writes the solved angles to the joints (only those that changed) and sends
 /// [`IkRunEnded`] for the runs that ended this tick.

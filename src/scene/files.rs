@@ -11,7 +11,7 @@ use bevy::ecs::system::SystemParam;
 use bevy::prelude::*;
 
 use super::{Arm, ArmLoadError, ArmSource, Canvas, Comparison, MainArm, file_chain, spawn_arm};
-use crate::arm_file::{ArmFile, LinkDef, SolverFile};
+use crate::arm_file::{ArmFile, LinkDef};
 use crate::ik::SolverSettings;
 use crate::plugin::{IkChain, IkChainSolver, IkJoint};
 
@@ -225,7 +225,8 @@ pub fn current_arm_file(
     ArmFile {
         initial_target: (f64::from(target.x), f64::from(target.y)),
         links,
-        solver: Some(SolverFile::from_settings(settings, iterations_per_tick)),
+        solver: Some(*settings),
+        iterations_per_tick: Some(iterations_per_tick),
         ..loaded.clone()
     }
 }

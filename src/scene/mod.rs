@@ -10,7 +10,7 @@ use std::path::PathBuf;
 
 use bevy::prelude::*;
 
-use crate::arm_file::{ArmFile, SolverFile};
+use crate::arm_file::ArmFile;
 use crate::ik::{Method, SolverSettings};
 use crate::plugin::{IkChain, IkJoint, IkTarget};
 
@@ -159,43 +159,12 @@ pub fn scene_settings(method: Method) -> SolverSettings {
 
 /// The solver settings and iterations per tick an arm file saves, or the scene's defaults.
 pub fn file_settings(file: &ArmFile) -> (SolverSettings, u32) {
-    match &file.solver {
-        Some(saved) => saved.settings(),
-        None => (scene_settings(Method::default()), SCENE_ITERATIONS_PER_TICK),
-    }
-}
-
-impl SolverFile {
-    /// The settings as the solver takes them, and the iterations per tick (validated
-    /// files only: an unknown method name falls back to the default).
-    pub fn settings(&self) -> (SolverSettings, u32) {
-        let settings = SolverSettings {
-            method: Method::from_name(&self.method).unwrap_or_default(),
-            damping: self.damping,
-            step_fraction: self.step_fraction,
-            threshold: self.threshold,
-            max_iterations: self.max_iterations,
-            stall_window: self.stall_window,
-            constraints: self.constraints,
-            restarts: self.restarts,
-        };
-        (settings, self.iterations_per_tick)
-    }
-
-    /// What a file saves for `settings` and `iterations_per_tick`.
-    pub fn from_settings(settings: &SolverSettings, iterations_per_tick: u32) -> Self {
-        Self {
-            method: settings.method.name().to_owned(),
-            damping: settings.damping,
-            step_fraction: settings.step_fraction,
-            threshold: settings.threshold,
-            max_iterations: settings.max_iterations,
-            stall_window: settings.stall_window,
-            restarts: settings.restarts,
-            iterations_per_tick,
-            constraints: settings.constraints,
-        }
-    }
+    (
+        file.solver
+            .unwrap_or_else(|| scene_settings(Method::default())),
+        file.iterations_per_tick
+            .unwrap_or(SCENE_ITERATIONS_PER_TICK),
+    )
 }
 
 fn spawn_scene_arm(mut commands: Commands, source: Res<ArmSource>) {

@@ -24,15 +24,11 @@ pub(super) fn plugin(app: &mut App) {
         .add_systems(
             FixedUpdate,
             (
-                (start_timing, apply_requests)
-                    .chain()
-                    .in_set(SceneSystems::Requests),
+                apply_requests.in_set(SceneSystems::Requests),
                 begin_histories
                     .after(IkSystems::Prepare)
                     .before(IkSystems::Solve),
-                (record_histories, stop_timing)
-                    .chain()
-                    .after(IkSystems::Writeback),
+                record_histories.after(IkSystems::Writeback),
             ),
         )
         .add_systems(Update, place_target_marker);
@@ -53,8 +49,10 @@ type Arms<'w, 's> = Query<
 
 /// Applies retarget, restart and reset requests to every arm: the target is set, a reset
 /// puts every joint at rest, and the comparison arm starts from the main arm's pose. The
-/// plugin sees the edits in the same tick and starts the new runs.
+/// plugin sees the edits in the same tick and starts the new runs. (The first of the
+/// solver systems: it starts the tick's [`SolverTiming`].)
 fn apply_requests(
+    mut timing: ResMut<SolverTiming>,
     mut retargets: MessageReader<Retarget>,
     mut restarts: MessageReader<RestartRun>,
     mut resets: MessageReader<ResetPose>,
@@ -68,6 +66,7 @@ fn apply_requests(
         .last();
     let restart = restarts.read().count() > 0;
     let reset = resets.read().count() > 0;
+    timing.started = Some(Instant::now());
     if new_target.is_none() && !restart && !reset {
         return;
     }
@@ -197,16 +196,6 @@ pub struct SolverTiming {
     /// Summed over this frame's fixed ticks.
     pub this_frame: Duration,
     started: Option<Instant>,
-}
-
-fn start_timing(mut timing: ResMut<SolverTiming>) {
-    timing.started = Some(Instant::now());
-}
-
-fn stop_timing(mut timing: ResMut<SolverTiming>) {
-    if let Some(started) = timing.started.take() {
-        timing.this_frame += started.elapsed();
-    }
 }
 
 /// Puts the star where the main arm reaches.
