@@ -49,5 +49,10 @@ pub mod ui;
 #[cfg(feature = "playground")]
 pub mod view;
 
+/// The README's code sample, compiled and run as a doc test.
+#[cfg(all(doctest, feature = "playground"))]
+#[doc = include_str!("../README.md")]
+struct ReadmeSample;
+
 #[cfg(feature = "playground")]
 pub use playground::{ArmIkPlugin, ArmIkViewPlugin, SceneSystems, scene_app, task_pools};

@@ -348,7 +348,7 @@ fn help_overlay(ctx: &egui::Context, open: &mut bool) {
                 .num_columns(2)
                 .striped(true)
                 .show(ui, |ui| {
-                    for (key, what) in HELP {
+                    for (key, what) in CONTROLS {
                         ui.strong(key);
                         ui.label(what);
                         ui.end_row();
@@ -357,29 +357,54 @@ fn help_overlay(ctx: &egui::Context, open: &mut bool) {
         });
 }
 
-/// The controls, as the help overlay lists them.
-pub const HELP: [(&str, &str); 11] = [
+/// Every control of the playground: the help overlay (F1) lists them all, the inspector's
+/// Controls section the keys, and the README's table has exactly these rows (a test holds
+/// it to them).
+pub const CONTROLS: [(&str, &str); 15] = [
     (
         "left click",
-        "move the target there; a new run starts from the current pose",
+        "move the target there (beside the square: onto its edge; on the panel: nothing); a new run starts from the current pose",
     ),
     (
         "left drag",
-        "follow mode: the target follows the pointer, the arm follows it",
+        "follow mode: the target follows the pointer, each move a new run from the current pose",
     ),
     ("space", "pause / resume the solver"),
     (".", "one iteration (pauses)"),
     ("R", "reset the pose to rest and solve again"),
     ("C", "joint limits on / off"),
-    ("F1", "this help"),
-    ("F2", "world inspector (raw components, radians)"),
+    ("F1", "this list of controls"),
+    (
+        "F2",
+        "world inspector: the raw components (IkJoint, IkChain, IkStatus, …), in radians",
+    ),
     ("F12", "screenshot (with --screenshot PATH)"),
     ("Ctrl+Q", "quit"),
     (
-        "panel",
-        "limits, solver settings, arm files; clicks on it never move the target",
+        "Joints",
+        "each joint's angle and limits in degrees (clockwise positive); a limit moved past the angle clamps it and the arm solves again",
+    ),
+    (
+        "Solver",
+        "method, damping, step fraction, threshold, iteration cap, stall window, restarts, iterations per tick, limits, smoothing; Reset pose, Report's method, Defaults",
+    ),
+    (
+        "show",
+        "limit arcs (orange: joint at its limit), the run's best pose, the manipulability ellipse, the reachability map",
+    ),
+    (
+        "compare with",
+        "a see-through second arm solving each target from the same start with another method",
+    ),
+    (
+        "Arm files",
+        "a preset or any path: Load, Save (limits, target and solver settings with the arm); the file in use reloads when saved",
     ),
 ];
+
+/// How many rows of [`CONTROLS`] are keys and the mouse; the rest are the inspector's
+/// sections.
+const KEY_CONTROLS: usize = 10;
 
 fn status_section(
     ui: &mut egui::Ui,
@@ -611,10 +636,16 @@ fn solver_section(ui: &mut egui::Ui, chain: &mut Mut<IkChain>, smoothing: &mut b
     reset
 }
 
+/// The keys and the mouse, from [`CONTROLS`].
 fn controls_section(ui: &mut egui::Ui) {
     ui.strong("Controls");
-    ui.label("Click or drag on the canvas to move the target (beside the square: its edge).");
-    ui.label("Space pause · . step · R reset · C limits · F1 help · F2 world inspector");
+    egui::Grid::new("controls").num_columns(2).show(ui, |ui| {
+        for (key, what) in &CONTROLS[..KEY_CONTROLS] {
+            ui.label(*key);
+            ui.label(*what);
+            ui.end_row();
+        }
+    });
 }
 
 /// An angle in radians as the inspector shows it: degrees to one decimal, never "-0.0" (a
@@ -627,7 +658,34 @@ fn degrees_label(radians: f64) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::degrees_label;
+    use super::{CONTROLS, KEY_CONTROLS, degrees_label};
+
+    /// The README's table of controls is this one: the same rows, in the same order.
+    #[test]
+    fn the_readme_lists_exactly_the_controls() {
+        let readme = include_str!("../../README.md");
+        let start = readme
+            .find("| control | what it does |")
+            .expect("the README has a table of controls");
+        let rows: Vec<&str> = readme[start..]
+            .lines()
+            .skip(2)
+            .take_while(|l| l.starts_with('|'))
+            .collect();
+        let expected: Vec<String> = CONTROLS
+            .iter()
+            .enumerate()
+            .map(|(i, (key, what))| {
+                let key = if i < KEY_CONTROLS {
+                    key.to_string()
+                } else {
+                    format!("inspector → {key}")
+                };
+                format!("| {key} | {what} |")
+            })
+            .collect();
+        assert_eq!(rows, expected);
+    }
 
     #[test]
     fn angles_read_in_degrees_without_a_negative_zero() {
