@@ -18,8 +18,8 @@ use std::time::{Duration, Instant};
 
 use arm_ik::ArmIkPlugin;
 use arm_ik::arm_file::ArmFile;
-use arm_ik::ik::{Chain, Method, Point, Run, RunStatus, SolverSettings};
-use arm_ik::plugin::{IkChain, IkChainSolver, IkTarget};
+use arm_ik::ik::{Chain, Method, Point, Run, RunStatus, SolverSettings, SplitMix64 as Rng};
+use arm_ik::plugin::{ChainRun, IkChain, IkChainSolver, IkTarget};
 use arm_ik::scene::{
     Arm, SCENE_ITERATIONS_PER_TICK, SolverTiming, file_chain, scene_settings, spawn_arm,
 };
@@ -46,24 +46,6 @@ unsafe impl GlobalAlloc for Counting {
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
-
-/// SplitMix64: a tiny seeded generator, so every solver sees the same targets.
-struct Rng(u64);
-
-impl Rng {
-    fn next_f64(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next_f64()
-    }
-}
 
 const TOLERANCE: f64 = 1e-4;
 
@@ -546,9 +528,9 @@ fn plain_loop(file: &ArmFile, targets: &[Point], arms: usize, threads: usize) ->
         SCENE_ITERATIONS_PER_TICK,
     );
     let rest = chain.rest_pose(settings.constraints);
-    let mut state: Vec<(Vec<f64>, Run)> = (0..arms)
+    let mut state: Vec<(Vec<f64>, ChainRun)> = (0..arms)
         .map(|i| {
-            let mut run = Run::default();
+            let mut run = ChainRun::default();
             run.start(&chain, &rest, targets[i % targets.len()], &settings)
                 .unwrap();
             (rest.clone(), run)
@@ -614,7 +596,7 @@ fn main() {
         .unwrap_or(10_000);
     let file = ArmFile::builtin();
     let chain = file.chain();
-    let mut rng = Rng(0x5EED_2026);
+    let mut rng = Rng::new(0x5EED_2026);
 
     println!(
         "arm_ik solver benchmark: the report's arm and limits, {count} targets a set, tolerance {TOLERANCE}"

@@ -15,7 +15,7 @@ use bevy::window::{PrimaryWindow, WindowResolution};
 use arm_ik::ArmIkPlugin;
 use arm_ik::ik::{self, RunStatus, SolverSettings};
 use arm_ik::input::UiLayout;
-use arm_ik::plugin::{IkChain, IkChainSolver, IkControl, IkJoint, IkStatus, IkTarget};
+use arm_ik::plugin::{ChainRun, IkChain, IkChainSolver, IkControl, IkJoint, IkStatus, IkTarget};
 use arm_ik::scene::{Arm, Comparison, RestartRun, Retarget};
 
 const WINDOW: (u32, u32) = (1280, 800);
@@ -47,7 +47,7 @@ struct Links {
 /// What the plugin holds for the main arm.
 #[derive(Clone)]
 struct Solver {
-    run: ik::Run,
+    run: ChainRun,
     angles: Vec<f64>,
     chain: ik::Chain,
     runs_started: u64,

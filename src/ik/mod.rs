@@ -1,7 +1,14 @@
 //! The inverse-kinematics math of a planar chain, free of Bevy types.
 //!
-//! Everything the scene, the tests and the command line solve goes through this module:
-//! the ECS layer only copies joint angles and limits in and out of it.
+//! Everything the playground, the plugin, the tests and the command line solve goes through
+//! this module: the ECS layer only copies joint angles and limits in and out of it.
+//!
+//! - [`chain`](Chain): points, links, limits, forward kinematics, the analytic Jacobian;
+//! - settings: [`SolverSettings`] and each [`Method`]'s preset;
+//! - step: the step rules (the damped right inverse, clamping, the limit-aware active set);
+//! - run: a [`Run`]'s lifecycle and its stall rules;
+//! - restart: the poses a stalled run restarts from, and [`SplitMix64`];
+//! - [`reach`]: the reachability map.
 //!
 //! Conventions (the report's): a joint angle is relative to its parent link, in radians,
 //! **clockwise positive**, and 0 means "straight along the parent"; the first link's parent
@@ -9,13 +16,16 @@
 
 mod chain;
 pub mod reach;
-mod solver;
+mod restart;
+mod run;
+mod settings;
+mod step;
 
 #[cfg(test)]
 mod proptests;
 
 pub use chain::{Chain, Limits, Link, MAX_COORDINATE, Point, manipulability};
-pub use solver::{
-    ANIMATED_STALL_SHARE, BadTarget, EndReason, Method, Run, RunStatus, STALL_IMPROVEMENT,
-    STILL_MOTION, SolverSettings, damped_right_inverse,
-};
+pub use restart::SplitMix64;
+pub use run::{BadTarget, EndReason, Run, RunStatus};
+pub use settings::{ANIMATED_STALL_SHARE, Method, STALL_IMPROVEMENT, STILL_MOTION, SolverSettings};
+pub use step::damped_right_inverse;

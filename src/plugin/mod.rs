@@ -45,9 +45,11 @@ use bevy::ecs::intern::Interned;
 use bevy::ecs::schedule::ScheduleLabel;
 use bevy::prelude::*;
 
+mod animated;
 mod components;
 mod systems;
 
+pub use animated::{ChainRun, GLIDE_STEP, SEARCH_CHUNK};
 pub use components::{
     IkChain, IkChainJoints, IkEndReason, IkJoint, IkJointOf, IkRunEnded, IkState, IkStatus,
     IkTarget,

@@ -9,6 +9,7 @@ use bevy::math::Affine3A;
 use bevy::platform::collections::HashSet;
 use bevy::prelude::*;
 
+use super::animated::ChainRun;
 use super::components::{
     IkChain, IkEndReason, IkJoint, IkJointOf, IkRunEnded, IkState, IkStatus, IkTarget,
 };
@@ -29,7 +30,7 @@ pub struct IkChainSolver {
     chain: ik::Chain,
     angles: Vec<f64>,
     previous: Vec<f64>,
-    run: ik::Run,
+    run: ChainRun,
     /// World units per unit of the parent's frame.
     scale: f64,
     /// The world affine of the parent's frame at the last tick.
@@ -59,7 +60,7 @@ impl IkChainSolver {
     }
 
     /// The current run.
-    pub fn run(&self) -> &ik::Run {
+    pub fn run(&self) -> &ChainRun {
         &self.run
     }
 
@@ -301,7 +302,7 @@ fn measure(
         chain: chain_geometry,
         previous: angles.clone(),
         angles,
-        run: ik::Run::default(),
+        run: ChainRun::default(),
         scale: 1.0,
         frame: Affine3A::IDENTITY,
         written: Tick::default(),

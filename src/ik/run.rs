@@ -1,0 +1,538 @@
+//! One run: one attempt (or several, with restarts) to reach one target, started at each
+//! retarget and then advanced one iteration at a time, so that a caller can spread it over
+//! frames (the plugin) or run it to the end (the command line, tests, benchmark). Each
+//! iteration:
+//!
+//! 1. forward kinematics gives the end effector E and every pivot Pᵢ;
+//! 2. the distance D = |T − E| is compared with the best seen (whose pose is remembered),
+//!    with the threshold, the iteration cap and the stall checks;
+//! 3. the Jacobian's columns are Jᵢ = (0, 0, −1) × (E − Pᵢ);
+//! 4. Δθ from the method's step rule (see [`super::step`]);
+//! 5. θ ← θ + Δθ, each angle then held in its limits when constraints are on.
+//!
+//! A run that ends short of the threshold leaves the chain in the best pose it saw. No
+//! iteration allocates: the scratch buffers are sized when a run starts.
+
+use super::chain::{Chain, MAX_COORDINATE, Point};
+use super::restart::restart_pose;
+use super::settings::{
+    ANIMATED_STALL_SHARE, MAX_BOOST, MIN_BOOST, Method, STALL_IMPROVEMENT, STILL_MOTION,
+    SolverSettings,
+};
+
+/// Why a run ended short of its threshold.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EndReason {
+    /// The best distance stopped improving (an unreachable target, or stuck on limits).
+    Stalled,
+    /// The iteration cap was reached.
+    IterationCap,
+}
+
+/// Where a run stands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RunStatus {
+    /// Still iterating towards the target.
+    Moving,
+    /// The distance fell to the threshold.
+    Reached,
+    /// The run ended short of the threshold; the chain shows the best pose seen.
+    BestEffort(EndReason),
+}
+
+impl RunStatus {
+    /// Whether the run has ended.
+    pub fn is_finished(self) -> bool {
+        self != Self::Moving
+    }
+
+    /// `"reached"`, `"best_effort"` or `"moving"`, as the command line prints it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Moving => "moving",
+            Self::Reached => "reached",
+            Self::BestEffort(_) => "best_effort",
+        }
+    }
+}
+
+/// A target that cannot be solved for: not finite, or so far out (beyond
+/// [`MAX_COORDINATE`]) that distances to it would overflow.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("target ({x}, {y}) is not a finite point within ±1e12 world units")]
+pub struct BadTarget {
+    /// The rejected x.
+    pub x: f64,
+    /// The rejected y.
+    pub y: f64,
+}
+
+/// The state of one attempt to reach one target.
+#[derive(Clone, Debug)]
+pub struct Run {
+    pub(super) target: Point,
+    pub(super) iterations: u32,
+    pub(super) distance: f64,
+    pub(super) best_distance: f64,
+    pub(super) best_angles: Vec<f64>,
+    pub(super) status: RunStatus,
+    pub(super) window_best: f64,
+    pub(super) window_iterations: u32,
+    pub(super) restarts: u32,
+    pub(super) damping2_used: f64,
+    pub(super) reach: f64,
+    pub(super) attempt_rule: Method,
+    pub(super) attempt_iterations: u32,
+    pub(super) attempt_best: f64,
+    pub(super) start_angles: Vec<f64>,
+    pub(super) boost: f64,
+    pub(super) accepted_distance: f64,
+    pub(super) accepted: Vec<f64>,
+    pub(super) pivots: Vec<Point>,
+    pub(super) columns: Vec<Point>,
+    pub(super) held: Vec<bool>,
+    pub(super) deltas: Vec<f64>,
+}
+
+impl Default for Run {
+    fn default() -> Self {
+        Self {
+            target: Point::ZERO,
+            iterations: 0,
+            distance: 0.0,
+            best_distance: 0.0,
+            best_angles: Vec::new(),
+            status: RunStatus::Reached,
+            window_best: 0.0,
+            window_iterations: 0,
+            restarts: 0,
+            damping2_used: 0.0,
+            reach: 0.0,
+            attempt_rule: Method::LimitAware,
+            attempt_iterations: 0,
+            attempt_best: 0.0,
+            start_angles: Vec::new(),
+            boost: 0.0,
+            accepted_distance: f64::INFINITY,
+            accepted: Vec::new(),
+            pivots: Vec::new(),
+            columns: Vec::new(),
+            held: Vec::new(),
+            deltas: Vec::new(),
+        }
+    }
+}
+
+impl Run {
+    /// The target of this run, world units.
+    pub fn target(&self) -> Point {
+        self.target
+    }
+
+    /// Iterations (angle updates) done so far, over all restarts.
+    pub fn iterations(&self) -> u32 {
+        self.iterations
+    }
+
+    /// Distance from the end effector to the target at the last evaluation, world units.
+    pub fn distance(&self) -> f64 {
+        self.distance
+    }
+
+    /// Smallest distance seen in this run, world units.
+    pub fn best_distance(&self) -> f64 {
+        self.best_distance
+    }
+
+    /// The angles of the best pose seen, radians.
+    pub fn best_angles(&self) -> &[f64] {
+        &self.best_angles
+    }
+
+    /// Where the run stands.
+    pub fn status(&self) -> RunStatus {
+        self.status
+    }
+
+    /// How many times this run restarted from another pose.
+    pub fn restarts(&self) -> u32 {
+        self.restarts
+    }
+
+    /// The damping λ of the last iteration, world units.
+    pub fn damping_used(&self) -> f64 {
+        self.damping2_used.sqrt()
+    }
+
+    /// Starts a run from `angles` towards `target`. The scratch buffers are sized here, so
+    /// that no iteration allocates.
+    pub fn start(
+        &mut self,
+        chain: &Chain,
+        angles: &[f64],
+        target: Point,
+        settings: &SolverSettings,
+    ) -> Result<RunStatus, BadTarget> {
+        if !(target.x.abs() <= MAX_COORDINATE && target.y.abs() <= MAX_COORDINATE) {
+            return Err(BadTarget {
+                x: target.x,
+                y: target.y,
+            });
+        }
+        let n = chain.len();
+        self.pivots.resize(n, Point::ZERO);
+        self.columns.resize(n, Point::ZERO);
+        self.held.clear();
+        self.held.resize(n, false);
+        self.deltas.resize(n, 0.0);
+        self.best_angles.clear();
+        self.best_angles.extend_from_slice(&angles[..n]);
+        self.accepted.clear();
+        self.accepted.extend_from_slice(&angles[..n]);
+        self.start_angles.clear();
+        self.start_angles.extend_from_slice(&angles[..n]);
+        self.accepted_distance = f64::INFINITY;
+        self.boost = 0.0;
+        self.attempt_rule = settings.method;
+        self.attempt_iterations = 0;
+        self.target = target;
+        self.iterations = 0;
+        self.restarts = 0;
+        self.damping2_used = 0.0;
+        self.reach = chain.reach();
+        self.distance = chain.tip(angles).distance(target);
+        self.best_distance = self.distance;
+        self.attempt_best = self.distance;
+        self.window_best = self.distance;
+        self.window_iterations = 0;
+        self.status = if self.distance <= settings.threshold {
+            RunStatus::Reached
+        } else {
+            RunStatus::Moving
+        };
+        Ok(self.status)
+    }
+
+    /// Runs at most `budget` iterations; returns how many were done.
+    pub fn advance(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+        budget: u32,
+    ) -> u32 {
+        let before = self.iterations;
+        for _ in 0..budget {
+            if self.iterate(chain, angles, settings).is_finished() {
+                break;
+            }
+        }
+        self.iterations - before
+    }
+
+    /// Runs to the end (reached or best effort).
+    pub fn finish(&mut self, chain: &Chain, angles: &mut [f64], settings: &SolverSettings) {
+        while !self.iterate(chain, angles, settings).is_finished() {}
+    }
+
+    /// One iteration: evaluate the pose, end (or restart) the run if it should, else update
+    /// `angles`.
+    pub fn iterate(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+    ) -> RunStatus {
+        if self.status.is_finished() {
+            return self.status;
+        }
+        let tip = chain.jacobian(angles, &mut self.pivots, &mut self.columns);
+        let distance = tip.distance(self.target);
+        self.distance = distance;
+        if distance < self.best_distance {
+            self.best_distance = distance;
+            self.best_angles.copy_from_slice(angles);
+        }
+        self.attempt_best = self.attempt_best.min(distance);
+        if distance <= settings.threshold {
+            self.status = RunStatus::Reached;
+            return self.status;
+        }
+        if self.attempt_iterations >= settings.max_iterations {
+            return self.attempt_over(chain, angles, settings, EndReason::IterationCap);
+        }
+        let mut tip = tip;
+        if settings.method != Method::Report {
+            let reach2 = self.reach * self.reach;
+            if distance > self.accepted_distance {
+                // The last step made things worse: undo it and step again from the last
+                // good pose with more damping (Levenberg–Marquardt), which turns the step
+                // towards plain gradient descent.
+                angles.copy_from_slice(&self.accepted);
+                self.distance = self.accepted_distance;
+                self.boost = (self.boost * 10.0).max(MIN_BOOST * reach2);
+                if self.boost > MAX_BOOST * reach2 {
+                    return self.attempt_over(chain, angles, settings, EndReason::Stalled);
+                }
+                tip = chain.jacobian(angles, &mut self.pivots, &mut self.columns);
+            } else {
+                self.accepted_distance = distance;
+                self.accepted.copy_from_slice(angles);
+                self.boost = if self.boost > MIN_BOOST * reach2 {
+                    self.boost / 3.0
+                } else {
+                    0.0
+                };
+            }
+        }
+        if settings.stall_window > 0 {
+            self.window_iterations += 1;
+            if self.window_iterations >= settings.stall_window {
+                if self.attempt_best > self.window_best * (1.0 - stall_improvement(settings)) {
+                    return self.attempt_over(chain, angles, settings, EndReason::Stalled);
+                }
+                self.window_best = self.attempt_best;
+                self.window_iterations = 0;
+            }
+        }
+
+        let motion = match self.attempt_rule {
+            Method::Report => self.clamped_step(chain, angles, settings, tip, false),
+            Method::Dls => self.clamped_step(chain, angles, settings, tip, true),
+            Method::LimitAware if settings.constraints => {
+                self.limit_aware_step(chain, angles, settings, tip)
+            }
+            Method::LimitAware => self.clamped_step(chain, angles, settings, tip, true),
+        };
+        self.iterations += 1;
+        self.attempt_iterations += 1;
+        if settings.stall_window > 0 && motion < STILL_MOTION {
+            return self.attempt_over(chain, angles, settings, EndReason::Stalled);
+        }
+        self.status
+    }
+
+    /// This attempt has stalled or used its iterations. `LimitAware` then tries again, up to
+    /// `restarts` times: first with plain clamping from the run's start pose (so that it is
+    /// never worse than clamping alone), then from pseudo-random in-limit poses; the run
+    /// ends when none is left, in the best pose of all attempts.
+    fn attempt_over(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+        reason: EndReason,
+    ) -> RunStatus {
+        if settings.method != Method::LimitAware || self.restarts >= settings.restarts {
+            return self.end(angles, reason);
+        }
+        self.restarts += 1;
+        if self.restarts == 1 && settings.constraints {
+            angles.copy_from_slice(&self.start_angles);
+            self.attempt_rule = Method::Dls;
+        } else {
+            restart_pose(
+                chain,
+                self.target,
+                self.restarts,
+                settings.constraints,
+                angles,
+            );
+            self.attempt_rule = Method::LimitAware;
+        }
+        // Each attempt starts as a fresh run would.
+        let distance = chain.tip(angles).distance(self.target);
+        self.distance = distance;
+        self.accepted_distance = f64::INFINITY;
+        self.boost = 0.0;
+        self.held.fill(false);
+        self.attempt_best = distance;
+        self.window_best = distance;
+        self.window_iterations = 0;
+        self.attempt_iterations = 0;
+        if distance < self.best_distance {
+            self.best_distance = distance;
+            self.best_angles.copy_from_slice(angles);
+        }
+        if distance <= settings.threshold {
+            self.status = RunStatus::Reached;
+        }
+        self.status
+    }
+
+    fn end(&mut self, angles: &mut [f64], reason: EndReason) -> RunStatus {
+        angles[..self.best_angles.len()].copy_from_slice(&self.best_angles);
+        self.distance = self.best_distance;
+        self.status = RunStatus::BestEffort(reason);
+        self.status
+    }
+}
+
+/// The relative improvement a stall window must show (see [`ANIMATED_STALL_SHARE`]).
+fn stall_improvement(settings: &SolverSettings) -> f64 {
+    if settings.step_fraction >= 1.0 {
+        return STALL_IMPROVEMENT;
+    }
+    let window = i32::try_from(settings.stall_window).unwrap_or(i32::MAX);
+    let healthy = 1.0 - (1.0 - settings.step_fraction).powi(window);
+    (ANIMATED_STALL_SHARE * healthy).max(STALL_IMPROVEMENT)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arm_file::ArmFile;
+
+    fn report_arm(constrained: bool) -> Chain {
+        let mut chain = ArmFile::builtin().chain();
+        if !constrained {
+            for l in &mut chain.links {
+                l.limits = crate::ik::Limits::FREE;
+            }
+        }
+        chain
+    }
+
+    fn solve(chain: &Chain, settings: &SolverSettings, target: Point) -> (Run, Vec<f64>) {
+        let mut angles = vec![0.0; chain.len()];
+        let mut run = Run::default();
+        run.start(chain, &angles, target, settings).unwrap();
+        run.finish(chain, &mut angles, settings);
+        (run, angles)
+    }
+
+    #[test]
+    fn every_method_reaches_a_reachable_target_within_limits() {
+        let chain = report_arm(true);
+        let target = Point::new(-1.0, 1.5);
+        for method in Method::ALL {
+            let settings = SolverSettings::for_method(method);
+            // Bent a little: the undamped report method cannot leave the straight
+            // (singular) rest pose towards a target below the tip.
+            let mut angles = [0.0, -0.2, -0.4, -0.2, 0.0];
+            let mut run = Run::default();
+            run.start(&chain, &angles, target, &settings).unwrap();
+            while !run.iterate(&chain, &mut angles, &settings).is_finished() {
+                for (a, l) in angles.iter().zip(&chain.links) {
+                    assert!(
+                        l.limits.contains(*a),
+                        "{method:?}: {a} outside {:?}",
+                        l.limits
+                    );
+                }
+            }
+            assert_eq!(run.status(), RunStatus::Reached, "{method:?}");
+            assert!(chain.tip(&angles).distance(target) <= settings.threshold);
+        }
+    }
+
+    #[test]
+    fn full_steps_converge_in_few_iterations() {
+        let chain = report_arm(true);
+        let settings = SolverSettings {
+            threshold: 1e-4,
+            ..SolverSettings::for_method(Method::Dls)
+        };
+        let (run, _) = solve(&chain, &settings, Point::new(-1.0, 1.5));
+        assert_eq!(run.status(), RunStatus::Reached);
+        assert!(run.iterations() < 30, "{} iterations", run.iterations());
+    }
+
+    #[test]
+    fn unreachable_target_ends_in_the_best_pose_straight_towards_it() {
+        let target = Point::new(4.0, 4.0);
+        for constrained in [false, true] {
+            let chain = report_arm(constrained);
+            for method in [Method::Dls, Method::LimitAware] {
+                let (run, angles) = solve(&chain, &SolverSettings::for_method(method), target);
+                assert!(matches!(run.status(), RunStatus::BestEffort(_)));
+                assert_eq!(angles.as_slice(), run.best_angles());
+                let best = chain.tip(&angles).distance(target);
+                // Unconstrained, the optimum is the straight arm pointing at the target.
+                // With limits the collar bone stops at 15°, and the rest points at the
+                // target from the collar bone's end.
+                let straight = if constrained {
+                    let collar = chain.links[0];
+                    let (s, c) = collar.limits.max.sin_cos();
+                    let shoulder = chain.base + Point::new(s, c) * collar.length;
+                    shoulder.distance(target) - (chain.reach() - collar.length)
+                } else {
+                    chain.base.distance(target) - chain.reach()
+                };
+                assert!(
+                    best >= straight - 1e-9,
+                    "better than the optimum? {best} < {straight}"
+                );
+                // Clamping loses the share of a joint held at its limit; solving without
+                // it does not.
+                let slack = if method == Method::LimitAware {
+                    1e-3
+                } else {
+                    1e-2
+                };
+                assert!(
+                    best - straight < slack,
+                    "{method:?} {constrained}: best {best}, straight {straight}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn limit_aware_escapes_where_clamping_sticks() {
+        // Low in the right half: reachable only by bending the upper arm hard forward.
+        let chain = report_arm(true);
+        let target = Point::new(1.8, -0.6);
+        let (clamped, _) = solve(&chain, &SolverSettings::for_method(Method::Dls), target);
+        let (aware, angles) = solve(
+            &chain,
+            &SolverSettings::for_method(Method::LimitAware),
+            target,
+        );
+        assert!(aware.best_distance() <= clamped.best_distance() + 1e-12);
+        for (a, l) in angles.iter().zip(&chain.links) {
+            assert!(l.limits.contains(*a));
+        }
+    }
+
+    #[test]
+    fn report_method_with_zero_damping_stays_finite() {
+        let chain = report_arm(true);
+        let (run, angles) = solve(&chain, &SolverSettings::report(), Point::new(0.5, 3.9));
+        assert_eq!(run.status(), RunStatus::BestEffort(EndReason::IterationCap));
+        assert!(angles.iter().all(|a| a.is_finite()));
+    }
+
+    #[test]
+    fn non_finite_target_is_rejected() {
+        let chain = report_arm(true);
+        let mut run = Run::default();
+        let err = run
+            .start(
+                &chain,
+                &[0.0; 5],
+                Point::new(f64::NAN, 0.0),
+                &SolverSettings::default(),
+            )
+            .unwrap_err();
+        assert!(err.to_string().contains("not a finite point"));
+        // Finite, but its distance would overflow to infinity.
+        let far = Point::new(1e308, 1e308);
+        assert!(
+            run.start(&chain, &[0.0; 5], far, &SolverSettings::default())
+                .is_err()
+        );
+        let edge = Point::new(MAX_COORDINATE, -MAX_COORDINATE);
+        run.start(&chain, &[0.0; 5], edge, &SolverSettings::default())
+            .unwrap();
+        assert!(run.distance().is_finite());
+    }
+
+    #[test]
+    fn method_names_round_trip() {
+        for m in Method::ALL {
+            assert_eq!(Method::from_name(m.name()), Some(m));
+        }
+        assert_eq!(Method::from_name("nope"), None);
+    }
+}
