@@ -2,7 +2,9 @@
 //! the seeded generator the crate uses wherever it needs one (restarts, the benchmark's
 //! targets).
 
-use super::chain::{Chain, Point};
+use std::f64::consts::{PI, TAU};
+
+use super::chain::{Chain, Limits, Point};
 
 /// A pseudo-random in-limit pose for restart number `k`, the same for the same target and
 /// `k` (so runs are reproducible). Unlimited joints draw from [−π, π].
@@ -19,18 +21,33 @@ pub(super) fn restart_pose(
     for (angle, link) in angles.iter_mut().zip(&chain.links) {
         let unit = rng.next_f64();
         let (lo, hi) = if constraints {
-            (
-                link.limits.min.max(-std::f64::consts::PI),
-                link.limits.max.min(std::f64::consts::PI),
-            )
+            draw_range(link.limits)
         } else {
-            (-std::f64::consts::PI, std::f64::consts::PI)
+            (-PI, PI)
         };
         *angle = if lo <= hi {
             lo + unit * (hi - lo)
         } else {
             link.limits.clamp(0.0)
         };
+    }
+}
+
+/// Where a restart draws a joint's angle from: its whole range, or one turn of it — around
+/// its middle, or from its finite end — where the range is wider than a turn or unbounded
+/// (a chain measured from a hierarchy has ranges around its rest directions, anywhere on
+/// the circle, not only around 0).
+fn draw_range(limits: Limits) -> (f64, f64) {
+    let (min, max) = (limits.min, limits.max);
+    match (min.is_finite(), max.is_finite()) {
+        (true, true) if max - min <= TAU => (min, max),
+        (true, true) => {
+            let mid = 0.5 * (min + max);
+            (mid - PI, mid + PI)
+        }
+        (true, false) => (min, min + TAU),
+        (false, true) => (max - TAU, max),
+        (false, false) => (-PI, PI),
     }
 }
 
@@ -62,5 +79,30 @@ impl SplitMix64 {
     /// A number in [`lo`, `hi`).
     pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.next_f64()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn restarts_draw_from_the_whole_range_wherever_it_lies() {
+        // A joint hanging down from its parent: its range lies around π, not 0.
+        let around_pi = Limits {
+            min: PI - 2.9,
+            max: PI + 2.9,
+        };
+        assert_eq!(draw_range(around_pi), (around_pi.min, around_pi.max));
+        let report = Limits::from_degrees(-100.0, 80.0);
+        assert_eq!(draw_range(report), (report.min, report.max));
+        let wide = Limits::from_degrees(-360.0, 360.0);
+        assert_eq!(draw_range(wide), (-PI, PI));
+        assert_eq!(draw_range(Limits::FREE), (-PI, PI));
+        let from_one_end = Limits {
+            min: 1.0,
+            max: f64::INFINITY,
+        };
+        assert_eq!(draw_range(from_one_end), (1.0, 1.0 + TAU));
     }
 }
