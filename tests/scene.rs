@@ -805,3 +805,16 @@ fn the_comparison_arm_solves_the_same_target_from_the_same_start() {
         report.run().best_distance()
     );
 }
+
+/// The solver systems' time is measured in every frame that runs a fixed tick (the
+/// frame-time figures and the benchmark's many-arms section read it).
+#[test]
+fn the_solver_time_of_a_tick_is_measured() {
+    use arm_ik::scene::SolverTiming;
+
+    let mut app = create_app();
+    retarget(&mut app, -1.0, 1.5);
+    app.update();
+    let spent = app.world().resource::<SolverTiming>().this_frame;
+    assert!(spent > std::time::Duration::ZERO, "{spent:?}");
+}

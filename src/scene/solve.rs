@@ -174,8 +174,12 @@ fn begin_histories(mut arms: Query<(&IkChainSolver, &IkStatus, &mut RunHistory)>
     }
 }
 
-/// Each tick that iterated adds its last point to the history.
-fn record_histories(mut arms: Query<(&IkChainSolver, &mut RunHistory)>) {
+/// Each tick that iterated adds its last point to the history. (The last of the solver
+/// systems: it ends the tick's [`SolverTiming`].)
+fn record_histories(
+    mut timing: ResMut<SolverTiming>,
+    mut arms: Query<(&IkChainSolver, &mut RunHistory)>,
+) {
     for (solver, mut history) in &mut arms {
         let run = solver.run();
         if history
@@ -185,6 +189,9 @@ fn record_histories(mut arms: Query<(&IkChainSolver, &mut RunHistory)>) {
         {
             history.record(run.iterations(), run.distance());
         }
+    }
+    if let Some(started) = timing.started.take() {
+        timing.this_frame += started.elapsed();
     }
 }
 
