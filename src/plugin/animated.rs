@@ -43,6 +43,9 @@ pub struct ChainRun {
     /// Iterations of the search and the glide, beyond the visible run's.
     extra_iterations: u32,
     status: RunStatus,
+    /// Whether the figures below are this run's own (the search's end, the glide) rather
+    /// than the visible run's, which are read from it while it steps.
+    own: bool,
     best_distance: f64,
     best_angles: Vec<f64>,
     distance: f64,
@@ -58,6 +61,7 @@ impl Default for ChainRun {
             phase: Phase::Stepping,
             extra_iterations: 0,
             status: RunStatus::Reached,
+            own: false,
             best_distance: 0.0,
             best_angles: Vec::new(),
             distance: 0.0,
@@ -96,17 +100,29 @@ impl ChainRun {
 
     /// Distance from the end effector to the target at the last iteration.
     pub fn distance(&self) -> f64 {
-        self.distance
+        if self.own {
+            self.distance
+        } else {
+            self.run.distance()
+        }
     }
 
     /// Smallest distance seen.
     pub fn best_distance(&self) -> f64 {
-        self.best_distance
+        if self.own {
+            self.best_distance
+        } else {
+            self.run.best_distance()
+        }
     }
 
     /// The angles of the best pose seen, radians.
     pub fn best_angles(&self) -> &[f64] {
-        &self.best_angles
+        if self.own {
+            &self.best_angles
+        } else {
+            self.run.best_angles()
+        }
     }
 
     /// Where the run stands.
@@ -142,7 +158,8 @@ impl ChainRun {
         self.start.extend_from_slice(angles);
         self.phase = Phase::Stepping;
         self.extra_iterations = 0;
-        self.sync();
+        self.own = false;
+        self.status = status;
         Ok(status)
     }
 
@@ -155,8 +172,9 @@ impl ChainRun {
         budget: u32,
     ) -> u32 {
         let before = self.iterations();
+        let shown = visible(settings);
         for _ in 0..budget {
-            if self.iterate(chain, angles, settings).is_finished() {
+            if self.step(chain, angles, settings, &shown).is_finished() {
                 break;
             }
         }
@@ -170,13 +188,24 @@ impl ChainRun {
         angles: &mut [f64],
         settings: &SolverSettings,
     ) -> RunStatus {
+        self.step(chain, angles, settings, &visible(settings))
+    }
+
+    /// [`Self::iterate`] with the visible run's settings, `shown`, worked out once.
+    fn step(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+        shown: &SolverSettings,
+    ) -> RunStatus {
         if self.status.is_finished() {
             return self.status;
         }
         match self.phase {
             Phase::Stepping => {
-                let status = self.run.iterate(chain, angles, &visible(settings));
-                self.sync();
+                let status = self.run.iterate(chain, angles, shown);
+                self.status = status;
                 match status {
                     RunStatus::BestEffort(reason) if searches(settings) => {
                         self.begin_search(chain, settings, reason)
@@ -189,9 +218,9 @@ impl ChainRun {
         }
     }
 
-    /// Takes the visible run's figures.
-    fn sync(&mut self) {
-        self.status = self.run.status();
+    /// Takes the visible run's figures as this run's own, from here on.
+    fn own_figures(&mut self) {
+        self.own = true;
         self.distance = self.run.distance();
         self.best_distance = self.run.best_distance();
         self.best_angles.clear();
@@ -213,6 +242,7 @@ impl ChainRun {
             self.run.target(),
             &settings.at_full_steps(),
         );
+        self.own_figures();
         self.phase = Phase::Searching(reason);
         self.status = RunStatus::Moving;
         self.status

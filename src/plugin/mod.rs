@@ -110,7 +110,9 @@ impl Plugin for IkPlugin {
                 (
                     systems::prepare_chains.in_set(IkSystems::Prepare),
                     systems::solve_chains.in_set(IkSystems::Solve),
-                    systems::write_joints.in_set(IkSystems::Writeback),
+                    (systems::write_joints, systems::end_ticks)
+                        .chain()
+                        .in_set(IkSystems::Writeback),
                 ),
             )
             .add_systems(

@@ -4,7 +4,7 @@
 
 use bevy::ecs::batching::BatchingStrategy;
 use bevy::ecs::change_detection::Tick;
-use bevy::ecs::system::SystemChangeTick;
+use bevy::ecs::system::{ParallelCommands, SystemChangeTick};
 use bevy::math::Affine3A;
 use bevy::platform::collections::HashSet;
 use bevy::prelude::*;
@@ -80,7 +80,11 @@ impl IkChainSolver {
 /// The rotation a joint had at rest, kept on the joint so that the chain can be measured
 /// again (re-inserting its [`IkChain`]) after the solver has turned it.
 #[derive(Component, Debug, Clone, Copy)]
-pub(super) struct IkJointRest(Quat);
+pub(super) struct IkJointRest {
+    rotation: Quat,
+    /// The joint's place in its chain, 0 at the root.
+    index: usize,
+}
 
 /// Local transforms and parents, for walking the hierarchy.
 type Hierarchy<'w, 's> = Query<
@@ -114,7 +118,7 @@ fn relative_affine(
         };
         let mut local = *transform;
         if at_rest && let Some(rest) = rest {
-            local.rotation = rest.0;
+            local.rotation = rest.rotation;
         }
         affine = local.compute_affine() * affine;
         match parent {
@@ -146,7 +150,7 @@ pub(super) fn remeasure_on_insert(insert: On<Insert, IkChain>, mut commands: Com
 /// each new chain (finding its joints up the hierarchy, linking them to it, and reading
 /// its links and rest directions from the `Transform`s), which is then read the same way.
 pub(super) fn prepare_chains(
-    mut commands: Commands,
+    par_commands: ParallelCommands,
     ticks: SystemChangeTick,
     mut chains: Query<(Entity, &IkChain, &mut IkChainSolver, &mut IkStatus)>,
     mut new: Query<(Entity, &IkChain, &mut IkStatus), Without<IkChainSolver>>,
@@ -155,72 +159,97 @@ pub(super) fn prepare_chains(
     hierarchy: Hierarchy,
 ) {
     let this_run = ticks.this_run();
-    for (entity, chain, mut solver, mut status) in &mut chains {
-        read_chain(
-            &mut commands,
+    let read = |(entity, chain, mut solver, mut status): (
+        Entity,
+        &IkChain,
+        Mut<IkChainSolver>,
+        Mut<IkStatus>,
+    )| {
+        let reshaped = read_chain(
             this_run,
-            (entity, chain),
+            chain,
             &mut solver,
             &mut status,
             &joints,
             &hierarchy,
         );
-    }
-    let mut claimed = HashSet::new();
-    for (entity, chain, mut status) in &mut new {
-        let mut members = Vec::new();
-        let mut at = Some(entity);
-        while let Some(e) = at {
-            if let Ok((_, _, _, of)) = joints.get(e) {
-                let owned_elsewhere = of.is_some_and(|of| of.0 != entity) || claimed.contains(&e);
-                if owned_elsewhere {
-                    break;
-                }
-                members.push(e);
-                if chain.max_joints > 0 && members.len() >= chain.max_joints as usize {
-                    break;
-                }
-            }
-            at = parents.get(e).ok().map(ChildOf::parent);
+        if reshaped {
+            // The chain's shape changed: measure it again next tick.
+            par_commands.command_scope(|mut commands| {
+                commands.entity(entity).remove::<IkChainSolver>();
+            });
         }
-        members.reverse();
-        match measure(entity, chain, &members, &joints, &parents, &hierarchy) {
-            Ok(mut solver) => {
-                solver.written = this_run;
-                claimed.extend(members.iter().copied());
-                for (&joint, rotation) in members.iter().zip(&solver.rest_rotation) {
-                    commands
-                        .entity(joint)
-                        .insert((IkJointOf(entity), IkJointRest(*rotation)));
+    };
+    if chains.iter().len() <= MIN_BATCH {
+        chains.iter_mut().for_each(read);
+    } else {
+        chains
+            .par_iter_mut()
+            .batching_strategy(batches())
+            .for_each(read);
+    }
+    if new.is_empty() {
+        return;
+    }
+    par_commands.command_scope(|mut commands| {
+        let mut claimed = HashSet::new();
+        for (entity, chain, mut status) in &mut new {
+            let mut members = Vec::new();
+            let mut at = Some(entity);
+            while let Some(e) = at {
+                if let Ok((_, _, _, of)) = joints.get(e) {
+                    let owned_elsewhere =
+                        of.is_some_and(|of| of.0 != entity) || claimed.contains(&e);
+                    if owned_elsewhere {
+                        break;
+                    }
+                    members.push(e);
+                    if chain.max_joints > 0 && members.len() >= chain.max_joints as usize {
+                        break;
+                    }
                 }
-                *status = IkStatus {
-                    joints: members.len() as u32,
-                    runs: status.runs,
-                    ..IkStatus::default()
-                };
-                read_chain(
-                    &mut commands,
-                    this_run,
-                    (entity, chain),
-                    &mut solver,
-                    &mut status,
-                    &joints,
-                    &hierarchy,
-                );
-                commands.entity(entity).insert(solver);
+                at = parents.get(e).ok().map(ChildOf::parent);
             }
-            Err(problem) => {
-                if status.problem.as_deref() != Some(problem.as_str()) {
-                    warn!("IK chain {entity}: {problem}");
+            members.reverse();
+            match measure(entity, chain, &members, &joints, &parents, &hierarchy) {
+                Ok(mut solver) => {
+                    solver.written = this_run;
+                    claimed.extend(members.iter().copied());
+                    for (index, (&joint, &rotation)) in
+                        members.iter().zip(&solver.rest_rotation).enumerate()
+                    {
+                        commands
+                            .entity(joint)
+                            .insert((IkJointOf(entity), IkJointRest { rotation, index }));
+                    }
                     *status = IkStatus {
-                        state: IkState::Invalid,
-                        problem: Some(problem),
+                        joints: members.len() as u32,
+                        runs: status.runs,
                         ..IkStatus::default()
                     };
+                    read_chain(
+                        this_run,
+                        chain,
+                        &mut solver,
+                        &mut status,
+                        &joints,
+                        &hierarchy,
+                    );
+                    commands.entity(entity).insert(solver);
+                }
+                Err(problem) => {
+                    if status.problem.as_deref() != Some(problem.as_str()) {
+                        warn!("IK chain {entity}: {problem}");
+                        *status = IkStatus {
+                            state: IkState::Invalid,
+                            problem: Some(problem),
+                            ..IkStatus::default()
+                        };
+                    }
                 }
             }
         }
-    }
+    });
 }
 
 /// Links, rest directions and limits of the chain ending at `end` with joints `members`
@@ -281,7 +310,7 @@ fn measure(
         };
         angles.push(offset + angle);
         rest.push(offset);
-        rest_rotation.push(rest_rot.map_or(transform.rotation, |r| r.0));
+        rest_rotation.push(rest_rot.map_or(transform.rotation, |r| r.rotation));
     }
     let base = points[0].as_dvec2();
     let chain_geometry = ik::Chain {
@@ -323,33 +352,31 @@ fn wrap_angle(a: f64) -> f64 {
     }
 }
 
-/// One chain's part of [`prepare_chains`] once it is measured.
+/// One chain's part of [`prepare_chains`] once it is measured. Returns whether the chain's
+/// shape (its offset or joint count) changed, so that it must be measured again.
 fn read_chain(
-    commands: &mut Commands,
     this_run: Tick,
-    (entity, chain): (Entity, &IkChain),
+    chain: &IkChain,
     solver: &mut IkChainSolver,
     status: &mut IkStatus,
     joints: &Joints,
     hierarchy: &Hierarchy,
-) {
+) -> bool {
     {
         if (chain.offset, chain.max_joints) != (solver.seen.1, solver.seen.2) {
-            // The chain's shape changed: measure it again next tick.
-            commands.entity(entity).remove::<IkChainSolver>();
-            return;
+            return true;
         }
         let frame = match solver.parent {
             Some(parent) => relative_affine(hierarchy, None, parent, false),
             None => Some(Affine3A::IDENTITY),
         };
         let Some(frame) = frame else {
-            return;
+            return false;
         };
         let scale = f64::from(Vec3::from(frame.matrix3.x_axis).length());
         if !(scale.is_finite() && scale > 0.0) {
             set_invalid(status, "the chain's parent has a zero or non-finite scale");
-            return;
+            return false;
         }
         solver.frame = frame;
         solver.scale = scale;
@@ -396,7 +423,7 @@ fn read_chain(
             if edited {
                 solver.previous.clone_from(&solver.angles);
             }
-            return;
+            return false;
         };
         let local = frame
             .inverse()
@@ -406,7 +433,7 @@ fn read_chain(
         let goal = Point::new(local.x, local.y);
         let moved = !solver.running || solver.run.target() != goal;
         if !(edited || moved) {
-            return;
+            return false;
         }
         let settings = frame_settings(&chain.settings, scale);
         solver.previous.clone_from(&solver.angles);
@@ -427,6 +454,7 @@ fn read_chain(
             }
         }
     }
+    false
 }
 
 /// The chain's settings with every value made safe, and the threshold (world units) in the
@@ -507,13 +535,24 @@ pub(super) fn solve_chains(
     } else {
         chains
             .par_iter_mut()
-            .batching_strategy(
-                BatchingStrategy::new()
-                    .batches_per_thread(8)
-                    .min_batch_size(MIN_BATCH),
-            )
+            .batching_strategy(batches())
             .for_each(step);
     }
+}
+
+/// How the parallel systems split their work (see [`MIN_BATCH`]).
+fn batches() -> BatchingStrategy {
+    BatchingStrategy::new()
+        .batches_per_thread(8)
+        .min_batch_size(MIN_BATCH)
+}
+
+/// How the parallel systems over joints split their work: as [`batches`], but no batch
+/// under 256 joints, which cost less each than a chain.
+fn joint_batches() -> BatchingStrategy {
+    BatchingStrategy::new()
+        .batches_per_thread(8)
+        .min_batch_size(256)
 }
 
 /// The fewest chains a parallel task takes. Several batches a thread, so that when a shared
@@ -521,24 +560,39 @@ pub(super) fn solve_chains(
 /// not worth its task.
 const MIN_BATCH: usize = 16;
 
-/// Writes the solved angles to the joints (only those that changed) and sends
-/// [`IkRunEnded`] for the runs that ended this tick.
+/// Writes the solved angles to the joints (only those that changed), joints in parallel,
+/// each finding its angle in its chain's solver by its place in the chain.
 pub(super) fn write_joints(
-    mut commands: Commands,
-    ticks: SystemChangeTick,
-    mut chains: Query<(Entity, &mut IkChainSolver, &IkStatus)>,
-    mut joints: Query<&mut IkJoint>,
+    chains: Query<&IkChainSolver>,
+    mut joints: Query<(&IkJointOf, &IkJointRest, &mut IkJoint)>,
 ) {
-    for (entity, mut solver, status) in &mut chains {
-        for (i, &joint) in solver.joints.iter().enumerate() {
-            let Ok(mut joint) = joints.get_mut(joint) else {
-                continue;
+    joints
+        .par_iter_mut()
+        .batching_strategy(joint_batches())
+        .for_each(|(of, rest, mut joint)| {
+            let Ok(solver) = chains.get(of.0) else {
+                return;
             };
-            let angle = (solver.angles[i] - solver.rest[i]) as f32;
+            let (Some(&angle), Some(&offset)) =
+                (solver.angles.get(rest.index), solver.rest.get(rest.index))
+            else {
+                return;
+            };
+            let angle = (angle - offset) as f32;
             if joint.angle != angle {
                 joint.angle = angle;
             }
-        }
+        });
+}
+
+/// Notes the tick of the write (so that later edits tell from it) and sends [`IkRunEnded`]
+/// for the runs that ended this tick.
+pub(super) fn end_ticks(
+    mut commands: Commands,
+    ticks: SystemChangeTick,
+    mut chains: Query<(Entity, &mut IkChainSolver, &IkStatus)>,
+) {
+    for (entity, mut solver, status) in &mut chains {
         solver.written = ticks.this_run();
         if std::mem::take(&mut solver.ended) {
             commands.trigger(IkRunEnded {
@@ -561,31 +615,40 @@ pub struct IkDisplay {
     pub smoothing: bool,
 }
 
-/// Turns each joint's `Transform` to its angle, blended between the last two ticks.
+/// Turns each joint's `Transform` to its angle, blended between the last two ticks; joints
+/// in parallel.
 pub(super) fn display_joints(
     display: Res<IkDisplay>,
     time: Res<Time<Fixed>>,
     chains: Query<&IkChainSolver>,
-    mut transforms: Query<&mut Transform, With<IkJoint>>,
+    mut joints: Query<(&IkJointOf, &IkJointRest, &mut Transform), With<IkJoint>>,
 ) {
     let blend = if display.smoothing {
         time.overstep_fraction_f64()
     } else {
         1.0
     };
-    for solver in &chains {
-        for (i, &joint) in solver.joints.iter().enumerate() {
-            let Ok(mut transform) = transforms.get_mut(joint) else {
-                continue;
+    joints
+        .par_iter_mut()
+        .batching_strategy(joint_batches())
+        .for_each(|(of, rest, mut transform)| {
+            let Ok(solver) = chains.get(of.0) else {
+                return;
             };
-            let (before, now) = (solver.previous[i], solver.angles[i]);
-            let shown = before + (now - before) * blend - solver.rest[i];
-            let rotation = Quat::from_rotation_z(-(shown as f32)) * solver.rest_rotation[i];
+            let i = rest.index;
+            let (Some(&before), Some(&now), Some(&offset)) = (
+                solver.previous.get(i),
+                solver.angles.get(i),
+                solver.rest.get(i),
+            ) else {
+                return;
+            };
+            let shown = before + (now - before) * blend - offset;
+            let rotation = Quat::from_rotation_z(-(shown as f32)) * rest.rotation;
             if transform.rotation != rotation {
                 transform.rotation = rotation;
             }
-        }
-    }
+        });
 }
 
 #[cfg(test)]
