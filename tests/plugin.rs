@@ -348,3 +348,31 @@ fn chain_membership_is_a_relationship_bevy_keeps() {
     expected.sort();
     assert_eq!(listed, expected);
 }
+
+#[test]
+fn every_component_is_registered_for_reflection() {
+    use bevy::ecs::reflect::ReflectComponent;
+    use std::any::TypeId;
+
+    let app = create_app();
+    let registry = app.world().resource::<AppTypeRegistry>().read();
+    for (name, id) in [
+        ("IkJoint", TypeId::of::<IkJoint>()),
+        ("IkChain", TypeId::of::<IkChain>()),
+        ("IkStatus", TypeId::of::<IkStatus>()),
+        ("IkJointOf", TypeId::of::<IkJointOf>()),
+        ("IkChainJoints", TypeId::of::<IkChainJoints>()),
+        (
+            "IkChainSolver",
+            TypeId::of::<arm_ik::plugin::IkChainSolver>(),
+        ),
+    ] {
+        let registration = registry
+            .get(id)
+            .unwrap_or_else(|| panic!("{name} is not registered"));
+        assert!(
+            registration.data::<ReflectComponent>().is_some(),
+            "{name} is not reflected as a component"
+        );
+    }
+}

@@ -94,6 +94,16 @@ impl IkPlugin {
 impl Plugin for IkPlugin {
     fn build(&self, app: &mut App) {
         let fixed = self.schedule == FixedUpdate.intern();
+        // Registered by hand as well as by Bevy's automatic registration, which a game's
+        // build may leave out: the inspector edits what the registry knows.
+        app.register_type::<IkJoint>()
+            .register_type::<IkChain>()
+            .register_type::<IkStatus>()
+            .register_type::<IkJointOf>()
+            .register_type::<IkChainJoints>()
+            .register_type::<IkChainSolver>()
+            .register_type::<IkControl>()
+            .register_type::<IkDisplay>();
         app.insert_resource(IkDisplay { smoothing: fixed })
             .init_resource::<IkControl>()
             .add_observer(systems::remeasure_on_insert)

@@ -21,7 +21,10 @@ use crate::ik::{self, Point, RunStatus};
 /// has none), so that a moving body carries its chains with it: targets are taken into that
 /// frame each tick. Angles here are the solver's: the rest offset of each joint (its
 /// direction at rest relative to its parent link) plus the [`IkJoint::angle`].
-#[derive(Component, Debug, Clone)]
+///
+/// Reflected as an opaque value: the world inspector shows it, nothing edits it.
+#[derive(Component, Debug, Clone, Reflect)]
+#[reflect(Component, Debug, Clone, opaque)]
 pub struct IkChainSolver {
     joints: Vec<Entity>,
     parent: Option<Entity>,
@@ -79,7 +82,8 @@ impl IkChainSolver {
 
 /// The rotation a joint had at rest, kept on the joint so that the chain can be measured
 /// again (re-inserting its [`IkChain`]) after the solver has turned it.
-#[derive(Component, Debug, Clone, Copy)]
+#[derive(Component, Debug, Clone, Copy, Reflect)]
+#[reflect(Component, Debug, Clone)]
 pub(super) struct IkJointRest {
     rotation: Quat,
     /// The joint's place in its chain, 0 at the root.
