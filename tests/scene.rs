@@ -818,3 +818,49 @@ fn the_solver_time_of_a_tick_is_measured() {
     let spent = app.world().resource::<SolverTiming>().this_frame;
     assert!(spent > std::time::Duration::ZERO, "{spent:?}");
 }
+
+/// The comparison arm is a chain of its own: an edit of its settings stands, until the main
+/// arm's settings change and it takes them again with its own method.
+#[test]
+fn the_comparison_arm_keeps_its_own_edits_until_the_main_arms_change() {
+    use arm_ik::scene::CompareSettings;
+
+    let mut app = create_app();
+    *app.world_mut().resource_mut::<CompareSettings>() = CompareSettings {
+        enabled: true,
+        method: ik::Method::Dls,
+    };
+    updates(&mut app, 3);
+    let compared = {
+        let mut q = app.world_mut().query_filtered::<Entity, With<Comparison>>();
+        q.single(app.world()).expect("a comparison arm")
+    };
+    let threshold =
+        |app: &App, e: Entity| app.world().get::<IkChain>(e).unwrap().settings.threshold;
+    app.world_mut()
+        .get_mut::<IkChain>(compared)
+        .unwrap()
+        .settings
+        .threshold = 0.01;
+    updates(&mut app, 3);
+    assert_eq!(threshold(&app, compared), 0.01, "its own edit stands");
+
+    let main = SolverSettings {
+        threshold: 0.002,
+        ..settings(&mut app)
+    };
+    set_settings(&mut app, main);
+    updates(&mut app, 2);
+    assert_eq!(
+        threshold(&app, compared),
+        0.002,
+        "it follows the main arm's change"
+    );
+    let method = app
+        .world()
+        .get::<IkChain>(compared)
+        .unwrap()
+        .settings
+        .method;
+    assert_eq!(method, ik::Method::Dls, "with its own method");
+}

@@ -354,6 +354,15 @@ fn a_person_clicks_and_the_arm_reaches() {
 
     let ready = lines.wait_for("arm_ik: ready", Duration::from_secs(120), "first frame");
     let map = Mapping::parse(&ready);
+    // The 7-unit canvas fills the window's 800 px height, centred left of the 310 px panel:
+    // a panel whose contents measure wider than it is would shrink and shift it.
+    let side = map.px[2] - map.px[0];
+    let centre = (map.px[0] + map.px[2]) / 2.0;
+    assert!(
+        side > 750.0 && (centre - (1280.0 - map.panel) / 2.0).abs() < 5.0 && map.panel < 400.0,
+        "check 'canvas framed' failed: side {side}, centre {centre}, panel {}: {ready}",
+        map.panel
+    );
     let window = focus_scene_window(&display);
 
     let click = |world: (f32, f32)| -> (f32, f32) {

@@ -120,14 +120,21 @@ fn sync_comparison(
 }
 
 /// The comparison arm takes the main arm's settings, with its own method, whenever the main
-/// arm's change (the inspector and the keys edit the main arm).
+/// arm's change (the keys, and the inspector unless it is editing the comparison arm); its
+/// own edits stand until then.
 fn follow_main_settings(
     main: MainArm,
-    mut compared: Query<(&Comparison, &mut IkChain), With<IkChainSolver>>,
+    mut seen: Local<Option<(SolverSettings, u32)>>,
+    mut compared: Query<(&Comparison, &mut IkChain)>,
 ) {
     let Ok((main_chain, _)) = main.single() else {
         return;
     };
+    let current = (main_chain.settings, main_chain.iterations_per_tick);
+    if *seen == Some(current) {
+        return;
+    }
+    *seen = Some(current);
     for (comparison, mut chain) in &mut compared {
         let wanted = compared_with(&main_chain.settings, comparison.method);
         if chain.settings != wanted || chain.iterations_per_tick != main_chain.iterations_per_tick {

@@ -26,6 +26,7 @@ pub(super) fn plugin(app: &mut App) {
     app.add_plugins(EguiPlugin::default())
         .add_plugins(WorldInspectorPlugin::new().run_if(input_toggle_active(false, KeyCode::F2)))
         .init_resource::<FileField>()
+        .init_resource::<EditedArm>()
         .add_systems(EguiPrimaryContextPass, inspector_panel);
 }
 
@@ -110,12 +111,29 @@ struct ArmPanel<'w, 's> {
         ),
         MainArm,
     >,
-    compared: Query<'w, 's, (&'static IkChainSolver, &'static Comparison)>,
+    compared: Query<
+        'w,
+        's,
+        (
+            &'static mut IkChain,
+            &'static IkChainSolver,
+            &'static Comparison,
+        ),
+    >,
+    editing: ResMut<'w, EditedArm>,
     compare: ResMut<'w, CompareSettings>,
     joints: Query<'w, 's, (&'static Name, &'static mut IkJoint)>,
     control: ResMut<'w, IkControl>,
     display: ResMut<'w, IkDisplay>,
     reset: MessageWriter<'w, ResetPose>,
+}
+
+/// Which arm's chain the inspector's Joints and Solver sections edit.
+#[derive(Resource, Debug, Default, Clone, Copy, PartialEq, Eq, Reflect)]
+#[reflect(Resource)]
+pub struct EditedArm {
+    /// The comparison arm's (when there is one) instead of the main arm's.
+    pub comparison: bool,
 }
 
 /// The overlays' switches.
@@ -215,7 +233,12 @@ fn inspector_panel(
                         }
                     });
                     convergence_plot(ui, history, chain.settings.threshold);
-                    compare_section(ui, &mut arm.compare, arm.compared.iter().next());
+                    let mut compared = arm.compared.iter_mut().next();
+                    compare_section(
+                        ui,
+                        &mut arm.compare,
+                        compared.as_ref().map(|(_, s, c)| (*s, *c)),
+                    );
                     let ViewSwitches { overlays, reach_map } = &mut view;
                     ui.horizontal(|ui| {
                         ui.label("show");
@@ -233,9 +256,27 @@ fn inspector_panel(
                         }
                     });
                     ui.separator();
-                    joints_section(ui, solver, &mut arm.joints, chain.settings.constraints);
+                    // The sections below edit the chain chosen here (the main arm's unless
+                    // a comparison arm is there and chosen).
+                    let editing = &mut arm.editing.comparison;
+                    if compared.is_some() {
+                        ui.horizontal(|ui| {
+                            ui.label("edit");
+                            ui.radio_value(editing, false, "main arm");
+                            ui.radio_value(editing, true, "comparison arm");
+                        })
+                        .response
+                        .on_hover_text("whose joints and solver settings the sections below edit; the comparison arm takes the main arm's settings, with its own method, whenever the main arm's change");
+                    } else {
+                        *editing = false;
+                    }
+                    let (edited, edited_solver) = match (*editing, compared.as_mut()) {
+                        (true, Some((c, s, _))) => (c, *s),
+                        _ => (&mut chain, solver),
+                    };
+                    joints_section(ui, edited_solver, &mut arm.joints, edited.settings.constraints);
                     ui.separator();
-                    wants_reset |= solver_section(ui, &mut chain, &mut arm.display.smoothing);
+                    wants_reset |= solver_section(ui, edited, &mut arm.display.smoothing);
                 }
                 ui.separator();
                 let FilePanel { field, notice, source, load, save } = &mut files;
@@ -343,6 +384,7 @@ fn help_overlay(ctx: &egui::Context, open: &mut bool) {
         .collapsible(false)
         .resizable(false)
         .anchor(egui::Align2::CENTER_CENTER, egui::vec2(-150.0, 0.0))
+        .max_width(620.0)
         .show(ctx, |ui| {
             egui::Grid::new("help")
                 .num_columns(2)
@@ -350,7 +392,8 @@ fn help_overlay(ctx: &egui::Context, open: &mut bool) {
                 .show(ui, |ui| {
                     for (key, what) in CONTROLS {
                         ui.strong(key);
-                        ui.label(what);
+                        // Wrapped, so that the long rows keep the window on the screen.
+                        ui.add(egui::Label::new(what).wrap());
                         ui.end_row();
                     }
                 });
@@ -639,13 +682,14 @@ fn solver_section(ui: &mut egui::Ui, chain: &mut Mut<IkChain>, smoothing: &mut b
 /// The keys and the mouse, from [`CONTROLS`].
 fn controls_section(ui: &mut egui::Ui) {
     ui.strong("Controls");
-    egui::Grid::new("controls").num_columns(2).show(ui, |ui| {
-        for (key, what) in &CONTROLS[..KEY_CONTROLS] {
-            ui.label(*key);
+    // Wrapped rows, not a grid: a grid's cells do not wrap, and its width would widen the
+    // panel (whose width the canvas's framing takes).
+    for (key, what) in &CONTROLS[..KEY_CONTROLS] {
+        ui.horizontal_wrapped(|ui| {
+            ui.strong(*key);
             ui.label(*what);
-            ui.end_row();
-        }
-    });
+        });
+    }
 }
 
 /// An angle in radians as the inspector shows it: degrees to one decimal, never "-0.0" (a
