@@ -29,7 +29,6 @@ pub struct IkChainSolver {
     joints: Vec<Entity>,
     parent: Option<Entity>,
     rest: Vec<f64>,
-    rest_rotation: Vec<Quat>,
     chain: ik::Chain,
     angles: Vec<f64>,
     previous: Vec<f64>,
@@ -216,11 +215,11 @@ pub(super) fn prepare_chains(
             }
             members.reverse();
             match measure(entity, chain, &members, &joints, &parents, &hierarchy) {
-                Ok(mut solver) => {
+                Ok((mut solver, rest_rotations)) => {
                     solver.written = this_run;
                     claimed.extend(members.iter().copied());
                     for (index, (&joint, &rotation)) in
-                        members.iter().zip(&solver.rest_rotation).enumerate()
+                        members.iter().zip(&rest_rotations).enumerate()
                     {
                         commands
                             .entity(joint)
@@ -257,7 +256,8 @@ pub(super) fn prepare_chains(
 }
 
 /// Links, rest directions and limits of the chain ending at `end` with joints `members`
-/// (root first), in the frame of the root joint's parent.
+/// (root first), in the frame of the root joint's parent; and each joint's rest rotation,
+/// which the joint keeps (the solver does not need it).
 fn measure(
     end: Entity,
     chain: &IkChain,
@@ -265,7 +265,7 @@ fn measure(
     joints: &Joints,
     parents: &Query<&ChildOf>,
     hierarchy: &Hierarchy,
-) -> Result<IkChainSolver, String> {
+) -> Result<(IkChainSolver, Vec<Quat>), String> {
     let Some(&root) = members.first() else {
         return Err("no IkJoint on this entity or above it: nothing to turn".into());
     };
@@ -327,11 +327,10 @@ fn measure(
     if chain.settings.constraints {
         chain_geometry.clamp_to_limits(&mut angles);
     }
-    Ok(IkChainSolver {
+    let solver = IkChainSolver {
         joints: members.to_vec(),
         parent,
         rest,
-        rest_rotation,
         chain: chain_geometry,
         previous: angles.clone(),
         angles,
@@ -342,7 +341,8 @@ fn measure(
         ended: false,
         running: false,
         seen: (chain.settings, chain.offset, chain.max_joints),
-    })
+    };
+    Ok((solver, rest_rotation))
 }
 
 /// `a` in (−π, π].
