@@ -24,7 +24,9 @@ pub enum SceneSystems {
 /// The headless scene: the IK plugin, the arm entities and the click path.
 ///
 /// `arm` is the arm file to load; `None`, or a file that fails to load, gives the built-in
-/// arm (the failure is kept in [`scene::ArmLoadError`] for the UI to show).
+/// arm (the failure is kept in [`scene::ArmLoadError`] for the UI to show). Arm files are
+/// assets: without an `AssetPlugin` in the app, the plugin adds [`scene::arm_assets`] for
+/// the folder of `arm`.
 #[derive(Default)]
 pub struct ArmIkPlugin {
     /// The arm file to start with.
@@ -33,8 +35,13 @@ pub struct ArmIkPlugin {
 
 impl Plugin for ArmIkPlugin {
     fn build(&self, app: &mut App) {
-        let (source, error) = scene::ArmSource::load(self.arm.clone());
-        app.insert_resource(source).insert_resource(error);
+        if !app.is_plugin_added::<AssetPlugin>() {
+            let folder = self.arm.as_deref().and_then(Path::parent);
+            app.add_plugins(scene::arm_assets(folder.unwrap_or(Path::new("assets"))));
+        }
+        app.init_resource::<scene::ArmSource>()
+            .init_resource::<scene::ArmLoadError>()
+            .insert_resource(scene::StartArm(self.arm.clone()));
         app.add_plugins((
             crate::plugin::IkPlugin::default(),
             scene::plugin,
@@ -78,7 +85,8 @@ pub fn scene_app(arm: &Path, options: &cli::SceneOptions) -> App {
                 }),
                 ..default()
             })
-            .set(task_pools()),
+            .set(task_pools())
+            .set(scene::arm_assets(arm.parent().unwrap_or(Path::new(".")))),
     )
     .add_plugins((
         ArmIkPlugin {

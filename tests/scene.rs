@@ -404,9 +404,32 @@ fn app_with_arm(path: &std::path::Path) -> App {
         });
     let step = app.world().resource::<Time<Fixed>>().timestep();
     app.insert_resource(TimeUpdateStrategy::ManualDuration(step));
-    app.update();
-    app.update();
+    update_until(&mut app, "the arm file to load", |app| {
+        let mut arms = app.world_mut().query_filtered::<(), With<IkChainSolver>>();
+        arms.iter(app.world()).next().is_some()
+    });
     app
+}
+
+/// Updates until `done` holds, for at most 20 s of real time: asset loads and file events
+/// arrive from other threads.
+fn update_until(app: &mut App, what: &str, mut done: impl FnMut(&mut App) -> bool) {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
+    while !done(app) {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "timed out waiting for {what}"
+        );
+        app.update();
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+}
+
+fn load_error(app: &App) -> Option<String> {
+    app.world()
+        .resource::<arm_ik::scene::ArmLoadError>()
+        .0
+        .clone()
 }
 
 fn updates(app: &mut App, n: usize) {
@@ -415,12 +438,11 @@ fn updates(app: &mut App, n: usize) {
     }
 }
 
-/// Hot reload: a bad save keeps the old arm and shows the error; a good save rebuilds the
-/// arm within a second (64 ticks), keeping the target.
+/// Hot reload through the asset system: a bad save keeps the old arm and shows the error
+/// naming the file and the field; a good save rebuilds the arm, keeping the target.
 #[test]
 fn saving_the_arm_file_reloads_it_and_a_bad_save_keeps_the_old_arm() {
     use arm_ik::arm_file::BUILTIN_ARM_RON;
-    use arm_ik::scene::ArmLoadError;
 
     let dir = temp_dir("reload");
     let path = dir.join("arm.ron");
@@ -431,11 +453,12 @@ fn saving_the_arm_file_reloads_it_and_a_bad_save_keeps_the_old_arm() {
     let (_, _, target) = arm(&mut app);
 
     std::fs::write(&path, BUILTIN_ARM_RON.replace("reach: 3.9", "reach: -3.9")).unwrap();
-    updates(&mut app, 64);
-    let error = app.world().resource::<ArmLoadError>().0.clone();
-    let error = error.expect("the bad save is reported");
+    update_until(&mut app, "the bad save to be reported", |app| {
+        load_error(app).is_some()
+    });
+    let error = load_error(&app).unwrap();
     assert!(
-        error.contains("arm.ron") && error.contains("reach"),
+        error.contains(&path.display().to_string()) && error.contains("reach"),
         "{error}"
     );
     assert_eq!(joints(&mut app).len(), 5, "the old arm stays");
@@ -445,18 +468,62 @@ fn saving_the_arm_file_reloads_it_and_a_bad_save_keeps_the_old_arm() {
         "min_deg: -50.0, max_deg: 40.0",
     );
     std::fs::write(&path, narrower).unwrap();
-    updates(&mut app, 64);
-    assert_eq!(
-        app.world().resource::<ArmLoadError>().0,
-        None,
-        "a good save clears the error"
-    );
+    update_until(&mut app, "the good save to be reloaded", |app| {
+        load_error(app).is_none()
+    });
+    updates(&mut app, 2);
     let upper = joints(&mut app)[1];
     assert!(
         (f64::from(upper.min) - (-50f64).to_radians()).abs() < 1e-6
             && (f64::from(upper.max) - 40f64.to_radians()).abs() < 1e-6
     );
     assert_eq!(arm(&mut app).2, target, "the target is kept");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A file that cannot be read or parsed, asked for from the scene, names itself and keeps
+/// the arm; the scene starts from a bad file with the built-in arm.
+#[test]
+fn a_bad_arm_file_is_reported_and_the_arm_is_kept() {
+    use arm_ik::arm_file::BUILTIN_ARM_RON;
+    use arm_ik::scene::LoadArm;
+
+    let dir = temp_dir("bad");
+    let broken = dir.join("broken.ron");
+    std::fs::write(&broken, "(name: \"x\", links: [").unwrap();
+    let mut app = app_with_arm(&broken);
+    let error = load_error(&app).expect("the bad start file is reported");
+    assert!(
+        error.contains("broken.ron") && error.contains("built-in"),
+        "{error}"
+    );
+    assert_eq!(joints(&mut app).len(), 5, "the built-in arm");
+
+    let good = dir.join("good.ron");
+    std::fs::write(
+        &good,
+        BUILTIN_ARM_RON.replace("min_deg: -100.0", "min_deg: -90.0"),
+    )
+    .unwrap();
+    app.world_mut().write_message(LoadArm { path: good });
+    update_until(&mut app, "the good file", |app| load_error(app).is_none());
+    let missing = dir.join("missing.ron");
+    app.world_mut().write_message(LoadArm {
+        path: missing.clone(),
+    });
+    update_until(&mut app, "the missing file to be reported", |app| {
+        load_error(app).is_some()
+    });
+    let error = load_error(&app).unwrap();
+    assert!(
+        error.contains("missing.ron") && error.contains("keeping"),
+        "{error}"
+    );
+    let upper = joints(&mut app)[1];
+    assert!(
+        (f64::from(upper.min) - (-90f64).to_radians()).abs() < 1e-6,
+        "the good arm stays"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -496,6 +563,13 @@ fn a_saved_arm_loads_back_identically() {
     set_settings(&mut app, scene_settings(ik::Method::default()));
     app.world_mut().write_message(LoadArm {
         path: saved.clone(),
+    });
+    update_until(&mut app, "the saved file to load", |app| {
+        let notice = app.world().resource::<arm_ik::scene::ArmNotice>();
+        notice
+            .0
+            .as_deref()
+            .is_some_and(|n| n.starts_with("loaded") && n.contains("saved.ron"))
     });
     updates(&mut app, 2);
 

@@ -1,26 +1,126 @@
-//! Arm files in the running scene: hot reload of the file in use, loading another (a preset
-//! or any path) and saving the current arm with its edited limits and solver settings.
+//! Arm files in the running scene, through Bevy's asset system: the file in use is an
+//! [`ArmAsset`] read by [`ArmFileLoader`] and reloaded when it is saved (Bevy's
+//! `file_watcher` watches the arm folder, see [`arm_assets`]); another file (a preset or
+//! any path) loads on [`LoadArm`]; [`SaveArm`] writes the current arm with its edited
+//! limits and solver settings.
 //!
-//! A file that fails to load never replaces the arm: the error goes to [`ArmLoadError`]
-//! (the UI's banner) and the log, and the last good arm stays.
+//! A file that fails to load never replaces the arm: the error, naming the file, line and
+//! field, goes to [`ArmLoadError`] (the UI's banner) and the log, and the last good arm
+//! stays. Files outside the arm folder load and save, but are not watched.
 
 use std::path::{Path, PathBuf};
-use std::time::SystemTime;
 
+use bevy::asset::io::Reader;
+use bevy::asset::io::file::FileAssetReader;
+use bevy::asset::{
+    AssetLoadError, AssetLoadFailedEvent, AssetLoader, AssetPath, LoadContext, UnapprovedPathMode,
+};
 use bevy::ecs::system::SystemParam;
 use bevy::prelude::*;
 
 use super::{Arm, ArmLoadError, ArmSource, Canvas, Comparison, MainArm, file_chain, spawn_arm};
-use crate::arm_file::{ArmFile, LinkDef};
+use crate::arm_file::{ArmFile, ArmFileError, LinkDef};
 use crate::ik::SolverSettings;
 use crate::plugin::{IkChain, IkChainSolver, IkJoint};
 
 pub(super) fn plugin(app: &mut App) {
-    app.add_message::<LoadArm>()
+    let root = ArmFolder::of(app);
+    app.init_asset::<ArmAsset>()
+        .register_asset_loader(ArmFileLoader {
+            root: root.0.clone(),
+        })
+        .insert_resource(root)
+        .add_message::<LoadArm>()
         .add_message::<SaveArm>()
         .init_resource::<ArmNotice>()
-        .init_resource::<ArmWatch>()
-        .add_systems(Update, (watch_arm_file, load_arms, save_arms).chain());
+        .add_systems(Startup, load_start_arm)
+        .add_systems(Update, (load_arms, apply_arm_assets, save_arms).chain());
+}
+
+/// The asset plugin the playground wants: arm files read from `folder` (any path; relative
+/// ones from the working directory), watched for changes, and files elsewhere allowed
+/// (arm files are the only assets, and the user names them).
+pub fn arm_assets(folder: &Path) -> AssetPlugin {
+    let folder = std::path::absolute(folder).unwrap_or_else(|_| folder.to_path_buf());
+    AssetPlugin {
+        file_path: folder.display().to_string(),
+        watch_for_changes_override: Some(true),
+        unapproved_path_mode: UnapprovedPathMode::Allow,
+        meta_check: bevy::asset::AssetMetaCheck::Never,
+        ..default()
+    }
+}
+
+/// An arm file as a Bevy asset.
+#[derive(Asset, TypePath, Debug, Clone)]
+pub struct ArmAsset(pub ArmFile);
+
+/// Reads and validates arm files (RON) as [`ArmAsset`]s, with the same errors as
+/// [`ArmFile::load`], naming the file as the user knows it.
+#[derive(TypePath)]
+pub struct ArmFileLoader {
+    root: PathBuf,
+}
+
+impl AssetLoader for ArmFileLoader {
+    type Asset = ArmAsset;
+    type Settings = ();
+    type Error = ArmFileError;
+
+    async fn load(
+        &self,
+        reader: &mut dyn Reader,
+        _settings: &(),
+        load_context: &mut LoadContext<'_>,
+    ) -> Result<ArmAsset, ArmFileError> {
+        let origin = self
+            .root
+            .join(load_context.path().path())
+            .display()
+            .to_string();
+        let mut bytes = Vec::new();
+        reader
+            .read_to_end(&mut bytes)
+            .await
+            .map_err(|source| ArmFileError::Io {
+                path: origin.clone(),
+                source,
+            })?;
+        let text = String::from_utf8(bytes).map_err(|e| ArmFileError::Io {
+            path: origin.clone(),
+            source: std::io::Error::new(std::io::ErrorKind::InvalidData, e),
+        })?;
+        ArmFile::parse(&text, &origin).map(ArmAsset)
+    }
+
+    fn extensions(&self) -> &[&str] {
+        &["ron"]
+    }
+}
+
+/// The watched arm folder (the asset plugin's root), absolute.
+#[derive(Resource, Debug, Clone, PartialEq, Eq)]
+pub struct ArmFolder(pub PathBuf);
+
+impl ArmFolder {
+    fn of(app: &App) -> Self {
+        let folder = app
+            .get_added_plugins::<AssetPlugin>()
+            .first()
+            .map_or_else(|| "assets".to_owned(), |p| p.file_path.clone());
+        let root = FileAssetReader::new(folder).root_path().clone();
+        Self(std::path::absolute(&root).unwrap_or(root))
+    }
+
+    /// The asset path of the file at `path`: relative inside the folder (watched), absolute
+    /// outside it; and whether it is watched.
+    fn asset_path(&self, path: &Path) -> (AssetPath<'static>, bool) {
+        let absolute = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+        match absolute.strip_prefix(&self.0) {
+            Ok(inside) => (AssetPath::from_path_buf(inside.to_path_buf()), true),
+            Err(_) => (AssetPath::from_path_buf(absolute), false),
+        }
+    }
 }
 
 /// Replaces the arm with the one in `path`, taking its solver settings if it has any.
@@ -41,20 +141,61 @@ pub struct SaveArm {
 #[derive(Resource, Debug, Default, Clone, PartialEq, Eq)]
 pub struct ArmNotice(pub Option<String>);
 
-/// When the file in use was last looked at, seconds ago.
-#[derive(Resource, Debug, Default)]
-pub struct ArmWatch {
-    since_check: f32,
+/// The arm file asked for that has not loaded yet.
+#[derive(Debug, Clone)]
+pub(super) struct PendingArm {
+    path: PathBuf,
+    handle: Handle<ArmAsset>,
+    watched: bool,
 }
 
-/// How often the file in use is looked at, seconds.
-const WATCH_PERIOD: f32 = 0.25;
-
-pub(super) fn modified(path: &Path) -> Option<SystemTime> {
-    std::fs::metadata(path).and_then(|m| m.modified()).ok()
+/// The arm file the scene starts with, if any, is loaded like any other; until it is, the
+/// scene has no arm (and if it fails, the built-in arm).
+fn load_start_arm(
+    start: Res<StartArm>,
+    source: Res<ArmSource>,
+    mut load: MessageWriter<LoadArm>,
+    mut commands: Commands,
+) {
+    match &start.0 {
+        Some(path) => {
+            load.write(LoadArm { path: path.clone() });
+        }
+        None => {
+            let file = &source.file;
+            spawn_arm(&mut commands, file, file_chain(file, None), None, false);
+        }
+    }
 }
 
-/// What replacing the arm touches: shared by reload and load.
+/// The arm file the scene starts with; `None` for the built-in arm.
+#[derive(Resource, Debug, Clone, Default, PartialEq, Eq)]
+pub struct StartArm(pub Option<PathBuf>);
+
+/// Starts loading the arm files asked for; the last request of a frame wins. A file already
+/// loaded is read again.
+fn load_arms(
+    mut requests: MessageReader<LoadArm>,
+    mut source: ResMut<ArmSource>,
+    folder: Res<ArmFolder>,
+    server: Res<AssetServer>,
+) {
+    let Some(request) = requests.read().last().cloned() else {
+        return;
+    };
+    let (asset_path, watched) = folder.asset_path(&request.path);
+    let handle = server.load::<ArmAsset>(asset_path.clone());
+    if server.is_loaded(&handle) {
+        server.reload(asset_path);
+    }
+    source.pending = Some(PendingArm {
+        path: request.path,
+        handle,
+        watched,
+    });
+}
+
+/// What replacing the arm touches.
 #[derive(SystemParam)]
 struct ArmSwap<'w, 's> {
     commands: Commands<'w, 's>,
@@ -72,83 +213,117 @@ impl ArmSwap<'_, '_> {
             .map(|(_, chain, _)| chain.clone())
     }
 
-    /// Puts the arm read from `path` in place of the current ones, with the chain `chain`
-    /// makes of the new file, and returns the file; or reports why it could not be read
-    /// and keeps the arms there are. (A comparison arm comes back on its own.)
-    fn swap(
-        &mut self,
-        path: &Path,
-        chain: impl FnOnce(&ArmFile) -> IkChain,
-        done: &str,
-    ) -> Option<ArmFile> {
-        match ArmFile::load(path) {
-            Ok(file) => {
-                for (arm, _, _) in &self.arms {
-                    self.commands.entity(arm.root).despawn();
-                }
-                spawn_arm(&mut self.commands, &file, chain(&file), None, false);
-                self.commands
-                    .insert_resource(Canvas(super::canvas_rect(&file)));
-                info!("{done} {}", path.display());
-                self.notice.0 = Some(format!("{done} {}", path.display()));
-                self.error.0 = None;
-                Some(file)
+    /// Puts the arm of `file` in place of the current ones, with `chain`. (A comparison arm
+    /// comes back on its own.)
+    fn swap(&mut self, file: &ArmFile, chain: IkChain, news: String) {
+        for (arm, _, _) in &self.arms {
+            self.commands.entity(arm.root).despawn();
+        }
+        spawn_arm(&mut self.commands, file, chain, None, false);
+        self.commands
+            .insert_resource(Canvas(super::canvas_rect(file)));
+        info!("{news}");
+        self.notice.0 = Some(news);
+        self.error.0 = None;
+    }
+
+    /// Reports a file that could not be used; the scene keeps its arm, or gets the built-in
+    /// one if it has none yet.
+    fn fail(&mut self, error: &AssetLoadError) {
+        let first = self.arms.is_empty();
+        let message = format!(
+            "{} ({})",
+            load_error_message(error),
+            if first {
+                "using the built-in arm instead"
+            } else {
+                "keeping the arm loaded before"
             }
-            Err(e) => {
-                let message = format!("{e} (keeping the arm loaded before)");
-                error!("{message}");
-                self.error.0 = Some(message);
-                None
-            }
+        );
+        if self.error.0.as_ref() != Some(&message) {
+            error!("{message}");
+        }
+        if first {
+            let builtin = ArmFile::builtin();
+            spawn_arm(
+                &mut self.commands,
+                &builtin,
+                file_chain(&builtin, None),
+                None,
+                false,
+            );
+            self.commands
+                .insert_resource(Canvas(super::canvas_rect(&builtin)));
+        }
+        self.error.0 = Some(message);
+    }
+}
+
+/// The loader's own message when it has one (file, line, field), else the asset server's.
+fn load_error_message(error: &AssetLoadError) -> String {
+    if let AssetLoadError::AssetLoaderError(e) = error
+        && let Some(arm) = e.error().downcast_ref::<ArmFileError>()
+    {
+        return arm.to_string();
+    }
+    error.to_string()
+}
+
+/// Puts loaded arm files in the scene: the file asked for with its own solver settings, the
+/// file in use again (saved since) keeping the target and the settings. A failure keeps the
+/// arm there is.
+fn apply_arm_assets(
+    mut events: MessageReader<AssetEvent<ArmAsset>>,
+    mut failures: MessageReader<AssetLoadFailedEvent<ArmAsset>>,
+    assets: Res<Assets<ArmAsset>>,
+    mut source: ResMut<ArmSource>,
+    mut swap: ArmSwap,
+) {
+    let pending_id = source.pending.as_ref().map(|p| p.handle.id());
+    let current_id = source.handle.as_ref().map(Handle::id);
+    let (mut loaded, mut reloaded) = (false, false);
+    for event in events.read() {
+        if let AssetEvent::LoadedWithDependencies { id } | AssetEvent::Modified { id } = event {
+            loaded |= Some(*id) == pending_id;
+            reloaded |= Some(*id) == current_id && Some(*id) != pending_id;
         }
     }
-}
-
-/// Reloads the arm file in use when its modification time changes, keeping the target and
-/// the solver settings.
-fn watch_arm_file(
-    time: Res<Time>,
-    mut watch: ResMut<ArmWatch>,
-    mut source: ResMut<ArmSource>,
-    mut swap: ArmSwap,
-) {
-    watch.since_check += time.delta_secs();
-    if watch.since_check < WATCH_PERIOD {
-        return;
+    for failure in failures.read() {
+        if Some(failure.id) == pending_id {
+            source.pending = None;
+            swap.fail(&failure.error);
+            loaded = false;
+        } else if Some(failure.id) == current_id {
+            swap.fail(&failure.error);
+            reloaded = false;
+        }
     }
-    watch.since_check = 0.0;
-    let Some(path) = source.path.clone() else {
-        return;
-    };
-    let now = modified(&path);
-    if now == source.modified {
-        return;
-    }
-    // Whatever the outcome, this version of the file has been seen.
-    source.modified = now;
-    let kept = swap.main_chain();
-    let chain = |file: &ArmFile| kept.unwrap_or_else(|| file_chain(file, None));
-    if let Some(file) = swap.swap(&path, chain, "reloaded") {
-        source.file = file;
-    }
-}
-
-/// Loads the arm files asked for, with their solver settings; the last request of a frame
-/// wins.
-fn load_arms(
-    mut requests: MessageReader<LoadArm>,
-    mut source: ResMut<ArmSource>,
-    mut swap: ArmSwap,
-) {
-    let Some(request) = requests.read().last().cloned() else {
-        return;
-    };
-    if let Some(file) = swap.swap(&request.path, |file| file_chain(file, None), "loaded") {
+    if loaded
+        && let Some(pending) = source.pending.take()
+        && let Some(ArmAsset(file)) = assets.get(&pending.handle)
+    {
+        let mut news = format!("loaded {}", pending.path.display());
+        if !pending.watched {
+            news.push_str(" (outside the arm folder: not watched for changes)");
+        }
+        swap.swap(file, file_chain(file, None), news);
         *source = ArmSource {
-            modified: modified(&request.path),
-            path: Some(request.path),
-            file,
+            path: Some(pending.path),
+            file: file.clone(),
+            handle: Some(pending.handle),
+            pending: None,
         };
+    } else if reloaded && let Some(ArmAsset(file)) = current_id.and_then(|id| assets.get(id)) {
+        // One save can come as several file events; the same arm again only clears the
+        // error of a bad save in between.
+        if *file == source.file {
+            swap.error.0 = None;
+            return;
+        }
+        let chain = swap.main_chain().unwrap_or_else(|| file_chain(file, None));
+        let path = source.path.as_deref().unwrap_or(Path::new("?"));
+        swap.swap(file, chain, format!("reloaded {}", path.display()));
+        source.file = file.clone();
     }
 }
 

@@ -19,7 +19,10 @@ mod files;
 mod solve;
 
 pub use compare::{CompareSettings, Comparison};
-pub use files::{ArmNotice, LoadArm, SaveArm, current_arm_file};
+pub use files::{
+    ArmAsset, ArmFileLoader, ArmFolder, ArmNotice, LoadArm, SaveArm, StartArm, arm_assets,
+    current_arm_file,
+};
 pub use solve::{HISTORY_POINTS, MAX_ITERATIONS_PER_TICK, RunHistory, SolverTiming};
 
 pub(super) fn plugin(app: &mut App) {
@@ -39,47 +42,27 @@ pub struct ArmSource {
     pub path: Option<PathBuf>,
     /// The validated definition.
     pub file: ArmFile,
-    /// The file's modification time when it was read, to notice later saves.
-    pub modified: Option<std::time::SystemTime>,
+    /// The file's asset, kept loaded so that a save reloads it.
+    handle: Option<Handle<files::ArmAsset>>,
+    /// The file asked for that has not loaded yet.
+    pending: Option<files::PendingArm>,
+}
+
+impl Default for ArmSource {
+    /// The built-in arm.
+    fn default() -> Self {
+        Self {
+            path: None,
+            file: ArmFile::builtin(),
+            handle: None,
+            pending: None,
+        }
+    }
 }
 
 /// The last error from loading an arm file, for the UI's banner; `None` when all is well.
 #[derive(Resource, Debug, Default, Clone, PartialEq, Eq)]
 pub struct ArmLoadError(pub Option<String>);
-
-impl ArmSource {
-    /// Loads `path`, falling back to the built-in arm. The error, if any, is logged and
-    /// returned for the UI.
-    pub fn load(path: Option<PathBuf>) -> (Self, ArmLoadError) {
-        let Some(path) = path else {
-            return (Self::builtin(), ArmLoadError(None));
-        };
-        let modified = files::modified(&path);
-        match ArmFile::load(&path) {
-            Ok(file) => (
-                Self {
-                    path: Some(path),
-                    file,
-                    modified,
-                },
-                ArmLoadError(None),
-            ),
-            Err(err) => {
-                let message = format!("{err} (using the built-in arm instead)");
-                error!("{message}");
-                (Self::builtin(), ArmLoadError(Some(message)))
-            }
-        }
-    }
-
-    fn builtin() -> Self {
-        Self {
-            path: None,
-            file: ArmFile::builtin(),
-            modified: None,
-        }
-    }
-}
 
 /// The world rectangle always shown whole, world units.
 #[derive(Resource, Debug, Clone, Copy, PartialEq, Reflect)]
@@ -167,10 +150,11 @@ pub fn file_settings(file: &ArmFile) -> (SolverSettings, u32) {
     )
 }
 
+/// The canvas and the target marker, from the built-in arm until an arm file loads (the
+/// arm itself comes from [`files`]).
 fn spawn_scene_arm(mut commands: Commands, source: Res<ArmSource>) {
     let file = &source.file;
     commands.insert_resource(Canvas(canvas_rect(file)));
-    spawn_arm(&mut commands, file, file_chain(file, None), None, false);
     commands.spawn((
         Name::new("Target"),
         TargetMarker,

@@ -441,7 +441,7 @@ pub const CONTROLS: [(&str, &str); 15] = [
     ),
     (
         "Arm files",
-        "a preset or any path: Load, Save (limits, target and solver settings with the arm); the file in use reloads when saved",
+        "a preset or any path: Load, Save (limits, target and solver settings with the arm); the file in use reloads when saved, if it is in the arm folder",
     ),
 ];
 
