@@ -504,6 +504,150 @@ fn ecs_scale(file: &ArmFile, targets: &[Point], arms: usize) -> Value {
     })
 }
 
+/// The FABRIK paper's set-up (Aristidou & Lasenby 2011, Table 1): ten links of length 1,
+/// no limits, tolerance 0.01 of a link.
+const PAPER_LINKS: usize = 10;
+const PAPER_TOLERANCE: f64 = 0.01;
+
+/// The paper's iteration counts (MATLAB on a 2.2 GHz dual core), reachable and unreachable.
+fn paper_iterations(method: Method) -> (&'static str, &'static str) {
+    match method {
+        Method::Fabrik => ("15.5", "67.6"),
+        Method::Ccd => ("26.3", "390"),
+        Method::Transpose => ("1311", "6549"),
+        Method::Dls => ("999 (DLS)", "-"),
+        Method::Sdls => ("809 (SVD-DLS)", "-"),
+        _ => ("-", "-"),
+    }
+}
+
+/// Every method on the paper's chain: `count` reachable targets (tips of random poses) and
+/// `count` unreachable ones (1.1 to 2 reaches from the base), each from its own random start
+/// pose, the same for every method.
+fn paper_section(rng: &mut Rng, count: usize) -> Value {
+    let chain = Chain {
+        base: Point::ZERO,
+        links: vec![
+            arm_ik::ik::Link {
+                length: 1.0,
+                limits: arm_ik::ik::Limits::FREE,
+            };
+            PAPER_LINKS
+        ],
+    };
+    let pose = |rng: &mut Rng| -> Vec<f64> {
+        (0..PAPER_LINKS)
+            .map(|_| rng.range(-std::f64::consts::PI, std::f64::consts::PI))
+            .collect()
+    };
+    let reach = chain.reach();
+    let reachable: Vec<(Vec<f64>, Point)> = (0..count)
+        .map(|_| {
+            let target = chain.tip(&pose(rng));
+            (pose(rng), target)
+        })
+        .collect();
+    let unreachable: Vec<(Vec<f64>, Point)> = (0..count)
+        .map(|_| {
+            let heading = rng.range(-std::f64::consts::PI, std::f64::consts::PI);
+            let r = reach * rng.range(1.1, 2.0);
+            (pose(rng), Point::new(r * heading.sin(), r * heading.cos()))
+        })
+        .collect();
+    println!(
+        "\n0. the FABRIK paper's set-up: {PAPER_LINKS} links of length 1, no limits, tolerance {PAPER_TOLERANCE}, {count} targets a set, random start poses"
+    );
+    println!(
+        "  {:<12} {:>8} {:>9} {:>8} {:>10} {:>14} | {:>8} {:>9} {:>10} {:>10} {:>7}",
+        "method",
+        "solved",
+        "it mean",
+        "it p99",
+        "median µs",
+        "paper it",
+        "it mean",
+        "it p99",
+        "median µs",
+        "gap p99",
+        "paper"
+    );
+    let mut rows = Vec::new();
+    for method in Method::ALL {
+        let s = SolverSettings {
+            threshold: PAPER_TOLERANCE,
+            constraints: false,
+            ..SolverSettings::for_method(method)
+        };
+        let mut run = Run::default();
+        let mut angles = vec![0.0; PAPER_LINKS];
+        let mut measure = |set: &[(Vec<f64>, Point)]| {
+            let (mut it, mut us, mut solved, mut gaps) = (Vec::new(), Vec::new(), 0, Vec::new());
+            for (start, target) in set {
+                let dt = timed_solve(&chain, &s, &mut run, start, &mut angles, *target);
+                let d = chain.tip(&angles).distance(*target);
+                solved += usize::from(d <= PAPER_TOLERANCE);
+                // The best any pose can do beyond the reach: the straight chain towards it.
+                gaps.push(d - arm_ik::ik::out_of_reach(&chain, *target));
+                it.push(f64::from(run.iterations()));
+                us.push(dt.as_secs_f64() * 1e6);
+            }
+            (
+                sorted(it),
+                sorted(us),
+                solved as f64 / set.len() as f64,
+                sorted(gaps),
+            )
+        };
+        let (it_r, us_r, rate_r, _) = measure(&reachable);
+        let (it_u, us_u, _, gap_u) = measure(&unreachable);
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        let (paper_r, paper_u) = paper_iterations(method);
+        println!(
+            "  {:<12} {:>6.1} % {:>9.1} {:>8.0} {:>10.2} {:>14} | {:>8.1} {:>9.0} {:>10.2} {:>10.1e} {:>7}",
+            method.name(),
+            100.0 * rate_r,
+            mean(&it_r),
+            quantile(&it_r, 0.99),
+            quantile(&us_r, 0.5),
+            paper_r,
+            mean(&it_u),
+            quantile(&it_u, 0.99),
+            quantile(&us_u, 0.5),
+            quantile(&gap_u, 0.99),
+            paper_u
+        );
+        rows.push(json!({
+            "method": method.name(),
+            "reachable": {
+                "solve_rate": rate_r,
+                "iterations_mean": mean(&it_r),
+                "iterations_p99": quantile(&it_r, 0.99),
+                "time_median_us": quantile(&us_r, 0.5),
+                "time_mean_us": mean(&us_r),
+                "paper_iterations": paper_r,
+            },
+            "unreachable": {
+                "iterations_mean": mean(&it_u),
+                "iterations_p99": quantile(&it_u, 0.99),
+                "time_median_us": quantile(&us_u, 0.5),
+                "time_mean_us": mean(&us_u),
+                "gap_above_straight_p99": quantile(&gap_u, 0.99),
+                "gap_above_straight_max": gap_u.last().copied().unwrap_or(f64::NAN),
+                "paper_iterations": paper_u,
+            },
+        }));
+    }
+    println!(
+        "  (paper: MATLAB on a 2.2 GHz dual core, so only iteration counts compare; an iteration is one sweep for CCD, one backward and forward pass for FABRIK)"
+    );
+    json!({
+        "links": PAPER_LINKS,
+        "tolerance": PAPER_TOLERANCE,
+        "targets_per_set": count,
+        "methods": rows,
+    })
+}
+
 /// Targets that can be reached: the tips of uniformly random in-limit poses.
 fn reachable_targets(chain: &Chain, rng: &mut Rng, count: usize) -> Vec<Point> {
     (0..count)
@@ -612,6 +756,8 @@ fn main() {
         let _ = ecs_section(&file, &reachable);
         return;
     }
+
+    let paper = paper_section(&mut Rng::new(0xFAB_2011), (count / 10).max(1));
 
     // 1. Reachable: forward kinematics of uniform in-limit configurations.
     let reachable = reachable_targets(&chain, &mut rng, count);
@@ -747,6 +893,7 @@ fn main() {
         "targets_per_set": count,
         "tolerance": TOLERANCE,
         "logical_cpus": std::thread::available_parallelism().map_or(0, |n| n.get()),
+        "fabrik_paper_setup": paper,
         "reachable": reach_rows,
         "peer_k": k_rows,
         "any_target": {"reachable_share": reachable_share, "methods": any_rows},

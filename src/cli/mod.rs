@@ -65,7 +65,8 @@ pub struct SceneOptions {
     /// Start with the reachability map shown.
     #[arg(long)]
     pub reach_map: bool,
-    /// Start with a see-through comparison arm using this method (report, dls, limit-aware).
+    /// Start with a see-through comparison arm using this method (report, dls, limit-aware, ccd,
+    /// fabrik, transpose, sdls).
     #[arg(long, value_name = "METHOD", value_parser = parse_scene_method)]
     pub compare: Option<crate::ik::Method>,
     /// Multisample anti-aliasing: 1 (off, the default: software renderers halve their frame

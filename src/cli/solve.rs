@@ -20,7 +20,7 @@ pub struct SolveArgs {
     /// line, in input order.
     #[arg(long, value_name = "FILE")]
     pub targets: Option<PathBuf>,
-    /// The update rule: report, dls or limit-aware.
+    /// The update rule: report, dls, limit-aware, ccd, fabrik, transpose or sdls.
     #[arg(long, default_value = "limit-aware", value_parser = parse_method)]
     pub method: Method,
     /// Start from these joint angles, degrees, comma-separated (default: the rest pose).
@@ -100,6 +100,7 @@ pub fn solve_one(
         reason: match status {
             ik::RunStatus::BestEffort(ik::EndReason::Stalled) => Some("stalled"),
             ik::RunStatus::BestEffort(ik::EndReason::IterationCap) => Some("iteration_cap"),
+            ik::RunStatus::BestEffort(ik::EndReason::OutOfReach) => Some("out_of_reach"),
             _ => None,
         },
         restarts: run.restarts(),

@@ -6,6 +6,7 @@
 //! - [`chain`](Chain): points, links, limits, forward kinematics, the analytic Jacobian;
 //! - settings: [`SolverSettings`] and each [`Method`]'s preset;
 //! - step: the step rules (the damped right inverse, clamping, the limit-aware active set);
+//! - classic: the classic rules (CCD, FABRIK, Jacobian transpose, SDLS);
 //! - run: a [`Run`]'s lifecycle and its stall rules;
 //! - restart: the poses a stalled run restarts from, and [`SplitMix64`];
 //! - [`reach`]: the reachability map.
@@ -15,6 +16,7 @@
 //! direction is world +y, so the rest pose (all zeros) is the straight arm pointing up.
 
 mod chain;
+mod classic;
 pub mod reach;
 mod restart;
 mod run;
@@ -26,6 +28,6 @@ mod proptests;
 
 pub use chain::{Chain, Limits, Link, MAX_COORDINATE, Point, manipulability};
 pub use restart::SplitMix64;
-pub use run::{BadTarget, EndReason, Run, RunStatus};
+pub use run::{BadTarget, EndReason, Run, RunStatus, out_of_reach};
 pub use settings::{ANIMATED_STALL_SHARE, Method, STALL_IMPROVEMENT, STILL_MOTION, SolverSettings};
 pub use step::damped_right_inverse;

@@ -27,6 +27,10 @@ pub enum EndReason {
     Stalled,
     /// The iteration cap was reached.
     IterationCap,
+    /// The target lies outside the ring the links can reach at all (farther than the
+    /// straight chain, or nearer the base than the folded one) and the tip is as near it
+    /// as any pose can be: no iteration or restart can do better.
+    OutOfReach,
 }
 
 /// Where a run stands.
@@ -92,6 +96,9 @@ pub struct Run {
     pub(super) columns: Vec<Point>,
     pub(super) held: Vec<bool>,
     pub(super) deltas: Vec<f64>,
+    pub(super) points: Vec<Point>,
+    pub(super) out_of_reach: f64,
+    pub(super) attempt_start_best: f64,
 }
 
 impl Default for Run {
@@ -119,6 +126,9 @@ impl Default for Run {
             columns: Vec::new(),
             held: Vec::new(),
             deltas: Vec::new(),
+            points: Vec::new(),
+            out_of_reach: 0.0,
+            attempt_start_best: 0.0,
         }
     }
 }
@@ -185,6 +195,7 @@ impl Run {
         self.held.clear();
         self.held.resize(n, false);
         self.deltas.resize(n, 0.0);
+        self.points.resize(n + 1, Point::ZERO);
         self.best_angles.clear();
         self.best_angles.extend_from_slice(&angles[..n]);
         self.accepted.clear();
@@ -203,8 +214,10 @@ impl Run {
         self.distance = chain.tip(angles).distance(target);
         self.best_distance = self.distance;
         self.attempt_best = self.distance;
+        self.attempt_start_best = self.distance;
         self.window_best = self.distance;
         self.window_iterations = 0;
+        self.out_of_reach = out_of_reach(chain, target);
         self.status = if self.distance <= settings.threshold {
             RunStatus::Reached
         } else {
@@ -258,11 +271,17 @@ impl Run {
             self.status = RunStatus::Reached;
             return self.status;
         }
+        if settings.stall_window > 0
+            && self.out_of_reach > settings.threshold
+            && distance - self.out_of_reach <= OPTIMAL_SHARE * (self.reach + self.out_of_reach)
+        {
+            return self.end(angles, EndReason::OutOfReach);
+        }
         if self.attempt_iterations >= settings.max_iterations {
             return self.attempt_over(chain, angles, settings, EndReason::IterationCap);
         }
         let mut tip = tip;
-        if settings.method != Method::Report {
+        if settings.method.backs_off() {
             let reach2 = self.reach * self.reach;
             if distance > self.accepted_distance {
                 // The last step made things worse: undo it and step again from the last
@@ -297,12 +316,25 @@ impl Run {
         }
 
         let motion = match self.attempt_rule {
+            // Beyond the straight chain's reach, the straight chain pointing at the target is
+            // the nearest any pose gets: taken at once if the limits allow it.
+            Method::LimitAware
+                if self.iterations == 0
+                    && settings.step_fraction >= 1.0
+                    && self.out_of_reach > settings.threshold =>
+            {
+                match self.straight_towards(chain, angles, settings.constraints) {
+                    Some(motion) => motion,
+                    None => self.limit_aware_or_clamped(chain, angles, settings, tip),
+                }
+            }
+            Method::LimitAware => self.limit_aware_or_clamped(chain, angles, settings, tip),
             Method::Report => self.clamped_step(chain, angles, settings, tip, false),
             Method::Dls => self.clamped_step(chain, angles, settings, tip, true),
-            Method::LimitAware if settings.constraints => {
-                self.limit_aware_step(chain, angles, settings, tip)
-            }
-            Method::LimitAware => self.clamped_step(chain, angles, settings, tip, true),
+            Method::Ccd => self.ccd_step(chain, angles, settings, tip),
+            Method::Fabrik => self.fabrik_step(chain, angles, settings),
+            Method::Transpose => self.transpose_step(chain, angles, settings, tip),
+            Method::Sdls => self.sdls_step(chain, angles, settings, tip),
         };
         self.iterations += 1;
         self.attempt_iterations += 1;
@@ -324,6 +356,13 @@ impl Run {
         reason: EndReason,
     ) -> RunStatus {
         if settings.method != Method::LimitAware || self.restarts >= settings.restarts {
+            return self.end(angles, reason);
+        }
+        // Beyond the ring the links can reach, the target is never reached: after the
+        // clamped attempt and one from another pose, a further attempt is only worth it
+        // while the last one still found a nearer pose.
+        let improved = self.attempt_best < self.attempt_start_best * (1.0 - STALL_IMPROVEMENT);
+        if self.out_of_reach > settings.threshold && self.restarts >= 2 && !improved {
             return self.end(angles, reason);
         }
         self.restarts += 1;
@@ -354,10 +393,58 @@ impl Run {
             self.best_distance = distance;
             self.best_angles.copy_from_slice(angles);
         }
+        self.attempt_start_best = self.best_distance;
         if distance <= settings.threshold {
             self.status = RunStatus::Reached;
         }
         self.status
+    }
+
+    fn limit_aware_or_clamped(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+        tip: Point,
+    ) -> f64 {
+        if settings.constraints {
+            self.limit_aware_step(chain, angles, settings, tip)
+        } else {
+            self.clamped_step(chain, angles, settings, tip, true)
+        }
+    }
+
+    /// Sets `angles` to the straight chain pointing at the target, if that pose is within
+    /// the limits (or they are off); returns the largest change, or `None` (angles unchanged).
+    fn straight_towards(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        constraints: bool,
+    ) -> Option<f64> {
+        let n = chain.len();
+        let v = self.target - chain.base;
+        let heading = v.x.atan2(v.y);
+        // The turn equivalent to the heading nearest the first joint's angle now.
+        let first = heading
+            + ((angles[0] - heading) / std::f64::consts::TAU).round() * std::f64::consts::TAU;
+        let pose = &mut self.deltas[..n];
+        pose.fill(0.0);
+        pose[0] = first;
+        if constraints
+            && !pose
+                .iter()
+                .zip(&chain.links)
+                .all(|(a, l)| l.limits.contains(*a))
+        {
+            return None;
+        }
+        let mut motion: f64 = 0.0;
+        for (a, &p) in angles.iter_mut().zip(pose.iter()) {
+            motion = motion.max((p - *a).abs());
+            *a = p;
+        }
+        Some(motion)
     }
 
     fn end(&mut self, angles: &mut [f64], reason: EndReason) -> RunStatus {
@@ -366,6 +453,20 @@ impl Run {
         self.status = RunStatus::BestEffort(reason);
         self.status
     }
+}
+
+/// A tip this near the ring's bound (as a share of reach + bound) is as near an out-of-reach
+/// target as a pose can be, to rounding.
+const OPTIMAL_SHARE: f64 = 1e-9;
+
+/// How far `target` is from the ring the chain's tip can reach with every joint free: 0
+/// inside it, else the distance no pose can beat (a lower bound under limits too).
+pub fn out_of_reach(chain: &Chain, target: Point) -> f64 {
+    let reach = chain.reach();
+    let longest = chain.links.iter().fold(0.0f64, |m, l| m.max(l.length));
+    let inner = (2.0 * longest - reach).max(0.0);
+    let d = chain.base.distance(target);
+    (d - reach).max(inner - d).max(0.0)
 }
 
 /// The relative improvement a stall window must show (see [`ANIMATED_STALL_SHARE`]).

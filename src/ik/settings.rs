@@ -20,11 +20,37 @@ pub enum Method {
     /// than `Dls`, then from pseudo-random in-limit poses; it keeps the best of all.
     #[default]
     LimitAware,
+    /// Cyclic coordinate descent: each iteration one sweep from the tip's joint to the
+    /// base's, every joint turned to point the tip at the target and clamped into its range
+    /// as it is set. Cheap and robust; curls the chain, and stalls where a limit blocks the
+    /// turn a joint wants.
+    Ccd,
+    /// FABRIK (forward and backward reaching): each iteration places the tip on the target
+    /// and pulls every joint after it, then puts the base back and pushes them out again,
+    /// each joint's range enforced in both passes. Few iterations and no matrices; with
+    /// tight limits the passes can pull against each other and stall.
+    Fabrik,
+    /// The Jacobian transpose: Δθ = α Jᵀe with Buss's step length, then clamped. No
+    /// inverse, no singularity trouble, but slow to finish (many small steps near the
+    /// target).
+    Transpose,
+    /// Selectively damped least squares (Buss & Kim): each singular direction of J damped
+    /// by how far its joint motion would carry the tip, then clamped. Stable near singular
+    /// poses without a damping constant to tune.
+    Sdls,
 }
 
 impl Method {
     /// Every method, in the order people read about them.
-    pub const ALL: [Self; 3] = [Self::Report, Self::Dls, Self::LimitAware];
+    pub const ALL: [Self; 7] = [
+        Self::Report,
+        Self::Dls,
+        Self::LimitAware,
+        Self::Ccd,
+        Self::Fabrik,
+        Self::Transpose,
+        Self::Sdls,
+    ];
 
     /// The name used on the command line and in files.
     pub fn name(self) -> &'static str {
@@ -32,12 +58,57 @@ impl Method {
             Self::Report => "report",
             Self::Dls => "dls",
             Self::LimitAware => "limit-aware",
+            Self::Ccd => "ccd",
+            Self::Fabrik => "fabrik",
+            Self::Transpose => "transpose",
+            Self::Sdls => "sdls",
         }
+    }
+
+    /// Whether a step that made the distance worse is undone and tried again with more
+    /// damping (Levenberg–Marquardt): the adaptive methods; the others step as published.
+    pub fn backs_off(self) -> bool {
+        matches!(self, Self::Dls | Self::LimitAware)
     }
 
     /// The method called `name`, if any.
     pub fn from_name(name: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|m| m.name() == name)
+    }
+
+    /// Two lines on the method for help texts: what a step does, and how it keeps the
+    /// joint limits.
+    pub fn summary(self) -> [&'static str; 2] {
+        match self {
+            Self::Report => [
+                "the report's pseudo-inverse, 1/100 of the error a step, undamped",
+                "limits: every angle clamped after the step; a clamped joint's share is lost",
+            ],
+            Self::Dls => [
+                "damped least squares, damping adapted to the pose, steps bounded",
+                "limits: clamped after the step, as the report's",
+            ],
+            Self::LimitAware => [
+                "DLS solving only with the joints free to move; restarts when stuck",
+                "limits: a joint pushed past one is held there and the step solved without it",
+            ],
+            Self::Ccd => [
+                "cyclic coordinate descent: each joint in turn, tip to base, aims the tip",
+                "limits: each joint clamped as it is turned, before the next one aims",
+            ],
+            Self::Fabrik => [
+                "forward and backward reaching over joint positions: no Jacobian",
+                "limits: each joint's range enforced in both passes",
+            ],
+            Self::Transpose => [
+                "Jacobian transpose with Buss's step length: no inverse, many small steps",
+                "limits: clamped after the step",
+            ],
+            Self::Sdls => [
+                "selectively damped least squares: each singular direction damped alone",
+                "limits: clamped after the step",
+            ],
+        }
     }
 }
 
@@ -83,7 +154,9 @@ pub struct SolverSettings {
     /// A run ends best effort (stalled) when its best distance has improved by less than
     /// [`STALL_IMPROVEMENT`] (relative) over this many iterations — at a step fraction below
     /// 1, by less than [`ANIMATED_STALL_SHARE`] of what a healthy run gains — or as soon as
-    /// the joints stop moving ([`STILL_MOTION`]); 0 turns both checks off.
+    /// the joints stop moving ([`STILL_MOTION`]), or as out of reach when the target is
+    /// beyond the ring the links can reach and the tip is as near as any pose gets; 0 turns
+    /// these checks off (the report's run to the cap).
     pub stall_window: u32,
     /// Whether joint limits are applied.
     pub constraints: bool,
@@ -178,7 +251,12 @@ impl SolverSettings {
     pub fn for_method(method: Method) -> Self {
         match method {
             Method::Report => Self::report(),
-            Method::Dls | Method::LimitAware => Self {
+            Method::Dls
+            | Method::LimitAware
+            | Method::Ccd
+            | Method::Fabrik
+            | Method::Transpose
+            | Method::Sdls => Self {
                 method,
                 damping: 0.13,
                 step_fraction: 1.0,

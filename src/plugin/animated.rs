@@ -207,7 +207,10 @@ impl ChainRun {
                 let status = self.run.iterate(chain, angles, shown);
                 self.status = status;
                 match status {
-                    RunStatus::BestEffort(reason) if searches(settings) => {
+                    // Out of reach, no search can do better.
+                    RunStatus::BestEffort(reason)
+                        if reason != EndReason::OutOfReach && searches(settings) =>
+                    {
                         self.begin_search(chain, settings, reason)
                     }
                     _ => status,

@@ -214,6 +214,9 @@ pub enum IkEndReason {
     Stalled,
     /// The iteration cap was used up.
     IterationCap,
+    /// The target is beyond what the links can reach at all, and the tip is as near it as
+    /// it can be.
+    OutOfReach,
 }
 
 impl From<EndReason> for IkEndReason {
@@ -221,6 +224,7 @@ impl From<EndReason> for IkEndReason {
         match reason {
             EndReason::Stalled => Self::Stalled,
             EndReason::IterationCap => Self::IterationCap,
+            EndReason::OutOfReach => Self::OutOfReach,
         }
     }
 }

@@ -378,6 +378,18 @@ fn convergence_plot(ui: &mut egui::Ui, history: &RunHistory, threshold: f64) {
 }
 
 /// Every control, on F1.
+/// Every method with its two lines, as the help shows them.
+fn method_help() -> String {
+    Method::ALL
+        .iter()
+        .map(|m| {
+            let [what, limits] = m.summary();
+            format!("{}: {what}\n    {limits}", m.name())
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
 fn help_overlay(ctx: &egui::Context, open: &mut bool) {
     egui::Window::new("Controls (F1)")
         .open(open)
@@ -394,6 +406,19 @@ fn help_overlay(ctx: &egui::Context, open: &mut bool) {
                         ui.strong(key);
                         // Wrapped, so that the long rows keep the window on the screen.
                         ui.add(egui::Label::new(what).wrap());
+                        ui.end_row();
+                    }
+                });
+            ui.separator();
+            ui.strong("Methods (the inspector's method list and compare with)");
+            egui::Grid::new("help_methods")
+                .num_columns(2)
+                .striped(true)
+                .show(ui, |ui| {
+                    for m in Method::ALL {
+                        let [what, limits] = m.summary();
+                        ui.strong(m.name());
+                        ui.add(egui::Label::new(format!("{what}\n{limits}")).wrap());
                         ui.end_row();
                     }
                 });
@@ -476,6 +501,10 @@ fn status_section(
         ),
         RunStatus::BestEffort(EndReason::IterationCap) => (
             "⚠ best effort: iteration cap reached",
+            egui::Color32::from_rgb(250, 150, 70),
+        ),
+        RunStatus::BestEffort(EndReason::OutOfReach) => (
+            "⚠ best effort: out of reach (as near as any pose gets)",
             egui::Color32::from_rgb(250, 150, 70),
         ),
     };
@@ -591,11 +620,7 @@ fn solver_section(ui: &mut egui::Ui, chain: &mut Mut<IkChain>, smoothing: &mut b
     let mut per_tick = chain.iterations_per_tick;
     ui.strong("Solver");
     egui::Grid::new("solver").num_columns(2).show(ui, |ui| {
-        ui.label("method").on_hover_text(
-            "report: pseudo-inverse + clamping (the report)\n\
-             dls: adaptive damping, bounded steps, clamping\n\
-             limit-aware: dls with joints at a limit taken out of the solve, and restarts",
-        );
+        ui.label("method").on_hover_text(method_help());
         egui::ComboBox::from_id_salt("method")
             .selected_text(settings.method.name())
             .show_ui(ui, |ui| {
@@ -606,7 +631,8 @@ fn solver_section(ui: &mut egui::Ui, chain: &mut Mut<IkChain>, smoothing: &mut b
         ui.end_row();
         ui.label("damping λ").on_hover_text(
             "report: the constant λ, world units (0 is the report's undamped pseudo-inverse)\n\
-             dls, limit-aware: the largest λ, as a share of the reach, reached at singular poses",
+             dls, limit-aware: the largest λ, as a share of the reach, reached at singular poses\n\
+             ccd, fabrik, transpose, sdls: not used (sdls damps each direction on its own)",
         );
         ui.add(
             egui::DragValue::new(&mut settings.damping)
