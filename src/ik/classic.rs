@@ -369,7 +369,11 @@ mod tests {
             let (run, angles) = solve(&chain, method, &[0.1, -0.3, -0.4, 0.2, 0.1], target);
             let d = chain.tip(&angles).distance(target);
             // The others straighten slowly and end on the stall rule, a little bent.
-            let slack = if method == Method::LimitAware { 1e-9 } else { 1e-4 };
+            let slack = if method == Method::LimitAware {
+                1e-9
+            } else {
+                1e-4
+            };
             assert!(d - bound < slack, "{method:?}: {d} vs the bound {bound}");
             if method == Method::LimitAware {
                 assert_eq!(run.status(), RunStatus::BestEffort(EndReason::OutOfReach));

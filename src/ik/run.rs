@@ -99,6 +99,7 @@ pub struct Run {
     pub(super) points: Vec<Point>,
     pub(super) out_of_reach: f64,
     pub(super) attempt_start_best: f64,
+    pub(super) fruitless: u32,
 }
 
 impl Default for Run {
@@ -129,6 +130,7 @@ impl Default for Run {
             points: Vec::new(),
             out_of_reach: 0.0,
             attempt_start_best: 0.0,
+            fruitless: 0,
         }
     }
 }
@@ -215,6 +217,7 @@ impl Run {
         self.best_distance = self.distance;
         self.attempt_best = self.distance;
         self.attempt_start_best = self.distance;
+        self.fruitless = 0;
         self.window_best = self.distance;
         self.window_iterations = 0;
         self.out_of_reach = out_of_reach(chain, target);
@@ -362,7 +365,11 @@ impl Run {
         // clamped attempt and one from another pose, a further attempt is only worth it
         // while the last one still found a nearer pose.
         let improved = self.attempt_best < self.attempt_start_best * (1.0 - STALL_IMPROVEMENT);
-        if self.out_of_reach > settings.threshold && self.restarts >= 2 && !improved {
+        self.fruitless = if improved { 0 } else { self.fruitless + 1 };
+        if self.out_of_reach > settings.threshold
+            && self.restarts >= 2
+            && self.fruitless >= FRUITLESS_ATTEMPTS
+        {
             return self.end(angles, reason);
         }
         self.restarts += 1;
@@ -454,6 +461,10 @@ impl Run {
         self.status
     }
 }
+
+/// Beyond the ring the links can reach, restarts end after this many attempts in a row that
+/// found no nearer pose.
+const FRUITLESS_ATTEMPTS: u32 = 2;
 
 /// A tip this near the ring's bound (as a share of reach + bound) is as near an out-of-reach
 /// target as a pose can be, to rounding.
