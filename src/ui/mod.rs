@@ -396,31 +396,38 @@ fn help_overlay(ctx: &egui::Context, open: &mut bool) {
         .collapsible(false)
         .resizable(false)
         .anchor(egui::Align2::CENTER_CENTER, egui::vec2(-150.0, 0.0))
+        .min_width(620.0)
         .max_width(620.0)
         .show(ctx, |ui| {
-            egui::Grid::new("help")
-                .num_columns(2)
-                .striped(true)
+            // Scrolls rather than leave the screen on a small window.
+            let height = (ctx.content_rect().height() - 80.0).max(120.0);
+            egui::ScrollArea::vertical()
+                .max_height(height)
                 .show(ui, |ui| {
-                    for (key, what) in CONTROLS {
-                        ui.strong(key);
-                        // Wrapped, so that the long rows keep the window on the screen.
-                        ui.add(egui::Label::new(what).wrap());
-                        ui.end_row();
-                    }
-                });
-            ui.separator();
-            ui.strong("Methods (the inspector's method list and compare with)");
-            egui::Grid::new("help_methods")
-                .num_columns(2)
-                .striped(true)
-                .show(ui, |ui| {
-                    for m in Method::ALL {
-                        let [what, limits] = m.summary();
-                        ui.strong(m.name());
-                        ui.add(egui::Label::new(format!("{what}\n{limits}")).wrap());
-                        ui.end_row();
-                    }
+                    egui::Grid::new("help")
+                        .num_columns(2)
+                        .striped(true)
+                        .show(ui, |ui| {
+                            for (key, what) in CONTROLS {
+                                ui.strong(key);
+                                // Wrapped, so that the long rows keep the window on the screen.
+                                ui.add(egui::Label::new(what).wrap());
+                                ui.end_row();
+                            }
+                        });
+                    ui.separator();
+                    ui.strong("Methods (the inspector's method list and compare with)");
+                    egui::Grid::new("help_methods")
+                        .num_columns(2)
+                        .striped(true)
+                        .show(ui, |ui| {
+                            for m in Method::ALL {
+                                let [what, limits] = m.summary();
+                                ui.strong(m.name());
+                                ui.add(egui::Label::new(format!("{what}\n{limits}")).wrap());
+                                ui.end_row();
+                            }
+                        });
                 });
         });
 }
