@@ -880,6 +880,55 @@ fn the_comparison_arm_solves_the_same_target_from_the_same_start() {
     );
 }
 
+/// The comparison arm runs every method: each ends its run towards an easy target with
+/// every joint of both arms in its limits at every tick, and reaches it.
+#[test]
+fn the_comparison_arm_runs_every_method_within_limits() {
+    use arm_ik::plugin::IkJointOf;
+    use arm_ik::scene::CompareSettings;
+
+    for method in ik::Method::ALL {
+        let mut app = create_app();
+        // Bent first: the report's undamped method cannot leave the straight rest pose.
+        retarget(&mut app, -1.0, 1.5);
+        run_to_end(&mut app);
+        *app.world_mut().resource_mut::<CompareSettings>() = CompareSettings {
+            enabled: true,
+            method,
+        };
+        updates(&mut app, 2);
+        retarget(&mut app, -0.6, 2.0);
+        let mut ended = false;
+        for _ in 0..3_000 {
+            app.update();
+            let mut q = app.world_mut().query::<(&IkJoint, &IkJointOf)>();
+            for (joint, _) in q.iter(app.world()) {
+                assert!(
+                    joint.angle >= joint.min - 1e-6 && joint.angle <= joint.max + 1e-6,
+                    "{method:?}: {} outside [{}, {}]",
+                    joint.angle,
+                    joint.min,
+                    joint.max
+                );
+            }
+            let mut q = app.world_mut().query::<(&IkChainSolver, &Comparison)>();
+            let (solver, comparison) = q.single(app.world()).expect("a comparison arm");
+            assert_eq!(comparison.method, method);
+            if solver.run().status().is_finished() {
+                ended = true;
+                assert!(
+                    solver.run().status() == ik::RunStatus::Reached,
+                    "{method:?}: {:?} at {}",
+                    solver.run().status(),
+                    solver.run().best_distance()
+                );
+                break;
+            }
+        }
+        assert!(ended, "{method:?} did not end");
+    }
+}
+
 /// The solver systems' time is measured in every frame that runs a fixed tick (the
 /// frame-time figures and the benchmark's many-arms section read it).
 #[test]
