@@ -987,3 +987,40 @@ fn the_comparison_arm_keeps_its_own_edits_until_the_main_arms_change() {
         .method;
     assert_eq!(method, ik::Method::Dls, "with its own method");
 }
+
+/// The race: each new run of the main arm races every method from its start pose towards
+/// its target; the curves start at the run's start distance and end at each method's best.
+#[test]
+fn the_race_runs_every_method_from_the_main_arms_start() {
+    use arm_ik::scene::Race;
+
+    let mut app = create_app();
+    app.world_mut().resource_mut::<Race>().enabled = true;
+    for target in [(-1.0, 1.5), (1.8, -0.6)] {
+        let start_distance = {
+            let (_, solver, _) = arm(&mut app);
+            let tip = solver.chain.tip(&solver.angles);
+            tip.distance(ik::Point::new(target.0, target.1))
+        };
+        retarget(&mut app, target.0 as f32, target.1 as f32);
+        app.update();
+        let race = app.world().resource::<Race>().clone();
+        let methods: Vec<ik::Method> = race.curves.iter().map(|c| c.method).collect();
+        assert_eq!(methods, ik::Method::ALL.to_vec());
+        for curve in &race.curves {
+            let (first, last) = (curve.points[0], *curve.points.last().unwrap());
+            assert!(
+                (first.1 - start_distance).abs() < 1e-5,
+                "{:?} starts at {} not {start_distance}",
+                curve.method,
+                first.1
+            );
+            assert_eq!(last, (curve.iterations, curve.distance));
+            assert!(curve.status.is_finished() && curve.distance.is_finite());
+        }
+        let aware = &race.curves[2];
+        assert_eq!(aware.method, ik::Method::LimitAware);
+        assert!(race.curves.iter().all(|c| aware.distance <= c.distance + 1e-9));
+        run_to_end(&mut app);
+    }
+}

@@ -16,6 +16,7 @@ use crate::plugin::{IkChain, IkJoint, IkTarget};
 
 mod compare;
 mod files;
+mod race;
 mod solve;
 
 pub use compare::{CompareSettings, Comparison};
@@ -23,6 +24,7 @@ pub use files::{
     ArmAsset, ArmFileLoader, ArmFolder, ArmNotice, LoadArm, SaveArm, StartArm, arm_assets,
     current_arm_file,
 };
+pub use race::{Race, RaceCurve, race_methods};
 pub use solve::{HISTORY_POINTS, MAX_ITERATIONS_PER_TICK, RunHistory, SolverTiming};
 
 pub(super) fn plugin(app: &mut App) {
@@ -33,6 +35,7 @@ pub(super) fn plugin(app: &mut App) {
     solve::plugin(app);
     files::plugin(app);
     compare::plugin(app);
+    race::plugin(app);
 }
 
 /// The arm file in use, and where it came from.

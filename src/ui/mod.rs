@@ -141,6 +141,7 @@ pub struct EditedArm {
 struct ViewSwitches<'w> {
     overlays: ResMut<'w, crate::view::Overlays>,
     reach_map: ResMut<'w, crate::view::ReachMap>,
+    race: ResMut<'w, crate::scene::Race>,
 }
 
 /// The arm-file section: the path typed, the last notice, and the requests it sends.
@@ -239,7 +240,7 @@ fn inspector_panel(
                         &mut arm.compare,
                         compared.as_ref().map(|(_, s, c)| (*s, *c)),
                     );
-                    let ViewSwitches { overlays, reach_map } = &mut view;
+                    let ViewSwitches { overlays, reach_map, race } = &mut view;
                     ui.horizontal(|ui| {
                         ui.label("show");
                         ui.checkbox(&mut overlays.limits, "limit arcs");
@@ -255,6 +256,8 @@ fn inspector_panel(
                             ui.add(egui::ProgressBar::new(done as f32 / rows.max(1) as f32).desired_width(110.0).show_percentage());
                         }
                     });
+                    ui.checkbox(&mut race.enabled, "race every method")
+                        .on_hover_text("each new run, every method from the same start towards the same target at its own preset (full steps but the report's): their distance against iteration in one plot");
                     ui.separator();
                     // The sections below edit the chain chosen here (the main arm's unless
                     // a comparison arm is there and chosen).
@@ -300,6 +303,9 @@ fn inspector_panel(
 
     if layout.help {
         help_overlay(ctx, &mut layout.help);
+    }
+    if view.race.enabled {
+        race_window(ctx, &mut view.race);
     }
 
     let over_window = ctx
@@ -377,7 +383,6 @@ fn convergence_plot(ui: &mut egui::Ui, history: &RunHistory, threshold: f64) {
         });
 }
 
-/// Every control, on F1.
 /// Every method with its two lines, as the help shows them.
 fn method_help() -> String {
     Method::ALL
@@ -388,6 +393,89 @@ fn method_help() -> String {
         })
         .collect::<Vec<_>>()
         .join("\n")
+}
+
+/// The race window: every method's distance against iteration for the main arm's last
+/// target, both on log scales, and how each ended.
+fn race_window(ctx: &egui::Context, race: &mut crate::scene::Race) {
+    use egui_plot::{Legend, Line, Plot, PlotPoints};
+    let mut open = race.enabled;
+    egui::Window::new("Race: every method, same start, same target")
+        .open(&mut open)
+        .default_pos(egui::pos2(20.0, 20.0))
+        .default_width(520.0)
+        .show(ctx, |ui| {
+            if race.curves.is_empty() {
+                ui.label("click somewhere: the next run is raced");
+                return;
+            }
+            let log = |d: f64| d.max(1e-12).log10();
+            Plot::new("race")
+                .height(260.0)
+                .legend(Legend::default())
+                .allow_drag(false)
+                .allow_zoom(false)
+                .allow_scroll(false)
+                .x_axis_label("iteration (log scale)")
+                .y_axis_label("distance")
+                .x_axis_formatter(|mark, _| format!("{:.0}", 10f64.powf(mark.value)))
+                .y_axis_formatter(|mark, _| format!("1e{:.0}", mark.value))
+                .show(ui, |plot| {
+                    for (k, curve) in race.curves.iter().enumerate() {
+                        let points: PlotPoints<'static> = curve
+                            .points
+                            .iter()
+                            .map(|&(i, d)| [f64::from(i.max(1)).log10(), log(d)])
+                            .collect();
+                        plot.line(
+                            Line::new(curve.method.name(), points)
+                                .color(race_colour(k))
+                                .width(1.5),
+                        );
+                    }
+                });
+            egui::Grid::new("race_table")
+                .num_columns(4)
+                .striped(true)
+                .show(ui, |ui| {
+                    for heading in ["method", "end", "iterations", "best distance"] {
+                        ui.strong(heading);
+                    }
+                    ui.end_row();
+                    for (k, curve) in race.curves.iter().enumerate() {
+                        ui.colored_label(race_colour(k), curve.method.name());
+                        ui.label(match curve.status {
+                            RunStatus::Reached => "reached".to_owned(),
+                            RunStatus::BestEffort(EndReason::Stalled) => "stalled".to_owned(),
+                            RunStatus::BestEffort(EndReason::IterationCap) => {
+                                "iteration cap".to_owned()
+                            }
+                            RunStatus::BestEffort(EndReason::OutOfReach) => {
+                                "out of reach".to_owned()
+                            }
+                            RunStatus::Moving => "moving".to_owned(),
+                        });
+                        ui.label(curve.iterations.to_string());
+                        ui.label(format!("{:.2e}", curve.distance));
+                        ui.end_row();
+                    }
+                });
+        });
+    race.enabled = open;
+}
+
+/// A distinct colour for the race's k-th method.
+fn race_colour(k: usize) -> egui::Color32 {
+    const COLOURS: [egui::Color32; 7] = [
+        egui::Color32::from_rgb(200, 200, 210),
+        egui::Color32::from_rgb(90, 160, 250),
+        egui::Color32::from_rgb(250, 210, 80),
+        egui::Color32::from_rgb(110, 220, 120),
+        egui::Color32::from_rgb(250, 120, 90),
+        egui::Color32::from_rgb(200, 120, 250),
+        egui::Color32::from_rgb(80, 220, 220),
+    ];
+    COLOURS[k % COLOURS.len()]
 }
 
 fn help_overlay(ctx: &egui::Context, open: &mut bool) {
@@ -435,7 +523,7 @@ fn help_overlay(ctx: &egui::Context, open: &mut bool) {
 /// Every control of the playground: the help overlay (F1) lists them all, the inspector's
 /// Controls section the keys, and the README's table has exactly these rows (a test holds
 /// it to them).
-pub const CONTROLS: [(&str, &str); 15] = [
+pub const CONTROLS: [(&str, &str); 16] = [
     (
         "left click",
         "move the target there (beside the square: onto its edge; on the panel: nothing); a new run starts from the current pose",
@@ -469,7 +557,11 @@ pub const CONTROLS: [(&str, &str); 15] = [
     ),
     (
         "compare with",
-        "a see-through second arm solving each target from the same start with another method",
+        "a see-through second arm solving each target from the same start with another method (any of the seven)",
+    ),
+    (
+        "race every method",
+        "a window plotting every method's distance against iteration for each new run: same start, same target, each at its own preset",
     ),
     (
         "Arm files",
