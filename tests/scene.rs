@@ -1020,7 +1020,11 @@ fn the_race_runs_every_method_from_the_main_arms_start() {
         }
         let aware = &race.curves[2];
         assert_eq!(aware.method, ik::Method::LimitAware);
-        assert!(race.curves.iter().all(|c| aware.distance <= c.distance + 1e-9));
+        assert!(
+            race.curves
+                .iter()
+                .all(|c| aware.distance <= c.distance + 1e-9)
+        );
         run_to_end(&mut app);
     }
 }
