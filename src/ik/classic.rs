@@ -47,11 +47,24 @@ fn joint_angle(relative: f64, near: f64, limits: Limits, constrained: bool) -> f
 }
 
 /// `a` moved `fraction` of the way to `b`, each angle within its limits still (they are
-/// intervals, and both ends are inside).
+/// intervals, and both ends are inside): `b` itself at full steps, else a point between the
+/// two (held there against rounding).
 fn blend(angles: &mut [f64], towards: &[f64], fraction: f64) -> f64 {
     let mut motion: f64 = 0.0;
     for (a, &b) in angles.iter_mut().zip(towards) {
-        let next = *a + (b - *a) * fraction;
+        let next = if fraction >= 1.0 {
+            b
+        } else {
+            let (low, high) = if *a <= b { (*a, b) } else { (b, *a) };
+            let v = *a + (b - *a) * fraction;
+            if v < low {
+                low
+            } else if v > high {
+                high
+            } else {
+                v
+            }
+        };
         motion = motion.max((next - *a).abs());
         *a = next;
     }
