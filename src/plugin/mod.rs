@@ -106,6 +106,7 @@ impl Plugin for IkPlugin {
             .register_type::<IkDisplay>();
         app.insert_resource(IkDisplay { smoothing: fixed })
             .init_resource::<IkControl>()
+            .init_resource::<systems::IkWritten>()
             .add_observer(systems::remeasure_on_insert)
             .configure_sets(
                 self.schedule,

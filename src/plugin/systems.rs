@@ -37,7 +37,8 @@ pub struct IkChainSolver {
     scale: f64,
     /// The world affine of the parent's frame at the last tick.
     frame: Affine3A,
-    written: Tick,
+    /// A joint was edited since the last tick (set by `take_joint_edits`).
+    edited: bool,
     ended: bool,
     running: bool,
     /// The chain's settings, offset and joint count when last read, to tell an edit from a
@@ -152,9 +153,17 @@ pub(super) fn remeasure_on_insert(insert: On<Insert, IkChain>, mut commands: Com
 /// moved, a joint or the chain's settings were edited, or none has run yet; and measures
 /// each new chain (finding its joints up the hierarchy, linking them to it, and reading
 /// its links and rest directions from the `Transform`s), which is then read the same way.
+/// When the plugin last wrote the joints: an [`IkJoint`] changed after that was edited by
+/// someone else.
+#[derive(Resource, Debug, Default, Clone, Copy)]
+pub(super) struct IkWritten(Tick);
+
+#[allow(clippy::too_many_arguments)]
 pub(super) fn prepare_chains(
     par_commands: ParallelCommands,
     ticks: SystemChangeTick,
+    written: Res<IkWritten>,
+    edits: Query<(Entity, &IkJointOf, &IkJointRest, Ref<IkJoint>)>,
     mut chains: Query<(Entity, &IkChain, &mut IkChainSolver, &mut IkStatus)>,
     mut new: Query<(Entity, &IkChain, &mut IkStatus), Without<IkChainSolver>>,
     joints: Joints,
@@ -162,20 +171,14 @@ pub(super) fn prepare_chains(
     hierarchy: Hierarchy,
 ) {
     let this_run = ticks.this_run();
+    take_joint_edits(this_run, written.0, &edits, &mut chains);
     let read = |(entity, chain, mut solver, mut status): (
         Entity,
         &IkChain,
         Mut<IkChainSolver>,
         Mut<IkStatus>,
     )| {
-        let reshaped = read_chain(
-            this_run,
-            chain,
-            &mut solver,
-            &mut status,
-            &joints,
-            &hierarchy,
-        );
+        let reshaped = read_chain(chain, &mut solver, &mut status, &joints, &hierarchy);
         if reshaped {
             // The chain's shape changed: measure it again next tick.
             par_commands.command_scope(|mut commands| {
@@ -216,7 +219,6 @@ pub(super) fn prepare_chains(
             members.reverse();
             match measure(entity, chain, &members, &joints, &parents, &hierarchy) {
                 Ok((mut solver, rest_rotations)) => {
-                    solver.written = this_run;
                     claimed.extend(members.iter().copied());
                     for (index, (&joint, &rotation)) in
                         members.iter().zip(&rest_rotations).enumerate()
@@ -230,14 +232,7 @@ pub(super) fn prepare_chains(
                         runs: status.runs,
                         ..IkStatus::default()
                     };
-                    read_chain(
-                        this_run,
-                        chain,
-                        &mut solver,
-                        &mut status,
-                        &joints,
-                        &hierarchy,
-                    );
+                    read_chain(chain, &mut solver, &mut status, &joints, &hierarchy);
                     commands.entity(entity).insert(solver);
                 }
                 Err(problem) => {
@@ -337,7 +332,7 @@ fn measure(
         run: ChainRun::default(),
         scale: 1.0,
         frame: Affine3A::IDENTITY,
-        written: Tick::default(),
+        edited: false,
         ended: false,
         running: false,
         seen: (chain.settings, chain.offset, chain.max_joints),
@@ -358,8 +353,51 @@ fn wrap_angle(a: f64) -> f64 {
 
 /// One chain's part of [`prepare_chains`] once it is measured. Returns whether the chain's
 /// shape (its offset or joint count) changed, so that it must be measured again.
-fn read_chain(
+/// Puts joint `i`'s limits and angle (from its authored pose) into the solver's, in the
+/// solver's frame, the angle held in its limits when `constraints` is on.
+fn take_joint(solver: &mut IkChainSolver, i: usize, joint: &IkJoint, constraints: bool) {
+    let limits = joint.limits();
+    let offset = solver.rest[i];
+    let link = &mut solver.chain.links[i];
+    link.limits = ik::Limits {
+        min: offset + limits.min,
+        max: offset + limits.max,
+    };
+    let angle = if joint.angle.is_finite() {
+        offset + f64::from(joint.angle)
+    } else {
+        offset
+    };
+    solver.angles[i] = if constraints {
+        link.limits.clamp(angle)
+    } else {
+        angle
+    };
+}
+
+/// Every joint edited since the plugin last wrote the joints goes into its chain's solver,
+/// in one pass over the joints (edits are rare; most ticks this only reads change ticks).
+fn take_joint_edits(
     this_run: Tick,
+    written: Tick,
+    edits: &Query<(Entity, &IkJointOf, &IkJointRest, Ref<IkJoint>)>,
+    chains: &mut Query<(Entity, &IkChain, &mut IkChainSolver, &mut IkStatus)>,
+) {
+    for (entity, of, rest, joint) in edits {
+        if !joint.last_changed().is_newer_than(written, this_run) {
+            continue;
+        }
+        let Ok((_, chain, mut solver, _)) = chains.get_mut(of.0) else {
+            continue;
+        };
+        if solver.joints.get(rest.index) == Some(&entity) {
+            take_joint(&mut solver, rest.index, &joint, chain.settings.constraints);
+            solver.edited = true;
+        }
+    }
+}
+
+fn read_chain(
     chain: &IkChain,
     solver: &mut IkChainSolver,
     status: &mut IkStatus,
@@ -385,36 +423,17 @@ fn read_chain(
         solver.frame = frame;
         solver.scale = scale;
 
-        // New settings (limits switched on, say) take every joint afresh.
+        // New settings (limits switched on, say) take every joint afresh; otherwise the
+        // joints edited since the last tick were taken by `take_joint_edits`.
         let resettled = chain.settings != solver.seen.0;
         solver.seen.0 = chain.settings;
-        let mut edited = resettled;
-        let constraints = chain.settings.constraints;
-        for (i, &joint_entity) in solver.joints.iter().enumerate() {
-            let Ok((joint, ..)) = joints.get(joint_entity) else {
-                continue;
-            };
-            if !resettled && !joint.last_changed().is_newer_than(solver.written, this_run) {
-                continue;
+        let edited = resettled || std::mem::take(&mut solver.edited);
+        if resettled {
+            for i in 0..solver.joints.len() {
+                if let Ok((joint, ..)) = joints.get(solver.joints[i]) {
+                    take_joint(solver, i, &joint, chain.settings.constraints);
+                }
             }
-            edited = true;
-            let limits = joint.limits();
-            let offset = solver.rest[i];
-            let link = &mut solver.chain.links[i];
-            link.limits = ik::Limits {
-                min: offset + limits.min,
-                max: offset + limits.max,
-            };
-            let angle = if joint.angle.is_finite() {
-                offset + f64::from(joint.angle)
-            } else {
-                offset
-            };
-            solver.angles[i] = if constraints {
-                link.limits.clamp(angle)
-            } else {
-                angle
-            };
         }
 
         let target_world = match chain.target {
@@ -594,11 +613,12 @@ pub(super) fn write_joints(
 pub(super) fn end_ticks(
     mut commands: Commands,
     ticks: SystemChangeTick,
+    mut written: ResMut<IkWritten>,
     mut chains: Query<(Entity, &mut IkChainSolver, &IkStatus)>,
 ) {
+    written.0 = ticks.this_run();
     for (entity, mut solver, status) in &mut chains {
-        solver.written = ticks.this_run();
-        if std::mem::take(&mut solver.ended) {
+        if std::mem::take(&mut solver.bypass_change_detection().ended) {
             commands.trigger(IkRunEnded {
                 entity,
                 state: status.state,
