@@ -438,10 +438,47 @@ fn method_table_row(name: &str, o: &Outcome) -> Value {
     })
 }
 
+/// Wall-clock instants at the plugin's set boundaries in the last fixed tick: before
+/// Prepare, after Prepare, after Solve, after Writeback.
+#[derive(Resource, Default)]
+struct SetStamps([Option<Instant>; 4]);
+
+fn stamp<const K: usize>(mut stamps: ResMut<SetStamps>) {
+    stamps.0[K] = Some(Instant::now());
+}
+
+/// Milliseconds between consecutive stamps: Prepare, Solve, Writeback.
+fn set_ms(stamps: &SetStamps) -> [f64; 3] {
+    let mut out = [f64::NAN; 3];
+    for (k, ms) in out.iter_mut().enumerate() {
+        if let (Some(a), Some(b)) = (stamps.0[k], stamps.0[k + 1]) {
+            *ms = b.saturating_duration_since(a).as_secs_f64() * 1e3;
+        }
+    }
+    out
+}
+
 fn ecs_scale(file: &ArmFile, targets: &[Point], arms: usize) -> Value {
+    use arm_ik::plugin::IkSystems;
     let mut app = App::new();
     app.add_plugins((MinimalPlugins.set(arm_ik::task_pools()), TransformPlugin))
-        .add_plugins(ArmIkPlugin::default());
+        .add_plugins(ArmIkPlugin::default())
+        .init_resource::<SetStamps>()
+        .add_systems(
+            FixedUpdate,
+            (
+                stamp::<0>
+                    .after(arm_ik::SceneSystems::Requests)
+                    .before(IkSystems::Prepare),
+                stamp::<1>
+                    .after(IkSystems::Prepare)
+                    .before(IkSystems::Solve),
+                stamp::<2>
+                    .after(IkSystems::Solve)
+                    .before(IkSystems::Writeback),
+                stamp::<3>.after(IkSystems::Writeback),
+            ),
+        );
     let step = app.world().resource::<Time<Fixed>>().timestep();
     app.insert_resource(TimeUpdateStrategy::ManualDuration(step));
     app.update();
@@ -463,10 +500,17 @@ fn ecs_scale(file: &ArmFile, targets: &[Point], arms: usize) -> Value {
     app.update();
     let mut solver_ms = Vec::new();
     let mut frame_ms = Vec::new();
+    let mut sets: [Vec<f64>; 3] = Default::default();
     for _ in 0..30 {
         let t0 = Instant::now();
         app.update();
         frame_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+        for (v, ms) in sets
+            .iter_mut()
+            .zip(set_ms(app.world().resource::<SetStamps>()))
+        {
+            v.push(ms);
+        }
         solver_ms.push(
             app.world()
                 .resource::<SolverTiming>()
@@ -485,13 +529,17 @@ fn ecs_scale(file: &ArmFile, targets: &[Point], arms: usize) -> Value {
     let frame_ms = sorted(frame_ms);
     let per_tick = quantile(&solver_ms, 0.5);
     let worst = solver_ms.last().copied().unwrap_or(f64::NAN);
+    let sets = sets.map(|v| quantile(&sorted(v), 0.5));
     println!(
-        "  {arms:>6} {:>12.3} {:>12.3} {:>12.3} {:>12.1} {:>10}",
+        "  {arms:>6} {:>12.3} {:>12.3} {:>12.3} {:>12.1} {:>10}   {:.3} / {:.3} / {:.3}",
         per_tick,
         worst,
         quantile(&frame_ms, 0.5),
         per_tick * 1e6 / arms as f64,
-        moving
+        moving,
+        sets[0],
+        sets[1],
+        sets[2]
     );
     json!({
         "arms": arms,
@@ -501,6 +549,7 @@ fn ecs_scale(file: &ArmFile, targets: &[Point], arms: usize) -> Value {
         "solver_ns_per_arm": per_tick * 1e6 / arms as f64,
         "iterations_per_tick": SCENE_ITERATIONS_PER_TICK,
         "still_moving_after_32_ticks": moving,
+        "set_ms_median": {"prepare": sets[0], "solve": sets[1], "writeback": sets[2]},
     })
 }
 
@@ -707,8 +756,14 @@ fn ecs_section(file: &ArmFile, targets: &[Point]) -> (Vec<Value>, Value) {
         SCENE_ITERATIONS_PER_TICK
     );
     println!(
-        "  {:>6} {:>12} {:>12} {:>12} {:>12} {:>10}",
-        "arms", "solver ms", "worst tick", "update ms", "ns per arm", "moving"
+        "  {:>6} {:>12} {:>12} {:>12} {:>12} {:>10}   {}",
+        "arms",
+        "solver ms",
+        "worst tick",
+        "update ms",
+        "ns per arm",
+        "moving",
+        "ms in Prepare / Solve / Writeback (medians)"
     );
     let rows = [1, 100, 1_000, 10_000]
         .into_iter()

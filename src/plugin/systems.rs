@@ -572,10 +572,40 @@ fn batches() -> BatchingStrategy {
 
 /// How the parallel systems over joints split their work: as [`batches`], but no batch
 /// under 256 joints, which cost less each than a chain.
+/// Writes a joint's angle from its chain's solver (`last` caches the chain looked up last),
+/// touching it only if it changed.
+fn write_joint<'a>(
+    chains: &'a Query<&IkChainSolver>,
+    last: &mut Option<(Entity, &'a IkChainSolver)>,
+    of: &IkJointOf,
+    rest: &IkJointRest,
+    mut joint: Mut<IkJoint>,
+) {
+    let solver = match *last {
+        Some((chain, solver)) if chain == of.0 => solver,
+        _ => match chains.get(of.0) {
+            Ok(solver) => last.insert((of.0, solver)).1,
+            Err(_) => return,
+        },
+    };
+    let (Some(&angle), Some(&offset)) =
+        (solver.angles.get(rest.index), solver.rest.get(rest.index))
+    else {
+        return;
+    };
+    let angle = (angle - offset) as f32;
+    if joint.angle != angle {
+        joint.angle = angle;
+    }
+}
+
+/// The fewest joints a task of [`write_joints`] takes.
+const MIN_JOINT_BATCH: usize = 256;
+
 fn joint_batches() -> BatchingStrategy {
     BatchingStrategy::new()
         .batches_per_thread(8)
-        .min_batch_size(256)
+        .min_batch_size(MIN_JOINT_BATCH)
 }
 
 /// The fewest chains a parallel task takes. Several batches a thread, so that when a shared
@@ -589,23 +619,24 @@ pub(super) fn write_joints(
     chains: Query<&IkChainSolver>,
     mut joints: Query<(&IkJointOf, &IkJointRest, &mut IkJoint)>,
 ) {
-    joints
-        .par_iter_mut()
-        .batching_strategy(joint_batches())
-        .for_each(|(of, rest, mut joint)| {
-            let Ok(solver) = chains.get(of.0) else {
-                return;
-            };
-            let (Some(&angle), Some(&offset)) =
-                (solver.angles.get(rest.index), solver.rest.get(rest.index))
-            else {
-                return;
-            };
-            let angle = (angle - offset) as f32;
-            if joint.angle != angle {
-                joint.angle = angle;
-            }
-        });
+    // A chain's joints are mostly spawned together and so come one after another: each
+    // batch keeps the last chain it looked up.
+    let chains = &chains;
+    // A few joints are written faster in place than by tasks on other threads.
+    if joints.iter().len() <= MIN_JOINT_BATCH {
+        let mut last = None;
+        for (of, rest, joint) in &mut joints {
+            write_joint(chains, &mut last, of, rest, joint);
+        }
+    } else {
+        joints
+            .par_iter_mut()
+            .batching_strategy(joint_batches())
+            .for_each_init(
+                || None,
+                |last, (of, rest, joint)| write_joint(chains, last, of, rest, joint),
+            );
+    }
 }
 
 /// Notes the tick of the write (so that later edits tell from it) and sends [`IkRunEnded`]
