@@ -756,14 +756,8 @@ fn ecs_section(file: &ArmFile, targets: &[Point]) -> (Vec<Value>, Value) {
         SCENE_ITERATIONS_PER_TICK
     );
     println!(
-        "  {:>6} {:>12} {:>12} {:>12} {:>12} {:>10}   {}",
-        "arms",
-        "solver ms",
-        "worst tick",
-        "update ms",
-        "ns per arm",
-        "moving",
-        "ms in Prepare / Solve / Writeback (medians)"
+        "  {:>6} {:>12} {:>12} {:>12} {:>12} {:>10}   ms in Prepare / Solve / Writeback (medians)",
+        "arms", "solver ms", "worst tick", "update ms", "ns per arm", "moving"
     );
     let rows = [1, 100, 1_000, 10_000]
         .into_iter()
