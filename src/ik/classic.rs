@@ -17,16 +17,22 @@
 
 use std::f64::consts::{FRAC_PI_4, PI, TAU};
 
-use super::chain::{Chain, Limits, Point};
+use super::chain::{Chain, Limits, Point, manipulability};
 use super::run::Run;
 use super::settings::SolverSettings;
+use super::step::add_clamped;
 
 /// SDLS: the largest joint change of any one iteration, radians (Buss & Kim's γ_max).
 const SDLS_MAX_CHANGE: f64 = FRAC_PI_4;
 
 /// The angle of `v` clockwise from +y, radians in (−π, π]: a link's heading.
-fn heading(v: Point) -> f64 {
+pub(super) fn heading(v: Point) -> f64 {
     v.x.atan2(v.y)
+}
+
+/// `angle` plus the whole turns that bring it nearest `near`.
+pub(super) fn nearest_turn(angle: f64, near: f64) -> f64 {
+    angle + ((near - angle) / TAU).round() * TAU
 }
 
 /// `v` turned clockwise by `angle`.
@@ -38,7 +44,7 @@ fn turned(v: Point, angle: f64) -> Point {
 /// The joint angle for a link whose heading relative to its parent is `relative`: the
 /// representative (modulo a turn) nearest `near`, then held in `limits` if `constrained`.
 fn joint_angle(relative: f64, near: f64, limits: Limits, constrained: bool) -> f64 {
-    let angle = relative + ((near - relative) / TAU).round() * TAU;
+    let angle = nearest_turn(relative, near);
     if constrained {
         limits.clamp(angle)
     } else {
@@ -176,16 +182,10 @@ impl Run {
             return 0.0;
         }
         let alpha = e.dot(jjte) / norm2;
-        let mut motion: f64 = 0.0;
-        for ((angle, column), link) in angles.iter_mut().zip(&self.columns).zip(&chain.links) {
-            let mut next = *angle + alpha * column.dot(e);
-            if settings.constraints {
-                next = link.limits.clamp(next);
-            }
-            motion = motion.max((next - *angle).abs());
-            *angle = next;
-        }
-        motion
+        let columns = &self.columns;
+        add_clamped(angles, &chain.links, settings.constraints, |i| {
+            alpha * columns[i].dot(e)
+        })
     }
 
     /// SDLS: J = Σ σᵢ uᵢ vᵢᵀ (two singular values for a planar tip). Each term's step
@@ -202,29 +202,17 @@ impl Run {
         let n = chain.len();
         let e = (self.target - tip) * settings.step_fraction;
         let columns = &self.columns[..n];
-        // J Jᵀ = [[a, b], [b, c]]: its eigenvectors are the uᵢ, its eigenvalues the σᵢ².
-        let (mut a, mut b, mut c) = (0.0, 0.0, 0.0);
-        for j in columns {
-            a += j.x * j.x;
-            b += j.x * j.y;
-            c += j.y * j.y;
-        }
-        let mean = 0.5 * (a + c);
-        let gap = (0.25 * (a - c) * (a - c) + b * b).sqrt();
-        let first = if gap > 0.0 {
-            // The eigenvector of the larger eigenvalue, by the half angle.
-            let theta = 0.5 * (2.0 * b).atan2(a - c);
-            Point::new(theta.cos(), theta.sin())
-        } else {
-            Point::new(1.0, 0.0)
-        };
+        // The singular values and the direction u₁ of the larger, as the manipulability
+        // ellipse has them; u₂ is perpendicular.
+        let (big, small, angle) = manipulability(columns);
+        let first = Point::new(angle.cos(), angle.sin());
         let directions = [
-            (mean + gap, first),
-            (mean - gap, Point::new(-first.y, first.x)),
+            (big * big, first),
+            (small * small, Point::new(-first.y, first.x)),
         ];
         let total = &mut self.deltas[..n];
         total.fill(0.0);
-        let tiny = 1e-12 * (a + c);
+        let tiny = 1e-12 * (big * big + small * small);
         for (sigma2, u) in directions {
             if sigma2.is_nan() || sigma2 <= tiny {
                 continue;
@@ -256,16 +244,10 @@ impl Run {
         } else {
             1.0
         };
-        let mut motion: f64 = 0.0;
-        for ((angle, t), link) in angles.iter_mut().zip(total.iter()).zip(&chain.links) {
-            let mut next = *angle + t * scale;
-            if settings.constraints {
-                next = link.limits.clamp(next);
-            }
-            motion = motion.max((next - *angle).abs());
-            *angle = next;
-        }
-        motion
+        let total = &self.deltas[..n];
+        add_clamped(angles, &chain.links, settings.constraints, |i| {
+            total[i] * scale
+        })
     }
 }
 

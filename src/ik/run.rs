@@ -14,6 +14,7 @@
 //! iteration allocates: the scratch buffers are sized when a run starts.
 
 use super::chain::{Chain, MAX_COORDINATE, Point};
+use super::classic::{heading, nearest_turn};
 use super::restart::restart_pose;
 use super::settings::{
     ANIMATED_STALL_SHARE, MAX_BOOST, MIN_BOOST, Method, STALL_IMPROVEMENT, STILL_MOTION,
@@ -430,11 +431,8 @@ impl Run {
         constraints: bool,
     ) -> Option<f64> {
         let n = chain.len();
-        let v = self.target - chain.base;
-        let heading = v.x.atan2(v.y);
-        // The turn equivalent to the heading nearest the first joint's angle now.
-        let first = heading
-            + ((angles[0] - heading) / std::f64::consts::TAU).round() * std::f64::consts::TAU;
+        // The heading towards the target, by the turn nearest the first joint's angle now.
+        let first = nearest_turn(heading(self.target - chain.base), angles[0]);
         let pose = &mut self.deltas[..n];
         pose.fill(0.0);
         pose[0] = first;

@@ -2,7 +2,7 @@
 //! inverse (constant or adaptive damping, Levenberg–Marquardt boost), clamping, and the
 //! limit-aware active set that solves again without the joints held at a limit.
 
-use super::chain::{Chain, Point};
+use super::chain::{Chain, Link, Point};
 use super::run::Run;
 use super::settings::{MAX_JOINT_STEP, MAX_TASK_STEP, SINGULAR_REGION, SolverSettings};
 
@@ -51,16 +51,10 @@ impl Run {
         } else {
             1.0
         };
-        let mut motion: f64 = 0.0;
-        for ((angle, column), link) in angles.iter_mut().zip(&self.columns).zip(&chain.links) {
-            let mut next = *angle + column.dot(y) * scale;
-            if settings.constraints {
-                next = link.limits.clamp(next);
-            }
-            motion = motion.max((next - *angle).abs());
-            *angle = next;
-        }
-        motion
+        let columns = &self.columns;
+        add_clamped(angles, &chain.links, settings.constraints, |i| {
+            columns[i].dot(y) * scale
+        })
     }
 
     /// `LimitAware`: joints that the step would push past a limit are held there and
@@ -210,6 +204,27 @@ pub(super) fn adaptive_damping2(
 /// y = (J Jᵀ + λ² I)⁻¹ e for the 2×n Jacobian whose columns are `columns`; Δθᵢ = Jᵢ · y.
 pub fn damped_right_inverse(columns: &[Point], damping: f64, e: Point) -> Point {
     Normal::of(columns, None).solve(damping * damping, e)
+}
+
+/// Adds `delta(i)` to each angle, held in its link's limits when `constraints` is on;
+/// returns the largest change. The last part of every step rule that clamps after its step.
+#[inline]
+pub(super) fn add_clamped(
+    angles: &mut [f64],
+    links: &[Link],
+    constraints: bool,
+    delta: impl Fn(usize) -> f64,
+) -> f64 {
+    let mut motion: f64 = 0.0;
+    for (i, (angle, link)) in angles.iter_mut().zip(links).enumerate() {
+        let mut next = *angle + delta(i);
+        if constraints {
+            next = link.limits.clamp(next);
+        }
+        motion = motion.max((next - *angle).abs());
+        *angle = next;
+    }
+    motion
 }
 
 /// The factor (≤ 1) that brings a step whose largest joint change is `largest` within
