@@ -18,8 +18,8 @@ use std::time::{Duration, Instant};
 
 use arm_ik::ArmIkPlugin;
 use arm_ik::arm_file::ArmFile;
-use arm_ik::ik::{Chain, Method, Point, Run, RunStatus, SolverSettings, SplitMix64 as Rng};
-use arm_ik::plugin::{ChainRun, IkChain, IkChainSolver, IkTarget};
+use arm_ik::ik::{Chain, ChainRun, Method, Point, Run, Solve, SolverSettings, SplitMix64 as Rng};
+use arm_ik::plugin::{IkChain, IkState, IkStatus, IkTarget};
 use arm_ik::scene::{
     Arm, SCENE_ITERATIONS_PER_TICK, SolverTiming, file_chain, scene_settings, spawn_arm,
 };
@@ -521,9 +521,9 @@ fn ecs_scale(file: &ArmFile, targets: &[Point], arms: usize) -> Value {
     }
     let moving = app
         .world_mut()
-        .query::<&IkChainSolver>()
+        .query::<&IkStatus>()
         .iter(app.world())
-        .filter(|s| s.run().status() == RunStatus::Moving)
+        .filter(|s| s.state == IkState::Moving)
         .count();
     let solver_ms = sorted(solver_ms);
     let frame_ms = sorted(frame_ms);

@@ -535,7 +535,7 @@ mod proptests {
     use proptest::test_runner::FileFailurePersistence;
 
     use super::*;
-    use crate::ik::{Point, Run, SolverSettings};
+    use crate::ik::{Point, Run, Solve, SolverSettings};
 
     /// Values people might type: ordinary ones, zero, negatives, huge, NaN, infinities.
     fn number() -> impl Strategy<Value = f64> {

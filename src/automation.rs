@@ -120,18 +120,20 @@ fn record(
 fn report_runs(arms: Query<(&IkChainSolver, &IkStatus), With<Arm>>, mut reported: Local<Vec<u64>>) {
     reported.resize(arms.iter().len(), 0);
     for ((solver, status), last) in arms.iter().zip(reported.iter_mut()) {
-        let run = solver.run();
-        if run.status().is_finished() && *last != status.runs {
+        let Some(run) = status.state.run_status() else {
+            continue;
+        };
+        if run.is_finished() && *last != status.runs {
             *last = status.runs;
-            let t = run.target();
+            let t = solver.target();
             println!(
                 "arm_ik: run {} target={},{} distance={} iterations={} restarts={}",
-                run.status().name(),
+                run.name(),
                 t.x,
                 t.y,
-                run.distance(),
-                run.iterations(),
-                run.restarts()
+                status.distance,
+                status.iterations,
+                status.restarts
             );
         }
     }

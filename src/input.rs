@@ -7,9 +7,8 @@
 use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 
-use crate::SceneSystems;
 use crate::plugin::{IkChain, IkControl};
-use crate::scene::{Arm, Canvas, Comparison, ResetPose, Retarget};
+use crate::scene::{Canvas, MainArm, ResetPose, Retarget, SceneSystems};
 
 pub(super) fn plugin(app: &mut App) {
     app.init_resource::<UiLayout>()
@@ -119,7 +118,7 @@ fn keyboard_controls(
     keys: Option<Res<ButtonInput<KeyCode>>>,
     mut layout: ResMut<UiLayout>,
     mut control: ResMut<IkControl>,
-    mut main: Query<&mut IkChain, (With<Arm>, Without<Comparison>)>,
+    mut main: Query<&mut IkChain, MainArm>,
     mut reset: MessageWriter<ResetPose>,
 ) {
     let Some(keys) = keys else {

@@ -55,4 +55,6 @@ pub mod view;
 struct ReadmeSample;
 
 #[cfg(feature = "playground")]
-pub use playground::{ArmIkPlugin, ArmIkViewPlugin, SceneSystems, scene_app, task_pools};
+pub use playground::{ArmIkPlugin, ArmIkViewPlugin, scene_app, task_pools};
+#[cfg(feature = "playground")]
+pub use scene::SceneSystems;

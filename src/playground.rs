@@ -7,20 +7,6 @@ use bevy::prelude::*;
 
 use crate::{automation, cli, input, scene, ui, view};
 
-/// The playground's system sets, besides the plugin's [`crate::plugin::IkSystems`].
-///
-/// `Input` runs in `RunFixedMainLoop` before the fixed loop, so that `FixedUpdate` sees each
-/// click once whether a frame runs zero, one or several fixed steps; `Requests` runs in
-/// `FixedUpdate` before `IkSystems::Prepare`, so that the plugin starts the runs the
-/// requests ask for in the same tick.
-#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum SceneSystems {
-    /// Mouse and keyboard turned into messages and controls.
-    Input,
-    /// Retarget, restart and reset messages turned into edits of the arms' components.
-    Requests,
-}
-
 /// The headless scene: the IK plugin, the arm entities and the click path.
 ///
 /// `arm` is the arm file to load; `None`, or a file that fails to load, gives the built-in

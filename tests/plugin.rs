@@ -376,3 +376,187 @@ fn every_component_is_registered_for_reflection() {
         );
     }
 }
+
+/// Frame timeline: a chain reaches its target; at tick N a NaN damping is written; tick N
+/// starts one run (the edit) and ticks N+1.. read the same NaN as no edit.
+#[test]
+fn a_nan_setting_is_one_edit_not_one_a_tick() {
+    let mut app = create_app();
+    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
+    app.update();
+    let target = tip_at(&mut app, &joints, chain, &[0.3, -0.9, 0.4]);
+    for &e in &joints {
+        app.world_mut().get_mut::<IkJoint>(e).unwrap().angle = 0.0;
+    }
+    set_target(&mut app, chain, IkTarget::Point(target));
+    assert_eq!(run_to_end(&mut app, chain, &joints).state, IkState::Reached);
+    let before = status(&app, chain).runs;
+    app.world_mut()
+        .get_mut::<IkChain>(chain)
+        .unwrap()
+        .settings
+        .damping = f64::NAN;
+    for _ in 0..20 {
+        app.update();
+    }
+    let after = status(&app, chain);
+    assert_eq!(after.runs, before + 1, "one edit, one run");
+    assert_eq!(after.state, IkState::Reached, "{after:?}");
+}
+
+/// Removing a chain unlinks its joints, so that a chain put on the same joints later owns
+/// all of them.
+#[test]
+fn removing_a_chain_frees_its_joints_for_another() {
+    let mut app = create_app();
+    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
+    app.update();
+    assert_eq!(status(&app, chain).joints, 3);
+    app.world_mut().entity_mut(chain).remove::<IkChain>();
+    app.update();
+    for &e in &joints {
+        assert_eq!(app.world().get::<IkJointOf>(e), None, "still linked");
+    }
+    // A new chain whose end is a fingertip below the wrist.
+    let tip = app
+        .world_mut()
+        .spawn((
+            Transform::from_xyz(0.0, 0.5, 0.0),
+            ChildOf(chain),
+            IkChain::new(IkTarget::None),
+        ))
+        .id();
+    app.update();
+    assert_eq!(status(&app, tip).joints, 3, "{:?}", status(&app, tip));
+    let target = tip_at(&mut app, &joints, tip, &[-0.4, -1.1, 0.5]);
+    for &e in &joints {
+        app.world_mut().get_mut::<IkJoint>(e).unwrap().angle = 0.0;
+    }
+    set_target(&mut app, tip, IkTarget::Point(target));
+    assert_eq!(run_to_end(&mut app, tip, &joints).state, IkState::Reached);
+    // The drawn tip is one display update behind.
+    app.update();
+    assert!(drawn_tip(&app, tip).distance(target) < 2e-3);
+    // Despawning the chain's entity frees them too.
+    app.world_mut().entity_mut(tip).despawn();
+    app.update();
+    for &e in &joints {
+        assert_eq!(
+            app.world().get::<IkJointOf>(e),
+            None,
+            "linked after despawn"
+        );
+    }
+}
+
+/// Frame timeline: a chain runs towards a target in body A; at tick N its root joint gets
+/// body B as its new parent (the arm picked up by another body) and a target at the same
+/// place relative to B; the chain solves in B's frame from tick N on and reaches it.
+#[test]
+fn a_new_parent_of_the_root_joint_is_followed() {
+    let mut app = create_app();
+    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
+    app.update();
+    let target_a = tip_at(&mut app, &joints, chain, &[0.5, -1.3, -0.3]);
+    for &e in &joints {
+        app.world_mut().get_mut::<IkJoint>(e).unwrap().angle = 0.0;
+    }
+    set_target(&mut app, chain, IkTarget::Point(target_a));
+    app.update();
+    let body_a = app.world().get::<ChildOf>(joints[0]).unwrap().parent();
+    let a = *app.world().get::<GlobalTransform>(body_a).unwrap();
+    let b_transform = Transform::from_xyz(-30.0, 12.0, 0.0)
+        .with_rotation(Quat::from_rotation_z(-1.1))
+        .with_scale(Vec3::splat(0.8));
+    let body_b = app.world_mut().spawn(b_transform).id();
+    app.world_mut()
+        .entity_mut(joints[0])
+        .insert(ChildOf(body_b));
+    let relative = a.affine().inverse().transform_point3(target_a.extend(0.0));
+    let target_b = b_transform
+        .compute_affine()
+        .transform_point3(relative)
+        .truncate();
+    set_target(&mut app, chain, IkTarget::Point(target_b));
+    let end = run_to_end(&mut app, chain, &joints);
+    assert_eq!(end.state, IkState::Reached, "{end:?}");
+    app.update();
+    assert!(
+        drawn_tip(&app, chain).distance(target_b) < 2e-3,
+        "{} from the target",
+        drawn_tip(&app, chain).distance(target_b)
+    );
+}
+
+/// The game reshapes the skeleton: the forearm lengthened (the wrist moved along its
+/// parent), then a joint added, one removed, and a new parent put between two joints. Each
+/// change is measured again by itself and the chain reaches a target only the new shape
+/// reaches; while nothing changes, no tick starts a run.
+#[test]
+fn a_reshaped_skeleton_is_measured_again_by_itself() {
+    let mut app = create_app();
+    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
+    app.update();
+    let spacer = app.world().get::<ChildOf>(joints[2]).unwrap().parent();
+    let reach_for = |app: &mut App, joints: &[Entity], angles: &[f32]| {
+        let target = tip_at(app, joints, chain, angles);
+        for &e in joints {
+            app.world_mut().get_mut::<IkJoint>(e).unwrap().angle = 0.0;
+        }
+        set_target(app, chain, IkTarget::Point(target));
+        let end = run_to_end(app, chain, joints);
+        assert_eq!(end.state, IkState::Reached, "{end:?}");
+        app.update();
+        let off = drawn_tip(app, chain).distance(target);
+        assert!(off < 2e-3, "{off} from a target the new shape reaches");
+        set_target(app, chain, IkTarget::None);
+        app.update();
+    };
+
+    // Lengthened: the wrist 2.5 times as far from the spacer.
+    app.world_mut()
+        .get_mut::<Transform>(joints[2])
+        .unwrap()
+        .translation *= 2.5;
+    app.update();
+    reach_for(&mut app, &joints, &[0.2, -1.5, 0.6]);
+
+    // Nothing changes: no run starts, the joints stay.
+    let quiet = status(&app, chain);
+    for _ in 0..30 {
+        app.update();
+    }
+    assert_eq!(
+        status(&app, chain).runs,
+        quiet.runs,
+        "runs while nothing changed"
+    );
+
+    // A joint added: the spacer turns too.
+    app.world_mut()
+        .entity_mut(spacer)
+        .insert(IkJoint::new().with_limits(-0.5, 0.5));
+    app.update();
+    assert_eq!(status(&app, chain).joints, 4);
+    let four = [joints[0], joints[1], spacer, joints[2]];
+    reach_for(&mut app, &four, &[0.3, -1.2, 0.4, -0.5]);
+
+    // A joint removed: the elbow is rigid now.
+    app.world_mut().entity_mut(joints[1]).remove::<IkJoint>();
+    app.update();
+    assert_eq!(status(&app, chain).joints, 3);
+    let three = [joints[0], spacer, joints[2]];
+    reach_for(&mut app, &three, &[0.6, 0.3, -0.4]);
+
+    // A new parent between the spacer and the wrist, 1.5 further out.
+    let extension = app
+        .world_mut()
+        .spawn((Transform::from_xyz(0.0, 1.5, 0.0), ChildOf(spacer)))
+        .id();
+    app.world_mut()
+        .entity_mut(joints[2])
+        .insert(ChildOf(extension));
+    app.update();
+    assert_eq!(status(&app, chain).joints, 3);
+    reach_for(&mut app, &three, &[-0.2, 0.4, 0.5]);
+}

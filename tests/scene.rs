@@ -1,9 +1,10 @@
 //! The headless scene: `MinimalPlugins` + the project's core plugin, one fixed tick per
 //! `app.update()` (manual time of exactly one fixed step), no window or GPU.
 //!
-//! Frame timeline of every test: update N runs `Input` (clicks -> `Retarget`), then the fixed
-//! loop once (`ReadTarget` -> `Solve`: `iterations_per_tick` iterations), then `WriteBack`
-//! and transform propagation in `PostUpdate`.
+//! Frame timeline of every test: update N runs `SceneSystems::Input` (clicks -> `Retarget`)
+//! before the fixed loop, then the fixed loop once (`SceneSystems::Requests` ->
+//! `IkSystems::Prepare` -> `Solve`: `iterations_per_tick` iterations -> `Writeback`), then
+//! `IkSystems::Display` and transform propagation in `PostUpdate`.
 
 use bevy::input::ButtonState;
 use bevy::input::InputPlugin;
@@ -15,7 +16,7 @@ use bevy::window::{PrimaryWindow, WindowResolution};
 use arm_ik::ArmIkPlugin;
 use arm_ik::ik::{self, RunStatus, SolverSettings};
 use arm_ik::input::UiLayout;
-use arm_ik::plugin::{ChainRun, IkChain, IkChainSolver, IkControl, IkJoint, IkStatus, IkTarget};
+use arm_ik::plugin::{IkChain, IkChainSolver, IkControl, IkJoint, IkState, IkStatus, IkTarget};
 use arm_ik::scene::{Arm, Comparison, RestartRun, Retarget};
 
 const WINDOW: (u32, u32) = (1280, 800);
@@ -44,10 +45,52 @@ struct Links {
     links: Vec<Entity>,
 }
 
+/// A chain's run as its public components show it.
+#[derive(Clone)]
+struct RunView {
+    status: RunStatus,
+    distance: f64,
+    best_distance: f64,
+    iterations: u32,
+    best_angles: Vec<f64>,
+    target: ik::Point,
+}
+
+impl RunView {
+    fn of(solver: &IkChainSolver, status: &IkStatus) -> Self {
+        Self {
+            status: status.state.run_status().unwrap_or(RunStatus::Moving),
+            distance: solver.distance(),
+            best_distance: solver.best_distance(),
+            iterations: status.iterations,
+            best_angles: solver.best_angles().to_vec(),
+            target: solver.target(),
+        }
+    }
+    fn status(&self) -> RunStatus {
+        self.status
+    }
+    fn distance(&self) -> f64 {
+        self.distance
+    }
+    fn best_distance(&self) -> f64 {
+        self.best_distance
+    }
+    fn iterations(&self) -> u32 {
+        self.iterations
+    }
+    fn best_angles(&self) -> &[f64] {
+        &self.best_angles
+    }
+    fn target(&self) -> ik::Point {
+        self.target
+    }
+}
+
 /// What the plugin holds for the main arm.
 #[derive(Clone)]
 struct Solver {
-    run: ChainRun,
+    run: RunView,
     angles: Vec<f64>,
     chain: ik::Chain,
     runs_started: u64,
@@ -74,7 +117,7 @@ fn arm(app: &mut App) -> (Links, Solver, Vec2) {
             links: solver.joints().to_vec(),
         },
         Solver {
-            run: solver.run().clone(),
+            run: RunView::of(solver, status),
             angles: solver.angles().to_vec(),
             chain: solver.chain().clone(),
             runs_started: status.runs,
@@ -682,10 +725,12 @@ fn the_convergence_history_follows_the_run() {
     run_to_end(&mut app);
     retarget(&mut app, -1.5, 0.5);
     run_to_end(&mut app);
-    let mut q = app.world_mut().query::<(&RunHistory, &IkChainSolver)>();
-    let (history, solver) = q.single(app.world()).unwrap();
+    let mut q = app
+        .world_mut()
+        .query::<(&RunHistory, &IkChainSolver, &IkStatus)>();
+    let (history, solver, status) = q.single(app.world()).unwrap();
     let solver = Solver {
-        run: solver.run().clone(),
+        run: RunView::of(solver, status),
         angles: solver.angles().to_vec(),
         chain: solver.chain().clone(),
         runs_started: 0,
@@ -853,7 +898,7 @@ fn the_comparison_arm_solves_the_same_target_from_the_same_start() {
         IkTarget::Point(Vec2::new(-1.0, 1.5)),
         "the same target"
     );
-    for (a, b) in solver.run().best_angles().iter().zip(&main_pose) {
+    for (a, b) in solver.best_angles().iter().zip(&main_pose) {
         assert!(
             (a - f64::from(*b)).abs() < 1e-6,
             "started from the main arm's pose"
@@ -863,20 +908,22 @@ fn the_comparison_arm_solves_the_same_target_from_the_same_start() {
     retarget(&mut app, 1.8, -0.6);
     run_to_end(&mut app);
     for _ in 0..2_000 {
-        let mut q = app.world_mut().query::<&IkChainSolver>();
-        if q.iter(app.world()).all(|s| s.run().status().is_finished()) {
+        let mut q = app.world_mut().query::<&IkStatus>();
+        if q.iter(app.world()).all(|s| s.state.is_finished()) {
             break;
         }
         app.update();
     }
     let main = arm(&mut app).1.run.best_distance();
-    let mut q = app.world_mut().query::<(&IkChainSolver, &Comparison)>();
-    let (report, _) = q.single(app.world()).unwrap();
-    assert!(report.run().status().is_finished());
+    let mut q = app
+        .world_mut()
+        .query::<(&IkChainSolver, &IkStatus, &Comparison)>();
+    let (report, status, _) = q.single(app.world()).unwrap();
+    assert!(status.state.is_finished());
     assert!(
-        main <= report.run().best_distance() + 1e-9,
+        main <= report.best_distance() + 1e-9,
         "limit-aware {main} vs report {}",
-        report.run().best_distance()
+        report.best_distance()
     );
 }
 
@@ -911,16 +958,16 @@ fn the_comparison_arm_runs_every_method_within_limits() {
                     joint.max
                 );
             }
-            let mut q = app.world_mut().query::<(&IkChainSolver, &Comparison)>();
-            let (solver, comparison) = q.single(app.world()).expect("a comparison arm");
+            let mut q = app.world_mut().query::<(&IkStatus, &Comparison)>();
+            let (status, comparison) = q.single(app.world()).expect("a comparison arm");
             assert_eq!(comparison.method, method);
-            if solver.run().status().is_finished() {
+            if status.state.is_finished() {
                 ended = true;
                 assert!(
-                    solver.run().status() == ik::RunStatus::Reached,
+                    status.state == IkState::Reached,
                     "{method:?}: {:?} at {}",
-                    solver.run().status(),
-                    solver.run().best_distance()
+                    status.state,
+                    status.best_distance
                 );
                 break;
             }

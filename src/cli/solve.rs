@@ -7,7 +7,7 @@ use clap::Args;
 use serde::Serialize;
 
 use crate::arm_file::ArmFile;
-use crate::ik::{self, Method, Point, Run, SolverSettings};
+use crate::ik::{self, Method, Point, Run, Solve, SolverSettings};
 use crate::targets::{parse_line, parse_point};
 
 /// Options of `solve`.
@@ -67,7 +67,7 @@ pub struct Solution {
     pub iterations: u32,
     /// `"reached"` or `"best_effort"`.
     pub status: &'static str,
-    /// Why a best effort ended: `"stalled"` or `"iteration_cap"`.
+    /// Why a best effort ended: `"stalled"`, `"iteration_cap"` or `"out_of_reach"`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reason: Option<&'static str>,
     /// Restarts from other poses used.
@@ -97,12 +97,7 @@ pub fn solve_one(
         distance: tip.distance(target),
         iterations: run.iterations(),
         status: status.name(),
-        reason: match status {
-            ik::RunStatus::BestEffort(ik::EndReason::Stalled) => Some("stalled"),
-            ik::RunStatus::BestEffort(ik::EndReason::IterationCap) => Some("iteration_cap"),
-            ik::RunStatus::BestEffort(ik::EndReason::OutOfReach) => Some("out_of_reach"),
-            _ => None,
-        },
+        reason: status.reason().map(ik::EndReason::name),
         restarts: run.restarts(),
         method: settings.method.name(),
     })

@@ -228,17 +228,66 @@ impl Chain {
     }
 }
 
+/// J Jᵀ over the joints not held: [[a, b], [b, c]].
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Normal {
+    a: f64,
+    b: f64,
+    c: f64,
+}
+
+impl Normal {
+    pub(super) fn of(columns: &[Point], held: Option<&[bool]>) -> Self {
+        let (mut a, mut b, mut c) = (0.0, 0.0, 0.0);
+        for (i, j) in columns.iter().enumerate() {
+            if held.is_some_and(|h| h[i]) {
+                continue;
+            }
+            a += j.x * j.x;
+            b += j.x * j.y;
+            c += j.y * j.y;
+        }
+        Self { a, b, c }
+    }
+
+    /// The smaller eigenvalue if it is below `limit`, else `None`; the square root is taken
+    /// only in the first case.
+    pub(super) fn smallest_eigenvalue_below(self, limit: f64) -> Option<f64> {
+        let mean = 0.5 * (self.a + self.c);
+        let h = 0.5 * (self.a - self.c);
+        let gap2 = h * h + self.b * self.b;
+        // mean − √gap2 < limit  ⇔  mean − limit < 0, or (mean − limit)² < gap2.
+        let over = mean - limit;
+        (over < 0.0 || over * over < gap2).then(|| (mean - gap2.sqrt()).max(0.0))
+    }
+
+    /// y = (J Jᵀ + λ² I)⁻¹ e. Where that is singular (the straight chain with λ = 0) a
+    /// damping of one millionth of the trace is added, so the step stays finite.
+    pub(super) fn solve(self, lambda2: f64, e: Point) -> Point {
+        let trace = self.a + self.c;
+        let mut lambda2 = lambda2;
+        let mut det = (self.a + lambda2) * (self.c + lambda2) - self.b * self.b;
+        if det.is_nan() || det <= 1e-12 * trace * trace {
+            // 1e-150 rather than the smallest f64: its square (the determinant when the
+            // trace is 0, every joint held with no damping) must not underflow to 0.
+            lambda2 += 1e-6 * trace + 1e-150;
+            det = (self.a + lambda2) * (self.c + lambda2) - self.b * self.b;
+        }
+        let (a, c) = (self.a + lambda2, self.c + lambda2);
+        let inv = 1.0 / det;
+        Point::new(
+            (c * e.x - self.b * e.y) * inv,
+            (a * e.y - self.b * e.x) * inv,
+        )
+    }
+}
+
 /// The manipulability ellipse of a 2×n Jacobian given by its columns: the singular values
 /// σ₁ ≥ σ₂ of J (how far the tip moves per radian of joint motion along the ellipse's
 /// axes) and the angle of the σ₁ axis from +x, radians counter-clockwise. σ₂ = 0 at a
 /// singular pose (the straight arm).
 pub fn manipulability(columns: &[Point]) -> (f64, f64, f64) {
-    let (mut a, mut b, mut c) = (0.0, 0.0, 0.0);
-    for j in columns {
-        a += j.x * j.x;
-        b += j.x * j.y;
-        c += j.y * j.y;
-    }
+    let Normal { a, b, c } = Normal::of(columns, None);
     let mean = 0.5 * (a + c);
     let h = 0.5 * (a - c);
     let half_gap = (h * h + b * b).sqrt();

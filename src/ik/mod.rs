@@ -5,9 +5,11 @@
 //!
 //! - [`chain`](Chain): points, links, limits, forward kinematics, the analytic Jacobian;
 //! - settings: [`SolverSettings`] and each [`Method`]'s preset;
-//! - step: the step rules (the damped right inverse, clamping, the limit-aware active set);
-//! - classic: the classic rules (CCD, FABRIK, Jacobian transpose, SDLS);
-//! - run: a [`Run`]'s lifecycle and its stall rules;
+//! - methods: the step rules, one file a method, each one iteration over a `Step`;
+//! - run: a [`Run`]'s lifecycle (best pose, threshold, cap, stall rules, restarts);
+//! - paced: a [`ChainRun`], a run as a game paces it (an animated run's full-step search
+//!   and glide);
+//! - angle: the angle helpers they share;
 //! - restart: the poses a stalled run restarts from, and [`SplitMix64`];
 //! - [`reach`]: the reachability map.
 //!
@@ -15,19 +17,22 @@
 //! **clockwise positive**, and 0 means "straight along the parent"; the first link's parent
 //! direction is world +y, so the rest pose (all zeros) is the straight arm pointing up.
 
+mod angle;
 mod chain;
-mod classic;
+mod methods;
+mod paced;
 pub mod reach;
 mod restart;
 mod run;
 mod settings;
-mod step;
 
 #[cfg(test)]
 mod proptests;
 
+pub use angle::{heading, nearest_turn, wrap_angle};
 pub use chain::{Chain, Limits, Link, MAX_COORDINATE, Point, manipulability};
+pub use methods::damped_right_inverse;
+pub use paced::ChainRun;
 pub use restart::SplitMix64;
-pub use run::{BadTarget, EndReason, Run, RunStatus, out_of_reach};
+pub use run::{BadTarget, EndReason, Run, RunStatus, Solve, out_of_reach};
 pub use settings::{ANIMATED_STALL_SHARE, Method, STALL_IMPROVEMENT, STILL_MOTION, SolverSettings};
-pub use step::damped_right_inverse;

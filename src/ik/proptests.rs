@@ -3,7 +3,7 @@
 use proptest::prelude::*;
 use proptest::test_runner::FileFailurePersistence;
 
-use super::{Chain, Limits, Link, Method, Point, Run, STALL_IMPROVEMENT, SolverSettings};
+use super::{Chain, Limits, Link, Method, Point, Run, STALL_IMPROVEMENT, Solve, SolverSettings};
 
 /// A chain of 1 to 8 links with lengths in [0.05, 2] and either random limits (some
 /// narrow, some not containing 0) or none.

@@ -3,7 +3,7 @@
 
 use std::sync::atomic::{AtomicU32, Ordering};
 
-use super::{Chain, Method, Point, Run, SolverSettings};
+use super::{Chain, Method, Point, Run, Solve, SolverSettings};
 
 /// A grid of world points over a rectangle, row 0 at the top (as images are stored).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -126,20 +126,6 @@ pub fn reach_map(
         done.fetch_add(1, Ordering::Relaxed);
     }
     out
-}
-
-/// RGBA colours of a map: reached green, near amber, far red, with `alpha`.
-pub fn colours(map: &[f64], threshold: f64, alpha: u8) -> Vec<u8> {
-    map.iter()
-        .flat_map(|&d| {
-            let [r, g, b] = match classify(d, threshold) {
-                Reach::Reached => [40, 170, 90],
-                Near => [220, 170, 40],
-                Far => [190, 50, 50],
-            };
-            [r, g, b, alpha]
-        })
-        .collect()
 }
 
 #[cfg(test)]

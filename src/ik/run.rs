@@ -7,14 +7,14 @@
 //! 2. the distance D = |T − E| is compared with the best seen (whose pose is remembered),
 //!    with the threshold, the iteration cap and the stall checks;
 //! 3. the Jacobian's columns are Jᵢ = (0, 0, −1) × (E − Pᵢ);
-//! 4. Δθ from the method's step rule (see [`super::step`]);
+//! 4. Δθ from the method's step rule (one file each in `methods/`);
 //! 5. θ ← θ + Δθ, each angle then held in its limits when constraints are on.
 //!
 //! A run that ends short of the threshold leaves the chain in the best pose it saw. No
 //! iteration allocates: the scratch buffers are sized when a run starts.
 
 use super::chain::{Chain, MAX_COORDINATE, Point};
-use super::classic::{heading, nearest_turn};
+use super::methods::{self, Scratch, Step};
 use super::restart::restart_pose;
 use super::settings::{
     ANIMATED_STALL_SHARE, MAX_BOOST, MIN_BOOST, Method, STALL_IMPROVEMENT, STILL_MOTION,
@@ -23,6 +23,7 @@ use super::settings::{
 
 /// Why a run ended short of its threshold.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 pub enum EndReason {
     /// The best distance stopped improving (an unreachable target, or stuck on limits).
     Stalled,
@@ -32,6 +33,33 @@ pub enum EndReason {
     /// straight chain, or nearer the base than the folded one) and the tip is as near it
     /// as any pose can be: no iteration or restart can do better.
     OutOfReach,
+}
+
+impl EndReason {
+    /// `"stalled"`, `"iteration_cap"` or `"out_of_reach"`, as the command line prints it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Stalled => "stalled",
+            Self::IterationCap => "iteration_cap",
+            Self::OutOfReach => "out_of_reach",
+        }
+    }
+
+    /// What the ending means for the pose shown, for people.
+    pub fn why(self) -> &'static str {
+        match self {
+            Self::Stalled => "unreachable or held by limits",
+            Self::IterationCap => "the run used all its iterations",
+            Self::OutOfReach => "as near as any pose gets",
+        }
+    }
+}
+
+/// `stalled`, `iteration cap`, `out of reach`: the ending in words.
+impl std::fmt::Display for EndReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.name().replace('_', " "))
+    }
 }
 
 /// Where a run stands.
@@ -59,6 +87,26 @@ impl RunStatus {
             Self::BestEffort(_) => "best_effort",
         }
     }
+
+    /// Why a best effort ended.
+    pub fn reason(self) -> Option<EndReason> {
+        match self {
+            Self::BestEffort(reason) => Some(reason),
+            _ => None,
+        }
+    }
+}
+
+/// `moving`, `reached` or `best effort: stalled` (or another [`EndReason`]): the one way a
+/// status is put in words, for the inspector, the logs and the command line's text.
+impl std::fmt::Display for RunStatus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Moving => f.write_str("moving"),
+            Self::Reached => f.write_str("reached"),
+            Self::BestEffort(reason) => write!(f, "best effort: {reason}"),
+        }
+    }
 }
 
 /// A target that cannot be solved for: not finite, or so far out (beyond
@@ -75,32 +123,29 @@ pub struct BadTarget {
 /// The state of one attempt to reach one target.
 #[derive(Clone, Debug)]
 pub struct Run {
-    pub(super) target: Point,
-    pub(super) iterations: u32,
-    pub(super) distance: f64,
-    pub(super) best_distance: f64,
-    pub(super) best_angles: Vec<f64>,
-    pub(super) status: RunStatus,
-    pub(super) window_best: f64,
-    pub(super) window_iterations: u32,
-    pub(super) restarts: u32,
-    pub(super) damping2_used: f64,
-    pub(super) reach: f64,
-    pub(super) attempt_rule: Method,
-    pub(super) attempt_iterations: u32,
-    pub(super) attempt_best: f64,
-    pub(super) start_angles: Vec<f64>,
-    pub(super) boost: f64,
-    pub(super) accepted_distance: f64,
-    pub(super) accepted: Vec<f64>,
-    pub(super) pivots: Vec<Point>,
-    pub(super) columns: Vec<Point>,
-    pub(super) held: Vec<bool>,
-    pub(super) deltas: Vec<f64>,
-    pub(super) points: Vec<Point>,
-    pub(super) out_of_reach: f64,
-    pub(super) attempt_start_best: f64,
-    pub(super) fruitless: u32,
+    target: Point,
+    iterations: u32,
+    distance: f64,
+    best_distance: f64,
+    best_angles: Vec<f64>,
+    status: RunStatus,
+    window_best: f64,
+    window_iterations: u32,
+    restarts: u32,
+    reach: f64,
+    attempt_rule: Method,
+    attempt_iterations: u32,
+    attempt_best: f64,
+    start_angles: Vec<f64>,
+    boost: f64,
+    accepted_distance: f64,
+    accepted: Vec<f64>,
+    pivots: Vec<Point>,
+    columns: Vec<Point>,
+    scratch: Scratch,
+    out_of_reach: f64,
+    attempt_start_best: f64,
+    fruitless: u32,
 }
 
 impl Default for Run {
@@ -115,7 +160,6 @@ impl Default for Run {
             window_best: 0.0,
             window_iterations: 0,
             restarts: 0,
-            damping2_used: 0.0,
             reach: 0.0,
             attempt_rule: Method::LimitAware,
             attempt_iterations: 0,
@@ -126,9 +170,7 @@ impl Default for Run {
             accepted: Vec::new(),
             pivots: Vec::new(),
             columns: Vec::new(),
-            held: Vec::new(),
-            deltas: Vec::new(),
-            points: Vec::new(),
+            scratch: Scratch::default(),
             out_of_reach: 0.0,
             attempt_start_best: 0.0,
             fruitless: 0,
@@ -136,50 +178,71 @@ impl Default for Run {
     }
 }
 
-impl Run {
-    /// The target of this run, world units.
-    pub fn target(&self) -> Point {
-        self.target
+/// What a caller drives a run by: [`Run`], the solver's, and [`ChainRun`](super::ChainRun),
+/// the same run paced for a game. The scene, the command line, the benchmark and the tests
+/// take either through this.
+pub trait Solve {
+    /// Starts a run from `angles` towards `target`. Buffers are sized here, so that no
+    /// iteration allocates.
+    fn start(
+        &mut self,
+        chain: &Chain,
+        angles: &[f64],
+        target: Point,
+        settings: &SolverSettings,
+    ) -> Result<RunStatus, BadTarget>;
+
+    /// One iteration: evaluate the pose, end (or restart) the run if it should, else update
+    /// `angles`.
+    fn iterate(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+    ) -> RunStatus;
+
+    /// Runs at most `budget` iterations; returns how many were done.
+    fn advance(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+        budget: u32,
+    ) -> u32 {
+        let before = self.iterations();
+        for _ in 0..budget {
+            if self.iterate(chain, angles, settings).is_finished() {
+                break;
+            }
+        }
+        self.iterations() - before
     }
 
+    /// Runs to the end (reached or best effort).
+    fn finish(&mut self, chain: &Chain, angles: &mut [f64], settings: &SolverSettings) {
+        while !self.iterate(chain, angles, settings).is_finished() {}
+    }
+
+    /// The target, in the chain's frame.
+    fn target(&self) -> Point;
     /// Iterations (angle updates) done so far, over all restarts.
-    pub fn iterations(&self) -> u32 {
-        self.iterations
-    }
-
-    /// Distance from the end effector to the target at the last evaluation, world units.
-    pub fn distance(&self) -> f64 {
-        self.distance
-    }
-
-    /// Smallest distance seen in this run, world units.
-    pub fn best_distance(&self) -> f64 {
-        self.best_distance
-    }
-
+    fn iterations(&self) -> u32;
+    /// Distance from the end effector to the target at the last evaluation.
+    fn distance(&self) -> f64;
+    /// Smallest distance seen in this run.
+    fn best_distance(&self) -> f64;
     /// The angles of the best pose seen, radians.
-    pub fn best_angles(&self) -> &[f64] {
-        &self.best_angles
-    }
-
+    fn best_angles(&self) -> &[f64];
     /// Where the run stands.
-    pub fn status(&self) -> RunStatus {
-        self.status
-    }
-
+    fn status(&self) -> RunStatus;
     /// How many times this run restarted from another pose.
-    pub fn restarts(&self) -> u32 {
-        self.restarts
-    }
+    fn restarts(&self) -> u32;
+    /// The damping λ of the last damped iteration, world units.
+    fn damping_used(&self) -> f64;
+}
 
-    /// The damping λ of the last iteration, world units.
-    pub fn damping_used(&self) -> f64 {
-        self.damping2_used.sqrt()
-    }
-
-    /// Starts a run from `angles` towards `target`. The scratch buffers are sized here, so
-    /// that no iteration allocates.
-    pub fn start(
+impl Solve for Run {
+    fn start(
         &mut self,
         chain: &Chain,
         angles: &[f64],
@@ -195,10 +258,7 @@ impl Run {
         let n = chain.len();
         self.pivots.resize(n, Point::ZERO);
         self.columns.resize(n, Point::ZERO);
-        self.held.clear();
-        self.held.resize(n, false);
-        self.deltas.resize(n, 0.0);
-        self.points.resize(n + 1, Point::ZERO);
+        self.scratch.start(n);
         self.best_angles.clear();
         self.best_angles.extend_from_slice(&angles[..n]);
         self.accepted.clear();
@@ -212,7 +272,6 @@ impl Run {
         self.target = target;
         self.iterations = 0;
         self.restarts = 0;
-        self.damping2_used = 0.0;
         self.reach = chain.reach();
         self.distance = chain.tip(angles).distance(target);
         self.best_distance = self.distance;
@@ -230,31 +289,7 @@ impl Run {
         Ok(self.status)
     }
 
-    /// Runs at most `budget` iterations; returns how many were done.
-    pub fn advance(
-        &mut self,
-        chain: &Chain,
-        angles: &mut [f64],
-        settings: &SolverSettings,
-        budget: u32,
-    ) -> u32 {
-        let before = self.iterations;
-        for _ in 0..budget {
-            if self.iterate(chain, angles, settings).is_finished() {
-                break;
-            }
-        }
-        self.iterations - before
-    }
-
-    /// Runs to the end (reached or best effort).
-    pub fn finish(&mut self, chain: &Chain, angles: &mut [f64], settings: &SolverSettings) {
-        while !self.iterate(chain, angles, settings).is_finished() {}
-    }
-
-    /// One iteration: evaluate the pose, end (or restart) the run if it should, else update
-    /// `angles`.
-    pub fn iterate(
+    fn iterate(
         &mut self,
         chain: &Chain,
         angles: &mut [f64],
@@ -319,27 +354,19 @@ impl Run {
             }
         }
 
-        let motion = match self.attempt_rule {
-            // Beyond the straight chain's reach, the straight chain pointing at the target is
-            // the nearest any pose gets: taken at once if the limits allow it.
-            Method::LimitAware
-                if self.iterations == 0
-                    && settings.step_fraction >= 1.0
-                    && self.out_of_reach > settings.threshold =>
-            {
-                match self.straight_towards(chain, angles, settings.constraints) {
-                    Some(motion) => motion,
-                    None => self.limit_aware_or_clamped(chain, angles, settings, tip),
-                }
-            }
-            Method::LimitAware => self.limit_aware_or_clamped(chain, angles, settings, tip),
-            Method::Report => self.clamped_step(chain, angles, settings, tip, false),
-            Method::Dls => self.clamped_step(chain, angles, settings, tip, true),
-            Method::Ccd => self.ccd_step(chain, angles, settings, tip),
-            Method::Fabrik => self.fabrik_step(chain, angles, settings),
-            Method::Transpose => self.transpose_step(chain, angles, settings, tip),
-            Method::Sdls => self.sdls_step(chain, angles, settings, tip),
+        let step = Step {
+            chain,
+            settings,
+            target: self.target,
+            tip,
+            reach: self.reach,
+            boost: self.boost,
+            first: self.iterations == 0,
+            out_of_reach: self.out_of_reach,
+            pivots: &self.pivots,
+            columns: &self.columns,
         };
+        let motion = methods::step(self.attempt_rule, &step, &mut self.scratch, angles);
         self.iterations += 1;
         self.attempt_iterations += 1;
         if settings.stall_window > 0 && motion < STILL_MOTION {
@@ -348,6 +375,40 @@ impl Run {
         self.status
     }
 
+    fn target(&self) -> Point {
+        self.target
+    }
+
+    fn iterations(&self) -> u32 {
+        self.iterations
+    }
+
+    fn distance(&self) -> f64 {
+        self.distance
+    }
+
+    fn best_distance(&self) -> f64 {
+        self.best_distance
+    }
+
+    fn best_angles(&self) -> &[f64] {
+        &self.best_angles
+    }
+
+    fn status(&self) -> RunStatus {
+        self.status
+    }
+
+    fn restarts(&self) -> u32 {
+        self.restarts
+    }
+
+    fn damping_used(&self) -> f64 {
+        self.scratch.damping2().sqrt()
+    }
+}
+
+impl Run {
     /// This attempt has stalled or used its iterations. `LimitAware` then tries again, up to
     /// `restarts` times: first with plain clamping from the run's start pose (so that it is
     /// never worse than clamping alone), then from pseudo-random in-limit poses; the run
@@ -392,7 +453,7 @@ impl Run {
         self.distance = distance;
         self.accepted_distance = f64::INFINITY;
         self.boost = 0.0;
-        self.held.fill(false);
+        self.scratch.release_holds();
         self.attempt_best = distance;
         self.window_best = distance;
         self.window_iterations = 0;
@@ -406,50 +467,6 @@ impl Run {
             self.status = RunStatus::Reached;
         }
         self.status
-    }
-
-    fn limit_aware_or_clamped(
-        &mut self,
-        chain: &Chain,
-        angles: &mut [f64],
-        settings: &SolverSettings,
-        tip: Point,
-    ) -> f64 {
-        if settings.constraints {
-            self.limit_aware_step(chain, angles, settings, tip)
-        } else {
-            self.clamped_step(chain, angles, settings, tip, true)
-        }
-    }
-
-    /// Sets `angles` to the straight chain pointing at the target, if that pose is within
-    /// the limits (or they are off); returns the largest change, or `None` (angles unchanged).
-    fn straight_towards(
-        &mut self,
-        chain: &Chain,
-        angles: &mut [f64],
-        constraints: bool,
-    ) -> Option<f64> {
-        let n = chain.len();
-        // The heading towards the target, by the turn nearest the first joint's angle now.
-        let first = nearest_turn(heading(self.target - chain.base), angles[0]);
-        let pose = &mut self.deltas[..n];
-        pose.fill(0.0);
-        pose[0] = first;
-        if constraints
-            && !pose
-                .iter()
-                .zip(&chain.links)
-                .all(|(a, l)| l.limits.contains(*a))
-        {
-            return None;
-        }
-        let mut motion: f64 = 0.0;
-        for (a, &p) in angles.iter_mut().zip(pose.iter()) {
-            motion = motion.max((p - *a).abs());
-            *a = p;
-        }
-        Some(motion)
     }
 
     fn end(&mut self, angles: &mut [f64], reason: EndReason) -> RunStatus {

@@ -171,10 +171,9 @@ pub const STALL_IMPROVEMENT: f64 = 1e-6;
 /// An animated run (step fraction f < 1) must do better: a healthy one shrinks its distance
 /// by about f each iteration, 1 − (1 − f)^window over a window (87 % over the scene's 200
 /// iterations at 1/100), and one that gains less than this share of that is crawling along
-/// its limits into a local minimum. It ends its attempt there, which in the scene starts
-/// the caller's full-step search (the plugin's). (Measured on 2,000 reachable targets of the report's arm: the
-/// slowest tenth of runs went from 1,900 visible iterations or more to 940, the slowest
-/// hundredth from 7,900 to 1,600, with the same targets reached.)
+/// its limits into a local minimum. It ends its attempt there, which for a paced run
+/// ([`ChainRun`](super::ChainRun)) starts the full-step search, instead of letting the arm
+/// crawl for thousands of visible iterations.
 pub const ANIMATED_STALL_SHARE: f64 = 0.1;
 
 /// A run whose largest joint change in one iteration falls below this (radians) has come to
@@ -245,6 +244,33 @@ impl SolverSettings {
             threshold: non_negative(self.threshold),
             ..*self
         }
+    }
+
+    /// Whether these are the same settings as `other`, value for value: a NaN is the same
+    /// as itself (`==` would call a NaN setting an edit at every look).
+    pub fn same_as(&self, other: &Self) -> bool {
+        let key = |s: &Self| {
+            let Self {
+                method,
+                damping,
+                step_fraction,
+                threshold,
+                max_iterations,
+                stall_window,
+                constraints,
+                restarts,
+            } = *s;
+            let floats = [damping, step_fraction, threshold].map(f64::to_bits);
+            (
+                method,
+                floats,
+                max_iterations,
+                stall_window,
+                constraints,
+                restarts,
+            )
+        };
+        key(self) == key(other)
     }
 
     /// Each method's own preset: the report's for `Report`, full steps for the others.

@@ -3,7 +3,10 @@
 
 use bevy::prelude::*;
 
-use crate::ik::{self, EndReason, SolverSettings};
+use crate::ik::{self, RunStatus, SolverSettings};
+
+/// Why a run ended short of its target: the solver's [`EndReason`](crate::ik::EndReason).
+pub use crate::ik::EndReason as IkEndReason;
 
 /// A revolute joint at this entity's origin, turning it about its parent's z axis.
 ///
@@ -207,24 +210,12 @@ pub enum IkState {
     Invalid,
 }
 
-/// Why a run ended short of its target.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Reflect)]
-pub enum IkEndReason {
-    /// The distance stopped improving: out of reach, or held by the joint limits.
-    Stalled,
-    /// The iteration cap was used up.
-    IterationCap,
-    /// The target is beyond what the links can reach at all, and the tip is as near it as
-    /// it can be.
-    OutOfReach,
-}
-
-impl From<EndReason> for IkEndReason {
-    fn from(reason: EndReason) -> Self {
-        match reason {
-            EndReason::Stalled => Self::Stalled,
-            EndReason::IterationCap => Self::IterationCap,
-            EndReason::OutOfReach => Self::OutOfReach,
+impl From<RunStatus> for IkState {
+    fn from(status: RunStatus) -> Self {
+        match status {
+            RunStatus::Moving => Self::Moving,
+            RunStatus::Reached => Self::Reached,
+            RunStatus::BestEffort(reason) => Self::BestEffort(reason),
         }
     }
 }
@@ -233,6 +224,27 @@ impl IkState {
     /// Whether a run has ended (reached or best effort).
     pub fn is_finished(self) -> bool {
         matches!(self, Self::Reached | Self::BestEffort(_))
+    }
+
+    /// The run's status, when a run stands (not `Idle` or `Invalid`).
+    pub fn run_status(self) -> Option<RunStatus> {
+        match self {
+            Self::Moving => Some(RunStatus::Moving),
+            Self::Reached => Some(RunStatus::Reached),
+            Self::BestEffort(reason) => Some(RunStatus::BestEffort(reason)),
+            Self::Idle | Self::Invalid => None,
+        }
+    }
+}
+
+/// `idle`, `invalid`, or the run's status in words ([`RunStatus`]'s).
+impl std::fmt::Display for IkState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.run_status() {
+            Some(status) => status.fmt(f),
+            None if *self == Self::Idle => f.write_str("idle"),
+            None => f.write_str("invalid"),
+        }
     }
 }
 
@@ -244,6 +256,8 @@ pub struct IkStatus {
     pub state: IkState,
     /// Iterations the current run has done (over all its restarts).
     pub iterations: u32,
+    /// How many times the current run restarted from another pose.
+    pub restarts: u32,
     /// Distance from the end effector to the target at the last tick, world units.
     pub distance: f32,
     /// Smallest distance the current run has seen, world units.

@@ -31,9 +31,11 @@
 //! ```
 //!
 //! Each tick of the plugin's schedule (`FixedUpdate` unless [`IkPlugin::new`] says
-//! otherwise), in [`IkSystems`] order: new chains are measured from the hierarchy and their
-//! joints linked to them ([`IkJointOf`] / [`IkChainJoints`]); each chain's target and any
-//! edited joint or setting are read, starting a new run from the current pose; every chain
+//! otherwise), in [`IkSystems`] order: chains whose shape changed (a joint moved along its
+//! parent, added or removed, a new parent from the chain's end to its root) are measured
+//! again, new chains measured from the hierarchy and their joints linked to them
+//! ([`IkJointOf`] / [`IkChainJoints`]); each chain's target and any edited joint or setting
+//! are read, starting a new run from the current pose; every chain
 //! runs up to [`IkChain::iterations_per_tick`] iterations, chains in parallel; the angles
 //! are written to the joints, [`IkStatus`] is updated and [`IkRunEnded`] is sent for runs
 //! that ended. In `PostUpdate`, before transform propagation, each joint's `Transform` is
@@ -45,21 +47,27 @@ use bevy::ecs::intern::Interned;
 use bevy::ecs::schedule::ScheduleLabel;
 use bevy::prelude::*;
 
-mod animated;
 mod components;
-mod systems;
+mod display;
+mod measure;
+mod read;
+mod resources;
+mod solve;
+mod solver;
+mod writeback;
 
-pub use animated::{ChainRun, GLIDE_STEP, SEARCH_CHUNK};
 pub use components::{
     IkChain, IkChainJoints, IkEndReason, IkJoint, IkJointOf, IkRunEnded, IkState, IkStatus,
     IkTarget,
 };
-pub use systems::{IkChainSolver, IkControl, IkDisplay};
+pub use resources::{IkControl, IkDisplay};
+pub use solver::IkChainSolver;
 
 /// The plugin's system sets, chained in its schedule in this order.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum IkSystems {
-    /// New chains measured; targets, edited joints and settings read; runs started.
+    /// Changed and new chains measured; targets, edited joints and settings read; runs
+    /// started.
     Prepare,
     /// Solver iterations on every chain, in parallel.
     Solve,
@@ -106,8 +114,9 @@ impl Plugin for IkPlugin {
             .register_type::<IkDisplay>();
         app.insert_resource(IkDisplay { smoothing: fixed })
             .init_resource::<IkControl>()
-            .init_resource::<systems::IkWritten>()
-            .add_observer(systems::remeasure_on_insert)
+            .init_resource::<solver::IkWritten>()
+            .add_observer(measure::remeasure_on_insert)
+            .add_observer(measure::unlink_on_remove)
             .configure_sets(
                 self.schedule,
                 (IkSystems::Prepare, IkSystems::Solve, IkSystems::Writeback).chain(),
@@ -119,16 +128,22 @@ impl Plugin for IkPlugin {
             .add_systems(
                 self.schedule,
                 (
-                    systems::prepare_chains.in_set(IkSystems::Prepare),
-                    systems::solve_chains.in_set(IkSystems::Solve),
-                    (systems::write_joints, systems::end_ticks)
+                    (
+                        measure::watch_shapes,
+                        measure::measure_chains,
+                        read::read_chains,
+                    )
+                        .chain()
+                        .in_set(IkSystems::Prepare),
+                    solve::solve_chains.in_set(IkSystems::Solve),
+                    (writeback::write_joints, writeback::end_ticks)
                         .chain()
                         .in_set(IkSystems::Writeback),
                 ),
             )
             .add_systems(
                 PostUpdate,
-                systems::display_joints.in_set(IkSystems::Display),
+                display::display_joints.in_set(IkSystems::Display),
             );
     }
 }

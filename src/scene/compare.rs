@@ -4,7 +4,7 @@
 
 use bevy::prelude::*;
 
-use super::{Arm, ArmSource, RestartRun, scene_settings, spawn_arm};
+use super::{Arm, ArmSource, MainArm, RestartRun, scene_settings, spawn_arm};
 use crate::ik::{Method, SolverSettings};
 use crate::plugin::{IkChain, IkChainSolver, IkJoint};
 
@@ -62,12 +62,8 @@ pub fn compared_with(main: &SolverSettings, method: Method) -> SolverSettings {
 }
 
 /// The main arm: its chain, and its solver state once the plugin has measured it.
-type MainArm<'w, 's> = Query<
-    'w,
-    's,
-    (&'static IkChain, Option<&'static IkChainSolver>),
-    (With<Arm>, Without<Comparison>),
->;
+type MainArmChain<'w, 's> =
+    Query<'w, 's, (&'static IkChain, Option<&'static IkChainSolver>), MainArm>;
 
 /// Spawns, updates or despawns the comparison arm to match [`CompareSettings`]. A new one
 /// starts in the main arm's pose, reaching for its target.
@@ -75,7 +71,7 @@ fn sync_comparison(
     mut commands: Commands,
     compare: Res<CompareSettings>,
     source: Res<ArmSource>,
-    main: MainArm,
+    main: MainArmChain,
     joints: Query<&IkJoint>,
     mut existing: Query<(&Arm, &mut Comparison, &mut IkChain)>,
     mut restart: MessageWriter<RestartRun>,
@@ -123,7 +119,7 @@ fn sync_comparison(
 /// arm's change (the keys, and the inspector unless it is editing the comparison arm); its
 /// own edits stand until then.
 fn follow_main_settings(
-    main: MainArm,
+    main: MainArmChain,
     mut seen: Local<Option<(SolverSettings, u32)>>,
     mut compared: Query<(&Comparison, &mut IkChain)>,
 ) {

@@ -83,6 +83,20 @@ pub struct Arm {
 /// The query filter for the main arm's chain entity (not the comparison arm).
 pub type MainArm = (With<Arm>, Without<Comparison>);
 
+/// The playground's system sets, besides the plugin's [`IkSystems`](crate::plugin::IkSystems).
+///
+/// `Input` runs in `RunFixedMainLoop` before the fixed loop, so that `FixedUpdate` sees each
+/// click once whether a frame runs zero, one or several fixed steps; `Requests` runs in
+/// `FixedUpdate` before `IkSystems::Prepare`, so that the plugin starts the runs the
+/// requests ask for in the same tick.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SceneSystems {
+    /// Mouse and keyboard turned into messages and controls.
+    Input,
+    /// Retarget, restart and reset messages turned into edits of the arms' components.
+    Requests,
+}
+
 /// The rigid part of a link, as drawn.
 #[derive(Component, Debug, Clone, PartialEq, Reflect)]
 #[reflect(Component)]

@@ -5,7 +5,7 @@
 use bevy::prelude::*;
 
 use super::MainArm;
-use crate::ik::{Chain, Method, Point, Run, RunStatus, SolverSettings};
+use crate::ik::{Chain, Method, Point, Run, RunStatus, Solve, SolverSettings};
 use crate::plugin::{IkChain, IkChainSolver, IkStatus, IkSystems};
 
 pub(super) fn plugin(app: &mut App) {
@@ -103,7 +103,7 @@ fn race_new_runs(
     race.curves = race_methods(
         solver.chain(),
         solver.angles(),
-        solver.run().target(),
+        solver.target(),
         &chain.settings.mended(),
     );
 }

@@ -6,8 +6,10 @@ use std::time::{Duration, Instant};
 
 use bevy::prelude::*;
 
-use super::{Arm, Comparison, ResetPose, RestartRun, Retarget, TargetMarker, rest_angle};
-use crate::SceneSystems;
+use super::{
+    Arm, Comparison, MainArm, ResetPose, RestartRun, Retarget, SceneSystems, TargetMarker,
+    rest_angle,
+};
 use crate::plugin::{IkChain, IkChainSolver, IkJoint, IkStatus, IkSystems, IkTarget};
 
 pub use crate::arm_file::MAX_ITERATIONS_PER_TICK;
@@ -169,7 +171,7 @@ fn begin_histories(mut arms: Query<(&IkChainSolver, &IkStatus, &mut RunHistory)>
     for (solver, status, mut history) in &mut arms {
         if status.runs != history.run {
             history.run = status.runs;
-            history.begin(solver.run().distance());
+            history.begin(solver.distance());
         }
     }
 }
@@ -178,16 +180,15 @@ fn begin_histories(mut arms: Query<(&IkChainSolver, &IkStatus, &mut RunHistory)>
 /// systems: it ends the tick's [`SolverTiming`].)
 fn record_histories(
     mut timing: ResMut<SolverTiming>,
-    mut arms: Query<(&IkChainSolver, &mut RunHistory)>,
+    mut arms: Query<(&IkChainSolver, &IkStatus, &mut RunHistory)>,
 ) {
-    for (solver, mut history) in &mut arms {
-        let run = solver.run();
+    for (solver, status, mut history) in &mut arms {
         if history
             .current
             .last()
-            .is_some_and(|&(i, _)| i != run.iterations())
+            .is_some_and(|&(i, _)| i != status.iterations)
         {
-            history.record(run.iterations(), run.distance());
+            history.record(status.iterations, solver.distance());
         }
     }
     if let Some(started) = timing.started.take() {
@@ -207,7 +208,7 @@ pub struct SolverTiming {
 
 /// Puts the star where the main arm reaches.
 fn place_target_marker(
-    arms: Query<&IkChain, (With<Arm>, Without<Comparison>)>,
+    arms: Query<&IkChain, MainArm>,
     mut markers: Query<&mut Transform, With<TargetMarker>>,
 ) {
     let Some(target) = arms.iter().next().and_then(super::target_point) else {

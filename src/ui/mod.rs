@@ -10,9 +10,9 @@ use bevy_inspector_egui::quick::WorldInspectorPlugin;
 use bevy::ecs::system::SystemParam;
 
 use crate::arm_file::PRESETS;
-use crate::ik::{EndReason, Method, RunStatus, SolverSettings};
+use crate::ik::{Method, SolverSettings};
 use crate::input::{UiLayout, canvas_viewport, cursor_to_world};
-use crate::plugin::{IkChain, IkChainSolver, IkControl, IkDisplay, IkJoint};
+use crate::plugin::{IkChain, IkChainSolver, IkControl, IkDisplay, IkJoint, IkState, IkStatus};
 use crate::scene::{
     ArmLoadError, ArmNotice, ArmSource, Canvas, CompareSettings, Comparison, LoadArm,
     MAX_ITERATIONS_PER_TICK, MainArm, ResetPose, RunHistory, SCENE_ITERATIONS_PER_TICK, SaveArm,
@@ -107,6 +107,7 @@ struct ArmPanel<'w, 's> {
         (
             &'static mut IkChain,
             &'static IkChainSolver,
+            &'static IkStatus,
             &'static RunHistory,
         ),
         MainArm,
@@ -117,6 +118,7 @@ struct ArmPanel<'w, 's> {
         (
             &'static mut IkChain,
             &'static IkChainSolver,
+            &'static IkStatus,
             &'static Comparison,
         ),
     >,
@@ -213,8 +215,8 @@ fn inspector_panel(
                 });
                 ui.separator();
                 let control = &mut *arm.control;
-                if let Ok((mut chain, solver, history)) = arm.main.single_mut() {
-                    status_section(ui, &chain, solver, cursor_world, control.paused);
+                if let Ok((mut chain, solver, status, history)) = arm.main.single_mut() {
+                    status_section(ui, &chain, solver, status, cursor_world, control.paused);
                     ui.horizontal(|ui| {
                         let label = if control.paused {
                             "▶ Resume (space)"
@@ -238,7 +240,7 @@ fn inspector_panel(
                     compare_section(
                         ui,
                         &mut arm.compare,
-                        compared.as_ref().map(|(_, s, c)| (*s, *c)),
+                        compared.as_ref().map(|(_, _, s, c)| (*s, *c)),
                     );
                     let ViewSwitches { overlays, reach_map, race } = &mut view;
                     ui.horizontal(|ui| {
@@ -274,7 +276,7 @@ fn inspector_panel(
                         *editing = false;
                     }
                     let (edited, edited_solver) = match (*editing, compared.as_mut()) {
-                        (true, Some((c, s, _))) => (c, *s),
+                        (true, Some((c, s, _, _))) => (c, *s),
                         _ => (&mut chain, solver),
                     };
                     joints_section(ui, edited_solver, &mut arm.joints, edited.settings.constraints);
@@ -323,7 +325,7 @@ fn inspector_panel(
 fn compare_section(
     ui: &mut egui::Ui,
     compare: &mut CompareSettings,
-    arm: Option<(&IkChainSolver, &Comparison)>,
+    arm: Option<(&IkStatus, &Comparison)>,
 ) {
     ui.horizontal(|ui| {
         ui.checkbox(&mut compare.enabled, "compare with")
@@ -336,15 +338,14 @@ fn compare_section(
                 }
             });
     });
-    if let Some((solver, comparison)) = arm {
-        let run = solver.run();
+    if let Some((status, comparison)) = arm {
         ui.label(format!(
             "{}: {} · distance {:.5} · best {:.5} · {} iterations",
             comparison.method.name(),
-            run.status().name().replace('_', " "),
-            run.distance(),
-            run.best_distance(),
-            run.iterations()
+            status.state,
+            status.distance,
+            status.best_distance,
+            status.iterations
         ));
     }
 }
@@ -444,16 +445,9 @@ fn race_window(ctx: &egui::Context, race: &mut crate::scene::Race) {
                     ui.end_row();
                     for (k, curve) in race.curves.iter().enumerate() {
                         ui.colored_label(race_colour(k), curve.method.name());
-                        ui.label(match curve.status {
-                            RunStatus::Reached => "reached".to_owned(),
-                            RunStatus::BestEffort(EndReason::Stalled) => "stalled".to_owned(),
-                            RunStatus::BestEffort(EndReason::IterationCap) => {
-                                "iteration cap".to_owned()
-                            }
-                            RunStatus::BestEffort(EndReason::OutOfReach) => {
-                                "out of reach".to_owned()
-                            }
-                            RunStatus::Moving => "moving".to_owned(),
+                        ui.label(match curve.status.reason() {
+                            Some(reason) => reason.to_string(),
+                            None => curve.status.to_string(),
                         });
                         ui.label(curve.iterations.to_string());
                         ui.label(format!("{:.2e}", curve.distance));
@@ -577,34 +571,31 @@ fn status_section(
     ui: &mut egui::Ui,
     chain: &IkChain,
     solver: &IkChainSolver,
+    status: &IkStatus,
     cursor: Option<Vec2>,
     paused: bool,
 ) {
-    let run = solver.run();
     let settings = &chain.settings;
     let target = target_point(chain).unwrap_or(Vec2::NAN);
-    let (text, colour) = match run.status() {
-        RunStatus::Moving if paused => (
-            "⏸ paused (space resumes)",
+    let (moving, reached, short) = (
+        egui::Color32::from_rgb(250, 210, 80),
+        egui::Color32::from_rgb(110, 220, 120),
+        egui::Color32::from_rgb(250, 150, 70),
+    );
+    let (text, colour) = match status.state {
+        IkState::Moving if paused => (
+            "⏸ paused (space resumes)".to_owned(),
             egui::Color32::from_rgb(150, 190, 250),
         ),
-        RunStatus::Moving if run.searching() => (
-            "▶ searching at full steps for a way out",
-            egui::Color32::from_rgb(250, 210, 80),
-        ),
-        RunStatus::Moving => ("▶ moving", egui::Color32::from_rgb(250, 210, 80)),
-        RunStatus::Reached => ("✔ reached", egui::Color32::from_rgb(110, 220, 120)),
-        RunStatus::BestEffort(EndReason::Stalled) => (
-            "⚠ best effort: stalled (unreachable or held by limits)",
-            egui::Color32::from_rgb(250, 150, 70),
-        ),
-        RunStatus::BestEffort(EndReason::IterationCap) => (
-            "⚠ best effort: iteration cap reached",
-            egui::Color32::from_rgb(250, 150, 70),
-        ),
-        RunStatus::BestEffort(EndReason::OutOfReach) => (
-            "⚠ best effort: out of reach (as near as any pose gets)",
-            egui::Color32::from_rgb(250, 150, 70),
+        IkState::Moving if solver.searching() => {
+            ("▶ searching at full steps for a way out".to_owned(), moving)
+        }
+        IkState::Moving | IkState::Idle => (format!("▶ {}", status.state), moving),
+        IkState::Reached => (format!("✔ {}", status.state), reached),
+        IkState::BestEffort(reason) => (format!("⚠ {} ({})", status.state, reason.why()), short),
+        IkState::Invalid => (
+            format!("⚠ {}", status.problem.as_deref().unwrap_or("invalid")),
+            short,
         ),
     };
     ui.strong("Status");
@@ -614,21 +605,20 @@ fn status_section(
         ui.label("iterations");
         ui.label(format!(
             "{} / {}",
-            run.iterations(),
-            settings.max_iterations
+            status.iterations, settings.max_iterations
         ));
         ui.end_row();
         ui.label("distance");
-        ui.label(format!("{:.5}", run.distance()));
+        ui.label(format!("{:.5}", status.distance));
         ui.end_row();
         ui.label("best distance");
-        ui.label(format!("{:.5}", run.best_distance()));
+        ui.label(format!("{:.5}", status.best_distance));
         ui.end_row();
         ui.label("damping in use");
-        ui.label(format!("λ = {:.4}", run.damping_used()));
+        ui.label(format!("λ = {:.4}", solver.damping_used()));
         ui.end_row();
         ui.label("restarts");
-        ui.label(format!("{} / {}", run.restarts(), settings.restarts));
+        ui.label(format!("{} / {}", status.restarts, settings.restarts));
         ui.end_row();
         ui.label("threshold");
         ui.label(format!("{:.5}", settings.threshold));

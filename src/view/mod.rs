@@ -7,14 +7,14 @@ use bevy::mesh::{Indices, PrimitiveTopology};
 use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 
-mod reach;
+pub mod reach;
 
 pub use reach::{MAP_CELLS, ReachMap};
 
 use crate::ik::{Point, manipulability};
 use crate::input::{UiLayout, canvas_viewport};
 use crate::plugin::{IkChainSolver, IkJoint};
-use crate::scene::{Arm, Canvas, Comparison, LinkShape, TargetMarker};
+use crate::scene::{Canvas, LinkShape, MainArm, TargetMarker};
 
 pub(super) fn plugin(app: &mut App) {
     reach::plugin(app);
@@ -85,7 +85,7 @@ const ELLIPSE: Color = Color::srgba(0.95, 0.5, 0.9, 0.8);
 fn draw_overlays(
     mut gizmos: Gizmos,
     overlays: Res<Overlays>,
-    arms: Query<&IkChainSolver, (With<Arm>, Without<Comparison>)>,
+    arms: Query<&IkChainSolver, MainArm>,
     links: Query<(&GlobalTransform, &Transform, &IkJoint, &LinkShape)>,
     mut scratch: Local<(Vec<Point>, Vec<Point>)>,
 ) {
@@ -126,13 +126,13 @@ fn draw_overlays(
                 }
             }
         }
-        let (chain, run) = (solver.chain(), solver.run());
+        let (chain, best) = (solver.chain(), solver.best_angles());
         let n = chain.len();
         let (pivots, columns) = &mut *scratch;
         pivots.resize(n, Point::ZERO);
         columns.resize(n, Point::ZERO);
-        if overlays.ghost && run.best_angles().len() == n {
-            let tip = chain.pivots(run.best_angles(), pivots);
+        if overlays.ghost && best.len() == n {
+            let tip = chain.pivots(best, pivots);
             let points = pivots
                 .iter()
                 .chain(std::iter::once(&tip))
@@ -160,7 +160,7 @@ fn draw_overlays(
 pub struct Antialiasing(pub u32);
 
 impl Default for Antialiasing {
-    /// Off: under software rendering 4× MSAA doubles the frame time (25 → 55 ms here).
+    /// Off by default: under software rendering 4× MSAA about doubles the frame time.
     fn default() -> Self {
         Self(1)
     }

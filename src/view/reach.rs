@@ -11,7 +11,8 @@ use bevy::prelude::*;
 use bevy::render::render_resource::{Extent3d, TextureDimension, TextureFormat};
 use bevy::tasks::{AsyncComputeTaskPool, Task, futures::check_ready};
 
-use crate::ik::{Chain, Point, reach};
+use crate::ik::reach::{self, Reach, classify};
+use crate::ik::{Chain, Point};
 use crate::plugin::{IkChain, IkChainSolver};
 use crate::scene::{Canvas, MainArm};
 
@@ -129,7 +130,7 @@ fn update_reach_map(
     map.job = None;
     map.progress = None;
     map.shown_key = Some(key);
-    let pixels = reach::colours(&values, reach::map_settings(true).threshold, 110);
+    let pixels = colours(&values, reach::map_settings(true).threshold, 110);
     let image = images.add(Image::new(
         Extent3d {
             width: MAP_CELLS,
@@ -166,4 +167,18 @@ fn update_reach_map(
             map.sprite = Some(entity);
         }
     }
+}
+
+/// RGBA colours of a map: reached green, near amber, far red, with `alpha`.
+pub fn colours(map: &[f64], threshold: f64, alpha: u8) -> Vec<u8> {
+    map.iter()
+        .flat_map(|&d| {
+            let [r, g, b] = match classify(d, threshold) {
+                Reach::Reached => [40, 170, 90],
+                Reach::Near => [220, 170, 40],
+                Reach::Far => [190, 50, 50],
+            };
+            [r, g, b, alpha]
+        })
+        .collect()
 }

@@ -1,25 +1,27 @@
-//! A chain's run as the plugin paces it: an [`ik::Run`], and — for an animated
+//! A chain's run as a game paces it: a [`Run`], and — for an animated
 //! `limit-aware` run (a step fraction below 1) that stalls — a search at full steps, spread
 //! over the run's later iterations, then a glide to the pose the search found.
 //!
-//! The Bevy-free [`ik::Run`] knows nothing of pacing: at a step fraction below 1 it would
+//! A [`Run`] knows nothing of pacing: at a step fraction below 1 it would
 //! replay its restarts one slow step at a time. Animated in a game or the playground, that
 //! is seconds of an arm crawling along its limits; instead the visible run here makes no
 //! restarts itself, and when it stalls the restarts are made by a full-step search while
 //! the arm holds still, after which the arm moves to the best pose found in joint space.
-//! Plain Rust, like the solver, so that the benchmark can drive it without an ECS.
+//! The plugin solves every chain with one; the benchmark drives it as the plugin does.
 
-use crate::ik::{self, Chain, EndReason, Method, Point, RunStatus, SolverSettings};
+use super::chain::{Chain, Point};
+use super::run::{BadTarget, EndReason, Run, RunStatus, Solve};
+use super::settings::{Method, SolverSettings};
 
 /// While gliding to a pose found by the search, no joint turns more than this per iteration,
 /// radians (at 8 iterations a tick, 64 ticks a second: about 10 rad/s).
-pub const GLIDE_STEP: f64 = 0.02;
+const GLIDE_STEP: f64 = 0.02;
 
 /// The search takes this many of its full-step iterations for each iteration of the run
 /// (1,024 a tick at the playground's 8), so that no tick pays for a whole search: the
 /// median search (about 220 iterations) ends within the tick it starts in, a long one
 /// (10,000) within ten ticks, while the arm holds still.
-pub const SEARCH_CHUNK: u32 = 128;
+const SEARCH_CHUNK: u32 = 128;
 
 /// What the next iteration of a [`ChainRun`] does.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -35,8 +37,8 @@ enum Phase {
 /// A chain's run: see the module's documentation.
 #[derive(Clone, Debug)]
 pub struct ChainRun {
-    run: ik::Run,
-    search: ik::Run,
+    run: Run,
+    search: Run,
     start: Vec<f64>,
     search_angles: Vec<f64>,
     phase: Phase,
@@ -54,8 +56,8 @@ pub struct ChainRun {
 impl Default for ChainRun {
     fn default() -> Self {
         Self {
-            run: ik::Run::default(),
-            search: ik::Run::default(),
+            run: Run::default(),
+            search: Run::default(),
             start: Vec::new(),
             search_angles: Vec::new(),
             phase: Phase::Stepping,
@@ -87,19 +89,16 @@ fn visible(settings: &SolverSettings) -> SolverSettings {
     }
 }
 
-impl ChainRun {
-    /// The target, in the chain's frame.
-    pub fn target(&self) -> Point {
+impl Solve for ChainRun {
+    fn target(&self) -> Point {
         self.run.target()
     }
 
-    /// Iterations so far: the visible run's, the search's and the glide's.
-    pub fn iterations(&self) -> u32 {
+    fn iterations(&self) -> u32 {
         self.run.iterations().saturating_add(self.extra_iterations)
     }
 
-    /// Distance from the end effector to the target at the last iteration.
-    pub fn distance(&self) -> f64 {
+    fn distance(&self) -> f64 {
         if self.own {
             self.distance
         } else {
@@ -107,8 +106,7 @@ impl ChainRun {
         }
     }
 
-    /// Smallest distance seen.
-    pub fn best_distance(&self) -> f64 {
+    fn best_distance(&self) -> f64 {
         if self.own {
             self.best_distance
         } else {
@@ -116,8 +114,7 @@ impl ChainRun {
         }
     }
 
-    /// The angles of the best pose seen, radians.
-    pub fn best_angles(&self) -> &[f64] {
+    fn best_angles(&self) -> &[f64] {
         if self.own {
             &self.best_angles
         } else {
@@ -125,34 +122,25 @@ impl ChainRun {
         }
     }
 
-    /// Where the run stands.
-    pub fn status(&self) -> RunStatus {
+    fn status(&self) -> RunStatus {
         self.status
     }
 
-    /// Restarts from other poses: the search's, or the visible run's.
-    pub fn restarts(&self) -> u32 {
+    fn restarts(&self) -> u32 {
         self.run.restarts().max(self.search.restarts())
     }
 
-    /// Whether the arm holds still while the run searches at full steps for a better pose.
-    pub fn searching(&self) -> bool {
-        matches!(self.phase, Phase::Searching(_))
-    }
-
-    /// The damping λ of the visible run's last iteration.
-    pub fn damping_used(&self) -> f64 {
+    fn damping_used(&self) -> f64 {
         self.run.damping_used()
     }
 
-    /// Starts a run from `angles` towards `target`.
-    pub fn start(
+    fn start(
         &mut self,
         chain: &Chain,
         angles: &[f64],
         target: Point,
         settings: &SolverSettings,
-    ) -> Result<RunStatus, ik::BadTarget> {
+    ) -> Result<RunStatus, BadTarget> {
         let status = self.run.start(chain, angles, target, &visible(settings))?;
         self.start.clear();
         self.start.extend_from_slice(angles);
@@ -163,8 +151,7 @@ impl ChainRun {
         Ok(status)
     }
 
-    /// Runs at most `budget` iterations; returns how many were done.
-    pub fn advance(
+    fn advance(
         &mut self,
         chain: &Chain,
         angles: &mut [f64],
@@ -181,14 +168,20 @@ impl ChainRun {
         self.iterations() - before
     }
 
-    /// One iteration: a step of the visible run, a share of the search, or a glide step.
-    pub fn iterate(
+    fn iterate(
         &mut self,
         chain: &Chain,
         angles: &mut [f64],
         settings: &SolverSettings,
     ) -> RunStatus {
         self.step(chain, angles, settings, &visible(settings))
+    }
+}
+
+impl ChainRun {
+    /// Whether the arm holds still while the run searches at full steps for a better pose.
+    pub fn searching(&self) -> bool {
+        matches!(self.phase, Phase::Searching(_))
     }
 
     /// [`Self::iterate`] with the visible run's settings, `shown`, worked out once.
@@ -337,9 +330,8 @@ mod tests {
     }
 
     /// Straight in front of the rest pose: the animated run bends the hand and finger back
-    /// and crawls along their limits. Its stall check hands over to the full-step search
-    /// after a few windows (with the 10⁻⁶ check of full steps it crawled for 1,738
-    /// iterations, 3.4 s in the playground, before finding the way).
+    /// and crawls along their limits. Its stall check must hand over to the full-step
+    /// search after a few windows, not let it crawl for thousands of visible iterations.
     #[test]
     fn an_animated_run_crawling_along_its_limits_hands_over_to_the_search() {
         let (chain, settings, mut angles, mut run) = animated_run(Point::new(0.631, 1.375));
@@ -388,7 +380,7 @@ mod tests {
         let target = Point::new(1.8, -0.6);
         let rest = chain.rest_pose(true);
         let (mut a, mut b) = (rest.clone(), rest.clone());
-        let mut plain = ik::Run::default();
+        let mut plain = Run::default();
         plain.start(&chain, &a, target, &settings).unwrap();
         plain.finish(&chain, &mut a, &settings);
         let mut paced = ChainRun::default();

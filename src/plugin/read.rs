@@ -1,0 +1,204 @@
+//! Reading each measured chain every tick: its frame, its target, the joints and settings a
+//! game edited; a new run starts from the current pose when the target moved or something
+//! was edited.
+
+use bevy::ecs::change_detection::Tick;
+use bevy::ecs::system::{SystemChangeTick, SystemParam};
+use bevy::math::Affine3A;
+use bevy::prelude::*;
+
+use super::components::{IkChain, IkJoint, IkJointOf, IkState, IkStatus, IkTarget};
+use super::solver::{
+    Hierarchy, IkChainSolver, IkJointRest, IkWritten, MIN_BATCH, batches, relative_affine,
+};
+use crate::ik::{self, Point, RunStatus, Solve};
+
+/// The joints and hierarchy as reading a chain sees them.
+#[derive(SystemParam)]
+pub(super) struct JointReader<'w, 's> {
+    ticks: SystemChangeTick,
+    written: Res<'w, IkWritten>,
+    edits: Query<
+        'w,
+        's,
+        (
+            Entity,
+            &'static IkJointOf,
+            &'static IkJointRest,
+            Ref<'static, IkJoint>,
+        ),
+    >,
+    joints: Query<'w, 's, &'static IkJoint>,
+    hierarchy: Hierarchy<'w, 's>,
+}
+
+/// Reads every measured chain (chains in parallel): see the module's documentation.
+pub(super) fn read_chains(
+    mut chains: Query<(&IkChain, &mut IkChainSolver, &mut IkStatus)>,
+    reader: JointReader,
+) {
+    take_joint_edits(
+        reader.ticks.this_run(),
+        reader.written.0,
+        &reader.edits,
+        &mut chains,
+    );
+    let read = |(chain, mut solver, mut status): (&IkChain, Mut<IkChainSolver>, Mut<IkStatus>)| {
+        read_chain(chain, &mut solver, &mut status, &reader);
+    };
+    if chains.iter().len() <= MIN_BATCH {
+        chains.iter_mut().for_each(read);
+    } else {
+        chains
+            .par_iter_mut()
+            .batching_strategy(batches())
+            .for_each(read);
+    }
+}
+
+/// Puts joint `i`'s limits and angle (from its authored pose) into the solver's, in the
+/// solver's frame, the angle held in its limits when `constraints` is on.
+fn take_joint(solver: &mut IkChainSolver, i: usize, joint: &IkJoint, constraints: bool) {
+    let limits = joint.limits();
+    let offset = solver.rest[i];
+    let link = &mut solver.chain.links[i];
+    link.limits = ik::Limits {
+        min: offset + limits.min,
+        max: offset + limits.max,
+    };
+    let angle = if joint.angle.is_finite() {
+        offset + f64::from(joint.angle)
+    } else {
+        offset
+    };
+    solver.angles[i] = if constraints {
+        link.limits.clamp(angle)
+    } else {
+        angle
+    };
+}
+
+/// Every joint edited since the plugin last wrote the joints goes into its chain's solver,
+/// in one pass over the joints (edits are rare; most ticks this only reads change ticks).
+fn take_joint_edits(
+    this_run: Tick,
+    written: Tick,
+    edits: &Query<(Entity, &IkJointOf, &IkJointRest, Ref<IkJoint>)>,
+    chains: &mut Query<(&IkChain, &mut IkChainSolver, &mut IkStatus)>,
+) {
+    for (entity, of, rest, joint) in edits {
+        if !joint.last_changed().is_newer_than(written, this_run) {
+            continue;
+        }
+        let Ok((chain, mut solver, _)) = chains.get_mut(of.0) else {
+            continue;
+        };
+        if solver.joints.get(rest.index) == Some(&entity) {
+            take_joint(&mut solver, rest.index, &joint, chain.settings.constraints);
+            solver.edited = true;
+        }
+    }
+}
+
+/// One chain's part of [`read_chains`].
+fn read_chain(
+    chain: &IkChain,
+    solver: &mut IkChainSolver,
+    status: &mut IkStatus,
+    reader: &JointReader,
+) {
+    let frame = match solver.parent {
+        Some(parent) => relative_affine(&reader.hierarchy, None, parent, false),
+        None => Some(Affine3A::IDENTITY),
+    };
+    let Some(frame) = frame else {
+        return;
+    };
+    let scale = f64::from(Vec3::from(frame.matrix3.x_axis).length());
+    if !(scale.is_finite() && scale > 0.0) {
+        set_invalid(status, "the chain's parent has a zero or non-finite scale");
+        return;
+    }
+    solver.frame = frame;
+    solver.scale = scale;
+
+    // New settings (limits switched on, say) take every joint afresh; otherwise the
+    // joints edited since the last tick were taken by `take_joint_edits`.
+    let resettled = !chain.settings.same_as(&solver.seen);
+    solver.seen = chain.settings;
+    let edited = resettled || std::mem::take(&mut solver.edited);
+    if resettled {
+        for i in 0..solver.joints.len() {
+            if let Ok(joint) = reader.joints.get(solver.joints[i]) {
+                take_joint(solver, i, joint, chain.settings.constraints);
+            }
+        }
+    }
+
+    let target_world = match chain.target {
+        IkTarget::None => None,
+        IkTarget::Point(p) => Some(p),
+        IkTarget::Entity(e) => relative_affine(&reader.hierarchy, None, e, false)
+            .map(|a| Vec3::from(a.translation).truncate()),
+    };
+    let Some(target_world) = target_world else {
+        if edited {
+            solver.previous.clone_from(&solver.angles);
+        }
+        return;
+    };
+    let local = frame
+        .inverse()
+        .transform_point3(target_world.extend(0.0))
+        .truncate()
+        .as_dvec2();
+    let goal = Point::new(local.x, local.y);
+    let moved = !solver.running || solver.run.target() != goal;
+    if !(edited || moved) {
+        return;
+    }
+    let settings = frame_settings(&chain.settings, scale);
+    solver.previous.clone_from(&solver.angles);
+    match solver
+        .run
+        .start(&solver.chain, &solver.angles, goal, &settings)
+    {
+        Ok(run_status) => {
+            solver.running = true;
+            solver.ended = false;
+            status.runs += 1;
+            status.problem = None;
+            write_status(status, solver, run_status);
+        }
+        Err(e) => {
+            solver.running = false;
+            set_invalid(status, &e.to_string());
+        }
+    }
+}
+
+/// The chain's settings with every value made safe, and the threshold (world units) in the
+/// units of the chain's frame.
+pub(super) fn frame_settings(settings: &ik::SolverSettings, scale: f64) -> ik::SolverSettings {
+    let mut s = settings.mended();
+    s.threshold /= scale;
+    s
+}
+
+fn set_invalid(status: &mut IkStatus, problem: &str) {
+    if status.problem.as_deref() != Some(problem) {
+        warn!("IK chain: {problem}");
+    }
+    status.state = IkState::Invalid;
+    status.problem = Some(problem.to_owned());
+}
+
+/// The status of a chain whose run stands at `run_status`.
+pub(super) fn write_status(status: &mut IkStatus, solver: &IkChainSolver, run_status: RunStatus) {
+    let run = &solver.run;
+    status.state = IkState::from(run_status);
+    status.iterations = run.iterations();
+    status.restarts = run.restarts();
+    status.distance = (run.distance() * solver.scale) as f32;
+    status.best_distance = (run.best_distance() * solver.scale) as f32;
+}

@@ -1,0 +1,236 @@
+//! The plugin's state for each chain and joint, and what every stage shares: walking the
+//! hierarchy and splitting work over threads.
+
+use bevy::ecs::batching::BatchingStrategy;
+use bevy::ecs::change_detection::Tick;
+use bevy::math::Affine3A;
+use bevy::prelude::*;
+
+use super::components::IkJoint;
+use crate::ik::{self, ChainRun, Point, Solve};
+
+/// The solver's state for one chain, on the chain's entity (inserted by the plugin): a
+/// read-only view for game code and tools, beside [`IkStatus`](super::IkStatus).
+///
+/// The chain is solved in the frame of its root joint's parent (the world if the root joint
+/// has none), so that a moving body carries its chains with it: targets are taken into that
+/// frame each tick. Angles here are the solver's: the rest offset of each joint (its
+/// direction at rest relative to its parent link) plus the [`IkJoint::angle`](super::IkJoint).
+///
+/// Reflected as an opaque value: the world inspector shows it, nothing edits it.
+#[derive(Component, Debug, Clone, Reflect)]
+#[reflect(Component, Debug, Clone, opaque)]
+pub struct IkChainSolver {
+    /// The joints, root first.
+    pub(super) joints: Vec<Entity>,
+    /// Every entity from the chain's own up to its root joint, whose shape was measured.
+    pub(super) path: Vec<Entity>,
+    /// The root joint's parent: the frame the chain is solved in.
+    pub(super) parent: Option<Entity>,
+    /// Each joint's direction at rest relative to its parent link, radians.
+    pub(super) rest: Vec<f64>,
+    pub(super) chain: ik::Chain,
+    pub(super) angles: Vec<f64>,
+    /// The angles at the tick before, which the display blends from.
+    pub(super) previous: Vec<f64>,
+    pub(super) run: ChainRun,
+    /// World units per unit of the parent's frame.
+    pub(super) scale: f64,
+    /// The world affine of the parent's frame at the last tick.
+    pub(super) frame: Affine3A,
+    /// A joint was edited since the last tick.
+    pub(super) edited: bool,
+    /// The run ended this tick (an [`IkRunEnded`](super::IkRunEnded) is due).
+    pub(super) ended: bool,
+    /// A run has started and was not refused.
+    pub(super) running: bool,
+    /// The chain's settings when last read, to tell an edit from a write of the same values.
+    pub(super) seen: ik::SolverSettings,
+    /// The offset (as bits, so that NaN is itself) and joint count the chain was measured
+    /// with.
+    pub(super) offset_bits: [u32; 2],
+    pub(super) max_joints: u32,
+}
+
+impl IkChainSolver {
+    /// The chain's joint entities, root first.
+    pub fn joints(&self) -> &[Entity] {
+        &self.joints
+    }
+
+    /// The chain as the solver sees it, in the frame of the root joint's parent.
+    pub fn chain(&self) -> &ik::Chain {
+        &self.chain
+    }
+
+    /// The solver's joint angles at the last tick, radians (rest offsets included).
+    pub fn angles(&self) -> &[f64] {
+        &self.angles
+    }
+
+    /// The angles of the best pose the current run has seen, radians (rest offsets included).
+    pub fn best_angles(&self) -> &[f64] {
+        self.run.best_angles()
+    }
+
+    /// The current run's distance to its target at the last tick, in the chain's frame
+    /// ([`IkStatus::distance`](super::IkStatus) has it in world units).
+    pub fn distance(&self) -> f64 {
+        self.run.distance()
+    }
+
+    /// The smallest distance the current run has seen, in the chain's frame.
+    pub fn best_distance(&self) -> f64 {
+        self.run.best_distance()
+    }
+
+    /// The current run's target, in the chain's frame.
+    pub fn target(&self) -> Point {
+        self.run.target()
+    }
+
+    /// How many times the current run restarted from another pose.
+    pub fn restarts(&self) -> u32 {
+        self.run.restarts()
+    }
+
+    /// Whether the chain holds still while its run searches at full steps for a better
+    /// pose (an animated `limit-aware` run that stalled).
+    pub fn searching(&self) -> bool {
+        self.run.searching()
+    }
+
+    /// The damping λ of the run's last damped iteration, in the chain's frame.
+    pub fn damping_used(&self) -> f64 {
+        self.run.damping_used()
+    }
+
+    /// A point of the chain's frame in world coordinates.
+    pub fn to_world(&self, p: Point) -> Vec2 {
+        self.frame
+            .transform_point3(Vec3::new(p.x as f32, p.y as f32, 0.0))
+            .truncate()
+    }
+
+    /// The end effector in world coordinates.
+    pub fn tip_world(&self) -> Vec2 {
+        self.to_world(self.chain.tip(&self.angles))
+    }
+}
+
+/// The rotation a joint had at rest, kept on the joint so that the chain can be measured
+/// again after the solver has turned it.
+#[derive(Component, Debug, Clone, Copy, Reflect)]
+#[reflect(Component, Debug, Clone)]
+pub(super) struct IkJointRest {
+    pub(super) rotation: Quat,
+    /// The joint's place in its chain, 0 at the root.
+    pub(super) index: usize,
+}
+
+/// What a chain's measure took from an entity between its end and its root joint: a change
+/// to any of it is a new shape, measured again.
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+pub(super) struct IkShape {
+    pub(super) chain: Entity,
+    pub(super) parent: Option<Entity>,
+    pub(super) translation: Vec3,
+    pub(super) scale: Vec3,
+    /// The rotation of an entity that is not a joint (a joint's is the solver's to turn).
+    pub(super) rotation: Option<Quat>,
+    pub(super) joint: bool,
+}
+
+impl IkShape {
+    /// The shape `transform` and `parent` give an entity of `chain`'s path.
+    pub(super) fn of(
+        chain: Entity,
+        transform: &Transform,
+        parent: Option<Entity>,
+        joint: bool,
+    ) -> Self {
+        Self {
+            chain,
+            parent,
+            translation: transform.translation,
+            scale: transform.scale,
+            rotation: (!joint).then_some(transform.rotation),
+            joint,
+        }
+    }
+}
+
+/// When the plugin last wrote the joints: an [`IkJoint`](super::IkJoint) changed after that
+/// was edited by someone else.
+#[derive(Resource, Debug, Default, Clone, Copy)]
+pub(super) struct IkWritten(pub(super) Tick);
+
+/// Local transforms and parents, for walking the hierarchy.
+pub(super) type Hierarchy<'w, 's> = Query<
+    'w,
+    's,
+    (
+        &'static Transform,
+        Option<&'static ChildOf>,
+        Option<&'static IkJointRest>,
+        Has<IkJoint>,
+    ),
+>;
+
+/// The affine of `entity` relative to `ancestor` (the world when `None`), composed from the
+/// local transforms in between, with joints at their rest rotation when `at_rest` (an
+/// entity that is no longer a joint keeps the rotation it has). `None` when `ancestor` is
+/// not above `entity`.
+pub(super) fn relative_affine(
+    hierarchy: &Hierarchy,
+    ancestor: Option<Entity>,
+    entity: Entity,
+    at_rest: bool,
+) -> Option<Affine3A> {
+    let mut affine = Affine3A::IDENTITY;
+    let mut at = entity;
+    loop {
+        if Some(at) == ancestor {
+            return Some(affine);
+        }
+        let Ok((transform, parent, rest, joint)) = hierarchy.get(at) else {
+            // A broken link: `at` is not a transform entity.
+            return None;
+        };
+        let mut local = *transform;
+        if at_rest
+            && joint
+            && let Some(rest) = rest
+        {
+            local.rotation = rest.rotation;
+        }
+        affine = local.compute_affine() * affine;
+        match parent {
+            Some(p) => at = p.parent(),
+            None => return ancestor.is_none().then_some(affine),
+        }
+    }
+}
+
+/// The fewest chains a parallel task takes. Several batches a thread, so that when a shared
+/// machine holds one core back the others take its batches, but none so small that it is
+/// not worth its task.
+pub(super) const MIN_BATCH: usize = 16;
+
+/// How the parallel systems over chains split their work (see [`MIN_BATCH`]).
+pub(super) fn batches() -> BatchingStrategy {
+    BatchingStrategy::new()
+        .batches_per_thread(8)
+        .min_batch_size(MIN_BATCH)
+}
+
+/// The fewest joints a parallel task takes: joints cost less each than chains.
+pub(super) const MIN_JOINT_BATCH: usize = 256;
+
+/// How the parallel systems over joints split their work: as [`batches`], but no batch
+/// under [`MIN_JOINT_BATCH`] joints.
+pub(super) fn joint_batches() -> BatchingStrategy {
+    BatchingStrategy::new()
+        .batches_per_thread(8)
+        .min_batch_size(MIN_JOINT_BATCH)
+}

@@ -1,0 +1,81 @@
+//! The solved angles written to the joints, and the events of the runs that ended.
+
+use bevy::ecs::system::SystemChangeTick;
+use bevy::prelude::*;
+
+use super::components::{IkJoint, IkJointOf, IkRunEnded, IkStatus};
+use super::solver::{IkChainSolver, IkJointRest, IkWritten, MIN_JOINT_BATCH, joint_batches};
+
+/// Writes a joint's angle from its chain's solver (`last` caches the chain looked up last),
+/// touching it only if it changed.
+fn write_joint<'a>(
+    chains: &'a Query<&IkChainSolver>,
+    last: &mut Option<(Entity, &'a IkChainSolver)>,
+    of: &IkJointOf,
+    rest: &IkJointRest,
+    mut joint: Mut<IkJoint>,
+) {
+    let solver = match *last {
+        Some((chain, solver)) if chain == of.0 => solver,
+        _ => match chains.get(of.0) {
+            Ok(solver) => last.insert((of.0, solver)).1,
+            Err(_) => return,
+        },
+    };
+    let (Some(&angle), Some(&offset)) =
+        (solver.angles.get(rest.index), solver.rest.get(rest.index))
+    else {
+        return;
+    };
+    let angle = (angle - offset) as f32;
+    if joint.angle != angle {
+        joint.angle = angle;
+    }
+}
+
+/// Writes the solved angles to the joints (only those that changed), joints in parallel,
+/// each finding its angle in its chain's solver by its place in the chain.
+pub(super) fn write_joints(
+    chains: Query<&IkChainSolver>,
+    mut joints: Query<(&IkJointOf, &IkJointRest, &mut IkJoint)>,
+) {
+    // A chain's joints are mostly spawned together and so come one after another: each
+    // batch keeps the last chain it looked up.
+    let chains = &chains;
+    // A few joints are written faster in place than by tasks on other threads.
+    if joints.iter().len() <= MIN_JOINT_BATCH {
+        let mut last = None;
+        for (of, rest, joint) in &mut joints {
+            write_joint(chains, &mut last, of, rest, joint);
+        }
+    } else {
+        joints
+            .par_iter_mut()
+            .batching_strategy(joint_batches())
+            .for_each_init(
+                || None,
+                |last, (of, rest, joint)| write_joint(chains, last, of, rest, joint),
+            );
+    }
+}
+
+/// Notes the tick of the write (so that later edits tell from it) and sends [`IkRunEnded`]
+/// for the runs that ended this tick.
+pub(super) fn end_ticks(
+    mut commands: Commands,
+    ticks: SystemChangeTick,
+    mut written: ResMut<IkWritten>,
+    mut chains: Query<(Entity, &mut IkChainSolver, &IkStatus)>,
+) {
+    written.0 = ticks.this_run();
+    for (entity, mut solver, status) in &mut chains {
+        if std::mem::take(&mut solver.bypass_change_detection().ended) {
+            commands.trigger(IkRunEnded {
+                entity,
+                state: status.state,
+                iterations: status.iterations,
+                distance: status.distance,
+            });
+        }
+    }
+}
