@@ -13,6 +13,7 @@ use bevy::render::view::screenshot::{Screenshot, save_to_disk};
 use bevy::window::PrimaryWindow;
 
 use crate::cli::SceneOptions;
+use crate::controls::{self, Action};
 use crate::input::{UiLayout, canvas_viewport, world_to_cursor};
 use crate::plugin::{IkChainSolver, IkStatus};
 use crate::scene::{Arm, Canvas, SolverTiming};
@@ -164,7 +165,7 @@ fn take_screenshots(
     if auto.screenshot_frame == Some(frame.0) {
         shoot(base.clone());
     }
-    if keys.is_some_and(|k| k.just_pressed(KeyCode::F12)) {
+    if keys.is_some_and(|k| controls::just_pressed(&k, Action::Screenshot)) {
         rec.key_shots += 1;
         shoot(numbered(base, rec.key_shots));
     }
@@ -182,11 +183,7 @@ fn exit_when_done(
     let by_time = auto
         .exit_after_seconds
         .is_some_and(|s| time.elapsed_secs_f64() >= s);
-    // A scripted Ctrl+Q may press and release both keys within one frame.
-    let by_key = keys.is_some_and(|k| {
-        let ctrl = [KeyCode::ControlLeft, KeyCode::ControlRight];
-        (k.any_pressed(ctrl) || k.any_just_released(ctrl)) && k.just_pressed(KeyCode::KeyQ)
-    });
+    let by_key = keys.is_some_and(|k| controls::just_pressed(&k, Action::Quit));
     if !(by_frames || by_time || by_key) {
         return;
     }

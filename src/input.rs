@@ -7,6 +7,7 @@
 use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 
+use crate::controls::{self, Action};
 use crate::plugin::{IkChain, IkControl};
 use crate::scene::{Canvas, MainArm, ResetPose, Retarget, SceneSystems};
 
@@ -112,8 +113,8 @@ fn click_to_retarget(
     }
 }
 
-/// Space pauses and resumes, `.` steps one iteration (pausing), R resets the pose, C turns
-/// the constraints on or off, F1 shows the help overlay.
+/// The keys of [`controls::KEYS`] that act on the scene: pause, step, reset the pose,
+/// limits on or off, the help overlay.
 fn keyboard_controls(
     keys: Option<Res<ButtonInput<KeyCode>>>,
     mut layout: ResMut<UiLayout>,
@@ -127,24 +128,25 @@ fn keyboard_controls(
     if layout.keyboard_taken {
         return;
     }
-    if keys.just_pressed(KeyCode::Space) {
+    let pressed = |action| controls::just_pressed(&keys, action);
+    if pressed(Action::Pause) {
         control.paused = !control.paused;
     }
-    if keys.just_pressed(KeyCode::Period) {
+    if pressed(Action::Step) {
         control.paused = true;
         control.steps += 1;
     }
-    if keys.just_pressed(KeyCode::KeyR) {
+    if pressed(Action::ResetPose) {
         reset.write(ResetPose);
     }
-    if keys.just_pressed(KeyCode::KeyC) {
+    if pressed(Action::ToggleLimits) {
         // The comparison arm follows the main arm's settings; a change of settings starts
         // a new run, with every joint clamped when the limits come on.
         for mut chain in &mut main {
             chain.settings.constraints = !chain.settings.constraints;
         }
     }
-    if keys.just_pressed(KeyCode::F1) {
+    if pressed(Action::Help) {
         layout.help = !layout.help;
     }
 }

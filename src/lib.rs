@@ -9,7 +9,8 @@
 //!   its own hierarchy; [`prelude`] has what a game needs;
 //! - the playground (feature `playground`, on by default): [`scene`] (the ECS arm, the
 //!   `FixedUpdate` solver systems, arm files in the running scene, the comparison arm),
-//!   [`input`], [`view`] and [`ui`] (what is drawn and the egui inspector),
+//!   [`input`], [`controls`] (the one table of keys, mouse and inspector sections),
+//!   [`view`] and [`ui`] (what is drawn and the egui inspector),
 //!   [`automation`] (screenshots, exit and frame-time figures for scripts and CI) and
 //!   [`cli`] (`solve`, `reach`).
 //!
@@ -38,6 +39,8 @@ pub mod prelude {
 pub mod automation;
 #[cfg(feature = "playground")]
 pub mod cli;
+#[cfg(feature = "playground")]
+pub mod controls;
 #[cfg(feature = "playground")]
 pub mod input;
 #[cfg(feature = "playground")]

@@ -151,23 +151,6 @@ impl Solve for ChainRun {
         Ok(status)
     }
 
-    fn advance(
-        &mut self,
-        chain: &Chain,
-        angles: &mut [f64],
-        settings: &SolverSettings,
-        budget: u32,
-    ) -> u32 {
-        let before = self.iterations();
-        let shown = visible(settings);
-        for _ in 0..budget {
-            if self.step(chain, angles, settings, &shown).is_finished() {
-                break;
-            }
-        }
-        self.iterations() - before
-    }
-
     fn iterate(
         &mut self,
         chain: &Chain,
@@ -184,7 +167,7 @@ impl ChainRun {
         matches!(self.phase, Phase::Searching(_))
     }
 
-    /// [`Self::iterate`] with the visible run's settings, `shown`, worked out once.
+    /// One iteration, with `shown` the visible run's settings.
     fn step(
         &mut self,
         chain: &Chain,

@@ -90,12 +90,14 @@ pub(super) struct ShapeChanges<'w, 's> {
     unparented: RemovedComponents<'w, 's, ChildOf>,
     unjointed: RemovedComponents<'w, 's, IkJoint>,
     new_joints: Query<'w, 's, Entity, (Added<IkJoint>, Without<IkShape>)>,
-    edited: Query<'w, 's, (Entity, Ref<'static, IkChain>, &'static IkChainSolver)>,
+    edited: Query<'w, 's, (Entity, &'static IkChain, &'static IkChainSolver), Changed<IkChain>>,
+    chains: Query<'w, 's, (Entity, &'static IkChain, &'static IkChainSolver)>,
     parents: Query<'w, 's, &'static ChildOf>,
 }
 
 /// Finds the chains whose shape changed since the last tick and unlinks them, to be
-/// measured again by [`measure_chains`] in the same tick. Costs a pass over what changed.
+/// measured again by [`measure_chains`] in the same tick. On a tick when nothing changed
+/// this reads only Bevy's change ticks.
 pub(super) fn watch_shapes(mut commands: Commands, mut changes: ShapeChanges) {
     let mut reshaped = HashSet::new();
     for (shape, transform, parent, joint) in &changes.moved {
@@ -115,19 +117,19 @@ pub(super) fn watch_shapes(mut commands: Commands, mut changes: ShapeChanges) {
             reshaped.insert(shape.chain);
         }
     }
-    // A path entity that becomes a joint is seen above (`Added<IkJoint>`); a new joint
-    // above a chain's root is one it may take when it may take more.
-    let new_joints: HashSet<Entity> = changes.new_joints.iter().collect();
     for (entity, chain, solver) in &changes.edited {
-        if chain.is_changed()
-            && (bits(chain.offset) != solver.offset_bits || chain.max_joints != solver.max_joints)
-        {
+        if bits(chain.offset) != solver.offset_bits || chain.max_joints != solver.max_joints {
             reshaped.insert(entity);
         }
-        let room = chain.max_joints == 0 || (solver.joints.len() as u32) < chain.max_joints;
-        if !new_joints.is_empty() && room {
+    }
+    // A path entity that becomes a joint is seen above (`Added<IkJoint>`); a new joint
+    // above a chain's root is one that chain takes if it may take more.
+    let new_joints: HashSet<Entity> = changes.new_joints.iter().collect();
+    if !new_joints.is_empty() {
+        for (entity, chain, solver) in &changes.chains {
+            let room = chain.max_joints == 0 || (solver.joints.len() as u32) < chain.max_joints;
             let mut at = solver.parent;
-            while let Some(e) = at {
+            while room && let Some(e) = at {
                 if new_joints.contains(&e) {
                     reshaped.insert(entity);
                     break;
@@ -137,7 +139,7 @@ pub(super) fn watch_shapes(mut commands: Commands, mut changes: ShapeChanges) {
         }
     }
     for chain in reshaped {
-        if let Ok((_, _, solver)) = changes.edited.get(chain) {
+        if let Ok((_, _, solver)) = changes.chains.get(chain) {
             unlink(&mut commands, chain, solver);
         }
     }

@@ -4,7 +4,7 @@
 
 use bevy::prelude::*;
 
-use super::{Arm, ArmSource, MainArm, RestartRun, scene_settings, spawn_arm};
+use super::{Arm, ArmSource, MainArm, RestartRun, compared_with, spawn_arm};
 use crate::ik::{Method, SolverSettings};
 use crate::plugin::{IkChain, IkChainSolver, IkJoint};
 
@@ -39,26 +39,6 @@ impl Default for CompareSettings {
 pub struct Comparison {
     /// The method this arm solves with.
     pub method: Method,
-}
-
-/// The main arm's settings with `method` instead, using that method's own damping, stall
-/// window and restarts where the two differ (the report's λ = 0 and no stall detection).
-pub fn compared_with(main: &SolverSettings, method: Method) -> SolverSettings {
-    let mut s = *main;
-    s.method = method;
-    let own = if method == Method::Report {
-        Some(SolverSettings::report())
-    } else if main.method == Method::Report {
-        Some(scene_settings(method))
-    } else {
-        None
-    };
-    if let Some(own) = own {
-        s.damping = own.damping;
-        s.stall_window = own.stall_window;
-        s.restarts = own.restarts;
-    }
-    s
 }
 
 /// The main arm: its chain, and its solver state once the plugin has measured it.

@@ -11,11 +11,11 @@ use std::path::PathBuf;
 use bevy::prelude::*;
 
 use crate::arm_file::ArmFile;
-use crate::ik::{Method, SolverSettings};
 use crate::plugin::{IkChain, IkJoint, IkTarget};
 
 mod compare;
 mod files;
+mod presets;
 mod race;
 mod solve;
 
@@ -23,6 +23,10 @@ pub use compare::{CompareSettings, Comparison};
 pub use files::{
     ArmAsset, ArmFileLoader, ArmFolder, ArmNotice, LoadArm, SaveArm, StartArm, arm_assets,
     current_arm_file,
+};
+pub use presets::{
+    SCENE_ITERATIONS_PER_TICK, compared_with, file_settings, race_settings, report_settings,
+    scene_settings,
 };
 pub use race::{Race, RaceCurve, race_methods};
 pub use solve::{HISTORY_POINTS, MAX_ITERATIONS_PER_TICK, RunHistory, SolverTiming};
@@ -136,34 +140,6 @@ pub fn canvas_rect(file: &ArmFile) -> Rect {
         file.canvas.min.1 as f32,
         file.canvas.max.0 as f32,
         file.canvas.max.1 as f32,
-    )
-}
-
-/// Iterations per fixed tick in the scene unless an arm file says otherwise: at the
-/// report's 1/100 step a retarget across the canvas then settles in about 1.5 s.
-pub const SCENE_ITERATIONS_PER_TICK: u32 = 8;
-
-/// The scene's solver settings for `method`: that method's preset, animated (the report's
-/// 1/100 step, a stall window of 200 iterations) for every method but the report's, whose
-/// preset is animated already.
-pub fn scene_settings(method: Method) -> SolverSettings {
-    match method {
-        Method::Report => SolverSettings::report(),
-        _ => SolverSettings {
-            step_fraction: 0.01,
-            stall_window: 200,
-            ..SolverSettings::for_method(method)
-        },
-    }
-}
-
-/// The solver settings and iterations per tick an arm file saves, or the scene's defaults.
-pub fn file_settings(file: &ArmFile) -> (SolverSettings, u32) {
-    (
-        file.solver
-            .unwrap_or_else(|| scene_settings(Method::default())),
-        file.iterations_per_tick
-            .unwrap_or(SCENE_ITERATIONS_PER_TICK),
     )
 }
 

@@ -4,7 +4,7 @@
 
 use bevy::prelude::*;
 
-use super::MainArm;
+use super::{MainArm, race_settings};
 use crate::ik::{Chain, Method, Point, Run, RunStatus, Solve, SolverSettings};
 use crate::plugin::{IkChain, IkChainSolver, IkStatus, IkSystems};
 
@@ -55,11 +55,7 @@ pub fn race_methods(
     Method::ALL
         .iter()
         .map(|&method| {
-            let settings = SolverSettings {
-                threshold: base.threshold,
-                constraints: base.constraints,
-                ..SolverSettings::for_method(method)
-            };
+            let settings = race_settings(method, base);
             let mut angles = start.to_vec();
             let mut run = Run::default();
             let mut points = Vec::new();

@@ -1,0 +1,155 @@
+use super::*;
+use crate::arm_file::ArmFile;
+
+fn report_arm(constrained: bool) -> Chain {
+    let mut chain = ArmFile::builtin().chain();
+    if !constrained {
+        for l in &mut chain.links {
+            l.limits = crate::ik::Limits::FREE;
+        }
+    }
+    chain
+}
+
+fn solve(chain: &Chain, settings: &SolverSettings, target: Point) -> (Run, Vec<f64>) {
+    let mut angles = vec![0.0; chain.len()];
+    let mut run = Run::default();
+    run.start(chain, &angles, target, settings).unwrap();
+    run.finish(chain, &mut angles, settings);
+    (run, angles)
+}
+
+#[test]
+fn every_method_reaches_a_reachable_target_within_limits() {
+    let chain = report_arm(true);
+    let target = Point::new(-1.0, 1.5);
+    for method in Method::ALL {
+        let settings = SolverSettings::for_method(method);
+        // Bent a little: the undamped report method cannot leave the straight
+        // (singular) rest pose towards a target below the tip.
+        let mut angles = [0.0, -0.2, -0.4, -0.2, 0.0];
+        let mut run = Run::default();
+        run.start(&chain, &angles, target, &settings).unwrap();
+        while !run.iterate(&chain, &mut angles, &settings).is_finished() {
+            for (a, l) in angles.iter().zip(&chain.links) {
+                assert!(
+                    l.limits.contains(*a),
+                    "{method:?}: {a} outside {:?}",
+                    l.limits
+                );
+            }
+        }
+        assert_eq!(run.status(), RunStatus::Reached, "{method:?}");
+        assert!(chain.tip(&angles).distance(target) <= settings.threshold);
+    }
+}
+
+#[test]
+fn full_steps_converge_in_few_iterations() {
+    let chain = report_arm(true);
+    let settings = SolverSettings {
+        threshold: 1e-4,
+        ..SolverSettings::for_method(Method::Dls)
+    };
+    let (run, _) = solve(&chain, &settings, Point::new(-1.0, 1.5));
+    assert_eq!(run.status(), RunStatus::Reached);
+    assert!(run.iterations() < 30, "{} iterations", run.iterations());
+}
+
+#[test]
+fn unreachable_target_ends_in_the_best_pose_straight_towards_it() {
+    let target = Point::new(4.0, 4.0);
+    for constrained in [false, true] {
+        let chain = report_arm(constrained);
+        for method in [Method::Dls, Method::LimitAware] {
+            let (run, angles) = solve(&chain, &SolverSettings::for_method(method), target);
+            assert!(matches!(run.status(), RunStatus::BestEffort(_)));
+            assert_eq!(angles.as_slice(), run.best_angles());
+            let best = chain.tip(&angles).distance(target);
+            // Unconstrained, the optimum is the straight arm pointing at the target.
+            // With limits the collar bone stops at 15°, and the rest points at the
+            // target from the collar bone's end.
+            let straight = if constrained {
+                let collar = chain.links[0];
+                let (s, c) = collar.limits.max.sin_cos();
+                let shoulder = chain.base + Point::new(s, c) * collar.length;
+                shoulder.distance(target) - (chain.reach() - collar.length)
+            } else {
+                chain.base.distance(target) - chain.reach()
+            };
+            assert!(
+                best >= straight - 1e-9,
+                "better than the optimum? {best} < {straight}"
+            );
+            // Clamping loses the share of a joint held at its limit; solving without
+            // it does not.
+            let slack = if method == Method::LimitAware {
+                1e-3
+            } else {
+                1e-2
+            };
+            assert!(
+                best - straight < slack,
+                "{method:?} {constrained}: best {best}, straight {straight}"
+            );
+        }
+    }
+}
+
+#[test]
+fn limit_aware_escapes_where_clamping_sticks() {
+    // Low in the right half: reachable only by bending the upper arm hard forward.
+    let chain = report_arm(true);
+    let target = Point::new(1.8, -0.6);
+    let (clamped, _) = solve(&chain, &SolverSettings::for_method(Method::Dls), target);
+    let (aware, angles) = solve(
+        &chain,
+        &SolverSettings::for_method(Method::LimitAware),
+        target,
+    );
+    assert!(aware.best_distance() <= clamped.best_distance() + 1e-12);
+    for (a, l) in angles.iter().zip(&chain.links) {
+        assert!(l.limits.contains(*a));
+    }
+}
+
+#[test]
+fn report_method_with_zero_damping_stays_finite() {
+    let chain = report_arm(true);
+    let (run, angles) = solve(&chain, &SolverSettings::report(), Point::new(0.5, 3.9));
+    assert_eq!(run.status(), RunStatus::BestEffort(EndReason::IterationCap));
+    assert!(angles.iter().all(|a| a.is_finite()));
+}
+
+#[test]
+fn non_finite_target_is_rejected() {
+    let chain = report_arm(true);
+    let mut run = Run::default();
+    let err = run
+        .start(
+            &chain,
+            &[0.0; 5],
+            Point::new(f64::NAN, 0.0),
+            &SolverSettings::default(),
+        )
+        .unwrap_err();
+    assert!(err.to_string().contains("not a finite point"));
+    // Finite, but its distance would overflow to infinity.
+    let far = Point::new(1e308, 1e308);
+    assert!(
+        run.start(&chain, &[0.0; 5], far, &SolverSettings::default())
+            .is_err()
+    );
+    let edge = Point::new(MAX_COORDINATE, -MAX_COORDINATE);
+    run.start(&chain, &[0.0; 5], edge, &SolverSettings::default())
+        .unwrap();
+    assert!(run.distance().is_finite());
+}
+
+#[test]
+fn method_names_round_trip() {
+    for m in Method::ALL {
+        assert_eq!(Method::from_name(m.name()), Some(m));
+    }
+    assert_eq!(Method::from_name("nope"), None);
+}

@@ -1,0 +1,350 @@
+//! The inspector panel's sections: status, comparison, convergence plot, joints, solver
+//! settings, controls.
+
+use bevy::prelude::*;
+use bevy_egui::egui;
+
+use crate::controls;
+use crate::ik::{Method, SolverSettings};
+use crate::plugin::{IkChain, IkChainSolver, IkJoint, IkState, IkStatus};
+use crate::scene::{
+    CompareSettings, Comparison, MAX_ITERATIONS_PER_TICK, RunHistory, SCENE_ITERATIONS_PER_TICK,
+    report_settings, scene_settings, target_point,
+};
+
+/// Every method with its two lines, as the help shows them.
+pub(super) fn method_help() -> String {
+    Method::ALL
+        .iter()
+        .map(|m| {
+            let [what, limits] = m.summary();
+            format!("{}: {what}\n    {limits}", m.name())
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// The comparison arm: on or off, its method, and how it is doing.
+pub(super) fn compare_section(
+    ui: &mut egui::Ui,
+    compare: &mut CompareSettings,
+    arm: Option<(&IkStatus, &Comparison)>,
+) {
+    ui.horizontal(|ui| {
+        ui.checkbox(&mut compare.enabled, "compare with")
+            .on_hover_text("a see-through second arm solving the same targets from the same start with another method");
+        egui::ComboBox::from_id_salt("compare_method")
+            .selected_text(compare.method.name())
+            .show_ui(ui, |ui| {
+                for m in Method::ALL {
+                    ui.selectable_value(&mut compare.method, m, m.name());
+                }
+            });
+    });
+    if let Some((status, comparison)) = arm {
+        ui.label(format!(
+            "{}: {} · distance {:.5} · best {:.5} · {} iterations",
+            comparison.method.name(),
+            status.state,
+            status.distance,
+            status.best_distance,
+            status.iterations
+        ));
+    }
+}
+
+/// Distance against iteration, log scale, with the threshold; the previous run faint.
+pub(super) fn convergence_plot(ui: &mut egui::Ui, history: &RunHistory, threshold: f64) {
+    use egui_plot::{HLine, Line, Plot, PlotPoints};
+    let log = |d: f64| d.max(1e-12).log10();
+    let points = |run: &[(u32, f64)]| -> PlotPoints<'static> {
+        run.iter().map(|&(i, d)| [f64::from(i), log(d)]).collect()
+    };
+    Plot::new("convergence")
+        .height(130.0)
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .include_y(log(threshold.max(1e-6)) - 0.5)
+        .include_y(0.0)
+        .x_axis_label("iteration")
+        .y_axis_formatter(|mark, _| format!("1e{:.0}", mark.value))
+        .show(ui, |plot| {
+            plot.line(
+                Line::new("previous run", points(&history.previous))
+                    .color(egui::Color32::from_rgba_unmultiplied(150, 150, 160, 90)),
+            );
+            plot.line(
+                Line::new("distance", points(&history.current))
+                    .color(egui::Color32::from_rgb(250, 210, 80)),
+            );
+            if threshold > 0.0 {
+                plot.hline(
+                    HLine::new("threshold", log(threshold))
+                        .color(egui::Color32::from_rgb(110, 220, 120)),
+                );
+            }
+        });
+}
+
+pub(super) fn status_section(
+    ui: &mut egui::Ui,
+    chain: &IkChain,
+    solver: &IkChainSolver,
+    status: &IkStatus,
+    cursor: Option<Vec2>,
+    paused: bool,
+) {
+    let settings = &chain.settings;
+    let target = target_point(chain).unwrap_or(Vec2::NAN);
+    let (moving, reached, short) = (
+        egui::Color32::from_rgb(250, 210, 80),
+        egui::Color32::from_rgb(110, 220, 120),
+        egui::Color32::from_rgb(250, 150, 70),
+    );
+    let (text, colour) = match status.state {
+        IkState::Moving if paused => (
+            "⏸ paused (space resumes)".to_owned(),
+            egui::Color32::from_rgb(150, 190, 250),
+        ),
+        IkState::Moving if solver.searching() => {
+            ("▶ searching at full steps for a way out".to_owned(), moving)
+        }
+        IkState::Moving | IkState::Idle => (format!("▶ {}", status.state), moving),
+        IkState::Reached => (format!("✔ {}", status.state), reached),
+        IkState::BestEffort(reason) => (format!("⚠ {} ({})", status.state, reason.why()), short),
+        IkState::Invalid => (
+            format!("⚠ {}", status.problem.as_deref().unwrap_or("invalid")),
+            short,
+        ),
+    };
+    ui.strong("Status");
+    ui.colored_label(colour, text);
+    let tip = solver.tip_world();
+    egui::Grid::new("status").num_columns(2).show(ui, |ui| {
+        ui.label("iterations");
+        ui.label(format!(
+            "{} / {}",
+            status.iterations, settings.max_iterations
+        ));
+        ui.end_row();
+        ui.label("distance");
+        ui.label(format!("{:.5}", status.distance));
+        ui.end_row();
+        ui.label("best distance");
+        ui.label(format!("{:.5}", status.best_distance));
+        ui.end_row();
+        ui.label("damping in use");
+        ui.label(format!("λ = {:.4}", solver.damping_used()));
+        ui.end_row();
+        ui.label("restarts");
+        ui.label(format!("{} / {}", status.restarts, settings.restarts));
+        ui.end_row();
+        ui.label("threshold");
+        ui.label(format!("{:.5}", settings.threshold));
+        ui.end_row();
+        ui.label("target");
+        ui.label(format!("({:.3}, {:.3})", target.x, target.y));
+        ui.end_row();
+        ui.label("tip");
+        ui.label(format!("({:.3}, {:.3})", tip.x, tip.y));
+        ui.end_row();
+        ui.label("cursor");
+        ui.label(match cursor {
+            Some(c) => format!("({:.3}, {:.3})", c.x, c.y),
+            None => "—".to_owned(),
+        });
+        ui.end_row();
+        ui.label("links");
+        ui.label(format!("{}", solver.joints().len()));
+        ui.end_row();
+    });
+}
+
+/// Per-joint angle and limits in degrees; an edit reaches the plugin, which starts a new
+/// run from there.
+pub(super) fn joints_section(
+    ui: &mut egui::Ui,
+    solver: &IkChainSolver,
+    joints: &mut Query<(&Name, &mut IkJoint)>,
+    constraints: bool,
+) {
+    ui.strong("Joints (degrees, clockwise positive)");
+    egui::Grid::new("joints")
+        .num_columns(4)
+        .striped(true)
+        .show(ui, |ui| {
+            ui.label("joint");
+            ui.label("angle");
+            ui.label("min");
+            ui.label("max");
+            ui.end_row();
+            for entity in solver.joints() {
+                let Ok((name, mut joint)) = joints.get_mut(*entity) else {
+                    continue;
+                };
+                ui.label(name.as_str());
+                ui.label(degrees_label(f64::from(joint.angle)));
+                let mut min = joint.min.to_degrees();
+                let mut max = joint.max.to_degrees();
+                let min_edit = ui.add(
+                    egui::DragValue::new(&mut min)
+                        .range(-360.0..=360.0)
+                        .speed(0.5)
+                        .fixed_decimals(1),
+                );
+                let max_edit = ui.add(
+                    egui::DragValue::new(&mut max)
+                        .range(-360.0..=360.0)
+                        .speed(0.5)
+                        .fixed_decimals(1),
+                );
+                ui.end_row();
+                if min_edit.changed() || max_edit.changed() {
+                    // Keep min <= max by moving the other bound along.
+                    if min_edit.changed() && min > max {
+                        max = min;
+                    }
+                    if max_edit.changed() && max < min {
+                        min = max;
+                    }
+                    joint.min = min.to_radians();
+                    joint.max = max.to_radians();
+                    if constraints {
+                        joint.angle = joint.limits().clamp(f64::from(joint.angle)) as f32;
+                    }
+                }
+            }
+        });
+}
+
+/// The main chain's solver settings and iterations per tick, and the display's smoothing;
+/// a changed setting starts a new run (the plugin sees it). Returns whether to reset the
+/// pose.
+pub(super) fn solver_section(
+    ui: &mut egui::Ui,
+    chain: &mut Mut<IkChain>,
+    smoothing: &mut bool,
+) -> bool {
+    let mut reset = false;
+    // Edited on a copy and written back only when changed, so that an untouched panel
+    // leaves the chain unchanged.
+    let mut settings: SolverSettings = chain.settings;
+    let mut per_tick = chain.iterations_per_tick;
+    ui.strong("Solver");
+    egui::Grid::new("solver").num_columns(2).show(ui, |ui| {
+        ui.label("method").on_hover_text(method_help());
+        egui::ComboBox::from_id_salt("method")
+            .selected_text(settings.method.name())
+            .show_ui(ui, |ui| {
+                for m in Method::ALL {
+                    ui.selectable_value(&mut settings.method, m, m.name());
+                }
+            });
+        ui.end_row();
+        ui.label("damping λ").on_hover_text(
+            "report: the constant λ, world units (0 is the report's undamped pseudo-inverse)\n\
+             dls, limit-aware: the largest λ, as a share of the reach, reached at singular poses\n\
+             ccd, fabrik, transpose, sdls: not used (sdls damps each direction on its own)",
+        );
+        ui.add(
+            egui::DragValue::new(&mut settings.damping)
+                .range(0.0..=10.0)
+                .speed(0.002)
+                .max_decimals(4),
+        );
+        ui.end_row();
+        ui.label("step fraction")
+            .on_hover_text("share of the remaining error asked of each iteration (report: 0.01)");
+        ui.add(egui::Slider::new(&mut settings.step_fraction, 0.001..=1.0).logarithmic(true));
+        ui.end_row();
+        ui.label("threshold").on_hover_text("distance that counts as reached, world units");
+        ui.add(
+            egui::DragValue::new(&mut settings.threshold)
+                .range(0.0..=1.0)
+                .speed(0.0001)
+                .max_decimals(5),
+        );
+        ui.end_row();
+        ui.label("iteration cap");
+        ui.add(egui::DragValue::new(&mut settings.max_iterations).range(0..=10_000_000));
+        ui.end_row();
+        ui.label("stall window")
+            .on_hover_text("a run that gains less than a tenth of a healthy run's progress over this many iterations (10⁻⁶ at full steps) ends best effort; 0 never");
+        ui.add(egui::DragValue::new(&mut settings.stall_window).range(0..=1_000_000));
+        ui.end_row();
+        ui.label("restarts")
+            .on_hover_text("limit-aware: tries from other poses after a stall short of a target within reach");
+        ui.add(egui::DragValue::new(&mut settings.restarts).range(0..=1000));
+        ui.end_row();
+        ui.label("iterations / tick").on_hover_text("64 fixed ticks a second");
+        ui.add(
+            egui::Slider::new(&mut per_tick, 1..=MAX_ITERATIONS_PER_TICK)
+                .logarithmic(true),
+        );
+        ui.end_row();
+    });
+    ui.checkbox(&mut settings.constraints, "joint limits (constraints)");
+    ui.checkbox(smoothing, "smooth display between ticks");
+    ui.horizontal(|ui| {
+        if ui
+            .button("Reset pose")
+            .on_hover_text("back to the straight rest pose, then solve again")
+            .clicked()
+        {
+            reset = true;
+        }
+        if ui
+            .button("Report's method")
+            .on_hover_text("λ = 0, 1/100 steps, clamping, no stall detection: the report exactly")
+            .clicked()
+        {
+            settings = report_settings(&settings);
+        }
+        if ui.button("Defaults").clicked() {
+            settings = scene_settings(Method::default());
+            per_tick = SCENE_ITERATIONS_PER_TICK;
+        }
+    });
+    if settings != chain.settings {
+        chain.settings = settings;
+    }
+    if per_tick != chain.iterations_per_tick {
+        chain.iterations_per_tick = per_tick;
+    }
+    reset
+}
+
+/// The keys and the mouse, from [`controls`].
+pub(super) fn controls_section(ui: &mut egui::Ui) {
+    ui.strong("Controls");
+    // Wrapped rows, not a grid: a grid's cells do not wrap, and its width would widen the
+    // panel (whose width the canvas's framing takes).
+    for (key, what) in controls::input_rows() {
+        ui.horizontal_wrapped(|ui| {
+            ui.strong(key);
+            ui.label(what);
+        });
+    }
+}
+
+/// An angle in radians as the inspector shows it: degrees to one decimal, never "-0.0" (a
+/// joint resting a hair's breadth below 0 at its limit reads 0.0).
+pub(super) fn degrees_label(radians: f64) -> String {
+    let tenths = (radians.to_degrees() * 10.0).round();
+    // Adding 0.0 turns −0.0 into +0.0.
+    format!("{:7.1}", tenths / 10.0 + 0.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::degrees_label;
+
+    #[test]
+    fn angles_read_in_degrees_without_a_negative_zero() {
+        assert_eq!(degrees_label(-1e-9).trim(), "0.0");
+        assert_eq!(degrees_label(-0.0).trim(), "0.0");
+        assert_eq!(degrees_label(std::f64::consts::FRAC_PI_2).trim(), "90.0");
+        assert_eq!(degrees_label(-0.8_f64.to_radians()).trim(), "-0.8");
+    }
+}
