@@ -10,7 +10,7 @@ use bevy::diagnostic::FrameCount;
 use bevy::prelude::*;
 use bevy::render::view::screenshot::{Screenshot, save_to_disk};
 
-use bevy::window::PrimaryWindow;
+use bevy::window::{PrimaryWindow, WindowResized};
 
 use crate::cli::SceneOptions;
 use crate::controls::{self, Action};
@@ -59,7 +59,14 @@ pub(super) fn plugin(app: &mut App) {
         .init_resource::<Record>()
         .add_systems(
             Last,
-            (record, report_runs, take_screenshots, exit_when_done).chain(),
+            (
+                record,
+                report_runs,
+                report_resizes,
+                take_screenshots,
+                exit_when_done,
+            )
+                .chain(),
         );
 }
 
@@ -137,6 +144,14 @@ fn report_runs(arms: Query<(&IkChainSolver, &IkStatus), With<Arm>>, mut reported
                 status.restarts
             );
         }
+    }
+}
+
+/// Prints a line when the window's size changes, so a script can wait for a resize to
+/// take effect.
+fn report_resizes(mut resized: MessageReader<WindowResized>) {
+    for r in resized.read() {
+        println!("arm_ik: window {}x{}", r.width, r.height);
     }
 }
 

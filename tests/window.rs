@@ -74,6 +74,23 @@ fn start_xvfb() -> (Killed, String) {
 struct Lines(Receiver<String>);
 
 impl Lines {
+    /// Waits for the end of a run whose target is within 0.05 of `(x, y)` (world units).
+    fn wait_for_run_near(&self, (x, y): (f32, f32), timeout: Duration, check: &str) -> String {
+        let deadline = Instant::now() + timeout;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            let line = self.wait_for("arm_ik: run ", left, check);
+            let target = line
+                .split_whitespace()
+                .find_map(|w| w.strip_prefix("target="))
+                .and_then(|t| t.split_once(','))
+                .and_then(|(a, b)| Some((a.parse::<f32>().ok()?, b.parse::<f32>().ok()?)));
+            if target.is_some_and(|(a, b)| (a - x).hypot(b - y) < 0.05) {
+                return line;
+            }
+        }
+    }
+
     fn wait_for(&self, prefix: &str, timeout: Duration, check: &str) -> String {
         let deadline = Instant::now() + timeout;
         loop {
@@ -474,7 +491,12 @@ fn the_scene_survives_bad_files_resizes_and_a_thousand_clicks() {
     let good = std::fs::read_to_string(root.join("assets/arm.ron")).unwrap();
     std::fs::write(&arm_path, &good).unwrap();
     let log = work.join("scene.log");
-    let shot = work.join("robust.png");
+    // Outside the arm folder, which the scene watches: a screenshot written there just
+    // before quitting is a file event Bevy's watcher sends after its receiver is gone (a
+    // panic in Bevy's own thread at exit).
+    let shots = root.join("target/e2e/robust-shots");
+    std::fs::create_dir_all(&shots).unwrap();
+    let shot = shots.join("robust.png");
     let (_xvfb, display) = start_xvfb();
     let (mut scene, lines) = start_scene(
         &display,
@@ -507,9 +529,17 @@ fn the_scene_survives_bad_files_resizes_and_a_thousand_clicks() {
     );
 
     xdotool(&display, &["windowsize", &window, "1", "1"]);
-    std::thread::sleep(Duration::from_secs(1));
+    lines.wait_for(
+        "arm_ik: window 1x1",
+        Duration::from_secs(10),
+        "the window shrinks to 1x1",
+    );
     xdotool(&display, &["windowsize", &window, "1280", "800"]);
-    std::thread::sleep(Duration::from_secs(1));
+    lines.wait_for(
+        "arm_ik: window 1280x800",
+        Duration::from_secs(10),
+        "the window grows back",
+    );
     if let Some(status) = scene.0.try_wait().unwrap() {
         panic!(
             "check 'survives a 1x1 window' failed: the scene exited ({status}); see {}",
@@ -538,11 +568,14 @@ fn the_scene_survives_bad_files_resizes_and_a_thousand_clicks() {
                 .wrapping_add(1442695040888963407);
             let x = ox + (seed >> 33) % 1280;
             let y = oy + (seed >> 13) % 800;
+            // 20 ms apart (xdotool's default is 100 ms): about one click a frame.
             args.extend([
                 "mousemove".into(),
                 x.to_string(),
                 y.to_string(),
                 "click".into(),
+                "--delay".into(),
+                "20".into(),
                 "1".into(),
             ]);
         }
@@ -563,8 +596,12 @@ fn the_scene_survives_bad_files_resizes_and_a_thousand_clicks() {
         &display,
         &["mousemove", &sx.to_string(), &sy.to_string(), "click", "1"],
     );
-    std::thread::sleep(Duration::from_secs(3));
-    let picture = screenshot(&display, &lines, &work.join("robust-1.png"));
+    lines.wait_for_run_near(
+        (-1.0, 1.5),
+        Duration::from_secs(60),
+        "the arm ends its run to the last click",
+    );
+    let picture = screenshot(&display, &lines, &shots.join("robust-1.png"));
     let yellows = picture.count_in(0, picture.width, yellow);
     assert!(
         yellows >= 60,
