@@ -99,8 +99,10 @@ pub enum IkTarget {
 /// first, up to `max_joints` of them (0: all of them up to the root) and never one that
 /// already belongs to another chain. The plugin finds them when the chain is added and
 /// links them to it with the [`IkJointOf`] relationship; link lengths and rest directions
-/// are read from the hierarchy's `Transform`s then, so any skeleton works. Insert the
-/// component again to re-read a changed hierarchy.
+/// are read from the hierarchy's `Transform`s then, so any skeleton works. A change to that
+/// shape (a joint moved along its parent, a joint added or removed, a new parent anywhere
+/// from this entity up to the root joint, a new `offset` or `max_joints`) is measured again
+/// by itself; removing the component frees the joints.
 #[derive(Component, Debug, Clone, PartialEq, Reflect)]
 #[reflect(Component, Debug, Clone, PartialEq)]
 #[require(IkStatus, Transform)]
