@@ -4,16 +4,20 @@
 use bevy::prelude::*;
 
 use super::components::{IkJoint, IkJointOf};
+use super::measure::IkReshaped;
 use super::resources::IkDisplay;
-use super::solver::{IkChainSolver, IkJointRest, joint_batches};
+use super::solver::{IkChainSolver, IkJointRest, IkShape, joint_batches};
 
 /// Turns each joint's `Transform` to its angle, blended between the last two ticks by the
-/// fixed clock's overstep when [`IkDisplay::smoothing`] is on; joints in parallel.
+/// fixed clock's overstep when [`IkDisplay::smoothing`] is on; joints in parallel. A joint
+/// found moved along its parent or rescaled since its chain was measured queues the chain
+/// to be measured again ([`IkReshaped`]): this pass looks at every joint anyway.
 pub(super) fn display_joints(
     display: Res<IkDisplay>,
     time: Res<Time<Fixed>>,
+    reshaped: Res<IkReshaped>,
     chains: Query<&IkChainSolver>,
-    mut joints: Query<(&IkJointOf, &IkJointRest, &mut Transform), With<IkJoint>>,
+    mut joints: Query<(&IkJointOf, &IkJointRest, &IkShape, &mut Transform), With<IkJoint>>,
 ) {
     let blend = if display.smoothing {
         time.overstep_fraction_f64()
@@ -23,10 +27,17 @@ pub(super) fn display_joints(
     joints
         .par_iter_mut()
         .batching_strategy(joint_batches())
-        .for_each(|(of, rest, mut transform)| {
+        .for_each(|(of, rest, shape, mut transform)| {
             let Ok(solver) = chains.get(of.0) else {
                 return;
             };
+            if transform.translation != shape.translation || transform.scale != shape.scale {
+                reshaped
+                    .0
+                    .lock()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner)
+                    .push(of.0);
+            }
             let i = rest.index;
             let (Some(&before), Some(&now), Some(&offset)) = (
                 solver.previous.get(i),

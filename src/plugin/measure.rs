@@ -2,10 +2,13 @@
 //! its links and rest directions read from the `Transform`s; and every change to that shape
 //! (a joint moved along its parent, a joint added or removed, a new parent anywhere from the
 //! chain's end to its root joint, a new offset or joint count, the component inserted again
-//! or removed) undone by measuring the chain again.
+//! or removed) found, for [`prepare_chains`](super::prepare::prepare_chains) to measure the
+//! chain again.
 
 use bevy::ecs::system::SystemParam;
 use bevy::math::Affine3A;
+use std::sync::Mutex;
+
 use bevy::platform::collections::HashSet;
 use bevy::prelude::*;
 
@@ -37,14 +40,19 @@ impl Skeleton<'_, '_> {
     }
 }
 
-/// Unlinks a chain from its joints and path and drops its solver, so that the next
-/// [`measure_chains`] finds and measures it afresh (or, if it is gone, frees its joints).
-fn unlink(commands: &mut Commands, chain: Entity, solver: &IkChainSolver) {
-    for &entity in &solver.path {
+/// Unlinks a chain's joints and path from it (a new measure links them again).
+pub(super) fn unlink_path(commands: &mut Commands, path: &[Entity]) {
+    for &entity in path {
         if let Ok(mut e) = commands.get_entity(entity) {
             e.try_remove::<(IkShape, IkJointOf)>();
         }
     }
+}
+
+/// Unlinks a chain from its joints and path and drops its solver, so that the next tick
+/// finds and measures it afresh (or, if it is gone, its joints are free).
+fn unlink(commands: &mut Commands, chain: Entity, solver: &IkChainSolver) {
+    unlink_path(commands, &solver.path);
     commands.entity(chain).try_remove::<IkChainSolver>();
 }
 
@@ -70,11 +78,21 @@ pub(super) fn unlink_on_remove(
     }
 }
 
-/// What tells a chain's shape changed.
+/// Chains a joint of which the display found moved along its parent or rescaled (it looks
+/// at every joint each frame, before it turns it): measured again at the next tick.
+#[derive(Resource, Debug, Default)]
+pub(super) struct IkReshaped(pub(super) Mutex<Vec<Entity>>);
+
+/// A rigid path entity (not a joint) whose `Transform` or parent changed.
+type Moved = (Without<IkJoint>, Or<(Changed<Transform>, Changed<ChildOf>)>);
+
+/// A joint with a new parent, or a path entity that has become a joint.
+type Relinked = (With<IkJoint>, Or<(Changed<ChildOf>, Added<IkJoint>)>);
+
+/// What tells a chain's shape changed, besides what the display finds ([`IkReshaped`]).
 #[derive(SystemParam)]
 pub(super) struct ShapeChanges<'w, 's> {
-    /// Path entities whose `Transform` or parent changed (the display turning a joint is
-    /// such a change, told apart by comparing).
+    /// Rigid path entities (not joints) whose `Transform` or parent changed.
     moved: Query<
         'w,
         's,
@@ -82,66 +100,85 @@ pub(super) struct ShapeChanges<'w, 's> {
             &'static IkShape,
             &'static Transform,
             Option<&'static ChildOf>,
-            Has<IkJoint>,
         ),
-        Or<(Changed<Transform>, Changed<ChildOf>, Added<IkJoint>)>,
+        Moved,
     >,
+    /// Joints with a new parent, and path entities that have become joints.
+    relinked: Query<'w, 's, (&'static IkShape, Option<&'static ChildOf>), Relinked>,
     shapes: Query<'w, 's, &'static IkShape>,
     unparented: RemovedComponents<'w, 's, ChildOf>,
     unjointed: RemovedComponents<'w, 's, IkJoint>,
     new_joints: Query<'w, 's, Entity, (Added<IkJoint>, Without<IkShape>)>,
-    edited: Query<'w, 's, (Entity, &'static IkChain, &'static IkChainSolver), Changed<IkChain>>,
-    chains: Query<'w, 's, (Entity, &'static IkChain, &'static IkChainSolver)>,
+    edited: Query<'w, 's, Entity, (With<IkChainSolver>, Changed<IkChain>)>,
     parents: Query<'w, 's, &'static ChildOf>,
+    queued: Res<'w, IkReshaped>,
 }
 
-/// Finds the chains whose shape changed since the last tick and unlinks them, to be
-/// measured again by [`measure_chains`] in the same tick. On a tick when nothing changed
-/// this reads only Bevy's change ticks.
-pub(super) fn watch_shapes(mut commands: Commands, mut changes: ShapeChanges) {
-    let mut reshaped = HashSet::new();
-    for (shape, transform, parent, joint) in &changes.moved {
-        let parent = parent.map(ChildOf::parent);
-        if *shape != IkShape::of(shape.chain, transform, parent, joint) {
-            reshaped.insert(shape.chain);
-        }
-    }
-    let ShapeChanges {
-        unparented,
-        unjointed,
-        shapes,
-        ..
-    } = &mut changes;
-    for entity in unparented.read().chain(unjointed.read()) {
-        if let Ok(shape) = shapes.get(entity) {
-            reshaped.insert(shape.chain);
-        }
-    }
-    for (entity, chain, solver) in &changes.edited {
-        if bits(chain.offset) != solver.offset_bits || chain.max_joints != solver.max_joints {
-            reshaped.insert(entity);
-        }
-    }
-    // A path entity that becomes a joint is seen above (`Added<IkJoint>`); a new joint
-    // above a chain's root is one that chain takes if it may take more.
-    let new_joints: HashSet<Entity> = changes.new_joints.iter().collect();
-    if !new_joints.is_empty() {
-        for (entity, chain, solver) in &changes.chains {
-            let room = chain.max_joints == 0 || (solver.joints.len() as u32) < chain.max_joints;
-            let mut at = solver.parent;
-            while room && let Some(e) = at {
-                if new_joints.contains(&e) {
-                    reshaped.insert(entity);
-                    break;
-                }
-                at = changes.parents.get(e).ok().map(ChildOf::parent);
+/// The measured chains, as [`ShapeChanges::reshaped`] reads them.
+pub(super) type Measured<'w, 's> = Query<
+    'w,
+    's,
+    (
+        Entity,
+        &'static IkChain,
+        &'static mut IkChainSolver,
+        &'static mut IkStatus,
+    ),
+>;
+
+impl ShapeChanges<'_, '_> {
+    /// The chains whose shape changed since the last tick. On a tick when nothing changed
+    /// this reads only Bevy's change ticks.
+    pub(super) fn reshaped(&mut self, chains: &Measured) -> HashSet<Entity> {
+        let mut reshaped: HashSet<Entity> = std::mem::take(
+            &mut *self
+                .queued
+                .0
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner),
+        )
+        .into_iter()
+        .collect();
+        for (shape, transform, parent) in &self.moved {
+            let parent = parent.map(ChildOf::parent);
+            if *shape != IkShape::of(shape.chain, transform, parent, false) {
+                reshaped.insert(shape.chain);
             }
         }
-    }
-    for chain in reshaped {
-        if let Ok((_, _, solver)) = changes.chains.get(chain) {
-            unlink(&mut commands, chain, solver);
+        for (shape, parent) in &self.relinked {
+            if !shape.joint || shape.parent != parent.map(ChildOf::parent) {
+                reshaped.insert(shape.chain);
+            }
         }
+        for entity in self.unparented.read().chain(self.unjointed.read()) {
+            if let Ok(shape) = self.shapes.get(entity) {
+                reshaped.insert(shape.chain);
+            }
+        }
+        for entity in &self.edited {
+            if let Ok((_, chain, solver, _)) = chains.get(entity)
+                && (bits(chain.offset) != solver.offset_bits
+                    || chain.max_joints != solver.max_joints)
+            {
+                reshaped.insert(entity);
+            }
+        }
+        // A new joint above a chain's root is one that chain takes if it may take more.
+        let new_joints: HashSet<Entity> = self.new_joints.iter().collect();
+        if !new_joints.is_empty() {
+            for (entity, chain, solver, _) in chains {
+                let room = chain.max_joints == 0 || (solver.joints.len() as u32) < chain.max_joints;
+                let mut at = solver.parent;
+                while room && let Some(e) = at {
+                    if new_joints.contains(&e) {
+                        reshaped.insert(entity);
+                        break;
+                    }
+                    at = self.parents.get(e).ok().map(ChildOf::parent);
+                }
+            }
+        }
+        reshaped
     }
 }
 
@@ -150,53 +187,53 @@ pub(super) fn bits(v: Vec2) -> [u32; 2] {
     v.to_array().map(f32::to_bits)
 }
 
-/// Measures each chain that has no solver yet: finds its joints up the hierarchy, links them
-/// to it, and reads its links and rest directions from the `Transform`s. The first run
-/// starts when [`read_chains`](super::read::read_chains) reads it, later in the tick.
-pub(super) fn measure_chains(
-    mut commands: Commands,
-    mut new: Query<(Entity, &IkChain, &mut IkStatus), Without<IkChainSolver>>,
-    skeleton: Skeleton,
-) {
-    let mut claimed = HashSet::new();
-    for (entity, chain, mut status) in &mut new {
-        let (members, path) = find_joints(entity, chain, &skeleton, &claimed);
-        match measure(entity, chain, &members, &skeleton) {
-            Ok((mut solver, rest_rotations)) => {
-                claimed.extend(members.iter().copied());
-                for (index, (&joint, &rotation)) in members.iter().zip(&rest_rotations).enumerate()
-                {
-                    commands
-                        .entity(joint)
-                        .insert((IkJointOf(entity), IkJointRest { rotation, index }));
-                }
-                for &e in &path {
-                    if let Ok((transform, parent)) = skeleton.transforms.get(e) {
-                        let joint = skeleton.joints.contains(e);
-                        let shape =
-                            IkShape::of(entity, transform, parent.map(ChildOf::parent), joint);
-                        commands.entity(e).insert(shape);
-                    }
-                }
-                solver.path = path;
-                *status = IkStatus {
-                    joints: members.len() as u32,
-                    runs: status.runs,
-                    ..IkStatus::default()
-                };
-                commands.entity(entity).insert(solver);
-            }
-            Err(problem) => {
-                if status.problem.as_deref() != Some(problem.as_str()) {
-                    warn!("IK chain {entity}: {problem}");
-                    *status = IkStatus {
-                        state: IkState::Invalid,
-                        problem: Some(problem),
-                        ..IkStatus::default()
-                    };
-                }
-            }
+/// Measures the chain ending at `entity`: finds its joints up the hierarchy (none that
+/// another chain or `claimed` has), reads its links and rest directions from the
+/// `Transform`s, and links its joints and path to it (by `commands`).
+pub(super) fn measure_and_link(
+    commands: &mut Commands,
+    entity: Entity,
+    chain: &IkChain,
+    skeleton: &Skeleton,
+    claimed: &mut HashSet<Entity>,
+) -> Result<IkChainSolver, String> {
+    let (members, path) = find_joints(entity, chain, skeleton, claimed);
+    let (mut solver, rest_rotations) = measure(entity, chain, &members, skeleton)?;
+    claimed.extend(members.iter().copied());
+    for (index, (&joint, &rotation)) in members.iter().zip(&rest_rotations).enumerate() {
+        commands
+            .entity(joint)
+            .insert((IkJointOf(entity), IkJointRest { rotation, index }));
+    }
+    for &e in &path {
+        if let Ok((transform, parent)) = skeleton.transforms.get(e) {
+            let joint = skeleton.joints.contains(e);
+            let shape = IkShape::of(entity, transform, parent.map(ChildOf::parent), joint);
+            commands.entity(e).insert(shape);
         }
+    }
+    solver.path = path;
+    Ok(solver)
+}
+
+/// A chain's status once it is measured: a new start, its run count kept.
+pub(super) fn measured_status(solver: &IkChainSolver, status: &IkStatus) -> IkStatus {
+    IkStatus {
+        joints: solver.joints.len() as u32,
+        runs: status.runs,
+        ..IkStatus::default()
+    }
+}
+
+/// A chain that cannot be measured: `Invalid`, with the problem (warned about once).
+pub(super) fn unmeasurable(entity: Entity, status: &mut IkStatus, problem: String) {
+    if status.problem.as_deref() != Some(problem.as_str()) {
+        warn!("IK chain {entity}: {problem}");
+        *status = IkStatus {
+            state: IkState::Invalid,
+            problem: Some(problem),
+            ..IkStatus::default()
+        };
     }
 }
 

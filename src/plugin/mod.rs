@@ -50,6 +50,7 @@ use bevy::prelude::*;
 mod components;
 mod display;
 mod measure;
+mod prepare;
 mod read;
 mod resources;
 mod solve;
@@ -115,6 +116,7 @@ impl Plugin for IkPlugin {
         app.insert_resource(IkDisplay { smoothing: fixed })
             .init_resource::<IkControl>()
             .init_resource::<solver::IkWritten>()
+            .init_resource::<measure::IkReshaped>()
             .add_observer(measure::remeasure_on_insert)
             .add_observer(measure::unlink_on_remove)
             .configure_sets(
@@ -128,13 +130,7 @@ impl Plugin for IkPlugin {
             .add_systems(
                 self.schedule,
                 (
-                    (
-                        measure::watch_shapes,
-                        measure::measure_chains,
-                        read::read_chains,
-                    )
-                        .chain()
-                        .in_set(IkSystems::Prepare),
+                    prepare::prepare_chains.in_set(IkSystems::Prepare),
                     solve::solve_chains.in_set(IkSystems::Solve),
                     (writeback::write_joints, writeback::end_ticks)
                         .chain()

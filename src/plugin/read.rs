@@ -8,6 +8,7 @@ use bevy::math::Affine3A;
 use bevy::prelude::*;
 
 use super::components::{IkChain, IkJoint, IkJointOf, IkState, IkStatus, IkTarget};
+use super::measure::Measured;
 use super::solver::{
     Hierarchy, IkChainSolver, IkJointRest, IkWritten, MIN_BATCH, batches, relative_affine,
 };
@@ -33,18 +34,20 @@ pub(super) struct JointReader<'w, 's> {
 }
 
 /// Reads every measured chain (chains in parallel): see the module's documentation.
-pub(super) fn read_chains(
-    mut chains: Query<(&IkChain, &mut IkChainSolver, &mut IkStatus)>,
-    reader: JointReader,
-) {
+pub(super) fn read_chains(chains: &mut Measured, reader: &JointReader) {
     take_joint_edits(
         reader.ticks.this_run(),
         reader.written.0,
         &reader.edits,
-        &mut chains,
+        chains,
     );
-    let read = |(chain, mut solver, mut status): (&IkChain, Mut<IkChainSolver>, Mut<IkStatus>)| {
-        read_chain(chain, &mut solver, &mut status, &reader);
+    let read = |(_, chain, mut solver, mut status): (
+        Entity,
+        &IkChain,
+        Mut<IkChainSolver>,
+        Mut<IkStatus>,
+    )| {
+        read_chain(chain, &mut solver, &mut status, reader);
     };
     if chains.iter().len() <= MIN_BATCH {
         chains.iter_mut().for_each(read);
@@ -84,13 +87,13 @@ fn take_joint_edits(
     this_run: Tick,
     written: Tick,
     edits: &Query<(Entity, &IkJointOf, &IkJointRest, Ref<IkJoint>)>,
-    chains: &mut Query<(&IkChain, &mut IkChainSolver, &mut IkStatus)>,
+    chains: &mut Measured,
 ) {
     for (entity, of, rest, joint) in edits {
         if !joint.last_changed().is_newer_than(written, this_run) {
             continue;
         }
-        let Ok((chain, mut solver, _)) = chains.get_mut(of.0) else {
+        let Ok((_, chain, mut solver, _)) = chains.get_mut(of.0) else {
             continue;
         };
         if solver.joints.get(rest.index) == Some(&entity) {
@@ -101,7 +104,7 @@ fn take_joint_edits(
 }
 
 /// One chain's part of [`read_chains`].
-fn read_chain(
+pub(super) fn read_chain(
     chain: &IkChain,
     solver: &mut IkChainSolver,
     status: &mut IkStatus,
