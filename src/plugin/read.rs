@@ -10,7 +10,7 @@ use bevy::prelude::*;
 use super::components::{IkChain, IkJoint, IkJointOf, IkState, IkStatus, IkTarget};
 use super::measure::Measured;
 use super::solver::{
-    Hierarchy, IkChainSolver, IkJointRest, IkWritten, MIN_BATCH, batches, relative_affine,
+    Hierarchy, IkChainSolver, IkJointRest, IkWritten, for_each_chain, relative_affine,
 };
 use crate::ik::{self, Point, RunStatus, Solve};
 
@@ -49,14 +49,7 @@ pub(super) fn read_chains(chains: &mut Measured, reader: &JointReader) {
     )| {
         read_chain(chain, &mut solver, &mut status, reader);
     };
-    if chains.iter().len() <= MIN_BATCH {
-        chains.iter_mut().for_each(read);
-    } else {
-        chains
-            .par_iter_mut()
-            .batching_strategy(batches())
-            .for_each(read);
-    }
+    for_each_chain(chains, read);
 }
 
 /// Puts joint `i`'s limits and angle (from its authored pose) into the solver's, in the

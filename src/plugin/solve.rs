@@ -5,7 +5,7 @@ use bevy::prelude::*;
 use super::components::{IkChain, IkStatus};
 use super::read::{frame_settings, write_status};
 use super::resources::IkControl;
-use super::solver::{IkChainSolver, MIN_BATCH, batches};
+use super::solver::{IkChainSolver, for_each_chain};
 use crate::ik::Solve;
 
 /// Runs each moving chain's iterations for this tick, up to its
@@ -41,13 +41,5 @@ pub(super) fn solve_chains(
         solver.ended = run_status.is_finished();
         write_status(&mut status, solver, run_status);
     };
-    // A few chains are solved faster in place than by tasks on other threads.
-    if chains.iter().len() <= MIN_BATCH {
-        chains.iter_mut().for_each(step);
-    } else {
-        chains
-            .par_iter_mut()
-            .batching_strategy(batches())
-            .for_each(step);
-    }
+    for_each_chain(&mut chains, step);
 }

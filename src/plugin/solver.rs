@@ -3,6 +3,7 @@
 
 use bevy::ecs::batching::BatchingStrategy;
 use bevy::ecs::change_detection::Tick;
+use bevy::ecs::query::{ArchetypeFilter, ArchetypeQueryData, IterQueryData};
 use bevy::math::Affine3A;
 use bevy::prelude::*;
 
@@ -222,6 +223,26 @@ pub(super) fn batches() -> BatchingStrategy {
     BatchingStrategy::new()
         .batches_per_thread(8)
         .min_batch_size(MIN_BATCH)
+}
+
+/// Runs `f` on every chain `chains` matches: in place for a few (faster than tasks on other
+/// threads), in parallel [`batches`] for more.
+pub(super) fn for_each_chain<D, F>(
+    chains: &mut Query<D, F>,
+    f: impl Fn(D::Item<'_, '_>) + Send + Sync + Clone,
+) where
+    D: IterQueryData,
+    D::ReadOnly: ArchetypeQueryData,
+    F: ArchetypeFilter,
+{
+    if chains.iter().len() <= MIN_BATCH {
+        chains.iter_mut().for_each(f);
+    } else {
+        chains
+            .par_iter_mut()
+            .batching_strategy(batches())
+            .for_each(f);
+    }
 }
 
 /// The fewest joints a parallel task takes: joints cost less each than chains.
