@@ -478,6 +478,7 @@ fn the_scene_survives_bad_files_resizes_and_a_thousand_clicks() {
     // before quitting is a file event Bevy's watcher sends after its receiver is gone (a
     // panic in Bevy's own thread at exit).
     let shots = root.join("target/e2e/robust-shots");
+    let _ = std::fs::remove_dir_all(&shots);
     std::fs::create_dir_all(&shots).unwrap();
     let shot = shots.join("robust.png");
     let (_xvfb, display) = start_xvfb();
