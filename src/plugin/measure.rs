@@ -56,25 +56,16 @@ fn unlink(commands: &mut Commands, chain: Entity, solver: &IkChainSolver) {
     commands.entity(chain).try_remove::<IkChainSolver>();
 }
 
-/// An [`IkChain`] inserted (again): measured afresh at the next tick.
-pub(super) fn remeasure_on_insert(
-    insert: On<Insert, IkChain>,
+/// An [`IkChain`] inserted again, or removed (its entity despawned included): its joints
+/// and path are unlinked, to be measured afresh at the next tick or free for another chain.
+pub(super) fn unlink_chain<E: EntityEvent>(
+    event: On<E, IkChain>,
     mut commands: Commands,
     solvers: Query<&IkChainSolver>,
 ) {
-    if let Ok(solver) = solvers.get(insert.entity) {
-        unlink(&mut commands, insert.entity, solver);
-    }
-}
-
-/// An [`IkChain`] removed (or its entity despawned): its joints are free for another chain.
-pub(super) fn unlink_on_remove(
-    remove: On<Remove, IkChain>,
-    mut commands: Commands,
-    solvers: Query<&IkChainSolver>,
-) {
-    if let Ok(solver) = solvers.get(remove.entity) {
-        unlink(&mut commands, remove.entity, solver);
+    let chain = event.event_target();
+    if let Ok(solver) = solvers.get(chain) {
+        unlink(&mut commands, chain, solver);
     }
 }
 
@@ -146,7 +137,7 @@ impl ShapeChanges<'_, '_> {
             }
         }
         for (shape, parent) in &self.relinked {
-            if !shape.joint || shape.parent != parent.map(ChildOf::parent) {
+            if !shape.joint() || shape.parent != parent.map(ChildOf::parent) {
                 reshaped.insert(shape.chain);
             }
         }

@@ -117,8 +117,8 @@ impl Plugin for IkPlugin {
             .init_resource::<IkControl>()
             .init_resource::<solver::IkWritten>()
             .init_resource::<measure::IkReshaped>()
-            .add_observer(measure::remeasure_on_insert)
-            .add_observer(measure::unlink_on_remove)
+            .add_observer(measure::unlink_chain::<Insert>)
+            .add_observer(measure::unlink_chain::<Remove>)
             .configure_sets(
                 self.schedule,
                 (IkSystems::Prepare, IkSystems::Solve, IkSystems::Writeback).chain(),

@@ -137,12 +137,17 @@ pub(super) struct IkShape {
     pub(super) parent: Option<Entity>,
     pub(super) translation: Vec3,
     pub(super) scale: Vec3,
-    /// The rotation of an entity that is not a joint (a joint's is the solver's to turn).
+    /// The rotation of an entity that is not a joint (`None` for a joint, whose rotation
+    /// is the solver's to turn).
     pub(super) rotation: Option<Quat>,
-    pub(super) joint: bool,
 }
 
 impl IkShape {
+    /// Whether the entity was a joint when its chain was measured.
+    pub(super) fn joint(&self) -> bool {
+        self.rotation.is_none()
+    }
+
     /// The shape `transform` and `parent` give an entity of `chain`'s path.
     pub(super) fn of(
         chain: Entity,
@@ -156,7 +161,6 @@ impl IkShape {
             translation: transform.translation,
             scale: transform.scale,
             rotation: (!joint).then_some(transform.rotation),
-            joint,
         }
     }
 }
