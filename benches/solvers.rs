@@ -123,7 +123,7 @@ fn timed_solve(
     t0.elapsed()
 }
 
-/// The `k` crate's chain for the same arm: revolute joints about −z (clockwise positive),
+/// The `k` crate's chain for the same arm: revolute joints about +z (counter-clockwise),
 /// each at the top centre of its parent, the same limits, a fixed tip.
 fn k_chain(file: &ArmFile) -> k::SerialChain<f64> {
     use k::nalgebra::{Translation3, Vector3};
@@ -134,7 +134,7 @@ fn k_chain(file: &ArmFile) -> k::SerialChain<f64> {
         let node: k::Node<f64> = k::NodeBuilder::new()
             .name(&format!("joint{i}"))
             .joint_type(k::JointType::Rotational {
-                axis: -Vector3::z_axis(),
+                axis: Vector3::z_axis(),
             })
             .translation(offset)
             .limits(Some(k::joint::Range::new(link.limits.min, link.limits.max)))

@@ -31,7 +31,7 @@ const SKIN: Color = Color::srgb(0.93, 0.76, 0.62);
 const SHIRT: Color = Color::srgb(0.25, 0.45, 0.8);
 
 /// An arm hanging from `shoulder` (in the torso's frame): upper arm, forearm, hand, the
-/// elbow bending one way (`elbow` degrees, clockwise positive), reaching for `target`.
+/// elbow bending one way (`elbow` degrees, counter-clockwise positive), reaching for `target`.
 fn spawn_arm(
     commands: &mut Commands,
     torso: Entity,
@@ -100,7 +100,7 @@ fn spawn_character(mut commands: Commands) {
         &mut commands,
         torso,
         Vec2::new(-82.0, 85.0),
-        (-150.0, 0.0),
+        (0.0, 150.0),
         ball,
         "left arm",
     );
@@ -108,7 +108,7 @@ fn spawn_character(mut commands: Commands) {
         &mut commands,
         torso,
         Vec2::new(82.0, 85.0),
-        (0.0, 150.0),
+        (-150.0, 0.0),
         cursor,
         "right arm",
     );

@@ -14,10 +14,11 @@ fn main() {
         .run();
 }
 
-/// Upper arm, forearm and hand: length (pixels), limits (degrees, clockwise positive).
+/// Upper arm, forearm and hand: length (pixels), limits (degrees, counter-clockwise positive,
+/// as `Quat::from_rotation_z` turns: the elbow bends one way only).
 const LINKS: [(f32, f32, f32); 3] = [
     (150.0, -180.0, 180.0),
-    (120.0, -150.0, 0.0),
+    (120.0, 0.0, 150.0),
     (50.0, -70.0, 70.0),
 ];
 

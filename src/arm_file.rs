@@ -74,7 +74,8 @@ pub struct LinkDef {
     pub length_ratio: f64,
     /// Drawn width, world units.
     pub width: f64,
-    /// Lower joint limit, degrees, clockwise positive.
+    /// Lower joint limit, degrees, **clockwise positive** (the report's convention, which
+    /// arm files keep; see [`limits_from_file`]).
     pub min_deg: f64,
     /// Upper joint limit, degrees, clockwise positive.
     pub max_deg: f64,
@@ -337,11 +338,42 @@ impl ArmFile {
                 .zip(self.lengths())
                 .map(|(l, length)| ik::Link {
                     length,
-                    limits: ik::Limits::from_degrees(l.min_deg, l.max_deg),
+                    limits: limits_from_file(l.min_deg, l.max_deg),
                 })
                 .collect(),
         }
     }
+}
+
+// The report's angles, which arm files (and the inspector and command line that show
+// them) keep: degrees, clockwise positive. The crate counts radians counter-clockwise, as
+// Bevy's `Rot2` and `Quat::from_rotation_z` do; these four functions are the one place the
+// two meet.
+
+/// A joint angle in the file's convention (degrees, clockwise positive) as the crate's
+/// (radians, counter-clockwise positive).
+pub fn angle_from_file(degrees: f64) -> f64 {
+    -degrees.to_radians()
+}
+
+/// A joint angle in the crate's convention as the file's (degrees, clockwise positive).
+pub fn angle_to_file(radians: f64) -> f64 {
+    // `+ 0.0` turns the −0 of a zero angle into 0, so that it prints as "0".
+    -radians.to_degrees() + 0.0
+}
+
+/// A file's `[min_deg, max_deg]` (clockwise positive) as the crate's limits: the range
+/// mirrored, so the file's lower bound (furthest counter-clockwise) becomes the upper.
+pub fn limits_from_file(min_deg: f64, max_deg: f64) -> ik::Limits {
+    ik::Limits {
+        min: angle_from_file(max_deg),
+        max: angle_from_file(min_deg),
+    }
+}
+
+/// The crate's limits as a file's `(min_deg, max_deg)`, the inverse of [`limits_from_file`].
+pub fn limits_to_file(limits: ik::Limits) -> (f64, f64) {
+    (angle_to_file(limits.max), angle_to_file(limits.min))
 }
 
 #[cfg(test)]

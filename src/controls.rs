@@ -110,7 +110,7 @@ pub const MOUSE: [(&str, &str); 2] = [
 pub const INSPECTOR: [(&str, &str); 6] = [
     (
         "Joints",
-        "each joint's angle and limits in degrees (clockwise positive); a limit moved past the angle clamps it and the arm solves again",
+        "each joint's angle and limits in degrees, clockwise positive as arm files count them; a limit moved past the angle clamps it and the arm solves again",
     ),
     (
         "Solver",

@@ -357,11 +357,11 @@ fn a_joint_edited_mid_run_reaches_the_solver_without_a_restart() {
     updates(&mut app, 2);
     let (arm_links, _, _) = arm(&mut app);
     let (upper_arm, forearm) = (arm_links.links[1], arm_links.links[2]);
-    app.world_mut().get_mut::<IkJoint>(forearm).unwrap().angle = -1.0;
+    app.world_mut().get_mut::<IkJoint>(forearm).unwrap().angle = 1.0;
     app.update();
     let (_, solver, _) = arm(&mut app);
-    assert_eq!(solver.angles[2], -1.0, "the solver took the edited angle");
-    assert_eq!(app.world().get::<IkJoint>(forearm).unwrap().angle, -1.0);
+    assert_eq!(solver.angles[2], 1.0, "the solver took the edited angle");
+    assert_eq!(app.world().get::<IkJoint>(forearm).unwrap().angle, 1.0);
     // Limits that leave the current angle outside: clamped into them at once.
     let before = app.world().get::<IkJoint>(upper_arm).unwrap().angle;
     let new_min = before + 0.2;
@@ -395,7 +395,7 @@ fn a_joint_edited_mid_run_reaches_the_solver_without_a_restart() {
 /// precision.
 #[test]
 fn report_method_in_the_scene_matches_solve_on_the_command_line() {
-    use arm_ik::arm_file::ArmFile;
+    use arm_ik::arm_file::{ArmFile, angle_to_file};
     use arm_ik::cli::solve::{solve_one, start_pose};
 
     // Exactly representable in f32, so the scene's target is the command line's.
@@ -424,7 +424,7 @@ fn report_method_in_the_scene_matches_solve_on_the_command_line() {
         &SolverSettings::report(),
     )
     .unwrap();
-    let scene_deg: Vec<f64> = scene.angles.iter().map(|a| a.to_degrees()).collect();
+    let scene_deg: Vec<f64> = scene.angles.iter().map(|&a| angle_to_file(a)).collect();
     assert_eq!(
         scene_deg, cli.angles_deg,
         "scene {scene_deg:?} vs command line {:?}",
@@ -515,10 +515,12 @@ fn saving_the_arm_file_reloads_it_and_a_bad_save_keeps_the_old_arm() {
         load_error(app).is_none()
     });
     updates(&mut app, 2);
+    // The file's clockwise [-50°, 40°] is the joint's counter-clockwise [-40°, 50°].
     let upper = joints(&mut app)[1];
     assert!(
-        (f64::from(upper.min) - (-50f64).to_radians()).abs() < 1e-6
-            && (f64::from(upper.max) - 40f64.to_radians()).abs() < 1e-6
+        (f64::from(upper.min) - (-40f64).to_radians()).abs() < 1e-6
+            && (f64::from(upper.max) - 50f64.to_radians()).abs() < 1e-6,
+        "{upper:?}"
     );
     assert_eq!(arm(&mut app).2, target, "the target is kept");
     std::fs::remove_dir_all(&dir).unwrap();
@@ -564,8 +566,8 @@ fn a_bad_arm_file_is_reported_and_the_arm_is_kept() {
     );
     let upper = joints(&mut app)[1];
     assert!(
-        (f64::from(upper.min) - (-90f64).to_radians()).abs() < 1e-6,
-        "the good arm stays"
+        (f64::from(upper.max) - 90f64.to_radians()).abs() < 1e-6,
+        "the good arm stays: {upper:?}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -178,3 +178,34 @@ fn save_then_load_gives_the_same_arm_and_leaves_no_temporary_file() {
     assert_eq!(leftovers, [std::ffi::OsString::from("saved.ron")]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn file_angles_count_clockwise_and_the_crate_counter_clockwise() {
+    // The report's upper arm may turn 100° counter-clockwise and 80° clockwise: in the
+    // crate's convention that is [-80°, 100°].
+    let limits = limits_from_file(-100.0, 80.0);
+    assert!(
+        (limits.min - (-80f64).to_radians()).abs() < 1e-12,
+        "{limits:?}"
+    );
+    assert!(
+        (limits.max - 100f64.to_radians()).abs() < 1e-12,
+        "{limits:?}"
+    );
+    assert_eq!(limits_to_file(limits), (-100.0, 80.0));
+    // A clockwise file angle turns the link towards +x, as the report draws it.
+    let chain = ik::Chain {
+        base: ik::Point::ZERO,
+        links: vec![ik::Link {
+            length: 1.0,
+            limits: ik::Limits::FREE,
+        }],
+    };
+    let tip = chain.tip(&[angle_from_file(90.0)]);
+    assert!(
+        (tip.x - 1.0).abs() < 1e-12 && tip.y.abs() < 1e-12,
+        "{tip:?}"
+    );
+    assert_eq!(angle_to_file(0.0).to_string(), "0");
+    assert_eq!(angle_to_file(angle_from_file(-12.5)), -12.5);
+}

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use serde::Serialize;
 
-use crate::arm_file::ArmFile;
+use crate::arm_file::{ArmFile, angle_from_file, angle_to_file};
 use crate::ik::{self, Method, Point, Run, Solve, SolverSettings};
 use crate::targets::{parse_line, parse_point};
 
@@ -23,7 +23,8 @@ pub struct SolveArgs {
     /// The update rule: report, dls, limit-aware, ccd, fabrik, transpose or sdls.
     #[arg(long, default_value = "limit-aware", value_parser = parse_method)]
     pub method: Method,
-    /// Start from these joint angles, degrees, comma-separated (default: the rest pose).
+    /// Start from these joint angles, degrees, clockwise positive as in arm files,
+    /// comma-separated (default: the rest pose).
     #[arg(
         long,
         value_name = "DEG,…",
@@ -57,7 +58,7 @@ pub(super) fn parse_method(s: &str) -> Result<Method, String> {
 pub struct Solution {
     /// The target, world units.
     pub target: [f64; 2],
-    /// Final joint angles, degrees, clockwise positive.
+    /// Final joint angles, degrees, clockwise positive (as arm files count them).
     pub angles_deg: Vec<f64>,
     /// Final end effector, world units.
     pub tip: [f64; 2],
@@ -92,7 +93,7 @@ pub fn solve_one(
     let status = run.status();
     Ok(Solution {
         target: [target.x, target.y],
-        angles_deg: angles.iter().map(|a| a.to_degrees()).collect(),
+        angles_deg: angles.iter().map(|&a| angle_to_file(a)).collect(),
         tip: [tip.x, tip.y],
         distance: tip.distance(target),
         iterations: run.iterations(),
@@ -135,7 +136,7 @@ pub fn start_pose(
     }
     let mut out = Vec::with_capacity(from.len());
     for ((deg, link), def) in from.iter().zip(&chain.links).zip(&file.links) {
-        let a = deg.to_radians();
+        let a = angle_from_file(*deg);
         if !a.is_finite() {
             return Err(format!("--from: {} angle {deg} is not finite", def.name));
         }
@@ -302,7 +303,7 @@ mod tests {
             .as_array()
             .unwrap()
             .iter()
-            .map(|v| v.as_f64().unwrap().to_radians())
+            .map(|v| angle_from_file(v.as_f64().unwrap()))
             .collect();
         let tip = chain.tip(&angles);
         assert!((tip.x - back["tip"][0].as_f64().unwrap()).abs() < 1e-6);

@@ -1,13 +1,20 @@
-//! Angle helpers every part of the solver shares, in the solver's convention: radians,
-//! clockwise positive, headings measured from +y.
+//! Angle helpers every part of the solver shares, in the solver's convention (Bevy's):
+//! radians, counter-clockwise positive, headings measured from +y.
 
 use std::f64::consts::{PI, TAU};
 
 use super::chain::Point;
 
-/// The angle of `v` clockwise from +y, radians in (−π, π]: a link's heading.
+/// The angle of `v` counter-clockwise from +y, radians in (−π, π]: a link's heading.
 pub fn heading(v: Point) -> f64 {
-    v.x.atan2(v.y)
+    (-v.x).atan2(v.y)
+}
+
+/// The unit vector of heading `h` (counter-clockwise from +y), the inverse of [`heading`].
+#[inline]
+pub fn direction(h: f64) -> Point {
+    let (s, c) = h.sin_cos();
+    Point::new(-s, c)
 }
 
 /// `angle` plus the whole turns that bring it nearest `near`.
@@ -25,10 +32,10 @@ pub fn wrap_angle(a: f64) -> f64 {
     }
 }
 
-/// `v` turned clockwise by `angle`.
+/// `v` turned counter-clockwise by `angle`.
 pub fn turned(v: Point, angle: f64) -> Point {
     let (s, c) = angle.sin_cos();
-    Point::new(v.x * c + v.y * s, v.y * c - v.x * s)
+    Point::new(v.x * c - v.y * s, v.x * s + v.y * c)
 }
 
 #[cfg(test)]
@@ -53,5 +60,16 @@ mod tests {
         let t = turned(v, 0.7);
         assert!((heading(t) - wrap_angle(h + 0.7)).abs() < 1e-12);
         assert_eq!(nearest_turn(0.1, 7.0), 0.1 + TAU);
+    }
+
+    #[test]
+    fn headings_count_counter_clockwise_from_up() {
+        // A quarter turn counter-clockwise from +y is -x, as Rot2 and Quat::from_rotation_z
+        // turn +y.
+        assert!((heading(Point::new(-1.0, 0.0)) - PI / 2.0).abs() < 1e-12);
+        let d = direction(0.3);
+        assert!((heading(d) - 0.3).abs() < 1e-12 && (d.length() - 1.0).abs() < 1e-12);
+        let up = turned(Point::new(0.0, 1.0), PI / 2.0);
+        assert!(up.distance(Point::new(-1.0, 0.0)) < 1e-12, "{up:?}");
     }
 }

@@ -74,7 +74,7 @@ impl Mul<f64> for Point {
     }
 }
 
-/// The range a joint angle may take, in radians, clockwise positive. `min <= max`.
+/// The range a joint angle may take, in radians, counter-clockwise positive. `min <= max`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Limits {
     /// Smallest allowed angle, radians.
@@ -126,7 +126,8 @@ impl Limits {
 pub struct Link {
     /// Length from the joint (bottom centre) to the next joint (top centre), world units, > 0.
     pub length: f64,
-    /// Range of the joint angle relative to the parent link, radians, clockwise positive.
+    /// Range of the joint angle relative to the parent link, radians, counter-clockwise
+    /// positive.
     pub limits: Limits,
 }
 
@@ -200,7 +201,7 @@ impl Chain {
             let (sin, cos) = sin_cos_lanes(h);
             for (k, link) in self.links[i..i + m].iter().enumerate() {
                 at(i + k, p);
-                p += Point::new(sin[k], cos[k]) * link.length;
+                p += Point::new(-sin[k], cos[k]) * link.length;
             }
             i += m;
         }
@@ -209,13 +210,14 @@ impl Chain {
 
     /// The analytic Jacobian of the end effector: `columns[i]` = dE/dθᵢ.
     ///
-    /// With clockwise-positive angles the rotation axis is (0, 0, −1), so the column is
-    /// (0, 0, −1) × (E − Pᵢ) = ((E − Pᵢ).y, −(E − Pᵢ).x), the report's formula. Returns E.
+    /// With counter-clockwise-positive angles the rotation axis is +z, so the column is
+    /// (0, 0, 1) × (E − Pᵢ) = (−(E − Pᵢ).y, (E − Pᵢ).x): the report's formula, whose angles
+    /// count clockwise about −z, mirrored. Returns E.
     pub fn jacobian(&self, angles: &[f64], pivots: &mut [Point], columns: &mut [Point]) -> Point {
         let tip = self.pivots(angles, pivots);
         for (pivot, column) in pivots.iter().zip(columns.iter_mut()) {
             let r = tip - *pivot;
-            *column = Point::new(r.y, -r.x);
+            *column = Point::new(-r.y, r.x);
         }
         tip
     }
@@ -441,11 +443,11 @@ mod tests {
     }
 
     #[test]
-    fn positive_angle_turns_clockwise() {
+    fn positive_angle_turns_counter_clockwise() {
         let chain = arm();
         let tip = chain.tip(&[std::f64::consts::FRAC_PI_2, 0.0, 0.0, 0.0, 0.0]);
-        // Clockwise from up is towards +x.
-        assert!((tip.x - (0.5 + 3.9)).abs() < 1e-12, "{tip:?}");
+        // Counter-clockwise from up is towards −x, as `Quat::from_rotation_z` turns +y.
+        assert!((tip.x - (0.5 - 3.9)).abs() < 1e-12, "{tip:?}");
         assert!((tip.y + 1.2).abs() < 1e-12, "{tip:?}");
     }
 

@@ -13,9 +13,11 @@
 //! - restart: the poses a stalled run restarts from, and [`SplitMix64`];
 //! - [`reach`]: the reachability map.
 //!
-//! Conventions (the report's): a joint angle is relative to its parent link, in radians,
-//! **clockwise positive**, and 0 means "straight along the parent"; the first link's parent
-//! direction is world +y, so the rest pose (all zeros) is the straight arm pointing up.
+//! Conventions (Bevy's, as `Rot2` and `Quat::from_rotation_z`): a joint angle is relative to
+//! its parent link, in radians, **counter-clockwise positive**, and 0 means "straight along
+//! the parent"; the first link's parent direction is world +y, so the rest pose (all zeros)
+//! is the straight arm pointing up. (The report counts clockwise in degrees; arm files keep
+//! its convention, converted in `arm_file` alone.)
 
 mod angle;
 mod chain;
@@ -29,7 +31,7 @@ mod settings;
 #[cfg(test)]
 mod proptests;
 
-pub use angle::{heading, nearest_turn, wrap_angle};
+pub use angle::{direction, heading, nearest_turn, wrap_angle};
 pub use chain::{Chain, Limits, Link, MAX_COORDINATE, Point, manipulability};
 pub use methods::damped_right_inverse;
 pub use paced::ChainRun;

@@ -6,7 +6,7 @@
 //! 1. forward kinematics gives the end effector E and every pivot Pᵢ;
 //! 2. the distance D = |T − E| is compared with the best seen (whose pose is remembered),
 //!    with the threshold, the iteration cap and the stall checks;
-//! 3. the Jacobian's columns are Jᵢ = (0, 0, −1) × (E − Pᵢ);
+//! 3. the Jacobian's columns are Jᵢ = (0, 0, 1) × (E − Pᵢ) (angles counter-clockwise);
 //! 4. Δθ from the method's step rule (one file each in `methods/`);
 //! 5. θ ← θ + Δθ, each angle then held in its limits when constraints are on.
 //!

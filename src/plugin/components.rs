@@ -12,8 +12,9 @@ pub use crate::ik::EndReason as IkEndReason;
 ///
 /// The pose the hierarchy has when its chain is first solved is the joint's rest pose
 /// (angle 0); `angle` and the limits are measured from it. Angles are in radians,
-/// **clockwise positive** (the convention of the whole crate), so `min` is how far the
-/// joint may turn counter-clockwise (usually negative) and `max` how far clockwise.
+/// **counter-clockwise positive**, as Bevy's `Rot2`, `Quat::from_rotation_z` and
+/// `Transform::rotate_z` count them: `max` is how far the joint may turn counter-clockwise
+/// and `min` (usually negative) how far clockwise.
 ///
 /// The solver writes `angle` every tick; a game may write it, or the limits, at any time
 /// and the chain picks the edit up at its next tick (starting a new run from there).
@@ -21,11 +22,13 @@ pub use crate::ik::EndReason as IkEndReason;
 #[reflect(Component, Debug, Clone, PartialEq)]
 #[require(Transform)]
 pub struct IkJoint {
-    /// Angle from the rest pose, radians, clockwise positive.
+    /// Angle from the rest pose, radians, counter-clockwise positive.
     pub angle: f32,
-    /// Lower limit, radians, clockwise positive (`-f32::INFINITY` for none).
+    /// Lower limit (the furthest clockwise), radians, counter-clockwise positive
+    /// (`-f32::INFINITY` for none).
     pub min: f32,
-    /// Upper limit, radians, clockwise positive (`f32::INFINITY` for none); `min <= max`.
+    /// Upper limit (the furthest counter-clockwise), radians, counter-clockwise positive
+    /// (`f32::INFINITY` for none); `min <= max`.
     pub max: f32,
 }
 
@@ -45,17 +48,19 @@ impl IkJoint {
         }
     }
 
-    /// This joint limited to `[min, max]`, radians from the rest pose, clockwise positive.
+    /// This joint limited to `[min, max]`, radians from the rest pose, counter-clockwise
+    /// positive.
     pub const fn with_limits(self, min: f32, max: f32) -> Self {
         Self { min, max, ..self }
     }
 
-    /// This joint limited to `[min, max]`, in degrees, clockwise positive.
+    /// This joint limited to `[min, max]`, in degrees, counter-clockwise positive.
     pub fn with_limits_deg(self, min: f32, max: f32) -> Self {
         self.with_limits(min.to_radians(), max.to_radians())
     }
 
-    /// This joint starting at `angle` radians from its rest pose (clockwise positive).
+    /// This joint starting at `angle` radians from its rest pose (counter-clockwise
+    /// positive).
     pub const fn with_angle(self, angle: f32) -> Self {
         Self { angle, ..self }
     }

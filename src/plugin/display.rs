@@ -47,7 +47,7 @@ pub(super) fn display_joints(
                 return;
             };
             let shown = before + (now - before) * blend - offset;
-            let rotation = Quat::from_rotation_z(-(shown as f32)) * rest.rotation;
+            let rotation = Quat::from_rotation_z(shown as f32) * rest.rotation;
             if transform.rotation != rotation {
                 transform.rotation = rotation;
             }

@@ -19,7 +19,7 @@ use bevy::ecs::system::SystemParam;
 use bevy::prelude::*;
 
 use super::{Arm, ArmLoadError, ArmSource, Canvas, Comparison, MainArm, file_chain, spawn_arm};
-use crate::arm_file::{ArmFile, ArmFileError, LinkDef};
+use crate::arm_file::{ArmFile, ArmFileError, LinkDef, limits_to_file};
 use crate::ik::SolverSettings;
 use crate::plugin::{IkChain, IkChainSolver, IkJoint};
 
@@ -371,8 +371,8 @@ fn save_arms(
 
 /// Degrees as saved: rounded to 1e-5°, finer than the f32 radians a joint holds resolve,
 /// so that a limit read from a file in whole degrees saves as those degrees again.
-fn saved_degrees(radians: f64) -> f64 {
-    (radians.to_degrees() * 1e5).round() / 1e5
+fn saved_degrees(degrees: f64) -> f64 {
+    (degrees * 1e5).round() / 1e5 + 0.0
 }
 
 /// The arm file for the scene as it stands: `loaded` with the joints' current limits, the
@@ -389,10 +389,10 @@ pub fn current_arm_file(
         .iter()
         .zip(joints)
         .map(|(def, joint)| {
-            let limits = joint.limits();
+            let (min_deg, max_deg) = limits_to_file(joint.limits());
             LinkDef {
-                min_deg: saved_degrees(limits.min),
-                max_deg: saved_degrees(limits.max),
+                min_deg: saved_degrees(min_deg),
+                max_deg: saved_degrees(max_deg),
                 ..def.clone()
             }
         })

@@ -171,7 +171,7 @@ pub fn file_chain(file: &ArmFile, target: Option<Vec2>) -> IkChain {
 }
 
 /// Spawns the arm of `file` with `chain` on its tip, its joints at rest or at `start`
-/// (radians, clockwise positive, one per joint), drawn `see_through` behind a main arm;
+/// (radians, counter-clockwise positive, one per joint), drawn `see_through` behind a main arm;
 /// returns the chain (tip) entity.
 pub fn spawn_arm(
     commands: &mut Commands,

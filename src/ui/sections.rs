@@ -4,6 +4,7 @@
 use bevy::prelude::*;
 use bevy_egui::egui;
 
+use crate::arm_file::{angle_to_file, limits_from_file, limits_to_file};
 use crate::controls;
 use crate::ik::{Method, SolverSettings};
 use crate::plugin::{IkChain, IkChainSolver, IkJoint, IkState, IkStatus};
@@ -169,7 +170,8 @@ pub(super) fn joints_section(
     joints: &mut Query<(&Name, &mut IkJoint)>,
     constraints: bool,
 ) {
-    ui.strong("Joints (degrees, clockwise positive)");
+    // The arm file's convention, so that the numbers here are the ones a saved file holds.
+    ui.strong("Joints (degrees, clockwise positive, as in arm files)");
     egui::Grid::new("joints")
         .num_columns(4)
         .striped(true)
@@ -185,8 +187,7 @@ pub(super) fn joints_section(
                 };
                 ui.label(name.as_str());
                 ui.label(degrees_label(f64::from(joint.angle)));
-                let mut min = joint.min.to_degrees();
-                let mut max = joint.max.to_degrees();
+                let (mut min, mut max) = limits_to_file(joint.limits());
                 let min_edit = ui.add(
                     egui::DragValue::new(&mut min)
                         .range(-360.0..=360.0)
@@ -208,8 +209,9 @@ pub(super) fn joints_section(
                     if max_edit.changed() && max < min {
                         min = max;
                     }
-                    joint.min = min.to_radians();
-                    joint.max = max.to_radians();
+                    let limits = limits_from_file(min, max);
+                    joint.min = limits.min as f32;
+                    joint.max = limits.max as f32;
                     if constraints {
                         joint.angle = joint.limits().clamp(f64::from(joint.angle)) as f32;
                     }
@@ -328,10 +330,11 @@ pub(super) fn controls_section(ui: &mut egui::Ui) {
     }
 }
 
-/// An angle in radians as the inspector shows it: degrees to one decimal, never "-0.0" (a
-/// joint resting a hair's breadth below 0 at its limit reads 0.0).
+/// A joint angle (radians, counter-clockwise) as the inspector shows it: in the arm file's
+/// degrees to one decimal, never "-0.0" (a joint resting a hair's breadth from 0 at its
+/// limit reads 0.0).
 pub(super) fn degrees_label(radians: f64) -> String {
-    let tenths = (radians.to_degrees() * 10.0).round();
+    let tenths = (angle_to_file(radians) * 10.0).round();
     // Adding 0.0 turns −0.0 into +0.0.
     format!("{:7.1}", tenths / 10.0 + 0.0)
 }
@@ -344,7 +347,8 @@ mod tests {
     fn angles_read_in_degrees_without_a_negative_zero() {
         assert_eq!(degrees_label(-1e-9).trim(), "0.0");
         assert_eq!(degrees_label(-0.0).trim(), "0.0");
-        assert_eq!(degrees_label(std::f64::consts::FRAC_PI_2).trim(), "90.0");
-        assert_eq!(degrees_label(-0.8_f64.to_radians()).trim(), "-0.8");
+        // Counter-clockwise radians read as the file's clockwise degrees.
+        assert_eq!(degrees_label(std::f64::consts::FRAC_PI_2).trim(), "-90.0");
+        assert_eq!(degrees_label(0.8_f64.to_radians()).trim(), "-0.8");
     }
 }

@@ -107,11 +107,11 @@ fn draw_overlays(
                 let saturated =
                     (angle - limits.min).abs() < 1e-6 || (angle - limits.max).abs() < 1e-6;
                 let colour = if saturated { SATURATED } else { LIMIT_ARC };
-                // Joint angles are clockwise; a gizmo arc starts at its rotated +y and sweeps
-                // counter-clockwise, so it starts at the clockwise-most bound.
+                // A gizmo arc starts at its rotated +y and sweeps counter-clockwise, as joint
+                // angles count: it starts at the lower bound.
                 gizmos
                     .arc_2d(
-                        Isometry2d::new(pivot, Rot2::radians(parent - hi)),
+                        Isometry2d::new(pivot, Rot2::radians(parent + lo)),
                         span,
                         radius,
                         colour,

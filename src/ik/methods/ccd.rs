@@ -17,8 +17,8 @@ pub(super) fn step(step: &Step, angles: &mut [f64]) -> f64 {
         if r.length() == 0.0 || t.length() == 0.0 {
             continue;
         }
-        // Clockwise from r to t.
-        let turn = (r.x * t.y - r.y * t.x).atan2(r.dot(t)) * -settings.step_fraction;
+        // Counter-clockwise from r to t.
+        let turn = (r.x * t.y - r.y * t.x).atan2(r.dot(t)) * settings.step_fraction;
         let mut next = angles[i] + turn;
         if settings.constraints {
             next = chain.links[i].limits.clamp(next);

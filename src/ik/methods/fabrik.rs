@@ -10,8 +10,8 @@
 
 use std::f64::consts::PI;
 
-use super::super::angle::{heading, nearest_turn};
-use super::super::chain::{Limits, Point};
+use super::super::angle::{direction, heading, nearest_turn};
+use super::super::chain::Limits;
 use super::{Scratch, Step};
 
 /// One backward and one forward pass; returns the largest change.
@@ -33,7 +33,7 @@ pub(super) fn step(step: &Step, scratch: &mut Scratch, angles: &mut [f64]) -> f6
             let relative = joint_angle(child_heading - h, angles[i + 1], limits, true);
             h = child_heading - relative;
         }
-        points[i] = points[i + 1] - Point::new(h.sin(), h.cos()) * chain.links[i].length;
+        points[i] = points[i + 1] - direction(h) * chain.links[i].length;
         child_heading = h;
     }
     // Forward: the base back in place, each joint's angle from its parent's heading.
@@ -50,8 +50,7 @@ pub(super) fn step(step: &Step, scratch: &mut Scratch, angles: &mut [f64]) -> f6
         );
         next[i] = angle;
         parent_heading += angle;
-        points[i + 1] = points[i]
-            + Point::new(parent_heading.sin(), parent_heading.cos()) * chain.links[i].length;
+        points[i + 1] = points[i] + direction(parent_heading) * chain.links[i].length;
     }
     blend(angles, next, settings.step_fraction)
 }

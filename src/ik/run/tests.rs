@@ -1,5 +1,6 @@
 use super::*;
 use crate::arm_file::ArmFile;
+use crate::ik::angle::direction;
 
 fn report_arm(constrained: bool) -> Chain {
     let mut chain = ArmFile::builtin().chain();
@@ -27,7 +28,7 @@ fn every_method_reaches_a_reachable_target_within_limits() {
         let settings = SolverSettings::for_method(method);
         // Bent a little: the undamped report method cannot leave the straight
         // (singular) rest pose towards a target below the tip.
-        let mut angles = [0.0, -0.2, -0.4, -0.2, 0.0];
+        let mut angles = [0.0, 0.2, 0.4, 0.2, 0.0];
         let mut run = Run::default();
         run.start(&chain, &angles, target, &settings).unwrap();
         while !run.iterate(&chain, &mut angles, &settings).is_finished() {
@@ -67,12 +68,11 @@ fn unreachable_target_ends_in_the_best_pose_straight_towards_it() {
             assert_eq!(angles.as_slice(), run.best_angles());
             let best = chain.tip(&angles).distance(target);
             // Unconstrained, the optimum is the straight arm pointing at the target.
-            // With limits the collar bone stops at 15°, and the rest points at the
-            // target from the collar bone's end.
+            // With limits the collar bone stops at 15° clockwise (its lower limit), and
+            // the rest points at the target from the collar bone's end.
             let straight = if constrained {
                 let collar = chain.links[0];
-                let (s, c) = collar.limits.max.sin_cos();
-                let shoulder = chain.base + Point::new(s, c) * collar.length;
+                let shoulder = chain.base + direction(collar.limits.min) * collar.length;
                 shoulder.distance(target) - (chain.reach() - collar.length)
             } else {
                 chain.base.distance(target) - chain.reach()
