@@ -621,7 +621,7 @@ fn paper_section(rng: &mut Rng, count: usize) -> Value {
         "paper"
     );
     let mut rows = Vec::new();
-    for method in Method::ALL {
+    for method in Method::ITERATIVE {
         let s = SolverSettings {
             threshold: PAPER_TOLERANCE,
             constraints: false,
@@ -816,7 +816,7 @@ fn main() {
         "method", "solved", "it mean", "it p99", "median µs", "p99 µs", "ns/iter", "allocs"
     );
     let mut reach_rows = Vec::new();
-    for method in Method::ALL {
+    for method in Method::ITERATIVE {
         let o = run_method(&chain, method, &reachable);
         reach_rows.push(method_table_row(method.name(), &o));
     }
@@ -890,7 +890,7 @@ fn main() {
     // The reference is a pose the search found, so it bounds the true optimum from above;
     // where a method found a closer pose, that one is the better bound. Gaps against the best
     // known are therefore lower bounds on the true gaps, and the tightest this run can give.
-    let outcomes: Vec<(Method, Outcome)> = Method::ALL
+    let outcomes: Vec<(Method, Outcome)> = Method::ITERATIVE
         .into_iter()
         .map(|m| (m, run_method(&chain, m, &anywhere)))
         .collect();

@@ -560,3 +560,228 @@ fn a_reshaped_skeleton_is_measured_again_by_itself() {
     assert_eq!(status(&app, chain).joints, 3);
     reach_for(&mut app, &three, &[-0.2, 0.4, 0.5]);
 }
+
+/// A leg under `body`: a hip joint at the body's origin, a knee 1.0 below it (bending only
+/// counter-clockwise, up to 2.6 rad), the foot 0.9 below the knee, bending `bend`'s way.
+/// Returns ([hip, knee], chain).
+fn spawn_leg(app: &mut App, body: Entity, target: Vec2, bend: IkBend) -> (Vec<Entity>, Entity) {
+    let world = app.world_mut();
+    let hip = world
+        .spawn((
+            IkJoint::new().with_limits(-2.0, 2.0),
+            Transform::default(),
+            ChildOf(body),
+        ))
+        .id();
+    let knee = world
+        .spawn((
+            IkJoint::new().with_limits(0.0, 2.6),
+            Transform::from_xyz(0.0, -1.0, 0.0),
+            ChildOf(hip),
+            IkChain::to_point(target)
+                .with_offset(Vec2::new(0.0, -0.9))
+                .with_bend(bend),
+        ))
+        .id();
+    (vec![hip, knee], knee)
+}
+
+fn world_point(app: &App, e: Entity) -> Vec2 {
+    app.world()
+        .get::<GlobalTransform>(e)
+        .unwrap()
+        .translation()
+        .truncate()
+}
+
+/// Which side of the line from `root` to `target` the point `middle` is on: +1 left, −1
+/// right, 0 on it (a straight limb, to rounding).
+fn side(root: Vec2, target: Vec2, middle: Vec2) -> f32 {
+    let (t, m) = (target - root, middle - root);
+    let cross = t.perp_dot(m);
+    if cross.abs() <= 1e-4 * t.length() * m.length() {
+        0.0
+    } else {
+        cross.signum()
+    }
+}
+
+/// A two-joint limb is solved exactly: reached at the first tick in one iteration, the knee
+/// on the side asked for, within its limits; the same bend asked the other way is within
+/// the limits only iteratively (the knee bends one way) and says so by its iterations.
+#[test]
+fn a_two_joint_limb_is_solved_exactly_in_one_iteration() {
+    let mut app = create_app();
+    let body = app.world_mut().spawn(Transform::default()).id();
+    let target = Vec2::new(0.6, -1.2);
+    let (joints, chain) = spawn_leg(&mut app, body, target, IkBend::CounterClockwise);
+    app.update();
+    app.update();
+    let s = status(&app, chain);
+    assert_eq!(s.state, IkState::Reached, "{s:?}");
+    assert_eq!(s.iterations, 1, "{s:?}");
+    assert!(drawn_tip(&app, chain).distance(target) < 1e-3);
+    assert_within_limits(&app, &joints);
+    assert!(joint(&app, joints[1]).angle > 0.0);
+    // Counter-clockwise: the knee to the right of hip → foot target.
+    let (hip, knee) = (world_point(&app, joints[0]), world_point(&app, joints[1]));
+    assert_eq!(side(hip, target, knee), -1.0);
+}
+
+/// Along a target path that sweeps across the line below the hip (and past the hip itself,
+/// out of reach and back), a limb with a bend sign keeps its knee on that side at every
+/// tick; with a pole close to the line, the side first taken holds while the target swings
+/// a little either way of the hip–pole line, where a rule without hysteresis flips.
+#[test]
+fn the_knee_keeps_its_side_at_every_tick_along_a_path_across_the_root_line() {
+    let mut app = create_app();
+    let body = app.world_mut().spawn(Transform::default()).id();
+    let (joints, chain) = spawn_leg(
+        &mut app,
+        body,
+        Vec2::new(-0.5, -1.3),
+        IkBend::CounterClockwise,
+    );
+    let path: Vec<Vec2> = (0..=120)
+        .map(|i| {
+            let t = i as f32 / 120.0;
+            Vec2::new(
+                -0.8 + 1.6 * t,
+                -1.6 + 1.2 * (t * std::f32::consts::TAU).sin(),
+            )
+        })
+        .collect();
+    for &target in &path {
+        set_target(&mut app, chain, IkTarget::Point(target));
+        app.update();
+        app.update();
+        assert_within_limits(&app, &joints);
+        let (hip, knee) = (world_point(&app, joints[0]), world_point(&app, joints[1]));
+        // Out of reach the leg lies straight: on the line, never across it.
+        assert!(side(hip, target, knee) <= 0.0, "knee flipped at {target}");
+    }
+
+    // A pole just right of straight below the hip, the knee now free to bend either way:
+    // it starts on the pole's side, and holds there while the target swings to a hair
+    // either way of the hip–pole line.
+    app.world_mut().get_mut::<IkJoint>(joints[1]).unwrap().min = -2.6;
+    let pole = Vec2::new(0.05, -1.5);
+    app.world_mut().get_mut::<IkChain>(chain).unwrap().bend = IkBend::TowardPoint(pole);
+    let mut naive_flips = 0;
+    let mut previous_naive = 0.0;
+    for i in 0..=80 {
+        let x = 0.03 + 0.08 * (i as f32 * 0.2).sin();
+        let target = Vec2::new(x, -1.4);
+        set_target(&mut app, chain, IkTarget::Point(target));
+        app.update();
+        app.update();
+        let (hip, knee) = (world_point(&app, joints[0]), world_point(&app, joints[1]));
+        // The knee towards the pole: on the pole's side of hip → target, by a naive rule.
+        let naive = side(hip, target, pole);
+        if previous_naive != 0.0 && naive != previous_naive {
+            naive_flips += 1;
+        }
+        previous_naive = naive;
+        assert_eq!(side(hip, target, knee), -1.0, "knee flipped at {target}");
+    }
+    assert!(naive_flips >= 4, "the path crosses the line: {naive_flips}");
+}
+
+/// A body turned around by `scale.x = -1`, at spawn or mid-run: the leg reaches its world
+/// target and its knee bends the anatomical way, on the same side in the body's own frame
+/// as on a body facing the other way; a pole mirrors with the body as well.
+#[test]
+fn a_mirrored_body_bends_its_knee_the_anatomical_way() {
+    let mut app = create_app();
+    let facing = |x: f32| Transform::from_xyz(0.0, 0.5, 0.0).with_scale(Vec3::new(x, 1.0, 1.0));
+    let right = app.world_mut().spawn(facing(1.0)).id();
+    let left = app.world_mut().spawn(facing(-1.0)).id();
+    // The same target in each body's own frame: (0.6, -1.7) local.
+    let (right_joints, right_chain) = spawn_leg(
+        &mut app,
+        right,
+        Vec2::new(0.6, -1.2),
+        IkBend::CounterClockwise,
+    );
+    let (left_joints, left_chain) = spawn_leg(
+        &mut app,
+        left,
+        Vec2::new(-0.6, -1.2),
+        IkBend::CounterClockwise,
+    );
+    let local_knee = |app: &App, body: Entity, knee: Entity| {
+        let body = app.world().get::<GlobalTransform>(body).unwrap().affine();
+        body.inverse()
+            .transform_point3(world_point(app, knee).extend(0.0))
+            .truncate()
+    };
+    let check = |app: &mut App| {
+        run_to_end(app, right_chain, &right_joints);
+        run_to_end(app, left_chain, &left_joints);
+        app.update();
+        for (chain, joints) in [(right_chain, &right_joints), (left_chain, &left_joints)] {
+            let s = status(app, chain);
+            assert_eq!(s.state, IkState::Reached, "{s:?}");
+            let IkTarget::Point(target) = app.world().get::<IkChain>(chain).unwrap().target else {
+                unreachable!()
+            };
+            assert!(drawn_tip(app, chain).distance(target) < 1e-3);
+            assert_within_limits(app, joints);
+        }
+        let (a, b) = (
+            local_knee(app, right, right_joints[1]),
+            local_knee(app, left, left_joints[1]),
+        );
+        assert!(
+            a.distance(b) < 1e-3,
+            "same knee in each body's frame: {a} vs {b}"
+        );
+    };
+    check(&mut app);
+
+    // Both bodies turn around mid-run, the targets mirrored with them.
+    app.world_mut().get_mut::<Transform>(right).unwrap().scale.x = -1.0;
+    app.world_mut().get_mut::<Transform>(left).unwrap().scale.x = 1.0;
+    set_target(
+        &mut app,
+        right_chain,
+        IkTarget::Point(Vec2::new(-0.6, -1.2)),
+    );
+    set_target(&mut app, left_chain, IkTarget::Point(Vec2::new(0.6, -1.2)));
+    check(&mut app);
+
+    // A pole mirrored with the body bends the knee to the mirrored side.
+    for (chain, x) in [(right_chain, -1.0), (left_chain, 1.0)] {
+        app.world_mut().get_mut::<IkChain>(chain).unwrap().bend =
+            IkBend::TowardPoint(Vec2::new(x, -0.5));
+    }
+    check(&mut app);
+}
+
+/// A two-bone limb with a zero-length link, a target on its hip, or a NaN target: a finite
+/// pose and a status that says what happened, never a NaN angle.
+#[test]
+fn a_two_bone_limb_never_takes_a_nan_pose() {
+    let mut app = create_app();
+    let body = app.world_mut().spawn(Transform::default()).id();
+    let (joints, chain) = spawn_leg(&mut app, body, Vec2::ZERO, IkBend::Clockwise);
+    let s = run_to_end(&mut app, chain, &joints);
+    assert!(matches!(s.state, IkState::BestEffort(_)), "{s:?}");
+    for target in [Vec2::new(f32::NAN, 0.0), Vec2::new(0.0, f32::INFINITY)] {
+        set_target(&mut app, chain, IkTarget::Point(target));
+        app.update();
+        assert_eq!(status(&app, chain).state, IkState::Invalid);
+        assert!(status(&app, chain).problem.is_some());
+    }
+    // The knee moved onto the hip: the shin alone reaches.
+    app.world_mut()
+        .get_mut::<Transform>(joints[1])
+        .unwrap()
+        .translation = Vec3::ZERO;
+    set_target(&mut app, chain, IkTarget::Point(Vec2::new(0.5, -0.5)));
+    let s = run_to_end(&mut app, chain, &joints);
+    for &e in &joints {
+        assert!(joint(&app, e).angle.is_finite());
+    }
+    assert!(s.best_distance.is_finite(), "{s:?}");
+}

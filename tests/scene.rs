@@ -1055,7 +1055,7 @@ fn the_race_runs_every_method_from_the_main_arms_start() {
         app.update();
         let race = app.world().resource::<Race>().clone();
         let methods: Vec<ik::Method> = race.curves.iter().map(|c| c.method).collect();
-        assert_eq!(methods, ik::Method::ALL.to_vec());
+        assert_eq!(methods, ik::Method::ITERATIVE.to_vec());
         for curve in &race.curves {
             let (first, last) = (curve.points[0], *curve.points.last().unwrap());
             assert!(

@@ -10,8 +10,9 @@
 //! The plugin solves every chain with one; the benchmark drives it as the plugin does.
 
 use super::chain::{Chain, Point};
+use super::goals::Bend;
 use super::run::{BadTarget, EndReason, Run, RunStatus, Solve};
-use super::settings::{Method, SolverSettings};
+use super::settings::SolverSettings;
 
 /// While gliding to a pose found by the search, no joint turns more than this per iteration,
 /// radians (at 8 iterations a tick, 64 ticks a second: about 10 rad/s).
@@ -73,7 +74,7 @@ impl Default for ChainRun {
 
 /// Whether a run with `settings` searches at full steps when it stalls.
 fn searches(settings: &SolverSettings) -> bool {
-    settings.method == Method::LimitAware && settings.step_fraction < 1.0 && settings.restarts > 0
+    settings.method.restarts() && settings.step_fraction < 1.0 && settings.restarts > 0
 }
 
 /// The settings of the visible run: an animated `limit-aware` run leaves its restarts to
@@ -132,6 +133,15 @@ impl Solve for ChainRun {
 
     fn damping_used(&self) -> f64 {
         self.run.damping_used()
+    }
+
+    fn set_bend(&mut self, bend: Bend) {
+        self.run.set_bend(bend);
+        self.search.set_bend(bend);
+    }
+
+    fn bend_sign(&self) -> f64 {
+        self.run.bend_sign()
     }
 
     fn start(
@@ -296,6 +306,7 @@ impl ChainRun {
 mod tests {
     use super::*;
     use crate::arm_file::ArmFile;
+    use crate::ik::Method;
 
     /// The report's arm at rest, with the playground's animated settings, starting a run to
     /// `target`.

@@ -14,6 +14,7 @@
 //! iteration allocates: the scratch buffers are sized when a run starts.
 
 use super::chain::{Chain, MAX_COORDINATE, Point};
+use super::goals::Bend;
 use super::methods::{self, Scratch, Step};
 use super::restart::restart_pose;
 use super::settings::{
@@ -146,6 +147,10 @@ pub struct Run {
     out_of_reach: f64,
     attempt_start_best: f64,
     fruitless: u32,
+    bend: Bend,
+    /// The sign the bend gave the middle joint at the last start (kept across runs, so
+    /// that a pole near the root–target line holds its side).
+    side: f64,
 }
 
 impl Default for Run {
@@ -174,6 +179,8 @@ impl Default for Run {
             out_of_reach: 0.0,
             attempt_start_best: 0.0,
             fruitless: 0,
+            bend: Bend::Free,
+            side: 0.0,
         }
     }
 }
@@ -223,6 +230,10 @@ pub trait Solve {
         while !self.iterate(chain, angles, settings).is_finished() {}
     }
 
+    /// The way the chain is to bend from the next start on (see [`Bend`]).
+    fn set_bend(&mut self, bend: Bend);
+    /// The sign the bend asks of the middle joint in this run: +1, −1, or 0 for any.
+    fn bend_sign(&self) -> f64;
     /// The target, in the chain's frame.
     fn target(&self) -> Point;
     /// Iterations (angle updates) done so far, over all restarts.
@@ -281,6 +292,7 @@ impl Solve for Run {
         self.window_best = self.distance;
         self.window_iterations = 0;
         self.out_of_reach = out_of_reach(chain, target);
+        self.side = self.bend.sign(chain.base, target, self.side);
         self.status = if self.distance <= settings.threshold {
             RunStatus::Reached
         } else {
@@ -365,6 +377,7 @@ impl Solve for Run {
             out_of_reach: self.out_of_reach,
             pivots: &self.pivots,
             columns: &self.columns,
+            side: self.side,
         };
         let motion = methods::step(self.attempt_rule, &step, &mut self.scratch, angles);
         self.iterations += 1;
@@ -373,6 +386,17 @@ impl Solve for Run {
             return self.attempt_over(chain, angles, settings, EndReason::Stalled);
         }
         self.status
+    }
+
+    fn set_bend(&mut self, bend: Bend) {
+        if bend == Bend::Free {
+            self.side = 0.0;
+        }
+        self.bend = bend;
+    }
+
+    fn bend_sign(&self) -> f64 {
+        self.side
     }
 
     fn target(&self) -> Point {
@@ -420,7 +444,7 @@ impl Run {
         settings: &SolverSettings,
         reason: EndReason,
     ) -> RunStatus {
-        if settings.method != Method::LimitAware || self.restarts >= settings.restarts {
+        if !settings.method.restarts() || self.restarts >= settings.restarts {
             return self.end(angles, reason);
         }
         // Beyond the ring the links can reach, the target is never reached: after the

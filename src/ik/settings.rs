@@ -38,11 +38,28 @@ pub enum Method {
     /// by how far its joint motion would carry the tip, then clamped. Stable near singular
     /// poses without a damping constant to tune.
     Sdls,
+    /// The exact answer for a two-joint chain (law of cosines), bending the way the chain's
+    /// [`Bend`](super::Bend) asks: one iteration. Where that pose breaks a limit, or on a
+    /// chain of another length, it iterates as `LimitAware`.
+    TwoBone,
 }
 
 impl Method {
     /// Every method, in the order people read about them.
-    pub const ALL: [Self; 7] = [
+    pub const ALL: [Self; 8] = [
+        Self::Report,
+        Self::Dls,
+        Self::LimitAware,
+        Self::Ccd,
+        Self::Fabrik,
+        Self::Transpose,
+        Self::Sdls,
+        Self::TwoBone,
+    ];
+
+    /// The methods for a chain of any length (every one but `TwoBone`): the ones the
+    /// playground's arms race and compare.
+    pub const ITERATIVE: [Self; 7] = [
         Self::Report,
         Self::Dls,
         Self::LimitAware,
@@ -62,13 +79,19 @@ impl Method {
             Self::Fabrik => "fabrik",
             Self::Transpose => "transpose",
             Self::Sdls => "sdls",
+            Self::TwoBone => "two-bone",
         }
     }
 
     /// Whether a step that made the distance worse is undone and tried again with more
     /// damping (Levenberg–Marquardt): the adaptive methods; the others step as published.
     pub fn backs_off(self) -> bool {
-        matches!(self, Self::Dls | Self::LimitAware)
+        matches!(self, Self::Dls | Self::LimitAware | Self::TwoBone)
+    }
+
+    /// Whether a stalled run makes more attempts from other poses (up to `restarts`).
+    pub fn restarts(self) -> bool {
+        matches!(self, Self::LimitAware | Self::TwoBone)
     }
 
     /// The method called `name`, if any.
@@ -107,6 +130,10 @@ impl Method {
             Self::Sdls => [
                 "selectively damped least squares: each singular direction damped alone",
                 "limits: clamped after the step",
+            ],
+            Self::TwoBone => [
+                "two joints: the exact pose by the law of cosines, bent the way asked",
+                "limits: where the exact pose breaks one, limit-aware's iterations instead",
             ],
         }
     }
@@ -282,7 +309,8 @@ impl SolverSettings {
             | Method::Ccd
             | Method::Fabrik
             | Method::Transpose
-            | Method::Sdls => Self {
+            | Method::Sdls
+            | Method::TwoBone => Self {
                 method,
                 damping: 0.13,
                 step_fraction: 1.0,
@@ -290,7 +318,7 @@ impl SolverSettings {
                 max_iterations: 10_000,
                 stall_window: 20,
                 constraints: true,
-                restarts: if method == Method::LimitAware { 12 } else { 0 },
+                restarts: if method.restarts() { 12 } else { 0 },
             },
         }
     }

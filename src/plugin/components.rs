@@ -97,6 +97,31 @@ pub enum IkTarget {
     Entity(Entity),
 }
 
+/// Which way a chain bends: the side of the line from its root joint to its target that its
+/// middle joint takes (the elbow of an arm, the knee of a leg).
+///
+/// The two signs are counted in the frame of the root joint's parent, as joint angles are,
+/// so they mirror with a body flipped by a negative scale; so does a pole, a point the
+/// plugin takes into that frame. A pole near the root–target line keeps the side taken
+/// last ([`POLE_HYSTERESIS`](crate::ik::POLE_HYSTERESIS)), so a target crossing it does not
+/// flip the limb.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Reflect)]
+pub enum IkBend {
+    /// Whichever way the method takes the chain.
+    #[default]
+    Free,
+    /// The middle joint's angle positive: the limb bends counter-clockwise, its middle
+    /// joint to the right of the line from the root to the target.
+    CounterClockwise,
+    /// The middle joint's angle negative: bent clockwise, the middle joint to the left.
+    Clockwise,
+    /// The middle joint on the side of this world point (a pole).
+    TowardPoint(Vec2),
+    /// The middle joint on the side of this entity's origin (a pole that moves); an entity
+    /// that is gone leaves the chain free.
+    TowardEntity(Entity),
+}
+
 /// The end of a chain of [`IkJoint`]s: this entity's origin plus `offset` (in its own
 /// frame) is the end effector, and it reaches for `target`.
 ///
@@ -126,6 +151,9 @@ pub struct IkChain {
     /// Solver iterations this chain may run per tick of the plugin's schedule, ≥ 1; a run
     /// that needs more goes on over later ticks.
     pub iterations_per_tick: u32,
+    /// Which way the chain bends. A two-joint chain solved with `limit-aware` (the
+    /// default) is solved exactly, by `two-bone`, bending this way; see [`IkBend`].
+    pub bend: IkBend,
 }
 
 impl Default for IkChain {
@@ -139,7 +167,8 @@ impl IkChain {
     /// iterations) ends within its first tick, a hard one within a few.
     pub const DEFAULT_ITERATIONS_PER_TICK: u32 = 64;
 
-    /// A chain reaching for `target` with the default solver (`limit-aware` at full steps).
+    /// A chain reaching for `target` with the default solver (`limit-aware` at full steps;
+    /// `two-bone`, exact, for a chain of two joints).
     pub fn new(target: IkTarget) -> Self {
         Self {
             target,
@@ -147,6 +176,7 @@ impl IkChain {
             max_joints: 0,
             settings: SolverSettings::default(),
             iterations_per_tick: Self::DEFAULT_ITERATIONS_PER_TICK,
+            bend: IkBend::Free,
         }
     }
 
@@ -176,6 +206,11 @@ impl IkChain {
     /// This chain with other solver settings.
     pub fn with_settings(self, settings: SolverSettings) -> Self {
         Self { settings, ..self }
+    }
+
+    /// This chain bending `bend`'s way.
+    pub fn with_bend(self, bend: IkBend) -> Self {
+        Self { bend, ..self }
     }
 
     /// This chain with another iteration budget per tick (at least 1 is used).

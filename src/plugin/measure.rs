@@ -350,6 +350,7 @@ fn measure(
         seen: chain.settings,
         offset_bits: bits(chain.offset),
         max_joints: chain.max_joints,
+        bend: ik::Bend::Free,
     };
     Ok((solver, rest_rotation))
 }

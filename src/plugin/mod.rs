@@ -58,7 +58,7 @@ mod solver;
 mod writeback;
 
 pub use components::{
-    IkChain, IkChainJoints, IkEndReason, IkJoint, IkJointOf, IkRunEnded, IkState, IkStatus,
+    IkBend, IkChain, IkChainJoints, IkEndReason, IkJoint, IkJointOf, IkRunEnded, IkState, IkStatus,
     IkTarget,
 };
 pub use resources::{IkControl, IkDisplay};

@@ -7,7 +7,7 @@ use bevy::ecs::system::{SystemChangeTick, SystemParam};
 use bevy::math::Affine3A;
 use bevy::prelude::*;
 
-use super::components::{IkChain, IkJoint, IkJointOf, IkState, IkStatus, IkTarget};
+use super::components::{IkBend, IkChain, IkJoint, IkJointOf, IkState, IkStatus, IkTarget};
 use super::measure::Measured;
 use super::solver::{
     Hierarchy, IkChainSolver, IkJointRest, IkWritten, for_each_chain, relative_affine,
@@ -131,11 +131,14 @@ pub(super) fn read_chain(
         }
     }
 
+    let world_point = |e: Entity| {
+        relative_affine(&reader.hierarchy, None, e, false)
+            .map(|a| Vec3::from(a.translation).truncate())
+    };
     let target_world = match chain.target {
         IkTarget::None => None,
         IkTarget::Point(p) => Some(p),
-        IkTarget::Entity(e) => relative_affine(&reader.hierarchy, None, e, false)
-            .map(|a| Vec3::from(a.translation).truncate()),
+        IkTarget::Entity(e) => world_point(e),
     };
     let Some(target_world) = target_world else {
         if edited {
@@ -143,17 +146,31 @@ pub(super) fn read_chain(
         }
         return;
     };
-    let local = frame
-        .inverse()
-        .transform_point3(target_world.extend(0.0))
-        .truncate()
-        .as_dvec2();
-    let goal = Point::new(local.x, local.y);
-    let moved = !solver.running || solver.run.target() != goal;
+    let inverse = frame.inverse();
+    let to_frame = |world: Vec2| {
+        let local = inverse
+            .transform_point3(world.extend(0.0))
+            .truncate()
+            .as_dvec2();
+        Point::new(local.x, local.y)
+    };
+    let goal = to_frame(target_world);
+    let bend = match chain.bend {
+        IkBend::Free => ik::Bend::Free,
+        IkBend::CounterClockwise => ik::Bend::CounterClockwise,
+        IkBend::Clockwise => ik::Bend::Clockwise,
+        IkBend::TowardPoint(p) => ik::Bend::Toward(to_frame(p)),
+        IkBend::TowardEntity(e) => {
+            world_point(e).map_or(ik::Bend::Free, |p| ik::Bend::Toward(to_frame(p)))
+        }
+    };
+    let moved = !solver.running || solver.run.target() != goal || solver.bend != bend;
     if !(edited || moved) {
         return;
     }
-    let settings = frame_settings(&chain.settings, scale);
+    solver.bend = bend;
+    solver.run.set_bend(bend);
+    let settings = frame_settings(&chain.settings, scale, solver.joints.len());
     solver.previous.clone_from(&solver.angles);
     match solver
         .run
@@ -175,9 +192,19 @@ pub(super) fn read_chain(
 
 /// The chain's settings with every value made safe, and the threshold (world units) in the
 /// units of the chain's frame.
-pub(super) fn frame_settings(settings: &ik::SolverSettings, scale: f64) -> ik::SolverSettings {
+/// `settings` as the solver takes them for a chain of `joints` joints in a frame of `scale`
+/// world units per unit: mended, the threshold in the frame's units, and `limit-aware` on
+/// two joints solved exactly by `two-bone`.
+pub(super) fn frame_settings(
+    settings: &ik::SolverSettings,
+    scale: f64,
+    joints: usize,
+) -> ik::SolverSettings {
     let mut s = settings.mended();
     s.threshold /= scale;
+    if joints == 2 && s.method == ik::Method::LimitAware {
+        s.method = ik::Method::TwoBone;
+    }
     s
 }
 

@@ -25,7 +25,7 @@ pub(super) fn solve_chains(
         if !solver.running || solver.run.status().is_finished() {
             return;
         }
-        let settings = frame_settings(&chain.settings, solver.scale);
+        let settings = frame_settings(&chain.settings, solver.scale, solver.joints.len());
         let budget = chain.iterations_per_tick.max(1).min(allowance);
         if budget == 0 {
             return;

@@ -51,6 +51,8 @@ pub struct IkChainSolver {
     /// with.
     pub(super) offset_bits: [u32; 2],
     pub(super) max_joints: u32,
+    /// The bend the current run was started with, in the chain's frame.
+    pub(super) bend: ik::Bend,
 }
 
 impl IkChainSolver {

@@ -24,7 +24,7 @@ pub struct Race {
     pub enabled: bool,
     /// The run raced (the main arm's `IkStatus::runs`); 0 before any.
     run: u64,
-    /// One curve a method, in [`Method::ALL`]'s order.
+    /// One curve a method, in [`Method::ITERATIVE`]'s order.
     pub curves: Vec<RaceCurve>,
 }
 
@@ -52,7 +52,7 @@ pub fn race_methods(
     target: Point,
     base: &SolverSettings,
 ) -> Vec<RaceCurve> {
-    Method::ALL
+    Method::ITERATIVE
         .iter()
         .map(|&method| {
             let settings = race_settings(method, base);

@@ -37,7 +37,7 @@ pub(super) fn compare_section(
         egui::ComboBox::from_id_salt("compare_method")
             .selected_text(compare.method.name())
             .show_ui(ui, |ui| {
-                for m in Method::ALL {
+                for m in Method::ITERATIVE {
                     ui.selectable_value(&mut compare.method, m, m.name());
                 }
             });
@@ -239,7 +239,7 @@ pub(super) fn solver_section(
         egui::ComboBox::from_id_salt("method")
             .selected_text(settings.method.name())
             .show_ui(ui, |ui| {
-                for m in Method::ALL {
+                for m in Method::ITERATIVE {
                     ui.selectable_value(&mut settings.method, m, m.name());
                 }
             });

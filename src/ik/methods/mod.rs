@@ -12,6 +12,7 @@ mod fabrik;
 mod limit_aware;
 mod sdls;
 mod transpose;
+mod two_bone;
 
 use super::chain::{Chain, Link, Normal, Point};
 use super::settings::{MAX_JOINT_STEP, MAX_TASK_STEP, Method, SINGULAR_REGION, SolverSettings};
@@ -35,6 +36,8 @@ pub(super) struct Step<'a> {
     pub(super) pivots: &'a [Point],
     /// The Jacobian's columns at this pose.
     pub(super) columns: &'a [Point],
+    /// The sign the chain's bend asks of its middle joint (+1, −1, or 0 for any).
+    pub(super) side: f64,
 }
 
 impl Step<'_> {
@@ -101,6 +104,9 @@ pub(super) fn step(rule: Method, step: &Step, scratch: &mut Scratch, angles: &mu
         Method::Fabrik => fabrik::step(step, scratch, angles),
         Method::Transpose => transpose::step(step, angles),
         Method::Sdls => sdls::step(step, scratch, angles),
+        Method::TwoBone => {
+            two_bone::step(step, angles).unwrap_or_else(|| limit_aware::step(step, scratch, angles))
+        }
     }
 }
 

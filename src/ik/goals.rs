@@ -1,0 +1,88 @@
+//! What a chain wants besides its tip on the target: the side its middle bends to.
+
+use super::chain::Point;
+
+/// Which way a chain bends: the side of the line from its root to its target that its
+/// middle joint lies on. Points are in the chain's frame, as the target is.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Bend {
+    /// Whichever way the method takes the chain.
+    #[default]
+    Free,
+    /// The middle joint's angle positive (counter-clockwise): looking from the root along
+    /// the line to the target, the middle joint lies to its right, as an elbow does whose
+    /// forearm turns counter-clockwise from the upper arm.
+    CounterClockwise,
+    /// The middle joint's angle negative (clockwise): the middle joint to the left.
+    Clockwise,
+    /// The middle joint on the side of the root–target line where this point (a pole, a
+    /// knee or elbow target) lies. Where the point sits near the line the side last taken
+    /// holds (see [`POLE_HYSTERESIS`]), so a target crossing it does not flip the limb.
+    Toward(Point),
+}
+
+/// A pole this close to the root–target line (the sine of the angle between the two, seen
+/// from the root) keeps the side the chain bent to last: about 6°.
+pub const POLE_HYSTERESIS: f64 = 0.1;
+
+impl Bend {
+    /// The sign of the middle joint's angle this bend asks for, +1 or −1, for a chain based
+    /// at `base` reaching for `target`, given the sign taken last (`previous`, 0 for none);
+    /// 0 for [`Bend::Free`] or a pole that gives no side.
+    pub fn sign(self, base: Point, target: Point, previous: f64) -> f64 {
+        match self {
+            Self::Free => 0.0,
+            Self::CounterClockwise => 1.0,
+            Self::Clockwise => -1.0,
+            Self::Toward(pole) => {
+                let (t, p) = (target - base, pole - base);
+                let scale = t.length() * p.length();
+                let cross = t.x * p.y - t.y * p.x;
+                if !(scale > 0.0 && cross.is_finite()) {
+                    return previous;
+                }
+                let sine = cross / scale;
+                // A pole to the left of root → target wants the middle joint to the left:
+                // a clockwise (negative) middle angle.
+                let wanted = if sine > 0.0 { -1.0 } else { 1.0 };
+                if previous != 0.0 && wanted != previous && sine.abs() < POLE_HYSTERESIS {
+                    previous
+                } else {
+                    wanted
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_pole_gives_its_side_and_holds_it_near_the_line() {
+        let base = Point::ZERO;
+        let target = Point::new(0.0, 2.0);
+        let left = Bend::Toward(Point::new(-1.0, 1.0));
+        assert_eq!(left.sign(base, target, 0.0), -1.0);
+        assert_eq!(
+            Bend::Toward(Point::new(1.0, 1.0)).sign(base, target, 0.0),
+            1.0
+        );
+        // Just across the line: the side taken last holds; well across, it follows.
+        let just_right = Bend::Toward(Point::new(0.05, 1.0));
+        assert_eq!(just_right.sign(base, target, -1.0), -1.0);
+        assert_eq!(just_right.sign(base, target, 0.0), 1.0);
+        assert_eq!(
+            Bend::Toward(Point::new(0.5, 1.0)).sign(base, target, -1.0),
+            1.0
+        );
+        // A pole on the root or a NaN one gives no new side.
+        assert_eq!(Bend::Toward(base).sign(base, target, -1.0), -1.0);
+        assert_eq!(
+            Bend::Toward(Point::new(f64::NAN, 0.0)).sign(base, target, 1.0),
+            1.0
+        );
+        assert_eq!(Bend::Free.sign(base, target, 1.0), 0.0);
+    }
+}
