@@ -697,6 +697,46 @@ fn paper_section(rng: &mut Rng, count: usize) -> Value {
     })
 }
 
+/// The report's upper arm and forearm alone (a two-joint limb with their limits), on the
+/// tips of random in-limit poses: `two-bone` against `limit-aware`, in three alternating
+/// rounds of the whole set; the medians of each round's median time.
+fn two_bone_section(arm: &Chain, rng: &mut Rng, count: usize) -> Value {
+    let limb = Chain {
+        base: arm.base,
+        links: arm.links[1..3].to_vec(),
+    };
+    let targets = reachable_targets(&limb, rng, count);
+    println!(
+        "\n5. two-bone limbs: the report's upper arm and forearm with their limits, {count} reachable targets, 3 alternating rounds"
+    );
+    println!(
+        "  {:<12} {:>10} {:>9} {:>9} {:>11} {:>11} {:>9} {:>7}",
+        "method", "solved", "it mean", "it p99", "median µs", "p99 µs", "ns/iter", "allocs"
+    );
+    let methods = [Method::TwoBone, Method::LimitAware];
+    let mut medians = [Vec::new(), Vec::new()];
+    let mut rows = Vec::new();
+    for round in 0..3 {
+        for (k, &method) in methods.iter().enumerate() {
+            let o = run_method(&limb, method, &targets);
+            medians[k].push(quantile(&sorted(o.micros.clone()), 0.5));
+            if round == 2 {
+                rows.push(method_table_row(method.name(), &o));
+            }
+        }
+    }
+    let [exact, iterative] = medians.map(|m| quantile(&sorted(m), 0.5));
+    println!(
+        "  median of round medians: two-bone {exact:.3} µs, limit-aware {iterative:.3} µs ({:.1}× faster)",
+        iterative / exact
+    );
+    json!({
+        "methods": rows,
+        "two_bone_median_us": exact,
+        "limit_aware_median_us": iterative,
+    })
+}
+
 /// Targets that can be reached: the tips of uniformly random in-limit poses.
 fn reachable_targets(chain: &Chain, rng: &mut Rng, count: usize) -> Vec<Point> {
     (0..count)
@@ -938,6 +978,8 @@ fn main() {
 
     let (ecs_rows, plain_loop) = ecs_section(&file, &reachable);
 
+    let two_bone = two_bone_section(&chain, &mut rng, count);
+
     let report = json!({
         "targets_per_set": count,
         "tolerance": TOLERANCE,
@@ -946,6 +988,7 @@ fn main() {
         "reachable": reach_rows,
         "peer_k": k_rows,
         "any_target": {"reachable_share": reachable_share, "methods": any_rows},
+        "two_bone": two_bone,
         "ecs": ecs_rows,
         "plain_loop_no_ecs": plain_loop,
     });

@@ -30,8 +30,8 @@ pub mod plugin;
 pub mod prelude {
     pub use crate::ik::{Method, SolverSettings};
     pub use crate::plugin::{
-        IkBend, IkChain, IkChainJoints, IkEndReason, IkJoint, IkJointOf, IkPlugin, IkRunEnded,
-        IkState, IkStatus, IkSystems, IkTarget,
+        IkAim, IkBend, IkChain, IkChainJoints, IkChainSolver, IkEndReason, IkGoal, IkJoint,
+        IkJointOf, IkPlugin, IkRunEnded, IkState, IkStatus, IkSystems, IkTarget,
     };
 }
 

@@ -785,3 +785,141 @@ fn a_two_bone_limb_never_takes_a_nan_pose() {
     }
     assert!(s.best_distance.is_finite(), "{s:?}");
 }
+
+/// The world angle (counter-clockwise from +x) of the chain's last link, from its last
+/// joint to the end effector, as Bevy draws it.
+fn last_link_angle(app: &App, last_joint: Entity, chain: Entity) -> f32 {
+    let d = drawn_tip(app, chain) - world_point(app, last_joint);
+    d.y.atan2(d.x)
+}
+
+fn angle_between(a: f32, b: f32) -> f32 {
+    let d = (a - b).rem_euclid(std::f32::consts::TAU);
+    d.min(std::f32::consts::TAU - d)
+}
+
+/// A hand that follows a moving, turning target entity with `IkAim::TargetRotation`: at
+/// every tick (each pose along the path one the joints can take within their limits) the
+/// end effector is on the target and the last link along the target's +x axis, within both
+/// thresholds and the limits, and the status says so.
+#[test]
+fn a_hand_meets_its_aim_and_its_position_at_every_tick() {
+    let mut app = create_app();
+    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
+    app.update();
+    // The path: the end effector and last-link angle of a smooth path of in-limit poses.
+    let path: Vec<(Vec2, f32)> = (0..40)
+        .map(|i| {
+            let t = i as f32 * 0.08;
+            let angles = [0.4 * t.sin(), -0.9 + 0.5 * t.cos(), 0.5 * (1.3 * t).sin()];
+            let tip = tip_at(&mut app, &joints, chain, &angles);
+            (tip, last_link_angle(&app, joints[2], chain))
+        })
+        .collect();
+    let target = app
+        .world_mut()
+        .spawn(Transform::from_translation(path[0].0.extend(0.0)))
+        .id();
+    {
+        let mut c = app.world_mut().get_mut::<IkChain>(chain).unwrap();
+        c.target = IkTarget::Entity(target);
+        c.aim = IkAim::TargetRotation;
+    }
+    for &(at, angle) in &path {
+        *app.world_mut().get_mut::<Transform>(target).unwrap() =
+            Transform::from_translation(at.extend(0.0)).with_rotation(Quat::from_rotation_z(angle));
+        app.update();
+        assert_within_limits(&app, &joints);
+        let s = status(&app, chain);
+        assert_eq!(s.state, IkState::Reached, "{s:?}");
+        assert!(s.angle_error <= IkChain::DEFAULT_AIM_THRESHOLD, "{s:?}");
+        let solver = app.world().get::<IkChainSolver>(chain).unwrap();
+        assert!(solver.tip_world().distance(at) < 2e-3, "{s:?}");
+    }
+    // Drawn a tick later (the display blends from the tick before): as asked.
+    app.update();
+    let &(at, angle) = path.last().unwrap();
+    assert!(drawn_tip(&app, chain).distance(at) < 2e-3);
+    let drawn = last_link_angle(&app, joints[2], chain);
+    assert!(angle_between(drawn, angle) < 2e-2, "{drawn} vs {angle}");
+}
+
+/// Where both goals cannot be met the position comes first: a target out of reach gives up
+/// the position (and says so), a reachable one whose angle the limits forbid is reached in
+/// position and gives up the angle; `TargetRotation` without a target entity is refused
+/// with a clear problem.
+#[test]
+fn the_status_says_which_goal_was_given_up() {
+    let mut app = create_app();
+    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
+    app.update();
+    let reachable = tip_at(&mut app, &joints, chain, &[0.3, -1.0, 0.4]);
+    let angle = last_link_angle(&app, joints[2], chain);
+    let ended = Arc::new(Mutex::new(Vec::new()));
+    let seen = ended.clone();
+    app.add_observer(move |e: On<IkRunEnded>| seen.lock().unwrap().push(*e.event()));
+
+    // The reachable point, the last link asked to point the opposite way.
+    {
+        let mut c = app.world_mut().get_mut::<IkChain>(chain).unwrap();
+        c.target = IkTarget::Point(reachable);
+        c.aim = IkAim::Angle(angle + std::f32::consts::PI);
+    }
+    let s = run_to_end(&mut app, chain, &joints);
+    assert!(matches!(s.state, IkState::BestEffort(_)), "{s:?}");
+    assert_eq!(s.given_up, Some(IkGoal::Angle), "{s:?}");
+    assert!(s.best_distance <= 1e-3, "position first: {s:?}");
+    assert!(s.angle_error > 0.5, "{s:?}");
+    let event = *ended.lock().unwrap().last().expect("an end event");
+    assert_eq!(event.given_up, Some(IkGoal::Angle));
+    assert_eq!(event.angle_error, s.angle_error);
+
+    set_target(&mut app, chain, IkTarget::Point(Vec2::new(40.0, 0.0)));
+    let s = run_to_end(&mut app, chain, &joints);
+    assert_eq!(s.given_up, Some(IkGoal::Position), "{s:?}");
+
+    app.world_mut().get_mut::<IkChain>(chain).unwrap().aim = IkAim::TargetRotation;
+    app.update();
+    let s = status(&app, chain);
+    assert_eq!(s.state, IkState::Invalid);
+    assert!(
+        s.problem
+            .as_deref()
+            .is_some_and(|p| p.contains("IkTarget::Entity")),
+        "{s:?}"
+    );
+}
+
+/// A sword hand on a body that turns around (`scale.x = -1`) mid-run: the last link points
+/// at the world angle asked on either facing, the tip on its target.
+#[test]
+fn a_mirrored_body_points_its_hand_where_asked() {
+    let mut app = create_app();
+    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
+    app.update();
+    let body = app.world().get::<ChildOf>(joints[0]).unwrap().parent();
+    for flip in [1.0, -1.0, 1.0] {
+        app.world_mut().get_mut::<Transform>(body).unwrap().scale.x = 1.5 * flip;
+        app.update();
+        app.update();
+        // A goal the flipped body can meet: the pose of some in-limit angles, read back.
+        let at = tip_at(&mut app, &joints, chain, &[0.2, -0.7, -0.3]);
+        let angle = last_link_angle(&app, joints[2], chain);
+        tip_at(&mut app, &joints, chain, &[0.0, 0.0, 0.0]);
+        {
+            let mut c = app.world_mut().get_mut::<IkChain>(chain).unwrap();
+            c.target = IkTarget::Point(at);
+            c.aim = IkAim::Angle(angle);
+        }
+        let s = run_to_end(&mut app, chain, &joints);
+        app.update();
+        assert_eq!(s.state, IkState::Reached, "facing {flip}: {s:?}");
+        assert!(drawn_tip(&app, chain).distance(at) < 2e-3);
+        let drawn = last_link_angle(&app, joints[2], chain);
+        assert!(
+            angle_between(drawn, angle) < 2e-2,
+            "facing {flip}: {drawn} vs {angle}"
+        );
+        app.world_mut().get_mut::<IkChain>(chain).unwrap().aim = IkAim::None;
+    }
+}

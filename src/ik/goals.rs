@@ -1,4 +1,5 @@
-//! What a chain wants besides its tip on the target: the side its middle bends to.
+//! What a chain wants besides its tip on the target: the side its middle bends to, and the
+//! way its last link points.
 
 use super::chain::Point;
 
@@ -51,6 +52,39 @@ impl Bend {
                     wanted
                 }
             }
+        }
+    }
+}
+
+/// An orientation goal: the heading the last link (from the last joint to the end effector)
+/// is to take, beside the tip's position.
+///
+/// The position comes first: the Jacobian methods turn the last link in what the position
+/// leaves free (its null space), CCD and FABRIK reach for the target less the last link
+/// along the wanted heading while that point is within reach, and the run ranks any pose
+/// short of the position's threshold below every pose within it. A run is reached when
+/// both are within their thresholds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aim {
+    /// The wanted heading of the last link in the chain's frame, radians counter-clockwise
+    /// from +y (the solver's headings).
+    pub heading: f64,
+    /// The share of the angle error each iteration asks for, 0 to 1 (1: all of it; 0: the
+    /// aim only judges the run).
+    pub weight: f64,
+    /// A run is reached only when the angle error is at or below this, radians ≥ 0.
+    pub threshold: f64,
+}
+
+impl Aim {
+    /// The weight each iteration applies: NaN or below 0 is 0, above 1 is 1.
+    pub(super) fn share(&self) -> f64 {
+        if self.weight >= 1.0 {
+            1.0
+        } else if self.weight > 0.0 {
+            self.weight
+        } else {
+            0.0
         }
     }
 }

@@ -34,7 +34,7 @@ mod proptests;
 
 pub use angle::{direction, heading, nearest_turn, wrap_angle};
 pub use chain::{Chain, Limits, Link, MAX_COORDINATE, Point, manipulability};
-pub use goals::{Bend, POLE_HYSTERESIS};
+pub use goals::{Aim, Bend, POLE_HYSTERESIS};
 pub use methods::damped_right_inverse;
 pub use paced::ChainRun;
 pub use restart::SplitMix64;

@@ -10,7 +10,7 @@
 //! The plugin solves every chain with one; the benchmark drives it as the plugin does.
 
 use super::chain::{Chain, Point};
-use super::goals::Bend;
+use super::goals::{Aim, Bend};
 use super::run::{BadTarget, EndReason, Run, RunStatus, Solve};
 use super::settings::SolverSettings;
 
@@ -52,6 +52,9 @@ pub struct ChainRun {
     best_distance: f64,
     best_angles: Vec<f64>,
     distance: f64,
+    /// Whether the runs have an aim: the full-step search, which ranks poses by their
+    /// distance alone, is then left out.
+    aimed: bool,
 }
 
 impl Default for ChainRun {
@@ -68,6 +71,7 @@ impl Default for ChainRun {
             best_distance: 0.0,
             best_angles: Vec::new(),
             distance: 0.0,
+            aimed: false,
         }
     }
 }
@@ -113,6 +117,20 @@ impl Solve for ChainRun {
         } else {
             self.run.best_distance()
         }
+    }
+
+    fn angle_error(&self) -> f64 {
+        self.run.angle_error()
+    }
+
+    fn best_angle_error(&self) -> f64 {
+        self.run.best_angle_error()
+    }
+
+    fn set_aim(&mut self, aim: Option<Aim>) {
+        self.aimed = aim.is_some();
+        self.run.set_aim(aim);
+        self.search.set_aim(aim);
     }
 
     fn best_angles(&self) -> &[f64] {
@@ -195,7 +213,7 @@ impl ChainRun {
                 match status {
                     // Out of reach, no search can do better.
                     RunStatus::BestEffort(reason)
-                        if reason != EndReason::OutOfReach && searches(settings) =>
+                        if reason != EndReason::OutOfReach && !self.aimed && searches(settings) =>
                     {
                         self.begin_search(chain, settings, reason)
                     }

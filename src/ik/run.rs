@@ -13,8 +13,9 @@
 //! A run that ends short of the threshold leaves the chain in the best pose it saw. No
 //! iteration allocates: the scratch buffers are sized when a run starts.
 
+use super::angle::wrap_angle;
 use super::chain::{Chain, MAX_COORDINATE, Point};
-use super::goals::Bend;
+use super::goals::{Aim, Bend};
 use super::methods::{self, Scratch, Step};
 use super::restart::restart_pose;
 use super::settings::{
@@ -126,8 +127,9 @@ pub struct BadTarget {
 pub struct Run {
     target: Point,
     iterations: u32,
-    distance: f64,
-    best_distance: f64,
+    /// The pose's error at the last evaluation, and the best pose's.
+    error: Error,
+    best: Error,
     best_angles: Vec<f64>,
     status: RunStatus,
     window_best: f64,
@@ -139,7 +141,7 @@ pub struct Run {
     attempt_best: f64,
     start_angles: Vec<f64>,
     boost: f64,
-    accepted_distance: f64,
+    accepted_error: Error,
     accepted: Vec<f64>,
     pivots: Vec<Point>,
     columns: Vec<Point>,
@@ -148,6 +150,7 @@ pub struct Run {
     attempt_start_best: f64,
     fruitless: u32,
     bend: Bend,
+    aim: Option<Aim>,
     /// The sign the bend gave the middle joint at the last start (kept across runs, so
     /// that a pole near the root–target line holds its side).
     side: f64,
@@ -158,8 +161,8 @@ impl Default for Run {
         Self {
             target: Point::ZERO,
             iterations: 0,
-            distance: 0.0,
-            best_distance: 0.0,
+            error: Error::ZERO,
+            best: Error::ZERO,
             best_angles: Vec::new(),
             status: RunStatus::Reached,
             window_best: 0.0,
@@ -171,7 +174,7 @@ impl Default for Run {
             attempt_best: 0.0,
             start_angles: Vec::new(),
             boost: 0.0,
-            accepted_distance: f64::INFINITY,
+            accepted_error: Error::WORST,
             accepted: Vec::new(),
             pivots: Vec::new(),
             columns: Vec::new(),
@@ -180,6 +183,7 @@ impl Default for Run {
             attempt_start_best: 0.0,
             fruitless: 0,
             bend: Bend::Free,
+            aim: None,
             side: 0.0,
         }
     }
@@ -242,6 +246,13 @@ pub trait Solve {
     fn distance(&self) -> f64;
     /// Smallest distance seen in this run.
     fn best_distance(&self) -> f64;
+    /// The angle between the last link and the aim at the last evaluation, radians (0
+    /// without an aim).
+    fn angle_error(&self) -> f64;
+    /// The angle error of the best pose, radians.
+    fn best_angle_error(&self) -> f64;
+    /// The orientation goal from the next start on (`None`: position alone).
+    fn set_aim(&mut self, aim: Option<Aim>);
     /// The angles of the best pose seen, radians.
     fn best_angles(&self) -> &[f64];
     /// Where the run stands.
@@ -276,7 +287,7 @@ impl Solve for Run {
         self.accepted.extend_from_slice(&angles[..n]);
         self.start_angles.clear();
         self.start_angles.extend_from_slice(&angles[..n]);
-        self.accepted_distance = f64::INFINITY;
+        self.accepted_error = Error::WORST;
         self.boost = 0.0;
         self.attempt_rule = settings.method;
         self.attempt_iterations = 0;
@@ -284,16 +295,16 @@ impl Solve for Run {
         self.iterations = 0;
         self.restarts = 0;
         self.reach = chain.reach();
-        self.distance = chain.tip(angles).distance(target);
-        self.best_distance = self.distance;
-        self.attempt_best = self.distance;
-        self.attempt_start_best = self.distance;
+        self.error = self.error_of(chain.tip(angles), angles, settings);
+        self.best = self.error;
+        self.attempt_best = self.error.score;
+        self.attempt_start_best = self.error.score;
         self.fruitless = 0;
-        self.window_best = self.distance;
+        self.window_best = self.error.score;
         self.window_iterations = 0;
         self.out_of_reach = out_of_reach(chain, target);
         self.side = self.bend.sign(chain.base, target, self.side);
-        self.status = if self.distance <= settings.threshold {
+        self.status = if self.error.score <= settings.threshold {
             RunStatus::Reached
         } else {
             RunStatus::Moving
@@ -311,10 +322,11 @@ impl Solve for Run {
             return self.status;
         }
         let tip = chain.jacobian(angles, &mut self.pivots, &mut self.columns);
-        let distance = tip.distance(self.target);
-        self.distance = distance;
-        if distance < self.best_distance {
-            self.best_distance = distance;
+        let error = self.error_of(tip, angles, settings);
+        let distance = error.score;
+        self.error = error;
+        if distance < self.best.score {
+            self.best = error;
             self.best_angles.copy_from_slice(angles);
         }
         self.attempt_best = self.attempt_best.min(distance);
@@ -322,9 +334,12 @@ impl Solve for Run {
             self.status = RunStatus::Reached;
             return self.status;
         }
+        // Out of reach the position's optimum is the straight chain, which leaves the last
+        // link no choice of angle: the position decides.
         if settings.stall_window > 0
             && self.out_of_reach > settings.threshold
-            && distance - self.out_of_reach <= OPTIMAL_SHARE * (self.reach + self.out_of_reach)
+            && error.position - self.out_of_reach
+                <= OPTIMAL_SHARE * (self.reach + self.out_of_reach)
         {
             return self.end(angles, EndReason::OutOfReach);
         }
@@ -334,19 +349,19 @@ impl Solve for Run {
         let mut tip = tip;
         if settings.method.backs_off() {
             let reach2 = self.reach * self.reach;
-            if distance > self.accepted_distance {
+            if distance > self.accepted_error.score {
                 // The last step made things worse: undo it and step again from the last
                 // good pose with more damping (Levenberg–Marquardt), which turns the step
                 // towards plain gradient descent.
                 angles.copy_from_slice(&self.accepted);
-                self.distance = self.accepted_distance;
+                self.error = self.accepted_error;
                 self.boost = (self.boost * 10.0).max(MIN_BOOST * reach2);
                 if self.boost > MAX_BOOST * reach2 {
                     return self.attempt_over(chain, angles, settings, EndReason::Stalled);
                 }
                 tip = chain.jacobian(angles, &mut self.pivots, &mut self.columns);
             } else {
-                self.accepted_distance = distance;
+                self.accepted_error = error;
                 self.accepted.copy_from_slice(angles);
                 self.boost = if self.boost > MIN_BOOST * reach2 {
                     self.boost / 3.0
@@ -378,6 +393,7 @@ impl Solve for Run {
             pivots: &self.pivots,
             columns: &self.columns,
             side: self.side,
+            aim: self.aim,
         };
         let motion = methods::step(self.attempt_rule, &step, &mut self.scratch, angles);
         self.iterations += 1;
@@ -408,11 +424,23 @@ impl Solve for Run {
     }
 
     fn distance(&self) -> f64 {
-        self.distance
+        self.error.position
     }
 
     fn best_distance(&self) -> f64 {
-        self.best_distance
+        self.best.position
+    }
+
+    fn angle_error(&self) -> f64 {
+        self.error.angle
+    }
+
+    fn best_angle_error(&self) -> f64 {
+        self.best.angle
+    }
+
+    fn set_aim(&mut self, aim: Option<Aim>) {
+        self.aim = aim;
     }
 
     fn best_angles(&self) -> &[f64] {
@@ -473,32 +501,84 @@ impl Run {
             self.attempt_rule = Method::LimitAware;
         }
         // Each attempt starts as a fresh run would.
-        let distance = chain.tip(angles).distance(self.target);
-        self.distance = distance;
-        self.accepted_distance = f64::INFINITY;
+        let error = self.error_of(chain.tip(angles), angles, settings);
+        let distance = error.score;
+        self.error = error;
+        self.accepted_error = Error::WORST;
         self.boost = 0.0;
         self.scratch.release_holds();
         self.attempt_best = distance;
         self.window_best = distance;
         self.window_iterations = 0;
         self.attempt_iterations = 0;
-        if distance < self.best_distance {
-            self.best_distance = distance;
+        if distance < self.best.score {
+            self.best = error;
             self.best_angles.copy_from_slice(angles);
         }
-        self.attempt_start_best = self.best_distance;
+        self.attempt_start_best = self.best.score;
         if distance <= settings.threshold {
             self.status = RunStatus::Reached;
         }
         self.status
     }
 
+    /// The error of a pose whose tip is `tip`: see [`Error`].
+    fn error_of(&self, tip: Point, angles: &[f64], settings: &SolverSettings) -> Error {
+        let position = tip.distance(self.target);
+        let Some(aim) = self.aim else {
+            return Error {
+                score: position,
+                position,
+                angle: 0.0,
+            };
+        };
+        let angle = wrap_angle(aim.heading - angles.iter().sum::<f64>()).abs();
+        // Position first: any pose short of the position's threshold scores worse than any
+        // pose within it, whose score then counts the angle, one radian as one reach.
+        let threshold = settings.threshold;
+        let score = if position > threshold {
+            position + std::f64::consts::PI * self.reach
+        } else if angle > aim.threshold {
+            threshold + (angle - aim.threshold) * self.reach
+        } else {
+            position
+        };
+        Error {
+            score,
+            position,
+            angle,
+        }
+    }
+
     fn end(&mut self, angles: &mut [f64], reason: EndReason) -> RunStatus {
         angles[..self.best_angles.len()].copy_from_slice(&self.best_angles);
-        self.distance = self.best_distance;
+        self.error = self.best;
         self.status = RunStatus::BestEffort(reason);
         self.status
     }
+}
+
+/// How far a pose is from the goals: the position's distance, world units; the angle's,
+/// radians (0 without an aim); and the score the run ranks poses by, which is the distance
+/// alone without an aim, and at most the threshold only where both goals are met.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Error {
+    score: f64,
+    position: f64,
+    angle: f64,
+}
+
+impl Error {
+    const ZERO: Self = Self {
+        score: 0.0,
+        position: 0.0,
+        angle: 0.0,
+    };
+    const WORST: Self = Self {
+        score: f64::INFINITY,
+        position: f64::INFINITY,
+        angle: 0.0,
+    };
 }
 
 /// Beyond the ring the links can reach, restarts end after this many attempts in a row that

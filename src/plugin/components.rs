@@ -122,6 +122,35 @@ pub enum IkBend {
     TowardEntity(Entity),
 }
 
+/// An orientation goal: the world direction the chain's last link (from its last joint to
+/// the end effector) is to point in, beside the end effector's position.
+///
+/// Taken into the frame of the root joint's parent as the target is, so a body flipped by a
+/// negative scale mirrors it. The position comes first: where both cannot be met (reach,
+/// limits), the chain reaches as near as it can and points as near as it then can, and
+/// [`IkStatus::given_up`] says which goal was missed.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Reflect)]
+pub enum IkAim {
+    /// No orientation goal: the position alone.
+    #[default]
+    None,
+    /// The last link points at this world angle, radians counter-clockwise from +x (as
+    /// `Rot2::radians(angle) * Vec2::X`).
+    Angle(f32),
+    /// The last link points along the target entity's own +x axis (its world rotation):
+    /// needs an [`IkTarget::Entity`].
+    TargetRotation,
+}
+
+/// A goal a run gave up on: see [`IkStatus::given_up`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Reflect)]
+pub enum IkGoal {
+    /// The end effector ended beyond the threshold from the target.
+    Position,
+    /// The position was met, the last link's angle not (beyond `aim_threshold`).
+    Angle,
+}
+
 /// The end of a chain of [`IkJoint`]s: this entity's origin plus `offset` (in its own
 /// frame) is the end effector, and it reaches for `target`.
 ///
@@ -154,6 +183,14 @@ pub struct IkChain {
     /// Which way the chain bends. A two-joint chain solved with `limit-aware` (the
     /// default) is solved exactly, by `two-bone`, bending this way; see [`IkBend`].
     pub bend: IkBend,
+    /// Which way the last link is to point, if anywhere; see [`IkAim`]. A chain needs a
+    /// third joint for the angle to be free of the position.
+    pub aim: IkAim,
+    /// The share of the angle error each iteration asks for, 0 to 1 (default 1).
+    pub aim_weight: f32,
+    /// A run is reached only when the last link's angle is within this of the aim,
+    /// radians (default 0.01, about half a degree).
+    pub aim_threshold: f32,
 }
 
 impl Default for IkChain {
@@ -167,6 +204,9 @@ impl IkChain {
     /// iterations) ends within its first tick, a hard one within a few.
     pub const DEFAULT_ITERATIONS_PER_TICK: u32 = 64;
 
+    /// [`IkChain::aim_threshold`] unless set otherwise, radians.
+    pub const DEFAULT_AIM_THRESHOLD: f32 = 0.01;
+
     /// A chain reaching for `target` with the default solver (`limit-aware` at full steps;
     /// `two-bone`, exact, for a chain of two joints).
     pub fn new(target: IkTarget) -> Self {
@@ -177,6 +217,9 @@ impl IkChain {
             settings: SolverSettings::default(),
             iterations_per_tick: Self::DEFAULT_ITERATIONS_PER_TICK,
             bend: IkBend::Free,
+            aim: IkAim::None,
+            aim_weight: 1.0,
+            aim_threshold: Self::DEFAULT_AIM_THRESHOLD,
         }
     }
 
@@ -211,6 +254,11 @@ impl IkChain {
     /// This chain bending `bend`'s way.
     pub fn with_bend(self, bend: IkBend) -> Self {
         Self { bend, ..self }
+    }
+
+    /// This chain pointing its last link `aim`'s way.
+    pub fn with_aim(self, aim: IkAim) -> Self {
+        Self { aim, ..self }
     }
 
     /// This chain with another iteration budget per tick (at least 1 is used).
@@ -304,6 +352,12 @@ pub struct IkStatus {
     pub distance: f32,
     /// Smallest distance the current run has seen, world units.
     pub best_distance: f32,
+    /// With an [`IkAim`]: the angle between the last link and the aim at the last tick,
+    /// radians (0 without one).
+    pub angle_error: f32,
+    /// The goal a run that ended best effort missed in its best pose (the position first;
+    /// else the angle), `None` while moving or once reached.
+    pub given_up: Option<IkGoal>,
     /// Runs this chain has started (a run starts at each new target or edit).
     pub runs: u64,
     /// Number of joints in the chain.
@@ -325,4 +379,8 @@ pub struct IkRunEnded {
     pub iterations: u32,
     /// Final distance to the target, world units.
     pub distance: f32,
+    /// Final angle between the last link and the aim, radians (0 without one).
+    pub angle_error: f32,
+    /// The goal the run gave up on, if it ended best effort.
+    pub given_up: Option<IkGoal>,
 }

@@ -351,6 +351,7 @@ fn measure(
         offset_bits: bits(chain.offset),
         max_joints: chain.max_joints,
         bend: ik::Bend::Free,
+        aim: None,
     };
     Ok((solver, rest_rotation))
 }

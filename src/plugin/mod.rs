@@ -58,8 +58,8 @@ mod solver;
 mod writeback;
 
 pub use components::{
-    IkBend, IkChain, IkChainJoints, IkEndReason, IkJoint, IkJointOf, IkRunEnded, IkState, IkStatus,
-    IkTarget,
+    IkAim, IkBend, IkChain, IkChainJoints, IkEndReason, IkGoal, IkJoint, IkJointOf, IkRunEnded,
+    IkState, IkStatus, IkTarget,
 };
 pub use resources::{IkControl, IkDisplay};
 pub use solver::IkChainSolver;

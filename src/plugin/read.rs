@@ -7,7 +7,9 @@ use bevy::ecs::system::{SystemChangeTick, SystemParam};
 use bevy::math::Affine3A;
 use bevy::prelude::*;
 
-use super::components::{IkBend, IkChain, IkJoint, IkJointOf, IkState, IkStatus, IkTarget};
+use super::components::{
+    IkAim, IkBend, IkChain, IkGoal, IkJoint, IkJointOf, IkState, IkStatus, IkTarget,
+};
 use super::measure::Measured;
 use super::solver::{
     Hierarchy, IkChainSolver, IkJointRest, IkWritten, for_each_chain, relative_affine,
@@ -164,12 +166,23 @@ pub(super) fn read_chain(
             world_point(e).map_or(ik::Bend::Free, |p| ik::Bend::Toward(to_frame(p)))
         }
     };
-    let moved = !solver.running || solver.run.target() != goal || solver.bend != bend;
+    let aim = match aim_in_frame(chain, &inverse, reader) {
+        Ok(aim) => aim,
+        Err(problem) => {
+            solver.running = false;
+            set_invalid(status, problem);
+            return;
+        }
+    };
+    let moved =
+        !solver.running || solver.run.target() != goal || solver.bend != bend || solver.aim != aim;
     if !(edited || moved) {
         return;
     }
     solver.bend = bend;
+    solver.aim = aim;
     solver.run.set_bend(bend);
+    solver.run.set_aim(aim);
     let settings = frame_settings(&chain.settings, scale, solver.joints.len());
     solver.previous.clone_from(&solver.angles);
     match solver
@@ -181,7 +194,12 @@ pub(super) fn read_chain(
             solver.ended = false;
             status.runs += 1;
             status.problem = None;
-            write_status(status, solver, run_status);
+            write_status(
+                status,
+                solver,
+                run_status,
+                chain.settings.mended().threshold,
+            );
         }
         Err(e) => {
             solver.running = false;
@@ -195,6 +213,43 @@ pub(super) fn read_chain(
 /// `settings` as the solver takes them for a chain of `joints` joints in a frame of `scale`
 /// world units per unit: mended, the threshold in the frame's units, and `limit-aware` on
 /// two joints solved exactly by `two-bone`.
+/// The chain's aim as the solver takes it: the wanted world direction taken into the
+/// chain's frame (`inverse` maps the world into it), as a heading.
+fn aim_in_frame(
+    chain: &IkChain,
+    inverse: &Affine3A,
+    reader: &JointReader,
+) -> Result<Option<ik::Aim>, &'static str> {
+    let world = match chain.aim {
+        IkAim::None => return Ok(None),
+        IkAim::Angle(angle) => Vec2::from_angle(angle),
+        IkAim::TargetRotation => {
+            let IkTarget::Entity(e) = chain.target else {
+                return Err(
+                    "IkAim::TargetRotation needs an IkTarget::Entity to take the rotation of",
+                );
+            };
+            let Some(affine) = relative_affine(&reader.hierarchy, None, e, false) else {
+                return Ok(None);
+            };
+            let (_, rotation, _) = affine.to_scale_rotation_translation();
+            (rotation * Vec3::X).truncate()
+        }
+    };
+    let local = inverse
+        .transform_vector3(world.extend(0.0))
+        .truncate()
+        .as_dvec2();
+    if !(local.is_finite() && local.length() > 0.0) {
+        return Err("the aim's angle is not a finite number");
+    }
+    Ok(Some(ik::Aim {
+        heading: ik::heading(Point::new(local.x, local.y)),
+        weight: f64::from(chain.aim_weight),
+        threshold: f64::from(chain.aim_threshold).max(0.0),
+    }))
+}
+
 pub(super) fn frame_settings(
     settings: &ik::SolverSettings,
     scale: f64,
@@ -217,11 +272,25 @@ fn set_invalid(status: &mut IkStatus, problem: &str) {
 }
 
 /// The status of a chain whose run stands at `run_status`.
-pub(super) fn write_status(status: &mut IkStatus, solver: &IkChainSolver, run_status: RunStatus) {
+/// `status` from the run; `threshold` is the chain's, world units.
+pub(super) fn write_status(
+    status: &mut IkStatus,
+    solver: &IkChainSolver,
+    run_status: RunStatus,
+    threshold: f64,
+) {
     let run = &solver.run;
     status.state = IkState::from(run_status);
     status.iterations = run.iterations();
     status.restarts = run.restarts();
     status.distance = (run.distance() * solver.scale) as f32;
     status.best_distance = (run.best_distance() * solver.scale) as f32;
+    status.angle_error = run.angle_error() as f32;
+    status.given_up = match run_status {
+        RunStatus::BestEffort(_) if solver.scale * run.best_distance() > threshold => {
+            Some(IkGoal::Position)
+        }
+        RunStatus::BestEffort(_) if solver.aim.is_some() => Some(IkGoal::Angle),
+        _ => None,
+    };
 }

@@ -39,7 +39,12 @@ pub(super) fn solve_chains(
         run.advance(geometry, angles, &settings, budget);
         let run_status = run.status();
         solver.ended = run_status.is_finished();
-        write_status(&mut status, solver, run_status);
+        write_status(
+            &mut status,
+            solver,
+            run_status,
+            chain.settings.mended().threshold,
+        );
     };
     for_each_chain(&mut chains, step);
 }

@@ -53,6 +53,8 @@ pub struct IkChainSolver {
     pub(super) max_joints: u32,
     /// The bend the current run was started with, in the chain's frame.
     pub(super) bend: ik::Bend,
+    /// The aim the current run was started with, in the chain's frame.
+    pub(super) aim: Option<ik::Aim>,
 }
 
 impl IkChainSolver {

@@ -75,6 +75,8 @@ pub(super) fn end_ticks(
                 state: status.state,
                 iterations: status.iterations,
                 distance: status.distance,
+                angle_error: status.angle_error,
+                given_up: status.given_up,
             });
         }
     }

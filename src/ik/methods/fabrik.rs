@@ -7,6 +7,9 @@
 //! the child link's heading; in the forward pass each joint's angle from its parent's
 //! heading is clamped into its range before the next position is placed, so the pose a pass
 //! ends with is within limits exactly.
+//!
+//! With an aim, the backward pass lays the last link along the wanted heading, so that it
+//! reaches for the target less the last link (while that point is within reach).
 
 use std::f64::consts::PI;
 
@@ -23,10 +26,16 @@ pub(super) fn step(step: &Step, scratch: &mut Scratch, angles: &mut [f64]) -> f6
     points[..n].copy_from_slice(&step.pivots[..n]);
     // The heading of the link placed last, which holds the next one in the backward pass.
     let mut child_heading = 0.0;
+    // With an aim (while the point it asks of the last joint is within reach), the last
+    // link is laid along the wanted heading.
+    let aimed = super::ccd::wrist_goal(step, angles).map(|(_, heading)| heading);
     // Backward: the tip on the target, each joint pulled back along its link.
     points[n] = step.target;
     for i in (0..n).rev() {
-        let mut h = heading(points[i] - points[i + 1]) - PI;
+        let mut h = match aimed {
+            Some(heading) if i + 1 == n => heading,
+            _ => heading(points[i] - points[i + 1]) - PI,
+        };
         if constrained && i + 1 < n {
             // Joint i + 1's angle, child heading − this heading, must lie in its range.
             let limits = chain.links[i + 1].limits;

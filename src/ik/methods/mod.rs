@@ -6,6 +6,7 @@
 //! radians, which the run's stall rule reads. Shared parts: the damped right inverse
 //! ([`Normal`]), the bounded task step, clamping.
 
+mod aim;
 mod ccd;
 mod dls;
 mod fabrik;
@@ -15,6 +16,7 @@ mod transpose;
 mod two_bone;
 
 use super::chain::{Chain, Link, Normal, Point};
+use super::goals::Aim;
 use super::settings::{MAX_JOINT_STEP, MAX_TASK_STEP, Method, SINGULAR_REGION, SolverSettings};
 
 /// One iteration as a step rule sees it.
@@ -38,6 +40,8 @@ pub(super) struct Step<'a> {
     pub(super) columns: &'a [Point],
     /// The sign the chain's bend asks of its middle joint (+1, −1, or 0 for any).
     pub(super) side: f64,
+    /// The orientation goal, if any.
+    pub(super) aim: Option<Aim>,
 }
 
 impl Step<'_> {
@@ -54,7 +58,13 @@ impl Step<'_> {
     }
 
     /// The adaptive λ² at a pose whose J Jᵀ is `normal` (see [`adaptive_damping2`]).
+    /// With an aim the pose is pinned by both goals, and damping that keeps a free chain
+    /// away from its singular poses would only slow it to a crawl there (the step is still
+    /// bounded, and one that makes things worse backs off): only the back-off's boost.
     fn adaptive_damping2(&self, normal: Normal) -> f64 {
+        if self.aim.is_some() {
+            return self.boost;
+        }
         adaptive_damping2(self.settings, self.reach, self.boost, normal)
     }
 }
@@ -71,6 +81,11 @@ pub(super) struct Scratch {
     points: Vec<Point>,
     /// λ² of the last iteration that used damping, world units².
     damping2: f64,
+    /// The aim's turn: the joints held at a limit, and the pivots and Jacobian at the pose
+    /// the rule's step left.
+    aim_held: Vec<bool>,
+    aim_pivots: Vec<Point>,
+    aim_columns: Vec<Point>,
 }
 
 impl Scratch {
@@ -80,6 +95,9 @@ impl Scratch {
         self.held.resize(n, false);
         self.deltas.resize(n, 0.0);
         self.points.resize(n + 1, Point::ZERO);
+        self.aim_held.resize(n, false);
+        self.aim_pivots.resize(n, Point::ZERO);
+        self.aim_columns.resize(n, Point::ZERO);
         self.damping2 = 0.0;
     }
 
@@ -94,8 +112,18 @@ impl Scratch {
     }
 }
 
-/// One iteration of `rule`: updates `angles`, returns the largest change, radians.
+/// One iteration of `rule`: updates `angles`, returns the largest change, radians. With an
+/// aim, the Jacobian methods then turn the last link towards it in the position's null
+/// space; CCD and FABRIK aim in their own passes.
 pub(super) fn step(rule: Method, step: &Step, scratch: &mut Scratch, angles: &mut [f64]) -> f64 {
+    let motion = rule_step(rule, step, scratch, angles);
+    if step.aim.is_none() || matches!(rule, Method::Ccd | Method::Fabrik) {
+        return motion;
+    }
+    motion.max(aim::null_space_turn(step, scratch, angles))
+}
+
+fn rule_step(rule: Method, step: &Step, scratch: &mut Scratch, angles: &mut [f64]) -> f64 {
     match rule {
         Method::Report => dls::clamped_step(step, scratch, angles, false),
         Method::Dls => dls::clamped_step(step, scratch, angles, true),

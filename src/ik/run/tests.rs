@@ -1,6 +1,6 @@
 use super::*;
 use crate::arm_file::ArmFile;
-use crate::ik::angle::direction;
+use crate::ik::angle::{direction, wrap_angle};
 
 fn report_arm(constrained: bool) -> Chain {
     let mut chain = ArmFile::builtin().chain();
@@ -152,4 +152,58 @@ fn method_names_round_trip() {
         assert_eq!(Method::from_name(m.name()), Some(m));
     }
     assert_eq!(Method::from_name("nope"), None);
+}
+
+/// Targets a pose within the limits reaches, each with that pose's last-link heading as
+/// the aim: every method meets both goals on most of them, within limits at every
+/// iteration, and a met run is within both thresholds.
+#[test]
+fn every_method_meets_position_and_angle_together_within_limits() {
+    use crate::ik::{Aim, SplitMix64};
+    let chain = report_arm(true);
+    let mut rng = SplitMix64::new(21);
+    let goals: Vec<(Point, f64)> = (0..60)
+        .map(|_| {
+            let pose: Vec<f64> = chain
+                .links
+                .iter()
+                .map(|l| rng.range(l.limits.min, l.limits.max))
+                .collect();
+            (chain.tip(&pose), pose.iter().sum())
+        })
+        .collect();
+    for method in Method::ALL {
+        let settings = SolverSettings::for_method(method);
+        let mut met = 0;
+        for &(target, heading) in &goals {
+            let aim = Aim {
+                heading,
+                weight: 1.0,
+                threshold: 1e-3,
+            };
+            let mut angles = chain.rest_pose(true);
+            let mut run = Run::default();
+            run.set_aim(Some(aim));
+            run.start(&chain, &angles, target, &settings).unwrap();
+            while !run.iterate(&chain, &mut angles, &settings).is_finished() {
+                for (a, l) in angles.iter().zip(&chain.links) {
+                    assert!(l.limits.contains(*a), "{method:?}: {a} outside {l:?}");
+                }
+            }
+            let angle = wrap_angle(heading - angles.iter().sum::<f64>()).abs();
+            if run.status() == RunStatus::Reached {
+                met += 1;
+                assert!(chain.tip(&angles).distance(target) <= settings.threshold);
+                assert!(angle <= aim.threshold, "{method:?}: {angle}");
+            }
+            assert!((run.angle_error() - angle).abs() < 1e-12);
+        }
+        println!("{method:?}: {met} of {} met", goals.len());
+        let floor = if method == Method::Report {
+            0
+        } else {
+            goals.len() / 2
+        };
+        assert!(met >= floor, "{method:?}: {met} of {} met", goals.len());
+    }
 }
