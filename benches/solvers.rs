@@ -18,7 +18,9 @@ use std::time::{Duration, Instant};
 
 use arm_ik::ArmIkPlugin;
 use arm_ik::arm_file::ArmFile;
-use arm_ik::ik::{Chain, ChainRun, Method, Point, Run, Solve, SolverSettings, SplitMix64 as Rng};
+use arm_ik::ik::{
+    Aim, Chain, ChainRun, Method, Point, Run, Solve, SolverSettings, SplitMix64 as Rng, wrap_angle,
+};
 use arm_ik::plugin::{IkChain, IkState, IkStatus, IkTarget};
 use arm_ik::scene::{
     Arm, SCENE_ITERATIONS_PER_TICK, SolverTiming, file_chain, scene_settings, spawn_arm,
@@ -737,6 +739,77 @@ fn two_bone_section(arm: &Chain, rng: &mut Rng, count: usize) -> Value {
     })
 }
 
+/// Position-and-angle goals on the report's arm with its limits: the tips and last-link
+/// headings of random in-limit poses (so each pair can be met), every method from the rest
+/// pose with an aim of threshold 0.01 rad; the share met (both within their thresholds).
+fn aim_section(chain: &Chain, rng: &mut Rng, count: usize) -> Value {
+    const AIM_THRESHOLD: f64 = 0.01;
+    let goals: Vec<(Point, f64)> = (0..count)
+        .map(|_| {
+            let pose: Vec<f64> = chain
+                .links
+                .iter()
+                .map(|l| rng.range(l.limits.min, l.limits.max))
+                .collect();
+            (chain.tip(&pose), pose.iter().sum())
+        })
+        .collect();
+    println!(
+        "\n6. position and angle together: the report's arm, {count} in-limit poses' tips and last-link headings, angle threshold {AIM_THRESHOLD} rad"
+    );
+    println!(
+        "  {:<12} {:>10} {:>12} {:>9} {:>11} {:>11}",
+        "method", "both met", "angle p50°", "it mean", "median µs", "p99 µs"
+    );
+    let start = chain.rest_pose(true);
+    let mut rows = Vec::new();
+    for method in Method::ITERATIVE {
+        let s = settings(method);
+        let mut run = Run::default();
+        let mut angles = start.clone();
+        let (mut met, mut iterations) = (0usize, 0u64);
+        let mut micros = Vec::with_capacity(count);
+        let mut angle_errors = Vec::with_capacity(count);
+        for &(target, heading) in &goals {
+            run.set_aim(Some(Aim {
+                heading,
+                weight: 1.0,
+                threshold: AIM_THRESHOLD,
+            }));
+            let dt = timed_solve(chain, &s, &mut run, &start, &mut angles, target);
+            micros.push(dt.as_secs_f64() * 1e6);
+            iterations += u64::from(run.iterations());
+            let angle = wrap_angle(heading - angles.iter().sum::<f64>()).abs();
+            angle_errors.push(angle);
+            if chain.tip(&angles).distance(target) <= s.threshold && angle <= AIM_THRESHOLD {
+                met += 1;
+            }
+        }
+        let us = sorted(micros);
+        let angle_p50 = quantile(&sorted(angle_errors), 0.5).to_degrees();
+        let share = met as f64 / count as f64;
+        let mean_it = iterations as f64 / count as f64;
+        println!(
+            "  {:<12} {:>8.2} % {:>12.3} {:>9.1} {:>11.2} {:>11.2}",
+            method.name(),
+            100.0 * share,
+            angle_p50,
+            mean_it,
+            quantile(&us, 0.5),
+            quantile(&us, 0.99)
+        );
+        rows.push(json!({
+            "method": method.name(),
+            "both_met_share": share,
+            "angle_error_median_deg": angle_p50,
+            "iterations_mean": mean_it,
+            "time_median_us": quantile(&us, 0.5),
+            "time_p99_us": quantile(&us, 0.99),
+        }));
+    }
+    json!(rows)
+}
+
 /// Targets that can be reached: the tips of uniformly random in-limit poses.
 fn reachable_targets(chain: &Chain, rng: &mut Rng, count: usize) -> Vec<Point> {
     (0..count)
@@ -979,6 +1052,7 @@ fn main() {
     let (ecs_rows, plain_loop) = ecs_section(&file, &reachable);
 
     let two_bone = two_bone_section(&chain, &mut rng, count);
+    let aimed = aim_section(&chain, &mut rng, count);
 
     let report = json!({
         "targets_per_set": count,
@@ -989,6 +1063,7 @@ fn main() {
         "peer_k": k_rows,
         "any_target": {"reachable_share": reachable_share, "methods": any_rows},
         "two_bone": two_bone,
+        "position_and_angle": aimed,
         "ecs": ecs_rows,
         "plain_loop_no_ecs": plain_loop,
     });

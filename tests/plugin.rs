@@ -923,3 +923,96 @@ fn a_mirrored_body_points_its_hand_where_asked() {
         app.world_mut().get_mut::<IkChain>(chain).unwrap().aim = IkAim::None;
     }
 }
+
+/// A five-joint tail along +y, each joint 0.5 long, free within ±1.2 rad.
+fn spawn_tail(app: &mut App, x: f32, posture: f32) -> (Vec<Entity>, Entity) {
+    let mut parent = app.world_mut().spawn(Transform::from_xyz(x, 0.0, 0.0)).id();
+    let mut joints = Vec::new();
+    for i in 0..5 {
+        let at = if i == 0 { 0.0 } else { 0.5 };
+        parent = app
+            .world_mut()
+            .spawn((
+                IkJoint::new().with_limits(-1.2, 1.2),
+                Transform::from_xyz(0.0, at, 0.0),
+                ChildOf(parent),
+            ))
+            .id();
+        joints.push(parent);
+    }
+    app.world_mut().entity_mut(parent).insert(
+        IkChain::to_point(Vec2::new(x, 2.5))
+            .with_offset(Vec2::new(0.0, 0.5))
+            .with_posture(posture),
+    );
+    (joints, parent)
+}
+
+/// Two tails tracking the same targets in turn, one keeping a posture (the rest pose): both
+/// reach every target, and the one with the posture stays nearer its rest pose; a stiff
+/// joint among loose ones stays nearer its preferred angle still.
+#[test]
+fn a_posture_keeps_a_tail_natural_and_reaches_what_it_reached() {
+    let mut app = create_app();
+    let (free, free_chain) = spawn_tail(&mut app, -3.0, 0.0);
+    let (kept, kept_chain) = spawn_tail(&mut app, 3.0, 0.6);
+    let away = |app: &App, joints: &[Entity]| -> f32 {
+        joints
+            .iter()
+            .map(|&e| {
+                let j = joint(app, e);
+                (j.angle - j.preferred).powi(2)
+            })
+            .sum::<f32>()
+            .sqrt()
+    };
+    let offsets = [
+        (1.2, 1.2),
+        (-1.0, 1.5),
+        (0.8, 0.6),
+        (-1.3, 0.9),
+        (0.2, 1.9),
+        (1.4, 0.4),
+    ];
+    let (mut free_away, mut kept_away) = (0.0, 0.0);
+    for &(dx, y) in &offsets {
+        set_target(
+            &mut app,
+            free_chain,
+            IkTarget::Point(Vec2::new(-3.0 + dx, y)),
+        );
+        set_target(
+            &mut app,
+            kept_chain,
+            IkTarget::Point(Vec2::new(3.0 + dx, y)),
+        );
+        let a = run_to_end(&mut app, free_chain, &free);
+        let b = run_to_end(&mut app, kept_chain, &kept);
+        assert_eq!(a.state, IkState::Reached, "{a:?}");
+        assert_eq!(b.state, IkState::Reached, "{b:?}");
+        free_away += away(&app, &free);
+        kept_away += away(&app, &kept);
+    }
+    assert!(kept_away < free_away, "{kept_away} vs {free_away}");
+
+    // The middle joint stiff, the others loose, preferring a bend of 0.5 rad there.
+    for (i, &e) in kept.iter().enumerate() {
+        let stiffness = if i == 2 { 8.0 } else { 0.2 };
+        let mut j = app.world_mut().get_mut::<IkJoint>(e).unwrap();
+        j.stiffness = stiffness;
+        j.preferred = if i == 2 { 0.5 } else { 0.0 };
+    }
+    set_target(&mut app, kept_chain, IkTarget::Point(Vec2::new(3.6, 1.8)));
+    let s = run_to_end(&mut app, kept_chain, &kept);
+    assert_eq!(s.state, IkState::Reached, "{s:?}");
+    let middle = joint(&app, kept[2]);
+    let others: f32 = [0, 1, 3, 4]
+        .iter()
+        .map(|&i| joint(&app, kept[i]).angle.abs())
+        .fold(0.0, f32::max);
+    assert!(
+        (middle.angle - 0.5).abs() < 0.1 && others > 0.1,
+        "the stiff joint holds {} near 0.5, the loose ones move ({others})",
+        middle.angle
+    );
+}

@@ -1,5 +1,5 @@
-//! What a chain wants besides its tip on the target: the side its middle bends to, and the
-//! way its last link points.
+//! What a chain wants besides its tip on the target: the side its middle bends to, the way
+//! its last link points, and the posture it keeps with its spare joints.
 
 use super::chain::Point;
 
@@ -86,6 +86,46 @@ impl Aim {
         } else {
             0.0
         }
+    }
+}
+
+/// A preferred posture: the pose a chain with spare joints is pulled towards, in what the
+/// position (and the aim, if any) leaves free, so that it reaches the same targets as
+/// without, in a natural pose rather than wherever the last run left it. The Jacobian
+/// methods pull; CCD, FABRIK and two-bone (which has no spare joint) do not.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Posture {
+    /// The share of the way to the preferred pose each iteration asks for, 0 to 1 (0: off).
+    pub weight: f64,
+    /// The preferred angle of each joint, radians (as the run's angles count).
+    pub preferred: Vec<f64>,
+    /// Each joint's stiffness, ≥ 0: how strongly it is held to its preferred angle (0: not
+    /// at all; 1 the usual; a stiff joint strays less and the others move more). Missing
+    /// entries count as 1.
+    pub stiffness: Vec<f64>,
+}
+
+impl Posture {
+    /// The pull on joint `i` at `angle`: weight × stiffness × (preferred − angle).
+    pub(super) fn pull(&self, i: usize, angle: f64) -> f64 {
+        let weight = if self.weight >= 1.0 {
+            1.0
+        } else if self.weight > 0.0 {
+            self.weight
+        } else {
+            return 0.0;
+        };
+        let stiffness = self.stiffness.get(i).copied().unwrap_or(1.0);
+        let stiffness = if stiffness > 0.0 && stiffness.is_finite() {
+            stiffness
+        } else {
+            0.0
+        };
+        let Some(&preferred) = self.preferred.get(i) else {
+            return 0.0;
+        };
+        let pull = weight * stiffness * (preferred - angle);
+        if pull.is_finite() { pull } else { 0.0 }
     }
 }
 

@@ -34,9 +34,9 @@ mod proptests;
 
 pub use angle::{direction, heading, nearest_turn, wrap_angle};
 pub use chain::{Chain, Limits, Link, MAX_COORDINATE, Point, manipulability};
-pub use goals::{Aim, Bend, POLE_HYSTERESIS};
+pub use goals::{Aim, Bend, POLE_HYSTERESIS, Posture};
 pub use methods::damped_right_inverse;
 pub use paced::ChainRun;
 pub use restart::SplitMix64;
-pub use run::{BadTarget, EndReason, Run, RunStatus, Solve, out_of_reach};
+pub use run::{BadTarget, EndReason, POSTURE_SETTLED, Run, RunStatus, Solve, out_of_reach};
 pub use settings::{ANIMATED_STALL_SHARE, Method, STALL_IMPROVEMENT, STILL_MOTION, SolverSettings};

@@ -10,7 +10,7 @@
 //! The plugin solves every chain with one; the benchmark drives it as the plugin does.
 
 use super::chain::{Chain, Point};
-use super::goals::{Aim, Bend};
+use super::goals::{Aim, Bend, Posture};
 use super::run::{BadTarget, EndReason, Run, RunStatus, Solve};
 use super::settings::SolverSettings;
 
@@ -125,6 +125,11 @@ impl Solve for ChainRun {
 
     fn best_angle_error(&self) -> f64 {
         self.run.best_angle_error()
+    }
+
+    fn set_posture(&mut self, posture: Option<&Posture>) {
+        self.run.set_posture(posture);
+        self.search.set_posture(posture);
     }
 
     fn set_aim(&mut self, aim: Option<Aim>) {

@@ -15,7 +15,7 @@
 
 use super::angle::wrap_angle;
 use super::chain::{Chain, MAX_COORDINATE, Point};
-use super::goals::{Aim, Bend};
+use super::goals::{Aim, Bend, Posture};
 use super::methods::{self, Scratch, Step};
 use super::restart::restart_pose;
 use super::settings::{
@@ -151,6 +151,10 @@ pub struct Run {
     fruitless: u32,
     bend: Bend,
     aim: Option<Aim>,
+    posture: Option<Posture>,
+    /// The last iteration was the posture's (the goals met); the pull took them out again.
+    pulled: bool,
+    pull_lost: bool,
     /// The sign the bend gave the middle joint at the last start (kept across runs, so
     /// that a pole near the root–target line holds its side).
     side: f64,
@@ -184,6 +188,9 @@ impl Default for Run {
             fruitless: 0,
             bend: Bend::Free,
             aim: None,
+            posture: None,
+            pulled: false,
+            pull_lost: false,
             side: 0.0,
         }
     }
@@ -253,6 +260,8 @@ pub trait Solve {
     fn best_angle_error(&self) -> f64;
     /// The orientation goal from the next start on (`None`: position alone).
     fn set_aim(&mut self, aim: Option<Aim>);
+    /// The preferred posture from the next start on (`None`: none).
+    fn set_posture(&mut self, posture: Option<&Posture>);
     /// The angles of the best pose seen, radians.
     fn best_angles(&self) -> &[f64];
     /// Where the run stands.
@@ -304,6 +313,8 @@ impl Solve for Run {
         self.window_iterations = 0;
         self.out_of_reach = out_of_reach(chain, target);
         self.side = self.bend.sign(chain.base, target, self.side);
+        self.pulled = false;
+        self.pull_lost = false;
         self.status = if self.error.score <= settings.threshold {
             RunStatus::Reached
         } else {
@@ -331,8 +342,24 @@ impl Solve for Run {
         }
         self.attempt_best = self.attempt_best.min(distance);
         if distance <= settings.threshold {
-            self.status = RunStatus::Reached;
+            // With a posture, a reached run goes on while the pull still moves the joints
+            // (within its iteration cap), with no stall rule: the goals are met already.
+            // The pull starts only here, so that it never slows the reaching, and stops for
+            // good if it ever takes the goals out of their thresholds.
+            if self.posture.is_none()
+                || self.pull_lost
+                || self.scratch.posture_motion() <= POSTURE_SETTLED
+                || self.attempt_iterations >= settings.max_iterations
+            {
+                self.status = RunStatus::Reached;
+                return self.status;
+            }
+            self.pulled = true;
+            self.step_once(chain, angles, settings, tip, true);
             return self.status;
+        }
+        if std::mem::take(&mut self.pulled) {
+            self.pull_lost = true;
         }
         // Out of reach the position's optimum is the straight chain, which leaves the last
         // link no choice of angle: the position decides.
@@ -381,23 +408,7 @@ impl Solve for Run {
             }
         }
 
-        let step = Step {
-            chain,
-            settings,
-            target: self.target,
-            tip,
-            reach: self.reach,
-            boost: self.boost,
-            first: self.iterations == 0,
-            out_of_reach: self.out_of_reach,
-            pivots: &self.pivots,
-            columns: &self.columns,
-            side: self.side,
-            aim: self.aim,
-        };
-        let motion = methods::step(self.attempt_rule, &step, &mut self.scratch, angles);
-        self.iterations += 1;
-        self.attempt_iterations += 1;
+        let motion = self.step_once(chain, angles, settings, tip, false);
         if settings.stall_window > 0 && motion < STILL_MOTION {
             return self.attempt_over(chain, angles, settings, EndReason::Stalled);
         }
@@ -441,6 +452,13 @@ impl Solve for Run {
 
     fn set_aim(&mut self, aim: Option<Aim>) {
         self.aim = aim;
+    }
+
+    fn set_posture(&mut self, posture: Option<&Posture>) {
+        match (posture, &mut self.posture) {
+            (Some(new), Some(own)) => own.clone_from(new),
+            (new, own) => *own = new.cloned(),
+        }
     }
 
     fn best_angles(&self) -> &[f64] {
@@ -522,6 +540,37 @@ impl Run {
         self.status
     }
 
+    /// One iteration of the attempt's rule from the pose whose tip is `tip` (its pivots and
+    /// Jacobian evaluated), with the posture's pull if `pull`; returns the largest change.
+    fn step_once(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+        tip: Point,
+        pull: bool,
+    ) -> f64 {
+        let step = Step {
+            chain,
+            settings,
+            target: self.target,
+            tip,
+            reach: self.reach,
+            boost: self.boost,
+            first: self.iterations == 0,
+            out_of_reach: self.out_of_reach,
+            pivots: &self.pivots,
+            columns: &self.columns,
+            side: self.side,
+            aim: self.aim,
+            posture: self.posture.as_ref().filter(|p| pull && p.weight > 0.0),
+        };
+        let motion = methods::step(self.attempt_rule, &step, &mut self.scratch, angles);
+        self.iterations += 1;
+        self.attempt_iterations += 1;
+        motion
+    }
+
     /// The error of a pose whose tip is `tip`: see [`Error`].
     fn error_of(&self, tip: Point, angles: &[f64], settings: &SolverSettings) -> Error {
         let position = tip.distance(self.target);
@@ -580,6 +629,10 @@ impl Error {
         angle: 0.0,
     };
 }
+
+/// A reached run with a posture ends once the pull moves no joint by more than this in an
+/// iteration, radians.
+pub const POSTURE_SETTLED: f64 = 1e-4;
 
 /// Beyond the ring the links can reach, restarts end after this many attempts in a row that
 /// found no nearer pose.

@@ -30,6 +30,12 @@ pub struct IkJoint {
     /// Upper limit (the furthest counter-clockwise), radians, counter-clockwise positive
     /// (`f32::INFINITY` for none); `min <= max`.
     pub max: f32,
+    /// The angle this joint's chain pulls it towards with [`IkChain::posture_weight`],
+    /// radians from the rest pose, counter-clockwise positive (0: the rest pose).
+    pub preferred: f32,
+    /// How strongly the posture holds this joint at `preferred`, ≥ 0 (1 the usual; 0 not
+    /// at all; a stiff joint strays less, and the chain's other joints move more).
+    pub stiffness: f32,
 }
 
 impl Default for IkJoint {
@@ -45,6 +51,18 @@ impl IkJoint {
             angle: 0.0,
             min: f32::NEG_INFINITY,
             max: f32::INFINITY,
+            preferred: 0.0,
+            stiffness: 1.0,
+        }
+    }
+
+    /// This joint preferring `angle` radians from its rest pose, held there as `stiffness`
+    /// says, when its chain keeps a posture ([`IkChain::posture_weight`]).
+    pub const fn with_posture(self, angle: f32, stiffness: f32) -> Self {
+        Self {
+            preferred: angle,
+            stiffness,
+            ..self
         }
     }
 
@@ -191,6 +209,11 @@ pub struct IkChain {
     /// A run is reached only when the last link's angle is within this of the aim,
     /// radians (default 0.01, about half a degree).
     pub aim_threshold: f32,
+    /// The preferred posture's pull, 0 to 1 (0, the default: off): once a run has met its
+    /// goals, the joints the goals leave free are pulled towards each [`IkJoint`]'s
+    /// `preferred` angle, as stiff as its `stiffness` says, without moving the goals. The
+    /// Jacobian methods pull (CCD, FABRIK and two-bone do not).
+    pub posture_weight: f32,
 }
 
 impl Default for IkChain {
@@ -220,6 +243,7 @@ impl IkChain {
             aim: IkAim::None,
             aim_weight: 1.0,
             aim_threshold: Self::DEFAULT_AIM_THRESHOLD,
+            posture_weight: 0.0,
         }
     }
 
@@ -254,6 +278,14 @@ impl IkChain {
     /// This chain bending `bend`'s way.
     pub fn with_bend(self, bend: IkBend) -> Self {
         Self { bend, ..self }
+    }
+
+    /// This chain keeping its joints' preferred posture with `weight` (0 to 1).
+    pub fn with_posture(self, weight: f32) -> Self {
+        Self {
+            posture_weight: weight,
+            ..self
+        }
     }
 
     /// This chain pointing its last link `aim`'s way.

@@ -352,6 +352,7 @@ fn measure(
         max_joints: chain.max_joints,
         bend: ik::Bend::Free,
         aim: None,
+        posture: ik::Posture::default(),
     };
     Ok((solver, rest_rotation))
 }

@@ -174,8 +174,12 @@ pub(super) fn read_chain(
             return;
         }
     };
-    let moved =
-        !solver.running || solver.run.target() != goal || solver.bend != bend || solver.aim != aim;
+    let posture_weight = f64::from(chain.posture_weight);
+    let moved = !solver.running
+        || solver.run.target() != goal
+        || solver.bend != bend
+        || solver.aim != aim
+        || solver.posture.weight.to_bits() != posture_weight.to_bits();
     if !(edited || moved) {
         return;
     }
@@ -183,6 +187,7 @@ pub(super) fn read_chain(
     solver.aim = aim;
     solver.run.set_bend(bend);
     solver.run.set_aim(aim);
+    take_posture(solver, posture_weight, reader);
     let settings = frame_settings(&chain.settings, scale, solver.joints.len());
     solver.previous.clone_from(&solver.angles);
     match solver
@@ -213,6 +218,33 @@ pub(super) fn read_chain(
 /// `settings` as the solver takes them for a chain of `joints` joints in a frame of `scale`
 /// world units per unit: mended, the threshold in the frame's units, and `limit-aware` on
 /// two joints solved exactly by `two-bone`.
+/// The joints' preferred posture for the next run, in the solver's angles (each joint's
+/// rest direction added), kept in the solver so that no run allocates.
+fn take_posture(solver: &mut IkChainSolver, weight: f64, reader: &JointReader) {
+    solver.posture.weight = weight;
+    let posture = &mut solver.posture;
+    posture.preferred.clear();
+    posture.stiffness.clear();
+    if weight > 0.0 {
+        for (i, &entity) in solver.joints.iter().enumerate() {
+            let (preferred, stiffness) = reader
+                .joints
+                .get(entity)
+                .map_or((0.0, 1.0), |j| (j.preferred, j.stiffness));
+            let preferred = if preferred.is_finite() {
+                f64::from(preferred)
+            } else {
+                0.0
+            };
+            posture.preferred.push(solver.rest[i] + preferred);
+            posture.stiffness.push(f64::from(stiffness));
+        }
+    }
+    solver
+        .run
+        .set_posture((weight > 0.0).then_some(&solver.posture));
+}
+
 /// The chain's aim as the solver takes it: the wanted world direction taken into the
 /// chain's frame (`inverse` maps the world into it), as a heading.
 fn aim_in_frame(

@@ -55,6 +55,8 @@ pub struct IkChainSolver {
     pub(super) bend: ik::Bend,
     /// The aim the current run was started with, in the chain's frame.
     pub(super) aim: Option<ik::Aim>,
+    /// The posture the current run was started with (weight 0: none).
+    pub(super) posture: ik::Posture,
 }
 
 impl IkChainSolver {

@@ -205,11 +205,9 @@ pub fn spawn_arm(
             .map_or(angle as f32, |s| s[index]);
         let mut entity = commands.spawn((
             Name::new(def.name.clone()),
-            IkJoint {
-                angle,
-                min: link.limits.min as f32,
-                max: link.limits.max as f32,
-            },
+            IkJoint::new()
+                .with_limits(link.limits.min as f32, link.limits.max as f32)
+                .with_angle(angle),
             LinkShape {
                 length: link.length as f32,
                 width: def.width as f32,

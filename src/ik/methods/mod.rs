@@ -11,12 +11,13 @@ mod ccd;
 mod dls;
 mod fabrik;
 mod limit_aware;
+mod posture;
 mod sdls;
 mod transpose;
 mod two_bone;
 
 use super::chain::{Chain, Link, Normal, Point};
-use super::goals::Aim;
+use super::goals::{Aim, Posture};
 use super::settings::{MAX_JOINT_STEP, MAX_TASK_STEP, Method, SINGULAR_REGION, SolverSettings};
 
 /// One iteration as a step rule sees it.
@@ -42,6 +43,8 @@ pub(super) struct Step<'a> {
     pub(super) side: f64,
     /// The orientation goal, if any.
     pub(super) aim: Option<Aim>,
+    /// The preferred posture, if any.
+    pub(super) posture: Option<&'a Posture>,
 }
 
 impl Step<'_> {
@@ -86,6 +89,8 @@ pub(super) struct Scratch {
     aim_held: Vec<bool>,
     aim_pivots: Vec<Point>,
     aim_columns: Vec<Point>,
+    /// The largest change the posture's pull made in the last iteration, radians.
+    posture_motion: f64,
 }
 
 impl Scratch {
@@ -98,6 +103,8 @@ impl Scratch {
         self.aim_held.resize(n, false);
         self.aim_pivots.resize(n, Point::ZERO);
         self.aim_columns.resize(n, Point::ZERO);
+        // Unknown until the first pull: a run reached at once still lets it settle.
+        self.posture_motion = f64::INFINITY;
         self.damping2 = 0.0;
     }
 
@@ -110,17 +117,31 @@ impl Scratch {
     pub(super) fn damping2(&self) -> f64 {
         self.damping2
     }
+
+    /// The largest change the posture's pull made in the last iteration, radians.
+    pub(super) fn posture_motion(&self) -> f64 {
+        self.posture_motion
+    }
 }
 
 /// One iteration of `rule`: updates `angles`, returns the largest change, radians. With an
 /// aim, the Jacobian methods then turn the last link towards it in the position's null
-/// space; CCD and FABRIK aim in their own passes.
+/// space (CCD and FABRIK aim in their own passes), and with a posture pull the joints
+/// towards it in what both leave free.
 pub(super) fn step(rule: Method, step: &Step, scratch: &mut Scratch, angles: &mut [f64]) -> f64 {
     let motion = rule_step(rule, step, scratch, angles);
-    if step.aim.is_none() || matches!(rule, Method::Ccd | Method::Fabrik) {
+    if matches!(rule, Method::Ccd | Method::Fabrik) {
+        if step.posture.is_some() {
+            scratch.posture_motion = 0.0;
+        }
         return motion;
     }
-    motion.max(aim::null_space_turn(step, scratch, angles))
+    let turn = aim::null_space_turn(step, scratch, angles);
+    if step.posture.is_none() {
+        return motion.max(turn);
+    }
+    scratch.posture_motion = posture::null_space_pull(step, scratch, angles);
+    motion.max(turn).max(scratch.posture_motion)
 }
 
 fn rule_step(rule: Method, step: &Step, scratch: &mut Scratch, angles: &mut [f64]) -> f64 {

@@ -207,3 +207,69 @@ fn every_method_meets_position_and_angle_together_within_limits() {
         assert!(met >= floor, "{method:?}: {met} of {} met", goals.len());
     }
 }
+
+/// A posture pull towards the rest pose: from the same start every target reached without
+/// it is reached with it, within the threshold (the pull starts once the goals are met);
+/// solving each target from the pose the last one left (a tracking chain), the poses stay
+/// nearer the rest pose on average.
+#[test]
+fn a_posture_pull_keeps_what_is_reached_and_the_pose_nearer_its_preferred() {
+    use crate::ik::{Posture, SplitMix64};
+    let chain = report_arm(true);
+    let preferred = chain.rest_pose(true);
+    let mut rng = SplitMix64::new(33);
+    let targets: Vec<Point> = (0..80)
+        .map(|_| {
+            let pose: Vec<f64> = chain
+                .links
+                .iter()
+                .map(|l| rng.range(l.limits.min, l.limits.max))
+                .collect();
+            chain.tip(&pose)
+        })
+        .collect();
+    let posture = Posture {
+        weight: 0.5,
+        preferred: preferred.clone(),
+        stiffness: vec![1.0; chain.len()],
+    };
+    let away = |angles: &[f64]| -> f64 {
+        angles
+            .iter()
+            .zip(&preferred)
+            .map(|(a, p)| (a - p).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    for method in [Method::Dls, Method::LimitAware, Method::Sdls] {
+        let settings = SolverSettings::for_method(method);
+        let mut reached = Vec::new();
+        let mut tracked = Vec::new();
+        for pull in [None, Some(&posture)] {
+            let mut run = Run::default();
+            run.set_posture(pull);
+            let mut each = Vec::new();
+            for &target in &targets {
+                let mut angles = preferred.clone();
+                run.start(&chain, &angles, target, &settings).unwrap();
+                run.finish(&chain, &mut angles, &settings);
+                let ok = run.status() == RunStatus::Reached;
+                if ok {
+                    assert!(chain.tip(&angles).distance(target) <= settings.threshold);
+                }
+                each.push(ok);
+            }
+            reached.push(each);
+            let mut angles = preferred.clone();
+            let mut total = 0.0;
+            for &target in &targets {
+                run.start(&chain, &angles, target, &settings).unwrap();
+                run.finish(&chain, &mut angles, &settings);
+                total += away(&angles);
+            }
+            tracked.push(total / targets.len() as f64);
+        }
+        assert_eq!(reached[0], reached[1], "{method:?}");
+        assert!(tracked[1] < tracked[0], "{method:?}: {tracked:?}");
+    }
+}

@@ -1,0 +1,77 @@
+//! The preferred posture's part of an iteration, for the Jacobian methods: after the rule's
+//! step (and the aim's turn), at the pose they left, each joint is pulled towards its
+//! preferred angle (weight × stiffness × the difference, times the step fraction), the
+//! pull projected onto the null space of the position's Jacobian, z − Jᵀ(JJᵀ)⁻¹Jz, and with
+//! an aim also off the heading's direction in it, so that neither goal moves (to first
+//! order), each change bounded so that the second-order drift stays well within the
+//! threshold. Each angle is then held in its limits. The run pulls only once the goals are
+//! met, so the pull never slows the reaching.
+
+use super::super::chain::Point;
+use super::{Scratch, Step, step_scale};
+
+/// Pulls the joints towards the preferred posture; returns the largest change.
+pub(super) fn null_space_pull(step: &Step, scratch: &mut Scratch, angles: &mut [f64]) -> f64 {
+    let Some(posture) = step.posture else {
+        return 0.0;
+    };
+    let n = step.chain.len();
+    step.chain
+        .jacobian(angles, &mut scratch.aim_pivots, &mut scratch.aim_columns);
+    let columns = &scratch.aim_columns[..n];
+    let pull = &mut scratch.deltas[..n];
+    let fraction = step.settings.step_fraction;
+    let mut any = false;
+    for (i, p) in pull.iter_mut().enumerate() {
+        *p = posture.pull(i, angles[i]) * fraction;
+        any |= *p != 0.0;
+    }
+    if !any {
+        return 0.0;
+    }
+    let normal = super::Normal::of(columns, None);
+    let mut jz = Point::ZERO;
+    for (j, p) in columns.iter().zip(pull.iter()) {
+        jz += *j * *p;
+    }
+    let y = normal.solve(0.0, jz);
+    for (p, j) in pull.iter_mut().zip(columns) {
+        *p -= j.dot(y);
+    }
+    if step.aim.is_some() {
+        // r̃ = (I − J⁺J) 1, the heading's direction in the null space: the pull less its
+        // share along r̃ leaves the heading (1 · pull) where it is.
+        let mut sum = Point::ZERO;
+        for j in columns {
+            sum += *j;
+        }
+        let y = normal.solve(0.0, sum);
+        let (mut gain, mut turn) = (0.0, 0.0);
+        for (p, j) in pull.iter().zip(columns) {
+            gain += 1.0 - j.dot(y);
+            turn += *p;
+        }
+        if gain > 1e-9 {
+            let k = turn / gain;
+            for (p, j) in pull.iter_mut().zip(columns) {
+                *p -= k * (1.0 - j.dot(y));
+            }
+        }
+    }
+    // The projection holds the goals to first order; a pull of δ radians moves the tip by
+    // about δ² × reach. Bounded so that drift stays within a quarter of the threshold,
+    // which the next iteration's step takes back.
+    let cap = (0.5 * (step.settings.threshold / step.reach).sqrt()).min(1.0);
+    let largest = pull.iter().fold(0.0f64, |m, p| m.max(p.abs()));
+    let scale = step_scale(largest).min(if largest > cap { cap / largest } else { 1.0 });
+    let mut motion: f64 = 0.0;
+    for (i, (a, link)) in angles.iter_mut().zip(&step.chain.links).enumerate() {
+        let mut next = *a + pull[i] * scale;
+        if step.settings.constraints {
+            next = link.limits.clamp(next);
+        }
+        motion = motion.max((next - *a).abs());
+        *a = next;
+    }
+    motion
+}
