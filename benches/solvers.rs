@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 use arm_ik::ArmIkPlugin;
 use arm_ik::arm_file::ArmFile;
 use arm_ik::ik::{
-    Aim, Chain, ChainRun, Method, Point, Run, Solve, SolverSettings, SplitMix64 as Rng, wrap_angle,
+    Aim, Chain, Limits, Link, Posture, ChainRun, Method, Point, Run, Solve, SolverSettings, SplitMix64 as Rng, wrap_angle,
 };
 use arm_ik::plugin::{IkChain, IkState, IkStatus, IkTarget};
 use arm_ik::scene::{
@@ -810,6 +810,88 @@ fn aim_section(chain: &Chain, rng: &mut Rng, count: usize) -> Value {
     json!(rows)
 }
 
+/// The preferred posture: a chain tracking `count` reachable targets in turn (each run from
+/// the pose the last one left), with and without a pull (weight 0.5) towards its rest
+/// pose; the solve rate, the mean distance of the final pose from the rest pose (the
+/// Euclidean norm of the angle differences), iterations and time. The report's arm, and
+/// ten links of length 0.4 within ±1.2 rad.
+fn posture_section(arm: &Chain, rng: &mut Rng, count: usize) -> Value {
+    let ten = Chain {
+        base: Point::ZERO,
+        links: vec![
+            Link {
+                length: 0.4,
+                limits: Limits { min: -1.2, max: 1.2 },
+            };
+            10
+        ],
+    };
+    println!(
+        "\n7. preferred posture: {count} reachable targets tracked in turn, pull 0.5 towards the rest pose"
+    );
+    println!(
+        "  {:<22} {:<12} {:>8} {:>10} {:>12} {:>9} {:>11}",
+        "chain", "method", "pull", "solved", "rad from it", "it mean", "median µs"
+    );
+    let mut rows = Vec::new();
+    for (name, chain) in [("report's arm", arm), ("10 links, ±1.2 rad", &ten)] {
+        let targets = reachable_targets(chain, rng, count);
+        let rest = chain.rest_pose(true);
+        let pull = Posture {
+            weight: 0.5,
+            preferred: rest.clone(),
+            stiffness: vec![1.0; chain.len()],
+        };
+        for method in [Method::LimitAware, Method::Dls] {
+            let s = settings(method);
+            for posture in [None, Some(&pull)] {
+                let mut run = Run::default();
+                run.set_posture(posture);
+                let mut angles = rest.clone();
+                let (mut solved, mut away, mut iterations) = (0usize, 0.0, 0u64);
+                let mut micros = Vec::with_capacity(count);
+                for &target in &targets {
+                    let t0 = Instant::now();
+                    run.start(chain, &angles, target, &s).unwrap();
+                    run.finish(chain, &mut angles, &s);
+                    micros.push(t0.elapsed().as_secs_f64() * 1e6);
+                    iterations += u64::from(run.iterations());
+                    if chain.tip(&angles).distance(target) <= s.threshold {
+                        solved += 1;
+                    }
+                    away += angles
+                        .iter()
+                        .zip(&rest)
+                        .map(|(a, r)| (a - r).powi(2))
+                        .sum::<f64>()
+                        .sqrt();
+                }
+                let n = count as f64;
+                let median = quantile(&sorted(micros), 0.5);
+                let label = if posture.is_some() { "0.5" } else { "off" };
+                println!(
+                    "  {name:<22} {:<12} {label:>8} {:>8.2} % {:>12.3} {:>9.1} {:>11.2}",
+                    method.name(),
+                    100.0 * solved as f64 / n,
+                    away / n,
+                    iterations as f64 / n,
+                    median
+                );
+                rows.push(json!({
+                    "chain": name,
+                    "method": method.name(),
+                    "pull": posture.map_or(0.0, |p| p.weight),
+                    "solve_rate": solved as f64 / n,
+                    "mean_distance_from_rest_rad": away / n,
+                    "iterations_mean": iterations as f64 / n,
+                    "time_median_us": median,
+                }));
+            }
+        }
+    }
+    json!(rows)
+}
+
 /// Targets that can be reached: the tips of uniformly random in-limit poses.
 fn reachable_targets(chain: &Chain, rng: &mut Rng, count: usize) -> Vec<Point> {
     (0..count)
@@ -1053,6 +1135,7 @@ fn main() {
 
     let two_bone = two_bone_section(&chain, &mut rng, count);
     let aimed = aim_section(&chain, &mut rng, count);
+    let posture = posture_section(&chain, &mut rng, count);
 
     let report = json!({
         "targets_per_set": count,
@@ -1064,6 +1147,7 @@ fn main() {
         "any_target": {"reachable_share": reachable_share, "methods": any_rows},
         "two_bone": two_bone,
         "position_and_angle": aimed,
+        "posture": posture,
         "ecs": ecs_rows,
         "plain_loop_no_ecs": plain_loop,
     });
