@@ -19,7 +19,8 @@ use std::time::{Duration, Instant};
 use arm_ik::ArmIkPlugin;
 use arm_ik::arm_file::ArmFile;
 use arm_ik::ik::{
-    Aim, Chain, Limits, Link, Posture, ChainRun, Method, Point, Run, Solve, SolverSettings, SplitMix64 as Rng, wrap_angle,
+    Aim, Chain, ChainRun, Limits, Link, Method, Point, Posture, Run, Solve, SolverSettings,
+    SplitMix64 as Rng, wrap_angle,
 };
 use arm_ik::plugin::{IkChain, IkState, IkStatus, IkTarget};
 use arm_ik::scene::{
@@ -821,7 +822,10 @@ fn posture_section(arm: &Chain, rng: &mut Rng, count: usize) -> Value {
         links: vec![
             Link {
                 length: 0.4,
-                limits: Limits { min: -1.2, max: 1.2 },
+                limits: Limits {
+                    min: -1.2,
+                    max: 1.2
+                },
             };
             10
         ],

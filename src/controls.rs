@@ -107,10 +107,14 @@ pub const MOUSE: [(&str, &str); 2] = [
 ];
 
 /// The inspector's sections: their names, and what they hold.
-pub const INSPECTOR: [(&str, &str); 6] = [
+pub const INSPECTOR: [(&str, &str); 7] = [
     (
         "Joints",
-        "each joint's angle and limits in degrees, clockwise positive as arm files count them; a limit moved past the angle clamps it and the arm solves again",
+        "each joint's angle and limits in degrees, clockwise positive as arm files count them, and its stiffness for the posture; a limit moved past the angle clamps it and the arm solves again",
+    ),
+    (
+        "Goals",
+        "point the hand at a world angle (degrees counter-clockwise from +x, drawn as an arrow on the star) with its weight and threshold; the elbow's bend: free, a sign, or towards a pole (a ring); the posture's pull towards the rest pose",
     ),
     (
         "Solver",

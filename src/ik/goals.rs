@@ -129,6 +129,38 @@ impl Posture {
     }
 }
 
+impl Bend {
+    /// Where a chain bending to `side` (+1, −1) from `base` towards `target` pulls its middle
+    /// joint: the pole itself when it lies on that side, else a point half the reach off
+    /// the root–target line's midpoint on that side. `None` for no side.
+    pub(super) fn point(self, side: f64, base: Point, target: Point, reach: f64) -> Option<Point> {
+        if side == 0.0 {
+            return None;
+        }
+        let d = target - base;
+        if let Self::Toward(pole) = self {
+            let p = pole - base;
+            if (d.x * p.y - d.y * p.x) * side < 0.0 {
+                return Some(pole);
+            }
+        }
+        let length = d.length();
+        let across = if length > 0.0 {
+            // Right of the line for +1 (a counter-clockwise middle angle), left for −1.
+            Point::new(d.y, -d.x) * (side / length)
+        } else {
+            Point::new(side, 0.0)
+        };
+        Some(base + d * 0.5 + across * (0.5 * reach))
+    }
+}
+
+/// Whether `middle` lies on `side` of the line from `base` to `target`.
+pub(super) fn on_side(side: f64, base: Point, target: Point, middle: Point) -> bool {
+    let (d, m) = (target - base, middle - base);
+    -(d.x * m.y - d.y * m.x) * side > 0.0
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

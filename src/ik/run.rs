@@ -13,9 +13,9 @@
 //! A run that ends short of the threshold leaves the chain in the best pose it saw. No
 //! iteration allocates: the scratch buffers are sized when a run starts.
 
-use super::angle::wrap_angle;
+use super::angle::{heading, nearest_turn, wrap_angle};
 use super::chain::{Chain, MAX_COORDINATE, Point};
-use super::goals::{Aim, Bend, Posture};
+use super::goals::{Aim, Bend, Posture, on_side};
 use super::methods::{self, Scratch, Step};
 use super::restart::restart_pose;
 use super::settings::{
@@ -155,6 +155,13 @@ pub struct Run {
     /// The last iteration was the posture's (the goals met); the pull took them out again.
     pulled: bool,
     pull_lost: bool,
+    /// This run's aim waits for the position to be met (after an aimed attempt fell short).
+    aim_deferred: bool,
+    /// Where a chain of three or more joints pulls its middle joint to bend the way asked.
+    bend_point: Option<Point>,
+    /// The first iteration mirrors the pose across the root–target line (its middle joint
+    /// lay on the wrong side).
+    mirror_first: bool,
     /// The sign the bend gave the middle joint at the last start (kept across runs, so
     /// that a pole near the root–target line holds its side).
     side: f64,
@@ -191,6 +198,9 @@ impl Default for Run {
             posture: None,
             pulled: false,
             pull_lost: false,
+            aim_deferred: false,
+            bend_point: None,
+            mirror_first: false,
             side: 0.0,
         }
     }
@@ -315,7 +325,17 @@ impl Solve for Run {
         self.side = self.bend.sign(chain.base, target, self.side);
         self.pulled = false;
         self.pull_lost = false;
-        self.status = if self.error.score <= settings.threshold {
+        self.aim_deferred = false;
+        self.bend_point = if chain.len() > 2 {
+            self.bend.point(self.side, chain.base, target, self.reach)
+        } else {
+            None
+        };
+        self.mirror_first = self.bend_point.is_some() && {
+            chain.pivots(angles, &mut self.pivots);
+            !on_side(self.side, chain.base, target, self.pivots[chain.len() / 2])
+        };
+        self.status = if self.error.met {
             RunStatus::Reached
         } else {
             RunStatus::Moving
@@ -332,6 +352,9 @@ impl Solve for Run {
         if self.status.is_finished() {
             return self.status;
         }
+        if std::mem::take(&mut self.mirror_first) {
+            mirror_across(chain, self.target, settings.constraints, angles);
+        }
         let tip = chain.jacobian(angles, &mut self.pivots, &mut self.columns);
         let error = self.error_of(tip, angles, settings);
         let distance = error.score;
@@ -341,12 +364,14 @@ impl Solve for Run {
             self.best_angles.copy_from_slice(angles);
         }
         self.attempt_best = self.attempt_best.min(distance);
-        if distance <= settings.threshold {
+        if error.met {
             // With a posture, a reached run goes on while the pull still moves the joints
             // (within its iteration cap), with no stall rule: the goals are met already.
             // The pull starts only here, so that it never slows the reaching, and stops for
             // good if it ever takes the goals out of their thresholds.
-            if self.posture.is_none()
+            let pulls =
+                self.posture.as_ref().is_some_and(|p| p.weight > 0.0) || self.bend_point.is_some();
+            if !pulls
                 || self.pull_lost
                 || self.scratch.posture_motion() <= POSTURE_SETTLED
                 || self.attempt_iterations >= settings.max_iterations
@@ -491,7 +516,7 @@ impl Run {
         reason: EndReason,
     ) -> RunStatus {
         if !settings.method.restarts() || self.restarts >= settings.restarts {
-            return self.end(angles, reason);
+            return self.end_or_defer(chain, angles, settings, reason);
         }
         // Beyond the ring the links can reach, the target is never reached: after the
         // clamped attempt and one from another pose, a further attempt is only worth it
@@ -502,7 +527,7 @@ impl Run {
             && self.restarts >= 2
             && self.fruitless >= FRUITLESS_ATTEMPTS
         {
-            return self.end(angles, reason);
+            return self.end_or_defer(chain, angles, settings, reason);
         }
         self.restarts += 1;
         if self.restarts == 1 && settings.constraints {
@@ -518,7 +543,40 @@ impl Run {
             );
             self.attempt_rule = Method::LimitAware;
         }
-        // Each attempt starts as a fresh run would.
+        self.fresh_attempt(chain, angles, settings)
+    }
+
+    /// The run's end, unless it is aimed and short of the position: position first, it then
+    /// tries once more from its start with the aim left out until the position is met (the
+    /// turns can lead the joints onto limits the position needs). Not out of reach, where no
+    /// pose meets the position.
+    fn end_or_defer(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+        reason: EndReason,
+    ) -> RunStatus {
+        if self.aim.is_none()
+            || self.aim_deferred
+            || self.best.position <= settings.threshold
+            || self.out_of_reach > settings.threshold
+        {
+            return self.end(angles, reason);
+        }
+        self.aim_deferred = true;
+        angles.copy_from_slice(&self.start_angles);
+        self.attempt_rule = settings.method;
+        self.fresh_attempt(chain, angles, settings)
+    }
+
+    /// A new attempt from `angles`, as a fresh run would start (the best pose kept).
+    fn fresh_attempt(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+    ) -> RunStatus {
         let error = self.error_of(chain.tip(angles), angles, settings);
         let distance = error.score;
         self.error = error;
@@ -534,7 +592,7 @@ impl Run {
             self.best_angles.copy_from_slice(angles);
         }
         self.attempt_start_best = self.best.score;
-        if distance <= settings.threshold {
+        if error.met {
             self.status = RunStatus::Reached;
         }
         self.status
@@ -562,8 +620,12 @@ impl Run {
             pivots: &self.pivots,
             columns: &self.columns,
             side: self.side,
-            aim: self.aim,
+            // Deferred, the aim waits for the position (see `attempt_over`).
+            aim: self
+                .aim
+                .filter(|_| !self.aim_deferred || self.error.position <= settings.threshold),
             posture: self.posture.as_ref().filter(|p| pull && p.weight > 0.0),
+            bend_point: self.bend_point.filter(|_| pull),
         };
         let motion = methods::step(self.attempt_rule, &step, &mut self.scratch, angles);
         self.iterations += 1;
@@ -574,28 +636,31 @@ impl Run {
     /// The error of a pose whose tip is `tip`: see [`Error`].
     fn error_of(&self, tip: Point, angles: &[f64], settings: &SolverSettings) -> Error {
         let position = tip.distance(self.target);
+        let threshold = settings.threshold;
         let Some(aim) = self.aim else {
             return Error {
                 score: position,
                 position,
                 angle: 0.0,
+                met: position <= threshold,
             };
         };
         let angle = wrap_angle(aim.heading - angles.iter().sum::<f64>()).abs();
-        // Position first: any pose short of the position's threshold scores worse than any
-        // pose within it, whose score then counts the angle, one radian as one reach.
-        let threshold = settings.threshold;
+        let excess = (angle - aim.threshold).max(0.0);
+        // Position first: any pose short of the position's threshold scores above it, by its
+        // distance; any pose within it scores below, by its angle's excess (mapped from
+        // [0, π] onto [0, threshold]), so that each phase's progress reads as relative
+        // improvement to the stall rule.
         let score = if position > threshold {
-            position + std::f64::consts::PI * self.reach
-        } else if angle > aim.threshold {
-            threshold + (angle - aim.threshold) * self.reach
+            threshold + position
         } else {
-            position
+            threshold * excess / std::f64::consts::PI
         };
         Error {
             score,
             position,
             angle,
+            met: position <= threshold && excess == 0.0,
         }
     }
 
@@ -608,13 +673,14 @@ impl Run {
 }
 
 /// How far a pose is from the goals: the position's distance, world units; the angle's,
-/// radians (0 without an aim); and the score the run ranks poses by, which is the distance
-/// alone without an aim, and at most the threshold only where both goals are met.
+/// radians (0 without an aim); the score the run ranks poses by (the distance alone
+/// without an aim; see `error_of`); and whether both goals are met.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Error {
     score: f64,
     position: f64,
     angle: f64,
+    met: bool,
 }
 
 impl Error {
@@ -622,11 +688,13 @@ impl Error {
         score: 0.0,
         position: 0.0,
         angle: 0.0,
+        met: true,
     };
     const WORST: Self = Self {
         score: f64::INFINITY,
         position: f64::INFINITY,
         angle: 0.0,
+        met: false,
     };
 }
 
@@ -641,6 +709,27 @@ const FRUITLESS_ATTEMPTS: u32 = 2;
 /// A tip this near the ring's bound (as a share of reach + bound) is as near an out-of-reach
 /// target as a pose can be, to rounding.
 const OPTIMAL_SHARE: f64 = 1e-9;
+
+/// `angles` mirrored across the line from the chain's base to `target` (the first joint to
+/// twice the line's heading less its own, every other angle negated), if that pose is
+/// within the limits or they are off; else unchanged. Its middle joint then lies on the
+/// other side of the line.
+fn mirror_across(chain: &Chain, target: Point, constraints: bool, angles: &mut [f64]) {
+    let n = chain.len();
+    if n == 0 || target == chain.base {
+        return;
+    }
+    let line = heading(target - chain.base);
+    let first = nearest_turn(2.0 * line - angles[0], angles[0]);
+    let fits = |i: usize, a: f64| !constraints || chain.links[i].limits.contains(a);
+    if !fits(0, first) || !(1..n).all(|i| fits(i, -angles[i])) {
+        return;
+    }
+    angles[0] = first;
+    for a in &mut angles[1..n] {
+        *a = -*a;
+    }
+}
 
 /// How far `target` is from the ring the chain's tip can reach with every joint free: 0
 /// inside it, else the distance no pose can beat (a lower bound under limits too).

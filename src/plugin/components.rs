@@ -123,6 +123,12 @@ pub enum IkTarget {
 /// plugin takes into that frame. A pole near the root–target line keeps the side taken
 /// last ([`POLE_HYSTERESIS`](crate::ik::POLE_HYSTERESIS)), so a target crossing it does not
 /// flip the limb.
+///
+/// A two-joint chain is solved exactly with that bend (`two-bone`). A longer chain's
+/// middle joint (the `n / 2`-th) is held to the side by the Jacobian methods: a run whose
+/// start pose has it on the other side starts from that pose mirrored across the
+/// root–target line (if the limits allow), and once the target is met the joints the
+/// goals leave free pull it over, as the posture pulls.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Reflect)]
 pub enum IkBend {
     /// Whichever way the method takes the chain.

@@ -22,8 +22,8 @@ mod sections;
 mod windows;
 
 use sections::{
-    compare_section, controls_section, convergence_plot, joints_section, solver_section,
-    status_section,
+    compare_section, controls_section, convergence_plot, goals_section, joints_section,
+    solver_section, status_section,
 };
 use windows::{help_overlay, race_window};
 
@@ -291,6 +291,8 @@ fn inspector_panel(
                         _ => (&mut chain, solver),
                     };
                     joints_section(ui, edited_solver, &mut arm.joints, edited.settings.constraints);
+                    ui.separator();
+                    goals_section(ui, edited);
                     ui.separator();
                     wants_reset |= solver_section(ui, edited, &mut arm.display.smoothing);
                 }

@@ -7,7 +7,7 @@ use bevy_egui::egui;
 use crate::arm_file::{angle_to_file, limits_from_file, limits_to_file};
 use crate::controls;
 use crate::ik::{Method, SolverSettings};
-use crate::plugin::{IkChain, IkChainSolver, IkJoint, IkState, IkStatus};
+use crate::plugin::{IkAim, IkBend, IkChain, IkChainSolver, IkJoint, IkState, IkStatus};
 use crate::scene::{
     CompareSettings, Comparison, MAX_ITERATIONS_PER_TICK, RunHistory, SCENE_ITERATIONS_PER_TICK,
     report_settings, scene_settings, target_point,
@@ -135,6 +135,15 @@ pub(super) fn status_section(
         ui.label("best distance");
         ui.label(format!("{:.5}", status.best_distance));
         ui.end_row();
+        if chain.aim != IkAim::None {
+            ui.label("angle error");
+            let given_up = match status.given_up {
+                Some(goal) => format!(" (gave up the {})", format!("{goal:?}").to_lowercase()),
+                None => String::new(),
+            };
+            ui.label(format!("{:.2}°{given_up}", status.angle_error.to_degrees()));
+            ui.end_row();
+        }
         ui.label("damping in use");
         ui.label(format!("λ = {:.4}", solver.damping_used()));
         ui.end_row();
@@ -173,13 +182,15 @@ pub(super) fn joints_section(
     // The arm file's convention, so that the numbers here are the ones a saved file holds.
     ui.strong("Joints (degrees, clockwise positive, as in arm files)");
     egui::Grid::new("joints")
-        .num_columns(4)
+        .num_columns(5)
         .striped(true)
         .show(ui, |ui| {
             ui.label("joint");
             ui.label("angle");
             ui.label("min");
             ui.label("max");
+            ui.label("stiff")
+                .on_hover_text("how strongly the posture (Goals) holds the joint at rest: 0 not at all, 1 the usual");
             ui.end_row();
             for entity in solver.joints() {
                 let Ok((name, mut joint)) = joints.get_mut(*entity) else {
@@ -200,6 +211,18 @@ pub(super) fn joints_section(
                         .speed(0.5)
                         .fixed_decimals(1),
                 );
+                let mut stiffness = joint.stiffness;
+                if ui
+                    .add(
+                        egui::DragValue::new(&mut stiffness)
+                            .range(0.0..=10.0)
+                            .speed(0.05)
+                            .max_decimals(2),
+                    )
+                    .changed()
+                {
+                    joint.stiffness = stiffness;
+                }
                 ui.end_row();
                 if min_edit.changed() || max_edit.changed() {
                     // Keep min <= max by moving the other bound along.
@@ -315,6 +338,107 @@ pub(super) fn solver_section(
         chain.iterations_per_tick = per_tick;
     }
     reset
+}
+
+/// The goals beside the position: the way the hand points (an angle with its weight and
+/// threshold), the side the arm bends to (a sign or a pole), and the posture's pull. Edited
+/// on copies and written back only when changed.
+pub(super) fn goals_section(ui: &mut egui::Ui, chain: &mut Mut<IkChain>) {
+    ui.strong("Goals");
+    let mut aim = chain.aim;
+    let mut weight = chain.aim_weight;
+    let mut threshold = chain.aim_threshold.to_degrees();
+    let mut bend = chain.bend;
+    let mut posture = chain.posture_weight;
+    egui::Grid::new("goals").num_columns(2).show(ui, |ui| {
+        let mut pointing = aim != IkAim::None;
+        ui.checkbox(&mut pointing, "point the hand")
+            .on_hover_text("the last link (wrist to fingertip) points at this world angle, degrees counter-clockwise from +x, as Bevy's Rot2 counts; the position comes first");
+        let mut degrees = match aim {
+            IkAim::Angle(a) => a.to_degrees(),
+            _ => 90.0,
+        };
+        let edited = ui
+            .add_enabled(
+                pointing,
+                egui::DragValue::new(&mut degrees)
+                    .range(-360.0..=360.0)
+                    .speed(1.0)
+                    .suffix("°"),
+            )
+            .changed();
+        if pointing && (edited || aim == IkAim::None) {
+            aim = IkAim::Angle(degrees.to_radians());
+        } else if !pointing {
+            aim = IkAim::None;
+        }
+        ui.end_row();
+        ui.label("aim weight, threshold")
+            .on_hover_text("the share of the angle error each iteration asks for; the angle that counts as met");
+        ui.horizontal(|ui| {
+            ui.add(egui::DragValue::new(&mut weight).range(0.0..=1.0).speed(0.01));
+            ui.add(
+                egui::DragValue::new(&mut threshold)
+                    .range(0.0..=45.0)
+                    .speed(0.05)
+                    .max_decimals(2)
+                    .suffix("°"),
+            );
+        });
+        ui.end_row();
+        ui.label("bend").on_hover_text(
+            "the side of the line from the root to the target the elbow takes: the sign of its angle, or towards a pole (drawn as a ring); a two-joint chain is solved exactly that way; a longer one starts from its pose mirrored across the root–target line when its middle joint lies on the other side, and pulls it over once the target is met",
+        );
+        let name = match bend {
+            IkBend::Free => "free",
+            IkBend::CounterClockwise => "counter-clockwise",
+            IkBend::Clockwise => "clockwise",
+            IkBend::TowardPoint(_) | IkBend::TowardEntity(_) => "towards a pole",
+        };
+        egui::ComboBox::from_id_salt("bend")
+            .selected_text(name)
+            .show_ui(ui, |ui| {
+                ui.selectable_value(&mut bend, IkBend::Free, "free");
+                ui.selectable_value(&mut bend, IkBend::CounterClockwise, "counter-clockwise");
+                ui.selectable_value(&mut bend, IkBend::Clockwise, "clockwise");
+                let pole = match bend {
+                    IkBend::TowardPoint(p) => p,
+                    _ => Vec2::new(2.5, 0.5),
+                };
+                ui.selectable_value(&mut bend, IkBend::TowardPoint(pole), "towards a pole");
+            });
+        ui.end_row();
+        if let IkBend::TowardPoint(mut pole) = bend {
+            ui.label("pole x, y");
+            ui.horizontal(|ui| {
+                ui.add(egui::DragValue::new(&mut pole.x).range(-10.0..=10.0).speed(0.02));
+                ui.add(egui::DragValue::new(&mut pole.y).range(-10.0..=10.0).speed(0.02));
+            });
+            bend = IkBend::TowardPoint(pole);
+            ui.end_row();
+        }
+        ui.label("posture").on_hover_text(
+            "the pull, 0 to 1, towards the rest pose once the target is met, in the joints the goals leave free; each joint's stiffness (in Joints) says how strongly it is held",
+        );
+        ui.add(egui::Slider::new(&mut posture, 0.0..=1.0));
+        ui.end_row();
+    });
+    if aim != chain.aim {
+        chain.aim = aim;
+    }
+    if weight != chain.aim_weight {
+        chain.aim_weight = weight;
+    }
+    let threshold = threshold.to_radians();
+    if (threshold - chain.aim_threshold).abs() > 1e-7 {
+        chain.aim_threshold = threshold;
+    }
+    if bend != chain.bend {
+        chain.bend = bend;
+    }
+    if posture != chain.posture_weight {
+        chain.posture_weight = posture;
+    }
 }
 
 /// The keys and the mouse, from [`controls`].

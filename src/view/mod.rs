@@ -13,7 +13,7 @@ pub use reach::{MAP_CELLS, ReachMap};
 
 use crate::ik::{Point, manipulability};
 use crate::input::{UiLayout, canvas_viewport};
-use crate::plugin::{IkChainSolver, IkJoint};
+use crate::plugin::{IkAim, IkBend, IkChain, IkChainSolver, IkJoint, IkTarget};
 use crate::scene::{Canvas, LinkShape, MainArm, TargetMarker};
 
 pub(super) fn plugin(app: &mut App) {
@@ -33,7 +33,10 @@ pub(super) fn plugin(app: &mut App) {
             ),
         )
         // After propagation, so the overlays sit on the links as drawn this frame.
-        .add_systems(PostUpdate, draw_overlays.after(TransformSystems::Propagate));
+        .add_systems(
+            PostUpdate,
+            (draw_overlays, draw_goals).after(TransformSystems::Propagate),
+        );
 }
 
 /// Outside the canvas square.
@@ -80,6 +83,22 @@ const LIMIT_ARC: Color = Color::srgba(0.45, 0.8, 0.95, 0.55);
 const SATURATED: Color = Color::srgb(1.0, 0.55, 0.15);
 const GHOST: Color = Color::srgba(0.9, 0.9, 1.0, 0.35);
 const ELLIPSE: Color = Color::srgba(0.95, 0.5, 0.9, 0.8);
+const GOAL: Color = Color::srgb(1.0, 0.95, 0.6);
+
+/// The main chain's goals beside the target: an arrow on the star for the aim's angle, a
+/// ring with a cross for a pole.
+fn draw_goals(mut gizmos: Gizmos, chains: Query<&IkChain, MainArm>) {
+    for chain in &chains {
+        if let (IkAim::Angle(angle), IkTarget::Point(at)) = (chain.aim, chain.target) {
+            let tip = at + Vec2::from_angle(angle) * 0.45;
+            gizmos.arrow_2d(at, tip, GOAL).with_tip_length(0.1);
+        }
+        if let IkBend::TowardPoint(pole) = chain.bend {
+            gizmos.circle_2d(Isometry2d::from_translation(pole), 0.09, GOAL);
+            gizmos.cross_2d(Isometry2d::from_translation(pole), 0.06, GOAL);
+        }
+    }
+}
 
 /// Limit arcs, saturated joints, the best pose and the manipulability ellipse.
 fn draw_overlays(

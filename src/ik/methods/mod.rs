@@ -45,6 +45,9 @@ pub(super) struct Step<'a> {
     pub(super) aim: Option<Aim>,
     /// The preferred posture, if any.
     pub(super) posture: Option<&'a Posture>,
+    /// With the pulls on (the goals met), the point a chain of three or more joints pulls
+    /// its middle joint towards to bend the way its bend asks.
+    pub(super) bend_point: Option<Point>,
 }
 
 impl Step<'_> {
@@ -131,13 +134,13 @@ impl Scratch {
 pub(super) fn step(rule: Method, step: &Step, scratch: &mut Scratch, angles: &mut [f64]) -> f64 {
     let motion = rule_step(rule, step, scratch, angles);
     if matches!(rule, Method::Ccd | Method::Fabrik) {
-        if step.posture.is_some() {
+        if step.posture.is_some() || step.bend_point.is_some() {
             scratch.posture_motion = 0.0;
         }
         return motion;
     }
     let turn = aim::null_space_turn(step, scratch, angles);
-    if step.posture.is_none() {
+    if step.posture.is_none() && step.bend_point.is_none() {
         return motion.max(turn);
     }
     scratch.posture_motion = posture::null_space_pull(step, scratch, angles);

@@ -1,20 +1,19 @@
-//! The preferred posture's part of an iteration, for the Jacobian methods: after the rule's
-//! step (and the aim's turn), at the pose they left, each joint is pulled towards its
-//! preferred angle (weight × stiffness × the difference, times the step fraction), the
-//! pull projected onto the null space of the position's Jacobian, z − Jᵀ(JJᵀ)⁻¹Jz, and with
+//! The pulls of an iteration once the goals are met, for the Jacobian methods: after the
+//! rule's step (and the aim's turn), at the pose they left, each joint is pulled towards its
+//! preferred angle (weight × stiffness × the difference, times the step fraction), and the
+//! joints before a longer chain's middle joint turn it towards its bend point; the pull
+//! projected onto the null space of the position's Jacobian, z − Jᵀ(JJᵀ)⁻¹Jz, and with
 //! an aim also off the heading's direction in it, so that neither goal moves (to first
 //! order), each change bounded so that the second-order drift stays well within the
 //! threshold. Each angle is then held in its limits. The run pulls only once the goals are
 //! met, so the pull never slows the reaching.
 
 use super::super::chain::Point;
+use super::super::goals::on_side;
 use super::{Scratch, Step, step_scale};
 
 /// Pulls the joints towards the preferred posture; returns the largest change.
 pub(super) fn null_space_pull(step: &Step, scratch: &mut Scratch, angles: &mut [f64]) -> f64 {
-    let Some(posture) = step.posture else {
-        return 0.0;
-    };
     let n = step.chain.len();
     step.chain
         .jacobian(angles, &mut scratch.aim_pivots, &mut scratch.aim_columns);
@@ -23,8 +22,29 @@ pub(super) fn null_space_pull(step: &Step, scratch: &mut Scratch, angles: &mut [
     let fraction = step.settings.step_fraction;
     let mut any = false;
     for (i, p) in pull.iter_mut().enumerate() {
-        *p = posture.pull(i, angles[i]) * fraction;
+        *p = step
+            .posture
+            .map_or(0.0, |posture| posture.pull(i, angles[i]))
+            * fraction;
         any |= *p != 0.0;
+    }
+    if let Some(towards) = step.bend_point {
+        // The middle joint's pivot M moves by z × (M − Pᵢ) per radian of joint i < m: each
+        // such joint turns by that motion's share along M → bend point, over the reach.
+        let m = n / 2;
+        let middle = scratch.aim_pivots[m];
+        let gap = towards - middle;
+        let length = gap.length();
+        let wrong = !on_side(step.side, step.chain.base, step.target, middle);
+        if wrong && length > 0.0 && length.is_finite() {
+            let dir = gap * (1.0 / length);
+            for (p, &pivot) in pull[..m].iter_mut().zip(&scratch.aim_pivots[..m]) {
+                let r = middle - pivot;
+                let along = Point::new(-r.y, r.x).dot(dir) / step.reach;
+                *p += along * length.min(step.reach) / step.reach * fraction;
+                any = true;
+            }
+        }
     }
     if !any {
         return 0.0;

@@ -273,3 +273,81 @@ fn a_posture_pull_keeps_what_is_reached_and_the_pose_nearer_its_preferred() {
         assert!(tracked[1] < tracked[0], "{method:?}: {tracked:?}");
     }
 }
+
+/// Position first: with an aim the arm mostly cannot meet (a random heading), every target
+/// a method reaches without the aim it still reaches with it, in position.
+#[test]
+fn an_aim_out_of_reach_never_costs_the_position() {
+    use crate::ik::{Aim, SplitMix64};
+    let chain = report_arm(true);
+    let mut rng = SplitMix64::new(8);
+    let goals: Vec<(Point, f64)> = (0..60)
+        .map(|_| {
+            let pose: Vec<f64> = chain
+                .links
+                .iter()
+                .map(|l| rng.range(l.limits.min, l.limits.max))
+                .collect();
+            (chain.tip(&pose), rng.range(-3.1, 3.1))
+        })
+        .collect();
+    for method in Method::ALL {
+        let settings = SolverSettings::for_method(method);
+        let mut lost = 0;
+        for &(target, heading) in &goals {
+            let (plain, _) = solve(&chain, &settings, target);
+            let mut angles = chain.rest_pose(true);
+            let mut run = Run::default();
+            run.set_aim(Some(Aim {
+                heading,
+                weight: 1.0,
+                threshold: 1e-3,
+            }));
+            run.start(&chain, &angles, target, &settings).unwrap();
+            run.finish(&chain, &mut angles, &settings);
+            if plain.status() == RunStatus::Reached
+                && chain.tip(&angles).distance(target) > settings.threshold
+            {
+                lost += 1;
+            }
+        }
+        assert_eq!(lost, 0, "{method:?} lost the position on {lost} targets");
+    }
+}
+
+/// A chain of five joints asked to bend one way ends each reached run with its middle
+/// joint on that side of the line from its root to the target, for the Jacobian methods.
+#[test]
+fn a_longer_chain_bends_its_middle_the_way_asked() {
+    use crate::ik::{Bend, SplitMix64};
+    let chain = report_arm(false);
+    let mut rng = SplitMix64::new(4);
+    let targets: Vec<Point> = (0..40)
+        .map(|_| {
+            let pose: Vec<f64> = (0..5).map(|_| rng.range(-1.2, 1.2)).collect();
+            chain.tip(&pose)
+        })
+        .collect();
+    let mut pivots = vec![Point::ZERO; 5];
+    for method in [Method::Dls, Method::LimitAware, Method::Sdls] {
+        let settings = SolverSettings::for_method(method);
+        for (bend, side) in [(Bend::CounterClockwise, 1.0), (Bend::Clockwise, -1.0)] {
+            let mut angles = chain.rest_pose(false);
+            let mut run = Run::default();
+            run.set_bend(bend);
+            for &target in &targets {
+                run.start(&chain, &angles, target, &settings).unwrap();
+                run.finish(&chain, &mut angles, &settings);
+                assert_eq!(run.status(), RunStatus::Reached, "{method:?} {target:?}");
+                chain.pivots(&angles, &mut pivots);
+                let (d, m) = (target - chain.base, pivots[2] - chain.base);
+                let cross = d.x * m.y - d.y * m.x;
+                assert!(
+                    cross * side < 0.0,
+                    "{method:?} {bend:?}: middle on the wrong side at {target:?}: {cross} after {} iterations",
+                    run.iterations()
+                );
+            }
+        }
+    }
+}
