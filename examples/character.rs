@@ -1,6 +1,8 @@
-//! A character whose two arms are two chains from one swaying torso, each with its own
-//! limits (the left arm's elbow bends the other way) and its own target: the right hand
-//! follows the cursor, the left hand a ball circling beside the body.
+//! A character built from four chains on one body: a sword arm whose hand reaches towards
+//! the cursor with the blade pointing at it (`IkAim`), a free arm reaching for a ball
+//! circling beside the body, and two legs whose knees bend forward (`IkBend`) while the
+//! feet step on the ground. The body turns around (`scale.x = -1`) when the cursor passes
+//! it; every chain mirrors with it, limits, knees and sword alike.
 //!
 //! `cargo run --release --example character`
 
@@ -13,45 +15,54 @@ fn main() {
     App::new()
         .add_plugins((DefaultPlugins, EguiPlugin::default(), IkPlugin::default()))
         .add_systems(Startup, spawn_character)
-        .add_systems(Update, (sway_torso, circle_ball, follow_cursor))
+        .add_systems(
+            Update,
+            (follow_cursor, face_cursor, walk, circle_ball).chain(),
+        )
         .add_systems(EguiPrimaryContextPass, show_status)
         .run();
 }
 
 #[derive(Component)]
-struct Torso;
+struct Body;
 
 #[derive(Component)]
 struct Ball;
 
+/// The sword arm's chain: it reaches towards the cursor and points its blade at it.
 #[derive(Component)]
-struct Cursor;
+struct SwordArm {
+    shoulder: Vec2,
+}
+
+/// A leg's chain and the hip it hangs from (in the body's frame), its step's phase.
+#[derive(Component)]
+struct Leg {
+    hip: Vec2,
+    phase: f32,
+}
 
 const SKIN: Color = Color::srgb(0.93, 0.76, 0.62);
 const SHIRT: Color = Color::srgb(0.25, 0.45, 0.8);
+const TROUSERS: Color = Color::srgb(0.3, 0.3, 0.38);
+const STEEL: Color = Color::srgb(0.85, 0.87, 0.92);
+const GROUND: f32 = -265.0;
 
-/// An arm hanging from `shoulder` (in the torso's frame): upper arm, forearm, hand, the
-/// elbow bending one way (`elbow` degrees, counter-clockwise positive), reaching for `target`.
-fn spawn_arm(
+/// A chain of links hanging from `at` (in `parent`'s frame), each `(length, limits in
+/// degrees counter-clockwise, colour)`, the last carrying `chain`; returns the last joint.
+fn spawn_limb(
     commands: &mut Commands,
-    torso: Entity,
-    shoulder: Vec2,
-    elbow: (f32, f32),
-    target: Entity,
+    parent: Entity,
+    at: Vec2,
+    links: &[(f32, (f32, f32), Color)],
+    chain: IkChain,
     name: &str,
-) {
-    let links = [
-        (110.0, (-170.0, 170.0), SHIRT),
-        (100.0, elbow, SKIN),
-        (35.0, (-60.0, 60.0), SKIN),
-    ];
-    let mut parent = torso;
-    let mut at = shoulder;
-    for (length, (min, max), colour) in links {
+) -> Entity {
+    let (mut parent, mut at) = (parent, at);
+    for &(length, (min, max), colour) in links {
         parent = commands
             .spawn((
                 IkJoint::new().with_limits_deg(min, max),
-                // Hanging down: each joint at the far (lower) end of its parent's link.
                 Transform::from_translation(at.extend(0.1)),
                 Visibility::default(),
                 ChildOf(parent),
@@ -63,22 +74,26 @@ fn spawn_arm(
             .id();
         at = Vec2::new(0.0, -length);
     }
-    commands.entity(parent).insert((
-        Name::new(name.to_owned()),
-        IkChain::following(target).with_offset(at),
-    ));
+    commands
+        .entity(parent)
+        .insert((Name::new(name.to_owned()), chain.with_offset(at)));
+    parent
 }
 
 fn spawn_character(mut commands: Commands) {
     commands.spawn(Camera2d);
-    let torso = commands
+    commands.spawn((
+        Sprite::from_color(Color::srgb(0.2, 0.28, 0.2), Vec2::new(2000.0, 12.0)),
+        Transform::from_xyz(0.0, GROUND - 6.0, -1.0),
+    ));
+    let body = commands
         .spawn((
-            Torso,
-            Sprite::from_color(SHIRT, Vec2::new(140.0, 200.0)),
-            Transform::from_xyz(0.0, 0.0, 0.0),
+            Body,
+            Sprite::from_color(SHIRT, Vec2::new(120.0, 200.0)),
+            Transform::default(),
             children![(
                 Sprite::from_color(SKIN, Vec2::new(80.0, 90.0)),
-                Transform::from_xyz(0.0, 150.0, 0.0),
+                Transform::from_xyz(10.0, 150.0, 0.0),
             )],
         ))
         .id();
@@ -89,35 +104,133 @@ fn spawn_character(mut commands: Commands) {
             Transform::from_xyz(-250.0, 0.0, 1.0),
         ))
         .id();
-    let cursor = commands
-        .spawn((
-            Cursor,
-            Sprite::from_color(Color::srgb(0.9, 0.3, 0.3), Vec2::splat(14.0)),
-            Transform::from_xyz(250.0, 0.0, 1.0),
-        ))
-        .id();
-    spawn_arm(
+    // The sword arm: upper arm, forearm, hand; the hand's end is the grip, and the last
+    // link (wrist to grip) points where the blade does.
+    let shoulder = Vec2::new(60.0, 85.0);
+    let hand = spawn_limb(
         &mut commands,
-        torso,
-        Vec2::new(-82.0, 85.0),
-        (0.0, 150.0),
-        ball,
-        "left arm",
+        body,
+        shoulder,
+        &[
+            (100.0, (-170.0, 170.0), SHIRT),
+            (90.0, (0.0, 150.0), SKIN),
+            (30.0, (-70.0, 70.0), SKIN),
+        ],
+        IkChain::to_point(Vec2::new(200.0, 60.0)).with_aim(IkAim::Angle(0.0)),
+        "sword arm",
     );
-    spawn_arm(
+    commands.entity(hand).insert(SwordArm { shoulder });
+    commands.spawn((
+        Sprite::from_color(STEEL, Vec2::new(8.0, 150.0)),
+        Transform::from_xyz(0.0, -30.0 - 75.0, 0.2),
+        ChildOf(hand),
+    ));
+    spawn_limb(
         &mut commands,
-        torso,
-        Vec2::new(82.0, 85.0),
-        (-150.0, 0.0),
-        cursor,
-        "right arm",
+        body,
+        Vec2::new(-60.0, 85.0),
+        &[
+            (100.0, (-170.0, 170.0), SHIRT),
+            (90.0, (-150.0, 0.0), SKIN),
+            (30.0, (-60.0, 60.0), SKIN),
+        ],
+        IkChain::following(ball),
+        "free arm",
     );
+    // The legs: the knees bend forward, which facing +x is clockwise (the knee to the left
+    // of hip → foot, looking down the leg), in the body's frame: a turned body turns them.
+    for (x, phase, name) in [
+        (-25.0, 0.0, "back leg"),
+        (25.0, std::f32::consts::PI, "front leg"),
+    ] {
+        let hip = Vec2::new(x, -95.0);
+        let foot = spawn_limb(
+            &mut commands,
+            body,
+            hip,
+            &[
+                (90.0, (-100.0, 100.0), TROUSERS),
+                (90.0, (-150.0, 150.0), TROUSERS),
+            ],
+            IkChain::to_point(Vec2::new(x, GROUND)).with_bend(IkBend::Clockwise),
+            name,
+        );
+        commands.entity(foot).insert(Leg { hip, phase });
+    }
 }
 
-fn sway_torso(time: Res<Time>, mut torso: Single<&mut Transform, With<Torso>>) {
+fn cursor_world(window: &Window, camera: (&Camera, &GlobalTransform)) -> Option<Vec2> {
+    let (camera, view) = camera;
+    window
+        .cursor_position()
+        .and_then(|c| camera.viewport_to_world_2d(view, c).ok())
+}
+
+/// The sword hand reaches for the cursor (within most of the arm's reach of the shoulder)
+/// and the blade points at it.
+fn follow_cursor(
+    window: Single<&Window, With<PrimaryWindow>>,
+    camera: Single<(&Camera, &GlobalTransform)>,
+    body: Single<&GlobalTransform, With<Body>>,
+    mut arm: Single<(&mut IkChain, &SwordArm)>,
+) {
+    let Some(cursor) = cursor_world(&window, *camera) else {
+        return;
+    };
+    let shoulder = body.transform_point(arm.1.shoulder.extend(0.0)).truncate();
+    let towards = cursor - shoulder;
+    let reach = towards.length().min(150.0);
+    let grip = shoulder + towards.normalize_or(Vec2::X) * reach;
+    let aim = IkAim::Angle(towards.to_angle());
+    let chain = &mut arm.0;
+    if chain.target != IkTarget::Point(grip) {
+        chain.target = IkTarget::Point(grip);
+    }
+    if chain.aim != aim {
+        chain.aim = aim;
+    }
+}
+
+/// The body faces the cursor: `scale.x = -1` once the cursor is behind it.
+fn face_cursor(
+    window: Single<&Window, With<PrimaryWindow>>,
+    camera: Single<(&Camera, &GlobalTransform)>,
+    mut body: Single<&mut Transform, With<Body>>,
+) {
+    let Some(cursor) = cursor_world(&window, *camera) else {
+        return;
+    };
+    let facing = if cursor.x < body.translation.x - 20.0 {
+        -1.0
+    } else if cursor.x > body.translation.x + 20.0 {
+        1.0
+    } else {
+        body.scale.x
+    };
+    if body.scale.x != facing {
+        body.scale.x = facing;
+    }
+}
+
+/// The body bobs and drifts; each foot steps on the ground below its hip, half a step out
+/// of phase with the other.
+fn walk(
+    time: Res<Time>,
+    mut body: Single<&mut Transform, With<Body>>,
+    mut legs: Query<(&mut IkChain, &Leg)>,
+) {
     let t = time.elapsed_secs();
-    torso.translation.x = 60.0 * (0.5 * t).sin();
-    torso.rotation = Quat::from_rotation_z(0.12 * (0.8 * t).sin());
+    body.translation.x = 80.0 * (0.3 * t).sin();
+    body.translation.y = 6.0 * (4.0 * t).sin();
+    for (mut chain, leg) in &mut legs {
+        let s = 3.0 * t + leg.phase;
+        let hip = body.transform_point(leg.hip.extend(0.0)).truncate();
+        let foot = Vec2::new(
+            hip.x + 30.0 * s.sin() * body.scale.x,
+            GROUND + 20.0 * s.cos().max(0.0),
+        );
+        chain.target = IkTarget::Point(foot);
+    }
 }
 
 fn circle_ball(time: Res<Time>, mut ball: Single<&mut Transform, With<Ball>>) {
@@ -125,27 +238,15 @@ fn circle_ball(time: Res<Time>, mut ball: Single<&mut Transform, With<Ball>>) {
     ball.translation = Vec3::new(-230.0 + 110.0 * t.cos(), -20.0 + 140.0 * t.sin(), 1.0);
 }
 
-fn follow_cursor(
-    window: Single<&Window, With<PrimaryWindow>>,
-    camera: Single<(&Camera, &GlobalTransform)>,
-    mut cursor: Single<&mut Transform, With<Cursor>>,
-) {
-    let (camera, view) = *camera;
-    if let Some(world) = window
-        .cursor_position()
-        .and_then(|c| camera.viewport_to_world_2d(view, c).ok())
-    {
-        cursor.translation = world.extend(1.0);
-    }
-}
-
-/// Each arm's status, as game code reads it.
+/// Each chain's status, as game code reads it.
 fn show_status(mut contexts: EguiContexts, chains: Query<(&Name, &IkStatus)>) -> Result {
-    egui::Window::new("arms").show(contexts.ctx_mut()?, |ui| {
+    egui::Window::new("chains").show(contexts.ctx_mut()?, |ui| {
         for (name, status) in &chains {
             ui.label(format!(
-                "{name}: {:?}, {} iterations, {:.1} px away",
-                status.state, status.iterations, status.distance
+                "{name}: {}, {:.1} px away, {:.1}° off its aim",
+                status.state,
+                status.distance,
+                status.angle_error.to_degrees()
             ));
         }
     });
