@@ -7,6 +7,8 @@
 //! - settings: [`SolverSettings`] and each [`Method`]'s preset;
 //! - methods: the step rules, one file a method, each one iteration over a `Step`;
 //! - run: a [`Run`]'s lifecycle (best pose, threshold, cap, stall rules, restarts);
+//!   solve: the [`Solve`] trait it and a [`ChainRun`] share; status: how a run stands;
+//! - goals: the bend, aim and posture beside the position;
 //! - paced: a [`ChainRun`], a run as a game paces it (an animated run's full-step search
 //!   and glide);
 //! - angle: the angle helpers they share;
@@ -28,6 +30,8 @@ pub mod reach;
 mod restart;
 mod run;
 mod settings;
+mod solve;
+mod status;
 
 #[cfg(test)]
 mod proptests;
@@ -38,5 +42,7 @@ pub use goals::{Aim, Bend, POLE_HYSTERESIS, Posture};
 pub use methods::damped_right_inverse;
 pub use paced::ChainRun;
 pub use restart::SplitMix64;
-pub use run::{BadTarget, EndReason, POSTURE_SETTLED, Run, RunStatus, Solve, out_of_reach};
+pub use run::{POSTURE_SETTLED, Run, out_of_reach};
 pub use settings::{ANIMATED_STALL_SHARE, Method, STALL_IMPROVEMENT, STILL_MOTION, SolverSettings};
+pub use solve::Solve;
+pub use status::{BadTarget, EndReason, RunStatus};

@@ -11,8 +11,10 @@
 
 use super::chain::{Chain, Point};
 use super::goals::{Aim, Bend, Posture};
-use super::run::{BadTarget, EndReason, Run, RunStatus, Solve};
+use super::run::Run;
 use super::settings::SolverSettings;
+use super::solve::Solve;
+use super::status::{BadTarget, EndReason, RunStatus};
 
 /// While gliding to a pose found by the search, no joint turns more than this per iteration,
 /// radians (at 8 iterations a tick, 64 ticks a second: about 10 rad/s).
