@@ -473,13 +473,13 @@ fn the_scene_survives_bad_files_resizes_and_a_thousand_clicks() {
     let arm_path = work.join("arm.ron");
     let good = std::fs::read_to_string(root.join("assets/arm.ron")).unwrap();
     std::fs::write(&arm_path, &good).unwrap();
-    let log = work.join("scene.log");
-    // Outside the arm folder, which the scene watches: a screenshot written there just
-    // before quitting is a file event Bevy's watcher sends after its receiver is gone (a
-    // panic in Bevy's own thread at exit).
+    // The log and the screenshots outside the arm folder, which the scene watches: a file
+    // written there as the scene quits (its last log lines, a screenshot) is an event Bevy's
+    // watcher sends after its receiver is gone, a panic in Bevy's own thread at exit.
     let shots = root.join("target/e2e/robust-shots");
     let _ = std::fs::remove_dir_all(&shots);
     std::fs::create_dir_all(&shots).unwrap();
+    let log = shots.join("scene.log");
     let shot = shots.join("robust.png");
     let (_xvfb, display) = start_xvfb();
     let (mut scene, lines) = start_scene(
