@@ -95,7 +95,7 @@ const fn key(action: Action, key: KeyCode, label: &'static str, what: &'static s
 }
 
 /// The mouse: what it does, and what.
-pub const MOUSE: [(&str, &str); 2] = [
+pub const MOUSE: [(&str, &str); 3] = [
     (
         "left click",
         "move the target there (beside the square: onto its edge; on the panel: nothing); a new run starts from the current pose",
@@ -104,7 +104,19 @@ pub const MOUSE: [(&str, &str); 2] = [
         "left drag",
         "follow mode: the target follows the pointer, each move a new run from the current pose",
     ),
+    (
+        "left drag on a handle",
+        "the arrow's tip on the star turns the hand's aim; the pole's ring moves the pole (Goals)",
+    ),
 ];
+
+/// How far the aim's arrow reaches from the star, world units: its tip is the handle that
+/// turns the aim.
+pub const AIM_HANDLE: f32 = 0.45;
+
+/// How near a press must be to a handle (the aim's arrow tip, the pole) to take it, world
+/// units.
+pub const GRAB_RADIUS: f32 = 0.15;
 
 /// The inspector's sections: their names, and what they hold.
 pub const INSPECTOR: [(&str, &str); 7] = [

@@ -8,7 +8,7 @@ use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 
 use crate::controls::{self, Action};
-use crate::plugin::{IkChain, IkControl};
+use crate::plugin::{IkAim, IkBend, IkChain, IkControl, IkTarget};
 use crate::scene::{Canvas, MainArm, ResetPose, Retarget, SceneSystems};
 
 pub(super) fn plugin(app: &mut App) {
@@ -72,12 +72,47 @@ pub fn world_to_cursor(world: Vec2, viewport: Rect, canvas: Rect) -> Vec2 {
 
 /// A press on the canvas retargets; holding the button and moving drags the target (follow
 /// mode), each move starting a new run from the current pose.
+/// What a press on the canvas took hold of.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+enum Grab {
+    /// The target, to where the pointer is.
+    #[default]
+    Target,
+    /// The tip of the aim's arrow on the star: the aim turns towards the pointer.
+    Aim,
+    /// The pole's ring: the pole moves with the pointer.
+    Pole,
+}
+
+/// What a press at `at` takes hold of on `chain`: a handle within [`controls::GRAB_RADIUS`]
+/// of it, else the target.
+fn grab_at(at: Vec2, chain: &IkChain) -> Grab {
+    let near = |p: Vec2| p.distance(at) <= controls::GRAB_RADIUS;
+    if let (IkAim::Angle(angle), IkTarget::Point(star)) = (chain.aim, chain.target)
+        && near(star + Vec2::from_angle(angle) * controls::AIM_HANDLE)
+    {
+        return Grab::Aim;
+    }
+    if let IkBend::TowardPoint(pole) = chain.bend
+        && near(pole)
+    {
+        return Grab::Pole;
+    }
+    Grab::Target
+}
+
+#[allow(
+    clippy::too_many_arguments,
+    reason = "a system: each parameter is one thing it reads or writes"
+)]
 fn click_to_retarget(
     buttons: Option<Res<ButtonInput<MouseButton>>>,
     window: Query<&Window, With<PrimaryWindow>>,
     layout: Res<UiLayout>,
     canvas: Option<Res<Canvas>>,
+    mut main: Query<&mut IkChain, MainArm>,
     mut dragging: Local<Option<Vec2>>,
+    mut grab: Local<Grab>,
     mut retarget: MessageWriter<Retarget>,
 ) {
     let (Some(buttons), Some(canvas)) = (buttons, canvas) else {
@@ -104,9 +139,26 @@ fn click_to_retarget(
     let Some(target) = cursor_to_world(cursor, viewport, canvas.0) else {
         return;
     };
+    if pressed_now {
+        *grab = main
+            .single()
+            .map_or(Grab::Target, |chain| grab_at(target, chain));
+    }
     if pressed_now || *dragging != Some(target) {
         *dragging = Some(target);
-        retarget.write(Retarget { target });
+        match (*grab, main.single_mut()) {
+            (Grab::Aim, Ok(mut chain)) => {
+                if let IkTarget::Point(star) = chain.target
+                    && target != star
+                {
+                    chain.aim = IkAim::Angle((target - star).to_angle());
+                }
+            }
+            (Grab::Pole, Ok(mut chain)) => chain.bend = IkBend::TowardPoint(target),
+            _ => {
+                retarget.write(Retarget { target });
+            }
+        }
     }
     if !buttons.pressed(MouseButton::Left) {
         *dragging = None;

@@ -283,6 +283,91 @@ fn click_at(app: &mut App, cursor: Option<Vec2>) {
     }
 }
 
+/// The window position of a world point, with no panel: 1280x800, the 7x7 canvas filling
+/// the height, centred.
+fn world_to_px(world: Vec2) -> Vec2 {
+    let px_per_unit = WINDOW.1 as f32 / 7.0;
+    Vec2::new(
+        WINDOW.0 as f32 / 2.0 + (world.x - 0.5) * px_per_unit,
+        WINDOW.1 as f32 / 2.0 - (world.y - 0.5) * px_per_unit,
+    )
+}
+
+/// A press at `from`, the pointer moved to `to` held down, then released (world points).
+fn drag(app: &mut App, from: Vec2, to: Vec2) {
+    let mut q = app
+        .world_mut()
+        .query_filtered::<Entity, With<PrimaryWindow>>();
+    let window = q.single(app.world()).unwrap();
+    let mut at = |app: &mut App, p: Vec2| {
+        app.world_mut()
+            .get_mut::<Window>(window)
+            .unwrap()
+            .set_cursor_position(Some(world_to_px(p)));
+    };
+    at(app, from);
+    app.world_mut().write_message(MouseButtonInput {
+        button: MouseButton::Left,
+        state: ButtonState::Pressed,
+        window,
+    });
+    app.update();
+    at(app, to);
+    app.update();
+    app.world_mut().write_message(MouseButtonInput {
+        button: MouseButton::Left,
+        state: ButtonState::Released,
+        window,
+    });
+    app.update();
+}
+
+/// The handles on the canvas: a drag from the tip of the aim's arrow turns the aim towards
+/// the pointer, a drag from the pole's ring moves the pole, and neither moves the target;
+/// a drag anywhere else moves the target.
+#[test]
+fn dragging_a_handle_turns_the_aim_or_moves_the_pole() {
+    use arm_ik::controls::AIM_HANDLE;
+    use arm_ik::plugin::{IkAim, IkBend};
+    let mut app = create_app();
+    let star = Vec2::new(-1.0, 1.5);
+    retarget(&mut app, star.x, star.y);
+    updates(&mut app, 2);
+    let chain_entity = main_chain(&mut app);
+    {
+        let mut chain = app.world_mut().get_mut::<IkChain>(chain_entity).unwrap();
+        chain.aim = IkAim::Angle(0.0);
+        chain.bend = IkBend::TowardPoint(Vec2::new(2.0, -1.0));
+    }
+    app.update();
+    let handle = star + Vec2::X * AIM_HANDLE;
+    drag(&mut app, handle, star + Vec2::new(0.0, 0.6));
+    let chain = app.world().get::<IkChain>(chain_entity).unwrap().clone();
+    let IkAim::Angle(angle) = chain.aim else {
+        panic!("{:?}", chain.aim)
+    };
+    assert!(
+        (angle - std::f32::consts::FRAC_PI_2).abs() < 1e-2,
+        "{angle}"
+    );
+    assert_eq!(chain.target, IkTarget::Point(star));
+
+    drag(&mut app, Vec2::new(2.0, -1.0), Vec2::new(1.5, -2.0));
+    let chain = app.world().get::<IkChain>(chain_entity).unwrap().clone();
+    let IkBend::TowardPoint(pole) = chain.bend else {
+        panic!("{:?}", chain.bend)
+    };
+    assert!(pole.distance(Vec2::new(1.5, -2.0)) < 2e-2, "{pole}");
+    assert_eq!(chain.target, IkTarget::Point(star));
+
+    drag(&mut app, Vec2::new(0.0, 3.0), Vec2::new(0.5, 3.0));
+    let chain = app.world().get::<IkChain>(chain_entity).unwrap().clone();
+    let IkTarget::Point(moved) = chain.target else {
+        panic!("{:?}", chain.target)
+    };
+    assert!(moved.distance(Vec2::new(0.5, 3.0)) < 2e-2, "{moved}");
+}
+
 #[test]
 fn a_left_click_moves_the_target_to_the_world_point_under_the_cursor() {
     let mut app = create_app();

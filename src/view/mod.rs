@@ -11,6 +11,7 @@ pub mod reach;
 
 pub use reach::{MAP_CELLS, ReachMap};
 
+use crate::controls;
 use crate::ik::{Point, manipulability};
 use crate::input::{UiLayout, canvas_viewport};
 use crate::plugin::{IkAim, IkBend, IkChain, IkChainSolver, IkJoint, IkTarget};
@@ -90,11 +91,15 @@ const GOAL: Color = Color::srgb(1.0, 0.95, 0.6);
 fn draw_goals(mut gizmos: Gizmos, chains: Query<&IkChain, MainArm>) {
     for chain in &chains {
         if let (IkAim::Angle(angle), IkTarget::Point(at)) = (chain.aim, chain.target) {
-            let tip = at + Vec2::from_angle(angle) * 0.45;
+            let tip = at + Vec2::from_angle(angle) * controls::AIM_HANDLE;
             gizmos.arrow_2d(at, tip, GOAL).with_tip_length(0.1);
         }
         if let IkBend::TowardPoint(pole) = chain.bend {
-            gizmos.circle_2d(Isometry2d::from_translation(pole), 0.09, GOAL);
+            gizmos.circle_2d(
+                Isometry2d::from_translation(pole),
+                controls::GRAB_RADIUS * 0.6,
+                GOAL,
+            );
             gizmos.cross_2d(Isometry2d::from_translation(pole), 0.06, GOAL);
         }
     }
