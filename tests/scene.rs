@@ -299,7 +299,7 @@ fn drag(app: &mut App, from: Vec2, to: Vec2) {
         .world_mut()
         .query_filtered::<Entity, With<PrimaryWindow>>();
     let window = q.single(app.world()).unwrap();
-    let mut at = |app: &mut App, p: Vec2| {
+    let at = |app: &mut App, p: Vec2| {
         app.world_mut()
             .get_mut::<Window>(window)
             .unwrap()

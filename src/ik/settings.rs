@@ -39,8 +39,9 @@ pub enum Method {
     /// poses without a damping constant to tune.
     Sdls,
     /// The exact answer for a two-joint chain (law of cosines), bending the way the chain's
-    /// [`Bend`](super::Bend) asks: one iteration. Where that pose breaks a limit, or on a
-    /// chain of another length, it iterates as `LimitAware`.
+    /// [`Bend`](super::Bend) asks: one iteration; with a third joint and an aim, the first
+    /// two place the wrist exactly and the third points the last link. Where that pose
+    /// breaks a limit, or on other chains, it iterates as `LimitAware`.
     TwoBone,
 }
 

@@ -4,24 +4,52 @@
 //! onto the line to the target. Beyond the reach the chain lies straight towards the target;
 //! inside the inner ring it folds; with one link of length 0 the other points at the target.
 //!
+//! With three joints and an aim, the first two bring the wrist (the target less the last
+//! link along the wanted heading) there exactly and the third lays the link along it.
+//!
 //! The exact pose is taken whole at full steps (below them, that fraction of the way). Where
-//! it breaks a joint limit, or the chain has other than two joints, the iteration is
-//! `LimitAware`'s instead, which keeps every limit.
+//! it breaks a joint limit, where an aimed wrist is out of the first two links' reach, or
+//! on other chains, the iteration is `LimitAware`'s instead, which keeps every limit.
 
 use std::f64::consts::TAU;
 
-use super::super::angle::{heading, nearest_turn};
-use super::super::chain::{Chain, Limits, Point};
+use super::super::angle::{direction, heading, nearest_turn, wrap_angle};
+use super::super::chain::{Limits, Link, Point};
 use super::Step;
 
 /// Sets `angles` towards the exact pose; returns the largest change, or `None` (angles
 /// unchanged) where there is no exact pose within the limits.
 pub(super) fn step(step: &Step, angles: &mut [f64]) -> Option<f64> {
     let constraints = step.settings.constraints;
-    let pose = exact_pose(step.chain, step.target, step.side, angles, constraints)?;
+    let (base, links) = (step.chain.base, step.chain.links.as_slice());
+    let mut pose = [0.0; 3];
+    let joints = match (links, step.aim) {
+        // Three joints and an aim: the first two bring the wrist to the target less the last
+        // link along the wanted heading, and the third lays the link along it.
+        ([first, second, last], Some(aim)) => {
+            let current: f64 = angles[..3].iter().sum();
+            let heading = current + wrap_angle(aim.heading - current) * aim.share();
+            let wrist = step.target - direction(heading) * last.length;
+            let d = base.distance(wrist);
+            // Where the wrist cannot be reached the position would be given up for the
+            // angle: the iterations, position first, instead.
+            if d > first.length + second.length || d < (first.length - second.length).abs() {
+                return None;
+            }
+            let [a0, a1] = exact_pose(base, &links[..2], wrist, step.side, angles, constraints)?;
+            let a2 = fit_turn(heading - a0 - a1, angles[2], last.limits, constraints)?;
+            pose = [a0, a1, a2];
+            3
+        }
+        _ => {
+            let [a0, a1] = exact_pose(base, links, step.target, step.side, angles, constraints)?;
+            pose[..2].copy_from_slice(&[a0, a1]);
+            2
+        }
+    };
     let fraction = step.settings.step_fraction;
     let mut motion: f64 = 0.0;
-    for (a, p) in angles.iter_mut().zip(pose) {
+    for (a, &p) in angles.iter_mut().zip(&pose[..joints]) {
         // Both ends lie within the joint's range, an interval: so does every point between.
         let next = if fraction >= 1.0 {
             p
@@ -34,23 +62,24 @@ pub(super) fn step(step: &Step, angles: &mut [f64]) -> Option<f64> {
     Some(motion)
 }
 
-/// The two joint angles that bring the tip of `chain` (two links) onto `target`, or as near
-/// as a pose gets, bending to `side` (+1 counter-clockwise, −1 clockwise, 0 as `near` bends,
-/// or whichever side the limits allow), each the turn nearest `near` that lies in its limits
-/// when `constraints` is on. `None` if the chain has other than two links, or no such pose
-/// lies within the limits.
+/// The two joint angles that bring the tip of two `links` from `base` onto `target`, or as
+/// near as a pose gets, bending to `side` (+1 counter-clockwise, −1 clockwise, 0 as `near`
+/// bends, or whichever side the limits allow), each the turn nearest `near` that lies in its
+/// limits when `constraints` is on. `None` if there are other than two links, or no such
+/// pose lies within the limits.
 fn exact_pose(
-    chain: &Chain,
+    base: Point,
+    links: &[Link],
     target: Point,
     side: f64,
     near: &[f64],
     constraints: bool,
 ) -> Option<[f64; 2]> {
-    let ([first, second], [n0, n1, ..]) = (chain.links.as_slice(), near) else {
+    let ([first, second], [n0, n1, ..]) = (links, near) else {
         return None;
     };
     let (l1, l2) = (first.length, second.length);
-    let to = target - chain.base;
+    let to = target - base;
     let d = to.length();
     // Pointing at a target on the root itself is any heading: 0 keeps the pose finite.
     let toward = if d > 0.0 { heading(to) } else { 0.0 };
@@ -101,7 +130,7 @@ fn fit_turn(angle: f64, near: f64, limits: Limits, constraints: bool) -> Option<
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ik::Link;
+    use crate::ik::Chain;
 
     fn limb(l1: f64, l2: f64) -> Chain {
         Chain {
@@ -125,7 +154,8 @@ mod tests {
         for (x, y) in [(1.0, 1.0), (-0.7, 0.4), (0.3, 1.8), (1.5, -1.0)] {
             let target = Point::new(x, y);
             for side in [1.0, -1.0] {
-                let pose = exact_pose(&chain, target, side, &[0.0, 0.0], false).unwrap();
+                let pose =
+                    exact_pose(chain.base, &chain.links, target, side, &[0.0, 0.0], false).unwrap();
                 assert!(
                     chain.tip(&pose).distance(target) < 1e-12,
                     "{target:?} {side}"
@@ -139,7 +169,7 @@ mod tests {
     fn out_of_reach_lies_straight_and_odd_chains_stay_finite() {
         let chain = limb(1.0, 0.5);
         let far = Point::new(3.0, 2.3);
-        let pose = exact_pose(&chain, far, 1.0, &[0.0, 0.0], false).unwrap();
+        let pose = exact_pose(chain.base, &chain.links, far, 1.0, &[0.0, 0.0], false).unwrap();
         assert!(pose[1].abs() < 1e-9, "{pose:?}");
         let gap = chain.tip(&pose).distance(far);
         assert!((gap - (chain.base.distance(far) - 1.5)).abs() < 1e-12);
@@ -149,7 +179,8 @@ mod tests {
             (limb(0.0, 0.5), Point::new(1.0, 1.0)),
             (limb(0.8, 0.0), Point::new(1.0, 1.0)),
         ] {
-            let pose = exact_pose(&chain, target, -1.0, &[0.2, -0.1], false).unwrap();
+            let pose =
+                exact_pose(chain.base, &chain.links, target, -1.0, &[0.2, -0.1], false).unwrap();
             assert!(pose.iter().all(|a| a.is_finite()), "{pose:?}");
         }
     }
@@ -159,8 +190,35 @@ mod tests {
         let mut chain = limb(1.0, 1.0);
         chain.links[1].limits = Limits { min: 0.0, max: 2.5 };
         let target = Point::new(1.0, 0.8);
-        let free = exact_pose(&chain, target, 0.0, &[0.0, -0.3], true).unwrap();
+        let free = exact_pose(chain.base, &chain.links, target, 0.0, &[0.0, -0.3], true).unwrap();
         assert!(free[1] > 0.0, "the side the limits allow: {free:?}");
-        assert!(exact_pose(&chain, target, -1.0, &[0.0, 0.0], true).is_none());
+        assert!(exact_pose(chain.base, &chain.links, target, -1.0, &[0.0, 0.0], true).is_none());
+    }
+
+    #[test]
+    fn three_joints_with_an_aim_are_posed_exactly_in_one_iteration() {
+        use crate::ik::{Aim, Method, Run, RunStatus, Solve, SolverSettings};
+        let mut chain = limb(1.2, 0.9);
+        chain.links.push(Link {
+            length: 0.4,
+            limits: Limits::FREE,
+        });
+        let settings = SolverSettings::for_method(Method::TwoBone);
+        for (x, y, heading) in [(0.9, 1.1, -0.6), (-0.8, 0.7, 1.9), (1.5, -0.3, -2.2)] {
+            let target = Point::new(x, y);
+            let mut run = Run::default();
+            run.set_aim(Some(Aim {
+                heading,
+                weight: 1.0,
+                threshold: 1e-6,
+            }));
+            let mut angles = vec![0.1, 0.3, 0.0];
+            run.start(&chain, &angles, target, &settings).unwrap();
+            run.finish(&chain, &mut angles, &settings);
+            assert_eq!(run.status(), RunStatus::Reached, "{target:?}");
+            assert_eq!(run.iterations(), 1, "{target:?}");
+            assert!(chain.tip(&angles).distance(target) < 1e-9);
+            assert!(wrap_angle(heading - angles.iter().sum::<f64>()).abs() < 1e-9);
+        }
     }
 }
