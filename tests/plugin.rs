@@ -750,12 +750,26 @@ fn a_mirrored_body_bends_its_knee_the_anatomical_way() {
     set_target(&mut app, left_chain, IkTarget::Point(Vec2::new(0.6, -1.2)));
     check(&mut app);
 
-    // A pole mirrored with the body bends the knee to the mirrored side.
-    for (chain, x) in [(right_chain, -1.0), (left_chain, 1.0)] {
-        app.world_mut().get_mut::<IkChain>(chain).unwrap().bend =
-            IkBend::TowardPoint(Vec2::new(x, -0.5));
+    // A pole mirrored with the body bends the knee to the mirrored side: the knees now free
+    // both ways, a pole at (1, -1) in each body's frame (a point for one leg, an entity
+    // there for the other) lies left of hip -> target, so each knee turns clockwise.
+    for joints in [&right_joints, &left_joints] {
+        app.world_mut().get_mut::<IkJoint>(joints[1]).unwrap().min = -2.6;
     }
+    let pole = app
+        .world_mut()
+        .spawn(Transform::from_xyz(1.0, -0.5, 0.0))
+        .id();
+    app.world_mut()
+        .get_mut::<IkChain>(right_chain)
+        .unwrap()
+        .bend = IkBend::TowardPoint(Vec2::new(-1.0, -0.5));
+    app.world_mut().get_mut::<IkChain>(left_chain).unwrap().bend = IkBend::TowardEntity(pole);
     check(&mut app);
+    for joints in [&right_joints, &left_joints] {
+        let knee = joint(&app, joints[1]).angle;
+        assert!(knee < 0.0, "the knee towards the pole: {knee}");
+    }
 }
 
 /// A two-bone limb with a zero-length link, a target on its hip, or a NaN target: a finite

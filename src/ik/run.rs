@@ -162,7 +162,14 @@ impl Solve for Run {
             chain.pivots(angles, &mut self.pivots);
             !on_side(self.side, chain.base, target, self.pivots[chain.len() / 2])
         };
-        self.status = if self.error.met {
+        // A pose that meets the goals but bends the other way than asked (the bend just
+        // changed) is not done: a two-joint chain's middle angle has the other sign, a
+        // longer chain's middle joint lies on the other side.
+        let bent_as_asked = match chain.len() {
+            2 => self.side * angles[1] >= 0.0,
+            _ => !self.mirror_first,
+        };
+        self.status = if self.error.met && bent_as_asked {
             RunStatus::Reached
         } else {
             RunStatus::Moving
@@ -191,7 +198,10 @@ impl Solve for Run {
             self.best_angles.copy_from_slice(angles);
         }
         self.attempt_best = self.attempt_best.min(distance);
-        if error.met {
+        // A two-joint chain that meets the goals bent the other way than asked gets one
+        // step (the exact pose bent as asked, where the limits allow it) before it is done.
+        let rebend = self.iterations == 0 && chain.len() == 2 && self.side * angles[1] < 0.0;
+        if error.met && !rebend {
             // With a posture, a reached run goes on while the pull still moves the joints
             // (within its iteration cap), with no stall rule: the goals are met already.
             // The pull starts only here, so that it never slows the reaching, and stops for
