@@ -1030,3 +1030,75 @@ fn a_posture_keeps_a_tail_natural_and_reaches_what_it_reached() {
         middle.angle
     );
 }
+
+/// Odd values in the goals: a NaN or negative aim weight or threshold, an infinite aim
+/// angle, a NaN pole, a posture weight above 1 or NaN, NaN and negative stiffnesses and
+/// preferred angles. Each gives a finite pose within the limits and a status that says
+/// where the run stands (a NaN pole or a non-finite aim angle refused as a problem), never
+/// a NaN angle, and no edit starts a run at every tick.
+#[test]
+fn odd_goal_values_give_a_finite_pose_or_a_clear_status() {
+    let mut app = create_app();
+    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
+    app.update();
+    let target = tip_at(&mut app, &joints, chain, &[0.3, -0.8, 0.2]);
+    set_target(&mut app, chain, IkTarget::Point(target));
+    let edits: [fn(&mut IkChain); 6] = [
+        |c| {
+            c.aim = IkAim::Angle(0.5);
+            c.aim_weight = f32::NAN;
+        },
+        |c| {
+            c.aim_weight = -3.0;
+            c.aim_threshold = f32::NAN;
+        },
+        |c| {
+            c.aim_threshold = -1.0;
+            c.bend = IkBend::TowardPoint(Vec2::new(f32::NAN, 1.0));
+        },
+        |c| {
+            c.posture_weight = 7.0;
+            c.bend = IkBend::Clockwise;
+        },
+        |c| c.posture_weight = f32::NAN,
+        |c| c.aim = IkAim::Angle(f32::INFINITY),
+    ];
+    for (k, edit) in edits.iter().enumerate() {
+        let runs_before = status(&app, chain).runs;
+        edit(&mut app.world_mut().get_mut::<IkChain>(chain).unwrap());
+        if k == 3 {
+            for (i, &e) in joints.iter().enumerate() {
+                let mut j = app.world_mut().get_mut::<IkJoint>(e).unwrap();
+                j.stiffness = [f32::NAN, -2.0, f32::INFINITY][i];
+                j.preferred = [f32::NAN, 9.0, -0.3][i];
+            }
+        }
+        for _ in 0..40 {
+            app.update();
+            for &e in &joints {
+                assert!(
+                    joint(&app, e).angle.is_finite(),
+                    "edit {k}: {:?}",
+                    joint(&app, e)
+                );
+            }
+            assert_within_limits(&app, &joints);
+        }
+        let s = status(&app, chain);
+        if k == 2 || k == 5 {
+            let what = if k == 2 { "pole" } else { "aim" };
+            assert_eq!(s.state, IkState::Invalid, "{s:?}");
+            assert!(
+                s.problem.as_deref().is_some_and(|p| p.contains(what)),
+                "{s:?}"
+            );
+            assert!(
+                s.runs <= runs_before + 1,
+                "refused, not restarted each tick: {s:?}"
+            );
+        } else {
+            assert!(s.state.is_finished(), "edit {k}: {s:?}");
+            assert!(s.distance.is_finite() && s.angle_error.is_finite(), "{s:?}");
+        }
+    }
+}

@@ -210,10 +210,11 @@ pub struct IkChain {
     /// Which way the last link is to point, if anywhere; see [`IkAim`]. A chain needs a
     /// third joint for the angle to be free of the position.
     pub aim: IkAim,
-    /// The share of the angle error each iteration asks for, 0 to 1 (default 1).
+    /// The share of the angle error each iteration asks for, 0 to 1 (default 1; NaN is the
+    /// default, a value outside is held to the range).
     pub aim_weight: f32,
     /// A run is reached only when the last link's angle is within this of the aim,
-    /// radians (default 0.01, about half a degree).
+    /// radians (default 0.01, about half a degree; NaN is the default, below 0 is 0).
     pub aim_threshold: f32,
     /// The preferred posture's pull, 0 to 1 (0, the default: off): once a run has met its
     /// goals, the joints the goals leave free are pulled towards each [`IkJoint`]'s

@@ -166,6 +166,13 @@ pub(super) fn read_chain(
             world_point(e).map_or(ik::Bend::Free, |p| ik::Bend::Toward(to_frame(p)))
         }
     };
+    if let ik::Bend::Toward(pole) = bend
+        && !pole.is_finite()
+    {
+        solver.running = false;
+        set_invalid(status, "the pole (IkBend) is not a finite point");
+        return;
+    }
     let aim = match aim_in_frame(chain, &inverse, reader) {
         Ok(aim) => aim,
         Err(problem) => {
@@ -275,10 +282,22 @@ fn aim_in_frame(
     if !(local.is_finite() && local.length() > 0.0) {
         return Err("the aim's angle is not a finite number");
     }
+    // Mended as settings are (a NaN is the default, values held in range), so that the aim
+    // compares equal from one tick to the next and a NaN is one edit, not one a tick.
+    let weight = if chain.aim_weight.is_nan() {
+        1.0
+    } else {
+        f64::from(chain.aim_weight).clamp(0.0, 1.0)
+    };
+    let threshold = if chain.aim_threshold.is_nan() {
+        f64::from(IkChain::DEFAULT_AIM_THRESHOLD)
+    } else {
+        f64::from(chain.aim_threshold).max(0.0)
+    };
     Ok(Some(ik::Aim {
         heading: ik::heading(Point::new(local.x, local.y)),
-        weight: f64::from(chain.aim_weight),
-        threshold: f64::from(chain.aim_threshold).max(0.0),
+        weight,
+        threshold,
     }))
 }
 
