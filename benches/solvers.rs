@@ -20,7 +20,7 @@ use arm_ik::ArmIkPlugin;
 use arm_ik::arm_file::ArmFile;
 use arm_ik::ik::{
     Aim, Chain, ChainRun, Limits, Link, Method, Point, Posture, Run, Solve, SolverSettings,
-    SplitMix64 as Rng, wrap_angle,
+    SplitMix64 as Rng, random_pose, wrap_angle,
 };
 use arm_ik::plugin::{IkChain, IkState, IkStatus, IkTarget};
 use arm_ik::scene::{
@@ -747,11 +747,7 @@ fn aim_section(chain: &Chain, rng: &mut Rng, count: usize) -> Value {
     const AIM_THRESHOLD: f64 = 0.01;
     let goals: Vec<(Point, f64)> = (0..count)
         .map(|_| {
-            let pose: Vec<f64> = chain
-                .links
-                .iter()
-                .map(|l| rng.range(l.limits.min, l.limits.max))
-                .collect();
+            let pose = random_pose(chain, rng);
             (chain.tip(&pose), pose.iter().sum())
         })
         .collect();
@@ -899,14 +895,7 @@ fn posture_section(arm: &Chain, rng: &mut Rng, count: usize) -> Value {
 /// Targets that can be reached: the tips of uniformly random in-limit poses.
 fn reachable_targets(chain: &Chain, rng: &mut Rng, count: usize) -> Vec<Point> {
     (0..count)
-        .map(|_| {
-            let angles: Vec<f64> = chain
-                .links
-                .iter()
-                .map(|l| rng.range(l.limits.min, l.limits.max))
-                .collect();
-            chain.tip(&angles)
-        })
+        .map(|_| chain.tip(&random_pose(chain, rng)))
         .collect()
 }
 

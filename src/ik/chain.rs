@@ -40,6 +40,12 @@ impl Point {
         self.x * other.x + self.y * other.y
     }
 
+    /// The z of the cross product (`perp_dot`): positive where `other` lies
+    /// counter-clockwise of `self`.
+    pub fn cross(self, other: Self) -> f64 {
+        self.x * other.y - self.y * other.x
+    }
+
     /// Whether both coordinates are finite.
     pub fn is_finite(self) -> bool {
         self.x.is_finite() && self.y.is_finite()

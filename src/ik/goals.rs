@@ -38,7 +38,7 @@ impl Bend {
             Self::Toward(pole) => {
                 let (t, p) = (target - base, pole - base);
                 let scale = t.length() * p.length();
-                let cross = t.x * p.y - t.y * p.x;
+                let cross = t.cross(p);
                 if !(scale > 0.0 && cross.is_finite()) {
                     return previous;
                 }
@@ -140,7 +140,7 @@ impl Bend {
         let d = target - base;
         if let Self::Toward(pole) = self {
             let p = pole - base;
-            if (d.x * p.y - d.y * p.x) * side < 0.0 {
+            if d.cross(p) * side < 0.0 {
                 return Some(pole);
             }
         }
@@ -158,7 +158,7 @@ impl Bend {
 /// Whether `middle` lies on `side` of the line from `base` to `target`.
 pub(super) fn on_side(side: f64, base: Point, target: Point, middle: Point) -> bool {
     let (d, m) = (target - base, middle - base);
-    -(d.x * m.y - d.y * m.x) * side > 0.0
+    -d.cross(m) * side > 0.0
 }
 
 #[cfg(test)]

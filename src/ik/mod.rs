@@ -41,7 +41,7 @@ pub use chain::{Chain, Limits, Link, MAX_COORDINATE, Point, manipulability};
 pub use goals::{Aim, Bend, POLE_HYSTERESIS, Posture};
 pub use methods::damped_right_inverse;
 pub use paced::ChainRun;
-pub use restart::SplitMix64;
+pub use restart::{SplitMix64, random_pose};
 pub use run::{POSTURE_SETTLED, Run, out_of_reach};
 pub use settings::{ANIMATED_STALL_SHARE, Method, STALL_IMPROVEMENT, STILL_MOTION, SolverSettings};
 pub use solve::Solve;

@@ -18,6 +18,21 @@ pub(super) fn restart_pose(
     let mut rng = SplitMix64::new(
         target.x.to_bits() ^ target.y.to_bits().rotate_left(29) ^ (u64::from(k) << 48),
     );
+    draw_pose(chain, &mut rng, constraints, angles);
+}
+
+/// A pose drawn from `rng`, each angle uniform over its joint's range (one turn of it where
+/// the range is wider or unbounded): the tips of such poses are the targets the tests and
+/// the benchmark know to be reachable.
+pub fn random_pose(chain: &Chain, rng: &mut SplitMix64) -> Vec<f64> {
+    let mut angles = vec![0.0; chain.len()];
+    draw_pose(chain, rng, true, &mut angles);
+    angles
+}
+
+/// Each of `angles` drawn from `rng`: within its joint's range (see [`draw_range`]) when
+/// `constraints` is on, else from [−π, π].
+fn draw_pose(chain: &Chain, rng: &mut SplitMix64, constraints: bool, angles: &mut [f64]) {
     for (angle, link) in angles.iter_mut().zip(&chain.links) {
         let unit = rng.next_f64();
         let (lo, hi) = if constraints {

@@ -165,10 +165,7 @@ impl Solve for Run {
         // A pose that meets the goals but bends the other way than asked (the bend just
         // changed) is not done: a two-joint chain's middle angle has the other sign, a
         // longer chain's middle joint lies on the other side.
-        let bent_as_asked = match chain.len() {
-            2 => self.side * angles[1] >= 0.0,
-            _ => !self.mirror_first,
-        };
+        let bent_as_asked = !self.mirror_first && !self.two_joints_bent_wrong(chain, angles);
         self.status = if self.error.met && bent_as_asked {
             RunStatus::Reached
         } else {
@@ -191,23 +188,22 @@ impl Solve for Run {
         }
         let tip = chain.jacobian(angles, &mut self.pivots, &mut self.columns);
         let error = self.error_of(tip, angles, settings);
-        let distance = error.score;
+        let score = error.score;
         self.error = error;
-        if distance < self.best.score {
+        if score < self.best.score {
             self.best = error;
             self.best_angles.copy_from_slice(angles);
         }
-        self.attempt_best = self.attempt_best.min(distance);
+        self.attempt_best = self.attempt_best.min(score);
         // A two-joint chain that meets the goals bent the other way than asked gets one
         // step (the exact pose bent as asked, where the limits allow it) before it is done.
-        let rebend = self.iterations == 0 && chain.len() == 2 && self.side * angles[1] < 0.0;
+        let rebend = self.iterations == 0 && self.two_joints_bent_wrong(chain, angles);
         if error.met && !rebend {
             // With a posture, a reached run goes on while the pull still moves the joints
             // (within its iteration cap), with no stall rule: the goals are met already.
             // The pull starts only here, so that it never slows the reaching, and stops for
             // good if it ever takes the goals out of their thresholds.
-            let pulls =
-                self.posture.as_ref().is_some_and(|p| p.weight > 0.0) || self.bend_point.is_some();
+            let pulls = self.posture.is_some() || self.bend_point.is_some();
             if !pulls
                 || self.pull_lost
                 || self.scratch.posture_motion() <= POSTURE_SETTLED
@@ -238,7 +234,7 @@ impl Solve for Run {
         let mut tip = tip;
         if settings.method.backs_off() {
             let reach2 = self.reach * self.reach;
-            if distance > self.accepted_error.score {
+            if score > self.accepted_error.score {
                 // The last step made things worse: undo it and step again from the last
                 // good pose with more damping (Levenberg–Marquardt), which turns the step
                 // towards plain gradient descent.
@@ -317,6 +313,9 @@ impl Solve for Run {
     }
 
     fn set_posture(&mut self, posture: Option<&Posture>) {
+        // A weight of 0 (or NaN) pulls nothing: kept as no posture, so that nothing waits
+        // on a pull that cannot move.
+        let posture = posture.filter(|p| p.weight > 0.0);
         match (posture, &mut self.posture) {
             (Some(new), Some(own)) => own.clone_from(new),
             (new, own) => *own = new.cloned(),
@@ -383,6 +382,12 @@ impl Run {
         self.fresh_attempt(chain, angles, settings)
     }
 
+    /// Whether `chain` has two joints and its middle angle has the other sign than the bend
+    /// asks.
+    fn two_joints_bent_wrong(&self, chain: &Chain, angles: &[f64]) -> bool {
+        chain.len() == 2 && self.side * angles[1] < 0.0
+    }
+
     /// The run's end, unless it is aimed and short of the position: position first, it then
     /// tries once more from its start with the aim left out until the position is met (the
     /// turns can lead the joints onto limits the position needs). Not out of reach, where no
@@ -415,16 +420,16 @@ impl Run {
         settings: &SolverSettings,
     ) -> RunStatus {
         let error = self.error_of(chain.tip(angles), angles, settings);
-        let distance = error.score;
+        let score = error.score;
         self.error = error;
         self.accepted_error = Error::WORST;
         self.boost = 0.0;
         self.scratch.release_holds();
-        self.attempt_best = distance;
-        self.window_best = distance;
+        self.attempt_best = score;
+        self.window_best = score;
         self.window_iterations = 0;
         self.attempt_iterations = 0;
-        if distance < self.best.score {
+        if score < self.best.score {
             self.best = error;
             self.best_angles.copy_from_slice(angles);
         }
@@ -461,7 +466,7 @@ impl Run {
             aim: self
                 .aim
                 .filter(|_| !self.aim_deferred || self.error.position <= settings.threshold),
-            posture: self.posture.as_ref().filter(|p| pull && p.weight > 0.0),
+            posture: self.posture.as_ref().filter(|_| pull),
             bend_point: self.bend_point.filter(|_| pull),
         };
         let motion = methods::step(self.attempt_rule, &step, &mut self.scratch, angles);

@@ -247,9 +247,8 @@ fn take_posture(solver: &mut IkChainSolver, weight: f64, reader: &JointReader) {
             posture.stiffness.push(f64::from(stiffness));
         }
     }
-    solver
-        .run
-        .set_posture((weight > 0.0).then_some(&solver.posture));
+    // A weight of 0 or NaN is no posture to the run.
+    solver.run.set_posture(Some(&solver.posture));
 }
 
 /// The chain's aim as the solver takes it: the wanted world direction taken into the

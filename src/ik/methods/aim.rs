@@ -5,8 +5,11 @@
 //! the step put it (to first order) while the heading moves by the angle error's share.
 //! Joints the turn would push past a limit are held and the turn solved again without them;
 //! where no joint is left free to turn the heading alone (two joints, say), nothing moves.
+//!
+//! The methods that aim in their own way (CCD, FABRIK, two-bone) share [`wrist_goal`]: the
+//! point one last link short of the target along the wanted heading.
 
-use super::super::angle::wrap_angle;
+use super::super::angle::{direction, wrap_angle};
 use super::super::chain::{Normal, Point};
 use super::{Scratch, Step, step_scale};
 
@@ -32,16 +35,8 @@ pub(super) fn null_space_turn(step: &Step, scratch: &mut Scratch, angles: &mut [
     held.fill(false);
     let constraints = step.settings.constraints;
     for _ in 0..=n {
-        // r̃ᵢ = 1 − Jᵢ · (J Jᵀ)⁻¹ Σⱼ Jⱼ over the free joints; Σ r̃ᵢ = |r̃|² ≥ 0 is how far
-        // the heading turns per unit of k.
-        let normal = Normal::of(columns, Some(held));
-        let mut sum = Point::ZERO;
-        for (j, &h) in columns.iter().zip(held.iter()) {
-            if !h {
-                sum += *j;
-            }
-        }
-        let y = normal.solve(0.0, sum);
+        // Σ r̃ᵢ = |r̃|² ≥ 0 is how far the heading turns per unit of k.
+        let y = heading_solve(Normal::of(columns, Some(held)), columns, Some(held));
         let mut gain = 0.0;
         for i in 0..n {
             turn[i] = if held[i] {
@@ -81,4 +76,33 @@ pub(super) fn null_space_turn(step: &Step, scratch: &mut Scratch, angles: &mut [
         return motion;
     }
     0.0
+}
+
+/// y = (J Jᵀ)⁻¹ Σⱼ Jⱼ over the joints not `held`, with `normal` their J Jᵀ: the heading's
+/// direction in the position's null space is then r̃ᵢ = 1 − Jᵢ · y (0 for a held joint).
+pub(super) fn heading_solve(normal: Normal, columns: &[Point], held: Option<&[bool]>) -> Point {
+    let mut sum = Point::ZERO;
+    for (i, j) in columns.iter().enumerate() {
+        if !held.is_some_and(|h| h[i]) {
+            sum += *j;
+        }
+    }
+    normal.solve(0.0, sum)
+}
+
+/// Where the aim asks the last joint to be, and the last link's heading there, if the aim
+/// is set and that point is within reach of the joints before it.
+pub(super) fn wrist_goal(step: &Step, angles: &[f64]) -> Option<(Point, f64)> {
+    let aim = step.aim?;
+    let chain = step.chain;
+    let n = chain.len();
+    if n < 2 {
+        return None;
+    }
+    let current: f64 = angles[..n].iter().sum();
+    let heading = current + wrap_angle(aim.heading - current) * aim.share();
+    let last = chain.links[n - 1].length;
+    let wrist = step.target - direction(heading) * last;
+    let inner = step.reach - last;
+    (chain.base.distance(wrist) <= inner).then_some((wrist, heading))
 }

@@ -7,9 +7,10 @@
 //! is within the other links' reach, the sweep brings the last joint there instead and the
 //! last joint then turns its link to the wanted heading.
 
-use super::super::angle::{direction, turned, wrap_angle};
+use super::super::angle::turned;
 use super::super::chain::Point;
 use super::Step;
+use super::aim::wrist_goal;
 
 /// One sweep; returns the largest change.
 pub(super) fn step(step: &Step, angles: &mut [f64]) -> f64 {
@@ -31,23 +32,6 @@ pub(super) fn step(step: &Step, angles: &mut [f64]) -> f64 {
     sweep(step, angles, n, step.tip, step.target)
 }
 
-/// Where the aim asks the last joint to be, and the last link's heading there, if the aim
-/// is set and that point is within reach of the joints before it.
-pub(super) fn wrist_goal(step: &Step, angles: &[f64]) -> Option<(Point, f64)> {
-    let aim = step.aim?;
-    let chain = step.chain;
-    let n = chain.len();
-    if n < 2 {
-        return None;
-    }
-    let current: f64 = angles[..n].iter().sum();
-    let heading = current + wrap_angle(aim.heading - current) * aim.share();
-    let last = chain.links[n - 1].length;
-    let wrist = step.target - direction(heading) * last;
-    let inner = step.reach - last;
-    (chain.base.distance(wrist) <= inner).then_some((wrist, heading))
-}
-
 /// One sweep of joints `count − 1` down to 0 bringing `end` (the point they carry) onto
 /// `goal`; returns the largest change.
 fn sweep(step: &Step, angles: &mut [f64], count: usize, end: Point, goal: Point) -> f64 {
@@ -61,7 +45,7 @@ fn sweep(step: &Step, angles: &mut [f64], count: usize, end: Point, goal: Point)
             continue;
         }
         // Counter-clockwise from r to t.
-        let turn = (r.x * t.y - r.y * t.x).atan2(r.dot(t)) * settings.step_fraction;
+        let turn = r.cross(t).atan2(r.dot(t)) * settings.step_fraction;
         let mut next = angles[i] + turn;
         if settings.constraints {
             next = chain.links[i].limits.clamp(next);

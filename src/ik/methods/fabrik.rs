@@ -15,6 +15,7 @@ use std::f64::consts::PI;
 
 use super::super::angle::{direction, heading, nearest_turn};
 use super::super::chain::Limits;
+use super::aim::wrist_goal;
 use super::{Scratch, Step};
 
 /// One backward and one forward pass; returns the largest change.
@@ -28,7 +29,7 @@ pub(super) fn step(step: &Step, scratch: &mut Scratch, angles: &mut [f64]) -> f6
     let mut child_heading = 0.0;
     // With an aim (while the point it asks of the last joint is within reach), the last
     // link is laid along the wanted heading.
-    let aimed = super::ccd::wrist_goal(step, angles).map(|(_, heading)| heading);
+    let aimed = wrist_goal(step, angles).map(|(_, heading)| heading);
     // Backward: the tip on the target, each joint pulled back along its link.
     points[n] = step.target;
     for i in (0..n).rev() {

@@ -10,7 +10,9 @@
 
 use super::super::chain::Point;
 use super::super::goals::on_side;
-use super::{Scratch, Step, step_scale};
+use super::super::settings::MAX_JOINT_STEP;
+use super::aim::heading_solve;
+use super::{Normal, Scratch, Step};
 
 /// Pulls the joints towards the preferred posture; returns the largest change.
 pub(super) fn null_space_pull(step: &Step, scratch: &mut Scratch, angles: &mut [f64]) -> f64 {
@@ -49,7 +51,7 @@ pub(super) fn null_space_pull(step: &Step, scratch: &mut Scratch, angles: &mut [
     if !any {
         return 0.0;
     }
-    let normal = super::Normal::of(columns, None);
+    let normal = Normal::of(columns, None);
     let mut jz = Point::ZERO;
     for (j, p) in columns.iter().zip(pull.iter()) {
         jz += *j * *p;
@@ -61,11 +63,7 @@ pub(super) fn null_space_pull(step: &Step, scratch: &mut Scratch, angles: &mut [
     if step.aim.is_some() {
         // r̃ = (I − J⁺J) 1, the heading's direction in the null space: the pull less its
         // share along r̃ leaves the heading (1 · pull) where it is.
-        let mut sum = Point::ZERO;
-        for j in columns {
-            sum += *j;
-        }
-        let y = normal.solve(0.0, sum);
+        let y = heading_solve(normal, columns, None);
         let (mut gain, mut turn) = (0.0, 0.0);
         for (p, j) in pull.iter().zip(columns) {
             gain += 1.0 - j.dot(y);
@@ -81,9 +79,9 @@ pub(super) fn null_space_pull(step: &Step, scratch: &mut Scratch, angles: &mut [
     // The projection holds the goals to first order; a pull of δ radians moves the tip by
     // about δ² × reach. Bounded so that drift stays within a quarter of the threshold,
     // which the next iteration's step takes back.
-    let cap = (0.5 * (step.settings.threshold / step.reach).sqrt()).min(1.0);
+    let cap = (0.5 * (step.settings.threshold / step.reach).sqrt()).min(MAX_JOINT_STEP);
     let largest = pull.iter().fold(0.0f64, |m, p| m.max(p.abs()));
-    let scale = step_scale(largest).min(if largest > cap { cap / largest } else { 1.0 });
+    let scale = if largest > cap { cap / largest } else { 1.0 };
     let mut motion: f64 = 0.0;
     for (i, (a, link)) in angles.iter_mut().zip(&step.chain.links).enumerate() {
         let mut next = *a + pull[i] * scale;

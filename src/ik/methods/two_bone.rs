@@ -13,9 +13,10 @@
 
 use std::f64::consts::TAU;
 
-use super::super::angle::{direction, heading, nearest_turn, wrap_angle};
+use super::super::angle::{heading, nearest_turn};
 use super::super::chain::{Limits, Link, Point};
 use super::Step;
+use super::aim::wrist_goal;
 
 /// Sets `angles` towards the exact pose; returns the largest change, or `None` (angles
 /// unchanged) where there is no exact pose within the limits.
@@ -26,14 +27,12 @@ pub(super) fn step(step: &Step, angles: &mut [f64]) -> Option<f64> {
     let joints = match (links, step.aim) {
         // Three joints and an aim: the first two bring the wrist to the target less the last
         // link along the wanted heading, and the third lays the link along it.
-        ([first, second, last], Some(aim)) => {
-            let current: f64 = angles[..3].iter().sum();
-            let heading = current + wrap_angle(aim.heading - current) * aim.share();
-            let wrist = step.target - direction(heading) * last.length;
-            let d = base.distance(wrist);
-            // Where the wrist cannot be reached the position would be given up for the
-            // angle: the iterations, position first, instead.
-            if d > first.length + second.length || d < (first.length - second.length).abs() {
+        ([first, second, last], Some(_)) => {
+            // Where the wrist cannot be reached (beyond the first two links, which
+            // `wrist_goal` checks, or inside their inner ring) the position would be given
+            // up for the angle: the iterations, position first, instead.
+            let (wrist, heading) = wrist_goal(step, angles)?;
+            if base.distance(wrist) < (first.length - second.length).abs() {
                 return None;
             }
             let [a0, a1] = exact_pose(base, &links[..2], wrist, step.side, angles, constraints)?;
@@ -197,7 +196,7 @@ mod tests {
 
     #[test]
     fn three_joints_with_an_aim_are_posed_exactly_in_one_iteration() {
-        use crate::ik::{Aim, Method, Run, RunStatus, Solve, SolverSettings};
+        use crate::ik::{Aim, Method, Run, RunStatus, Solve, SolverSettings, wrap_angle};
         let mut chain = limb(1.2, 0.9);
         chain.links.push(Link {
             length: 0.4,

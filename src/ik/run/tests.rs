@@ -159,16 +159,12 @@ fn method_names_round_trip() {
 /// iteration, and a met run is within both thresholds.
 #[test]
 fn every_method_meets_position_and_angle_together_within_limits() {
-    use crate::ik::{Aim, SplitMix64};
+    use crate::ik::{Aim, SplitMix64, random_pose};
     let chain = report_arm(true);
     let mut rng = SplitMix64::new(21);
     let goals: Vec<(Point, f64)> = (0..60)
         .map(|_| {
-            let pose: Vec<f64> = chain
-                .links
-                .iter()
-                .map(|l| rng.range(l.limits.min, l.limits.max))
-                .collect();
+            let pose = random_pose(&chain, &mut rng);
             (chain.tip(&pose), pose.iter().sum())
         })
         .collect();
@@ -214,19 +210,12 @@ fn every_method_meets_position_and_angle_together_within_limits() {
 /// nearer the rest pose on average.
 #[test]
 fn a_posture_pull_keeps_what_is_reached_and_the_pose_nearer_its_preferred() {
-    use crate::ik::{Posture, SplitMix64};
+    use crate::ik::{Posture, SplitMix64, random_pose};
     let chain = report_arm(true);
     let preferred = chain.rest_pose(true);
     let mut rng = SplitMix64::new(33);
     let targets: Vec<Point> = (0..80)
-        .map(|_| {
-            let pose: Vec<f64> = chain
-                .links
-                .iter()
-                .map(|l| rng.range(l.limits.min, l.limits.max))
-                .collect();
-            chain.tip(&pose)
-        })
+        .map(|_| chain.tip(&random_pose(&chain, &mut rng)))
         .collect();
     let posture = Posture {
         weight: 0.5,
@@ -278,16 +267,12 @@ fn a_posture_pull_keeps_what_is_reached_and_the_pose_nearer_its_preferred() {
 /// a method reaches without the aim it still reaches with it, in position.
 #[test]
 fn an_aim_out_of_reach_never_costs_the_position() {
-    use crate::ik::{Aim, SplitMix64};
+    use crate::ik::{Aim, SplitMix64, random_pose};
     let chain = report_arm(true);
     let mut rng = SplitMix64::new(8);
     let goals: Vec<(Point, f64)> = (0..60)
         .map(|_| {
-            let pose: Vec<f64> = chain
-                .links
-                .iter()
-                .map(|l| rng.range(l.limits.min, l.limits.max))
-                .collect();
+            let pose = random_pose(&chain, &mut rng);
             (chain.tip(&pose), rng.range(-3.1, 3.1))
         })
         .collect();
