@@ -33,6 +33,8 @@ pub mod prelude {
         IkAim, IkBend, IkChain, IkChainJoints, IkChainSolver, IkEndReason, IkGoal, IkJoint,
         IkJointOf, IkPlugin, IkRunEnded, IkState, IkStatus, IkSystems, IkTarget,
     };
+    #[cfg(feature = "gizmos")]
+    pub use crate::plugin::{IkGizmos, IkGizmosPlugin};
 }
 
 #[cfg(feature = "playground")]

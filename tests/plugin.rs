@@ -88,6 +88,12 @@ fn drawn_tip(app: &App, chain: Entity) -> Vec2 {
     global.transform_point(offset.extend(0.0)).truncate()
 }
 
+/// Lifts the chain's speed limit, for tests of what the solver reaches in a tick (the
+/// speed limit's own tests are in `tests/motion.rs`).
+fn lift_speed_limit(app: &mut App, chain: Entity) {
+    app.world_mut().get_mut::<IkChain>(chain).unwrap().max_speed = f32::INFINITY;
+}
+
 fn set_target(app: &mut App, chain: Entity, target: IkTarget) {
     app.world_mut().get_mut::<IkChain>(chain).unwrap().target = target;
 }
@@ -615,6 +621,7 @@ fn a_two_joint_limb_is_solved_exactly_in_one_iteration() {
     let body = app.world_mut().spawn(Transform::default()).id();
     let target = Vec2::new(0.6, -1.2);
     let (joints, chain) = spawn_leg(&mut app, body, target, IkBend::CounterClockwise);
+    lift_speed_limit(&mut app, chain);
     app.update();
     app.update();
     let s = status(&app, chain);
@@ -642,6 +649,7 @@ fn the_knee_keeps_its_side_at_every_tick_along_a_path_across_the_root_line() {
         Vec2::new(-0.5, -1.3),
         IkBend::CounterClockwise,
     );
+    lift_speed_limit(&mut app, chain);
     let path: Vec<Vec2> = (0..=120)
         .map(|i| {
             let t = i as f32 / 120.0;
@@ -820,6 +828,7 @@ fn angle_between(a: f32, b: f32) -> f32 {
 fn a_hand_meets_its_aim_and_its_position_at_every_tick() {
     let mut app = create_app();
     let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
+    lift_speed_limit(&mut app, chain);
     app.update();
     // The path: the end effector and last-link angle of a smooth path of in-limit poses.
     let path: Vec<(Vec2, f32)> = (0..40)

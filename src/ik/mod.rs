@@ -11,6 +11,7 @@
 //! - goals: the bend, aim and posture beside the position;
 //! - paced: a [`ChainRun`], a run as a game paces it (an animated run's full-step search
 //!   and glide);
+//! - motion: how a shown pose follows the solved one under speed limits, and the soft reach;
 //! - angle: the angle helpers they share;
 //! - restart: the poses a stalled run restarts from, and [`SplitMix64`];
 //! - [`reach`]: the reachability map.
@@ -25,6 +26,7 @@ mod angle;
 mod chain;
 mod goals;
 mod methods;
+mod motion;
 mod paced;
 pub mod reach;
 mod restart;
@@ -40,6 +42,7 @@ pub use angle::{direction, heading, nearest_turn, wrap_angle};
 pub use chain::{Chain, Limits, Link, MAX_COORDINATE, Point, manipulability};
 pub use goals::{Aim, Bend, POLE_HYSTERESIS, Posture};
 pub use methods::damped_right_inverse;
+pub use motion::{DEFAULT_MAX_SPEED, follow, soften};
 pub use paced::ChainRun;
 pub use restart::{SplitMix64, random_pose};
 pub use run::{POSTURE_SETTLED, Run, out_of_reach};

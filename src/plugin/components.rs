@@ -36,6 +36,10 @@ pub struct IkJoint {
     /// How strongly the posture holds this joint at `preferred`, ≥ 0 (1 the usual; 0 not
     /// at all; a stiff joint strays less, and the chain's other joints move more).
     pub stiffness: f32,
+    /// This joint's own speed limit, radians per second of the plugin's schedule time
+    /// (infinite, the default: only its chain's [`IkChain::max_speed`]); the lower of the
+    /// two holds. NaN is none; below 0 is 0 (the joint holds still).
+    pub max_speed: f32,
 }
 
 impl Default for IkJoint {
@@ -53,6 +57,25 @@ impl IkJoint {
             max: f32::INFINITY,
             preferred: 0.0,
             stiffness: 1.0,
+            max_speed: f32::INFINITY,
+        }
+    }
+
+    /// This joint turning no faster than `radians_per_second` (its chain's limit still
+    /// holds where it is lower).
+    pub const fn with_max_speed(self, radians_per_second: f32) -> Self {
+        Self {
+            max_speed: radians_per_second,
+            ..self
+        }
+    }
+
+    /// This joint's speed limit as the plugin takes it: NaN none, below 0 is 0.
+    pub(super) fn speed_limit(&self) -> f64 {
+        if self.max_speed.is_nan() {
+            f64::INFINITY
+        } else {
+            f64::from(self.max_speed).max(0.0)
         }
     }
 
@@ -221,6 +244,26 @@ pub struct IkChain {
     /// `preferred` angle, as stiff as its `stiffness` says, without moving the goals. The
     /// Jacobian methods pull (CCD, FABRIK and two-bone do not).
     pub posture_weight: f32,
+    /// The fastest any joint of the chain turns, radians per second of the plugin's
+    /// schedule time (its `Time`: the fixed clock in `FixedUpdate`), so that motion is the
+    /// same at any tick rate: the shown pose follows the solver's along a straight line in
+    /// joint space, every joint arriving at once, none faster than this or its own
+    /// [`IkJoint::max_speed`]. [`IkStatus::speed_limited`] says when this holds the chain
+    /// back. Default [`DEFAULT_MAX_SPEED`](Self::DEFAULT_MAX_SPEED); `f32::INFINITY` lifts
+    /// it; NaN is the default; below 0 is 0 (the chain holds still).
+    pub max_speed: f32,
+    /// A soft reach, world units (0, the default: off): as the target goes beyond
+    /// `reach − soft_reach` from the root joint, the end follows it less and less, arriving
+    /// at full extension only when the target is `soft_reach` beyond it, so that the chain
+    /// does not snap straight. NaN or below 0 is off; above the reach is the reach.
+    pub soft_reach: f32,
+    /// How much of the IK pose is shown over the pose the hierarchy already has (Bevy's
+    /// `AnimationPlayer`'s, or a game's own `Transform` rotations), 0 to 1 (default 1: the
+    /// IK alone; 0: the animation alone). Each joint's rotation is the shortest-arc blend of
+    /// the two, set after `AnimationSystems` and before transform propagation; the IK keeps
+    /// solving at every weight, so nothing is lost when the weight goes to 0 and back. NaN
+    /// is 1; a value outside is held to the range.
+    pub weight: f32,
 }
 
 impl Default for IkChain {
@@ -237,6 +280,10 @@ impl IkChain {
     /// [`IkChain::aim_threshold`] unless set otherwise, radians.
     pub const DEFAULT_AIM_THRESHOLD: f32 = 0.01;
 
+    /// [`IkChain::max_speed`] unless set otherwise, radians per second: no joint turns more
+    /// than 10 / 64 ≈ 0.16 rad in a tick at 64 ticks a second.
+    pub const DEFAULT_MAX_SPEED: f32 = ik::DEFAULT_MAX_SPEED as f32;
+
     /// A chain reaching for `target` with the default solver (`limit-aware` at full steps;
     /// `two-bone`, exact, for a chain of two joints).
     pub fn new(target: IkTarget) -> Self {
@@ -251,6 +298,9 @@ impl IkChain {
             aim_weight: 1.0,
             aim_threshold: Self::DEFAULT_AIM_THRESHOLD,
             posture_weight: 0.0,
+            max_speed: Self::DEFAULT_MAX_SPEED,
+            soft_reach: 0.0,
+            weight: 1.0,
         }
     }
 
@@ -298,6 +348,56 @@ impl IkChain {
     /// This chain pointing its last link `aim`'s way.
     pub fn with_aim(self, aim: IkAim) -> Self {
         Self { aim, ..self }
+    }
+
+    /// This chain turning no joint faster than `radians_per_second` (`f32::INFINITY`: as
+    /// fast as the solver goes).
+    pub fn with_max_speed(self, radians_per_second: f32) -> Self {
+        Self {
+            max_speed: radians_per_second,
+            ..self
+        }
+    }
+
+    /// This chain with a soft reach of `distance` world units (0: off).
+    pub fn with_soft_reach(self, distance: f32) -> Self {
+        Self {
+            soft_reach: distance,
+            ..self
+        }
+    }
+
+    /// This chain shown with `weight` of its IK pose over the hierarchy's own (0 to 1).
+    pub fn with_weight(self, weight: f32) -> Self {
+        Self { weight, ..self }
+    }
+
+    /// The speed limit as the plugin takes it, radians per second (mended: NaN the
+    /// default, below 0 is 0).
+    pub(super) fn speed_limit(&self) -> f64 {
+        if self.max_speed.is_nan() {
+            ik::DEFAULT_MAX_SPEED
+        } else {
+            f64::from(self.max_speed).max(0.0)
+        }
+    }
+
+    /// The soft reach as the plugin takes it, world units (NaN or below 0: 0).
+    pub(super) fn softness(&self) -> f64 {
+        if self.soft_reach > 0.0 {
+            f64::from(self.soft_reach)
+        } else {
+            0.0
+        }
+    }
+
+    /// The weight as the plugin takes it: NaN 1, held to [0, 1].
+    pub(super) fn mended_weight(&self) -> f32 {
+        if self.weight.is_nan() {
+            1.0
+        } else {
+            self.weight.clamp(0.0, 1.0)
+        }
     }
 
     /// This chain with another iteration budget per tick (at least 1 is used).
@@ -397,6 +497,11 @@ pub struct IkStatus {
     /// The goal a run that ended best effort missed in its best pose (the position first;
     /// else the angle), `None` while moving or once reached.
     pub given_up: Option<IkGoal>,
+    /// The speed limit held the chain back at the last tick: the solver's pose is further
+    /// on than the one shown, which follows it at [`IkChain::max_speed`]. The run counts as
+    /// ended (reached or best effort) only once the shown pose has caught up; `distance` is
+    /// the shown pose's.
+    pub speed_limited: bool,
     /// Runs this chain has started (a run starts at each new target or edit).
     pub runs: u64,
     /// Number of joints in the chain.

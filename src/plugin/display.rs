@@ -1,5 +1,6 @@
-//! In `PostUpdate`, before transform propagation: each joint's `Transform` turned to its
-//! angle, blended between the last two ticks.
+//! In `PostUpdate`, after Bevy's animation and before transform propagation: each joint's
+//! `Transform` turned to its angle, blended between the last two ticks, and over the pose
+//! the hierarchy already has by its chain's [`IkChain::weight`](super::IkChain::weight).
 
 use bevy::prelude::*;
 
@@ -7,17 +8,37 @@ use super::components::{IkJoint, IkJointOf};
 use super::measure::IkReshaped;
 use super::resources::IkDisplay;
 use super::solver::{IkChainSolver, IkJointRest, IkShape, joint_batches};
+use crate::ik::wrap_angle;
+
+/// The angle of `rotation` about z, radians counter-clockwise.
+fn z_angle(rotation: Quat) -> f32 {
+    2.0 * rotation.z.atan2(rotation.w)
+}
+
+/// The angle a joint shows: `ik` (radians from rest) over `base`, the pose the hierarchy
+/// has, by `weight`, the shorter way round.
+fn blended(base: f32, ik: f64, weight: f32) -> f64 {
+    if weight >= 1.0 {
+        ik
+    } else {
+        let base = f64::from(base);
+        base + f64::from(weight) * wrap_angle(ik - base)
+    }
+}
 
 /// Turns each joint's `Transform` to its angle, blended between the last two ticks by the
-/// fixed clock's overstep when [`IkDisplay::smoothing`] is on; joints in parallel. A joint
-/// found moved along its parent or rescaled since its chain was measured queues the chain
-/// to be measured again ([`IkReshaped`]): this pass looks at every joint anyway.
+/// fixed clock's overstep when [`IkDisplay::smoothing`] is on and over the hierarchy's own
+/// pose by its chain's weight; joints in parallel. A rotation found other than the one
+/// written last was set by someone else (an `AnimationPlayer`, game code): it is the pose
+/// blended over until it is set again. A joint found moved along its parent or rescaled
+/// since its chain was measured queues the chain to be measured again ([`IkReshaped`]):
+/// this pass looks at every joint anyway.
 pub(super) fn display_joints(
     display: Res<IkDisplay>,
     time: Res<Time<Fixed>>,
     reshaped: Res<IkReshaped>,
     chains: Query<&IkChainSolver>,
-    mut joints: Query<(&IkJointOf, &IkJointRest, &IkShape, &mut Transform), With<IkJoint>>,
+    mut joints: Query<(&IkJointOf, &mut IkJointRest, &IkShape, &mut Transform), With<IkJoint>>,
 ) {
     let blend = if display.smoothing {
         time.overstep_fraction_f64()
@@ -27,7 +48,7 @@ pub(super) fn display_joints(
     joints
         .par_iter_mut()
         .batching_strategy(joint_batches())
-        .for_each(|(of, rest, shape, mut transform)| {
+        .for_each(|(of, mut rest, shape, mut transform)| {
             let Ok(solver) = chains.get(of.0) else {
                 return;
             };
@@ -41,15 +62,26 @@ pub(super) fn display_joints(
             let i = rest.index;
             let (Some(&before), Some(&now), Some(&offset)) = (
                 solver.previous.get(i),
-                solver.angles.get(i),
+                solver.shown.get(i),
                 solver.rest.get(i),
             ) else {
                 return;
             };
-            let shown = before + (now - before) * blend - offset;
+            let base = if transform.rotation == rest.written {
+                rest.base
+            } else {
+                z_angle(transform.rotation * rest.rotation.inverse())
+            };
+            let ik = before + (now - before) * blend - offset;
+            let shown = blended(base, ik, solver.weight);
             let rotation = Quat::from_rotation_z(shown as f32) * rest.rotation;
             if transform.rotation != rotation {
                 transform.rotation = rotation;
+            }
+            if rest.written != rotation || rest.base != base {
+                let rest = &mut *rest;
+                rest.written = rotation;
+                rest.base = base;
             }
         });
 }

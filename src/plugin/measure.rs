@@ -194,7 +194,7 @@ pub(super) fn measure_and_link(
     for (index, (&joint, &rotation)) in members.iter().zip(&rest_rotations).enumerate() {
         commands
             .entity(joint)
-            .insert((IkJointOf(entity), IkJointRest { rotation, index }));
+            .insert((IkJointOf(entity), IkJointRest::new(rotation, index)));
     }
     for &e in &path {
         if let Ok((transform, parent)) = skeleton.transforms.get(e) {
@@ -298,6 +298,7 @@ fn measure(
     let mut rest = Vec::with_capacity(members.len());
     let mut rest_rotation = Vec::with_capacity(members.len());
     let mut angles = Vec::with_capacity(members.len());
+    let mut speeds = Vec::with_capacity(members.len());
     let mut heading_before = 0.0;
     for (i, &entity) in members.iter().enumerate() {
         let (joint, transform, rest_rot, _) = skeleton.joints.get(entity).map_err(|_| broken())?;
@@ -319,6 +320,7 @@ fn measure(
             0.0
         };
         angles.push(offset + angle);
+        speeds.push(joint.speed_limit());
         rest.push(offset);
         rest_rotation.push(rest_rot.map_or(transform.rotation, |r| r.rotation));
     }
@@ -340,7 +342,12 @@ fn measure(
         rest,
         chain: chain_geometry,
         previous: angles.clone(),
-        angles,
+        shown: angles.clone(),
+        speeds,
+        settled: false,
+        weight: chain.mended_weight(),
+        goal: ik::Point::ZERO,
+        solved: angles,
         run: ChainRun::default(),
         scale: 1.0,
         frame: Affine3A::IDENTITY,

@@ -36,19 +36,26 @@
 //! again, new chains measured from the hierarchy and their joints linked to them
 //! ([`IkJointOf`] / [`IkChainJoints`]); each chain's target and any edited joint or setting
 //! are read, starting a new run from the current pose; every chain
-//! runs up to [`IkChain::iterations_per_tick`] iterations, chains in parallel; the angles
+//! runs up to [`IkChain::iterations_per_tick`] iterations, chains in parallel, and the pose
+//! shown follows the solver's no faster than [`IkChain::max_speed`]; the shown angles
 //! are written to the joints, [`IkStatus`] is updated and [`IkRunEnded`] is sent for runs
-//! that ended. In `PostUpdate`, before transform propagation, each joint's `Transform` is
-//! turned to its angle, blended between the last two fixed ticks ([`IkDisplay`]).
+//! that ended. In `PostUpdate`, after Bevy's animation (`AnimationSystems`) and before
+//! transform propagation, each joint's `Transform` is turned to its angle, blended between
+//! the last two fixed ticks ([`IkDisplay`]) and over the animated pose by
+//! [`IkChain::weight`].
 //!
-//! The plugin spawns nothing, reads no input and draws nothing.
+//! The plugin spawns nothing, reads no input and draws nothing; `IkGizmosPlugin` (feature
+//! `gizmos`) draws every chain on Bevy's gizmos for debugging.
 
+use bevy::app::AnimationSystems;
 use bevy::ecs::intern::Interned;
 use bevy::ecs::schedule::ScheduleLabel;
 use bevy::prelude::*;
 
 mod components;
 mod display;
+#[cfg(feature = "gizmos")]
+mod gizmos;
 mod measure;
 mod prepare;
 mod read;
@@ -61,6 +68,8 @@ pub use components::{
     IkAim, IkBend, IkChain, IkChainJoints, IkEndReason, IkGoal, IkJoint, IkJointOf, IkRunEnded,
     IkState, IkStatus, IkTarget,
 };
+#[cfg(feature = "gizmos")]
+pub use gizmos::{IkGizmos, IkGizmosPlugin, status_color};
 pub use resources::{IkControl, IkDisplay};
 pub use solver::IkChainSolver;
 
@@ -74,8 +83,9 @@ pub enum IkSystems {
     Solve,
     /// Angles written to the [`IkJoint`]s, [`IkStatus`] updated, [`IkRunEnded`] sent.
     Writeback,
-    /// In `PostUpdate`, before `TransformSystems::Propagate`: the joints' `Transform`s
-    /// turned to their (blended) angles.
+    /// In `PostUpdate`, after `AnimationSystems` and before `TransformSystems::Propagate`:
+    /// the joints' `Transform`s turned to their angles, blended between ticks and over the
+    /// animated pose by each chain's [`IkChain::weight`].
     Display,
 }
 
@@ -125,7 +135,9 @@ impl Plugin for IkPlugin {
             )
             .configure_sets(
                 PostUpdate,
-                IkSystems::Display.before(TransformSystems::Propagate),
+                IkSystems::Display
+                    .after(AnimationSystems)
+                    .before(TransformSystems::Propagate),
             )
             .add_systems(
                 self.schedule,

@@ -55,8 +55,14 @@ pub(super) fn read_chains(chains: &mut Measured, reader: &JointReader) {
 }
 
 /// Puts joint `i`'s limits and angle (from its authored pose) into the solver's, in the
-/// solver's frame, the angle held in its limits when `constraints` is on.
+/// solver's frame, the angle held in its limits when `constraints` is on. The first edit of
+/// a tick puts the solver at the pose shown (what the joints say), so that the new run
+/// starts from the pose the game sees, not from where the solver was heading.
 fn take_joint(solver: &mut IkChainSolver, i: usize, joint: &IkJoint, constraints: bool) {
+    if !solver.edited {
+        solver.edited = true;
+        solver.solved.clone_from(&solver.shown);
+    }
     let limits = joint.limits();
     let offset = solver.rest[i];
     let link = &mut solver.chain.links[i];
@@ -69,11 +75,14 @@ fn take_joint(solver: &mut IkChainSolver, i: usize, joint: &IkJoint, constraints
     } else {
         offset
     };
-    solver.angles[i] = if constraints {
+    solver.solved[i] = if constraints {
         link.limits.clamp(angle)
     } else {
         angle
     };
+    // An edit is a pose the game asked for: shown at once, not followed.
+    solver.shown[i] = solver.solved[i];
+    solver.speeds[i] = joint.speed_limit();
 }
 
 /// Every joint edited since the plugin last wrote the joints goes into its chain's solver,
@@ -93,7 +102,6 @@ fn take_joint_edits(
         };
         if solver.joints.get(rest.index) == Some(&entity) {
             take_joint(&mut solver, rest.index, &joint, chain.settings.constraints);
-            solver.edited = true;
         }
     }
 }
@@ -124,7 +132,6 @@ pub(super) fn read_chain(
     // joints edited since the last tick were taken by `take_joint_edits`.
     let resettled = !chain.settings.same_as(&solver.seen);
     solver.seen = chain.settings;
-    let edited = resettled || std::mem::take(&mut solver.edited);
     if resettled {
         for i in 0..solver.joints.len() {
             if let Ok(joint) = reader.joints.get(solver.joints[i]) {
@@ -132,6 +139,7 @@ pub(super) fn read_chain(
             }
         }
     }
+    let edited = std::mem::take(&mut solver.edited) || resettled;
 
     let world_point = |e: Entity| {
         relative_affine(&reader.hierarchy, None, e, false)
@@ -142,9 +150,10 @@ pub(super) fn read_chain(
         IkTarget::Point(p) => Some(p),
         IkTarget::Entity(e) => world_point(e),
     };
+    solver.weight = chain.mended_weight();
     let Some(target_world) = target_world else {
         if edited {
-            solver.previous.clone_from(&solver.angles);
+            solver.previous.clone_from(&solver.shown);
         }
         return;
     };
@@ -156,7 +165,13 @@ pub(super) fn read_chain(
             .as_dvec2();
         Point::new(local.x, local.y)
     };
-    let goal = to_frame(target_world);
+    solver.goal = to_frame(target_world);
+    let goal = ik::soften(
+        solver.chain.base,
+        solver.goal,
+        solver.chain.reach(),
+        chain.softness() / scale,
+    );
     let bend = match chain.bend {
         IkBend::Free => ik::Bend::Free,
         IkBend::CounterClockwise => ik::Bend::CounterClockwise,
@@ -196,21 +211,26 @@ pub(super) fn read_chain(
     solver.run.set_aim(aim);
     take_posture(solver, posture_weight, reader);
     let settings = frame_settings(&chain.settings, scale, solver.joints.len());
-    solver.previous.clone_from(&solver.angles);
+    solver.previous.clone_from(&solver.shown);
     match solver
         .run
-        .start(&solver.chain, &solver.angles, goal, &settings)
+        .start(&solver.chain, &solver.solved, goal, &settings)
     {
         Ok(run_status) => {
             solver.running = true;
             solver.ended = false;
+            // A run that starts within the threshold, its pose shown, is over at once
+            // (and sends no event).
+            solver.settled = run_status.is_finished() && solver.shown == solver.solved;
             status.runs += 1;
             status.problem = None;
+            let caught_up = solver.shown == solver.solved;
             write_status(
                 status,
                 solver,
                 run_status,
                 chain.settings.mended().threshold,
+                caught_up,
             );
         }
         Err(e) => {
@@ -220,11 +240,6 @@ pub(super) fn read_chain(
     }
 }
 
-/// The chain's settings with every value made safe, and the threshold (world units) in the
-/// units of the chain's frame.
-/// `settings` as the solver takes them for a chain of `joints` joints in a frame of `scale`
-/// world units per unit: mended, the threshold in the frame's units, and `limit-aware` on
-/// two joints solved exactly by `two-bone`.
 /// The joints' preferred posture for the next run, in the solver's angles (each joint's
 /// rest direction added), kept in the solver so that no run allocates.
 fn take_posture(solver: &mut IkChainSolver, weight: f64, reader: &JointReader) {
@@ -300,6 +315,9 @@ fn aim_in_frame(
     }))
 }
 
+/// `settings` as the solver takes them for a chain of `joints` joints in a frame of `scale`
+/// world units per unit: mended, the threshold in the frame's units, and `limit-aware` on
+/// two joints solved exactly by `two-bone`.
 pub(super) fn frame_settings(
     settings: &ik::SolverSettings,
     scale: f64,
@@ -321,22 +339,35 @@ fn set_invalid(status: &mut IkStatus, problem: &str) {
     status.problem = Some(problem.to_owned());
 }
 
-/// The status of a chain whose run stands at `run_status`.
-/// `status` from the run; `threshold` is the chain's, world units.
+/// `status` from the chain's run, which stands at `run_status`, and its shown pose;
+/// `threshold` is the chain's, world units. A run whose shown pose has not caught up with
+/// the solver's (`caught_up` false: the speed limit holds it back) is still moving.
 pub(super) fn write_status(
     status: &mut IkStatus,
     solver: &IkChainSolver,
     run_status: RunStatus,
     threshold: f64,
+    caught_up: bool,
 ) {
     let run = &solver.run;
-    status.state = IkState::from(run_status);
+    status.state = if caught_up {
+        IkState::from(run_status)
+    } else {
+        IkState::Moving
+    };
+    status.speed_limited = !caught_up;
     status.iterations = run.iterations();
     status.restarts = run.restarts();
-    status.distance = (run.distance() * solver.scale) as f32;
+    let distance = if caught_up {
+        run.distance()
+    } else {
+        solver.chain.tip(&solver.shown).distance(run.target())
+    };
+    status.distance = (distance * solver.scale) as f32;
     status.best_distance = (run.best_distance() * solver.scale) as f32;
     status.angle_error = run.angle_error() as f32;
     status.given_up = match run_status {
+        _ if !caught_up => None,
         RunStatus::BestEffort(_) if solver.scale * run.best_distance() > threshold => {
             Some(IkGoal::Position)
         }

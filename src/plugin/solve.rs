@@ -1,4 +1,5 @@
-//! The solver's iterations for this tick, chains in parallel.
+//! The solver's iterations for this tick, chains in parallel, and the shown pose following
+//! the solver's under the speed limits.
 
 use bevy::prelude::*;
 
@@ -6,11 +7,15 @@ use super::components::{IkChain, IkStatus};
 use super::read::{frame_settings, write_status};
 use super::resources::IkControl;
 use super::solver::{IkChainSolver, for_each_chain};
-use crate::ik::Solve;
+use crate::ik::{self, Solve};
 
 /// Runs each moving chain's iterations for this tick, up to its
-/// [`IkChain::iterations_per_tick`] (or the steps [`IkControl`] allows while paused).
+/// [`IkChain::iterations_per_tick`] (or the steps [`IkControl`] allows while paused), then
+/// moves its shown pose towards the solver's by no more than the speed limits allow in this
+/// tick's time (the schedule's own `Time`). A run ends (its [`IkRunEnded`](super::IkRunEnded)
+/// due) when the solver's run has ended and the shown pose has caught up with it.
 pub(super) fn solve_chains(
+    time: Res<Time>,
     mut control: ResMut<IkControl>,
     mut chains: Query<(&IkChain, &mut IkChainSolver, &mut IkStatus)>,
 ) {
@@ -19,31 +24,40 @@ pub(super) fn solve_chains(
     } else {
         u32::MAX
     };
+    let dt = time.delta_secs_f64();
     let step = |(chain, mut solver, mut status): (&IkChain, Mut<IkChainSolver>, Mut<IkStatus>)| {
         let solver = &mut *solver;
-        solver.previous.clone_from(&solver.angles);
-        if !solver.running || solver.run.status().is_finished() {
+        solver.previous.clone_from(&solver.shown);
+        if !solver.running || solver.settled {
             return;
         }
         let settings = frame_settings(&chain.settings, solver.scale, solver.joints.len());
         let budget = chain.iterations_per_tick.max(1).min(allowance);
-        if budget == 0 {
-            return;
-        }
         let IkChainSolver {
             chain: geometry,
-            angles,
+            solved,
+            shown,
+            speeds,
             run,
             ..
         } = solver;
-        run.advance(geometry, angles, &settings, budget);
+        if budget > 0 && !run.status().is_finished() {
+            run.advance(geometry, solved, &settings, budget);
+        }
+        let max_speed = chain.speed_limit();
+        let share = ik::follow(geometry, settings.constraints, shown, solved, |i| {
+            speeds[i].min(max_speed) * dt
+        });
+        let caught_up = share >= 1.0;
         let run_status = run.status();
-        solver.ended = run_status.is_finished();
+        solver.settled = run_status.is_finished() && caught_up;
+        solver.ended = solver.settled;
         write_status(
             &mut status,
             solver,
             run_status,
             chain.settings.mended().threshold,
+            caught_up,
         );
     };
     for_each_chain(&mut chains, step);

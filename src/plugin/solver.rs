@@ -31,9 +31,21 @@ pub struct IkChainSolver {
     /// Each joint's direction at rest relative to its parent link, radians.
     pub(super) rest: Vec<f64>,
     pub(super) chain: ik::Chain,
-    pub(super) angles: Vec<f64>,
-    /// The angles at the tick before, which the display blends from.
+    /// The solver's pose: where its runs start and what they move.
+    pub(super) solved: Vec<f64>,
+    /// The pose shown (written to the joints): the solver's, followed under the speed
+    /// limits.
+    pub(super) shown: Vec<f64>,
+    /// The shown angles at the tick before, which the display blends from.
     pub(super) previous: Vec<f64>,
+    /// Each joint's own speed limit, radians per second (infinite: none).
+    pub(super) speeds: Vec<f64>,
+    /// The run has ended and the shown pose is the solver's: nothing moves until a new run.
+    pub(super) settled: bool,
+    /// The share of the IK pose the display shows over the hierarchy's own, 0 to 1.
+    pub(super) weight: f32,
+    /// The target as the chain was given it, in its frame, before any soft reach.
+    pub(super) goal: Point,
     pub(super) run: ChainRun,
     /// World units per unit of the parent's frame.
     pub(super) scale: f64,
@@ -70,9 +82,37 @@ impl IkChainSolver {
         &self.chain
     }
 
-    /// The solver's joint angles at the last tick, radians (rest offsets included).
+    /// The joint angles shown at the last tick, radians (rest offsets included): the
+    /// solver's, followed under the speed limits.
     pub fn angles(&self) -> &[f64] {
-        &self.angles
+        &self.shown
+    }
+
+    /// The solver's own joint angles at the last tick, radians (rest offsets included):
+    /// where the shown pose is heading.
+    pub fn solved_angles(&self) -> &[f64] {
+        &self.solved
+    }
+
+    /// The target as the chain was given it, in the chain's frame ([`target`](Self::target)
+    /// is the point the run reaches for, which a soft reach draws in).
+    pub fn goal(&self) -> Point {
+        self.goal
+    }
+
+    /// The bend the current run was started with, in the chain's frame.
+    pub fn bend(&self) -> ik::Bend {
+        self.bend
+    }
+
+    /// The aim the current run was started with, in the chain's frame.
+    pub fn aim(&self) -> Option<ik::Aim> {
+        self.aim
+    }
+
+    /// The chain's frame in the world: world units per unit of it.
+    pub fn scale(&self) -> f64 {
+        self.scale
     }
 
     /// The angles of the best pose the current run has seen, radians (rest offsets included).
@@ -119,9 +159,9 @@ impl IkChainSolver {
             .truncate()
     }
 
-    /// The end effector in world coordinates.
+    /// The shown end effector in world coordinates.
     pub fn tip_world(&self) -> Vec2 {
-        self.to_world(self.chain.tip(&self.angles))
+        self.to_world(self.chain.tip(&self.shown))
     }
 }
 
@@ -133,6 +173,23 @@ pub(super) struct IkJointRest {
     pub(super) rotation: Quat,
     /// The joint's place in its chain, 0 at the root.
     pub(super) index: usize,
+    /// The rotation the display last wrote: a `Transform` found turned otherwise was turned
+    /// by someone else (an animation, game code), whose pose the IK is blended over.
+    pub(super) written: Quat,
+    /// That pose's angle from the rest pose, radians (0 until someone turns the joint).
+    pub(super) base: f32,
+}
+
+impl IkJointRest {
+    /// A joint at rest at `rotation`, `index`-th in its chain, not yet displayed.
+    pub(super) fn new(rotation: Quat, index: usize) -> Self {
+        Self {
+            rotation,
+            index,
+            written: Quat::NAN,
+            base: 0.0,
+        }
+    }
 }
 
 /// What a chain's measure took from an entity between its end and its root joint: a change

@@ -1,4 +1,4 @@
-//! The solved angles written to the joints, and the events of the runs that ended.
+//! The shown angles written to the joints, and the events of the runs that ended.
 
 use bevy::ecs::system::SystemChangeTick;
 use bevy::prelude::*;
@@ -22,8 +22,7 @@ fn write_joint<'a>(
             Err(_) => return,
         },
     };
-    let (Some(&angle), Some(&offset)) =
-        (solver.angles.get(rest.index), solver.rest.get(rest.index))
+    let (Some(&angle), Some(&offset)) = (solver.shown.get(rest.index), solver.rest.get(rest.index))
     else {
         return;
     };
@@ -33,7 +32,7 @@ fn write_joint<'a>(
     }
 }
 
-/// Writes the solved angles to the joints (only those that changed), joints in parallel,
+/// Writes the shown angles to the joints (only those that changed), joints in parallel,
 /// each finding its angle in its chain's solver by its place in the chain.
 pub(super) fn write_joints(
     chains: Query<&IkChainSolver>,
