@@ -16,6 +16,10 @@ pub enum Action {
     ResetPose,
     /// Joint limits on or off.
     ToggleLimits,
+    /// The star touring a figure-eight, the tip's trail drawn.
+    FigureEight,
+    /// The IK's debug gizmos (`IkGizmosPlugin`) on or off.
+    DebugGizmos,
     /// The help overlay.
     Help,
     /// Bevy's world inspector.
@@ -42,7 +46,7 @@ pub struct KeyControl {
 }
 
 /// The keys.
-pub const KEYS: [KeyControl; 8] = [
+pub const KEYS: [KeyControl; 10] = [
     key(
         Action::Pause,
         KeyCode::Space,
@@ -61,6 +65,18 @@ pub const KEYS: [KeyControl; 8] = [
         KeyCode::KeyC,
         "C",
         "joint limits on / off",
+    ),
+    key(
+        Action::FigureEight,
+        KeyCode::KeyE,
+        "E",
+        "the star tours a figure-eight around where it is (the tip's trail drawn); again: it stops",
+    ),
+    key(
+        Action::DebugGizmos,
+        KeyCode::KeyG,
+        "G",
+        "the IK's debug gizmos on / off: bones coloured by status, limit arcs, target, pole, reach",
     ),
     key(Action::Help, KeyCode::F1, "F1", "this list of controls"),
     key(
@@ -119,7 +135,7 @@ pub const AIM_HANDLE: f32 = 0.45;
 pub const GRAB_RADIUS: f32 = 0.15;
 
 /// The inspector's sections: their names, and what they hold.
-pub const INSPECTOR: [(&str, &str); 7] = [
+pub const INSPECTOR: [(&str, &str); 8] = [
     (
         "Joints",
         "each joint's angle and limits in degrees, clockwise positive as arm files count them, and its stiffness for the posture; a limit moved past the angle clamps it and the arm solves again",
@@ -127,6 +143,10 @@ pub const INSPECTOR: [(&str, &str); 7] = [
     (
         "Goals",
         "point the hand at a world angle (degrees counter-clockwise from +x, drawn as an arrow on the star) with its weight and threshold; the elbow's bend: free, a sign, or towards a pole (a ring); the posture's pull towards the rest pose",
+    ),
+    (
+        "Motion",
+        "the speed limit (radians a second, or none), the soft reach (world units), the IK's weight over the arm's own pose, the figure-eight tour's size and loop time",
     ),
     (
         "Solver",

@@ -1,5 +1,6 @@
 //! Input: a left click (or a drag) on the canvas becomes a [`Retarget`] message; keys pause,
-//! step, reset, toggle the limits and the help overlay.
+//! step, reset, toggle the limits, the figure-eight tour, the debug gizmos and the help
+//! overlay.
 //!
 //! Runs in `RunFixedMainLoop` before the fixed loop, so `FixedUpdate` sees each click
 //! exactly once whether a frame runs zero, one or several fixed steps.
@@ -8,8 +9,8 @@ use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 
 use crate::controls::{self, Action};
-use crate::plugin::{IkAim, IkBend, IkChain, IkControl, IkTarget};
-use crate::scene::{Canvas, MainArm, ResetPose, Retarget, SceneSystems};
+use crate::plugin::{IkAim, IkBend, IkChain, IkControl, IkGizmos, IkTarget};
+use crate::scene::{Canvas, FigureEight, MainArm, ResetPose, Retarget, SceneSystems, target_point};
 
 pub(super) fn plugin(app: &mut App) {
     app.init_resource::<UiLayout>()
@@ -167,12 +168,18 @@ fn click_to_retarget(
 
 /// The keys of [`controls::KEYS`] that act on the scene: pause, step, reset the pose,
 /// limits on or off, the help overlay.
+#[allow(
+    clippy::too_many_arguments,
+    reason = "a system: each parameter is one thing it reads or writes"
+)]
 fn keyboard_controls(
     keys: Option<Res<ButtonInput<KeyCode>>>,
     mut layout: ResMut<UiLayout>,
     mut control: ResMut<IkControl>,
     mut main: Query<&mut IkChain, MainArm>,
     mut reset: MessageWriter<ResetPose>,
+    mut tour: ResMut<FigureEight>,
+    gizmos: Option<ResMut<GizmoConfigStore>>,
 ) {
     let Some(keys) = keys else {
         return;
@@ -197,6 +204,16 @@ fn keyboard_controls(
         for mut chain in &mut main {
             chain.settings.constraints = !chain.settings.constraints;
         }
+    }
+    if pressed(Action::FigureEight) {
+        let star = main.iter().next().and_then(target_point);
+        tour.toggle(star);
+    }
+    if pressed(Action::DebugGizmos)
+        && let Some(mut store) = gizmos
+    {
+        let (config, _) = store.config_mut::<IkGizmos>();
+        config.enabled = !config.enabled;
     }
     if pressed(Action::Help) {
         layout.help = !layout.help;

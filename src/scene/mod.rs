@@ -18,6 +18,7 @@ mod files;
 mod presets;
 mod race;
 mod solve;
+mod tour;
 
 pub use compare::{CompareSettings, Comparison};
 pub use files::{
@@ -30,6 +31,7 @@ pub use presets::{
 };
 pub use race::{Race, RaceCurve, race_methods};
 pub use solve::{HISTORY_POINTS, MAX_ITERATIONS_PER_TICK, RunHistory, SolverTiming};
+pub use tour::{FigureEight, TipTrail};
 
 pub(super) fn plugin(app: &mut App) {
     app.add_message::<Retarget>()
@@ -40,6 +42,7 @@ pub(super) fn plugin(app: &mut App) {
     files::plugin(app);
     compare::plugin(app);
     race::plugin(app);
+    tour::plugin(app);
 }
 
 /// The arm file in use, and where it came from.

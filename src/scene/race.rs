@@ -98,7 +98,7 @@ fn race_new_runs(
     race.run = status.runs;
     race.curves = race_methods(
         solver.chain(),
-        solver.angles(),
+        solver.solved_angles(),
         solver.target(),
         &chain.settings.mended(),
     );

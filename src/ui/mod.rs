@@ -23,7 +23,7 @@ mod windows;
 
 use sections::{
     compare_section, controls_section, convergence_plot, goals_section, joints_section,
-    solver_section, status_section,
+    motion_section, solver_section, status_section,
 };
 use windows::{help_overlay, race_window};
 
@@ -155,6 +155,7 @@ struct ViewSwitches<'w> {
     overlays: ResMut<'w, crate::view::Overlays>,
     reach_map: ResMut<'w, crate::view::ReachMap>,
     race: ResMut<'w, crate::scene::Race>,
+    tour: ResMut<'w, crate::scene::FigureEight>,
 }
 
 /// The arm-file section: the path typed, the last notice, and the requests it sends.
@@ -253,7 +254,7 @@ fn inspector_panel(
                         &mut arm.compare,
                         compared.as_ref().map(|(_, _, s, c)| (*s, *c)),
                     );
-                    let ViewSwitches { overlays, reach_map, race } = &mut view;
+                    let ViewSwitches { overlays, reach_map, race, .. } = &mut view;
                     ui.horizontal(|ui| {
                         ui.label("show");
                         ui.checkbox(&mut overlays.limits, "limit arcs");
@@ -293,6 +294,8 @@ fn inspector_panel(
                     joints_section(ui, edited_solver, &mut arm.joints, edited.settings.constraints);
                     ui.separator();
                     goals_section(ui, edited);
+                    ui.separator();
+                    motion_section(ui, edited, &mut view.tour);
                     ui.separator();
                     wants_reset |= solver_section(ui, edited, &mut arm.display.smoothing);
                 }

@@ -1,5 +1,5 @@
-//! The inspector panel's sections: status, comparison, convergence plot, joints, solver
-//! settings, controls.
+//! The inspector panel's sections: status, comparison, convergence plot, joints, goals,
+//! motion, solver settings, controls.
 
 use bevy::prelude::*;
 use bevy_egui::egui;
@@ -9,8 +9,8 @@ use crate::controls;
 use crate::ik::{Method, SolverSettings};
 use crate::plugin::{IkAim, IkBend, IkChain, IkChainSolver, IkJoint, IkState, IkStatus};
 use crate::scene::{
-    CompareSettings, Comparison, MAX_ITERATIONS_PER_TICK, RunHistory, SCENE_ITERATIONS_PER_TICK,
-    report_settings, scene_settings, target_point,
+    CompareSettings, Comparison, FigureEight, MAX_ITERATIONS_PER_TICK, RunHistory,
+    SCENE_ITERATIONS_PER_TICK, report_settings, scene_settings, target_point,
 };
 
 /// Every method with its two lines, as the help shows them.
@@ -110,6 +110,9 @@ pub(super) fn status_section(
         ),
         IkState::Moving if solver.searching() => {
             ("▶ searching at full steps for a way out".to_owned(), moving)
+        }
+        IkState::Moving if status.speed_limited => {
+            ("▶ moving, held to the speed limit".to_owned(), moving)
         }
         IkState::Moving | IkState::Idle => (format!("▶ {}", status.state), moving),
         IkState::Reached => (format!("✔ {}", status.state), reached),
@@ -438,6 +441,77 @@ pub(super) fn goals_section(ui: &mut egui::Ui, chain: &mut Mut<IkChain>) {
     }
     if posture != chain.posture_weight {
         chain.posture_weight = posture;
+    }
+}
+
+/// How the arm moves: its speed limit, soft reach and weight, and the figure-eight tour.
+/// Edited on copies and written back only when changed.
+pub(super) fn motion_section(ui: &mut egui::Ui, chain: &mut Mut<IkChain>, tour: &mut FigureEight) {
+    ui.strong("Motion");
+    let mut limited = chain.max_speed.is_finite();
+    let mut speed = if limited {
+        chain.max_speed
+    } else {
+        IkChain::DEFAULT_MAX_SPEED
+    };
+    let mut soft = chain.soft_reach;
+    let mut weight = chain.weight;
+    egui::Grid::new("motion").num_columns(2).show(ui, |ui| {
+        ui.checkbox(&mut limited, "speed limit").on_hover_text(
+            "no joint turns faster than this, radians a second of the solver's clock, so the arm moves the same at any tick rate; the shown pose follows the solver's, every joint arriving at once; off: as fast as the solver goes",
+        );
+        ui.add_enabled(
+            limited,
+            egui::DragValue::new(&mut speed)
+                .range(0.0..=100.0)
+                .speed(0.05)
+                .suffix(" rad/s"),
+        );
+        ui.end_row();
+        ui.label("soft reach").on_hover_text(
+            "as the target nears the full reach, the hand eases in over this distance instead of snapping straight (0: off)",
+        );
+        ui.add(egui::DragValue::new(&mut soft).range(0.0..=2.0).speed(0.01));
+        ui.end_row();
+        ui.label("IK weight").on_hover_text(
+            "the share of the IK's pose shown over the arm's own (in a game, its animation; here the rest pose): 1 the IK alone, 0 none; the IK keeps solving underneath",
+        );
+        ui.add(egui::Slider::new(&mut weight, 0.0..=1.0));
+        ui.end_row();
+        let star = target_point(chain);
+        let mut touring = tour.on;
+        if ui
+            .checkbox(&mut touring, "figure-eight (E)")
+            .on_hover_text("the star tours a figure-eight around where it is, the tip's trail drawn: watch the method track a moving target")
+            .changed()
+        {
+            tour.toggle(star);
+        }
+        ui.horizontal(|ui| {
+            ui.add(
+                egui::DragValue::new(&mut tour.half_width)
+                    .range(0.05..=3.0)
+                    .speed(0.01)
+                    .prefix("½ width "),
+            );
+            ui.add(
+                egui::DragValue::new(&mut tour.period)
+                    .range(0.5..=30.0)
+                    .speed(0.05)
+                    .suffix(" s a loop"),
+            );
+        });
+        ui.end_row();
+    });
+    let max_speed = if limited { speed } else { f32::INFINITY };
+    if max_speed != chain.max_speed {
+        chain.max_speed = max_speed;
+    }
+    if soft != chain.soft_reach {
+        chain.soft_reach = soft;
+    }
+    if weight != chain.weight {
+        chain.weight = weight;
     }
 }
 

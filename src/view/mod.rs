@@ -14,11 +14,21 @@ pub use reach::{MAP_CELLS, ReachMap};
 use crate::controls;
 use crate::ik::{Point, manipulability};
 use crate::input::{UiLayout, canvas_viewport};
-use crate::plugin::{IkAim, IkBend, IkChain, IkChainSolver, IkJoint, IkTarget};
-use crate::scene::{Canvas, LinkShape, MainArm, TargetMarker};
+use crate::plugin::{
+    IkAim, IkBend, IkChain, IkChainSolver, IkGizmos, IkGizmosPlugin, IkJoint, IkTarget,
+};
+use crate::scene::{Canvas, FigureEight, LinkShape, MainArm, TargetMarker, TipTrail};
 
 pub(super) fn plugin(app: &mut App) {
     reach::plugin(app);
+    // The plugin's debug gizmos, off until G turns them on.
+    app.add_plugins(IkGizmosPlugin).insert_gizmo_config(
+        IkGizmos::default(),
+        GizmoConfig {
+            enabled: false,
+            ..default()
+        },
+    );
     app.insert_resource(ClearColor(LETTERBOX))
         .init_resource::<Antialiasing>()
         .init_resource::<Overlays>()
@@ -36,7 +46,7 @@ pub(super) fn plugin(app: &mut App) {
         // After propagation, so the overlays sit on the links as drawn this frame.
         .add_systems(
             PostUpdate,
-            (draw_overlays, draw_goals).after(TransformSystems::Propagate),
+            (draw_overlays, draw_goals, draw_tour).after(TransformSystems::Propagate),
         );
 }
 
@@ -103,6 +113,29 @@ fn draw_goals(mut gizmos: Gizmos, chains: Query<&IkChain, MainArm>) {
             gizmos.cross_2d(Isometry2d::from_translation(pole), 0.06, GOAL);
         }
     }
+}
+
+const TOUR_PATH: Color = Color::srgba(1.0, 0.86, 0.1, 0.25);
+const TRAIL: Color = Color::srgb(0.4, 0.95, 0.85);
+
+/// The figure-eight tour: its path, faint, and the tip's trail, fading with age.
+fn draw_tour(mut gizmos: Gizmos, tour: Res<FigureEight>, trail: Res<TipTrail>) {
+    if !tour.on {
+        return;
+    }
+    let steps = 96;
+    gizmos.linestrip_2d(
+        (0..=steps).map(|k| tour.point(std::f32::consts::TAU * k as f32 / steps as f32)),
+        TOUR_PATH,
+    );
+    let n = trail.0.len().max(1) as f32;
+    gizmos.linestrip_gradient_2d(
+        trail
+            .0
+            .iter()
+            .enumerate()
+            .map(|(i, &p)| (p, TRAIL.with_alpha(0.1 + 0.9 * i as f32 / n))),
+    );
 }
 
 /// Limit arcs, saturated joints, the best pose and the manipulability ellipse.
