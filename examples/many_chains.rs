@@ -1,5 +1,6 @@
 //! Thousands of chains, each reaching for its own circling target, with a frame-time
-//! readout: how the plugin scales. The count is the first argument (default 2,000).
+//! readout: how the plugin scales. The count is the first argument (default 2,000). G turns
+//! the IK's debug gizmos on and off (every chain drawn: slow with many).
 //!
 //! `cargo run --release --example many_chains -- 5000`
 
@@ -15,10 +16,22 @@ fn main() {
         .and_then(|a| a.parse().ok())
         .unwrap_or(2_000usize);
     App::new()
-        .add_plugins((DefaultPlugins, EguiPlugin::default(), IkPlugin::default()))
+        .add_plugins((
+            DefaultPlugins,
+            EguiPlugin::default(),
+            IkPlugin::default(),
+            IkGizmosPlugin,
+        ))
+        .insert_gizmo_config(
+            IkGizmos::default(),
+            GizmoConfig {
+                enabled: false,
+                ..default()
+            },
+        )
         .insert_resource(ChainCount(count))
         .add_systems(Startup, spawn_chains)
-        .add_systems(Update, move_targets)
+        .add_systems(Update, (move_targets, toggle_gizmos))
         .add_systems(EguiPrimaryContextPass, readout)
         .run();
 }
@@ -77,6 +90,13 @@ fn spawn_chains(mut commands: Commands, count: Res<ChainCount>) {
                 },
             ));
         }
+    }
+}
+
+fn toggle_gizmos(keys: Res<ButtonInput<KeyCode>>, mut store: ResMut<GizmoConfigStore>) {
+    if keys.just_pressed(KeyCode::KeyG) {
+        let (config, _) = store.config_mut::<IkGizmos>();
+        config.enabled = !config.enabled;
     }
 }
 

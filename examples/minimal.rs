@@ -1,4 +1,5 @@
-//! The smallest use of the plugin: a three-sprite arm whose hand follows the cursor.
+//! The smallest use of the plugin: a three-sprite arm whose hand follows the cursor. G
+//! turns the IK's debug gizmos (bones, limit arcs, target, reach) on and off.
 //!
 //! `cargo run --release --example minimal`
 
@@ -8,10 +9,17 @@ use bevy::window::PrimaryWindow;
 
 fn main() {
     App::new()
-        .add_plugins((DefaultPlugins, IkPlugin::default()))
+        .add_plugins((DefaultPlugins, IkPlugin::default(), IkGizmosPlugin))
         .add_systems(Startup, spawn_arm)
-        .add_systems(Update, follow_cursor)
+        .add_systems(Update, (follow_cursor, toggle_gizmos))
         .run();
+}
+
+fn toggle_gizmos(keys: Res<ButtonInput<KeyCode>>, mut store: ResMut<GizmoConfigStore>) {
+    if keys.just_pressed(KeyCode::KeyG) {
+        let (config, _) = store.config_mut::<IkGizmos>();
+        config.enabled = !config.enabled;
+    }
 }
 
 /// Upper arm, forearm and hand: length (pixels), limits (degrees, counter-clockwise positive,
