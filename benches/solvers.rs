@@ -19,8 +19,9 @@ use std::time::{Duration, Instant};
 use arm_ik::ArmIkPlugin;
 use arm_ik::arm_file::ArmFile;
 use arm_ik::ik::{
-    Aim, Chain, ChainRun, Limits, Link, Method, Point, Posture, Run, Solve, SolverSettings,
-    SplitMix64 as Rng, random_pose, wrap_angle,
+    Aim, Chain, ChainRun, DEFAULT_MAX_SPEED, Limits, Link, Method, Point, Posture, Run, Solve,
+    SolverSettings, SplitMix64 as Rng, follow, pose_to_follow, random_pose, resume_from_best,
+    wrap_angle,
 };
 use arm_ik::plugin::{IkChain, IkState, IkStatus, IkTarget};
 use arm_ik::scene::{
@@ -813,19 +814,7 @@ fn aim_section(chain: &Chain, rng: &mut Rng, count: usize) -> Value {
 /// Euclidean norm of the angle differences), iterations and time. The report's arm, and
 /// ten links of length 0.4 within ±1.2 rad.
 fn posture_section(arm: &Chain, rng: &mut Rng, count: usize) -> Value {
-    let ten = Chain {
-        base: Point::ZERO,
-        links: vec![
-            Link {
-                length: 0.4,
-                limits: Limits {
-                    min: -1.2,
-                    max: 1.2
-                },
-            };
-            10
-        ],
-    };
+    let ten = ten_links();
     println!(
         "\n7. preferred posture: {count} reachable targets tracked in turn, pull 0.5 towards the rest pose"
     );
@@ -890,6 +879,182 @@ fn posture_section(arm: &Chain, rng: &mut Rng, count: usize) -> Value {
         }
     }
     json!(rows)
+}
+
+/// The tracking benchmark's ticks a second.
+const TRACKING_HZ: f64 = 60.0;
+
+/// A joint turning more than this in one tick is a jump, radians.
+const JUMP: f64 = 0.2;
+
+/// A point on a figure-eight (Gerono's lemniscate) of half-width `half_width` around
+/// `centre`, at phase `phase` (one loop per 2π).
+fn figure_eight(centre: Point, half_width: f64, phase: f64) -> Point {
+    centre
+        + Point::new(
+            half_width * phase.sin(),
+            0.5 * half_width * (2.0 * phase).sin(),
+        )
+}
+
+/// One chain following a moving target as the plugin moves it, one tick at a time: a new
+/// run at each new target from the solver's pose (the best of a run that had not ended), up
+/// to `IkChain`'s default 64 iterations, then the shown pose following the run's best at no
+/// more than `max_speed` rad/s.
+struct Tracking {
+    mean_error: f64,
+    max_error: f64,
+    max_speed: f64,
+    jumps: u32,
+    median_us: f64,
+}
+
+fn track(
+    chain: &Chain,
+    settings: &SolverSettings,
+    max_speed: f64,
+    path: impl Fn(f64) -> Point,
+    seconds: f64,
+) -> Tracking {
+    let dt = 1.0 / TRACKING_HZ;
+    let ticks = (seconds * TRACKING_HZ).round() as u32;
+    // A second at the path's start first, so that the figures are the tracking's, not the
+    // first reach from the rest pose.
+    let settle = TRACKING_HZ as u32;
+    let mut run = ChainRun::default();
+    let mut solved = chain.rest_pose(settings.constraints);
+    let mut shown = solved.clone();
+    let (mut sum, mut max_error, mut fastest, mut jumps) = (0.0, 0.0f64, 0.0f64, 0u32);
+    let mut micros = Vec::with_capacity(ticks as usize);
+    for tick in 0..settle + ticks {
+        let target = path(f64::from(tick.saturating_sub(settle)) * dt);
+        let before = shown.clone();
+        let t0 = Instant::now();
+        if tick == 0 || run.target() != target {
+            resume_from_best(&run, &mut solved);
+            run.start(chain, &solved, target, settings).unwrap();
+        }
+        if !run.status().is_finished() {
+            run.advance(
+                chain,
+                &mut solved,
+                settings,
+                IkChain::DEFAULT_ITERATIONS_PER_TICK,
+            );
+        }
+        let heading_for = pose_to_follow(&run, &solved);
+        follow(chain, settings.constraints, &mut shown, heading_for, |_| {
+            max_speed * dt
+        });
+        let elapsed = t0.elapsed();
+        if tick < settle {
+            continue;
+        }
+        micros.push(elapsed.as_secs_f64() * 1e6);
+        let error = chain.tip(&shown).distance(target);
+        sum += error;
+        max_error = max_error.max(error);
+        let turn = shown
+            .iter()
+            .zip(&before)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        fastest = fastest.max(turn / dt);
+        if turn > JUMP {
+            jumps += 1;
+        }
+    }
+    Tracking {
+        mean_error: sum / f64::from(ticks),
+        max_error,
+        max_speed: fastest,
+        jumps,
+        median_us: quantile(&sorted(micros), 0.5),
+    }
+}
+
+/// Section 8: every method following a target along a figure-eight at three speeds, at
+/// 60 Hz, as the plugin moves a chain with default settings (the speed limit
+/// `DEFAULT_MAX_SPEED`); the default method also with the limit lifted. Two paths on each
+/// chain: one inside the reach, and one twice as wide around the root joint that leaves the
+/// reach on both sides and crosses the side the limits block.
+fn tracking_section(arm: &Chain) -> Value {
+    let ten = ten_links();
+    println!(
+        "\n8. tracking: a target along a figure-eight at {TRACKING_HZ} Hz, two loops a speed; jump = a joint turning > {JUMP} rad in a tick"
+    );
+    println!(
+        "  {:<20} {:<6} {:>7} {:<18} {:>10} {:>9} {:>10} {:>6} {:>9}",
+        "chain", "path", "loop s", "method", "mean err", "max err", "max rad/s", "jumps", "µs/tick"
+    );
+    let mut rows = Vec::new();
+    for (name, chain) in [("report's arm", arm), ("10 links, ±1.2 rad", &ten)] {
+        let reach = chain.reach();
+        let base = chain.base;
+        let inside = base + Point::new(0.0, 0.55 * reach);
+        let paths = [
+            ("inside", inside, 0.35 * reach),
+            ("beyond", base, 1.2 * reach),
+        ];
+        for (path_name, centre, half_width) in paths {
+            for period in [6.0, 3.0, 1.5] {
+                let omega = std::f64::consts::TAU / period;
+                let path = |t: f64| figure_eight(centre, half_width, omega * t);
+                let mut cases: Vec<(String, SolverSettings, f64)> = Method::ITERATIVE
+                    .into_iter()
+                    .map(|m| {
+                        (
+                            m.name().to_owned(),
+                            SolverSettings::for_method(m),
+                            DEFAULT_MAX_SPEED,
+                        )
+                    })
+                    .collect();
+                cases.push((
+                    "limit-aware, no limit".to_owned(),
+                    SolverSettings::default(),
+                    f64::INFINITY,
+                ));
+                for (method, s, max_speed) in cases {
+                    let t = track(chain, &s, max_speed, path, 2.0 * period);
+                    println!(
+                        "  {name:<20} {path_name:<6} {period:>7.1} {method:<18} {:>10.4} {:>9.4} {:>10.2} {:>6} {:>9.2}",
+                        t.mean_error, t.max_error, t.max_speed, t.jumps, t.median_us
+                    );
+                    rows.push(json!({
+                        "chain": name,
+                        "path": path_name,
+                        "loop_seconds": period,
+                        "method": method,
+                        "speed_limit_rad_s": if max_speed.is_finite() { json!(max_speed) } else { json!(null) },
+                        "mean_error": t.mean_error,
+                        "max_error": t.max_error,
+                        "max_joint_speed_rad_s": t.max_speed,
+                        "jumps": t.jumps,
+                        "solver_median_us_a_tick": t.median_us,
+                    }));
+                }
+            }
+        }
+    }
+    json!(rows)
+}
+
+/// Ten links of length 0.4 within ±1.2 rad: the longer chain of sections 7 and 8.
+fn ten_links() -> Chain {
+    Chain {
+        base: Point::ZERO,
+        links: vec![
+            Link {
+                length: 0.4,
+                limits: Limits {
+                    min: -1.2,
+                    max: 1.2
+                },
+            };
+            10
+        ],
+    }
 }
 
 /// Targets that can be reached: the tips of uniformly random in-limit poses.
@@ -988,6 +1153,10 @@ fn main() {
     );
 
     // For a quick look at the many-arms figures alone: no other section, no JSON written.
+    if std::env::var_os("ARM_IK_BENCH_TRACKING_ONLY").is_some() {
+        let _ = tracking_section(&chain);
+        return;
+    }
     if std::env::var_os("ARM_IK_BENCH_ECS_ONLY").is_some() {
         let reachable = reachable_targets(&chain, &mut rng, count);
         let _ = ecs_section(&file, &reachable);
@@ -1129,6 +1298,7 @@ fn main() {
     let two_bone = two_bone_section(&chain, &mut rng, count);
     let aimed = aim_section(&chain, &mut rng, count);
     let posture = posture_section(&chain, &mut rng, count);
+    let tracking = tracking_section(&chain);
 
     let report = json!({
         "targets_per_set": count,
@@ -1141,6 +1311,7 @@ fn main() {
         "two_bone": two_bone,
         "position_and_angle": aimed,
         "posture": posture,
+        "tracking": tracking,
         "ecs": ecs_rows,
         "plain_loop_no_ecs": plain_loop,
     });

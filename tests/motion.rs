@@ -596,3 +596,37 @@ mod gizmos {
         assert!(drawn(&app).is_empty(), "drawn while turned off");
     }
 }
+
+/// Under the default speed limit a knee bent one way stays on that side at every tick while
+/// the foot's target sweeps across the line below the hip, past the hip and out of reach:
+/// the shown pose turns to each new pose along a straight line in joint space, and a knee
+/// angle positive at both ends is positive all the way.
+#[test]
+fn a_knee_keeps_its_anatomical_side_at_every_tick_under_the_speed_limit() {
+    let mut app = app_at(64.0);
+    let world = app.world_mut();
+    let hip = world
+        .spawn((IkJoint::new().with_limits(-2.0, 2.0), Transform::default()))
+        .id();
+    let knee = world
+        .spawn((
+            IkJoint::new().with_limits(-2.6, 2.6),
+            Transform::from_xyz(0.0, -1.0, 0.0),
+            ChildOf(hip),
+            IkChain::to_point(Vec2::new(-0.5, -1.3))
+                .with_offset(Vec2::new(0.0, -0.9))
+                .with_bend(IkBend::CounterClockwise),
+        ))
+        .id();
+    let mut last = angles(&app, &[hip, knee]);
+    for i in 0..=256 {
+        let t = i as f32 / 256.0;
+        let target = Vec2::new(-0.8 + 1.6 * t, -1.6 + 1.4 * (t * TAU).sin());
+        chain_mut(&mut app, knee).target = IkTarget::Point(target);
+        app.update();
+        let now = angles(&app, &[hip, knee]);
+        assert!(now[1] >= 0.0, "the knee crossed over at {target}: {now:?}");
+        assert!(largest_turn(&now, &last) <= IkChain::DEFAULT_MAX_SPEED / 64.0 + 1e-5);
+        last = now;
+    }
+}

@@ -4,6 +4,7 @@
 
 use super::angle::wrap_angle;
 use super::chain::{Chain, Point};
+use super::solve::Solve;
 
 /// The speed limit of every joint unless a game sets another, radians per second: at 64 ticks
 /// a second no joint turns more than 10 / 64 ≈ 0.16 rad in one tick.
@@ -54,6 +55,28 @@ pub fn follow(
         *at += delta(i, *at) * share;
     }
     share
+}
+
+/// The pose a chain's shown pose heads for: the best `run` has found so far while it runs
+/// (so that an attempt from a restart pose shows only once it beats what was shown), the
+/// solver's `solved` pose once the run has ended (its best).
+pub fn pose_to_follow<'a>(run: &'a impl Solve, solved: &'a [f64]) -> &'a [f64] {
+    let best = run.best_angles();
+    if run.status().is_finished() || best.len() != solved.len() {
+        solved
+    } else {
+        best
+    }
+}
+
+/// Before a new run starts on a run that has not ended (a target that moves every tick):
+/// `solved` set to the best pose that run found, so that the new run goes on from it
+/// rather than from wherever an attempt stood.
+pub fn resume_from_best(run: &impl Solve, solved: &mut [f64]) {
+    let best = run.best_angles();
+    if !run.status().is_finished() && best.len() == solved.len() {
+        solved.copy_from_slice(best);
+    }
 }
 
 /// Where a chain with a soft reach aims instead of `target`: beyond `reach − softness` from

@@ -14,7 +14,7 @@
 //! iteration allocates: the scratch buffers are sized when a run starts.
 
 use super::angle::{heading, nearest_turn, wrap_angle};
-use super::chain::{Chain, MAX_COORDINATE, Point};
+use super::chain::{Chain, Limits, MAX_COORDINATE, Point};
 use super::goals::{Aim, Bend, Posture, on_side};
 use super::methods::{self, Scratch, Step};
 use super::restart::restart_pose;
@@ -68,6 +68,11 @@ pub struct Run {
     /// The sign the bend gave the middle joint at the last start (kept across runs, so
     /// that a pole near the root–target line holds its side).
     side: f64,
+    /// A two-joint chain bent one way: the chain with its middle joint's range cut to the
+    /// half of that sign, which every iteration of this run solves on (`narrow`), so that no
+    /// attempt or restart bends the limb the other way.
+    narrowed: Chain,
+    narrow: bool,
 }
 
 impl Default for Run {
@@ -105,6 +110,11 @@ impl Default for Run {
             bend_point: None,
             mirror_first: false,
             side: 0.0,
+            narrowed: Chain {
+                base: Point::ZERO,
+                links: Vec::new(),
+            },
+            narrow: false,
         }
     }
 }
@@ -150,6 +160,7 @@ impl Solve for Run {
         self.window_iterations = 0;
         self.out_of_reach = out_of_reach(chain, target);
         self.side = self.bend.sign(chain.base, target, self.side);
+        self.narrow = settings.constraints && self.narrow_to_side(chain);
         self.pulled = false;
         self.pull_lost = false;
         self.aim_deferred = false;
@@ -183,6 +194,98 @@ impl Solve for Run {
         if self.status.is_finished() {
             return self.status;
         }
+        if self.narrow {
+            // Taken out for the iteration and put back (no allocation): the run's own state
+            // is borrowed mutably beside it.
+            let narrowed = std::mem::replace(
+                &mut self.narrowed,
+                Chain {
+                    base: Point::ZERO,
+                    links: Vec::new(),
+                },
+            );
+            let status = self.iterate_on(&narrowed, angles, settings);
+            self.narrowed = narrowed;
+            return status;
+        }
+        self.iterate_on(chain, angles, settings)
+    }
+
+    fn set_bend(&mut self, bend: Bend) {
+        if bend == Bend::Free {
+            self.side = 0.0;
+        }
+        self.bend = bend;
+    }
+
+    fn bend_sign(&self) -> f64 {
+        self.side
+    }
+
+    fn target(&self) -> Point {
+        self.target
+    }
+
+    fn iterations(&self) -> u32 {
+        self.iterations
+    }
+
+    fn distance(&self) -> f64 {
+        self.error.position
+    }
+
+    fn best_distance(&self) -> f64 {
+        self.best.position
+    }
+
+    fn angle_error(&self) -> f64 {
+        self.error.angle
+    }
+
+    fn best_angle_error(&self) -> f64 {
+        self.best.angle
+    }
+
+    fn set_aim(&mut self, aim: Option<Aim>) {
+        self.aim = aim;
+    }
+
+    fn set_posture(&mut self, posture: Option<&Posture>) {
+        // A weight of 0 (or NaN) pulls nothing: kept as no posture, so that nothing waits
+        // on a pull that cannot move.
+        let posture = posture.filter(|p| p.weight > 0.0);
+        match (posture, &mut self.posture) {
+            (Some(new), Some(own)) => own.clone_from(new),
+            (new, own) => *own = new.cloned(),
+        }
+    }
+
+    fn best_angles(&self) -> &[f64] {
+        &self.best_angles
+    }
+
+    fn status(&self) -> RunStatus {
+        self.status
+    }
+
+    fn restarts(&self) -> u32 {
+        self.restarts
+    }
+
+    fn damping_used(&self) -> f64 {
+        self.scratch.damping2().sqrt()
+    }
+}
+
+impl Run {
+    /// One iteration on `chain` (the run's own narrowed copy for a two-joint chain bent one
+    /// way): see [`Solve::iterate`].
+    fn iterate_on(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+    ) -> RunStatus {
         if std::mem::take(&mut self.mirror_first) {
             mirror_across(chain, self.target, settings.constraints, angles);
         }
@@ -273,73 +376,28 @@ impl Solve for Run {
         self.status
     }
 
-    fn set_bend(&mut self, bend: Bend) {
-        if bend == Bend::Free {
-            self.side = 0.0;
+    /// For a two-joint chain the bend gives a sign: its own copy of the chain with the
+    /// middle joint's range cut to that half (counter-clockwise: [0, π]; clockwise: [−π, 0]),
+    /// where the range has any of it. Returns whether it made one.
+    fn narrow_to_side(&mut self, chain: &Chain) -> bool {
+        if chain.len() != 2 || self.side == 0.0 {
+            return false;
         }
-        self.bend = bend;
-    }
-
-    fn bend_sign(&self) -> f64 {
-        self.side
-    }
-
-    fn target(&self) -> Point {
-        self.target
-    }
-
-    fn iterations(&self) -> u32 {
-        self.iterations
-    }
-
-    fn distance(&self) -> f64 {
-        self.error.position
-    }
-
-    fn best_distance(&self) -> f64 {
-        self.best.position
-    }
-
-    fn angle_error(&self) -> f64 {
-        self.error.angle
-    }
-
-    fn best_angle_error(&self) -> f64 {
-        self.best.angle
-    }
-
-    fn set_aim(&mut self, aim: Option<Aim>) {
-        self.aim = aim;
-    }
-
-    fn set_posture(&mut self, posture: Option<&Posture>) {
-        // A weight of 0 (or NaN) pulls nothing: kept as no posture, so that nothing waits
-        // on a pull that cannot move.
-        let posture = posture.filter(|p| p.weight > 0.0);
-        match (posture, &mut self.posture) {
-            (Some(new), Some(own)) => own.clone_from(new),
-            (new, own) => *own = new.cloned(),
+        let limits = chain.links[1].limits;
+        let (lo, hi) = if self.side > 0.0 {
+            (0.0, std::f64::consts::PI)
+        } else {
+            (-std::f64::consts::PI, 0.0)
+        };
+        let (min, max) = (limits.min.max(lo), limits.max.min(hi));
+        if min > max {
+            return false;
         }
+        self.narrowed.clone_from(chain);
+        self.narrowed.links[1].limits = Limits { min, max };
+        true
     }
 
-    fn best_angles(&self) -> &[f64] {
-        &self.best_angles
-    }
-
-    fn status(&self) -> RunStatus {
-        self.status
-    }
-
-    fn restarts(&self) -> u32 {
-        self.restarts
-    }
-
-    fn damping_used(&self) -> f64 {
-        self.scratch.damping2().sqrt()
-    }
-}
-
-impl Run {
     /// This attempt has stalled or used its iterations. `LimitAware` then tries again, up to
     /// `restarts` times: first with plain clamping from the run's start pose (so that it is
     /// never worse than clamping alone), then from pseudo-random in-limit poses; the run

@@ -212,6 +212,9 @@ pub(super) fn read_chain(
     take_posture(solver, posture_weight, reader);
     let settings = frame_settings(&chain.settings, scale, solver.joints.len());
     solver.previous.clone_from(&solver.shown);
+    if !edited {
+        ik::resume_from_best(&solver.run, &mut solver.solved);
+    }
     match solver
         .run
         .start(&solver.chain, &solver.solved, goal, &settings)
@@ -358,7 +361,8 @@ pub(super) fn write_status(
     status.speed_limited = !caught_up;
     status.iterations = run.iterations();
     status.restarts = run.restarts();
-    let distance = if caught_up {
+    // The shown pose's: mid-run the solver may stand in an attempt it will not keep.
+    let distance = if caught_up && run_status.is_finished() {
         run.distance()
     } else {
         solver.chain.tip(&solver.shown).distance(run.target())

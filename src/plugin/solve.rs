@@ -45,7 +45,8 @@ pub(super) fn solve_chains(
             run.advance(geometry, solved, &settings, budget);
         }
         let max_speed = chain.speed_limit();
-        let share = ik::follow(geometry, settings.constraints, shown, solved, |i| {
+        let heading_for = ik::pose_to_follow(run, solved);
+        let share = ik::follow(geometry, settings.constraints, shown, heading_for, |i| {
             speeds[i].min(max_speed) * dt
         });
         let caught_up = share >= 1.0;

@@ -336,3 +336,53 @@ fn a_longer_chain_bends_its_middle_the_way_asked() {
         }
     }
 }
+
+/// A two-joint limb bent one way, where the exact pose on that side breaks the other
+/// joint's limit: every method's run, restarts included, ends with the middle joint on the
+/// side asked (a best effort there), never bent the other way to get nearer.
+#[test]
+fn a_two_joint_limb_never_bends_the_other_way_to_get_nearer() {
+    use crate::ik::{Bend, Limits, Link};
+    let chain = Chain {
+        base: Point::ZERO,
+        links: vec![
+            Link {
+                length: 1.0,
+                limits: Limits {
+                    min: -0.6,
+                    max: 0.6,
+                },
+            },
+            Link {
+                length: 0.9,
+                limits: Limits {
+                    min: -2.6,
+                    max: 2.6,
+                },
+            },
+        ],
+    };
+    // Up and to the left of the root: bent counter-clockwise the first joint must turn
+    // beyond its limit; bent clockwise it need not.
+    let targets = [
+        Point::new(-1.0, 1.2),
+        Point::new(-0.9, 0.6),
+        Point::new(-1.4, 0.9),
+    ];
+    for method in Method::ALL {
+        let settings = SolverSettings::for_method(method);
+        for (bend, side) in [(Bend::CounterClockwise, 1.0), (Bend::Clockwise, -1.0)] {
+            for &target in &targets {
+                let mut angles = vec![0.0, 0.3 * side];
+                let mut run = Run::default();
+                run.set_bend(bend);
+                run.start(&chain, &angles, target, &settings).unwrap();
+                run.finish(&chain, &mut angles, &settings);
+                assert!(
+                    angles[1] * side >= 0.0,
+                    "{method:?} {bend:?} {target:?}: bent the other way, {angles:?}"
+                );
+            }
+        }
+    }
+}
