@@ -149,7 +149,16 @@ impl Solve for Run {
         self.attempt_iterations = 0;
         self.target = target;
         self.iterations = 0;
-        self.restarts = 0;
+        // A run started on one that had not ended (a target that moves every tick, each
+        // run one tick's iterations) goes on with its restarts where that one stood, one
+        // short of the cap: each such run's attempt from its start pose stalls where the
+        // last one did, and the restarts before it would be made again, never reaching
+        // the random poses that can find a way round.
+        self.restarts = if self.status == RunStatus::Moving {
+            self.restarts.min(settings.restarts.saturating_sub(1))
+        } else {
+            0
+        };
         self.reach = chain.reach();
         self.error = self.error_of(chain.tip(angles), angles, settings);
         self.best = self.error;
