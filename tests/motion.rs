@@ -19,8 +19,13 @@ fn app_at(hz: f64) -> App {
 
 /// An app ticking `hz` times a second with `plugins` besides.
 fn app_with<M>(hz: f64, plugins: impl bevy::app::Plugins<M>) -> App {
+    app_solving_in(IkPlugin::default(), hz, plugins)
+}
+
+/// An app with `ik`, one frame (and one fixed tick) of `1 / hz` seconds per update.
+fn app_solving_in<M>(ik: IkPlugin, hz: f64, plugins: impl bevy::app::Plugins<M>) -> App {
     let mut app = App::new();
-    app.add_plugins((MinimalPlugins, TransformPlugin, IkPlugin::default()));
+    app.add_plugins((MinimalPlugins, TransformPlugin, ik));
     app.add_plugins(plugins);
     app.insert_resource(Time::<Fixed>::from_hz(hz));
     app.insert_resource(TimeUpdateStrategy::ManualDuration(
@@ -161,6 +166,42 @@ fn a_speed_limit_gives_the_same_motion_at_any_tick_rate() {
         "{} s against {} s",
         slow.2,
         fast.2
+    );
+}
+
+/// Solving in `Update` the speed limit counts the frame's time: at 30 and at 144 frames a
+/// second the fastest joint turns at the limit, the arm arrives at the same moment (to a
+/// frame) and ends in the same pose.
+#[test]
+fn a_speed_limit_in_update_gives_the_same_motion_at_30_and_144_frames_a_second() {
+    let speed = 3.0;
+    let mut runs = Vec::new();
+    for hz in [30.0, 144.0] {
+        let mut app = app_solving_in(IkPlugin::new(Update), hz, ());
+        let (joints, chain) = spawn_arm(&mut app, IkTarget::Point(Vec2::new(-1.2, -1.1)));
+        chain_mut(&mut app, chain).max_speed = speed;
+        let mut last = angles(&app, &joints);
+        let (mut fastest, mut ended_at) = (0.0f32, None);
+        for frame in 1..=(hz as usize * 3) {
+            app.update();
+            let now = angles(&app, &joints);
+            fastest = fastest.max(largest_turn(&now, &last) * hz as f32);
+            last = now;
+            if ended_at.is_none() && status(&app, chain).state.is_finished() {
+                ended_at = Some(frame as f64 / hz);
+            }
+        }
+        assert_eq!(status(&app, chain).state, IkState::Reached);
+        assert!(
+            (fastest - speed).abs() < 1e-3 * speed,
+            "{hz} Hz: {fastest} rad/s"
+        );
+        runs.push((angles(&app, &joints), ended_at.expect("arrived")));
+    }
+    assert!(largest_turn(&runs[0].0, &runs[1].0) < 1e-5, "{runs:?}");
+    assert!(
+        (runs[0].1 - runs[1].1).abs() <= 1.0 / 30.0 + 1e-9,
+        "{runs:?}"
     );
 }
 
