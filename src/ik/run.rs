@@ -71,7 +71,7 @@ pub struct Run {
     /// A two-joint chain bent one way: the chain with its middle joint's range cut to the
     /// half of that sign, which every iteration of this run solves on (`narrow`), so that no
     /// attempt or restart bends the limb the other way.
-    narrowed: Chain,
+    narrowed: Option<Box<Chain>>,
     narrow: bool,
 }
 
@@ -110,10 +110,7 @@ impl Default for Run {
             bend_point: None,
             mirror_first: false,
             side: 0.0,
-            narrowed: Chain {
-                base: Point::ZERO,
-                links: Vec::new(),
-            },
+            narrowed: None,
             narrow: false,
         }
     }
@@ -203,18 +200,13 @@ impl Solve for Run {
         if self.status.is_finished() {
             return self.status;
         }
-        if self.narrow {
-            // Taken out for the iteration and put back (no allocation): the run's own state
-            // is borrowed mutably beside it.
-            let narrowed = std::mem::replace(
-                &mut self.narrowed,
-                Chain {
-                    base: Point::ZERO,
-                    links: Vec::new(),
-                },
-            );
+        if self.narrow
+            && let Some(narrowed) = self.narrowed.take()
+        {
+            // Taken out for the iteration and put back: the run's own state is borrowed
+            // mutably beside it.
             let status = self.iterate_on(&narrowed, angles, settings);
-            self.narrowed = narrowed;
+            self.narrowed = Some(narrowed);
             return status;
         }
         self.iterate_on(chain, angles, settings)
@@ -402,8 +394,16 @@ impl Run {
         if min > max {
             return false;
         }
-        self.narrowed.clone_from(chain);
-        self.narrowed.links[1].limits = Limits { min, max };
+        // Boxed, so that the runs of other chains carry one pointer for it; made at the first
+        // such start and reused after.
+        let narrowed = match &mut self.narrowed {
+            Some(narrowed) => {
+                (**narrowed).clone_from(chain);
+                narrowed
+            }
+            None => self.narrowed.insert(Box::new(chain.clone())),
+        };
+        narrowed.links[1].limits = Limits { min, max };
         true
     }
 

@@ -7,7 +7,7 @@ use bevy::prelude::*;
 use super::components::{IkJoint, IkJointOf};
 use super::measure::IkReshaped;
 use super::resources::IkDisplay;
-use super::solver::{IkChainSolver, IkJointRest, IkShape, joint_batches};
+use super::solver::{IkChainSolver, IkJointRest, IkJointShown, IkShape, joint_batches};
 use crate::ik::wrap_angle;
 
 /// The angle of `rotation` about z, radians counter-clockwise.
@@ -38,7 +38,16 @@ pub(super) fn display_joints(
     time: Res<Time<Fixed>>,
     reshaped: Res<IkReshaped>,
     chains: Query<&IkChainSolver>,
-    mut joints: Query<(&IkJointOf, &mut IkJointRest, &IkShape, &mut Transform), With<IkJoint>>,
+    mut joints: Query<
+        (
+            &IkJointOf,
+            &IkJointRest,
+            &mut IkJointShown,
+            &IkShape,
+            &mut Transform,
+        ),
+        With<IkJoint>,
+    >,
 ) {
     let blend = if display.smoothing {
         time.overstep_fraction_f64()
@@ -48,7 +57,7 @@ pub(super) fn display_joints(
     joints
         .par_iter_mut()
         .batching_strategy(joint_batches())
-        .for_each(|(of, mut rest, shape, mut transform)| {
+        .for_each(|(of, rest, mut kept, shape, mut transform)| {
             let Ok(solver) = chains.get(of.0) else {
                 return;
             };
@@ -67,8 +76,8 @@ pub(super) fn display_joints(
             ) else {
                 return;
             };
-            let base = if transform.rotation == rest.written {
-                rest.base
+            let base = if transform.rotation == kept.written {
+                kept.base
             } else {
                 z_angle(transform.rotation * rest.rotation.inverse())
             };
@@ -78,10 +87,10 @@ pub(super) fn display_joints(
             if transform.rotation != rotation {
                 transform.rotation = rotation;
             }
-            if rest.written != rotation || rest.base != base {
-                let rest = &mut *rest;
-                rest.written = rotation;
-                rest.base = base;
+            if kept.written != rotation || kept.base != base {
+                let kept = &mut *kept;
+                kept.written = rotation;
+                kept.base = base;
             }
         });
 }

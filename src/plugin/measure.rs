@@ -13,7 +13,9 @@ use bevy::platform::collections::HashSet;
 use bevy::prelude::*;
 
 use super::components::{IkChain, IkJoint, IkJointOf, IkState, IkStatus};
-use super::solver::{Hierarchy, IkChainSolver, IkJointRest, IkShape, relative_affine};
+use super::solver::{
+    Hierarchy, IkChainSolver, IkJointRest, IkJointShown, IkShape, relative_affine,
+};
 use crate::ik::{self, ChainRun, Point, wrap_angle};
 
 /// The hierarchy as measuring sees it.
@@ -192,9 +194,11 @@ pub(super) fn measure_and_link(
     let (mut solver, rest_rotations) = measure(entity, chain, &members, skeleton)?;
     claimed.extend(members.iter().copied());
     for (index, (&joint, &rotation)) in members.iter().zip(&rest_rotations).enumerate() {
-        commands
-            .entity(joint)
-            .insert((IkJointOf(entity), IkJointRest::new(rotation, index)));
+        commands.entity(joint).insert((
+            IkJointOf(entity),
+            IkJointRest { rotation, index },
+            IkJointShown::default(),
+        ));
     }
     for &e in &path {
         if let Ok((transform, parent)) = skeleton.transforms.get(e) {

@@ -166,12 +166,13 @@ pub(super) fn read_chain(
         Point::new(local.x, local.y)
     };
     solver.goal = to_frame(target_world);
-    let goal = ik::soften(
-        solver.chain.base,
-        solver.goal,
-        solver.chain.reach(),
-        chain.softness() / scale,
-    );
+    let softness = chain.softness();
+    let goal = if softness > 0.0 {
+        let reach = solver.chain.reach();
+        ik::soften(solver.chain.base, solver.goal, reach, softness / scale)
+    } else {
+        solver.goal
+    };
     let bend = match chain.bend {
         IkBend::Free => ik::Bend::Free,
         IkBend::CounterClockwise => ik::Bend::CounterClockwise,
@@ -361,11 +362,12 @@ pub(super) fn write_status(
     status.speed_limited = !caught_up;
     status.iterations = run.iterations();
     status.restarts = run.restarts();
-    // The shown pose's: mid-run the solver may stand in an attempt it will not keep.
-    let distance = if caught_up && run_status.is_finished() {
-        run.distance()
-    } else {
-        solver.chain.tip(&solver.shown).distance(run.target())
+    // The shown pose's: mid-run the solver may stand in an attempt it will not keep, and
+    // a pose that has caught up is the run's best so far (its last, once it ended).
+    let distance = match (caught_up, run_status.is_finished()) {
+        (true, true) => run.distance(),
+        (true, false) => run.best_distance(),
+        (false, _) => solver.chain.tip(&solver.shown).distance(run.target()),
     };
     status.distance = (distance * solver.scale) as f32;
     status.best_distance = (run.best_distance() * solver.scale) as f32;

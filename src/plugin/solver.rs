@@ -173,19 +173,23 @@ pub(super) struct IkJointRest {
     pub(super) rotation: Quat,
     /// The joint's place in its chain, 0 at the root.
     pub(super) index: usize,
-    /// The rotation the display last wrote: a `Transform` found turned otherwise was turned
-    /// by someone else (an animation, game code), whose pose the IK is blended over.
+}
+
+/// What the display keeps of a joint (apart from [`IkJointRest`], which every stage reads):
+/// the rotation it last wrote — a `Transform` found turned otherwise was turned by someone
+/// else (an animation, game code), whose pose the IK is blended over — and that pose.
+#[derive(Component, Debug, Clone, Copy)]
+pub(super) struct IkJointShown {
     pub(super) written: Quat,
-    /// That pose's angle from the rest pose, radians (0 until someone turns the joint).
+    /// The pose blended over: its angle from the rest pose, radians (0 until someone turns
+    /// the joint).
     pub(super) base: f32,
 }
 
-impl IkJointRest {
-    /// A joint at rest at `rotation`, `index`-th in its chain, not yet displayed.
-    pub(super) fn new(rotation: Quat, index: usize) -> Self {
+impl Default for IkJointShown {
+    /// Not yet displayed: the first rotation found is the hierarchy's own.
+    fn default() -> Self {
         Self {
-            rotation,
-            index,
             written: Quat::NAN,
             base: 0.0,
         }

@@ -7,18 +7,13 @@ use std::collections::VecDeque;
 use bevy::prelude::*;
 
 use super::{Arm, MainArm, SceneSystems, target_point};
-use crate::plugin::{IkChain, IkChainSolver, IkSystems, IkTarget};
+use crate::plugin::{IkChain, IkChainSolver, IkTarget};
 
 pub(super) fn plugin(app: &mut App) {
     app.init_resource::<FigureEight>()
         .init_resource::<TipTrail>()
-        .add_systems(
-            FixedUpdate,
-            (
-                drive_tour.in_set(SceneSystems::Requests),
-                record_trail.after(IkSystems::Writeback),
-            ),
-        );
+        .add_systems(FixedUpdate, drive_tour.in_set(SceneSystems::Requests))
+        .add_systems(Update, record_trail);
 }
 
 /// The star's tour along a figure-eight (Gerono's lemniscate) around `centre`.
@@ -74,8 +69,8 @@ impl FigureEight {
 #[derive(Resource, Debug, Clone, Default, PartialEq)]
 pub struct TipTrail(pub VecDeque<Vec2>);
 
-/// Points the trail keeps: three seconds at 64 ticks a second.
-const TRAIL_POINTS: usize = 192;
+/// Points the trail keeps: three seconds at 60 frames a second.
+const TRAIL_POINTS: usize = 180;
 
 /// Moves every arm's target along the eight by this tick's time. The targets are set
 /// directly, as a game moves a target, so that each arm follows it from where its solver
@@ -103,7 +98,8 @@ fn drive_tour(
     }
 }
 
-/// Adds the main arm's tip to the trail while the tour runs; clears it when it stops.
+/// Adds the main arm's tip to the trail each frame while the tour runs; clears it when it
+/// stops.
 fn record_trail(
     tour: Res<FigureEight>,
     mut trail: ResMut<TipTrail>,
