@@ -281,6 +281,7 @@ impl Solve for Run {
 impl Run {
     /// One iteration on `chain` (the run's own narrowed copy for a two-joint chain bent one
     /// way): see [`Solve::iterate`].
+    #[inline]
     fn iterate_on(
         &mut self,
         chain: &Chain,
