@@ -1162,3 +1162,69 @@ fn the_race_runs_every_method_from_the_main_arms_start() {
         run_to_end(&mut app);
     }
 }
+
+/// The figure-eight tour (E): switched on, the star moves along the eight around where it
+/// stood, by the tick's time, and the main arm follows it with its tip's trail recorded;
+/// switched off, the star stays where it was and the trail is cleared.
+#[test]
+fn the_figure_eight_tour_moves_the_star_and_records_the_tips_trail() {
+    use arm_ik::scene::{FigureEight, TipTrail};
+
+    let mut app = create_app();
+    retarget(&mut app, -0.5, 1.5);
+    run_to_end(&mut app);
+    let star = Vec2::new(-0.5, 1.5);
+    app.world_mut()
+        .resource_mut::<FigureEight>()
+        .toggle(Some(star));
+    let step = app
+        .world()
+        .resource::<Time<Fixed>>()
+        .timestep()
+        .as_secs_f32();
+    let mut seen = Vec::new();
+    // A whole loop (four seconds at 64 ticks a second).
+    for tick in 1..=256 {
+        app.update();
+        let tour = *app.world().resource::<FigureEight>();
+        let phase = std::f32::consts::TAU * step * tick as f32 / tour.period;
+        let off = (tour.phase - phase).rem_euclid(std::f32::consts::TAU);
+        assert!(
+            off.min(std::f32::consts::TAU - off) < 1e-3,
+            "tick {tick}: {} vs {phase}",
+            tour.phase
+        );
+        let entity = main_chain(&mut app);
+        let target = app.world().get::<IkChain>(entity).unwrap().target;
+        assert_eq!(target, IkTarget::Point(tour.point(tour.phase)));
+        seen.push(tour.point(tour.phase));
+    }
+    assert!(seen[0].distance(star) < 0.1);
+    let (xs, ys): (Vec<f32>, Vec<f32>) = seen.iter().map(|p| (p.x, p.y)).unzip();
+    let width =
+        xs.iter().cloned().fold(f32::MIN, f32::max) - xs.iter().cloned().fold(f32::MAX, f32::min);
+    let height =
+        ys.iter().cloned().fold(f32::MIN, f32::max) - ys.iter().cloned().fold(f32::MAX, f32::min);
+    let half = app.world().resource::<FigureEight>().half_width;
+    assert!(
+        (width - 2.0 * half).abs() < 0.05 && (height - half).abs() < 0.05,
+        "{width} x {height}"
+    );
+    let trail = app.world().resource::<TipTrail>().0.clone();
+    assert!(trail.len() >= 100, "{} points", trail.len());
+    assert!(
+        trail
+            .iter()
+            .all(|p| p.is_finite() && p.distance(star) < 2.0 * half + 0.5)
+    );
+
+    let at = seen.last().copied().unwrap();
+    app.world_mut().resource_mut::<FigureEight>().toggle(None);
+    updates(&mut app, 3);
+    let entity = main_chain(&mut app);
+    assert_eq!(
+        app.world().get::<IkChain>(entity).unwrap().target,
+        IkTarget::Point(at)
+    );
+    assert!(app.world().resource::<TipTrail>().0.is_empty());
+}
