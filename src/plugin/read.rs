@@ -225,10 +225,10 @@ pub(super) fn read_chain(
             solver.ended = false;
             // A run that starts within the threshold, its pose shown, is over at once
             // (and sends no event).
-            solver.settled = run_status.is_finished() && solver.shown == solver.solved;
+            let caught_up = solver.shown == solver.solved;
+            solver.settled = run_status.is_finished() && caught_up;
             status.runs += 1;
             status.problem = None;
-            let caught_up = solver.shown == solver.solved;
             write_status(
                 status,
                 solver,
