@@ -2,12 +2,15 @@
 //! `Transform` turned to its angle, blended between the last two ticks, and over the pose
 //! the hierarchy already has by its chain's [`IkChain::weight`](super::IkChain::weight).
 
+use bevy::ecs::system::SystemChangeTick;
 use bevy::prelude::*;
 
 use super::components::{IkJoint, IkJointOf};
 use super::measure::IkReshaped;
 use super::resources::IkDisplay;
-use super::solver::{IkChainSolver, IkJointRest, IkJointShown, IkShape, joint_batches};
+use super::solver::{
+    IkChainSolver, IkJointRest, IkJointShown, IkShape, IkWritten, joint_batches,
+};
 use crate::ik::wrap_angle;
 
 /// The angle of `rotation` about z, radians counter-clockwise.
@@ -26,71 +29,121 @@ fn blended(base: f32, ik: f64, weight: f32) -> f64 {
     }
 }
 
+/// What a joint's display reads and writes.
+type Shown<'a> = (
+    &'a IkJointOf,
+    &'a IkJointRest,
+    Mut<'a, IkJointShown>,
+    &'a IkShape,
+    Mut<'a, Transform>,
+    Ref<'a, IkJoint>,
+);
+
+/// The joints as the display sees them.
+type DisplayQuery<'w, 's, F = ()> = Query<
+    'w,
+    's,
+    (
+        &'static IkJointOf,
+        &'static IkJointRest,
+        &'static mut IkJointShown,
+        &'static IkShape,
+        &'static mut Transform,
+        Ref<'static, IkJoint>,
+    ),
+    F,
+>;
+
 /// Turns each joint's `Transform` to its angle, blended between the last two ticks by the
 /// fixed clock's overstep when [`IkDisplay::smoothing`] is on and over the hierarchy's own
 /// pose by its chain's weight; joints in parallel. A rotation found other than the one
 /// written last was set by someone else (an `AnimationPlayer`, game code): it is the pose
 /// blended over until it is set again. A joint found moved along its parent or rescaled
-/// since its chain was measured queues the chain to be measured again ([`IkReshaped`]):
-/// this pass looks at every joint anyway.
+/// since its chain was measured queues the chain to be measured again ([`IkReshaped`]).
+///
+/// Only joints that may show something new are turned: those whose angle changed in the
+/// last two writes (blended between ticks, or just arrived), whose `Transform` someone
+/// else changed, or that are new. When no chain was awake at the last tick, only the last
+/// two kinds can be, and Bevy's change detection finds them without a pass over the rest.
+#[allow(clippy::type_complexity)]
 pub(super) fn display_joints(
     display: Res<IkDisplay>,
     time: Res<Time<Fixed>>,
     reshaped: Res<IkReshaped>,
+    written: Res<IkWritten>,
+    ticks: SystemChangeTick,
     chains: Query<&IkChainSolver>,
-    mut joints: Query<
-        (
-            &IkJointOf,
-            &IkJointRest,
-            &mut IkJointShown,
-            &IkShape,
-            &mut Transform,
-        ),
-        With<IkJoint>,
-    >,
+    mut joints: ParamSet<(
+        DisplayQuery,
+        DisplayQuery<(Or<(Changed<Transform>, Added<IkJointShown>)>,)>,
+    )>,
 ) {
     let blend = if display.smoothing {
         time.overstep_fraction_f64()
     } else {
         1.0
     };
+    let show = |item: Shown| show_joint(item, &chains, &reshaped, blend);
+    if !(written.awake || display.is_changed()) {
+        joints.p1().iter_mut().for_each(show);
+        return;
+    }
+    let this_run = ticks.this_run();
     joints
+        .p0()
         .par_iter_mut()
         .batching_strategy(joint_batches())
-        .for_each(|(of, rest, mut kept, shape, mut transform)| {
-            let Ok(solver) = chains.get(of.0) else {
-                return;
-            };
-            if transform.translation != shape.translation || transform.scale != shape.scale {
-                reshaped
-                    .0
-                    .lock()
-                    .unwrap_or_else(std::sync::PoisonError::into_inner)
-                    .push(of.0);
-            }
-            let i = rest.index;
-            let (Some(&before), Some(&now), Some(&offset)) = (
-                solver.previous.get(i),
-                solver.shown.get(i),
-                solver.rest.get(i),
-            ) else {
-                return;
-            };
-            let base = if transform.rotation == kept.written {
-                kept.base
-            } else {
-                z_angle(transform.rotation * rest.rotation.inverse())
-            };
-            let ik = before + (now - before) * blend - offset;
-            let shown = blended(base, ik, solver.weight);
-            let rotation = Quat::from_rotation_z(shown as f32) * rest.rotation;
-            if transform.rotation != rotation {
-                transform.rotation = rotation;
-            }
-            if kept.written != rotation || kept.base != base {
-                let kept = &mut *kept;
-                kept.written = rotation;
-                kept.base = base;
+        .for_each(|item| {
+            let (_, _, kept, _, transform, joint) = &item;
+            if display.is_changed()
+                || transform.is_changed()
+                || kept.is_added()
+                || joint.last_changed().is_newer_than(written.shown_since, this_run)
+            {
+                show(item);
             }
         });
+}
+
+/// One joint's part of [`display_joints`].
+fn show_joint(
+    (of, rest, mut kept, shape, mut transform, _): Shown,
+    chains: &Query<&IkChainSolver>,
+    reshaped: &IkReshaped,
+    blend: f64,
+) {
+    let Ok(solver) = chains.get(of.0) else {
+        return;
+    };
+    if transform.translation != shape.translation || transform.scale != shape.scale {
+        reshaped
+            .0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .push(of.0);
+    }
+    let i = rest.index;
+    let (Some(&before), Some(&now), Some(&offset)) = (
+        solver.previous.get(i),
+        solver.shown.get(i),
+        solver.rest.get(i),
+    ) else {
+        return;
+    };
+    let base = if transform.rotation == kept.written {
+        kept.base
+    } else {
+        z_angle(transform.rotation * rest.rotation.inverse())
+    };
+    let ik = before + (now - before) * blend - offset;
+    let shown = blended(base, ik, solver.weight);
+    let rotation = Quat::from_rotation_z(shown as f32) * rest.rotation;
+    if transform.rotation != rotation {
+        transform.rotation = rotation;
+    }
+    if kept.written != rotation || kept.base != base {
+        let kept = &mut *kept;
+        kept.written = rotation;
+        kept.base = base;
+    }
 }

@@ -5,6 +5,7 @@
 //! or removed) found, for [`prepare_chains`](super::prepare::prepare_chains) to measure the
 //! chain again.
 
+use bevy::ecs::change_detection::Tick;
 use bevy::ecs::system::SystemParam;
 use bevy::math::Affine3A;
 use std::sync::Mutex;
@@ -113,7 +114,7 @@ pub(super) type Measured<'w, 's> = Query<
     's,
     (
         Entity,
-        &'static IkChain,
+        Ref<'static, IkChain>,
         &'static mut IkChainSolver,
         &'static mut IkStatus,
     ),
@@ -349,6 +350,12 @@ fn measure(
         shown: angles.clone(),
         speeds,
         settled: false,
+        resting: false,
+        watch: Vec::new(),
+        read_tick: Tick::default(),
+        touched: true,
+        state_before: IkState::Idle,
+        fresh: false,
         weight: chain.mended_weight(),
         goal: ik::Point::ZERO,
         solved: angles,

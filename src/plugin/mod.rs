@@ -126,6 +126,7 @@ impl Plugin for IkPlugin {
         app.insert_resource(IkDisplay { smoothing: fixed })
             .init_resource::<IkControl>()
             .init_resource::<solver::IkWritten>()
+            .init_resource::<solver::IkQuiet>()
             .init_resource::<measure::IkReshaped>()
             .add_observer(measure::unlink_chain::<Insert>)
             .add_observer(measure::unlink_chain::<Remove>)

@@ -8,8 +8,8 @@ use super::components::{IkChain, IkStatus};
 use super::measure::{
     Measured, ShapeChanges, Skeleton, measure_and_link, measured_status, unlink_path, unmeasurable,
 };
-use super::read::{JointReader, read_chain, read_chains};
-use super::solver::IkChainSolver;
+use super::read::{JointReader, Wakers, read_chain, read_chains};
+use super::solver::{IkChainSolver, IkQuiet};
 
 /// Measures changed and new chains and reads every chain: see the module's documentation.
 pub(super) fn prepare_chains(
@@ -19,15 +19,19 @@ pub(super) fn prepare_chains(
     mut changes: ShapeChanges,
     skeleton: Skeleton,
     reader: JointReader,
+    mut wakers: Wakers,
+    mut quiet: ResMut<IkQuiet>,
 ) {
     let mut claimed = HashSet::new();
-    for entity in changes.reshaped(&chains) {
+    let reshaped = changes.reshaped(&chains);
+    let changed = !(reshaped.is_empty() && new.is_empty());
+    for entity in reshaped {
         let Ok((_, chain, mut solver, mut status)) = chains.get_mut(entity) else {
             continue;
         };
         // The old links go first: the commands below link the new shape.
         unlink_path(&mut commands, &solver.path);
-        match measure_and_link(&mut commands, entity, chain, &skeleton, &mut claimed) {
+        match measure_and_link(&mut commands, entity, &chain, &skeleton, &mut claimed) {
             Ok(fresh) => {
                 *status = measured_status(&fresh, &status);
                 *solver = fresh;
@@ -48,5 +52,6 @@ pub(super) fn prepare_chains(
             Err(problem) => unmeasurable(entity, &mut status, problem),
         }
     }
-    read_chains(&mut chains, &reader);
+    let awake = read_chains(&mut chains, &reader, wakers.wake(), changed);
+    quiet.0 = !awake;
 }

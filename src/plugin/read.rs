@@ -13,6 +13,7 @@ use super::components::{
 use super::measure::Measured;
 use super::solver::{
     Hierarchy, IkChainSolver, IkJointRest, IkWritten, for_each_chain, relative_affine,
+    watched_affine,
 };
 use crate::ik::{self, Point, RunStatus, Solve};
 
@@ -30,28 +31,111 @@ pub(super) struct JointReader<'w, 's> {
             &'static IkJointRest,
             Ref<'static, IkJoint>,
         ),
+        Changed<IkJoint>,
     >,
     joints: Query<'w, 's, &'static IkJoint>,
     hierarchy: Hierarchy<'w, 's>,
+    /// The change ticks of the entities resting chains watch.
+    watched: Query<'w, 's, (Ref<'static, Transform>, Option<Ref<'static, ChildOf>>)>,
 }
 
-/// Reads every measured chain (chains in parallel): see the module's documentation.
-pub(super) fn read_chains(chains: &mut Measured, reader: &JointReader) {
-    take_joint_edits(
+/// What can wake a resting chain besides its own components: anything moved or
+/// reparented since the last tick, and any parent or transform removed (an entity
+/// despawned, say), which wakes every chain.
+#[derive(SystemParam)]
+pub(super) struct Wakers<'w, 's> {
+    moved: Query<'w, 's, (), Or<(Changed<Transform>, Changed<ChildOf>)>>,
+    edited: Query<'w, 's, (), (With<IkChainSolver>, Changed<IkChain>)>,
+    unparented: RemovedComponents<'w, 's, ChildOf>,
+    untransformed: RemovedComponents<'w, 's, Transform>,
+}
+
+/// What [`Wakers`] found this tick.
+#[derive(Clone, Copy)]
+pub(super) struct Wake {
+    /// Something moved: resting chains look at what they watch.
+    moved: bool,
+    /// Every chain is read.
+    all: bool,
+    /// Some chain's [`IkChain`] was edited.
+    edited: bool,
+}
+
+impl Wake {
+    /// Nothing that could wake a chain happened.
+    fn nothing(self) -> bool {
+        !(self.moved || self.all || self.edited)
+    }
+}
+
+impl Wakers<'_, '_> {
+    /// This tick's [`Wake`]: on a tick when nothing moved, this reads only change ticks,
+    /// and stops at the first changed entity otherwise.
+    pub(super) fn wake(&mut self) -> Wake {
+        let removed = self.unparented.read().count() + self.untransformed.read().count();
+        Wake {
+            moved: !self.moved.is_empty(),
+            all: removed > 0,
+            edited: !self.edited.is_empty(),
+        }
+    }
+}
+
+impl JointReader<'_, '_> {
+    /// Whether an entity `solver` watches moved, was reparented or is gone since its last
+    /// read.
+    fn watched_moved(&self, solver: &IkChainSolver) -> bool {
+        let this_run = self.ticks.this_run();
+        solver.watch.iter().any(|&e| match self.watched.get(e) {
+            Ok((transform, parent)) => {
+                transform
+                    .last_changed()
+                    .is_newer_than(solver.read_tick, this_run)
+                    || parent.is_some_and(|p| p.last_changed().is_newer_than(solver.read_tick, this_run))
+            }
+            // No transform (yet): one added later is a change, as a despawn is a removal.
+            Err(_) => false,
+        })
+    }
+}
+
+/// Reads every measured chain that is awake or woken (chains in parallel): see the
+/// module's documentation. A resting chain is woken by an edit of its [`IkChain`] or of
+/// one of its joints, or by a change to an entity it watches (`wake`). Returns whether any
+/// chain may be awake: false when every chain rested at the last tick and nothing could
+/// wake one (`changed`: no chain was measured anew), so that no chain was looked at.
+pub(super) fn read_chains(
+    chains: &mut Measured,
+    reader: &JointReader,
+    wake: Wake,
+    changed: bool,
+) -> bool {
+    let edits = take_joint_edits(
         reader.ticks.this_run(),
-        reader.written.0,
+        reader.written.last,
         &reader.edits,
         chains,
     );
+    if !(edits || changed || reader.written.awake) && wake.nothing() {
+        return false;
+    }
     let read = |(_, chain, mut solver, mut status): (
         Entity,
-        &IkChain,
+        Ref<IkChain>,
         Mut<IkChainSolver>,
         Mut<IkStatus>,
     )| {
-        read_chain(chain, &mut solver, &mut status, reader);
+        let asleep = solver.resting
+            && !solver.edited
+            && !wake.all
+            && !chain.is_changed()
+            && !(wake.moved && reader.watched_moved(&solver));
+        if !asleep {
+            read_chain(&chain, &mut solver, &mut status, reader);
+        }
     };
     for_each_chain(chains, read);
+    true
 }
 
 /// Puts joint `i`'s limits and angle (from its authored pose) into the solver's, in the
@@ -61,6 +145,7 @@ pub(super) fn read_chains(chains: &mut Measured, reader: &JointReader) {
 fn take_joint(solver: &mut IkChainSolver, i: usize, joint: &IkJoint, constraints: bool) {
     if !solver.edited {
         solver.edited = true;
+        solver.resting = false;
         solver.solved.clone_from(&solver.shown);
     }
     let limits = joint.limits();
@@ -87,16 +172,19 @@ fn take_joint(solver: &mut IkChainSolver, i: usize, joint: &IkJoint, constraints
 
 /// Every joint edited since the plugin last wrote the joints goes into its chain's solver,
 /// in one pass over the joints (edits are rare; most ticks this only reads change ticks).
+/// Returns whether there was one.
 fn take_joint_edits(
     this_run: Tick,
     written: Tick,
-    edits: &Query<(Entity, &IkJointOf, &IkJointRest, Ref<IkJoint>)>,
+    edits: &Query<(Entity, &IkJointOf, &IkJointRest, Ref<IkJoint>), Changed<IkJoint>>,
     chains: &mut Measured,
-) {
+) -> bool {
+    let mut any = false;
     for (entity, of, rest, joint) in edits {
         if !joint.last_changed().is_newer_than(written, this_run) {
             continue;
         }
+        any = true;
         let Ok((_, chain, mut solver, _)) = chains.get_mut(of.0) else {
             continue;
         };
@@ -104,6 +192,7 @@ fn take_joint_edits(
             take_joint(&mut solver, rest.index, &joint, chain.settings.constraints);
         }
     }
+    any
 }
 
 /// One chain's part of [`read_chains`].
@@ -113,8 +202,10 @@ pub(super) fn read_chain(
     status: &mut IkStatus,
     reader: &JointReader,
 ) {
+    solver.read_tick = reader.ticks.this_run();
+    solver.watch.clear();
     let frame = match solver.parent {
-        Some(parent) => relative_affine(&reader.hierarchy, None, parent, false),
+        Some(parent) => watched_affine(&reader.hierarchy, parent, &mut solver.watch),
         None => Some(Affine3A::IDENTITY),
     };
     let Some(frame) = frame else {
@@ -141,19 +232,32 @@ pub(super) fn read_chain(
     }
     let edited = std::mem::take(&mut solver.edited) || resettled;
 
-    let world_point = |e: Entity| {
-        relative_affine(&reader.hierarchy, None, e, false)
-            .map(|a| Vec3::from(a.translation).truncate())
+    let world_point = |e: Entity, watch: &mut Vec<Entity>| {
+        watched_affine(&reader.hierarchy, e, watch).map(|a| Vec3::from(a.translation).truncate())
     };
     let target_world = match chain.target {
         IkTarget::None => None,
         IkTarget::Point(p) => Some(p),
-        IkTarget::Entity(e) => world_point(e),
+        IkTarget::Entity(e) => world_point(e, &mut solver.watch),
     };
-    solver.weight = chain.mended_weight();
+    let weight = chain.mended_weight();
+    if weight != solver.weight {
+        // Shown again at the new weight, though no angle changes.
+        solver.weight = weight;
+        solver.touched = true;
+        solver.resting = false;
+    }
     let Some(target_world) = target_world else {
         if edited {
             solver.previous.clone_from(&solver.shown);
+        }
+        if matches!(chain.target, IkTarget::Entity(_)) {
+            // Despawned, or never a transform entity: the chain holds its pose and says so.
+            solver.running = false;
+            set_invalid(
+                status,
+                "the target entity has no Transform (despawned?): the chain holds its pose",
+            );
         }
         return;
     };
@@ -178,9 +282,8 @@ pub(super) fn read_chain(
         IkBend::CounterClockwise => ik::Bend::CounterClockwise,
         IkBend::Clockwise => ik::Bend::Clockwise,
         IkBend::TowardPoint(p) => ik::Bend::Toward(to_frame(p)),
-        IkBend::TowardEntity(e) => {
-            world_point(e).map_or(ik::Bend::Free, |p| ik::Bend::Toward(to_frame(p)))
-        }
+        IkBend::TowardEntity(e) => world_point(e, &mut solver.watch)
+            .map_or(ik::Bend::Free, |p| ik::Bend::Toward(to_frame(p))),
     };
     if let ik::Bend::Toward(pole) = bend
         && !pole.is_finite()
@@ -223,19 +326,24 @@ pub(super) fn read_chain(
         Ok(run_status) => {
             solver.running = true;
             solver.ended = false;
+            solver.resting = false;
+            solver.fresh = true;
+            solver.state_before = status.state;
             // A run that starts within the threshold, its pose shown, is over at once
-            // (and sends no event).
+            // (and sends no event); any other is written by the solve stage.
             let caught_up = solver.shown == solver.solved;
             solver.settled = run_status.is_finished() && caught_up;
             status.runs += 1;
             status.problem = None;
-            write_status(
-                status,
-                solver,
-                run_status,
-                chain.settings.mended().threshold,
-                caught_up,
-            );
+            if solver.settled {
+                write_status(
+                    status,
+                    solver,
+                    run_status,
+                    chain.settings.mended().threshold,
+                    caught_up,
+                );
+            }
         }
         Err(e) => {
             solver.running = false;
@@ -339,8 +447,10 @@ fn set_invalid(status: &mut IkStatus, problem: &str) {
     if status.problem.as_deref() != Some(problem) {
         warn!("IK chain: {problem}");
     }
-    status.state = IkState::Invalid;
-    status.problem = Some(problem.to_owned());
+    if status.state != IkState::Invalid || status.problem.as_deref() != Some(problem) {
+        status.state = IkState::Invalid;
+        status.problem = Some(problem.to_owned());
+    }
 }
 
 /// `status` from the chain's run, which stands at `run_status`, and its shown pose;

@@ -1,12 +1,14 @@
 //! The solver's iterations for this tick, chains in parallel, and the shown pose following
 //! the solver's under the speed limits.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use bevy::prelude::*;
 
 use super::components::{IkChain, IkStatus};
 use super::read::{frame_settings, write_status};
 use super::resources::IkControl;
-use super::solver::{IkChainSolver, for_each_chain};
+use super::solver::{IkChainSolver, IkQuiet, IkWritten, for_each_chain};
 use crate::ik::{self, Solve};
 
 /// Runs each moving chain's iterations for this tick, up to its
@@ -17,6 +19,8 @@ use crate::ik::{self, Solve};
 pub(super) fn solve_chains(
     time: Res<Time>,
     mut control: ResMut<IkControl>,
+    mut written: ResMut<IkWritten>,
+    quiet: Res<IkQuiet>,
     mut chains: Query<(&IkChain, &mut IkChainSolver, &mut IkStatus)>,
 ) {
     let allowance = if control.paused {
@@ -24,11 +28,26 @@ pub(super) fn solve_chains(
     } else {
         u32::MAX
     };
+    if quiet.0 {
+        // Every chain rests and nothing woke one.
+        written.awake = false;
+        return;
+    }
     let dt = time.delta_secs_f64();
+    // Set (once, so that the threads do not fight over it) when a chain is awake.
+    let awake = AtomicBool::new(false);
     let step = |(chain, mut solver, mut status): (&IkChain, Mut<IkChainSolver>, Mut<IkStatus>)| {
+        if solver.resting {
+            return;
+        }
+        if !awake.load(Ordering::Relaxed) {
+            awake.store(true, Ordering::Relaxed);
+        }
         let solver = &mut *solver;
         solver.previous.clone_from(&solver.shown);
         if !solver.running || solver.settled {
+            // Shown as it stands from now on: asleep until something wakes it.
+            solver.resting = true;
             return;
         }
         let settings = frame_settings(&chain.settings, solver.scale, solver.joints.len());
@@ -52,14 +71,21 @@ pub(super) fn solve_chains(
         let caught_up = share >= 1.0;
         let run_status = run.status();
         solver.settled = run_status.is_finished() && caught_up;
-        solver.ended = solver.settled;
+        let mut next = status.clone();
         write_status(
-            &mut status,
+            &mut next,
             solver,
             run_status,
             chain.settings.mended().threshold,
             caught_up,
         );
+        // A run that ended within its first tick in the state the chain was already in
+        // (a tracking chain keeping up with its target) is no news.
+        solver.ended =
+            solver.settled && !(solver.fresh && next.state == solver.state_before);
+        solver.fresh = false;
+        status.set_if_neq(next);
     };
     for_each_chain(&mut chains, step);
+    written.awake = awake.into_inner();
 }

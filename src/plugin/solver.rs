@@ -42,6 +42,24 @@ pub struct IkChainSolver {
     pub(super) speeds: Vec<f64>,
     /// The run has ended and the shown pose is the solver's: nothing moves until a new run.
     pub(super) settled: bool,
+    /// Asleep: settled (or not running) and shown as it stands, so that a tick does nothing
+    /// for it until something it depends on changes ([`watch`](Self::watch), its
+    /// [`IkChain`](super::IkChain), its joints).
+    pub(super) resting: bool,
+    /// The entities whose `Transform` or parent the chain's last read depended on: the
+    /// root joint's parent and its ancestors, the target entity and the pole entity and
+    /// theirs.
+    pub(super) watch: Vec<Entity>,
+    /// When the chain was last read (the prepare stage's tick).
+    pub(super) read_tick: Tick,
+    /// The joints are to be shown again though no angle changed (a new weight, say).
+    pub(super) touched: bool,
+    /// The state the chain was in when its current run started, so that a run that
+    /// ends within its first tick in that same state (a tracking chain keeping up with
+    /// its target) sends no event.
+    pub(super) state_before: super::IkState,
+    /// The run started this tick.
+    pub(super) fresh: bool,
     /// The share of the IK pose the display shows over the hierarchy's own, 0 to 1.
     pub(super) weight: f32,
     /// The target as the chain was given it, in its frame, before any soft reach.
@@ -232,10 +250,26 @@ impl IkShape {
     }
 }
 
-/// When the plugin last wrote the joints: an [`IkJoint`](super::IkJoint) changed after that
-/// was edited by someone else.
+/// When the plugin last wrote the joints (an [`IkJoint`](super::IkJoint) changed after that
+/// was edited by someone else), and the two writes before: a joint changed after the
+/// earliest is still being shown (blended between the last two ticks).
 #[derive(Resource, Debug, Default, Clone, Copy)]
-pub(super) struct IkWritten(pub(super) Tick);
+pub(super) struct IkWritten {
+    /// The end of the last write.
+    pub(super) last: Tick,
+    /// The end of the write before.
+    pub(super) before: Tick,
+    /// The end of the write before that: joints changed since are shown again.
+    pub(super) shown_since: Tick,
+    /// Whether any chain was awake at the last solve: with none, writing the joints has
+    /// nothing to do.
+    pub(super) awake: bool,
+}
+
+/// Every chain rested at the last tick and nothing woke one: this tick has nothing to
+/// solve (set by the prepare stage).
+#[derive(Resource, Debug, Default, Clone, Copy)]
+pub(super) struct IkQuiet(pub(super) bool);
 
 /// Local transforms and parents, for walking the hierarchy.
 pub(super) type Hierarchy<'w, 's> = Query<
@@ -259,12 +293,34 @@ pub(super) fn relative_affine(
     entity: Entity,
     at_rest: bool,
 ) -> Option<Affine3A> {
+    walk_affine(hierarchy, ancestor, entity, at_rest, |_| ())
+}
+
+/// The world affine of `entity`, as [`relative_affine`] gives it, pushing every entity it
+/// depends on (`entity` and its ancestors) onto `watch`.
+pub(super) fn watched_affine(
+    hierarchy: &Hierarchy,
+    entity: Entity,
+    watch: &mut Vec<Entity>,
+) -> Option<Affine3A> {
+    walk_affine(hierarchy, None, entity, false, |e| watch.push(e))
+}
+
+#[inline]
+fn walk_affine(
+    hierarchy: &Hierarchy,
+    ancestor: Option<Entity>,
+    entity: Entity,
+    at_rest: bool,
+    mut note: impl FnMut(Entity),
+) -> Option<Affine3A> {
     let mut affine = Affine3A::IDENTITY;
     let mut at = entity;
     loop {
         if Some(at) == ancestor {
             return Some(affine);
         }
+        note(at);
         let Ok((transform, parent, rest, joint)) = hierarchy.get(at) else {
             // A broken link: `at` is not a transform entity.
             return None;

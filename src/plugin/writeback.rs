@@ -22,6 +22,9 @@ fn write_joint<'a>(
             Err(_) => return,
         },
     };
+    if solver.resting && !solver.touched {
+        return;
+    }
     let (Some(&angle), Some(&offset)) = (solver.shown.get(rest.index), solver.rest.get(rest.index))
     else {
         return;
@@ -29,15 +32,23 @@ fn write_joint<'a>(
     let angle = (angle - offset) as f32;
     if joint.angle != angle {
         joint.angle = angle;
+    } else if solver.touched {
+        // Shown again (the display looks at the joints changed since the write before).
+        joint.set_changed();
     }
 }
 
 /// Writes the shown angles to the joints (only those that changed), joints in parallel,
 /// each finding its angle in its chain's solver by its place in the chain.
 pub(super) fn write_joints(
+    written: Res<IkWritten>,
     chains: Query<&IkChainSolver>,
     mut joints: Query<(&IkJointOf, &IkJointRest, &mut IkJoint)>,
 ) {
+    if !written.awake {
+        // Every chain rests: nothing moved.
+        return;
+    }
     // A chain's joints are mostly spawned together and so come one after another: each
     // batch keeps the last chain it looked up.
     let chains = &chains;
@@ -66,9 +77,19 @@ pub(super) fn end_ticks(
     mut written: ResMut<IkWritten>,
     mut chains: Query<(Entity, &mut IkChainSolver, &IkStatus)>,
 ) {
-    written.0 = ticks.this_run();
+    written.shown_since = written.before;
+    written.before = written.last;
+    written.last = ticks.this_run();
+    if !written.awake {
+        return;
+    }
     for (entity, mut solver, status) in &mut chains {
-        if std::mem::take(&mut solver.bypass_change_detection().ended) {
+        if solver.resting && !solver.ended && !solver.touched {
+            continue;
+        }
+        let solver = solver.bypass_change_detection();
+        solver.touched = false;
+        if std::mem::take(&mut solver.ended) {
             commands.trigger(IkRunEnded {
                 entity,
                 state: status.state,

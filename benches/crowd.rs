@@ -1,0 +1,547 @@
+//! `cargo bench --bench crowd`: the plugin with crowds of chains, as a game runs it.
+//!
+//! Each chain is the report's five-link arm under its own turned body, reaching for its
+//! own ball entity: `MinimalPlugins` + `TransformPlugin` + `IkPlugin`, one fixed tick an
+//! `app.update()`. Three cases at 1, 100, 1,000, 10,000 and 100,000 chains:
+//!
+//! - **resting**: every ball still and every chain at rest on it;
+//! - **tracking**: every ball moving a little each tick (along a small circle);
+//! - **searching**: every chain on a new target from the rest pose at the report's 1/100
+//!   step, eight iterations a tick (so that every chain is still searching).
+//!
+//! Beside each, the **bare loop**: the same runs and the same following of the shown pose
+//! in plain vectors split over every core, without the ECS. The IK's time is that of its
+//! systems alone (`IkSystems::Prepare` to `Writeback`, plus `Display`), from stamps at the
+//! set boundaries; medians over the measured ticks. Bytes per chain: the heap the world
+//! holds with the IK, less the same world without it, a chain.
+//!
+//! `ARM_IK_CROWD_MAX=N` stops at N chains, `ARM_IK_CROWD_ONLY=1000,10000` runs those counts
+//! alone, `ARM_IK_CROWD_CASES=resting,tracking` those cases; `ARM_IK_CROWD_TICKS=N`
+//! measures N ticks a case.
+
+#![allow(unsafe_code)]
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicIsize, Ordering};
+use std::time::Instant;
+
+use arm_ik::arm_file::ArmFile;
+use arm_ik::ik::{self, Chain, ChainRun, Method, Point, Solve, SolverSettings, SplitMix64 as Rng};
+use arm_ik::plugin::IkSystems;
+use arm_ik::prelude::*;
+use arm_ik::scene::{SCENE_ITERATIONS_PER_TICK, scene_settings};
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+
+/// Counts the heap's live bytes, for the bytes a chain holds.
+struct Counting;
+
+static LIVE: AtomicIsize = AtomicIsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        LIVE.fetch_add(layout.size() as isize, Ordering::Relaxed);
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        LIVE.fetch_sub(layout.size() as isize, Ordering::Relaxed);
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        LIVE.fetch_add(new_size as isize - layout.size() as isize, Ordering::Relaxed);
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn live_bytes() -> isize {
+    LIVE.load(Ordering::Relaxed)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
+}
+
+/// The three cases.
+#[derive(Clone, Copy, PartialEq, Debug)]
+enum Case {
+    Resting,
+    Tracking,
+    Searching,
+}
+
+impl Case {
+    fn name(self) -> &'static str {
+        match self {
+            Case::Resting => "resting",
+            Case::Tracking => "tracking",
+            Case::Searching => "searching",
+        }
+    }
+}
+
+/// The circle a tracking ball moves along, in its chain's frame: radius and radians a tick
+/// (a ball moves about 0.6 % of the arm's reach a tick).
+const TRACK_RADIUS: f64 = 0.15;
+const TRACK_TURN: f64 = 0.15;
+
+/// A chain's body, its target in the body's frame and its phase.
+#[derive(Clone, Copy)]
+struct Seat {
+    body: Transform,
+    target: Point,
+    phase: f64,
+}
+
+impl Seat {
+    fn target_at(&self, tick: u32, case: Case) -> Point {
+        if case == Case::Tracking {
+            let a = self.phase + TRACK_TURN * f64::from(tick);
+            self.target + Point::new(a.cos(), a.sin()) * TRACK_RADIUS
+        } else {
+            self.target
+        }
+    }
+
+    fn world(&self, p: Point) -> Vec3 {
+        self.body
+            .transform_point(Vec3::new(p.x as f32, p.y as f32, 0.0))
+    }
+}
+
+fn seats(chain: &Chain, n: usize) -> Vec<Seat> {
+    let mut rng = Rng::new(0xC80D_2026 ^ n as u64);
+    let side = (n as f64).sqrt().ceil() as usize;
+    (0..n)
+        .map(|i| {
+            let pose = ik::random_pose(chain, &mut rng);
+            // Inside the reach by more than the tracking circle, so that the circle can be
+            // followed.
+            let mut target = chain.tip(&pose);
+            let from_base = target - chain.base;
+            let room = chain.reach() - TRACK_RADIUS - 0.05;
+            if from_base.length() > room {
+                target = chain.base + from_base * (room / from_base.length());
+            }
+            Seat {
+                body: Transform::from_xyz((i % side) as f32 * 10.0, (i / side) as f32 * 10.0, 0.0)
+                    .with_rotation(Quat::from_rotation_z(0.3 + 0.01 * (i % 97) as f32)),
+                target,
+                phase: rng.range(0.0, std::f64::consts::TAU),
+            }
+        })
+        .collect()
+}
+
+/// A ball a chain reaches for.
+#[derive(Component)]
+struct Ball(usize);
+
+#[derive(Resource)]
+struct Crowd {
+    seats: Vec<Seat>,
+    case: Case,
+    tick: u32,
+}
+
+fn move_balls(mut crowd: ResMut<Crowd>, mut balls: Query<(&Ball, &mut Transform)>) {
+    crowd.tick += 1;
+    if crowd.case != Case::Tracking {
+        return;
+    }
+    let crowd = &*crowd;
+    balls.par_iter_mut().for_each(|(ball, mut transform)| {
+        let seat = &crowd.seats[ball.0];
+        transform.translation = seat.world(seat.target_at(crowd.tick, Case::Tracking));
+    });
+}
+
+/// Wall-clock instants at the plugin's set boundaries in the last update: before Prepare,
+/// after Prepare, after Solve, after Writeback, before Display, after Display.
+#[derive(Resource, Default)]
+struct Stamps([Option<Instant>; 6]);
+
+fn stamp<const K: usize>(mut stamps: ResMut<Stamps>) {
+    stamps.0[K] = Some(Instant::now());
+}
+
+fn span(stamps: &Stamps, a: usize, b: usize) -> f64 {
+    match (stamps.0[a], stamps.0[b]) {
+        (Some(a), Some(b)) => b.saturating_duration_since(a).as_secs_f64() * 1e3,
+        _ => 0.0,
+    }
+}
+
+fn settings_for(case: Case) -> (SolverSettings, u32) {
+    match case {
+        Case::Searching => (scene_settings(Method::default()), SCENE_ITERATIONS_PER_TICK),
+        _ => (
+            SolverSettings::default(),
+            IkChain::DEFAULT_ITERATIONS_PER_TICK,
+        ),
+    }
+}
+
+/// The world for `n` chains (or none: the same hierarchy without the IK), ticked until
+/// every chain rests for the resting and tracking cases.
+fn world(file: &ArmFile, crowd: Crowd, ik: bool) -> App {
+    let chain = file.chain();
+    let case = crowd.case;
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins.set(arm_ik::task_pools()), TransformPlugin));
+    if ik {
+        app.add_plugins(IkPlugin::default());
+    }
+    app.init_resource::<Stamps>();
+    let before_prepare = (stamp::<0>, move_balls).chain();
+    if ik {
+        app.add_systems(
+            FixedUpdate,
+            (
+                before_prepare.before(IkSystems::Prepare),
+                stamp::<1>
+                    .after(IkSystems::Prepare)
+                    .before(IkSystems::Solve),
+                stamp::<2>
+                    .after(IkSystems::Solve)
+                    .before(IkSystems::Writeback),
+                stamp::<3>.after(IkSystems::Writeback),
+            ),
+        )
+        .add_systems(
+            PostUpdate,
+            (
+                stamp::<4>.before(IkSystems::Display),
+                stamp::<5>
+                    .after(IkSystems::Display)
+                    .before(TransformSystems::Propagate),
+            ),
+        );
+    } else {
+        app.add_systems(FixedUpdate, before_prepare);
+    }
+    let step = app.world().resource::<Time<Fixed>>().timestep();
+    app.insert_resource(TimeUpdateStrategy::ManualDuration(step));
+    let (settings, iterations) = settings_for(case);
+    {
+        let world = app.world_mut();
+        for (i, seat) in crowd.seats.iter().enumerate() {
+            let start = if case == Case::Searching {
+                seat.target
+            } else {
+                seat.target_at(0, case)
+            };
+            let ball = world.spawn((Ball(i), Transform::from_translation(seat.world(start)))).id();
+            let mut parent = world.spawn(seat.body).id();
+            let mut at = Vec3::new(chain.base.x as f32, chain.base.y as f32, 0.0);
+            for link in &chain.links {
+                let mut e = world.spawn((Transform::from_translation(at), ChildOf(parent)));
+                if ik {
+                    e.insert(
+                        IkJoint::new().with_limits(link.limits.min as f32, link.limits.max as f32),
+                    );
+                }
+                parent = e.id();
+                at = Vec3::new(0.0, link.length as f32, 0.0);
+            }
+            if ik {
+                world.entity_mut(parent).insert(
+                    IkChain::new(IkTarget::Entity(ball))
+                        .with_offset(at.truncate())
+                        .with_settings(settings)
+                        .with_iterations_per_tick(iterations),
+                );
+            }
+        }
+    }
+    app.insert_resource(crowd);
+    app.update();
+    if ik && case != Case::Searching {
+        // Until every chain rests on its ball.
+        for _ in 0..400 {
+            app.update();
+            let moving = app
+                .world_mut()
+                .query::<&IkStatus>()
+                .iter(app.world())
+                .filter(|s| s.state == IkState::Moving)
+                .count();
+            if moving == 0 {
+                break;
+            }
+        }
+    } else {
+        app.update();
+    }
+    app
+}
+
+struct Measured {
+    ik_ms: f64,
+    /// Prepare, Solve, Writeback, Display.
+    sets_ms: [f64; 4],
+    update_ms: f64,
+    moving: usize,
+    reached: usize,
+}
+
+fn measure(app: &mut App, case: Case, ticks: usize) -> Measured {
+    app.world_mut().resource_mut::<Crowd>().case = case;
+    let mut ik = Vec::new();
+    let mut sets: [Vec<f64>; 4] = Default::default();
+    let mut update = Vec::new();
+    for _ in 0..ticks {
+        let t0 = Instant::now();
+        app.update();
+        update.push(t0.elapsed().as_secs_f64() * 1e3);
+        let stamps = app.world().resource::<Stamps>();
+        let parts = [
+            span(stamps, 0, 1),
+            span(stamps, 1, 2),
+            span(stamps, 2, 3),
+            span(stamps, 4, 5),
+        ];
+        for (v, ms) in sets.iter_mut().zip(parts) {
+            v.push(ms);
+        }
+        ik.push(parts.iter().sum());
+    }
+    let mut statuses = app.world_mut().query::<&IkStatus>();
+    let (mut moving, mut reached) = (0, 0);
+    for s in statuses.iter(app.world()) {
+        moving += usize::from(s.state == IkState::Moving);
+        reached += usize::from(s.state == IkState::Reached);
+    }
+    Measured {
+        ik_ms: median(ik),
+        sets_ms: sets.map(median),
+        update_ms: median(update),
+        moving,
+        reached,
+    }
+}
+
+/// One chain of the bare loop: the solver's pose, the shown one, the run, and whether it
+/// has arrived (its run ended, the shown pose on it).
+struct Bare {
+    solved: Vec<f64>,
+    shown: Vec<f64>,
+    run: ChainRun,
+    settled: bool,
+}
+
+/// The bare loop's median tick for `case`: the same runs as the plugin's, and the shown
+/// pose following the run's best at the default speed limit, in plain vectors over every
+/// core (`std::thread::scope`).
+fn bare_loop(chain: &Chain, seats: &[Seat], case: Case, ticks: usize) -> f64 {
+    let (settings, budget) = settings_for(case);
+    let settings = settings.mended();
+    let rest = chain.rest_pose(settings.constraints);
+    let dt = 1.0 / 64.0;
+    let max_turn = ik::DEFAULT_MAX_SPEED * dt;
+    let mut state: Vec<Bare> = seats
+        .iter()
+        .map(|seat| {
+            let mut b = Bare {
+                solved: rest.clone(),
+                shown: rest.clone(),
+                run: ChainRun::default(),
+                settled: false,
+            };
+            b.run
+                .start(chain, &b.solved, seat.target_at(0, case), &settings)
+                .expect("a finite target");
+            if case != Case::Searching {
+                // At rest on the target, as the plugin's chains are when measured.
+                while !b.run.status().is_finished() {
+                    b.run.advance(chain, &mut b.solved, &settings, budget);
+                }
+                b.shown.clone_from(&b.solved);
+                b.settled = true;
+            }
+            b
+        })
+        .collect();
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let per_thread = state.len().div_ceil(threads).max(1);
+    let mut times = Vec::new();
+    for tick in 1..=ticks as u32 {
+        let t0 = Instant::now();
+        std::thread::scope(|scope| {
+            for (part, seats) in state.chunks_mut(per_thread).zip(seats.chunks(per_thread)) {
+                let settings = &settings;
+                scope.spawn(move || {
+                    for (b, seat) in part.iter_mut().zip(seats) {
+                        if case == Case::Tracking {
+                            ik::resume_from_best(&b.run, &mut b.solved);
+                            let _ = b.run.start(
+                                chain,
+                                &b.solved,
+                                seat.target_at(tick, case),
+                                settings,
+                            );
+                            b.settled = false;
+                        }
+                        if b.settled {
+                            continue;
+                        }
+                        if !b.run.status().is_finished() {
+                            b.run.advance(chain, &mut b.solved, settings, budget);
+                        }
+                        let heading = ik::pose_to_follow(&b.run, &b.solved);
+                        let share = ik::follow(
+                            chain,
+                            settings.constraints,
+                            &mut b.shown,
+                            heading,
+                            |_| max_turn,
+                        );
+                        b.settled = b.run.status().is_finished() && share >= 1.0;
+                    }
+                });
+            }
+        });
+        times.push(t0.elapsed().as_secs_f64() * 1e3);
+    }
+    median(times)
+}
+
+fn main() {
+    let max: usize = std::env::var("ARM_IK_CROWD_MAX")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(100_000);
+    let ticks: usize = std::env::var("ARM_IK_CROWD_TICKS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(30);
+    let file = ArmFile::builtin();
+    let chain = file.chain();
+    println!(
+        "arm_ik crowd benchmark: the report's arm under a turned body reaching for a ball entity, {} logical CPUs, {ticks} ticks a case, medians",
+        std::thread::available_parallelism().map_or(0, |n| n.get())
+    );
+    println!(
+        "  {:<10} {:>7} {:>10} {:>10} {:>10} {:>10} {:>8} {:>11} {:>11} {:>9} {:>9}",
+        "case",
+        "chains",
+        "IK ms",
+        "ns/chain",
+        "bare ms",
+        "IK / bare",
+        "bytes",
+        "update ms",
+        "no-IK upd",
+        "moving",
+        "reached"
+    );
+    println!(
+        "  (IK ms: the plugin's systems, Prepare + Solve + Writeback + Display, whose medians follow each row)"
+    );
+    // A first world, dropped: what the first one leaves allocated for good (thread pools,
+    // registries) is then not counted against either world.
+    drop(world(
+        &file,
+        Crowd {
+            seats: seats(&chain, 1),
+            case: Case::Resting,
+            tick: 0,
+        },
+        true,
+    ));
+    let only: Vec<usize> = std::env::var("ARM_IK_CROWD_ONLY")
+        .ok()
+        .map(|v| v.split(',').filter_map(|n| n.parse().ok()).collect())
+        .unwrap_or_default();
+    for n in [1, 100, 1_000, 10_000, 100_000] {
+        if n > max {
+            break;
+        }
+        if !only.is_empty() && !only.contains(&n) {
+            continue;
+        }
+        let seats = seats(&chain, n);
+        // The same hierarchy without the IK: the heap it holds and its update's time.
+        let heap0 = live_bytes();
+        let mut bare_world = world(
+            &file,
+            Crowd {
+                seats: seats.clone(),
+                case: Case::Resting,
+                tick: 0,
+            },
+            false,
+        );
+        let bare_heap = live_bytes() - heap0;
+        let bare_update = measure(&mut bare_world, Case::Tracking, ticks).update_ms;
+        drop(bare_world);
+
+        let heap0 = live_bytes();
+        let mut app = world(
+            &file,
+            Crowd {
+                seats: seats.clone(),
+                case: Case::Resting,
+                tick: 0,
+            },
+            true,
+        );
+        let bytes = (live_bytes() - heap0 - bare_heap) as f64 / n as f64;
+        for case in [Case::Resting, Case::Tracking] {
+            if !wanted(case) {
+                continue;
+            }
+            let m = measure(&mut app, case, ticks);
+            let bare = bare_loop(&chain, &seats, case, ticks);
+            row(case, n, &m, bare, bytes, bare_update);
+        }
+        drop(app);
+        if !wanted(Case::Searching) {
+            continue;
+        }
+        let mut app = world(
+            &file,
+            Crowd {
+                seats: seats.clone(),
+                case: Case::Searching,
+                tick: 0,
+            },
+            true,
+        );
+        let m = measure(&mut app, Case::Searching, ticks);
+        let bare = bare_loop(&chain, &seats, Case::Searching, ticks);
+        row(Case::Searching, n, &m, bare, bytes, bare_update);
+    }
+}
+
+/// Whether `ARM_IK_CROWD_CASES` (a comma-separated list; all when unset) asks for `case`.
+fn wanted(case: Case) -> bool {
+    std::env::var("ARM_IK_CROWD_CASES").map_or(true, |v| v.split(',').any(|c| c == case.name()))
+}
+
+fn row(case: Case, n: usize, m: &Measured, bare: f64, bytes: f64, bare_update: f64) {
+    println!(
+        "  {:<10} {:>7} {:>10.3} {:>10.1} {:>10.3} {:>10.2} {:>8.0} {:>11.3} {:>11.3} {:>9} {:>9}   {:.3} / {:.3} / {:.3} / {:.3}",
+        case.name(),
+        n,
+        m.ik_ms,
+        m.ik_ms * 1e6 / n as f64,
+        bare,
+        m.ik_ms / bare,
+        bytes,
+        m.update_ms,
+        bare_update,
+        m.moving,
+        m.reached,
+        m.sets_ms[0],
+        m.sets_ms[1],
+        m.sets_ms[2],
+        m.sets_ms[3],
+    );
+}

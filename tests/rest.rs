@@ -1,0 +1,333 @@
+//! Resting chains sleep: a chain whose run has ended does no work at a tick where nothing
+//! it depends on changed (its solver, status and joints are not touched, which Bevy's
+//! change ticks show), and wakes at the tick something does — each cause here, through the
+//! public API only, the result checked after each: the target entity or its parent moving,
+//! an ancestor moving, turning or getting a new parent, a joint or its limits edited, a
+//! setting edited, the target replaced, the pole moving, the target despawned.
+
+use arm_ik::prelude::*;
+use bevy::ecs::change_detection::Tick;
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+
+fn create_app() -> App {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, TransformPlugin, IkPlugin::default()));
+    let step = app.world().resource::<Time<Fixed>>().timestep();
+    app.insert_resource(TimeUpdateStrategy::ManualDuration(step));
+    app.update();
+    app
+}
+
+/// A body (turned and moved), a three-joint arm under it, a ball under a holder entity as
+/// the target, another ball elsewhere, a pole entity for the elbow.
+struct Scene {
+    body: Entity,
+    joints: Vec<Entity>,
+    chain: Entity,
+    holder: Entity,
+    ball: Entity,
+    other: Entity,
+    pole: Entity,
+    /// An entity no chain depends on.
+    stranger: Entity,
+}
+
+fn spawn(app: &mut App) -> Scene {
+    let world = app.world_mut();
+    let body = world
+        .spawn(Transform::from_xyz(1.0, -0.5, 0.0).with_rotation(Quat::from_rotation_z(0.3)))
+        .id();
+    let holder = world.spawn(Transform::from_xyz(0.5, 0.5, 0.0)).id();
+    let ball = world
+        .spawn((Transform::from_xyz(0.2, 1.2, 0.0), ChildOf(holder)))
+        .id();
+    let other = world.spawn(Transform::from_xyz(2.2, 0.4, 0.0)).id();
+    let pole = world.spawn(Transform::from_xyz(3.0, 2.0, 0.0)).id();
+    let stranger = world.spawn(Transform::default()).id();
+    let shoulder = world
+        .spawn((
+            IkJoint::new().with_limits(-2.5, 2.5),
+            Transform::default(),
+            ChildOf(body),
+        ))
+        .id();
+    let elbow = world
+        .spawn((
+            IkJoint::new().with_limits(-2.5, 2.5),
+            Transform::from_xyz(0.0, 1.0, 0.0),
+            ChildOf(shoulder),
+        ))
+        .id();
+    let wrist = world
+        .spawn((
+            IkJoint::new().with_limits(-2.5, 2.5),
+            Transform::from_xyz(0.0, 0.8, 0.0),
+            ChildOf(elbow),
+            IkChain::new(IkTarget::Entity(ball))
+                .with_offset(Vec2::new(0.0, 0.5))
+                .with_bend(IkBend::TowardEntity(pole))
+                .with_max_speed(f32::INFINITY),
+        ))
+        .id();
+    Scene {
+        body,
+        joints: vec![shoulder, elbow, wrist],
+        chain: wrist,
+        holder,
+        ball,
+        other,
+        pole,
+        stranger,
+    }
+}
+
+fn status(app: &App, chain: Entity) -> IkStatus {
+    app.world().get::<IkStatus>(chain).unwrap().clone()
+}
+
+fn world_point(app: &App, e: Entity) -> Vec2 {
+    app.world()
+        .get::<GlobalTransform>(e)
+        .unwrap()
+        .translation()
+        .truncate()
+}
+
+fn drawn_tip(app: &App, chain: Entity) -> Vec2 {
+    let offset = app.world().get::<IkChain>(chain).unwrap().offset;
+    let global = app.world().get::<GlobalTransform>(chain).unwrap();
+    global.transform_point(offset.extend(0.0)).truncate()
+}
+
+/// The change ticks of everything the plugin writes for `scene`'s chain: its solver, its
+/// status, and each joint's `IkJoint` and `Transform`.
+fn touched(app: &App, scene: &Scene) -> Vec<Tick> {
+    let world = app.world();
+    let chain = world.entity(scene.chain);
+    let mut ticks = vec![
+        chain.get_ref::<IkChainSolver>().unwrap().last_changed(),
+        chain.get_ref::<IkStatus>().unwrap().last_changed(),
+    ];
+    for &j in &scene.joints {
+        let e = world.entity(j);
+        ticks.push(e.get_ref::<IkJoint>().unwrap().last_changed());
+        ticks.push(e.get_ref::<Transform>().unwrap().last_changed());
+    }
+    ticks
+}
+
+/// Updates until the chain has come to rest (its run ended and shown, or refused), then
+/// checks that
+/// for 10 more ticks — an entity it does not depend on moving every tick —
+/// the plugin touches nothing of it. Returns how many ticks it took to rest.
+fn rests(app: &mut App, scene: &Scene) -> usize {
+    let mut ticks = 0;
+    loop {
+        app.update();
+        ticks += 1;
+        assert!(ticks < 200, "no rest: {:?}", status(app, scene.chain));
+        let state = status(app, scene.chain).state;
+        if state.is_finished() || state == IkState::Invalid {
+            break;
+        }
+    }
+    // A tick to settle the blend between the last two ticks.
+    app.update();
+    app.update();
+    let before = touched(app, scene);
+    for k in 0..10 {
+        app.world_mut()
+            .get_mut::<Transform>(scene.stranger)
+            .unwrap()
+            .translation
+            .x += 0.01 * k as f32;
+        app.update();
+    }
+    assert_eq!(
+        touched(app, scene),
+        before,
+        "a resting chain was worked on: {:?}",
+        status(app, scene.chain)
+    );
+    ticks
+}
+
+/// One waking cause: `cause` changes something, the next tick must touch the chain (its
+/// solver at least), and `check` sees the result once it rests again.
+fn wakes(
+    app: &mut App,
+    scene: &Scene,
+    what: &str,
+    cause: impl FnOnce(&mut World),
+    check: impl FnOnce(&App),
+) {
+    let before = touched(app, scene);
+    let runs = status(app, scene.chain).runs;
+    cause(app.world_mut());
+    app.update();
+    let after = touched(app, scene);
+    assert_ne!(after[0], before[0], "{what}: the chain did not wake");
+    rests(app, scene);
+    check(app);
+    let s = status(app, scene.chain);
+    assert!(
+        s.runs > runs || s.state == IkState::Invalid,
+        "{what}: no new run: {s:?}"
+    );
+}
+
+fn on_ball(app: &App, scene: &Scene, ball: Entity, what: &str) {
+    let d = drawn_tip(app, scene.chain).distance(world_point(app, ball));
+    assert!(
+        d < 2e-3,
+        "{what}: the tip is {d} from the ball: {:?}",
+        status(app, scene.chain)
+    );
+}
+
+#[test]
+fn a_resting_chain_sleeps_and_every_cause_wakes_it() {
+    let mut app = create_app();
+    let s = spawn(&mut app);
+    rests(&mut app, &s);
+    on_ball(&app, &s, s.ball, "at first");
+
+    let ball = s.ball;
+    wakes(
+        &mut app,
+        &s,
+        "the target entity moving",
+        |w| w.get_mut::<Transform>(ball).unwrap().translation.x += 0.3,
+        |app| on_ball(app, &s, s.ball, "target moved"),
+    );
+    let holder = s.holder;
+    wakes(
+        &mut app,
+        &s,
+        "the target's parent moving",
+        |w| w.get_mut::<Transform>(holder).unwrap().translation.y -= 0.4,
+        |app| on_ball(app, &s, s.ball, "target's parent moved"),
+    );
+    let body = s.body;
+    wakes(
+        &mut app,
+        &s,
+        "an ancestor moving",
+        |w| w.get_mut::<Transform>(body).unwrap().translation.x -= 0.3,
+        |app| on_ball(app, &s, s.ball, "body moved"),
+    );
+    wakes(
+        &mut app,
+        &s,
+        "an ancestor turning",
+        |w| w.get_mut::<Transform>(body).unwrap().rotate_z(-0.5),
+        |app| on_ball(app, &s, s.ball, "body turned"),
+    );
+    wakes(
+        &mut app,
+        &s,
+        "an ancestor getting a new parent",
+        |w| {
+            let carrier = w.spawn(Transform::from_xyz(0.4, 0.1, 0.0)).id();
+            w.entity_mut(body).insert(ChildOf(carrier));
+        },
+        |app| on_ball(app, &s, s.ball, "body reparented"),
+    );
+    let elbow = s.joints[1];
+    wakes(
+        &mut app,
+        &s,
+        "a joint edited",
+        |w| w.get_mut::<IkJoint>(elbow).unwrap().angle += 0.7,
+        |app| on_ball(app, &s, s.ball, "joint edited"),
+    );
+    let shoulder = s.joints[0];
+    wakes(
+        &mut app,
+        &s,
+        "a limit edited",
+        |w| {
+            let mut j = w.get_mut::<IkJoint>(shoulder).unwrap();
+            j.max = j.angle - 0.2;
+        },
+        |app| {
+            let j = app.world().get::<IkJoint>(shoulder).unwrap();
+            assert!(j.angle <= j.max + 1e-6, "limit edited: {j:?}");
+        },
+    );
+    let chain = s.chain;
+    wakes(
+        &mut app,
+        &s,
+        "a setting edited",
+        |w| {
+            let mut j = w.get_mut::<IkJoint>(shoulder).unwrap();
+            j.max = 2.5;
+            w.get_mut::<IkChain>(chain).unwrap().settings.threshold = 1e-4;
+        },
+        |app| on_ball(app, &s, s.ball, "threshold edited"),
+    );
+    let other = s.other;
+    wakes(
+        &mut app,
+        &s,
+        "the target replaced",
+        |w| w.get_mut::<IkChain>(chain).unwrap().target = IkTarget::Entity(other),
+        |app| on_ball(app, &s, s.other, "target replaced"),
+    );
+    let pole = s.pole;
+    let side = |app: &App| {
+        // Which side of the root–target line the elbow lies on.
+        let root = world_point(app, s.joints[0]);
+        let elbow = world_point(app, s.joints[1]);
+        let target = world_point(app, s.other);
+        (target - root).perp_dot(elbow - root).signum()
+    };
+    let was = side(&app);
+    wakes(
+        &mut app,
+        &s,
+        "the pole moving across",
+        |w| {
+            // Far off the root–target line, on the side the elbow is not.
+            let root = w.get::<GlobalTransform>(shoulder).unwrap().translation().truncate();
+            let target = w.get::<GlobalTransform>(other).unwrap().translation().truncate();
+            let across = (root + target) / 2.0 - (target - root).perp().normalize() * 2.0 * was;
+            w.get_mut::<Transform>(pole).unwrap().translation = across.extend(0.0);
+        },
+        |app| on_ball(app, &s, s.other, "pole moved"),
+    );
+    assert_ne!(side(&app), was, "the elbow did not follow the pole across");
+    wakes(
+        &mut app,
+        &s,
+        "the target despawned",
+        |w| {
+            w.entity_mut(other).despawn();
+        },
+        |app| {
+            let st = status(app, chain);
+            assert_eq!(st.state, IkState::Invalid, "{st:?}");
+            assert!(st.problem.as_deref().unwrap_or("").contains("target entity"));
+        },
+    );
+}
+
+/// A crowd at rest wakes only the chain whose target moved: the others stay untouched.
+#[test]
+fn only_the_chain_whose_target_moved_wakes() {
+    let mut app = create_app();
+    let a = spawn(&mut app);
+    let b = spawn(&mut app);
+    rests(&mut app, &a);
+    let b_before = touched(&app, &b);
+    wakes(
+        &mut app,
+        &a,
+        "a's ball moving",
+        |w| w.get_mut::<Transform>(a.ball).unwrap().translation.x += 0.2,
+        |app| on_ball(app, &a, a.ball, "a's ball moved"),
+    );
+    assert_eq!(touched(&app, &b), b_before, "b was worked on");
+}
