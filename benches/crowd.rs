@@ -50,7 +50,10 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        LIVE.fetch_add(new_size as isize - layout.size() as isize, Ordering::Relaxed);
+        LIVE.fetch_add(
+            new_size as isize - layout.size() as isize,
+            Ordering::Relaxed,
+        );
         // SAFETY: forwarded unchanged to the system allocator.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -65,7 +68,11 @@ fn live_bytes() -> isize {
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
-    if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v[v.len() / 2]
+    }
 }
 
 /// The three cases.
@@ -237,7 +244,9 @@ fn world(file: &ArmFile, crowd: Crowd, ik: bool) -> App {
             } else {
                 seat.target_at(0, case)
             };
-            let ball = world.spawn((Ball(i), Transform::from_translation(seat.world(start)))).id();
+            let ball = world
+                .spawn((Ball(i), Transform::from_translation(seat.world(start))))
+                .id();
             let mut parent = world.spawn(seat.body).id();
             let mut at = Vec3::new(chain.base.x as f32, chain.base.y as f32, 0.0);
             for link in &chain.links {
@@ -336,10 +345,10 @@ struct Bare {
     settled: bool,
 }
 
-/// The bare loop's median tick for `case`: the same runs as the plugin's, and the shown
-/// pose following the run's best at the default speed limit, in plain vectors over every
-/// core (`std::thread::scope`).
-fn bare_loop(chain: &Chain, seats: &[Seat], case: Case, ticks: usize) -> f64 {
+/// The bare loop's median tick for `case` and its mean iterations a chain a tick: the same
+/// runs as the plugin's, and the shown pose following the run's best at the default speed
+/// limit, in plain vectors over every core (`std::thread::scope`).
+fn bare_loop(chain: &Chain, seats: &[Seat], case: Case, ticks: usize) -> (f64, f64) {
     let (settings, budget) = settings_for(case);
     let settings = settings.mended();
     let rest = chain.rest_pose(settings.constraints);
@@ -371,45 +380,45 @@ fn bare_loop(chain: &Chain, seats: &[Seat], case: Case, ticks: usize) -> f64 {
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let per_thread = state.len().div_ceil(threads).max(1);
     let mut times = Vec::new();
+    let iterations = std::sync::atomic::AtomicU64::new(0);
     for tick in 1..=ticks as u32 {
         let t0 = Instant::now();
         std::thread::scope(|scope| {
             for (part, seats) in state.chunks_mut(per_thread).zip(seats.chunks(per_thread)) {
-                let settings = &settings;
+                let (settings, iterations) = (&settings, &iterations);
                 scope.spawn(move || {
+                    let mut done = 0;
                     for (b, seat) in part.iter_mut().zip(seats) {
                         if case == Case::Tracking {
                             ik::resume_from_best(&b.run, &mut b.solved);
-                            let _ = b.run.start(
-                                chain,
-                                &b.solved,
-                                seat.target_at(tick, case),
-                                settings,
-                            );
+                            let _ =
+                                b.run
+                                    .start(chain, &b.solved, seat.target_at(tick, case), settings);
                             b.settled = false;
                         }
                         if b.settled {
                             continue;
                         }
                         if !b.run.status().is_finished() {
+                            let before = b.run.iterations();
                             b.run.advance(chain, &mut b.solved, settings, budget);
+                            done += u64::from(b.run.iterations().saturating_sub(before));
                         }
                         let heading = ik::pose_to_follow(&b.run, &b.solved);
-                        let share = ik::follow(
-                            chain,
-                            settings.constraints,
-                            &mut b.shown,
-                            heading,
-                            |_| max_turn,
-                        );
+                        let share =
+                            ik::follow(chain, settings.constraints, &mut b.shown, heading, |_| {
+                                max_turn
+                            });
                         b.settled = b.run.status().is_finished() && share >= 1.0;
                     }
+                    iterations.fetch_add(done, std::sync::atomic::Ordering::Relaxed);
                 });
             }
         });
         times.push(t0.elapsed().as_secs_f64() * 1e3);
     }
-    median(times)
+    let iterations = iterations.into_inner() as f64 / (ticks as f64 * seats.len() as f64);
+    (median(times), iterations)
 }
 
 fn main() {
@@ -428,13 +437,14 @@ fn main() {
         std::thread::available_parallelism().map_or(0, |n| n.get())
     );
     println!(
-        "  {:<10} {:>7} {:>10} {:>10} {:>10} {:>10} {:>8} {:>11} {:>11} {:>9} {:>9}",
+        "  {:<10} {:>7} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8} {:>11} {:>11} {:>9} {:>9}",
         "case",
         "chains",
         "IK ms",
         "ns/chain",
         "bare ms",
         "IK / bare",
+        "it/tick",
         "bytes",
         "update ms",
         "no-IK upd",
@@ -525,15 +535,23 @@ fn wanted(case: Case) -> bool {
     std::env::var("ARM_IK_CROWD_CASES").map_or(true, |v| v.split(',').any(|c| c == case.name()))
 }
 
-fn row(case: Case, n: usize, m: &Measured, bare: f64, bytes: f64, bare_update: f64) {
+fn row(
+    case: Case,
+    n: usize,
+    m: &Measured,
+    (bare, iterations): (f64, f64),
+    bytes: f64,
+    bare_update: f64,
+) {
     println!(
-        "  {:<10} {:>7} {:>10.3} {:>10.1} {:>10.3} {:>10.2} {:>8.0} {:>11.3} {:>11.3} {:>9} {:>9}   {:.3} / {:.3} / {:.3} / {:.3}",
+        "  {:<10} {:>7} {:>10.3} {:>10.1} {:>10.3} {:>10.2} {:>8.2} {:>8.0} {:>11.3} {:>11.3} {:>9} {:>9}   {:.3} / {:.3} / {:.3} / {:.3}",
         case.name(),
         n,
         m.ik_ms,
         m.ik_ms * 1e6 / n as f64,
         bare,
         m.ik_ms / bare,
+        iterations,
         bytes,
         m.update_ms,
         bare_update,

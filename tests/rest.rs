@@ -291,8 +291,16 @@ fn a_resting_chain_sleeps_and_every_cause_wakes_it() {
         "the pole moving across",
         |w| {
             // Far off the root–target line, on the side the elbow is not.
-            let root = w.get::<GlobalTransform>(shoulder).unwrap().translation().truncate();
-            let target = w.get::<GlobalTransform>(other).unwrap().translation().truncate();
+            let root = w
+                .get::<GlobalTransform>(shoulder)
+                .unwrap()
+                .translation()
+                .truncate();
+            let target = w
+                .get::<GlobalTransform>(other)
+                .unwrap()
+                .translation()
+                .truncate();
             let across = (root + target) / 2.0 - (target - root).perp().normalize() * 2.0 * was;
             w.get_mut::<Transform>(pole).unwrap().translation = across.extend(0.0);
         },
@@ -309,7 +317,12 @@ fn a_resting_chain_sleeps_and_every_cause_wakes_it() {
         |app| {
             let st = status(app, chain);
             assert_eq!(st.state, IkState::Invalid, "{st:?}");
-            assert!(st.problem.as_deref().unwrap_or("").contains("target entity"));
+            assert!(
+                st.problem
+                    .as_deref()
+                    .unwrap_or("")
+                    .contains("target entity")
+            );
         },
     );
 }

@@ -8,9 +8,7 @@ use bevy::prelude::*;
 use super::components::{IkJoint, IkJointOf};
 use super::measure::IkReshaped;
 use super::resources::IkDisplay;
-use super::solver::{
-    IkChainSolver, IkJointRest, IkJointShown, IkShape, IkWritten, joint_batches,
-};
+use super::solver::{IkChainSolver, IkJointRest, IkJointShown, IkShape, IkWritten, joint_batches};
 use crate::ik::wrap_angle;
 
 /// The angle of `rotation` about z, radians counter-clockwise.
@@ -98,7 +96,9 @@ pub(super) fn display_joints(
             if display.is_changed()
                 || transform.is_changed()
                 || kept.is_added()
-                || joint.last_changed().is_newer_than(written.shown_since, this_run)
+                || joint
+                    .last_changed()
+                    .is_newer_than(written.shown_since, this_run)
             {
                 show(item);
             }

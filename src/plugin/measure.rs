@@ -353,6 +353,7 @@ fn measure(
         resting: false,
         watch: Vec::new(),
         read_tick: Tick::default(),
+        unread: true,
         touched: true,
         state_before: IkState::Idle,
         fresh: false,

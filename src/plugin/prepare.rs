@@ -9,7 +9,7 @@ use super::measure::{
     Measured, ShapeChanges, Skeleton, measure_and_link, measured_status, unlink_path, unmeasurable,
 };
 use super::read::{JointReader, Wakers, read_chain, read_chains};
-use super::solver::{IkChainSolver, IkQuiet};
+use super::solver::IkChainSolver;
 
 /// Measures changed and new chains and reads every chain: see the module's documentation.
 pub(super) fn prepare_chains(
@@ -20,7 +20,6 @@ pub(super) fn prepare_chains(
     skeleton: Skeleton,
     reader: JointReader,
     mut wakers: Wakers,
-    mut quiet: ResMut<IkQuiet>,
 ) {
     let mut claimed = HashSet::new();
     let reshaped = changes.reshaped(&chains);
@@ -53,5 +52,5 @@ pub(super) fn prepare_chains(
         }
     }
     let awake = read_chains(&mut chains, &reader, wakers.wake(), changed);
-    quiet.0 = !awake;
+    wakers.set_awake(awake);
 }

@@ -12,7 +12,7 @@ use super::components::{
 };
 use super::measure::Measured;
 use super::solver::{
-    Hierarchy, IkChainSolver, IkJointRest, IkWritten, for_each_chain, relative_affine,
+    Hierarchy, IkChainSolver, IkJointRest, IkQuiet, IkWritten, for_each_chain, relative_affine,
     watched_affine,
 };
 use crate::ik::{self, Point, RunStatus, Solve};
@@ -39,15 +39,20 @@ pub(super) struct JointReader<'w, 's> {
     watched: Query<'w, 's, (Ref<'static, Transform>, Option<Ref<'static, ChildOf>>)>,
 }
 
+/// An entity whose `Transform` or parent changed.
+type MovedOrReparented = Or<(Changed<Transform>, Changed<ChildOf>)>;
+
 /// What can wake a resting chain besides its own components: anything moved or
 /// reparented since the last tick, and any parent or transform removed (an entity
 /// despawned, say), which wakes every chain.
 #[derive(SystemParam)]
 pub(super) struct Wakers<'w, 's> {
-    moved: Query<'w, 's, (), Or<(Changed<Transform>, Changed<ChildOf>)>>,
+    moved: Query<'w, 's, (), MovedOrReparented>,
     edited: Query<'w, 's, (), (With<IkChainSolver>, Changed<IkChain>)>,
     unparented: RemovedComponents<'w, 's, ChildOf>,
     untransformed: RemovedComponents<'w, 's, Transform>,
+    /// Set when this tick has nothing to solve.
+    quiet: ResMut<'w, IkQuiet>,
 }
 
 /// What [`Wakers`] found this tick.
@@ -79,6 +84,11 @@ impl Wakers<'_, '_> {
             edited: !self.edited.is_empty(),
         }
     }
+
+    /// Says whether any chain may be awake this tick, for the solve stage.
+    pub(super) fn set_awake(&mut self, awake: bool) {
+        self.quiet.0 = !awake;
+    }
 }
 
 impl JointReader<'_, '_> {
@@ -91,7 +101,8 @@ impl JointReader<'_, '_> {
                 transform
                     .last_changed()
                     .is_newer_than(solver.read_tick, this_run)
-                    || parent.is_some_and(|p| p.last_changed().is_newer_than(solver.read_tick, this_run))
+                    || parent
+                        .is_some_and(|p| p.last_changed().is_newer_than(solver.read_tick, this_run))
             }
             // No transform (yet): one added later is a change, as a despawn is a removal.
             Err(_) => false,
@@ -99,9 +110,10 @@ impl JointReader<'_, '_> {
     }
 }
 
-/// Reads every measured chain that is awake or woken (chains in parallel): see the
-/// module's documentation. A resting chain is woken by an edit of its [`IkChain`] or of
-/// one of its joints, or by a change to an entity it watches (`wake`). Returns whether any
+/// Reads every measured chain whose inputs changed since its last read (chains in
+/// parallel): see the module's documentation. An edit of its [`IkChain`] or of one of its
+/// joints, or a change to an entity it watches (`wake`), is one; a chain with none (a
+/// resting chain, or one still moving towards a target that stands still) is not read. Returns whether any
 /// chain may be awake: false when every chain rested at the last tick and nothing could
 /// wake one (`changed`: no chain was measured anew), so that no chain was looked at.
 pub(super) fn read_chains(
@@ -125,12 +137,14 @@ pub(super) fn read_chains(
         Mut<IkChainSolver>,
         Mut<IkStatus>,
     )| {
-        let asleep = solver.resting
-            && !solver.edited
-            && !wake.all
-            && !chain.is_changed()
-            && !(wake.moved && reader.watched_moved(&solver));
-        if !asleep {
+        // Otherwise nothing the last read depended on changed: it would find what it
+        // found then.
+        let changed = solver.edited
+            || solver.unread
+            || wake.all
+            || chain.is_changed()
+            || (wake.moved && reader.watched_moved(&solver));
+        if changed {
             read_chain(&chain, &mut solver, &mut status, reader);
         }
     };
@@ -203,6 +217,7 @@ pub(super) fn read_chain(
     reader: &JointReader,
 ) {
     solver.read_tick = reader.ticks.this_run();
+    solver.unread = false;
     solver.watch.clear();
     let frame = match solver.parent {
         Some(parent) => watched_affine(&reader.hierarchy, parent, &mut solver.watch),

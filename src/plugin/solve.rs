@@ -81,8 +81,7 @@ pub(super) fn solve_chains(
         );
         // A run that ended within its first tick in the state the chain was already in
         // (a tracking chain keeping up with its target) is no news.
-        solver.ended =
-            solver.settled && !(solver.fresh && next.state == solver.state_before);
+        solver.ended = solver.settled && !(solver.fresh && next.state == solver.state_before);
         solver.fresh = false;
         status.set_if_neq(next);
     };

@@ -52,6 +52,8 @@ pub struct IkChainSolver {
     pub(super) watch: Vec<Entity>,
     /// When the chain was last read (the prepare stage's tick).
     pub(super) read_tick: Tick,
+    /// Never read yet (just measured): read at the next tick whatever changed.
+    pub(super) unread: bool,
     /// The joints are to be shown again though no angle changed (a new weight, say).
     pub(super) touched: bool,
     /// The state the chain was in when its current run started, so that a run that
