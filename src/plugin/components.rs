@@ -511,8 +511,10 @@ pub struct IkStatus {
 }
 
 /// Sent to a chain's entity when one of its runs ends, reached or best effort (a run that
-/// starts already within the threshold sends none). Observe it on the entity
-/// (`commands.entity(chain).observe(..)`) or globally (`app.add_observer(..)`).
+/// starts already within the threshold sends none, nor one that ends within its first tick
+/// in the state the chain was already in: a chain keeping up with a moving target). Observe
+/// it on the entity (`commands.entity(chain).observe(..)`) or globally
+/// (`app.add_observer(..)`).
 #[derive(EntityEvent, Debug, Clone, Copy, PartialEq)]
 pub struct IkRunEnded {
     /// The chain's entity.

@@ -44,6 +44,12 @@
 //! the last two fixed ticks ([`IkDisplay`]) and over the animated pose by
 //! [`IkChain::weight`].
 //!
+//! A chain is read only when something its last read depended on changed (its target or
+//! pole entity or their ancestors, its root joint's ancestors, its `IkChain`, its joints);
+//! one whose run has ended and whose shown pose has arrived rests, and costs nothing until
+//! then. [`IkRunEnded`] is not sent for a run that ends within its first tick in the state
+//! the chain was already in (a chain keeping up with a moving target).
+//!
 //! The plugin spawns nothing, reads no input and draws nothing; `IkGizmosPlugin` (feature
 //! `gizmos`) draws every chain on Bevy's gizmos for debugging.
 
@@ -62,6 +68,7 @@ mod read;
 mod resources;
 mod solve;
 mod solver;
+mod wake;
 mod writeback;
 
 pub use components::{

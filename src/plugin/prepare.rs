@@ -8,8 +8,9 @@ use super::components::{IkChain, IkStatus};
 use super::measure::{
     Measured, ShapeChanges, Skeleton, measure_and_link, measured_status, unlink_path, unmeasurable,
 };
-use super::read::{JointReader, Wakers, read_chain, read_chains};
+use super::read::{JointReader, read_chain, read_chains};
 use super::solver::IkChainSolver;
+use super::wake::Wakers;
 
 /// Measures changed and new chains and reads every chain: see the module's documentation.
 pub(super) fn prepare_chains(

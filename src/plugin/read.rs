@@ -12,9 +12,10 @@ use super::components::{
 };
 use super::measure::Measured;
 use super::solver::{
-    Hierarchy, IkChainSolver, IkJointRest, IkQuiet, IkWritten, for_each_chain, relative_affine,
+    Hierarchy, IkChainSolver, IkJointRest, IkWritten, for_each_chain, relative_affine,
     watched_affine,
 };
+use super::wake::Wake;
 use crate::ik::{self, Point, RunStatus, Solve};
 
 /// The joints and hierarchy as reading a chain sees them.
@@ -37,58 +38,6 @@ pub(super) struct JointReader<'w, 's> {
     hierarchy: Hierarchy<'w, 's>,
     /// The change ticks of the entities resting chains watch.
     watched: Query<'w, 's, (Ref<'static, Transform>, Option<Ref<'static, ChildOf>>)>,
-}
-
-/// An entity whose `Transform` or parent changed.
-type MovedOrReparented = Or<(Changed<Transform>, Changed<ChildOf>)>;
-
-/// What can wake a resting chain besides its own components: anything moved or
-/// reparented since the last tick, and any parent or transform removed (an entity
-/// despawned, say), which wakes every chain.
-#[derive(SystemParam)]
-pub(super) struct Wakers<'w, 's> {
-    moved: Query<'w, 's, (), MovedOrReparented>,
-    edited: Query<'w, 's, (), (With<IkChainSolver>, Changed<IkChain>)>,
-    unparented: RemovedComponents<'w, 's, ChildOf>,
-    untransformed: RemovedComponents<'w, 's, Transform>,
-    /// Set when this tick has nothing to solve.
-    quiet: ResMut<'w, IkQuiet>,
-}
-
-/// What [`Wakers`] found this tick.
-#[derive(Clone, Copy)]
-pub(super) struct Wake {
-    /// Something moved: resting chains look at what they watch.
-    moved: bool,
-    /// Every chain is read.
-    all: bool,
-    /// Some chain's [`IkChain`] was edited.
-    edited: bool,
-}
-
-impl Wake {
-    /// Nothing that could wake a chain happened.
-    fn nothing(self) -> bool {
-        !(self.moved || self.all || self.edited)
-    }
-}
-
-impl Wakers<'_, '_> {
-    /// This tick's [`Wake`]: on a tick when nothing moved, this reads only change ticks,
-    /// and stops at the first changed entity otherwise.
-    pub(super) fn wake(&mut self) -> Wake {
-        let removed = self.unparented.read().count() + self.untransformed.read().count();
-        Wake {
-            moved: !self.moved.is_empty(),
-            all: removed > 0,
-            edited: !self.edited.is_empty(),
-        }
-    }
-
-    /// Says whether any chain may be awake this tick, for the solve stage.
-    pub(super) fn set_awake(&mut self, awake: bool) {
-        self.quiet.0 = !awake;
-    }
 }
 
 impl JointReader<'_, '_> {
