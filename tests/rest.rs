@@ -201,6 +201,24 @@ fn a_resting_chain_sleeps_and_every_cause_wakes_it() {
         |w| w.get_mut::<Transform>(ball).unwrap().translation.x += 0.3,
         |app| on_ball(app, &s, s.ball, "target moved"),
     );
+    // A watched entity written with the values it had: the chain is looked at, but its
+    // status, joints and pose stay untouched.
+    {
+        let before = touched(&app, &s);
+        let body = s.body;
+        app.world_mut()
+            .get_mut::<Transform>(body)
+            .unwrap()
+            .set_changed();
+        app.update();
+        app.update();
+        let after = touched(&app, &s);
+        assert_eq!(
+            after[1..],
+            before[1..],
+            "a write of the same values was news"
+        );
+    }
     let holder = s.holder;
     wakes(
         &mut app,

@@ -94,7 +94,11 @@ pub(super) fn read_chains(
             || chain.is_changed()
             || (wake.moved && reader.watched_moved(&solver));
         if changed {
-            read_chain(&chain, &mut solver, &mut status, reader);
+            // The status is written only where the read changed it, so that a chain woken
+            // for nothing (a watched entity written with the same values) is no news.
+            let mut next = status.clone();
+            read_chain(&chain, &mut solver, &mut next, reader);
+            status.set_if_neq(next);
         }
     };
     for_each_chain(chains, read);
