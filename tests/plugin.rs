@@ -11,17 +11,9 @@ use std::sync::{Arc, Mutex};
 
 use arm_ik::prelude::*;
 use bevy::prelude::*;
-use bevy::time::TimeUpdateStrategy;
+use common::{create_app, drawn_tip, status, world_point};
 
-fn create_app() -> App {
-    let mut app = App::new();
-    app.add_plugins((MinimalPlugins, TransformPlugin, IkPlugin::default()));
-    let step = app.world().resource::<Time<Fixed>>().timestep();
-    app.insert_resource(TimeUpdateStrategy::ManualDuration(step));
-    // The first frame's time delta is zero: no fixed tick yet.
-    app.update();
-    app
-}
+mod common;
 
 /// A skeleton under a rotated, moved, scaled body: three joints with unequal links whose
 /// rest directions are not straight on (each child sits off its parent's axis), the last
@@ -71,21 +63,6 @@ fn spawn_skeleton(app: &mut App, target: IkTarget) -> (Vec<Entity>, Entity) {
 
 fn joint(app: &App, e: Entity) -> IkJoint {
     *app.world().get::<IkJoint>(e).expect("a joint")
-}
-
-fn status(app: &App, chain: Entity) -> IkStatus {
-    app.world()
-        .get::<IkStatus>(chain)
-        .expect("a status")
-        .clone()
-}
-
-/// The end effector as Bevy draws it: the chain entity's propagated transform applied to
-/// its offset.
-fn drawn_tip(app: &App, chain: Entity) -> Vec2 {
-    let offset = app.world().get::<IkChain>(chain).unwrap().offset;
-    let global = app.world().get::<GlobalTransform>(chain).unwrap();
-    global.transform_point(offset.extend(0.0)).truncate()
 }
 
 /// Lifts the chain's speed limit, for tests of what the solver reaches in a tick (the
@@ -590,14 +567,6 @@ fn spawn_leg(app: &mut App, body: Entity, target: Vec2, bend: IkBend) -> (Vec<En
         ))
         .id();
     (vec![hip, knee], knee)
-}
-
-fn world_point(app: &App, e: Entity) -> Vec2 {
-    app.world()
-        .get::<GlobalTransform>(e)
-        .unwrap()
-        .translation()
-        .truncate()
 }
 
 /// Which side of the line from `root` to `target` the point `middle` is on: +1 left, −1

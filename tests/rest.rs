@@ -8,16 +8,9 @@
 use arm_ik::prelude::*;
 use bevy::ecs::change_detection::Tick;
 use bevy::prelude::*;
-use bevy::time::TimeUpdateStrategy;
+use common::{create_app, drawn_tip, status, world_point};
 
-fn create_app() -> App {
-    let mut app = App::new();
-    app.add_plugins((MinimalPlugins, TransformPlugin, IkPlugin::default()));
-    let step = app.world().resource::<Time<Fixed>>().timestep();
-    app.insert_resource(TimeUpdateStrategy::ManualDuration(step));
-    app.update();
-    app
-}
+mod common;
 
 /// A body (turned and moved), a three-joint arm under it, a ball under a holder entity as
 /// the target, another ball elsewhere, a pole entity for the elbow.
@@ -80,24 +73,6 @@ fn spawn(app: &mut App) -> Scene {
         pole,
         stranger,
     }
-}
-
-fn status(app: &App, chain: Entity) -> IkStatus {
-    app.world().get::<IkStatus>(chain).unwrap().clone()
-}
-
-fn world_point(app: &App, e: Entity) -> Vec2 {
-    app.world()
-        .get::<GlobalTransform>(e)
-        .unwrap()
-        .translation()
-        .truncate()
-}
-
-fn drawn_tip(app: &App, chain: Entity) -> Vec2 {
-    let offset = app.world().get::<IkChain>(chain).unwrap().offset;
-    let global = app.world().get::<GlobalTransform>(chain).unwrap();
-    global.transform_point(offset.extend(0.0)).truncate()
 }
 
 /// The change ticks of everything the plugin writes for `scene`'s chain: its solver, its

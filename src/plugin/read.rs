@@ -62,9 +62,10 @@ impl JointReader<'_, '_> {
 /// Reads every measured chain whose inputs changed since its last read (chains in
 /// parallel): see the module's documentation. An edit of its [`IkChain`] or of one of its
 /// joints, or a change to an entity it watches (`wake`), is one; a chain with none (a
-/// resting chain, or one still moving towards a target that stands still) is not read. Returns whether any
-/// chain may be awake: false when every chain rested at the last tick and nothing could
-/// wake one (`changed`: no chain was measured anew), so that no chain was looked at.
+/// resting chain, or one still moving towards a target that stands still) is not read.
+/// Returns whether any chain may be awake: false when every chain rested at the last tick
+/// and nothing could wake one (`changed`: no chain was measured anew), so that no chain
+/// was looked at.
 pub(super) fn read_chains(
     chains: &mut Measured,
     reader: &JointReader,
@@ -295,8 +296,7 @@ pub(super) fn read_chain(
             solver.running = true;
             solver.ended = false;
             solver.resting = false;
-            solver.fresh = true;
-            solver.state_before = status.state;
+            solver.started_from = Some(status.state);
             // A run that starts within the threshold, its pose shown, is over at once
             // (and sends no event); any other is written by the solve stage.
             let caught_up = solver.shown == solver.solved;
@@ -414,11 +414,9 @@ pub(super) fn frame_settings(
 fn set_invalid(status: &mut IkStatus, problem: &str) {
     if status.problem.as_deref() != Some(problem) {
         warn!("IK chain: {problem}");
-    }
-    if status.state != IkState::Invalid || status.problem.as_deref() != Some(problem) {
-        status.state = IkState::Invalid;
         status.problem = Some(problem.to_owned());
     }
+    status.state = IkState::Invalid;
 }
 
 /// `status` from the chain's run, which stands at `run_status`, and its shown pose;

@@ -81,8 +81,8 @@ pub(super) fn solve_chains(
         );
         // A run that ended within its first tick in the state the chain was already in
         // (a tracking chain keeping up with its target) is no news.
-        solver.ended = solver.settled && !(solver.fresh && next.state == solver.state_before);
-        solver.fresh = false;
+        let first_tick_from = solver.started_from.take();
+        solver.ended = solver.settled && first_tick_from != Some(next.state);
         status.set_if_neq(next);
     };
     for_each_chain(&mut chains, step);

@@ -56,12 +56,10 @@ pub struct IkChainSolver {
     pub(super) unread: bool,
     /// The joints are to be shown again though no angle changed (a new weight, say).
     pub(super) touched: bool,
-    /// The state the chain was in when its current run started, so that a run that
-    /// ends within its first tick in that same state (a tracking chain keeping up with
-    /// its target) sends no event.
-    pub(super) state_before: super::IkState,
-    /// The run started this tick.
-    pub(super) fresh: bool,
+    /// While the current run is in its first tick, the state the chain was in when it
+    /// started, so that a run that ends then in that same state (a tracking chain keeping
+    /// up with its target) sends no event.
+    pub(super) started_from: Option<super::IkState>,
     /// The share of the IK pose the display shows over the hierarchy's own, 0 to 1.
     pub(super) weight: f32,
     /// The target as the chain was given it, in its frame, before any soft reach.
