@@ -206,7 +206,7 @@ fn world(file: &ArmFile, crowd: Crowd, ik: bool) -> App {
         app.add_plugins(IkPlugin::default());
     }
     app.init_resource::<Stamps>();
-    let before_prepare = (stamp::<0>, move_balls).chain();
+    let before_prepare = (move_balls, stamp::<0>).chain();
     if ik {
         app.add_systems(
             FixedUpdate,

@@ -303,6 +303,19 @@ fn a_resting_chain_sleeps_and_every_cause_wakes_it() {
     wakes(
         &mut app,
         &s,
+        "a joint added above the root",
+        |w| {
+            w.entity_mut(body).insert(IkJoint::new());
+        },
+        |app| {
+            let joints = app.world().get::<IkChainJoints>(chain).map(|j| j.len());
+            assert_eq!(joints, Some(4), "the body did not join the chain");
+            on_ball(app, &s, s.other, "joint added");
+        },
+    );
+    wakes(
+        &mut app,
+        &s,
         "the target despawned",
         |w| {
             w.entity_mut(other).despawn();

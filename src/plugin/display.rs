@@ -52,6 +52,16 @@ type DisplayQuery<'w, 's, F = ()> = Query<
     F,
 >;
 
+/// Set when a joint gets its display state (its chain was measured), until the display
+/// looks: an observer sees it without a pass over every joint's change ticks.
+#[derive(Resource, Debug, Default)]
+pub(super) struct IkNewJoints(bool);
+
+/// Notes a joint new to the display ([`IkNewJoints`]).
+pub(super) fn note_new_joint(_: On<Add, IkJointShown>, mut new: ResMut<IkNewJoints>) {
+    new.0 = true;
+}
+
 /// Turns each joint's `Transform` to its angle, blended between the last two ticks by the
 /// fixed clock's overstep when [`IkDisplay::smoothing`] is on and over the hierarchy's own
 /// pose by its chain's weight; joints in parallel. A rotation found other than the one
@@ -61,20 +71,19 @@ type DisplayQuery<'w, 's, F = ()> = Query<
 ///
 /// Only joints that may show something new are turned: those whose angle changed in the
 /// last two writes (blended between ticks, or just arrived), whose `Transform` someone
-/// else changed, or that are new. When no chain was awake at the last tick, only the last
-/// two kinds can be, and Bevy's change detection finds them without a pass over the rest.
+/// else changed, or that are new. When no chain was awake at the last tick and no joint
+/// is new, only the second kind can be, and Bevy's change detection finds them without a
+/// pass over the rest.
 #[allow(clippy::type_complexity)]
 pub(super) fn display_joints(
     display: Res<IkDisplay>,
     time: Res<Time<Fixed>>,
     reshaped: Res<IkReshaped>,
     written: Res<IkWritten>,
+    mut new: ResMut<IkNewJoints>,
     ticks: SystemChangeTick,
     chains: Query<&IkChainSolver>,
-    mut joints: ParamSet<(
-        DisplayQuery,
-        DisplayQuery<(Or<(Changed<Transform>, Added<IkJointShown>)>,)>,
-    )>,
+    mut joints: ParamSet<(DisplayQuery, DisplayQuery<Changed<Transform>>)>,
 ) {
     let blend = if display.smoothing {
         time.overstep_fraction_f64()
@@ -82,7 +91,8 @@ pub(super) fn display_joints(
         1.0
     };
     let show = |item: Shown| show_joint(item, &chains, &reshaped, blend);
-    if !(written.awake || display.is_changed()) {
+    let new_joints = std::mem::take(&mut new.0);
+    if !(written.awake || display.is_changed() || new_joints) {
         joints.p1().iter_mut().for_each(show);
         return;
     }

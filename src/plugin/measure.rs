@@ -17,6 +17,7 @@ use super::components::{IkChain, IkJoint, IkJointOf, IkState, IkStatus};
 use super::solver::{
     Hierarchy, IkChainSolver, IkJointRest, IkJointShown, IkShape, relative_affine,
 };
+use super::wake::Wake;
 use crate::ik::{self, ChainRun, Point, wrap_angle};
 
 /// The hierarchy as measuring sees it.
@@ -103,7 +104,6 @@ pub(super) struct ShapeChanges<'w, 's> {
     unparented: RemovedComponents<'w, 's, ChildOf>,
     unjointed: RemovedComponents<'w, 's, IkJoint>,
     new_joints: Query<'w, 's, Entity, (Added<IkJoint>, Without<IkShape>)>,
-    edited: Query<'w, 's, Entity, (With<IkChainSolver>, Changed<IkChain>)>,
     parents: Query<'w, 's, &'static ChildOf>,
     queued: Res<'w, IkReshaped>,
 }
@@ -121,9 +121,15 @@ pub(super) type Measured<'w, 's> = Query<
 >;
 
 impl ShapeChanges<'_, '_> {
-    /// The chains whose shape changed since the last tick. On a tick when nothing changed
-    /// this reads only Bevy's change ticks.
-    pub(super) fn reshaped(&mut self, chains: &Measured) -> HashSet<Entity> {
+    /// The chains whose shape changed since the last tick, given what [`Wake`] found and
+    /// the chains whose [`IkChain`] was `edited`. The path entities and joints are looked
+    /// at only when something moved or a joint was added.
+    pub(super) fn reshaped(
+        &mut self,
+        chains: &Measured,
+        wake: Wake,
+        edited: impl Iterator<Item = Entity>,
+    ) -> HashSet<Entity> {
         let mut reshaped: HashSet<Entity> = std::mem::take(
             &mut *self
                 .queued
@@ -133,6 +139,22 @@ impl ShapeChanges<'_, '_> {
         )
         .into_iter()
         .collect();
+        for entity in self.unparented.read().chain(self.unjointed.read()) {
+            if let Ok(shape) = self.shapes.get(entity) {
+                reshaped.insert(shape.chain);
+            }
+        }
+        for entity in edited.filter(|_| wake.edited) {
+            if let Ok((_, chain, solver, _)) = chains.get(entity)
+                && (bits(chain.offset) != solver.offset_bits
+                    || chain.max_joints != solver.max_joints)
+            {
+                reshaped.insert(entity);
+            }
+        }
+        if !wake.hierarchy_changed() {
+            return reshaped;
+        }
         for (shape, transform, parent) in &self.moved {
             let parent = parent.map(ChildOf::parent);
             if *shape != IkShape::of(shape.chain, transform, parent, false) {
@@ -142,19 +164,6 @@ impl ShapeChanges<'_, '_> {
         for (shape, parent) in &self.relinked {
             if !shape.joint() || shape.parent != parent.map(ChildOf::parent) {
                 reshaped.insert(shape.chain);
-            }
-        }
-        for entity in self.unparented.read().chain(self.unjointed.read()) {
-            if let Ok(shape) = self.shapes.get(entity) {
-                reshaped.insert(shape.chain);
-            }
-        }
-        for entity in &self.edited {
-            if let Ok((_, chain, solver, _)) = chains.get(entity)
-                && (bits(chain.offset) != solver.offset_bits
-                    || chain.max_joints != solver.max_joints)
-            {
-                reshaped.insert(entity);
             }
         }
         // A new joint above a chain's root is one that chain takes if it may take more.

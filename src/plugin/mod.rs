@@ -135,6 +135,11 @@ impl Plugin for IkPlugin {
             .init_resource::<solver::IkWritten>()
             .init_resource::<solver::IkQuiet>()
             .init_resource::<measure::IkReshaped>()
+            .init_resource::<wake::IkHierarchyNews>()
+            .init_resource::<display::IkNewJoints>()
+            .add_observer(wake::note_new_parent)
+            .add_observer(wake::note_new_joint)
+            .add_observer(display::note_new_joint)
             .add_observer(measure::unlink_chain::<Insert>)
             .add_observer(measure::unlink_chain::<Remove>)
             .configure_sets(

@@ -23,7 +23,8 @@ pub(super) fn prepare_chains(
     mut wakers: Wakers,
 ) {
     let mut claimed = HashSet::new();
-    let reshaped = changes.reshaped(&chains);
+    let wake = wakers.wake();
+    let reshaped = changes.reshaped(&chains, wake, wakers.edited());
     let changed = !(reshaped.is_empty() && new.is_empty());
     for entity in reshaped {
         let Ok((_, chain, mut solver, mut status)) = chains.get_mut(entity) else {
@@ -52,6 +53,6 @@ pub(super) fn prepare_chains(
             Err(problem) => unmeasurable(entity, &mut status, problem),
         }
     }
-    let awake = read_chains(&mut chains, &reader, wakers.wake(), changed);
+    let awake = read_chains(&mut chains, &reader, wake, changed);
     wakers.set_awake(awake);
 }

@@ -4,21 +4,39 @@
 use bevy::ecs::system::SystemParam;
 use bevy::prelude::*;
 
-use super::components::IkChain;
+use super::components::{IkChain, IkJoint};
 use super::solver::{IkChainSolver, IkQuiet};
 
-/// An entity whose `Transform` or parent changed.
-type MovedOrReparented = Or<(Changed<Transform>, Changed<ChildOf>)>;
+/// What happened in the hierarchy since the last tick looked, as observers saw it: an
+/// entity given a parent (`ChildOf` is immutable, so every new parent is an insert) and a
+/// joint added anywhere. Observers see these without a pass over every entity's change
+/// ticks.
+#[derive(Resource, Debug, Default)]
+pub(super) struct IkHierarchyNews {
+    reparented: bool,
+    joints_added: bool,
+}
+
+/// Notes a new parent for the next tick ([`IkHierarchyNews`]).
+pub(super) fn note_new_parent(_: On<Insert, ChildOf>, mut news: ResMut<IkHierarchyNews>) {
+    news.reparented = true;
+}
+
+/// Notes a new joint for the next tick ([`IkHierarchyNews`]).
+pub(super) fn note_new_joint(_: On<Add, IkJoint>, mut news: ResMut<IkHierarchyNews>) {
+    news.joints_added = true;
+}
 
 /// What can wake a resting chain besides its own components: anything moved or
 /// reparented since the last tick, and any parent or transform removed (an entity
 /// despawned, say), which wakes every chain.
 #[derive(SystemParam)]
 pub(super) struct Wakers<'w, 's> {
-    moved: Query<'w, 's, (), MovedOrReparented>,
-    edited: Query<'w, 's, (), (With<IkChainSolver>, Changed<IkChain>)>,
+    moved: Query<'w, 's, (), Changed<Transform>>,
+    edited: Query<'w, 's, Entity, (With<IkChainSolver>, Changed<IkChain>)>,
     unparented: RemovedComponents<'w, 's, ChildOf>,
     untransformed: RemovedComponents<'w, 's, Transform>,
+    news: ResMut<'w, IkHierarchyNews>,
     /// Set when this tick has nothing to solve.
     quiet: ResMut<'w, IkQuiet>,
 }
@@ -26,12 +44,14 @@ pub(super) struct Wakers<'w, 's> {
 /// What [`Wakers`] found this tick.
 #[derive(Clone, Copy)]
 pub(super) struct Wake {
-    /// Something moved: resting chains look at what they watch.
+    /// Something moved or was reparented: resting chains look at what they watch.
     pub(super) moved: bool,
     /// Every chain is read.
     pub(super) all: bool,
     /// Some chain's [`IkChain`] was edited.
     pub(super) edited: bool,
+    /// A joint was added somewhere.
+    pub(super) joints_added: bool,
 }
 
 impl Wake {
@@ -39,18 +59,31 @@ impl Wake {
     pub(super) fn nothing(self) -> bool {
         !(self.moved || self.all || self.edited)
     }
+
+    /// Whether a chain's shape may have changed in the hierarchy (an entity moved or
+    /// reparented, a joint added): only then are the path entities and joints looked at.
+    pub(super) fn hierarchy_changed(self) -> bool {
+        self.moved || self.joints_added
+    }
 }
 
 impl Wakers<'_, '_> {
     /// This tick's [`Wake`]: on a tick when nothing moved, this reads only change ticks,
-    /// and stops at the first changed entity otherwise.
+    /// once each, and stops at the first changed entity otherwise.
     pub(super) fn wake(&mut self) -> Wake {
         let removed = self.unparented.read().count() + self.untransformed.read().count();
+        let news = std::mem::take(&mut *self.news);
         Wake {
-            moved: !self.moved.is_empty(),
+            moved: news.reparented || !self.moved.is_empty(),
             all: removed > 0,
             edited: !self.edited.is_empty(),
+            joints_added: news.joints_added,
         }
+    }
+
+    /// The chains whose [`IkChain`] was edited since the last tick.
+    pub(super) fn edited(&self) -> impl Iterator<Item = Entity> + '_ {
+        self.edited.iter()
     }
 
     /// Says whether any chain may be awake this tick, for the solve stage.
