@@ -73,6 +73,11 @@ pub struct Run {
     /// attempt or restart bends the limb the other way.
     narrowed: Option<Box<Chain>>,
     narrow: bool,
+    /// Set by `start`, taken by the first iteration: `pivots` and `columns` hold the
+    /// Jacobian at `start_angles`, whose tip is `start_tip`, so that the first iteration
+    /// from the start pose does not evaluate it again.
+    start_evaluated: bool,
+    start_tip: Point,
 }
 
 impl Default for Run {
@@ -112,6 +117,8 @@ impl Default for Run {
             side: 0.0,
             narrowed: None,
             narrow: false,
+            start_evaluated: false,
+            start_tip: Point::ZERO,
         }
     }
 }
@@ -157,7 +164,11 @@ impl Solve for Run {
             0
         };
         self.reach = chain.reach();
-        self.error = self.error_of(chain.tip(angles), angles, settings);
+        // The Jacobian rather than the tip alone: the first iteration starts from it.
+        let tip = chain.jacobian(angles, &mut self.pivots, &mut self.columns);
+        self.start_tip = tip;
+        self.start_evaluated = true;
+        self.error = self.error_of(tip, angles, settings);
         self.best = self.error;
         self.attempt_best = self.error.score;
         self.attempt_start_best = self.error.score;
@@ -175,10 +186,8 @@ impl Solve for Run {
         } else {
             None
         };
-        self.mirror_first = self.bend_point.is_some() && {
-            chain.pivots(angles, &mut self.pivots);
-            !on_side(self.side, chain.base, target, self.pivots[chain.len() / 2])
-        };
+        self.mirror_first = self.bend_point.is_some()
+            && !on_side(self.side, chain.base, target, self.pivots[chain.len() / 2]);
         // A pose that meets the goals but bends the other way than asked (the bend just
         // changed) is not done: a two-joint chain's middle angle has the other sign, a
         // longer chain's middle joint lies on the other side.
@@ -288,10 +297,18 @@ impl Run {
         angles: &mut [f64],
         settings: &SolverSettings,
     ) -> RunStatus {
+        let mut evaluated = std::mem::take(&mut self.start_evaluated);
         if std::mem::take(&mut self.mirror_first) {
             mirror_across(chain, self.target, settings.constraints, angles);
+            evaluated = false;
         }
-        let tip = chain.jacobian(angles, &mut self.pivots, &mut self.columns);
+        // The first iteration from the start pose (the caller left it as it was) reuses
+        // the Jacobian the start evaluated there.
+        let tip = if evaluated && angles[..self.start_angles.len()] == self.start_angles[..] {
+            self.start_tip
+        } else {
+            chain.jacobian(angles, &mut self.pivots, &mut self.columns)
+        };
         let error = self.error_of(tip, angles, settings);
         let score = error.score;
         self.error = error;
