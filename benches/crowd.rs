@@ -469,6 +469,9 @@ fn main() {
         .ok()
         .map(|v| v.split(',').filter_map(|n| n.parse().ok()).collect())
         .unwrap_or_default();
+    // The largest count's bytes a chain, and the bare loop's searching (n, ms, iterations).
+    let mut largest_bytes = None;
+    let mut searching = None;
     for n in [1, 100, 1_000, 10_000, 100_000] {
         if n > max {
             break;
@@ -503,6 +506,7 @@ fn main() {
             true,
         );
         let bytes = (live_bytes() - heap0 - bare_heap) as f64 / n as f64;
+        largest_bytes = Some((n, bytes));
         for case in [Case::Resting, Case::Tracking] {
             if !wanted(case) {
                 continue;
@@ -526,7 +530,70 @@ fn main() {
         );
         let m = measure(&mut app, Case::Searching, ticks);
         let bare = bare_loop(&chain, &seats, Case::Searching, ticks);
+        searching = Some((n, bare));
         row(Case::Searching, n, &m, bare, bytes, bare_update);
+    }
+    limits(largest_bytes, searching);
+}
+
+/// Floating-point operations in one `limit-aware` iteration on the report's five-link arm,
+/// counted from the code: five headings' sine and cosine by the polynomial kernels (a
+/// reduction of 9 and two degree-13 polynomials of 14 each: 37 a heading, 185), forward
+/// kinematics (5 + 20), the Jacobian's columns (10), J Jᵀ (30), the damping and its
+/// eigenvalue test (18), the 2×2 solve (15), each joint's change (15), two passes of limit
+/// tests (20), the clamp and the motion (15), the distance (6): about 340.
+const ITERATION_FLOPS: f64 = 340.0;
+
+/// f64 operations a core can issue a cycle with AVX2 (four lanes) on two vector ports;
+/// Rust fuses no multiply-add by itself, so FMA does not double it.
+const FLOPS_A_CYCLE: f64 = 8.0;
+
+/// What bounds the figures above on this machine, estimated and measured side by side:
+/// the memory a tick streams if it touches each chain's bytes once, and the arithmetic of
+/// an iteration at the CPU's peak beside what the bare loop's iterations took.
+fn limits(largest: Option<(usize, f64)>, searching: Option<(usize, (f64, f64))>) {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    println!("what limits it on this machine:");
+    if let Some((n, bytes)) = largest {
+        let size = (bytes.max(1.0) * n as f64) as usize;
+        let from = vec![1u8; size];
+        let mut to = vec![0u8; size];
+        let mut times = Vec::new();
+        for _ in 0..5 {
+            let t0 = Instant::now();
+            to.copy_from_slice(std::hint::black_box(&from));
+            times.push(t0.elapsed().as_secs_f64() * 1e3);
+            std::hint::black_box(&to);
+        }
+        times.sort_by(f64::total_cmp);
+        println!(
+            "  memory: a tick that touches each of {n} chains' {bytes:.0} bytes once streams {:.0} MB; a plain copy of that much takes {:.3} ms here (median of 5, one thread)",
+            size as f64 / 1e6,
+            times[2]
+        );
+    }
+    let mhz = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|info| {
+            info.lines()
+                .find(|l| l.starts_with("cpu MHz"))
+                .and_then(|l| l.split(':').nth(1))
+                .and_then(|v| v.trim().parse::<f64>().ok())
+        });
+    match mhz {
+        Some(mhz) => println!(
+            "  arithmetic: an iteration of limit-aware on the report's arm is about {ITERATION_FLOPS:.0} f64 operations; at {mhz:.0} MHz and {FLOPS_A_CYCLE:.0} a cycle (AVX2 lanes across chains) that is {:.1} ns a core",
+            ITERATION_FLOPS / (FLOPS_A_CYCLE * mhz * 1e-3)
+        ),
+        None => println!("  arithmetic: the CPU's clock is unknown here (no /proc/cpuinfo)"),
+    }
+    if let Some((n, (bare_ms, iterations))) = searching
+        && iterations > 0.0
+    {
+        println!(
+            "  the bare loop searching {n} chains: {:.1} ns an iteration a core ({iterations:.2} iterations a chain a tick on {threads} threads, the run's bookkeeping and the shown pose's following included)",
+            bare_ms * 1e6 * threads as f64 / (n as f64 * iterations)
+        );
     }
 }
 
