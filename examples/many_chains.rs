@@ -48,6 +48,7 @@ fn main() {
                 move_targets.before(IkSystems::Prepare),
                 clock_start.before(IkSystems::Prepare).after(move_targets),
                 clock_stop.after(IkSystems::Writeback),
+                count_tick,
             ),
         )
         .add_systems(
@@ -83,12 +84,21 @@ struct Orbit {
 }
 
 /// The wall-clock time the plugin's systems took: summed over the spans of this frame
-/// (the fixed ticks' Prepare to Writeback, and Display), with the last 120 frames' sums.
+/// (the fixed ticks' Prepare to Writeback, and Display), with the last 120 frames' sums,
+/// and how many fixed ticks each of those frames ran. A span is wall time: on a machine
+/// whose cores are busy (software rendering, say) it includes the systems' waits for a
+/// free thread.
 #[derive(Resource, Default)]
 struct IkClock {
     started: Option<Instant>,
     this_frame: Duration,
+    ticks_this_frame: u32,
     frames: VecDeque<f32>,
+    ticks: VecDeque<f32>,
+}
+
+fn count_tick(mut clock: ResMut<IkClock>) {
+    clock.ticks_this_frame += 1;
 }
 
 fn clock_start(mut clock: ResMut<IkClock>) {
@@ -103,9 +113,12 @@ fn clock_stop(mut clock: ResMut<IkClock>) {
 
 fn clock_frame(mut clock: ResMut<IkClock>) {
     let ms = std::mem::take(&mut clock.this_frame).as_secs_f32() * 1e3;
+    let ticks = std::mem::take(&mut clock.ticks_this_frame) as f32;
     clock.frames.push_back(ms);
+    clock.ticks.push_back(ticks);
     if clock.frames.len() > 120 {
         clock.frames.pop_front();
+        clock.ticks.pop_front();
     }
 }
 
@@ -276,6 +289,7 @@ fn readout(
     }
     let (frame_median, frame_worst) = median_and_worst(frames.iter().copied());
     let (ik_median, ik_worst) = median_and_worst(clock.frames.iter().copied());
+    let (ticks_median, _) = median_and_worst(clock.ticks.iter().copied());
     let (mut reached, mut moving) = (0, 0);
     for s in &statuses {
         reached += usize::from(s.state == IkState::Reached);
@@ -302,8 +316,12 @@ fn readout(
         });
         ui.label(format!("{reached} at their targets, {moving} moving"));
         ui.label(format!(
-            "IK a frame (its systems alone): median {ik_median:.2} ms, worst {ik_worst:.2} ms"
+            "IK: median {ik_median:.2} ms a frame, worst {ik_worst:.2} ms"
         ));
+        ui.label(format!(
+            "  its systems alone, in {ticks_median:.0} fixed ticks a frame"
+        ));
+        ui.label("  (wall time: waits for busy cores count)");
         if chains > 0 {
             ui.label(format!(
                 "  = {:.0} ns a chain",
