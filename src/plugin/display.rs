@@ -79,8 +79,8 @@ pub(super) fn display_joints(
     display: Res<IkDisplay>,
     time: Res<Time<Fixed>>,
     reshaped: Res<IkReshaped>,
-    written: Res<IkWritten>,
-    mut new: ResMut<IkNewJoints>,
+    // What was written at the last ticks, and whether a joint is new since the last frame.
+    (written, mut new): (Res<IkWritten>, ResMut<IkNewJoints>),
     ticks: SystemChangeTick,
     chains: Query<&IkChainSolver>,
     mut joints: ParamSet<(DisplayQuery, DisplayQuery<Changed<Transform>>)>,
