@@ -3,7 +3,8 @@
 //! change ticks show), and wakes at the tick something does — each cause here, through the
 //! public API only, the result checked after each: the target entity or its parent moving,
 //! an ancestor moving, turning or getting a new parent, a joint or its limits edited, a
-//! setting edited, the target replaced, the pole moving, the target despawned.
+//! setting edited, the target replaced, the pole moving, a joint added above the root, the
+//! target despawned; and a chain on another chain's joint, moved by that chain.
 
 use arm_ik::prelude::*;
 use bevy::ecs::change_detection::Tick;
@@ -349,4 +350,75 @@ fn only_the_chain_whose_target_moved_wakes() {
         |app| on_ball(app, &a, a.ball, "a's ball moved"),
     );
     assert_eq!(touched(&app, &b), b_before, "b was worked on");
+}
+
+/// A chain on a joint of another chain (a finger on the arm's hand) sleeps while the arm
+/// rests, and wakes when the arm moves it: the arm's joints are its frame's ancestors. It
+/// reaches its own target again from where the arm took it.
+#[test]
+fn a_chain_on_another_chain_wakes_when_that_chain_moves_it() {
+    let mut app = create_app();
+    let arm = spawn(&mut app);
+    let world = app.world_mut();
+    let ball = world.spawn(Transform::from_xyz(0.9, 2.0, 0.0)).id();
+    let knuckle = world
+        .spawn((
+            IkJoint::new().with_limits(-2.5, 2.5),
+            Transform::from_xyz(0.0, 0.5, 0.0),
+            ChildOf(arm.chain),
+        ))
+        .id();
+    let tip = world
+        .spawn((
+            IkJoint::new().with_limits(-2.5, 2.5),
+            Transform::from_xyz(0.0, 0.3, 0.0),
+            ChildOf(knuckle),
+            IkChain::new(IkTarget::Entity(ball))
+                .with_offset(Vec2::new(0.0, 0.3))
+                .with_max_speed(f32::INFINITY),
+        ))
+        .id();
+    let finger = Scene {
+        body: arm.body,
+        joints: vec![knuckle, tip],
+        chain: tip,
+        holder: arm.holder,
+        ball,
+        other: arm.other,
+        pole: arm.pole,
+        stranger: arm.stranger,
+    };
+    // Each chain has its own joints, measured in the same tick: the finger's stop below
+    // the arm's end.
+    app.update();
+    let joints =
+        |app: &App, chain: Entity| app.world().get::<IkChainJoints>(chain).map(|j| j.len());
+    assert_eq!(
+        (joints(&app, arm.chain), joints(&app, tip)),
+        (Some(3), Some(2)),
+        "the arm's and the finger's joints"
+    );
+    rests(&mut app, &arm);
+    rests(&mut app, &finger);
+    on_ball(&app, &arm, arm.ball, "the arm at first");
+    on_ball(&app, &finger, ball, "the finger at first");
+    let finger_before = touched(&app, &finger);
+    let runs = status(&app, tip).runs;
+
+    // The arm's target moves: the arm follows, and the finger with it.
+    app.world_mut()
+        .get_mut::<Transform>(arm.ball)
+        .unwrap()
+        .translation
+        .x += 0.3;
+    rests(&mut app, &arm);
+    rests(&mut app, &finger);
+    on_ball(&app, &arm, arm.ball, "the arm after its target moved");
+    on_ball(&app, &finger, ball, "the finger after the arm moved");
+    assert_ne!(
+        touched(&app, &finger)[0],
+        finger_before[0],
+        "the finger did not wake"
+    );
+    assert!(status(&app, tip).runs > runs, "{:?}", status(&app, tip));
 }

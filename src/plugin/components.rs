@@ -202,8 +202,10 @@ pub enum IkGoal {
 /// frame) is the end effector, and it reaches for `target`.
 ///
 /// The chain's joints are the [`IkJoint`]s among this entity and its ancestors, nearest
-/// first, up to `max_joints` of them (0: all of them up to the root) and never one that
-/// already belongs to another chain. The plugin finds them when the chain is added and
+/// first, up to `max_joints` of them (0: all of them up to the root), never one that
+/// already belongs to another chain and none from another chain's end up: a chain on
+/// another chain's hand (a finger on an arm) takes the joints below the hand, and the
+/// hand is its frame, which moves it with the arm. The plugin finds them when the chain is added and
 /// links them to it with the [`IkJointOf`] relationship; link lengths and rest directions
 /// are read from the hierarchy's `Transform`s then, so any skeleton works. A change to that
 /// shape (a joint moved along its parent, a joint added or removed, a new parent anywhere

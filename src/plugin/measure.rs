@@ -35,6 +35,8 @@ pub(super) struct Skeleton<'w, 's> {
     >,
     transforms: Query<'w, 's, (&'static Transform, Option<&'static ChildOf>)>,
     parents: Query<'w, 's, &'static ChildOf>,
+    /// The ends of chains: a chain's joints stop below another chain's end.
+    ends: Query<'w, 's, (), With<IkChain>>,
     hierarchy: Hierarchy<'w, 's>,
 }
 
@@ -254,6 +256,11 @@ fn find_joints(
     let mut path = Vec::new();
     let mut at = Some(entity);
     while let Some(e) = at {
+        // Another chain's end (a finger chain's walk reaching the arm's hand) is where this
+        // chain's frame begins, whichever of the two is measured first.
+        if e != entity && skeleton.ends.contains(e) {
+            break;
+        }
         if let Ok((_, _, _, of)) = skeleton.joints.get(e) {
             let owned_elsewhere = of.is_some_and(|of| of.0 != entity) || claimed.contains(&e);
             if owned_elsewhere {
