@@ -411,14 +411,45 @@ fn a_chain_on_another_chain_wakes_when_that_chain_moves_it() {
         .unwrap()
         .translation
         .x += 0.3;
-    rests(&mut app, &arm);
-    rests(&mut app, &finger);
-    on_ball(&app, &arm, arm.ball, "the arm after its target moved");
-    on_ball(&app, &finger, ball, "the finger after the arm moved");
+    // Nothing else moves meanwhile: only the arm's joints can wake the finger.
+    for _ in 0..4 {
+        app.update();
+    }
     assert_ne!(
         touched(&app, &finger)[0],
         finger_before[0],
         "the finger did not wake"
     );
+    rests(&mut app, &arm);
+    rests(&mut app, &finger);
+    on_ball(&app, &arm, arm.ball, "the arm after its target moved");
+    on_ball(&app, &finger, ball, "the finger after the arm moved");
     assert!(status(&app, tip).runs > runs, "{:?}", status(&app, tip));
+}
+
+/// A joint no chain owns (above a chain limited to two joints) is part of the chain's
+/// frame like any other entity: turned by someone else, it wakes the resting chain, which
+/// reaches its ball again.
+#[test]
+fn a_free_joint_above_a_resting_chain_turning_wakes_it() {
+    let mut app = create_app();
+    let arm = spawn(&mut app);
+    app.world_mut()
+        .get_mut::<IkChain>(arm.chain)
+        .unwrap()
+        .max_joints = 2;
+    let shoulder = arm.joints[0];
+    let short = Scene {
+        joints: arm.joints[1..].to_vec(),
+        ..arm
+    };
+    rests(&mut app, &short);
+    on_ball(&app, &short, short.ball, "at first");
+    wakes(
+        &mut app,
+        &short,
+        "the free shoulder turning",
+        |w| w.get_mut::<Transform>(shoulder).unwrap().rotate_z(-0.3),
+        |app| on_ball(app, &short, short.ball, "shoulder turned"),
+    );
 }

@@ -9,6 +9,7 @@ use super::components::{IkJoint, IkJointOf};
 use super::measure::IkReshaped;
 use super::resources::IkDisplay;
 use super::solver::{IkChainSolver, IkJointRest, IkJointShown, IkShape, IkWritten, joint_batches};
+use super::wake::IkJointsMoved;
 use crate::ik::wrap_angle;
 
 /// The angle of `rotation` about z, radians counter-clockwise.
@@ -80,7 +81,7 @@ pub(super) fn display_joints(
     time: Res<Time<Fixed>>,
     reshaped: Res<IkReshaped>,
     // What was written at the last ticks, and whether a joint is new since the last frame.
-    (written, mut new): (Res<IkWritten>, ResMut<IkNewJoints>),
+    (written, mut new, moved): (Res<IkWritten>, ResMut<IkNewJoints>, Res<IkJointsMoved>),
     ticks: SystemChangeTick,
     chains: Query<&IkChainSolver>,
     mut joints: ParamSet<(DisplayQuery, DisplayQuery<Changed<Transform>>)>,
@@ -90,7 +91,7 @@ pub(super) fn display_joints(
     } else {
         1.0
     };
-    let show = |item: Shown| show_joint(item, &chains, &reshaped, blend);
+    let show = |item: Shown| show_joint(item, &chains, &reshaped, &moved, blend);
     let new_joints = std::mem::take(&mut new.0);
     if !(written.awake || display.is_changed() || new_joints) {
         joints.p1().iter_mut().for_each(show);
@@ -120,8 +121,13 @@ fn show_joint(
     (of, rest, mut kept, shape, mut transform, _): Shown,
     chains: &Query<&IkChainSolver>,
     reshaped: &IkReshaped,
+    moved: &IkJointsMoved,
     blend: f64,
 ) {
+    if transform.is_changed() {
+        // Someone else moved it.
+        moved.note();
+    }
     let Ok(solver) = chains.get(of.0) else {
         return;
     };
@@ -150,6 +156,7 @@ fn show_joint(
     let rotation = Quat::from_rotation_z(shown as f32) * rest.rotation;
     if transform.rotation != rotation {
         transform.rotation = rotation;
+        moved.note();
     }
     if kept.written != rotation || kept.base != base {
         let kept = &mut *kept;

@@ -136,6 +136,7 @@ impl Plugin for IkPlugin {
             .init_resource::<solver::IkQuiet>()
             .init_resource::<measure::IkReshaped>()
             .init_resource::<wake::IkHierarchyNews>()
+            .init_resource::<wake::IkJointsMoved>()
             .init_resource::<display::IkNewJoints>()
             .add_observer(wake::note_new_parent)
             .add_observer(wake::note_new_joint)

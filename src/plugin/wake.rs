@@ -1,11 +1,13 @@
 //! What can wake a chain at a tick besides its own components, found from Bevy's change
 //! ticks before the chains are read ([`read`](super::read) looks at what each one watches).
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use bevy::ecs::system::SystemParam;
 use bevy::prelude::*;
 
 use super::components::{IkChain, IkJoint};
-use super::solver::{IkChainSolver, IkQuiet};
+use super::solver::{IkChainSolver, IkJointShown, IkQuiet};
 
 /// What happened in the hierarchy since the last tick looked, as observers saw it: an
 /// entity given a parent (`ChildOf` is immutable, so every new parent is an insert) and a
@@ -15,6 +17,25 @@ use super::solver::{IkChainSolver, IkQuiet};
 pub(super) struct IkHierarchyNews {
     reparented: bool,
     joints_added: bool,
+}
+
+/// Set by the display when a joint's `Transform` changed since it last looked (it turned
+/// the joint, or someone else moved it), until the next tick looks: a chain whose frame is
+/// under another chain's joints (a finger on an arm) wakes when that chain moves them. The
+/// display looks at every joint of a chain whose `Transform` changed anyway, so the
+/// wake-up check need not: it reads the change ticks of the other entities only (free
+/// joints included). A joint moved after
+/// the display and before the next tick (in `First`, say) is seen a frame later.
+#[derive(Resource, Debug, Default)]
+pub(super) struct IkJointsMoved(AtomicBool);
+
+impl IkJointsMoved {
+    /// Notes a joint moved (once, so that the display's threads do not fight over it).
+    pub(super) fn note(&self) {
+        if !self.0.load(Ordering::Relaxed) {
+            self.0.store(true, Ordering::Relaxed);
+        }
+    }
 }
 
 /// Notes a new parent for the next tick ([`IkHierarchyNews`]).
@@ -32,7 +53,9 @@ pub(super) fn note_new_joint(_: On<Add, IkJoint>, mut news: ResMut<IkHierarchyNe
 /// despawned, say), which wakes every chain.
 #[derive(SystemParam)]
 pub(super) struct Wakers<'w, 's> {
-    moved: Query<'w, 's, (), Changed<Transform>>,
+    /// Entities that moved, other than the joints the display turns (it notes those).
+    moved: Query<'w, 's, (), (Changed<Transform>, Without<IkJointShown>)>,
+    joints_moved: Res<'w, IkJointsMoved>,
     edited: Query<'w, 's, Entity, (With<IkChainSolver>, Changed<IkChain>)>,
     unparented: RemovedComponents<'w, 's, ChildOf>,
     untransformed: RemovedComponents<'w, 's, Transform>,
@@ -74,7 +97,9 @@ impl Wakers<'_, '_> {
         let removed = self.unparented.read().count() + self.untransformed.read().count();
         let news = std::mem::take(&mut *self.news);
         Wake {
-            moved: news.reparented || !self.moved.is_empty(),
+            moved: news.reparented
+                || self.joints_moved.0.swap(false, Ordering::Relaxed)
+                || !self.moved.is_empty(),
             all: removed > 0,
             edited: !self.edited.is_empty(),
             joints_added: news.joints_added,
