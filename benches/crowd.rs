@@ -565,11 +565,10 @@ fn limits(largest: Option<(usize, f64)>, searching: Option<(usize, (f64, f64))>)
             times.push(t0.elapsed().as_secs_f64() * 1e3);
             std::hint::black_box(&to);
         }
-        times.sort_by(f64::total_cmp);
         println!(
             "  memory: a tick that touches each of {n} chains' {bytes:.0} bytes once streams {:.0} MB; a plain copy of that much takes {:.3} ms here (median of 5, one thread)",
             size as f64 / 1e6,
-            times[2]
+            median(times)
         );
     }
     let mhz = std::fs::read_to_string("/proc/cpuinfo")

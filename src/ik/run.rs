@@ -73,11 +73,10 @@ pub struct Run {
     /// attempt or restart bends the limb the other way.
     narrowed: Option<Box<Chain>>,
     narrow: bool,
-    /// Set by `start`, taken by the first iteration: `pivots` and `columns` hold the
-    /// Jacobian at `start_angles`, whose tip is `start_tip`, so that the first iteration
-    /// from the start pose does not evaluate it again.
-    start_evaluated: bool,
-    start_tip: Point,
+    /// Set by `start`, taken by the first iteration: the tip at `start_angles`, whose
+    /// Jacobian `pivots` and `columns` hold, so that the first iteration from the start
+    /// pose does not evaluate it again.
+    start_tip: Option<Point>,
 }
 
 impl Default for Run {
@@ -117,8 +116,7 @@ impl Default for Run {
             side: 0.0,
             narrowed: None,
             narrow: false,
-            start_evaluated: false,
-            start_tip: Point::ZERO,
+            start_tip: None,
         }
     }
 }
@@ -166,8 +164,7 @@ impl Solve for Run {
         self.reach = chain.reach();
         // The Jacobian rather than the tip alone: the first iteration starts from it.
         let tip = chain.jacobian(angles, &mut self.pivots, &mut self.columns);
-        self.start_tip = tip;
-        self.start_evaluated = true;
+        self.start_tip = Some(tip);
         self.error = self.error_of(tip, angles, settings);
         self.best = self.error;
         self.attempt_best = self.error.score;
@@ -297,17 +294,16 @@ impl Run {
         angles: &mut [f64],
         settings: &SolverSettings,
     ) -> RunStatus {
-        let mut evaluated = std::mem::take(&mut self.start_evaluated);
+        let mut start_tip = self.start_tip.take();
         if std::mem::take(&mut self.mirror_first) {
             mirror_across(chain, self.target, settings.constraints, angles);
-            evaluated = false;
+            start_tip = None;
         }
         // The first iteration from the start pose (the caller left it as it was) reuses
         // the Jacobian the start evaluated there.
-        let tip = if evaluated && angles[..self.start_angles.len()] == self.start_angles[..] {
-            self.start_tip
-        } else {
-            chain.jacobian(angles, &mut self.pivots, &mut self.columns)
+        let tip = match start_tip {
+            Some(tip) if angles[..self.start_angles.len()] == self.start_angles[..] => tip,
+            _ => chain.jacobian(angles, &mut self.pivots, &mut self.columns),
         };
         let error = self.error_of(tip, angles, settings);
         let score = error.score;

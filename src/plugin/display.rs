@@ -59,7 +59,7 @@ type DisplayQuery<'w, 's, F = ()> = Query<
 pub(super) struct IkNewJoints(bool);
 
 /// Notes a joint new to the display ([`IkNewJoints`]).
-pub(super) fn note_new_joint(_: On<Add, IkJointShown>, mut new: ResMut<IkNewJoints>) {
+pub(super) fn note_joint_to_show(_: On<Add, IkJointShown>, mut new: ResMut<IkNewJoints>) {
     new.0 = true;
 }
 
@@ -80,7 +80,8 @@ pub(super) fn display_joints(
     display: Res<IkDisplay>,
     time: Res<Time<Fixed>>,
     reshaped: Res<IkReshaped>,
-    // What was written at the last ticks, and whether a joint is new since the last frame.
+    // What was written at the last ticks, whether a joint is new since the last frame, and
+    // where to note the joints that moved (for the next tick's wake-up check).
     (written, mut new, moved): (Res<IkWritten>, ResMut<IkNewJoints>, Res<IkJointsMoved>),
     ticks: SystemChangeTick,
     chains: Query<&IkChainSolver>,

@@ -146,12 +146,16 @@ impl ShapeChanges<'_, '_> {
                 reshaped.insert(shape.chain);
             }
         }
-        for entity in edited.filter(|_| wake.edited) {
-            if let Ok((_, chain, solver, _)) = chains.get(entity)
-                && (bits(chain.offset) != solver.offset_bits
-                    || chain.max_joints != solver.max_joints)
-            {
-                reshaped.insert(entity);
+        // Only when the wake-up check found an edit: a pass that finds none reads every
+        // chain's change tick again.
+        if wake.edited {
+            for entity in edited {
+                if let Ok((_, chain, solver, _)) = chains.get(entity)
+                    && (bits(chain.offset) != solver.offset_bits
+                        || chain.max_joints != solver.max_joints)
+                {
+                    reshaped.insert(entity);
+                }
             }
         }
         if !wake.hierarchy_changed() {

@@ -140,7 +140,7 @@ impl Plugin for IkPlugin {
             .init_resource::<display::IkNewJoints>()
             .add_observer(wake::note_new_parent)
             .add_observer(wake::note_new_joint)
-            .add_observer(display::note_new_joint)
+            .add_observer(display::note_joint_to_show)
             .add_observer(measure::unlink_chain::<Insert>)
             .add_observer(measure::unlink_chain::<Remove>)
             .configure_sets(

@@ -24,8 +24,8 @@ pub(super) struct IkHierarchyNews {
 /// under another chain's joints (a finger on an arm) wakes when that chain moves them. The
 /// display looks at every joint of a chain whose `Transform` changed anyway, so the
 /// wake-up check need not: it reads the change ticks of the other entities only (free
-/// joints included). A joint moved after
-/// the display and before the next tick (in `First`, say) is seen a frame later.
+/// joints included). A joint moved after the display and before the next tick (in
+/// `First`, say) is seen a frame later.
 #[derive(Resource, Debug, Default)]
 pub(super) struct IkJointsMoved(AtomicBool);
 
