@@ -189,8 +189,9 @@ impl Chain {
     }
 
     /// Forward kinematics, calling `at(i, pivot)` for each link's pivot; returns the end
-    /// effector. The headings' sines and cosines are taken [`LANES`] at a time, so that the
-    /// polynomial kernels run side by side in vector registers.
+    /// effector. Up to [`CHUNK`] headings are summed first and their sines and cosines then
+    /// taken together, so that the polynomial kernels run side by side in vector registers
+    /// and overlap instead of each waiting on the positions before it.
     #[inline]
     fn walk(&self, angles: &[f64], mut at: impl FnMut(usize, Point)) -> Point {
         let n = self.links.len().min(angles.len());
@@ -198,13 +199,18 @@ impl Chain {
         let mut p = self.base;
         let mut i = 0;
         while i < n {
-            let m = (n - i).min(LANES);
-            let mut h = [0.0; LANES];
+            let m = (n - i).min(CHUNK);
+            let mut h = [0.0; CHUNK];
             for (slot, &a) in h.iter_mut().zip(&angles[i..i + m]) {
                 heading += a;
                 *slot = heading;
             }
-            let (sin, cos) = sin_cos_lanes(h);
+            // As few kernels as the chunk needs, each count's code straight-line.
+            let (sin, cos) = match m.div_ceil(LANES) {
+                1 => sin_cos_lanes::<LANES>(&h),
+                2 => sin_cos_lanes::<{ 2 * LANES }>(&h),
+                _ => sin_cos_lanes::<CHUNK>(&h),
+            };
             for (k, link) in self.links[i..i + m].iter().enumerate() {
                 at(i + k, p);
                 p += Point::new(-sin[k], cos[k]) * link.length;
@@ -311,25 +317,28 @@ pub fn manipulability(columns: &[Point]) -> (f64, f64, f64) {
     (big.sqrt(), small.sqrt(), angle)
 }
 
-/// How many headings forward kinematics takes at once: two f64s fill a vector register of
-/// x86-64's baseline (SSE2).
+/// How many headings one vector register holds: two f64s on x86-64's baseline (SSE2).
 const LANES: usize = 2;
 
-/// sin and cos of each of `x`, without libm calls: a reduction by π/2 (Cody–Waite, three
-/// parts) and fdlibm's minimax kernels on [−π/4, π/4], within an ulp or two of the standard
-/// library. Branch-free for |x| < [`KERNEL_RANGE`] (every heading a chain turns through), so
-/// that the lanes run side by side in vector registers; if any lane is beyond (or NaN), the
-/// whole group goes to the standard library instead.
-#[inline]
-fn sin_cos_lanes(x: [f64; LANES]) -> ([f64; LANES], [f64; LANES]) {
-    let mut sin = [0.0; LANES];
-    let mut cos = [0.0; LANES];
-    if x.iter().all(|v| v.abs() < KERNEL_RANGE) {
-        for k in 0..LANES {
+/// How many headings forward kinematics takes at once: three registers' worth, as many
+/// joints as most chains have, whose kernels a core runs side by side.
+const CHUNK: usize = 3 * LANES;
+
+/// sin and cos of the first `L` of `x` (`L` ≤ [`CHUNK`]), the rest left 0, without libm
+/// calls: a reduction by π/2 (Cody–Waite, three parts) and fdlibm's minimax kernels on
+/// [−π/4, π/4], within an ulp or two of the standard library. Branch-free for
+/// |x| < [`KERNEL_RANGE`] (every heading a chain turns through), so that the lanes run side
+/// by side in vector registers; if any is beyond (or NaN), all go to the standard library.
+#[inline(always)]
+fn sin_cos_lanes<const L: usize>(x: &[f64; CHUNK]) -> ([f64; CHUNK], [f64; CHUNK]) {
+    let mut sin = [0.0; CHUNK];
+    let mut cos = [0.0; CHUNK];
+    if x[..L].iter().all(|v| v.abs() < KERNEL_RANGE) {
+        for k in 0..L {
             (sin[k], cos[k]) = sin_cos_kernel(x[k]);
         }
     } else {
-        for k in 0..LANES {
+        for k in 0..L {
             (sin[k], cos[k]) = x[k].sin_cos();
         }
     }
@@ -416,7 +425,9 @@ mod tests {
         // headings; then the standard library's own range (≥ KERNEL_RANGE) and NaN.
         let mut worst: f64 = 0.0;
         let mut check = |x: [f64; LANES]| {
-            let (s, c) = sin_cos_lanes(x);
+            let mut chunk = [0.0; CHUNK];
+            chunk[..LANES].copy_from_slice(&x);
+            let (s, c) = sin_cos_lanes::<LANES>(&chunk);
             for k in 0..LANES {
                 let (s0, c0) = x[k].sin_cos();
                 if s0.is_nan() {

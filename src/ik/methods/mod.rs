@@ -55,12 +55,13 @@ impl Step<'_> {
     fn task_step(&self, bounded: bool) -> Point {
         let e = (self.target - self.tip) * self.settings.step_fraction;
         let cap = MAX_TASK_STEP * self.reach;
-        let len = e.length();
-        if bounded && len > cap {
-            e * (cap / len)
-        } else {
-            e
+        // Well inside the cap (the usual step) no square root is taken: it would be the
+        // longest wait between the pose and its step.
+        if !bounded || e.x * e.x + e.y * e.y <= 0.99 * (cap * cap) {
+            return e;
         }
+        let len = e.length();
+        if len > cap { e * (cap / len) } else { e }
     }
 
     /// The adaptive λ² at a pose whose J Jᵀ is `normal` (see [`adaptive_damping2`]).
