@@ -533,7 +533,7 @@ fn main() {
         searching = Some((n, bare));
         row(Case::Searching, n, &m, bare, bytes, bare_update);
     }
-    limits(largest_bytes, searching);
+    limits(&chain, largest_bytes, searching);
 }
 
 /// Floating-point operations in one `limit-aware` iteration on the report's five-link arm,
@@ -551,7 +551,7 @@ const FLOPS_A_CYCLE: f64 = 8.0;
 /// What bounds the figures above on this machine, estimated and measured side by side:
 /// the memory a tick streams if it touches each chain's bytes once, and the arithmetic of
 /// an iteration at the CPU's peak beside what the bare loop's iterations took.
-fn limits(largest: Option<(usize, f64)>, searching: Option<(usize, (f64, f64))>) {
+fn limits(chain: &Chain, largest: Option<(usize, f64)>, searching: Option<(usize, (f64, f64))>) {
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!("what limits it on this machine:");
     if let Some((n, bytes)) = largest {
@@ -586,6 +586,10 @@ fn limits(largest: Option<(usize, f64)>, searching: Option<(usize, (f64, f64))>)
         ),
         None => println!("  arithmetic: the CPU's clock is unknown here (no /proc/cpuinfo)"),
     }
+    let (iteration, jacobian) = one_run_in_cache(chain);
+    println!(
+        "  one run alone, in cache, on one core: {iteration:.1} ns an iteration of limit-aware at full steps, of which forward kinematics and the Jacobian {jacobian:.1} ns (medians of 5; each iteration waits on the one before, so one run leaves most of a core's lanes idle)"
+    );
     if let Some((n, (bare_ms, iterations))) = searching
         && iterations > 0.0
     {
@@ -594,6 +598,50 @@ fn limits(largest: Option<(usize, f64)>, searching: Option<(usize, (f64, f64))>)
             bare_ms * 1e6 * threads as f64 / (n as f64 * iterations)
         );
     }
+}
+
+/// One run at a time on the report's arm, from the rest pose to seeded in-limit targets at
+/// the default settings, and the Jacobian alone at seeded poses: each one's ns (medians of
+/// 5 rounds), with everything it touches in cache.
+fn one_run_in_cache(chain: &Chain) -> (f64, f64) {
+    const ROUND_ITERATIONS: u64 = 300_000;
+    let settings = SolverSettings::default();
+    let mut rng = Rng::new(0x0E_2026);
+    let poses: Vec<Vec<f64>> = (0..1024)
+        .map(|_| ik::random_pose(chain, &mut rng))
+        .collect();
+    let targets: Vec<Point> = poses.iter().map(|p| chain.tip(p)).collect();
+    let rest = chain.rest_pose(settings.constraints);
+    let mut angles = rest.clone();
+    let mut run = ik::Run::default();
+    let (mut iteration, mut jacobian) = (Vec::new(), Vec::new());
+    let mut pivots = vec![Point::ZERO; chain.len()];
+    let mut columns = vec![Point::ZERO; chain.len()];
+    for _ in 0..5 {
+        let mut done = 0;
+        let t0 = Instant::now();
+        for target in targets.iter().cycle() {
+            angles.copy_from_slice(&rest);
+            run.start(chain, &angles, *target, &settings)
+                .expect("a finite target");
+            run.finish(chain, &mut angles, &settings);
+            done += u64::from(run.iterations());
+            if done >= ROUND_ITERATIONS {
+                break;
+            }
+        }
+        iteration.push(t0.elapsed().as_secs_f64() * 1e9 / done as f64);
+        let t0 = Instant::now();
+        let mut sum = Point::ZERO;
+        for _ in 0..100 {
+            for pose in &poses {
+                sum += chain.jacobian(std::hint::black_box(pose), &mut pivots, &mut columns);
+            }
+        }
+        std::hint::black_box(sum);
+        jacobian.push(t0.elapsed().as_secs_f64() * 1e9 / (100.0 * poses.len() as f64));
+    }
+    (median(iteration), median(jacobian))
 }
 
 /// Whether `ARM_IK_CROWD_CASES` (a comma-separated list; all when unset) asks for `case`.
