@@ -453,6 +453,37 @@ mod tests {
     }
 
     #[test]
+    fn forward_kinematics_matches_the_plain_sum_for_every_chunk_size() {
+        // Chains of 1 to 14 links cover one, two and three kernel pairs a chunk and chunks
+        // after the first; each pivot against the sum of the standard library's headings.
+        let mut rng = crate::ik::SplitMix64::new(21);
+        for n in 1..=14 {
+            let chain = Chain {
+                base: Point::new(0.3, -0.4),
+                links: (0..n)
+                    .map(|_| Link {
+                        length: rng.range(0.1, 2.0),
+                        limits: Limits::FREE,
+                    })
+                    .collect(),
+            };
+            for _ in 0..50 {
+                let angles: Vec<f64> = (0..n).map(|_| rng.range(-4.0, 4.0)).collect();
+                let mut pivots = vec![Point::ZERO; n];
+                let tip = chain.pivots(&angles, &mut pivots);
+                let (mut p, mut heading) = (chain.base, 0.0);
+                for (i, (link, a)) in chain.links.iter().zip(&angles).enumerate() {
+                    assert!(pivots[i].distance(p) < 1e-12, "{n} links, pivot {i}");
+                    heading += a;
+                    let (s, c) = f64::sin_cos(heading);
+                    p += Point::new(-s, c) * link.length;
+                }
+                assert!(tip.distance(p) < 1e-12, "{n} links: {tip:?} vs {p:?}");
+            }
+        }
+    }
+
+    #[test]
     fn rest_pose_points_straight_up() {
         let tip = arm().tip(&[0.0; 5]);
         assert!((tip.x - 0.5).abs() < 1e-12, "{tip:?}");
