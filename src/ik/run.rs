@@ -77,6 +77,13 @@ pub struct Run {
     /// Jacobian `pivots` and `columns` hold, so that the first iteration from the start
     /// pose does not evaluate it again.
     start_tip: Option<Point>,
+    /// Set when the run ends reached, taken by the next start: the tip at `reached_angles`
+    /// on links of `reached_lengths`, whose Jacobian `pivots` and `columns` still hold, so
+    /// that a start from that very pose (a chain tracking a moving target starts each tick
+    /// where the last run reached) does not evaluate it again.
+    reached_tip: Option<Point>,
+    reached_angles: Vec<f64>,
+    reached_lengths: Vec<f64>,
 }
 
 impl Default for Run {
@@ -117,6 +124,9 @@ impl Default for Run {
             narrowed: None,
             narrow: false,
             start_tip: None,
+            reached_tip: None,
+            reached_angles: Vec::new(),
+            reached_lengths: Vec::new(),
         }
     }
 }
@@ -162,8 +172,13 @@ impl Solve for Run {
             0
         };
         self.reach = chain.reach();
-        // The Jacobian rather than the tip alone: the first iteration starts from it.
-        let tip = chain.jacobian(angles, &mut self.pivots, &mut self.columns);
+        // The Jacobian rather than the tip alone: the first iteration starts from it. The
+        // last run's, if it reached this very pose on these links.
+        let reached = self.reached_tip.take();
+        let tip = match reached {
+            Some(tip) if self.reached_here(chain, angles) => tip,
+            _ => chain.jacobian(angles, &mut self.pivots, &mut self.columns),
+        };
         self.start_tip = Some(tip);
         self.error = self.error_of(tip, angles, settings);
         self.best = self.error;
@@ -190,6 +205,7 @@ impl Solve for Run {
         // longer chain's middle joint lies on the other side.
         let bent_as_asked = !self.mirror_first && !self.two_joints_bent_wrong(chain, angles);
         self.status = if self.error.met && bent_as_asked {
+            self.note_reached(chain, tip, angles);
             RunStatus::Reached
         } else {
             RunStatus::Moving
@@ -328,6 +344,7 @@ impl Run {
                 || self.attempt_iterations >= settings.max_iterations
             {
                 self.status = RunStatus::Reached;
+                self.note_reached(chain, tip, angles);
                 return self.status;
             }
             self.pulled = true;
@@ -389,6 +406,34 @@ impl Run {
             return self.attempt_over(chain, angles, settings, EndReason::Stalled);
         }
         self.status
+    }
+
+    /// Notes that the run reached at `angles`, whose tip is `tip` and whose Jacobian
+    /// `pivots` and `columns` hold (see `reached_tip`).
+    fn note_reached(&mut self, chain: &Chain, tip: Point, angles: &[f64]) {
+        self.reached_tip = Some(tip);
+        self.reached_angles.clear();
+        self.reached_angles
+            .extend_from_slice(&angles[..chain.len()]);
+        self.reached_lengths.clear();
+        self.reached_lengths
+            .extend(chain.links.iter().map(|link| link.length));
+    }
+
+    /// Whether `pivots` and `columns` hold the Jacobian of `chain` at `angles`, as the run
+    /// that reached left them: the same angles and lengths bit for bit, and the same base
+    /// (the first pivot is the base).
+    fn reached_here(&self, chain: &Chain, angles: &[f64]) -> bool {
+        let n = chain.len();
+        fn bits(v: &[f64]) -> impl Iterator<Item = u64> + '_ {
+            v.iter().map(|x| x.to_bits())
+        }
+        angles.len() >= n
+            && bits(&self.reached_angles).eq(bits(&angles[..n]))
+            && bits(&self.reached_lengths).eq(chain.links.iter().map(|l| l.length.to_bits()))
+            && self.pivots.first().is_some_and(|p| {
+                [p.x, p.y].map(f64::to_bits) == [chain.base.x, chain.base.y].map(f64::to_bits)
+            })
     }
 
     /// For a two-joint chain the bend gives a sign: its own copy of the chain with the

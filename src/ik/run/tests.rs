@@ -386,3 +386,56 @@ fn a_two_joint_limb_never_bends_the_other_way_to_get_nearer() {
         }
     }
 }
+
+/// Twelve ticks of a chain tracking a target along a small circle, each a run started
+/// where the last one left the pose, on `links` from tick `changed` on (on `chain` before):
+/// each tick's final angles, bit for bit, and iterations. One run throughout, or a fresh
+/// run each tick (`fresh`); also whether the last start found the last run reached.
+fn track(
+    chain: &Chain,
+    links: &Chain,
+    changed: usize,
+    fresh: bool,
+) -> (Vec<(Vec<u64>, u32)>, bool) {
+    let settings = SolverSettings::default();
+    let centre = chain.tip(&[0.3, -0.5, -0.8, 0.3, 0.1]);
+    let mut angles = chain.rest_pose(true);
+    let mut run = Run::default();
+    let mut found_reached = false;
+    let ticks = (0..12)
+        .map(|tick| {
+            let on = if tick >= changed { links } else { chain };
+            let a = 0.4 * f64::from(tick as u32);
+            let target = centre + Point::new(a.cos(), a.sin()) * 0.05;
+            if fresh {
+                run = Run::default();
+            }
+            crate::ik::resume_from_best(&run, &mut angles);
+            found_reached = run.reached_tip.is_some();
+            run.start(on, &angles, target, &settings).unwrap();
+            run.finish(on, &mut angles, &settings);
+            let bits = angles.iter().map(|a| a.to_bits()).collect();
+            (bits, run.iterations())
+        })
+        .collect();
+    (ticks, found_reached)
+}
+
+#[test]
+fn a_start_where_the_last_run_reached_gives_what_evaluating_it_again_gives() {
+    // One run tick after tick (each start takes the Jacobian the last run reached with)
+    // against a fresh run each tick, bit for bit; then the same with the links lengthened,
+    // and with the base moved, under an unchanged pose: the Jacobian of the old links must
+    // not be taken.
+    let chain = report_arm(true);
+    let mut longer = chain.clone();
+    longer.links[2].length *= 1.1;
+    let mut moved = chain.clone();
+    moved.base += Point::new(0.02, 0.0);
+    for (links, changed) in [(&chain, 0), (&longer, 6), (&moved, 6)] {
+        let (kept, found_reached) = track(&chain, links, changed, false);
+        let (fresh, _) = track(&chain, links, changed, true);
+        assert_eq!(kept, fresh, "changed at tick {changed}");
+        assert!(found_reached, "the last start took the path it is about");
+    }
+}
