@@ -179,6 +179,9 @@ impl Solve for Run {
             Some(tip) if self.reached_here(chain, angles) => tip,
             _ => chain.jacobian(angles, &mut self.pivots, &mut self.columns),
         };
+        // Sized here, so that the iteration that reaches does not allocate.
+        self.reached_angles.resize(n, 0.0);
+        self.reached_lengths.resize(n, 0.0);
         self.start_tip = Some(tip);
         self.error = self.error_of(tip, angles, settings);
         self.best = self.error;
@@ -411,13 +414,15 @@ impl Run {
     /// Notes that the run reached at `angles`, whose tip is `tip` and whose Jacobian
     /// `pivots` and `columns` hold (see `reached_tip`).
     fn note_reached(&mut self, chain: &Chain, tip: Point, angles: &[f64]) {
+        let n = chain.len();
+        if self.reached_angles.len() != n || angles.len() < n {
+            return;
+        }
         self.reached_tip = Some(tip);
-        self.reached_angles.clear();
-        self.reached_angles
-            .extend_from_slice(&angles[..chain.len()]);
-        self.reached_lengths.clear();
-        self.reached_lengths
-            .extend(chain.links.iter().map(|link| link.length));
+        self.reached_angles.copy_from_slice(&angles[..n]);
+        for (length, link) in self.reached_lengths.iter_mut().zip(&chain.links) {
+            *length = link.length;
+        }
     }
 
     /// Whether `pivots` and `columns` hold the Jacobian of `chain` at `angles`, as the run
