@@ -140,13 +140,10 @@ fn show_joint(
             .push(of.0);
     }
     let i = rest.index;
-    let (Some(&before), Some(&now), Some(&offset)) = (
-        solver.previous.get(i),
-        solver.shown.get(i),
-        solver.rest.get(i),
-    ) else {
+    let (Some(&before), Some(&now)) = (solver.previous.get(i), solver.shown.get(i)) else {
         return;
     };
+    let offset = rest.offset;
     let base = if transform.rotation == kept.written {
         kept.base
     } else {

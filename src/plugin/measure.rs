@@ -209,10 +209,19 @@ pub(super) fn measure_and_link(
     let (members, path) = find_joints(entity, chain, skeleton, claimed);
     let (mut solver, rest_rotations) = measure(entity, chain, &members, skeleton)?;
     claimed.extend(members.iter().copied());
-    for (index, (&joint, &rotation)) in members.iter().zip(&rest_rotations).enumerate() {
+    for (index, ((&joint, &rotation), &offset)) in members
+        .iter()
+        .zip(&rest_rotations)
+        .zip(&solver.rest)
+        .enumerate()
+    {
         commands.entity(joint).insert((
             IkJointOf(entity),
-            IkJointRest { rotation, index },
+            IkJointRest {
+                rotation,
+                index,
+                offset,
+            },
             IkJointShown::default(),
         ));
     }

@@ -191,6 +191,10 @@ pub(super) struct IkJointRest {
     pub(super) rotation: Quat,
     /// The joint's place in its chain, 0 at the root.
     pub(super) index: usize,
+    /// The joint's direction at rest relative to its parent link, radians: its chain's
+    /// [`IkChainSolver`] rest offset, kept here too so that the stages that go joint by
+    /// joint (the writeback, the display) find it without a lookup in the chain's buffers.
+    pub(super) offset: f64,
 }
 
 /// What the display keeps of a joint (apart from [`IkJointRest`], which every stage reads):

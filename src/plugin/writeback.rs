@@ -25,11 +25,10 @@ fn write_joint<'a>(
     if solver.resting && !solver.touched {
         return;
     }
-    let (Some(&angle), Some(&offset)) = (solver.shown.get(rest.index), solver.rest.get(rest.index))
-    else {
+    let Some(&angle) = solver.shown.get(rest.index) else {
         return;
     };
-    let angle = (angle - offset) as f32;
+    let angle = (angle - rest.offset) as f32;
     if joint.angle != angle {
         joint.angle = angle;
     } else if solver.touched {
