@@ -174,8 +174,7 @@ impl Solve for Run {
         self.reach = chain.reach();
         // The Jacobian rather than the tip alone: the first iteration starts from it. The
         // last run's, if it reached this very pose on these links.
-        let reached = self.reached_tip.take();
-        let tip = match reached {
+        let tip = match self.reached_tip.take() {
             Some(tip) if self.reached_here(chain, angles) => tip,
             _ => chain.jacobian(angles, &mut self.pivots, &mut self.columns),
         };

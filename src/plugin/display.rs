@@ -143,13 +143,12 @@ fn show_joint(
     let (Some(&before), Some(&now)) = (solver.previous.get(i), solver.shown.get(i)) else {
         return;
     };
-    let offset = rest.offset;
     let base = if transform.rotation == kept.written {
         kept.base
     } else {
         z_angle(transform.rotation * rest.rotation.inverse())
     };
-    let ik = before + (now - before) * blend - offset;
+    let ik = before + (now - before) * blend - rest.offset;
     let shown = blended(base, ik, solver.weight);
     let rotation = Quat::from_rotation_z(shown as f32) * rest.rotation;
     if transform.rotation != rotation {
