@@ -197,6 +197,11 @@ impl Solve for ChainRun {
 }
 
 impl ChainRun {
+    /// The pose the current run started from.
+    pub fn start_angles(&self) -> &[f64] {
+        &self.start
+    }
+
     /// Whether the arm holds still while the run searches at full steps for a better pose.
     pub fn searching(&self) -> bool {
         matches!(self.phase, Phase::Searching(_))

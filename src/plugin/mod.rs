@@ -34,10 +34,10 @@
 //! otherwise), in [`IkSystems`] order: chains whose shape changed (a joint moved along its
 //! parent, added or removed, a new parent from the chain's end to its root) are measured
 //! again, new chains measured from the hierarchy and their joints linked to them
-//! ([`IkJointOf`] / [`IkChainJoints`]); each chain's target and any edited joint or setting
-//! are read, starting a new run from the current pose; every chain
-//! runs up to [`IkChain::iterations_per_tick`] iterations, chains in parallel, and the pose
-//! shown follows the solver's no faster than [`IkChain::max_speed`]; the shown angles
+//! ([`IkJointOf`] / [`IkChainJoints`]) and edited joints taken; then, chains in parallel,
+//! each chain's target and any edited joint or setting are read, starting a new run from
+//! the current pose, the chain runs up to [`IkChain::iterations_per_tick`] iterations, and
+//! the pose shown follows the solver's no faster than [`IkChain::max_speed`]; the shown angles
 //! are written to the joints, [`IkStatus`] is updated and [`IkRunEnded`] is sent for runs
 //! that ended. In `PostUpdate`, after Bevy's animation (`AnimationSystems`) and before
 //! transform propagation, each joint's `Transform` is turned to its angle, blended between
@@ -83,10 +83,12 @@ pub use solver::IkChainSolver;
 /// The plugin's system sets, chained in its schedule in this order.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum IkSystems {
-    /// Changed and new chains measured; targets, edited joints and settings read; runs
-    /// started.
+    /// Changed and new chains measured; edited joints taken; what could wake a resting
+    /// chain found.
     Prepare,
-    /// Solver iterations on every chain, in parallel.
+    /// Each chain whose inputs changed read (its target, settings and edits; a new run
+    /// started), then its iterations run and its shown pose moved: chains in parallel,
+    /// each in one pass.
     Solve,
     /// Angles written to the [`IkJoint`]s, [`IkStatus`] updated, [`IkRunEnded`] sent.
     Writeback,
@@ -133,7 +135,7 @@ impl Plugin for IkPlugin {
         app.insert_resource(IkDisplay { smoothing: fixed })
             .init_resource::<IkControl>()
             .init_resource::<solver::IkWritten>()
-            .init_resource::<solver::IkQuiet>()
+            .init_resource::<wake::IkWake>()
             .init_resource::<measure::IkReshaped>()
             .init_resource::<wake::IkHierarchyNews>()
             .init_resource::<wake::IkJointsMoved>()

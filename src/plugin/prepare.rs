@@ -1,5 +1,6 @@
 //! The first stage of a tick, in one system: chains whose shape changed measured again in
-//! place, new chains measured, then every chain read ([`read`](super::read)).
+//! place, new chains measured, the joints' edits taken, and what could wake a resting chain
+//! found for the solve stage, which reads the chains ([`read`](super::read)).
 
 use bevy::platform::collections::HashSet;
 use bevy::prelude::*;
@@ -8,18 +9,19 @@ use super::components::{IkChain, IkStatus};
 use super::measure::{
     Measured, ShapeChanges, Skeleton, measure_and_link, measured_status, unlink_path, unmeasurable,
 };
-use super::read::{JointReader, read_chain, read_chains};
+use super::read::JointEdits;
 use super::solver::IkChainSolver;
 use super::wake::Wakers;
 
-/// Measures changed and new chains and reads every chain: see the module's documentation.
+/// Measures changed and new chains and takes the joints' edits: see the module's
+/// documentation.
 pub(super) fn prepare_chains(
     mut commands: Commands,
     mut chains: Measured,
     mut new: Query<(Entity, &IkChain, &mut IkStatus), Without<IkChainSolver>>,
     mut changes: ShapeChanges,
     skeleton: Skeleton,
-    reader: JointReader,
+    edits: JointEdits,
     mut wakers: Wakers,
 ) {
     let mut claimed = HashSet::new();
@@ -45,14 +47,13 @@ pub(super) fn prepare_chains(
     }
     for (entity, chain, mut status) in &mut new {
         match measure_and_link(&mut commands, entity, chain, &skeleton, &mut claimed) {
-            Ok(mut solver) => {
+            Ok(solver) => {
                 *status = measured_status(&solver, &status);
-                read_chain(chain, &mut solver, &mut status, &reader);
                 commands.entity(entity).insert(solver);
             }
             Err(problem) => unmeasurable(entity, &mut status, problem),
         }
     }
-    let awake = read_chains(&mut chains, &reader, wake, changed);
-    wakers.set_awake(awake);
+    let edited = edits.take(&mut chains);
+    wakers.tell(wake, edited || changed || edits.awake());
 }

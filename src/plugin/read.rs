@@ -1,8 +1,9 @@
-//! Reading each measured chain every tick: its frame, its target, the joints and settings a
+//! Reading a measured chain at a tick: its frame, its target, the joints and settings a
 //! game edited; a new run starts from the current pose when the target moved or something
-//! was edited.
+//! was edited. The prepare stage takes the joints' edits ([`JointEdits`]); the solve stage
+//! reads each chain that is due ([`read_due`]) just before its iterations, so that a tick
+//! goes over a chain's state once.
 
-use bevy::ecs::change_detection::Tick;
 use bevy::ecs::system::{SystemChangeTick, SystemParam};
 use bevy::math::Affine3A;
 use bevy::prelude::*;
@@ -12,15 +13,14 @@ use super::components::{
 };
 use super::measure::Measured;
 use super::solver::{
-    Hierarchy, IkChainSolver, IkJointRest, IkWritten, for_each_chain, relative_affine,
-    watched_affine,
+    Hierarchy, IkChainSolver, IkJointRest, IkWritten, relative_affine, watched_affine,
 };
 use super::wake::Wake;
 use crate::ik::{self, Point, RunStatus, Solve};
 
-/// The joints and hierarchy as reading a chain sees them.
+/// The joints edited since the plugin last wrote them, for the prepare stage.
 #[derive(SystemParam)]
-pub(super) struct JointReader<'w, 's> {
+pub(super) struct JointEdits<'w, 's> {
     ticks: SystemChangeTick,
     written: Res<'w, IkWritten>,
     edits: Query<
@@ -34,6 +34,40 @@ pub(super) struct JointReader<'w, 's> {
         ),
         Changed<IkJoint>,
     >,
+}
+
+impl JointEdits<'_, '_> {
+    /// Every joint edited since the plugin last wrote the joints goes into its chain's
+    /// solver, in one pass over the joints (edits are rare; most ticks this only reads
+    /// change ticks). Returns whether there was one.
+    pub(super) fn take(&self, chains: &mut Measured) -> bool {
+        let (this_run, written) = (self.ticks.this_run(), self.written.last);
+        let mut any = false;
+        for (entity, of, rest, joint) in &self.edits {
+            if !joint.last_changed().is_newer_than(written, this_run) {
+                continue;
+            }
+            any = true;
+            let Ok((_, chain, mut solver, _)) = chains.get_mut(of.0) else {
+                continue;
+            };
+            if solver.joints.get(rest.index) == Some(&entity) {
+                take_joint(&mut solver, rest.index, &joint, chain.settings.constraints);
+            }
+        }
+        any
+    }
+
+    /// Whether any chain was awake at the last tick.
+    pub(super) fn awake(&self) -> bool {
+        self.written.awake
+    }
+}
+
+/// The joints and hierarchy as reading a chain sees them.
+#[derive(SystemParam)]
+pub(super) struct JointReader<'w, 's> {
+    ticks: SystemChangeTick,
     joints: Query<'w, 's, &'static IkJoint>,
     hierarchy: Hierarchy<'w, 's>,
     /// The change ticks of the entities resting chains watch.
@@ -59,51 +93,21 @@ impl JointReader<'_, '_> {
     }
 }
 
-/// Reads every measured chain whose inputs changed since its last read (chains in
-/// parallel): see the module's documentation. An edit of its [`IkChain`] or of one of its
-/// joints, or a change to an entity it watches (`wake`), is one; a chain with none (a
-/// resting chain, or one still moving towards a target that stands still) is not read.
-/// Returns whether any chain may be awake: false when every chain rested at the last tick
-/// and nothing could wake one (`changed`: no chain was measured anew), so that no chain
-/// was looked at.
-pub(super) fn read_chains(
-    chains: &mut Measured,
-    reader: &JointReader,
+/// Whether a chain is to be read this tick: something its last read depended on changed.
+/// An edit of its [`IkChain`] or of one of its joints, or a change to an entity it watches
+/// (`wake`), is one; a chain with none (a resting chain, or one still moving towards a
+/// target that stands still) would find what it found then.
+pub(super) fn read_due(
+    chain: &Ref<IkChain>,
+    solver: &IkChainSolver,
     wake: Wake,
-    changed: bool,
+    reader: &JointReader,
 ) -> bool {
-    let edits = take_joint_edits(
-        reader.ticks.this_run(),
-        reader.written.last,
-        &reader.edits,
-        chains,
-    );
-    if !(edits || changed || reader.written.awake) && wake.nothing() {
-        return false;
-    }
-    let read = |(_, chain, mut solver, mut status): (
-        Entity,
-        Ref<IkChain>,
-        Mut<IkChainSolver>,
-        Mut<IkStatus>,
-    )| {
-        // Otherwise nothing the last read depended on changed: it would find what it
-        // found then.
-        let changed = solver.edited
-            || solver.unread
-            || wake.all
-            || chain.is_changed()
-            || (wake.moved && reader.watched_moved(&solver));
-        if changed {
-            // The status is written only where the read changed it, so that a chain woken
-            // for nothing (a watched entity written with the same values) is no news.
-            let mut next = status.clone();
-            read_chain(&chain, &mut solver, &mut next, reader);
-            status.set_if_neq(next);
-        }
-    };
-    for_each_chain(chains, read);
-    true
+    solver.edited
+        || solver.unread
+        || wake.all
+        || chain.is_changed()
+        || (wake.moved && reader.watched_moved(solver))
 }
 
 /// Puts joint `i`'s limits and angle (from its authored pose) into the solver's, in the
@@ -138,32 +142,7 @@ fn take_joint(solver: &mut IkChainSolver, i: usize, joint: &IkJoint, constraints
     solver.speeds[i] = joint.speed_limit();
 }
 
-/// Every joint edited since the plugin last wrote the joints goes into its chain's solver,
-/// in one pass over the joints (edits are rare; most ticks this only reads change ticks).
-/// Returns whether there was one.
-fn take_joint_edits(
-    this_run: Tick,
-    written: Tick,
-    edits: &Query<(Entity, &IkJointOf, &IkJointRest, Ref<IkJoint>), Changed<IkJoint>>,
-    chains: &mut Measured,
-) -> bool {
-    let mut any = false;
-    for (entity, of, rest, joint) in edits {
-        if !joint.last_changed().is_newer_than(written, this_run) {
-            continue;
-        }
-        any = true;
-        let Ok((_, chain, mut solver, _)) = chains.get_mut(of.0) else {
-            continue;
-        };
-        if solver.joints.get(rest.index) == Some(&entity) {
-            take_joint(&mut solver, rest.index, &joint, chain.settings.constraints);
-        }
-    }
-    any
-}
-
-/// One chain's part of [`read_chains`].
+/// Reads one chain (see the module's documentation), its status written to `status`.
 pub(super) fn read_chain(
     chain: &IkChain,
     solver: &mut IkChainSolver,

@@ -1,17 +1,20 @@
-//! The solver's iterations for this tick, chains in parallel, and the shown pose following
-//! the solver's under the speed limits.
+//! Each chain read if it is due ([`read`](super::read)), the solver's iterations for this
+//! tick, and the shown pose following the solver's under the speed limits: chains in
+//! parallel, each in one pass.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use bevy::prelude::*;
 
 use super::components::{IkChain, IkStatus};
-use super::read::{frame_settings, write_status};
+use super::read::{JointReader, frame_settings, read_chain, read_due, write_status};
 use super::resources::IkControl;
-use super::solver::{IkChainSolver, IkQuiet, IkWritten, for_each_chain};
+use super::solver::{IkChainSolver, IkWritten, for_each_chain};
+use super::wake::IkWake;
 use crate::ik::{self, Solve};
 
-/// Runs each moving chain's iterations for this tick, up to its
+/// Reads each chain that is due (its target moved, say), then runs each moving chain's
+/// iterations for this tick, up to its
 /// [`IkChain::iterations_per_tick`] (or the steps [`IkControl`] allows while paused), then
 /// moves its shown pose towards the solver's by no more than the speed limits allow in this
 /// tick's time (the schedule's own `Time`). A run ends (its [`IkRunEnded`](super::IkRunEnded)
@@ -20,15 +23,16 @@ pub(super) fn solve_chains(
     time: Res<Time>,
     mut control: ResMut<IkControl>,
     mut written: ResMut<IkWritten>,
-    quiet: Res<IkQuiet>,
-    mut chains: Query<(&IkChain, &mut IkChainSolver, &mut IkStatus)>,
+    found: Res<IkWake>,
+    reader: JointReader,
+    mut chains: Query<(Ref<IkChain>, &mut IkChainSolver, &mut IkStatus)>,
 ) {
     let allowance = if control.paused {
         std::mem::take(&mut control.steps)
     } else {
         u32::MAX
     };
-    if quiet.0 {
+    if found.quiet {
         // Every chain rests and nothing woke one.
         written.awake = false;
         return;
@@ -36,55 +40,68 @@ pub(super) fn solve_chains(
     let dt = time.delta_secs_f64();
     // Set (once, so that the threads do not fight over it) when a chain is awake.
     let awake = AtomicBool::new(false);
-    let step = |(chain, mut solver, mut status): (&IkChain, Mut<IkChainSolver>, Mut<IkStatus>)| {
-        if solver.resting {
-            return;
-        }
-        if !awake.load(Ordering::Relaxed) {
-            awake.store(true, Ordering::Relaxed);
-        }
-        let solver = &mut *solver;
-        solver.previous.clone_from(&solver.shown);
-        if !solver.running || solver.settled {
-            // Shown as it stands from now on: asleep until something wakes it.
-            solver.resting = true;
-            return;
-        }
-        let settings = frame_settings(&chain.settings, solver.scale, solver.joints.len());
-        let budget = chain.iterations_per_tick.max(1).min(allowance);
-        let IkChainSolver {
-            chain: geometry,
-            solved,
-            shown,
-            speeds,
-            run,
-            ..
-        } = solver;
-        if budget > 0 && !run.status().is_finished() {
-            run.advance(geometry, solved, &settings, budget);
-        }
-        let max_speed = chain.speed_limit();
-        let heading_for = ik::pose_to_follow(run, solved);
-        let share = ik::follow(geometry, settings.constraints, shown, heading_for, |i| {
-            speeds[i].min(max_speed) * dt
-        });
-        let caught_up = share >= 1.0;
-        let run_status = run.status();
-        solver.settled = run_status.is_finished() && caught_up;
-        let mut next = status.clone();
-        write_status(
-            &mut next,
-            solver,
-            run_status,
-            chain.settings.mended().threshold,
-            caught_up,
-        );
-        // A run that ended within its first tick in the state the chain was already in
-        // (a tracking chain keeping up with its target) is no news.
-        let first_tick_from = solver.started_from.take();
-        solver.ended = solver.settled && first_tick_from != Some(next.state);
-        status.set_if_neq(next);
-    };
+    let wake = found.wake;
+    let step =
+        |(chain, mut solver, mut status): (Ref<IkChain>, Mut<IkChainSolver>, Mut<IkStatus>)| {
+            // The status is written only where this changed it, so that a chain woken for
+            // nothing (a watched entity written with the same values) is no news.
+            let mut next = None;
+            if read_due(&chain, &solver, wake, &reader) {
+                let read = next.insert(status.clone());
+                read_chain(&chain, &mut solver, read, &reader);
+            }
+            if solver.resting {
+                if let Some(next) = next {
+                    status.set_if_neq(next);
+                }
+                return;
+            }
+            if !awake.load(Ordering::Relaxed) {
+                awake.store(true, Ordering::Relaxed);
+            }
+            let solver = &mut *solver;
+            solver.previous.clone_from(&solver.shown);
+            let mut next = next.unwrap_or_else(|| status.clone());
+            if !solver.running || solver.settled {
+                // Shown as it stands from now on: asleep until something wakes it.
+                solver.resting = true;
+                status.set_if_neq(next);
+                return;
+            }
+            let settings = frame_settings(&chain.settings, solver.scale, solver.joints.len());
+            let budget = chain.iterations_per_tick.max(1).min(allowance);
+            let IkChainSolver {
+                chain: geometry,
+                solved,
+                shown,
+                speeds,
+                run,
+                ..
+            } = solver;
+            if budget > 0 && !run.status().is_finished() {
+                run.advance(geometry, solved, &settings, budget);
+            }
+            let max_speed = chain.speed_limit();
+            let heading_for = ik::pose_to_follow(run, solved);
+            let share = ik::follow(geometry, settings.constraints, shown, heading_for, |i| {
+                speeds[i].min(max_speed) * dt
+            });
+            let caught_up = share >= 1.0;
+            let run_status = run.status();
+            solver.settled = run_status.is_finished() && caught_up;
+            write_status(
+                &mut next,
+                solver,
+                run_status,
+                chain.settings.mended().threshold,
+                caught_up,
+            );
+            // A run that ended within its first tick in the state the chain was already in
+            // (a tracking chain keeping up with its target) is no news.
+            let first_tick_from = solver.started_from.take();
+            solver.ended = solver.settled && first_tick_from != Some(next.state);
+            status.set_if_neq(next);
+        };
     for_each_chain(&mut chains, step);
     written.awake = awake.into_inner();
 }

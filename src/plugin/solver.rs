@@ -50,7 +50,7 @@ pub struct IkChainSolver {
     /// root joint's parent and its ancestors, the target entity and the pole entity and
     /// theirs.
     pub(super) watch: Vec<Entity>,
-    /// When the chain was last read (the prepare stage's tick).
+    /// When the chain was last read (the solve stage's tick).
     pub(super) read_tick: Tick,
     /// Never read yet (just measured): read at the next tick whatever changed.
     pub(super) unread: bool,
@@ -131,6 +131,11 @@ impl IkChainSolver {
     /// The chain's frame in the world: world units per unit of it.
     pub fn scale(&self) -> f64 {
         self.scale
+    }
+
+    /// The pose the current run started from, radians (rest offsets included).
+    pub fn start_angles(&self) -> &[f64] {
+        self.run.start_angles()
     }
 
     /// The angles of the best pose the current run has seen, radians (rest offsets included).
@@ -269,11 +274,6 @@ pub(super) struct IkWritten {
     /// nothing to do.
     pub(super) awake: bool,
 }
-
-/// Every chain rested at the last tick and nothing woke one: this tick has nothing to
-/// solve (set by the prepare stage).
-#[derive(Resource, Debug, Default, Clone, Copy)]
-pub(super) struct IkQuiet(pub(super) bool);
 
 /// Local transforms and parents, for walking the hierarchy.
 pub(super) type Hierarchy<'w, 's> = Query<

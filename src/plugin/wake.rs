@@ -7,7 +7,7 @@ use bevy::ecs::system::SystemParam;
 use bevy::prelude::*;
 
 use super::components::{IkChain, IkJoint};
-use super::solver::{IkChainSolver, IkJointShown, IkQuiet};
+use super::solver::{IkChainSolver, IkJointShown};
 
 /// What happened in the hierarchy since the last tick looked, as observers saw it: an
 /// entity given a parent (`ChildOf` is immutable, so every new parent is an insert) and a
@@ -60,12 +60,22 @@ pub(super) struct Wakers<'w, 's> {
     unparented: RemovedComponents<'w, 's, ChildOf>,
     untransformed: RemovedComponents<'w, 's, Transform>,
     news: ResMut<'w, IkHierarchyNews>,
-    /// Set when this tick has nothing to solve.
-    quiet: ResMut<'w, IkQuiet>,
+    /// What the solve stage is told.
+    found: ResMut<'w, IkWake>,
+}
+
+/// What the prepare stage found at this tick, for the solve stage, which reads the chains
+/// it may have woken ([`read_due`](super::read::read_due)).
+#[derive(Resource, Debug, Default, Clone, Copy)]
+pub(super) struct IkWake {
+    pub(super) wake: Wake,
+    /// Every chain rested at the last tick and nothing could wake one: no chain is looked
+    /// at this tick.
+    pub(super) quiet: bool,
 }
 
 /// What [`Wakers`] found this tick.
-#[derive(Clone, Copy)]
+#[derive(Debug, Default, Clone, Copy)]
 pub(super) struct Wake {
     /// Something moved or was reparented: resting chains look at what they watch.
     pub(super) moved: bool,
@@ -111,8 +121,12 @@ impl Wakers<'_, '_> {
         self.edited.iter()
     }
 
-    /// Says whether any chain may be awake this tick, for the solve stage.
-    pub(super) fn set_awake(&mut self, awake: bool) {
-        self.quiet.0 = !awake;
+    /// Tells the solve stage what `wake` found, and whether any chain may be awake this
+    /// tick (`awake`: one was at the last tick, or one was measured or edited at this one).
+    pub(super) fn tell(&mut self, wake: Wake, awake: bool) {
+        *self.found = IkWake {
+            wake,
+            quiet: !awake && wake.nothing(),
+        };
     }
 }

@@ -9,12 +9,8 @@ use crate::ik::{Chain, Method, Point, Run, RunStatus, Solve, SolverSettings};
 use crate::plugin::{IkChain, IkChainSolver, IkStatus, IkSystems};
 
 pub(super) fn plugin(app: &mut App) {
-    app.init_resource::<Race>().add_systems(
-        FixedUpdate,
-        race_new_runs
-            .after(IkSystems::Prepare)
-            .before(IkSystems::Solve),
-    );
+    app.init_resource::<Race>()
+        .add_systems(FixedUpdate, race_new_runs.after(IkSystems::Solve));
 }
 
 /// The race of the main arm's last run, when enabled.
@@ -80,8 +76,7 @@ pub fn race_methods(
         .collect()
 }
 
-/// Races each new run of the main arm, from the pose it starts from (between the plugin's
-/// start of the run and its first iterations).
+/// Races each new run of the main arm, from the pose it started from.
 fn race_new_runs(
     mut race: ResMut<Race>,
     arms: Query<(&IkChain, &IkChainSolver, &IkStatus), MainArm>,
@@ -98,7 +93,7 @@ fn race_new_runs(
     race.run = status.runs;
     race.curves = race_methods(
         solver.chain(),
-        solver.solved_angles(),
+        solver.start_angles(),
         solver.target(),
         &chain.settings.mended(),
     );

@@ -27,9 +27,6 @@ pub(super) fn plugin(app: &mut App) {
             FixedUpdate,
             (
                 apply_requests.in_set(SceneSystems::Requests),
-                begin_histories
-                    .after(IkSystems::Prepare)
-                    .before(IkSystems::Solve),
                 record_histories.after(IkSystems::Writeback),
             ),
         )
@@ -166,23 +163,19 @@ impl RunHistory {
     }
 }
 
-/// A history begins where each new run starts, before its first iterations.
-fn begin_histories(mut arms: Query<(&IkChainSolver, &IkStatus, &mut RunHistory)>) {
-    for (solver, status, mut history) in &mut arms {
-        if status.runs != history.run {
-            history.run = status.runs;
-            history.begin(solver.distance());
-        }
-    }
-}
-
-/// Each tick that iterated adds its last point to the history. (The last of the solver
-/// systems: it ends the tick's [`SolverTiming`].)
+/// A history begins at the distance each new run started from, and each tick that
+/// iterated adds its last point. (The last of the solver systems: it ends the tick's
+/// [`SolverTiming`].)
 fn record_histories(
     mut timing: ResMut<SolverTiming>,
     mut arms: Query<(&IkChainSolver, &IkStatus, &mut RunHistory)>,
 ) {
     for (solver, status, mut history) in &mut arms {
+        if status.runs != history.run {
+            history.run = status.runs;
+            let chain = solver.chain();
+            history.begin(chain.tip(solver.start_angles()).distance(solver.target()));
+        }
         if history
             .current
             .last()
