@@ -125,20 +125,21 @@ fn show_joint(
     moved: &IkJointsMoved,
     blend: f64,
 ) {
+    // Changed since the display last ran (its own writes are not newer than that): someone
+    // else moved it, perhaps along its parent.
     if transform.is_changed() {
-        // Someone else moved it.
         moved.note();
+        if transform.translation != shape.translation || transform.scale != shape.scale {
+            reshaped
+                .0
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+                .push(of.0);
+        }
     }
     let Ok(solver) = chains.get(of.0) else {
         return;
     };
-    if transform.translation != shape.translation || transform.scale != shape.scale {
-        reshaped
-            .0
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
-            .push(of.0);
-    }
     let i = rest.index;
     let (Some(&before), Some(&now)) = (solver.previous.get(i), solver.shown.get(i)) else {
         return;
