@@ -8,7 +8,7 @@ use bevy::prelude::*;
 use super::components::{IkJoint, IkJointOf};
 use super::measure::IkReshaped;
 use super::resources::IkDisplay;
-use super::solver::{IkChainSolver, IkJointRest, IkJointShown, IkShape, IkWritten, joint_batches};
+use super::solver::{IkChainShown, IkJointRest, IkJointShown, IkShape, IkWritten, joint_batches};
 use super::wake::IkJointsMoved;
 use crate::ik::wrap_angle;
 
@@ -84,7 +84,7 @@ pub(super) fn display_joints(
     // where to note the joints that moved (for the next tick's wake-up check).
     (written, mut new, moved): (Res<IkWritten>, ResMut<IkNewJoints>, Res<IkJointsMoved>),
     ticks: SystemChangeTick,
-    chains: Query<&IkChainSolver>,
+    chains: Query<&IkChainShown>,
     mut joints: ParamSet<(DisplayQuery, DisplayQuery<Changed<Transform>>)>,
 ) {
     let blend = if display.smoothing {
@@ -120,7 +120,7 @@ pub(super) fn display_joints(
 /// One joint's part of [`display_joints`].
 fn show_joint(
     (of, rest, mut kept, shape, mut transform, _): Shown,
-    chains: &Query<&IkChainSolver>,
+    chains: &Query<&IkChainShown>,
     reshaped: &IkReshaped,
     moved: &IkJointsMoved,
     blend: f64,

@@ -15,7 +15,7 @@ use bevy::prelude::*;
 
 use super::components::{IkChain, IkJoint, IkJointOf, IkState, IkStatus};
 use super::solver::{
-    Hierarchy, IkChainSolver, IkJointRest, IkJointShown, IkShape, relative_affine,
+    Hierarchy, IkChainShown, IkChainSolver, IkJointRest, IkJointShown, IkShape, relative_affine,
 };
 use super::wake::Wake;
 use crate::ik::{self, ChainRun, Point, wrap_angle};
@@ -59,7 +59,9 @@ pub(super) fn unlink_path(commands: &mut Commands, path: &[Entity]) {
 /// finds and measures it afresh (or, if it is gone, its joints are free).
 fn unlink(commands: &mut Commands, chain: Entity, solver: &IkChainSolver) {
     unlink_path(commands, &solver.path);
-    commands.entity(chain).try_remove::<IkChainSolver>();
+    commands
+        .entity(chain)
+        .try_remove::<(IkChainSolver, IkChainShown)>();
 }
 
 /// An [`IkChain`] inserted again, or removed (its entity despawned included): its joints

@@ -10,7 +10,7 @@ use super::measure::{
     Measured, ShapeChanges, Skeleton, measure_and_link, measured_status, unlink_path, unmeasurable,
 };
 use super::read::JointEdits;
-use super::solver::IkChainSolver;
+use super::solver::{IkChainShown, IkChainSolver};
 use super::wake::Wakers;
 
 /// Measures changed and new chains and takes the joints' edits: see the module's
@@ -40,7 +40,9 @@ pub(super) fn prepare_chains(
                 *solver = fresh;
             }
             Err(problem) => {
-                commands.entity(entity).remove::<IkChainSolver>();
+                commands
+                    .entity(entity)
+                    .remove::<(IkChainSolver, IkChainShown)>();
                 unmeasurable(entity, &mut status, problem);
             }
         }

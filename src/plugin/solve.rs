@@ -9,7 +9,7 @@ use bevy::prelude::*;
 use super::components::{IkChain, IkStatus};
 use super::read::{JointReader, frame_settings, read_chain, read_due, write_status};
 use super::resources::IkControl;
-use super::solver::{IkChainSolver, IkWritten, for_each_chain};
+use super::solver::{IkChainShown, IkChainSolver, IkWritten, for_each_chain};
 use super::wake::IkWake;
 use crate::ik::{self, Solve};
 
@@ -25,7 +25,12 @@ pub(super) fn solve_chains(
     mut written: ResMut<IkWritten>,
     found: Res<IkWake>,
     reader: JointReader,
-    mut chains: Query<(Ref<IkChain>, &mut IkChainSolver, &mut IkStatus)>,
+    mut chains: Query<(
+        Ref<IkChain>,
+        &mut IkChainSolver,
+        &mut IkStatus,
+        &mut IkChainShown,
+    )>,
 ) {
     let allowance = if control.paused {
         std::mem::take(&mut control.steps)
@@ -41,67 +46,74 @@ pub(super) fn solve_chains(
     // Set (once, so that the threads do not fight over it) when a chain is awake.
     let awake = AtomicBool::new(false);
     let wake = found.wake;
-    let step =
-        |(chain, mut solver, mut status): (Ref<IkChain>, Mut<IkChainSolver>, Mut<IkStatus>)| {
-            // The status is written only where this changed it, so that a chain woken for
-            // nothing (a watched entity written with the same values) is no news.
-            let mut next = None;
-            if read_due(&chain, &solver, wake, &reader) {
-                let read = next.insert(status.clone());
-                read_chain(&chain, &mut solver, read, &reader);
-            }
-            if solver.resting {
-                if let Some(next) = next {
-                    status.set_if_neq(next);
-                }
-                return;
-            }
-            if !awake.load(Ordering::Relaxed) {
-                awake.store(true, Ordering::Relaxed);
-            }
-            let solver = &mut *solver;
-            solver.previous.clone_from(&solver.shown);
-            let mut next = next.unwrap_or_else(|| status.clone());
-            if !solver.running || solver.settled {
-                // Shown as it stands from now on: asleep until something wakes it.
-                solver.resting = true;
+    let step = |(chain, mut solver, mut status, mut chain_shown): (
+        Ref<IkChain>,
+        Mut<IkChainSolver>,
+        Mut<IkStatus>,
+        Mut<IkChainShown>,
+    )| {
+        // The status is written only where this changed it, so that a chain woken for
+        // nothing (a watched entity written with the same values) is no news.
+        let mut next = None;
+        if read_due(&chain, &solver, wake, &reader) {
+            let read = next.insert(status.clone());
+            read_chain(&chain, &mut solver, read, &reader);
+        }
+        if solver.resting {
+            if let Some(next) = next {
                 status.set_if_neq(next);
-                return;
+                chain_shown.copy_from(&solver);
             }
-            let settings = frame_settings(&chain.settings, solver.scale, solver.joints.len());
-            let budget = chain.iterations_per_tick.max(1).min(allowance);
-            let IkChainSolver {
-                chain: geometry,
-                solved,
-                shown,
-                speeds,
-                run,
-                ..
-            } = solver;
-            if budget > 0 && !run.status().is_finished() {
-                run.advance(geometry, solved, &settings, budget);
-            }
-            let max_speed = chain.speed_limit();
-            let heading_for = ik::pose_to_follow(run, solved);
-            let share = ik::follow(geometry, settings.constraints, shown, heading_for, |i| {
-                speeds[i].min(max_speed) * dt
-            });
-            let caught_up = share >= 1.0;
-            let run_status = run.status();
-            solver.settled = run_status.is_finished() && caught_up;
-            write_status(
-                &mut next,
-                solver,
-                run_status,
-                chain.settings.mended().threshold,
-                caught_up,
-            );
-            // A run that ended within its first tick in the state the chain was already in
-            // (a tracking chain keeping up with its target) is no news.
-            let first_tick_from = solver.started_from.take();
-            solver.ended = solver.settled && first_tick_from != Some(next.state);
+            return;
+        }
+        if !awake.load(Ordering::Relaxed) {
+            awake.store(true, Ordering::Relaxed);
+        }
+        let solver = &mut *solver;
+        solver.previous.clone_from(&solver.shown);
+        let mut next = next.unwrap_or_else(|| status.clone());
+        if !solver.running || solver.settled {
+            // Shown as it stands from now on: asleep until something wakes it.
+            solver.resting = true;
             status.set_if_neq(next);
-        };
+            chain_shown.copy_from(solver);
+            return;
+        }
+        let settings = frame_settings(&chain.settings, solver.scale, solver.joints.len());
+        let budget = chain.iterations_per_tick.max(1).min(allowance);
+        let IkChainSolver {
+            chain: geometry,
+            solved,
+            shown,
+            speeds,
+            run,
+            ..
+        } = solver;
+        if budget > 0 && !run.status().is_finished() {
+            run.advance(geometry, solved, &settings, budget);
+        }
+        let max_speed = chain.speed_limit();
+        let heading_for = ik::pose_to_follow(run, solved);
+        let share = ik::follow(geometry, settings.constraints, shown, heading_for, |i| {
+            speeds[i].min(max_speed) * dt
+        });
+        let caught_up = share >= 1.0;
+        let run_status = run.status();
+        solver.settled = run_status.is_finished() && caught_up;
+        write_status(
+            &mut next,
+            solver,
+            run_status,
+            chain.settings.mended().threshold,
+            caught_up,
+        );
+        // A run that ended within its first tick in the state the chain was already in
+        // (a tracking chain keeping up with its target) is no news.
+        let first_tick_from = solver.started_from.take();
+        solver.ended = solver.settled && first_tick_from != Some(next.state);
+        status.set_if_neq(next);
+        chain_shown.copy_from(solver);
+    };
     for_each_chain(&mut chains, step);
     written.awake = awake.into_inner();
 }

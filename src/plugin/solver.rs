@@ -6,6 +6,7 @@ use bevy::ecs::change_detection::Tick;
 use bevy::ecs::query::{ArchetypeFilter, ArchetypeQueryData, IterQueryData};
 use bevy::math::Affine3A;
 use bevy::prelude::*;
+use smallvec::SmallVec;
 
 use super::components::IkJoint;
 use crate::ik::{self, ChainRun, Point, Solve};
@@ -21,6 +22,7 @@ use crate::ik::{self, ChainRun, Point, Solve};
 /// Reflected as an opaque value: the world inspector shows it, nothing edits it.
 #[derive(Component, Debug, Clone, Reflect)]
 #[reflect(Component, Debug, Clone, opaque)]
+#[require(IkChainShown)]
 pub struct IkChainSolver {
     /// The joints, root first.
     pub(super) joints: Vec<Entity>,
@@ -185,6 +187,37 @@ impl IkChainSolver {
     /// The shown end effector in world coordinates.
     pub fn tip_world(&self) -> Vec2 {
         self.to_world(self.chain.tip(&self.shown))
+    }
+}
+
+/// Joints a chain's [`IkChainShown`] holds inline.
+const INLINE_JOINTS: usize = 6;
+
+/// What the stages that go joint by joint (the writeback, the display) read of a chain, on
+/// the chain beside its [`IkChainSolver`]: copied from the solver at the end of the chain's
+/// solve, so that each joint finds it in one small component of its chain, the angles
+/// inline, rather than behind the solver's buffers.
+#[derive(Component, Debug, Clone, Default)]
+pub(super) struct IkChainShown {
+    pub(super) resting: bool,
+    pub(super) touched: bool,
+    pub(super) weight: f32,
+    /// The solver's shown angles.
+    pub(super) shown: SmallVec<[f64; INLINE_JOINTS]>,
+    /// The shown angles at the tick before.
+    pub(super) previous: SmallVec<[f64; INLINE_JOINTS]>,
+}
+
+impl IkChainShown {
+    /// Copies what the joint-wise stages read from `solver`.
+    pub(super) fn copy_from(&mut self, solver: &IkChainSolver) {
+        self.resting = solver.resting;
+        self.touched = solver.touched;
+        self.weight = solver.weight;
+        self.shown.clear();
+        self.shown.extend_from_slice(&solver.shown);
+        self.previous.clear();
+        self.previous.extend_from_slice(&solver.previous);
     }
 }
 

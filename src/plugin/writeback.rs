@@ -4,13 +4,15 @@ use bevy::ecs::system::SystemChangeTick;
 use bevy::prelude::*;
 
 use super::components::{IkJoint, IkJointOf, IkRunEnded, IkStatus};
-use super::solver::{IkChainSolver, IkJointRest, IkWritten, MIN_JOINT_BATCH, joint_batches};
+use super::solver::{
+    IkChainShown, IkChainSolver, IkJointRest, IkWritten, MIN_JOINT_BATCH, joint_batches,
+};
 
-/// Writes a joint's angle from its chain's solver (`last` caches the chain looked up last),
-/// touching it only if it changed.
+/// Writes a joint's angle from its chain's shown pose (`last` caches the chain looked up
+/// last), touching it only if it changed.
 fn write_joint<'a>(
-    chains: &'a Query<&IkChainSolver>,
-    last: &mut Option<(Entity, &'a IkChainSolver)>,
+    chains: &'a Query<&IkChainShown>,
+    last: &mut Option<(Entity, &'a IkChainShown)>,
     of: &IkJointOf,
     rest: &IkJointRest,
     mut joint: Mut<IkJoint>,
@@ -38,10 +40,10 @@ fn write_joint<'a>(
 }
 
 /// Writes the shown angles to the joints (only those that changed), joints in parallel,
-/// each finding its angle in its chain's solver by its place in the chain.
+/// each finding its angle in its chain's [`IkChainShown`] by its place in the chain.
 pub(super) fn write_joints(
     written: Res<IkWritten>,
-    chains: Query<&IkChainSolver>,
+    chains: Query<&IkChainShown>,
     mut joints: Query<(&IkJointOf, &IkJointRest, &mut IkJoint)>,
 ) {
     if !written.awake {
@@ -74,7 +76,7 @@ pub(super) fn end_ticks(
     mut commands: Commands,
     ticks: SystemChangeTick,
     mut written: ResMut<IkWritten>,
-    mut chains: Query<(Entity, &mut IkChainSolver, &IkStatus)>,
+    mut chains: Query<(Entity, &mut IkChainSolver, &mut IkChainShown, &IkStatus)>,
 ) {
     written.shown_since = written.before;
     written.before = written.last;
@@ -82,12 +84,13 @@ pub(super) fn end_ticks(
     if !written.awake {
         return;
     }
-    for (entity, mut solver, status) in &mut chains {
+    for (entity, mut solver, mut shown, status) in &mut chains {
         if solver.resting && !solver.ended && !solver.touched {
             continue;
         }
         let solver = solver.bypass_change_detection();
         solver.touched = false;
+        shown.bypass_change_detection().touched = false;
         if std::mem::take(&mut solver.ended) {
             commands.trigger(IkRunEnded {
                 entity,
