@@ -3,9 +3,10 @@
 //! exactly one fixed step).
 //!
 //! Frame timeline of every test: update N runs the fixed loop once (`IkSystems::Prepare`
-//! measures new chains and reads targets and edits, `Solve` iterates, `Writeback` writes
-//! the joints' angles and sends `IkRunEnded`), then in `PostUpdate` `IkSystems::Display`
-//! turns the joints' `Transform`s and Bevy propagates them to `GlobalTransform`.
+//! measures new chains and takes the joints' edits, `Solve` reads targets and settings and
+//! iterates, `Writeback` writes the joints' angles and sends `IkRunEnded`), then in
+//! `PostUpdate` `IkSystems::Display` turns the joints' `Transform`s and Bevy propagates
+//! them to `GlobalTransform`.
 
 use std::sync::{Arc, Mutex};
 
@@ -209,6 +210,35 @@ fn a_chain_follows_a_moving_entity_target() {
     }
     assert!(worst < 2e-3, "fell {worst} behind the ball");
     assert!(status(&app, chain).runs > 200, "{:?}", status(&app, chain));
+}
+
+/// A new run starts from the pose the last one ended in, and the solver says so after its
+/// first tick: a game system after `IkSystems::Solve` sees the pose a run started from, its
+/// target, and the run counted.
+#[test]
+fn a_run_says_the_pose_it_started_from() {
+    let mut app = create_app();
+    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
+    app.update();
+    let first = tip_at(&mut app, &joints, chain, &[0.3, -1.2, 0.2]);
+    let second = tip_at(&mut app, &joints, chain, &[-0.4, -0.6, 0.5]);
+    lift_speed_limit(&mut app, chain);
+    set_target(&mut app, chain, IkTarget::Point(first));
+    run_to_end(&mut app, chain, &joints);
+    let solver = app.world().get::<IkChainSolver>(chain).unwrap();
+    let ended_at = solver.solved_angles().to_vec();
+    let runs = status(&app, chain).runs;
+    set_target(&mut app, chain, IkTarget::Point(second));
+    app.update();
+    let solver = app.world().get::<IkChainSolver>(chain).unwrap();
+    assert_eq!(solver.start_angles(), &ended_at[..]);
+    assert_ne!(
+        solver.solved_angles(),
+        &ended_at[..],
+        "the first tick iterated"
+    );
+    assert!(solver.to_world(solver.target()).distance(second) < 1e-4);
+    assert_eq!(status(&app, chain).runs, runs + 1);
 }
 
 #[test]
