@@ -169,9 +169,12 @@ impl ShapeChanges<'_, '_> {
                 reshaped.insert(shape.chain);
             }
         }
-        for (shape, parent) in &self.relinked {
-            if !shape.joint() || shape.parent != parent.map(ChildOf::parent) {
-                reshaped.insert(shape.chain);
+        // Every joint's change ticks, so only when an observer saw a new parent or joint.
+        if wake.relinked {
+            for (shape, parent) in &self.relinked {
+                if !shape.joint() || shape.parent != parent.map(ChildOf::parent) {
+                    reshaped.insert(shape.chain);
+                }
             }
         }
         // A new joint above a chain's root is one that chain takes if it may take more.

@@ -85,6 +85,9 @@ pub(super) struct Wake {
     pub(super) edited: bool,
     /// A joint was added somewhere.
     pub(super) joints_added: bool,
+    /// An entity was given a parent or a joint added somewhere: only then may a joint
+    /// have a new parent or a path entity have become a joint.
+    pub(super) relinked: bool,
 }
 
 impl Wake {
@@ -113,6 +116,7 @@ impl Wakers<'_, '_> {
             all: removed > 0,
             edited: !self.edited.is_empty(),
             joints_added: news.joints_added,
+            relinked: news.reparented || news.joints_added,
         }
     }
 
