@@ -196,9 +196,6 @@ pub(super) fn read_chain(
         solver.resting = false;
     }
     let Some(target_world) = target_world else {
-        if edited {
-            solver.previous.clone_from(&solver.shown);
-        }
         if matches!(chain.target, IkTarget::Entity(_)) {
             // Despawned, or never a transform entity: the chain holds its pose and says so.
             solver.running = false;
@@ -263,7 +260,6 @@ pub(super) fn read_chain(
     solver.run.set_aim(aim);
     take_posture(solver, posture_weight, reader);
     let settings = frame_settings(&chain.settings, scale, solver.joints.len());
-    solver.previous.clone_from(&solver.shown);
     if !edited {
         ik::resume_from_best(&solver.run, &mut solver.solved);
     }

@@ -59,61 +59,69 @@ pub(super) fn solve_chains(
             let read = next.insert(status.clone());
             read_chain(&chain, &mut solver, read, &reader);
         }
-        if solver.resting {
-            if let Some(next) = next {
-                status.set_if_neq(next);
-                chain_shown.copy_from(&solver);
-            }
+        if solver.resting && next.is_none() {
             return;
         }
-        if !awake.load(Ordering::Relaxed) {
-            awake.store(true, Ordering::Relaxed);
-        }
-        let solver = &mut *solver;
-        solver.previous.clone_from(&solver.shown);
         let mut next = next.unwrap_or_else(|| status.clone());
-        if !solver.running || solver.settled {
-            // Shown as it stands from now on: asleep until something wakes it.
-            solver.resting = true;
-            status.set_if_neq(next);
-            chain_shown.copy_from(solver);
-            return;
+        if !solver.resting {
+            if !awake.load(Ordering::Relaxed) {
+                awake.store(true, Ordering::Relaxed);
+            }
+            advance_chain(&chain, &mut solver, &mut next, allowance, dt);
         }
-        let settings = frame_settings(&chain.settings, solver.scale, solver.joints.len());
-        let budget = chain.iterations_per_tick.max(1).min(allowance);
-        let IkChainSolver {
-            chain: geometry,
-            solved,
-            shown,
-            speeds,
-            run,
-            ..
-        } = solver;
-        if budget > 0 && !run.status().is_finished() {
-            run.advance(geometry, solved, &settings, budget);
-        }
-        let max_speed = chain.speed_limit();
-        let heading_for = ik::pose_to_follow(run, solved);
-        let share = ik::follow(geometry, settings.constraints, shown, heading_for, |i| {
-            speeds[i].min(max_speed) * dt
-        });
-        let caught_up = share >= 1.0;
-        let run_status = run.status();
-        solver.settled = run_status.is_finished() && caught_up;
-        write_status(
-            &mut next,
-            solver,
-            run_status,
-            chain.settings.mended().threshold,
-            caught_up,
-        );
-        // A run that ended within its first tick in the state the chain was already in
-        // (a tracking chain keeping up with its target) is no news.
-        let first_tick_from = solver.started_from.take();
-        solver.ended = solver.settled && first_tick_from != Some(next.state);
         status.set_if_neq(next);
-        chain_shown.copy_from(solver);
+        chain_shown.copy_from(&solver);
     };
     for_each_chain(&mut chains, step);
     written.awake = awake.into_inner();
+}
+
+/// One awake chain's part of [`solve_chains`]: the shown pose moves on from the last tick's,
+/// the run iterates up to its budget (`allowance` while paused) and the shown pose follows
+/// it over `dt` seconds; `status` is written from where they stand.
+fn advance_chain(
+    chain: &IkChain,
+    solver: &mut IkChainSolver,
+    status: &mut IkStatus,
+    allowance: u32,
+    dt: f64,
+) {
+    solver.previous.clone_from(&solver.shown);
+    if !solver.running || solver.settled {
+        // Shown as it stands from now on: asleep until something wakes it.
+        solver.resting = true;
+        return;
+    }
+    let settings = frame_settings(&chain.settings, solver.scale, solver.joints.len());
+    let budget = chain.iterations_per_tick.max(1).min(allowance);
+    let IkChainSolver {
+        chain: geometry,
+        solved,
+        shown,
+        speeds,
+        run,
+        ..
+    } = solver;
+    if budget > 0 && !run.status().is_finished() {
+        run.advance(geometry, solved, &settings, budget);
+    }
+    let max_speed = chain.speed_limit();
+    let heading_for = ik::pose_to_follow(run, solved);
+    let share = ik::follow(geometry, settings.constraints, shown, heading_for, |i| {
+        speeds[i].min(max_speed) * dt
+    });
+    let caught_up = share >= 1.0;
+    let run_status = run.status();
+    solver.settled = run_status.is_finished() && caught_up;
+    write_status(
+        status,
+        solver,
+        run_status,
+        chain.settings.mended().threshold,
+        caught_up,
+    );
+    // A run that ended within its first tick in the state the chain was already in (a
+    // tracking chain keeping up with its target) is no news.
+    let first_tick_from = solver.started_from.take();
+    solver.ended = solver.settled && first_tick_from != Some(status.state);
 }
