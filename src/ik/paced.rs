@@ -42,7 +42,6 @@ enum Phase {
 pub struct ChainRun {
     run: Run,
     search: Run,
-    start: Vec<f64>,
     search_angles: Vec<f64>,
     phase: Phase,
     /// Iterations of the search and the glide, beyond the visible run's.
@@ -64,7 +63,6 @@ impl Default for ChainRun {
         Self {
             run: Run::default(),
             search: Run::default(),
-            start: Vec::new(),
             search_angles: Vec::new(),
             phase: Phase::Stepping,
             extra_iterations: 0,
@@ -177,8 +175,6 @@ impl Solve for ChainRun {
         settings: &SolverSettings,
     ) -> Result<RunStatus, BadTarget> {
         let status = self.run.start(chain, angles, target, &visible(settings))?;
-        self.start.clear();
-        self.start.extend_from_slice(angles);
         self.phase = Phase::Stepping;
         self.extra_iterations = 0;
         self.own = false;
@@ -199,7 +195,7 @@ impl Solve for ChainRun {
 impl ChainRun {
     /// The pose the current run started from.
     pub fn start_angles(&self) -> &[f64] {
-        &self.start
+        self.run.start_angles()
     }
 
     /// Whether the arm holds still while the run searches at full steps for a better pose.
@@ -253,7 +249,9 @@ impl ChainRun {
         settings: &SolverSettings,
         reason: EndReason,
     ) -> RunStatus {
-        self.search_angles.clone_from(&self.start);
+        self.search_angles.clear();
+        self.search_angles
+            .extend_from_slice(self.run.start_angles());
         // The target was accepted when the run started.
         let _ = self.search.start(
             chain,

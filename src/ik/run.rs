@@ -151,8 +151,9 @@ impl Solve for Run {
         self.scratch.start(n);
         self.best_angles.clear();
         self.best_angles.extend_from_slice(&angles[..n]);
-        self.accepted.clear();
-        self.accepted.extend_from_slice(&angles[..n]);
+        // Sized only: an attempt's first iteration always takes its pose as the accepted one
+        // (`accepted_error` is the worst), so nothing reads these values before then.
+        self.accepted.resize(n, 0.0);
         self.start_angles.clear();
         self.start_angles.extend_from_slice(&angles[..n]);
         self.accepted_error = Error::WORST;
@@ -182,14 +183,16 @@ impl Solve for Run {
         self.reached_angles.resize(n, 0.0);
         self.reached_lengths.resize(n, 0.0);
         self.start_tip = Some(tip);
-        self.error = self.error_of(tip, angles, settings);
-        self.best = self.error;
-        self.attempt_best = self.error.score;
-        self.attempt_start_best = self.error.score;
+        // From a local: copying the stored field back at once would wait on the store.
+        let error = self.error_of(tip, angles, settings);
+        self.error = error;
+        self.best = error;
+        self.attempt_best = error.score;
+        self.attempt_start_best = error.score;
         self.fruitless = 0;
-        self.window_best = self.error.score;
+        self.window_best = error.score;
         self.window_iterations = 0;
-        self.out_of_reach = out_of_reach(chain, target);
+        self.out_of_reach = out_of_reach_of(chain, self.reach, target);
         self.side = self.bend.sign(chain.base, target, self.side);
         self.narrow = settings.constraints && self.narrow_to_side(chain);
         self.pulled = false;
@@ -206,7 +209,7 @@ impl Solve for Run {
         // changed) is not done: a two-joint chain's middle angle has the other sign, a
         // longer chain's middle joint lies on the other side.
         let bent_as_asked = !self.mirror_first && !self.two_joints_bent_wrong(chain, angles);
-        self.status = if self.error.met && bent_as_asked {
+        self.status = if error.met && bent_as_asked {
             self.note_reached(chain, tip, angles);
             RunStatus::Reached
         } else {
@@ -303,6 +306,11 @@ impl Solve for Run {
 }
 
 impl Run {
+    /// The pose this run started from (the chain's joints of it).
+    pub(super) fn start_angles(&self) -> &[f64] {
+        &self.start_angles
+    }
+
     /// One iteration on `chain` (the run's own narrowed copy for a two-joint chain bent one
     /// way): see [`Solve::iterate`].
     #[inline]
@@ -706,7 +714,11 @@ fn mirror_across(chain: &Chain, target: Point, constraints: bool, angles: &mut [
 /// How far `target` is from the ring the chain's tip can reach with every joint free: 0
 /// inside it, else the distance no pose can beat (a lower bound under limits too).
 pub fn out_of_reach(chain: &Chain, target: Point) -> f64 {
-    let reach = chain.reach();
+    out_of_reach_of(chain, chain.reach(), target)
+}
+
+/// [`out_of_reach`] for a chain whose reach is `reach`.
+fn out_of_reach_of(chain: &Chain, reach: f64, target: Point) -> f64 {
     let longest = chain.links.iter().fold(0.0f64, |m, l| m.max(l.length));
     let inner = (2.0 * longest - reach).max(0.0);
     let d = chain.base.distance(target);
