@@ -42,6 +42,8 @@ enum Phase {
 pub struct ChainRun {
     run: Run,
     search: Run,
+    /// The search's restarts, as it last left them (read without touching its memory).
+    search_restarts: u32,
     search_angles: Vec<f64>,
     phase: Phase,
     /// Iterations of the search and the glide, beyond the visible run's.
@@ -63,6 +65,7 @@ impl Default for ChainRun {
         Self {
             run: Run::default(),
             search: Run::default(),
+            search_restarts: 0,
             search_angles: Vec::new(),
             phase: Phase::Stepping,
             extra_iterations: 0,
@@ -127,12 +130,21 @@ impl Solve for ChainRun {
         self.run.best_angle_error()
     }
 
+    // The goals' setters leave both runs as they are when asked for what they hold (each
+    // run's own setter would change nothing then), so that a chain whose goals stay the
+    // same does not touch the search's memory at every retarget.
     fn set_posture(&mut self, posture: Option<&Posture>) {
+        if posture.filter(|p| p.weight > 0.0) == self.run.posture() {
+            return;
+        }
         self.run.set_posture(posture);
         self.search.set_posture(posture);
     }
 
     fn set_aim(&mut self, aim: Option<Aim>) {
+        if aim == self.run.aim() {
+            return;
+        }
         self.aimed = aim.is_some();
         self.run.set_aim(aim);
         self.search.set_aim(aim);
@@ -151,7 +163,7 @@ impl Solve for ChainRun {
     }
 
     fn restarts(&self) -> u32 {
-        self.run.restarts().max(self.search.restarts())
+        self.run.restarts().max(self.search_restarts)
     }
 
     fn damping_used(&self) -> f64 {
@@ -159,6 +171,9 @@ impl Solve for ChainRun {
     }
 
     fn set_bend(&mut self, bend: Bend) {
+        if bend == self.run.bend() {
+            return;
+        }
         self.run.set_bend(bend);
         self.search.set_bend(bend);
     }
@@ -259,6 +274,7 @@ impl ChainRun {
             self.run.target(),
             &settings.at_full_steps(),
         );
+        self.search_restarts = self.search.restarts();
         self.own_figures();
         self.phase = Phase::Searching(reason);
         self.status = RunStatus::Moving;
@@ -278,6 +294,7 @@ impl ChainRun {
         let done = self
             .search
             .advance(chain, &mut self.search_angles, &full, SEARCH_CHUNK);
+        self.search_restarts = self.search.restarts();
         self.extra_iterations = self.extra_iterations.saturating_add(done);
         if !self.search.status().is_finished() {
             return self.status;
@@ -392,6 +409,33 @@ mod tests {
             "the search took {calls_searching} calls"
         );
         assert!(run.best_distance() <= chain.tip(&chain.rest_pose(true)).distance(run.target()));
+    }
+
+    /// The restarts a chain's run reports are its search's while it searches and after,
+    /// into the runs that follow, as the search itself counts them.
+    #[test]
+    fn the_restarts_reported_are_the_searchs_own() {
+        let (chain, settings, mut angles, mut run) = animated_run(Point::new(-2.8, 3.8));
+        while !run.iterate(&chain, &mut angles, &settings).is_finished() {
+            assert_eq!(
+                run.restarts(),
+                run.run.restarts().max(run.search.restarts())
+            );
+        }
+        assert!(run.search.restarts() > 0, "the search made no restart");
+        assert_eq!(
+            run.restarts(),
+            run.run.restarts().max(run.search.restarts())
+        );
+        // A new run, which does not search: the search's count stays what it was.
+        run.start(&chain, &angles, chain.tip(&angles), &settings)
+            .unwrap();
+        while !run.iterate(&chain, &mut angles, &settings).is_finished() {}
+        assert!(!run.searching());
+        assert_eq!(
+            run.restarts(),
+            run.run.restarts().max(run.search.restarts())
+        );
     }
 
     /// A run at full steps is the solver's own run, restarts and all.

@@ -306,6 +306,21 @@ impl Solve for Run {
 }
 
 impl Run {
+    /// The bend it was last given.
+    pub(super) fn bend(&self) -> Bend {
+        self.bend
+    }
+
+    /// The aim it was last given.
+    pub(super) fn aim(&self) -> Option<Aim> {
+        self.aim
+    }
+
+    /// The posture it pulls towards, if any.
+    pub(super) fn posture(&self) -> Option<&Posture> {
+        self.posture.as_ref()
+    }
+
     /// The pose this run started from (the chain's joints of it).
     pub(super) fn start_angles(&self) -> &[f64] {
         &self.start_angles
