@@ -55,9 +55,6 @@ pub struct ChainRun {
     best_distance: f64,
     best_angles: Vec<f64>,
     distance: f64,
-    /// Whether the runs have an aim: the full-step search, which ranks poses by their
-    /// distance alone, is then left out.
-    aimed: bool,
 }
 
 impl Default for ChainRun {
@@ -74,7 +71,6 @@ impl Default for ChainRun {
             best_distance: 0.0,
             best_angles: Vec::new(),
             distance: 0.0,
-            aimed: false,
         }
     }
 }
@@ -145,7 +141,6 @@ impl Solve for ChainRun {
         if aim == self.run.aim() {
             return;
         }
-        self.aimed = aim.is_some();
         self.run.set_aim(aim);
         self.search.set_aim(aim);
     }
@@ -234,9 +229,12 @@ impl ChainRun {
                 let status = self.run.iterate(chain, angles, shown);
                 self.status = status;
                 match status {
-                    // Out of reach, no search can do better.
+                    // Out of reach, no search can do better; with an aim, the search (which
+                    // ranks poses by their distance alone) is left out.
                     RunStatus::BestEffort(reason)
-                        if reason != EndReason::OutOfReach && !self.aimed && searches(settings) =>
+                        if reason != EndReason::OutOfReach
+                            && self.run.aim().is_none()
+                            && searches(settings) =>
                     {
                         self.begin_search(chain, settings, reason)
                     }

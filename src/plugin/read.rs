@@ -279,13 +279,7 @@ pub(super) fn read_chain(
             status.runs += 1;
             status.problem = None;
             if solver.settled {
-                write_status(
-                    status,
-                    solver,
-                    run_status,
-                    chain.settings.mended().threshold,
-                    caught_up,
-                );
+                write_status(status, solver, chain, run_status, caught_up);
             }
         }
         Err(e) => {
@@ -394,16 +388,18 @@ fn set_invalid(status: &mut IkStatus, problem: &str) {
     status.state = IkState::Invalid;
 }
 
-/// `status` from the chain's run, which stands at `run_status`, and its shown pose;
-/// `threshold` is the chain's, world units. A run whose shown pose has not caught up with
-/// the solver's (`caught_up` false: the speed limit holds it back) is still moving.
+/// `status` of `chain` from its run, which stands at `run_status`, and its shown pose. A
+/// run whose shown pose has not caught up with the solver's (`caught_up` false: the speed
+/// limit holds it back) is still moving.
 pub(super) fn write_status(
     status: &mut IkStatus,
     solver: &IkChainSolver,
+    chain: &IkChain,
     run_status: RunStatus,
-    threshold: f64,
     caught_up: bool,
 ) {
+    // The chain's threshold, world units.
+    let threshold = chain.settings.mended().threshold;
     let run = &solver.run;
     status.state = if caught_up {
         IkState::from(run_status)

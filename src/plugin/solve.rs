@@ -52,17 +52,16 @@ pub(super) fn solve_chains(
         Mut<IkStatus>,
         Mut<IkChainShown>,
     )| {
-        // The status is written only where this changed it, so that a chain woken for
-        // nothing (a watched entity written with the same values) is no news.
-        let mut next = None;
-        if read_due(&chain, &solver, wake, &reader) {
-            let read = next.insert(status.clone());
-            read_chain(&chain, &mut solver, read, &reader);
-        }
-        if solver.resting && next.is_none() {
+        let due = read_due(&chain, &solver, wake, &reader);
+        if solver.resting && !due {
             return;
         }
-        let mut next = next.unwrap_or_else(|| status.clone());
+        // The status is written only where this changed it, so that a chain woken for
+        // nothing (a watched entity written with the same values) is no news.
+        let mut next = status.clone();
+        if due {
+            read_chain(&chain, &mut solver, &mut next, &reader);
+        }
         if !solver.resting {
             if !awake.load(Ordering::Relaxed) {
                 awake.store(true, Ordering::Relaxed);
@@ -113,13 +112,7 @@ fn advance_chain(
     let caught_up = share >= 1.0;
     let run_status = run.status();
     solver.settled = run_status.is_finished() && caught_up;
-    write_status(
-        status,
-        solver,
-        run_status,
-        chain.settings.mended().threshold,
-        caught_up,
-    );
+    write_status(status, solver, chain, run_status, caught_up);
     // A run that ended within its first tick in the state the chain was already in (a
     // tracking chain keeping up with its target) is no news.
     let first_tick_from = solver.started_from.take();
