@@ -322,6 +322,78 @@ fn a_bad_target_or_a_chain_without_joints_is_reported_and_the_app_runs_on() {
     assert_eq!(status(&app, chain).problem, None);
 }
 
+/// The joints' angles, as the plugin wrote them.
+fn angles(app: &App, joints: &[Entity]) -> Vec<f32> {
+    joints.iter().map(|&e| joint(app, e).angle).collect()
+}
+
+#[test]
+fn a_broken_frame_mid_run_holds_the_pose_says_so_and_mends() {
+    let mut app = create_app();
+    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
+    let body = app.world().get::<ChildOf>(joints[0]).unwrap().parent();
+    app.update();
+    let target = tip_at(&mut app, &joints, chain, &[0.6, -1.6, 0.4]);
+    for &e in &joints {
+        app.world_mut().get_mut::<IkJoint>(e).unwrap().angle = 0.0;
+    }
+    app.update();
+    set_target(&mut app, chain, IkTarget::Point(target));
+    type Break = fn(&mut Transform);
+    let breaks: [(&str, Break, Break); 3] = [
+        (
+            "not finite",
+            |t| t.translation.x = f32::NAN,
+            |t| t.translation.x = 4.0,
+        ),
+        (
+            "not finite",
+            |t| t.rotation.z = f32::INFINITY,
+            |t| {
+                t.rotation = Quat::from_rotation_z(0.4);
+            },
+        ),
+        (
+            "zero or non-finite scale",
+            |t| t.scale = Vec3::ZERO,
+            |t| {
+                t.scale = Vec3::splat(1.5);
+            },
+        ),
+    ];
+    for (problem, break_it, mend) in breaks {
+        // Mid-run: a few ticks into a run that takes more.
+        set_target(&mut app, chain, IkTarget::Point(Vec2::new(4.0, 2.0)));
+        run_to_end(&mut app, chain, &joints);
+        set_target(&mut app, chain, IkTarget::Point(target));
+        app.update();
+        app.update();
+        assert_eq!(status(&app, chain).state, IkState::Moving, "{problem}");
+        break_it(&mut app.world_mut().get_mut::<Transform>(body).unwrap());
+        app.update();
+        let held = angles(&app, &joints);
+        for _ in 0..5 {
+            app.update();
+            let s = status(&app, chain);
+            assert_eq!(s.state, IkState::Invalid, "{problem}: {s:?}");
+            assert!(
+                s.problem.as_deref().unwrap_or("").contains(problem),
+                "{s:?}"
+            );
+            assert_eq!(angles(&app, &joints), held, "{problem}: the pose is held");
+            assert!(held.iter().all(|a| a.is_finite()), "{held:?}");
+        }
+        mend(&mut app.world_mut().get_mut::<Transform>(body).unwrap());
+        let end = run_to_end(&mut app, chain, &joints);
+        assert_eq!(end.state, IkState::Reached, "{problem}: {end:?}");
+        assert_eq!(end.problem, None);
+        // The display shows the tick before (blended between the last two), one update on.
+        app.update();
+        let d = drawn_tip(&app, chain).distance(target);
+        assert!(d < 1e-3, "{problem}: the drawn tip is {d} from the target");
+    }
+}
+
 #[test]
 fn a_limit_edited_mid_run_clamps_the_joint_and_the_chain_solves_on() {
     let mut app = create_app();

@@ -160,8 +160,21 @@ pub(super) fn read_chain(
         return;
     };
     let scale = f64::from(Vec3::from(frame.matrix3.x_axis).length());
-    if !(scale.is_finite() && scale > 0.0) {
-        set_invalid(status, "the chain's parent has a zero or non-finite scale");
+    // An unusable frame leaves nothing to solve in: the chain holds its pose until the
+    // frame is mended (its entities are watched, so the fix wakes it).
+    let unusable = if !frame.is_finite() {
+        Some(
+            "the Transform of the chain's root joint's parent, or of an entity above it, is \
+             not finite (NaN or infinite): the chain holds its pose",
+        )
+    } else if !(scale.is_finite() && scale > 0.0) {
+        Some("the chain's parent has a zero or non-finite scale: the chain holds its pose")
+    } else {
+        None
+    };
+    if let Some(problem) = unusable {
+        solver.running = false;
+        set_invalid(status, problem);
         return;
     }
     solver.frame = frame;
