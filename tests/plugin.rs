@@ -395,6 +395,61 @@ fn a_broken_frame_mid_run_holds_the_pose_says_so_and_mends() {
 }
 
 #[test]
+fn a_non_finite_offset_is_named_and_the_chain_mends_with_it() {
+    let mut app = create_app();
+    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
+    app.update();
+    let target = tip_at(&mut app, &joints, chain, &[0.4, -1.0, 0.3]);
+    set_target(&mut app, chain, IkTarget::Point(target));
+    assert_eq!(run_to_end(&mut app, chain, &joints).state, IkState::Reached);
+    let held = angles(&app, &joints);
+    let offset = app.world().get::<IkChain>(chain).unwrap().offset;
+    app.world_mut().get_mut::<IkChain>(chain).unwrap().offset.x = f32::NAN;
+    for _ in 0..3 {
+        app.update();
+        let s = status(&app, chain);
+        assert_eq!(s.state, IkState::Invalid, "{s:?}");
+        assert!(
+            s.problem.as_deref().unwrap_or("").contains("offset"),
+            "{s:?}"
+        );
+        assert_eq!(angles(&app, &joints), held, "the pose is held");
+    }
+    app.world_mut().get_mut::<IkChain>(chain).unwrap().offset = offset;
+    let end = run_to_end(&mut app, chain, &joints);
+    assert_eq!(end.state, IkState::Reached, "{end:?}");
+    assert_eq!(end.problem, None);
+}
+
+#[test]
+fn a_chain_on_another_chains_joint_says_whose_joint_it_is() {
+    let mut app = create_app();
+    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
+    app.update();
+    // The elbow is one of the wrist chain's joints: a chain put on it has none of its own.
+    let elbow = joints[1];
+    app.world_mut()
+        .entity_mut(elbow)
+        .insert(IkChain::to_point(Vec2::new(1.0, 1.0)));
+    app.update();
+    let s = status(&app, elbow);
+    assert_eq!(s.state, IkState::Invalid, "{s:?}");
+    let problem = s.problem.unwrap_or_default();
+    assert!(
+        problem.contains("already turns for") && problem.contains(&chain.to_string()),
+        "{problem}"
+    );
+    // The wrist chain keeps its joints and solves on.
+    assert_eq!(status(&app, chain).joints, 3);
+    let target = tip_at(&mut app, &joints, chain, &[0.2, -0.5, 0.1]);
+    for &e in &joints {
+        app.world_mut().get_mut::<IkJoint>(e).unwrap().angle = 0.0;
+    }
+    set_target(&mut app, chain, IkTarget::Point(target));
+    assert_eq!(run_to_end(&mut app, chain, &joints).state, IkState::Reached);
+}
+
+#[test]
 fn a_limit_edited_mid_run_clamps_the_joint_and_the_chain_solves_on() {
     let mut app = create_app();
     let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);

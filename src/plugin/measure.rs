@@ -211,7 +211,15 @@ pub(super) fn measure_and_link(
     skeleton: &Skeleton,
     claimed: &mut HashSet<Entity>,
 ) -> Result<IkChainSolver, String> {
-    let (members, path) = find_joints(entity, chain, skeleton, claimed);
+    let (members, path, taken) = find_joints(entity, chain, skeleton, claimed);
+    if let (true, Some((joint, owner))) = (members.is_empty(), taken) {
+        let owner = owner.map_or_else(|| "another chain".to_string(), |o| format!("chain {o}"));
+        return Err(format!(
+            "the nearest IkJoint, on {joint}, already turns for {owner} (a joint is in one \
+             chain): give this chain joints of its own, or set that chain's max_joints so \
+             that it stops below this one"
+        ));
+    }
     let (mut solver, rest_rotations) = measure(entity, chain, &members, skeleton)?;
     claimed.extend(members.iter().copied());
     for (index, ((&joint, &rotation), &offset)) in members
@@ -262,14 +270,19 @@ pub(super) fn unmeasurable(entity: Entity, status: &mut IkStatus, problem: Strin
     }
 }
 
-/// The chain's joints, root first, and its path: every entity from the chain's own up to
-/// its root joint.
+/// A joint the walk up from a chain stopped at because another chain has it, and that
+/// chain (`None`: claimed by a chain measured in the same pass).
+type Taken = (Entity, Option<Entity>);
+
+/// The chain's joints, root first; its path, every entity from the chain's own up to its
+/// root joint; and where another chain's joints stopped the walk, if they did.
 fn find_joints(
     entity: Entity,
     chain: &IkChain,
     skeleton: &Skeleton,
     claimed: &HashSet<Entity>,
-) -> (Vec<Entity>, Vec<Entity>) {
+) -> (Vec<Entity>, Vec<Entity>, Option<Taken>) {
+    let mut taken = None;
     let mut members = Vec::new();
     let mut path = Vec::new();
     let mut at = Some(entity);
@@ -280,8 +293,9 @@ fn find_joints(
             break;
         }
         if let Ok((_, _, _, of)) = skeleton.joints.get(e) {
-            let owned_elsewhere = of.is_some_and(|of| of.0 != entity) || claimed.contains(&e);
-            if owned_elsewhere {
+            let owner = of.map(|of| of.0).filter(|&owner| owner != entity);
+            if owner.is_some() || claimed.contains(&e) {
+                taken = Some((e, owner));
                 break;
             }
             members.push(e);
@@ -299,7 +313,7 @@ fn find_joints(
         .and_then(|root| path.iter().position(|e| e == root));
     path.truncate(root_at.map_or(0, |i| i + 1));
     members.reverse();
-    (members, path)
+    (members, path, taken)
 }
 
 /// Links, rest directions and limits of the chain ending at `end` with joints `members`
@@ -329,6 +343,9 @@ fn measure(
             .transform_point3(chain.offset.extend(0.0))
             .truncate(),
     );
+    if !chain.offset.is_finite() {
+        return Err("the chain's offset (IkChain::offset) is not a finite vector".into());
+    }
     if points.iter().any(|p| !p.is_finite()) {
         return Err("a joint's Transform is not finite".into());
     }
