@@ -403,6 +403,7 @@ fn a_non_finite_offset_is_named_and_the_chain_mends_with_it() {
     set_target(&mut app, chain, IkTarget::Point(target));
     assert_eq!(run_to_end(&mut app, chain, &joints).state, IkState::Reached);
     let held = angles(&app, &joints);
+    let runs = status(&app, chain).runs;
     let offset = app.world().get::<IkChain>(chain).unwrap().offset;
     app.world_mut().get_mut::<IkChain>(chain).unwrap().offset.x = f32::NAN;
     for _ in 0..3 {
@@ -414,11 +415,13 @@ fn a_non_finite_offset_is_named_and_the_chain_mends_with_it() {
             "{s:?}"
         );
         assert_eq!(angles(&app, &joints), held, "the pose is held");
+        assert_eq!(s.runs, runs, "the runs are still counted: {s:?}");
     }
     app.world_mut().get_mut::<IkChain>(chain).unwrap().offset = offset;
     let end = run_to_end(&mut app, chain, &joints);
     assert_eq!(end.state, IkState::Reached, "{end:?}");
     assert_eq!(end.problem, None);
+    assert!(end.runs > runs, "{end:?}");
 }
 
 #[test]

@@ -265,6 +265,8 @@ pub(super) fn unmeasurable(entity: Entity, status: &mut IkStatus, problem: Strin
         *status = IkStatus {
             state: IkState::Invalid,
             problem: Some(problem),
+            // A count of the chain's runs, not of this shape's.
+            runs: status.runs,
             ..IkStatus::default()
         };
     }
