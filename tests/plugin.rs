@@ -116,6 +116,15 @@ fn tip_at(app: &mut App, joints: &[Entity], chain: Entity, angles: &[f32]) -> Ve
     drawn_tip(app, chain)
 }
 
+/// [`tip_at`], then the joints put back at rest: a target the chain can reach from there.
+fn reachable_from_rest(app: &mut App, joints: &[Entity], chain: Entity, angles: &[f32]) -> Vec2 {
+    let target = tip_at(app, joints, chain, angles);
+    for &e in joints {
+        app.world_mut().get_mut::<IkJoint>(e).unwrap().angle = 0.0;
+    }
+    target
+}
+
 #[test]
 fn a_skeleton_with_unequal_links_and_rest_angles_reaches_its_target_within_limits() {
     let mut app = create_app();
@@ -153,10 +162,7 @@ fn two_chains_do_not_disturb_each_other() {
     let (joints_a, a) = spawn_skeleton(&mut app, IkTarget::None);
     let (joints_b, b) = spawn_skeleton(&mut app, IkTarget::None);
     app.update();
-    let target = tip_at(&mut app, &joints_a, a, &[0.4, -1.0, 0.3]);
-    for &e in &joints_a {
-        app.world_mut().get_mut::<IkJoint>(e).unwrap().angle = 0.0;
-    }
+    let target = reachable_from_rest(&mut app, &joints_a, a, &[0.4, -1.0, 0.3]);
     set_target(&mut app, a, IkTarget::Point(target));
     assert_eq!(run_to_end(&mut app, a, &joints_a).state, IkState::Reached);
     let settled: Vec<IkJoint> = joints_a.iter().map(|&e| joint(&app, e)).collect();
@@ -250,10 +256,7 @@ fn the_status_and_the_end_of_run_event_say_what_happened() {
     let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
     app.update();
     assert_eq!(status(&app, chain).state, IkState::Idle);
-    let reachable = tip_at(&mut app, &joints, chain, &[0.5, -0.9, 0.0]);
-    for &e in &joints {
-        app.world_mut().get_mut::<IkJoint>(e).unwrap().angle = 0.0;
-    }
+    let reachable = reachable_from_rest(&mut app, &joints, chain, &[0.5, -0.9, 0.0]);
     app.update();
     assert!(ended.lock().unwrap().is_empty(), "no run yet: {ended:?}");
 
@@ -313,10 +316,7 @@ fn a_bad_target_or_a_chain_without_joints_is_reported_and_the_app_runs_on() {
     );
     // The joints hold their pose, and a good target afterwards is solved.
     assert!(joints.iter().all(|&e| joint(&app, e).angle == 0.0));
-    let good = tip_at(&mut app, &joints, chain, &[0.2, -0.5, 0.1]);
-    for &e in &joints {
-        app.world_mut().get_mut::<IkJoint>(e).unwrap().angle = 0.0;
-    }
+    let good = reachable_from_rest(&mut app, &joints, chain, &[0.2, -0.5, 0.1]);
     set_target(&mut app, chain, IkTarget::Point(good));
     assert_eq!(run_to_end(&mut app, chain, &joints).state, IkState::Reached);
     assert_eq!(status(&app, chain).problem, None);
@@ -327,16 +327,24 @@ fn angles(app: &App, joints: &[Entity]) -> Vec<f32> {
     joints.iter().map(|&e| joint(app, e).angle).collect()
 }
 
+/// The chain is `Invalid` with a problem that mentions `problem`, its joints at `held`.
+fn assert_held_invalid(app: &App, chain: Entity, joints: &[Entity], held: &[f32], problem: &str) {
+    let s = status(app, chain);
+    assert_eq!(s.state, IkState::Invalid, "{problem}: {s:?}");
+    assert!(
+        s.problem.as_deref().unwrap_or("").contains(problem),
+        "{s:?}"
+    );
+    assert_eq!(angles(app, joints), held, "{problem}: the pose is held");
+}
+
 #[test]
 fn a_broken_frame_mid_run_holds_the_pose_says_so_and_mends() {
     let mut app = create_app();
     let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
     let body = app.world().get::<ChildOf>(joints[0]).unwrap().parent();
     app.update();
-    let target = tip_at(&mut app, &joints, chain, &[0.6, -1.6, 0.4]);
-    for &e in &joints {
-        app.world_mut().get_mut::<IkJoint>(e).unwrap().angle = 0.0;
-    }
+    let target = reachable_from_rest(&mut app, &joints, chain, &[0.6, -1.6, 0.4]);
     app.update();
     set_target(&mut app, chain, IkTarget::Point(target));
     type Break = fn(&mut Transform);
@@ -374,13 +382,7 @@ fn a_broken_frame_mid_run_holds_the_pose_says_so_and_mends() {
         let held = angles(&app, &joints);
         for _ in 0..5 {
             app.update();
-            let s = status(&app, chain);
-            assert_eq!(s.state, IkState::Invalid, "{problem}: {s:?}");
-            assert!(
-                s.problem.as_deref().unwrap_or("").contains(problem),
-                "{s:?}"
-            );
-            assert_eq!(angles(&app, &joints), held, "{problem}: the pose is held");
+            assert_held_invalid(&app, chain, &joints, &held, problem);
             assert!(held.iter().all(|a| a.is_finite()), "{held:?}");
         }
         mend(&mut app.world_mut().get_mut::<Transform>(body).unwrap());
@@ -408,13 +410,8 @@ fn a_non_finite_offset_is_named_and_the_chain_mends_with_it() {
     app.world_mut().get_mut::<IkChain>(chain).unwrap().offset.x = f32::NAN;
     for _ in 0..3 {
         app.update();
+        assert_held_invalid(&app, chain, &joints, &held, "offset");
         let s = status(&app, chain);
-        assert_eq!(s.state, IkState::Invalid, "{s:?}");
-        assert!(
-            s.problem.as_deref().unwrap_or("").contains("offset"),
-            "{s:?}"
-        );
-        assert_eq!(angles(&app, &joints), held, "the pose is held");
         assert_eq!(s.runs, runs, "the runs are still counted: {s:?}");
     }
     app.world_mut().get_mut::<IkChain>(chain).unwrap().offset = offset;
@@ -444,10 +441,7 @@ fn a_chain_on_another_chains_joint_says_whose_joint_it_is() {
     );
     // The wrist chain keeps its joints and solves on.
     assert_eq!(status(&app, chain).joints, 3);
-    let target = tip_at(&mut app, &joints, chain, &[0.2, -0.5, 0.1]);
-    for &e in &joints {
-        app.world_mut().get_mut::<IkJoint>(e).unwrap().angle = 0.0;
-    }
+    let target = reachable_from_rest(&mut app, &joints, chain, &[0.2, -0.5, 0.1]);
     set_target(&mut app, chain, IkTarget::Point(target));
     assert_eq!(run_to_end(&mut app, chain, &joints).state, IkState::Reached);
 }
@@ -527,10 +521,7 @@ fn a_nan_setting_is_one_edit_not_one_a_tick() {
     let mut app = create_app();
     let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
     app.update();
-    let target = tip_at(&mut app, &joints, chain, &[0.3, -0.9, 0.4]);
-    for &e in &joints {
-        app.world_mut().get_mut::<IkJoint>(e).unwrap().angle = 0.0;
-    }
+    let target = reachable_from_rest(&mut app, &joints, chain, &[0.3, -0.9, 0.4]);
     set_target(&mut app, chain, IkTarget::Point(target));
     assert_eq!(run_to_end(&mut app, chain, &joints).state, IkState::Reached);
     let before = status(&app, chain).runs;
@@ -571,10 +562,7 @@ fn removing_a_chain_frees_its_joints_for_another() {
         .id();
     app.update();
     assert_eq!(status(&app, tip).joints, 3, "{:?}", status(&app, tip));
-    let target = tip_at(&mut app, &joints, tip, &[-0.4, -1.1, 0.5]);
-    for &e in &joints {
-        app.world_mut().get_mut::<IkJoint>(e).unwrap().angle = 0.0;
-    }
+    let target = reachable_from_rest(&mut app, &joints, tip, &[-0.4, -1.1, 0.5]);
     set_target(&mut app, tip, IkTarget::Point(target));
     assert_eq!(run_to_end(&mut app, tip, &joints).state, IkState::Reached);
     // The drawn tip is one display update behind.
@@ -600,10 +588,7 @@ fn a_new_parent_of_the_root_joint_is_followed() {
     let mut app = create_app();
     let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
     app.update();
-    let target_a = tip_at(&mut app, &joints, chain, &[0.5, -1.3, -0.3]);
-    for &e in &joints {
-        app.world_mut().get_mut::<IkJoint>(e).unwrap().angle = 0.0;
-    }
+    let target_a = reachable_from_rest(&mut app, &joints, chain, &[0.5, -1.3, -0.3]);
     set_target(&mut app, chain, IkTarget::Point(target_a));
     app.update();
     let body_a = app.world().get::<ChildOf>(joints[0]).unwrap().parent();
@@ -642,10 +627,7 @@ fn a_reshaped_skeleton_is_measured_again_by_itself() {
     app.update();
     let spacer = app.world().get::<ChildOf>(joints[2]).unwrap().parent();
     let reach_for = |app: &mut App, joints: &[Entity], angles: &[f32]| {
-        let target = tip_at(app, joints, chain, angles);
-        for &e in joints {
-            app.world_mut().get_mut::<IkJoint>(e).unwrap().angle = 0.0;
-        }
+        let target = reachable_from_rest(app, joints, chain, angles);
         set_target(app, chain, IkTarget::Point(target));
         let end = run_to_end(app, chain, joints);
         assert_eq!(end.state, IkState::Reached, "{end:?}");

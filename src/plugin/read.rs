@@ -160,12 +160,23 @@ pub(super) fn read_chain(
         return;
     };
     let scale = f64::from(Vec3::from(frame.matrix3.x_axis).length());
-    if !(scale.is_finite() && scale > 0.0) {
-        // Nothing to solve in: the chain holds its pose until the frame is mended (its
-        // entities are watched, so the fix wakes it).
+    // A frame with nothing to solve in: the chain holds its pose until it is mended (its
+    // entities are watched, so the fix wakes it). Checked here, before any point is taken
+    // into it, so that the status names the cause rather than the target, pole or aim it
+    // would spoil.
+    let unusable = if !frame.is_finite() {
+        Some(
+            "the Transform of the chain's root joint's parent, or of an entity above it, is \
+             not finite (NaN or infinite): the chain holds its pose",
+        )
+    } else if !(scale.is_finite() && scale > 0.0) {
+        Some("the chain's parent has a zero or non-finite scale: the chain holds its pose")
+    } else {
+        None
+    };
+    if let Some(problem) = unusable {
         solver.running = false;
-        let problem = "the chain's parent has a zero or non-finite scale: the chain holds its pose";
-        set_invalid(status, blame(&frame, problem));
+        set_invalid(status, problem);
         return;
     }
     solver.frame = frame;
@@ -238,17 +249,14 @@ pub(super) fn read_chain(
         && !pole.is_finite()
     {
         solver.running = false;
-        set_invalid(
-            status,
-            blame(&frame, "the pole (IkBend) is not a finite point"),
-        );
+        set_invalid(status, "the pole (IkBend) is not a finite point");
         return;
     }
     let aim = match aim_in_frame(chain, &inverse, reader) {
         Ok(aim) => aim,
         Err(problem) => {
             solver.running = false;
-            set_invalid(status, blame(&frame, problem));
+            set_invalid(status, problem);
             return;
         }
     };
@@ -291,7 +299,7 @@ pub(super) fn read_chain(
         }
         Err(e) => {
             solver.running = false;
-            set_invalid(status, blame(&frame, &e.to_string()));
+            set_invalid(status, &e.to_string());
         }
     }
 }
@@ -385,19 +393,6 @@ pub(super) fn frame_settings(
         s.method = ik::Method::TwoBone;
     }
     s
-}
-
-/// `problem`, or the frame's if `frame` is not finite: a NaN or infinite `Transform` above
-/// the root joint makes every point taken into the frame NaN (the target, the pole, the
-/// aim), and the status names the cause rather than what it spoiled. Checked only on the
-/// way to an `Invalid` status, so that a good tick pays nothing for it.
-fn blame<'a>(frame: &Affine3A, problem: &'a str) -> &'a str {
-    if frame.is_finite() {
-        problem
-    } else {
-        "the Transform of the chain's root joint's parent, or of an entity above it, is not \
-         finite (NaN or infinite): the chain holds its pose"
-    }
 }
 
 fn set_invalid(status: &mut IkStatus, problem: &str) {
