@@ -26,12 +26,14 @@ use std::sync::atomic::{AtomicIsize, Ordering};
 use std::time::Instant;
 
 use arm_ik::arm_file::ArmFile;
-use arm_ik::ik::{self, Chain, ChainRun, Method, Point, Solve, SolverSettings, SplitMix64 as Rng};
-use arm_ik::plugin::IkSystems;
-use arm_ik::prelude::*;
 use arm_ik::scene::{SCENE_ITERATIONS_PER_TICK, scene_settings};
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
+use bevy_ik2d::plugin::IkSystems;
+use bevy_ik2d::prelude::*;
+use bevy_ik2d::solver::{
+    self, Chain, ChainRun, Method, Point, Solve, SolverSettings, SplitMix64 as Rng,
+};
 
 /// Counts the heap's live bytes, for the bytes a chain holds.
 struct Counting;
@@ -127,7 +129,7 @@ fn seats(chain: &Chain, n: usize) -> Vec<Seat> {
     let side = (n as f64).sqrt().ceil() as usize;
     (0..n)
         .map(|i| {
-            let pose = ik::random_pose(chain, &mut rng);
+            let pose = solver::random_pose(chain, &mut rng);
             // Inside the reach by more than the tracking circle, so that the circle can be
             // followed.
             let mut target = chain.tip(&pose);
@@ -353,7 +355,7 @@ fn bare_loop(chain: &Chain, seats: &[Seat], case: Case, ticks: usize) -> (f64, f
     let settings = settings.mended();
     let rest = chain.rest_pose(settings.constraints);
     let dt = 1.0 / 64.0;
-    let max_turn = ik::DEFAULT_MAX_SPEED * dt;
+    let max_turn = solver::DEFAULT_MAX_SPEED * dt;
     let mut state: Vec<Bare> = seats
         .iter()
         .map(|seat| {
@@ -390,7 +392,7 @@ fn bare_loop(chain: &Chain, seats: &[Seat], case: Case, ticks: usize) -> (f64, f
                     let mut done = 0;
                     for (b, seat) in part.iter_mut().zip(seats) {
                         if case == Case::Tracking {
-                            ik::resume_from_best(&b.run, &mut b.solved);
+                            solver::resume_from_best(&b.run, &mut b.solved);
                             let _ =
                                 b.run
                                     .start(chain, &b.solved, seat.target_at(tick, case), settings);
@@ -404,11 +406,14 @@ fn bare_loop(chain: &Chain, seats: &[Seat], case: Case, ticks: usize) -> (f64, f
                             b.run.advance(chain, &mut b.solved, settings, budget);
                             done += u64::from(b.run.iterations().saturating_sub(before));
                         }
-                        let heading = ik::pose_to_follow(&b.run, &b.solved);
-                        let share =
-                            ik::follow(chain, settings.constraints, &mut b.shown, heading, |_| {
-                                max_turn
-                            });
+                        let heading = solver::pose_to_follow(&b.run, &b.solved);
+                        let share = solver::follow(
+                            chain,
+                            settings.constraints,
+                            &mut b.shown,
+                            heading,
+                            |_| max_turn,
+                        );
                         b.settled = b.run.status().is_finished() && share >= 1.0;
                     }
                     iterations.fetch_add(done, std::sync::atomic::Ordering::Relaxed);
@@ -608,12 +613,12 @@ fn one_run_in_cache(chain: &Chain) -> (f64, f64) {
     let settings = SolverSettings::default();
     let mut rng = Rng::new(0x0E_2026);
     let poses: Vec<Vec<f64>> = (0..1024)
-        .map(|_| ik::random_pose(chain, &mut rng))
+        .map(|_| solver::random_pose(chain, &mut rng))
         .collect();
     let targets: Vec<Point> = poses.iter().map(|p| chain.tip(p)).collect();
     let rest = chain.rest_pose(settings.constraints);
     let mut angles = rest.clone();
-    let mut run = ik::Run::default();
+    let mut run = solver::Run::default();
     let (mut iteration, mut jacobian) = (Vec::new(), Vec::new());
     let mut pivots = vec![Point::ZERO; chain.len()];
     let mut columns = vec![Point::ZERO; chain.len()];

@@ -1,5 +1,6 @@
-//! `cargo bench`: solver quality and speed on the report's arm, against the `k` crate, and
-//! the scene's solver system with many arms. Prints tables and writes the same figures to
+//! `cargo bench --bench solvers`: solver quality and speed on the report's arm, and the
+//! scene's solver system with many arms (the peer comparison against the `k` crate is its
+//! own program, `benches/peers`). Prints tables and writes the same figures to
 //! `target/bench/solvers.json`.
 //!
 //! A custom harness rather than criterion: the figures are distributions over 10,000
@@ -16,20 +17,24 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
+mod common;
+
 use arm_ik::ArmIkPlugin;
 use arm_ik::arm_file::ArmFile;
-use arm_ik::ik::{
-    Aim, Chain, ChainRun, DEFAULT_MAX_SPEED, Limits, Link, Method, Point, Posture, Run, Solve,
-    SolverSettings, SplitMix64 as Rng, follow, pose_to_follow, random_pose, resume_from_best,
-    wrap_angle,
-};
-use arm_ik::plugin::{IkChain, IkState, IkStatus, IkTarget};
 use arm_ik::scene::{
     Arm, SCENE_ITERATIONS_PER_TICK, SolverTiming, file_chain, scene_settings, spawn_arm,
 };
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
+use bevy_ik2d::plugin::{IkChain, IkState, IkStatus, IkTarget};
+use bevy_ik2d::solver::{
+    Aim, Chain, ChainRun, DEFAULT_MAX_SPEED, Limits, Link, Method, Point, Posture, Run, Solve,
+    SolverSettings, SplitMix64 as Rng, follow, pose_to_follow, random_pose, resume_from_best,
+    wrap_angle,
+};
 use serde_json::{Value, json};
+
+use common::{TOLERANCE, quantile, reachable_targets, settings, sorted, timed_solve};
 
 /// Counts heap allocations, to show that solver iterations make none.
 struct Counting;
@@ -50,27 +55,6 @@ unsafe impl GlobalAlloc for Counting {
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
-
-const TOLERANCE: f64 = 1e-4;
-
-fn quantile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
-}
-
-fn sorted(mut v: Vec<f64>) -> Vec<f64> {
-    v.sort_by(f64::total_cmp);
-    v
-}
-
-fn settings(method: Method) -> SolverSettings {
-    SolverSettings {
-        threshold: TOLERANCE,
-        ..SolverSettings::for_method(method)
-    }
-}
 
 /// One method over a target set: final distances, iterations, times.
 struct Outcome {
@@ -108,164 +92,6 @@ fn run_method(chain: &Chain, method: Method, targets: &[Point]) -> Outcome {
         out.distances.push(chain.tip(&angles).distance(target));
     }
     out
-}
-
-/// One solve from `start` to `target` to its end, reusing `run`'s buffers; the time of the
-/// solve alone (setting `angles` to `start` is not timed).
-fn timed_solve(
-    chain: &Chain,
-    settings: &SolverSettings,
-    run: &mut Run,
-    start: &[f64],
-    angles: &mut [f64],
-    target: Point,
-) -> Duration {
-    angles.copy_from_slice(start);
-    let t0 = Instant::now();
-    run.start(chain, angles, target, settings).unwrap();
-    run.finish(chain, angles, settings);
-    t0.elapsed()
-}
-
-/// The `k` crate's chain for the same arm: revolute joints about +z (counter-clockwise),
-/// each at the top centre of its parent, the same limits, a fixed tip.
-fn k_chain(file: &ArmFile) -> k::SerialChain<f64> {
-    use k::nalgebra::{Translation3, Vector3};
-    let chain = file.chain();
-    let mut nodes: Vec<k::Node<f64>> = Vec::new();
-    let mut offset = Translation3::new(chain.base.x, chain.base.y, 0.0);
-    for (i, link) in chain.links.iter().enumerate() {
-        let node: k::Node<f64> = k::NodeBuilder::new()
-            .name(&format!("joint{i}"))
-            .joint_type(k::JointType::Rotational {
-                axis: Vector3::z_axis(),
-            })
-            .translation(offset)
-            .limits(Some(k::joint::Range::new(link.limits.min, link.limits.max)))
-            .finalize()
-            .into();
-        if let Some(parent) = nodes.last() {
-            node.set_parent(parent);
-        }
-        nodes.push(node);
-        offset = Translation3::new(0.0, link.length, 0.0);
-    }
-    let tip: k::Node<f64> = k::NodeBuilder::new()
-        .name("tip")
-        .joint_type(k::JointType::Fixed)
-        .translation(offset)
-        .finalize()
-        .into();
-    tip.set_parent(nodes.last().expect("the arm has links"));
-    k::SerialChain::from_end(&tip)
-}
-
-struct KOutcome {
-    solved: usize,
-    claimed: usize,
-    micros: Vec<f64>,
-}
-
-/// Our best method timed in the same loop as the peer, in turns of [`SIDE_BY_SIDE_BLOCK`]
-/// targets, so that the ratio of the two medians compares them under the same machine
-/// conditions (this machine's speed drifts between one section and the next).
-struct SideBySide<'a> {
-    chain: &'a Chain,
-    settings: SolverSettings,
-    run: Run,
-    start: Vec<f64>,
-    angles: Vec<f64>,
-    micros: Vec<f64>,
-}
-
-impl<'a> SideBySide<'a> {
-    fn new(chain: &'a Chain, targets: usize) -> Self {
-        let start = chain.rest_pose(true);
-        Self {
-            chain,
-            settings: settings(Method::LimitAware),
-            run: Run::default(),
-            angles: start.clone(),
-            start,
-            micros: Vec::with_capacity(targets),
-        }
-    }
-
-    fn time(&mut self, target: Point) {
-        let dt = timed_solve(
-            self.chain,
-            &self.settings,
-            &mut self.run,
-            &self.start,
-            &mut self.angles,
-            target,
-        );
-        self.micros.push(dt.as_secs_f64() * 1e6);
-    }
-}
-
-fn run_k(
-    file: &ArmFile,
-    solver: &k::JacobianIkSolver<f64>,
-    targets: &[Point],
-    ours: &mut SideBySide,
-) -> KOutcome {
-    let arm = k_chain(file);
-    let chain = file.chain();
-    let start = chain.rest_pose(true);
-    let constraints = k::Constraints {
-        position_z: false,
-        rotation_x: false,
-        rotation_y: false,
-        rotation_z: false,
-        ..k::Constraints::default()
-    };
-    let mut out = KOutcome {
-        solved: 0,
-        claimed: 0,
-        micros: Vec::with_capacity(targets.len()),
-    };
-    // Alternating in blocks rather than target by target, so that neither runs with the
-    // other's data in its caches.
-    for block in targets.chunks(SIDE_BY_SIDE_BLOCK) {
-        for &target in block {
-            ours.time(target);
-        }
-        for &target in block {
-            k_one(&arm, &chain, &start, solver, &constraints, target, &mut out);
-        }
-    }
-    out
-}
-
-/// Targets each solver takes in turn before the other's turn, in the peer comparison.
-const SIDE_BY_SIDE_BLOCK: usize = 100;
-
-fn k_one(
-    arm: &k::SerialChain<f64>,
-    chain: &Chain,
-    start: &[f64],
-    solver: &k::JacobianIkSolver<f64>,
-    constraints: &k::Constraints,
-    target: Point,
-    out: &mut KOutcome,
-) {
-    use k::InverseKinematicsSolver;
-    use k::nalgebra::{Isometry3, Translation3, UnitQuaternion};
-    arm.set_joint_positions_clamped(start);
-    let pose = Isometry3::from_parts(
-        Translation3::new(target.x, target.y, 0.0),
-        UnitQuaternion::identity(),
-    );
-    let t0 = Instant::now();
-    let result = solver.solve_with_constraints(arm, &pose, constraints);
-    out.micros.push(t0.elapsed().as_secs_f64() * 1e6);
-    out.claimed += usize::from(result.is_ok());
-    // Judged by the same rule as ours: our forward kinematics of k's angles.
-    let angles = arm.joint_positions();
-    if chain.tip(&angles).distance(target) <= TOLERANCE {
-        out.solved += 1;
-    }
 }
 
 /// The true smallest distance to each target under the limits: a dense grid over joint
@@ -463,7 +289,7 @@ fn set_ms(stamps: &SetStamps) -> [f64; 3] {
 }
 
 fn ecs_scale(file: &ArmFile, targets: &[Point], arms: usize) -> Value {
-    use arm_ik::plugin::IkSystems;
+    use bevy_ik2d::plugin::IkSystems;
     let mut app = App::new();
     app.add_plugins((MinimalPlugins.set(arm_ik::task_pools()), TransformPlugin))
         .add_plugins(ArmIkPlugin::default())
@@ -581,9 +407,9 @@ fn paper_section(rng: &mut Rng, count: usize) -> Value {
     let chain = Chain {
         base: Point::ZERO,
         links: vec![
-            arm_ik::ik::Link {
+            bevy_ik2d::solver::Link {
                 length: 1.0,
-                limits: arm_ik::ik::Limits::FREE,
+                limits: bevy_ik2d::solver::Limits::FREE,
             };
             PAPER_LINKS
         ],
@@ -640,7 +466,7 @@ fn paper_section(rng: &mut Rng, count: usize) -> Value {
                 let d = chain.tip(&angles).distance(*target);
                 solved += usize::from(d <= PAPER_TOLERANCE);
                 // The best any pose can do beyond the reach: the straight chain towards it.
-                gaps.push(d - arm_ik::ik::out_of_reach(&chain, *target));
+                gaps.push(d - bevy_ik2d::solver::out_of_reach(&chain, *target));
                 it.push(f64::from(run.iterations()));
                 us.push(dt.as_secs_f64() * 1e6);
             }
@@ -1057,13 +883,6 @@ fn ten_links() -> Chain {
     }
 }
 
-/// Targets that can be reached: the tips of uniformly random in-limit poses.
-fn reachable_targets(chain: &Chain, rng: &mut Rng, count: usize) -> Vec<Point> {
-    (0..count)
-        .map(|_| chain.tip(&random_pose(chain, rng)))
-        .collect()
-}
-
 /// The same runs as the scene's solver system does for `arms` arms (same chain, targets,
 /// settings and iterations a tick), kept in plain vectors and split over `threads` scoped
 /// threads: what the machine gives without the ECS, so the ECS figure can be read against it.
@@ -1178,44 +997,10 @@ fn main() {
         reach_rows.push(method_table_row(method.name(), &o));
     }
 
-    // 2. The peer, on the same chain, limits and targets.
-    println!("\n2. the k crate's JacobianIkSolver on the same targets");
+    // 2. The peer is a program of its own, so that its dependencies stay out of this build.
     println!(
-        "  {:<34} {:>10} {:>12} {:>11} {:>11}",
-        "settings", "solved", "k says ok", "median µs", "p99 µs"
+        "\n2. the k crate's JacobianIkSolver on the same targets: cargo run --release --manifest-path benches/peers/Cargo.toml"
     );
-    let mut k_rows = Vec::new();
-    for (name, solver) in [
-        ("default (1e-3, 10 tries)", k::JacobianIkSolver::default()),
-        (
-            "tuned (1e-4, 100 tries)",
-            k::JacobianIkSolver::new(TOLERANCE, 1.0, 0.5, 100),
-        ),
-    ] {
-        let mut ours = SideBySide::new(&chain, count);
-        let o = run_k(&file, &solver, &reachable, &mut ours);
-        let us = sorted(o.micros);
-        let median = quantile(&us, 0.5);
-        let best_median = quantile(&sorted(ours.micros), 0.5);
-        println!(
-            "  {name:<34} {:>8.2} % {:>10.2} % {:>11.2} {:>11.2}   k median / limit-aware median = {:.1} (limit-aware {:.2} µs in the same loop)",
-            100.0 * o.solved as f64 / count as f64,
-            100.0 * o.claimed as f64 / count as f64,
-            median,
-            quantile(&us, 0.99),
-            median / best_median,
-            best_median
-        );
-        k_rows.push(json!({
-            "settings": name,
-            "solve_rate": o.solved as f64 / count as f64,
-            "k_reported_ok_rate": o.claimed as f64 / count as f64,
-            "time_median_us": median,
-            "time_p99_us": quantile(&us, 0.99),
-            "limit_aware_time_median_us_same_loop": best_median,
-            "median_ratio_k_over_limit_aware": median / best_median,
-        }));
-    }
 
     // 3. Any target in the canvas, against the true optimum under the limits.
     let canvas = file.canvas;
@@ -1306,7 +1091,6 @@ fn main() {
         "logical_cpus": std::thread::available_parallelism().map_or(0, |n| n.get()),
         "fabrik_paper_setup": paper,
         "reachable": reach_rows,
-        "peer_k": k_rows,
         "any_target": {"reachable_share": reachable_share, "methods": any_rows},
         "two_bone": two_bone,
         "position_and_angle": aimed,

@@ -1,4 +1,4 @@
-//! The arm definition people edit: a RON file read with serde, validated into an [`ik::Chain`].
+//! The arm definition people edit: a RON file read with serde, validated into an [`solver::Chain`].
 //!
 //! Free of Bevy types, so the scene and the command line read arms the same way.
 
@@ -7,7 +7,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::ik::{self, MAX_COORDINATE};
+use bevy_ik2d::solver::{self, MAX_COORDINATE};
 
 /// The arm shipped in `assets/arm.ron`, built into the binary so the scene can always start.
 pub const BUILTIN_ARM_RON: &str = include_str!("../assets/arm.ron");
@@ -47,7 +47,7 @@ pub struct ArmFile {
     pub links: Vec<LinkDef>,
     /// Solver settings saved with the arm (optional; the scene's defaults otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub solver: Option<ik::SolverSettings>,
+    pub solver: Option<solver::SolverSettings>,
     /// Solver iterations per fixed tick in the scene, 1 to [`MAX_ITERATIONS_PER_TICK`]
     /// (optional; the scene's default otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -329,14 +329,14 @@ impl ArmFile {
     }
 
     /// The solver's view of this arm, with its limits.
-    pub fn chain(&self) -> ik::Chain {
-        ik::Chain {
-            base: ik::Point::new(self.base.0, self.base.1),
+    pub fn chain(&self) -> solver::Chain {
+        solver::Chain {
+            base: solver::Point::new(self.base.0, self.base.1),
             links: self
                 .links
                 .iter()
                 .zip(self.lengths())
-                .map(|(l, length)| ik::Link {
+                .map(|(l, length)| solver::Link {
                     length,
                     limits: limits_from_file(l.min_deg, l.max_deg),
                 })
@@ -364,15 +364,15 @@ pub fn angle_to_file(radians: f64) -> f64 {
 
 /// A file's `[min_deg, max_deg]` (clockwise positive) as the crate's limits: the range
 /// mirrored, so the file's lower bound (furthest counter-clockwise) becomes the upper.
-pub fn limits_from_file(min_deg: f64, max_deg: f64) -> ik::Limits {
-    ik::Limits {
+pub fn limits_from_file(min_deg: f64, max_deg: f64) -> solver::Limits {
+    solver::Limits {
         min: angle_from_file(max_deg),
         max: angle_from_file(min_deg),
     }
 }
 
 /// The crate's limits as a file's `(min_deg, max_deg)`, the inverse of [`limits_from_file`].
-pub fn limits_to_file(limits: ik::Limits) -> (f64, f64) {
+pub fn limits_to_file(limits: solver::Limits) -> (f64, f64) {
     (angle_to_file(limits.max), angle_to_file(limits.min))
 }
 

@@ -15,8 +15,8 @@ use bevy::window::{PrimaryWindow, WindowResized};
 use crate::cli::SceneOptions;
 use crate::controls::{self, Action};
 use crate::input::{UiLayout, canvas_viewport, world_to_cursor};
-use crate::plugin::{IkChainSolver, IkStatus};
 use crate::scene::{Arm, Canvas, SolverTiming};
+use bevy_ik2d::plugin::{IkChainSolver, IkStatus};
 
 /// The automation asked for on the command line.
 #[derive(Resource, Debug, Clone, Default)]

@@ -9,8 +9,8 @@ use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 
 use crate::controls::{self, Action};
-use crate::plugin::{IkAim, IkBend, IkChain, IkControl, IkGizmos, IkTarget};
 use crate::scene::{Canvas, FigureEight, MainArm, ResetPose, Retarget, SceneSystems, target_point};
+use bevy_ik2d::plugin::{IkAim, IkBend, IkChain, IkControl, IkGizmos, IkTarget};
 
 pub(super) fn plugin(app: &mut App) {
     app.init_resource::<UiLayout>()

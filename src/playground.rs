@@ -29,7 +29,7 @@ impl Plugin for ArmIkPlugin {
             .init_resource::<scene::ArmLoadError>()
             .insert_resource(scene::StartArm(self.arm.clone()));
         app.add_plugins((
-            crate::plugin::IkPlugin::default(),
+            bevy_ik2d::plugin::IkPlugin::default(),
             scene::plugin,
             input::plugin,
         ));

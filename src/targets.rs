@@ -1,7 +1,7 @@
 //! Targets as people type them: `X,Y` on the command line, one `x y` a line in a targets
 //! file (`#` starts a comment). Free of Bevy, like the arm-file reader.
 
-use crate::ik::MAX_COORDINATE;
+use bevy_ik2d::solver::MAX_COORDINATE;
 
 /// A point from `X,Y` or `X Y`, each a finite number within ±1e12 (so that distances to
 /// it stay finite).

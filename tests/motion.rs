@@ -8,9 +8,9 @@
 
 use std::f32::consts::TAU;
 
-use arm_ik::prelude::*;
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
+use bevy_ik2d::prelude::*;
 
 /// An app ticking `hz` times a second, one fixed tick per update.
 fn app_at(hz: f64) -> App {
@@ -270,7 +270,7 @@ fn a_default_chain_tracks_a_figure_eight_without_a_jump() {
             if name == "inside" && period >= 3.0 {
                 assert!(error < 0.1, "{name}, {period} s: mean distance {error}");
             }
-            assert!(status(&app, chain).problem.is_none());
+            assert_eq!(status(&app, chain).invalid(), None);
         }
     }
     // The same fast, wide path with the limit lifted: the solver's own pose jumps.
@@ -376,10 +376,9 @@ fn a_soft_reach_eases_the_end_towards_full_extension() {
     // Odd values are off, not a NaN target.
     chain_mut(&mut app, chain).soft_reach = f32::NAN;
     assert!((tip_distance_for(&mut app, reach + 1.0) - reach).abs() < 2e-3);
-    assert!(status(&app, chain).problem.is_none());
+    assert_eq!(status(&app, chain).invalid(), None);
 }
 
-#[cfg(feature = "playground")]
 mod animation {
     //! A real `AnimationPlayer` turning the joints every frame, the IK over it by a weight.
 
@@ -546,7 +545,6 @@ mod animation {
     }
 }
 
-#[cfg(feature = "gizmos")]
 mod gizmos {
     //! The debug gizmos on chains of every kind.
 

@@ -10,8 +10,8 @@
 
 use std::sync::{Arc, Mutex};
 
-use arm_ik::prelude::*;
 use bevy::prelude::*;
+use bevy_ik2d::prelude::*;
 use common::{create_app, drawn_tip, status, world_point};
 
 mod common;
@@ -300,26 +300,18 @@ fn a_bad_target_or_a_chain_without_joints_is_reported_and_the_app_runs_on() {
         .id();
     app.update();
     let s = status(&app, chain);
-    assert_eq!(s.state, IkState::Invalid, "{s:?}");
     assert!(
-        s.problem
-            .as_deref()
-            .unwrap_or("")
-            .contains("not a finite point"),
+        matches!(s.invalid(), Some(IkInvalid::TargetNotFinite { x, .. }) if x.is_nan()),
         "{s:?}"
     );
     let l = status(&app, lonely);
-    assert_eq!(l.state, IkState::Invalid, "{l:?}");
-    assert!(
-        l.problem.as_deref().unwrap_or("").contains("no IkJoint"),
-        "{l:?}"
-    );
+    assert_eq!(l.invalid(), Some(IkInvalid::NoJoints), "{l:?}");
     // The joints hold their pose, and a good target afterwards is solved.
     assert!(joints.iter().all(|&e| joint(&app, e).angle == 0.0));
     let good = reachable_from_rest(&mut app, &joints, chain, &[0.2, -0.5, 0.1]);
     set_target(&mut app, chain, IkTarget::Point(good));
     assert_eq!(run_to_end(&mut app, chain, &joints).state, IkState::Reached);
-    assert_eq!(status(&app, chain).problem, None);
+    assert_eq!(status(&app, chain).invalid(), None);
 }
 
 /// The joints' angles, as the plugin wrote them.
@@ -327,15 +319,17 @@ fn angles(app: &App, joints: &[Entity]) -> Vec<f32> {
     joints.iter().map(|&e| joint(app, e).angle).collect()
 }
 
-/// The chain is `Invalid` with a problem that mentions `problem`, its joints at `held`.
-fn assert_held_invalid(app: &App, chain: Entity, joints: &[Entity], held: &[f32], problem: &str) {
+/// The chain is `Invalid` for `cause`, its joints at `held`.
+fn assert_held_invalid(
+    app: &App,
+    chain: Entity,
+    joints: &[Entity],
+    held: &[f32],
+    cause: IkInvalid,
+) {
     let s = status(app, chain);
-    assert_eq!(s.state, IkState::Invalid, "{problem}: {s:?}");
-    assert!(
-        s.problem.as_deref().unwrap_or("").contains(problem),
-        "{s:?}"
-    );
-    assert_eq!(angles(app, joints), held, "{problem}: the pose is held");
+    assert_eq!(s.state, IkState::Invalid(cause), "{s:?}");
+    assert_eq!(angles(app, joints), held, "{cause}: the pose is held");
 }
 
 #[test]
@@ -348,51 +342,50 @@ fn a_broken_frame_mid_run_holds_the_pose_says_so_and_mends() {
     app.update();
     set_target(&mut app, chain, IkTarget::Point(target));
     type Break = fn(&mut Transform);
-    let breaks: [(&str, Break, Break); 3] = [
+    let breaks: [(IkInvalid, Break, Break); 3] = [
         (
-            "not finite",
+            IkInvalid::FrameNotFinite,
             |t| t.translation.x = f32::NAN,
             |t| t.translation.x = 4.0,
         ),
         (
-            "not finite",
+            IkInvalid::FrameNotFinite,
             |t| t.rotation.z = f32::INFINITY,
             |t| {
                 t.rotation = Quat::from_rotation_z(0.4);
             },
         ),
         (
-            "zero or non-finite scale",
+            IkInvalid::FrameScale,
             |t| t.scale = Vec3::ZERO,
             |t| {
                 t.scale = Vec3::splat(1.5);
             },
         ),
     ];
-    for (problem, break_it, mend) in breaks {
+    for (cause, break_it, mend) in breaks {
         // Mid-run: a few ticks into a run that takes more.
         set_target(&mut app, chain, IkTarget::Point(Vec2::new(4.0, 2.0)));
         run_to_end(&mut app, chain, &joints);
         set_target(&mut app, chain, IkTarget::Point(target));
         app.update();
         app.update();
-        assert_eq!(status(&app, chain).state, IkState::Moving, "{problem}");
+        assert_eq!(status(&app, chain).state, IkState::Moving, "{cause}");
         break_it(&mut app.world_mut().get_mut::<Transform>(body).unwrap());
         app.update();
         let held = angles(&app, &joints);
         for _ in 0..5 {
             app.update();
-            assert_held_invalid(&app, chain, &joints, &held, problem);
+            assert_held_invalid(&app, chain, &joints, &held, cause);
             assert!(held.iter().all(|a| a.is_finite()), "{held:?}");
         }
         mend(&mut app.world_mut().get_mut::<Transform>(body).unwrap());
         let end = run_to_end(&mut app, chain, &joints);
-        assert_eq!(end.state, IkState::Reached, "{problem}: {end:?}");
-        assert_eq!(end.problem, None);
+        assert_eq!(end.state, IkState::Reached, "{cause}: {end:?}");
         // The display shows the tick before (blended between the last two), one update on.
         app.update();
         let d = drawn_tip(&app, chain).distance(target);
-        assert!(d < 1e-3, "{problem}: the drawn tip is {d} from the target");
+        assert!(d < 1e-3, "{cause}: the drawn tip is {d} from the target");
     }
 }
 
@@ -410,14 +403,13 @@ fn a_non_finite_offset_is_named_and_the_chain_mends_with_it() {
     app.world_mut().get_mut::<IkChain>(chain).unwrap().offset.x = f32::NAN;
     for _ in 0..3 {
         app.update();
-        assert_held_invalid(&app, chain, &joints, &held, "offset");
+        assert_held_invalid(&app, chain, &joints, &held, IkInvalid::OffsetNotFinite);
         let s = status(&app, chain);
         assert_eq!(s.runs, runs, "the runs are still counted: {s:?}");
     }
     app.world_mut().get_mut::<IkChain>(chain).unwrap().offset = offset;
     let end = run_to_end(&mut app, chain, &joints);
     assert_eq!(end.state, IkState::Reached, "{end:?}");
-    assert_eq!(end.problem, None);
     assert!(end.runs > runs, "{end:?}");
 }
 
@@ -433,11 +425,19 @@ fn a_chain_on_another_chains_joint_says_whose_joint_it_is() {
         .insert(IkChain::to_point(Vec2::new(1.0, 1.0)));
     app.update();
     let s = status(&app, elbow);
-    assert_eq!(s.state, IkState::Invalid, "{s:?}");
-    let problem = s.problem.unwrap_or_default();
+    assert_eq!(
+        s.invalid(),
+        Some(IkInvalid::JointsTaken {
+            joint: joints[1],
+            owner: Some(chain)
+        }),
+        "{s:?}"
+    );
+    // The message names the chain that has the joint.
     assert!(
-        problem.contains("already turns for") && problem.contains(&chain.to_string()),
-        "{problem}"
+        s.state.to_string().contains(&chain.to_string()),
+        "{}",
+        s.state
     );
     // The wrist chain keeps its joints and solves on.
     assert_eq!(status(&app, chain).joints, 3);
@@ -501,7 +501,7 @@ fn every_component_is_registered_for_reflection() {
         ("IkChainJoints", TypeId::of::<IkChainJoints>()),
         (
             "IkChainSolver",
-            TypeId::of::<arm_ik::plugin::IkChainSolver>(),
+            TypeId::of::<bevy_ik2d::plugin::IkChainSolver>(),
         ),
     ] {
         let registration = registry
@@ -903,8 +903,11 @@ fn a_two_bone_limb_never_takes_a_nan_pose() {
     for target in [Vec2::new(f32::NAN, 0.0), Vec2::new(0.0, f32::INFINITY)] {
         set_target(&mut app, chain, IkTarget::Point(target));
         app.update();
-        assert_eq!(status(&app, chain).state, IkState::Invalid);
-        assert!(status(&app, chain).problem.is_some());
+        let s = status(&app, chain);
+        assert!(
+            matches!(s.invalid(), Some(IkInvalid::TargetNotFinite { .. })),
+            "{s:?}"
+        );
     }
     // The knee moved onto the hip: the shin alone reaches.
     app.world_mut()
@@ -1015,13 +1018,7 @@ fn the_status_says_which_goal_was_given_up() {
     app.world_mut().get_mut::<IkChain>(chain).unwrap().aim = IkAim::TargetRotation;
     app.update();
     let s = status(&app, chain);
-    assert_eq!(s.state, IkState::Invalid);
-    assert!(
-        s.problem
-            .as_deref()
-            .is_some_and(|p| p.contains("IkTarget::Entity")),
-        "{s:?}"
-    );
+    assert_eq!(s.invalid(), Some(IkInvalid::AimNeedsEntity), "{s:?}");
 }
 
 /// A sword hand on a body that turns around (`scale.x = -1`) mid-run: the last link points
@@ -1206,12 +1203,12 @@ fn odd_goal_values_give_a_finite_pose_or_a_clear_status() {
         }
         let s = status(&app, chain);
         if k == 2 || k == 5 {
-            let what = if k == 2 { "pole" } else { "aim" };
-            assert_eq!(s.state, IkState::Invalid, "{s:?}");
-            assert!(
-                s.problem.as_deref().is_some_and(|p| p.contains(what)),
-                "{s:?}"
-            );
+            let cause = if k == 2 {
+                IkInvalid::PoleNotFinite
+            } else {
+                IkInvalid::AimNotFinite
+            };
+            assert_eq!(s.invalid(), Some(cause), "{s:?}");
             assert!(
                 s.runs <= runs_before + 1,
                 "refused, not restarted each tick: {s:?}"

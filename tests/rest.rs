@@ -6,9 +6,9 @@
 //! setting edited, the target replaced, the pole moving, a joint added above the root, the
 //! target despawned; and a chain on another chain's joint, moved by that chain.
 
-use arm_ik::prelude::*;
 use bevy::ecs::change_detection::Tick;
 use bevy::prelude::*;
+use bevy_ik2d::prelude::*;
 use common::{create_app, drawn_tip, status, world_point};
 
 mod common;
@@ -104,7 +104,7 @@ fn rests(app: &mut App, scene: &Scene) -> usize {
         ticks += 1;
         assert!(ticks < 200, "no rest: {:?}", status(app, scene.chain));
         let state = status(app, scene.chain).state;
-        if state.is_finished() || state == IkState::Invalid {
+        if state.is_finished() || matches!(state, IkState::Invalid(_)) {
             break;
         }
     }
@@ -148,7 +148,7 @@ fn wakes(
     check(app);
     let s = status(app, scene.chain);
     assert!(
-        s.runs > runs || s.state == IkState::Invalid,
+        s.runs > runs || s.invalid().is_some(),
         "{what}: no new run: {s:?}"
     );
 }
@@ -323,13 +323,7 @@ fn a_resting_chain_sleeps_and_every_cause_wakes_it() {
         },
         |app| {
             let st = status(app, chain);
-            assert_eq!(st.state, IkState::Invalid, "{st:?}");
-            assert!(
-                st.problem
-                    .as_deref()
-                    .unwrap_or("")
-                    .contains("target entity")
-            );
+            assert_eq!(st.invalid(), Some(IkInvalid::TargetGone), "{st:?}");
         },
     );
 }

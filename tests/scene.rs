@@ -14,10 +14,10 @@ use bevy::time::TimeUpdateStrategy;
 use bevy::window::{PrimaryWindow, WindowResolution};
 
 use arm_ik::ArmIkPlugin;
-use arm_ik::ik::{self, RunStatus, SolverSettings};
 use arm_ik::input::UiLayout;
-use arm_ik::plugin::{IkChain, IkChainSolver, IkControl, IkJoint, IkState, IkStatus, IkTarget};
 use arm_ik::scene::{Arm, Comparison, RestartRun, Retarget};
+use bevy_ik2d::plugin::{IkChain, IkChainSolver, IkControl, IkJoint, IkState, IkStatus, IkTarget};
+use bevy_ik2d::solver::{self, RunStatus, SolverSettings};
 
 const WINDOW: (u32, u32) = (1280, 800);
 
@@ -53,7 +53,7 @@ struct RunView {
     best_distance: f64,
     iterations: u32,
     best_angles: Vec<f64>,
-    target: ik::Point,
+    target: solver::Point,
 }
 
 impl RunView {
@@ -82,7 +82,7 @@ impl RunView {
     fn best_angles(&self) -> &[f64] {
         &self.best_angles
     }
-    fn target(&self) -> ik::Point {
+    fn target(&self) -> solver::Point {
         self.target
     }
 }
@@ -92,7 +92,7 @@ impl RunView {
 struct Solver {
     run: RunView,
     angles: Vec<f64>,
-    chain: ik::Chain,
+    chain: solver::Chain,
     runs_started: u64,
 }
 
@@ -193,7 +193,7 @@ fn tip_world(app: &mut App) -> Vec2 {
     global.translation().truncate()
 }
 
-fn solver_tip(app: &mut App) -> ik::Point {
+fn solver_tip(app: &mut App) -> solver::Point {
     let (_, solver, _) = arm(app);
     solver.chain.tip(&solver.angles)
 }
@@ -238,7 +238,7 @@ fn unreachable_target_ends_best_effort_nearly_straight_towards_it() {
     let (_, solver, target) = arm(&mut app);
     assert_eq!(solver.angles.as_slice(), solver.run.best_angles());
     let base = solver.chain.base;
-    let to_target = ik::Point::new(target.x as f64, target.y as f64) - base;
+    let to_target = solver::Point::new(target.x as f64, target.y as f64) - base;
     let straight = base + to_target * (solver.chain.reach() / to_target.length());
     let tip = solver_tip(&mut app);
     assert!(
@@ -328,7 +328,7 @@ fn drag(app: &mut App, from: Vec2, to: Vec2) {
 #[test]
 fn dragging_a_handle_turns_the_aim_or_moves_the_pole() {
     use arm_ik::controls::AIM_HANDLE;
-    use arm_ik::plugin::{IkAim, IkBend};
+    use bevy_ik2d::plugin::{IkAim, IkBend};
     let mut app = create_app();
     let star = Vec2::new(-1.0, 1.5);
     retarget(&mut app, star.x, star.y);
@@ -381,7 +381,7 @@ fn a_left_click_moves_the_target_to_the_world_point_under_the_cursor() {
     click_at(&mut app, Some(cursor));
     let (_, solver, target) = arm(&mut app);
     assert!(target.distance(world) < 1e-3, "target {target}");
-    assert!(solver.run.target().distance(ik::Point::new(-1.0, 2.0)) < 1e-3);
+    assert!(solver.run.target().distance(solver::Point::new(-1.0, 2.0)) < 1e-3);
 }
 
 #[test]
@@ -505,7 +505,7 @@ fn report_method_in_the_scene_matches_solve_on_the_command_line() {
     let cli = solve_one(
         &scene.chain,
         &start,
-        ik::Point::new(target.0 as f64, target.1 as f64),
+        solver::Point::new(target.0 as f64, target.1 as f64),
         &SolverSettings::report(),
     )
     .unwrap();
@@ -668,7 +668,7 @@ fn a_saved_arm_loads_back_identically() {
     std::fs::write(&path, BUILTIN_ARM_RON).unwrap();
     let mut app = app_with_arm(&path);
     let edited = SolverSettings {
-        method: ik::Method::Dls,
+        method: solver::Method::Dls,
         step_fraction: 0.05,
         restarts: 2,
         ..settings(&mut app)
@@ -690,7 +690,7 @@ fn a_saved_arm_loads_back_identically() {
         path: saved.clone(),
     });
     updates(&mut app, 2);
-    set_settings(&mut app, scene_settings(ik::Method::default()));
+    set_settings(&mut app, scene_settings(solver::Method::default()));
     app.world_mut().write_message(LoadArm {
         path: saved.clone(),
     });
@@ -715,7 +715,7 @@ fn a_saved_arm_loads_back_identically() {
 fn extreme_settings_do_not_break_the_scene() {
     use arm_ik::scene::{SCENE_ITERATIONS_PER_TICK, scene_settings};
 
-    let base = scene_settings(ik::Method::default());
+    let base = scene_settings(solver::Method::default());
     let per_tick = SCENE_ITERATIONS_PER_TICK;
     let extremes = [
         (
@@ -971,7 +971,7 @@ fn the_comparison_arm_solves_the_same_target_from_the_same_start() {
     run_to_end(&mut app);
     *app.world_mut().resource_mut::<CompareSettings>() = CompareSettings {
         enabled: true,
-        method: ik::Method::Report,
+        method: solver::Method::Report,
     };
     updates(&mut app, 2);
     let main_pose: Vec<f32> = joints(&mut app).iter().map(|j| j.angle).collect();
@@ -979,7 +979,7 @@ fn the_comparison_arm_solves_the_same_target_from_the_same_start() {
         .world_mut()
         .query::<(&IkChainSolver, &Comparison, &IkChain)>();
     let (solver, comparison, chain) = q.single(app.world()).expect("a comparison arm");
-    assert_eq!(comparison.method, ik::Method::Report);
+    assert_eq!(comparison.method, solver::Method::Report);
     assert_eq!(
         chain.target,
         IkTarget::Point(Vec2::new(-1.0, 1.5)),
@@ -1018,10 +1018,10 @@ fn the_comparison_arm_solves_the_same_target_from_the_same_start() {
 /// every joint of both arms in its limits at every tick, and reaches it.
 #[test]
 fn the_comparison_arm_runs_every_method_within_limits() {
-    use arm_ik::plugin::IkJointOf;
     use arm_ik::scene::CompareSettings;
+    use bevy_ik2d::plugin::IkJointOf;
 
-    for method in ik::Method::ALL {
+    for method in solver::Method::ALL {
         let mut app = create_app();
         // Bent first: the report's undamped method cannot leave the straight rest pose.
         retarget(&mut app, -1.0, 1.5);
@@ -1085,7 +1085,7 @@ fn the_comparison_arm_keeps_its_own_edits_until_the_main_arms_change() {
     let mut app = create_app();
     *app.world_mut().resource_mut::<CompareSettings>() = CompareSettings {
         enabled: true,
-        method: ik::Method::Dls,
+        method: solver::Method::Dls,
     };
     updates(&mut app, 3);
     let compared = {
@@ -1119,7 +1119,7 @@ fn the_comparison_arm_keeps_its_own_edits_until_the_main_arms_change() {
         .unwrap()
         .settings
         .method;
-    assert_eq!(method, ik::Method::Dls, "with its own method");
+    assert_eq!(method, solver::Method::Dls, "with its own method");
 }
 
 /// The race: each new run of the main arm races every method from its start pose towards
@@ -1134,13 +1134,13 @@ fn the_race_runs_every_method_from_the_main_arms_start() {
         let start_distance = {
             let (_, solver, _) = arm(&mut app);
             let tip = solver.chain.tip(&solver.angles);
-            tip.distance(ik::Point::new(target.0, target.1))
+            tip.distance(solver::Point::new(target.0, target.1))
         };
         retarget(&mut app, target.0 as f32, target.1 as f32);
         app.update();
         let race = app.world().resource::<Race>().clone();
-        let methods: Vec<ik::Method> = race.curves.iter().map(|c| c.method).collect();
-        assert_eq!(methods, ik::Method::ITERATIVE.to_vec());
+        let methods: Vec<solver::Method> = race.curves.iter().map(|c| c.method).collect();
+        assert_eq!(methods, solver::Method::ITERATIVE.to_vec());
         for curve in &race.curves {
             let (first, last) = (curve.points[0], *curve.points.last().unwrap());
             assert!(
@@ -1153,7 +1153,7 @@ fn the_race_runs_every_method_from_the_main_arms_start() {
             assert!(curve.status.is_finished() && curve.distance.is_finite());
         }
         let aware = &race.curves[2];
-        assert_eq!(aware.method, ik::Method::LimitAware);
+        assert_eq!(aware.method, solver::Method::LimitAware);
         assert!(
             race.curves
                 .iter()

@@ -3,7 +3,7 @@
 #![no_main]
 
 use arm_ik::arm_file::ArmFile;
-use arm_ik::ik::{Point, Run, Solve, SolverSettings};
+use bevy_ik2d::solver::{Point, Run, Solve, SolverSettings};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

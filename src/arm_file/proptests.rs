@@ -1,8 +1,7 @@
 use proptest::prelude::*;
-use proptest::test_runner::FileFailurePersistence;
 
 use super::*;
-use crate::ik::{Point, Run, Solve, SolverSettings};
+use bevy_ik2d::solver::{Point, Run, Solve, SolverSettings};
 
 /// Values people might type: ordinary ones, zero, negatives, huge, NaN, infinities.
 fn number() -> impl Strategy<Value = f64> {
@@ -53,14 +52,15 @@ fn arm() -> impl Strategy<Value = ArmFile> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig {
-        cases: 512,
-        failure_persistence: Some(Box::new(FileFailurePersistence::WithSource("regressions"))),
-        ..ProptestConfig::default()
-    })]
+    // Without proptest's `std` there is no failure file: a shrunk failure becomes a test
+    // in tests.rs. Runs are reproducible, from proptest's fixed seed.
+    #![proptest_config(ProptestConfig::with_cases(512))]
 
     #[test]
-    fn any_text_parses_or_errors_without_panicking(text in ".{0,200}") {
+    fn any_text_parses_or_errors_without_panicking(
+        chars in prop::collection::vec(any::<char>(), 0..=200),
+    ) {
+        let text: String = chars.into_iter().collect();
         let _ = ArmFile::parse(&text, "fuzz.ron");
     }
 

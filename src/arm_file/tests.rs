@@ -11,6 +11,19 @@ fn builtin_arm_is_valid() {
 }
 
 #[test]
+fn builtin_arm_is_the_librarys_report_arm() {
+    let file = ArmFile::builtin().chain();
+    let library = solver::Chain::report_arm();
+    assert_eq!(file.base, library.base);
+    assert_eq!(file.len(), library.len());
+    for (a, b) in file.links.iter().zip(&library.links) {
+        assert!((a.length - b.length).abs() < 1e-12, "{a:?} {b:?}");
+        assert!((a.limits.min - b.limits.min).abs() < 1e-12, "{a:?} {b:?}");
+        assert!((a.limits.max - b.limits.max).abs() < 1e-12, "{a:?} {b:?}");
+    }
+}
+
+#[test]
 fn syntax_error_names_line_and_column() {
     let err = ArmFile::parse("(\n  name: \"x\",\n  base: (0.5 -1.2),\n)", "bad.ron").unwrap_err();
     let text = err.to_string();
@@ -86,9 +99,9 @@ fn each_kind_of_bad_value_is_caught() {
         (
             "solver.step_fraction",
             Box::new(|a| {
-                a.solver = Some(ik::SolverSettings {
+                a.solver = Some(solver::SolverSettings {
                     step_fraction: 1.5,
-                    ..ik::SolverSettings::default()
+                    ..solver::SolverSettings::default()
                 })
             }),
         ),
@@ -158,8 +171,8 @@ fn save_then_load_gives_the_same_arm_and_leaves_no_temporary_file() {
     let path = dir.join("saved.ron");
     let mut arm = ArmFile::builtin();
     arm.links[2].min_deg = -123.456789;
-    arm.solver = Some(ik::SolverSettings {
-        method: ik::Method::Dls,
+    arm.solver = Some(solver::SolverSettings {
+        method: solver::Method::Dls,
         damping: 0.2,
         step_fraction: 0.05,
         threshold: 1e-4,
@@ -194,11 +207,11 @@ fn file_angles_count_clockwise_and_the_crate_counter_clockwise() {
     );
     assert_eq!(limits_to_file(limits), (-100.0, 80.0));
     // A clockwise file angle turns the link towards +x, as the report draws it.
-    let chain = ik::Chain {
-        base: ik::Point::ZERO,
-        links: vec![ik::Link {
+    let chain = solver::Chain {
+        base: solver::Point::ZERO,
+        links: vec![solver::Link {
             length: 1.0,
-            limits: ik::Limits::FREE,
+            limits: solver::Limits::FREE,
         }],
     };
     let tip = chain.tip(&[angle_from_file(90.0)]);

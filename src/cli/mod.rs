@@ -66,9 +66,9 @@ pub struct SceneOptions {
     #[arg(long)]
     pub reach_map: bool,
     /// Start with a see-through comparison arm using this method (report, dls, limit-aware, ccd,
-    /// fabrik, transpose, sdls).
+    /// fabrik, transpose, sdls, or two-bone: exact on two joints, limit-aware's step on more).
     #[arg(long, value_name = "METHOD", value_parser = parse_scene_method)]
-    pub compare: Option<crate::ik::Method>,
+    pub compare: Option<bevy_ik2d::solver::Method>,
     /// Multisample anti-aliasing: 1 (off, the default: software renderers halve their frame
     /// rate with it), 2 or 4 (smoother edges on a GPU).
     #[arg(long, default_value_t = 1, value_parser = parse_msaa)]
@@ -82,7 +82,7 @@ fn parse_msaa(s: &str) -> Result<u32, String> {
     }
 }
 
-fn parse_scene_method(s: &str) -> Result<crate::ik::Method, String> {
+fn parse_scene_method(s: &str) -> Result<bevy_ik2d::solver::Method, String> {
     solve::parse_method(s)
 }
 

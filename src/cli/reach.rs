@@ -5,7 +5,7 @@ use std::sync::atomic::AtomicU32;
 
 use clap::Args;
 
-use crate::ik::{Point, reach};
+use bevy_ik2d::solver::{Point, reach};
 
 /// Options of `reach`.
 #[derive(Debug, Clone, Args)]

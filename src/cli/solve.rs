@@ -7,8 +7,8 @@ use clap::Args;
 use serde::Serialize;
 
 use crate::arm_file::{ArmFile, angle_from_file, angle_to_file};
-use crate::ik::{self, Method, Point, Run, Solve, SolverSettings};
 use crate::targets::{parse_line, parse_point};
+use bevy_ik2d::solver::{self, Method, Point, Run, Solve, SolverSettings};
 
 /// Options of `solve`.
 #[derive(Debug, Clone, Args)]
@@ -20,7 +20,8 @@ pub struct SolveArgs {
     /// line, in input order.
     #[arg(long, value_name = "FILE")]
     pub targets: Option<PathBuf>,
-    /// The update rule: report, dls, limit-aware, ccd, fabrik, transpose or sdls.
+    /// The update rule: report, dls, limit-aware, ccd, fabrik, transpose, sdls, or two-bone
+    /// (exact on two joints; on the arm's five, limit-aware's step wherever it is not).
     #[arg(long, default_value = "limit-aware", value_parser = parse_method)]
     pub method: Method,
     /// Start from these joint angles, degrees, clockwise positive as in arm files,
@@ -79,7 +80,7 @@ pub struct Solution {
 
 /// Solves `target` from `start` on `chain`.
 pub fn solve_one(
-    chain: &ik::Chain,
+    chain: &solver::Chain,
     start: &[f64],
     target: Point,
     settings: &SolverSettings,
@@ -98,7 +99,7 @@ pub fn solve_one(
         distance: tip.distance(target),
         iterations: run.iterations(),
         status: status.name(),
-        reason: status.reason().map(ik::EndReason::name),
+        reason: status.reason().map(solver::EndReason::name),
         restarts: run.restarts(),
         method: settings.method.name(),
     })
@@ -119,7 +120,7 @@ pub fn settings(args: &SolveArgs) -> SolverSettings {
 
 /// The start pose: `--from` in degrees, checked against the chain, or the rest pose.
 pub fn start_pose(
-    chain: &ik::Chain,
+    chain: &solver::Chain,
     file: &ArmFile,
     from: Option<&[f64]>,
     constraints: bool,
@@ -161,7 +162,7 @@ pub fn run(arm: &Path, args: &SolveArgs) -> i32 {
         let mut c = file.chain();
         if args.unconstrained {
             for l in &mut c.links {
-                l.limits = ik::Limits::FREE;
+                l.limits = solver::Limits::FREE;
             }
         }
         c
@@ -226,7 +227,7 @@ fn write_text(out: &mut impl Write, file: &ArmFile, s: &Solution) -> std::io::Re
 /// could not be read.
 fn run_batch(
     path: &Path,
-    chain: &ik::Chain,
+    chain: &solver::Chain,
     start: &[f64],
     settings: &SolverSettings,
     out: &mut impl Write,

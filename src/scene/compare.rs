@@ -5,8 +5,8 @@
 use bevy::prelude::*;
 
 use super::{Arm, ArmSource, MainArm, RestartRun, compared_with, spawn_arm};
-use crate::ik::{Method, SolverSettings};
-use crate::plugin::{IkChain, IkChainSolver, IkJoint};
+use bevy_ik2d::plugin::{IkChain, IkChainSolver, IkJoint};
+use bevy_ik2d::solver::{Method, SolverSettings};
 
 pub(super) fn plugin(app: &mut App) {
     app.init_resource::<CompareSettings>()

@@ -20,8 +20,8 @@ use bevy::prelude::*;
 
 use super::{Arm, ArmLoadError, ArmSource, Canvas, Comparison, MainArm, file_chain, spawn_arm};
 use crate::arm_file::{ArmFile, ArmFileError, LinkDef, limits_to_file};
-use crate::ik::SolverSettings;
-use crate::plugin::{IkChain, IkChainSolver, IkJoint};
+use bevy_ik2d::plugin::{IkChain, IkChainSolver, IkJoint};
+use bevy_ik2d::solver::SolverSettings;
 
 pub(super) fn plugin(app: &mut App) {
     let root = ArmFolder::of(app);

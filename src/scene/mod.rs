@@ -2,7 +2,7 @@
 //! its [`IkJoint`] and [`LinkShape`], each a child of the previous so that transform
 //! propagation places it, and the tip entity carrying the [`IkChain`] (marked [`Arm`]).
 //!
-//! The plugin ([`crate::plugin::IkPlugin`]) solves every chain; this module spawns arms
+//! The plugin ([`bevy_ik2d::plugin::IkPlugin`]) solves every chain; this module spawns arms
 //! from arm files, turns the playground's requests (retarget, restart, reset) into edits
 //! of those components, records the convergence history and keeps the comparison arm.
 
@@ -11,13 +11,13 @@ use std::path::PathBuf;
 use bevy::prelude::*;
 
 use crate::arm_file::ArmFile;
-use crate::plugin::{IkChain, IkJoint, IkTarget};
+use bevy_ik2d::plugin::{IkChain, IkJoint, IkTarget};
 
 mod compare;
 mod files;
 mod presets;
 mod race;
-mod solve;
+mod requests;
 mod tour;
 
 pub use compare::{CompareSettings, Comparison};
@@ -30,7 +30,7 @@ pub use presets::{
     scene_settings,
 };
 pub use race::{Race, RaceCurve, race_methods};
-pub use solve::{HISTORY_POINTS, MAX_ITERATIONS_PER_TICK, RunHistory, SolverTiming};
+pub use requests::{HISTORY_POINTS, MAX_ITERATIONS_PER_TICK, RunHistory, SolverTiming};
 pub use tour::{FigureEight, TipTrail};
 
 pub(super) fn plugin(app: &mut App) {
@@ -38,7 +38,7 @@ pub(super) fn plugin(app: &mut App) {
         .add_message::<RestartRun>()
         .add_message::<ResetPose>()
         .add_systems(Startup, spawn_scene_arm);
-    solve::plugin(app);
+    requests::plugin(app);
     files::plugin(app);
     compare::plugin(app);
     race::plugin(app);
@@ -90,7 +90,7 @@ pub struct Arm {
 /// The query filter for the main arm's chain entity (not the comparison arm).
 pub type MainArm = (With<Arm>, Without<Comparison>);
 
-/// The playground's system sets, besides the plugin's [`IkSystems`](crate::plugin::IkSystems).
+/// The playground's system sets, besides the plugin's [`IkSystems`](bevy_ik2d::plugin::IkSystems).
 ///
 /// `Input` runs in `RunFixedMainLoop` before the fixed loop, so that `FixedUpdate` sees each
 /// click once whether a frame runs zero, one or several fixed steps; `Requests` runs in

@@ -2,7 +2,7 @@
 //! one an arm file gives, the report's, the comparison arm's and the race's.
 
 use crate::arm_file::ArmFile;
-use crate::ik::{Method, SolverSettings};
+use bevy_ik2d::solver::{Method, SolverSettings};
 
 /// Iterations per fixed tick in the scene unless an arm file says otherwise: at the
 /// report's 1/100 step a retarget across the canvas then settles in about 1.5 s.

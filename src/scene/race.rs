@@ -5,8 +5,8 @@
 use bevy::prelude::*;
 
 use super::{MainArm, race_settings};
-use crate::ik::{Chain, Method, Point, Run, RunStatus, Solve, SolverSettings};
-use crate::plugin::{IkChain, IkChainSolver, IkStatus, IkSystems};
+use bevy_ik2d::plugin::{IkChain, IkChainSolver, IkStatus, IkSystems};
+use bevy_ik2d::solver::{Chain, Method, Point, Run, RunStatus, Solve, SolverSettings};
 
 pub(super) fn plugin(app: &mut App) {
     app.init_resource::<Race>()

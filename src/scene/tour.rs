@@ -7,7 +7,7 @@ use std::collections::VecDeque;
 use bevy::prelude::*;
 
 use super::{Arm, MainArm, SceneSystems, target_point};
-use crate::plugin::{IkChain, IkChainSolver, IkTarget};
+use bevy_ik2d::plugin::{IkChain, IkChainSolver, IkTarget};
 
 pub(super) fn plugin(app: &mut App) {
     app.init_resource::<FigureEight>()

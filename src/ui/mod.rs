@@ -12,11 +12,11 @@ use bevy::ecs::system::SystemParam;
 use crate::arm_file::PRESETS;
 use crate::controls::{self, Action};
 use crate::input::{UiLayout, canvas_viewport, cursor_to_world};
-use crate::plugin::{IkChain, IkChainSolver, IkControl, IkDisplay, IkJoint, IkStatus};
 use crate::scene::{
     ArmLoadError, ArmNotice, ArmSource, Canvas, CompareSettings, Comparison, LoadArm, MainArm,
     ResetPose, RunHistory, SaveArm,
 };
+use bevy_ik2d::plugin::{IkChain, IkChainSolver, IkControl, IkDisplay, IkJoint, IkStatus};
 
 mod sections;
 mod windows;

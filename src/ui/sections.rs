@@ -6,12 +6,12 @@ use bevy_egui::egui;
 
 use crate::arm_file::{angle_to_file, limits_from_file, limits_to_file};
 use crate::controls;
-use crate::ik::{Method, SolverSettings};
-use crate::plugin::{IkAim, IkBend, IkChain, IkChainSolver, IkJoint, IkState, IkStatus};
 use crate::scene::{
     CompareSettings, Comparison, FigureEight, MAX_ITERATIONS_PER_TICK, RunHistory,
     SCENE_ITERATIONS_PER_TICK, report_settings, scene_settings, target_point,
 };
+use bevy_ik2d::plugin::{IkAim, IkBend, IkChain, IkChainSolver, IkJoint, IkState, IkStatus};
+use bevy_ik2d::solver::{Method, SolverSettings};
 
 /// Every method with its two lines, as the help shows them.
 pub(super) fn method_help() -> String {
@@ -117,10 +117,7 @@ pub(super) fn status_section(
         IkState::Moving | IkState::Idle => (format!("▶ {}", status.state), moving),
         IkState::Reached => (format!("✔ {}", status.state), reached),
         IkState::BestEffort(reason) => (format!("⚠ {} ({})", status.state, reason.why()), short),
-        IkState::Invalid => (
-            format!("⚠ {}", status.problem.as_deref().unwrap_or("invalid")),
-            short,
-        ),
+        IkState::Invalid(cause) => (format!("⚠ {cause}"), short),
     };
     ui.strong("Status");
     ui.colored_label(colour, text);

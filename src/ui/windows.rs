@@ -3,7 +3,7 @@
 use bevy_egui::egui;
 
 use crate::controls;
-use crate::ik::Method;
+use bevy_ik2d::solver::Method;
 
 /// The race window: every method's distance against iteration for the main arm's last
 /// target, both on log scales, and how each ended.

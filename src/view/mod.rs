@@ -12,12 +12,12 @@ pub mod reach;
 pub use reach::{MAP_CELLS, ReachMap};
 
 use crate::controls;
-use crate::ik::{Point, manipulability};
 use crate::input::{UiLayout, canvas_viewport};
-use crate::plugin::{
+use crate::scene::{Canvas, FigureEight, LinkShape, MainArm, TargetMarker, TipTrail};
+use bevy_ik2d::plugin::{
     IkAim, IkBend, IkChain, IkChainSolver, IkGizmos, IkGizmosPlugin, IkJoint, IkTarget,
 };
-use crate::scene::{Canvas, FigureEight, LinkShape, MainArm, TargetMarker, TipTrail};
+use bevy_ik2d::solver::{Point, manipulability};
 
 pub(super) fn plugin(app: &mut App) {
     reach::plugin(app);

@@ -11,10 +11,10 @@ use bevy::prelude::*;
 use bevy::render::render_resource::{Extent3d, TextureDimension, TextureFormat};
 use bevy::tasks::{AsyncComputeTaskPool, Task, futures::check_ready};
 
-use crate::ik::reach::{self, Reach, classify};
-use crate::ik::{Chain, Point};
-use crate::plugin::{IkChain, IkChainSolver};
 use crate::scene::{Canvas, MainArm};
+use bevy_ik2d::plugin::{IkChain, IkChainSolver};
+use bevy_ik2d::solver::reach::{self, Reach, classify};
+use bevy_ik2d::solver::{Chain, Point};
 
 pub(super) fn plugin(app: &mut App) {
     app.init_resource::<ReachMap>()

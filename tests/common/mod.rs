@@ -1,8 +1,8 @@
 //! What the plugin's headless tests share: the app, and reading back what Bevy drew.
 
-use arm_ik::prelude::*;
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
+use bevy_ik2d::prelude::*;
 
 /// `MinimalPlugins`, `TransformPlugin` and `IkPlugin`, one fixed tick per `app.update()`
 /// (manual time of exactly one fixed step), past the first frame (whose time delta is

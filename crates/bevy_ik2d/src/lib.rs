@@ -1,0 +1,29 @@
+#![doc = include_str!("../README.md")]
+//!
+//! # Modules
+//!
+//! - [`solver`]: the math, plain Rust over slices with no Bevy types: chains, the methods,
+//!   a run's lifecycle, the goals beside the position, the speed-limited follow, the
+//!   reachability map. The plugin, a command line, a benchmark and property tests all drive
+//!   the same solver.
+//! - [`plugin`] (feature `bevy`, on by default): [`plugin::IkPlugin`] and the components a
+//!   game puts on its own hierarchy; [`prelude`] has what a game needs.
+
+pub mod solver;
+
+#[cfg(feature = "bevy")]
+pub mod plugin;
+
+/// What a game needs to put IK on its own hierarchy: the plugin, its components, resources,
+/// sets and event, and the solver settings they carry.
+#[cfg(feature = "bevy")]
+pub mod prelude {
+    pub use crate::plugin::{
+        IkAim, IkBend, IkChain, IkChainJoints, IkChainSolver, IkControl, IkDisplay, IkEndReason,
+        IkGoal, IkInvalid, IkJoint, IkJointOf, IkPlugin, IkRunEnded, IkState, IkStatus, IkSystems,
+        IkTarget,
+    };
+    #[cfg(feature = "gizmos")]
+    pub use crate::plugin::{IkGizmos, IkGizmosPlugin};
+    pub use crate::solver::{Method, SolverSettings};
+}

@@ -1,0 +1,164 @@
+//! In `PostUpdate`, after Bevy's animation and before transform propagation: each joint's
+//! `Transform` turned to its angle, blended between the last two ticks, and over the pose
+//! the hierarchy already has by its chain's [`IkChain::weight`](super::IkChain::weight).
+
+use bevy::ecs::system::SystemChangeTick;
+use bevy::prelude::*;
+
+use super::components::{IkJoint, IkJointOf};
+use super::measure::IkReshaped;
+use super::resources::IkDisplay;
+use super::state::{IkChainShown, IkJointRest, IkJointShown, IkShape, IkWritten, joint_batches};
+use super::wake::IkJointsMoved;
+use crate::solver::wrap_angle;
+
+/// The angle of `rotation` about z, radians counter-clockwise.
+fn z_angle(rotation: Quat) -> f32 {
+    2.0 * rotation.z.atan2(rotation.w)
+}
+
+/// The angle a joint shows: `ik` (radians from rest) over `base`, the pose the hierarchy
+/// has, by `weight`, the shorter way round.
+fn blended(base: f32, ik: f64, weight: f32) -> f64 {
+    if weight >= 1.0 {
+        ik
+    } else {
+        let base = f64::from(base);
+        base + f64::from(weight) * wrap_angle(ik - base)
+    }
+}
+
+/// What a joint's display reads and writes.
+type Shown<'a> = (
+    &'a IkJointOf,
+    &'a IkJointRest,
+    Mut<'a, IkJointShown>,
+    &'a IkShape,
+    Mut<'a, Transform>,
+    Ref<'a, IkJoint>,
+);
+
+/// The joints as the display sees them.
+type DisplayQuery<'w, 's, F = ()> = Query<
+    'w,
+    's,
+    (
+        &'static IkJointOf,
+        &'static IkJointRest,
+        &'static mut IkJointShown,
+        &'static IkShape,
+        &'static mut Transform,
+        Ref<'static, IkJoint>,
+    ),
+    F,
+>;
+
+/// Set when a joint gets its display state (its chain was measured), until the display
+/// looks: an observer sees it without a pass over every joint's change ticks.
+#[derive(Resource, Debug, Default)]
+pub(super) struct IkNewJoints(bool);
+
+/// Notes a joint new to the display ([`IkNewJoints`]).
+pub(super) fn note_joint_to_show(_: On<Add, IkJointShown>, mut new: ResMut<IkNewJoints>) {
+    new.0 = true;
+}
+
+/// Turns each joint's `Transform` to its angle, blended between the last two ticks by the
+/// fixed clock's overstep when [`IkDisplay::smoothing`] is on and over the hierarchy's own
+/// pose by its chain's weight; joints in parallel. A rotation found other than the one
+/// written last was set by someone else (an `AnimationPlayer`, game code): it is the pose
+/// blended over until it is set again. A joint found moved along its parent or rescaled
+/// since its chain was measured queues the chain to be measured again ([`IkReshaped`]).
+///
+/// Only joints that may show something new are turned: those whose angle changed in the
+/// last two writes (blended between ticks, or just arrived), whose `Transform` someone
+/// else changed, or that are new. When no chain was awake at the last tick and no joint
+/// is new, only the second kind can be, and Bevy's change detection finds them without a
+/// pass over the rest.
+#[allow(clippy::type_complexity)]
+pub(super) fn display_joints(
+    display: Res<IkDisplay>,
+    time: Res<Time<Fixed>>,
+    reshaped: Res<IkReshaped>,
+    // What was written at the last ticks, whether a joint is new since the last frame, and
+    // where to note the joints that moved (for the next tick's wake-up check).
+    (written, mut new, moved): (Res<IkWritten>, ResMut<IkNewJoints>, Res<IkJointsMoved>),
+    ticks: SystemChangeTick,
+    chains: Query<&IkChainShown>,
+    mut joints: ParamSet<(DisplayQuery, DisplayQuery<Changed<Transform>>)>,
+) {
+    let blend = if display.smoothing {
+        time.overstep_fraction_f64()
+    } else {
+        1.0
+    };
+    let show = |item: Shown| show_joint(item, &chains, &reshaped, &moved, blend);
+    let new_joints = std::mem::take(&mut new.0);
+    if !(written.awake || display.is_changed() || new_joints) {
+        joints.p1().iter_mut().for_each(show);
+        return;
+    }
+    let this_run = ticks.this_run();
+    joints
+        .p0()
+        .par_iter_mut()
+        .batching_strategy(joint_batches())
+        .for_each(|item| {
+            let (_, _, kept, _, transform, joint) = &item;
+            if display.is_changed()
+                || transform.is_changed()
+                || kept.is_added()
+                || joint
+                    .last_changed()
+                    .is_newer_than(written.shown_since, this_run)
+            {
+                show(item);
+            }
+        });
+}
+
+/// One joint's part of [`display_joints`].
+fn show_joint(
+    (of, rest, mut kept, shape, mut transform, _): Shown,
+    chains: &Query<&IkChainShown>,
+    reshaped: &IkReshaped,
+    moved: &IkJointsMoved,
+    blend: f64,
+) {
+    // Changed since the display last ran (its own writes are not newer than that): someone
+    // else moved it, perhaps along its parent.
+    if transform.is_changed() {
+        moved.note();
+        if transform.translation != shape.translation || transform.scale != shape.scale {
+            reshaped
+                .0
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+                .push(of.0);
+        }
+    }
+    let Ok(solver) = chains.get(of.0) else {
+        return;
+    };
+    let i = rest.index;
+    let (Some(&before), Some(&now)) = (solver.previous.get(i), solver.shown.get(i)) else {
+        return;
+    };
+    let base = if transform.rotation == kept.written {
+        kept.base
+    } else {
+        z_angle(transform.rotation * rest.rotation.inverse())
+    };
+    let ik = before + (now - before) * blend - rest.offset;
+    let shown = blended(base, ik, solver.weight);
+    let rotation = Quat::from_rotation_z(shown as f32) * rest.rotation;
+    if transform.rotation != rotation {
+        transform.rotation = rotation;
+        moved.note();
+    }
+    if kept.written != rotation || kept.base != base {
+        let kept = &mut *kept;
+        kept.written = rotation;
+        kept.base = base;
+    }
+}

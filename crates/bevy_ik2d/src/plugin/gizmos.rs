@@ -1,0 +1,192 @@
+//! Debug drawing for any game, on Bevy's gizmos: add [`IkGizmosPlugin`] beside
+//! [`IkPlugin`](super::IkPlugin) (and Bevy's `GizmoPlugin`, which `DefaultPlugins` has) and
+//! every chain is drawn as the IK sees it, in its own [`IkGizmos`] config group a game turns on
+//! and off:
+//!
+//! ```no_run
+//! use bevy::prelude::*;
+//! use bevy_ik2d::prelude::*;
+//!
+//! fn toggle(keys: Res<ButtonInput<KeyCode>>, mut store: ResMut<GizmoConfigStore>) {
+//!     if keys.just_pressed(KeyCode::KeyG) {
+//!         let (config, _) = store.config_mut::<IkGizmos>();
+//!         config.enabled = !config.enabled;
+//!     }
+//! }
+//!
+//! App::new()
+//!     .add_plugins((DefaultPlugins, IkPlugin::default(), IkGizmosPlugin))
+//!     .add_systems(Update, toggle)
+//!     .run();
+//! ```
+//!
+//! Drawn from the chain's shown pose in its solver's frame, so the bones are the IK's pose
+//! (with an [`IkChain::weight`](super::IkChain::weight) below 1 the sprites show a blend of it
+//! and the animation).
+
+use bevy::prelude::*;
+
+use super::IkSystems;
+use super::components::{IkChain, IkState, IkStatus};
+use super::state::IkChainSolver;
+use crate::solver::{self, Point};
+
+/// The config group of the IK's debug gizmos, with what to draw (all on by default). Toggle
+/// all of it with `GizmoConfigStore::config_mut::<IkGizmos>().0.enabled`.
+#[derive(Clone, Debug, Reflect, GizmoConfigGroup)]
+#[reflect(Clone, Default)]
+pub struct IkGizmos {
+    /// Each chain's bones (root to end effector) and joints, coloured by its status.
+    pub bones: bool,
+    /// Each limited joint's range as an arc around it, with a tick at its current angle.
+    pub limits: bool,
+    /// The target (a cross; with a soft reach, the point the run reaches for as a ring), its
+    /// orientation goal as an arrow, and the pole as a ring.
+    pub targets: bool,
+    /// The reach: a circle around the root joint as long as the straightened chain.
+    pub reach: bool,
+}
+
+impl Default for IkGizmos {
+    fn default() -> Self {
+        Self {
+            bones: true,
+            limits: true,
+            targets: true,
+            reach: true,
+        }
+    }
+}
+
+/// Draws every chain with Bevy's gizmos in `PostUpdate`, after the IK's display: see the
+/// module's documentation.
+pub struct IkGizmosPlugin;
+
+impl Plugin for IkGizmosPlugin {
+    fn build(&self, app: &mut App) {
+        app.init_gizmo_group::<IkGizmos>()
+            .register_type::<IkGizmos>()
+            .add_systems(PostUpdate, draw_chains.after(IkSystems::Display));
+    }
+}
+
+/// The colour a chain is drawn in: how its run stands.
+pub fn status_color(status: &IkStatus) -> Color {
+    match status.state {
+        IkState::Idle => Color::srgb(0.6, 0.6, 0.65),
+        IkState::Moving if status.speed_limited => Color::srgb(0.35, 0.7, 1.0),
+        IkState::Moving => Color::srgb(1.0, 0.85, 0.2),
+        IkState::Reached => Color::srgb(0.3, 0.9, 0.4),
+        IkState::BestEffort(_) => Color::srgb(1.0, 0.5, 0.15),
+        IkState::Invalid(_) => Color::srgb(1.0, 0.15, 0.2),
+    }
+}
+
+/// Points on the arc around `centre` of `radius` from heading `from` to `to` (radians
+/// counter-clockwise from +y, the solver's headings), in the chain's frame.
+fn arc_points(centre: Point, radius: f64, from: f64, to: f64) -> impl Iterator<Item = Point> {
+    let steps = ((to - from).abs() / 0.1).ceil().clamp(2.0, 64.0) as u32;
+    (0..=steps).map(move |k| {
+        let h = from + (to - from) * f64::from(k) / f64::from(steps);
+        centre + solver::direction(h) * radius
+    })
+}
+
+/// Draws each chain: see [`IkGizmos`] for what.
+fn draw_chains(
+    mut gizmos: Gizmos<IkGizmos>,
+    chains: Query<(&IkChain, &IkChainSolver, &IkStatus)>,
+    mut pivots: Local<Vec<Point>>,
+) {
+    let config = gizmos.config_ext.clone();
+    for (chain, solver, status) in &chains {
+        let geometry = solver.chain();
+        let angles = solver.angles();
+        if geometry.is_empty() || angles.len() < geometry.len() {
+            continue;
+        }
+        let color = status_color(status);
+        let faint = color.with_alpha(0.35);
+        pivots.resize(geometry.len(), Point::ZERO);
+        let tip = geometry.pivots(angles, &mut pivots);
+        let world = |p: Point| solver.to_world(p);
+        // Sizes in the frame's units: a joint's ring is a fortieth of the reach.
+        let reach = geometry.reach();
+        let ring = reach * 0.025;
+        let world_ring = (ring * solver.scale()) as f32;
+        if config.bones {
+            let mut at = pivots.iter().copied().chain([tip]);
+            let mut from = at.next().map(world);
+            for p in at {
+                let to = world(p);
+                if let Some(from) = from {
+                    gizmos.line_2d(from, to, color);
+                }
+                from = Some(to);
+            }
+            for &p in pivots.iter() {
+                gizmos.circle_2d(Isometry2d::from_translation(world(p)), world_ring, color);
+            }
+        }
+        if config.limits {
+            let mut heading = 0.0;
+            for (i, link) in geometry.links.iter().enumerate() {
+                let limits = link.limits;
+                let parent = heading;
+                heading += angles[i];
+                if !(limits.min.is_finite() && limits.max.is_finite()) {
+                    continue;
+                }
+                let radius = 3.0 * ring;
+                let points =
+                    arc_points(pivots[i], radius, parent + limits.min, parent + limits.max);
+                gizmos.linestrip_2d(points.map(world), faint);
+                let now = solver::direction(heading);
+                gizmos.line_2d(
+                    world(pivots[i] + now * (2.2 * ring)),
+                    world(pivots[i] + now * (3.8 * ring)),
+                    Color::WHITE,
+                );
+            }
+        }
+        if config.reach {
+            let steps = arc_points(geometry.base, reach, 0.0, std::f64::consts::TAU);
+            gizmos.linestrip_2d(steps.map(world), faint);
+        }
+        // A chain without a target, or with one the plugin refused (NaN), has none to draw.
+        if config.targets && status.state != IkState::Idle && solver.goal().is_finite() {
+            let goal = world(solver.goal());
+            let cross = 2.0 * world_ring;
+            gizmos.line_2d(goal - Vec2::splat(cross), goal + Vec2::splat(cross), color);
+            gizmos.line_2d(
+                goal + Vec2::new(-cross, cross),
+                goal + Vec2::new(cross, -cross),
+                color,
+            );
+            if chain.soft_reach > 0.0
+                && solver.target() != solver.goal()
+                && solver.target().is_finite()
+            {
+                gizmos.circle_2d(
+                    Isometry2d::from_translation(world(solver.target())),
+                    world_ring,
+                    faint,
+                );
+            }
+            if let Some(aim) = solver.aim() {
+                let along = solver::direction(aim.heading) * (0.2 * reach);
+                let end = world(solver.goal() + along);
+                gizmos.arrow_2d(goal, end, color);
+            }
+            if let solver::Bend::Toward(pole) = solver.bend()
+                && pole.is_finite()
+            {
+                gizmos.circle_2d(
+                    Isometry2d::from_translation(world(pole)),
+                    1.5 * world_ring,
+                    faint,
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,423 @@
+//! Finding and measuring chains: a chain's joints found up the hierarchy and linked to it,
+//! its links and rest directions read from the `Transform`s; and every change to that shape
+//! (a joint moved along its parent, a joint added or removed, a new parent anywhere from the
+//! chain's end to its root joint, a new offset or joint count, the component inserted again
+//! or removed) found, for [`prepare_chains`](super::prepare::prepare_chains) to measure the
+//! chain again.
+
+use bevy::ecs::change_detection::Tick;
+use bevy::ecs::system::SystemParam;
+use bevy::math::Affine3A;
+use std::sync::Mutex;
+
+use bevy::platform::collections::HashSet;
+use bevy::prelude::*;
+
+use super::components::{IkChain, IkInvalid, IkJoint, IkJointOf, IkState, IkStatus};
+use super::state::{
+    Hierarchy, IkChainShown, IkChainSolver, IkJointRest, IkJointShown, IkShape, relative_affine,
+};
+use super::wake::Wake;
+use crate::solver::{self, ChainRun, Point, wrap_angle};
+
+/// The hierarchy as measuring sees it.
+#[derive(SystemParam)]
+pub(super) struct Skeleton<'w, 's> {
+    joints: Query<
+        'w,
+        's,
+        (
+            &'static IkJoint,
+            &'static Transform,
+            Option<&'static IkJointRest>,
+            Option<&'static IkJointOf>,
+        ),
+    >,
+    transforms: Query<'w, 's, (&'static Transform, Option<&'static ChildOf>)>,
+    parents: Query<'w, 's, &'static ChildOf>,
+    /// The ends of chains: a chain's joints stop below another chain's end.
+    ends: Query<'w, 's, (), With<IkChain>>,
+    hierarchy: Hierarchy<'w, 's>,
+}
+
+impl Skeleton<'_, '_> {
+    fn parent(&self, entity: Entity) -> Option<Entity> {
+        self.parents.get(entity).ok().map(ChildOf::parent)
+    }
+}
+
+/// Unlinks a chain's joints and path from it (a new measure links them again).
+pub(super) fn unlink_path(commands: &mut Commands, path: &[Entity]) {
+    for &entity in path {
+        if let Ok(mut e) = commands.get_entity(entity) {
+            e.try_remove::<(IkShape, IkJointOf)>();
+        }
+    }
+}
+
+/// Unlinks a chain from its joints and path and drops its solver, so that the next tick
+/// finds and measures it afresh (or, if it is gone, its joints are free).
+fn unlink(commands: &mut Commands, chain: Entity, solver: &IkChainSolver) {
+    unlink_path(commands, &solver.path);
+    commands
+        .entity(chain)
+        .try_remove::<(IkChainSolver, IkChainShown)>();
+}
+
+/// An [`IkChain`] inserted again, or removed (its entity despawned included): its joints
+/// and path are unlinked, to be measured afresh at the next tick or free for another chain.
+pub(super) fn unlink_chain<E: EntityEvent>(
+    event: On<E, IkChain>,
+    mut commands: Commands,
+    solvers: Query<&IkChainSolver>,
+) {
+    let chain = event.event_target();
+    if let Ok(solver) = solvers.get(chain) {
+        unlink(&mut commands, chain, solver);
+    }
+}
+
+/// Chains a joint of which the display found moved along its parent or rescaled (it looks
+/// at every joint each frame, before it turns it): measured again at the next tick.
+#[derive(Resource, Debug, Default)]
+pub(super) struct IkReshaped(pub(super) Mutex<Vec<Entity>>);
+
+/// A rigid path entity (not a joint) whose `Transform` or parent changed.
+type Moved = (Without<IkJoint>, Or<(Changed<Transform>, Changed<ChildOf>)>);
+
+/// A joint with a new parent, or a path entity that has become a joint.
+type Relinked = (With<IkJoint>, Or<(Changed<ChildOf>, Added<IkJoint>)>);
+
+/// What tells a chain's shape changed, besides what the display finds ([`IkReshaped`]).
+#[derive(SystemParam)]
+pub(super) struct ShapeChanges<'w, 's> {
+    /// Rigid path entities (not joints) whose `Transform` or parent changed.
+    moved: Query<
+        'w,
+        's,
+        (
+            &'static IkShape,
+            &'static Transform,
+            Option<&'static ChildOf>,
+        ),
+        Moved,
+    >,
+    /// Joints with a new parent, and path entities that have become joints.
+    relinked: Query<'w, 's, (&'static IkShape, Option<&'static ChildOf>), Relinked>,
+    shapes: Query<'w, 's, &'static IkShape>,
+    unparented: RemovedComponents<'w, 's, ChildOf>,
+    unjointed: RemovedComponents<'w, 's, IkJoint>,
+    new_joints: Query<'w, 's, Entity, (Added<IkJoint>, Without<IkShape>)>,
+    parents: Query<'w, 's, &'static ChildOf>,
+    queued: Res<'w, IkReshaped>,
+}
+
+/// The measured chains, as [`ShapeChanges::reshaped`] reads them.
+pub(super) type Measured<'w, 's> = Query<
+    'w,
+    's,
+    (
+        Entity,
+        Ref<'static, IkChain>,
+        &'static mut IkChainSolver,
+        &'static mut IkStatus,
+    ),
+>;
+
+impl ShapeChanges<'_, '_> {
+    /// The chains whose shape changed since the last tick, given what [`Wake`] found and
+    /// the chains whose [`IkChain`] was `edited`. The path entities and joints are looked
+    /// at only when something moved or a joint was added.
+    pub(super) fn reshaped(
+        &mut self,
+        chains: &Measured,
+        wake: Wake,
+        edited: impl Iterator<Item = Entity>,
+    ) -> HashSet<Entity> {
+        let mut reshaped: HashSet<Entity> = std::mem::take(
+            &mut *self
+                .queued
+                .0
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner),
+        )
+        .into_iter()
+        .collect();
+        for entity in self.unparented.read().chain(self.unjointed.read()) {
+            if let Ok(shape) = self.shapes.get(entity) {
+                reshaped.insert(shape.chain);
+            }
+        }
+        // Only when the wake-up check found an edit: a pass that finds none reads every
+        // chain's change tick again.
+        if wake.edited {
+            for entity in edited {
+                if let Ok((_, chain, solver, _)) = chains.get(entity)
+                    && (bits(chain.offset) != solver.offset_bits
+                        || chain.max_joints != solver.max_joints)
+                {
+                    reshaped.insert(entity);
+                }
+            }
+        }
+        if !wake.hierarchy_changed() {
+            return reshaped;
+        }
+        for (shape, transform, parent) in &self.moved {
+            let parent = parent.map(ChildOf::parent);
+            if *shape != IkShape::of(shape.chain, transform, parent, false) {
+                reshaped.insert(shape.chain);
+            }
+        }
+        // Every joint's change ticks, so only when an observer saw a new parent or joint.
+        if wake.relinked {
+            for (shape, parent) in &self.relinked {
+                if !shape.joint() || shape.parent != parent.map(ChildOf::parent) {
+                    reshaped.insert(shape.chain);
+                }
+            }
+        }
+        // A new joint above a chain's root is one that chain takes if it may take more.
+        let new_joints: HashSet<Entity> = self.new_joints.iter().collect();
+        if !new_joints.is_empty() {
+            for (entity, chain, solver, _) in chains {
+                let room = chain.max_joints == 0 || (solver.joints.len() as u32) < chain.max_joints;
+                let mut at = solver.parent;
+                while room && let Some(e) = at {
+                    if new_joints.contains(&e) {
+                        reshaped.insert(entity);
+                        break;
+                    }
+                    at = self.parents.get(e).ok().map(ChildOf::parent);
+                }
+            }
+        }
+        reshaped
+    }
+}
+
+/// `v`'s bits, so that a NaN compares equal to itself.
+pub(super) fn bits(v: Vec2) -> [u32; 2] {
+    v.to_array().map(f32::to_bits)
+}
+
+/// Measures the chain ending at `entity`: finds its joints up the hierarchy (none that
+/// another chain or `claimed` has), reads its links and rest directions from the
+/// `Transform`s, and links its joints and path to it (by `commands`).
+pub(super) fn measure_and_link(
+    commands: &mut Commands,
+    entity: Entity,
+    chain: &IkChain,
+    skeleton: &Skeleton,
+    claimed: &mut HashSet<Entity>,
+) -> Result<IkChainSolver, IkInvalid> {
+    let (members, path, taken) = find_joints(entity, chain, skeleton, claimed);
+    if let (true, Some((joint, owner))) = (members.is_empty(), taken) {
+        return Err(IkInvalid::JointsTaken { joint, owner });
+    }
+    let (mut solver, rest_rotations) = measure(entity, chain, &members, skeleton)?;
+    claimed.extend(members.iter().copied());
+    for (index, ((&joint, &rotation), &offset)) in members
+        .iter()
+        .zip(&rest_rotations)
+        .zip(&solver.rest)
+        .enumerate()
+    {
+        commands.entity(joint).insert((
+            IkJointOf(entity),
+            IkJointRest {
+                rotation,
+                index,
+                offset,
+            },
+            IkJointShown::default(),
+        ));
+    }
+    for &e in &path {
+        if let Ok((transform, parent)) = skeleton.transforms.get(e) {
+            let joint = skeleton.joints.contains(e);
+            let shape = IkShape::of(entity, transform, parent.map(ChildOf::parent), joint);
+            commands.entity(e).insert(shape);
+        }
+    }
+    solver.path = path;
+    Ok(solver)
+}
+
+/// A chain's status once it is measured: a new start, its run count kept.
+pub(super) fn measured_status(solver: &IkChainSolver, status: &IkStatus) -> IkStatus {
+    IkStatus {
+        joints: solver.joints.len() as u32,
+        runs: status.runs,
+        ..IkStatus::default()
+    }
+}
+
+/// A chain that cannot be measured: `Invalid`, with the problem (warned about once).
+pub(super) fn unmeasurable(entity: Entity, status: &mut IkStatus, cause: IkInvalid) {
+    if status.invalid() != Some(cause) {
+        warn!("IK chain {entity}: {cause}");
+        *status = IkStatus {
+            state: IkState::Invalid(cause),
+            // A count of the chain's runs, not of this shape's.
+            runs: status.runs,
+            ..IkStatus::default()
+        };
+    }
+}
+
+/// A joint the walk up from a chain stopped at because another chain has it, and that
+/// chain (`None`: claimed by a chain measured in the same pass).
+type Taken = (Entity, Option<Entity>);
+
+/// The chain's joints, root first; its path, every entity from the chain's own up to its
+/// root joint; and where another chain's joints stopped the walk, if they did.
+fn find_joints(
+    entity: Entity,
+    chain: &IkChain,
+    skeleton: &Skeleton,
+    claimed: &HashSet<Entity>,
+) -> (Vec<Entity>, Vec<Entity>, Option<Taken>) {
+    let mut taken = None;
+    let mut members = Vec::new();
+    let mut path = Vec::new();
+    let mut at = Some(entity);
+    while let Some(e) = at {
+        // Another chain's end (a finger chain's walk reaching the arm's hand) is where this
+        // chain's frame begins, whichever of the two is measured first.
+        if e != entity && skeleton.ends.contains(e) {
+            break;
+        }
+        if let Ok((_, _, _, of)) = skeleton.joints.get(e) {
+            let owner = of.map(|of| of.0).filter(|&owner| owner != entity);
+            if owner.is_some() || claimed.contains(&e) {
+                taken = Some((e, owner));
+                break;
+            }
+            members.push(e);
+            if chain.max_joints > 0 && members.len() >= chain.max_joints as usize {
+                path.push(e);
+                break;
+            }
+        }
+        path.push(e);
+        at = skeleton.parent(e);
+    }
+    // Above the root joint is the chain's frame, read every tick, not its shape.
+    let root_at = members
+        .last()
+        .and_then(|root| path.iter().position(|e| e == root));
+    path.truncate(root_at.map_or(0, |i| i + 1));
+    members.reverse();
+    (members, path, taken)
+}
+
+/// Links, rest directions and limits of the chain ending at `end` with joints `members`
+/// (root first), in the frame of the root joint's parent; and each joint's rest rotation,
+/// which the joint keeps (the solver does not need it).
+fn measure(
+    end: Entity,
+    chain: &IkChain,
+    members: &[Entity],
+    skeleton: &Skeleton,
+) -> Result<(IkChainSolver, Vec<Quat>), IkInvalid> {
+    let Some(&root) = members.first() else {
+        return Err(IkInvalid::NoJoints);
+    };
+    let parent = skeleton.parent(root);
+    let hierarchy = &skeleton.hierarchy;
+    let broken = || IkInvalid::HierarchyBroken;
+    // Every joint's origin and the end effector, in the parent's frame, at rest.
+    let mut points = Vec::with_capacity(members.len() + 1);
+    for &joint in members {
+        let affine = relative_affine(hierarchy, parent, joint, true).ok_or_else(broken)?;
+        points.push(Vec3::from(affine.translation).truncate());
+    }
+    let end_affine = relative_affine(hierarchy, parent, end, true).ok_or_else(broken)?;
+    points.push(
+        end_affine
+            .transform_point3(chain.offset.extend(0.0))
+            .truncate(),
+    );
+    if !chain.offset.is_finite() {
+        return Err(IkInvalid::OffsetNotFinite);
+    }
+    if points.iter().any(|p| !p.is_finite()) {
+        return Err(IkInvalid::JointNotFinite);
+    }
+
+    let mut links = Vec::with_capacity(members.len());
+    let mut rest = Vec::with_capacity(members.len());
+    let mut rest_rotation = Vec::with_capacity(members.len());
+    let mut angles = Vec::with_capacity(members.len());
+    let mut speeds = Vec::with_capacity(members.len());
+    let mut heading_before = 0.0;
+    for (i, &entity) in members.iter().enumerate() {
+        let (joint, transform, rest_rot, _) = skeleton.joints.get(entity).map_err(|_| broken())?;
+        let d = (points[i + 1] - points[i]).as_dvec2();
+        let heading = solver::heading(Point::new(d.x, d.y));
+        let offset = wrap_angle(heading - heading_before);
+        heading_before = heading;
+        let limits = joint.limits();
+        links.push(solver::Link {
+            length: d.length(),
+            limits: solver::Limits {
+                min: offset + limits.min,
+                max: offset + limits.max,
+            },
+        });
+        let angle = if joint.angle.is_finite() {
+            f64::from(joint.angle)
+        } else {
+            0.0
+        };
+        angles.push(offset + angle);
+        speeds.push(joint.speed_limit());
+        rest.push(offset);
+        rest_rotation.push(rest_rot.map_or(transform.rotation, |r| r.rotation));
+    }
+    let base = points[0].as_dvec2();
+    let chain_geometry = solver::Chain {
+        base: Point::new(base.x, base.y),
+        links,
+    };
+    if chain_geometry.reach() <= 0.0 {
+        return Err(IkInvalid::ZeroLength);
+    }
+    if chain.settings.constraints {
+        chain_geometry.clamp_to_limits(&mut angles);
+    }
+    let solver = IkChainSolver {
+        joints: members.to_vec(),
+        path: Vec::new(),
+        parent,
+        rest,
+        chain: chain_geometry,
+        previous: angles.clone(),
+        shown: angles.clone(),
+        speeds,
+        settled: false,
+        resting: false,
+        watch: Vec::new(),
+        read_tick: Tick::default(),
+        unread: true,
+        touched: true,
+        started_from: None,
+        weight: chain.mended_weight(),
+        goal: solver::Point::ZERO,
+        solved: angles,
+        run: ChainRun::default(),
+        scale: 1.0,
+        frame: Affine3A::IDENTITY,
+        edited: false,
+        ended: false,
+        running: false,
+        seen: chain.settings,
+        offset_bits: bits(chain.offset),
+        max_joints: chain.max_joints,
+        bend: solver::Bend::Free,
+        aim: None,
+        posture: solver::Posture::default(),
+    };
+    Ok((solver, rest_rotation))
+}

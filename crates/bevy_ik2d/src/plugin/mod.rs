@@ -1,0 +1,173 @@
+//! The IK as a Bevy plugin for any 2D hierarchy: put an [`IkJoint`] on each joint entity
+//! of a parent/child hierarchy (sprites, meshes, plain `Transform`s), an [`IkChain`] on the
+//! entity whose origin (plus an offset) should reach, and add [`IkPlugin`].
+//!
+//! ```no_run
+//! use bevy::prelude::*;
+//! use bevy_ik2d::prelude::*;
+//!
+//! fn spawn(mut commands: Commands) {
+//!     // Upper arm, forearm, hand: each joint at its parent's far end.
+//!     let shoulder = commands.spawn((Transform::default(), IkJoint::new())).id();
+//!     let elbow = commands
+//!         .spawn((
+//!             Transform::from_xyz(0.0, 100.0, 0.0),
+//!             IkJoint::new().with_limits_deg(-150.0, 0.0),
+//!             ChildOf(shoulder),
+//!         ))
+//!         .id();
+//!     commands.spawn((
+//!         Transform::from_xyz(0.0, 80.0, 0.0),
+//!         IkJoint::new().with_limits_deg(-60.0, 60.0),
+//!         IkChain::to_point(Vec2::new(90.0, 60.0)).with_offset(Vec2::new(0.0, 30.0)),
+//!         ChildOf(elbow),
+//!     ));
+//! }
+//!
+//! App::new()
+//!     .add_plugins((DefaultPlugins, IkPlugin::default()))
+//!     .add_systems(Startup, spawn)
+//!     .run();
+//! ```
+//!
+//! Each tick of the plugin's schedule (`FixedUpdate` unless [`IkPlugin::new`] says
+//! otherwise), in [`IkSystems`] order: chains whose shape changed (a joint moved along its
+//! parent, added or removed, a new parent from the chain's end to its root) are measured
+//! again, new chains measured from the hierarchy and their joints linked to them
+//! ([`IkJointOf`] / [`IkChainJoints`]) and edited joints taken; then, chains in parallel,
+//! each chain's target and any edited joint or setting are read, starting a new run from
+//! the current pose, the chain runs up to [`IkChain::iterations_per_tick`] iterations, and
+//! the pose shown follows the solver's no faster than [`IkChain::max_speed`]; the shown angles
+//! are written to the joints, [`IkStatus`] is updated and [`IkRunEnded`] is sent for runs
+//! that ended. In `PostUpdate`, after Bevy's animation (`AnimationSystems`) and before
+//! transform propagation, each joint's `Transform` is turned to its angle, blended between
+//! the last two fixed ticks ([`IkDisplay`]) and over the animated pose by
+//! [`IkChain::weight`].
+//!
+//! A chain is read only when something its last read depended on changed (its target or
+//! pole entity or their ancestors, its root joint's ancestors, its `IkChain`, its joints);
+//! one whose run has ended and whose shown pose has arrived rests, and costs nothing until
+//! then. [`IkRunEnded`] is not sent for a run that ends within its first tick in the state
+//! the chain was already in (a chain keeping up with a moving target).
+//!
+//! The plugin spawns nothing, reads no input and draws nothing; `IkGizmosPlugin` (feature
+//! `gizmos`) draws every chain on Bevy's gizmos for debugging.
+
+use bevy::app::AnimationSystems;
+use bevy::ecs::intern::Interned;
+use bevy::ecs::schedule::ScheduleLabel;
+use bevy::prelude::*;
+
+mod components;
+mod display;
+#[cfg(feature = "gizmos")]
+mod gizmos;
+mod iterate;
+mod measure;
+mod prepare;
+mod read;
+mod resources;
+mod state;
+mod wake;
+mod writeback;
+
+pub use components::{
+    IkAim, IkBend, IkChain, IkChainJoints, IkEndReason, IkGoal, IkInvalid, IkJoint, IkJointOf,
+    IkRunEnded, IkState, IkStatus, IkTarget,
+};
+#[cfg(feature = "gizmos")]
+pub use gizmos::{IkGizmos, IkGizmosPlugin, status_color};
+pub use resources::{IkControl, IkDisplay};
+pub use state::IkChainSolver;
+
+/// The plugin's system sets, chained in its schedule in this order.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum IkSystems {
+    /// Changed and new chains measured; edited joints taken; what could wake a resting
+    /// chain found.
+    Prepare,
+    /// Each chain whose inputs changed read (its target, settings and edits; a new run
+    /// started), then its iterations run and its shown pose moved: chains in parallel,
+    /// each in one pass.
+    Solve,
+    /// Angles written to the [`IkJoint`]s, [`IkStatus`] updated, [`IkRunEnded`] sent.
+    Writeback,
+    /// In `PostUpdate`, after `AnimationSystems` and before `TransformSystems::Propagate`:
+    /// the joints' `Transform`s turned to their angles, blended between ticks and over the
+    /// animated pose by each chain's [`IkChain::weight`].
+    Display,
+}
+
+/// Solves every [`IkChain`] in the world each tick of `schedule`.
+pub struct IkPlugin {
+    schedule: Interned<dyn ScheduleLabel>,
+}
+
+impl Default for IkPlugin {
+    /// Solving in `FixedUpdate`, the display blended between ticks.
+    fn default() -> Self {
+        Self::new(FixedUpdate)
+    }
+}
+
+impl IkPlugin {
+    /// The plugin solving in `schedule` (`FixedUpdate`, `Update`, or one of your own).
+    pub fn new(schedule: impl ScheduleLabel) -> Self {
+        Self {
+            schedule: schedule.intern(),
+        }
+    }
+}
+
+impl Plugin for IkPlugin {
+    fn build(&self, app: &mut App) {
+        let fixed = self.schedule == FixedUpdate.intern();
+        // Registered by hand as well as by Bevy's automatic registration, which a game's
+        // build may leave out: the inspector edits what the registry knows.
+        app.register_type::<IkJoint>()
+            .register_type::<IkChain>()
+            .register_type::<IkStatus>()
+            .register_type::<IkJointOf>()
+            .register_type::<IkChainJoints>()
+            .register_type::<IkChainSolver>()
+            .register_type::<IkControl>()
+            .register_type::<IkDisplay>();
+        app.insert_resource(IkDisplay { smoothing: fixed })
+            .init_resource::<IkControl>()
+            .init_resource::<state::IkWritten>()
+            .init_resource::<wake::IkWake>()
+            .init_resource::<measure::IkReshaped>()
+            .init_resource::<wake::IkHierarchyNews>()
+            .init_resource::<wake::IkJointsMoved>()
+            .init_resource::<display::IkNewJoints>()
+            .add_observer(wake::note_new_parent)
+            .add_observer(wake::note_new_joint)
+            .add_observer(display::note_joint_to_show)
+            .add_observer(measure::unlink_chain::<Insert>)
+            .add_observer(measure::unlink_chain::<Remove>)
+            .configure_sets(
+                self.schedule,
+                (IkSystems::Prepare, IkSystems::Solve, IkSystems::Writeback).chain(),
+            )
+            .configure_sets(
+                PostUpdate,
+                IkSystems::Display
+                    .after(AnimationSystems)
+                    .before(TransformSystems::Propagate),
+            )
+            .add_systems(
+                self.schedule,
+                (
+                    prepare::prepare_chains.in_set(IkSystems::Prepare),
+                    iterate::solve_chains.in_set(IkSystems::Solve),
+                    (writeback::write_joints, writeback::end_ticks)
+                        .chain()
+                        .in_set(IkSystems::Writeback),
+                ),
+            )
+            .add_systems(
+                PostUpdate,
+                display::display_joints.in_set(IkSystems::Display),
+            );
+    }
+}

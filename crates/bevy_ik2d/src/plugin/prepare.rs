@@ -1,0 +1,61 @@
+//! The first stage of a tick, in one system: chains whose shape changed measured again in
+//! place, new chains measured, the joints' edits taken, and what could wake a resting chain
+//! found for the solve stage, which reads the chains ([`read`](super::read)).
+
+use bevy::platform::collections::HashSet;
+use bevy::prelude::*;
+
+use super::components::{IkChain, IkStatus};
+use super::measure::{
+    Measured, ShapeChanges, Skeleton, measure_and_link, measured_status, unlink_path, unmeasurable,
+};
+use super::read::JointEdits;
+use super::state::{IkChainShown, IkChainSolver};
+use super::wake::Wakers;
+
+/// Measures changed and new chains and takes the joints' edits: see the module's
+/// documentation.
+pub(super) fn prepare_chains(
+    mut commands: Commands,
+    mut chains: Measured,
+    mut new: Query<(Entity, &IkChain, &mut IkStatus), Without<IkChainSolver>>,
+    mut changes: ShapeChanges,
+    skeleton: Skeleton,
+    edits: JointEdits,
+    mut wakers: Wakers,
+) {
+    let mut claimed = HashSet::new();
+    let wake = wakers.wake();
+    let reshaped = changes.reshaped(&chains, wake, wakers.edited());
+    let changed = !(reshaped.is_empty() && new.is_empty());
+    for entity in reshaped {
+        let Ok((_, chain, mut solver, mut status)) = chains.get_mut(entity) else {
+            continue;
+        };
+        // The old links go first: the commands below link the new shape.
+        unlink_path(&mut commands, &solver.path);
+        match measure_and_link(&mut commands, entity, &chain, &skeleton, &mut claimed) {
+            Ok(fresh) => {
+                *status = measured_status(&fresh, &status);
+                *solver = fresh;
+            }
+            Err(problem) => {
+                commands
+                    .entity(entity)
+                    .remove::<(IkChainSolver, IkChainShown)>();
+                unmeasurable(entity, &mut status, problem);
+            }
+        }
+    }
+    for (entity, chain, mut status) in &mut new {
+        match measure_and_link(&mut commands, entity, chain, &skeleton, &mut claimed) {
+            Ok(solver) => {
+                *status = measured_status(&solver, &status);
+                commands.entity(entity).insert(solver);
+            }
+            Err(problem) => unmeasurable(entity, &mut status, problem),
+        }
+    }
+    let edited = edits.take(&mut chains);
+    wakers.tell(wake, edited || changed || edits.awake());
+}

@@ -1,0 +1,421 @@
+//! The plugin's state for each chain and joint, and what every stage shares: walking the
+//! hierarchy and splitting work over threads.
+
+use bevy::ecs::batching::BatchingStrategy;
+use bevy::ecs::change_detection::Tick;
+use bevy::ecs::query::{ArchetypeFilter, ArchetypeQueryData, IterQueryData};
+use bevy::math::Affine3A;
+use bevy::prelude::*;
+use smallvec::SmallVec;
+
+use super::components::IkJoint;
+use crate::solver::{self, ChainRun, Point, Solve};
+
+/// The solver's state for one chain, on the chain's entity (inserted by the plugin): a
+/// read-only view for game code and tools, beside [`IkStatus`](super::IkStatus).
+///
+/// The chain is solved in the frame of its root joint's parent (the world if the root joint
+/// has none), so that a moving body carries its chains with it: targets are taken into that
+/// frame each tick. Angles here are the solver's: the rest offset of each joint (its
+/// direction at rest relative to its parent link) plus the [`IkJoint::angle`](super::IkJoint).
+///
+/// Reflected as an opaque value: the world inspector shows it, nothing edits it.
+#[derive(Component, Debug, Clone, Reflect)]
+#[reflect(Component, Debug, Clone, opaque)]
+#[require(IkChainShown)]
+pub struct IkChainSolver {
+    /// The joints, root first.
+    pub(super) joints: Vec<Entity>,
+    /// Every entity from the chain's own up to its root joint, whose shape was measured.
+    pub(super) path: Vec<Entity>,
+    /// The root joint's parent: the frame the chain is solved in.
+    pub(super) parent: Option<Entity>,
+    /// Each joint's direction at rest relative to its parent link, radians.
+    pub(super) rest: Vec<f64>,
+    pub(super) chain: solver::Chain,
+    /// The solver's pose: where its runs start and what they move.
+    pub(super) solved: Vec<f64>,
+    /// The pose shown (written to the joints): the solver's, followed under the speed
+    /// limits.
+    pub(super) shown: Vec<f64>,
+    /// The shown angles at the tick before, which the display blends from.
+    pub(super) previous: Vec<f64>,
+    /// Each joint's own speed limit, radians per second (infinite: none).
+    pub(super) speeds: Vec<f64>,
+    /// The run has ended and the shown pose is the solver's: nothing moves until a new run.
+    pub(super) settled: bool,
+    /// Asleep: settled (or not running) and shown as it stands, so that a tick does nothing
+    /// for it until something it depends on changes ([`watch`](Self::watch), its
+    /// [`IkChain`](super::IkChain), its joints).
+    pub(super) resting: bool,
+    /// The entities whose `Transform` or parent the chain's last read depended on: the
+    /// root joint's parent and its ancestors, the target entity and the pole entity and
+    /// theirs.
+    pub(super) watch: Vec<Entity>,
+    /// When the chain was last read (the solve stage's tick).
+    pub(super) read_tick: Tick,
+    /// Never read yet (just measured): read at the next tick whatever changed.
+    pub(super) unread: bool,
+    /// The joints are to be shown again though no angle changed (a new weight, say).
+    pub(super) touched: bool,
+    /// While the current run is in its first tick, the state the chain was in when it
+    /// started, so that a run that ends then in that same state (a tracking chain keeping
+    /// up with its target) sends no event.
+    pub(super) started_from: Option<super::IkState>,
+    /// The share of the IK pose the display shows over the hierarchy's own, 0 to 1.
+    pub(super) weight: f32,
+    /// The target as the chain was given it, in its frame, before any soft reach.
+    pub(super) goal: Point,
+    pub(super) run: ChainRun,
+    /// World units per unit of the parent's frame.
+    pub(super) scale: f64,
+    /// The world affine of the parent's frame at the last tick.
+    pub(super) frame: Affine3A,
+    /// A joint was edited since the last tick.
+    pub(super) edited: bool,
+    /// The run ended this tick (an [`IkRunEnded`](super::IkRunEnded) is due).
+    pub(super) ended: bool,
+    /// A run has started and was not refused.
+    pub(super) running: bool,
+    /// The chain's settings when last read, to tell an edit from a write of the same values.
+    pub(super) seen: solver::SolverSettings,
+    /// The offset (as bits, so that NaN is itself) and joint count the chain was measured
+    /// with.
+    pub(super) offset_bits: [u32; 2],
+    pub(super) max_joints: u32,
+    /// The bend the current run was started with, in the chain's frame.
+    pub(super) bend: solver::Bend,
+    /// The aim the current run was started with, in the chain's frame.
+    pub(super) aim: Option<solver::Aim>,
+    /// The posture the current run was started with (weight 0: none).
+    pub(super) posture: solver::Posture,
+}
+
+impl IkChainSolver {
+    /// The chain's joint entities, root first.
+    pub fn joints(&self) -> &[Entity] {
+        &self.joints
+    }
+
+    /// The chain as the solver sees it, in the frame of the root joint's parent.
+    pub fn chain(&self) -> &solver::Chain {
+        &self.chain
+    }
+
+    /// The joint angles shown at the last tick, radians (rest offsets included): the
+    /// solver's, followed under the speed limits.
+    pub fn angles(&self) -> &[f64] {
+        &self.shown
+    }
+
+    /// The solver's own joint angles at the last tick, radians (rest offsets included):
+    /// where the shown pose is heading.
+    pub fn solved_angles(&self) -> &[f64] {
+        &self.solved
+    }
+
+    /// The target as the chain was given it, in the chain's frame ([`target`](Self::target)
+    /// is the point the run reaches for, which a soft reach draws in).
+    pub fn goal(&self) -> Point {
+        self.goal
+    }
+
+    /// The bend the current run was started with, in the chain's frame.
+    pub fn bend(&self) -> solver::Bend {
+        self.bend
+    }
+
+    /// The aim the current run was started with, in the chain's frame.
+    pub fn aim(&self) -> Option<solver::Aim> {
+        self.aim
+    }
+
+    /// The chain's frame in the world: world units per unit of it.
+    pub fn scale(&self) -> f64 {
+        self.scale
+    }
+
+    /// The pose the current run started from, radians (rest offsets included).
+    pub fn start_angles(&self) -> &[f64] {
+        self.run.start_angles()
+    }
+
+    /// The angles of the best pose the current run has seen, radians (rest offsets included).
+    pub fn best_angles(&self) -> &[f64] {
+        self.run.best_angles()
+    }
+
+    /// The current run's distance to its target at the last tick, in the chain's frame
+    /// ([`IkStatus::distance`](super::IkStatus) has it in world units).
+    pub fn distance(&self) -> f64 {
+        self.run.distance()
+    }
+
+    /// The smallest distance the current run has seen, in the chain's frame.
+    pub fn best_distance(&self) -> f64 {
+        self.run.best_distance()
+    }
+
+    /// The current run's target, in the chain's frame.
+    pub fn target(&self) -> Point {
+        self.run.target()
+    }
+
+    /// How many times the current run restarted from another pose.
+    pub fn restarts(&self) -> u32 {
+        self.run.restarts()
+    }
+
+    /// Whether the chain holds still while its run searches at full steps for a better
+    /// pose (an animated `limit-aware` run that stalled).
+    pub fn searching(&self) -> bool {
+        self.run.searching()
+    }
+
+    /// The damping λ of the run's last damped iteration, in the chain's frame.
+    pub fn damping_used(&self) -> f64 {
+        self.run.damping_used()
+    }
+
+    /// A point of the chain's frame in world coordinates.
+    pub fn to_world(&self, p: Point) -> Vec2 {
+        self.frame
+            .transform_point3(Vec3::new(p.x as f32, p.y as f32, 0.0))
+            .truncate()
+    }
+
+    /// The shown end effector in world coordinates.
+    pub fn tip_world(&self) -> Vec2 {
+        self.to_world(self.chain.tip(&self.shown))
+    }
+}
+
+/// Joints a chain's [`IkChainShown`] holds inline.
+const INLINE_JOINTS: usize = 6;
+
+/// What the stages that go joint by joint (the writeback, the display) read of a chain, on
+/// the chain beside its [`IkChainSolver`]: copied from the solver at the end of the chain's
+/// solve, so that each joint finds it in one small component of its chain, the angles
+/// inline, rather than behind the solver's buffers.
+#[derive(Component, Debug, Clone, Default)]
+pub(super) struct IkChainShown {
+    pub(super) resting: bool,
+    pub(super) touched: bool,
+    pub(super) weight: f32,
+    /// The solver's shown angles.
+    pub(super) shown: SmallVec<[f64; INLINE_JOINTS]>,
+    /// The shown angles at the tick before.
+    pub(super) previous: SmallVec<[f64; INLINE_JOINTS]>,
+}
+
+impl IkChainShown {
+    /// Copies what the joint-wise stages read from `solver`.
+    pub(super) fn copy_from(&mut self, solver: &IkChainSolver) {
+        self.resting = solver.resting;
+        self.touched = solver.touched;
+        self.weight = solver.weight;
+        self.shown.clear();
+        self.shown.extend_from_slice(&solver.shown);
+        self.previous.clear();
+        self.previous.extend_from_slice(&solver.previous);
+    }
+}
+
+/// The rotation a joint had at rest, kept on the joint so that the chain can be measured
+/// again after the solver has turned it.
+#[derive(Component, Debug, Clone, Copy, Reflect)]
+#[reflect(Component, Debug, Clone)]
+pub(super) struct IkJointRest {
+    pub(super) rotation: Quat,
+    /// The joint's place in its chain, 0 at the root.
+    pub(super) index: usize,
+    /// The joint's direction at rest relative to its parent link, radians: its chain's
+    /// [`IkChainSolver`] rest offset, kept here too so that the stages that go joint by
+    /// joint (the writeback, the display) find it without a lookup in the chain's buffers.
+    pub(super) offset: f64,
+}
+
+/// What the display keeps of a joint (apart from [`IkJointRest`], which every stage reads):
+/// the rotation it last wrote — a `Transform` found turned otherwise was turned by someone
+/// else (an animation, game code), whose pose the IK is blended over — and that pose.
+#[derive(Component, Debug, Clone, Copy)]
+pub(super) struct IkJointShown {
+    pub(super) written: Quat,
+    /// The pose blended over: its angle from the rest pose, radians (0 until someone turns
+    /// the joint).
+    pub(super) base: f32,
+}
+
+impl Default for IkJointShown {
+    /// Not yet displayed: the first rotation found is the hierarchy's own.
+    fn default() -> Self {
+        Self {
+            written: Quat::NAN,
+            base: 0.0,
+        }
+    }
+}
+
+/// What a chain's measure took from an entity between its end and its root joint: a change
+/// to any of it is a new shape, measured again.
+#[derive(Component, Debug, Clone, Copy, PartialEq)]
+pub(super) struct IkShape {
+    pub(super) chain: Entity,
+    pub(super) parent: Option<Entity>,
+    pub(super) translation: Vec3,
+    pub(super) scale: Vec3,
+    /// The rotation of an entity that is not a joint (`None` for a joint, whose rotation
+    /// is the solver's to turn).
+    pub(super) rotation: Option<Quat>,
+}
+
+impl IkShape {
+    /// Whether the entity was a joint when its chain was measured.
+    pub(super) fn joint(&self) -> bool {
+        self.rotation.is_none()
+    }
+
+    /// The shape `transform` and `parent` give an entity of `chain`'s path.
+    pub(super) fn of(
+        chain: Entity,
+        transform: &Transform,
+        parent: Option<Entity>,
+        joint: bool,
+    ) -> Self {
+        Self {
+            chain,
+            parent,
+            translation: transform.translation,
+            scale: transform.scale,
+            rotation: (!joint).then_some(transform.rotation),
+        }
+    }
+}
+
+/// When the plugin last wrote the joints (an [`IkJoint`](super::IkJoint) changed after that
+/// was edited by someone else), and the two writes before: a joint changed after the
+/// earliest is still being shown (blended between the last two ticks).
+#[derive(Resource, Debug, Default, Clone, Copy)]
+pub(super) struct IkWritten {
+    /// The end of the last write.
+    pub(super) last: Tick,
+    /// The end of the write before.
+    pub(super) before: Tick,
+    /// The end of the write before that: joints changed since are shown again.
+    pub(super) shown_since: Tick,
+    /// Whether any chain was awake at the last solve: with none, writing the joints has
+    /// nothing to do.
+    pub(super) awake: bool,
+}
+
+/// Local transforms and parents, for walking the hierarchy.
+pub(super) type Hierarchy<'w, 's> = Query<
+    'w,
+    's,
+    (
+        &'static Transform,
+        Option<&'static ChildOf>,
+        Option<&'static IkJointRest>,
+        Has<IkJoint>,
+    ),
+>;
+
+/// The affine of `entity` relative to `ancestor` (the world when `None`), composed from the
+/// local transforms in between, with joints at their rest rotation when `at_rest` (an
+/// entity that is no longer a joint keeps the rotation it has). `None` when `ancestor` is
+/// not above `entity`.
+pub(super) fn relative_affine(
+    hierarchy: &Hierarchy,
+    ancestor: Option<Entity>,
+    entity: Entity,
+    at_rest: bool,
+) -> Option<Affine3A> {
+    walk_affine(hierarchy, ancestor, entity, at_rest, |_| ())
+}
+
+/// The world affine of `entity`, as [`relative_affine`] gives it, pushing every entity it
+/// depends on (`entity` and its ancestors) onto `watch`.
+pub(super) fn watched_affine(
+    hierarchy: &Hierarchy,
+    entity: Entity,
+    watch: &mut Vec<Entity>,
+) -> Option<Affine3A> {
+    walk_affine(hierarchy, None, entity, false, |e| watch.push(e))
+}
+
+#[inline]
+fn walk_affine(
+    hierarchy: &Hierarchy,
+    ancestor: Option<Entity>,
+    entity: Entity,
+    at_rest: bool,
+    mut note: impl FnMut(Entity),
+) -> Option<Affine3A> {
+    let mut affine = Affine3A::IDENTITY;
+    let mut at = entity;
+    loop {
+        if Some(at) == ancestor {
+            return Some(affine);
+        }
+        note(at);
+        let Ok((transform, parent, rest, joint)) = hierarchy.get(at) else {
+            // A broken link: `at` is not a transform entity.
+            return None;
+        };
+        let mut local = *transform;
+        if at_rest
+            && joint
+            && let Some(rest) = rest
+        {
+            local.rotation = rest.rotation;
+        }
+        affine = local.compute_affine() * affine;
+        match parent {
+            Some(p) => at = p.parent(),
+            None => return ancestor.is_none().then_some(affine),
+        }
+    }
+}
+
+/// The fewest chains a parallel task takes. Several batches a thread, so that when a shared
+/// machine holds one core back the others take its batches, but none so small that it is
+/// not worth its task.
+pub(super) const MIN_BATCH: usize = 16;
+
+/// How the parallel systems over chains split their work (see [`MIN_BATCH`]).
+pub(super) fn batches() -> BatchingStrategy {
+    BatchingStrategy::new()
+        .batches_per_thread(8)
+        .min_batch_size(MIN_BATCH)
+}
+
+/// Runs `f` on every chain `chains` matches: in place for a few (faster than tasks on other
+/// threads), in parallel [`batches`] for more.
+pub(super) fn for_each_chain<D, F>(
+    chains: &mut Query<D, F>,
+    f: impl Fn(D::Item<'_, '_>) + Send + Sync + Clone,
+) where
+    D: IterQueryData,
+    D::ReadOnly: ArchetypeQueryData,
+    F: ArchetypeFilter,
+{
+    if chains.iter().len() <= MIN_BATCH {
+        chains.iter_mut().for_each(f);
+    } else {
+        chains
+            .par_iter_mut()
+            .batching_strategy(batches())
+            .for_each(f);
+    }
+}
+
+/// The fewest joints a parallel task takes: joints cost less each than chains.
+pub(super) const MIN_JOINT_BATCH: usize = 256;
+
+/// How the parallel systems over joints split their work: as [`batches`], but no batch
+/// under [`MIN_JOINT_BATCH`] joints.
+pub(super) fn joint_batches() -> BatchingStrategy {
+    BatchingStrategy::new()
+        .batches_per_thread(8)
+        .min_batch_size(MIN_JOINT_BATCH)
+}

@@ -1,0 +1,136 @@
+//! What can wake a chain at a tick besides its own components, found from Bevy's change
+//! ticks before the chains are read ([`read`](super::read) looks at what each one watches).
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use bevy::ecs::system::SystemParam;
+use bevy::prelude::*;
+
+use super::components::{IkChain, IkJoint};
+use super::state::{IkChainSolver, IkJointShown};
+
+/// What happened in the hierarchy since the last tick looked, as observers saw it: an
+/// entity given a parent (`ChildOf` is immutable, so every new parent is an insert) and a
+/// joint added anywhere. Observers see these without a pass over every entity's change
+/// ticks.
+#[derive(Resource, Debug, Default)]
+pub(super) struct IkHierarchyNews {
+    reparented: bool,
+    joints_added: bool,
+}
+
+/// Set by the display when a joint's `Transform` changed since it last looked (it turned
+/// the joint, or someone else moved it), until the next tick looks: a chain whose frame is
+/// under another chain's joints (a finger on an arm) wakes when that chain moves them. The
+/// display looks at every joint of a chain whose `Transform` changed anyway, so the
+/// wake-up check need not: it reads the change ticks of the other entities only (free
+/// joints included). A joint moved after the display and before the next tick (in
+/// `First`, say) is seen a frame later.
+#[derive(Resource, Debug, Default)]
+pub(super) struct IkJointsMoved(AtomicBool);
+
+impl IkJointsMoved {
+    /// Notes a joint moved (once, so that the display's threads do not fight over it).
+    pub(super) fn note(&self) {
+        if !self.0.load(Ordering::Relaxed) {
+            self.0.store(true, Ordering::Relaxed);
+        }
+    }
+}
+
+/// Notes a new parent for the next tick ([`IkHierarchyNews`]).
+pub(super) fn note_new_parent(_: On<Insert, ChildOf>, mut news: ResMut<IkHierarchyNews>) {
+    news.reparented = true;
+}
+
+/// Notes a new joint for the next tick ([`IkHierarchyNews`]).
+pub(super) fn note_new_joint(_: On<Add, IkJoint>, mut news: ResMut<IkHierarchyNews>) {
+    news.joints_added = true;
+}
+
+/// What can wake a resting chain besides its own components: anything moved or
+/// reparented since the last tick, and any parent or transform removed (an entity
+/// despawned, say), which wakes every chain.
+#[derive(SystemParam)]
+pub(super) struct Wakers<'w, 's> {
+    /// Entities that moved, other than the joints the display turns (it notes those).
+    moved: Query<'w, 's, (), (Changed<Transform>, Without<IkJointShown>)>,
+    joints_moved: Res<'w, IkJointsMoved>,
+    edited: Query<'w, 's, Entity, (With<IkChainSolver>, Changed<IkChain>)>,
+    unparented: RemovedComponents<'w, 's, ChildOf>,
+    untransformed: RemovedComponents<'w, 's, Transform>,
+    news: ResMut<'w, IkHierarchyNews>,
+    /// What the solve stage is told.
+    found: ResMut<'w, IkWake>,
+}
+
+/// What the prepare stage found at this tick, for the solve stage, which reads the chains
+/// it may have woken ([`read_due`](super::read::read_due)).
+#[derive(Resource, Debug, Default, Clone, Copy)]
+pub(super) struct IkWake {
+    pub(super) wake: Wake,
+    /// Every chain rested at the last tick and nothing could wake one: no chain is looked
+    /// at this tick.
+    pub(super) quiet: bool,
+}
+
+/// What [`Wakers`] found this tick.
+#[derive(Debug, Default, Clone, Copy)]
+pub(super) struct Wake {
+    /// Something moved or was reparented: resting chains look at what they watch.
+    pub(super) moved: bool,
+    /// Every chain is read.
+    pub(super) all: bool,
+    /// Some chain's [`IkChain`] was edited.
+    pub(super) edited: bool,
+    /// A joint was added somewhere.
+    pub(super) joints_added: bool,
+    /// An entity was given a parent or a joint added somewhere: only then may a joint
+    /// have a new parent or a path entity have become a joint.
+    pub(super) relinked: bool,
+}
+
+impl Wake {
+    /// Nothing that could wake a chain happened.
+    pub(super) fn nothing(self) -> bool {
+        !(self.moved || self.all || self.edited)
+    }
+
+    /// Whether a chain's shape may have changed in the hierarchy (an entity moved or
+    /// reparented, a joint added): only then are the path entities and joints looked at.
+    pub(super) fn hierarchy_changed(self) -> bool {
+        self.moved || self.joints_added
+    }
+}
+
+impl Wakers<'_, '_> {
+    /// This tick's [`Wake`]: on a tick when nothing moved, this reads only change ticks,
+    /// once each, and stops at the first changed entity otherwise.
+    pub(super) fn wake(&mut self) -> Wake {
+        let removed = self.unparented.read().count() + self.untransformed.read().count();
+        let news = std::mem::take(&mut *self.news);
+        Wake {
+            moved: news.reparented
+                || self.joints_moved.0.swap(false, Ordering::Relaxed)
+                || !self.moved.is_empty(),
+            all: removed > 0,
+            edited: !self.edited.is_empty(),
+            joints_added: news.joints_added,
+            relinked: news.reparented || news.joints_added,
+        }
+    }
+
+    /// The chains whose [`IkChain`] was edited since the last tick.
+    pub(super) fn edited(&self) -> impl Iterator<Item = Entity> + '_ {
+        self.edited.iter()
+    }
+
+    /// Tells the solve stage what `wake` found, and whether any chain may be awake this
+    /// tick (`awake`: one was at the last tick, or one was measured or edited at this one).
+    pub(super) fn tell(&mut self, wake: Wake, awake: bool) {
+        *self.found = IkWake {
+            wake,
+            quiet: !awake && wake.nothing(),
+        };
+    }
+}

@@ -1,0 +1,105 @@
+//! The shown angles written to the joints, and the events of the runs that ended.
+
+use bevy::ecs::system::SystemChangeTick;
+use bevy::prelude::*;
+
+use super::components::{IkJoint, IkJointOf, IkRunEnded, IkStatus};
+use super::state::{
+    IkChainShown, IkChainSolver, IkJointRest, IkWritten, MIN_JOINT_BATCH, joint_batches,
+};
+
+/// Writes a joint's angle from its chain's shown pose (`last` caches the chain looked up
+/// last), touching it only if it changed.
+fn write_joint<'a>(
+    chains: &'a Query<&IkChainShown>,
+    last: &mut Option<(Entity, &'a IkChainShown)>,
+    of: &IkJointOf,
+    rest: &IkJointRest,
+    mut joint: Mut<IkJoint>,
+) {
+    let solver = match *last {
+        Some((chain, solver)) if chain == of.0 => solver,
+        _ => match chains.get(of.0) {
+            Ok(solver) => last.insert((of.0, solver)).1,
+            Err(_) => return,
+        },
+    };
+    if solver.resting && !solver.touched {
+        return;
+    }
+    let Some(&angle) = solver.shown.get(rest.index) else {
+        return;
+    };
+    let angle = (angle - rest.offset) as f32;
+    if joint.angle != angle {
+        joint.angle = angle;
+    } else if solver.touched {
+        // Shown again (the display looks at the joints changed since the write before).
+        joint.set_changed();
+    }
+}
+
+/// Writes the shown angles to the joints (only those that changed), joints in parallel,
+/// each finding its angle in its chain's [`IkChainShown`] by its place in the chain.
+pub(super) fn write_joints(
+    written: Res<IkWritten>,
+    chains: Query<&IkChainShown>,
+    mut joints: Query<(&IkJointOf, &IkJointRest, &mut IkJoint)>,
+) {
+    if !written.awake {
+        // Every chain rests: nothing moved.
+        return;
+    }
+    // A chain's joints are mostly spawned together and so come one after another: each
+    // batch keeps the last chain it looked up.
+    let chains = &chains;
+    // A few joints are written faster in place than by tasks on other threads.
+    if joints.iter().len() <= MIN_JOINT_BATCH {
+        let mut last = None;
+        for (of, rest, joint) in &mut joints {
+            write_joint(chains, &mut last, of, rest, joint);
+        }
+    } else {
+        joints
+            .par_iter_mut()
+            .batching_strategy(joint_batches())
+            .for_each_init(
+                || None,
+                |last, (of, rest, joint)| write_joint(chains, last, of, rest, joint),
+            );
+    }
+}
+
+/// Notes the tick of the write (so that later edits tell from it) and sends [`IkRunEnded`]
+/// for the runs that ended this tick.
+pub(super) fn end_ticks(
+    mut commands: Commands,
+    ticks: SystemChangeTick,
+    mut written: ResMut<IkWritten>,
+    mut chains: Query<(Entity, &mut IkChainSolver, &mut IkChainShown, &IkStatus)>,
+) {
+    written.shown_since = written.before;
+    written.before = written.last;
+    written.last = ticks.this_run();
+    if !written.awake {
+        return;
+    }
+    for (entity, mut solver, mut shown, status) in &mut chains {
+        if solver.resting && !solver.ended && !solver.touched {
+            continue;
+        }
+        let solver = solver.bypass_change_detection();
+        solver.touched = false;
+        shown.bypass_change_detection().touched = false;
+        if std::mem::take(&mut solver.ended) {
+            commands.trigger(IkRunEnded {
+                entity,
+                state: status.state,
+                iterations: status.iterations,
+                distance: status.distance,
+                angle_error: status.angle_error,
+                given_up: status.given_up,
+            });
+        }
+    }
+}

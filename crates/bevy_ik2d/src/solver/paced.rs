@@ -1,0 +1,457 @@
+//! A chain's run as a game paces it: a [`Run`], and — for an animated
+//! `limit-aware` run (a step fraction below 1) that stalls — a search at full steps, spread
+//! over the run's later iterations, then a glide to the pose the search found.
+//!
+//! A [`Run`] knows nothing of pacing: at a step fraction below 1 it would
+//! replay its restarts one slow step at a time. Animated in a game or the playground, that
+//! is seconds of an arm crawling along its limits; instead the visible run here makes no
+//! restarts itself, and when it stalls the restarts are made by a full-step search while
+//! the arm holds still, after which the arm moves to the best pose found in joint space.
+//! The plugin solves every chain with one; the benchmark drives it as the plugin does.
+
+use super::chain::{Chain, Point};
+use super::goals::{Aim, Bend, Posture};
+use super::run::Run;
+use super::settings::SolverSettings;
+use super::solve::Solve;
+use super::status::{BadTarget, EndReason, RunStatus};
+
+/// While gliding to a pose found by the search, no joint turns more than this per iteration,
+/// radians (at 8 iterations a tick, 64 ticks a second: about 10 rad/s).
+const GLIDE_STEP: f64 = 0.02;
+
+/// The search takes this many of its full-step iterations for each iteration of the run
+/// (1,024 a tick at the playground's 8), so that no tick pays for a whole search: the
+/// median search (about 220 iterations) ends within the tick it starts in, a long one
+/// (10,000) within ten ticks, while the arm holds still.
+const SEARCH_CHUNK: u32 = 128;
+
+/// What the next iteration of a [`ChainRun`] does.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Phase {
+    /// Jacobian steps of the visible run.
+    Stepping,
+    /// A share of the full-step search; why the visible run ended.
+    Searching(EndReason),
+    /// A step of the glide to the search's pose.
+    Gliding,
+}
+
+/// A chain's run: see the module's documentation.
+#[derive(Clone, Debug)]
+pub struct ChainRun {
+    run: Run,
+    search: Run,
+    /// The search's restarts, as it last left them (read without touching its memory).
+    search_restarts: u32,
+    search_angles: Vec<f64>,
+    phase: Phase,
+    /// Iterations of the search and the glide, beyond the visible run's.
+    extra_iterations: u32,
+    status: RunStatus,
+    /// Whether the figures below are this run's own (the search's end, the glide) rather
+    /// than the visible run's, which are read from it while it steps.
+    own: bool,
+    best_distance: f64,
+    best_angles: Vec<f64>,
+    distance: f64,
+}
+
+impl Default for ChainRun {
+    fn default() -> Self {
+        Self {
+            run: Run::default(),
+            search: Run::default(),
+            search_restarts: 0,
+            search_angles: Vec::new(),
+            phase: Phase::Stepping,
+            extra_iterations: 0,
+            status: RunStatus::Reached,
+            own: false,
+            best_distance: 0.0,
+            best_angles: Vec::new(),
+            distance: 0.0,
+        }
+    }
+}
+
+/// Whether a run with `settings` searches at full steps when it stalls.
+fn searches(settings: &SolverSettings) -> bool {
+    settings.method.restarts() && settings.step_fraction < 1.0 && settings.restarts > 0
+}
+
+/// The settings of the visible run: an animated `limit-aware` run leaves its restarts to
+/// the search.
+fn visible(settings: &SolverSettings) -> SolverSettings {
+    if searches(settings) {
+        SolverSettings {
+            restarts: 0,
+            ..*settings
+        }
+    } else {
+        *settings
+    }
+}
+
+impl Solve for ChainRun {
+    fn target(&self) -> Point {
+        self.run.target()
+    }
+
+    fn iterations(&self) -> u32 {
+        self.run.iterations().saturating_add(self.extra_iterations)
+    }
+
+    fn distance(&self) -> f64 {
+        if self.own {
+            self.distance
+        } else {
+            self.run.distance()
+        }
+    }
+
+    fn best_distance(&self) -> f64 {
+        if self.own {
+            self.best_distance
+        } else {
+            self.run.best_distance()
+        }
+    }
+
+    fn angle_error(&self) -> f64 {
+        self.run.angle_error()
+    }
+
+    fn best_angle_error(&self) -> f64 {
+        self.run.best_angle_error()
+    }
+
+    // The goals' setters leave both runs as they are when asked for what they hold (each
+    // run's own setter would change nothing then), so that a chain whose goals stay the
+    // same does not touch the search's memory at every retarget.
+    fn set_posture(&mut self, posture: Option<&Posture>) {
+        if posture.filter(|p| p.weight > 0.0) == self.run.posture() {
+            return;
+        }
+        self.run.set_posture(posture);
+        self.search.set_posture(posture);
+    }
+
+    fn set_aim(&mut self, aim: Option<Aim>) {
+        if aim == self.run.aim() {
+            return;
+        }
+        self.run.set_aim(aim);
+        self.search.set_aim(aim);
+    }
+
+    fn best_angles(&self) -> &[f64] {
+        if self.own {
+            &self.best_angles
+        } else {
+            self.run.best_angles()
+        }
+    }
+
+    fn status(&self) -> RunStatus {
+        self.status
+    }
+
+    fn restarts(&self) -> u32 {
+        self.run.restarts().max(self.search_restarts)
+    }
+
+    fn damping_used(&self) -> f64 {
+        self.run.damping_used()
+    }
+
+    fn set_bend(&mut self, bend: Bend) {
+        if bend == self.run.bend() {
+            return;
+        }
+        self.run.set_bend(bend);
+        self.search.set_bend(bend);
+    }
+
+    fn bend_sign(&self) -> f64 {
+        self.run.bend_sign()
+    }
+
+    fn start(
+        &mut self,
+        chain: &Chain,
+        angles: &[f64],
+        target: Point,
+        settings: &SolverSettings,
+    ) -> Result<RunStatus, BadTarget> {
+        let status = self.run.start(chain, angles, target, &visible(settings))?;
+        self.phase = Phase::Stepping;
+        self.extra_iterations = 0;
+        self.own = false;
+        self.status = status;
+        Ok(status)
+    }
+
+    fn iterate(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+    ) -> RunStatus {
+        self.step(chain, angles, settings, &visible(settings))
+    }
+}
+
+impl ChainRun {
+    /// The pose the current run started from.
+    pub fn start_angles(&self) -> &[f64] {
+        self.run.start_angles()
+    }
+
+    /// Whether the arm holds still while the run searches at full steps for a better pose.
+    pub fn searching(&self) -> bool {
+        matches!(self.phase, Phase::Searching(_))
+    }
+
+    /// One iteration, with `shown` the visible run's settings.
+    fn step(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+        shown: &SolverSettings,
+    ) -> RunStatus {
+        if self.status.is_finished() {
+            return self.status;
+        }
+        match self.phase {
+            Phase::Stepping => {
+                let status = self.run.iterate(chain, angles, shown);
+                self.status = status;
+                match status {
+                    // Out of reach, no search can do better; with an aim, the search (which
+                    // ranks poses by their distance alone) is left out.
+                    RunStatus::BestEffort(reason)
+                        if reason != EndReason::OutOfReach
+                            && self.run.aim().is_none()
+                            && searches(settings) =>
+                    {
+                        self.begin_search(chain, settings, reason)
+                    }
+                    _ => status,
+                }
+            }
+            Phase::Searching(reason) => self.search_step(chain, angles, settings, reason),
+            Phase::Gliding => self.glide(chain, angles, settings),
+        }
+    }
+
+    /// Takes the visible run's figures as this run's own, from here on.
+    fn own_figures(&mut self) {
+        self.own = true;
+        self.distance = self.run.distance();
+        self.best_distance = self.run.best_distance();
+        self.best_angles.clear();
+        self.best_angles.extend_from_slice(self.run.best_angles());
+    }
+
+    /// The visible run stalled: search from its start pose at full steps, with its restarts.
+    fn begin_search(
+        &mut self,
+        chain: &Chain,
+        settings: &SolverSettings,
+        reason: EndReason,
+    ) -> RunStatus {
+        self.search_angles.clear();
+        self.search_angles
+            .extend_from_slice(self.run.start_angles());
+        // The target was accepted when the run started.
+        let _ = self.search.start(
+            chain,
+            &self.search_angles,
+            self.run.target(),
+            &settings.at_full_steps(),
+        );
+        self.search_restarts = self.search.restarts();
+        self.own_figures();
+        self.phase = Phase::Searching(reason);
+        self.status = RunStatus::Moving;
+        self.status
+    }
+
+    /// One share of the search; when it is over, the glide to what it found (if better),
+    /// or the end of the run in its best pose.
+    fn search_step(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+        reason: EndReason,
+    ) -> RunStatus {
+        let full = settings.at_full_steps();
+        let done = self
+            .search
+            .advance(chain, &mut self.search_angles, &full, SEARCH_CHUNK);
+        self.search_restarts = self.search.restarts();
+        self.extra_iterations = self.extra_iterations.saturating_add(done);
+        if !self.search.status().is_finished() {
+            return self.status;
+        }
+        if self.search.best_distance() < self.best_distance {
+            self.search_angles.clear();
+            self.search_angles
+                .extend_from_slice(self.search.best_angles());
+            self.phase = Phase::Gliding;
+            return self.status;
+        }
+        self.phase = Phase::Stepping;
+        angles[..self.best_angles.len()].copy_from_slice(&self.best_angles);
+        self.distance = self.best_distance;
+        self.status = RunStatus::BestEffort(reason);
+        self.status
+    }
+
+    /// One step of the glide to the pose the search found.
+    fn glide(&mut self, chain: &Chain, angles: &mut [f64], settings: &SolverSettings) -> RunStatus {
+        let largest = angles
+            .iter()
+            .zip(&self.search_angles)
+            .map(|(a, g)| (g - a).abs())
+            .fold(0.0, f64::max);
+        if largest <= GLIDE_STEP {
+            angles.copy_from_slice(&self.search_angles);
+        } else {
+            let share = GLIDE_STEP / largest;
+            for (a, g) in angles.iter_mut().zip(&self.search_angles) {
+                *a += (g - *a) * share;
+            }
+        }
+        self.extra_iterations = self.extra_iterations.saturating_add(1);
+        self.distance = chain.tip(angles).distance(self.run.target());
+        if largest > GLIDE_STEP {
+            return self.status;
+        }
+        self.phase = Phase::Stepping;
+        // The search's pose is the best of the run.
+        self.best_distance = self.distance;
+        self.best_angles.clear();
+        self.best_angles.extend_from_slice(angles);
+        self.status = if self.distance <= settings.threshold {
+            RunStatus::Reached
+        } else {
+            RunStatus::BestEffort(EndReason::Stalled)
+        };
+        self.status
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::Method;
+
+    /// The report's arm at rest, with the playground's animated settings, starting a run to
+    /// `target`.
+    fn animated_run(target: Point) -> (Chain, SolverSettings, Vec<f64>, ChainRun) {
+        let chain = Chain::report_arm();
+        let settings = SolverSettings {
+            step_fraction: 0.01,
+            stall_window: 200,
+            ..SolverSettings::for_method(Method::LimitAware)
+        };
+        let angles = chain.rest_pose(true);
+        let mut run = ChainRun::default();
+        run.start(&chain, &angles, target, &settings).unwrap();
+        (chain, settings, angles, run)
+    }
+
+    /// Straight in front of the rest pose: the animated run bends the hand and finger back
+    /// and crawls along their limits. Its stall check must hand over to the full-step
+    /// search after a few windows, not let it crawl for thousands of visible iterations.
+    #[test]
+    fn an_animated_run_crawling_along_its_limits_hands_over_to_the_search() {
+        let (chain, settings, mut angles, mut run) = animated_run(Point::new(0.631, 1.375));
+        let mut shown = 0;
+        while !run.iterate(&chain, &mut angles, &settings).is_finished() {
+            shown += 1;
+        }
+        assert_eq!(run.status(), RunStatus::Reached);
+        assert!(shown < 1_000, "{shown} iterations before reaching");
+    }
+
+    /// The search an animated run makes when it stalls is spread over its iterations, at
+    /// most [`SEARCH_CHUNK`] of the search's a call, and the arm holds still meanwhile.
+    #[test]
+    fn an_animated_runs_search_is_spread_over_its_iterations() {
+        let (chain, settings, mut angles, mut run) = animated_run(Point::new(-2.8, 3.8));
+        let mut calls_searching = 0;
+        loop {
+            let (before, pose) = (run.iterations(), angles.clone());
+            let was_searching = run.searching();
+            let status = run.iterate(&chain, &mut angles, &settings);
+            assert!(
+                run.iterations() - before <= SEARCH_CHUNK,
+                "one call did a whole search"
+            );
+            if was_searching && run.searching() {
+                calls_searching += 1;
+                assert_eq!(angles, pose, "the arm moved while searching");
+            }
+            if status.is_finished() {
+                break;
+            }
+        }
+        assert!(
+            calls_searching > 1,
+            "the search took {calls_searching} calls"
+        );
+        assert!(run.best_distance() <= chain.tip(&chain.rest_pose(true)).distance(run.target()));
+    }
+
+    /// The restarts a chain's run reports are its search's while it searches and after,
+    /// into the runs that follow, as the search itself counts them.
+    #[test]
+    fn the_restarts_reported_are_the_searchs_own() {
+        let (chain, settings, mut angles, mut run) = animated_run(Point::new(-2.8, 3.8));
+        while !run.iterate(&chain, &mut angles, &settings).is_finished() {
+            assert_eq!(
+                run.restarts(),
+                run.run.restarts().max(run.search.restarts())
+            );
+        }
+        assert!(run.search.restarts() > 0, "the search made no restart");
+        assert_eq!(
+            run.restarts(),
+            run.run.restarts().max(run.search.restarts())
+        );
+        // A new run, which does not search: the search's count stays what it was.
+        run.start(&chain, &angles, chain.tip(&angles), &settings)
+            .unwrap();
+        while !run.iterate(&chain, &mut angles, &settings).is_finished() {}
+        assert!(!run.searching());
+        assert_eq!(
+            run.restarts(),
+            run.run.restarts().max(run.search.restarts())
+        );
+    }
+
+    /// A run at full steps is the solver's own run, restarts and all.
+    #[test]
+    fn at_full_steps_the_chain_run_is_the_solvers_run() {
+        let chain = Chain::report_arm();
+        let settings = SolverSettings::default();
+        let target = Point::new(1.8, -0.6);
+        let rest = chain.rest_pose(true);
+        let (mut a, mut b) = (rest.clone(), rest.clone());
+        let mut plain = Run::default();
+        plain.start(&chain, &a, target, &settings).unwrap();
+        plain.finish(&chain, &mut a, &settings);
+        let mut paced = ChainRun::default();
+        paced.start(&chain, &b, target, &settings).unwrap();
+        while !paced.iterate(&chain, &mut b, &settings).is_finished() {}
+        assert_eq!(a, b);
+        assert_eq!(plain.iterations(), paced.iterations());
+        assert_eq!(plain.restarts(), paced.restarts());
+        assert_eq!(plain.status(), paced.status());
+    }
+}
