@@ -10,7 +10,7 @@ use bevy::window::PrimaryWindow;
 
 use crate::controls::{self, Action};
 use crate::scene::{Canvas, FigureEight, MainArm, ResetPose, Retarget, SceneSystems, target_point};
-use bevy_ik2d::plugin::{IkAim, IkBend, IkChain, IkControl, IkGizmos, IkTarget};
+use bevy_ik2d::plugin::{IkAim, IkAimDirection, IkBend, IkChain, IkControl, IkGizmos, IkTarget};
 
 pub(super) fn plugin(app: &mut App) {
     app.init_resource::<UiLayout>()
@@ -87,14 +87,15 @@ enum Grab {
 
 /// What a press at `at` takes hold of on `chain`: a handle within [`controls::GRAB_RADIUS`]
 /// of it, else the target.
-fn grab_at(at: Vec2, chain: &IkChain) -> Grab {
+fn grab_at(at: Vec2, (chain, aim, bend): (&IkChain, Option<&IkAim>, Option<&IkBend>)) -> Grab {
     let near = |p: Vec2| p.distance(at) <= controls::GRAB_RADIUS;
-    if let (IkAim::Angle(angle), IkTarget::Point(star)) = (chain.aim, chain.target)
+    if let (Some(IkAimDirection::Angle(angle)), IkTarget::Point(star)) =
+        (aim.map(|a| a.direction), chain.target)
         && near(star + Vec2::from_angle(angle) * controls::AIM_HANDLE)
     {
         return Grab::Aim;
     }
-    if let IkBend::TowardPoint(pole) = chain.bend
+    if let Some(&IkBend::TowardPoint(pole)) = bend
         && near(pole)
     {
         return Grab::Pole;
@@ -111,7 +112,7 @@ fn click_to_retarget(
     window: Query<&Window, With<PrimaryWindow>>,
     layout: Res<UiLayout>,
     canvas: Option<Res<Canvas>>,
-    mut main: Query<&mut IkChain, MainArm>,
+    mut main: Query<(&IkChain, Option<&mut IkAim>, Option<&mut IkBend>), MainArm>,
     mut dragging: Local<Option<Vec2>>,
     mut grab: Local<Grab>,
     mut retarget: MessageWriter<Retarget>,
@@ -148,14 +149,14 @@ fn click_to_retarget(
     if pressed_now || *dragging != Some(target) {
         *dragging = Some(target);
         match (*grab, main.single_mut()) {
-            (Grab::Aim, Ok(mut chain)) => {
+            (Grab::Aim, Ok((chain, Some(mut aim), _))) => {
                 if let IkTarget::Point(star) = chain.target
                     && target != star
                 {
-                    chain.aim = IkAim::Angle((target - star).to_angle());
+                    aim.direction = IkAimDirection::Angle((target - star).to_angle());
                 }
             }
-            (Grab::Pole, Ok(mut chain)) => chain.bend = IkBend::TowardPoint(target),
+            (Grab::Pole, Ok((_, _, Some(mut bend)))) => *bend = IkBend::TowardPoint(target),
             _ => {
                 retarget.write(Retarget { target });
             }

@@ -79,6 +79,11 @@ fn chain_mut(app: &mut App, chain: Entity) -> Mut<'_, IkChain> {
     app.world_mut().get_mut::<IkChain>(chain).expect("a chain")
 }
 
+/// Puts goal components (`IkSpeedLimit`, `IkSoftReach`, `IkWeight`, ...) on a chain.
+fn put(app: &mut App, chain: Entity, goals: impl Bundle) {
+    app.world_mut().entity_mut(chain).insert(goals);
+}
+
 /// The end effector as Bevy draws it.
 fn drawn_tip(app: &App, chain: Entity) -> Vec2 {
     let offset = app.world().get::<IkChain>(chain).unwrap().offset;
@@ -105,7 +110,7 @@ fn a_speed_limit_gives_the_same_motion_at_any_tick_rate() {
     for hz in [32.0, 128.0] {
         let mut app = app_at(hz);
         let (joints, chain) = spawn_arm(&mut app, target);
-        chain_mut(&mut app, chain).max_speed = speed;
+        put(&mut app, chain, IkSpeedLimit(speed));
         let ticks_a_quarter = (hz / 4.0) as usize;
         let mut samples = Vec::new();
         let mut fastest = 0.0f32;
@@ -179,7 +184,7 @@ fn a_speed_limit_in_update_gives_the_same_motion_at_30_and_144_frames_a_second()
     for hz in [30.0, 144.0] {
         let mut app = app_solving_in(IkPlugin::new(Update), hz, ());
         let (joints, chain) = spawn_arm(&mut app, IkTarget::Point(Vec2::new(-1.2, -1.1)));
-        chain_mut(&mut app, chain).max_speed = speed;
+        put(&mut app, chain, IkSpeedLimit(speed));
         let mut last = angles(&app, &joints);
         let (mut fastest, mut ended_at) = (0.0f32, None);
         for frame in 1..=(hz as usize * 3) {
@@ -266,7 +271,7 @@ fn a_default_chain_tracks_a_figure_eight_without_a_jump() {
                 worst <= 0.2,
                 "{name}, a loop in {period} s: a joint turned {worst} rad in one tick"
             );
-            assert!(worst <= IkChain::DEFAULT_MAX_SPEED / 64.0 + 1e-5, "{worst}");
+            assert!(worst <= IkSpeedLimit::DEFAULT.0 / 64.0 + 1e-5, "{worst}");
             if name == "inside" && period >= 3.0 {
                 assert!(error < 0.1, "{name}, {period} s: mean distance {error}");
             }
@@ -277,7 +282,7 @@ fn a_default_chain_tracks_a_figure_eight_without_a_jump() {
     let mut app = app_at(64.0);
     let ball = app.world_mut().spawn(Transform::default()).id();
     let (joints, chain) = spawn_arm(&mut app, IkTarget::Entity(ball));
-    chain_mut(&mut app, chain).max_speed = f32::INFINITY;
+    put(&mut app, chain, IkSpeedLimit(f32::INFINITY));
     let path = |t: f32| figure_eight(Vec2::ZERO, 2.8, TAU * t / 1.5);
     let (worst, _) = follow_path(&mut app, &joints, chain, ball, path, 3.0);
     assert!(
@@ -308,14 +313,14 @@ fn a_joint_speed_limit_and_odd_speeds() {
     }
     assert!(status(&app, chain).speed_limited);
     // Below 0: the chain holds still, and says the speed limit holds it.
-    chain_mut(&mut app, chain).max_speed = -1.0;
+    put(&mut app, chain, IkSpeedLimit(-1.0));
     app.update();
     let held = angles(&app, &joints);
     app.update();
     assert_eq!(angles(&app, &joints), held);
     assert!(status(&app, chain).speed_limited);
     // NaN: the default limit.
-    chain_mut(&mut app, chain).max_speed = f32::NAN;
+    put(&mut app, chain, IkSpeedLimit(f32::NAN));
     app.world_mut()
         .get_mut::<IkJoint>(joints[0])
         .unwrap()
@@ -325,7 +330,7 @@ fn a_joint_speed_limit_and_odd_speeds() {
         app.update();
         let now = angles(&app, &joints);
         assert!(now.iter().all(|a| a.is_finite()));
-        assert!(largest_turn(&now, &last) <= IkChain::DEFAULT_MAX_SPEED / 64.0 + 1e-5);
+        assert!(largest_turn(&now, &last) <= IkSpeedLimit::DEFAULT.0 / 64.0 + 1e-5);
         last = now;
     }
     assert_eq!(status(&app, chain).state, IkState::Reached);
@@ -340,11 +345,11 @@ fn a_soft_reach_eases_the_end_towards_full_extension() {
     let soft = 0.4;
     let mut app = app_at(64.0);
     let (_, chain) = spawn_arm(&mut app, IkTarget::Point(Vec2::new(0.0, 1.0)));
-    {
-        let mut c = chain_mut(&mut app, chain);
-        c.soft_reach = soft;
-        c.max_speed = f32::INFINITY;
-    }
+    put(
+        &mut app,
+        chain,
+        (IkSoftReach(soft), IkSpeedLimit(f32::INFINITY)),
+    );
     let tip_distance_for = |app: &mut App, d: f32| {
         chain_mut(app, chain).target = IkTarget::Point(Vec2::new(d * 0.6, d * 0.8));
         for _ in 0..8 {
@@ -374,7 +379,7 @@ fn a_soft_reach_eases_the_end_towards_full_extension() {
         last = now;
     }
     // Odd values are off, not a NaN target.
-    chain_mut(&mut app, chain).soft_reach = f32::NAN;
+    put(&mut app, chain, IkSoftReach(f32::NAN));
     assert!((tip_distance_for(&mut app, reach + 1.0) - reach).abs() < 2e-3);
     assert_eq!(status(&app, chain).invalid(), None);
 }
@@ -490,7 +495,7 @@ mod animation {
         let reached_pose = ik(&app);
 
         // Weight 0: the clip's pose, frame by frame.
-        chain_mut(&mut app, elbow).weight = 0.0;
+        put(&mut app, elbow, IkWeight(0.0));
         for _ in 0..40 {
             app.update();
             let (now, t) = (shown(&app), seek(&app));
@@ -514,7 +519,7 @@ mod animation {
         );
 
         // Weight 0.5: the middle of the clip's angle and the IK's, the short way round.
-        chain_mut(&mut app, elbow).weight = 0.5;
+        put(&mut app, elbow, IkWeight(0.5));
         for _ in 0..40 {
             app.update();
             let (now, t, wanted) = (shown(&app), seek(&app), ik(&app));
@@ -530,15 +535,15 @@ mod animation {
         }
 
         // Back to 1: the IK pose at the next frame.
-        chain_mut(&mut app, elbow).weight = 1.0;
+        put(&mut app, elbow, IkWeight(1.0));
         app.update();
         assert!(drawn_tip(&app, elbow).distance(Vec2::new(0.9, 1.1)) < 2e-3);
         assert_eq!(status(&app, elbow).state, IkState::Reached);
         // NaN is 1; outside the range is held to it.
-        chain_mut(&mut app, elbow).weight = f32::NAN;
+        put(&mut app, elbow, IkWeight(f32::NAN));
         app.update();
         assert!(drawn_tip(&app, elbow).distance(Vec2::new(0.9, 1.1)) < 2e-3);
-        chain_mut(&mut app, elbow).weight = -3.0;
+        put(&mut app, elbow, IkWeight(-3.0));
         app.update();
         let (now, t) = (shown(&app), seek(&app));
         assert!(wrap(now[0] - clip_angle(swings[0], t)).abs() < 1e-3);
@@ -581,9 +586,15 @@ mod gizmos {
         );
         app.add_plugins(IkGizmosPlugin);
         let (_, arm) = spawn_arm(&mut app, IkTarget::Point(Vec2::new(1.0, 1.0)));
-        chain_mut(&mut app, arm).aim = IkAim::Angle(0.3);
-        chain_mut(&mut app, arm).bend = IkBend::TowardPoint(Vec2::new(-2.0, 0.0));
-        chain_mut(&mut app, arm).soft_reach = 0.3;
+        put(
+            &mut app,
+            arm,
+            (
+                IkAim::angle(0.3),
+                IkBend::TowardPoint(Vec2::new(-2.0, 0.0)),
+                IkSoftReach(0.3),
+            ),
+        );
         let world = app.world_mut();
         let mirrored = world
             .spawn(Transform::from_xyz(10.0, 0.0, 0.0).with_scale(Vec3::new(-1.0, 1.0, 1.0)))
@@ -595,9 +606,8 @@ mod gizmos {
             IkJoint::new().with_limits(0.0, 2.6),
             Transform::from_xyz(0.0, -1.0, 0.0),
             ChildOf(hip),
-            IkChain::to_point(Vec2::new(10.5, -1.2))
-                .with_offset(Vec2::new(0.0, -0.9))
-                .with_bend(IkBend::CounterClockwise),
+            IkChain::to_point(Vec2::new(10.5, -1.2)).with_offset(Vec2::new(0.0, -0.9)),
+            IkBend::CounterClockwise,
         ));
         for (x, target) in [(-10.0, IkTarget::None), (-20.0, IkTarget::Point(Vec2::NAN))] {
             let root = world
@@ -652,9 +662,8 @@ fn a_knee_keeps_its_anatomical_side_at_every_tick_under_the_speed_limit() {
             IkJoint::new().with_limits(-2.6, 2.6),
             Transform::from_xyz(0.0, -1.0, 0.0),
             ChildOf(hip),
-            IkChain::to_point(Vec2::new(-0.5, -1.3))
-                .with_offset(Vec2::new(0.0, -0.9))
-                .with_bend(IkBend::CounterClockwise),
+            IkChain::to_point(Vec2::new(-0.5, -1.3)).with_offset(Vec2::new(0.0, -0.9)),
+            IkBend::CounterClockwise,
         ))
         .id();
     let mut last = angles(&app, &[hip, knee]);
@@ -665,7 +674,7 @@ fn a_knee_keeps_its_anatomical_side_at_every_tick_under_the_speed_limit() {
         app.update();
         let now = angles(&app, &[hip, knee]);
         assert!(now[1] >= 0.0, "the knee crossed over at {target}: {now:?}");
-        assert!(largest_turn(&now, &last) <= IkChain::DEFAULT_MAX_SPEED / 64.0 + 1e-5);
+        assert!(largest_turn(&now, &last) <= IkSpeedLimit::DEFAULT.0 / 64.0 + 1e-5);
         last = now;
     }
 }

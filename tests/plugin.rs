@@ -69,7 +69,12 @@ fn joint(app: &App, e: Entity) -> IkJoint {
 /// Lifts the chain's speed limit, for tests of what the solver reaches in a tick (the
 /// speed limit's own tests are in `tests/motion.rs`).
 fn lift_speed_limit(app: &mut App, chain: Entity) {
-    app.world_mut().get_mut::<IkChain>(chain).unwrap().max_speed = f32::INFINITY;
+    app.world_mut().entity_mut(chain).remove::<IkSpeedLimit>();
+}
+
+/// Puts goal components (`IkAim`, `IkBend`, `IkPosture`, ...) on a chain.
+fn put(app: &mut App, chain: Entity, goals: impl Bundle) {
+    app.world_mut().entity_mut(chain).insert(goals);
 }
 
 fn set_target(app: &mut App, chain: Entity, target: IkTarget) {
@@ -703,9 +708,8 @@ fn spawn_leg(app: &mut App, body: Entity, target: Vec2, bend: IkBend) -> (Vec<En
             IkJoint::new().with_limits(0.0, 2.6),
             Transform::from_xyz(0.0, -1.0, 0.0),
             ChildOf(hip),
-            IkChain::to_point(target)
-                .with_offset(Vec2::new(0.0, -0.9))
-                .with_bend(bend),
+            IkChain::to_point(target).with_offset(Vec2::new(0.0, -0.9)),
+            bend,
         ))
         .id();
     (vec![hip, knee], knee)
@@ -785,7 +789,7 @@ fn the_knee_keeps_its_side_at_every_tick_along_a_path_across_the_root_line() {
     // either way of the hip–pole line.
     app.world_mut().get_mut::<IkJoint>(joints[1]).unwrap().min = -2.6;
     let pole = Vec2::new(0.05, -1.5);
-    app.world_mut().get_mut::<IkChain>(chain).unwrap().bend = IkBend::TowardPoint(pole);
+    put(&mut app, chain, IkBend::TowardPoint(pole));
     let mut naive_flips = 0;
     let mut previous_naive = 0.0;
     for i in 0..=80 {
@@ -879,11 +883,12 @@ fn a_mirrored_body_bends_its_knee_the_anatomical_way() {
         .world_mut()
         .spawn(Transform::from_xyz(1.0, -0.5, 0.0))
         .id();
-    app.world_mut()
-        .get_mut::<IkChain>(right_chain)
-        .unwrap()
-        .bend = IkBend::TowardPoint(Vec2::new(-1.0, -0.5));
-    app.world_mut().get_mut::<IkChain>(left_chain).unwrap().bend = IkBend::TowardEntity(pole);
+    put(
+        &mut app,
+        right_chain,
+        IkBend::TowardPoint(Vec2::new(-1.0, -0.5)),
+    );
+    put(&mut app, left_chain, IkBend::TowardEntity(pole));
     check(&mut app);
     for joints in [&right_joints, &left_joints] {
         let knee = joint(&app, joints[1]).angle;
@@ -934,7 +939,7 @@ fn angle_between(a: f32, b: f32) -> f32 {
     d.min(std::f32::consts::TAU - d)
 }
 
-/// A hand that follows a moving, turning target entity with `IkAim::TargetRotation`: at
+/// A hand that follows a moving, turning target entity, aimed along its rotation: at
 /// every tick (each pose along the path one the joints can take within their limits) the
 /// end effector is on the target and the last link along the target's +x axis, within both
 /// thresholds and the limits, and the status says so.
@@ -957,11 +962,8 @@ fn a_hand_meets_its_aim_and_its_position_at_every_tick() {
         .world_mut()
         .spawn(Transform::from_translation(path[0].0.extend(0.0)))
         .id();
-    {
-        let mut c = app.world_mut().get_mut::<IkChain>(chain).unwrap();
-        c.target = IkTarget::Entity(target);
-        c.aim = IkAim::TargetRotation;
-    }
+    set_target(&mut app, chain, IkTarget::Entity(target));
+    put(&mut app, chain, IkAim::rotation_of(target));
     for &(at, angle) in &path {
         *app.world_mut().get_mut::<Transform>(target).unwrap() =
             Transform::from_translation(at.extend(0.0)).with_rotation(Quat::from_rotation_z(angle));
@@ -969,7 +971,7 @@ fn a_hand_meets_its_aim_and_its_position_at_every_tick() {
         assert_within_limits(&app, &joints);
         let s = status(&app, chain);
         assert_eq!(s.state, IkState::Reached, "{s:?}");
-        assert!(s.angle_error <= IkChain::DEFAULT_AIM_THRESHOLD, "{s:?}");
+        assert!(s.angle_error <= IkAim::DEFAULT_THRESHOLD, "{s:?}");
         let solver = app.world().get::<IkChainSolver>(chain).unwrap();
         assert!(solver.tip_world().distance(at) < 2e-3, "{s:?}");
     }
@@ -983,8 +985,8 @@ fn a_hand_meets_its_aim_and_its_position_at_every_tick() {
 
 /// Where both goals cannot be met the position comes first: a target out of reach gives up
 /// the position (and says so), a reachable one whose angle the limits forbid is reached in
-/// position and gives up the angle; `TargetRotation` without a target entity is refused
-/// with a clear problem.
+/// position and gives up the angle; an aim along an entity that has no `Transform` is no
+/// aim.
 #[test]
 fn the_status_says_which_goal_was_given_up() {
     let mut app = create_app();
@@ -997,11 +999,8 @@ fn the_status_says_which_goal_was_given_up() {
     app.add_observer(move |e: On<IkRunEnded>| seen.lock().unwrap().push(*e.event()));
 
     // The reachable point, the last link asked to point the opposite way.
-    {
-        let mut c = app.world_mut().get_mut::<IkChain>(chain).unwrap();
-        c.target = IkTarget::Point(reachable);
-        c.aim = IkAim::Angle(angle + std::f32::consts::PI);
-    }
+    set_target(&mut app, chain, IkTarget::Point(reachable));
+    put(&mut app, chain, IkAim::angle(angle + std::f32::consts::PI));
     let s = run_to_end(&mut app, chain, &joints);
     assert!(matches!(s.state, IkState::BestEffort(_)), "{s:?}");
     assert_eq!(s.given_up, Some(IkGoal::Angle), "{s:?}");
@@ -1015,10 +1014,51 @@ fn the_status_says_which_goal_was_given_up() {
     let s = run_to_end(&mut app, chain, &joints);
     assert_eq!(s.given_up, Some(IkGoal::Position), "{s:?}");
 
-    app.world_mut().get_mut::<IkChain>(chain).unwrap().aim = IkAim::TargetRotation;
+    let nowhere = app.world_mut().spawn_empty().id();
+    put(&mut app, chain, IkAim::rotation_of(nowhere));
+    set_target(&mut app, chain, IkTarget::Point(reachable));
+    let s = run_to_end(&mut app, chain, &joints);
+    assert_eq!(s.state, IkState::Reached, "the position alone: {s:?}");
+    assert_eq!(s.angle_error, 0.0, "{s:?}");
+}
+
+/// A goal removed from a chain at rest wakes it, and its next run goes without the goal:
+/// an aim it could not meet removed, the chain reaches its target in position alone; its
+/// speed limit removed, it arrives in the tick it starts.
+#[test]
+fn a_goal_removed_wakes_the_chain_and_is_gone() {
+    let mut app = create_app();
+    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
+    app.update();
+    let reachable = tip_at(&mut app, &joints, chain, &[0.3, -1.0, 0.4]);
+    let angle = last_link_angle(&app, joints[2], chain);
+    tip_at(&mut app, &joints, chain, &[0.0, 0.0, 0.0]);
+    set_target(&mut app, chain, IkTarget::Point(reachable));
+    put(&mut app, chain, IkAim::angle(angle + std::f32::consts::PI));
+    let s = run_to_end(&mut app, chain, &joints);
+    assert_eq!(s.given_up, Some(IkGoal::Angle), "{s:?}");
+    for _ in 0..5 {
+        app.update();
+    }
+    let rested = status(&app, chain);
+    app.world_mut().entity_mut(chain).remove::<IkAim>();
+    let s = run_to_end(&mut app, chain, &joints);
+    assert!(s.runs > rested.runs, "woken: {s:?}");
+    assert_eq!(s.state, IkState::Reached, "{s:?}");
+    assert_eq!((s.angle_error, s.given_up), (0.0, None), "{s:?}");
+
+    // Far from where it rests, with the speed limit gone: there at the first tick.
+    let far = tip_at(&mut app, &joints, chain, &[-0.4, -1.6, 0.9]);
+    tip_at(&mut app, &joints, chain, &[0.3, -1.0, 0.4]);
+    for _ in 0..5 {
+        app.update();
+    }
+    lift_speed_limit(&mut app, chain);
+    set_target(&mut app, chain, IkTarget::Point(far));
     app.update();
     let s = status(&app, chain);
-    assert_eq!(s.invalid(), Some(IkInvalid::AimNeedsEntity), "{s:?}");
+    assert_eq!(s.state, IkState::Reached, "{s:?}");
+    assert!(!s.speed_limited, "{s:?}");
 }
 
 /// A sword hand on a body that turns around (`scale.x = -1`) mid-run: the last link points
@@ -1037,11 +1077,8 @@ fn a_mirrored_body_points_its_hand_where_asked() {
         let at = tip_at(&mut app, &joints, chain, &[0.2, -0.7, -0.3]);
         let angle = last_link_angle(&app, joints[2], chain);
         tip_at(&mut app, &joints, chain, &[0.0, 0.0, 0.0]);
-        {
-            let mut c = app.world_mut().get_mut::<IkChain>(chain).unwrap();
-            c.target = IkTarget::Point(at);
-            c.aim = IkAim::Angle(angle);
-        }
+        set_target(&mut app, chain, IkTarget::Point(at));
+        put(&mut app, chain, IkAim::angle(angle));
         let s = run_to_end(&mut app, chain, &joints);
         app.update();
         assert_eq!(s.state, IkState::Reached, "facing {flip}: {s:?}");
@@ -1051,7 +1088,7 @@ fn a_mirrored_body_points_its_hand_where_asked() {
             angle_between(drawn, angle) < 2e-2,
             "facing {flip}: {drawn} vs {angle}"
         );
-        app.world_mut().get_mut::<IkChain>(chain).unwrap().aim = IkAim::None;
+        app.world_mut().entity_mut(chain).remove::<IkAim>();
     }
 }
 
@@ -1071,11 +1108,11 @@ fn spawn_tail(app: &mut App, x: f32, posture: f32) -> (Vec<Entity>, Entity) {
             .id();
         joints.push(parent);
     }
-    app.world_mut().entity_mut(parent).insert(
-        IkChain::to_point(Vec2::new(x, 2.5))
-            .with_offset(Vec2::new(0.0, 0.5))
-            .with_posture(posture),
-    );
+    let mut end = app.world_mut().entity_mut(parent);
+    end.insert(IkChain::to_point(Vec2::new(x, 2.5)).with_offset(Vec2::new(0.0, 0.5)));
+    if posture > 0.0 {
+        end.insert(IkPosture::new(posture));
+    }
     (joints, parent)
 }
 
@@ -1160,29 +1197,28 @@ fn odd_goal_values_give_a_finite_pose_or_a_clear_status() {
     app.update();
     let target = tip_at(&mut app, &joints, chain, &[0.3, -0.8, 0.2]);
     set_target(&mut app, chain, IkTarget::Point(target));
-    let edits: [fn(&mut IkChain); 6] = [
+    let edits: [fn(&mut EntityWorldMut); 6] = [
         |c| {
-            c.aim = IkAim::Angle(0.5);
-            c.aim_weight = f32::NAN;
+            c.insert(IkAim::angle(0.5).with_weight(f32::NAN));
         },
         |c| {
-            c.aim_weight = -3.0;
-            c.aim_threshold = f32::NAN;
+            let mut aim = c.get_mut::<IkAim>().unwrap();
+            aim.weight = -3.0;
+            aim.threshold = f32::NAN;
         },
         |c| {
-            c.aim_threshold = -1.0;
-            c.bend = IkBend::TowardPoint(Vec2::new(f32::NAN, 1.0));
+            c.get_mut::<IkAim>().unwrap().threshold = -1.0;
+            c.insert(IkBend::TowardPoint(Vec2::new(f32::NAN, 1.0)));
         },
         |c| {
-            c.posture_weight = 7.0;
-            c.bend = IkBend::Clockwise;
+            c.insert((IkPosture::new(7.0), IkBend::Clockwise));
         },
-        |c| c.posture_weight = f32::NAN,
-        |c| c.aim = IkAim::Angle(f32::INFINITY),
+        |c| c.get_mut::<IkPosture>().unwrap().weight = f32::NAN,
+        |c| c.get_mut::<IkAim>().unwrap().direction = IkAimDirection::Angle(f32::INFINITY),
     ];
     for (k, edit) in edits.iter().enumerate() {
         let runs_before = status(&app, chain).runs;
-        edit(&mut app.world_mut().get_mut::<IkChain>(chain).unwrap());
+        edit(&mut app.world_mut().entity_mut(chain));
         if k == 3 {
             for (i, &e) in joints.iter().enumerate() {
                 let mut j = app.world_mut().get_mut::<IkJoint>(e).unwrap();

@@ -58,10 +58,9 @@ fn spawn(app: &mut App) -> Scene {
             IkJoint::new().with_limits(-2.5, 2.5),
             Transform::from_xyz(0.0, 0.8, 0.0),
             ChildOf(elbow),
-            IkChain::new(IkTarget::Entity(ball))
-                .with_offset(Vec2::new(0.0, 0.5))
-                .with_bend(IkBend::TowardEntity(pole))
-                .with_max_speed(f32::INFINITY),
+            IkChain::new(IkTarget::Entity(ball)).with_offset(Vec2::new(0.0, 0.5)),
+            IkBend::TowardEntity(pole),
+            IkSpeedLimit(f32::INFINITY),
         ))
         .id();
     Scene {
@@ -367,9 +366,8 @@ fn a_chain_on_another_chain_wakes_when_that_chain_moves_it() {
             IkJoint::new().with_limits(-2.5, 2.5),
             Transform::from_xyz(0.0, 0.3, 0.0),
             ChildOf(knuckle),
-            IkChain::new(IkTarget::Entity(ball))
-                .with_offset(Vec2::new(0.0, 0.3))
-                .with_max_speed(f32::INFINITY),
+            IkChain::new(IkTarget::Entity(ball)).with_offset(Vec2::new(0.0, 0.3)),
+            IkSpeedLimit(f32::INFINITY),
         ))
         .id();
     let finger = Scene {
@@ -431,7 +429,7 @@ fn a_free_joint_above_a_resting_chain_turning_wakes_it() {
     app.world_mut()
         .get_mut::<IkChain>(arm.chain)
         .unwrap()
-        .max_joints = 2;
+        .max_joints = std::num::NonZeroU32::new(2);
     let shoulder = arm.joints[0];
     let short = Scene {
         joints: arm.joints[1..].to_vec(),

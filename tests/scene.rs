@@ -328,23 +328,22 @@ fn drag(app: &mut App, from: Vec2, to: Vec2) {
 #[test]
 fn dragging_a_handle_turns_the_aim_or_moves_the_pole() {
     use arm_ik::controls::AIM_HANDLE;
-    use bevy_ik2d::plugin::{IkAim, IkBend};
+    use bevy_ik2d::plugin::{IkAim, IkAimDirection, IkBend};
     let mut app = create_app();
     let star = Vec2::new(-1.0, 1.5);
     retarget(&mut app, star.x, star.y);
     updates(&mut app, 2);
     let chain_entity = main_chain(&mut app);
-    {
-        let mut chain = app.world_mut().get_mut::<IkChain>(chain_entity).unwrap();
-        chain.aim = IkAim::Angle(0.0);
-        chain.bend = IkBend::TowardPoint(Vec2::new(2.0, -1.0));
-    }
+    app.world_mut()
+        .entity_mut(chain_entity)
+        .insert((IkAim::angle(0.0), IkBend::TowardPoint(Vec2::new(2.0, -1.0))));
     app.update();
     let handle = star + Vec2::X * AIM_HANDLE;
     drag(&mut app, handle, star + Vec2::new(0.0, 0.6));
     let chain = app.world().get::<IkChain>(chain_entity).unwrap().clone();
-    let IkAim::Angle(angle) = chain.aim else {
-        panic!("{:?}", chain.aim)
+    let aim = app.world().get::<IkAim>(chain_entity).unwrap().direction;
+    let IkAimDirection::Angle(angle) = aim else {
+        panic!("{aim:?}")
     };
     assert!(
         (angle - std::f32::consts::FRAC_PI_2).abs() < 1e-2,
@@ -354,8 +353,9 @@ fn dragging_a_handle_turns_the_aim_or_moves_the_pole() {
 
     drag(&mut app, Vec2::new(2.0, -1.0), Vec2::new(1.5, -2.0));
     let chain = app.world().get::<IkChain>(chain_entity).unwrap().clone();
-    let IkBend::TowardPoint(pole) = chain.bend else {
-        panic!("{:?}", chain.bend)
+    let bend = *app.world().get::<IkBend>(chain_entity).unwrap();
+    let IkBend::TowardPoint(pole) = bend else {
+        panic!("{bend:?}")
     };
     assert!(pole.distance(Vec2::new(1.5, -2.0)) < 2e-2, "{pole}");
     assert_eq!(chain.target, IkTarget::Point(star));

@@ -22,8 +22,8 @@ mod sections;
 mod windows;
 
 use sections::{
-    compare_section, controls_section, convergence_plot, goals_section, joints_section,
-    motion_section, solver_section, status_section,
+    GoalComponents, GoalEdit, compare_section, controls_section, convergence_plot, goals_section,
+    joints_section, motion_section, solver_section, status_section,
 };
 use windows::{help_overlay, race_window};
 
@@ -116,6 +116,7 @@ struct ArmPanel<'w, 's> {
         'w,
         's,
         (
+            Entity,
             &'static mut IkChain,
             &'static IkChainSolver,
             &'static IkStatus,
@@ -127,12 +128,17 @@ struct ArmPanel<'w, 's> {
         'w,
         's,
         (
+            Entity,
             &'static mut IkChain,
             &'static IkChainSolver,
             &'static IkStatus,
             &'static Comparison,
         ),
     >,
+    /// The goals of the chain the sections edit, written back by commands (a goal turned
+    /// off is a component removed).
+    goals: Query<'w, 's, GoalComponents<'static>>,
+    commands: Commands<'w, 's>,
     editing: ResMut<'w, EditedArm>,
     compare: ResMut<'w, CompareSettings>,
     joints: Query<'w, 's, (&'static Name, &'static mut IkJoint)>,
@@ -227,7 +233,7 @@ fn inspector_panel(
                 });
                 ui.separator();
                 let control = &mut *arm.control;
-                if let Ok((mut chain, solver, status, history)) = arm.main.single_mut() {
+                if let Ok((main, mut chain, solver, status, history)) = arm.main.single_mut() {
                     status_section(ui, &chain, solver, status, cursor_world, control.paused);
                     ui.horizontal(|ui| {
                         let label = if control.paused {
@@ -252,7 +258,7 @@ fn inspector_panel(
                     compare_section(
                         ui,
                         &mut arm.compare,
-                        compared.as_ref().map(|(_, _, s, c)| (*s, *c)),
+                        compared.as_ref().map(|(_, _, _, s, c)| (*s, *c)),
                     );
                     let ViewSwitches { overlays, reach_map, race, .. } = &mut view;
                     ui.horizontal(|ui| {
@@ -287,15 +293,20 @@ fn inspector_panel(
                     } else {
                         *editing = false;
                     }
-                    let (edited, edited_solver) = match (*editing, compared.as_mut()) {
-                        (true, Some((c, s, _, _))) => (c, *s),
-                        _ => (&mut chain, solver),
+                    let (entity, edited, edited_solver) = match (*editing, compared.as_mut()) {
+                        (true, Some((e, c, s, _, _))) => (*e, c, *s),
+                        _ => (main, &mut chain, solver),
                     };
                     joints_section(ui, edited_solver, &mut arm.joints, edited.settings.constraints);
                     ui.separator();
-                    goals_section(ui, edited);
-                    ui.separator();
-                    motion_section(ui, edited, &mut view.tour);
+                    if let Ok(components) = arm.goals.get(entity) {
+                        let before = GoalEdit::of(components);
+                        let mut goals = before;
+                        goals_section(ui, &mut goals);
+                        ui.separator();
+                        motion_section(ui, edited, &mut goals, &mut view.tour);
+                        goals.apply(before, &mut arm.commands.entity(entity));
+                    }
                     ui.separator();
                     wants_reset |= solver_section(ui, edited, &mut arm.display.smoothing);
                 }

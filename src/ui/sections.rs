@@ -10,7 +10,10 @@ use crate::scene::{
     CompareSettings, Comparison, FigureEight, MAX_ITERATIONS_PER_TICK, RunHistory,
     SCENE_ITERATIONS_PER_TICK, report_settings, scene_settings, target_point,
 };
-use bevy_ik2d::plugin::{IkAim, IkBend, IkChain, IkChainSolver, IkJoint, IkState, IkStatus};
+use bevy_ik2d::plugin::{
+    IkAim, IkAimDirection, IkBend, IkChain, IkChainSolver, IkJoint, IkPosture, IkSoftReach,
+    IkSpeedLimit, IkState, IkStatus, IkWeight,
+};
 use bevy_ik2d::solver::{Method, SolverSettings};
 
 /// Every method with its two lines, as the help shows them.
@@ -135,7 +138,7 @@ pub(super) fn status_section(
         ui.label("best distance");
         ui.label(format!("{:.5}", status.best_distance));
         ui.end_row();
-        if chain.aim != IkAim::None {
+        if solver.aim().is_some() {
             ui.label("angle error");
             let given_up = match status.given_up {
                 Some(goal) => format!(" (gave up the {})", format!("{goal:?}").to_lowercase()),
@@ -340,22 +343,81 @@ pub(super) fn solver_section(
     reset
 }
 
+/// A chain's goal components as the inspector edits them, each `None` absent: edited on
+/// a copy, and only what changed is written back ([`GoalEdit::apply`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct GoalEdit {
+    pub(super) aim: Option<IkAim>,
+    pub(super) bend: Option<IkBend>,
+    pub(super) posture: Option<IkPosture>,
+    pub(super) speed: Option<IkSpeedLimit>,
+    pub(super) soft: Option<IkSoftReach>,
+    pub(super) weight: Option<IkWeight>,
+}
+
+/// The query item [`GoalEdit`] is read from.
+pub(super) type GoalComponents<'a> = (
+    Option<&'a IkAim>,
+    Option<&'a IkBend>,
+    Option<&'a IkPosture>,
+    Option<&'a IkSpeedLimit>,
+    Option<&'a IkSoftReach>,
+    Option<&'a IkWeight>,
+);
+
+impl GoalEdit {
+    pub(super) fn of((aim, bend, posture, speed, soft, weight): GoalComponents) -> Self {
+        Self {
+            aim: aim.copied(),
+            bend: bend.copied(),
+            posture: posture.copied(),
+            speed: speed.copied(),
+            soft: soft.copied(),
+            weight: weight.copied(),
+        }
+    }
+
+    /// Inserts on `entity` each goal that differs from `before`, and removes each gone.
+    pub(super) fn apply(self, before: Self, entity: &mut EntityCommands) {
+        fn put<T: Component + PartialEq>(now: Option<T>, was: Option<T>, e: &mut EntityCommands) {
+            if now != was {
+                match now {
+                    Some(goal) => {
+                        e.insert(goal);
+                    }
+                    None => {
+                        e.remove::<T>();
+                    }
+                }
+            }
+        }
+        put(self.aim, before.aim, entity);
+        put(self.bend, before.bend, entity);
+        put(self.posture, before.posture, entity);
+        put(self.speed, before.speed, entity);
+        put(self.soft, before.soft, entity);
+        put(self.weight, before.weight, entity);
+    }
+}
+
 /// The goals beside the position: the way the hand points (an angle with its weight and
-/// threshold), the side the arm bends to (a sign or a pole), and the posture's pull. Edited
-/// on copies and written back only when changed.
-pub(super) fn goals_section(ui: &mut egui::Ui, chain: &mut Mut<IkChain>) {
+/// threshold), the side the arm bends to (a sign or a pole), and the posture's pull.
+pub(super) fn goals_section(ui: &mut egui::Ui, goals: &mut GoalEdit) {
     ui.strong("Goals");
-    let mut aim = chain.aim;
-    let mut weight = chain.aim_weight;
-    let mut threshold = chain.aim_threshold.to_degrees();
-    let mut bend = chain.bend;
-    let mut posture = chain.posture_weight;
+    let was = goals.aim;
+    let (mut weight, mut threshold) =
+        was.map_or((1.0, IkAim::DEFAULT_THRESHOLD), |a| (a.weight, a.threshold));
+    let threshold_deg = threshold.to_degrees();
+    let mut threshold_shown = threshold_deg;
+    let mut bend = goals.bend;
+    let mut posture = goals.posture.map_or(0.0, |p| p.weight);
+    let mut pointing = was.is_some();
+    let mut direction = was.map(|a| a.direction);
     egui::Grid::new("goals").num_columns(2).show(ui, |ui| {
-        let mut pointing = aim != IkAim::None;
         ui.checkbox(&mut pointing, "point the hand")
             .on_hover_text("the last link (wrist to fingertip) points at this world angle, degrees counter-clockwise from +x, as Bevy's Rot2 counts; the position comes first");
-        let mut degrees = match aim {
-            IkAim::Angle(a) => a.to_degrees(),
+        let mut degrees = match direction {
+            Some(IkAimDirection::Angle(a)) => a.to_degrees(),
             _ => 90.0,
         };
         let edited = ui
@@ -367,10 +429,8 @@ pub(super) fn goals_section(ui: &mut egui::Ui, chain: &mut Mut<IkChain>) {
                     .suffix("°"),
             )
             .changed();
-        if pointing && (edited || aim == IkAim::None) {
-            aim = IkAim::Angle(degrees.to_radians());
-        } else if !pointing {
-            aim = IkAim::None;
+        if pointing && (edited || direction.is_none()) {
+            direction = Some(IkAimDirection::Angle(degrees.to_radians()));
         }
         ui.end_row();
         ui.label("aim weight, threshold")
@@ -378,7 +438,7 @@ pub(super) fn goals_section(ui: &mut egui::Ui, chain: &mut Mut<IkChain>) {
         ui.horizontal(|ui| {
             ui.add(egui::DragValue::new(&mut weight).range(0.0..=1.0).speed(0.01));
             ui.add(
-                egui::DragValue::new(&mut threshold)
+                egui::DragValue::new(&mut threshold_shown)
                     .range(0.0..=45.0)
                     .speed(0.05)
                     .max_decimals(2)
@@ -390,69 +450,68 @@ pub(super) fn goals_section(ui: &mut egui::Ui, chain: &mut Mut<IkChain>) {
             "the side of the line from the root to the target the elbow takes: the sign of its angle, or towards a pole (drawn as a ring); a two-joint chain is solved exactly that way; a longer one starts from its pose mirrored across the root–target line when its middle joint lies on the other side, and pulls it over once the target is met",
         );
         let name = match bend {
-            IkBend::Free => "free",
-            IkBend::CounterClockwise => "counter-clockwise",
-            IkBend::Clockwise => "clockwise",
-            IkBend::TowardPoint(_) | IkBend::TowardEntity(_) => "towards a pole",
+            None => "free",
+            Some(IkBend::CounterClockwise) => "counter-clockwise",
+            Some(IkBend::Clockwise) => "clockwise",
+            Some(IkBend::TowardPoint(_) | IkBend::TowardEntity(_)) => "towards a pole",
         };
         egui::ComboBox::from_id_salt("bend")
             .selected_text(name)
             .show_ui(ui, |ui| {
-                ui.selectable_value(&mut bend, IkBend::Free, "free");
-                ui.selectable_value(&mut bend, IkBend::CounterClockwise, "counter-clockwise");
-                ui.selectable_value(&mut bend, IkBend::Clockwise, "clockwise");
+                ui.selectable_value(&mut bend, None, "free");
+                ui.selectable_value(&mut bend, Some(IkBend::CounterClockwise), "counter-clockwise");
+                ui.selectable_value(&mut bend, Some(IkBend::Clockwise), "clockwise");
                 let pole = match bend {
-                    IkBend::TowardPoint(p) => p,
+                    Some(IkBend::TowardPoint(p)) => p,
                     _ => Vec2::new(2.5, 0.5),
                 };
-                ui.selectable_value(&mut bend, IkBend::TowardPoint(pole), "towards a pole");
+                ui.selectable_value(&mut bend, Some(IkBend::TowardPoint(pole)), "towards a pole");
             });
         ui.end_row();
-        if let IkBend::TowardPoint(mut pole) = bend {
+        if let Some(IkBend::TowardPoint(mut pole)) = bend {
             ui.label("pole x, y");
             ui.horizontal(|ui| {
                 ui.add(egui::DragValue::new(&mut pole.x).range(-10.0..=10.0).speed(0.02));
                 ui.add(egui::DragValue::new(&mut pole.y).range(-10.0..=10.0).speed(0.02));
             });
-            bend = IkBend::TowardPoint(pole);
+            bend = Some(IkBend::TowardPoint(pole));
             ui.end_row();
         }
         ui.label("posture").on_hover_text(
-            "the pull, 0 to 1, towards the rest pose once the target is met, in the joints the goals leave free; each joint's stiffness (in Joints) says how strongly it is held",
+            "the pull, 0 to 1, towards the rest pose once the target is met, in the joints the goals leave free (0: no posture); each joint's stiffness (in Joints) says how strongly it is held",
         );
         ui.add(egui::Slider::new(&mut posture, 0.0..=1.0));
         ui.end_row();
     });
-    if aim != chain.aim {
-        chain.aim = aim;
+    // The threshold is shown in degrees: written back only when the degrees changed, so
+    // that the round trip does not edit it.
+    if threshold_shown != threshold_deg {
+        threshold = threshold_shown.to_radians();
     }
-    if weight != chain.aim_weight {
-        chain.aim_weight = weight;
-    }
-    let threshold = threshold.to_radians();
-    if (threshold - chain.aim_threshold).abs() > 1e-7 {
-        chain.aim_threshold = threshold;
-    }
-    if bend != chain.bend {
-        chain.bend = bend;
-    }
-    if posture != chain.posture_weight {
-        chain.posture_weight = posture;
-    }
+    goals.aim = match (pointing, direction) {
+        (true, Some(direction)) => Some(IkAim {
+            direction,
+            weight,
+            threshold,
+        }),
+        _ => None,
+    };
+    goals.bend = bend;
+    goals.posture = (posture > 0.0).then_some(IkPosture::new(posture));
 }
 
 /// How the arm moves: its speed limit, soft reach and weight, and the figure-eight tour.
-/// Edited on copies and written back only when changed.
-pub(super) fn motion_section(ui: &mut egui::Ui, chain: &mut Mut<IkChain>, tour: &mut FigureEight) {
+pub(super) fn motion_section(
+    ui: &mut egui::Ui,
+    chain: &IkChain,
+    goals: &mut GoalEdit,
+    tour: &mut FigureEight,
+) {
     ui.strong("Motion");
-    let mut limited = chain.max_speed.is_finite();
-    let mut speed = if limited {
-        chain.max_speed
-    } else {
-        IkChain::DEFAULT_MAX_SPEED
-    };
-    let mut soft = chain.soft_reach;
-    let mut weight = chain.weight;
+    let mut limited = goals.speed.is_some();
+    let mut speed = goals.speed.unwrap_or_default().0;
+    let mut soft = goals.soft.map_or(0.0, |s| s.0);
+    let mut weight = goals.weight.map_or(1.0, |w| w.0);
     egui::Grid::new("motion").num_columns(2).show(ui, |ui| {
         ui.checkbox(&mut limited, "speed limit").on_hover_text(
             "no joint turns faster than this, radians a second of the solver's clock, so the arm moves the same at any tick rate; the shown pose follows the solver's, every joint arriving at once; off: as fast as the solver goes",
@@ -500,16 +559,9 @@ pub(super) fn motion_section(ui: &mut egui::Ui, chain: &mut Mut<IkChain>, tour: 
         });
         ui.end_row();
     });
-    let max_speed = if limited { speed } else { f32::INFINITY };
-    if max_speed != chain.max_speed {
-        chain.max_speed = max_speed;
-    }
-    if soft != chain.soft_reach {
-        chain.soft_reach = soft;
-    }
-    if weight != chain.weight {
-        chain.weight = weight;
-    }
+    goals.speed = limited.then_some(IkSpeedLimit(speed));
+    goals.soft = (soft > 0.0).then_some(IkSoftReach(soft));
+    goals.weight = (weight < 1.0).then_some(IkWeight(weight));
 }
 
 /// The keys and the mouse, from [`controls`].

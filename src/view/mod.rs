@@ -15,7 +15,8 @@ use crate::controls;
 use crate::input::{UiLayout, canvas_viewport};
 use crate::scene::{Canvas, FigureEight, LinkShape, MainArm, TargetMarker, TipTrail};
 use bevy_ik2d::plugin::{
-    IkAim, IkBend, IkChain, IkChainSolver, IkGizmos, IkGizmosPlugin, IkJoint, IkTarget,
+    IkAim, IkAimDirection, IkBend, IkChain, IkChainSolver, IkGizmos, IkGizmosPlugin, IkJoint,
+    IkTarget,
 };
 use bevy_ik2d::solver::{Point, manipulability};
 
@@ -98,13 +99,18 @@ const GOAL: Color = Color::srgb(1.0, 0.95, 0.6);
 
 /// The main chain's goals beside the target: an arrow on the star for the aim's angle, a
 /// ring with a cross for a pole.
-fn draw_goals(mut gizmos: Gizmos, chains: Query<&IkChain, MainArm>) {
-    for chain in &chains {
-        if let (IkAim::Angle(angle), IkTarget::Point(at)) = (chain.aim, chain.target) {
+fn draw_goals(
+    mut gizmos: Gizmos,
+    chains: Query<(&IkChain, Option<&IkAim>, Option<&IkBend>), MainArm>,
+) {
+    for (chain, aim, bend) in &chains {
+        if let (Some(IkAimDirection::Angle(angle)), IkTarget::Point(at)) =
+            (aim.map(|a| a.direction), chain.target)
+        {
             let tip = at + Vec2::from_angle(angle) * controls::AIM_HANDLE;
             gizmos.arrow_2d(at, tip, GOAL).with_tip_length(0.1);
         }
-        if let IkBend::TowardPoint(pole) = chain.bend {
+        if let Some(&IkBend::TowardPoint(pole)) = bend {
             gizmos.circle_2d(
                 Isometry2d::from_translation(pole),
                 controls::GRAB_RADIUS * 0.6,

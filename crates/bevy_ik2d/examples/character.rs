@@ -6,7 +6,7 @@
 //!
 //! The body is animated by Bevy's `AnimationPlayer`: a clip swings both arms as it walks
 //! and bobs the head as it breathes. The arms' IK sits on top of the clip by its weight
-//! (`IkChain::weight`): **W** fades it between 1 (the hands reach) and 0 (the clip alone).
+//! (`IkWeight`): **W** fades it between 1 (the hands reach) and 0 (the clip alone).
 //! **G** turns the IK's debug gizmos on and off.
 //!
 //! `cargo run --release --example character`
@@ -234,12 +234,12 @@ fn spawn_character(
             (90.0, (0.0, 150.0), SKIN),
             (30.0, (-70.0, 70.0), SKIN),
         ],
-        IkChain::to_point(Vec2::new(200.0, 60.0)).with_aim(IkAim::Angle(0.0)),
+        IkChain::to_point(Vec2::new(200.0, 60.0)),
         "sword arm",
     );
     commands
         .entity(hand)
-        .insert((SwordArm { shoulder }, ArmChain));
+        .insert((SwordArm { shoulder }, ArmChain, IkAim::angle(0.0)));
     commands.spawn((
         Sprite::from_color(STEEL, Vec2::new(8.0, 150.0)),
         Transform::from_xyz(0.0, -30.0 - 75.0, 0.2),
@@ -273,10 +273,12 @@ fn spawn_character(
                 (90.0, (-100.0, 100.0), TROUSERS),
                 (90.0, (-150.0, 150.0), TROUSERS),
             ],
-            IkChain::to_point(Vec2::new(x, GROUND)).with_bend(IkBend::Clockwise),
+            IkChain::to_point(Vec2::new(x, GROUND)),
             name,
         );
-        commands.entity(foot).insert(Leg { hip, phase });
+        commands
+            .entity(foot)
+            .insert((Leg { hip, phase }, IkBend::Clockwise));
     }
 }
 
@@ -293,23 +295,21 @@ fn follow_cursor(
     window: Single<&Window, With<PrimaryWindow>>,
     camera: Single<(&Camera, &GlobalTransform)>,
     body: Single<&GlobalTransform, With<Body>>,
-    mut arm: Single<(&mut IkChain, &SwordArm)>,
+    mut arm: Single<(&mut IkChain, &mut IkAim, &SwordArm)>,
 ) {
     let Some(cursor) = cursor_world(&window, *camera) else {
         return;
     };
-    let shoulder = body.transform_point(arm.1.shoulder.extend(0.0)).truncate();
+    let shoulder = body.transform_point(arm.2.shoulder.extend(0.0)).truncate();
     let towards = cursor - shoulder;
     let reach = towards.length().min(150.0);
     let grip = shoulder + towards.normalize_or(Vec2::X) * reach;
-    let aim = IkAim::Angle(towards.to_angle());
-    let chain = &mut arm.0;
-    if chain.target != IkTarget::Point(grip) {
-        chain.target = IkTarget::Point(grip);
-    }
-    if chain.aim != aim {
-        chain.aim = aim;
-    }
+    let (chain, aim, _) = &mut *arm;
+    chain.set_if_neq(IkChain {
+        target: IkTarget::Point(grip),
+        ..chain.clone()
+    });
+    aim.set_if_neq(IkAim::angle(towards.to_angle()));
 }
 
 /// The body faces the cursor: `scale.x = -1` once the cursor is behind it.
@@ -364,7 +364,8 @@ fn fade_arm_weight(
     time: Res<Time>,
     keys: Res<ButtonInput<KeyCode>>,
     mut weight: ResMut<ArmWeight>,
-    mut arms: Query<&mut IkChain, With<ArmChain>>,
+    mut commands: Commands,
+    mut arms: Query<(Entity, Option<&mut IkWeight>), With<ArmChain>>,
 ) {
     if keys.just_pressed(KeyCode::KeyW) {
         weight.wanted = 1.0 - weight.wanted;
@@ -372,9 +373,16 @@ fn fade_arm_weight(
     let step = FADE_PER_SECOND * time.delta_secs();
     let now = weight.now + (weight.wanted - weight.now).clamp(-step, step);
     weight.now = now;
-    for mut chain in &mut arms {
-        if chain.weight != now {
-            chain.weight = now;
+    for (arm, shown) in &mut arms {
+        match shown {
+            Some(mut shown) => {
+                shown.set_if_neq(IkWeight(now));
+            }
+            // Absent: the IK alone, until W first fades it.
+            None if now < 1.0 => {
+                commands.entity(arm).insert(IkWeight(now));
+            }
+            None => {}
         }
     }
 }
@@ -391,17 +399,18 @@ fn toggle_gizmos(keys: Res<ButtonInput<KeyCode>>, mut store: ResMut<GizmoConfigS
 fn show_status(
     mut contexts: EguiContexts,
     weight: Res<ArmWeight>,
-    chains: Query<(&Limb, &IkChain, &IkStatus)>,
+    chains: Query<(&Limb, Has<IkAim>, &IkStatus)>,
 ) -> Result {
     egui::Window::new("chains").show(contexts.ctx_mut()?, |ui| {
         ui.label(format!(
             "arms' IK weight {:.2} over the walking clip (W fades it); G: debug gizmos",
             weight.now
         ));
-        for (Limb(name), chain, status) in &chains {
-            let aim = match chain.aim {
-                IkAim::None => String::new(),
-                _ => format!(", {:.1}° off its aim", status.angle_error.to_degrees()),
+        for (Limb(name), aims, status) in &chains {
+            let aim = if aims {
+                format!(", {:.1}° off its aim", status.angle_error.to_degrees())
+            } else {
+                String::new()
             };
             ui.label(format!(
                 "{name}: {}, {:.1} px away{aim}",

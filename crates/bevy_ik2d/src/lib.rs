@@ -19,9 +19,9 @@ pub mod plugin;
 #[cfg(feature = "bevy")]
 pub mod prelude {
     pub use crate::plugin::{
-        IkAim, IkBend, IkChain, IkChainJoints, IkChainSolver, IkControl, IkDisplay, IkEndReason,
-        IkGoal, IkInvalid, IkJoint, IkJointOf, IkPlugin, IkRunEnded, IkState, IkStatus, IkSystems,
-        IkTarget,
+        IkAim, IkAimDirection, IkBend, IkChain, IkChainJoints, IkChainSolver, IkControl, IkDisplay,
+        IkEndReason, IkGoal, IkInvalid, IkJoint, IkJointOf, IkPlugin, IkPosture, IkRunEnded,
+        IkSoftReach, IkSpeedLimit, IkState, IkStatus, IkSystems, IkTarget, IkWeight,
     };
     #[cfg(feature = "gizmos")]
     pub use crate::plugin::{IkGizmos, IkGizmosPlugin};

@@ -1,8 +1,11 @@
 //! The components a game puts on its own entities, and the event a chain sends when a run
 //! ends.
 
+use std::num::NonZeroU32;
+
 use bevy::prelude::*;
 
+use super::goals::IkSpeedLimit;
 use crate::solver::{self, RunStatus, SolverSettings};
 
 /// Why a run ended short of its target: the solver's [`EndReason`](crate::solver::EndReason).
@@ -30,14 +33,14 @@ pub struct IkJoint {
     /// Upper limit (the furthest counter-clockwise), radians, counter-clockwise positive
     /// (`f32::INFINITY` for none); `min <= max`.
     pub max: f32,
-    /// The angle this joint's chain pulls it towards with [`IkChain::posture_weight`],
+    /// The angle this joint's chain pulls it towards with its [`IkPosture`](super::IkPosture),
     /// radians from the rest pose, counter-clockwise positive (0: the rest pose).
     pub preferred: f32,
     /// How strongly the posture holds this joint at `preferred`, ≥ 0 (1 the usual; 0 not
     /// at all; a stiff joint strays less, and the chain's other joints move more).
     pub stiffness: f32,
     /// This joint's own speed limit, radians per second of the plugin's schedule time
-    /// (infinite, the default: only its chain's [`IkChain::max_speed`]); the lower of the
+    /// (infinite, the default: only its chain's [`IkSpeedLimit`](super::IkSpeedLimit)); the lower of the
     /// two holds. NaN is none; below 0 is 0 (the joint holds still).
     pub max_speed: f32,
 }
@@ -80,8 +83,8 @@ impl IkJoint {
     }
 
     /// This joint preferring `angle` radians from its rest pose, held there as `stiffness`
-    /// says, when its chain keeps a posture ([`IkChain::posture_weight`]).
-    pub const fn with_posture(self, angle: f32, stiffness: f32) -> Self {
+    /// says, when its chain keeps a posture ([`IkPosture`](super::IkPosture)).
+    pub const fn with_preferred(self, angle: f32, stiffness: f32) -> Self {
         Self {
             preferred: angle,
             stiffness,
@@ -138,63 +141,12 @@ pub enum IkTarget {
     Entity(Entity),
 }
 
-/// Which way a chain bends: the side of the line from its root joint to its target that its
-/// middle joint takes (the elbow of an arm, the knee of a leg).
-///
-/// The two signs are counted in the frame of the root joint's parent, as joint angles are,
-/// so they mirror with a body flipped by a negative scale; so does a pole, a point the
-/// plugin takes into that frame. A pole near the root–target line keeps the side taken
-/// last ([`POLE_HYSTERESIS`](crate::solver::POLE_HYSTERESIS)), so a target crossing it does not
-/// flip the limb.
-///
-/// A two-joint chain is solved exactly with that bend (`two-bone`). A longer chain's
-/// middle joint (the `n / 2`-th) is held to the side by the Jacobian methods: a run whose
-/// start pose has it on the other side starts from that pose mirrored across the
-/// root–target line (if the limits allow), and once the target is met the joints the
-/// goals leave free pull it over, as the posture pulls.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Reflect)]
-pub enum IkBend {
-    /// Whichever way the method takes the chain.
-    #[default]
-    Free,
-    /// The middle joint's angle positive: the limb bends counter-clockwise, its middle
-    /// joint to the right of the line from the root to the target.
-    CounterClockwise,
-    /// The middle joint's angle negative: bent clockwise, the middle joint to the left.
-    Clockwise,
-    /// The middle joint on the side of this world point (a pole).
-    TowardPoint(Vec2),
-    /// The middle joint on the side of this entity's origin (a pole that moves); an entity
-    /// that is gone leaves the chain free.
-    TowardEntity(Entity),
-}
-
-/// An orientation goal: the world direction the chain's last link (from its last joint to
-/// the end effector) is to point in, beside the end effector's position.
-///
-/// Taken into the frame of the root joint's parent as the target is, so a body flipped by a
-/// negative scale mirrors it. The position comes first: where both cannot be met (reach,
-/// limits), the chain reaches as near as it can and points as near as it then can, and
-/// [`IkStatus::given_up`] says which goal was missed.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Reflect)]
-pub enum IkAim {
-    /// No orientation goal: the position alone.
-    #[default]
-    None,
-    /// The last link points at this world angle, radians counter-clockwise from +x (as
-    /// `Rot2::radians(angle) * Vec2::X`).
-    Angle(f32),
-    /// The last link points along the target entity's own +x axis (its world rotation):
-    /// needs an [`IkTarget::Entity`].
-    TargetRotation,
-}
-
 /// A goal a run gave up on: see [`IkStatus::given_up`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Reflect)]
 pub enum IkGoal {
     /// The end effector ended beyond the threshold from the target.
     Position,
-    /// The position was met, the last link's angle not (beyond `aim_threshold`).
+    /// The position was met, the last link's angle not (beyond the aim's threshold).
     Angle,
 }
 
@@ -202,70 +154,57 @@ pub enum IkGoal {
 /// frame) is the end effector, and it reaches for `target`.
 ///
 /// The chain's joints are the [`IkJoint`]s among this entity and its ancestors, nearest
-/// first, up to `max_joints` of them (0: all of them up to the root), never one that
-/// already belongs to another chain and none from another chain's end up: a chain on
-/// another chain's hand (a finger on an arm) takes the joints below the hand, and the
-/// hand is its frame, which moves it with the arm. The plugin finds them when the chain is added and
-/// links them to it with the [`IkJointOf`] relationship; link lengths and rest directions
-/// are read from the hierarchy's `Transform`s then, so any skeleton works. A change to that
-/// shape (a joint moved along its parent, a joint added or removed, a new parent anywhere
-/// from this entity up to the root joint, a new `offset` or `max_joints`) is measured again
-/// by itself; removing the component frees the joints.
+/// first, up to `max_joints` of them, never one that already belongs to another chain and
+/// none from another chain's end up: a chain on another chain's hand (a finger on an arm)
+/// takes the joints below the hand, and the hand is its frame, which moves it with the arm.
+/// The plugin finds them when the chain is added and links them to it with the
+/// [`IkJointOf`] relationship; link lengths and rest directions are read from the
+/// hierarchy's `Transform`s then, so any skeleton works. A change to that shape (a joint
+/// moved along its parent, a joint added or removed, a new parent anywhere from this
+/// entity up to the root joint, a new `offset` or `max_joints`) is measured again by
+/// itself; removing the component frees the joints.
+///
+/// What every chain has is here; the goals beside the position are components of their
+/// own on the same entity, each off while absent: [`IkBend`](super::IkBend),
+/// [`IkAim`](super::IkAim), [`IkPosture`](super::IkPosture),
+/// [`IkSoftReach`](super::IkSoftReach), [`IkWeight`](super::IkWeight), and
+/// [`IkSpeedLimit`](super::IkSpeedLimit), which a chain has (10 rad/s) until it is removed.
+///
+/// ```
+/// # use bevy::prelude::*;
+/// # use bevy_ik2d::prelude::*;
+/// # let mut world = World::new();
+/// # let ball = world.spawn(Transform::default()).id();
+/// // A hand 30 units up its wrist joint following a ball, with the elbow and shoulder
+/// // above it: three joints, whatever the hierarchy holds above them.
+/// world.spawn((
+///     IkChain::following(ball)
+///         .with_offset(Vec2::new(0.0, 30.0))
+///         .with_max_joints(3),
+///     IkJoint::new().with_limits_deg(-60.0, 60.0),
+/// ));
+/// ```
 #[derive(Component, Debug, Clone, PartialEq, Reflect)]
 #[reflect(Component, Debug, Clone, PartialEq)]
-#[require(IkStatus, Transform)]
+#[require(IkStatus, Transform, IkSpeedLimit)]
 pub struct IkChain {
-    /// What the end effector reaches for.
+    /// What the end effector reaches for. Default [`IkTarget::None`].
     pub target: IkTarget,
     /// The end effector in this entity's frame, local units (e.g. the length of a hand
-    /// whose entity is the wrist joint).
+    /// whose entity is the wrist joint). Default 0.
     pub offset: Vec2,
-    /// How many joints up the hierarchy belong to the chain; 0 takes every joint up to the
-    /// root.
-    pub max_joints: u32,
+    /// How many joints up the hierarchy belong to the chain, at most. Default `None`:
+    /// every joint up to the root.
+    pub max_joints: Option<NonZeroU32>,
     /// The solver's settings: method, damping, step fraction, threshold (world units),
-    /// iteration cap, stall window, restarts, constraints on or off.
+    /// iteration cap, stall window, restarts, constraints on or off. Default
+    /// [`SolverSettings::default`] (`limit-aware` at full steps; `two-bone`, exact, for a
+    /// chain of two joints).
     pub settings: SolverSettings,
-    /// Solver iterations this chain may run per tick of the plugin's schedule, ≥ 1; a run
-    /// that needs more goes on over later ticks.
+    /// Solver iterations this chain may run per tick of the plugin's schedule, ≥ 1 (0 is
+    /// taken as 1); a run that needs more goes on over later ticks. Default
+    /// [`IkChain::DEFAULT_ITERATIONS_PER_TICK`].
     pub iterations_per_tick: u32,
-    /// Which way the chain bends. A two-joint chain solved with `limit-aware` (the
-    /// default) is solved exactly, by `two-bone`, bending this way; see [`IkBend`].
-    pub bend: IkBend,
-    /// Which way the last link is to point, if anywhere; see [`IkAim`]. A chain needs a
-    /// third joint for the angle to be free of the position.
-    pub aim: IkAim,
-    /// The share of the angle error each iteration asks for, 0 to 1 (default 1; NaN is the
-    /// default, a value outside is held to the range).
-    pub aim_weight: f32,
-    /// A run is reached only when the last link's angle is within this of the aim,
-    /// radians (default 0.01, about half a degree; NaN is the default, below 0 is 0).
-    pub aim_threshold: f32,
-    /// The preferred posture's pull, 0 to 1 (0, the default: off): once a run has met its
-    /// goals, the joints the goals leave free are pulled towards each [`IkJoint`]'s
-    /// `preferred` angle, as stiff as its `stiffness` says, without moving the goals. The
-    /// Jacobian methods pull (CCD, FABRIK and two-bone do not).
-    pub posture_weight: f32,
-    /// The fastest any joint of the chain turns, radians per second of the plugin's
-    /// schedule time (its `Time`: the fixed clock in `FixedUpdate`), so that motion is the
-    /// same at any tick rate: the shown pose follows the solver's along a straight line in
-    /// joint space, every joint arriving at once, none faster than this or its own
-    /// [`IkJoint::max_speed`]. [`IkStatus::speed_limited`] says when this holds the chain
-    /// back. Default [`DEFAULT_MAX_SPEED`](Self::DEFAULT_MAX_SPEED); `f32::INFINITY` lifts
-    /// it; NaN is the default; below 0 is 0 (the chain holds still).
-    pub max_speed: f32,
-    /// A soft reach, world units (0, the default: off): as the target goes beyond
-    /// `reach − soft_reach` from the root joint, the end follows it less and less, arriving
-    /// at full extension only when the target is `soft_reach` beyond it, so that the chain
-    /// does not snap straight. NaN or below 0 is off; above the reach is the reach.
-    pub soft_reach: f32,
-    /// How much of the IK pose is shown over the pose the hierarchy already has (Bevy's
-    /// `AnimationPlayer`'s, or a game's own `Transform` rotations), 0 to 1 (default 1: the
-    /// IK alone; 0: the animation alone). Each joint's rotation is the shortest-arc blend of
-    /// the two, set after `AnimationSystems` and before transform propagation; the IK keeps
-    /// solving at every weight, so nothing is lost when the weight goes to 0 and back. NaN
-    /// is 1; a value outside is held to the range.
-    pub weight: f32,
 }
 
 impl Default for IkChain {
@@ -279,30 +218,15 @@ impl IkChain {
     /// iterations) ends within its first tick, a hard one within a few.
     pub const DEFAULT_ITERATIONS_PER_TICK: u32 = 64;
 
-    /// [`IkChain::aim_threshold`] unless set otherwise, radians.
-    pub const DEFAULT_AIM_THRESHOLD: f32 = 0.01;
-
-    /// [`IkChain::max_speed`] unless set otherwise, radians per second: no joint turns more
-    /// than 10 / 64 ≈ 0.16 rad in a tick at 64 ticks a second.
-    pub const DEFAULT_MAX_SPEED: f32 = solver::DEFAULT_MAX_SPEED as f32;
-
     /// A chain reaching for `target` with the default solver (`limit-aware` at full steps;
     /// `two-bone`, exact, for a chain of two joints).
     pub fn new(target: IkTarget) -> Self {
         Self {
             target,
             offset: Vec2::ZERO,
-            max_joints: 0,
+            max_joints: None,
             settings: SolverSettings::default(),
             iterations_per_tick: Self::DEFAULT_ITERATIONS_PER_TICK,
-            bend: IkBend::Free,
-            aim: IkAim::None,
-            aim_weight: 1.0,
-            aim_threshold: Self::DEFAULT_AIM_THRESHOLD,
-            posture_weight: 0.0,
-            max_speed: Self::DEFAULT_MAX_SPEED,
-            soft_reach: 0.0,
-            weight: 1.0,
         }
     }
 
@@ -321,10 +245,11 @@ impl IkChain {
         Self { offset, ..self }
     }
 
-    /// This chain with at most `joints` joints (0: every joint up to the root).
+    /// This chain with at most `joints` joints; 0 is every joint up to the root, as
+    /// `max_joints: None` says.
     pub fn with_max_joints(self, joints: u32) -> Self {
         Self {
-            max_joints: joints,
+            max_joints: NonZeroU32::new(joints),
             ..self
         }
     }
@@ -332,74 +257,6 @@ impl IkChain {
     /// This chain with other solver settings.
     pub fn with_settings(self, settings: SolverSettings) -> Self {
         Self { settings, ..self }
-    }
-
-    /// This chain bending `bend`'s way.
-    pub fn with_bend(self, bend: IkBend) -> Self {
-        Self { bend, ..self }
-    }
-
-    /// This chain keeping its joints' preferred posture with `weight` (0 to 1).
-    pub fn with_posture(self, weight: f32) -> Self {
-        Self {
-            posture_weight: weight,
-            ..self
-        }
-    }
-
-    /// This chain pointing its last link `aim`'s way.
-    pub fn with_aim(self, aim: IkAim) -> Self {
-        Self { aim, ..self }
-    }
-
-    /// This chain turning no joint faster than `radians_per_second` (`f32::INFINITY`: as
-    /// fast as the solver goes).
-    pub fn with_max_speed(self, radians_per_second: f32) -> Self {
-        Self {
-            max_speed: radians_per_second,
-            ..self
-        }
-    }
-
-    /// This chain with a soft reach of `distance` world units (0: off).
-    pub fn with_soft_reach(self, distance: f32) -> Self {
-        Self {
-            soft_reach: distance,
-            ..self
-        }
-    }
-
-    /// This chain shown with `weight` of its IK pose over the hierarchy's own (0 to 1).
-    pub fn with_weight(self, weight: f32) -> Self {
-        Self { weight, ..self }
-    }
-
-    /// The speed limit as the plugin takes it, radians per second (mended: NaN the
-    /// default, below 0 is 0).
-    pub(super) fn speed_limit(&self) -> f64 {
-        if self.max_speed.is_nan() {
-            solver::DEFAULT_MAX_SPEED
-        } else {
-            f64::from(self.max_speed).max(0.0)
-        }
-    }
-
-    /// The soft reach as the plugin takes it, world units (NaN or below 0: 0).
-    pub(super) fn softness(&self) -> f64 {
-        if self.soft_reach > 0.0 {
-            f64::from(self.soft_reach)
-        } else {
-            0.0
-        }
-    }
-
-    /// The weight as the plugin takes it: NaN 1, held to [0, 1].
-    pub(super) fn mended_weight(&self) -> f32 {
-        if self.weight.is_nan() {
-            1.0
-        } else {
-            self.weight.clamp(0.0, 1.0)
-        }
     }
 
     /// This chain with another iteration budget per tick (at least 1 is used).
@@ -496,14 +353,10 @@ pub enum IkInvalid {
         /// The target's y in the chain's frame.
         y: f32,
     },
-    /// The pole of [`IkBend::TowardPoint`] or [`IkBend::TowardEntity`] is not finite.
+    /// The pole of an [`IkBend`](super::IkBend) is not finite.
     #[error("the pole (IkBend) is not a finite point")]
     PoleNotFinite,
-    /// [`IkAim::TargetRotation`] on a chain whose target is not an entity.
-    #[error("IkAim::TargetRotation needs an IkTarget::Entity to take the rotation of")]
-    AimNeedsEntity,
-    /// The aim's direction is not finite (a NaN [`IkAim::Angle`], or a target rotation
-    /// that is not).
+    /// The aim's direction is not finite (a NaN angle, or a rotation that is not).
     #[error("the aim's angle is not a finite number")]
     AimNotFinite,
 }
@@ -562,14 +415,14 @@ pub struct IkStatus {
     pub distance: f32,
     /// Smallest distance the current run has seen, world units.
     pub best_distance: f32,
-    /// With an [`IkAim`]: the angle between the last link and the aim at the last tick,
+    /// With an [`IkAim`](super::IkAim): the angle between the last link and the aim at the last tick,
     /// radians (0 without one).
     pub angle_error: f32,
     /// The goal a run that ended best effort missed in its best pose (the position first;
     /// else the angle), `None` while moving or once reached.
     pub given_up: Option<IkGoal>,
     /// The speed limit held the chain back at the last tick: the solver's pose is further
-    /// on than the one shown, which follows it at [`IkChain::max_speed`]. The run counts as
+    /// on than the one shown, which follows it at the [`IkSpeedLimit`](super::IkSpeedLimit). The run counts as
     /// ended (reached or best effort) only once the shown pose has caught up; `distance` is
     /// the shown pose's.
     pub speed_limited: bool,

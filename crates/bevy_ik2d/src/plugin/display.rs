@@ -1,6 +1,6 @@
 //! In `PostUpdate`, after Bevy's animation and before transform propagation: each joint's
 //! `Transform` turned to its angle, blended between the last two ticks, and over the pose
-//! the hierarchy already has by its chain's [`IkChain::weight`](super::IkChain::weight).
+//! the hierarchy already has by its chain's [`IkWeight`](super::IkWeight).
 
 use bevy::ecs::system::SystemChangeTick;
 use bevy::prelude::*;

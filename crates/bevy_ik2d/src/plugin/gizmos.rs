@@ -21,13 +21,14 @@
 //! ```
 //!
 //! Drawn from the chain's shown pose in its solver's frame, so the bones are the IK's pose
-//! (with an [`IkChain::weight`](super::IkChain::weight) below 1 the sprites show a blend of it
+//! (with an [`IkWeight`](super::IkWeight) below 1 the sprites show a blend of it
 //! and the animation).
 
 use bevy::prelude::*;
 
 use super::IkSystems;
-use super::components::{IkChain, IkState, IkStatus};
+use super::components::{IkState, IkStatus};
+use super::goals::IkSoftReach;
 use super::state::IkChainSolver;
 use crate::solver::{self, Point};
 
@@ -95,11 +96,11 @@ fn arc_points(centre: Point, radius: f64, from: f64, to: f64) -> impl Iterator<I
 /// Draws each chain: see [`IkGizmos`] for what.
 fn draw_chains(
     mut gizmos: Gizmos<IkGizmos>,
-    chains: Query<(&IkChain, &IkChainSolver, &IkStatus)>,
+    chains: Query<(Has<IkSoftReach>, &IkChainSolver, &IkStatus)>,
     mut pivots: Local<Vec<Point>>,
 ) {
     let config = gizmos.config_ext.clone();
-    for (chain, solver, status) in &chains {
+    for (soft, solver, status) in &chains {
         let geometry = solver.chain();
         let angles = solver.angles();
         if geometry.is_empty() || angles.len() < geometry.len() {
@@ -163,10 +164,7 @@ fn draw_chains(
                 goal + Vec2::new(cross, -cross),
                 color,
             );
-            if chain.soft_reach > 0.0
-                && solver.target() != solver.goal()
-                && solver.target().is_finite()
-            {
+            if soft && solver.target() != solver.goal() && solver.target().is_finite() {
                 gizmos.circle_2d(
                     Isometry2d::from_translation(world(solver.target())),
                     world_ring,

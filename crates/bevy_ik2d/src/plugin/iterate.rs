@@ -7,6 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use bevy::prelude::*;
 
 use super::components::{IkChain, IkStatus};
+use super::goals::{ChainGoals, ChainGoalsItem, Goals};
 use super::read::{JointReader, frame_settings, read_chain, read_due, write_status};
 use super::resources::IkControl;
 use super::state::{IkChainShown, IkChainSolver, IkWritten, for_each_chain};
@@ -27,6 +28,7 @@ pub(super) fn solve_chains(
     reader: JointReader,
     mut chains: Query<(
         Ref<IkChain>,
+        ChainGoals,
         &mut IkChainSolver,
         &mut IkStatus,
         &mut IkChainShown,
@@ -46,27 +48,29 @@ pub(super) fn solve_chains(
     // Set (once, so that the threads do not fight over it) when a chain is awake.
     let awake = AtomicBool::new(false);
     let wake = found.wake;
-    let step = |(chain, mut solver, mut status, mut chain_shown): (
+    let step = |(chain, goals, mut solver, mut status, mut chain_shown): (
         Ref<IkChain>,
+        ChainGoalsItem,
         Mut<IkChainSolver>,
         Mut<IkStatus>,
         Mut<IkChainShown>,
     )| {
-        let due = read_due(&chain, &solver, wake, &reader);
+        let due = read_due(&chain, &goals, &solver, wake, &reader);
         if solver.resting && !due {
             return;
         }
         // The status is written only where this changed it, so that a chain woken for
         // nothing (a watched entity written with the same values) is no news.
         let mut next = status.clone();
+        let goals = goals.values();
         if due {
-            read_chain(&chain, &mut solver, &mut next, &reader);
+            read_chain(&chain, &goals, &mut solver, &mut next, &reader);
         }
         if !solver.resting {
             if !awake.load(Ordering::Relaxed) {
                 awake.store(true, Ordering::Relaxed);
             }
-            advance_chain(&chain, &mut solver, &mut next, allowance, dt);
+            advance_chain(&chain, &goals, &mut solver, &mut next, allowance, dt);
         }
         status.set_if_neq(next);
         chain_shown.copy_from(&solver);
@@ -80,6 +84,7 @@ pub(super) fn solve_chains(
 /// it over `dt` seconds; `status` is written from where they stand.
 fn advance_chain(
     chain: &IkChain,
+    goals: &Goals,
     solver: &mut IkChainSolver,
     status: &mut IkStatus,
     allowance: u32,
@@ -104,7 +109,7 @@ fn advance_chain(
     if budget > 0 && !run.status().is_finished() {
         run.advance(geometry, solved, &settings, budget);
     }
-    let max_speed = chain.speed_limit();
+    let max_speed = goals.max_speed;
     let heading_for = solver::pose_to_follow(run, solved);
     let share = solver::follow(geometry, settings.constraints, shown, heading_for, |i| {
         speeds[i].min(max_speed) * dt

@@ -181,7 +181,9 @@ impl ShapeChanges<'_, '_> {
         let new_joints: HashSet<Entity> = self.new_joints.iter().collect();
         if !new_joints.is_empty() {
             for (entity, chain, solver, _) in chains {
-                let room = chain.max_joints == 0 || (solver.joints.len() as u32) < chain.max_joints;
+                let room = chain
+                    .max_joints
+                    .is_none_or(|most| (solver.joints.len() as u32) < most.get());
                 let mut at = solver.parent;
                 while room && let Some(e) = at {
                     if new_joints.contains(&e) {
@@ -295,7 +297,10 @@ fn find_joints(
                 break;
             }
             members.push(e);
-            if chain.max_joints > 0 && members.len() >= chain.max_joints as usize {
+            if chain
+                .max_joints
+                .is_some_and(|most| members.len() >= most.get() as usize)
+            {
                 path.push(e);
                 break;
             }
@@ -403,7 +408,8 @@ fn measure(
         unread: true,
         touched: true,
         started_from: None,
-        weight: chain.mended_weight(),
+        // The chain's read, due at once, takes its weight.
+        weight: 1.0,
         goal: solver::Point::ZERO,
         solved: angles,
         run: ChainRun::default(),

@@ -37,12 +37,12 @@
 //! ([`IkJointOf`] / [`IkChainJoints`]) and edited joints taken; then, chains in parallel,
 //! each chain's target and any edited joint or setting are read, starting a new run from
 //! the current pose, the chain runs up to [`IkChain::iterations_per_tick`] iterations, and
-//! the pose shown follows the solver's no faster than [`IkChain::max_speed`]; the shown angles
+//! the pose shown follows the solver's no faster than its [`IkSpeedLimit`]; the shown angles
 //! are written to the joints, [`IkStatus`] is updated and [`IkRunEnded`] is sent for runs
 //! that ended. In `PostUpdate`, after Bevy's animation (`AnimationSystems`) and before
 //! transform propagation, each joint's `Transform` is turned to its angle, blended between
 //! the last two fixed ticks ([`IkDisplay`]) and over the animated pose by
-//! [`IkChain::weight`].
+//! [`IkWeight`].
 //!
 //! A chain is read only when something its last read depended on changed (its target or
 //! pole entity or their ancestors, its root joint's ancestors, its `IkChain`, its joints);
@@ -62,6 +62,7 @@ mod components;
 mod display;
 #[cfg(feature = "gizmos")]
 mod gizmos;
+mod goals;
 mod iterate;
 mod measure;
 mod prepare;
@@ -72,11 +73,12 @@ mod wake;
 mod writeback;
 
 pub use components::{
-    IkAim, IkBend, IkChain, IkChainJoints, IkEndReason, IkGoal, IkInvalid, IkJoint, IkJointOf,
-    IkRunEnded, IkState, IkStatus, IkTarget,
+    IkChain, IkChainJoints, IkEndReason, IkGoal, IkInvalid, IkJoint, IkJointOf, IkRunEnded,
+    IkState, IkStatus, IkTarget,
 };
 #[cfg(feature = "gizmos")]
 pub use gizmos::{IkGizmos, IkGizmosPlugin, status_color};
+pub use goals::{IkAim, IkAimDirection, IkBend, IkPosture, IkSoftReach, IkSpeedLimit, IkWeight};
 pub use resources::{IkControl, IkDisplay};
 pub use state::IkChainSolver;
 
@@ -94,7 +96,7 @@ pub enum IkSystems {
     Writeback,
     /// In `PostUpdate`, after `AnimationSystems` and before `TransformSystems::Propagate`:
     /// the joints' `Transform`s turned to their angles, blended between ticks and over the
-    /// animated pose by each chain's [`IkChain::weight`].
+    /// animated pose by each chain's [`IkWeight`].
     Display,
 }
 
@@ -131,7 +133,13 @@ impl Plugin for IkPlugin {
             .register_type::<IkChainJoints>()
             .register_type::<IkChainSolver>()
             .register_type::<IkControl>()
-            .register_type::<IkDisplay>();
+            .register_type::<IkDisplay>()
+            .register_type::<IkBend>()
+            .register_type::<IkAim>()
+            .register_type::<IkPosture>()
+            .register_type::<IkSpeedLimit>()
+            .register_type::<IkSoftReach>()
+            .register_type::<IkWeight>();
         app.insert_resource(IkDisplay { smoothing: fixed })
             .init_resource::<IkControl>()
             .init_resource::<state::IkWritten>()
@@ -143,6 +151,12 @@ impl Plugin for IkPlugin {
             .add_observer(wake::note_new_parent)
             .add_observer(wake::note_new_joint)
             .add_observer(display::note_joint_to_show)
+            .add_observer(wake::note_goal_removed::<IkBend>)
+            .add_observer(wake::note_goal_removed::<IkAim>)
+            .add_observer(wake::note_goal_removed::<IkPosture>)
+            .add_observer(wake::note_goal_removed::<IkSpeedLimit>)
+            .add_observer(wake::note_goal_removed::<IkSoftReach>)
+            .add_observer(wake::note_goal_removed::<IkWeight>)
             .add_observer(measure::unlink_chain::<Insert>)
             .add_observer(measure::unlink_chain::<Remove>)
             .configure_sets(

@@ -9,12 +9,11 @@ use bevy::math::Affine3A;
 use bevy::prelude::*;
 
 use super::components::{
-    IkAim, IkBend, IkChain, IkGoal, IkInvalid, IkJoint, IkJointOf, IkState, IkStatus, IkTarget,
+    IkChain, IkGoal, IkInvalid, IkJoint, IkJointOf, IkState, IkStatus, IkTarget,
 };
+use super::goals::{ChainGoalsItem, Goals, IkAim, IkAimDirection, IkBend};
 use super::measure::Measured;
-use super::state::{
-    Hierarchy, IkChainSolver, IkJointRest, IkWritten, relative_affine, watched_affine,
-};
+use super::state::{Hierarchy, IkChainSolver, IkJointRest, IkWritten, watched_affine};
 use super::wake::Wake;
 use crate::solver::{self, Point, RunStatus, Solve};
 
@@ -99,6 +98,7 @@ impl JointReader<'_, '_> {
 /// target that stands still) would find what it found then.
 pub(super) fn read_due(
     chain: &Ref<IkChain>,
+    goals: &ChainGoalsItem,
     solver: &IkChainSolver,
     wake: Wake,
     reader: &JointReader,
@@ -107,6 +107,7 @@ pub(super) fn read_due(
         || solver.unread
         || wake.all
         || chain.is_changed()
+        || goals.is_changed()
         || (wake.moved && reader.watched_moved(solver))
 }
 
@@ -145,6 +146,7 @@ fn take_joint(solver: &mut IkChainSolver, i: usize, joint: &IkJoint, constraints
 /// Reads one chain (see the module's documentation), its status written to `status`.
 pub(super) fn read_chain(
     chain: &IkChain,
+    goals: &Goals,
     solver: &mut IkChainSolver,
     status: &mut IkStatus,
     reader: &JointReader,
@@ -200,7 +202,7 @@ pub(super) fn read_chain(
         IkTarget::Point(p) => Some(p),
         IkTarget::Entity(e) => world_point(e, &mut solver.watch),
     };
-    let weight = chain.mended_weight();
+    let weight = goals.weight;
     if weight != solver.weight {
         // Shown again at the new weight, though no angle changes.
         solver.weight = weight;
@@ -224,19 +226,19 @@ pub(super) fn read_chain(
         Point::new(local.x, local.y)
     };
     solver.goal = to_frame(target_world);
-    let softness = chain.softness();
+    let softness = goals.softness;
     let goal = if softness > 0.0 {
         let reach = solver.chain.reach();
         solver::soften(solver.chain.base, solver.goal, reach, softness / scale)
     } else {
         solver.goal
     };
-    let bend = match chain.bend {
-        IkBend::Free => solver::Bend::Free,
-        IkBend::CounterClockwise => solver::Bend::CounterClockwise,
-        IkBend::Clockwise => solver::Bend::Clockwise,
-        IkBend::TowardPoint(p) => solver::Bend::Toward(to_frame(p)),
-        IkBend::TowardEntity(e) => world_point(e, &mut solver.watch)
+    let bend = match goals.bend {
+        None => solver::Bend::Free,
+        Some(IkBend::CounterClockwise) => solver::Bend::CounterClockwise,
+        Some(IkBend::Clockwise) => solver::Bend::Clockwise,
+        Some(IkBend::TowardPoint(p)) => solver::Bend::Toward(to_frame(p)),
+        Some(IkBend::TowardEntity(e)) => world_point(e, &mut solver.watch)
             .map_or(solver::Bend::Free, |p| solver::Bend::Toward(to_frame(p))),
     };
     if let solver::Bend::Toward(pole) = bend
@@ -246,7 +248,7 @@ pub(super) fn read_chain(
         set_invalid(status, IkInvalid::PoleNotFinite);
         return;
     }
-    let aim = match aim_in_frame(chain, &inverse, reader) {
+    let aim = match aim_in_frame(goals.aim, &inverse, reader, &mut solver.watch) {
         Ok(aim) => aim,
         Err(problem) => {
             solver.running = false;
@@ -254,7 +256,7 @@ pub(super) fn read_chain(
             return;
         }
     };
-    let posture_weight = f64::from(chain.posture_weight);
+    let posture_weight = goals.posture;
     let moved = !solver.running
         || solver.run.target() != goal
         || solver.bend != bend
@@ -332,18 +334,18 @@ fn take_posture(solver: &mut IkChainSolver, weight: f64, reader: &JointReader) {
 /// The chain's aim as the solver takes it: the wanted world direction taken into the
 /// chain's frame (`inverse` maps the world into it), as a heading.
 fn aim_in_frame(
-    chain: &IkChain,
+    aim: Option<IkAim>,
     inverse: &Affine3A,
     reader: &JointReader,
+    watch: &mut Vec<Entity>,
 ) -> Result<Option<solver::Aim>, IkInvalid> {
-    let world = match chain.aim {
-        IkAim::None => return Ok(None),
-        IkAim::Angle(angle) => Vec2::from_angle(angle),
-        IkAim::TargetRotation => {
-            let IkTarget::Entity(e) = chain.target else {
-                return Err(IkInvalid::AimNeedsEntity);
-            };
-            let Some(affine) = relative_affine(&reader.hierarchy, None, e, false) else {
+    let Some(aim) = aim else {
+        return Ok(None);
+    };
+    let world = match aim.direction {
+        IkAimDirection::Angle(angle) => Vec2::from_angle(angle),
+        IkAimDirection::RotationOf(e) => {
+            let Some(affine) = watched_affine(&reader.hierarchy, e, watch) else {
                 return Ok(None);
             };
             let (_, rotation, _) = affine.to_scale_rotation_translation();
@@ -359,20 +361,10 @@ fn aim_in_frame(
     }
     // Mended as settings are (a NaN is the default, values held in range), so that the aim
     // compares equal from one tick to the next and a NaN is one edit, not one a tick.
-    let weight = if chain.aim_weight.is_nan() {
-        1.0
-    } else {
-        f64::from(chain.aim_weight).clamp(0.0, 1.0)
-    };
-    let threshold = if chain.aim_threshold.is_nan() {
-        f64::from(IkChain::DEFAULT_AIM_THRESHOLD)
-    } else {
-        f64::from(chain.aim_threshold).max(0.0)
-    };
     Ok(Some(solver::Aim {
         heading: solver::heading(Point::new(local.x, local.y)),
-        weight,
-        threshold,
+        weight: aim.mended_weight(),
+        threshold: aim.mended_threshold(),
     }))
 }
 

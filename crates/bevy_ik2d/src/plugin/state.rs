@@ -82,7 +82,7 @@ pub struct IkChainSolver {
     /// The offset (as bits, so that NaN is itself) and joint count the chain was measured
     /// with.
     pub(super) offset_bits: [u32; 2],
-    pub(super) max_joints: u32,
+    pub(super) max_joints: Option<std::num::NonZeroU32>,
     /// The bend the current run was started with, in the chain's frame.
     pub(super) bend: solver::Bend,
     /// The aim the current run was started with, in the chain's frame.

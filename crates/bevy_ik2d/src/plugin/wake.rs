@@ -7,6 +7,7 @@ use bevy::ecs::system::SystemParam;
 use bevy::prelude::*;
 
 use super::components::{IkChain, IkJoint};
+use super::goals::GoalChanged;
 use super::state::{IkChainSolver, IkJointShown};
 
 /// What happened in the hierarchy since the last tick looked, as observers saw it: an
@@ -17,6 +18,8 @@ use super::state::{IkChainSolver, IkJointShown};
 pub(super) struct IkHierarchyNews {
     reparented: bool,
     joints_added: bool,
+    /// A chain lost one of its goals (an [`IkAim`](super::IkAim) removed, say).
+    goals_removed: bool,
 }
 
 /// Set by the display when a joint's `Transform` changed since it last looked (it turned
@@ -48,6 +51,22 @@ pub(super) fn note_new_joint(_: On<Add, IkJoint>, mut news: ResMut<IkHierarchyNe
     news.joints_added = true;
 }
 
+/// A goal component `G` removed from a chain: the chain is read at the next tick, as after
+/// an edit, and finds the goal gone.
+pub(super) fn note_goal_removed<G: Component>(
+    removed: On<Remove, G>,
+    mut chains: Query<&mut IkChainSolver>,
+    mut news: ResMut<IkHierarchyNews>,
+) {
+    if let Ok(mut solver) = chains.get_mut(removed.entity) {
+        solver.unread = true;
+        news.goals_removed = true;
+    }
+}
+
+/// The measured chains whose [`IkChain`] or one of whose goals was added or edited.
+type EditedChains = (With<IkChainSolver>, Or<(Changed<IkChain>, GoalChanged)>);
+
 /// What can wake a resting chain besides its own components: anything moved or
 /// reparented since the last tick, and any parent or transform removed (an entity
 /// despawned, say), which wakes every chain.
@@ -56,7 +75,7 @@ pub(super) struct Wakers<'w, 's> {
     /// Entities that moved, other than the joints the display turns (it notes those).
     moved: Query<'w, 's, (), (Changed<Transform>, Without<IkJointShown>)>,
     joints_moved: Res<'w, IkJointsMoved>,
-    edited: Query<'w, 's, Entity, (With<IkChainSolver>, Changed<IkChain>)>,
+    edited: Query<'w, 's, Entity, EditedChains>,
     unparented: RemovedComponents<'w, 's, ChildOf>,
     untransformed: RemovedComponents<'w, 's, Transform>,
     news: ResMut<'w, IkHierarchyNews>,
@@ -81,7 +100,7 @@ pub(super) struct Wake {
     pub(super) moved: bool,
     /// Every chain is read.
     pub(super) all: bool,
-    /// Some chain's [`IkChain`] was edited.
+    /// Some chain's [`IkChain`] or one of its goals was edited, added or removed.
     pub(super) edited: bool,
     /// A joint was added somewhere.
     pub(super) joints_added: bool,
@@ -114,13 +133,13 @@ impl Wakers<'_, '_> {
                 || self.joints_moved.0.swap(false, Ordering::Relaxed)
                 || !self.moved.is_empty(),
             all: removed > 0,
-            edited: !self.edited.is_empty(),
+            edited: news.goals_removed || !self.edited.is_empty(),
             joints_added: news.joints_added,
             relinked: news.reparented || news.joints_added,
         }
     }
 
-    /// The chains whose [`IkChain`] was edited since the last tick.
+    /// The chains whose [`IkChain`] or a goal of which was edited since the last tick.
     pub(super) fn edited(&self) -> impl Iterator<Item = Entity> + '_ {
         self.edited.iter()
     }
