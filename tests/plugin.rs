@@ -280,7 +280,7 @@ fn the_status_and_the_end_of_run_event_say_what_happened() {
     let far = Vec2::new(400.0, 300.0);
     set_target(&mut app, chain, IkTarget::Point(far));
     let end = run_to_end(&mut app, chain, &joints);
-    assert!(matches!(end.state, IkState::BestEffort(_)), "{end:?}");
+    assert!(matches!(end.state, IkState::BestEffort { .. }), "{end:?}");
     app.update();
     let events = ended.lock().unwrap();
     assert_eq!(events.len(), 2, "{events:?}");
@@ -904,7 +904,7 @@ fn a_two_bone_limb_never_takes_a_nan_pose() {
     let body = app.world_mut().spawn(Transform::default()).id();
     let (joints, chain) = spawn_leg(&mut app, body, Vec2::ZERO, IkBend::Clockwise);
     let s = run_to_end(&mut app, chain, &joints);
-    assert!(matches!(s.state, IkState::BestEffort(_)), "{s:?}");
+    assert!(matches!(s.state, IkState::BestEffort { .. }), "{s:?}");
     for target in [Vec2::new(f32::NAN, 0.0), Vec2::new(0.0, f32::INFINITY)] {
         set_target(&mut app, chain, IkTarget::Point(target));
         app.update();
@@ -1002,17 +1002,17 @@ fn the_status_says_which_goal_was_given_up() {
     set_target(&mut app, chain, IkTarget::Point(reachable));
     put(&mut app, chain, IkAim::angle(angle + std::f32::consts::PI));
     let s = run_to_end(&mut app, chain, &joints);
-    assert!(matches!(s.state, IkState::BestEffort(_)), "{s:?}");
-    assert_eq!(s.given_up, Some(IkGoal::Angle), "{s:?}");
+    assert!(matches!(s.state, IkState::BestEffort { .. }), "{s:?}");
+    assert_eq!(s.state.given_up(), Some(IkGoal::Angle), "{s:?}");
     assert!(s.best_distance <= 1e-3, "position first: {s:?}");
     assert!(s.angle_error > 0.5, "{s:?}");
     let event = *ended.lock().unwrap().last().expect("an end event");
-    assert_eq!(event.given_up, Some(IkGoal::Angle));
+    assert_eq!(event.state.given_up(), Some(IkGoal::Angle));
     assert_eq!(event.angle_error, s.angle_error);
 
     set_target(&mut app, chain, IkTarget::Point(Vec2::new(40.0, 0.0)));
     let s = run_to_end(&mut app, chain, &joints);
-    assert_eq!(s.given_up, Some(IkGoal::Position), "{s:?}");
+    assert_eq!(s.state.given_up(), Some(IkGoal::Position), "{s:?}");
 
     let nowhere = app.world_mut().spawn_empty().id();
     put(&mut app, chain, IkAim::rotation_of(nowhere));
@@ -1036,7 +1036,7 @@ fn a_goal_removed_wakes_the_chain_and_is_gone() {
     set_target(&mut app, chain, IkTarget::Point(reachable));
     put(&mut app, chain, IkAim::angle(angle + std::f32::consts::PI));
     let s = run_to_end(&mut app, chain, &joints);
-    assert_eq!(s.given_up, Some(IkGoal::Angle), "{s:?}");
+    assert_eq!(s.state.given_up(), Some(IkGoal::Angle), "{s:?}");
     for _ in 0..5 {
         app.update();
     }
@@ -1045,7 +1045,7 @@ fn a_goal_removed_wakes_the_chain_and_is_gone() {
     let s = run_to_end(&mut app, chain, &joints);
     assert!(s.runs > rested.runs, "woken: {s:?}");
     assert_eq!(s.state, IkState::Reached, "{s:?}");
-    assert_eq!((s.angle_error, s.given_up), (0.0, None), "{s:?}");
+    assert_eq!(s.angle_error, 0.0, "{s:?}");
 
     // Far from where it rests, with the speed limit gone: there at the first tick.
     let far = tip_at(&mut app, &joints, chain, &[-0.4, -1.6, 0.9]);

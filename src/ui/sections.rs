@@ -119,7 +119,9 @@ pub(super) fn status_section(
         }
         IkState::Moving | IkState::Idle => (format!("▶ {}", status.state), moving),
         IkState::Reached => (format!("✔ {}", status.state), reached),
-        IkState::BestEffort(reason) => (format!("⚠ {} ({})", status.state, reason.why()), short),
+        IkState::BestEffort { reason, .. } => {
+            (format!("⚠ {} ({})", status.state, reason.why()), short)
+        }
         IkState::Invalid(cause) => (format!("⚠ {cause}"), short),
     };
     ui.strong("Status");
@@ -140,7 +142,7 @@ pub(super) fn status_section(
         ui.end_row();
         if solver.aim().is_some() {
             ui.label("angle error");
-            let given_up = match status.given_up {
+            let given_up = match status.state.given_up() {
                 Some(goal) => format!(" (gave up the {})", format!("{goal:?}").to_lowercase()),
                 None => String::new(),
             };

@@ -406,7 +406,10 @@ fn show_status(
             "arms' IK weight {:.2} over the walking clip (W fades it); G: debug gizmos",
             weight.now
         ));
-        for (Limb(name), aims, status) in &chains {
+        // In the order of their names: an IkWeight inserted moves a chain in the query.
+        let mut rows: Vec<_> = chains.iter().collect();
+        rows.sort_by(|a, b| a.0.0.cmp(&b.0.0));
+        for (Limb(name), aims, status) in rows {
             let aim = if aims {
                 format!(", {:.1}° off its aim", status.angle_error.to_degrees())
             } else {

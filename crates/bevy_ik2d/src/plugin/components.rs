@@ -141,7 +141,7 @@ pub enum IkTarget {
     Entity(Entity),
 }
 
-/// A goal a run gave up on: see [`IkStatus::given_up`].
+/// A goal a run gave up on: see [`IkState::BestEffort`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Reflect)]
 pub enum IkGoal {
     /// The end effector ended beyond the threshold from the target.
@@ -293,7 +293,12 @@ pub enum IkState {
     /// The end effector is within the threshold of the target.
     Reached,
     /// The run ended short of the target, holding the best pose it found.
-    BestEffort(IkEndReason),
+    BestEffort {
+        /// Why the run ended short.
+        reason: IkEndReason,
+        /// The goal its best pose missed: the position, or (the position met) the aim.
+        given_up: IkGoal,
+    },
     /// The chain cannot be solved as it stands: it holds its pose until the cause is
     /// mended, which wakes it.
     Invalid(IkInvalid),
@@ -361,20 +366,10 @@ pub enum IkInvalid {
     AimNotFinite,
 }
 
-impl From<RunStatus> for IkState {
-    fn from(status: RunStatus) -> Self {
-        match status {
-            RunStatus::Moving => Self::Moving,
-            RunStatus::Reached => Self::Reached,
-            RunStatus::BestEffort(reason) => Self::BestEffort(reason),
-        }
-    }
-}
-
 impl IkState {
     /// Whether a run has ended (reached or best effort).
     pub fn is_finished(self) -> bool {
-        matches!(self, Self::Reached | Self::BestEffort(_))
+        matches!(self, Self::Reached | Self::BestEffort { .. })
     }
 
     /// The run's status, when a run stands (not `Idle` or `Invalid`).
@@ -382,8 +377,16 @@ impl IkState {
         match self {
             Self::Moving => Some(RunStatus::Moving),
             Self::Reached => Some(RunStatus::Reached),
-            Self::BestEffort(reason) => Some(RunStatus::BestEffort(reason)),
+            Self::BestEffort { reason, .. } => Some(RunStatus::BestEffort(reason)),
             Self::Idle | Self::Invalid(_) => None,
+        }
+    }
+
+    /// The goal a best effort gave up on (`None` in every other state).
+    pub fn given_up(self) -> Option<IkGoal> {
+        match self {
+            Self::BestEffort { given_up, .. } => Some(given_up),
+            _ => None,
         }
     }
 }
@@ -418,9 +421,6 @@ pub struct IkStatus {
     /// With an [`IkAim`](super::IkAim): the angle between the last link and the aim at the last tick,
     /// radians (0 without one).
     pub angle_error: f32,
-    /// The goal a run that ended best effort missed in its best pose (the position first;
-    /// else the angle), `None` while moving or once reached.
-    pub given_up: Option<IkGoal>,
     /// The speed limit held the chain back at the last tick: the solver's pose is further
     /// on than the one shown, which follows it at the [`IkSpeedLimit`](super::IkSpeedLimit). The run counts as
     /// ended (reached or best effort) only once the shown pose has caught up; `distance` is
@@ -459,6 +459,4 @@ pub struct IkRunEnded {
     pub distance: f32,
     /// Final angle between the last link and the aim, radians (0 without one).
     pub angle_error: f32,
-    /// The goal the run gave up on, if it ended best effort.
-    pub given_up: Option<IkGoal>,
 }

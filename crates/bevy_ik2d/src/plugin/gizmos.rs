@@ -78,7 +78,7 @@ pub fn status_color(status: &IkStatus) -> Color {
         IkState::Moving if status.speed_limited => Color::srgb(0.35, 0.7, 1.0),
         IkState::Moving => Color::srgb(1.0, 0.85, 0.2),
         IkState::Reached => Color::srgb(0.3, 0.9, 0.4),
-        IkState::BestEffort(_) => Color::srgb(1.0, 0.5, 0.15),
+        IkState::BestEffort { .. } => Color::srgb(1.0, 0.5, 0.15),
         IkState::Invalid(_) => Color::srgb(1.0, 0.15, 0.2),
     }
 }

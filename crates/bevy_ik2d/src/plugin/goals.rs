@@ -50,7 +50,7 @@ pub enum IkBend {
 /// Taken into the frame of the root joint's parent as the target is, so a body flipped by
 /// a negative scale mirrors it. The position comes first: where both cannot be met (reach,
 /// limits), the chain reaches as near as it can and points as near as it then can, and
-/// [`IkStatus::given_up`](super::IkStatus::given_up) says which goal was missed. A chain
+/// [`IkState::BestEffort`](super::IkState::BestEffort) says which goal was missed. A chain
 /// needs a third joint for the angle to be free of the position.
 ///
 /// ```

@@ -404,10 +404,20 @@ pub(super) fn write_status(
     // The chain's threshold, world units.
     let threshold = chain.settings.mended().threshold;
     let run = &solver.run;
-    status.state = if caught_up {
-        IkState::from(run_status)
-    } else {
-        IkState::Moving
+    status.state = match run_status {
+        _ if !caught_up => IkState::Moving,
+        RunStatus::Moving => IkState::Moving,
+        RunStatus::Reached => IkState::Reached,
+        // The position first: its best pose short of the threshold gave up the position;
+        // else, with an aim, the angle.
+        RunStatus::BestEffort(reason) => IkState::BestEffort {
+            reason,
+            given_up: if solver.scale * run.best_distance() <= threshold && solver.aim.is_some() {
+                IkGoal::Angle
+            } else {
+                IkGoal::Position
+            },
+        },
     };
     status.speed_limited = !caught_up;
     status.iterations = run.iterations();
@@ -422,12 +432,4 @@ pub(super) fn write_status(
     status.distance = (distance * solver.scale) as f32;
     status.best_distance = (run.best_distance() * solver.scale) as f32;
     status.angle_error = run.angle_error() as f32;
-    status.given_up = match run_status {
-        _ if !caught_up => None,
-        RunStatus::BestEffort(_) if solver.scale * run.best_distance() > threshold => {
-            Some(IkGoal::Position)
-        }
-        RunStatus::BestEffort(_) if solver.aim.is_some() => Some(IkGoal::Angle),
-        _ => None,
-    };
 }

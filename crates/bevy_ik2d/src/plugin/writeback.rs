@@ -98,7 +98,6 @@ pub(super) fn end_ticks(
                 iterations: status.iterations,
                 distance: status.distance,
                 angle_error: status.angle_error,
-                given_up: status.given_up,
             });
         }
     }
