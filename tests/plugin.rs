@@ -1187,71 +1187,99 @@ fn a_posture_keeps_a_tail_natural_and_reaches_what_it_reached() {
 
 /// Odd values in the goals: a NaN or negative aim weight or threshold, an infinite aim
 /// angle, a NaN pole, a posture weight above 1 or NaN, NaN and negative stiffnesses and
-/// preferred angles. Each gives a finite pose within the limits and a status that says
-/// where the run stands (a NaN pole or a non-finite aim angle refused as a problem), never
-/// a NaN angle, and no edit starts a run at every tick.
+/// preferred angles. Each case, on a fresh chain, gives a finite pose within the limits and
+/// a status that says where the run stands (a NaN pole or a non-finite aim angle refused
+/// with its cause), never a NaN angle, and no case starts a run at every tick.
 #[test]
 fn odd_goal_values_give_a_finite_pose_or_a_clear_status() {
-    let mut app = create_app();
-    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
-    app.update();
-    let target = tip_at(&mut app, &joints, chain, &[0.3, -0.8, 0.2]);
-    set_target(&mut app, chain, IkTarget::Point(target));
-    let edits: [fn(&mut EntityWorldMut); 6] = [
-        |c| {
-            c.insert(IkAim::angle(0.5).with_weight(f32::NAN));
-        },
-        |c| {
-            let mut aim = c.get_mut::<IkAim>().unwrap();
-            aim.weight = -3.0;
-            aim.threshold = f32::NAN;
-        },
-        |c| {
-            c.get_mut::<IkAim>().unwrap().threshold = -1.0;
-            c.insert(IkBend::TowardPoint(Vec2::new(f32::NAN, 1.0)));
-        },
-        |c| {
-            c.insert((IkPosture::new(7.0), IkBend::Clockwise));
-        },
-        |c| c.get_mut::<IkPosture>().unwrap().weight = f32::NAN,
-        |c| c.get_mut::<IkAim>().unwrap().direction = IkAimDirection::Angle(f32::INFINITY),
+    type Edit = fn(&mut World, Entity, &[Entity]);
+    let cases: [(&str, Edit, Option<IkInvalid>); 6] = [
+        (
+            "a NaN aim weight",
+            |w, chain, _| {
+                w.entity_mut(chain)
+                    .insert(IkAim::angle(0.5).with_weight(f32::NAN));
+            },
+            None,
+        ),
+        (
+            "a negative aim weight and a NaN threshold",
+            |w, chain, _| {
+                w.entity_mut(chain)
+                    .insert(IkAim::angle(0.5).with_weight(-3.0).with_threshold(f32::NAN));
+            },
+            None,
+        ),
+        (
+            "a negative threshold and a NaN pole",
+            |w, chain, _| {
+                w.entity_mut(chain).insert((
+                    IkAim::angle(0.5).with_threshold(-1.0),
+                    IkBend::TowardPoint(Vec2::new(f32::NAN, 1.0)),
+                ));
+            },
+            Some(IkInvalid::PoleNotFinite),
+        ),
+        (
+            "a posture of 7 over odd stiffnesses and preferred angles",
+            |w, chain, joints| {
+                w.entity_mut(chain)
+                    .insert((IkPosture::new(7.0), IkBend::Clockwise));
+                for (i, &e) in joints.iter().enumerate() {
+                    let mut j = w.get_mut::<IkJoint>(e).unwrap();
+                    j.stiffness = [f32::NAN, -2.0, f32::INFINITY][i];
+                    j.preferred = [f32::NAN, 9.0, -0.3][i];
+                }
+            },
+            None,
+        ),
+        (
+            "a NaN posture",
+            |w, chain, _| {
+                w.entity_mut(chain).insert(IkPosture::new(f32::NAN));
+            },
+            None,
+        ),
+        (
+            "an infinite aim angle",
+            |w, chain, _| {
+                w.entity_mut(chain).insert(IkAim::angle(f32::INFINITY));
+            },
+            Some(IkInvalid::AimNotFinite),
+        ),
     ];
-    for (k, edit) in edits.iter().enumerate() {
+    for (what, edit, refused) in cases {
+        let mut app = create_app();
+        let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
+        app.update();
+        let target = tip_at(&mut app, &joints, chain, &[0.3, -0.8, 0.2]);
+        set_target(&mut app, chain, IkTarget::Point(target));
         let runs_before = status(&app, chain).runs;
-        edit(&mut app.world_mut().entity_mut(chain));
-        if k == 3 {
-            for (i, &e) in joints.iter().enumerate() {
-                let mut j = app.world_mut().get_mut::<IkJoint>(e).unwrap();
-                j.stiffness = [f32::NAN, -2.0, f32::INFINITY][i];
-                j.preferred = [f32::NAN, 9.0, -0.3][i];
-            }
-        }
+        edit(app.world_mut(), chain, &joints);
         for _ in 0..40 {
             app.update();
             for &e in &joints {
-                assert!(
-                    joint(&app, e).angle.is_finite(),
-                    "edit {k}: {:?}",
-                    joint(&app, e)
-                );
+                let j = joint(&app, e);
+                assert!(j.angle.is_finite(), "{what}: {j:?}");
             }
             assert_within_limits(&app, &joints);
         }
         let s = status(&app, chain);
-        if k == 2 || k == 5 {
-            let cause = if k == 2 {
-                IkInvalid::PoleNotFinite
-            } else {
-                IkInvalid::AimNotFinite
-            };
-            assert_eq!(s.invalid(), Some(cause), "{s:?}");
-            assert!(
-                s.runs <= runs_before + 1,
-                "refused, not restarted each tick: {s:?}"
-            );
-        } else {
-            assert!(s.state.is_finished(), "edit {k}: {s:?}");
-            assert!(s.distance.is_finite() && s.angle_error.is_finite(), "{s:?}");
+        match refused {
+            Some(cause) => {
+                assert_eq!(s.invalid(), Some(cause), "{what}: {s:?}");
+                assert!(
+                    s.runs <= runs_before + 1,
+                    "{what}: refused, not restarted each tick: {s:?}"
+                );
+            }
+            None => {
+                assert!(s.state.is_finished(), "{what}: {s:?}");
+                assert!(
+                    s.distance.is_finite() && s.angle_error.is_finite(),
+                    "{what}: {s:?}"
+                );
+            }
         }
     }
 }

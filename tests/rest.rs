@@ -1,10 +1,11 @@
 //! Resting chains sleep: a chain whose run has ended does no work at a tick where nothing
 //! it depends on changed (its solver, status and joints are not touched, which Bevy's
-//! change ticks show), and wakes at the tick something does — each cause here, through the
-//! public API only, the result checked after each: the target entity or its parent moving,
-//! an ancestor moving, turning or getting a new parent, a joint or its limits edited, a
-//! setting edited, the target replaced, the pole moving, a joint added above the root, the
-//! target despawned; and a chain on another chain's joint, moved by that chain.
+//! change ticks show), and wakes at the tick something does — each cause a test of its own,
+//! on a fresh scene, through the public API only, the result checked after it: the target
+//! entity or its parent moving, an ancestor moving, turning or getting a new parent, a joint
+//! or its limits edited, a setting edited, the target replaced, the pole moving, a joint
+//! added above the root, the target despawned, a goal added or removed; and a chain on
+//! another chain's joint, moved by that chain.
 
 use bevy::ecs::change_detection::Tick;
 use bevy::prelude::*;
@@ -161,13 +162,19 @@ fn on_ball(app: &App, scene: &Scene, ball: Entity, what: &str) {
     );
 }
 
-#[test]
-fn a_resting_chain_sleeps_and_every_cause_wakes_it() {
+/// A fresh scene whose chain has come to rest on its ball: each waking cause below starts
+/// from one of its own.
+fn rested() -> (App, Scene) {
     let mut app = create_app();
-    let s = spawn(&mut app);
-    rests(&mut app, &s);
-    on_ball(&app, &s, s.ball, "at first");
+    let scene = spawn(&mut app);
+    rests(&mut app, &scene);
+    on_ball(&app, &scene, scene.ball, "at first");
+    (app, scene)
+}
 
+#[test]
+fn the_target_entity_moving_wakes_it() {
+    let (mut app, s) = rested();
     let ball = s.ball;
     wakes(
         &mut app,
@@ -176,24 +183,31 @@ fn a_resting_chain_sleeps_and_every_cause_wakes_it() {
         |w| w.get_mut::<Transform>(ball).unwrap().translation.x += 0.3,
         |app| on_ball(app, &s, s.ball, "target moved"),
     );
-    // A watched entity written with the values it had: the chain is looked at, but its
-    // status, joints and pose stay untouched.
-    {
-        let before = touched(&app, &s);
-        let body = s.body;
-        app.world_mut()
-            .get_mut::<Transform>(body)
-            .unwrap()
-            .set_changed();
-        app.update();
-        app.update();
-        let after = touched(&app, &s);
-        assert_eq!(
-            after[1..],
-            before[1..],
-            "a write of the same values was news"
-        );
-    }
+}
+
+/// A watched entity written with the values it had: the chain is looked at, but its status,
+/// joints and pose stay untouched.
+#[test]
+fn a_watched_entity_written_with_the_same_values_is_no_news() {
+    let (mut app, s) = rested();
+    let before = touched(&app, &s);
+    app.world_mut()
+        .get_mut::<Transform>(s.body)
+        .unwrap()
+        .set_changed();
+    app.update();
+    app.update();
+    let after = touched(&app, &s);
+    assert_eq!(
+        after[1..],
+        before[1..],
+        "a write of the same values was news"
+    );
+}
+
+#[test]
+fn the_targets_parent_moving_wakes_it() {
+    let (mut app, s) = rested();
     let holder = s.holder;
     wakes(
         &mut app,
@@ -202,6 +216,11 @@ fn a_resting_chain_sleeps_and_every_cause_wakes_it() {
         |w| w.get_mut::<Transform>(holder).unwrap().translation.y -= 0.4,
         |app| on_ball(app, &s, s.ball, "target's parent moved"),
     );
+}
+
+#[test]
+fn an_ancestor_moving_wakes_it() {
+    let (mut app, s) = rested();
     let body = s.body;
     wakes(
         &mut app,
@@ -210,6 +229,12 @@ fn a_resting_chain_sleeps_and_every_cause_wakes_it() {
         |w| w.get_mut::<Transform>(body).unwrap().translation.x -= 0.3,
         |app| on_ball(app, &s, s.ball, "body moved"),
     );
+}
+
+#[test]
+fn an_ancestor_turning_wakes_it() {
+    let (mut app, s) = rested();
+    let body = s.body;
     wakes(
         &mut app,
         &s,
@@ -217,6 +242,12 @@ fn a_resting_chain_sleeps_and_every_cause_wakes_it() {
         |w| w.get_mut::<Transform>(body).unwrap().rotate_z(-0.5),
         |app| on_ball(app, &s, s.ball, "body turned"),
     );
+}
+
+#[test]
+fn an_ancestor_getting_a_new_parent_wakes_it() {
+    let (mut app, s) = rested();
+    let body = s.body;
     wakes(
         &mut app,
         &s,
@@ -227,6 +258,11 @@ fn a_resting_chain_sleeps_and_every_cause_wakes_it() {
         },
         |app| on_ball(app, &s, s.ball, "body reparented"),
     );
+}
+
+#[test]
+fn a_joint_edited_wakes_it() {
+    let (mut app, s) = rested();
     let elbow = s.joints[1];
     wakes(
         &mut app,
@@ -235,6 +271,11 @@ fn a_resting_chain_sleeps_and_every_cause_wakes_it() {
         |w| w.get_mut::<IkJoint>(elbow).unwrap().angle += 0.7,
         |app| on_ball(app, &s, s.ball, "joint edited"),
     );
+}
+
+#[test]
+fn a_limit_edited_wakes_it() {
+    let (mut app, s) = rested();
     let shoulder = s.joints[0];
     wakes(
         &mut app,
@@ -249,19 +290,25 @@ fn a_resting_chain_sleeps_and_every_cause_wakes_it() {
             assert!(j.angle <= j.max + 1e-6, "limit edited: {j:?}");
         },
     );
+}
+
+#[test]
+fn a_setting_edited_wakes_it() {
+    let (mut app, s) = rested();
     let chain = s.chain;
     wakes(
         &mut app,
         &s,
         "a setting edited",
-        |w| {
-            let mut j = w.get_mut::<IkJoint>(shoulder).unwrap();
-            j.max = 2.5;
-            w.get_mut::<IkChain>(chain).unwrap().settings.threshold = 1e-4;
-        },
+        |w| w.get_mut::<IkChain>(chain).unwrap().settings.threshold = 1e-4,
         |app| on_ball(app, &s, s.ball, "threshold edited"),
     );
-    let other = s.other;
+}
+
+#[test]
+fn the_target_replaced_wakes_it() {
+    let (mut app, s) = rested();
+    let (chain, other) = (s.chain, s.other);
     wakes(
         &mut app,
         &s,
@@ -269,12 +316,17 @@ fn a_resting_chain_sleeps_and_every_cause_wakes_it() {
         |w| w.get_mut::<IkChain>(chain).unwrap().target = IkTarget::Entity(other),
         |app| on_ball(app, &s, s.other, "target replaced"),
     );
-    let pole = s.pole;
+}
+
+#[test]
+fn the_pole_moving_across_wakes_it_and_the_elbow_follows() {
+    let (mut app, s) = rested();
+    let (shoulder, ball, pole) = (s.joints[0], s.ball, s.pole);
     let side = |app: &App| {
         // Which side of the root–target line the elbow lies on.
         let root = world_point(app, s.joints[0]);
         let elbow = world_point(app, s.joints[1]);
-        let target = world_point(app, s.other);
+        let target = world_point(app, s.ball);
         (target - root).perp_dot(elbow - root).signum()
     };
     let was = side(&app);
@@ -284,22 +336,25 @@ fn a_resting_chain_sleeps_and_every_cause_wakes_it() {
         "the pole moving across",
         |w| {
             // Far off the root–target line, on the side the elbow is not.
-            let root = w
-                .get::<GlobalTransform>(shoulder)
-                .unwrap()
-                .translation()
-                .truncate();
-            let target = w
-                .get::<GlobalTransform>(other)
-                .unwrap()
-                .translation()
-                .truncate();
+            let at = |e: Entity| {
+                w.get::<GlobalTransform>(e)
+                    .unwrap()
+                    .translation()
+                    .truncate()
+            };
+            let (root, target) = (at(shoulder), at(ball));
             let across = (root + target) / 2.0 - (target - root).perp().normalize() * 2.0 * was;
             w.get_mut::<Transform>(pole).unwrap().translation = across.extend(0.0);
         },
-        |app| on_ball(app, &s, s.other, "pole moved"),
+        |app| on_ball(app, &s, s.ball, "pole moved"),
     );
     assert_ne!(side(&app), was, "the elbow did not follow the pole across");
+}
+
+#[test]
+fn a_joint_added_above_the_root_wakes_it_and_joins() {
+    let (mut app, s) = rested();
+    let (body, chain) = (s.body, s.chain);
     wakes(
         &mut app,
         &s,
@@ -310,20 +365,61 @@ fn a_resting_chain_sleeps_and_every_cause_wakes_it() {
         |app| {
             let joints = app.world().get::<IkChainJoints>(chain).map(|j| j.len());
             assert_eq!(joints, Some(4), "the body did not join the chain");
-            on_ball(app, &s, s.other, "joint added");
+            on_ball(app, &s, s.ball, "joint added");
         },
     );
+}
+
+#[test]
+fn the_target_despawned_wakes_it_to_say_so() {
+    let (mut app, s) = rested();
+    let (ball, chain) = (s.ball, s.chain);
     wakes(
         &mut app,
         &s,
         "the target despawned",
         |w| {
-            w.entity_mut(other).despawn();
+            w.entity_mut(ball).despawn();
         },
         |app| {
             let st = status(app, chain);
             assert_eq!(st.invalid(), Some(IkInvalid::TargetGone), "{st:?}");
         },
+    );
+}
+
+#[test]
+fn a_goal_added_wakes_it() {
+    let (mut app, s) = rested();
+    let chain = s.chain;
+    wakes(
+        &mut app,
+        &s,
+        "an aim added",
+        |w| {
+            w.entity_mut(chain).insert(IkAim::angle(1.0));
+        },
+        |app| {
+            let st = status(app, chain);
+            assert!(st.state.is_finished(), "{st:?}");
+            assert!(st.angle_error.is_finite(), "{st:?}");
+        },
+    );
+}
+
+#[test]
+fn a_goal_removed_wakes_it() {
+    let (mut app, s) = rested();
+    let chain = s.chain;
+    // The elbow's pole taken away: the next run is free to bend either way, and reaches.
+    wakes(
+        &mut app,
+        &s,
+        "the bend removed",
+        |w| {
+            w.entity_mut(chain).remove::<IkBend>();
+        },
+        |app| on_ball(app, &s, s.ball, "bend removed"),
     );
 }
 
