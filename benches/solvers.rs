@@ -34,7 +34,7 @@ use bevy_ik2d::solver::{
 };
 use serde_json::{Value, json};
 
-use common::{TOLERANCE, quantile, reachable_targets, settings, sorted, timed_solve};
+use common::{TOLERANCE, quantile, reachable_targets, settings, sorted, target_count, timed_solve};
 
 /// Counts heap allocations, to show that solver iterations make none.
 struct Counting;
@@ -955,10 +955,7 @@ fn ecs_section(file: &ArmFile, targets: &[Point]) -> (Vec<Value>, Value) {
 
 fn main() {
     // `cargo bench` passes `--bench`; a filter argument is not supported.
-    let count: usize = std::env::var("ARM_IK_BENCH_TARGETS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(10_000);
+    let count = target_count();
     let file = ArmFile::builtin();
     let chain = file.chain();
     let mut rng = Rng::new(0x5EED_2026);

@@ -934,6 +934,16 @@ fn last_link_angle(app: &App, last_joint: Entity, chain: Entity) -> f32 {
     d.y.atan2(d.x)
 }
 
+/// A goal the three-joint skeleton can meet: where its end effector is and which way its
+/// last link points with the joints at `angles`, as Bevy propagates them; the joints are
+/// put back at rest.
+fn pose_goal(app: &mut App, joints: &[Entity], chain: Entity, angles: &[f32]) -> (Vec2, f32) {
+    let at = tip_at(app, joints, chain, angles);
+    let angle = last_link_angle(app, joints[2], chain);
+    tip_at(app, joints, chain, &[0.0, 0.0, 0.0]);
+    (at, angle)
+}
+
 fn angle_between(a: f32, b: f32) -> f32 {
     let d = (a - b).rem_euclid(std::f32::consts::TAU);
     d.min(std::f32::consts::TAU - d)
@@ -992,8 +1002,7 @@ fn the_status_says_which_goal_was_given_up() {
     let mut app = create_app();
     let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
     app.update();
-    let reachable = tip_at(&mut app, &joints, chain, &[0.3, -1.0, 0.4]);
-    let angle = last_link_angle(&app, joints[2], chain);
+    let (reachable, angle) = pose_goal(&mut app, &joints, chain, &[0.3, -1.0, 0.4]);
     let ended = Arc::new(Mutex::new(Vec::new()));
     let seen = ended.clone();
     app.add_observer(move |e: On<IkRunEnded>| seen.lock().unwrap().push(*e.event()));
@@ -1030,9 +1039,7 @@ fn a_goal_removed_wakes_the_chain_and_is_gone() {
     let mut app = create_app();
     let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
     app.update();
-    let reachable = tip_at(&mut app, &joints, chain, &[0.3, -1.0, 0.4]);
-    let angle = last_link_angle(&app, joints[2], chain);
-    tip_at(&mut app, &joints, chain, &[0.0, 0.0, 0.0]);
+    let (reachable, angle) = pose_goal(&mut app, &joints, chain, &[0.3, -1.0, 0.4]);
     set_target(&mut app, chain, IkTarget::Point(reachable));
     put(&mut app, chain, IkAim::angle(angle + std::f32::consts::PI));
     let s = run_to_end(&mut app, chain, &joints);
@@ -1074,9 +1081,7 @@ fn a_mirrored_body_points_its_hand_where_asked() {
         app.update();
         app.update();
         // A goal the flipped body can meet: the pose of some in-limit angles, read back.
-        let at = tip_at(&mut app, &joints, chain, &[0.2, -0.7, -0.3]);
-        let angle = last_link_angle(&app, joints[2], chain);
-        tip_at(&mut app, &joints, chain, &[0.0, 0.0, 0.0]);
+        let (at, angle) = pose_goal(&mut app, &joints, chain, &[0.2, -0.7, -0.3]);
         set_target(&mut app, chain, IkTarget::Point(at));
         put(&mut app, chain, IkAim::angle(angle));
         let s = run_to_end(&mut app, chain, &joints);

@@ -7,6 +7,14 @@ use bevy_ik2d::solver::{
     Chain, Method, Point, Run, Solve, SolverSettings, SplitMix64, random_pose,
 };
 
+/// How many targets a set holds: `ARM_IK_BENCH_TARGETS`, or 10,000.
+pub fn target_count() -> usize {
+    std::env::var("ARM_IK_BENCH_TARGETS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(10_000)
+}
+
 /// A solve counts as reached within this distance, world units.
 pub const TOLERANCE: f64 = 1e-4;
 

@@ -13,7 +13,7 @@ mod common;
 
 use arm_ik::arm_file::ArmFile;
 use bevy_ik2d::solver::{Chain, Method, Point, Run, SolverSettings, SplitMix64 as Rng};
-use common::{TOLERANCE, quantile, reachable_targets, settings, sorted, timed_solve};
+use common::{TOLERANCE, quantile, reachable_targets, settings, sorted, target_count, timed_solve};
 
 /// The `k` crate's chain for the same arm: revolute joints about +z (counter-clockwise),
 /// each at the top centre of its parent, the same limits, a fixed tip.
@@ -157,10 +157,7 @@ fn k_one(
 }
 
 fn main() {
-    let count: usize = std::env::var("ARM_IK_BENCH_TARGETS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(10_000);
+    let count = target_count();
     let file = ArmFile::builtin();
     let chain = file.chain();
     let reachable = reachable_targets(&chain, &mut Rng::new(0x5EED_2026), count);
