@@ -291,8 +291,9 @@ fn a_default_chain_tracks_a_figure_eight_without_a_jump() {
     );
 }
 
-/// A joint's own speed limit holds where it is lower than its chain's; an odd value (NaN, a
-/// negative speed) is mended, never a NaN pose.
+/// A joint's own speed limit holds where it is lower than its chain's; 0 holds the chain
+/// still; a bad chain limit (NaN, a negative speed) is refused and the last good one kept,
+/// never a NaN pose; a joint's NaN limit is none.
 #[test]
 fn a_joint_speed_limit_and_odd_speeds() {
     let mut app = app_at(64.0);
@@ -312,15 +313,24 @@ fn a_joint_speed_limit_and_odd_speeds() {
         last = now;
     }
     assert!(status(&app, chain).speed_limited);
-    // Below 0: the chain holds still, and says the speed limit holds it.
-    put(&mut app, chain, IkSpeedLimit(-1.0));
+    // 0: the chain holds still, and says the speed limit holds it.
+    put(&mut app, chain, IkSpeedLimit(0.0));
     app.update();
     let held = angles(&app, &joints);
     app.update();
     assert_eq!(angles(&app, &joints), held);
     assert!(status(&app, chain).speed_limited);
-    // NaN: the default limit.
-    put(&mut app, chain, IkSpeedLimit(f32::NAN));
+    // Below 0 and NaN: refused, the chain keeps the 0 it had.
+    for bad in [-1.0, f32::NAN] {
+        put(&mut app, chain, IkSpeedLimit(bad));
+        for _ in 0..3 {
+            app.update();
+            assert_eq!(angles(&app, &joints), held, "{bad}");
+        }
+        assert!(status(&app, chain).speed_limited);
+    }
+    // The default again, and a joint's NaN limit (none): it moves on at the chain's.
+    put(&mut app, chain, IkSpeedLimit::DEFAULT);
     app.world_mut()
         .get_mut::<IkJoint>(joints[0])
         .unwrap()
@@ -378,7 +388,7 @@ fn a_soft_reach_eases_the_end_towards_full_extension() {
         );
         last = now;
     }
-    // Odd values are off, not a NaN target.
+    // A bad value is refused (the chain keeps the soft reach it had), not a NaN target.
     put(&mut app, chain, IkSoftReach(f32::NAN));
     assert!((tip_distance_for(&mut app, reach + 1.0) - reach).abs() < 2e-3);
     assert_eq!(status(&app, chain).invalid(), None);
@@ -539,11 +549,15 @@ mod animation {
         app.update();
         assert!(drawn_tip(&app, elbow).distance(Vec2::new(0.9, 1.1)) < 2e-3);
         assert_eq!(status(&app, elbow).state, IkState::Reached);
-        // NaN is 1; outside the range is held to it.
-        put(&mut app, elbow, IkWeight(f32::NAN));
-        app.update();
-        assert!(drawn_tip(&app, elbow).distance(Vec2::new(0.9, 1.1)) < 2e-3);
-        put(&mut app, elbow, IkWeight(-3.0));
+        // NaN and a weight outside [0, 1] are refused: the chain keeps the 1 it had.
+        for bad in [f32::NAN, -3.0, 1.5] {
+            put(&mut app, elbow, IkWeight(bad));
+            app.update();
+            let d = drawn_tip(&app, elbow).distance(Vec2::new(0.9, 1.1));
+            assert!(d < 2e-3, "{bad}: the tip is {d} from the target");
+        }
+        // And 0 is the clip alone.
+        put(&mut app, elbow, IkWeight(0.0));
         app.update();
         let (now, t) = (shown(&app), seek(&app));
         assert!(wrap(now[0] - clip_angle(swings[0], t)).abs() < 1e-3);

@@ -1193,8 +1193,9 @@ fn a_posture_keeps_a_tail_natural_and_reaches_what_it_reached() {
 /// Odd values in the goals: a NaN or negative aim weight or threshold, an infinite aim
 /// angle, a NaN pole, a posture weight above 1 or NaN, NaN and negative stiffnesses and
 /// preferred angles. Each case, on a fresh chain, gives a finite pose within the limits and
-/// a status that says where the run stands (a NaN pole or a non-finite aim angle refused
-/// with its cause), never a NaN angle, and no case starts a run at every tick.
+/// a status that says where the run stands (a bad weight or threshold refused for the
+/// default, a NaN pole or a non-finite aim angle refused with its cause), never a NaN
+/// angle, and no case starts a run at every tick.
 #[test]
 fn odd_goal_values_give_a_finite_pose_or_a_clear_status() {
     type Edit = fn(&mut World, Entity, &[Entity]);

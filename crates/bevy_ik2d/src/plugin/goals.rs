@@ -68,12 +68,10 @@ pub enum IkBend {
 pub struct IkAim {
     /// Where the last link is to point.
     pub direction: IkAimDirection,
-    /// The share of the angle error each iteration asks for, 0 to 1. Default 1. NaN is the
-    /// default; a value outside is held to the range.
+    /// The share of the angle error each iteration asks for, 0 to 1. Default 1.
     pub weight: f32,
-    /// A run is reached only when the last link's angle is within this of the aim, radians.
-    /// Default [`IkAim::DEFAULT_THRESHOLD`] (about half a degree); NaN is the default,
-    /// below 0 is 0.
+    /// A run is reached only when the last link's angle is within this of the aim, radians,
+    /// ≥ 0. Default [`IkAim::DEFAULT_THRESHOLD`] (about half a degree).
     pub threshold: f32,
 }
 
@@ -124,24 +122,6 @@ impl IkAim {
             ..self
         }
     }
-
-    /// The weight as the solver takes it: NaN 1, held to [0, 1].
-    pub(super) fn mended_weight(&self) -> f64 {
-        if self.weight.is_nan() {
-            1.0
-        } else {
-            f64::from(self.weight).clamp(0.0, 1.0)
-        }
-    }
-
-    /// The threshold as the solver takes it: NaN the default, below 0 is 0.
-    pub(super) fn mended_threshold(&self) -> f64 {
-        if self.threshold.is_nan() {
-            f64::from(Self::DEFAULT_THRESHOLD)
-        } else {
-            f64::from(self.threshold).max(0.0)
-        }
-    }
 }
 
 /// A natural pose: once a run has met its goals, the joints the goals leave free are pulled
@@ -158,7 +138,7 @@ impl IkAim {
 #[derive(Component, Debug, Clone, Copy, PartialEq, Reflect)]
 #[reflect(Component, Debug, Clone, PartialEq)]
 pub struct IkPosture {
-    /// The pull, 0 to 1 (0: none). NaN is none; a value outside is held to the range.
+    /// The pull, 0 to 1 (0: none).
     pub weight: f32,
 }
 
@@ -179,7 +159,7 @@ impl IkPosture {
 ///
 /// Every [`IkChain`](super::IkChain) has one (a required component) of
 /// [`IkSpeedLimit::DEFAULT`], 10 rad/s; remove it to lift the limit (each joint's own
-/// still holds). NaN is the default; below 0 is 0 (the chain holds still).
+/// still holds), or write `f32::INFINITY`. 0 holds the chain still.
 ///
 /// ```
 /// # use bevy::prelude::*;
@@ -196,15 +176,6 @@ impl IkSpeedLimit {
     /// The limit a chain starts with, radians per second: no joint turns more than
     /// 10 / 64 ≈ 0.16 rad in a tick at 64 ticks a second.
     pub const DEFAULT: Self = Self(solver::DEFAULT_MAX_SPEED as f32);
-
-    /// The limit as the plugin takes it, radians per second (NaN the default, below 0 is 0).
-    pub(super) fn mended(limit: Option<&Self>) -> f64 {
-        match limit {
-            None => f64::INFINITY,
-            Some(Self(speed)) if speed.is_nan() => solver::DEFAULT_MAX_SPEED,
-            Some(&Self(speed)) => f64::from(speed).max(0.0),
-        }
-    }
 }
 
 impl Default for IkSpeedLimit {
@@ -216,7 +187,7 @@ impl Default for IkSpeedLimit {
 /// A soft reach, world units: as the target goes beyond `reach − distance` from the root
 /// joint, the end follows it less and less, arriving at full extension only when the
 /// target is `distance` beyond it, so that the chain does not snap straight. Without it,
-/// off. NaN or below 0 is off; above the reach is the reach.
+/// off. Finite and ≥ 0; above the reach is the reach.
 ///
 /// ```
 /// # use bevy::prelude::*;
@@ -228,22 +199,12 @@ impl Default for IkSpeedLimit {
 #[reflect(Component, Debug, Clone, PartialEq)]
 pub struct IkSoftReach(pub f32);
 
-impl IkSoftReach {
-    /// The soft reach as the plugin takes it, world units (none, NaN or below 0: 0).
-    pub(super) fn mended(soft: Option<&Self>) -> f64 {
-        match soft {
-            Some(&Self(distance)) if distance > 0.0 => f64::from(distance),
-            _ => 0.0,
-        }
-    }
-}
-
 /// How much of the IK pose is shown over the pose the hierarchy already has (Bevy's
 /// `AnimationPlayer`'s, or a game's own `Transform` rotations), 0 to 1 (0: the animation
 /// alone). Each joint's rotation is the shortest-arc blend of the two, set after
 /// `AnimationSystems` and before transform propagation; the IK keeps solving at every
 /// weight, so nothing is lost when the weight goes to 0 and back. Without it, 1: the IK
-/// alone. NaN is 1; a value outside is held to the range.
+/// alone.
 ///
 /// ```
 /// # use bevy::prelude::*;
@@ -255,16 +216,6 @@ impl IkSoftReach {
 #[derive(Component, Debug, Clone, Copy, PartialEq, Reflect)]
 #[reflect(Component, Debug, Clone, PartialEq)]
 pub struct IkWeight(pub f32);
-
-impl IkWeight {
-    /// The weight as the plugin takes it: none or NaN 1, held to [0, 1].
-    pub(super) fn mended(weight: Option<&Self>) -> f32 {
-        match weight {
-            Some(&Self(w)) if !w.is_nan() => w.clamp(0.0, 1.0),
-            _ => 1.0,
-        }
-    }
-}
 
 /// A chain's goals beside its position, as one query item: each absent component is that
 /// goal off.
@@ -278,6 +229,19 @@ pub(super) struct ChainGoals {
     pub(super) weight: Option<Ref<'static, IkWeight>>,
 }
 
+/// A value a game wrote, taken if `ok`; else refused: warned about where it was written
+/// (`changed` since the plugin last looked), naming the chain and the field, and `kept`
+/// (the chain's last good value) used instead.
+fn take(chain: Entity, field: &str, value: f32, ok: bool, changed: bool, kept: f32) -> f32 {
+    if ok {
+        return value;
+    }
+    if changed {
+        warn!("IK chain {chain}: {field} = {value} is out of range; keeping {kept}");
+    }
+    kept
+}
+
 impl ChainGoalsItem<'_, '_> {
     /// Whether a goal was added or edited since the system last ran.
     pub(super) fn is_changed(&self) -> bool {
@@ -289,38 +253,107 @@ impl ChainGoalsItem<'_, '_> {
             || self.weight.as_ref().is_some_and(Ref::is_changed)
     }
 
-    /// The goals' values, as the stages take them.
-    pub(super) fn values(&self) -> Goals {
+    /// The goals of `chain` as they stand, each value out of its range refused ([`take`]):
+    /// the chain keeps the value `last` (its goals at the last tick) holds for it, or the
+    /// default for a goal it did not have.
+    pub(super) fn read(&self, chain: Entity, last: &Goals) -> Goals {
+        let unit = |v: f32| (0.0..=1.0).contains(&v);
+        let aim = self.aim.as_ref().map(|aim| {
+            let was = last.aim.unwrap_or(IkAim::new(aim.direction));
+            let changed = aim.is_changed();
+            IkAim {
+                direction: aim.direction,
+                weight: take(
+                    chain,
+                    "IkAim::weight",
+                    aim.weight,
+                    unit(aim.weight),
+                    changed,
+                    was.weight,
+                ),
+                threshold: take(
+                    chain,
+                    "IkAim::threshold",
+                    aim.threshold,
+                    aim.threshold.is_finite() && aim.threshold >= 0.0,
+                    changed,
+                    was.threshold,
+                ),
+            }
+        });
+        let posture = self.posture.as_ref().map_or(0.0, |p| {
+            take(
+                chain,
+                "IkPosture::weight",
+                p.weight,
+                unit(p.weight),
+                p.is_changed(),
+                last.posture,
+            )
+        });
+        let max_speed = self.speed.as_ref().map_or(f32::INFINITY, |s| {
+            take(
+                chain,
+                "IkSpeedLimit",
+                s.0,
+                s.0 >= 0.0,
+                s.is_changed(),
+                last.max_speed,
+            )
+        });
+        let softness = self.soft.as_ref().map_or(0.0, |s| {
+            let ok = s.0.is_finite() && s.0 >= 0.0;
+            take(chain, "IkSoftReach", s.0, ok, s.is_changed(), last.softness)
+        });
+        let weight = self.weight.as_ref().map_or(1.0, |w| {
+            take(
+                chain,
+                "IkWeight",
+                w.0,
+                unit(w.0),
+                w.is_changed(),
+                last.weight,
+            )
+        });
         Goals {
             bend: self.bend.as_deref().copied(),
-            aim: self.aim.as_deref().copied(),
-            posture: self.posture.as_ref().map_or(0.0, |p| {
-                if p.weight.is_nan() {
-                    0.0
-                } else {
-                    f64::from(p.weight).clamp(0.0, 1.0)
-                }
-            }),
-            max_speed: IkSpeedLimit::mended(self.speed.as_deref()),
-            softness: IkSoftReach::mended(self.soft.as_deref()),
-            weight: IkWeight::mended(self.weight.as_deref()),
+            aim,
+            posture,
+            max_speed,
+            softness,
+            weight,
         }
     }
 }
 
-/// A chain's goals beside its position, mended (see each component's documentation).
+/// A chain's goals beside its position, as the stages take them: every value in its range.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct Goals {
     pub(super) bend: Option<IkBend>,
+    /// Its weight in [0, 1] and its threshold ≥ 0.
     pub(super) aim: Option<IkAim>,
-    /// The posture's pull, 0 to 1.
-    pub(super) posture: f64,
+    /// The posture's pull, 0 to 1 (0: none).
+    pub(super) posture: f32,
     /// Radians per second (infinite: no limit).
-    pub(super) max_speed: f64,
+    pub(super) max_speed: f32,
     /// World units (0: off).
-    pub(super) softness: f64,
+    pub(super) softness: f32,
     /// 0 to 1.
     pub(super) weight: f32,
+}
+
+impl Default for Goals {
+    /// A new chain's: no goal, but the speed limit every chain starts with.
+    fn default() -> Self {
+        Self {
+            bend: None,
+            aim: None,
+            posture: 0.0,
+            max_speed: IkSpeedLimit::DEFAULT.0,
+            softness: 0.0,
+            weight: 1.0,
+        }
+    }
 }
 
 /// Filters the chains one of whose goals was added or edited.

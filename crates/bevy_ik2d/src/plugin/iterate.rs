@@ -14,6 +14,16 @@ use super::state::{IkChainShown, IkChainSolver, IkWritten, for_each_chain};
 use super::wake::IkWake;
 use crate::solver::{self, Solve};
 
+/// What the solve stage reads and writes of a chain.
+type SolvedChain = (
+    Entity,
+    Ref<'static, IkChain>,
+    ChainGoals,
+    &'static mut IkChainSolver,
+    &'static mut IkStatus,
+    &'static mut IkChainShown,
+);
+
 /// Reads each chain that is due (its target moved, say), then runs each moving chain's
 /// iterations for this tick, up to its
 /// [`IkChain::iterations_per_tick`] (or the steps [`IkControl`] allows while paused), then
@@ -26,13 +36,7 @@ pub(super) fn solve_chains(
     mut written: ResMut<IkWritten>,
     found: Res<IkWake>,
     reader: JointReader,
-    mut chains: Query<(
-        Ref<IkChain>,
-        ChainGoals,
-        &mut IkChainSolver,
-        &mut IkStatus,
-        &mut IkChainShown,
-    )>,
+    mut chains: Query<SolvedChain>,
 ) {
     let allowance = if control.paused {
         std::mem::take(&mut control.steps)
@@ -48,7 +52,8 @@ pub(super) fn solve_chains(
     // Set (once, so that the threads do not fight over it) when a chain is awake.
     let awake = AtomicBool::new(false);
     let wake = found.wake;
-    let step = |(chain, goals, mut solver, mut status, mut chain_shown): (
+    let step = |(entity, chain, goals, mut solver, mut status, mut chain_shown): (
+        Entity,
         Ref<IkChain>,
         ChainGoalsItem,
         Mut<IkChainSolver>,
@@ -62,7 +67,8 @@ pub(super) fn solve_chains(
         // The status is written only where this changed it, so that a chain woken for
         // nothing (a watched entity written with the same values) is no news.
         let mut next = status.clone();
-        let goals = goals.values();
+        let goals = goals.read(entity, &solver.goals);
+        solver.goals = goals;
         if due {
             read_chain(&chain, &goals, &mut solver, &mut next, &reader);
         }
@@ -109,7 +115,7 @@ fn advance_chain(
     if budget > 0 && !run.status().is_finished() {
         run.advance(geometry, solved, &settings, budget);
     }
-    let max_speed = goals.max_speed;
+    let max_speed = f64::from(goals.max_speed);
     let heading_for = solver::pose_to_follow(run, solved);
     let share = solver::follow(geometry, settings.constraints, shown, heading_for, |i| {
         speeds[i].min(max_speed) * dt

@@ -14,6 +14,7 @@ use bevy::platform::collections::HashSet;
 use bevy::prelude::*;
 
 use super::components::{IkChain, IkInvalid, IkJoint, IkJointOf, IkState, IkStatus};
+use super::goals::Goals;
 use super::state::{
     Hierarchy, IkChainShown, IkChainSolver, IkJointRest, IkJointShown, IkShape, relative_affine,
 };
@@ -422,6 +423,7 @@ fn measure(
         offset_bits: bits(chain.offset),
         max_joints: chain.max_joints,
         bend: solver::Bend::Free,
+        goals: Goals::default(),
         aim: None,
         posture: solver::Posture::default(),
     };

@@ -226,7 +226,7 @@ pub(super) fn read_chain(
         Point::new(local.x, local.y)
     };
     solver.goal = to_frame(target_world);
-    let softness = goals.softness;
+    let softness = f64::from(goals.softness);
     let goal = if softness > 0.0 {
         let reach = solver.chain.reach();
         solver::soften(solver.chain.base, solver.goal, reach, softness / scale)
@@ -256,7 +256,7 @@ pub(super) fn read_chain(
             return;
         }
     };
-    let posture_weight = goals.posture;
+    let posture_weight = f64::from(goals.posture);
     let moved = !solver.running
         || solver.run.target() != goal
         || solver.bend != bend
@@ -363,8 +363,8 @@ fn aim_in_frame(
     // compares equal from one tick to the next and a NaN is one edit, not one a tick.
     Ok(Some(solver::Aim {
         heading: solver::heading(Point::new(local.x, local.y)),
-        weight: aim.mended_weight(),
-        threshold: aim.mended_threshold(),
+        weight: f64::from(aim.weight),
+        threshold: f64::from(aim.threshold),
     }))
 }
 

@@ -9,6 +9,7 @@ use bevy::prelude::*;
 use smallvec::SmallVec;
 
 use super::components::IkJoint;
+use super::goals::Goals;
 use crate::solver::{self, ChainRun, Point, Solve};
 
 /// The solver's state for one chain, on the chain's entity (inserted by the plugin): a
@@ -85,6 +86,9 @@ pub struct IkChainSolver {
     pub(super) max_joints: Option<std::num::NonZeroU32>,
     /// The bend the current run was started with, in the chain's frame.
     pub(super) bend: solver::Bend,
+    /// The chain's goals at the last tick, each in its range: what a bad value written
+    /// since keeps.
+    pub(super) goals: Goals,
     /// The aim the current run was started with, in the chain's frame.
     pub(super) aim: Option<solver::Aim>,
     /// The posture the current run was started with (weight 0: none).
