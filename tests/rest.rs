@@ -205,6 +205,28 @@ fn a_watched_entity_written_with_the_same_values_is_no_news() {
     );
 }
 
+/// A game writing the chain the target it already has, every tick (as a system that sets the
+/// target from a cursor that stands still does): no new run, and its status and joints stay
+/// untouched, so game code need not guard its writes.
+#[test]
+fn the_same_target_written_again_is_no_news() {
+    let (mut app, s) = rested();
+    let before = touched(&app, &s);
+    let runs = status(&app, s.chain).runs;
+    let target = app.world().get::<IkChain>(s.chain).unwrap().target;
+    for _ in 0..5 {
+        app.world_mut().get_mut::<IkChain>(s.chain).unwrap().target = target;
+        app.update();
+    }
+    let after = touched(&app, &s);
+    assert_eq!(
+        after[1..],
+        before[1..],
+        "a write of the same target was news"
+    );
+    assert_eq!(status(&app, s.chain).runs, runs);
+}
+
 #[test]
 fn the_targets_parent_moving_wakes_it() {
     let (mut app, s) = rested();

@@ -72,8 +72,7 @@ fn follow_cursor(
     else {
         return;
     };
-    let target = IkTarget::Point(world);
-    if chain.target != target {
-        chain.target = target;
-    }
+    // Written every frame, the cursor still or not: the same target again is no news to
+    // the chain (no new run, its status untouched).
+    chain.target = IkTarget::Point(world);
 }
