@@ -21,6 +21,19 @@ pub use crate::solver::EndReason as IkEndReason;
 ///
 /// The solver writes `angle` every tick; a game may write it, or the limits, at any time
 /// and the chain picks the edit up at its next tick (starting a new run from there).
+///
+/// ```
+/// # use bevy::prelude::*;
+/// # use bevy_ik2d::prelude::*;
+/// # let mut world = World::new();
+/// # let shoulder = world.spawn(IkJoint::new()).id();
+/// // An elbow 100 units up its upper arm that bends one way only, and slowly.
+/// world.spawn((
+///     Transform::from_xyz(0.0, 100.0, 0.0),
+///     IkJoint::new().with_limits_deg(-150.0, 0.0).with_max_speed(3.0),
+///     ChildOf(shoulder),
+/// ));
+/// ```
 #[derive(Component, Debug, Clone, Copy, PartialEq, Reflect)]
 #[reflect(Component, Debug, Clone, PartialEq)]
 #[require(Transform)]
@@ -405,6 +418,24 @@ impl std::fmt::Display for IkState {
 }
 
 /// How a chain's current run is doing, for game code to read. Written by the plugin.
+///
+/// ```
+/// # use bevy::prelude::*;
+/// # use bevy_ik2d::prelude::*;
+/// fn report(chains: Query<(Entity, &IkStatus), Changed<IkStatus>>) {
+///     for (chain, status) in &chains {
+///         match status.state {
+///             IkState::Reached => info!("{chain} is there"),
+///             IkState::BestEffort { given_up, .. } => {
+///                 info!("{chain} gave up its {given_up:?}, {} away", status.distance)
+///             }
+///             IkState::Invalid(cause) => warn!("{chain}: {cause}"),
+///             IkState::Idle | IkState::Moving => {}
+///         }
+///     }
+/// }
+/// # App::new().add_systems(Update, report);
+/// ```
 #[derive(Component, Debug, Clone, Default, PartialEq, Reflect)]
 #[reflect(Component, Debug, Default, PartialEq)]
 pub struct IkStatus {
