@@ -15,7 +15,7 @@ use bevy::window::{PrimaryWindow, WindowResized};
 use crate::cli::SceneOptions;
 use crate::controls::{self, Action};
 use crate::input::{UiLayout, canvas_viewport, world_to_cursor};
-use crate::scene::{Arm, Canvas, SolverTiming};
+use crate::scene::{Arm, Canvas, MainArm, SolverTiming};
 use bevy_ik2d::plugin::{IkChainSolver, IkStatus};
 
 /// The automation asked for on the command line.
@@ -62,6 +62,7 @@ pub(super) fn plugin(app: &mut App) {
             (
                 record,
                 report_runs,
+                report_still,
                 report_resizes,
                 take_screenshots,
                 exit_when_done,
@@ -144,6 +145,27 @@ fn report_runs(arms: Query<(&IkChainSolver, &IkStatus), With<Arm>>, mut reported
                 status.restarts
             );
         }
+    }
+}
+
+/// Prints `arm_ik: drawn still` when the main arm's drawn hand (its `GlobalTransform`, as
+/// the frame shows it) stops moving: a script waits for that before a screenshot, rather
+/// than for a while.
+fn report_still(
+    arms: Query<&GlobalTransform, (With<IkChainSolver>, MainArm)>,
+    mut last: Local<Option<Vec3>>,
+    mut moving: Local<bool>,
+) {
+    let Ok(hand) = arms.single() else {
+        return;
+    };
+    let now = hand.translation();
+    let moved = last.is_none_or(|was| was != now);
+    *last = Some(now);
+    if moved {
+        *moving = true;
+    } else if std::mem::take(&mut *moving) {
+        println!("arm_ik: drawn still");
     }
 }
 

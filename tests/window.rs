@@ -375,8 +375,13 @@ fn a_person_clicks_and_the_arm_reaches() {
         (x.round(), y.round())
     };
     let shoot = |k: u32| -> Shot {
-        // The display blend trails the solver by one fixed tick.
-        std::thread::sleep(Duration::from_millis(300));
+        // The display blend trails the solver by one fixed tick: the drawn hand comes to
+        // rest after the run has ended.
+        lines.wait_for(
+            "arm_ik: drawn still",
+            Duration::from_secs(20),
+            "the drawn arm comes to rest",
+        );
         screenshot(&display, &lines, &out.join(format!("window-{k}.png")))
     };
 
