@@ -237,14 +237,14 @@ fn a_run_says_the_pose_it_started_from() {
     set_target(&mut app, chain, IkTarget::Point(first));
     run_to_end(&mut app, chain, &joints);
     let solver = app.world().get::<IkChainSolver>(chain).unwrap();
-    let ended_at = solver.solved_angles().to_vec();
+    let ended_at = solver.exact().solved.to_vec();
     let runs = status(&app, chain).runs;
     set_target(&mut app, chain, IkTarget::Point(second));
     app.update();
     let solver = app.world().get::<IkChainSolver>(chain).unwrap();
-    assert_eq!(solver.start_angles(), &ended_at[..]);
+    assert_eq!(solver.exact().start, &ended_at[..]);
     assert_ne!(
-        solver.solved_angles(),
+        solver.exact().solved,
         &ended_at[..],
         "the first tick iterated"
     );
@@ -519,10 +519,11 @@ fn every_component_is_registered_for_reflection() {
     }
 }
 
-/// Frame timeline: a chain reaches its target; at tick N a NaN damping is written; tick N
-/// starts one run (the edit) and ticks N+1.. read the same NaN as no edit.
+/// Frame timeline: a chain reaches its target; at tick N a NaN damping is written, then a
+/// damping of 0.5: the NaN is refused (no run, the chain keeps its damping, and the same NaN
+/// read again at later ticks is no edit), the good value starts one run.
 #[test]
-fn a_nan_setting_is_one_edit_not_one_a_tick() {
+fn a_nan_setting_is_refused_and_a_good_one_taken() {
     let mut app = create_app();
     let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
     app.update();
@@ -530,16 +531,26 @@ fn a_nan_setting_is_one_edit_not_one_a_tick() {
     set_target(&mut app, chain, IkTarget::Point(target));
     assert_eq!(run_to_end(&mut app, chain, &joints).state, IkState::Reached);
     let before = status(&app, chain).runs;
-    app.world_mut()
-        .get_mut::<IkChain>(chain)
-        .unwrap()
-        .settings
-        .damping = f64::NAN;
+    let set_damping = |app: &mut App, damping: f32| {
+        app.world_mut()
+            .get_mut::<IkChain>(chain)
+            .unwrap()
+            .settings
+            .damping = damping;
+    };
+    set_damping(&mut app, f32::NAN);
     for _ in 0..20 {
         app.update();
     }
     let after = status(&app, chain);
-    assert_eq!(after.runs, before + 1, "one edit, one run");
+    assert_eq!(after.runs, before, "a refused value is no edit");
+    assert_eq!(after.state, IkState::Reached, "{after:?}");
+    set_damping(&mut app, 0.5);
+    for _ in 0..20 {
+        app.update();
+    }
+    let after = status(&app, chain);
+    assert_eq!(after.runs, before + 1, "a good value, one run");
     assert_eq!(after.state, IkState::Reached, "{after:?}");
 }
 

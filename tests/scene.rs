@@ -16,7 +16,9 @@ use bevy::window::{PrimaryWindow, WindowResolution};
 use arm_ik::ArmIkPlugin;
 use arm_ik::input::UiLayout;
 use arm_ik::scene::{Arm, Comparison, RestartRun, Retarget};
-use bevy_ik2d::plugin::{IkChain, IkChainSolver, IkControl, IkJoint, IkState, IkStatus, IkTarget};
+use bevy_ik2d::plugin::{
+    IkChain, IkChainSolver, IkControl, IkJoint, IkSettings, IkState, IkStatus, IkTarget,
+};
 use bevy_ik2d::solver::{self, RunStatus, SolverSettings};
 
 const WINDOW: (u32, u32) = (1280, 800);
@@ -60,11 +62,11 @@ impl RunView {
     fn of(solver: &IkChainSolver, status: &IkStatus) -> Self {
         Self {
             status: status.state.run_status().unwrap_or(RunStatus::Moving),
-            distance: solver.distance(),
-            best_distance: solver.best_distance(),
+            distance: solver.exact().distance,
+            best_distance: solver.exact().best_distance,
             iterations: status.iterations,
-            best_angles: solver.best_angles().to_vec(),
-            target: solver.target(),
+            best_angles: solver.exact().best.to_vec(),
+            target: solver.exact().target,
         }
     }
     fn status(&self) -> RunStatus {
@@ -118,8 +120,8 @@ fn arm(app: &mut App) -> (Links, Solver, Vec2) {
         },
         Solver {
             run: RunView::of(solver, status),
-            angles: solver.angles().to_vec(),
-            chain: solver.chain().clone(),
+            angles: solver.exact().shown.to_vec(),
+            chain: solver.exact().chain.clone(),
             runs_started: status.runs,
         },
         target,
@@ -134,21 +136,21 @@ fn joints(app: &mut App) -> Vec<IkJoint> {
         .collect()
 }
 
-fn settings(app: &mut App) -> SolverSettings {
+fn settings(app: &mut App) -> IkSettings {
     let entity = main_chain(app);
     app.world().get::<IkChain>(entity).unwrap().settings
 }
 
-fn set_settings(app: &mut App, settings: SolverSettings) {
+fn set_settings(app: &mut App, settings: impl Into<IkSettings>) {
     let entity = main_chain(app);
-    app.world_mut().get_mut::<IkChain>(entity).unwrap().settings = settings;
+    app.world_mut().get_mut::<IkChain>(entity).unwrap().settings = settings.into();
 }
 
 fn set_constraints(app: &mut App, on: bool) {
     let s = settings(app);
     set_settings(
         app,
-        SolverSettings {
+        IkSettings {
             constraints: on,
             ..s
         },
@@ -667,7 +669,7 @@ fn a_saved_arm_loads_back_identically() {
     let path = dir.join("arm.ron");
     std::fs::write(&path, BUILTIN_ARM_RON).unwrap();
     let mut app = app_with_arm(&path);
-    let edited = SolverSettings {
+    let edited = IkSettings {
         method: solver::Method::Dls,
         step_fraction: 0.05,
         restarts: 2,
@@ -715,25 +717,25 @@ fn a_saved_arm_loads_back_identically() {
 fn extreme_settings_do_not_break_the_scene() {
     use arm_ik::scene::{SCENE_ITERATIONS_PER_TICK, scene_settings};
 
-    let base = scene_settings(solver::Method::default());
+    let base = IkSettings::from(scene_settings(solver::Method::default()));
     let per_tick = SCENE_ITERATIONS_PER_TICK;
     let extremes = [
         (
-            SolverSettings {
+            IkSettings {
                 threshold: 0.0,
                 ..base
             },
             per_tick,
         ),
         (
-            SolverSettings {
+            IkSettings {
                 max_iterations: 0,
                 ..base
             },
             per_tick,
         ),
         (
-            SolverSettings {
+            IkSettings {
                 max_iterations: u32::MAX,
                 stall_window: 0,
                 ..base
@@ -743,36 +745,36 @@ fn extreme_settings_do_not_break_the_scene() {
         (base, u32::MAX),
         (base, 0),
         (
-            SolverSettings {
+            IkSettings {
                 damping: 0.0,
                 ..base
             },
             per_tick,
         ),
         (
-            SolverSettings {
+            IkSettings {
                 damping: 1e9,
                 ..base
             },
             per_tick,
         ),
         (
-            SolverSettings {
-                damping: f64::NAN,
-                step_fraction: f64::NAN,
-                threshold: f64::NAN,
+            IkSettings {
+                damping: f32::NAN,
+                step_fraction: f32::NAN,
+                threshold: f32::NAN,
                 ..base
             },
             per_tick,
         ),
         (
-            SolverSettings {
+            IkSettings {
                 step_fraction: 0.0,
                 ..base
             },
             per_tick,
         ),
-        (SolverSettings::report(), per_tick),
+        (IkSettings::for_method(solver::Method::Report), per_tick),
     ];
     for (settings, per_tick) in extremes {
         let mut app = create_app();
@@ -818,8 +820,8 @@ fn the_convergence_history_follows_the_run() {
     let (history, solver, status) = q.single(app.world()).unwrap();
     let solver = Solver {
         run: RunView::of(solver, status),
-        angles: solver.angles().to_vec(),
-        chain: solver.chain().clone(),
+        angles: solver.exact().shown.to_vec(),
+        chain: solver.exact().chain.clone(),
         runs_started: 0,
     };
     let first = history.current.first().copied().unwrap();
@@ -985,7 +987,7 @@ fn the_comparison_arm_solves_the_same_target_from_the_same_start() {
         IkTarget::Point(Vec2::new(-1.0, 1.5)),
         "the same target"
     );
-    for (a, b) in solver.best_angles().iter().zip(&main_pose) {
+    for (a, b) in solver.exact().best.iter().zip(&main_pose) {
         assert!(
             (a - f64::from(*b)).abs() < 1e-6,
             "started from the main arm's pose"
@@ -1008,9 +1010,9 @@ fn the_comparison_arm_solves_the_same_target_from_the_same_start() {
     let (report, status, _) = q.single(app.world()).unwrap();
     assert!(status.state.is_finished());
     assert!(
-        main <= report.best_distance() + 1e-9,
+        main <= report.exact().best_distance + 1e-9,
         "limit-aware {main} vs report {}",
-        report.best_distance()
+        report.exact().best_distance
     );
 }
 
@@ -1102,7 +1104,7 @@ fn the_comparison_arm_keeps_its_own_edits_until_the_main_arms_change() {
     updates(&mut app, 3);
     assert_eq!(threshold(&app, compared), 0.01, "its own edit stands");
 
-    let main = SolverSettings {
+    let main = IkSettings {
         threshold: 0.002,
         ..settings(&mut app)
     };

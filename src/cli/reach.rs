@@ -37,7 +37,7 @@ pub fn run(arm: &Path, args: &ReachArgs) -> i32 {
     let map = reach::reach_map(&file.chain(), grid, &settings, &AtomicU32::new(0), &|| {
         false
     });
-    let pixels = crate::view::reach::colours(&map, settings.threshold, 255);
+    let pixels = crate::view::reach_map::colours(&map, settings.threshold, 255);
     if let Err(e) = write_png(&args.png, args.size, &pixels) {
         eprintln!("error: {}: cannot write the map: {e}", args.png.display());
         return 2;

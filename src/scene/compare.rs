@@ -5,8 +5,8 @@
 use bevy::prelude::*;
 
 use super::{Arm, ArmSource, MainArm, RestartRun, compared_with, spawn_arm};
-use bevy_ik2d::plugin::{IkChain, IkChainSolver, IkJoint};
-use bevy_ik2d::solver::{Method, SolverSettings};
+use bevy_ik2d::plugin::{IkChain, IkChainSolver, IkJoint, IkSettings};
+use bevy_ik2d::solver::Method;
 
 pub(super) fn plugin(app: &mut App) {
     app.init_resource::<CompareSettings>()
@@ -100,7 +100,7 @@ fn sync_comparison(
 /// own edits stand until then.
 fn follow_main_settings(
     main: MainArmChain,
-    mut seen: Local<Option<(SolverSettings, u32)>>,
+    mut seen: Local<Option<(IkSettings, u32)>>,
     mut compared: Query<(&Comparison, &mut IkChain)>,
 ) {
     let Ok((main_chain, _)) = main.single() else {

@@ -353,7 +353,7 @@ fn save_arms(
             &source.file,
             &current,
             target,
-            &chain.settings,
+            &SolverSettings::from(&chain.settings),
             chain.iterations_per_tick,
         );
         match file.save(&request.path) {

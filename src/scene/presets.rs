@@ -2,6 +2,7 @@
 //! one an arm file gives, the report's, the comparison arm's and the race's.
 
 use crate::arm_file::ArmFile;
+use bevy_ik2d::plugin::IkSettings;
 use bevy_ik2d::solver::{Method, SolverSettings};
 
 /// Iterations per fixed tick in the scene unless an arm file says otherwise: at the
@@ -42,13 +43,13 @@ pub fn report_settings(current: &SolverSettings) -> SolverSettings {
 
 /// The main arm's settings with `method` instead, using that method's own damping, stall
 /// window and restarts where the two differ (the report's λ = 0 and no stall detection).
-pub fn compared_with(main: &SolverSettings, method: Method) -> SolverSettings {
+pub fn compared_with(main: &IkSettings, method: Method) -> IkSettings {
     let mut s = *main;
     s.method = method;
     let own = if method == Method::Report {
-        Some(SolverSettings::report())
+        Some(IkSettings::for_method(Method::Report))
     } else if main.method == Method::Report {
-        Some(scene_settings(method))
+        Some(IkSettings::from(scene_settings(method)))
     } else {
         None
     };

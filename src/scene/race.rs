@@ -92,9 +92,9 @@ fn race_new_runs(
     }
     race.run = status.runs;
     race.curves = race_methods(
-        solver.chain(),
-        solver.start_angles(),
-        solver.target(),
-        &chain.settings.mended(),
+        solver.exact().chain,
+        solver.exact().start,
+        solver.exact().target,
+        &SolverSettings::from(&chain.settings),
     );
 }

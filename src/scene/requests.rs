@@ -173,15 +173,15 @@ fn record_histories(
     for (solver, status, mut history) in &mut arms {
         if status.runs != history.run {
             history.run = status.runs;
-            let chain = solver.chain();
-            history.begin(chain.tip(solver.start_angles()).distance(solver.target()));
+            let run = solver.exact();
+            history.begin(run.chain.tip(run.start).distance(run.target));
         }
         if history
             .current
             .last()
             .is_some_and(|&(i, _)| i != status.iterations)
         {
-            history.record(status.iterations, solver.distance());
+            history.record(status.iterations, solver.exact().distance);
         }
     }
     if let Some(started) = timing.started.take() {

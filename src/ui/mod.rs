@@ -253,7 +253,7 @@ fn inspector_panel(
                             control.steps += 1;
                         }
                     });
-                    convergence_plot(ui, history, chain.settings.threshold);
+                    convergence_plot(ui, history, f64::from(chain.settings.threshold));
                     let mut compared = arm.compared.iter_mut().next();
                     compare_section(
                         ui,

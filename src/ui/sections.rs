@@ -11,8 +11,8 @@ use crate::scene::{
     SCENE_ITERATIONS_PER_TICK, report_settings, scene_settings, target_point,
 };
 use bevy_ik2d::plugin::{
-    IkAim, IkAimDirection, IkBend, IkChain, IkChainSolver, IkJoint, IkPosture, IkSoftReach,
-    IkSpeedLimit, IkState, IkStatus, IkWeight,
+    IkAim, IkAimDirection, IkBend, IkChain, IkChainSolver, IkJoint, IkPosture, IkSettings,
+    IkSoftReach, IkSpeedLimit, IkState, IkStatus, IkWeight,
 };
 use bevy_ik2d::solver::{Method, SolverSettings};
 
@@ -259,7 +259,7 @@ pub(super) fn solver_section(
     let mut reset = false;
     // Edited on a copy and written back only when changed, so that an untouched panel
     // leaves the chain unchanged.
-    let mut settings: SolverSettings = chain.settings;
+    let mut settings = SolverSettings::from(&chain.settings);
     let mut per_tick = chain.iterations_per_tick;
     ui.strong("Solver");
     egui::Grid::new("solver").num_columns(2).show(ui, |ui| {
@@ -336,6 +336,7 @@ pub(super) fn solver_section(
             per_tick = SCENE_ITERATIONS_PER_TICK;
         }
     });
+    let settings = IkSettings::from(&settings);
     if settings != chain.settings {
         chain.settings = settings;
     }

@@ -7,9 +7,9 @@ use bevy::mesh::{Indices, PrimitiveTopology};
 use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 
-pub mod reach;
+pub mod reach_map;
 
-pub use reach::{MAP_CELLS, ReachMap};
+pub use reach_map::{MAP_CELLS, ReachMap};
 
 use crate::controls;
 use crate::input::{UiLayout, canvas_viewport};
@@ -21,7 +21,7 @@ use bevy_ik2d::plugin::{
 use bevy_ik2d::solver::{Point, manipulability};
 
 pub(super) fn plugin(app: &mut App) {
-    reach::plugin(app);
+    reach_map::plugin(app);
     // The plugin's debug gizmos, off until G turns them on.
     app.add_plugins(IkGizmosPlugin).insert_gizmo_config(
         IkGizmos::default(),
@@ -189,7 +189,8 @@ fn draw_overlays(
                 }
             }
         }
-        let (chain, best) = (solver.chain(), solver.best_angles());
+        let run = solver.exact();
+        let (chain, best) = (run.chain, run.best);
         let n = chain.len();
         let (pivots, columns) = &mut *scratch;
         pivots.resize(n, Point::ZERO);
@@ -199,18 +200,18 @@ fn draw_overlays(
             let points = pivots
                 .iter()
                 .chain(std::iter::once(&tip))
-                .map(|p| solver.to_world(*p));
+                .map(|&p| solver.to_world(p.into()));
             gizmos.linestrip_2d(points, GHOST);
         }
         if overlays.ellipse {
             // The playground's arms are solved in the world's frame, so the ellipse's axes
             // are world directions.
-            let tip = chain.jacobian(solver.angles(), pivots, columns);
+            let tip = chain.jacobian(run.shown, pivots, columns);
             let (big, small, angle) = manipulability(columns);
             // Scaled so the report's arm shows an ellipse about its hand's size.
             let scale = 0.25 / chain.reach().max(1e-9);
             gizmos.ellipse_2d(
-                Isometry2d::new(solver.to_world(tip), Rot2::radians(angle as f32)),
+                Isometry2d::new(solver.to_world(tip.into()), Rot2::radians(angle as f32)),
                 Vec2::new((big * scale) as f32, (small * scale).max(1e-3) as f32),
                 ELLIPSE,
             );

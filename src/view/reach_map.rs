@@ -91,12 +91,12 @@ fn update_reach_map(
         return;
     };
     let constraints = ik_chain.settings.constraints;
-    let wanted = key(solver.chain(), constraints, canvas.0);
+    let wanted = key(solver.exact().chain, constraints, canvas.0);
     if map.shown_key != Some(wanted) && map.job.as_ref().is_none_or(|j| j.key != wanted) {
         if let Some(old) = map.job.take() {
             old.cancel.store(true, Ordering::Relaxed);
         }
-        let chain = solver.chain().clone();
+        let chain = solver.exact().chain.clone();
         let c = canvas.0;
         let grid = reach::Grid {
             min: Point::new(f64::from(c.min.x), f64::from(c.min.y)),

@@ -21,9 +21,9 @@ pub mod prelude {
     pub use crate::plugin::{
         IkAim, IkAimDirection, IkBend, IkChain, IkChainJoints, IkChainSolver, IkControl, IkDisplay,
         IkEndReason, IkGoal, IkInvalid, IkJoint, IkJointOf, IkPlugin, IkPosture, IkRunEnded,
-        IkSoftReach, IkSpeedLimit, IkState, IkStatus, IkSystems, IkTarget, IkWeight,
+        IkSettings, IkSoftReach, IkSpeedLimit, IkState, IkStatus, IkSystems, IkTarget, IkWeight,
     };
     #[cfg(feature = "gizmos")]
     pub use crate::plugin::{IkGizmos, IkGizmosPlugin};
-    pub use crate::solver::{Method, SolverSettings};
+    pub use crate::solver::Method;
 }

@@ -6,7 +6,8 @@ use std::num::NonZeroU32;
 use bevy::prelude::*;
 
 use super::goals::IkSpeedLimit;
-use crate::solver::{self, RunStatus, SolverSettings};
+use super::settings::IkSettings;
+use crate::solver::{self, RunStatus};
 
 /// Why a run ended short of its target: the solver's [`EndReason`](crate::solver::EndReason).
 pub use crate::solver::EndReason as IkEndReason;
@@ -211,9 +212,9 @@ pub struct IkChain {
     pub max_joints: Option<NonZeroU32>,
     /// The solver's settings: method, damping, step fraction, threshold (world units),
     /// iteration cap, stall window, restarts, constraints on or off. Default
-    /// [`SolverSettings::default`] (`limit-aware` at full steps; `two-bone`, exact, for a
+    /// [`IkSettings::default`] (`limit-aware` at full steps; `two-bone`, exact, for a
     /// chain of two joints).
-    pub settings: SolverSettings,
+    pub settings: IkSettings,
     /// Solver iterations this chain may run per tick of the plugin's schedule, ≥ 1 (0 is
     /// taken as 1); a run that needs more goes on over later ticks. Default
     /// [`IkChain::DEFAULT_ITERATIONS_PER_TICK`].
@@ -238,7 +239,7 @@ impl IkChain {
             target,
             offset: Vec2::ZERO,
             max_joints: None,
-            settings: SolverSettings::default(),
+            settings: IkSettings::default(),
             iterations_per_tick: Self::DEFAULT_ITERATIONS_PER_TICK,
         }
     }
@@ -267,9 +268,13 @@ impl IkChain {
         }
     }
 
-    /// This chain with other solver settings.
-    pub fn with_settings(self, settings: SolverSettings) -> Self {
-        Self { settings, ..self }
+    /// This chain with other solver settings (an [`IkSettings`], or the solver's own
+    /// [`SolverSettings`](crate::solver::SolverSettings)).
+    pub fn with_settings(self, settings: impl Into<IkSettings>) -> Self {
+        Self {
+            settings: settings.into(),
+            ..self
+        }
     }
 
     /// This chain with another iteration budget per tick (at least 1 is used).

@@ -8,8 +8,8 @@ use bevy::prelude::*;
 use super::components::{IkJoint, IkJointOf};
 use super::measure::IkReshaped;
 use super::resources::IkDisplay;
+use super::sleep::IkJointsMoved;
 use super::state::{IkChainShown, IkJointRest, IkJointShown, IkShape, IkWritten, joint_batches};
-use super::wake::IkJointsMoved;
 use crate::solver::wrap_angle;
 
 /// The angle of `rotation` about z, radians counter-clockwise.

@@ -29,8 +29,8 @@ use bevy::prelude::*;
 use super::IkSystems;
 use super::components::{IkState, IkStatus};
 use super::goals::IkSoftReach;
-use super::state::IkChainSolver;
-use crate::solver::{self, Point};
+use super::state::{IkChainSolver, vec2};
+use crate::solver::{self, Point, Solve};
 
 /// The config group of the IK's debug gizmos, with what to draw (all on by default). Toggle
 /// all of it with `GizmoConfigStore::config_mut::<IkGizmos>().0.enabled`.
@@ -101,8 +101,8 @@ fn draw_chains(
 ) {
     let config = gizmos.config_ext.clone();
     for (soft, solver, status) in &chains {
-        let geometry = solver.chain();
-        let angles = solver.angles();
+        let geometry = &solver.chain;
+        let angles = &solver.shown[..];
         if geometry.is_empty() || angles.len() < geometry.len() {
             continue;
         }
@@ -110,11 +110,11 @@ fn draw_chains(
         let faint = color.with_alpha(0.35);
         pivots.resize(geometry.len(), Point::ZERO);
         let tip = geometry.pivots(angles, &mut pivots);
-        let world = |p: Point| solver.to_world(p);
+        let world = |p: Point| solver.to_world(vec2(p));
         // Sizes in the frame's units: a joint's ring is a fortieth of the reach.
         let reach = geometry.reach();
         let ring = reach * 0.025;
-        let world_ring = (ring * solver.scale()) as f32;
+        let world_ring = (ring * solver.scale) as f32;
         if config.bones {
             let mut at = pivots.iter().copied().chain([tip]);
             let mut from = at.next().map(world);
@@ -155,8 +155,8 @@ fn draw_chains(
             gizmos.linestrip_2d(steps.map(world), faint);
         }
         // A chain without a target, or with one the plugin refused (NaN), has none to draw.
-        if config.targets && status.state != IkState::Idle && solver.goal().is_finite() {
-            let goal = world(solver.goal());
+        if config.targets && status.state != IkState::Idle && solver.goal.is_finite() {
+            let goal = world(solver.goal);
             let cross = 2.0 * world_ring;
             gizmos.line_2d(goal - Vec2::splat(cross), goal + Vec2::splat(cross), color);
             gizmos.line_2d(
@@ -164,19 +164,20 @@ fn draw_chains(
                 goal + Vec2::new(cross, -cross),
                 color,
             );
-            if soft && solver.target() != solver.goal() && solver.target().is_finite() {
+            let target = solver.run.target();
+            if soft && target != solver.goal && target.is_finite() {
                 gizmos.circle_2d(
-                    Isometry2d::from_translation(world(solver.target())),
+                    Isometry2d::from_translation(world(target)),
                     world_ring,
                     faint,
                 );
             }
-            if let Some(aim) = solver.aim() {
+            if let Some(aim) = solver.aim {
                 let along = solver::direction(aim.heading) * (0.2 * reach);
-                let end = world(solver.goal() + along);
+                let end = world(solver.goal + along);
                 gizmos.arrow_2d(goal, end, color);
             }
-            if let solver::Bend::Toward(pole) = solver.bend()
+            if let solver::Bend::Toward(pole) = solver.bend
                 && pole.is_finite()
             {
                 gizmos.circle_2d(

@@ -8,10 +8,10 @@ use bevy::prelude::*;
 
 use super::components::{IkChain, IkStatus};
 use super::goals::{ChainGoals, ChainGoalsItem, Goals};
-use super::read::{JointReader, frame_settings, read_chain, read_due, write_status};
+use super::read::{JointReader, frame_settings, read_chain, write_status};
 use super::resources::IkControl;
+use super::sleep::{IkWake, Phase, read_due};
 use super::state::{IkChainShown, IkChainSolver, IkWritten, for_each_chain};
-use super::wake::IkWake;
 use crate::solver::{self, Solve};
 
 /// What the solve stage reads and writes of a chain.
@@ -61,7 +61,7 @@ pub(super) fn solve_chains(
         Mut<IkChainShown>,
     )| {
         let due = read_due(&chain, &goals, &solver, wake, &reader);
-        if solver.resting && !due {
+        if solver.phase.resting() && !due {
             return;
         }
         // The status is written only where this changed it, so that a chain woken for
@@ -70,9 +70,9 @@ pub(super) fn solve_chains(
         let goals = goals.read(entity, &solver.goals);
         solver.goals = goals;
         if due {
-            read_chain(&chain, &goals, &mut solver, &mut next, &reader);
+            read_chain(entity, &chain, &goals, &mut solver, &mut next, &reader);
         }
-        if !solver.resting {
+        if !solver.phase.resting() {
             if !awake.load(Ordering::Relaxed) {
                 awake.store(true, Ordering::Relaxed);
             }
@@ -97,12 +97,11 @@ fn advance_chain(
     dt: f64,
 ) {
     solver.previous.clone_from(&solver.shown);
-    if !solver.running || solver.settled {
+    if !solver.phase.runs_on() {
         // Shown as it stands from now on: asleep until something wakes it.
-        solver.resting = true;
         return;
     }
-    let settings = frame_settings(&chain.settings, solver.scale, solver.joints.len());
+    let settings = frame_settings(&solver.settings, solver.scale, solver.joints.len());
     let budget = chain.iterations_per_tick.max(1).min(allowance);
     let IkChainSolver {
         chain: geometry,
@@ -122,10 +121,10 @@ fn advance_chain(
     });
     let caught_up = share >= 1.0;
     let run_status = run.status();
-    solver.settled = run_status.is_finished() && caught_up;
-    write_status(status, solver, chain, run_status, caught_up);
+    write_status(status, solver, run_status, caught_up);
     // A run that ended within its first tick in the state the chain was already in (a
     // tracking chain keeping up with its target) is no news.
     let first_tick_from = solver.started_from.take();
-    solver.ended = solver.settled && first_tick_from != Some(status.state);
+    let news = first_tick_from != Some(status.state);
+    solver.phase = Phase::of_run(run_status.is_finished(), caught_up, news);
 }

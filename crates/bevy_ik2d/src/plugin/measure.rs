@@ -15,10 +15,11 @@ use bevy::prelude::*;
 
 use super::components::{IkChain, IkInvalid, IkJoint, IkJointOf, IkState, IkStatus};
 use super::goals::Goals;
+use super::settings;
+use super::sleep::{Due, Phase, Wake};
 use super::state::{
     Hierarchy, IkChainShown, IkChainSolver, IkJointRest, IkJointShown, IkShape, relative_affine,
 };
-use super::wake::Wake;
 use crate::solver::{self, ChainRun, Point, wrap_angle};
 
 /// The hierarchy as measuring sees it.
@@ -402,12 +403,14 @@ fn measure(
         previous: angles.clone(),
         shown: angles.clone(),
         speeds,
-        settled: false,
-        resting: false,
+        phase: Phase::Stopped,
+        due: Due {
+            read: true,
+            shown: true,
+            edited: false,
+        },
         watch: Vec::new(),
         read_tick: Tick::default(),
-        unread: true,
-        touched: true,
         started_from: None,
         // The chain's read, due at once, takes its weight.
         weight: 1.0,
@@ -416,10 +419,8 @@ fn measure(
         run: ChainRun::default(),
         scale: 1.0,
         frame: Affine3A::IDENTITY,
-        edited: false,
-        ended: false,
-        running: false,
         seen: chain.settings,
+        settings: settings::take(end, &chain.settings, &solver::SolverSettings::default()),
         offset_bits: bits(chain.offset),
         max_joints: chain.max_joints,
         bend: solver::Bend::Free,

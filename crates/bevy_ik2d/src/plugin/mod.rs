@@ -68,8 +68,9 @@ mod measure;
 mod prepare;
 mod read;
 mod resources;
+mod settings;
+mod sleep;
 mod state;
-mod wake;
 mod writeback;
 
 pub use components::{
@@ -80,7 +81,8 @@ pub use components::{
 pub use gizmos::{IkGizmos, IkGizmosPlugin, status_color};
 pub use goals::{IkAim, IkAimDirection, IkBend, IkPosture, IkSoftReach, IkSpeedLimit, IkWeight};
 pub use resources::{IkControl, IkDisplay};
-pub use state::IkChainSolver;
+pub use settings::IkSettings;
+pub use state::{IkChainSolver, SolverView};
 
 /// The plugin's system sets, chained in its schedule in this order.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -143,20 +145,20 @@ impl Plugin for IkPlugin {
         app.insert_resource(IkDisplay { smoothing: fixed })
             .init_resource::<IkControl>()
             .init_resource::<state::IkWritten>()
-            .init_resource::<wake::IkWake>()
+            .init_resource::<sleep::IkWake>()
             .init_resource::<measure::IkReshaped>()
-            .init_resource::<wake::IkHierarchyNews>()
-            .init_resource::<wake::IkJointsMoved>()
+            .init_resource::<sleep::IkHierarchyNews>()
+            .init_resource::<sleep::IkJointsMoved>()
             .init_resource::<display::IkNewJoints>()
-            .add_observer(wake::note_new_parent)
-            .add_observer(wake::note_new_joint)
+            .add_observer(sleep::note_new_parent)
+            .add_observer(sleep::note_new_joint)
             .add_observer(display::note_joint_to_show)
-            .add_observer(wake::note_goal_removed::<IkBend>)
-            .add_observer(wake::note_goal_removed::<IkAim>)
-            .add_observer(wake::note_goal_removed::<IkPosture>)
-            .add_observer(wake::note_goal_removed::<IkSpeedLimit>)
-            .add_observer(wake::note_goal_removed::<IkSoftReach>)
-            .add_observer(wake::note_goal_removed::<IkWeight>)
+            .add_observer(sleep::note_goal_removed::<IkBend>)
+            .add_observer(sleep::note_goal_removed::<IkAim>)
+            .add_observer(sleep::note_goal_removed::<IkPosture>)
+            .add_observer(sleep::note_goal_removed::<IkSpeedLimit>)
+            .add_observer(sleep::note_goal_removed::<IkSoftReach>)
+            .add_observer(sleep::note_goal_removed::<IkWeight>)
             .add_observer(measure::unlink_chain::<Insert>)
             .add_observer(measure::unlink_chain::<Remove>)
             .configure_sets(

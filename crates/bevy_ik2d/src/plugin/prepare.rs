@@ -10,8 +10,8 @@ use super::measure::{
     Measured, ShapeChanges, Skeleton, measure_and_link, measured_status, unlink_path, unmeasurable,
 };
 use super::read::JointEdits;
+use super::sleep::Wakers;
 use super::state::{IkChainShown, IkChainSolver};
-use super::wake::Wakers;
 
 /// Measures changed and new chains and takes the joints' edits: see the module's
 /// documentation.

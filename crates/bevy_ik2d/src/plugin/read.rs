@@ -11,10 +11,11 @@ use bevy::prelude::*;
 use super::components::{
     IkChain, IkGoal, IkInvalid, IkJoint, IkJointOf, IkState, IkStatus, IkTarget,
 };
-use super::goals::{ChainGoalsItem, Goals, IkAim, IkAimDirection, IkBend};
+use super::goals::{Goals, IkAim, IkAimDirection, IkBend};
 use super::measure::Measured;
+use super::settings;
+use super::sleep::Phase;
 use super::state::{Hierarchy, IkChainSolver, IkJointRest, IkWritten, watched_affine};
-use super::wake::Wake;
 use crate::solver::{self, Point, RunStatus, Solve};
 
 /// The joints edited since the plugin last wrote them, for the prepare stage.
@@ -76,7 +77,7 @@ pub(super) struct JointReader<'w, 's> {
 impl JointReader<'_, '_> {
     /// Whether an entity `solver` watches moved, was reparented or is gone since its last
     /// read.
-    fn watched_moved(&self, solver: &IkChainSolver) -> bool {
+    pub(super) fn watched_moved(&self, solver: &IkChainSolver) -> bool {
         let this_run = self.ticks.this_run();
         solver.watch.iter().any(|&e| match self.watched.get(e) {
             Ok((transform, parent)) => {
@@ -92,33 +93,14 @@ impl JointReader<'_, '_> {
     }
 }
 
-/// Whether a chain is to be read this tick: something its last read depended on changed.
-/// An edit of its [`IkChain`] or of one of its joints, or a change to an entity it watches
-/// (`wake`), is one; a chain with none (a resting chain, or one still moving towards a
-/// target that stands still) would find what it found then.
-pub(super) fn read_due(
-    chain: &Ref<IkChain>,
-    goals: &ChainGoalsItem,
-    solver: &IkChainSolver,
-    wake: Wake,
-    reader: &JointReader,
-) -> bool {
-    solver.edited
-        || solver.unread
-        || wake.all
-        || chain.is_changed()
-        || goals.is_changed()
-        || (wake.moved && reader.watched_moved(solver))
-}
-
 /// Puts joint `i`'s limits and angle (from its authored pose) into the solver's, in the
 /// solver's frame, the angle held in its limits when `constraints` is on. The first edit of
 /// a tick puts the solver at the pose shown (what the joints say), so that the new run
 /// starts from the pose the game sees, not from where the solver was heading.
 fn take_joint(solver: &mut IkChainSolver, i: usize, joint: &IkJoint, constraints: bool) {
-    if !solver.edited {
-        solver.edited = true;
-        solver.resting = false;
+    if !solver.due.edited {
+        solver.due.edited = true;
+        solver.phase.wake();
         solver.solved.clone_from(&solver.shown);
     }
     let limits = joint.limits();
@@ -145,6 +127,7 @@ fn take_joint(solver: &mut IkChainSolver, i: usize, joint: &IkJoint, constraints
 
 /// Reads one chain (see the module's documentation), its status written to `status`.
 pub(super) fn read_chain(
+    entity: Entity,
     chain: &IkChain,
     goals: &Goals,
     solver: &mut IkChainSolver,
@@ -152,70 +135,138 @@ pub(super) fn read_chain(
     reader: &JointReader,
 ) {
     solver.read_tick = reader.ticks.this_run();
-    solver.unread = false;
+    solver.due.read = false;
     solver.watch.clear();
+    if let Err(cause) = read_and_start(entity, chain, goals, solver, status, reader) {
+        // The one way a chain stops: it holds its pose and says why; its entities are
+        // watched, so mending the cause wakes it and a new run starts.
+        solver.phase.stop();
+        set_invalid(status, cause);
+    }
+}
+
+/// What a read asks of the run, in the chain's frame: a new run starts when any of it
+/// differs from the current run's, or the chain was edited.
+struct Wanted {
+    /// The target, after any soft reach.
+    goal: Point,
+    bend: solver::Bend,
+    aim: Option<solver::Aim>,
+    /// The posture's pull, 0 to 1.
+    posture: f64,
+}
+
+impl Wanted {
+    fn differs(&self, solver: &IkChainSolver) -> bool {
+        !solver.phase.run_stands()
+            || solver.run.target() != self.goal
+            || solver.bend != self.bend
+            || solver.aim != self.aim
+            || solver.posture.weight.to_bits() != self.posture.to_bits()
+    }
+}
+
+/// The frame, the settings, the goals, and a new run if they ask for one; a cause for which
+/// the chain cannot be solved as it stands is the error.
+fn read_and_start(
+    entity: Entity,
+    chain: &IkChain,
+    goals: &Goals,
+    solver: &mut IkChainSolver,
+    status: &mut IkStatus,
+    reader: &JointReader,
+) -> Result<(), IkInvalid> {
+    let Some(frame) = read_frame(solver, reader)? else {
+        return Ok(());
+    };
+    let edited = take_settings(entity, chain, solver, reader);
+    if goals.weight != solver.weight {
+        // Shown again at the new weight, though no angle changes.
+        solver.weight = goals.weight;
+        solver.due.shown = true;
+        solver.phase.wake();
+    }
+    let Some(wanted) = read_goals(chain, goals, &frame, solver, reader)? else {
+        return Ok(());
+    };
+    if edited || wanted.differs(solver) {
+        start_run(solver, status, reader, wanted, edited)?;
+    }
+    Ok(())
+}
+
+/// The frame the chain is solved in (its root joint's parent's), into `solver`; `None` when
+/// the parent has no `Transform` (yet). A frame with nothing to solve in is an error,
+/// found here before any point is taken into it, so that the status names the cause rather
+/// than the target, pole or aim it would spoil.
+fn read_frame(
+    solver: &mut IkChainSolver,
+    reader: &JointReader,
+) -> Result<Option<Affine3A>, IkInvalid> {
     let frame = match solver.parent {
         Some(parent) => watched_affine(&reader.hierarchy, parent, &mut solver.watch),
         None => Some(Affine3A::IDENTITY),
     };
     let Some(frame) = frame else {
-        return;
+        return Ok(None);
     };
     let scale = f64::from(Vec3::from(frame.matrix3.x_axis).length());
-    // A frame with nothing to solve in: the chain holds its pose until it is mended (its
-    // entities are watched, so the fix wakes it). Checked here, before any point is taken
-    // into it, so that the status names the cause rather than the target, pole or aim it
-    // would spoil.
-    let unusable = if !frame.is_finite() {
-        Some(IkInvalid::FrameNotFinite)
-    } else if !(scale.is_finite() && scale > 0.0) {
-        Some(IkInvalid::FrameScale)
-    } else {
-        None
-    };
-    if let Some(problem) = unusable {
-        solver.running = false;
-        set_invalid(status, problem);
-        return;
+    if !frame.is_finite() {
+        return Err(IkInvalid::FrameNotFinite);
+    }
+    if !(scale.is_finite() && scale > 0.0) {
+        return Err(IkInvalid::FrameScale);
     }
     solver.frame = frame;
     solver.scale = scale;
+    Ok(Some(frame))
+}
 
-    // New settings (limits switched on, say) take every joint afresh; otherwise the
-    // joints edited since the last tick were taken by `take_joint_edits`.
-    let resettled = !chain.settings.same_as(&solver.seen);
-    solver.seen = chain.settings;
+/// New settings (limits switched on, say) take every joint afresh; otherwise the joints
+/// edited since the last tick were taken by [`JointEdits::take`]. Returns whether the chain
+/// was edited (its settings, or a joint).
+fn take_settings(
+    entity: Entity,
+    chain: &IkChain,
+    solver: &mut IkChainSolver,
+    reader: &JointReader,
+) -> bool {
+    let mut resettled = false;
+    if !chain.settings.same_as(&solver.seen) {
+        solver.seen = chain.settings;
+        let settings = settings::take(entity, &chain.settings, &solver.settings);
+        // A refused value keeps the settings as they were: no edit.
+        resettled = settings != solver.settings;
+        solver.settings = settings;
+    }
     if resettled {
+        let constraints = solver.settings.constraints;
         for i in 0..solver.joints.len() {
             if let Ok(joint) = reader.joints.get(solver.joints[i]) {
-                take_joint(solver, i, joint, chain.settings.constraints);
+                take_joint(solver, i, joint, constraints);
             }
         }
     }
-    let edited = std::mem::take(&mut solver.edited) || resettled;
+    std::mem::take(&mut solver.due.edited) || resettled
+}
 
+/// The target, bend, aim and posture taken into `frame`, the entities they follow watched;
+/// `None` without a target (the chain holds its pose).
+fn read_goals(
+    chain: &IkChain,
+    goals: &Goals,
+    frame: &Affine3A,
+    solver: &mut IkChainSolver,
+    reader: &JointReader,
+) -> Result<Option<Wanted>, IkInvalid> {
     let world_point = |e: Entity, watch: &mut Vec<Entity>| {
         watched_affine(&reader.hierarchy, e, watch).map(|a| Vec3::from(a.translation).truncate())
     };
     let target_world = match chain.target {
-        IkTarget::None => None,
-        IkTarget::Point(p) => Some(p),
-        IkTarget::Entity(e) => world_point(e, &mut solver.watch),
-    };
-    let weight = goals.weight;
-    if weight != solver.weight {
-        // Shown again at the new weight, though no angle changes.
-        solver.weight = weight;
-        solver.touched = true;
-        solver.resting = false;
-    }
-    let Some(target_world) = target_world else {
-        if matches!(chain.target, IkTarget::Entity(_)) {
-            // Despawned, or never a transform entity: the chain holds its pose and says so.
-            solver.running = false;
-            set_invalid(status, IkInvalid::TargetGone);
-        }
-        return;
+        IkTarget::None => return Ok(None),
+        IkTarget::Point(p) => p,
+        // Despawned, or never a transform entity.
+        IkTarget::Entity(e) => world_point(e, &mut solver.watch).ok_or(IkInvalid::TargetGone)?,
     };
     let inverse = frame.inverse();
     let to_frame = |world: Vec2| {
@@ -229,7 +280,12 @@ pub(super) fn read_chain(
     let softness = f64::from(goals.softness);
     let goal = if softness > 0.0 {
         let reach = solver.chain.reach();
-        solver::soften(solver.chain.base, solver.goal, reach, softness / scale)
+        solver::soften(
+            solver.chain.base,
+            solver.goal,
+            reach,
+            softness / solver.scale,
+        )
     } else {
         solver.goal
     };
@@ -244,65 +300,52 @@ pub(super) fn read_chain(
     if let solver::Bend::Toward(pole) = bend
         && !pole.is_finite()
     {
-        solver.running = false;
-        set_invalid(status, IkInvalid::PoleNotFinite);
-        return;
+        return Err(IkInvalid::PoleNotFinite);
     }
-    let aim = match aim_in_frame(goals.aim, &inverse, reader, &mut solver.watch) {
-        Ok(aim) => aim,
-        Err(problem) => {
-            solver.running = false;
-            set_invalid(status, problem);
-            return;
-        }
-    };
-    let posture_weight = f64::from(goals.posture);
-    let moved = !solver.running
-        || solver.run.target() != goal
-        || solver.bend != bend
-        || solver.aim != aim
-        || solver.posture.weight.to_bits() != posture_weight.to_bits();
-    if !(edited || moved) {
-        return;
-    }
-    solver.bend = bend;
-    solver.aim = aim;
-    solver.run.set_bend(bend);
-    solver.run.set_aim(aim);
-    take_posture(solver, posture_weight, reader);
-    let settings = frame_settings(&chain.settings, scale, solver.joints.len());
+    let aim = aim_in_frame(goals.aim, &inverse, reader, &mut solver.watch)?;
+    Ok(Some(Wanted {
+        goal,
+        bend,
+        aim,
+        posture: f64::from(goals.posture),
+    }))
+}
+
+/// A new run towards `wanted` from the current pose (from the last run's best, unless the
+/// chain was `edited`).
+fn start_run(
+    solver: &mut IkChainSolver,
+    status: &mut IkStatus,
+    reader: &JointReader,
+    wanted: Wanted,
+    edited: bool,
+) -> Result<(), IkInvalid> {
+    solver.bend = wanted.bend;
+    solver.aim = wanted.aim;
+    solver.run.set_bend(wanted.bend);
+    solver.run.set_aim(wanted.aim);
+    take_posture(solver, wanted.posture, reader);
+    let settings = frame_settings(&solver.settings, solver.scale, solver.joints.len());
     if !edited {
         solver::resume_from_best(&solver.run, &mut solver.solved);
     }
-    match solver
+    let run_status = solver
         .run
-        .start(&solver.chain, &solver.solved, goal, &settings)
-    {
-        Ok(run_status) => {
-            solver.running = true;
-            solver.ended = false;
-            solver.resting = false;
-            solver.started_from = Some(status.state);
-            // A run that starts within the threshold, its pose shown, is over at once
-            // (and sends no event); any other is written by the solve stage.
-            let caught_up = solver.shown == solver.solved;
-            solver.settled = run_status.is_finished() && caught_up;
-            status.runs += 1;
-            if solver.settled {
-                write_status(status, solver, chain, run_status, caught_up);
-            }
-        }
-        Err(e) => {
-            solver.running = false;
-            set_invalid(
-                status,
-                IkInvalid::TargetNotFinite {
-                    x: e.x as f32,
-                    y: e.y as f32,
-                },
-            );
-        }
+        .start(&solver.chain, &solver.solved, wanted.goal, &settings)
+        .map_err(|e| IkInvalid::TargetNotFinite {
+            x: e.x as f32,
+            y: e.y as f32,
+        })?;
+    solver.started_from = Some(status.state);
+    // A run that starts within the threshold, its pose shown, is over at once (and sends no
+    // event); any other is written by the solve stage.
+    let caught_up = solver.shown == solver.solved;
+    solver.phase = Phase::of_run(run_status.is_finished(), caught_up, false);
+    status.runs += 1;
+    if solver.phase != Phase::Running {
+        write_status(status, solver, run_status, caught_up);
     }
+    Ok(())
 }
 
 /// The joints' preferred posture for the next run, in the solver's angles (each joint's
@@ -369,14 +412,14 @@ fn aim_in_frame(
 }
 
 /// `settings` as the solver takes them for a chain of `joints` joints in a frame of `scale`
-/// world units per unit: mended, the threshold in the frame's units, and `limit-aware` on
+/// world units per unit: the threshold in the frame's units, and `limit-aware` on
 /// two joints solved exactly by `two-bone`.
 pub(super) fn frame_settings(
     settings: &solver::SolverSettings,
     scale: f64,
     joints: usize,
 ) -> solver::SolverSettings {
-    let mut s = settings.mended();
+    let mut s = *settings;
     s.threshold /= scale;
     if joints == 2 && s.method == solver::Method::LimitAware {
         s.method = solver::Method::TwoBone;
@@ -397,12 +440,11 @@ fn set_invalid(status: &mut IkStatus, cause: IkInvalid) {
 pub(super) fn write_status(
     status: &mut IkStatus,
     solver: &IkChainSolver,
-    chain: &IkChain,
     run_status: RunStatus,
     caught_up: bool,
 ) {
     // The chain's threshold, world units.
-    let threshold = chain.settings.mended().threshold;
+    let threshold = solver.settings.threshold;
     let run = &solver.run;
     status.state = match run_status {
         _ if !caught_up => IkState::Moving,

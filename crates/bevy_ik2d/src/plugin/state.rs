@@ -10,6 +10,8 @@ use smallvec::SmallVec;
 
 use super::components::IkJoint;
 use super::goals::Goals;
+use super::settings::IkSettings;
+use super::sleep::{Due, Phase};
 use crate::solver::{self, ChainRun, Point, Solve};
 
 /// The solver's state for one chain, on the chain's entity (inserted by the plugin): a
@@ -43,22 +45,16 @@ pub struct IkChainSolver {
     pub(super) previous: Vec<f64>,
     /// Each joint's own speed limit, radians per second (infinite: none).
     pub(super) speeds: Vec<f64>,
-    /// The run has ended and the shown pose is the solver's: nothing moves until a new run.
-    pub(super) settled: bool,
-    /// Asleep: settled (or not running) and shown as it stands, so that a tick does nothing
-    /// for it until something it depends on changes ([`watch`](Self::watch), its
-    /// [`IkChain`](super::IkChain), its joints).
-    pub(super) resting: bool,
+    /// Where the chain stands between ticks: its run, and whether it sleeps.
+    pub(super) phase: Phase,
+    /// What the chain is due for at its next tick.
+    pub(super) due: Due,
     /// The entities whose `Transform` or parent the chain's last read depended on: the
     /// root joint's parent and its ancestors, the target entity and the pole entity and
     /// theirs.
     pub(super) watch: Vec<Entity>,
     /// When the chain was last read (the solve stage's tick).
     pub(super) read_tick: Tick,
-    /// Never read yet (just measured): read at the next tick whatever changed.
-    pub(super) unread: bool,
-    /// The joints are to be shown again though no angle changed (a new weight, say).
-    pub(super) touched: bool,
     /// While the current run is in its first tick, the state the chain was in when it
     /// started, so that a run that ends then in that same state (a tracking chain keeping
     /// up with its target) sends no event.
@@ -72,14 +68,12 @@ pub struct IkChainSolver {
     pub(super) scale: f64,
     /// The world affine of the parent's frame at the last tick.
     pub(super) frame: Affine3A,
-    /// A joint was edited since the last tick.
-    pub(super) edited: bool,
-    /// The run ended this tick (an [`IkRunEnded`](super::IkRunEnded) is due).
-    pub(super) ended: bool,
-    /// A run has started and was not refused.
-    pub(super) running: bool,
-    /// The chain's settings when last read, to tell an edit from a write of the same values.
-    pub(super) seen: solver::SolverSettings,
+    /// The chain's settings as last written, to tell an edit from a write of the same
+    /// values.
+    pub(super) seen: IkSettings,
+    /// The solver's settings they stand for, each value in its range: what a bad value
+    /// written since keeps.
+    pub(super) settings: solver::SolverSettings,
     /// The offset (as bits, so that NaN is itself) and joint count the chain was measured
     /// with.
     pub(super) offset_bits: [u32; 2],
@@ -101,68 +95,50 @@ impl IkChainSolver {
         &self.joints
     }
 
-    /// The chain as the solver sees it, in the frame of the root joint's parent.
-    pub fn chain(&self) -> &solver::Chain {
-        &self.chain
+    /// The joint angles shown at the last tick, radians, counter-clockwise, root first, each
+    /// with its rest direction (relative to its parent link) included: the solver's,
+    /// followed under the speed limits.
+    pub fn angles(&self) -> impl ExactSizeIterator<Item = f32> + '_ {
+        self.shown.iter().map(|&a| a as f32)
     }
 
-    /// The joint angles shown at the last tick, radians (rest offsets included): the
-    /// solver's, followed under the speed limits.
-    pub fn angles(&self) -> &[f64] {
-        &self.shown
-    }
-
-    /// The solver's own joint angles at the last tick, radians (rest offsets included):
-    /// where the shown pose is heading.
-    pub fn solved_angles(&self) -> &[f64] {
-        &self.solved
+    /// The solver's own joint angles at the last tick, as [`angles`](Self::angles) gives
+    /// them: where the shown pose is heading.
+    pub fn solved_angles(&self) -> impl ExactSizeIterator<Item = f32> + '_ {
+        self.solved.iter().map(|&a| a as f32)
     }
 
     /// The target as the chain was given it, in the chain's frame ([`target`](Self::target)
     /// is the point the run reaches for, which a soft reach draws in).
-    pub fn goal(&self) -> Point {
-        self.goal
+    pub fn goal(&self) -> Vec2 {
+        vec2(self.goal)
     }
 
-    /// The bend the current run was started with, in the chain's frame.
-    pub fn bend(&self) -> solver::Bend {
-        self.bend
+    /// The current run's target, in the chain's frame.
+    pub fn target(&self) -> Vec2 {
+        vec2(self.run.target())
     }
 
-    /// The aim the current run was started with, in the chain's frame.
-    pub fn aim(&self) -> Option<solver::Aim> {
-        self.aim
+    /// The direction the current run's last link is to point in, in the chain's frame
+    /// (`None`: no aim).
+    pub fn aim(&self) -> Option<Rot2> {
+        self.aim.map(|aim| Rot2::radians(aim.heading as f32))
     }
 
-    /// The chain's frame in the world: world units per unit of it.
-    pub fn scale(&self) -> f64 {
-        self.scale
-    }
-
-    /// The pose the current run started from, radians (rest offsets included).
-    pub fn start_angles(&self) -> &[f64] {
-        self.run.start_angles()
-    }
-
-    /// The angles of the best pose the current run has seen, radians (rest offsets included).
-    pub fn best_angles(&self) -> &[f64] {
-        self.run.best_angles()
+    /// World units per unit of the chain's frame.
+    pub fn scale(&self) -> f32 {
+        self.scale as f32
     }
 
     /// The current run's distance to its target at the last tick, in the chain's frame
     /// ([`IkStatus::distance`](super::IkStatus) has it in world units).
-    pub fn distance(&self) -> f64 {
-        self.run.distance()
+    pub fn distance(&self) -> f32 {
+        self.run.distance() as f32
     }
 
     /// The smallest distance the current run has seen, in the chain's frame.
-    pub fn best_distance(&self) -> f64 {
-        self.run.best_distance()
-    }
-
-    /// The current run's target, in the chain's frame.
-    pub fn target(&self) -> Point {
-        self.run.target()
+    pub fn best_distance(&self) -> f32 {
+        self.run.best_distance() as f32
     }
 
     /// How many times the current run restarted from another pose.
@@ -177,21 +153,62 @@ impl IkChainSolver {
     }
 
     /// The damping λ of the run's last damped iteration, in the chain's frame.
-    pub fn damping_used(&self) -> f64 {
-        self.run.damping_used()
+    pub fn damping_used(&self) -> f32 {
+        self.run.damping_used() as f32
     }
 
     /// A point of the chain's frame in world coordinates.
-    pub fn to_world(&self, p: Point) -> Vec2 {
-        self.frame
-            .transform_point3(Vec3::new(p.x as f32, p.y as f32, 0.0))
-            .truncate()
+    pub fn to_world(&self, p: Vec2) -> Vec2 {
+        self.frame.transform_point3(p.extend(0.0)).truncate()
     }
 
     /// The shown end effector in world coordinates.
     pub fn tip_world(&self) -> Vec2 {
-        self.to_world(self.chain.tip(&self.shown))
+        self.to_world(vec2(self.chain.tip(&self.shown)))
     }
+
+    /// The solver's own numbers, `f64` in the chain's frame, for tools that replay or
+    /// draw its runs (the playground's race and Jacobian view, say).
+    pub fn exact(&self) -> SolverView<'_> {
+        SolverView {
+            chain: &self.chain,
+            shown: &self.shown,
+            solved: &self.solved,
+            start: self.run.start_angles(),
+            best: self.run.best_angles(),
+            target: self.run.target(),
+            distance: self.run.distance(),
+            best_distance: self.run.best_distance(),
+        }
+    }
+}
+
+/// The solver's own view of a chain's run, in the frame of its root joint's parent and the
+/// solver's `f64` ([`IkChainSolver::exact`]). Angles are radians with each joint's rest
+/// direction included, root first.
+#[derive(Debug, Clone, Copy)]
+pub struct SolverView<'a> {
+    /// The chain as the solver sees it.
+    pub chain: &'a solver::Chain,
+    /// The pose shown at the last tick.
+    pub shown: &'a [f64],
+    /// The solver's pose at the last tick.
+    pub solved: &'a [f64],
+    /// The pose the current run started from.
+    pub start: &'a [f64],
+    /// The best pose the current run has seen.
+    pub best: &'a [f64],
+    /// The current run's target.
+    pub target: Point,
+    /// The current run's distance to its target at the last tick.
+    pub distance: f64,
+    /// The smallest distance the current run has seen.
+    pub best_distance: f64,
+}
+
+/// A solver point as glam's.
+pub(super) fn vec2(p: Point) -> Vec2 {
+    Vec2::from(p)
 }
 
 /// Joints a chain's [`IkChainShown`] holds inline.
@@ -204,7 +221,8 @@ const INLINE_JOINTS: usize = 6;
 #[derive(Component, Debug, Clone, Default)]
 pub(super) struct IkChainShown {
     pub(super) resting: bool,
-    pub(super) touched: bool,
+    /// Its joints are to be shown again though no angle changed.
+    pub(super) shown_again: bool,
     pub(super) weight: f32,
     /// The solver's shown angles.
     pub(super) shown: SmallVec<[f64; INLINE_JOINTS]>,
@@ -215,8 +233,8 @@ pub(super) struct IkChainShown {
 impl IkChainShown {
     /// Copies what the joint-wise stages read from `solver`.
     pub(super) fn copy_from(&mut self, solver: &IkChainSolver) {
-        self.resting = solver.resting;
-        self.touched = solver.touched;
+        self.resting = solver.phase.resting();
+        self.shown_again = solver.due.shown;
         self.weight = solver.weight;
         self.shown.clear();
         self.shown.extend_from_slice(&solver.shown);

@@ -24,7 +24,7 @@ fn write_joint<'a>(
             Err(_) => return,
         },
     };
-    if solver.resting && !solver.touched {
+    if solver.resting && !solver.shown_again {
         return;
     }
     let Some(&angle) = solver.shown.get(rest.index) else {
@@ -33,7 +33,7 @@ fn write_joint<'a>(
     let angle = (angle - rest.offset) as f32;
     if joint.angle != angle {
         joint.angle = angle;
-    } else if solver.touched {
+    } else if solver.shown_again {
         // Shown again (the display looks at the joints changed since the write before).
         joint.set_changed();
     }
@@ -85,13 +85,13 @@ pub(super) fn end_ticks(
         return;
     }
     for (entity, mut solver, mut shown, status) in &mut chains {
-        if solver.resting && !solver.ended && !solver.touched {
+        if solver.phase.resting() && !solver.due.shown {
             continue;
         }
         let solver = solver.bypass_change_detection();
-        solver.touched = false;
-        shown.bypass_change_detection().touched = false;
-        if std::mem::take(&mut solver.ended) {
+        solver.due.shown = false;
+        shown.bypass_change_detection().shown_again = false;
+        if solver.phase.take_news() {
             commands.trigger(IkRunEnded {
                 entity,
                 state: status.state,

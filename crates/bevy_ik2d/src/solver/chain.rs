@@ -15,6 +15,22 @@ pub struct Point {
     pub y: f64,
 }
 
+/// The point in glam's `f32`, as Bevy takes it.
+#[cfg(feature = "bevy")]
+impl From<Point> for bevy::math::Vec2 {
+    fn from(p: Point) -> Self {
+        Self::new(p.x as f32, p.y as f32)
+    }
+}
+
+/// A glam point widened to the solver's `f64`.
+#[cfg(feature = "bevy")]
+impl From<bevy::math::Vec2> for Point {
+    fn from(v: bevy::math::Vec2) -> Self {
+        Self::new(f64::from(v.x), f64::from(v.y))
+    }
+}
+
 impl Point {
     /// The origin.
     pub const ZERO: Self = Self { x: 0.0, y: 0.0 };

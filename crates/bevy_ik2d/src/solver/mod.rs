@@ -25,6 +25,7 @@
 mod angle;
 mod chain;
 mod goals;
+mod interface;
 mod methods;
 mod motion;
 mod paced;
@@ -32,7 +33,6 @@ pub mod reach;
 mod restart;
 mod run;
 mod settings;
-mod solve;
 mod status;
 
 #[cfg(test)]
@@ -41,11 +41,11 @@ mod proptests;
 pub use angle::{direction, heading, nearest_turn, wrap_angle};
 pub use chain::{Chain, Limits, Link, MAX_COORDINATE, Point, manipulability};
 pub use goals::{Aim, Bend, POLE_HYSTERESIS, Posture};
+pub use interface::Solve;
 pub use methods::damped_right_inverse;
 pub use motion::{DEFAULT_MAX_SPEED, follow, pose_to_follow, resume_from_best, soften};
 pub use paced::ChainRun;
 pub use restart::{SplitMix64, random_pose};
 pub use run::{POSTURE_SETTLED, Run, out_of_reach};
 pub use settings::{ANIMATED_STALL_SHARE, Method, STALL_IMPROVEMENT, STILL_MOTION, SolverSettings};
-pub use solve::Solve;
 pub use status::{BadTarget, EndReason, RunStatus};

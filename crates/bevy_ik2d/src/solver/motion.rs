@@ -4,7 +4,7 @@
 
 use super::angle::wrap_angle;
 use super::chain::{Chain, Point};
-use super::solve::Solve;
+use super::interface::Solve;
 
 /// The speed limit of every joint unless a game sets another, radians per second: at 64 ticks
 /// a second no joint turns more than 10 / 64 ≈ 0.16 rad in one tick.

@@ -11,9 +11,9 @@
 
 use super::chain::{Chain, Point};
 use super::goals::{Aim, Bend, Posture};
+use super::interface::Solve;
 use super::run::Run;
 use super::settings::SolverSettings;
-use super::solve::Solve;
 use super::status::{BadTarget, EndReason, RunStatus};
 
 /// While gliding to a pose found by the search, no joint turns more than this per iteration,

@@ -16,13 +16,13 @@
 use super::angle::{heading, nearest_turn, wrap_angle};
 use super::chain::{Chain, Limits, MAX_COORDINATE, Point};
 use super::goals::{Aim, Bend, Posture, on_side};
+use super::interface::Solve;
 use super::methods::{self, Scratch, Step};
 use super::restart::restart_pose;
 use super::settings::{
     ANIMATED_STALL_SHARE, MAX_BOOST, MIN_BOOST, Method, STALL_IMPROVEMENT, STILL_MOTION,
     SolverSettings,
 };
-use super::solve::Solve;
 use super::status::{BadTarget, EndReason, RunStatus};
 
 /// The state of one attempt to reach one target.
