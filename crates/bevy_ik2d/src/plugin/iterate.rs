@@ -8,9 +8,10 @@ use bevy::prelude::*;
 
 use super::components::{IkChain, IkStatus};
 use super::goals::{ChainGoals, ChainGoalsItem, Goals};
-use super::read::{JointReader, frame_settings, read_chain, write_status};
+use super::phase::Phase;
+use super::read::{JointReader, frame_settings, read_chain, read_due, write_status};
 use super::resources::IkControl;
-use super::sleep::{IkWake, Phase, read_due};
+use super::sleep::IkWake;
 use super::state::{IkChainShown, IkChainSolver, IkWritten, for_each_chain};
 use crate::solver::{self, Solve};
 

@@ -15,8 +15,9 @@ use bevy::prelude::*;
 
 use super::components::{IkChain, IkInvalid, IkJoint, IkJointOf, IkState, IkStatus};
 use super::goals::Goals;
+use super::phase::{Due, Phase};
 use super::settings;
-use super::sleep::{Due, Phase, Wake};
+use super::sleep::Wake;
 use super::state::{
     Hierarchy, IkChainShown, IkChainSolver, IkJointRest, IkJointShown, IkShape, relative_affine,
 };

@@ -65,6 +65,7 @@ mod gizmos;
 mod goals;
 mod iterate;
 mod measure;
+mod phase;
 mod prepare;
 mod read;
 mod resources;

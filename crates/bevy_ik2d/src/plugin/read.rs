@@ -11,10 +11,11 @@ use bevy::prelude::*;
 use super::components::{
     IkChain, IkGoal, IkInvalid, IkJoint, IkJointOf, IkState, IkStatus, IkTarget,
 };
-use super::goals::{Goals, IkAim, IkAimDirection, IkBend};
+use super::goals::{ChainGoalsItem, Goals, IkAim, IkAimDirection, IkBend};
 use super::measure::Measured;
+use super::phase::Phase;
 use super::settings;
-use super::sleep::Phase;
+use super::sleep::Wake;
 use super::state::{Hierarchy, IkChainSolver, IkJointRest, IkWritten, watched_affine};
 use crate::solver::{self, Point, RunStatus, Solve};
 
@@ -91,6 +92,25 @@ impl JointReader<'_, '_> {
             Err(_) => false,
         })
     }
+}
+
+/// Whether a chain is to be read this tick: something its last read depended on changed.
+/// An edit of its [`IkChain`] or of one of its joints, or a change to an entity it watches
+/// (`wake`), is one; a chain with none (a resting chain, or one still moving towards a
+/// target that stands still) would find what it found then.
+pub(super) fn read_due(
+    chain: &Ref<IkChain>,
+    goals: &ChainGoalsItem,
+    solver: &IkChainSolver,
+    wake: Wake,
+    reader: &JointReader,
+) -> bool {
+    solver.due.edited
+        || solver.due.read
+        || wake.all
+        || chain.is_changed()
+        || goals.is_changed()
+        || (wake.moved && reader.watched_moved(solver))
 }
 
 /// Puts joint `i`'s limits and angle (from its authored pose) into the solver's, in the

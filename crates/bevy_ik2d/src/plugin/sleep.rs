@@ -1,7 +1,6 @@
-//! Sleeping and waking: where each chain stands between ticks ([`Phase`]), what it is due
-//! for at the next one ([`Due`]), and what can wake a resting chain besides its own
+//! What can wake a resting chain ([`Phase::Resting`](super::phase::Phase)) besides its own
 //! components, found from Bevy's change ticks before the chains are read
-//! ([`read_due`] looks at what each one watches).
+//! ([`read_due`](super::read::read_due) looks at what each one watches).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -9,123 +8,8 @@ use bevy::ecs::system::SystemParam;
 use bevy::prelude::*;
 
 use super::components::{IkChain, IkJoint};
-use super::goals::{ChainGoalsItem, GoalChanged};
-use super::read::JointReader;
+use super::goals::GoalChanged;
 use super::state::{IkChainSolver, IkJointShown};
-
-/// Where a chain stands between ticks: its run, and whether it sleeps.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub(super) enum Phase {
-    /// No run stands: none has started yet, or the last was refused (its status says why).
-    /// It rests at its next tick.
-    #[default]
-    Stopped,
-    /// A run is under way, or the shown pose still follows its solution.
-    Running,
-    /// The run has ended and the shown pose is the solver's; it rests at its next tick.
-    /// `news`: it ended at this tick, and an [`IkRunEnded`](super::IkRunEnded) is due.
-    Settled { news: bool },
-    /// Asleep: shown as it stands, so that a tick does nothing for it until something it
-    /// depends on changes ([`read_due`]). `run`: whether a run stands (it settled) or
-    /// none (it stopped).
-    Resting { run: bool },
-}
-
-impl Phase {
-    /// Whether a run stands: one started and was not refused.
-    pub(super) fn run_stands(self) -> bool {
-        !matches!(self, Self::Stopped | Self::Resting { run: false })
-    }
-
-    pub(super) fn resting(self) -> bool {
-        matches!(self, Self::Resting { .. })
-    }
-
-    /// Awake again (to be shown once more, say): a resting chain goes back to where it
-    /// fell asleep from.
-    pub(super) fn wake(&mut self) {
-        if let Self::Resting { run } = *self {
-            *self = if run {
-                Self::Settled { news: false }
-            } else {
-                Self::Stopped
-            };
-        }
-    }
-
-    /// The run refused or dropped: an awake chain stops, a resting one stays asleep.
-    pub(super) fn stop(&mut self) {
-        *self = match *self {
-            Self::Resting { .. } => Self::Resting { run: false },
-            _ => Self::Stopped,
-        };
-    }
-
-    /// Where a run stands after it started or advanced: settled if it has `finished` and
-    /// the shown pose has caught up with it (`news` when that is an event to send).
-    pub(super) fn of_run(finished: bool, caught_up: bool, news: bool) -> Self {
-        if finished && caught_up {
-            Self::Settled { news }
-        } else {
-            Self::Running
-        }
-    }
-
-    /// The tick's start for an awake chain: `true` while it runs; one that has stopped or
-    /// settled falls asleep.
-    pub(super) fn runs_on(&mut self) -> bool {
-        match *self {
-            Self::Running => true,
-            Self::Stopped => {
-                *self = Self::Resting { run: false };
-                false
-            }
-            Self::Settled { .. } => {
-                *self = Self::Resting { run: true };
-                false
-            }
-            Self::Resting { .. } => false,
-        }
-    }
-
-    /// Takes the news of a run ended at this tick.
-    pub(super) fn take_news(&mut self) -> bool {
-        match self {
-            Self::Settled { news } => std::mem::take(news),
-            _ => false,
-        }
-    }
-}
-
-/// What a chain is due for at its next tick, whatever its phase.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub(super) struct Due {
-    /// A read, whatever changed (just measured, or a goal removed).
-    pub(super) read: bool,
-    /// A new run from the shown pose: a joint was edited at this tick.
-    pub(super) edited: bool,
-    /// Its joints shown again though no angle changed (a new weight, say).
-    pub(super) shown: bool,
-}
-
-/// Whether a chain is to be read this tick: something its last read depended on changed.
-/// An edit of its [`IkChain`] or of one of its joints, or a change to an entity it watches
-/// (`wake`), is one; a chain with none (a resting chain, or one still moving towards a
-/// target that stands still) would find what it found then.
-pub(super) fn read_due(
-    chain: &Ref<IkChain>,
-    goals: &ChainGoalsItem,
-    solver: &IkChainSolver,
-    wake: Wake,
-    reader: &JointReader,
-) -> bool {
-    solver.due.edited
-        || solver.due.read
-        || wake.all
-        || chain.is_changed()
-        || goals.is_changed()
-        || (wake.moved && reader.watched_moved(solver))
-}
 
 /// What happened in the hierarchy since the last tick looked, as observers saw it: an
 /// entity given a parent (`ChildOf` is immutable, so every new parent is an insert) and a

@@ -10,8 +10,8 @@ use smallvec::SmallVec;
 
 use super::components::IkJoint;
 use super::goals::Goals;
+use super::phase::{Due, Phase};
 use super::settings::IkSettings;
-use super::sleep::{Due, Phase};
 use crate::solver::{self, ChainRun, Point, Solve};
 
 /// The solver's state for one chain, on the chain's entity (inserted by the plugin): a

@@ -1,0 +1,98 @@
+//! Each chain's state machine: where it stands between ticks ([`Phase`]: running, settled,
+//! resting) and what it is due for at the next one ([`Due`]). What wakes a resting chain is
+//! in [`sleep`](super::sleep).
+
+/// Where a chain stands between ticks: its run, and whether it sleeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(super) enum Phase {
+    /// No run stands: none has started yet, or the last was refused (its status says why).
+    /// It rests at its next tick.
+    #[default]
+    Stopped,
+    /// A run is under way, or the shown pose still follows its solution.
+    Running,
+    /// The run has ended and the shown pose is the solver's; it rests at its next tick.
+    /// `news`: it ended at this tick, and an [`IkRunEnded`](super::IkRunEnded) is due.
+    Settled { news: bool },
+    /// Asleep: shown as it stands, so that a tick does nothing for it until something it
+    /// depends on changes ([`read_due`](super::read::read_due)). `run`: whether a run stands (it settled) or
+    /// none (it stopped).
+    Resting { run: bool },
+}
+
+impl Phase {
+    /// Whether a run stands: one started and was not refused.
+    pub(super) fn run_stands(self) -> bool {
+        !matches!(self, Self::Stopped | Self::Resting { run: false })
+    }
+
+    pub(super) fn resting(self) -> bool {
+        matches!(self, Self::Resting { .. })
+    }
+
+    /// Awake again (to be shown once more, say): a resting chain goes back to where it
+    /// fell asleep from.
+    pub(super) fn wake(&mut self) {
+        if let Self::Resting { run } = *self {
+            *self = if run {
+                Self::Settled { news: false }
+            } else {
+                Self::Stopped
+            };
+        }
+    }
+
+    /// The run refused or dropped: an awake chain stops, a resting one stays asleep.
+    pub(super) fn stop(&mut self) {
+        *self = match *self {
+            Self::Resting { .. } => Self::Resting { run: false },
+            _ => Self::Stopped,
+        };
+    }
+
+    /// Where a run stands after it started or advanced: settled if it has `finished` and
+    /// the shown pose has caught up with it (`news` when that is an event to send).
+    pub(super) fn of_run(finished: bool, caught_up: bool, news: bool) -> Self {
+        if finished && caught_up {
+            Self::Settled { news }
+        } else {
+            Self::Running
+        }
+    }
+
+    /// The tick's start for an awake chain: `true` while it runs; one that has stopped or
+    /// settled falls asleep.
+    pub(super) fn runs_on(&mut self) -> bool {
+        match *self {
+            Self::Running => true,
+            Self::Stopped => {
+                *self = Self::Resting { run: false };
+                false
+            }
+            Self::Settled { .. } => {
+                *self = Self::Resting { run: true };
+                false
+            }
+            Self::Resting { .. } => false,
+        }
+    }
+
+    /// Takes the news of a run ended at this tick.
+    pub(super) fn take_news(&mut self) -> bool {
+        match self {
+            Self::Settled { news } => std::mem::take(news),
+            _ => false,
+        }
+    }
+}
+
+/// What a chain is due for at its next tick, whatever its phase.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(super) struct Due {
+    /// A read, whatever changed (just measured, or a goal removed).
+    pub(super) read: bool,
+    /// A new run from the shown pose: a joint was edited at this tick.
+    pub(super) edited: bool,
+    /// Its joints shown again though no angle changed (a new weight, say).
+    pub(super) shown: bool,
+}
