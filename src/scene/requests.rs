@@ -176,12 +176,15 @@ fn record_histories(
             let run = solver.exact();
             history.begin(run.chain.tip(run.start).distance(run.target));
         }
+        // The solver's own count: the status describes the frame's pose, written after
+        // this tick.
+        let run = solver.exact();
         if history
             .current
             .last()
-            .is_some_and(|&(i, _)| i != status.iterations)
+            .is_some_and(|&(i, _)| i != run.iterations)
         {
-            history.record(status.iterations, solver.exact().distance);
+            history.record(run.iterations, run.distance);
         }
     }
     if let Some(started) = timing.started.take() {

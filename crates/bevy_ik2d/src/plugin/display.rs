@@ -1,8 +1,7 @@
-//! In `PostUpdate`, after Bevy's animation and before transform propagation: each joint's
-//! `Transform` turned to its angle, blended between the last two ticks, and over the pose
-//! the hierarchy already has by its chain's [`IkWeight`](super::IkWeight).
+//! In `PostUpdate`, after the frame's step and Bevy's animation and before transform
+//! propagation: each joint's `Transform` turned to its shown angle, over the pose the
+//! hierarchy already has by its chain's [`IkWeight`](super::IkWeight).
 
-use bevy::ecs::system::SystemChangeTick;
 use bevy::prelude::*;
 
 use super::components::{IkJoint, IkJointOf};
@@ -63,42 +62,32 @@ pub(super) fn note_joint_to_show(_: On<Add, IkJointShown>, mut new: ResMut<IkNew
     new.0 = true;
 }
 
-/// Turns each joint's `Transform` to its angle, blended between the last two ticks by the
-/// fixed clock's overstep when [`IkDisplay::smoothing`] is on and over the hierarchy's own
-/// pose by its chain's weight; joints in parallel. A rotation found other than the one
+/// Turns each joint's `Transform` to its shown angle, over the hierarchy's own pose by its
+/// chain's weight; joints in parallel. A rotation found other than the one
 /// written last was set by someone else (an `AnimationPlayer`, game code): it is the pose
 /// blended over until it is set again. A joint found moved along its parent or rescaled
 /// since its chain was measured queues the chain to be measured again ([`IkReshaped`]).
 ///
-/// Only joints that may show something new are turned: those whose angle changed in the
-/// last two writes (blended between ticks, or just arrived), whose `Transform` someone
-/// else changed, or that are new. When no chain was awake at the last tick and no joint
+/// Only joints that may show something new are turned: those whose angle the frame changed,
+/// whose `Transform` someone else changed, or that are new. When no chain was awake at the last tick and no joint
 /// is new, only the second kind can be, and Bevy's change detection finds them without a
 /// pass over the rest.
 #[allow(clippy::type_complexity)]
 pub(super) fn display_joints(
     display: Res<IkDisplay>,
-    time: Res<Time<Fixed>>,
     reshaped: Res<IkReshaped>,
-    // What was written at the last ticks, whether a joint is new since the last frame, and
-    // where to note the joints that moved (for the next tick's wake-up check).
+    // Whether any chain is awake, whether a joint is new since the last frame, and where to
+    // note the joints that moved (for the next tick's wake-up check).
     (written, mut new, moved): (Res<IkWritten>, ResMut<IkNewJoints>, Res<IkJointsMoved>),
-    ticks: SystemChangeTick,
     chains: Query<&IkChainShown>,
     mut joints: ParamSet<(DisplayQuery, DisplayQuery<Changed<Transform>>)>,
 ) {
-    let blend = if display.smoothing {
-        time.overstep_fraction_f64()
-    } else {
-        1.0
-    };
-    let show = |item: Shown| show_joint(item, &chains, &reshaped, &moved, blend);
+    let show = |item: Shown| show_joint(item, &chains, &reshaped, &moved);
     let new_joints = std::mem::take(&mut new.0);
-    if !(written.awake || display.is_changed() || new_joints) {
+    if !(written.shown || display.is_changed() || new_joints) {
         joints.p1().iter_mut().for_each(show);
         return;
     }
-    let this_run = ticks.this_run();
     joints
         .p0()
         .par_iter_mut()
@@ -108,9 +97,7 @@ pub(super) fn display_joints(
             if display.is_changed()
                 || transform.is_changed()
                 || kept.is_added()
-                || joint
-                    .last_changed()
-                    .is_newer_than(written.shown_since, this_run)
+                || joint.is_changed()
             {
                 show(item);
             }
@@ -123,7 +110,6 @@ fn show_joint(
     chains: &Query<&IkChainShown>,
     reshaped: &IkReshaped,
     moved: &IkJointsMoved,
-    blend: f64,
 ) {
     // Changed since the display last ran (its own writes are not newer than that): someone
     // else moved it, perhaps along its parent.
@@ -141,7 +127,7 @@ fn show_joint(
         return;
     };
     let i = rest.index;
-    let (Some(&before), Some(&now)) = (solver.previous.get(i), solver.shown.get(i)) else {
+    let Some(&now) = solver.shown.get(i) else {
         return;
     };
     let base = if transform.rotation == kept.written {
@@ -149,7 +135,7 @@ fn show_joint(
     } else {
         z_angle(transform.rotation * rest.rotation.inverse())
     };
-    let ik = before + (now - before) * blend - rest.offset;
+    let ik = now - rest.offset;
     let shown = blended(base, ik, solver.weight);
     let rotation = Quat::from_rotation_z(shown as f32) * rest.rotation;
     if transform.rotation != rotation {

@@ -255,12 +255,13 @@ impl ChainGoalsItem<'_, '_> {
 
     /// The goals of `chain` as they stand, each value out of its range refused ([`take`]):
     /// the chain keeps the value `last` (its goals at the last tick) holds for it, or the
-    /// default for a goal it did not have.
-    pub(super) fn read(&self, chain: Entity, last: &Goals) -> Goals {
+    /// default for a goal it did not have. A refused value is warned of only when `loud`
+    /// (the tick's read: the frame's reads the same edits again).
+    pub(super) fn read(&self, chain: Entity, last: &Goals, loud: bool) -> Goals {
         let unit = |v: f32| (0.0..=1.0).contains(&v);
         let aim = self.aim.as_ref().map(|aim| {
             let was = last.aim.unwrap_or(IkAim::new(aim.direction));
-            let changed = aim.is_changed();
+            let changed = loud && aim.is_changed();
             IkAim {
                 direction: aim.direction,
                 weight: take(
@@ -287,7 +288,7 @@ impl ChainGoalsItem<'_, '_> {
                 "IkPosture::weight",
                 p.weight,
                 unit(p.weight),
-                p.is_changed(),
+                loud && p.is_changed(),
                 last.posture,
             )
         });
@@ -297,13 +298,20 @@ impl ChainGoalsItem<'_, '_> {
                 "IkSpeedLimit",
                 s.0,
                 s.0 >= 0.0,
-                s.is_changed(),
+                loud && s.is_changed(),
                 last.max_speed,
             )
         });
         let softness = self.soft.as_ref().map_or(0.0, |s| {
             let ok = s.0.is_finite() && s.0 >= 0.0;
-            take(chain, "IkSoftReach", s.0, ok, s.is_changed(), last.softness)
+            take(
+                chain,
+                "IkSoftReach",
+                s.0,
+                ok,
+                loud && s.is_changed(),
+                last.softness,
+            )
         });
         let weight = self.weight.as_ref().map_or(1.0, |w| {
             take(
@@ -311,7 +319,7 @@ impl ChainGoalsItem<'_, '_> {
                 "IkWeight",
                 w.0,
                 unit(w.0),
-                w.is_changed(),
+                loud && w.is_changed(),
                 last.weight,
             )
         });

@@ -60,6 +60,7 @@ use bevy::prelude::*;
 
 mod components;
 mod display;
+mod frame;
 #[cfg(feature = "gizmos")]
 mod gizmos;
 mod goals;
@@ -95,11 +96,17 @@ pub enum IkSystems {
     /// started), then its iterations run and its shown pose moved: chains in parallel,
     /// each in one pass.
     Solve,
-    /// Angles written to the [`IkJoint`]s, [`IkStatus`] updated, [`IkRunEnded`] sent.
+    /// The end of the tick's IK: a game system that reads the solver's work of this tick
+    /// goes after it. (What is shown is the frame's: [`IkSystems::Frame`].)
     Writeback,
-    /// In `PostUpdate`, after `AnimationSystems` and before `TransformSystems::Propagate`:
-    /// the joints' `Transform`s turned to their angles, blended between ticks and over the
-    /// animated pose by each chain's [`IkWeight`].
+    /// In `PostUpdate`, after `AnimationSystems`: each awake chain brought to its goals as
+    /// they stand in this frame, its shown pose followed under the speed limits in the
+    /// frame's time, the angles written to the [`IkJoint`]s, [`IkStatus`] updated from the
+    /// pose shown, [`IkRunEnded`] sent.
+    Frame,
+    /// In `PostUpdate`, after [`IkSystems::Frame`] and before `TransformSystems::Propagate`:
+    /// the joints' `Transform`s turned to their shown angles, over the animated pose by each
+    /// chain's [`IkWeight`].
     Display,
 }
 
@@ -177,14 +184,26 @@ impl Plugin for IkPlugin {
                 (
                     prepare::prepare_chains.in_set(IkSystems::Prepare),
                     iterate::solve_chains.in_set(IkSystems::Solve),
-                    (writeback::write_joints, writeback::end_ticks)
-                        .chain()
-                        .in_set(IkSystems::Writeback),
                 ),
+            )
+            .configure_sets(
+                PostUpdate,
+                IkSystems::Frame
+                    .after(AnimationSystems)
+                    .before(IkSystems::Display),
             )
             .add_systems(
                 PostUpdate,
-                display::display_joints.in_set(IkSystems::Display),
+                (
+                    (
+                        frame::show_chains,
+                        writeback::write_joints,
+                        writeback::end_frames,
+                    )
+                        .chain()
+                        .in_set(IkSystems::Frame),
+                    display::display_joints.in_set(IkSystems::Display),
+                ),
             );
     }
 }

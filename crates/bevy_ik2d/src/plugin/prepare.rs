@@ -21,7 +21,7 @@ pub(super) fn prepare_chains(
     mut new: Query<(Entity, &IkChain, &mut IkStatus), Without<IkChainSolver>>,
     mut changes: ShapeChanges,
     skeleton: Skeleton,
-    edits: JointEdits,
+    mut edits: JointEdits,
     mut wakers: Wakers,
 ) {
     let mut claimed = HashSet::new();

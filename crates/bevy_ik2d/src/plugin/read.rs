@@ -23,7 +23,7 @@ use crate::solver::{self, Point, RunStatus, Solve};
 #[derive(SystemParam)]
 pub(super) struct JointEdits<'w, 's> {
     ticks: SystemChangeTick,
-    written: Res<'w, IkWritten>,
+    written: ResMut<'w, IkWritten>,
     edits: Query<
         'w,
         's,
@@ -41,8 +41,9 @@ impl JointEdits<'_, '_> {
     /// Every joint edited since the plugin last wrote the joints goes into its chain's
     /// solver, in one pass over the joints (edits are rare; most ticks this only reads
     /// change ticks). Returns whether there was one.
-    pub(super) fn take(&self, chains: &mut Measured) -> bool {
+    pub(super) fn take(&mut self, chains: &mut Measured) -> bool {
         let (this_run, written) = (self.ticks.this_run(), self.written.last);
+        self.written.taken = this_run;
         let mut any = false;
         for (entity, of, rest, joint) in &self.edits {
             if !joint.last_changed().is_newer_than(written, this_run) {
@@ -363,7 +364,7 @@ fn start_run(
     solver.phase = Phase::of_run(run_status.is_finished(), caught_up, false);
     status.runs += 1;
     if solver.phase != Phase::Running {
-        write_status(status, solver, run_status, caught_up);
+        write_status(status, solver, run_status, caught_up, false);
     }
     Ok(())
 }
@@ -462,6 +463,7 @@ pub(super) fn write_status(
     solver: &IkChainSolver,
     run_status: RunStatus,
     caught_up: bool,
+    speed_limited: bool,
 ) {
     // The chain's threshold, world units.
     let threshold = solver.settings.threshold;
@@ -481,7 +483,7 @@ pub(super) fn write_status(
             },
         },
     };
-    status.speed_limited = !caught_up;
+    status.speed_limited = speed_limited;
     status.iterations = run.iterations();
     status.restarts = run.restarts();
     // The shown pose's: mid-run the solver may stand in an attempt it will not keep, and

@@ -84,6 +84,31 @@ pub(super) struct Wakers<'w, 's> {
     found: ResMut<'w, IkWake>,
 }
 
+/// What can wake a resting chain in the frame, since the frame's step last looked: anything
+/// moved (a target in `Update`, say), a chain or goal edited, a parent or transform
+/// removed. Reparenting and joints added are left to the next tick's [`Wakers`].
+#[derive(SystemParam)]
+pub(super) struct FrameWakers<'w, 's> {
+    moved: Query<'w, 's, (), (Changed<Transform>, Without<IkJointShown>)>,
+    edited: Query<'w, 's, (), EditedChains>,
+    unparented: RemovedComponents<'w, 's, ChildOf>,
+    untransformed: RemovedComponents<'w, 's, Transform>,
+}
+
+impl FrameWakers<'_, '_> {
+    /// This frame's [`Wake`].
+    pub(super) fn wake(&mut self) -> Wake {
+        let removed = self.unparented.read().count() + self.untransformed.read().count();
+        Wake {
+            moved: !self.moved.is_empty(),
+            all: removed > 0,
+            edited: !self.edited.is_empty(),
+            joints_added: false,
+            relinked: false,
+        }
+    }
+}
+
 /// What the prepare stage found at this tick, for the solve stage, which reads the chains
 /// it may have woken ([`read_due`](super::read::read_due)).
 #[derive(Resource, Debug, Default, Clone, Copy)]

@@ -41,8 +41,13 @@ pub struct IkChainSolver {
     /// The pose shown (written to the joints): the solver's, followed under the speed
     /// limits.
     pub(super) shown: Vec<f64>,
-    /// The shown angles at the tick before, which the display blends from.
-    pub(super) previous: Vec<f64>,
+    /// The pose the shown one followed at the tick before (the solver's, or its run's
+    /// best): a paced run is shown between it and the current one by the fixed clock's
+    /// overstep.
+    pub(super) before: Vec<f64>,
+    /// Where the frame's shown pose heads for, between `before` and the solver's (kept so
+    /// that no frame allocates).
+    pub(super) heading: Vec<f64>,
     /// Each joint's own speed limit, radians per second (infinite: none).
     pub(super) speeds: Vec<f64>,
     /// Where the chain stands between ticks: its run, and whether it sleeps.
@@ -179,6 +184,7 @@ impl IkChainSolver {
             target: self.run.target(),
             distance: self.run.distance(),
             best_distance: self.run.best_distance(),
+            iterations: self.run.iterations(),
         }
     }
 }
@@ -204,6 +210,8 @@ pub struct SolverView<'a> {
     pub distance: f64,
     /// The smallest distance the current run has seen.
     pub best_distance: f64,
+    /// The current run's iterations so far, over all its attempts.
+    pub iterations: u32,
 }
 
 /// A solver point as glam's.
@@ -226,8 +234,6 @@ pub(super) struct IkChainShown {
     pub(super) weight: f32,
     /// The solver's shown angles.
     pub(super) shown: SmallVec<[f64; INLINE_JOINTS]>,
-    /// The shown angles at the tick before.
-    pub(super) previous: SmallVec<[f64; INLINE_JOINTS]>,
 }
 
 impl IkChainShown {
@@ -238,8 +244,6 @@ impl IkChainShown {
         self.weight = solver.weight;
         self.shown.clear();
         self.shown.extend_from_slice(&solver.shown);
-        self.previous.clear();
-        self.previous.extend_from_slice(&solver.previous);
     }
 }
 
@@ -315,19 +319,20 @@ impl IkShape {
 }
 
 /// When the plugin last wrote the joints (an [`IkJoint`](super::IkJoint) changed after that
-/// was edited by someone else), and the two writes before: a joint changed after the
-/// earliest is still being shown (blended between the last two ticks).
+/// was edited by someone else), and whether any chain is awake.
 #[derive(Resource, Debug, Default, Clone, Copy)]
 pub(super) struct IkWritten {
     /// The end of the last write.
     pub(super) last: Tick,
-    /// The end of the write before.
-    pub(super) before: Tick,
-    /// The end of the write before that: joints changed since are shown again.
-    pub(super) shown_since: Tick,
-    /// Whether any chain was awake at the last solve: with none, writing the joints has
-    /// nothing to do.
+    /// When the last tick took the joints' edits: a joint changed after it and after the
+    /// last write was edited by someone else, for the next tick to take.
+    pub(super) taken: Tick,
+    /// Whether any chain was awake at the last tick or frame: with none, and nothing moved,
+    /// the frame has nothing to show.
     pub(super) awake: bool,
+    /// Whether the frame's step looked at any chain: with none, writing and displaying the
+    /// joints have nothing to do but what someone else changed.
+    pub(super) shown: bool,
 }
 
 /// Local transforms and parents, for walking the hierarchy.

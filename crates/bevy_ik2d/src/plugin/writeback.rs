@@ -1,5 +1,7 @@
-//! The shown angles written to the joints, and the events of the runs that ended.
+//! In the frame, after its step: the shown angles written to the joints, and the events of
+//! the runs that ended.
 
+use bevy::ecs::change_detection::Tick;
 use bevy::ecs::system::SystemChangeTick;
 use bevy::prelude::*;
 
@@ -9,14 +11,20 @@ use super::state::{
 };
 
 /// Writes a joint's angle from its chain's shown pose (`last` caches the chain looked up
-/// last), touching it only if it changed.
+/// last), touching it only if it changed. A joint someone else edited since the plugin's
+/// last write (`ticks`: that write and now) is left as they wrote it, for the next tick to
+/// take.
 fn write_joint<'a>(
     chains: &'a Query<&IkChainShown>,
     last: &mut Option<(Entity, &'a IkChainShown)>,
+    ticks: (Tick, Tick),
     of: &IkJointOf,
     rest: &IkJointRest,
     mut joint: Mut<IkJoint>,
 ) {
+    if joint.last_changed().is_newer_than(ticks.0, ticks.1) {
+        return;
+    }
     let solver = match *last {
         Some((chain, solver)) if chain == of.0 => solver,
         _ => match chains.get(of.0) {
@@ -34,7 +42,7 @@ fn write_joint<'a>(
     if joint.angle != angle {
         joint.angle = angle;
     } else if solver.shown_again {
-        // Shown again (the display looks at the joints changed since the write before).
+        // Shown again (the display looks at the joints changed since it last ran).
         joint.set_changed();
     }
 }
@@ -43,21 +51,31 @@ fn write_joint<'a>(
 /// each finding its angle in its chain's [`IkChainShown`] by its place in the chain.
 pub(super) fn write_joints(
     written: Res<IkWritten>,
+    now: SystemChangeTick,
     chains: Query<&IkChainShown>,
     mut joints: Query<(&IkJointOf, &IkJointRest, &mut IkJoint)>,
 ) {
-    if !written.awake {
+    if !written.shown {
         // Every chain rests: nothing moved.
         return;
     }
     // A chain's joints are mostly spawned together and so come one after another: each
     // batch keeps the last chain it looked up.
     let chains = &chains;
+    // Edits up to the later of the last write and the last tick's taking of edits are the
+    // solver's now.
+    let this_run = now.this_run();
+    let since = if written.taken.is_newer_than(written.last, this_run) {
+        written.taken
+    } else {
+        written.last
+    };
+    let ticks = (since, this_run);
     // A few joints are written faster in place than by tasks on other threads.
     if joints.iter().len() <= MIN_JOINT_BATCH {
         let mut last = None;
         for (of, rest, joint) in &mut joints {
-            write_joint(chains, &mut last, of, rest, joint);
+            write_joint(chains, &mut last, ticks, of, rest, joint);
         }
     } else {
         joints
@@ -65,23 +83,21 @@ pub(super) fn write_joints(
             .batching_strategy(joint_batches())
             .for_each_init(
                 || None,
-                |last, (of, rest, joint)| write_joint(chains, last, of, rest, joint),
+                |last, (of, rest, joint)| write_joint(chains, last, ticks, of, rest, joint),
             );
     }
 }
 
 /// Notes the tick of the write (so that later edits tell from it) and sends [`IkRunEnded`]
-/// for the runs that ended this tick.
-pub(super) fn end_ticks(
+/// for the runs that ended this frame.
+pub(super) fn end_frames(
     mut commands: Commands,
     ticks: SystemChangeTick,
     mut written: ResMut<IkWritten>,
     mut chains: Query<(Entity, &mut IkChainSolver, &mut IkChainShown, &IkStatus)>,
 ) {
-    written.shown_since = written.before;
-    written.before = written.last;
     written.last = ticks.this_run();
-    if !written.awake {
+    if !written.shown {
         return;
     }
     for (entity, mut solver, mut shown, status) in &mut chains {

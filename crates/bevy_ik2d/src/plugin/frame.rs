@@ -1,0 +1,154 @@
+//! The frame's step, in `PostUpdate` before the display: each awake chain is brought from
+//! its tick's solution to its goals as they stand in this frame (read again if anything it
+//! depends on moved since, and a full-step run iterated once more, warm), and its shown
+//! pose follows under the speed limits in the frame's own time. Its status then describes
+//! the pose the frame draws.
+//!
+//! Ticks solve; frames show. A paced run (a step fraction below 1, the report's animation)
+//! iterates only at ticks; with [`IkDisplay::smoothing`] its shown pose heads for the pose
+//! between the last two ticks' by the fixed clock's overstep, so that it does not step at
+//! a low tick rate.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use bevy::prelude::*;
+
+use super::components::{IkChain, IkStatus};
+use super::goals::{ChainGoals, ChainGoalsItem, Goals};
+use super::iterate::iterate_chain;
+use super::phase::Phase;
+use super::read::{JointReader, read_chain, read_due, write_status};
+use super::resources::{IkControl, IkDisplay};
+use super::sleep::FrameWakers;
+use super::state::{IkChainShown, IkChainSolver, IkWritten, for_each_chain};
+use crate::solver::{self, Solve};
+
+/// What the frame step reads and writes of a chain.
+type ShownChain = (
+    Entity,
+    Ref<'static, IkChain>,
+    ChainGoals,
+    &'static mut IkChainSolver,
+    &'static mut IkStatus,
+    &'static mut IkChainShown,
+);
+
+/// Brings every awake chain to this frame's goals and moves its shown pose: see the
+/// module's documentation.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn show_chains(
+    time: Res<Time>,
+    fixed: Option<Res<Time<Fixed>>>,
+    display: Res<IkDisplay>,
+    control: Res<IkControl>,
+    mut written: ResMut<IkWritten>,
+    mut wakers: FrameWakers,
+    reader: JointReader,
+    mut chains: Query<ShownChain>,
+) {
+    let wake = wakers.wake();
+    if !written.awake && wake.nothing() {
+        // Every chain rests and nothing moved since the last frame.
+        written.shown = false;
+        return;
+    }
+    let dt = time.delta_secs_f64();
+    let blend = match fixed {
+        Some(fixed) if display.smoothing => fixed.overstep_fraction_f64(),
+        _ => 1.0,
+    };
+    let allowance = if control.paused { 0 } else { u32::MAX };
+    let awake = AtomicBool::new(false);
+    let looked = AtomicBool::new(false);
+    let step = |(entity, chain, goals, mut solver, mut status, mut chain_shown): (
+        Entity,
+        Ref<IkChain>,
+        ChainGoalsItem,
+        Mut<IkChainSolver>,
+        Mut<IkStatus>,
+        Mut<IkChainShown>,
+    )| {
+        let due = read_due(&chain, &goals, &solver, wake, &reader);
+        if solver.phase.resting() && !due {
+            return;
+        }
+        if !looked.load(Ordering::Relaxed) {
+            looked.store(true, Ordering::Relaxed);
+        }
+        let mut next = status.clone();
+        let goals = goals.read(entity, &solver.goals, false);
+        solver.goals = goals;
+        if due {
+            read_chain(entity, &chain, &goals, &mut solver, &mut next, &reader);
+            // A warm final solve towards the goals as they stand: a full-step run goes on
+            // from where the tick left it (a paced run keeps the ticks' pace).
+            if !solver.phase.resting() && solver.settings.step_fraction >= 1.0 {
+                let before = std::mem::take(&mut solver.before);
+                iterate_chain(&chain, &mut solver, allowance);
+                solver.before = before;
+            }
+        }
+        if !solver.phase.resting() {
+            show_chain(&goals, &mut solver, &mut next, dt, blend);
+            if !solver.phase.resting() && !awake.load(Ordering::Relaxed) {
+                awake.store(true, Ordering::Relaxed);
+            }
+        }
+        status.set_if_neq(next);
+        chain_shown.copy_from(&solver);
+    };
+    for_each_chain(&mut chains, step);
+    written.awake = awake.into_inner();
+    written.shown = looked.into_inner();
+}
+
+/// One awake chain's part of [`show_chains`]: its shown pose follows the solver's (a paced
+/// run's between the last two ticks' by `blend`) over `dt` seconds, and `status` is written
+/// from the pose shown. A chain whose run has ended and whose shown pose has arrived rests
+/// from the next frame on.
+fn show_chain(
+    goals: &Goals,
+    solver: &mut IkChainSolver,
+    status: &mut IkStatus,
+    dt: f64,
+    blend: f64,
+) {
+    if !solver.phase.runs_on() {
+        // Shown as it stands from now on: asleep until something wakes it.
+        return;
+    }
+    let paced = solver.settings.step_fraction < 1.0;
+    let max_speed = f64::from(goals.max_speed);
+    let IkChainSolver {
+        chain: geometry,
+        solved,
+        shown,
+        before,
+        heading,
+        speeds,
+        run,
+        settings,
+        ..
+    } = solver;
+    let now = solver::pose_to_follow(run, solved);
+    let between = paced && blend < 1.0 && before.len() == now.len() && before[..] != now[..];
+    let towards: &[f64] = if between {
+        heading.clear();
+        heading.extend(before.iter().zip(now).map(|(b, n)| b + (n - b) * blend));
+        heading
+    } else {
+        now
+    };
+    let share = solver::follow(geometry, settings.constraints, shown, towards, |i| {
+        speeds[i].min(max_speed) * dt
+    });
+    let speed_limited = share < 1.0;
+    let caught_up = !speed_limited && !between;
+    let run_status = run.status();
+    write_status(status, solver, run_status, caught_up, speed_limited);
+    // A run that ended within its first frame in the state the chain was already in (a
+    // tracking chain keeping up with its target) is no news.
+    let first_from = solver.started_from.take();
+    let news = first_from != Some(status.state);
+    solver.phase = Phase::of_run(run_status.is_finished(), caught_up, news);
+}

@@ -1,0 +1,267 @@
+//! The drawn-frame scenes the test (`tests/drawn.rs`) and the benchmark
+//! (`benches/drawn.rs`) share: a game moving things the way games do, with frames of its
+//! own rate over the default 64 Hz fixed clock, through the prelude only. Lengths are
+//! pixels (world units).
+
+// The test and the benchmark each use part of it.
+#![allow(dead_code)]
+
+use std::time::Duration;
+
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_ik2d::prelude::*;
+
+pub const FRAME_RATES: [f64; 3] = [30.0, 60.0, 144.0];
+pub const WARM_UP_S: f64 = 0.5;
+pub const MEASURED_S: f64 = 3.0;
+const CURSOR_SPEED: f32 = 120.0;
+const WALK_SPEED: f32 = 90.0;
+pub const THRESHOLD: f32 = 0.001;
+
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub enum Case {
+    Cursor,
+    Fixed,
+    FixedAfter,
+    Walking,
+    Sword,
+    Update,
+}
+
+impl Case {
+    pub const ALL: [Self; 6] = [
+        Self::Cursor,
+        Self::Fixed,
+        Self::FixedAfter,
+        Self::Walking,
+        Self::Sword,
+        Self::Update,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Cursor => "cursor",
+            Self::Fixed => "fixed",
+            Self::FixedAfter => "fixed after",
+            Self::Walking => "walking",
+            Self::Sword => "sword",
+            Self::Update => "update",
+        }
+    }
+}
+
+/// The ball a hand follows, moved round a circle at [`CURSOR_SPEED`].
+#[derive(Component)]
+struct Ball {
+    centre: Vec2,
+    radius: f32,
+}
+
+/// The walking body, and its planted foot's chain.
+#[derive(Component)]
+struct Body;
+
+#[derive(Component)]
+struct Foot;
+
+/// What a case measures: this chain's drawn end effector against this entity or point.
+#[derive(Resource)]
+struct Measured {
+    chain: Entity,
+    target: Option<Entity>,
+}
+
+fn move_ball(time: Res<Time>, mut balls: Query<(&Ball, &mut Transform)>) {
+    let t = time.elapsed_secs();
+    for (ball, mut transform) in &mut balls {
+        let angle = t * CURSOR_SPEED / ball.radius;
+        let p = ball.centre + ball.radius * Vec2::from_angle(angle);
+        transform.translation = p.extend(0.0);
+    }
+}
+
+fn walk(time: Res<Time>, mut bodies: Query<&mut Transform, With<Body>>) {
+    for mut body in &mut bodies {
+        body.translation.x = time.elapsed_secs() * WALK_SPEED;
+    }
+}
+
+/// A stride ahead once the planted foot falls 60 px behind the hip.
+fn plant(bodies: Query<&Transform, With<Body>>, mut feet: Query<&mut IkChain, With<Foot>>) {
+    let Ok(body) = bodies.single() else {
+        return;
+    };
+    for mut chain in &mut feet {
+        if let IkTarget::Point(p) = chain.target
+            && body.translation.x - p.x > 60.0
+        {
+            chain.target = IkTarget::Point(Vec2::new(body.translation.x + 60.0, p.y));
+        }
+    }
+}
+
+/// A three-joint arm under `parent` at `at`, links 100 and 80 and a hand of 50 (reach 230),
+/// pointing up at rest; returns its shoulder and its chain (the wrist).
+fn spawn_arm(world: &mut World, parent: Option<Entity>, at: Vec2, target: IkTarget) -> Entity {
+    let mut shoulder = world.spawn((
+        IkJoint::new().with_limits(-2.8, 2.8),
+        Transform::from_translation(at.extend(0.0)),
+    ));
+    if let Some(parent) = parent {
+        shoulder.insert(ChildOf(parent));
+    }
+    let shoulder = shoulder.id();
+    let elbow = world
+        .spawn((
+            IkJoint::new().with_limits(-2.8, 2.8),
+            Transform::from_xyz(0.0, 100.0, 0.0),
+            ChildOf(shoulder),
+        ))
+        .id();
+    world
+        .spawn((
+            IkJoint::new().with_limits(-2.8, 2.8),
+            Transform::from_xyz(0.0, 80.0, 0.0),
+            ChildOf(elbow),
+            IkChain::new(target).with_offset(Vec2::new(0.0, 50.0)),
+        ))
+        .id()
+}
+
+pub fn app_for(case: Case, fps: f64) -> App {
+    let mut app = App::new();
+    let ik = if case == Case::Update {
+        IkPlugin::new(Update)
+    } else {
+        IkPlugin::default()
+    };
+    app.add_plugins((MinimalPlugins, TransformPlugin, ik));
+    app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
+        1.0 / fps,
+    )));
+    let world = app.world_mut();
+    let measured = match case {
+        Case::Cursor | Case::Fixed | Case::FixedAfter | Case::Update => {
+            let ball = world
+                .spawn((
+                    Ball {
+                        centre: Vec2::new(40.0, 120.0),
+                        radius: 60.0,
+                    },
+                    Transform::from_xyz(100.0, 120.0, 0.0),
+                ))
+                .id();
+            let chain = spawn_arm(world, None, Vec2::ZERO, IkTarget::Entity(ball));
+            Measured {
+                chain,
+                target: Some(ball),
+            }
+        }
+        Case::Walking => {
+            let body = world
+                .spawn((Body, Transform::from_xyz(0.0, 200.0, 0.0)))
+                .id();
+            // The leg hangs from the hip: its rest pose points up, so it is turned down.
+            let hip = world
+                .spawn((
+                    Transform::from_rotation(Quat::from_rotation_z(std::f32::consts::PI)),
+                    ChildOf(body),
+                ))
+                .id();
+            let chain = spawn_arm(
+                world,
+                Some(hip),
+                Vec2::ZERO,
+                IkTarget::Point(Vec2::new(30.0, 0.0)),
+            );
+            world.entity_mut(chain).insert(Foot);
+            Measured {
+                chain,
+                target: None,
+            }
+        }
+        Case::Sword => {
+            let ball = world
+                .spawn((
+                    Ball {
+                        centre: Vec2::new(40.0, 120.0),
+                        radius: 60.0,
+                    },
+                    Transform::from_xyz(100.0, 120.0, 0.0),
+                ))
+                .id();
+            let main = spawn_arm(world, None, Vec2::ZERO, IkTarget::Entity(ball));
+            let sword = world
+                .spawn((Transform::from_xyz(0.0, 50.0, 0.0), ChildOf(main)))
+                .id();
+            let grip = world
+                .spawn((Transform::from_xyz(0.0, -30.0, 0.0), ChildOf(sword)))
+                .id();
+            let off = spawn_arm(world, None, Vec2::new(60.0, 0.0), IkTarget::Entity(grip));
+            Measured {
+                chain: off,
+                target: Some(grip),
+            }
+        }
+    };
+    app.insert_resource(measured);
+    match case {
+        Case::Cursor | Case::Sword | Case::Update => {
+            app.add_systems(Update, move_ball);
+        }
+        Case::Fixed => {
+            app.add_systems(FixedUpdate, move_ball.before(IkSystems::Prepare));
+        }
+        Case::FixedAfter => {
+            app.add_systems(FixedUpdate, move_ball.after(IkSystems::Writeback));
+        }
+        Case::Walking => {
+            app.add_systems(Update, (walk, plant).chain());
+        }
+    }
+    app
+}
+
+/// What a frame drew of the measured chain.
+pub struct Frame {
+    /// The drawn end effector's distance from its target as it stands in this frame.
+    pub error: f32,
+    /// The chain's status said `Reached`.
+    pub reached: bool,
+    /// The chain's status said its speed limit held it back.
+    pub speed_limited: bool,
+    /// Its joints' angles, root first.
+    pub angles: Vec<f32>,
+}
+
+/// What the frame just drawn shows of the measured chain.
+pub fn measure(app: &App) -> Frame {
+    let measured = app.world().resource::<Measured>();
+    let chain = app.world().get::<IkChain>(measured.chain).unwrap();
+    let global = app.world().get::<GlobalTransform>(measured.chain).unwrap();
+    let tip = global.transform_point(chain.offset.extend(0.0)).truncate();
+    let target = match (measured.target, chain.target) {
+        (Some(e), _) => app
+            .world()
+            .get::<GlobalTransform>(e)
+            .unwrap()
+            .translation()
+            .truncate(),
+        (None, IkTarget::Point(p)) => p,
+        _ => unreachable!("every case has a target"),
+    };
+    let status = app.world().get::<IkStatus>(measured.chain).unwrap();
+    let solver = app.world().get::<IkChainSolver>(measured.chain).unwrap();
+    let angles = solver
+        .joints()
+        .iter()
+        .map(|&e| app.world().get::<IkJoint>(e).unwrap().angle)
+        .collect();
+    Frame {
+        error: tip.distance(target),
+        reached: status.state == IkState::Reached,
+        speed_limited: status.speed_limited,
+        angles,
+    }
+}

@@ -1,0 +1,102 @@
+//! What the player sees is exact: at 30, 60 and 144 frames a second over the 64 Hz fixed
+//! clock, in every drawn frame, a chain whose target is reachable and whose speed limit
+//! does not hold it back has its end effector (from its `GlobalTransform`, after Bevy's
+//! propagation) on its target as the target stands in that frame, and a `Reached` status
+//! is true of that frame. No joint turns faster than its speed limit in the frame's own
+//! time. Through the prelude only; the scenes are `tests/common/frames.rs`'s.
+
+#[path = "common/frames.rs"]
+mod frames;
+
+use bevy::prelude::*;
+use bevy_ik2d::prelude::*;
+use frames::{Case, FRAME_RATES, MEASURED_S, THRESHOLD, WARM_UP_S, app_for, measure};
+
+/// f32 rounding over a few hundred pixels of hierarchy, beyond the chain's threshold.
+const ROUNDING: f32 = 1e-3;
+
+/// Runs `case` at `fps` and checks every measured frame; returns how many frames the speed
+/// limit held the chain back, and how many it did not.
+fn every_frame_on_target(case: Case, fps: f64) -> (usize, usize) {
+    let mut app = app_for(case, fps);
+    for _ in 0..(WARM_UP_S * fps).round() as usize {
+        app.update();
+    }
+    let mut last = measure(&app).angles;
+    let (mut held, mut free) = (0, 0);
+    let fastest = IkSpeedLimit::DEFAULT.0 / fps as f32;
+    for frame in 0..(MEASURED_S * fps).round() as usize {
+        app.update();
+        let drawn = measure(&app);
+        let what = format!("{} at {fps} fps, frame {frame}", case.name());
+        if drawn.speed_limited {
+            held += 1;
+        } else {
+            free += 1;
+            assert!(
+                drawn.error <= THRESHOLD + ROUNDING,
+                "{what}: the drawn end effector is {} px off its target",
+                drawn.error
+            );
+        }
+        if drawn.reached {
+            assert!(
+                drawn.error <= THRESHOLD + ROUNDING,
+                "{what}: Reached, but drawn {} px off",
+                drawn.error
+            );
+        }
+        for (a, b) in drawn.angles.iter().zip(&last) {
+            assert!(
+                (a - b).abs() <= fastest * 1.0001 + 1e-6,
+                "{what}: a joint turned {} rad in a frame, the limit allows {fastest}",
+                (a - b).abs()
+            );
+        }
+        last = drawn.angles;
+    }
+    (held, free)
+}
+
+#[test]
+fn a_hand_after_a_cursor_moved_in_update_is_on_it_in_every_frame() {
+    for fps in FRAME_RATES {
+        let (held, _) = every_frame_on_target(Case::Cursor, fps);
+        assert_eq!(held, 0, "at {fps} fps the cursor never outruns the limit");
+    }
+}
+
+#[test]
+fn a_target_moved_in_fixed_update_before_the_ik_is_reached_in_every_frame() {
+    for fps in FRAME_RATES {
+        every_frame_on_target(Case::Fixed, fps);
+    }
+}
+
+#[test]
+fn a_target_moved_in_fixed_update_after_the_ik_is_reached_in_every_frame() {
+    for fps in FRAME_RATES {
+        every_frame_on_target(Case::FixedAfter, fps);
+    }
+}
+
+/// The foot stays on its planted point while the body walks in `Update`; when it is
+/// planted again a stride ahead, the speed limit carries it there (those frames are held
+/// back, and say so), and it is on the new point from then on.
+#[test]
+fn a_planted_foot_stays_on_the_ground_under_a_walking_body() {
+    for fps in FRAME_RATES {
+        let (held, free) = every_frame_on_target(Case::Walking, fps);
+        assert!(
+            free > held,
+            "at {fps} fps: {free} frames free, {held} held back"
+        );
+    }
+}
+
+#[test]
+fn with_the_plugin_in_update_every_frame_is_on_target() {
+    for fps in FRAME_RATES {
+        every_frame_on_target(Case::Update, fps);
+    }
+}
