@@ -36,13 +36,18 @@
 //! again, new chains measured from the hierarchy and their joints linked to them
 //! ([`IkJointOf`] / [`IkChainJoints`]) and edited joints taken; then, chains in parallel,
 //! each chain's target and any edited joint or setting are read, starting a new run from
-//! the current pose, the chain runs up to [`IkChain::iterations_per_tick`] iterations, and
-//! the pose shown follows the solver's no faster than its [`IkSpeedLimit`]; the shown angles
-//! are written to the joints, [`IkStatus`] is updated and [`IkRunEnded`] is sent for runs
-//! that ended. In `PostUpdate`, after Bevy's animation (`AnimationSystems`) and before
-//! transform propagation, each joint's `Transform` is turned to its angle, blended between
-//! the last two fixed ticks ([`IkDisplay`]) and over the animated pose by
-//! [`IkWeight`].
+//! the current pose, and the chain runs up to [`IkChain::iterations_per_tick`] iterations.
+//!
+//! Ticks solve; frames show. In every frame, in `PostUpdate` after Bevy's animation
+//! (`AnimationSystems`), [`IkSystems::Frame`] reads again each chain whose target, frame or
+//! goals moved since (in `Update`, or in the schedule after the IK), solves a full-step run
+//! on from where the tick left it, and moves the pose shown towards the solver's no faster
+//! than its [`IkSpeedLimit`] allows in the frame's time; the shown angles are written to the
+//! joints, [`IkStatus`] is updated from the pose shown and [`IkRunEnded`] is sent for runs
+//! that ended. Then, before transform propagation, each joint's `Transform` is turned to
+//! its shown angle over the animated pose by [`IkWeight`]. A paced run (a step fraction
+//! below 1) iterates only at ticks and is shown between its last two ticks' poses
+//! ([`IkDisplay`]).
 //!
 //! A chain is read only when something its last read depended on changed (its target or
 //! pole entity or their ancestors, its root joint's ancestors, its `IkChain`, its joints);
@@ -116,7 +121,7 @@ pub struct IkPlugin {
 }
 
 impl Default for IkPlugin {
-    /// Solving in `FixedUpdate`, the display blended between ticks.
+    /// Solving in `FixedUpdate`; each frame shows its chains on their goals as they stand.
     fn default() -> Self {
         Self::new(FixedUpdate)
     }

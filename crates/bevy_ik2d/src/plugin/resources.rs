@@ -14,12 +14,12 @@ pub struct IkControl {
     pub steps: u32,
 }
 
-/// Whether the display blends between the last two ticks (the plugin runs in
-/// `FixedUpdate`), and how far.
+/// How a paced run (a step fraction below 1, which iterates only at ticks) is shown between
+/// ticks when the plugin runs in `FixedUpdate`.
 #[derive(Resource, Debug, Clone, Copy, PartialEq, Eq, Reflect)]
 #[reflect(Resource)]
 pub struct IkDisplay {
-    /// Blend each joint's shown angle between the last two fixed ticks by the fixed
-    /// clock's overstep; off shows the angle of the last tick.
+    /// Show a paced run between its last two ticks' poses by the fixed clock's overstep;
+    /// off shows the pose of the last tick.
     pub smoothing: bool,
 }
