@@ -100,3 +100,13 @@ fn with_the_plugin_in_update_every_frame_is_on_target() {
         every_frame_on_target(Case::Update, fps);
     }
 }
+
+/// An off hand gripping a sword that the main hand (following the cursor) holds as its
+/// child: the grip hangs below the main hand's joints, which the frame moves first.
+#[test]
+fn an_off_hand_stays_on_the_grip_of_a_sword_the_main_hand_holds() {
+    for fps in FRAME_RATES {
+        let (held, _) = every_frame_on_target(Case::Sword, fps);
+        assert_eq!(held, 0, "at {fps} fps the grip never outruns the limit");
+    }
+}

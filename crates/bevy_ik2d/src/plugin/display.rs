@@ -18,7 +18,7 @@ fn z_angle(rotation: Quat) -> f32 {
 
 /// The angle a joint shows: `ik` (radians from rest) over `base`, the pose the hierarchy
 /// has, by `weight`, the shorter way round.
-fn blended(base: f32, ik: f64, weight: f32) -> f64 {
+pub(super) fn blended(base: f32, ik: f64, weight: f32) -> f64 {
     if weight >= 1.0 {
         ik
     } else {

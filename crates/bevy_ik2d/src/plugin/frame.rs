@@ -13,14 +13,18 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use bevy::prelude::*;
 
-use super::components::{IkChain, IkStatus};
+use super::components::{IkChain, IkJointOf, IkStatus};
+use super::display::blended;
 use super::goals::{ChainGoals, ChainGoalsItem, Goals};
 use super::iterate::iterate_chain;
 use super::phase::Phase;
 use super::read::{JointReader, read_chain, read_due, write_status};
 use super::resources::{IkControl, IkDisplay};
 use super::sleep::FrameWakers;
-use super::state::{IkChainShown, IkChainSolver, IkWritten, for_each_chain};
+use super::state::{
+    IkChainShown, IkChainSolver, IkJointRest, IkJointShown, IkWritten, ShownRotations,
+    for_each_chain,
+};
 use crate::solver::{self, Solve};
 
 /// What the frame step reads and writes of a chain.
@@ -43,8 +47,9 @@ pub(super) fn show_chains(
     control: Res<IkControl>,
     mut written: ResMut<IkWritten>,
     mut wakers: FrameWakers,
-    reader: JointReader,
+    mut reader: JointReader,
     mut chains: Query<ShownChain>,
+    joints: Query<(&IkJointOf, &IkJointRest, &IkJointShown, &Transform)>,
 ) {
     let wake = wakers.wake();
     if !written.awake && wake.nothing() {
@@ -60,7 +65,12 @@ pub(super) fn show_chains(
     let allowance = if control.paused { 0 } else { u32::MAX };
     let awake = AtomicBool::new(false);
     let looked = AtomicBool::new(false);
-    let step = |(entity, chain, goals, mut solver, mut status, mut chain_shown): (
+    let hanging = AtomicBool::new(false);
+    // The first pass takes every chain but those that hang below another chain's joints;
+    // the second those, reading the joints above them as the first pass left them.
+    let step = |reader: &JointReader,
+                second: bool,
+                (entity, chain, goals, mut solver, mut status, mut chain_shown): (
         Entity,
         Ref<IkChain>,
         ChainGoalsItem,
@@ -68,7 +78,14 @@ pub(super) fn show_chains(
         Mut<IkStatus>,
         Mut<IkChainShown>,
     )| {
-        let due = read_due(&chain, &goals, &solver, wake, &reader);
+        if solver.below_joints != second {
+            if solver.below_joints && !hanging.load(Ordering::Relaxed) {
+                hanging.store(true, Ordering::Relaxed);
+            }
+            return;
+        }
+        let due = read_due(&chain, &goals, &solver, wake, reader)
+            || (second && reader.shown.keys().any(|e| solver.watch.contains(e)));
         if solver.phase.resting() && !due {
             return;
         }
@@ -79,7 +96,7 @@ pub(super) fn show_chains(
         let goals = goals.read(entity, &solver.goals, false);
         solver.goals = goals;
         if due {
-            read_chain(entity, &chain, &goals, &mut solver, &mut next, &reader);
+            read_chain(entity, &chain, &goals, &mut solver, &mut next, reader);
             // A warm final solve towards the goals as they stand: a full-step run goes on
             // from where the tick left it (a paced run keeps the ticks' pace).
             if !solver.phase.resting() && solver.settings.step_fraction >= 1.0 {
@@ -97,9 +114,47 @@ pub(super) fn show_chains(
         status.set_if_neq(next);
         chain_shown.copy_from(&solver);
     };
-    for_each_chain(&mut chains, step);
+    let first = &reader;
+    for_each_chain(&mut chains, |item| step(first, false, item));
+    if hanging.load(Ordering::Relaxed) {
+        *reader.shown = shown_rotations(&chains, &joints);
+        let second = &reader;
+        for_each_chain(&mut chains, |item| step(second, true, item));
+        reader.shown.clear();
+    }
     written.awake = awake.into_inner();
     written.shown = looked.into_inner();
+}
+
+/// The rotations the joints that chains hanging below them watch take in this frame, from
+/// their own chains' shown poses (as the display will turn them): those that differ from
+/// the rotation their `Transform` has.
+fn shown_rotations(
+    chains: &Query<ShownChain>,
+    joints: &Query<(&IkJointOf, &IkJointRest, &IkJointShown, &Transform)>,
+) -> ShownRotations {
+    let mut shown = ShownRotations::default();
+    for (_, _, _, solver, _, _) in chains.iter() {
+        if !solver.below_joints {
+            continue;
+        }
+        for &e in &solver.watch {
+            let Ok((of, rest, kept, transform)) = joints.get(e) else {
+                continue;
+            };
+            let Ok((_, _, _, _, _, owner)) = chains.get(of.0) else {
+                continue;
+            };
+            if let Some(&angle) = owner.shown.get(rest.index) {
+                let angle = blended(kept.base, angle - rest.offset, owner.weight);
+                let rotation = Quat::from_rotation_z(angle as f32) * rest.rotation;
+                if rotation != transform.rotation {
+                    shown.insert(e, rotation);
+                }
+            }
+        }
+    }
+    shown
 }
 
 /// One awake chain's part of [`show_chains`]: its shown pose follows the solver's (a paced

@@ -412,6 +412,7 @@ fn measure(
             edited: false,
         },
         watch: Vec::new(),
+        below_joints: false,
         read_tick: Tick::default(),
         started_from: None,
         // The chain's read, due at once, takes its weight.

@@ -16,7 +16,9 @@ use super::measure::Measured;
 use super::phase::Phase;
 use super::settings;
 use super::sleep::Wake;
-use super::state::{Hierarchy, IkChainSolver, IkJointRest, IkWritten, watched_affine};
+use super::state::{
+    Hierarchy, IkChainSolver, IkJointRest, IkWritten, ShownRotations, watched_affine,
+};
 use crate::solver::{self, Point, RunStatus, Solve};
 
 /// The joints edited since the plugin last wrote them, for the prepare stage.
@@ -74,6 +76,8 @@ pub(super) struct JointReader<'w, 's> {
     hierarchy: Hierarchy<'w, 's>,
     /// The change ticks of the entities resting chains watch.
     watched: Query<'w, 's, (Ref<'static, Transform>, Option<Ref<'static, ChildOf>>)>,
+    /// The frame's second pass: the joints the first pass moved, at their new rotations.
+    pub(super) shown: Local<'s, ShownRotations>,
 }
 
 impl JointReader<'_, '_> {
@@ -164,6 +168,10 @@ pub(super) fn read_chain(
         solver.phase.stop();
         set_invalid(status, cause);
     }
+    solver.below_joints = solver
+        .watch
+        .iter()
+        .any(|&e| reader.hierarchy.get(e).is_ok_and(|(_, _, _, joint)| joint));
 }
 
 /// What a read asks of the run, in the chain's frame: a new run starts when any of it
@@ -225,7 +233,7 @@ fn read_frame(
     reader: &JointReader,
 ) -> Result<Option<Affine3A>, IkInvalid> {
     let frame = match solver.parent {
-        Some(parent) => watched_affine(&reader.hierarchy, parent, &mut solver.watch),
+        Some(parent) => watched_affine(&reader.hierarchy, &reader.shown, parent, &mut solver.watch),
         None => Some(Affine3A::IDENTITY),
     };
     let Some(frame) = frame else {
@@ -281,7 +289,8 @@ fn read_goals(
     reader: &JointReader,
 ) -> Result<Option<Wanted>, IkInvalid> {
     let world_point = |e: Entity, watch: &mut Vec<Entity>| {
-        watched_affine(&reader.hierarchy, e, watch).map(|a| Vec3::from(a.translation).truncate())
+        watched_affine(&reader.hierarchy, &reader.shown, e, watch)
+            .map(|a| Vec3::from(a.translation).truncate())
     };
     let target_world = match chain.target {
         IkTarget::None => return Ok(None),
@@ -409,7 +418,7 @@ fn aim_in_frame(
     let world = match aim.direction {
         IkAimDirection::Angle(angle) => Vec2::from_angle(angle),
         IkAimDirection::RotationOf(e) => {
-            let Some(affine) = watched_affine(&reader.hierarchy, e, watch) else {
+            let Some(affine) = watched_affine(&reader.hierarchy, &reader.shown, e, watch) else {
                 return Ok(None);
             };
             let (_, rotation, _) = affine.to_scale_rotation_translation();

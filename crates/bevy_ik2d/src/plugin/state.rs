@@ -58,6 +58,9 @@ pub struct IkChainSolver {
     /// root joint's parent and its ancestors, the target entity and the pole entity and
     /// theirs.
     pub(super) watch: Vec<Entity>,
+    /// Whether an entity it watches is a joint (of another chain): the frame shows it after
+    /// the chains above it.
+    pub(super) below_joints: bool,
     /// When the chain was last read (the solve stage's tick).
     pub(super) read_tick: Tick,
     /// While the current run is in its first tick, the state the chain was in when it
@@ -357,17 +360,30 @@ pub(super) fn relative_affine(
     entity: Entity,
     at_rest: bool,
 ) -> Option<Affine3A> {
-    walk_affine(hierarchy, ancestor, entity, at_rest, |_| ())
+    walk_affine(hierarchy, ancestor, entity, at_rest, |_| (), |_| None)
 }
 
-/// The world affine of `entity`, as [`relative_affine`] gives it, pushing every entity it
-/// depends on (`entity` and its ancestors) onto `watch`.
+/// The rotations this frame shows of joints whose chains the frame has already moved,
+/// which their `Transform`s have not taken yet: what a chain that hangs below them reads.
+pub(super) type ShownRotations = bevy::platform::collections::HashMap<Entity, Quat>;
+
+/// The world affine of `entity`, as [`relative_affine`] gives it (each joint in `shown` at
+/// its rotation there), pushing every entity it depends on (`entity` and its ancestors)
+/// onto `watch`.
 pub(super) fn watched_affine(
     hierarchy: &Hierarchy,
+    shown: &ShownRotations,
     entity: Entity,
     watch: &mut Vec<Entity>,
 ) -> Option<Affine3A> {
-    walk_affine(hierarchy, None, entity, false, |e| watch.push(e))
+    walk_affine(
+        hierarchy,
+        None,
+        entity,
+        false,
+        |e| watch.push(e),
+        |e| shown.get(&e).copied(),
+    )
 }
 
 #[inline]
@@ -377,6 +393,7 @@ fn walk_affine(
     entity: Entity,
     at_rest: bool,
     mut note: impl FnMut(Entity),
+    shown: impl Fn(Entity) -> Option<Quat>,
 ) -> Option<Affine3A> {
     let mut affine = Affine3A::IDENTITY;
     let mut at = entity;
@@ -395,6 +412,8 @@ fn walk_affine(
             && let Some(rest) = rest
         {
             local.rotation = rest.rotation;
+        } else if let Some(rotation) = shown(at) {
+            local.rotation = rotation;
         }
         affine = local.compute_affine() * affine;
         match parent {
