@@ -11,7 +11,7 @@
 //!
 //! Beside each, the **bare loop**: the same runs and the same following of the shown pose
 //! in plain vectors split over every core, without the ECS. The IK's time is that of its
-//! systems alone (`IkSystems::Prepare` to `Writeback`, plus `Display`), from stamps at the
+//! systems alone (`IkSystems::Prepare` to `Writeback`, plus `Frame` and `Display`), from stamps at the
 //! set boundaries; medians over the measured ticks. Bytes per chain: the heap the world
 //! holds with the IK, less the same world without it, a chain.
 //!
@@ -172,7 +172,7 @@ fn move_balls(mut crowd: ResMut<Crowd>, mut balls: Query<(&Ball, &mut Transform)
 }
 
 /// Wall-clock instants at the plugin's set boundaries in the last update: before Prepare,
-/// after Prepare, after Solve, after Writeback, before Display, after Display.
+/// after Prepare, after Solve, after Writeback, before Frame, after Display.
 #[derive(Resource, Default)]
 struct Stamps([Option<Instant>; 6]);
 
@@ -226,7 +226,7 @@ fn world(file: &ArmFile, crowd: Crowd, ik: bool) -> App {
         .add_systems(
             PostUpdate,
             (
-                stamp::<4>.before(IkSystems::Display),
+                stamp::<4>.before(IkSystems::Frame),
                 stamp::<5>
                     .after(IkSystems::Display)
                     .before(TransformSystems::Propagate),
@@ -295,7 +295,7 @@ fn world(file: &ArmFile, crowd: Crowd, ik: bool) -> App {
 
 struct Measured {
     ik_ms: f64,
-    /// Prepare, Solve, Writeback, Display.
+    /// Prepare, Solve, Writeback (the tick's), Frame + Display.
     sets_ms: [f64; 4],
     update_ms: f64,
     moving: usize,
@@ -457,7 +457,7 @@ fn main() {
         "reached"
     );
     println!(
-        "  (IK ms: the plugin's systems, Prepare + Solve + Writeback + Display, whose medians follow each row)"
+        "  (IK ms: the plugin's systems, Prepare + Solve + Writeback (a tick's) + Frame and Display (the frame's), whose medians follow each row)"
     );
     // A first world, dropped: what the first one leaves allocated for good (thread pools,
     // registries) is then not counted against either world.

@@ -53,7 +53,7 @@ impl Case {
 
 /// The ball a hand follows, moved round a circle at [`CURSOR_SPEED`].
 #[derive(Component)]
-struct Ball {
+pub struct Ball {
     centre: Vec2,
     radius: f32,
 }
@@ -220,6 +220,33 @@ pub fn app_for(case: Case, fps: f64) -> App {
             app.add_systems(Update, (walk, plant).chain());
         }
     }
+    app
+}
+
+/// A crowd of `n` cursor-case arms side by side, each after its own ball moved in `Update`,
+/// at `fps` frames a second over the 64 Hz fixed clock.
+pub fn crowd_app(n: usize, fps: f64) -> App {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, TransformPlugin, IkPlugin::default()));
+    app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
+        1.0 / fps,
+    )));
+    let world = app.world_mut();
+    for k in 0..n {
+        let at = Vec2::new(500.0 * (k % 100) as f32, 500.0 * (k / 100) as f32);
+        let centre = at + Vec2::new(40.0, 120.0);
+        let ball = world
+            .spawn((
+                Ball {
+                    centre,
+                    radius: 60.0,
+                },
+                Transform::from_translation((centre + Vec2::new(60.0, 0.0)).extend(0.0)),
+            ))
+            .id();
+        spawn_arm(world, None, at, IkTarget::Entity(ball));
+    }
+    app.add_systems(Update, move_ball);
     app
 }
 
