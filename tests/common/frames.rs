@@ -101,6 +101,20 @@ fn plant(bodies: Query<&Transform, With<Body>>, mut feet: Query<&mut IkChain, Wi
     }
 }
 
+/// A ball on a circle of 60 px round `at + (40, 120)`, within reach of an arm at `at`.
+fn spawn_ball(world: &mut World, at: Vec2) -> Entity {
+    let centre = at + Vec2::new(40.0, 120.0);
+    world
+        .spawn((
+            Ball {
+                centre,
+                radius: 60.0,
+            },
+            Transform::from_translation((centre + Vec2::new(60.0, 0.0)).extend(0.0)),
+        ))
+        .id()
+}
+
 /// A three-joint arm under `parent` at `at`, links 100 and 80 and a hand of 50 (reach 230),
 /// pointing up at rest; returns its shoulder and its chain (the wrist).
 fn spawn_arm(world: &mut World, parent: Option<Entity>, at: Vec2, target: IkTarget) -> Entity {
@@ -143,15 +157,7 @@ pub fn app_for(case: Case, fps: f64) -> App {
     let world = app.world_mut();
     let measured = match case {
         Case::Cursor | Case::Fixed | Case::FixedAfter | Case::Update => {
-            let ball = world
-                .spawn((
-                    Ball {
-                        centre: Vec2::new(40.0, 120.0),
-                        radius: 60.0,
-                    },
-                    Transform::from_xyz(100.0, 120.0, 0.0),
-                ))
-                .id();
+            let ball = spawn_ball(world, Vec2::ZERO);
             let chain = spawn_arm(world, None, Vec2::ZERO, IkTarget::Entity(ball));
             Measured {
                 chain,
@@ -182,15 +188,7 @@ pub fn app_for(case: Case, fps: f64) -> App {
             }
         }
         Case::Sword => {
-            let ball = world
-                .spawn((
-                    Ball {
-                        centre: Vec2::new(40.0, 120.0),
-                        radius: 60.0,
-                    },
-                    Transform::from_xyz(100.0, 120.0, 0.0),
-                ))
-                .id();
+            let ball = spawn_ball(world, Vec2::ZERO);
             let main = spawn_arm(world, None, Vec2::ZERO, IkTarget::Entity(ball));
             let sword = world
                 .spawn((Transform::from_xyz(0.0, 50.0, 0.0), ChildOf(main)))
@@ -234,16 +232,7 @@ pub fn crowd_app(n: usize, fps: f64) -> App {
     let world = app.world_mut();
     for k in 0..n {
         let at = Vec2::new(500.0 * (k % 100) as f32, 500.0 * (k / 100) as f32);
-        let centre = at + Vec2::new(40.0, 120.0);
-        let ball = world
-            .spawn((
-                Ball {
-                    centre,
-                    radius: 60.0,
-                },
-                Transform::from_translation((centre + Vec2::new(60.0, 0.0)).extend(0.0)),
-            ))
-            .id();
+        let ball = spawn_ball(world, at);
         spawn_arm(world, None, at, IkTarget::Entity(ball));
     }
     app.add_systems(Update, move_ball);
