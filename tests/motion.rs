@@ -415,13 +415,23 @@ mod animation {
 
     /// Weight 1 is the IK alone though the clip writes every frame (no fight, no jitter), 0
     /// is the clip alone, 0.5 the shortest-arc middle of the two for every joint, and back at
-    /// 1 the IK pose is there at once: it kept solving at weight 0.
+    /// 1 the IK pose is there at once: it kept solving at weight 0. In every drawn frame, at
+    /// 30, 60 and 144 frames a second over the 64 Hz fixed clock.
     #[test]
     fn ik_over_an_animation_player_by_a_weight() {
-        let mut app = app_with(
-            64.0,
-            (AssetPlugin::default(), bevy::animation::AnimationPlugin),
-        );
+        for fps in [30.0, 60.0, 144.0] {
+            ik_over_an_animation_at(fps);
+        }
+    }
+
+    fn ik_over_an_animation_at(fps: f64) {
+        let mut app = App::new();
+        app.add_plugins((MinimalPlugins, TransformPlugin, IkPlugin::default()));
+        app.add_plugins((AssetPlugin::default(), bevy::animation::AnimationPlugin));
+        app.insert_resource(TimeUpdateStrategy::ManualDuration(
+            std::time::Duration::from_secs_f64(1.0 / fps),
+        ));
+        app.update();
 
         // The clip swings the shoulder by 0.6 rad and the elbow by -0.9 rad each second.
         let swings = [0.6f32, -0.9];
@@ -450,10 +460,9 @@ mod animation {
             .add(graph);
         let mut player = AnimationPlayer::default();
         player.play(node).repeat();
-        let body = app
-            .world_mut()
-            .spawn((Transform::default(), player, AnimationGraphHandle(graph)))
-            .id();
+        // The clip starts once the chain is measured, so that its rest pose is the
+        // hierarchy's own (the angles compared below are from rest).
+        let body = app.world_mut().spawn(Transform::default()).id();
         let world = app.world_mut();
         let shoulder = world
             .spawn((
@@ -477,6 +486,12 @@ mod animation {
             ))
             .id();
         let joints = [shoulder, elbow];
+        while app.world().get::<IkChainSolver>(elbow).is_none() {
+            app.update();
+        }
+        app.world_mut()
+            .entity_mut(body)
+            .insert((player, AnimationGraphHandle(graph)));
         let seek = |app: &App| {
             app.world()
                 .get::<AnimationPlayer>(body)
@@ -490,7 +505,7 @@ mod animation {
         let ik = |app: &App| joints.map(|e| app.world().get::<IkJoint>(e).unwrap().angle);
 
         // Weight 1: on the target at every frame while the clip plays on.
-        for _ in 0..40 {
+        for _ in 0..(fps as usize) {
             app.update();
         }
         assert_eq!(status(&app, elbow).state, IkState::Reached);
@@ -499,7 +514,10 @@ mod animation {
             assert!(drawn_tip(&app, elbow).distance(Vec2::new(0.9, 1.1)) < 2e-3);
             let (now, wanted) = (shown(&app), ik(&app));
             for j in 0..2 {
-                assert!((now[j] - wanted[j]).abs() < 1e-5, "{now:?} {wanted:?}");
+                assert!(
+                    (now[j] - wanted[j]).abs() < 1e-5,
+                    "{fps} fps: {now:?} {wanted:?}"
+                );
             }
         }
         let reached_pose = ik(&app);
