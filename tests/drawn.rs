@@ -110,3 +110,30 @@ fn an_off_hand_stays_on_the_grip_of_a_sword_the_main_hand_holds() {
         assert_eq!(held, 0, "at {fps} fps the grip never outruns the limit");
     }
 }
+
+/// With an aim the chain cannot always meet (the hand to point along +x while it follows
+/// the cursor), the status's angle error is the drawn last link's, frame by frame.
+#[test]
+fn the_angle_error_is_the_drawn_last_links() {
+    for fps in FRAME_RATES {
+        let mut app = app_for(Case::Cursor, fps);
+        let chain = app.world().resource::<frames::Measured>().chain;
+        app.world_mut().entity_mut(chain).insert(IkAim::angle(0.0));
+        for frame in 0..(2.0 * fps) as usize {
+            app.update();
+            let offset = app.world().get::<IkChain>(chain).unwrap().offset;
+            let global = app.world().get::<GlobalTransform>(chain).unwrap();
+            let link = global.affine().transform_vector3(offset.extend(0.0)).truncate();
+            let drawn = Vec2::X.angle_to(link).abs();
+            let status = app.world().get::<IkStatus>(chain).unwrap();
+            if status.state == IkState::Idle {
+                continue;
+            }
+            assert!(
+                (status.angle_error - drawn).abs() < 1e-3,
+                "{fps} fps, frame {frame}: the status says {} rad off the aim, the drawn link is {drawn}",
+                status.angle_error
+            );
+        }
+    }
+}

@@ -67,8 +67,8 @@ struct Foot;
 
 /// What a case measures: this chain's drawn end effector against this entity or point.
 #[derive(Resource)]
-struct Measured {
-    chain: Entity,
+pub struct Measured {
+    pub chain: Entity,
     target: Option<Entity>,
 }
 

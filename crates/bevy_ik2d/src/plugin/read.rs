@@ -504,5 +504,9 @@ pub(super) fn write_status(
     };
     status.distance = (distance * solver.scale) as f32;
     status.best_distance = (run.best_distance() * solver.scale) as f32;
-    status.angle_error = run.angle_error() as f32;
+    // The shown pose's too: mid-run, or held back by the speed limit, the solver's last
+    // link may point elsewhere than the drawn one.
+    status.angle_error = solver.aim.map_or(0.0, |aim| {
+        solver::wrap_angle(aim.heading - solver.shown.iter().sum::<f64>()).abs() as f32
+    });
 }
