@@ -15,11 +15,18 @@
 //! set boundaries; medians over the measured ticks. Bytes per chain: the heap the world
 //! holds with the IK, less the same world without it, a chain.
 //!
+//! Last, the frame step's own row: 10,000 three-joint arms after balls moved in `Update` at
+//! 60 frames a second over the 64 Hz fixed clock, ms a tick and ms a frame (the scenes of
+//! `tests/common/frames.rs`).
+//!
 //! `ARM_IK_CROWD_MAX=N` stops at N chains, `ARM_IK_CROWD_ONLY=1000,10000` runs those counts
 //! alone, `ARM_IK_CROWD_CASES=resting,tracking` those cases; `ARM_IK_CROWD_TICKS=N`
 //! measures N ticks a case.
 
 #![allow(unsafe_code)]
+
+#[path = "../tests/common/frames.rs"]
+mod frames;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicIsize, Ordering};
@@ -539,6 +546,9 @@ fn main() {
         row(Case::Searching, n, &m, bare, bytes, bare_update);
     }
     limits(&chain, largest_bytes, searching);
+    if max >= 10_000 {
+        frames::print_frame_costs(10_000);
+    }
 }
 
 /// Floating-point operations in one `limit-aware` iteration on the report's five-link arm,

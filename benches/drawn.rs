@@ -30,86 +30,7 @@ use bevy::prelude::*;
 #[path = "../tests/common/frames.rs"]
 mod frames;
 
-use std::time::Instant;
-
-use bevy_ik2d::prelude::IkSystems;
-use frames::{Case, FRAME_RATES, MEASURED_S, THRESHOLD, WARM_UP_S, app_for, crowd_app, measure};
-
-/// Instants at the plugin's set boundaries in the last frame: before Prepare, after
-/// Writeback, before Frame, after Display.
-#[derive(Resource, Default)]
-struct Stamps([Option<Instant>; 4]);
-
-fn stamp<const K: usize>(mut stamps: ResMut<Stamps>) {
-    stamps.0[K] = Some(Instant::now());
-}
-
-fn span(stamps: &Stamps, a: usize, b: usize) -> Option<f64> {
-    Some(
-        stamps.0[b]?
-            .saturating_duration_since(stamps.0[a]?)
-            .as_secs_f64()
-            * 1e3,
-    )
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
-/// The crowd's tick and frame times, ms, medians over `frames` frames; `still` stops the
-/// balls after the warm-up, so that every chain comes to rest.
-fn crowd_costs(n: usize, fps: f64, frames: usize, still: bool) -> (f64, f64) {
-    let mut app = crowd_app(n, fps);
-    app.init_resource::<Stamps>();
-    app.add_systems(
-        FixedUpdate,
-        (
-            stamp::<0>.before(IkSystems::Prepare),
-            stamp::<1>.after(IkSystems::Writeback),
-        ),
-    )
-    .add_systems(
-        PostUpdate,
-        (
-            stamp::<2>.before(IkSystems::Frame),
-            stamp::<3>
-                .after(IkSystems::Display)
-                .before(TransformSystems::Propagate),
-        ),
-    );
-    for _ in 0..(fps as usize) {
-        app.update();
-    }
-    if still {
-        let world = app.world_mut();
-        let mut balls = world.query_filtered::<Entity, With<frames::Ball>>();
-        let balls: Vec<Entity> = balls.iter(world).collect();
-        for ball in balls {
-            world.entity_mut(ball).remove::<frames::Ball>();
-        }
-        for _ in 0..(fps as usize) {
-            app.update();
-        }
-    }
-    let (mut ticks, mut shown) = (Vec::new(), Vec::new());
-    for _ in 0..frames {
-        app.world_mut().resource_mut::<Stamps>().0 = [None; 4];
-        app.update();
-        let stamps = app.world().resource::<Stamps>();
-        if let Some(t) = span(stamps, 0, 1) {
-            ticks.push(t);
-        }
-        if let Some(f) = span(stamps, 2, 3) {
-            shown.push(f);
-        }
-    }
-    (median(ticks), median(shown))
-}
+use frames::{Case, FRAME_RATES, MEASURED_S, THRESHOLD, WARM_UP_S, app_for, measure};
 
 fn main() {
     println!(
@@ -170,14 +91,6 @@ fn main() {
             );
         }
     }
-    let n = 10_000;
-    println!(
-        "\ncost: {n} arms after their own balls at 60 fps over 64 Hz, ms (medians of 120 frames; {} logical CPUs)",
-        std::thread::available_parallelism().map_or(1, |p| p.get())
-    );
-    println!("  {:<10} {:>12} {:>18}", "case", "a tick", "a frame's step");
-    for (name, still) in [("tracking", false), ("resting", true)] {
-        let (tick, frame) = crowd_costs(n, 60.0, 120, still);
-        println!("  {name:<10} {tick:>12.3} {frame:>18.3}");
-    }
+    println!();
+    frames::print_frame_costs(10_000);
 }

@@ -123,7 +123,10 @@ fn the_angle_error_is_the_drawn_last_links() {
             app.update();
             let offset = app.world().get::<IkChain>(chain).unwrap().offset;
             let global = app.world().get::<GlobalTransform>(chain).unwrap();
-            let link = global.affine().transform_vector3(offset.extend(0.0)).truncate();
+            let link = global
+                .affine()
+                .transform_vector3(offset.extend(0.0))
+                .truncate();
             let drawn = Vec2::X.angle_to(link).abs();
             let status = app.world().get::<IkStatus>(chain).unwrap();
             if status.state == IkState::Idle {
