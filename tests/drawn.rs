@@ -140,3 +140,65 @@ fn the_angle_error_is_the_drawn_last_links() {
         }
     }
 }
+
+/// The goals keep their meaning per frame: an arm under a speed limit, a soft reach, an aim,
+/// a bend side and a posture, retargeted at the same moment, moves through the same poses at
+/// 30 and at 144 frames a second over the 64 Hz clock (sampled at the moments both draw,
+/// every sixth of a second) and ends in the same pose.
+#[test]
+fn every_goal_moves_alike_at_30_and_144_frames_a_second() {
+    let poses = |fps: f64| -> Vec<Vec<f32>> {
+        let mut app = App::new();
+        app.add_plugins((MinimalPlugins, TransformPlugin, IkPlugin::default()));
+        app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
+            std::time::Duration::from_secs_f64(1.0 / fps),
+        ));
+        let chain = frames::spawn_arm(app.world_mut(), None, Vec2::ZERO, IkTarget::None);
+        app.world_mut().entity_mut(chain).insert((
+            IkSpeedLimit(2.0),
+            IkSoftReach(20.0),
+            IkAim::angle(0.6),
+            IkBend::Clockwise,
+            IkPosture { weight: 0.3 },
+        ));
+        // A whole second at rest, so that both rates retarget at the same moment.
+        for _ in 0..fps as usize {
+            app.update();
+        }
+        app.world_mut().get_mut::<IkChain>(chain).unwrap().target =
+            IkTarget::Point(Vec2::new(150.0, 160.0));
+        let joints = app
+            .world()
+            .get::<IkChainSolver>(chain)
+            .unwrap()
+            .joints()
+            .to_vec();
+        let mut samples = Vec::new();
+        let per_sample = (fps / 6.0).round() as usize;
+        for frame in 1..=(3.0 * fps) as usize {
+            app.update();
+            if frame % per_sample == 0 {
+                samples.push(
+                    joints
+                        .iter()
+                        .map(|&e| app.world().get::<IkJoint>(e).unwrap().angle)
+                        .collect(),
+                );
+            }
+        }
+        let status = app.world().get::<IkStatus>(chain).unwrap();
+        assert!(status.state.is_finished(), "{fps} fps: {status:?}");
+        samples
+    };
+    let (slow, fast) = (poses(30.0), poses(144.0));
+    assert_eq!(slow.len(), fast.len());
+    for (k, (a, b)) in slow.iter().zip(&fast).enumerate() {
+        for (x, y) in a.iter().zip(b) {
+            assert!(
+                (x - y).abs() < 1e-4,
+                "at {:.3} s: {a:?} at 30 fps, {b:?} at 144 fps",
+                (k + 1) as f32 / 6.0
+            );
+        }
+    }
+}

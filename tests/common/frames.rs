@@ -117,7 +117,7 @@ fn spawn_ball(world: &mut World, at: Vec2) -> Entity {
 
 /// A three-joint arm under `parent` at `at`, links 100 and 80 and a hand of 50 (reach 230),
 /// pointing up at rest; returns its shoulder and its chain (the wrist).
-fn spawn_arm(world: &mut World, parent: Option<Entity>, at: Vec2, target: IkTarget) -> Entity {
+pub fn spawn_arm(world: &mut World, parent: Option<Entity>, at: Vec2, target: IkTarget) -> Entity {
     let mut shoulder = world.spawn((
         IkJoint::new().with_limits(-2.8, 2.8),
         Transform::from_translation(at.extend(0.0)),
