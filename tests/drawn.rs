@@ -202,3 +202,55 @@ fn every_goal_moves_alike_at_30_and_144_frames_a_second() {
         }
     }
 }
+
+/// Three chains, each reaching for a point the one before holds: a main hand after the
+/// cursor, an off hand on a grip of the main hand's sword, a third arm on a ring the off hand
+/// holds. Each is on its target in every frame: the frame shows them in the hierarchy's
+/// order.
+#[test]
+fn chains_that_hold_each_others_targets_are_shown_in_the_hierarchys_order() {
+    for fps in FRAME_RATES {
+        let mut app = App::new();
+        app.add_plugins((MinimalPlugins, TransformPlugin, IkPlugin::default()));
+        app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
+            std::time::Duration::from_secs_f64(1.0 / fps),
+        ));
+        app.add_systems(Update, frames::move_ball);
+        let world = app.world_mut();
+        let ball = frames::spawn_ball(world, Vec2::ZERO);
+        let main = frames::spawn_arm(world, None, Vec2::ZERO, IkTarget::Entity(ball));
+        let grip = world
+            .spawn((Transform::from_xyz(0.0, 20.0, 0.0), ChildOf(main)))
+            .id();
+        let off = frames::spawn_arm(world, None, Vec2::new(60.0, 0.0), IkTarget::Entity(grip));
+        let ring = world
+            .spawn((Transform::from_xyz(20.0, 30.0, 0.0), ChildOf(off)))
+            .id();
+        let third = frames::spawn_arm(world, None, Vec2::new(120.0, 0.0), IkTarget::Entity(ring));
+        for _ in 0..(WARM_UP_S * fps) as usize {
+            app.update();
+        }
+        for frame in 0..(2.0 * fps) as usize {
+            app.update();
+            for (chain, target) in [(main, ball), (off, grip), (third, ring)] {
+                let tip = {
+                    let offset = app.world().get::<IkChain>(chain).unwrap().offset;
+                    let global = app.world().get::<GlobalTransform>(chain).unwrap();
+                    global.transform_point(offset.extend(0.0)).truncate()
+                };
+                let at = app
+                    .world()
+                    .get::<GlobalTransform>(target)
+                    .unwrap()
+                    .translation()
+                    .truncate();
+                let status = app.world().get::<IkStatus>(chain).unwrap();
+                assert!(
+                    status.speed_limited || tip.distance(at) <= THRESHOLD + ROUNDING,
+                    "{fps} fps, frame {frame}: a chain is drawn {} px off its target ({status:?})",
+                    tip.distance(at)
+                );
+            }
+        }
+    }
+}

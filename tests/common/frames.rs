@@ -72,7 +72,7 @@ pub struct Measured {
     target: Option<Entity>,
 }
 
-fn move_ball(time: Res<Time>, mut balls: Query<(&Ball, &mut Transform)>) {
+pub fn move_ball(time: Res<Time>, mut balls: Query<(&Ball, &mut Transform)>) {
     let t = time.elapsed_secs();
     for (ball, mut transform) in &mut balls {
         let angle = t * CURSOR_SPEED / ball.radius;
@@ -102,7 +102,7 @@ fn plant(bodies: Query<&Transform, With<Body>>, mut feet: Query<&mut IkChain, Wi
 }
 
 /// A ball on a circle of 60 px round `at + (40, 120)`, within reach of an arm at `at`.
-fn spawn_ball(world: &mut World, at: Vec2) -> Entity {
+pub fn spawn_ball(world: &mut World, at: Vec2) -> Entity {
     let centre = at + Vec2::new(40.0, 120.0);
     world
         .spawn((

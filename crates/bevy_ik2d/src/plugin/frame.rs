@@ -67,9 +67,11 @@ pub(super) fn show_chains(
     let looked = AtomicBool::new(false);
     let hanging = AtomicBool::new(false);
     // The first pass takes every chain but those that hang below another chain's joints;
-    // the second those, reading the joints above them as the first pass left them.
+    // each later one the chains a level further down, reading the joints above them as the
+    // passes before left them.
     let step = |reader: &JointReader,
-                second: bool,
+                levels: &Levels,
+                level: u32,
                 (entity, chain, goals, mut solver, mut status, mut chain_shown): (
         Entity,
         Ref<IkChain>,
@@ -78,14 +80,19 @@ pub(super) fn show_chains(
         Mut<IkStatus>,
         Mut<IkChainShown>,
     )| {
-        if solver.below_joints != second {
-            if solver.below_joints && !hanging.load(Ordering::Relaxed) {
+        let own = if solver.below_joints {
+            levels.get(&entity).copied().unwrap_or(1)
+        } else {
+            0
+        };
+        if own != level {
+            if own > 0 && !hanging.load(Ordering::Relaxed) {
                 hanging.store(true, Ordering::Relaxed);
             }
             return;
         }
         let due = read_due(&chain, &goals, &solver, wake, reader)
-            || (second && reader.shown.keys().any(|e| solver.watch.contains(e)));
+            || (level > 0 && reader.shown.keys().any(|e| solver.watch.contains(e)));
         if solver.phase.resting() && !due {
             return;
         }
@@ -114,16 +121,69 @@ pub(super) fn show_chains(
         status.set_if_neq(next);
         chain_shown.copy_from(&solver);
     };
+    let none = Levels::default();
     let first = &reader;
-    for_each_chain(&mut chains, |item| step(first, false, item));
+    for_each_chain(&mut chains, |item| step(first, &none, 0, item));
     if hanging.load(Ordering::Relaxed) {
-        *reader.shown = shown_rotations(&chains, &joints);
-        let second = &reader;
-        for_each_chain(&mut chains, |item| step(second, true, item));
+        let levels = levels(&chains, &joints);
+        let deepest = levels.values().copied().max().unwrap_or(1);
+        for level in 1..=deepest {
+            *reader.shown = shown_rotations(&chains, &joints);
+            let later = &reader;
+            for_each_chain(&mut chains, |item| step(later, &levels, level, item));
+        }
         reader.shown.clear();
     }
     written.awake = awake.into_inner();
     written.shown = looked.into_inner();
+}
+
+/// How far down each chain that hangs below other chains' joints is: 1 below chains that
+/// hang below none, 2 below those, and so on (at most [`MAX_LEVELS`]).
+type Levels = bevy::platform::collections::HashMap<Entity, u32>;
+
+/// The deepest a chain is shown below other chains in one frame; deeper ones are shown at
+/// this level, reading the joints above them as the frame before left them.
+const MAX_LEVELS: u32 = 8;
+
+/// Each hanging chain's level: one more than the deepest chain whose joints it watches.
+fn levels(
+    chains: &Query<ShownChain>,
+    joints: &Query<(&IkJointOf, &IkJointRest, &IkJointShown, &Transform)>,
+) -> Levels {
+    let hanging: Vec<(Entity, Vec<Entity>)> = chains
+        .iter()
+        .filter(|(_, _, _, solver, _, _)| solver.below_joints)
+        .map(|(entity, _, _, solver, _, _)| {
+            let owners = solver
+                .watch
+                .iter()
+                .filter_map(|&e| joints.get(e).ok().map(|(of, ..)| of.0))
+                .filter(|&owner| owner != entity)
+                .collect();
+            (entity, owners)
+        })
+        .collect();
+    let mut levels: Levels = hanging.iter().map(|(e, _)| (*e, 1)).collect();
+    // Each round settles one more level; a cycle stops at the cap.
+    for _ in 1..MAX_LEVELS {
+        let mut changed = false;
+        for (entity, owners) in &hanging {
+            let level = owners
+                .iter()
+                .map(|o| levels.get(o).map_or(1, |l| l + 1))
+                .max()
+                .unwrap_or(1)
+                .min(MAX_LEVELS);
+            if levels.insert(*entity, level) != Some(level) {
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    levels
 }
 
 /// The rotations the joints that chains hanging below them watch take in this frame, from
