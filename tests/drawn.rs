@@ -233,17 +233,10 @@ fn chains_that_hold_each_others_targets_are_shown_in_the_hierarchys_order() {
         for frame in 0..(2.0 * fps) as usize {
             app.update();
             for (chain, target) in [(main, ball), (off, grip), (third, ring)] {
-                let tip = {
-                    let offset = app.world().get::<IkChain>(chain).unwrap().offset;
-                    let global = app.world().get::<GlobalTransform>(chain).unwrap();
-                    global.transform_point(offset.extend(0.0)).truncate()
-                };
-                let at = app
-                    .world()
-                    .get::<GlobalTransform>(target)
-                    .unwrap()
-                    .translation()
-                    .truncate();
+                let (tip, at) = (
+                    frames::drawn_tip(&app, chain),
+                    frames::drawn_point(&app, target),
+                );
                 let status = app.world().get::<IkStatus>(chain).unwrap();
                 assert!(
                     status.speed_limited || tip.distance(at) <= THRESHOLD + ROUNDING,

@@ -251,19 +251,27 @@ pub struct Frame {
     pub angles: Vec<f32>,
 }
 
+/// `chain`'s end effector as the frame just drawn has it: its `GlobalTransform` applied to
+/// its offset.
+pub fn drawn_tip(app: &App, chain: Entity) -> Vec2 {
+    let offset = app.world().get::<IkChain>(chain).unwrap().offset;
+    let global = app.world().get::<GlobalTransform>(chain).unwrap();
+    global.transform_point(offset.extend(0.0)).truncate()
+}
+
+/// Where the frame just drawn has `entity`.
+pub fn drawn_point(app: &App, entity: Entity) -> Vec2 {
+    let global = app.world().get::<GlobalTransform>(entity).unwrap();
+    global.translation().truncate()
+}
+
 /// What the frame just drawn shows of the measured chain.
 pub fn measure(app: &App) -> Frame {
     let measured = app.world().resource::<Measured>();
     let chain = app.world().get::<IkChain>(measured.chain).unwrap();
-    let global = app.world().get::<GlobalTransform>(measured.chain).unwrap();
-    let tip = global.transform_point(chain.offset.extend(0.0)).truncate();
+    let tip = drawn_tip(app, measured.chain);
     let target = match (measured.target, chain.target) {
-        (Some(e), _) => app
-            .world()
-            .get::<GlobalTransform>(e)
-            .unwrap()
-            .translation()
-            .truncate(),
+        (Some(e), _) => drawn_point(app, e),
         (None, IkTarget::Point(p)) => p,
         _ => unreachable!("every case has a target"),
     };
