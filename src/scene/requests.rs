@@ -30,6 +30,15 @@ pub(super) fn plugin(app: &mut App) {
                 record_histories.after(IkSystems::Writeback),
             ),
         )
+        .add_systems(
+            PostUpdate,
+            (
+                (|mut t: ResMut<SolverTiming>| t.start()).before(IkSystems::Frame),
+                (|mut t: ResMut<SolverTiming>| t.stop())
+                    .after(IkSystems::Frame)
+                    .before(IkSystems::Display),
+            ),
+        )
         .add_systems(Update, place_target_marker);
 }
 
@@ -65,7 +74,7 @@ fn apply_requests(
         .last();
     let restart = restarts.read().count() > 0;
     let reset = resets.read().count() > 0;
-    timing.started = Some(Instant::now());
+    timing.start();
     if new_target.is_none() && !restart && !reset {
         return;
     }
@@ -187,19 +196,29 @@ fn record_histories(
             history.record(run.iterations, run.distance);
         }
     }
-    if let Some(started) = timing.started.take() {
-        timing.this_frame += started.elapsed();
-    }
+    timing.stop();
 }
 
-/// Wall-clock time spent in the solver systems (the playground's requests, and the plugin's
-/// sets from reading the chains to writing the joints), for the frame-time and many-arms
-/// figures.
+/// Wall-clock time spent in the solver systems (the playground's requests, the plugin's
+/// sets from reading the chains to the end of the tick, and the frame's step), for the
+/// frame-time and many-arms figures.
 #[derive(Resource, Debug, Default, Clone, Copy)]
 pub struct SolverTiming {
-    /// Summed over this frame's fixed ticks.
+    /// Summed over this frame's fixed ticks and its frame step.
     pub this_frame: Duration,
     started: Option<Instant>,
+}
+
+impl SolverTiming {
+    fn start(&mut self) {
+        self.started = Some(Instant::now());
+    }
+
+    fn stop(&mut self) {
+        if let Some(started) = self.started.take() {
+            self.this_frame += started.elapsed();
+        }
+    }
 }
 
 /// Puts the star where the main arm reaches.

@@ -54,7 +54,7 @@ fn main() {
         .add_systems(
             PostUpdate,
             (
-                clock_start.before(IkSystems::Display),
+                clock_start.before(IkSystems::Frame),
                 clock_stop
                     .after(IkSystems::Display)
                     .before(TransformSystems::Propagate),
@@ -83,9 +83,9 @@ struct Orbit {
     phase: f32,
 }
 
-/// The wall-clock time the plugin's systems took: summed over the spans of this frame
-/// (the fixed ticks' Prepare to Writeback, and Display), with the last 120 frames' sums,
-/// and how many fixed ticks each of those frames ran. A span is wall time: on a machine
+/// The wall-clock time the plugin's systems took: summed over the spans of this frame (the
+/// fixed ticks' Prepare to Writeback, and the frame's Frame and Display), with the last 120
+/// frames' sums, and how many fixed ticks each of those frames ran. A span is wall time: on a machine
 /// whose cores are busy (software rendering, say) it includes the systems' waits for a
 /// free thread.
 #[derive(Resource, Default)]
