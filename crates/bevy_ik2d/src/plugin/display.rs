@@ -69,9 +69,9 @@ pub(super) fn note_joint_to_show(_: On<Add, IkJointShown>, mut new: ResMut<IkNew
 /// since its chain was measured queues the chain to be measured again ([`IkReshaped`]).
 ///
 /// Only joints that may show something new are turned: those whose angle the frame changed,
-/// whose `Transform` someone else changed, or that are new. When no chain was awake at the last tick and no joint
-/// is new, only the second kind can be, and Bevy's change detection finds them without a
-/// pass over the rest.
+/// whose `Transform` someone else changed, or that are new. When the frame's step looked at
+/// no chain and no joint is new, only the second kind can be, and Bevy's change detection
+/// finds them without a pass over the rest.
 #[allow(clippy::type_complexity)]
 pub(super) fn display_joints(
     display: Res<IkDisplay>,

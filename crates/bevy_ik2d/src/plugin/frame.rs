@@ -107,9 +107,7 @@ pub(super) fn show_chains(
             // A warm final solve towards the goals as they stand: a full-step run goes on
             // from where the tick left it (a paced run keeps the ticks' pace).
             if !solver.phase.resting() && solver.settings.step_fraction >= 1.0 {
-                let before = std::mem::take(&mut solver.before);
                 iterate_chain(&chain, &mut solver, allowance);
-                solver.before = before;
             }
         }
         if !solver.phase.resting() {

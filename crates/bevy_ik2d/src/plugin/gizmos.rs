@@ -29,7 +29,7 @@ use bevy::prelude::*;
 use super::IkSystems;
 use super::components::{IkState, IkStatus};
 use super::goals::IkSoftReach;
-use super::state::{IkChainSolver, vec2};
+use super::state::IkChainSolver;
 use crate::solver::{self, Point, Solve};
 
 /// The config group of the IK's debug gizmos, with what to draw (all on by default). Toggle
@@ -110,7 +110,7 @@ fn draw_chains(
         let faint = color.with_alpha(0.35);
         pivots.resize(geometry.len(), Point::ZERO);
         let tip = geometry.pivots(angles, &mut pivots);
-        let world = |p: Point| solver.to_world(vec2(p));
+        let world = |p: Point| solver.to_world(p.into());
         // Sizes in the frame's units: a joint's ring is a fortieth of the reach.
         let reach = geometry.reach();
         let ring = reach * 0.025;

@@ -68,6 +68,7 @@ pub(super) fn solve_chains(
             if !awake.load(Ordering::Relaxed) {
                 awake.store(true, Ordering::Relaxed);
             }
+            keep_before(&mut solver);
             iterate_chain(&chain, &mut solver, allowance);
         }
         status.set_if_neq(next);
@@ -78,23 +79,32 @@ pub(super) fn solve_chains(
     }
 }
 
-/// One awake chain's part of [`solve_chains`]: the pose the frame follows is kept as it was
-/// before this tick (the display blends a paced run from it), and the run iterates up to its
-/// budget (`allowance` while paused).
+/// Keeps the pose the frame follows as it stands before this tick's iterations: the frame
+/// shows a paced run between it and the next.
+fn keep_before(solver: &mut IkChainSolver) {
+    let IkChainSolver {
+        solved,
+        before,
+        run,
+        ..
+    } = solver;
+    before.clear();
+    before.extend_from_slice(solver::pose_to_follow(run, solved));
+}
+
+/// An awake chain's iterations: its run goes on up to its budget (`allowance` while paused),
+/// at a tick, and once more in the frame for a full-step run.
 pub(super) fn iterate_chain(chain: &IkChain, solver: &mut IkChainSolver, allowance: u32) {
     let stands = solver.phase.run_stands();
     let IkChainSolver {
         chain: geometry,
         solved,
-        before,
         run,
         settings,
         scale,
         joints,
         ..
     } = solver;
-    before.clear();
-    before.extend_from_slice(solver::pose_to_follow(run, solved));
     let budget = chain.iterations_per_tick.max(1).min(allowance);
     if budget > 0 && stands && !run.status().is_finished() {
         let settings = frame_settings(settings, *scale, joints.len());

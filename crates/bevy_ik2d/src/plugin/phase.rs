@@ -1,22 +1,22 @@
-//! Each chain's state machine: where it stands between ticks ([`Phase`]: running, settled,
-//! resting) and what it is due for at the next one ([`Due`]). What wakes a resting chain is
+//! Each chain's state machine: where it stands between ticks and frames ([`Phase`]: running,
+//! settled, resting) and what it is due for at the next read or frame ([`Due`]). What wakes a resting chain is
 //! in [`sleep`](super::sleep).
 
 /// Where a chain stands between ticks: its run, and whether it sleeps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub(super) enum Phase {
     /// No run stands: none has started yet, or the last was refused (its status says why).
-    /// It rests at its next tick.
+    /// It rests from the next frame on.
     #[default]
     Stopped,
     /// A run is under way, or the shown pose still follows its solution.
     Running,
-    /// The run has ended and the shown pose is the solver's; it rests at its next tick.
-    /// `news`: it ended at this tick, and an [`IkRunEnded`](super::IkRunEnded) is due.
+    /// The run has ended and the shown pose is the solver's; it rests from the next frame
+    /// on. `news`: it ended in this frame, and an [`IkRunEnded`](super::IkRunEnded) is due.
     Settled { news: bool },
-    /// Asleep: shown as it stands, so that a tick does nothing for it until something it
-    /// depends on changes ([`read_due`](super::read::read_due)). `run`: whether a run stands (it settled) or
-    /// none (it stopped).
+    /// Asleep: shown as it stands, so that neither a tick nor a frame does anything for it
+    /// until something it depends on changes ([`read_due`](super::read::read_due)). `run`:
+    /// whether a run stands (it settled) or none (it stopped).
     Resting { run: bool },
 }
 
@@ -60,7 +60,7 @@ impl Phase {
         }
     }
 
-    /// The tick's start for an awake chain: `true` while it runs; one that has stopped or
+    /// The frame's show of an awake chain: `true` while it runs; one that has stopped or
     /// settled falls asleep.
     pub(super) fn runs_on(&mut self) -> bool {
         match *self {
@@ -77,7 +77,7 @@ impl Phase {
         }
     }
 
-    /// Takes the news of a run ended at this tick.
+    /// Takes the news of a run ended in this frame.
     pub(super) fn take_news(&mut self) -> bool {
         match self {
             Self::Settled { news } => std::mem::take(news),
@@ -86,12 +86,12 @@ impl Phase {
     }
 }
 
-/// What a chain is due for at its next tick, whatever its phase.
+/// What a chain is due for at its next read or frame, whatever its phase.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub(super) struct Due {
     /// A read, whatever changed (just measured, or a goal removed).
     pub(super) read: bool,
-    /// A new run from the shown pose: a joint was edited at this tick.
+    /// A new run from the shown pose: a joint was edited (taken at this tick).
     pub(super) edited: bool,
     /// Its joints shown again though no angle changed (a new weight, say).
     pub(super) shown: bool,

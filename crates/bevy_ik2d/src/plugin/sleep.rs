@@ -73,24 +73,22 @@ type EditedChains = (With<IkChainSolver>, Or<(Changed<IkChain>, GoalChanged)>);
 /// despawned, say), which wakes every chain.
 #[derive(SystemParam)]
 pub(super) struct Wakers<'w, 's> {
-    /// Entities that moved, other than the joints the display turns (it notes those).
-    moved: Query<'w, 's, (), (Changed<Transform>, Without<IkJointShown>)>,
+    changes: FrameWakers<'w, 's>,
     joints_moved: Res<'w, IkJointsMoved>,
-    edited: Query<'w, 's, Entity, EditedChains>,
-    unparented: RemovedComponents<'w, 's, ChildOf>,
-    untransformed: RemovedComponents<'w, 's, Transform>,
     news: ResMut<'w, IkHierarchyNews>,
     /// What the solve stage is told.
     found: ResMut<'w, IkWake>,
 }
 
-/// What can wake a resting chain in the frame, since the frame's step last looked: anything
-/// moved (a target in `Update`, say), a chain or goal edited, a parent or transform
-/// removed. Reparenting and joints added are left to the next tick's [`Wakers`].
+/// What Bevy's change ticks say can wake a resting chain since the system last looked:
+/// anything moved (a target in `Update`, say), a chain or goal edited, a parent or transform
+/// removed. The frame's step reads these alone; the tick's [`Wakers`] add what observers saw
+/// (reparenting, joints added, goals removed) and the joints the display moved.
 #[derive(SystemParam)]
 pub(super) struct FrameWakers<'w, 's> {
+    /// Entities that moved, other than the joints the display turns (it notes those).
     moved: Query<'w, 's, (), (Changed<Transform>, Without<IkJointShown>)>,
-    edited: Query<'w, 's, (), EditedChains>,
+    edited: Query<'w, 's, Entity, EditedChains>,
     unparented: RemovedComponents<'w, 's, ChildOf>,
     untransformed: RemovedComponents<'w, 's, Transform>,
 }
@@ -98,14 +96,29 @@ pub(super) struct FrameWakers<'w, 's> {
 impl FrameWakers<'_, '_> {
     /// This frame's [`Wake`].
     pub(super) fn wake(&mut self) -> Wake {
-        let removed = self.unparented.read().count() + self.untransformed.read().count();
         Wake {
-            moved: !self.moved.is_empty(),
-            all: removed > 0,
-            edited: !self.edited.is_empty(),
+            moved: self.moved(),
+            all: self.removed(),
+            edited: self.edited(),
             joints_added: false,
             relinked: false,
         }
+    }
+
+    /// Whether an entity other than a joint moved: reads change ticks, stopping at the
+    /// first changed entity.
+    fn moved(&self) -> bool {
+        !self.moved.is_empty()
+    }
+
+    /// Whether a parent or a transform was removed (an entity despawned, say).
+    fn removed(&mut self) -> bool {
+        self.unparented.read().count() + self.untransformed.read().count() > 0
+    }
+
+    /// Whether a measured chain's [`IkChain`] or one of its goals was edited or added.
+    fn edited(&self) -> bool {
+        !self.edited.is_empty()
     }
 }
 
@@ -152,14 +165,13 @@ impl Wakers<'_, '_> {
     /// This tick's [`Wake`]: on a tick when nothing moved, this reads only change ticks,
     /// once each, and stops at the first changed entity otherwise.
     pub(super) fn wake(&mut self) -> Wake {
-        let removed = self.unparented.read().count() + self.untransformed.read().count();
         let news = std::mem::take(&mut *self.news);
         Wake {
             moved: news.reparented
                 || self.joints_moved.0.swap(false, Ordering::Relaxed)
-                || !self.moved.is_empty(),
-            all: removed > 0,
-            edited: news.goals_removed || !self.edited.is_empty(),
+                || self.changes.moved(),
+            all: self.changes.removed(),
+            edited: news.goals_removed || self.changes.edited(),
             joints_added: news.joints_added,
             relinked: news.reparented || news.joints_added,
         }
@@ -167,7 +179,7 @@ impl Wakers<'_, '_> {
 
     /// The chains whose [`IkChain`] or a goal of which was edited since the last tick.
     pub(super) fn edited(&self) -> impl Iterator<Item = Entity> + '_ {
-        self.edited.iter()
+        self.changes.edited.iter()
     }
 
     /// Tells the solve stage what `wake` found, and whether any chain may be awake this

@@ -119,12 +119,12 @@ impl IkChainSolver {
     /// The target as the chain was given it, in the chain's frame ([`target`](Self::target)
     /// is the point the run reaches for, which a soft reach draws in).
     pub fn goal(&self) -> Vec2 {
-        vec2(self.goal)
+        Vec2::from(self.goal)
     }
 
     /// The current run's target, in the chain's frame.
     pub fn target(&self) -> Vec2 {
-        vec2(self.run.target())
+        Vec2::from(self.run.target())
     }
 
     /// The direction the current run's last link is to point in, in the chain's frame
@@ -172,7 +172,7 @@ impl IkChainSolver {
 
     /// The shown end effector in world coordinates.
     pub fn tip_world(&self) -> Vec2 {
-        self.to_world(vec2(self.chain.tip(&self.shown)))
+        self.to_world(Vec2::from(self.chain.tip(&self.shown)))
     }
 
     /// The solver's own numbers, `f64` in the chain's frame, for tools that replay or
@@ -215,11 +215,6 @@ pub struct SolverView<'a> {
     pub best_distance: f64,
     /// The current run's iterations so far, over all its attempts.
     pub iterations: u32,
-}
-
-/// A solver point as glam's.
-pub(super) fn vec2(p: Point) -> Vec2 {
-    Vec2::from(p)
 }
 
 /// Joints a chain's [`IkChainShown`] holds inline.
