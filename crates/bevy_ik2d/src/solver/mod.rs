@@ -14,6 +14,7 @@
 //! - motion: how a shown pose follows the solved one under speed limits, and the soft reach;
 //! - angle: the angle helpers they share;
 //! - restart: the poses a stalled run restarts from, and [`SplitMix64`];
+//! - body: a tree of joints many goals share ([`Body`]), solved together with priorities;
 //! - [`reach`]: the reachability map.
 //!
 //! Conventions (Bevy's, as `Rot2` and `Quat::from_rotation_z`): a joint angle is relative to
@@ -23,7 +24,9 @@
 //! its convention, converted in `arm_file` alone.)
 
 mod angle;
+mod body;
 mod chain;
+pub mod figure;
 mod goals;
 mod interface;
 mod methods;
@@ -39,6 +42,9 @@ mod status;
 mod proptests;
 
 pub use angle::{direction, heading, nearest_turn, wrap_angle};
+pub use body::{
+    Body, BodyError, BodyGoal, BodyJoint, BodyRun, BodySettings, GoalOutcome, GoalTarget, JointKind,
+};
 pub use chain::{Chain, Limits, Link, MAX_COORDINATE, Point, manipulability};
 pub use goals::{Aim, Bend, POLE_HYSTERESIS, Posture};
 pub use interface::Solve;

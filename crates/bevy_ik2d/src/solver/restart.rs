@@ -52,7 +52,7 @@ fn draw_pose(chain: &Chain, rng: &mut SplitMix64, constraints: bool, angles: &mu
 /// its middle, or from its finite end — where the range is wider than a turn or unbounded
 /// (a chain measured from a hierarchy has ranges around its rest directions, anywhere on
 /// the circle, not only around 0).
-fn draw_range(limits: Limits) -> (f64, f64) {
+pub(super) fn draw_range(limits: Limits) -> (f64, f64) {
     let (min, max) = (limits.min, limits.max);
     match (min.is_finite(), max.is_finite()) {
         (true, true) if max - min <= TAU => (min, max),
