@@ -27,7 +27,7 @@
 // them would hide that.
 #![allow(clippy::needless_range_loop)]
 
-use super::angle::{turned, wrap_angle};
+use super::angle::wrap_angle;
 use super::chain::{Limits, MAX_COORDINATE, Point};
 use super::restart::{SplitMix64, draw_range};
 use super::run::POSTURE_SETTLED;
@@ -195,8 +195,12 @@ pub struct BodySettings {
     pub stall_iterations: u32,
     /// The share of the way to its preferred value the posture asks of a joint an
     /// iteration, in the null space of every goal, weighted by its stiffness (0: no
-    /// posture). A run whose goals are met goes on until the posture settles.
+    /// posture). A run whose goals are met goes on until the posture settles, for at most
+    /// `settle_iterations`.
     pub posture: f64,
+    /// Iterations a run whose goals are all met may go on for its posture (a game's next
+    /// tick goes on from there).
+    pub settle_iterations: u32,
     /// How many times a stalled run starts again from another pose within the limits
     /// (drawn from the targets, so the same goals give the same run).
     pub restarts: u32,
@@ -211,6 +215,7 @@ impl Default for BodySettings {
             max_step: 0.35,
             stall_iterations: 12,
             posture: 0.5,
+            settle_iterations: 4,
             restarts: 8,
             constraints: true,
         }
@@ -239,10 +244,32 @@ pub enum BodyError {
 struct Frame {
     /// The joint's origin.
     at: Point,
-    /// Its heading, radians.
+    /// Its heading, radians, and its sine and cosine.
     heading: f64,
+    sin: f64,
+    cos: f64,
     /// For a slide: its axis in the body's frame.
     axis: Point,
+}
+
+impl Frame {
+    /// The body's own frame.
+    const BASE: Self = Self {
+        at: Point::ZERO,
+        heading: 0.0,
+        sin: 0.0,
+        cos: 1.0,
+        axis: Point::ZERO,
+    };
+
+    /// `v` of this frame, turned into the body's frame.
+    #[inline]
+    fn turn(&self, v: Point) -> Point {
+        Point::new(
+            v.x * self.cos - v.y * self.sin,
+            v.x * self.sin + v.y * self.cos,
+        )
+    }
 }
 
 /// Up to three rows of one goal: x, y, and the aim.
@@ -264,8 +291,10 @@ pub struct BodyRun {
     /// A Aᵀ and its eigenvectors (rows × rows).
     g: Vec<f64>,
     v: Vec<f64>,
-    /// The null-space projector of the levels so far (n × n), in the weighted values.
+    /// The null-space projector of the levels so far (n × n), in the weighted values, and
+    /// whether it is still the identity.
     p: Vec<f64>,
+    identity: bool,
     /// The step in the weighted values, and in the values.
     dz: Vec<f64>,
     dq: Vec<f64>,
@@ -286,10 +315,16 @@ pub struct BodyRun {
     best: Vec<f64>,
     best_score: Vec<f64>,
     score: Vec<f64>,
+    /// The scores at the last progress (see `since_best`).
+    mark: Vec<f64>,
+    /// Whether each joint keeps its value at a restart.
+    keep: Vec<bool>,
     outcomes: Vec<GoalOutcome>,
     size: f64,
     iterations: u32,
     since_best: u32,
+    /// Iterations since the best pose first met every goal.
+    met_for: u32,
     restarts: u32,
     /// The largest change of the last step (radians, or the body's size for a slide).
     motion: f64,
@@ -381,23 +416,20 @@ impl Body {
     /// The frame of every joint at `values` (each after its parent's).
     fn frames(&self, values: &[f64], frames: &mut [Frame]) {
         for (i, joint) in self.joints.iter().enumerate() {
-            let (at, heading) = joint
-                .parent
-                .map_or((Point::ZERO, 0.0), |p| (frames[p].at, frames[p].heading));
-            let mut origin = at + turned(joint.offset, heading);
+            let parent = joint.parent.map_or(Frame::BASE, |p| frames[p]);
             let mut frame = Frame {
-                at: origin,
-                heading: heading + joint.rest,
-                axis: Point::ZERO,
+                at: parent.at + parent.turn(joint.offset),
+                heading: parent.heading + joint.rest,
+                ..Frame::BASE
             };
             match joint.kind {
                 JointKind::Turn => frame.heading += values[i],
                 JointKind::Slide { axis } => {
-                    frame.axis = turned(axis, heading);
-                    origin += frame.axis * values[i];
-                    frame.at = origin;
+                    frame.axis = parent.turn(axis);
+                    frame.at += frame.axis * values[i];
                 }
             }
+            (frame.sin, frame.cos) = frame.heading.sin_cos();
             frames[i] = frame;
         }
     }
@@ -413,7 +445,7 @@ impl Body {
     pub fn point(&self, values: &[f64], joint: usize, point: Point) -> Point {
         let mut frames = vec![Frame::default(); self.joints.len()];
         self.frames(values, &mut frames);
-        frames[joint].at + turned(point, frames[joint].heading)
+        world(&frames, joint, point)
     }
 
     /// The heading of `joint`'s frame at `values`, radians.
@@ -426,7 +458,25 @@ impl Body {
 
 /// Where `point` of `joint`'s frame lies.
 fn world(frames: &[Frame], joint: usize, point: Point) -> Point {
-    frames[joint].at + turned(point, frames[joint].heading)
+    frames[joint].at + frames[joint].turn(point)
+}
+
+/// Whether the scores `now` beat `than`, level by level: the first level that differs by
+/// more than `margin` of itself decides.
+fn beats(now: &[f64], than: &[f64], margin: f64) -> bool {
+    for (&now, &than) in now.iter().zip(than) {
+        if than.is_infinite() {
+            return true;
+        }
+        let by = margin * than + 1e-18;
+        if now < than - by {
+            return true;
+        }
+        if now > than + by {
+            return false;
+        }
+    }
+    false
 }
 
 /// How far `goal`'s effector is from its target (target − effector) and its aim's error,
@@ -547,11 +597,16 @@ impl BodyRun {
         self.best_score.resize(self.levels.len() + 1, f64::INFINITY);
         self.score.clear();
         self.score.resize(self.levels.len() + 1, 0.0);
+        self.mark.clear();
+        self.mark.resize(self.levels.len() + 1, f64::INFINITY);
+        self.keep.clear();
+        self.keep.resize(n, false);
         self.outcomes.clear();
         self.outcomes.resize(goals.len(), GoalOutcome::default());
         self.size = body.size();
         self.iterations = 0;
         self.since_best = 0;
+        self.met_for = 0;
         self.restarts = 0;
         self.motion = f64::INFINITY;
         self.status = Some(RunStatus::Moving);
@@ -574,19 +629,33 @@ impl BodyRun {
             return status;
         }
         self.evaluate(body, goals, values, settings);
-        if self.better() {
-            self.best.copy_from_slice(values);
-            std::mem::swap(&mut self.best_score, &mut self.score);
+        // Progress is a pose nearer its goals by a hundredth than the one the count started
+        // from (the posture counted only once every goal is met): a run creeping along a
+        // limit, or only settling its posture while a goal is stuck, stalls as one that
+        // stands still does.
+        let counted = self.levels.len() + usize::from(self.best_met());
+        if beats(&self.score[..counted], &self.mark[..counted], 1e-2) {
+            self.mark.copy_from_slice(&self.score);
             self.since_best = 0;
         } else {
             self.since_best += 1;
         }
+        if beats(&self.score, &self.best_score, 1e-6) {
+            self.best.copy_from_slice(values);
+            std::mem::swap(&mut self.best_score, &mut self.score);
+        }
         let stalled = self.since_best >= settings.stall_iterations.max(1);
         let restart = stalled && !self.best_met() && self.restarts < settings.restarts;
         if restart {
-            self.restart(body, goals, values);
+            self.restart(body, goals, values, settings);
         }
-        let settled = settings.posture <= 0.0 || self.motion <= POSTURE_SETTLED || stalled;
+        if self.best_met() {
+            self.met_for += 1;
+        }
+        let settled = settings.posture <= 0.0
+            || self.motion <= POSTURE_SETTLED
+            || self.met_for > settings.settle_iterations
+            || stalled;
         let capped = self.iterations >= settings.max_iterations;
         let end = if self.best_met() && (settled || capped) {
             Some(RunStatus::Reached)
@@ -670,9 +739,17 @@ impl BodyRun {
             .all(|&s| s == 0.0)
     }
 
-    /// Starts again from a pose within the limits drawn from the targets and the restart's
-    /// number (a slide without limits keeps its value).
-    fn restart(&mut self, body: &Body, goals: &[BodyGoal], values: &mut [f64]) {
+    /// Starts again from another pose within the limits, drawn from the targets and the
+    /// restart's number (a slide without limits keeps its value). Odd restarts start from
+    /// the best pose and draw only the joints no goal it meets turns for (the hands tried
+    /// again with the feet kept where they stand); even ones draw every joint.
+    fn restart(
+        &mut self,
+        body: &Body,
+        goals: &[BodyGoal],
+        values: &mut [f64],
+        settings: &BodySettings,
+    ) {
         self.restarts += 1;
         let mut seed = u64::from(self.restarts) << 48;
         for goal in goals {
@@ -681,15 +758,35 @@ impl BodyRun {
             };
             seed = seed.rotate_left(7) ^ p.x.to_bits() ^ p.y.to_bits().rotate_left(29);
         }
+        self.keep.fill(false);
+        if self.restarts % 2 == 1 {
+            values.copy_from_slice(&self.best);
+            self.evaluate(body, goals, values, settings);
+            for (goal, outcome) in goals.iter().zip(&self.outcomes) {
+                if !outcome.met {
+                    continue;
+                }
+                let mut at = Some(goal.joint);
+                let mut left = goal.joints;
+                while let Some(j) = at
+                    && left > 0
+                {
+                    self.keep[j] = true;
+                    at = body.joints[j].parent;
+                    left -= 1;
+                }
+            }
+        }
         let mut rng = SplitMix64::new(seed);
-        for (value, joint) in values.iter_mut().zip(&body.joints) {
+        for ((value, joint), &keep) in values.iter_mut().zip(&body.joints).zip(&self.keep) {
             let unit = rng.next_f64();
             let bounded = joint.limits.min.is_finite() && joint.limits.max.is_finite();
-            if matches!(joint.kind, JointKind::Turn) || bounded {
+            if !keep && (matches!(joint.kind, JointKind::Turn) || bounded) {
                 let (lo, hi) = draw_range(joint.limits);
                 *value = joint.limits.clamp(lo + (hi - lo) * unit);
             }
         }
+        self.mark.fill(f64::INFINITY);
         self.since_best = 0;
     }
 
@@ -734,24 +831,6 @@ impl BodyRun {
             }
         }
         all
-    }
-
-    /// Whether the scores just evaluated beat the best, level by level: a level decides when
-    /// it differs by more than a millionth.
-    fn better(&self) -> bool {
-        for (&now, &best) in self.score.iter().zip(&self.best_score) {
-            if best.is_infinite() {
-                return true;
-            }
-            let margin = 1e-6 * best + 1e-18;
-            if now < best - margin {
-                return true;
-            }
-            if now > best + margin {
-                return false;
-            }
-        }
-        false
     }
 
     /// The rows of the goals `order[start..end]` at the frames evaluated, into `jq` and `e`
@@ -830,6 +909,7 @@ impl BodyRun {
         for j in 0..n {
             self.p[j * n + j] = 1.0;
         }
+        self.identity = true;
     }
 
     /// The step: each level's in turn, in the null space of those before it, and the
@@ -855,14 +935,20 @@ impl BodyRun {
             let start = self.levels[l];
             let end = *self.levels.get(l + 1).unwrap_or(&self.order.len());
             let mut m = 0;
+            let mut fresh = false;
             for _ in 0..=n {
                 m = self.rows(body, goals, start, end);
                 self.level_step(n, m, settings.max_step);
                 if !self.saturate(body, values, settings) {
+                    fresh = true;
                     break;
                 }
             }
-            self.narrow(n, m);
+            if !fresh {
+                // The last pass held a joint: the rows again, projected anew.
+                m = self.rows(body, goals, start, end);
+            }
+            self.narrow(n, m, fresh);
             self.after[l * n..(l + 1) * n].copy_from_slice(&self.dz);
         }
         if settings.posture > 0.0 {
@@ -891,6 +977,14 @@ impl BodyRun {
     fn guard(&mut self, body: &Body, goals: &[BodyGoal], values: &[f64]) {
         let n = body.joints.len();
         for l in 0..self.levels.len().saturating_sub(1) {
+            // What the levels below add moves level l's effectors by its square (times the
+            // body's size) at most: below a thousandth of a radian, a millionth of the size.
+            let below = (0..n)
+                .map(|j| (self.c[j] * (self.dz[j] - self.after[l * n + j])).abs() * self.unit[j])
+                .fold(0.0, f64::max);
+            if below < 1e-3 {
+                continue;
+            }
             let own = self.level_shortfall(body, goals, values, l, Some(l));
             let mut tries = 0;
             while self.level_shortfall(body, goals, values, l, None) > own * (1.0 + 1e-9) + 1e-15 {
@@ -997,13 +1091,13 @@ impl BodyRun {
                 self.p[r * n + k] -= br * self.b[k];
             }
         }
+        self.identity = false;
         true
     }
 
     /// One level's step (its rows in `jq` and `e`), in the null space of the levels before
     /// it, into `level`: A = J C P, Δz = Aᵀ (A Aᵀ + λ²)⁻¹ (e − J C dz), bounded to
-    /// `max_step`. Leaves A Aᵀ's eigenvectors in `v` and its eigenvalues on `g`'s
-    /// diagonal.
+    /// `max_step`. Leaves A in `a` and A Aᵀ in `g`.
     fn level_step(&mut self, n: usize, m: usize, max_step: f64) {
         self.level.fill(0.0);
         if m == 0 {
@@ -1014,18 +1108,10 @@ impl BodyRun {
         let e2: f64 = self.e[..m].iter().map(|e| e * e).sum();
         // Damping that fades as the level closes on its goals (Levenberg–Marquardt).
         let lambda2 = 0.05 * e2 + 1e-12 * self.size * self.size + 1e-14 * largest;
-        self.y[..m].fill(0.0);
-        for i in 0..m {
-            let sigma2 = self.g[i * m + i].max(0.0);
-            let mut along = 0.0;
-            for r in 0..m {
-                along += self.v[r * m + i] * self.e[r];
-            }
-            let damped = along / (sigma2 + lambda2);
-            for r in 0..m {
-                self.y[r] += self.v[r * m + i] * damped;
-            }
-        }
+        self.v[..m * m].copy_from_slice(&self.g[..m * m]);
+        cholesky(&mut self.v[..m * m], m, lambda2);
+        self.y[..m].copy_from_slice(&self.e[..m]);
+        cholesky_solve(&self.v[..m * m], m, &mut self.y[..m]);
         let mut most: f64 = 0.0;
         for j in 0..n {
             let mut step = 0.0;
@@ -1044,7 +1130,7 @@ impl BodyRun {
     }
 
     /// The rows less what `dz` already moves them (e ← e − J C dz), projected
-    /// (A = J C P), and A Aᵀ's eigen-decomposition (values on `g`'s diagonal, vectors in `v`).
+    /// (A = J C P, or J C while P is the identity), and G = A Aᵀ.
     fn project_rows(&mut self, n: usize, m: usize) {
         for r in 0..m {
             let row = &self.jq[r * n..(r + 1) * n];
@@ -1053,12 +1139,18 @@ impl BodyRun {
                 moved += row[j] * self.c[j] * self.dz[j];
             }
             self.e[r] -= moved;
-            for j in 0..n {
-                let mut s = 0.0;
-                for k in 0..n {
-                    s += row[k] * self.c[k] * self.p[k * n + j];
+            if self.identity {
+                for j in 0..n {
+                    self.a[r * n + j] = row[j] * self.c[j];
                 }
-                self.a[r * n + j] = s;
+            } else {
+                for j in 0..n {
+                    let mut s = 0.0;
+                    for k in 0..n {
+                        s += row[k] * self.c[k] * self.p[k * n + j];
+                    }
+                    self.a[r * n + j] = s;
+                }
             }
         }
         for r in 0..m {
@@ -1071,42 +1163,46 @@ impl BodyRun {
                 self.g[s * m + r] = sum;
             }
         }
-        symmetric_eigen(&mut self.g[..m * m], &mut self.v[..m * m], m);
     }
 
-    /// Narrows the projector by a level's rows (in `jq`), once its step is taken:
-    /// P ← P − Aᵀ (A Aᵀ)⁺ A = P − Σᵢ bᵢ bᵢᵀ / σᵢ², bᵢ = Aᵀ vᵢ, over the eigenvalues that are
-    /// not zero (the exact pseudo-inverse, so that a lower level moves this one's
-    /// effectors not at all to first order).
-    fn narrow(&mut self, n: usize, m: usize) {
+    /// Narrows the projector by a level's rows once its step is taken (`fresh`: A and G
+    /// still stand from the level's last step): P ← P − Aᵀ (A Aᵀ)⁺ A, so that a lower
+    /// level moves this one's effectors not at all to first order. The pseudo-inverse is
+    /// the Cholesky inverse of G with a shift of 1e-10 of its largest entry, which drops
+    /// the directions a singular pose has lost.
+    fn narrow(&mut self, n: usize, m: usize, fresh: bool) {
         if m == 0 {
             return;
         }
-        self.project_rows(n, m);
+        if !fresh {
+            self.project_rows(n, m);
+        }
         let largest = (0..m).map(|i| self.g[i * m + i]).fold(0.0, f64::max);
-        let floor = largest * 1e-10 + 1e-300;
-        for i in 0..m {
-            let sigma2 = self.g[i * m + i];
-            if sigma2 <= floor {
-                continue;
+        self.v[..m * m].copy_from_slice(&self.g[..m * m]);
+        cholesky(&mut self.v[..m * m], m, largest * 1e-10 + 1e-300);
+        // W = G⁻¹ A, column by column, into `jq` (the rows are spent).
+        for j in 0..n {
+            for r in 0..m {
+                self.y[r] = self.a[r * n + j];
             }
-            for j in 0..n {
-                let mut bj = 0.0;
+            cholesky_solve(&self.v[..m * m], m, &mut self.y[..m]);
+            for r in 0..m {
+                self.jq[r * n + j] = self.y[r];
+            }
+        }
+        for j in 0..n {
+            for k in j..n {
+                let mut s = 0.0;
                 for r in 0..m {
-                    bj += self.v[r * m + i] * self.a[r * n + j];
+                    s += self.a[r * n + j] * self.jq[r * n + k];
                 }
-                self.b[j] = bj;
-            }
-            for j in 0..n {
-                let bj = self.b[j] / sigma2;
-                if bj == 0.0 {
-                    continue;
-                }
-                for k in 0..n {
-                    self.p[j * n + k] -= bj * self.b[k];
+                self.p[j * n + k] -= s;
+                if k != j {
+                    self.p[k * n + j] -= s;
                 }
             }
         }
+        self.identity = false;
     }
 
     /// For each goal left short, the goal of a higher level that held it: its first-order
@@ -1146,7 +1242,7 @@ impl BodyRun {
             self.order.clear();
             self.order.push(h);
             let m = self.rows(body, goals, 0, 1);
-            self.narrow(n, m);
+            self.narrow(n, m, false);
         }
         self.order.clear();
         self.order.push(g);
@@ -1167,56 +1263,53 @@ impl BodyRun {
     }
 }
 
-/// Eigenvalues of the symmetric `m`×`m` `a` onto its diagonal and eigenvectors into the
-/// columns of `v`, by cyclic Jacobi rotations.
-fn symmetric_eigen(a: &mut [f64], v: &mut [f64], m: usize) {
-    v.fill(0.0);
+/// The Cholesky factor L of the symmetric `m`×`m` `g` + `shift` I, in place (lower
+/// triangle, row-major). A pivot that is not positive (a direction the rows do not span)
+/// leaves its column 0, so that [`cholesky_solve`] gives 0 along it.
+fn cholesky(g: &mut [f64], m: usize, shift: f64) {
     for i in 0..m {
-        v[i * m + i] = 1.0;
+        g[i * m + i] += shift;
     }
-    for _ in 0..32 {
-        let mut off = 0.0;
-        let mut diag = 0.0;
-        for i in 0..m {
-            diag += a[i * m + i] * a[i * m + i];
-            for j in (i + 1)..m {
-                off += a[i * m + j] * a[i * m + j];
+    for j in 0..m {
+        let mut d = g[j * m + j];
+        for k in 0..j {
+            d -= g[j * m + k] * g[j * m + k];
+        }
+        let pivot = if d > shift * 1e-3 { d.sqrt() } else { 0.0 };
+        g[j * m + j] = pivot;
+        for i in (j + 1)..m {
+            let mut s = g[i * m + j];
+            for k in 0..j {
+                s -= g[i * m + k] * g[j * m + k];
             }
+            g[i * m + j] = if pivot > 0.0 { s / pivot } else { 0.0 };
         }
-        if off <= 1e-30 * diag || off == 0.0 {
-            return;
+    }
+}
+
+/// Solves L Lᵀ x = b in place with the factor [`cholesky`] left (0 along a dropped pivot).
+fn cholesky_solve(l: &[f64], m: usize, b: &mut [f64]) {
+    for i in 0..m {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[i * m + k] * b[k];
         }
-        for p in 0..m {
-            for q in (p + 1)..m {
-                let apq = a[p * m + q];
-                if apq == 0.0 {
-                    continue;
-                }
-                let theta = (a[q * m + q] - a[p * m + p]) / (2.0 * apq);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for k in 0..m {
-                    let akp = a[k * m + p];
-                    let akq = a[k * m + q];
-                    a[k * m + p] = c * akp - s * akq;
-                    a[k * m + q] = s * akp + c * akq;
-                }
-                for k in 0..m {
-                    let apk = a[p * m + k];
-                    let aqk = a[q * m + k];
-                    a[p * m + k] = c * apk - s * aqk;
-                    a[q * m + k] = s * apk + c * aqk;
-                }
-                for k in 0..m {
-                    let vkp = v[k * m + p];
-                    let vkq = v[k * m + q];
-                    v[k * m + p] = c * vkp - s * vkq;
-                    v[k * m + q] = s * vkp + c * vkq;
-                }
-            }
+        b[i] = if l[i * m + i] > 0.0 {
+            s / l[i * m + i]
+        } else {
+            0.0
+        };
+    }
+    for i in (0..m).rev() {
+        let mut s = b[i];
+        for k in (i + 1)..m {
+            s -= l[k * m + i] * b[k];
         }
+        b[i] = if l[i * m + i] > 0.0 {
+            s / l[i * m + i]
+        } else {
+            0.0
+        };
     }
 }
 

@@ -176,20 +176,35 @@ fn the_slider_lowers_the_hips_for_a_hand_and_the_feet_stay() {
 
 #[test]
 fn a_stiff_spine_leans_only_when_the_arm_cannot_reach() {
+    // The posture let settle: what a game's later ticks give a body that keeps its goals.
+    let settings = BodySettings {
+        settle_iterations: 200,
+        max_iterations: 400,
+        ..BodySettings::default()
+    };
     let figure = figure::torso();
     let rest = figure.rest_pose();
     let mut goals = figure.goals_of(&rest, 0, 0.01);
-    goals.truncate(2);
     goals.remove(0);
-    // Within the arm's own reach: the spine stays put.
+    let lean = |goals: &[BodyGoal]| {
+        let mut values = rest.clone();
+        let mut run = BodyRun::default();
+        run.start(&figure.body, goals, &values).unwrap();
+        let status = run.finish(&figure.body, goals, &mut values, &settings);
+        assert_eq!(status, RunStatus::Reached);
+        values[0].abs() + values[1].abs()
+    };
+    // Within the arm's own reach: the spine stands straight.
     goals[0].target = GoalTarget::Fixed(Point::new(30.0, 40.0));
-    let (_, near, status) = solve(&figure, &goals, &rest);
-    assert_eq!(status, RunStatus::Reached);
+    let near = lean(&goals);
+    assert!(
+        near < 0.01,
+        "the spine leans {near} rad for a point the arm reaches"
+    );
     // Beyond it: the spine leans.
     goals[0].target = GoalTarget::Fixed(Point::new(75.0, 70.0));
-    let (_, far, status) = solve(&figure, &goals, &rest);
-    assert_eq!(status, RunStatus::Reached);
-    assert!(far[0].abs() + far[1].abs() > near[0].abs() + near[1].abs() + 0.1);
+    let far = lean(&goals);
+    assert!(far > 0.1, "the spine leans {far} rad");
 }
 
 #[test]
