@@ -19,9 +19,10 @@ pub mod plugin;
 #[cfg(feature = "bevy")]
 pub mod prelude {
     pub use crate::plugin::{
-        IkAim, IkAimDirection, IkBend, IkChain, IkChainJoints, IkChainSolver, IkControl, IkDisplay,
-        IkEndReason, IkGoal, IkInvalid, IkJoint, IkJointOf, IkPlugin, IkPosture, IkRunEnded,
-        IkSettings, IkSoftReach, IkSpeedLimit, IkState, IkStatus, IkSystems, IkTarget, IkWeight,
+        IkAim, IkAimDirection, IkBend, IkBody, IkBodyChain, IkBodyChains, IkBodySolver, IkChain,
+        IkChainJoints, IkChainSolver, IkControl, IkDisplay, IkEndReason, IkGoal, IkInvalid,
+        IkJoint, IkJointOf, IkPlugin, IkPosture, IkPriority, IkRunEnded, IkSettings, IkSlider,
+        IkSoftReach, IkSpeedLimit, IkState, IkStatus, IkSystems, IkTarget, IkWeight,
     };
     #[cfg(feature = "gizmos")]
     pub use crate::plugin::{IkGizmos, IkGizmosPlugin};

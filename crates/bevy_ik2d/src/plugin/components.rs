@@ -466,6 +466,9 @@ pub struct IkStatus {
     pub runs: u64,
     /// Number of joints in the chain.
     pub joints: u32,
+    /// In an [`IkBody`](super::IkBody): the chain of a higher [`IkPriority`](super::IkPriority)
+    /// whose goal kept this one from its own (`None` outside a body, or when none did).
+    pub held_by: Option<Entity>,
 }
 
 impl IkStatus {

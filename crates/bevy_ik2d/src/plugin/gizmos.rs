@@ -22,11 +22,15 @@
 //!
 //! Drawn from the chain's shown pose in its solver's frame, so the bones are the IK's pose
 //! (with an [`IkWeight`](super::IkWeight) below 1 the sprites show a blend of it
-//! and the animation).
+//! and the animation). A body ([`IkBody`](super::IkBody)) is drawn as its tree of bones, and
+//! each of its goals as a line from the effector to the target in its chain's status colour,
+//! with one ring round the target for each priority level (level 0: one ring, the highest
+//! priority; level 2: three).
 
 use bevy::prelude::*;
 
 use super::IkSystems;
+use super::body::IkBodySolver;
 use super::components::{IkState, IkStatus};
 use super::goals::IkSoftReach;
 use super::state::IkChainSolver;
@@ -67,7 +71,10 @@ impl Plugin for IkGizmosPlugin {
     fn build(&self, app: &mut App) {
         app.init_gizmo_group::<IkGizmos>()
             .register_type::<IkGizmos>()
-            .add_systems(PostUpdate, draw_chains.after(IkSystems::Display));
+            .add_systems(
+                PostUpdate,
+                (draw_chains, draw_bodies).after(IkSystems::Display),
+            );
     }
 }
 
@@ -185,6 +192,47 @@ fn draw_chains(
                     1.5 * world_ring,
                     faint,
                 );
+            }
+        }
+    }
+}
+
+/// Draws each body: its bones, and each goal from effector to target with its priority as
+/// rings (see the module's documentation).
+fn draw_bodies(
+    mut gizmos: Gizmos<IkGizmos>,
+    bodies: Query<&IkBodySolver>,
+    statuses: Query<&IkStatus>,
+) {
+    let config = gizmos.config_ext.clone();
+    for solver in &bodies {
+        let bones = solver.bones();
+        // Rings a fiftieth of the body's span.
+        let span = bones
+            .iter()
+            .map(|(a, b)| a.distance(*b))
+            .sum::<f32>()
+            .max(1.0);
+        let ring = span / 50.0;
+        if config.bones {
+            for &(from, to) in &bones {
+                gizmos.line_2d(from, to, Color::srgb(0.8, 0.8, 0.85));
+            }
+            for p in solver.joint_points() {
+                gizmos.circle_2d(Isometry2d::from_translation(p), ring * 0.5, Color::WHITE);
+            }
+        }
+        if config.targets {
+            for (chain, level, effector, target) in solver.goal_points() {
+                let color = statuses.get(chain).map_or(Color::WHITE, status_color);
+                gizmos.line_2d(effector, target, color.with_alpha(0.6));
+                for k in 0..=u32::from(level.min(4)) {
+                    gizmos.circle_2d(
+                        Isometry2d::from_translation(target),
+                        ring * (1.0 + 0.6 * k as f32),
+                        color,
+                    );
+                }
             }
         }
     }

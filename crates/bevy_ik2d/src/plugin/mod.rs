@@ -63,6 +63,7 @@ use bevy::ecs::intern::Interned;
 use bevy::ecs::schedule::ScheduleLabel;
 use bevy::prelude::*;
 
+mod body;
 mod components;
 mod display;
 mod frame;
@@ -80,6 +81,7 @@ mod sleep;
 mod state;
 mod writeback;
 
+pub use body::{IkBody, IkBodyChain, IkBodyChains, IkBodySolver, IkPriority, IkSlider};
 pub use components::{
     IkChain, IkChainJoints, IkEndReason, IkGoal, IkInvalid, IkJoint, IkJointOf, IkRunEnded,
     IkState, IkStatus, IkTarget,
@@ -210,5 +212,6 @@ impl Plugin for IkPlugin {
                     display::display_joints.in_set(IkSystems::Display),
                 ),
             );
+        body::plugin(app, self.schedule);
     }
 }

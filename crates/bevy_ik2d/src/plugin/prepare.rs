@@ -5,6 +5,7 @@
 use bevy::platform::collections::HashSet;
 use bevy::prelude::*;
 
+use super::body::IkBodyChain;
 use super::components::{IkChain, IkStatus};
 use super::measure::{
     Measured, ShapeChanges, Skeleton, measure_and_link, measured_status, unlink_path, unmeasurable,
@@ -13,12 +14,15 @@ use super::read::JointEdits;
 use super::sleep::Wakers;
 use super::state::{IkChainShown, IkChainSolver};
 
+/// A chain not measured yet that is not a body's.
+type Unmeasured = (Without<IkChainSolver>, Without<IkBodyChain>);
+
 /// Measures changed and new chains and takes the joints' edits: see the module's
 /// documentation.
 pub(super) fn prepare_chains(
     mut commands: Commands,
     mut chains: Measured,
-    mut new: Query<(Entity, &IkChain, &mut IkStatus), Without<IkChainSolver>>,
+    mut new: Query<(Entity, &IkChain, &mut IkStatus), Unmeasured>,
     mut changes: ShapeChanges,
     skeleton: Skeleton,
     mut edits: JointEdits,

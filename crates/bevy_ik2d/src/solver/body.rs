@@ -952,8 +952,14 @@ impl BodyRun {
             self.after[l * n..(l + 1) * n].copy_from_slice(&self.dz);
         }
         if settings.posture > 0.0 {
-            self.posture_step(body, values, settings);
-            self.saturate(body, values, settings);
+            // As a level's: as far as the limits allow, a joint that stops held, the rest
+            // of the pull taken again without it.
+            for _ in 0..=n {
+                self.posture_step(body, values, settings);
+                if !self.saturate(body, values, settings) {
+                    break;
+                }
+            }
         }
         self.guard(body, goals, values);
         let mut motion: f64 = 0.0;
@@ -1031,8 +1037,9 @@ impl BodyRun {
         self.b.fill(0.0);
         for (j, joint) in body.joints.iter().enumerate() {
             let stiffness = joint.stiffness.max(0.0);
-            let pull =
-                settings.posture * (joint.preferred - values[j]) * stiffness / (1.0 + stiffness);
+            // From where the step so far leaves the joint.
+            let at = values[j] + self.c[j] * self.dz[j];
+            let pull = settings.posture * (joint.preferred - at) * stiffness / (1.0 + stiffness);
             self.b[j] = pull / self.c[j];
         }
         for i in 0..n {
@@ -1217,14 +1224,18 @@ impl BodyRun {
                 if self.outcomes[g].met {
                     continue;
                 }
-                let free = self.opening(body, goals, g, &[]);
-                let now = self.opening(body, goals, g, above);
-                if free <= 0.0 || now > 0.5 * free {
+                // Openings in units of the goal's miss times the body's size: about 1 where
+                // the goal's own joints can move its effector along the miss, about 0 where
+                // nothing can.
+                let scale = self.outcomes[g].distance.max(1e-12) * self.size;
+                let free = self.opening(body, goals, g, &[]) / scale;
+                let now = self.opening(body, goals, g, above) / scale;
+                if free < 0.05 || now > 0.05 || now > 0.5 * free {
                     continue;
                 }
                 let held_by = above.iter().copied().find(|&h| {
                     let others: Vec<usize> = above.iter().copied().filter(|&o| o != h).collect();
-                    self.opening(body, goals, g, &others) > 0.5 * free
+                    self.opening(body, goals, g, &others) / scale > 0.5 * free
                 });
                 self.outcomes[g].held_by = held_by.or_else(|| above.first().copied());
             }
@@ -1260,6 +1271,86 @@ impl BodyRun {
             total += s * s;
         }
         total.sqrt()
+    }
+}
+
+/// A body's shown pose brought towards the best pose its run has found no faster than its
+/// joints may move. Where every joint can get there this frame it is there; else a few
+/// iterations from the pose shown, each joint boxed within what its speed allows this frame
+/// (and its limits), keep every goal the pose already meets, and in their null space pull the
+/// pose towards the best one. A planted foot stays planted while a hand is held back by its
+/// speed; a goal not met yet is met as the pose arrives.
+#[derive(Clone, Debug, Default)]
+pub struct BodyFollower {
+    boxed: Body,
+    run: BodyRun,
+    kept: Vec<BodyGoal>,
+}
+
+impl BodyFollower {
+    /// Moves `shown` towards `best`, joint `j` by at most `moves[j]`. Returns whether a speed
+    /// held a joint back (`shown` is then short of `best`).
+    pub fn follow(
+        &mut self,
+        body: &Body,
+        goals: &[BodyGoal],
+        shown: &mut [f64],
+        best: &[f64],
+        moves: &[f64],
+    ) -> bool {
+        let n = body.joints.len();
+        if shown.len() != n || best.len() != n || moves.len() != n {
+            return false;
+        }
+        if (0..n).all(|j| (best[j] - shown[j]).abs() <= moves[j].max(0.0)) {
+            shown.copy_from_slice(best);
+            return false;
+        }
+        // The goals met where the pose stands now and where it is going: they stay met on
+        // the way.
+        self.kept.clear();
+        if self.run.start(body, goals, shown).is_ok() {
+            let settings = BodySettings::default();
+            self.run.evaluate(body, goals, best, &settings);
+            let at_best: Vec<bool> = self.run.outcomes.iter().map(|o| o.met).collect();
+            self.run.evaluate(body, goals, shown, &settings);
+            self.kept.extend(
+                goals
+                    .iter()
+                    .zip(&self.run.outcomes)
+                    .zip(at_best)
+                    .filter(|((_, o), there)| o.met && *there)
+                    .map(|((g, _), _)| *g),
+            );
+        }
+        self.boxed.joints.clear();
+        self.boxed
+            .joints
+            .extend(body.joints.iter().enumerate().map(|(j, joint)| {
+                let step = moves[j].max(0.0);
+                BodyJoint {
+                    limits: Limits {
+                        min: joint.limits.min.max(shown[j] - step).min(shown[j]),
+                        max: joint.limits.max.min(shown[j] + step).max(shown[j]),
+                    },
+                    preferred: best[j],
+                    // Every joint pulled towards the best pose, a stiff one as much as the rest.
+                    stiffness: joint.stiffness.max(0.0) + 1.0,
+                    ..*joint
+                }
+            }));
+        let settings = BodySettings {
+            max_iterations: 12,
+            restarts: 0,
+            stall_iterations: 4,
+            settle_iterations: 12,
+            posture: 1.0,
+            ..BodySettings::default()
+        };
+        if self.run.start(&self.boxed, &self.kept, shown).is_ok() {
+            self.run.finish(&self.boxed, &self.kept, shown, &settings);
+        }
+        true
     }
 }
 

@@ -41,9 +41,10 @@ mod status;
 #[cfg(test)]
 mod proptests;
 
-pub use angle::{direction, heading, nearest_turn, wrap_angle};
+pub use angle::{direction, heading, nearest_turn, turned, wrap_angle};
 pub use body::{
-    Body, BodyError, BodyGoal, BodyJoint, BodyRun, BodySettings, GoalOutcome, GoalTarget, JointKind,
+    Body, BodyError, BodyFollower, BodyGoal, BodyJoint, BodyRun, BodySettings, GoalOutcome,
+    GoalTarget, JointKind,
 };
 pub use chain::{Chain, Limits, Link, MAX_COORDINATE, Point, manipulability};
 pub use goals::{Aim, Bend, POLE_HYSTERESIS, Posture};

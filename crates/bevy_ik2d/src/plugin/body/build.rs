@@ -1,0 +1,520 @@
+//! Which chains belong to which body, and a body measured from the hierarchy: its joints in
+//! an order that does not depend on the order entities were spawned in, their rest frames,
+//! and each chain's goal.
+
+use bevy::ecs::system::SystemParam;
+use bevy::math::Affine3A;
+use bevy::prelude::*;
+
+use super::{IkBody, IkBodyChain, IkBodyRest, IkBodySolver, IkPriority, IkSlider};
+use crate::plugin::components::{IkChain, IkInvalid, IkJoint, IkTarget};
+use crate::plugin::goals::IkAim;
+use crate::plugin::measure::unlink_path;
+use crate::plugin::state::{IkChainShown, IkChainSolver, IkJointRest};
+use crate::solver::{self, BodyGoal, BodyJoint, GoalTarget, JointKind, Limits, Point};
+
+/// Set when a body, a chain or a parent was added or removed: which chains belong to which
+/// body is looked at again.
+#[derive(Resource, Debug)]
+pub(in crate::plugin) struct IkBodyNews(bool);
+
+impl Default for IkBodyNews {
+    fn default() -> Self {
+        Self(true)
+    }
+}
+
+/// Notes news for [`assign_chains`].
+pub(super) fn note<E: EntityEvent, C: Component>(_: On<E, C>, mut news: ResMut<IkBodyNews>) {
+    news.0 = true;
+}
+
+/// A body removed (or despawned): its joints given back their rest rotation and translation,
+/// so that a chain that takes them next starts from their rest.
+pub(super) fn give_back(
+    event: On<Remove, IkBody>,
+    solvers: Query<&IkBodySolver>,
+    mut joints: Query<(&IkBodyRest, &mut Transform)>,
+    mut commands: Commands,
+) {
+    let Ok(solver) = solvers.get(event.event_target()) else {
+        return;
+    };
+    for &joint in solver.joints() {
+        if let Ok((rest, mut transform)) = joints.get_mut(joint) {
+            transform.rotation = rest.rotation;
+            transform.translation = rest.translation;
+            commands.entity(joint).try_remove::<IkBodyRest>();
+        }
+    }
+    commands
+        .entity(event.event_target())
+        .try_remove::<IkBodySolver>();
+}
+
+/// A chain's body, and its own solver when it had one.
+type Membership = (
+    Entity,
+    Option<&'static IkBodyChain>,
+    Option<&'static IkChainSolver>,
+);
+
+/// A joint or slider as a body reads it.
+type JointItem = (
+    Option<&'static IkJoint>,
+    Option<&'static IkSlider>,
+    Option<&'static IkBodyRest>,
+    Option<&'static IkJointRest>,
+);
+
+/// A body's joint: one that turns or one that slides.
+type AnyJoint = Or<(With<IkJoint>, With<IkSlider>)>;
+
+/// A chain's goals as a body reads them.
+type ChainItem = (
+    &'static IkChain,
+    Option<&'static IkPriority>,
+    Option<&'static IkAim>,
+    Option<&'static crate::plugin::goals::IkSpeedLimit>,
+);
+
+/// Each chain linked to the nearest [`IkBody`] above it ([`IkBodyChain`]), or unlinked when
+/// it has none; a chain that joins a body leaves its own solver. Only after news.
+pub(super) fn assign_chains(
+    mut news: ResMut<IkBodyNews>,
+    mut commands: Commands,
+    chains: Query<Membership, With<IkChain>>,
+    bodies: Query<(), With<IkBody>>,
+    parents: Query<&ChildOf>,
+) {
+    if !std::mem::take(&mut news.0) {
+        return;
+    }
+    for (entity, member, solver) in &chains {
+        let mut at = parents.get(entity).ok().map(ChildOf::parent);
+        let mut body = None;
+        while let Some(e) = at {
+            if bodies.contains(e) {
+                body = Some(e);
+                break;
+            }
+            at = parents.get(e).ok().map(ChildOf::parent);
+        }
+        match (body, member) {
+            (Some(b), Some(m)) if m.0 == b => {}
+            (Some(b), _) => {
+                if let Some(solver) = solver {
+                    unlink_path(&mut commands, &solver.path);
+                }
+                commands
+                    .entity(entity)
+                    .remove::<(IkChainSolver, IkChainShown)>()
+                    .insert(IkBodyChain(b));
+            }
+            (None, Some(_)) => {
+                commands.entity(entity).remove::<IkBodyChain>();
+            }
+            (None, None) => {}
+        }
+    }
+}
+
+/// The hierarchy as a body's measure reads it.
+#[derive(SystemParam)]
+pub(super) struct BodyReader<'w, 's> {
+    transforms: Query<'w, 's, (&'static Transform, Option<&'static ChildOf>)>,
+    joints: Query<'w, 's, JointItem, AnyJoint>,
+    pub(super) chains: Query<'w, 's, ChainItem>,
+}
+
+/// One joint's rest, as the body takes it: the stored rest, or the `Transform` now less the
+/// value its component says (a joint a chain had: that chain's rest rotation).
+pub(super) fn rest_of(
+    transform: &Transform,
+    joint: Option<&IkJoint>,
+    slider: Option<&IkSlider>,
+    body_rest: Option<&IkBodyRest>,
+    chain_rest: Option<&IkJointRest>,
+) -> (Quat, Vec3) {
+    if let Some(rest) = body_rest {
+        let edited = rest
+            .written
+            .is_some_and(|(r, t)| r != transform.rotation || t != transform.translation);
+        if !edited {
+            return (rest.rotation, rest.translation);
+        }
+    }
+    let mut rotation = chain_rest.map_or(transform.rotation, |r| r.rotation);
+    let mut translation = transform.translation;
+    if let Some(slider) = slider {
+        translation -= (slider.axis * finite(slider.position)).extend(0.0);
+    } else if let Some(joint) = joint
+        && chain_rest.is_none()
+    {
+        rotation *= Quat::from_rotation_z(-finite(joint.angle));
+    }
+    (rotation, translation)
+}
+
+fn finite(v: f32) -> f32 {
+    if v.is_finite() { v } else { 0.0 }
+}
+
+impl BodyReader<'_, '_> {
+    fn parent(&self, e: Entity) -> Option<Entity> {
+        self.transforms
+            .get(e)
+            .ok()
+            .and_then(|(_, p)| p.map(ChildOf::parent))
+    }
+
+    /// The local affine of `e` at rest (a joint) or as it stands.
+    fn local(&self, e: Entity) -> Option<Affine3A> {
+        let (transform, _) = self.transforms.get(e).ok()?;
+        let mut local = *transform;
+        if let Ok((joint, slider, body_rest, chain_rest)) = self.joints.get(e) {
+            let (rotation, translation) = rest_of(transform, joint, slider, body_rest, chain_rest);
+            local.rotation = rotation;
+            local.translation = translation;
+        }
+        Some(local.compute_affine())
+    }
+
+    /// The affine of `e` relative to `above` (which must be above it), joints at rest.
+    pub(super) fn relative(&self, above: Entity, e: Entity) -> Option<Affine3A> {
+        let mut affine = Affine3A::IDENTITY;
+        let mut at = e;
+        while at != above {
+            affine = self.local(at)? * affine;
+            at = self.parent(at)?;
+        }
+        Some(affine)
+    }
+
+    /// The world affine of `e` as the `Transform`s stand.
+    pub(super) fn world(&self, e: Entity) -> Option<Affine3A> {
+        let mut affine = Affine3A::IDENTITY;
+        let mut at = Some(e);
+        while let Some(a) = at {
+            let (transform, parent) = self.transforms.get(a).ok()?;
+            affine = transform.compute_affine() * affine;
+            at = parent.map(ChildOf::parent);
+        }
+        Some(affine)
+    }
+
+    fn is_joint(&self, e: Entity) -> bool {
+        self.joints.contains(e)
+    }
+}
+
+/// The heading of an affine's y axis in its parent's frame (radians from +y,
+/// counter-clockwise), and its origin.
+fn pose(affine: &Affine3A) -> (Point, f64) {
+    let y = affine.matrix3.y_axis;
+    let origin = affine.translation;
+    (
+        Point::new(f64::from(origin.x), f64::from(origin.y)),
+        solver::heading(Point::new(f64::from(y.x), f64::from(y.y))),
+    )
+}
+
+/// A body as measured: what [`IkBodySolver`] keeps of its structure.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(super) struct Measured {
+    pub(super) joints: Vec<Entity>,
+    pub(super) chains: Vec<Entity>,
+    pub(super) body: solver::Body,
+    /// Each chain's goal less its target (the target is read each tick), or why it has none.
+    pub(super) goals: Vec<Result<BodyGoal, IkInvalid>>,
+    /// Each joint's value as its component says, and its rest.
+    pub(super) values: Vec<f64>,
+    pub(super) rests: Vec<(Quat, Vec3)>,
+    /// Each joint's frame at rest in the body's frame: origin and heading.
+    pub(super) frames: Vec<(Point, f64)>,
+    pub(super) speeds: Vec<f64>,
+    pub(super) constraints: bool,
+}
+
+/// Measures the body at `root` with the chains `members`.
+pub(super) fn measure(root: Entity, members: &[Entity], reader: &BodyReader) -> Measured {
+    // Each chain's path of joints, end first, up to the body (or its max_joints).
+    let mut paths: Vec<(Entity, Vec<Entity>, Option<Entity>)> = Vec::new();
+    for &chain in members {
+        let Ok((ik, ..)) = reader.chains.get(chain) else {
+            continue;
+        };
+        let most = ik.max_joints.map_or(usize::MAX, |m| m.get() as usize);
+        let mut path = Vec::new();
+        let mut at = Some(chain);
+        let mut broken = false;
+        while let Some(e) = at
+            && e != root
+        {
+            if reader.is_joint(e) && path.len() < most {
+                path.push(e);
+            }
+            at = reader.parent(e);
+            if at.is_none() {
+                broken = true;
+            }
+        }
+        paths.push((chain, path, (!broken).then_some(root)));
+    }
+    // Chains in an order of what they are, not of when they were spawned: their level,
+    // offset and rest geometry; between twins (two arms alike), their targets in the body's
+    // frame, so that a mirrored body orders its chains as the plain one does.
+    let inverse = reader
+        .world(root)
+        .filter(|f| f.is_finite() && f.matrix3.determinant() != 0.0)
+        .map_or(Affine3A::IDENTITY, |f| f.inverse());
+    let key = |(chain, path, _): &(Entity, Vec<Entity>, Option<Entity>)| {
+        let mut k: Vec<u64> = Vec::new();
+        let mut tie = [0u64; 2];
+        if let Ok((ik, priority, ..)) = reader.chains.get(*chain) {
+            k.push(u64::from(priority.map_or(0, |p| p.level)));
+            k.extend([
+                u64::from(ik.offset.x.to_bits()),
+                u64::from(ik.offset.y.to_bits()),
+            ]);
+            k.push(ik.max_joints.map_or(0, |m| u64::from(m.get())));
+            let target = match ik.target {
+                IkTarget::Point(p) => Some(p.extend(0.0)),
+                IkTarget::Entity(e) => reader.world(e).map(|w| Vec3::from(w.translation)),
+                IkTarget::None => None,
+            };
+            if let Some(t) = target.map(|t| inverse.transform_point3(t)) {
+                tie = [u64::from(t.x.to_bits()), u64::from(t.y.to_bits())];
+            }
+        }
+        for &j in path.iter().rev() {
+            if let Some(a) = reader.local(j) {
+                for v in a
+                    .translation
+                    .to_array()
+                    .into_iter()
+                    .chain(a.matrix3.x_axis.to_array())
+                {
+                    k.push(u64::from(v.to_bits()));
+                }
+            }
+        }
+        k.extend(tie);
+        k
+    };
+    paths.sort_by_cached_key(key);
+    let mut joints: Vec<Entity> = Vec::new();
+    for (_, path, _) in &paths {
+        for &j in path.iter().rev() {
+            if !joints.contains(&j) {
+                joints.push(j);
+            }
+        }
+    }
+    let index = |e: Entity| joints.iter().position(|&j| j == e);
+    let mut body_joints = Vec::with_capacity(joints.len());
+    let mut frames: Vec<(Point, f64)> = Vec::with_capacity(joints.len());
+    let mut values = Vec::with_capacity(joints.len());
+    let mut rests = Vec::with_capacity(joints.len());
+    let mut speeds = Vec::with_capacity(joints.len());
+    for &j in &joints {
+        let parent_joint = {
+            let mut at = reader.parent(j);
+            let mut found = None;
+            while let Some(e) = at
+                && e != root
+            {
+                if let Some(i) = index(e) {
+                    found = Some(i);
+                    break;
+                }
+                at = reader.parent(e);
+            }
+            found
+        };
+        let affine = reader.relative(root, j).unwrap_or(Affine3A::IDENTITY);
+        let (origin, heading) = pose(&affine);
+        let (p_origin, p_heading) = parent_joint.map_or((Point::ZERO, 0.0), |p| frames[p]);
+        frames.push((origin, heading));
+        let offset = solver::turned(origin - p_origin, -p_heading);
+        let (joint, slider, body_rest, chain_rest) = reader.joints.get(j).unwrap_or_default();
+        let transform = reader
+            .transforms
+            .get(j)
+            .map(|(t, _)| *t)
+            .unwrap_or_default();
+        rests.push(rest_of(&transform, joint, slider, body_rest, chain_rest));
+        let mut body_joint = BodyJoint::turn(parent_joint, offset);
+        body_joint.rest = solver::wrap_angle(heading - p_heading);
+        if let Some(slider) = slider {
+            // The axis from the slider's parent's space into the parent joint's frame.
+            let parent_affine = reader
+                .parent(j)
+                .and_then(|p| {
+                    if p == root {
+                        Some(Affine3A::IDENTITY)
+                    } else {
+                        reader.relative(root, p)
+                    }
+                })
+                .unwrap_or(Affine3A::IDENTITY);
+            let axis = parent_affine.transform_vector3(slider.axis.extend(0.0));
+            let axis = solver::turned(Point::new(f64::from(axis.x), f64::from(axis.y)), -p_heading);
+            body_joint.kind = JointKind::Slide { axis };
+            body_joint.limits = ordered(slider.min, slider.max);
+            body_joint.stiffness = f64::from(slider.stiffness.max(0.0));
+            values.push(f64::from(finite(slider.position)));
+            speeds.push(f64::INFINITY);
+        } else if let Some(joint) = joint {
+            body_joint.limits = joint.limits();
+            body_joint.stiffness = if joint.stiffness.is_finite() {
+                f64::from(joint.stiffness.max(0.0))
+            } else {
+                0.0
+            };
+            body_joint.preferred = f64::from(finite(joint.preferred));
+            values.push(f64::from(finite(joint.angle)));
+            speeds.push(joint.speed_limit());
+        } else {
+            values.push(0.0);
+            speeds.push(f64::INFINITY);
+        }
+        body_joints.push(body_joint);
+    }
+    let body = solver::Body {
+        joints: body_joints,
+    };
+    let mut constraints = true;
+    let mut chains = Vec::with_capacity(paths.len());
+    let mut goals = Vec::with_capacity(paths.len());
+    for (chain, path, reached_root) in &paths {
+        chains.push(*chain);
+        let Ok((ik, priority, aim, speed)) = reader.chains.get(*chain) else {
+            goals.push(Err(IkInvalid::HierarchyBroken));
+            continue;
+        };
+        constraints &= ik.settings.constraints;
+        let goal = (|| {
+            reached_root.ok_or(IkInvalid::HierarchyBroken)?;
+            let &end = path.first().ok_or(IkInvalid::NoJoints)?;
+            if !ik.offset.is_finite() {
+                return Err(IkInvalid::OffsetNotFinite);
+            }
+            let k = index(end).ok_or(IkInvalid::HierarchyBroken)?;
+            let affine = reader
+                .relative(root, *chain)
+                .ok_or(IkInvalid::HierarchyBroken)?;
+            let tip = affine.transform_point3(ik.offset.extend(0.0));
+            let (origin, heading) = frames[k];
+            let point = solver::turned(
+                Point::new(f64::from(tip.x), f64::from(tip.y)) - origin,
+                -heading,
+            );
+            if !point.is_finite() {
+                return Err(IkInvalid::JointNotFinite);
+            }
+            let priority = priority.copied().unwrap_or_default();
+            let weight = if priority.weight.is_finite() && priority.weight > 0.0 {
+                f64::from(priority.weight)
+            } else {
+                1.0
+            };
+            let mut goal = BodyGoal::new(
+                k,
+                point,
+                GoalTarget::Fixed(Point::ZERO),
+                f64::from(ik.settings.threshold).max(1e-9),
+            );
+            goal.level = priority.level;
+            goal.weight = weight;
+            goal.joints = path.len() as u32;
+            if let Some(aim) = aim {
+                goal.aim_threshold = f64::from(aim.threshold).max(1e-6);
+                // The aim's heading is read with the target; the last link's heading in its
+                // joint's frame is the point's.
+                goal.aim = Some(solver::heading(point));
+            }
+            Ok(goal)
+        })();
+        // A chain's own speed limit (radians a second) holds its turning joints too.
+        if let Some(speed) = speed
+            && speed.0 >= 0.0
+        {
+            for &j in path {
+                if let Some(i) = index(j)
+                    && body.joints[i].kind == JointKind::Turn
+                {
+                    speeds[i] = speeds[i].min(f64::from(speed.0));
+                }
+            }
+        }
+        goals.push(goal);
+    }
+    Measured {
+        joints,
+        chains,
+        body,
+        goals,
+        values,
+        rests,
+        frames,
+        speeds,
+        constraints,
+    }
+}
+
+/// Limits from a component's two numbers: NaN is none, swapped ones ordered.
+fn ordered(min: f32, max: f32) -> Limits {
+    let min = if min.is_nan() {
+        f64::NEG_INFINITY
+    } else {
+        f64::from(min)
+    };
+    let max = if max.is_nan() {
+        f64::INFINITY
+    } else {
+        f64::from(max)
+    };
+    Limits {
+        min: min.min(max),
+        max: max.max(min),
+    }
+}
+
+/// The nearest of `joints` at or above `e`, below `root`: the body joint that carries `e`
+/// (`None` when `e` is not in the body).
+pub(super) fn holder(
+    reader: &BodyReader,
+    root: Entity,
+    joints: &[Entity],
+    e: Entity,
+) -> Option<usize> {
+    let mut at = e;
+    loop {
+        if at == root {
+            return None;
+        }
+        if let Some(i) = joints.iter().position(|&j| j == at) {
+            return Some(i);
+        }
+        at = reader.parent(at)?;
+    }
+}
+
+/// The z rotation of `joint` at rest times `value` (a turn), or its translation moved along
+/// the slide: the `Transform` the body writes.
+pub(super) fn written(rest: (Quat, Vec3), slider: Option<&IkSlider>, value: f64) -> (Quat, Vec3) {
+    match slider {
+        Some(s) => (rest.0, rest.1 + (s.axis * value as f32).extend(0.0)),
+        None => (rest.0 * Quat::from_rotation_z(value as f32), rest.1),
+    }
+}
+
+/// A body joint's rest, to store on it.
+pub(super) fn rest_component(rest: (Quat, Vec3), written: Option<(Quat, Vec3)>) -> IkBodyRest {
+    IkBodyRest {
+        rotation: rest.0,
+        translation: rest.1,
+        written,
+    }
+}

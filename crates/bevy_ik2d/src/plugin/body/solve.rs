@@ -1,0 +1,496 @@
+//! A body's run each tick and each frame, the shown pose following it, and the joints and
+//! statuses written from the pose shown.
+
+use bevy::math::Affine3A;
+use bevy::prelude::*;
+
+use super::build::{self, BodyReader, Measured};
+use super::{IkBody, IkBodyChains, IkBodyRest, IkBodySolver, IkSlider};
+use crate::plugin::components::{
+    IkGoal, IkInvalid, IkJoint, IkRunEnded, IkState, IkStatus, IkTarget,
+};
+use crate::plugin::goals::IkAimDirection;
+use crate::plugin::state::{IkJointRest, IkJointShown};
+use crate::solver::{self, EndReason, GoalTarget, MAX_COORDINATE, Point, RunStatus};
+
+impl Measured {
+    /// Whether `other` is the same body: joints, chains, tree and goals (not the values).
+    fn same_shape(&self, other: &Self) -> bool {
+        self.joints == other.joints
+            && self.chains == other.chains
+            && self.body == other.body
+            && self.goals == other.goals
+            && self.rests == other.rests
+            && self.speeds == other.speeds
+            && self.constraints == other.constraints
+    }
+}
+
+/// Measures the body again; a new shape starts the solver afresh from the joints' values,
+/// the same one keeps its run, taking any value a game wrote to a joint since the last
+/// write. Returns whether the solver must start a new run.
+fn refresh(
+    commands: &mut Commands,
+    root: Entity,
+    members: &[Entity],
+    reader: &BodyReader,
+    solver: &mut IkBodySolver,
+) -> bool {
+    let shape = build::measure(root, members, reader);
+    if !shape.same_shape(&solver.shape) {
+        let old: Vec<Entity> = std::mem::take(&mut solver.shape.joints);
+        solver
+            .dropped
+            .extend(old.into_iter().filter(|j| !shape.joints.contains(j)));
+        let mut values = shape.values.clone();
+        for (v, joint) in values.iter_mut().zip(&shape.body.joints) {
+            if shape.constraints {
+                *v = joint.limits.clamp(*v);
+            }
+        }
+        for (&joint, &rest) in shape.joints.iter().zip(&shape.rests) {
+            commands
+                .entity(joint)
+                .try_remove::<(IkJointShown, IkJointRest)>()
+                .try_insert(build::rest_component(rest, None));
+        }
+        solver.written = values.iter().map(|&v| v as f32).collect();
+        solver.shown.clone_from(&values);
+        solver.solved = values;
+        solver.shape = shape;
+        solver.settings = solver::BodySettings {
+            constraints: solver.shape.constraints,
+            ..solver::BodySettings::default()
+        };
+        solver.goals.clear();
+        solver.goal_chain.clear();
+        solver.arrived = false;
+        return true;
+    }
+    // A value a game wrote since the body's last write: taken as where the joint stands.
+    let mut edited = false;
+    for (i, &now) in shape.values.iter().enumerate() {
+        if solver.written.get(i).is_some_and(|&w| now as f32 != w) {
+            solver.solved[i] = now;
+            solver.shown[i] = now;
+            solver.written[i] = now as f32;
+            edited = true;
+        }
+    }
+    edited
+}
+
+/// Reads every chain's target (and aim) into the solver's goals, in the body's frame; a
+/// chain whose target cannot be read has none this time, and is `Invalid`. Returns how the
+/// goals moved from those the run has, if they did.
+fn read_goals(root: Entity, reader: &BodyReader, solver: &mut IkBodySolver) -> Option<Moved> {
+    let frame = reader.world(root).unwrap_or(Affine3A::NAN);
+    let scale = f64::from(Vec3::from(frame.matrix3.x_axis).length());
+    let frame_problem = if !frame.is_finite() {
+        Some(IkInvalid::FrameNotFinite)
+    } else if !(scale.is_finite() && scale > 0.0) || frame.matrix3.determinant() == 0.0 {
+        Some(IkInvalid::FrameScale)
+    } else {
+        None
+    };
+    solver.frame = frame;
+    solver.scale = scale;
+    let inverse = if frame_problem.is_none() {
+        frame.inverse()
+    } else {
+        Affine3A::IDENTITY
+    };
+    let to_body = |p: Vec3| {
+        let local = inverse.transform_point3(p);
+        Point::new(f64::from(local.x), f64::from(local.y))
+    };
+    let mut goals = Vec::with_capacity(solver.shape.goals.len());
+    let mut goal_chain = Vec::with_capacity(solver.shape.goals.len());
+    solver.invalid.clear();
+    for (c, (&chain, base)) in solver
+        .shape
+        .chains
+        .iter()
+        .zip(&solver.shape.goals)
+        .enumerate()
+    {
+        let goal = (|| {
+            if let Some(problem) = frame_problem {
+                return Err(problem);
+            }
+            let mut goal = (*base)?;
+            let (ik, _, aim, _) = reader
+                .chains
+                .get(chain)
+                .map_err(|_| IkInvalid::HierarchyBroken)?;
+            let target = match ik.target {
+                IkTarget::None => return Ok(None),
+                IkTarget::Point(p) => GoalTarget::Fixed(to_body(p.extend(0.0))),
+                IkTarget::Entity(e) => {
+                    match build::holder(reader, root, &solver.shape.joints, e) {
+                        Some(joint) => {
+                            // Its origin at rest in the body's frame, into the joint's frame.
+                            let rest = reader.relative(root, e).ok_or(IkInvalid::TargetGone)?;
+                            let (origin, heading) = solver.shape.frames[joint];
+                            let at = Point::new(
+                                f64::from(rest.translation.x),
+                                f64::from(rest.translation.y),
+                            );
+                            GoalTarget::On {
+                                joint,
+                                point: solver::turned(at - origin, -heading),
+                            }
+                        }
+                        None => {
+                            let world = reader.world(e).ok_or(IkInvalid::TargetGone)?;
+                            GoalTarget::Fixed(to_body(Vec3::from(world.translation)))
+                        }
+                    }
+                }
+            };
+            let point = match target {
+                GoalTarget::Fixed(p) | GoalTarget::On { point: p, .. } => p,
+            };
+            if !point.is_finite()
+                || point.x.abs() > MAX_COORDINATE
+                || point.y.abs() > MAX_COORDINATE
+            {
+                let shown = match ik.target {
+                    IkTarget::Point(p) => p,
+                    _ => Vec2::from(point),
+                };
+                return Err(IkInvalid::TargetNotFinite {
+                    x: shown.x,
+                    y: shown.y,
+                });
+            }
+            goal.target = target;
+            goal.threshold /= scale;
+            if let (Some(aim), Some(link)) = (aim, goal.aim) {
+                let direction = match aim.direction {
+                    IkAimDirection::Angle(a) => Some(Vec3::new(a.cos(), a.sin(), 0.0)),
+                    IkAimDirection::RotationOf(e) => {
+                        reader.world(e).map(|w| Vec3::from(w.matrix3.x_axis))
+                    }
+                };
+                goal.aim = match direction {
+                    Some(d) if d.is_finite() => {
+                        let d = inverse.transform_vector3(d);
+                        let heading = solver::heading(Point::new(f64::from(d.x), f64::from(d.y)));
+                        Some(solver::wrap_angle(heading - link))
+                    }
+                    Some(_) => return Err(IkInvalid::AimNotFinite),
+                    None => None,
+                };
+            }
+            Ok(Some(goal))
+        })();
+        match goal {
+            Ok(Some(goal)) => {
+                goals.push(goal);
+                goal_chain.push(c);
+                solver.invalid.push(None);
+            }
+            Ok(None) => solver.invalid.push(None),
+            Err(problem) => solver.invalid.push(Some(problem)),
+        }
+    }
+    let news = if goal_chain != solver.goal_chain {
+        Some(Moved::Jumped)
+    } else if goals != solver.goals {
+        // A step of a tenth of the body's size or more is a new place to search from; less,
+        // a goal tracked (no restarts: they would jump the pose away from the one it has).
+        let size = solver.shape.body.size();
+        let far = goals.iter().zip(&solver.goals).any(|(a, b)| {
+            let at = |g: &solver::BodyGoal| match g.target {
+                GoalTarget::Fixed(p) | GoalTarget::On { point: p, .. } => p,
+            };
+            at(a).distance(at(b)) > 0.1 * size || a.aim != b.aim
+        });
+        Some(if far { Moved::Jumped } else { Moved::Tracked })
+    } else {
+        None
+    };
+    solver.goals = goals;
+    solver.goal_chain = goal_chain;
+    news
+}
+
+/// How a body's goals moved since its run started.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Moved {
+    /// A little: the run goes on from where it is, without restarts.
+    Tracked,
+    /// Far, or other goals: a new search, restarts and all.
+    Jumped,
+}
+
+/// Runs the body's iterations for this tick or frame: a new run where the goals or the
+/// shape changed, then up to `budget` iterations of an unfinished one.
+fn advance(solver: &mut IkBodySolver, reshaped: bool, moved: Option<Moved>, budget: u32) -> bool {
+    let IkBodySolver {
+        shape,
+        goals,
+        solved,
+        run,
+        settings,
+        ..
+    } = solver;
+    let mut started = false;
+    let search = reshaped || moved == Some(Moved::Jumped) || run.status().is_none();
+    if search || moved.is_some() {
+        settings.restarts = if search {
+            solver::BodySettings::default().restarts
+        } else {
+            0
+        };
+        // From the best pose so far, not where a search's restart has jumped to.
+        if run.status().is_some() && run.best().len() == solved.len() && !reshaped {
+            solved.copy_from_slice(run.best());
+        }
+        if run.start(&shape.body, goals, solved).is_err() {
+            return false;
+        }
+        started = true;
+    }
+    if run.status() == Some(RunStatus::Moving) {
+        run.advance(&shape.body, goals, solved, settings, budget.max(1));
+    }
+    started
+}
+
+/// Each tick: every body measured, its goals read, and its run taken on.
+pub(super) fn solve_bodies(
+    mut commands: Commands,
+    mut bodies: Query<(Entity, &IkBody, &IkBodyChains, Option<&mut IkBodySolver>)>,
+    reader: BodyReader,
+    mut statuses: Query<&mut IkStatus>,
+) {
+    for (root, body, members, solver) in &mut bodies {
+        let mut fresh_solver = IkBodySolver::default();
+        let (solver, new) = match solver {
+            Some(s) => (s.into_inner(), false),
+            None => (&mut fresh_solver, true),
+        };
+        let reshaped = refresh(&mut commands, root, members.collection(), &reader, solver);
+        let moved = read_goals(root, &reader, solver);
+        if advance(solver, reshaped, moved, body.iterations_per_tick) {
+            count_runs(solver, &mut statuses);
+        }
+        if new {
+            commands.entity(root).insert(std::mem::take(solver));
+        }
+    }
+}
+
+/// A new run for every chain with a goal.
+fn count_runs(solver: &IkBodySolver, statuses: &mut Query<&mut IkStatus>) {
+    for &c in &solver.goal_chain {
+        if let Ok(mut status) = statuses.get_mut(solver.shape.chains[c]) {
+            status.runs += 1;
+        }
+    }
+}
+
+/// Each frame: the goals read as they stand now (a run taken on where they moved), the shown
+/// pose moved towards the solver's best under the speed limits in the frame's time, and
+/// every chain's status measured on the pose shown.
+pub(super) fn show_bodies(
+    mut commands: Commands,
+    time: Res<Time>,
+    mut bodies: Query<(Entity, &IkBody, &IkBodyChains, Option<&mut IkBodySolver>)>,
+    reader: BodyReader,
+    mut statuses: Query<&mut IkStatus>,
+) {
+    let dt = time.delta_secs_f64();
+    for (root, body, members, solver) in &mut bodies {
+        let mut fresh_solver = IkBodySolver::default();
+        let (solver, new) = match solver {
+            Some(s) => (s.into_inner(), false),
+            None => (&mut fresh_solver, true),
+        };
+        let reshaped = refresh(&mut commands, root, members.collection(), &reader, solver);
+        let moved = read_goals(root, &reader, solver);
+        if advance(solver, reshaped, moved, body.iterations_per_tick) {
+            count_runs(solver, &mut statuses);
+        }
+        let held = follow(solver, dt);
+        write_statuses(solver, held, &mut statuses);
+        if new {
+            commands.entity(root).insert(std::mem::take(solver));
+        }
+    }
+}
+
+/// Moves the shown values towards the run's best and the goals, no joint faster than its
+/// speed limit in `dt` ([`solver::BodyFollower`]); returns whether a limit held it back.
+fn follow(solver: &mut IkBodySolver, dt: f64) -> bool {
+    let IkBodySolver {
+        shape,
+        goals,
+        shown,
+        run,
+        follower,
+        moves,
+        arrived,
+        ..
+    } = solver;
+    moves.clear();
+    moves.extend(shape.speeds.iter().map(|s| s * dt));
+    let held = follower.follow(&shape.body, goals, shown, run.best(), moves);
+    *arrived = !held;
+    held
+}
+
+/// Every chain's status from the pose shown.
+fn write_statuses(solver: &IkBodySolver, held: bool, statuses: &mut Query<&mut IkStatus>) {
+    let body = &solver.shape.body;
+    let run_status = solver.run.status();
+    let outcomes = solver.run.outcomes();
+    for (c, &chain) in solver.shape.chains.iter().enumerate() {
+        let Ok(mut status) = statuses.get_mut(chain) else {
+            continue;
+        };
+        let mut next = IkStatus {
+            runs: status.runs,
+            joints: solver.shape.goals[c].map_or(0, |g| g.joints),
+            ..IkStatus::default()
+        };
+        if let Some(problem) = solver.invalid.get(c).copied().flatten() {
+            next.state = IkState::Invalid(problem);
+            if status.invalid() != Some(problem) {
+                warn!("IK chain {chain} of a body: {problem}");
+            }
+            status.set_if_neq(next);
+            continue;
+        }
+        if let Err(problem) = solver.shape.goals[c] {
+            next.state = IkState::Invalid(problem);
+            if status.invalid() != Some(problem) {
+                warn!("IK chain {chain} of a body: {problem}");
+            }
+            status.set_if_neq(next);
+            continue;
+        }
+        let Some(g) = solver.goal_chain.iter().position(|&gc| gc == c) else {
+            status.set_if_neq(next);
+            continue;
+        };
+        let goal = &solver.goals[g];
+        let effector = body.point(&solver.shown, goal.joint, goal.point);
+        let target = match goal.target {
+            GoalTarget::Fixed(p) => p,
+            GoalTarget::On { joint, point } => body.point(&solver.shown, joint, point),
+        };
+        let angle = goal.aim.map_or(0.0, |aim| {
+            solver::wrap_angle(aim - body.heading(&solver.shown, goal.joint)).abs()
+        });
+        let distance = effector.distance(target);
+        next.distance = (distance * solver.scale) as f32;
+        next.best_distance = next.distance;
+        next.angle_error = angle as f32;
+        next.iterations = solver.run.iterations();
+        next.speed_limited = held;
+        let met = distance <= goal.threshold && angle <= goal.aim_threshold;
+        let outcome = outcomes.get(g).copied().unwrap_or_default();
+        next.held_by = outcome
+            .held_by
+            .and_then(|h| solver.goal_chain.get(h))
+            .map(|&hc| solver.shape.chains[hc]);
+        next.state = match run_status {
+            _ if !solver.arrived => IkState::Moving,
+            Some(RunStatus::Moving) | None => IkState::Moving,
+            _ if met => IkState::Reached,
+            Some(end) => IkState::BestEffort {
+                reason: match end {
+                    RunStatus::BestEffort(reason) => reason,
+                    _ => EndReason::Stalled,
+                },
+                given_up: if distance <= goal.threshold {
+                    IkGoal::Angle
+                } else {
+                    IkGoal::Position
+                },
+            },
+        };
+        status.set_if_neq(next);
+    }
+}
+
+/// What the body writes of a joint.
+type Written = (
+    &'static mut Transform,
+    Option<&'static mut IkJoint>,
+    Option<&'static mut IkSlider>,
+    Option<&'static mut IkBodyRest>,
+);
+
+/// The shown values written to the joints: `IkJoint::angle` / `IkSlider::position` and each
+/// joint's `Transform` over its rest; joints the body let go of given back their rest.
+pub(super) fn write_bodies(
+    mut commands: Commands,
+    mut bodies: Query<&mut IkBodySolver>,
+    mut joints: Query<Written>,
+) {
+    for mut solver in &mut bodies {
+        let solver = &mut *solver;
+        for joint in solver.dropped.drain(..) {
+            if let Ok((mut transform, _, _, Some(rest))) = joints.get_mut(joint) {
+                transform.rotation = rest.rotation;
+                transform.translation = rest.translation;
+                commands.entity(joint).try_remove::<IkBodyRest>();
+            }
+        }
+        for (i, &entity) in solver.shape.joints.iter().enumerate() {
+            let Ok((mut transform, joint, slider, rest)) = joints.get_mut(entity) else {
+                continue;
+            };
+            let value = solver.shown[i];
+            let rest_pose = solver.shape.rests[i];
+            let (rotation, translation) = build::written(rest_pose, slider.as_deref(), value);
+            if transform.rotation != rotation || transform.translation != translation {
+                transform.rotation = rotation;
+                transform.translation = translation;
+            }
+            if let Some(mut rest) = rest {
+                let next = build::rest_component(rest_pose, Some((rotation, translation)));
+                rest.set_if_neq(next);
+            }
+            let v = value as f32;
+            if let Some(mut joint) = joint
+                && joint.angle != v
+            {
+                joint.angle = v;
+            }
+            if let Some(mut slider) = slider
+                && slider.position != v
+            {
+                slider.position = v;
+            }
+            solver.written[i] = v;
+        }
+    }
+}
+
+/// [`IkRunEnded`] for every chain of a body whose status has just become finished.
+pub(super) fn end_body_runs(
+    mut commands: Commands,
+    chains: Query<(Entity, Ref<IkStatus>), With<super::IkBodyChain>>,
+    mut last: Local<bevy::platform::collections::HashMap<Entity, IkState>>,
+) {
+    for (entity, status) in &chains {
+        if !status.is_changed() {
+            continue;
+        }
+        let was = last.insert(entity, status.state);
+        if status.state.is_finished() && was != Some(status.state) {
+            commands.trigger(IkRunEnded {
+                entity,
+                state: status.state,
+                iterations: status.iterations,
+                distance: status.distance,
+                angle_error: status.angle_error,
+            });
+        }
+    }
+}

@@ -1,0 +1,626 @@
+//! Bodies as a game uses them, through the prelude: chains that share joints solved
+//! together, priorities, limits on shared joints, a sliding pelvis, a mirrored body, goals
+//! on what the body holds, and the same angles whatever the spawn order.
+//!
+//! The figure: a root ([`IkBody`]) with a pelvis 90 up that slides (−60 to +5, stiffness 2),
+//! two spine joints (±0.5 rad, stiffness 1), two arms (shoulder ±2.6, elbow 0 to 2.6, wrist
+//! ±0.8; links 30, 30, 28 and a hand of 10) hanging from the top of the spine, and two legs
+//! (hip ±1.4, knee −2.4 to 0; 45 and 45) from the pelvis at x = ∓12. Every measure is of the
+//! `GlobalTransform`s Bevy propagated, as a renderer draws them.
+
+mod common;
+
+use std::f32::consts::PI;
+
+use bevy::prelude::*;
+use bevy_ik2d::prelude::*;
+use common::create_app;
+
+const THRESHOLD: f32 = 0.01;
+
+/// The figure's entities.
+struct Figure {
+    root: Entity,
+    pelvis: Entity,
+    joints: Vec<Entity>,
+    hands: [Entity; 2],
+    feet: [Entity; 2],
+    /// The hands' and feet's chain entities' parents (the wrists and knees).
+    wrists: [Entity; 2],
+}
+
+/// A joint's limits and stiffness, as spawned.
+fn joint(min: f32, max: f32, stiffness: f32) -> IkJoint {
+    IkJoint::new()
+        .with_limits(min, max)
+        .with_preferred(0.0, stiffness)
+}
+
+/// Spawns the figure at `at` (scale `scale` on the root), its limbs in `order` (a
+/// permutation of 0..4: left arm, right arm, left leg, right leg).
+fn spawn_figure(world: &mut World, at: Vec2, scale: Vec3, order: [usize; 4]) -> Figure {
+    let settings = IkSettings {
+        threshold: THRESHOLD,
+        ..IkSettings::default()
+    };
+    let root = world
+        .spawn((
+            Transform::from_translation(at.extend(0.0)).with_scale(scale),
+            IkBody::default(),
+        ))
+        .id();
+    let pelvis = world
+        .spawn((
+            Transform::from_xyz(0.0, 90.0, 0.0),
+            IkSlider::new(Vec2::Y)
+                .with_limits(-60.0, 5.0)
+                .with_stiffness(2.0),
+            ChildOf(root),
+        ))
+        .id();
+    let lower = world
+        .spawn((Transform::default(), joint(-0.5, 0.5, 1.0), ChildOf(pelvis)))
+        .id();
+    let upper = world
+        .spawn((
+            Transform::from_xyz(0.0, 30.0, 0.0),
+            joint(-0.5, 0.5, 1.0),
+            ChildOf(lower),
+        ))
+        .id();
+    let mut joints = vec![pelvis, lower, upper];
+    let mut hands = [Entity::PLACEHOLDER; 2];
+    let mut wrists = [Entity::PLACEHOLDER; 2];
+    let mut feet = [Entity::PLACEHOLDER; 2];
+    for limb in order {
+        if limb < 2 {
+            let shoulder = world
+                .spawn((
+                    Transform::from_xyz(0.0, 30.0, 0.0).with_rotation(Quat::from_rotation_z(PI)),
+                    joint(-2.6, 2.6, 0.0),
+                    ChildOf(upper),
+                ))
+                .id();
+            let elbow = world
+                .spawn((
+                    Transform::from_xyz(0.0, 30.0, 0.0),
+                    joint(0.0, 2.6, 0.0),
+                    ChildOf(shoulder),
+                ))
+                .id();
+            let wrist = world
+                .spawn((
+                    Transform::from_xyz(0.0, 28.0, 0.0),
+                    joint(-0.8, 0.8, 0.0),
+                    ChildOf(elbow),
+                ))
+                .id();
+            let hand = world
+                .spawn((
+                    Transform::from_xyz(0.0, 10.0, 0.0),
+                    IkChain::new(IkTarget::None).with_settings(settings),
+                    IkPriority::level(1),
+                    ChildOf(wrist),
+                ))
+                .id();
+            joints.extend([shoulder, elbow, wrist]);
+            hands[limb] = hand;
+            wrists[limb] = wrist;
+        } else {
+            let x = if limb == 2 { -12.0 } else { 12.0 };
+            let hip = world
+                .spawn((
+                    Transform::from_xyz(x, 0.0, 0.0).with_rotation(Quat::from_rotation_z(PI)),
+                    joint(-1.4, 1.4, 0.0),
+                    ChildOf(pelvis),
+                ))
+                .id();
+            let knee = world
+                .spawn((
+                    Transform::from_xyz(0.0, 45.0, 0.0),
+                    joint(-2.4, 0.0, 0.0),
+                    ChildOf(hip),
+                ))
+                .id();
+            let foot = world
+                .spawn((
+                    Transform::from_xyz(0.0, 45.0, 0.0),
+                    IkChain::new(IkTarget::None).with_settings(settings),
+                    IkPriority::level(0),
+                    ChildOf(knee),
+                ))
+                .id();
+            joints.extend([hip, knee]);
+            feet[limb - 2] = foot;
+        }
+    }
+    Figure {
+        root,
+        pelvis,
+        joints,
+        hands,
+        feet,
+        wrists,
+    }
+}
+
+fn drawn(app: &App, e: Entity) -> Vec2 {
+    common::world_point(app, e)
+}
+
+fn set_target(app: &mut App, chain: Entity, target: Vec2) {
+    app.world_mut().get_mut::<IkChain>(chain).unwrap().target = IkTarget::Point(target);
+}
+
+/// A pose of the figure within its limits, by hand: the world points of its hands and feet
+/// (the test's own forward kinematics, not the plugin's).
+fn random_ends(rng: &mut u64, at: Vec2) -> ([Vec2; 2], [Vec2; 2]) {
+    let mut next = |lo: f32, hi: f32| {
+        *rng = rng
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        lo + (hi - lo) * ((*rng >> 40) as f32 / (1u64 << 24) as f32)
+    };
+    let slide = next(-60.0, 5.0);
+    let pelvis = at + Vec2::new(0.0, 90.0 + slide);
+    let s1 = next(-0.5, 0.5);
+    let s2 = next(-0.5, 0.5);
+    let dir = |h: f32| Vec2::new(-h.sin(), h.cos());
+    let top = pelvis + dir(s1) * 30.0 + dir(s1 + s2) * 30.0;
+    let mut arm = || {
+        let h0 = s1 + s2 + PI + next(-2.6, 2.6);
+        let h1 = h0 + next(0.0, 2.6);
+        let h2 = h1 + next(-0.8, 0.8);
+        top + dir(h0) * 30.0 + dir(h1) * 28.0 + dir(h2) * 10.0
+    };
+    let hands = [arm(), arm()];
+    let mut leg = |x: f32| {
+        let h0 = PI + next(-1.4, 1.4);
+        let h1 = h0 + next(-2.4, 0.0);
+        pelvis + Vec2::new(x, 0.0) + dir(h0) * 45.0 + dir(h1) * 45.0
+    };
+    let feet = [leg(-12.0), leg(12.0)];
+    (hands, feet)
+}
+
+/// Runs `frames` updates.
+fn run(app: &mut App, frames: usize) {
+    for _ in 0..frames {
+        app.update();
+    }
+}
+
+#[test]
+fn attainable_goal_sets_are_met_by_both_hands_and_both_feet() {
+    let mut app = create_app();
+    let figure = spawn_figure(
+        app.world_mut(),
+        Vec2::new(100.0, -50.0),
+        Vec3::ONE,
+        [0, 1, 2, 3],
+    );
+    let mut rng = 7;
+    let mut met = 0;
+    let sets = 40;
+    for set in 0..sets {
+        let (hands, feet) = random_ends(&mut rng, Vec2::new(100.0, -50.0));
+        for (chain, target) in figure
+            .hands
+            .iter()
+            .zip(hands)
+            .chain(figure.feet.iter().zip(feet))
+        {
+            set_target(&mut app, *chain, target);
+        }
+        // Up to two seconds at 64 ticks, speed limits included.
+        let mut all = false;
+        for _ in 0..128 {
+            app.update();
+            all = figure
+                .hands
+                .iter()
+                .chain(&figure.feet)
+                .all(|&c| common::status(&app, c).state == IkState::Reached);
+            if all {
+                break;
+            }
+        }
+        if all {
+            met += 1;
+            for (chain, target) in figure
+                .hands
+                .iter()
+                .zip(hands)
+                .chain(figure.feet.iter().zip(feet))
+            {
+                let d = drawn(&app, *chain).distance(target);
+                assert!(
+                    d <= THRESHOLD + 1e-3,
+                    "set {set}: Reached, but drawn {d} away"
+                );
+            }
+        }
+    }
+    assert!(met >= sets - 1, "{met} of {sets} goal sets met");
+}
+
+#[test]
+fn planted_feet_never_move_for_a_hand_that_cannot_reach() {
+    let mut app = create_app();
+    let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
+    let planted = [Vec2::new(-20.0, 2.0), Vec2::new(20.0, 2.0)];
+    for (&foot, p) in figure.feet.iter().zip(planted) {
+        set_target(&mut app, foot, p);
+    }
+    set_target(&mut app, figure.hands[0], Vec2::new(-40.0, 100.0));
+    set_target(&mut app, figure.hands[1], Vec2::new(40.0, 100.0));
+    run(&mut app, 120);
+    for &foot in &figure.feet {
+        assert_eq!(common::status(&app, foot).state, IkState::Reached);
+    }
+    // Now the right hand far beyond what the planted feet allow.
+    let mut violations = 0;
+    for frame in 0..200 {
+        let t = frame as f32 / 60.0;
+        set_target(
+            &mut app,
+            figure.hands[1],
+            Vec2::new(150.0 + 20.0 * t.sin(), 300.0),
+        );
+        app.update();
+        for (&foot, p) in figure.feet.iter().zip(planted) {
+            if drawn(&app, foot).distance(p) > THRESHOLD + 1e-3 {
+                violations += 1;
+            }
+        }
+    }
+    assert_eq!(violations, 0, "frames with a foot off its plant");
+    let right = common::status(&app, figure.hands[1]);
+    assert!(
+        matches!(right.state, IkState::BestEffort { .. }),
+        "{right:?}"
+    );
+    assert!(
+        right.held_by.is_some_and(|h| figure.feet.contains(&h)),
+        "held by {:?}",
+        right.held_by
+    );
+    // The left hand, at its own level, still reaches what it can.
+    assert!(common::status(&app, figure.hands[0]).held_by.is_none());
+}
+
+#[test]
+fn goals_of_one_level_that_conflict_share_the_miss_and_name_no_holder() {
+    let mut app = create_app();
+    let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
+    for &foot in &figure.feet {
+        app.world_mut().entity_mut(foot).remove::<IkChain>();
+    }
+    set_target(&mut app, figure.hands[0], Vec2::new(-400.0, 150.0));
+    set_target(&mut app, figure.hands[1], Vec2::new(400.0, 150.0));
+    run(&mut app, 200);
+    for &hand in &figure.hands {
+        let status = common::status(&app, hand);
+        assert!(
+            matches!(status.state, IkState::BestEffort { .. }),
+            "{:?}",
+            status.state
+        );
+        assert_eq!(status.held_by, None);
+        assert!(status.distance > 200.0);
+    }
+}
+
+#[test]
+fn every_shared_joint_keeps_its_limits_in_every_frame() {
+    let mut app = create_app();
+    let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
+    let mut rng = 99;
+    for _ in 0..10 {
+        let (hands, _) = random_ends(&mut rng, Vec2::ZERO);
+        // Targets pushed beyond reach, so that the joints press on their limits.
+        for (&hand, p) in figure.hands.iter().zip(hands) {
+            set_target(&mut app, hand, p * 3.0);
+        }
+        for _ in 0..30 {
+            app.update();
+            for &j in &figure.joints {
+                if let Some(joint) = app.world().get::<IkJoint>(j) {
+                    assert!(
+                        joint.min - 1e-5 <= joint.angle && joint.angle <= joint.max + 1e-5,
+                        "{} outside {}..{}",
+                        joint.angle,
+                        joint.min,
+                        joint.max
+                    );
+                }
+                if let Some(slider) = app.world().get::<IkSlider>(j) {
+                    assert!(
+                        slider.min - 1e-4 <= slider.position
+                            && slider.position <= slider.max + 1e-4
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn the_hips_lower_to_help_a_hand_to_the_ground_and_the_feet_stay() {
+    let mut app = create_app();
+    let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
+    let planted = [Vec2::new(-12.0, 0.0), Vec2::new(12.0, 0.0)];
+    for (&foot, p) in figure.feet.iter().zip(planted) {
+        set_target(&mut app, foot, p);
+    }
+    for &hand in &figure.hands {
+        app.world_mut().entity_mut(hand).remove::<IkChain>();
+    }
+    app.world_mut().entity_mut(figure.hands[1]).insert((
+        IkChain::to_point(Vec2::new(25.0, 50.0)),
+        IkPriority::level(1),
+    ));
+    run(&mut app, 200);
+    assert_eq!(
+        common::status(&app, figure.hands[1]).state,
+        IkState::Reached
+    );
+    let slid = app.world().get::<IkSlider>(figure.pelvis).unwrap().position;
+    assert!(slid < -5.0, "the pelvis slid {slid}");
+    for (&foot, p) in figure.feet.iter().zip(planted) {
+        assert!(drawn(&app, foot).distance(p) <= THRESHOLD + 1e-3);
+    }
+    // The pelvis entity moved down its axis in the drawn frame, too.
+    assert!((drawn(&app, figure.pelvis).y - (90.0 + slid)).abs() < 1e-3);
+}
+
+#[test]
+fn a_mirrored_body_reaches_the_mirrored_goals() {
+    let ends = |app: &mut App, figure: &Figure, sign: f32| {
+        let targets = [Vec2::new(-30.0, 60.0), Vec2::new(35.0, 90.0)];
+        for (&hand, p) in figure.hands.iter().zip(targets) {
+            set_target(app, hand, Vec2::new(p.x * sign, p.y));
+        }
+        for (&foot, x) in figure.feet.iter().zip([-15.0, 15.0]) {
+            set_target(app, foot, Vec2::new(x * sign, 5.0));
+        }
+        run(app, 150);
+        let mut angles = Vec::new();
+        for &j in &figure.joints {
+            angles.push(app.world().get::<IkJoint>(j).map_or(0.0, |j| j.angle));
+        }
+        for (&hand, p) in figure.hands.iter().zip(targets) {
+            let d = drawn(app, hand).distance(Vec2::new(p.x * sign, p.y));
+            let status = common::status(app, hand);
+            assert!(d <= THRESHOLD + 1e-3, "mirror {sign}: {d} away, {status:?}");
+        }
+        angles
+    };
+    let mut app = create_app();
+    let plain = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
+    let a = ends(&mut app, &plain, 1.0);
+    let mut app = create_app();
+    let mirrored = spawn_figure(
+        app.world_mut(),
+        Vec2::ZERO,
+        Vec3::new(-1.0, 1.0, 1.0),
+        [0, 1, 2, 3],
+    );
+    let b = ends(&mut app, &mirrored, -1.0);
+    // In its own (mirrored) frame the body solved the same problem: the same angles, bit
+    // for bit.
+    assert_eq!(
+        a.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        b.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
+}
+
+#[test]
+fn the_same_angles_bit_for_bit_whatever_the_spawn_order_and_threads() {
+    let solve = |order: [usize; 4], threads: usize| {
+        let mut app = App::new();
+        app.add_plugins((
+            MinimalPlugins.set(TaskPoolPlugin {
+                task_pool_options: TaskPoolOptions::with_num_threads(threads),
+            }),
+            TransformPlugin,
+            IkPlugin::default(),
+        ));
+        let step = app.world().resource::<Time<Fixed>>().timestep();
+        app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(step));
+        app.update();
+        let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, order);
+        let [lh, rh] = figure.hands;
+        let [lf, rf] = figure.feet;
+        set_target(&mut app, lh, Vec2::new(-45.0, 80.0));
+        set_target(&mut app, rh, Vec2::new(50.0, 120.0));
+        set_target(&mut app, lf, Vec2::new(-18.0, 4.0));
+        set_target(&mut app, rf, Vec2::new(22.0, 0.0));
+        run(&mut app, 60);
+        // Named by role, not by spawn order: pelvis, spine, then each limb's joints.
+        let mut bits = vec![
+            app.world()
+                .get::<IkSlider>(figure.pelvis)
+                .unwrap()
+                .position
+                .to_bits(),
+        ];
+        let by_role = |e: Entity| {
+            let mut out = Vec::new();
+            let mut at = Some(e);
+            while let Some(a) = at {
+                if let Some(j) = app.world().get::<IkJoint>(a) {
+                    out.push(j.angle.to_bits());
+                }
+                at = app.world().get::<ChildOf>(a).map(ChildOf::parent);
+            }
+            out
+        };
+        for e in [lh, rh, lf, rf] {
+            bits.extend(by_role(e));
+        }
+        let _ = figure.wrists;
+        bits
+    };
+    let reference = solve([0, 1, 2, 3], 1);
+    assert_eq!(solve([3, 1, 0, 2], 1), reference);
+    assert_eq!(solve([1, 0, 3, 2], 4), reference);
+}
+
+#[test]
+fn an_off_hand_holds_a_sword_the_main_hand_carries() {
+    let mut app = create_app();
+    let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
+    for &foot in &figure.feet {
+        app.world_mut().entity_mut(foot).remove::<IkChain>();
+    }
+    // The sword's grip, 15 past the main hand along its wrist.
+    let grip = app
+        .world_mut()
+        .spawn((
+            Transform::from_xyz(0.0, 25.0, 0.0),
+            ChildOf(figure.wrists[1]),
+        ))
+        .id();
+    app.world_mut()
+        .entity_mut(figure.hands[0])
+        .insert(IkChain::following(grip).with_settings(IkSettings {
+            threshold: THRESHOLD,
+            ..IkSettings::default()
+        }))
+        .insert(IkPriority::level(2));
+    for frame in 0..300 {
+        let t = frame as f32 / 60.0;
+        set_target(
+            &mut app,
+            figure.hands[1],
+            Vec2::new(40.0 + 15.0 * t.cos(), 110.0 + 15.0 * t.sin()),
+        );
+        app.update();
+    }
+    let main = common::status(&app, figure.hands[1]);
+    assert_eq!(main.state, IkState::Reached, "{main:?}");
+    let off = common::status(&app, figure.hands[0]);
+    assert_eq!(off.state, IkState::Reached, "{off:?}");
+    let d = common::drawn_tip(&app, figure.hands[0]).distance(drawn(&app, grip));
+    assert!(
+        d <= THRESHOLD + 1e-3,
+        "the off hand is drawn {d} from the grip"
+    );
+}
+
+#[test]
+fn a_bad_target_on_one_chain_is_its_own_invalid_and_the_others_go_on() {
+    let mut app = create_app();
+    let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
+    for &foot in &figure.feet {
+        app.world_mut().entity_mut(foot).remove::<IkChain>();
+    }
+    set_target(&mut app, figure.hands[0], Vec2::new(f32::NAN, 3.0));
+    set_target(&mut app, figure.hands[1], Vec2::new(40.0, 100.0));
+    run(&mut app, 100);
+    assert!(matches!(
+        common::status(&app, figure.hands[0]).state,
+        IkState::Invalid(IkInvalid::TargetNotFinite { .. })
+    ));
+    assert_eq!(
+        common::status(&app, figure.hands[1]).state,
+        IkState::Reached
+    );
+    // A target entity despawned: gone, the other still on its own.
+    let ball = app
+        .world_mut()
+        .spawn(Transform::from_xyz(-30.0, 110.0, 0.0))
+        .id();
+    app.world_mut()
+        .get_mut::<IkChain>(figure.hands[0])
+        .unwrap()
+        .target = IkTarget::Entity(ball);
+    run(&mut app, 200);
+    assert_eq!(
+        common::status(&app, figure.hands[0]).state,
+        IkState::Reached
+    );
+    app.world_mut().despawn(ball);
+    run(&mut app, 5);
+    assert_eq!(
+        common::status(&app, figure.hands[0]).state,
+        IkState::Invalid(IkInvalid::TargetGone)
+    );
+    assert_eq!(
+        common::status(&app, figure.hands[1]).state,
+        IkState::Reached
+    );
+}
+
+#[test]
+fn a_chain_moved_out_of_the_body_is_a_chain_of_its_own_again() {
+    let mut app = create_app();
+    let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
+    set_target(&mut app, figure.hands[0], Vec2::new(-30.0, 90.0));
+    run(&mut app, 60);
+    assert!(app.world().get::<IkBodyChain>(figure.hands[0]).is_some());
+    // The whole left arm reparented to a stand of its own, outside the body.
+    let stand = app
+        .world_mut()
+        .spawn(Transform::from_xyz(300.0, 0.0, 0.0))
+        .id();
+    let shoulder = {
+        let mut at = figure.hands[0];
+        for _ in 0..3 {
+            at = app.world().get::<ChildOf>(at).unwrap().parent();
+        }
+        at
+    };
+    app.world_mut().entity_mut(shoulder).insert(ChildOf(stand));
+    set_target(&mut app, figure.hands[0], Vec2::new(320.0, 40.0));
+    run(&mut app, 120);
+    assert!(app.world().get::<IkBodyChain>(figure.hands[0]).is_none());
+    let status = common::status(&app, figure.hands[0]);
+    assert_eq!(status.state, IkState::Reached, "{status:?}");
+    assert_eq!(status.joints, 3);
+    // Removing the body lets its chains go their own ways too.
+    app.world_mut().entity_mut(figure.root).remove::<IkBody>();
+    run(&mut app, 5);
+    assert!(app.world().get::<IkBodyChain>(figure.hands[1]).is_none());
+}
+
+#[test]
+fn drawn_hands_are_on_their_moving_targets_at_30_60_and_144_fps() {
+    for fps in [30.0, 60.0, 144.0] {
+        let mut app = App::new();
+        app.add_plugins((MinimalPlugins, TransformPlugin, IkPlugin::default()));
+        app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
+            std::time::Duration::from_secs_f64(1.0 / fps),
+        ));
+        app.update();
+        let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
+        for (&foot, x) in figure.feet.iter().zip([-15.0, 15.0]) {
+            set_target(&mut app, foot, Vec2::new(x, 2.0));
+        }
+        let target = |t: f32| Vec2::new(45.0 + 20.0 * t.cos(), 100.0 + 20.0 * t.sin());
+        let frames = (4.0 * fps) as usize;
+        let mut worst: f32 = 0.0;
+        let mut off_but_reached = 0;
+        for frame in 0..frames {
+            let t = frame as f32 / fps as f32;
+            set_target(&mut app, figure.hands[1], target(t));
+            app.update();
+            if t < 1.0 {
+                continue;
+            }
+            let d = drawn(&app, figure.hands[1]).distance(target(t));
+            worst = worst.max(d);
+            if common::status(&app, figure.hands[1]).state == IkState::Reached
+                && d > THRESHOLD + 1e-3
+            {
+                off_but_reached += 1;
+            }
+        }
+        assert_eq!(off_but_reached, 0, "{fps} fps");
+        assert!(
+            worst <= THRESHOLD + 1e-3,
+            "{fps} fps: the drawn hand is {worst} off"
+        );
+    }
+}
