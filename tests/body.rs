@@ -624,3 +624,32 @@ fn drawn_hands_are_on_their_moving_targets_at_30_60_and_144_fps() {
         );
     }
 }
+
+#[test]
+fn a_goal_on_the_sliding_pelvis_crouches_the_body_with_its_feet_planted() {
+    let mut app = create_app();
+    let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
+    let planted = [Vec2::new(-14.0, 0.0), Vec2::new(14.0, 0.0)];
+    for (&foot, p) in figure.feet.iter().zip(planted) {
+        set_target(&mut app, foot, p);
+    }
+    set_target(&mut app, figure.hands[1], Vec2::new(40.0, 110.0));
+    run(&mut app, 60);
+    app.world_mut().entity_mut(figure.pelvis).insert((
+        IkChain::to_point(Vec2::new(0.0, 50.0)).with_max_joints(1),
+        IkPriority::level(1),
+    ));
+    for frame in 0..200 {
+        app.update();
+        for (&foot, p) in figure.feet.iter().zip(planted) {
+            let d = drawn(&app, foot).distance(p);
+            assert!(
+                d <= THRESHOLD + 1e-3,
+                "frame {frame}: a foot {d} off its plant"
+            );
+        }
+    }
+    let hips = common::status(&app, figure.pelvis);
+    assert_eq!(hips.state, IkState::Reached, "{hips:?}");
+    assert!((drawn(&app, figure.pelvis).y - 50.0).abs() <= THRESHOLD + 1e-3);
+}

@@ -1274,12 +1274,14 @@ impl BodyRun {
     }
 }
 
-/// A body's shown pose brought towards the best pose its run has found no faster than its
-/// joints may move. Where every joint can get there this frame it is there; else a few
-/// iterations from the pose shown, each joint boxed within what its speed allows this frame
-/// (and its limits), keep every goal the pose already meets, and in their null space pull the
-/// pose towards the best one. A planted foot stays planted while a hand is held back by its
-/// speed; a goal not met yet is met as the pose arrives.
+/// A body's shown pose brought towards its goals and the best pose its run has found no
+/// faster than its joints may move. Where every joint can get to the best pose this frame it
+/// is there. Else a few iterations from the pose shown, each joint boxed within what its speed
+/// allows this frame (and its limits), go for every goal by its priority, the posture pulling
+/// towards the best pose; where those make no headway (a limb that must swing round to the
+/// best pose's side), the pose moves along the straight line to the best one, and a few boxed
+/// iterations put back every goal met at both ends of the way. A planted foot stays planted
+/// while a hand is held back by its speed.
 #[derive(Clone, Debug, Default)]
 pub struct BodyFollower {
     boxed: Body,
@@ -1306,39 +1308,37 @@ impl BodyFollower {
             shown.copy_from_slice(best);
             return false;
         }
-        // The goals met where the pose stands now and where it is going: they stay met on
-        // the way.
-        self.kept.clear();
-        if self.run.start(body, goals, shown).is_ok() {
-            let settings = BodySettings::default();
-            self.run.evaluate(body, goals, best, &settings);
-            let at_best: Vec<bool> = self.run.outcomes.iter().map(|o| o.met).collect();
-            self.run.evaluate(body, goals, shown, &settings);
-            self.kept.extend(
-                goals
-                    .iter()
-                    .zip(&self.run.outcomes)
-                    .zip(at_best)
-                    .filter(|((_, o), there)| o.met && *there)
-                    .map(|((g, _), _)| *g),
-            );
+        if self.run.start(body, goals, shown).is_err() {
+            return true;
         }
-        self.boxed.joints.clear();
-        self.boxed
-            .joints
-            .extend(body.joints.iter().enumerate().map(|(j, joint)| {
-                let step = moves[j].max(0.0);
-                BodyJoint {
-                    limits: Limits {
-                        min: joint.limits.min.max(shown[j] - step).min(shown[j]),
-                        max: joint.limits.max.min(shown[j] + step).max(shown[j]),
-                    },
-                    preferred: best[j],
-                    // Every joint pulled towards the best pose, a stiff one as much as the rest.
-                    stiffness: joint.stiffness.max(0.0) + 1.0,
-                    ..*joint
-                }
-            }));
+        let plain = BodySettings::default();
+        self.run.evaluate(body, goals, best, &plain);
+        let met_at_best: Vec<bool> = self.run.outcomes.iter().map(|o| o.met).collect();
+        self.run.evaluate(body, goals, shown, &plain);
+        // Kept on the way: the goals met at both ends, above every goal that is not (a goal
+        // still to be met moves, and no lower goal may hold it back).
+        let moving = goals
+            .iter()
+            .zip(&self.run.outcomes)
+            .zip(&met_at_best)
+            .filter(|((_, o), there)| !(o.met && **there))
+            .map(|((g, _), _)| g.level)
+            .min();
+        self.kept.clear();
+        self.kept.extend(
+            goals
+                .iter()
+                .zip(&self.run.outcomes)
+                .zip(&met_at_best)
+                .filter(|((g, o), there)| {
+                    o.met && **there && moving.is_none_or(|level| g.level < level)
+                })
+                .map(|((g, _), _)| *g),
+        );
+        // In the null space of the kept goals, pulled towards the best pose, each joint
+        // boxed within its speed.
+        let from = shown.to_vec();
+        self.box_around(body, moves, best, &from);
         let settings = BodySettings {
             max_iterations: 12,
             restarts: 0,
@@ -1351,6 +1351,26 @@ impl BodyFollower {
             self.run.finish(&self.boxed, &self.kept, shown, &settings);
         }
         true
+    }
+
+    /// The body with each joint boxed within `moves` of `from` (and its limits), preferring
+    /// `best` (every joint pulled, a stiff one as much as the rest).
+    fn box_around(&mut self, body: &Body, moves: &[f64], best: &[f64], from: &[f64]) {
+        self.boxed.joints.clear();
+        self.boxed
+            .joints
+            .extend(body.joints.iter().enumerate().map(|(j, joint)| {
+                let step = moves[j].max(0.0);
+                BodyJoint {
+                    limits: Limits {
+                        min: joint.limits.min.max(from[j] - step).min(from[j]),
+                        max: joint.limits.max.min(from[j] + step).max(from[j]),
+                    },
+                    preferred: best[j],
+                    stiffness: joint.stiffness.max(0.0) + 1.0,
+                    ..*joint
+                }
+            }));
     }
 }
 

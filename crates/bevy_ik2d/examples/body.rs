@@ -1,0 +1,362 @@
+//! One body, many goals: a figure whose chains share a pelvis and a spine, solved together
+//! by priority (`IkBody`, `IkPriority`).
+//!
+//! - level 0: the feet, planted on the ground;
+//! - level 1: the hips, while crouching (**C**): a goal on the pelvis, which slides
+//!   (`IkSlider`);
+//! - level 2: the main hand on a two-handed sword, reaching for the yellow ball;
+//! - level 3: the off hand on the sword's handle, which the main hand carries.
+//!
+//! Drag the ball or a foot's ring with the mouse; **R** puts the ball high and far, where
+//! only a leaning torso gets the hands there (the spine's joints are stiff: it leans only as
+//! far as the arms cannot reach alone). Every chain is met within 0.1 px. Each chain's status names the chain that held it back.
+//! **G** turns the gizmos (bones, and one ring round each target per priority level) off.
+//!
+//! `cargo run --release -p bevy_ik2d --example body`
+
+use std::f32::consts::PI;
+
+use bevy::prelude::*;
+use bevy::window::PrimaryWindow;
+use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
+use bevy_ik2d::prelude::*;
+
+fn main() {
+    App::new()
+        .add_plugins((
+            DefaultPlugins,
+            EguiPlugin::default(),
+            IkPlugin::default(),
+            IkGizmosPlugin,
+        ))
+        .init_resource::<Dragging>()
+        .add_systems(Startup, spawn)
+        .add_systems(Update, (keys, drag, place_goals).chain())
+        .add_systems(EguiPrimaryContextPass, panel)
+        .run();
+}
+
+const GROUND: f32 = -260.0;
+const SKIN: Color = Color::srgb(0.93, 0.76, 0.62);
+const SHIRT: Color = Color::srgb(0.25, 0.45, 0.8);
+const TROUSERS: Color = Color::srgb(0.3, 0.3, 0.38);
+const STEEL: Color = Color::srgb(0.85, 0.87, 0.92);
+
+/// A goal a person moves: the ball the main hand reaches for, and the feet's plants.
+#[derive(Component)]
+struct Handle;
+
+/// The ball and the two plants, and the chains that reach for them.
+#[derive(Component)]
+struct Goal {
+    chain: Entity,
+}
+
+/// A chain's name in the panel, and its priority level.
+#[derive(Component)]
+struct Limb(&'static str);
+
+/// The pelvis, and the hips' goal while crouching.
+#[derive(Component)]
+struct Pelvis;
+
+#[derive(Resource, Default)]
+struct Dragging(Option<Entity>);
+
+/// Whether the figure crouches.
+#[derive(Component)]
+struct Crouch(bool);
+
+/// Within a tenth of a pixel: the default (a thousandth) asks more of four goals at once
+/// than a screen shows.
+fn chain(target: IkTarget) -> IkChain {
+    IkChain::new(target).with_settings(IkSettings {
+        threshold: 0.1,
+        ..IkSettings::default()
+    })
+}
+
+/// A joint and the sprite along its link.
+fn joint(
+    commands: &mut Commands,
+    parent: Entity,
+    at: Vec2,
+    rotation: f32,
+    joint: IkJoint,
+    (length, colour): (f32, Color),
+) -> Entity {
+    commands
+        .spawn((
+            joint,
+            Transform::from_translation(at.extend(0.1))
+                .with_rotation(Quat::from_rotation_z(rotation)),
+            Visibility::default(),
+            ChildOf(parent),
+            children![(
+                Sprite::from_color(colour, Vec2::new(22.0, length)),
+                Transform::from_xyz(0.0, length / 2.0, 0.0),
+            )],
+        ))
+        .id()
+}
+
+fn spawn(mut commands: Commands) {
+    commands.spawn(Camera2d);
+    commands.spawn((
+        Sprite::from_color(Color::srgb(0.2, 0.28, 0.2), Vec2::new(2000.0, 12.0)),
+        Transform::from_xyz(0.0, GROUND - 6.0, -1.0),
+    ));
+    let root = commands
+        .spawn((
+            IkBody::default(),
+            Transform::from_xyz(0.0, GROUND, 0.0),
+            Visibility::default(),
+            Crouch(false),
+        ))
+        .id();
+    // Hips 180 up that may drop 120, stiff: they lower only when asked or needed.
+    let pelvis = commands
+        .spawn((
+            Pelvis,
+            IkSlider::new(Vec2::Y)
+                .with_limits(-120.0, 10.0)
+                .with_stiffness(2.0),
+            Transform::from_xyz(0.0, 180.0, 0.0),
+            Visibility::default(),
+            ChildOf(root),
+            children![(
+                Sprite::from_color(TROUSERS, Vec2::new(70.0, 26.0)),
+                Transform::default()
+            )],
+        ))
+        .id();
+    let stiff = IkJoint::new()
+        .with_limits(-0.5, 0.5)
+        .with_preferred(0.0, 1.0);
+    let lower = joint(&mut commands, pelvis, Vec2::ZERO, 0.0, stiff, (60.0, SHIRT));
+    let upper = joint(
+        &mut commands,
+        lower,
+        Vec2::new(0.0, 60.0),
+        0.0,
+        stiff,
+        (60.0, SHIRT),
+    );
+    commands.spawn((
+        Sprite::from_color(SKIN, Vec2::new(54.0, 60.0)),
+        Transform::from_xyz(0.0, 95.0, 0.2),
+        ChildOf(upper),
+    ));
+    // Two arms from the top of the spine: shoulder, elbow (bends one way), wrist.
+    let mut hands = Vec::new();
+    for (name, level) in [("main hand", 2), ("off hand", 3)] {
+        let shoulder = joint(
+            &mut commands,
+            upper,
+            Vec2::new(0.0, 60.0),
+            PI,
+            IkJoint::new().with_limits(-2.6, 2.6),
+            (60.0, SHIRT),
+        );
+        let elbow = joint(
+            &mut commands,
+            shoulder,
+            Vec2::new(0.0, 60.0),
+            0.0,
+            IkJoint::new().with_limits(0.0, 2.6),
+            (56.0, SKIN),
+        );
+        let wrist = joint(
+            &mut commands,
+            elbow,
+            Vec2::new(0.0, 56.0),
+            0.0,
+            IkJoint::new().with_limits(-0.8, 0.8),
+            (20.0, SKIN),
+        );
+        let hand = commands
+            .spawn((
+                Limb(name),
+                chain(IkTarget::None),
+                IkPriority::level(level),
+                Transform::from_xyz(0.0, 20.0, 0.0),
+                ChildOf(wrist),
+            ))
+            .id();
+        hands.push((hand, wrist));
+    }
+    // The sword, held across the main hand: the blade along the hand's +x, the handle
+    // behind it, where the off hand takes it 22 below the main hand.
+    let (main, main_wrist) = hands[0];
+    let sword = commands
+        .spawn((
+            Transform::from_xyz(0.0, 20.0, 0.3),
+            Visibility::default(),
+            ChildOf(main_wrist),
+            children![
+                (
+                    Sprite::from_color(Color::srgb(0.45, 0.3, 0.2), Vec2::new(56.0, 10.0)),
+                    Transform::from_xyz(-18.0, 0.0, 0.0),
+                ),
+                (
+                    Sprite::from_color(STEEL, Vec2::new(200.0, 12.0)),
+                    Transform::from_xyz(110.0, 0.0, 0.0),
+                ),
+            ],
+        ))
+        .id();
+    let grip = commands
+        .spawn((Transform::from_xyz(-22.0, 0.0, 0.0), ChildOf(sword)))
+        .id();
+    let (off, _) = hands[1];
+    commands.entity(off).insert(chain(IkTarget::Entity(grip)));
+    // The ball the main hand reaches for.
+    commands.spawn((
+        Handle,
+        Goal { chain: main },
+        Sprite::from_color(Color::srgb(1.0, 0.8, 0.1), Vec2::splat(22.0)),
+        Transform::from_xyz(110.0, 20.0, 1.0),
+    ));
+    // Two legs from the pelvis: hip, knee (bends forward), planted on the ground.
+    for (name, x) in [("back foot", -24.0), ("front foot", 24.0)] {
+        let hip = joint(
+            &mut commands,
+            pelvis,
+            Vec2::new(x, 0.0),
+            PI,
+            IkJoint::new().with_limits(-1.4, 1.4),
+            (90.0, TROUSERS),
+        );
+        let knee = joint(
+            &mut commands,
+            hip,
+            Vec2::new(0.0, 90.0),
+            0.0,
+            IkJoint::new().with_limits(-2.4, 0.0),
+            (90.0, TROUSERS),
+        );
+        let foot = commands
+            .spawn((
+                Limb(name),
+                chain(IkTarget::None),
+                IkPriority::level(0),
+                Transform::from_xyz(0.0, 90.0, 0.0),
+                ChildOf(knee),
+            ))
+            .id();
+        commands.spawn((
+            Handle,
+            Goal { chain: foot },
+            Sprite::from_color(Color::srgb(0.9, 0.3, 0.3), Vec2::new(30.0, 6.0)),
+            Transform::from_xyz(x * 2.0, GROUND, 1.0),
+        ));
+    }
+}
+
+/// C crouches (a goal on the pelvis, level 1, or none); R puts the ball overhead; G gizmos.
+fn keys(
+    keys: Res<ButtonInput<KeyCode>>,
+    mut commands: Commands,
+    mut root: Single<(&mut Crouch, &Transform), With<IkBody>>,
+    pelvis: Single<Entity, With<Pelvis>>,
+    mut balls: Query<(&Goal, &mut Transform), Without<IkBody>>,
+    limbs: Query<&Limb>,
+    mut store: ResMut<GizmoConfigStore>,
+) {
+    if keys.just_pressed(KeyCode::KeyC) {
+        let (crouch, at) = &mut *root;
+        crouch.0 = !crouch.0;
+        if crouch.0 {
+            let low = at.translation.truncate() + Vec2::new(0.0, 115.0);
+            commands.entity(*pelvis).insert((
+                Limb("hips"),
+                chain(IkTarget::Point(low)).with_max_joints(1),
+                IkPriority::level(1),
+            ));
+        } else {
+            commands.entity(*pelvis).remove::<(IkChain, Limb)>();
+        }
+    }
+    if keys.just_pressed(KeyCode::KeyR) {
+        for (goal, mut at) in &mut balls {
+            if limbs.get(goal.chain).is_ok_and(|l| l.0 == "main hand") {
+                at.translation = Vec3::new(120.0, 120.0, 1.0);
+            }
+        }
+    }
+    if keys.just_pressed(KeyCode::KeyG) {
+        let (config, _) = store.config_mut::<IkGizmos>();
+        config.enabled = !config.enabled;
+    }
+}
+
+/// The left mouse drags the ball or a plant: the nearest within 40 px of the press.
+fn drag(
+    buttons: Res<ButtonInput<MouseButton>>,
+    window: Single<&Window, With<PrimaryWindow>>,
+    camera: Single<(&Camera, &GlobalTransform)>,
+    mut dragging: ResMut<Dragging>,
+    mut handles: Query<(Entity, &mut Transform), With<Handle>>,
+) {
+    let (camera, view) = *camera;
+    let Some(cursor) = window
+        .cursor_position()
+        .and_then(|c| camera.viewport_to_world_2d(view, c).ok())
+    else {
+        return;
+    };
+    if buttons.just_pressed(MouseButton::Left) {
+        dragging.0 = handles
+            .iter()
+            .map(|(e, t)| (e, t.translation.truncate().distance(cursor)))
+            .filter(|&(_, d)| d < 40.0)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(e, _)| e);
+    }
+    if buttons.just_released(MouseButton::Left) {
+        dragging.0 = None;
+    }
+    if let Some(e) = dragging.0
+        && let Ok((_, mut at)) = handles.get_mut(e)
+    {
+        at.translation = cursor.extend(1.0);
+    }
+}
+
+/// Each goal's chain reaches for where its handle stands.
+fn place_goals(goals: Query<(&Goal, &Transform)>, mut chains: Query<&mut IkChain>) {
+    for (goal, at) in &goals {
+        if let Ok(mut chain) = chains.get_mut(goal.chain) {
+            let target = IkTarget::Point(at.translation.truncate());
+            if chain.target != target {
+                chain.target = target;
+            }
+        }
+    }
+}
+
+/// Each chain's status, level by level, and the chain that held it back.
+fn panel(
+    mut contexts: EguiContexts,
+    chains: Query<(&Limb, &IkStatus, Option<&IkPriority>)>,
+    names: Query<&Limb>,
+) -> Result {
+    egui::Window::new("body").show(contexts.ctx_mut()?, |ui| {
+        ui.label("drag the ball or a foot's ring; C crouch, R reach high, G gizmos");
+        let mut rows: Vec<_> = chains.iter().collect();
+        rows.sort_by_key(|(_, _, p)| p.map_or(0, |p| p.level));
+        for (Limb(name), status, priority) in rows {
+            let held = status
+                .held_by
+                .and_then(|h| names.get(h).ok())
+                .map_or(String::new(), |l| format!(", held by the {}", l.0));
+            ui.label(format!(
+                "level {} {name}: {}, {:.1} px away{held}",
+                priority.map_or(0, |p| p.level),
+                status.state,
+                status.distance
+            ));
+        }
+    });
+    Ok(())
+}
