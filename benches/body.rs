@@ -12,7 +12,9 @@
 //! can be met. **together**: one run over every goal from the rest pose. **in order**: each
 //! chain (its end up to the root, its joints only) solved alone to its end from where the
 //! chain before left the body, feet first, then the hands, left before right; once ("1
-//! pass", one frame of an engine) and ten times over (ten frames on the same goals). A goal
+//! pass", one frame of an engine) and ten times over (ten frames on the same goals); and for
+//! the torso, **lone chains**: a joint in one chain only, as the plugin solves chains outside a
+//! body (the first hand's chain has the spine, the second only its arm). A goal
 //! is met within 0.01 units (the body is about 200 tall). Then the warm case: the same body
 //! following its goal sets as they move 1 unit a tick, each tick's run starting from the last
 //! tick's pose.
@@ -175,6 +177,21 @@ fn main() {
             .map(|pose| figure.goals_of(pose, hand_level, THRESHOLD))
             .collect();
         let mut run = BodyRun::default();
+        if name == "torso" {
+            // Lone chains, as the plugin solves them outside a body: a joint turns for one
+            // chain, so the first hand's chain has the spine and the second only its arm.
+            let mut tally = Tally::default();
+            for goals in &goal_sets {
+                let mut goals = goals.clone();
+                goals[1].joints = 3;
+                let mut values = figure.rest_pose();
+                let start = Instant::now();
+                let iterations = in_order(&figure, &goals, &mut values, &mut run, &settings, 1);
+                let micros = start.elapsed().as_secs_f64() * 1e6;
+                tally.add(&distances(&figure, &goals, &values), iterations, micros);
+            }
+            tally.print(name, "lone chains", names);
+        }
         let ways: [(&str, u32); 3] = [
             ("together", 0),
             ("in order, 1 pass", 1),

@@ -332,9 +332,9 @@ pub enum IkInvalid {
     /// The nearest joint above the chain already turns for another chain (a joint is in one
     /// chain).
     #[error(
-        "the nearest IkJoint, on {joint}, already turns for {} (a joint is in one chain): give \
-         this chain joints of its own, or set that chain's max_joints so that it stops below \
-         this one",
+        "the nearest IkJoint, on {joint}, already turns for {} (a joint is in one chain): put an \
+         IkBody above both to solve them together, give this chain joints of its own, or set \
+         that chain's max_joints so that it stops below this one",
         owner.map_or_else(|| "another chain".to_string(), |o| format!("chain {o}"))
     )]
     JointsTaken {

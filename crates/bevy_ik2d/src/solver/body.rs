@@ -319,6 +319,8 @@ pub struct BodyRun {
     mark: Vec<f64>,
     /// Whether each joint keeps its value at a restart.
     keep: Vec<bool>,
+    /// Whether some goal turns each joint: the posture moves no other.
+    used: Vec<bool>,
     outcomes: Vec<GoalOutcome>,
     size: f64,
     iterations: u32,
@@ -601,6 +603,23 @@ impl BodyRun {
         self.mark.resize(self.levels.len() + 1, f64::INFINITY);
         self.keep.clear();
         self.keep.resize(n, false);
+        self.used.clear();
+        self.used.resize(n, false);
+        for goal in goals {
+            let mut at = Some(goal.joint);
+            let mut left = goal.joints;
+            while let Some(j) = at
+                && left > 0
+            {
+                self.used[j] = true;
+                at = body.joints[j].parent;
+                left -= 1;
+            }
+        }
+        // Without goals, the posture has the whole body.
+        if goals.is_empty() {
+            self.used.fill(true);
+        }
         self.outcomes.clear();
         self.outcomes.resize(goals.len(), GoalOutcome::default());
         self.size = body.size();
@@ -740,7 +759,8 @@ impl BodyRun {
     }
 
     /// Starts again from another pose within the limits, drawn from the targets and the
-    /// restart's number (a slide without limits keeps its value). Odd restarts start from
+    /// restart's number (a slide without limits keeps its value, as does a joint no goal
+    /// turns). Odd restarts start from
     /// the best pose and draw only the joints no goal it meets turns for (the hands tried
     /// again with the feet kept where they stand); even ones draw every joint.
     fn restart(
@@ -778,10 +798,16 @@ impl BodyRun {
             }
         }
         let mut rng = SplitMix64::new(seed);
-        for ((value, joint), &keep) in values.iter_mut().zip(&body.joints).zip(&self.keep) {
+        for (((value, joint), &keep), &used) in values
+            .iter_mut()
+            .zip(&body.joints)
+            .zip(&self.keep)
+            .zip(&self.used)
+        {
             let unit = rng.next_f64();
             let bounded = joint.limits.min.is_finite() && joint.limits.max.is_finite();
-            if !keep && (matches!(joint.kind, JointKind::Turn) || bounded) {
+            // A joint no goal turns stays where it is, as the steps leave it.
+            if used && !keep && (matches!(joint.kind, JointKind::Turn) || bounded) {
                 let (lo, hi) = draw_range(joint.limits);
                 *value = joint.limits.clamp(lo + (hi - lo) * unit);
             }
@@ -1036,6 +1062,9 @@ impl BodyRun {
         let n = body.joints.len();
         self.b.fill(0.0);
         for (j, joint) in body.joints.iter().enumerate() {
+            if !self.used[j] {
+                continue;
+            }
             let stiffness = joint.stiffness.max(0.0);
             // From where the step so far leaves the joint.
             let at = values[j] + self.c[j] * self.dz[j];
