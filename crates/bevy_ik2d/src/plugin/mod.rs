@@ -189,7 +189,9 @@ impl Plugin for IkPlugin {
             .add_systems(
                 self.schedule,
                 (
-                    prepare::prepare_chains.in_set(IkSystems::Prepare),
+                    (body::assign_chains, prepare::prepare_chains)
+                        .chain()
+                        .in_set(IkSystems::Prepare),
                     iterate::solve_chains.in_set(IkSystems::Solve),
                 ),
             )
@@ -203,6 +205,7 @@ impl Plugin for IkPlugin {
                 PostUpdate,
                 (
                     (
+                        body::frame_systems(),
                         frame::show_chains,
                         writeback::write_joints,
                         writeback::end_frames,

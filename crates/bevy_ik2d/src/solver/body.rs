@@ -201,6 +201,9 @@ pub struct BodySettings {
     /// Iterations a run whose goals are all met may go on for its posture (a game's next
     /// tick goes on from there).
     pub settle_iterations: u32,
+    /// Whether the posture pulls every joint, not only those some goal turns (a joint no
+    /// goal turns otherwise stays where it is).
+    pub posture_everywhere: bool,
     /// How many times a stalled run starts again from another pose within the limits
     /// (drawn from the targets, so the same goals give the same run).
     pub restarts: u32,
@@ -216,6 +219,7 @@ impl Default for BodySettings {
             stall_iterations: 12,
             posture: 0.5,
             settle_iterations: 4,
+            posture_everywhere: false,
             restarts: 8,
             constraints: true,
         }
@@ -356,6 +360,18 @@ impl Body {
             most = most.max(depth[i]);
         }
         most.max(1e-9)
+    }
+
+    /// `joint` and the joints above it, at most `up` of them: a goal's chain.
+    pub fn chain_of(&self, joint: usize, up: u32) -> impl Iterator<Item = usize> + '_ {
+        let mut at = Some(joint);
+        let mut left = up;
+        std::iter::from_fn(move || {
+            let j = at.filter(|_| left > 0)?;
+            at = self.joints[j].parent;
+            left -= 1;
+            Some(j)
+        })
     }
 
     /// Whether `ancestor` is `joint` or above it.
@@ -606,14 +622,8 @@ impl BodyRun {
         self.used.clear();
         self.used.resize(n, false);
         for goal in goals {
-            let mut at = Some(goal.joint);
-            let mut left = goal.joints;
-            while let Some(j) = at
-                && left > 0
-            {
+            for j in body.chain_of(goal.joint, goal.joints) {
                 self.used[j] = true;
-                at = body.joints[j].parent;
-                left -= 1;
             }
         }
         // Without goals, the posture has the whole body.
@@ -786,14 +796,8 @@ impl BodyRun {
                 if !outcome.met {
                     continue;
                 }
-                let mut at = Some(goal.joint);
-                let mut left = goal.joints;
-                while let Some(j) = at
-                    && left > 0
-                {
+                for j in body.chain_of(goal.joint, goal.joints) {
                     self.keep[j] = true;
-                    at = body.joints[j].parent;
-                    left -= 1;
                 }
             }
         }
@@ -898,16 +902,10 @@ impl BodyRun {
             if goal.aim.is_some() {
                 let row = &mut self.jq[m * n..(m + 1) * n];
                 row.fill(0.0);
-                let mut at = Some(goal.joint);
-                let mut left = goal.joints;
-                while let Some(j) = at
-                    && left > 0
-                {
+                for j in body.chain_of(goal.joint, goal.joints) {
                     if body.joints[j].kind == JointKind::Turn {
                         row[j] = w * self.size;
                     }
-                    at = body.joints[j].parent;
-                    left -= 1;
                 }
                 self.e[m] = w * self.size * angle.clamp(-0.5, 0.5);
                 m += 1;
@@ -1062,7 +1060,7 @@ impl BodyRun {
         let n = body.joints.len();
         self.b.fill(0.0);
         for (j, joint) in body.joints.iter().enumerate() {
-            if !self.used[j] {
+            if !(self.used[j] || settings.posture_everywhere) {
                 continue;
             }
             let stiffness = joint.stiffness.max(0.0);
@@ -1374,6 +1372,7 @@ impl BodyFollower {
             stall_iterations: 4,
             settle_iterations: 12,
             posture: 1.0,
+            posture_everywhere: true,
             ..BodySettings::default()
         };
         if self.run.start(&self.boxed, &self.kept, shown).is_ok() {

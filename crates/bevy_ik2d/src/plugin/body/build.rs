@@ -80,7 +80,7 @@ type ChainItem = (
 
 /// Each chain linked to the nearest [`IkBody`] above it ([`IkBodyChain`]), or unlinked when
 /// it has none; a chain that joins a body leaves its own solver. Only after news.
-pub(super) fn assign_chains(
+pub(in crate::plugin) fn assign_chains(
     mut news: ResMut<IkBodyNews>,
     mut commands: Commands,
     chains: Query<Membership, With<IkChain>>,

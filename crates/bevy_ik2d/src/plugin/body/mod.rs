@@ -289,7 +289,24 @@ impl IkBodySolver {
     }
 }
 
-/// The body's part of the plugin: its observers and systems.
+/// Which chains belong to which body, before the chains of their own are measured: the
+/// plugin orders it first in [`IkSystems::Prepare`](super::IkSystems::Prepare).
+pub(super) use build::assign_chains;
+
+/// A body's frame: its run on towards the goals as they stand, its shown pose followed, its
+/// joints and statuses written, its ended runs told; the plugin orders it in
+/// [`IkSystems::Frame`](super::IkSystems::Frame) before the lone chains'.
+pub(super) fn frame_systems()
+-> bevy::ecs::schedule::ScheduleConfigs<bevy::ecs::system::ScheduleSystem> {
+    (
+        solve::show_bodies,
+        solve::write_bodies,
+        solve::end_body_runs,
+    )
+        .chain()
+}
+
+/// The body's part of the plugin: its types, observers and its tick's solve.
 pub(super) fn plugin(
     app: &mut App,
     schedule: bevy::ecs::intern::Interned<dyn bevy::ecs::schedule::ScheduleLabel>,
@@ -307,24 +324,5 @@ pub(super) fn plugin(
         .add_observer(build::note::<Insert, ChildOf>)
         .add_observer(build::note::<Remove, ChildOf>)
         .add_observer(build::give_back)
-        .add_systems(
-            schedule,
-            (
-                build::assign_chains
-                    .in_set(IkSystems::Prepare)
-                    .before(super::prepare::prepare_chains),
-                solve::solve_bodies.in_set(IkSystems::Solve),
-            ),
-        )
-        .add_systems(
-            PostUpdate,
-            (
-                solve::show_bodies,
-                solve::write_bodies,
-                solve::end_body_runs,
-            )
-                .chain()
-                .in_set(IkSystems::Frame)
-                .before(super::frame::show_chains),
-        );
+        .add_systems(schedule, solve::solve_bodies.in_set(IkSystems::Solve));
 }

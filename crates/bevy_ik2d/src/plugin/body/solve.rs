@@ -267,19 +267,46 @@ pub(super) fn solve_bodies(
     mut statuses: Query<&mut IkStatus>,
 ) {
     for (root, body, members, solver) in &mut bodies {
-        let mut fresh_solver = IkBodySolver::default();
-        let (solver, new) = match solver {
-            Some(s) => (s.into_inner(), false),
-            None => (&mut fresh_solver, true),
-        };
-        let reshaped = refresh(&mut commands, root, members.collection(), &reader, solver);
-        let moved = read_goals(root, &reader, solver);
-        if advance(solver, reshaped, moved, body.iterations_per_tick) {
-            count_runs(solver, &mut statuses);
-        }
-        if new {
-            commands.entity(root).insert(std::mem::take(solver));
-        }
+        take_on(
+            &mut commands,
+            (root, body, members, solver),
+            &reader,
+            &mut statuses,
+            |_, _| {},
+        );
+    }
+}
+
+/// A body's item in the tick's and the frame's queries.
+type BodyItem<'a> = (
+    Entity,
+    &'a IkBody,
+    &'a IkBodyChains,
+    Option<Mut<'a, IkBodySolver>>,
+);
+
+/// The part of a tick and a frame they share: the body measured, its goals read, its run
+/// taken on; then `then` (the frame's follow); a new solver inserted on the body.
+fn take_on(
+    commands: &mut Commands,
+    (root, body, members, solver): BodyItem,
+    reader: &BodyReader,
+    statuses: &mut Query<&mut IkStatus>,
+    then: impl FnOnce(&mut IkBodySolver, &mut Query<&mut IkStatus>),
+) {
+    let mut fresh_solver = IkBodySolver::default();
+    let (solver, new) = match solver {
+        Some(s) => (s.into_inner(), false),
+        None => (&mut fresh_solver, true),
+    };
+    let reshaped = refresh(commands, root, members.collection(), reader, solver);
+    let moved = read_goals(root, reader, solver);
+    if advance(solver, reshaped, moved, body.iterations_per_tick) {
+        count_runs(solver, statuses);
+    }
+    then(solver, statuses);
+    if new {
+        commands.entity(root).insert(std::mem::take(solver));
     }
 }
 
@@ -303,22 +330,17 @@ pub(super) fn show_bodies(
     mut statuses: Query<&mut IkStatus>,
 ) {
     let dt = time.delta_secs_f64();
-    for (root, body, members, solver) in &mut bodies {
-        let mut fresh_solver = IkBodySolver::default();
-        let (solver, new) = match solver {
-            Some(s) => (s.into_inner(), false),
-            None => (&mut fresh_solver, true),
-        };
-        let reshaped = refresh(&mut commands, root, members.collection(), &reader, solver);
-        let moved = read_goals(root, &reader, solver);
-        if advance(solver, reshaped, moved, body.iterations_per_tick) {
-            count_runs(solver, &mut statuses);
-        }
-        let held = follow(solver, dt);
-        write_statuses(solver, held, &mut statuses);
-        if new {
-            commands.entity(root).insert(std::mem::take(solver));
-        }
+    for item in &mut bodies {
+        take_on(
+            &mut commands,
+            item,
+            &reader,
+            &mut statuses,
+            |solver, statuses| {
+                let held = follow(solver, dt);
+                write_statuses(solver, held, statuses);
+            },
+        );
     }
 }
 
