@@ -55,6 +55,10 @@
 //! then. [`IkRunEnded`] is not sent for a run that ends within its first tick in the state
 //! the chain was already in (a chain keeping up with a moving target).
 //!
+//! Chains that share joints (two arms on one spine, two legs on one pelvis) go below an
+//! [`IkBody`]: its chains are solved together, in one run over their joints, by
+//! [`IkPriority`]; a joint may slide ([`IkSlider`]). See [`IkBody`].
+//!
 //! The plugin spawns nothing, reads no input and draws nothing; `IkGizmosPlugin` (feature
 //! `gizmos`) draws every chain on Bevy's gizmos for debugging.
 
