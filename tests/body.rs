@@ -653,3 +653,26 @@ fn a_goal_on_the_sliding_pelvis_crouches_the_body_with_its_feet_planted() {
     assert_eq!(hips.state, IkState::Reached, "{hips:?}");
     assert!((drawn(&app, figure.pelvis).y - 50.0).abs() <= THRESHOLD + 1e-3);
 }
+
+#[test]
+fn a_limbs_bend_side_holds_inside_a_body() {
+    let mut app = create_app();
+    let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
+    for &hand in &figure.hands {
+        app.world_mut().entity_mut(hand).remove::<IkChain>();
+    }
+    // The front knee free both ways, so that only the bend chooses its side.
+    let knee = app.world().get::<ChildOf>(figure.feet[1]).unwrap().parent();
+    app.world_mut().get_mut::<IkJoint>(knee).unwrap().min = -2.4;
+    app.world_mut().get_mut::<IkJoint>(knee).unwrap().max = 2.4;
+    set_target(&mut app, figure.feet[0], Vec2::new(-14.0, 0.0));
+    set_target(&mut app, figure.feet[1], Vec2::new(30.0, 20.0));
+    for (bend, sign) in [(IkBend::CounterClockwise, 1.0), (IkBend::Clockwise, -1.0)] {
+        app.world_mut().entity_mut(figure.feet[1]).insert(bend);
+        run(&mut app, 120);
+        let angle = app.world().get::<IkJoint>(knee).unwrap().angle;
+        assert!(angle * sign > 0.05, "{bend:?}: the knee at {angle}");
+        let status = common::status(&app, figure.feet[1]);
+        assert_eq!(status.state, IkState::Reached, "{bend:?}: {status:?}");
+    }
+}

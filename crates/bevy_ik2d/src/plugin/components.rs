@@ -499,3 +499,16 @@ pub struct IkRunEnded {
     /// Final angle between the last link and the aim, radians (0 without one).
     pub angle_error: f32,
 }
+
+impl IkRunEnded {
+    /// The event of `entity`'s run as `status` tells it.
+    pub(super) fn of(entity: Entity, status: &IkStatus) -> Self {
+        Self {
+            entity,
+            state: status.state,
+            iterations: status.iterations,
+            distance: status.distance,
+            angle_error: status.angle_error,
+        }
+    }
+}

@@ -108,13 +108,7 @@ pub(super) fn end_frames(
         solver.due.shown = false;
         shown.bypass_change_detection().shown_again = false;
         if solver.phase.take_news() {
-            commands.trigger(IkRunEnded {
-                entity,
-                state: status.state,
-                iterations: status.iterations,
-                distance: status.distance,
-                angle_error: status.angle_error,
-            });
+            commands.trigger(IkRunEnded::of(entity, &status));
         }
     }
 }

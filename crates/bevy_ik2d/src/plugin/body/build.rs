@@ -8,7 +8,7 @@ use bevy::prelude::*;
 
 use super::{IkBody, IkBodyChain, IkBodyRest, IkBodySolver, IkPriority, IkSlider};
 use crate::plugin::components::{IkChain, IkInvalid, IkJoint, IkTarget};
-use crate::plugin::goals::IkAim;
+use crate::plugin::goals::{IkAim, IkBend};
 use crate::plugin::measure::unlink_path;
 use crate::plugin::state::{IkChainShown, IkChainSolver, IkJointRest};
 use crate::solver::{self, BodyGoal, BodyJoint, GoalTarget, JointKind, Limits, Point};
@@ -76,6 +76,7 @@ type ChainItem = (
     Option<&'static IkPriority>,
     Option<&'static IkAim>,
     Option<&'static crate::plugin::goals::IkSpeedLimit>,
+    Option<&'static IkBend>,
 );
 
 /// Each chain linked to the nearest [`IkBody`] above it ([`IkBodyChain`]), or unlinked when
@@ -381,6 +382,35 @@ pub(super) fn measure(root: Entity, members: &[Entity], reader: &BodyReader) -> 
         }
         body_joints.push(body_joint);
     }
+    // A limb's bend side (`IkBend::Clockwise` / `CounterClockwise`) holds the middle one of
+    // the joints its chain has alone (the elbow of shoulder, elbow, wrist; the knee of hip,
+    // knee) to that sign, in the body's frame.
+    for (chain, path, _) in &paths {
+        let Ok((.., Some(bend))) = reader.chains.get(*chain) else {
+            continue;
+        };
+        let own: Vec<usize> = path
+            .iter()
+            .rev()
+            .filter_map(|&j| index(j))
+            .filter(|&i| {
+                paths
+                    .iter()
+                    .filter(|(_, p, _)| p.iter().any(|&e| index(e) == Some(i)))
+                    .count()
+                    == 1
+            })
+            .collect();
+        if own.len() < 2 {
+            continue;
+        }
+        let limits = &mut body_joints[own[own.len() / 2]].limits;
+        match bend {
+            IkBend::CounterClockwise => limits.min = limits.min.max(0.0).min(limits.max),
+            IkBend::Clockwise => limits.max = limits.max.min(0.0).max(limits.min),
+            IkBend::TowardPoint(_) | IkBend::TowardEntity(_) => {}
+        }
+    }
     let body = solver::Body {
         joints: body_joints,
     };
@@ -389,7 +419,7 @@ pub(super) fn measure(root: Entity, members: &[Entity], reader: &BodyReader) -> 
     let mut goals = Vec::with_capacity(paths.len());
     for (chain, path, reached_root) in &paths {
         chains.push(*chain);
-        let Ok((ik, priority, aim, speed)) = reader.chains.get(*chain) else {
+        let Ok((ik, priority, aim, speed, _)) = reader.chains.get(*chain) else {
             goals.push(Err(IkInvalid::HierarchyBroken));
             continue;
         };

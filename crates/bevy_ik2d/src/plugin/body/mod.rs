@@ -6,16 +6,17 @@
 //! them) form one tree, and each tick one run over that tree serves every chain's goal at
 //! once (`solver::Body`), level by level of [`IkPriority`]: a lower level moves in the null
 //! space of the higher ones, and gives up what it cannot do there, its status naming the
-//! chain that held it ([`IkStatus::held_by`]). A joint may slide ([`IkSlider`]) instead of
+//! chain that held it ([`IkStatus::held_by`](super::IkStatus::held_by)). A joint may slide ([`IkSlider`]) instead of
 //! turning. A chain whose target is an entity of the same body (a grip on a sword the main
 //! hand holds) reaches for it as the body moves it, in the same run.
 //!
 //! What a chain of a body takes from its components: its target and offset, `max_joints`,
-//! `settings.threshold` and `settings.constraints`, [`IkPriority`], [`IkAim`] (its angle and
-//! threshold) and [`IkSpeedLimit`], and each joint's limits, stiffness, preferred angle and
-//! `max_speed`. In each frame ([`IkSystems::Frame`](super::IkSystems::Frame)) the run goes on
+//! `settings.threshold` and `settings.constraints`, [`IkPriority`], [`IkAim`](super::IkAim) (its angle and
+//! threshold), [`IkSpeedLimit`](super::IkSpeedLimit) and the side of an [`IkBend`](super::IkBend) (the middle one of the joints
+//! the chain has alone held to that sign), and each joint's limits, stiffness, preferred angle
+//! and `max_speed`. In each frame ([`IkSystems::Frame`](super::IkSystems::Frame)) the run goes on
 //! towards the goals as they stand then, the shown pose follows it under the speed limits, the
-//! joints' `Transform`s are written and each chain's [`IkStatus`] is measured on the pose
+//! joints' `Transform`s are written and each chain's [`IkStatus`](super::IkStatus) is measured on the pose
 //! shown; [`IkRunEnded`](super::IkRunEnded) is sent as for a lone chain.
 
 use bevy::prelude::*;

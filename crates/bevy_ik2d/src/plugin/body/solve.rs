@@ -54,7 +54,9 @@ fn refresh(
                 .try_remove::<(IkJointShown, IkJointRest)>()
                 .try_insert(build::rest_component(rest, None));
         }
-        solver.written = values.iter().map(|&v| v as f32).collect();
+        // What the components hold now (before the limits): the next write puts the held
+        // values there, and nothing reads the difference as a game's edit.
+        solver.written = shape.values.iter().map(|&v| v as f32).collect();
         solver.shown.clone_from(&values);
         solver.solved = values;
         solver.shape = shape;
@@ -119,7 +121,7 @@ fn read_goals(root: Entity, reader: &BodyReader, solver: &mut IkBodySolver) -> O
                 return Err(problem);
             }
             let mut goal = (*base)?;
-            let (ik, _, aim, _) = reader
+            let (ik, _, aim, ..) = reader
                 .chains
                 .get(chain)
                 .map_err(|_| IkInvalid::HierarchyBroken)?;
@@ -506,13 +508,7 @@ pub(super) fn end_body_runs(
         }
         let was = last.insert(entity, status.state);
         if status.state.is_finished() && was != Some(status.state) {
-            commands.trigger(IkRunEnded {
-                entity,
-                state: status.state,
-                iterations: status.iterations,
-                distance: status.distance,
-                angle_error: status.angle_error,
-            });
+            commands.trigger(IkRunEnded::of(entity, &status));
         }
     }
 }
