@@ -108,7 +108,7 @@ pub(super) fn end_frames(
         solver.due.shown = false;
         shown.bypass_change_detection().shown_again = false;
         if solver.phase.take_news() {
-            commands.trigger(IkRunEnded::of(entity, &status));
+            commands.trigger(IkRunEnded::of(entity, status));
         }
     }
 }
