@@ -676,3 +676,31 @@ fn a_limbs_bend_side_holds_inside_a_body() {
         assert_eq!(status.state, IkState::Reached, "{bend:?}: {status:?}");
     }
 }
+
+#[test]
+fn a_soft_reach_eases_a_hand_in_short_of_full_stretch_inside_a_body() {
+    let mut app = create_app();
+    let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
+    for &chain in figure.feet.iter().chain(&figure.hands[..1]) {
+        app.world_mut().entity_mut(chain).remove::<IkChain>();
+    }
+    // The arm alone (its three joints): its shoulder stays at (0, 150), 68 from full stretch.
+    let hand = figure.hands[1];
+    app.world_mut().entity_mut(hand).insert(
+        IkChain::to_point(Vec2::new(68.0, 150.0))
+            .with_max_joints(3)
+            .with_settings(IkSettings {
+                threshold: THRESHOLD,
+                ..IkSettings::default()
+            }),
+    );
+    run(&mut app, 120);
+    let stretched = drawn(&app, hand).distance(Vec2::new(0.0, 150.0));
+    assert!((stretched - 68.0).abs() < 0.01, "without: {stretched}");
+    // Softness 20: a target at full stretch is reached a quarter of the softness short.
+    app.world_mut().entity_mut(hand).insert(IkSoftReach(20.0));
+    run(&mut app, 120);
+    let eased = drawn(&app, hand).distance(Vec2::new(0.0, 150.0));
+    assert!((eased - 63.0).abs() < 0.05, "with: {eased}");
+    assert_eq!(common::status(&app, hand).state, IkState::Reached);
+}

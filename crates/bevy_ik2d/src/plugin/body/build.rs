@@ -8,7 +8,7 @@ use bevy::prelude::*;
 
 use super::{IkBody, IkBodyChain, IkBodyRest, IkBodySolver, IkPriority, IkSlider};
 use crate::plugin::components::{IkChain, IkInvalid, IkJoint, IkTarget};
-use crate::plugin::goals::{IkAim, IkBend};
+use crate::plugin::goals::{IkAim, IkBend, IkSoftReach};
 use crate::plugin::measure::unlink_path;
 use crate::plugin::state::{IkChainShown, IkChainSolver, IkJointRest};
 use crate::solver::{self, BodyGoal, BodyJoint, GoalTarget, JointKind, Limits, Point};
@@ -77,6 +77,7 @@ type ChainItem = (
     Option<&'static IkAim>,
     Option<&'static crate::plugin::goals::IkSpeedLimit>,
     Option<&'static IkBend>,
+    Option<&'static IkSoftReach>,
 );
 
 /// Each chain linked to the nearest [`IkBody`] above it ([`IkBodyChain`]), or unlinked when
@@ -233,6 +234,9 @@ pub(super) struct Measured {
     pub(super) rests: Vec<(Quat, Vec3)>,
     /// Each joint's frame at rest in the body's frame: origin and heading.
     pub(super) frames: Vec<(Point, f64)>,
+    /// Each chain's soft reach, when it has one: its root joint, its straight reach (body
+    /// units) and the softness (world units, taken with the frame's scale).
+    pub(super) soft: Vec<Option<(usize, f64, f64)>>,
     pub(super) speeds: Vec<f64>,
     pub(super) constraints: bool,
 }
@@ -386,7 +390,7 @@ pub(super) fn measure(root: Entity, members: &[Entity], reader: &BodyReader) -> 
     // the joints its chain has alone (the elbow of shoulder, elbow, wrist; the knee of hip,
     // knee) to that sign, in the body's frame.
     for (chain, path, _) in &paths {
-        let Ok((.., Some(bend))) = reader.chains.get(*chain) else {
+        let Ok((.., Some(bend), _)) = reader.chains.get(*chain) else {
             continue;
         };
         let own: Vec<usize> = path
@@ -417,10 +421,12 @@ pub(super) fn measure(root: Entity, members: &[Entity], reader: &BodyReader) -> 
     let mut constraints = true;
     let mut chains = Vec::with_capacity(paths.len());
     let mut goals = Vec::with_capacity(paths.len());
+    let mut soft = Vec::with_capacity(paths.len());
     for (chain, path, reached_root) in &paths {
         chains.push(*chain);
-        let Ok((ik, priority, aim, speed, _)) = reader.chains.get(*chain) else {
+        let Ok((ik, priority, aim, speed, _, soft_reach)) = reader.chains.get(*chain) else {
             goals.push(Err(IkInvalid::HierarchyBroken));
+            soft.push(None);
             continue;
         };
         constraints &= ik.settings.constraints;
@@ -478,6 +484,21 @@ pub(super) fn measure(root: Entity, members: &[Entity], reader: &BodyReader) -> 
                 }
             }
         }
+        // The soft reach eases the end in by the chain's own straight length: its links from
+        // its root joint to its end, and the effector's arm.
+        soft.push(
+            match (soft_reach, &goal, path.last().and_then(|&r| index(r))) {
+                (Some(s), Ok(g), Some(root)) if s.0 > 0.0 => {
+                    let links: f64 = path[..path.len() - 1]
+                        .iter()
+                        .filter_map(|&j| index(j))
+                        .map(|i| body.joints[i].offset.length())
+                        .sum();
+                    Some((root, links + g.point.length(), f64::from(s.0)))
+                }
+                _ => None,
+            },
+        );
         goals.push(goal);
     }
     Measured {
@@ -488,6 +509,7 @@ pub(super) fn measure(root: Entity, members: &[Entity], reader: &BodyReader) -> 
         values,
         rests,
         frames,
+        soft,
         speeds,
         constraints,
     }

@@ -12,7 +12,8 @@
 //!
 //! What a chain of a body takes from its components: its target and offset, `max_joints`,
 //! `settings.threshold` and `settings.constraints`, [`IkPriority`], [`IkAim`](super::IkAim) (its angle and
-//! threshold), [`IkSpeedLimit`](super::IkSpeedLimit) and the side of an [`IkBend`](super::IkBend) (the middle one of the joints
+//! threshold), [`IkSpeedLimit`](super::IkSpeedLimit), [`IkSoftReach`](super::IkSoftReach) and
+//! the side of an [`IkBend`](super::IkBend) (the middle one of the joints
 //! the chain has alone held to that sign), and each joint's limits, stiffness, preferred angle
 //! and `max_speed`. In each frame ([`IkSystems::Frame`](super::IkSystems::Frame)) the run goes on
 //! towards the goals as they stand then, the shown pose follows it under the speed limits, the

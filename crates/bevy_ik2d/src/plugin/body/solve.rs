@@ -22,6 +22,7 @@ impl Measured {
             && self.goals == other.goals
             && self.rests == other.rests
             && self.speeds == other.speeds
+            && self.soft == other.soft
             && self.constraints == other.constraints
     }
 }
@@ -166,7 +167,16 @@ fn read_goals(root: Entity, reader: &BodyReader, solver: &mut IkBodySolver) -> O
                     y: shown.y,
                 });
             }
-            goal.target = target;
+            goal.target = match (target, solver.shape.soft[c]) {
+                // Eased from where the chain's root joint stands in the solver's pose.
+                (GoalTarget::Fixed(p), Some((root, reach, softness)))
+                    if solver.solved.len() == solver.shape.body.joints.len() =>
+                {
+                    let base = solver.shape.body.point(&solver.solved, root, Point::ZERO);
+                    GoalTarget::Fixed(solver::soften(base, p, reach, softness / scale))
+                }
+                _ => target,
+            };
             goal.threshold /= scale;
             if let (Some(aim), Some(link)) = (aim, goal.aim) {
                 let direction = match aim.direction {
