@@ -452,25 +452,58 @@ impl Body {
         }
     }
 
-    /// Where each joint's origin is at `values`, in the body's frame.
-    pub fn origins(&self, values: &[f64]) -> Vec<Point> {
+    /// Every joint's frame at `values`, for asking of it several points and headings.
+    pub fn pose(&self, values: &[f64]) -> BodyPose {
         let mut frames = vec![Frame::default(); self.joints.len()];
         self.frames(values, &mut frames);
-        frames.iter().map(|f| f.at).collect()
+        BodyPose { frames }
+    }
+
+    /// Where each joint's origin is at `values`, in the body's frame.
+    pub fn origins(&self, values: &[f64]) -> Vec<Point> {
+        self.pose(values).origins().collect()
     }
 
     /// Where `point` of `joint`'s frame is at `values`, in the body's frame.
     pub fn point(&self, values: &[f64], joint: usize, point: Point) -> Point {
-        let mut frames = vec![Frame::default(); self.joints.len()];
-        self.frames(values, &mut frames);
-        world(&frames, joint, point)
+        self.pose(values).point(joint, point)
     }
 
     /// The heading of `joint`'s frame at `values`, radians.
     pub fn heading(&self, values: &[f64], joint: usize) -> f64 {
-        let mut frames = vec![Frame::default(); self.joints.len()];
-        self.frames(values, &mut frames);
-        frames[joint].heading
+        self.pose(values).heading(joint)
+    }
+}
+
+/// A body's joints' frames at one pose ([`Body::pose`]).
+#[derive(Clone, Debug)]
+pub struct BodyPose {
+    frames: Vec<Frame>,
+}
+
+impl BodyPose {
+    /// Where `point` of `joint`'s frame is, in the body's frame.
+    pub fn point(&self, joint: usize, point: Point) -> Point {
+        world(&self.frames, joint, point)
+    }
+
+    /// The heading of `joint`'s frame, radians.
+    pub fn heading(&self, joint: usize) -> f64 {
+        self.frames[joint].heading
+    }
+
+    /// Where `goal`'s effector and its target are, in the body's frame.
+    pub fn goal_ends(&self, goal: &BodyGoal) -> (Point, Point) {
+        let target = match goal.target {
+            GoalTarget::Fixed(p) => p,
+            GoalTarget::On { joint, point } => self.point(joint, point),
+        };
+        (self.point(goal.joint, goal.point), target)
+    }
+
+    /// Each joint's origin, in the body's frame.
+    pub fn origins(&self) -> impl ExactSizeIterator<Item = Point> + '_ {
+        self.frames.iter().map(|f| f.at)
     }
 }
 
@@ -1314,6 +1347,8 @@ pub struct BodyFollower {
     boxed: Body,
     run: BodyRun,
     kept: Vec<BodyGoal>,
+    /// Whether each goal is met at the best pose.
+    at_best: Vec<bool>,
 }
 
 impl BodyFollower {
@@ -1340,14 +1375,15 @@ impl BodyFollower {
         }
         let plain = BodySettings::default();
         self.run.evaluate(body, goals, best, &plain);
-        let met_at_best: Vec<bool> = self.run.outcomes.iter().map(|o| o.met).collect();
+        self.at_best.clear();
+        self.at_best.extend(self.run.outcomes.iter().map(|o| o.met));
         self.run.evaluate(body, goals, shown, &plain);
         // Kept on the way: the goals met at both ends, above every goal that is not (a goal
         // still to be met moves, and no lower goal may hold it back).
         let moving = goals
             .iter()
             .zip(&self.run.outcomes)
-            .zip(&met_at_best)
+            .zip(&self.at_best)
             .filter(|((_, o), there)| !(o.met && **there))
             .map(|((g, _), _)| g.level)
             .min();
@@ -1356,7 +1392,7 @@ impl BodyFollower {
             goals
                 .iter()
                 .zip(&self.run.outcomes)
-                .zip(&met_at_best)
+                .zip(&self.at_best)
                 .filter(|((g, o), there)| {
                     o.met && **there && moving.is_none_or(|level| g.level < level)
                 })
@@ -1364,8 +1400,7 @@ impl BodyFollower {
         );
         // In the null space of the kept goals, pulled towards the best pose, each joint
         // boxed within its speed.
-        let from = shown.to_vec();
-        self.box_around(body, moves, best, &from);
+        self.box_around(body, moves, best, shown);
         let settings = BodySettings {
             max_iterations: 12,
             restarts: 0,

@@ -43,8 +43,8 @@ mod proptests;
 
 pub use angle::{direction, heading, nearest_turn, turned, wrap_angle};
 pub use body::{
-    Body, BodyError, BodyFollower, BodyGoal, BodyJoint, BodyRun, BodySettings, GoalOutcome,
-    GoalTarget, JointKind,
+    Body, BodyError, BodyFollower, BodyGoal, BodyJoint, BodyPose, BodyRun, BodySettings,
+    GoalOutcome, GoalTarget, JointKind,
 };
 pub use chain::{Chain, Limits, Link, MAX_COORDINATE, Point, manipulability};
 pub use goals::{Aim, Bend, POLE_HYSTERESIS, Posture};

@@ -201,9 +201,8 @@ pub struct IkBodySolver {
     /// The world's affine of the body's frame, and its scale (world units a body unit).
     frame: bevy::math::Affine3A,
     scale: f64,
-    /// Whether the shown pose has arrived at the solver's best; what moves it there, and
-    /// how far each joint may move this frame.
-    arrived: bool,
+    /// What moves the shown pose towards the solver's best, and how far each joint may move
+    /// this frame.
     follower: solver::BodyFollower,
     moves: Vec<f64>,
     /// Joints the body had before its last measure and has no longer: given back their
@@ -237,18 +236,12 @@ impl IkBodySolver {
     /// Each live goal's effector and target in the world, with its chain and level, at the
     /// shown pose: what the gizmos draw.
     pub fn goal_points(&self) -> Vec<(Entity, u8, Vec2, Vec2)> {
+        let pose = self.shape.body.pose(&self.shown);
         self.goals
             .iter()
             .zip(&self.goal_chain)
             .map(|(goal, &c)| {
-                let body = &self.shape.body;
-                let effector = body.point(&self.shown, goal.joint, goal.point);
-                let target = match goal.target {
-                    solver::GoalTarget::Fixed(p) => p,
-                    solver::GoalTarget::On { joint, point } => {
-                        body.point(&self.shown, joint, point)
-                    }
-                };
+                let (effector, target) = pose.goal_ends(goal);
                 (
                     self.shape.chains[c],
                     goal.level,
@@ -263,7 +256,8 @@ impl IkBodySolver {
     /// body's origin) to the joint, and from each goal's joint to its effector.
     pub fn bones(&self) -> Vec<(Vec2, Vec2)> {
         let body = &self.shape.body;
-        let origins = body.origins(&self.shown);
+        let pose = body.pose(&self.shown);
+        let origins: Vec<solver::Point> = pose.origins().collect();
         let mut bones: Vec<(Vec2, Vec2)> = body
             .joints
             .iter()
@@ -274,7 +268,7 @@ impl IkBodySolver {
             })
             .collect();
         for goal in &self.goals {
-            let effector = body.point(&self.shown, goal.joint, goal.point);
+            let effector = pose.point(goal.joint, goal.point);
             bones.push((self.to_world(origins[goal.joint]), self.to_world(effector)));
         }
         bones

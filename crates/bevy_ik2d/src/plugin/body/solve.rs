@@ -67,7 +67,6 @@ fn refresh(
         };
         solver.goals.clear();
         solver.goal_chain.clear();
-        solver.arrived = false;
         return true;
     }
     // A value a game wrote since the body's last write: taken as where the joint stands.
@@ -366,19 +365,17 @@ fn follow(solver: &mut IkBodySolver, dt: f64) -> bool {
         run,
         follower,
         moves,
-        arrived,
         ..
     } = solver;
     moves.clear();
     moves.extend(shape.speeds.iter().map(|s| s * dt));
-    let held = follower.follow(&shape.body, goals, shown, run.best(), moves);
-    *arrived = !held;
-    held
+    follower.follow(&shape.body, goals, shown, run.best(), moves)
 }
 
-/// Every chain's status from the pose shown.
+/// Every chain's status from the pose shown (`held`: a speed held it short of the
+/// solver's best).
 fn write_statuses(solver: &IkBodySolver, held: bool, statuses: &mut Query<&mut IkStatus>) {
-    let body = &solver.shape.body;
+    let pose = solver.shape.body.pose(&solver.shown);
     let run_status = solver.run.status();
     let outcomes = solver.run.outcomes();
     for (c, &chain) in solver.shape.chains.iter().enumerate() {
@@ -390,15 +387,9 @@ fn write_statuses(solver: &IkBodySolver, held: bool, statuses: &mut Query<&mut I
             joints: solver.shape.goals[c].map_or(0, |g| g.joints),
             ..IkStatus::default()
         };
-        if let Some(problem) = solver.invalid.get(c).copied().flatten() {
-            next.state = IkState::Invalid(problem);
-            if status.invalid() != Some(problem) {
-                warn!("IK chain {chain} of a body: {problem}");
-            }
-            status.set_if_neq(next);
-            continue;
-        }
-        if let Err(problem) = solver.shape.goals[c] {
+        // A chain that has no goal this frame, or none at all.
+        let problem = solver.invalid.get(c).copied().flatten();
+        if let Some(problem) = problem.or(solver.shape.goals[c].err()) {
             next.state = IkState::Invalid(problem);
             if status.invalid() != Some(problem) {
                 warn!("IK chain {chain} of a body: {problem}");
@@ -411,13 +402,9 @@ fn write_statuses(solver: &IkBodySolver, held: bool, statuses: &mut Query<&mut I
             continue;
         };
         let goal = &solver.goals[g];
-        let effector = body.point(&solver.shown, goal.joint, goal.point);
-        let target = match goal.target {
-            GoalTarget::Fixed(p) => p,
-            GoalTarget::On { joint, point } => body.point(&solver.shown, joint, point),
-        };
+        let (effector, target) = pose.goal_ends(goal);
         let angle = goal.aim.map_or(0.0, |aim| {
-            solver::wrap_angle(aim - body.heading(&solver.shown, goal.joint)).abs()
+            solver::wrap_angle(aim - pose.heading(goal.joint)).abs()
         });
         let distance = effector.distance(target);
         next.distance = (distance * solver.scale) as f32;
@@ -432,7 +419,7 @@ fn write_statuses(solver: &IkBodySolver, held: bool, statuses: &mut Query<&mut I
             .and_then(|h| solver.goal_chain.get(h))
             .map(|&hc| solver.shape.chains[hc]);
         next.state = match run_status {
-            _ if !solver.arrived => IkState::Moving,
+            _ if held => IkState::Moving,
             Some(RunStatus::Moving) | None => IkState::Moving,
             _ if met => IkState::Reached,
             Some(end) => IkState::BestEffort {
