@@ -126,20 +126,7 @@ impl IkJoint {
     /// The limits as the solver takes them, in radians from the rest pose: a swapped pair
     /// is put in order and a NaN bound means no bound, so no value can break a run.
     pub fn limits(&self) -> solver::Limits {
-        let min = if self.min.is_nan() {
-            f64::NEG_INFINITY
-        } else {
-            f64::from(self.min)
-        };
-        let max = if self.max.is_nan() {
-            f64::INFINITY
-        } else {
-            f64::from(self.max)
-        };
-        solver::Limits {
-            min: min.min(max),
-            max: max.max(min),
-        }
+        mended_limits(self.min, self.max)
     }
 }
 
@@ -510,5 +497,24 @@ impl IkRunEnded {
             distance: status.distance,
             angle_error: status.angle_error,
         }
+    }
+}
+
+/// Limits from a component's two numbers as the solver takes them: a NaN is no limit, swapped
+/// ones are put in order.
+pub(super) fn mended_limits(min: f32, max: f32) -> solver::Limits {
+    let min = if min.is_nan() {
+        f64::NEG_INFINITY
+    } else {
+        f64::from(min)
+    };
+    let max = if max.is_nan() {
+        f64::INFINITY
+    } else {
+        f64::from(max)
+    };
+    solver::Limits {
+        min: min.min(max),
+        max: max.max(min),
     }
 }

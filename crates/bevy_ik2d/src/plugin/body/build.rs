@@ -7,11 +7,11 @@ use bevy::math::Affine3A;
 use bevy::prelude::*;
 
 use super::{IkBody, IkBodyChain, IkBodyRest, IkBodySolver, IkPriority, IkSlider};
-use crate::plugin::components::{IkChain, IkInvalid, IkJoint, IkTarget};
+use crate::plugin::components::{IkChain, IkInvalid, IkJoint, IkTarget, mended_limits};
 use crate::plugin::goals::{IkAim, IkBend, IkSoftReach};
 use crate::plugin::measure::unlink_path;
 use crate::plugin::state::{IkChainShown, IkChainSolver, IkJointRest};
-use crate::solver::{self, BodyGoal, BodyJoint, GoalTarget, JointKind, Limits, Point};
+use crate::solver::{self, BodyGoal, BodyJoint, GoalTarget, JointKind, Point};
 
 /// Set when a body, a chain or a parent was added or removed: which chains belong to which
 /// body is looked at again.
@@ -366,7 +366,7 @@ pub(super) fn measure(root: Entity, members: &[Entity], reader: &BodyReader) -> 
             let axis = parent_affine.transform_vector3(slider.axis.extend(0.0));
             let axis = solver::turned(Point::new(f64::from(axis.x), f64::from(axis.y)), -p_heading);
             body_joint.kind = JointKind::Slide { axis };
-            body_joint.limits = ordered(slider.min, slider.max);
+            body_joint.limits = mended_limits(slider.min, slider.max);
             body_joint.stiffness = f64::from(slider.stiffness.max(0.0));
             values.push(f64::from(finite(slider.position)));
             speeds.push(f64::INFINITY);
@@ -512,24 +512,6 @@ pub(super) fn measure(root: Entity, members: &[Entity], reader: &BodyReader) -> 
         soft,
         speeds,
         constraints,
-    }
-}
-
-/// Limits from a component's two numbers: NaN is none, swapped ones ordered.
-fn ordered(min: f32, max: f32) -> Limits {
-    let min = if min.is_nan() {
-        f64::NEG_INFINITY
-    } else {
-        f64::from(min)
-    };
-    let max = if max.is_nan() {
-        f64::INFINITY
-    } else {
-        f64::from(max)
-    };
-    Limits {
-        min: min.min(max),
-        max: max.max(min),
     }
 }
 
