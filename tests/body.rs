@@ -704,3 +704,159 @@ fn a_soft_reach_eases_a_hand_in_short_of_full_stretch_inside_a_body() {
     assert!((eased - 63.0).abs() < 0.05, "with: {eased}");
     assert_eq!(common::status(&app, hand).state, IkState::Reached);
 }
+
+/// The side of the line `from` → `to` that `p` lies on: + to the left, − to the right.
+fn side(from: Vec2, to: Vec2, p: Vec2) -> f32 {
+    (to - from).perp_dot(p - from).signum()
+}
+
+#[test]
+fn a_pole_chooses_the_knees_side_inside_a_body_and_it_crosses_over_at_speed() {
+    let mut app = create_app();
+    let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
+    for &hand in &figure.hands {
+        app.world_mut().entity_mut(hand).remove::<IkChain>();
+    }
+    let foot = figure.feet[1];
+    let knee = app.world().get::<ChildOf>(foot).unwrap().parent();
+    let hip = app.world().get::<ChildOf>(knee).unwrap().parent();
+    // Free both ways, so that only the pole chooses the side.
+    app.world_mut().get_mut::<IkJoint>(knee).unwrap().min = -2.4;
+    app.world_mut().get_mut::<IkJoint>(knee).unwrap().max = 2.4;
+    set_target(&mut app, figure.feet[0], Vec2::new(-14.0, 0.0));
+    set_target(&mut app, foot, Vec2::new(30.0, 20.0));
+    let pole = app.world_mut().spawn(Transform::from_xyz(100.0, 60.0, 0.0)).id();
+    app.world_mut()
+        .entity_mut(foot)
+        .insert(IkBend::TowardEntity(pole));
+    let dt = app.world().resource::<Time<Fixed>>().timestep().as_secs_f32();
+    for pole_at in [Vec2::new(100.0, 60.0), Vec2::new(-60.0, 60.0), Vec2::new(90.0, 40.0)] {
+        app.world_mut().get_mut::<Transform>(pole).unwrap().translation = pole_at.extend(0.0);
+        let mut was = app.world().get::<IkJoint>(knee).unwrap().angle;
+        for frame in 0..150 {
+            app.update();
+            let angle = app.world().get::<IkJoint>(knee).unwrap().angle;
+            assert!(
+                (angle - was).abs() <= IkSpeedLimit::DEFAULT.0 * dt * 1.001 + 1e-5,
+                "pole at {pole_at}, frame {frame}: the knee jumped from {was} to {angle}"
+            );
+            was = angle;
+        }
+        let (h, k, f) = (drawn(&app, hip), drawn(&app, knee), drawn(&app, foot));
+        assert_eq!(
+            side(h, f, k),
+            side(h, f, pole_at),
+            "pole at {pole_at}: the knee at {k} (hip {h}, foot {f})"
+        );
+        let status = common::status(&app, foot);
+        assert_eq!(status.state, IkState::Reached, "pole at {pole_at}: {status:?}");
+        // A feet goal met, on the new side, within its threshold of the drawn frame.
+        assert!(f.distance(Vec2::new(30.0, 20.0)) <= THRESHOLD + 1e-3);
+    }
+}
+
+/// The shoulder's "animation": its local rotation set each `Update`, as an
+/// `AnimationPlayer` sets it before the IK's frame.
+#[derive(Resource)]
+struct Animated {
+    joint: Entity,
+    rest: Quat,
+    frame: u32,
+}
+
+fn animate(mut animated: ResMut<Animated>, mut transforms: Query<&mut Transform>) {
+    animated.frame += 1;
+    let angle = 0.3 + 0.1 * (animated.frame as f32 * 0.1).sin();
+    if let Ok(mut t) = transforms.get_mut(animated.joint) {
+        t.rotation = Quat::from_rotation_z(angle) * animated.rest;
+    }
+}
+
+fn animated_angle(app: &App) -> f32 {
+    let animated = app.world().resource::<Animated>();
+    0.3 + 0.1 * (animated.frame as f32 * 0.1).sin()
+}
+
+/// The shoulder's local angle from its rest, as drawn.
+fn shown_angle(app: &App, joint: Entity, rest: Quat) -> f32 {
+    let r = app.world().get::<Transform>(joint).unwrap().rotation * rest.inverse();
+    2.0 * r.z.atan2(r.w)
+}
+
+#[test]
+fn an_ik_weight_blends_a_body_over_its_animated_pose_without_new_runs() {
+    let mut app = create_app();
+    let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
+    for &chain in figure.feet.iter().chain(&figure.hands[..1]) {
+        app.world_mut().entity_mut(chain).remove::<IkChain>();
+    }
+    let hand = figure.hands[1];
+    let target = Vec2::new(50.0, 170.0);
+    set_target(&mut app, hand, target);
+    let wrist = figure.wrists[1];
+    let elbow = app.world().get::<ChildOf>(wrist).unwrap().parent();
+    let shoulder = app.world().get::<ChildOf>(elbow).unwrap().parent();
+    let rest = Quat::from_rotation_z(PI);
+    app.insert_resource(Animated {
+        joint: shoulder,
+        rest,
+        frame: 0,
+    })
+    .add_systems(Update, animate);
+    run(&mut app, 120);
+    // Weight 1 (no component): the IK alone, the animation overridden.
+    assert!(drawn(&app, hand).distance(target) <= THRESHOLD + 1e-3);
+    assert_eq!(common::status(&app, hand).state, IkState::Reached);
+    let runs = common::status(&app, hand).runs;
+    for weight in [0.0, 0.5, 1.0] {
+        app.world_mut().entity_mut(hand).insert(IkWeight(weight));
+        run(&mut app, 60);
+        for frame in 0..30 {
+            app.update();
+            let ik = app.world().get::<IkJoint>(shoulder).unwrap().angle;
+            let animation = animated_angle(&app);
+            let shown = shown_angle(&app, shoulder, rest);
+            let wanted = animation + weight * (ik - animation);
+            assert!(
+                (shown - wanted).abs() < 1e-4,
+                "weight {weight}, frame {frame}: shown {shown}, animation {animation}, IK {ik}"
+            );
+        }
+        if weight == 1.0 {
+            assert!(drawn(&app, hand).distance(target) <= THRESHOLD + 1e-3);
+        }
+    }
+    // The animated rotation is a pose blended over, never a new rest: the run went on.
+    assert_eq!(common::status(&app, hand).runs, runs);
+    assert_eq!(common::status(&app, hand).state, IkState::Reached);
+}
+
+#[test]
+fn a_paused_body_holds_still_and_steps_when_asked() {
+    let mut app = create_app();
+    let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
+    set_target(&mut app, figure.feet[0], Vec2::new(-14.0, 0.0));
+    set_target(&mut app, figure.feet[1], Vec2::new(14.0, 0.0));
+    set_target(&mut app, figure.hands[0], Vec2::new(-40.0, 150.0));
+    set_target(&mut app, figure.hands[1], Vec2::new(40.0, 150.0));
+    run(&mut app, 120);
+    let hand = figure.hands[1];
+    assert_eq!(common::status(&app, hand).state, IkState::Reached);
+    app.world_mut().resource_mut::<IkControl>().paused = true;
+    let target = Vec2::new(60.0, 120.0);
+    set_target(&mut app, hand, target);
+    let held = drawn(&app, hand);
+    run(&mut app, 30);
+    assert_eq!(drawn(&app, hand), held, "paused, yet the hand moved");
+    assert_eq!(common::status(&app, hand).iterations, 0);
+    assert_eq!(common::status(&app, hand).state, IkState::Moving);
+    // One step: one iteration, spent at the next tick.
+    app.world_mut().resource_mut::<IkControl>().steps = 1;
+    run(&mut app, 30);
+    assert_eq!(common::status(&app, hand).iterations, 1);
+    assert_eq!(app.world().resource::<IkControl>().steps, 0);
+    app.world_mut().resource_mut::<IkControl>().paused = false;
+    run(&mut app, 120);
+    assert!(drawn(&app, hand).distance(target) <= THRESHOLD + 1e-3);
+    assert_eq!(common::status(&app, hand).state, IkState::Reached);
+}

@@ -12,7 +12,7 @@ use super::state::{IkChainShown, IkJointRest, IkJointShown, IkShape, IkWritten, 
 use crate::solver::wrap_angle;
 
 /// The angle of `rotation` about z, radians counter-clockwise.
-fn z_angle(rotation: Quat) -> f32 {
+pub(super) fn z_angle(rotation: Quat) -> f32 {
     2.0 * rotation.z.atan2(rotation.w)
 }
 

@@ -8,7 +8,7 @@ use bevy::prelude::*;
 
 use super::{IkBody, IkBodyChain, IkBodyRest, IkBodySolver, IkPriority, IkSlider};
 use crate::plugin::components::{IkChain, IkInvalid, IkJoint, IkTarget, mended_limits};
-use crate::plugin::goals::{IkAim, IkBend, IkSoftReach};
+use crate::plugin::goals::{IkAim, IkBend, IkSoftReach, IkWeight};
 use crate::plugin::measure::unlink_path;
 use crate::plugin::state::{IkChainShown, IkChainSolver, IkJointRest};
 use crate::solver::{self, BodyGoal, BodyJoint, GoalTarget, JointKind, Point};
@@ -78,6 +78,7 @@ type ChainItem = (
     Option<&'static crate::plugin::goals::IkSpeedLimit>,
     Option<&'static IkBend>,
     Option<&'static IkSoftReach>,
+    Option<Ref<'static, IkWeight>>,
 );
 
 /// Each chain linked to the nearest [`IkBody`] above it ([`IkBodyChain`]), or unlinked when
@@ -131,6 +132,10 @@ pub(super) struct BodyReader<'w, 's> {
 
 /// One joint's rest, as the body takes it: the stored rest, or the `Transform` now less the
 /// value its component says (a joint a chain had: that chain's rest rotation).
+///
+/// Once stored, a turning joint's rest rotation stays: a rotation someone else sets (an
+/// `AnimationPlayer`, game code) is the pose the IK is blended over by weight, as for a lone
+/// chain. A new translation (a slider's: a new rotation too) is a new rest.
 pub(super) fn rest_of(
     transform: &Transform,
     joint: Option<&IkJoint>,
@@ -139,12 +144,21 @@ pub(super) fn rest_of(
     chain_rest: Option<&IkJointRest>,
 ) -> (Quat, Vec3) {
     if let Some(rest) = body_rest {
-        let edited = rest
-            .written
-            .is_some_and(|(r, t)| r != transform.rotation || t != transform.translation);
-        if !edited {
+        let Some((rotation, translation)) = rest.written else {
+            return (rest.rotation, rest.translation);
+        };
+        let moved = translation != transform.translation;
+        let turned = slider.is_some() && rotation != transform.rotation;
+        if !moved && !turned {
             return (rest.rotation, rest.translation);
         }
+        return match slider {
+            Some(slider) => (
+                transform.rotation,
+                transform.translation - (slider.axis * finite(slider.position)).extend(0.0),
+            ),
+            None => (rest.rotation, transform.translation),
+        };
     }
     let mut rotation = chain_rest.map_or(transform.rotation, |r| r.rotation);
     let mut translation = transform.translation;
@@ -205,6 +219,15 @@ impl BodyReader<'_, '_> {
         Some(affine)
     }
 
+    /// Where a chain's target stands in the world, if it has one that can be read.
+    fn target(&self, ik: &IkChain) -> Option<Vec3> {
+        match ik.target {
+            IkTarget::Point(p) => Some(p.extend(0.0)),
+            IkTarget::Entity(e) => self.world(e).map(|w| Vec3::from(w.translation)),
+            IkTarget::None => None,
+        }
+    }
+
     fn is_joint(&self, e: Entity) -> bool {
         self.joints.contains(e)
     }
@@ -239,10 +262,22 @@ pub(super) struct Measured {
     pub(super) soft: Vec<Option<(usize, f64, f64)>>,
     pub(super) speeds: Vec<f64>,
     pub(super) constraints: bool,
+    /// Each joint's share of the IK over the animated pose: the largest [`IkWeight`] of the
+    /// chains that have it (1 without one). Not part of the shape: a new weight keeps the run.
+    pub(super) weights: Vec<f32>,
+    /// The side each chain's pole chose (+1, −1; 0 for none), which it keeps while the pole
+    /// is near the line from the limb's root to its target.
+    pub(super) bend_signs: Vec<f64>,
 }
 
-/// Measures the body at `root` with the chains `members`.
-pub(super) fn measure(root: Entity, members: &[Entity], reader: &BodyReader) -> Measured {
+/// Measures the body at `root` with the chains `members`; `previous` is the body as measured
+/// last (the sides its poles chose).
+pub(super) fn measure(
+    root: Entity,
+    members: &[Entity],
+    reader: &BodyReader,
+    previous: &Measured,
+) -> Measured {
     // Each chain's path of joints, end first, up to the body (or its max_joints).
     let mut paths: Vec<(Entity, Vec<Entity>, Option<Entity>)> = Vec::new();
     for &chain in members {
@@ -283,12 +318,7 @@ pub(super) fn measure(root: Entity, members: &[Entity], reader: &BodyReader) -> 
                 u64::from(ik.offset.y.to_bits()),
             ]);
             k.push(ik.max_joints.map_or(0, |m| u64::from(m.get())));
-            let target = match ik.target {
-                IkTarget::Point(p) => Some(p.extend(0.0)),
-                IkTarget::Entity(e) => reader.world(e).map(|w| Vec3::from(w.translation)),
-                IkTarget::None => None,
-            };
-            if let Some(t) = target.map(|t| inverse.transform_point3(t)) {
+            if let Some(t) = reader.target(ik).map(|t| inverse.transform_point3(t)) {
                 tie = [u64::from(t.x.to_bits()), u64::from(t.y.to_bits())];
             }
         }
@@ -386,11 +416,14 @@ pub(super) fn measure(root: Entity, members: &[Entity], reader: &BodyReader) -> 
         }
         body_joints.push(body_joint);
     }
-    // A limb's bend side (`IkBend::Clockwise` / `CounterClockwise`) holds the middle one of
-    // the joints its chain has alone (the elbow of shoulder, elbow, wrist; the knee of hip,
-    // knee) to that sign, in the body's frame.
+    // A limb's bend side holds the middle one of the joints its chain has alone (the elbow
+    // of shoulder, elbow, wrist; the knee of hip, knee) to that sign, in the body's frame; a
+    // pole gives the side of the line from the first of those joints to the target it lies
+    // on, as it stands now, keeping the last side while it is near that line.
+    let mut bend_signs = Vec::with_capacity(paths.len());
     for (chain, path, _) in &paths {
-        let Ok((.., Some(bend), _)) = reader.chains.get(*chain) else {
+        let Ok((ik, _, _, _, Some(bend), ..)) = reader.chains.get(*chain) else {
+            bend_signs.push(0.0);
             continue;
         };
         let own: Vec<usize> = path
@@ -406,13 +439,69 @@ pub(super) fn measure(root: Entity, members: &[Entity], reader: &BodyReader) -> 
             })
             .collect();
         if own.len() < 2 {
+            bend_signs.push(0.0);
             continue;
         }
+        let in_body = |p: Vec3| {
+            let p = inverse.transform_point3(p);
+            Point::new(f64::from(p.x), f64::from(p.y))
+        };
+        let was = previous
+            .chains
+            .iter()
+            .position(|c| c == chain)
+            .and_then(|c| previous.bend_signs.get(c).copied())
+            .unwrap_or(0.0);
+        let pole = match *bend {
+            IkBend::CounterClockwise | IkBend::Clockwise => None,
+            IkBend::TowardPoint(p) => Some(p.extend(0.0)),
+            IkBend::TowardEntity(e) => reader.world(e).map(|w| Vec3::from(w.translation)),
+        };
+        let sign = match (*bend, pole) {
+            (IkBend::CounterClockwise, _) => 1.0,
+            (IkBend::Clockwise, _) => -1.0,
+            (_, Some(pole)) => {
+                let base = reader.world(joints[own[0]]).map(|w| in_body(w.translation.into()));
+                match (base, reader.target(ik)) {
+                    (Some(base), Some(target)) => {
+                        solver::Bend::Toward(in_body(pole)).sign(base, in_body(target), was)
+                    }
+                    _ => was,
+                }
+            }
+            // A pole entity that is gone leaves the limb free.
+            (_, None) => 0.0,
+        };
+        bend_signs.push(sign);
         let limits = &mut body_joints[own[own.len() / 2]].limits;
-        match bend {
-            IkBend::CounterClockwise => limits.min = limits.min.max(0.0).min(limits.max),
-            IkBend::Clockwise => limits.max = limits.max.min(0.0).max(limits.min),
-            IkBend::TowardPoint(_) | IkBend::TowardEntity(_) => {}
+        if sign > 0.0 {
+            limits.min = limits.min.max(0.0).min(limits.max);
+        } else if sign < 0.0 {
+            limits.max = limits.max.min(0.0).max(limits.min);
+        }
+    }
+    // Each joint's weight: the largest of the chains' that have it.
+    let mut weights = vec![1.0f32; joints.len()];
+    let mut weighed = vec![false; joints.len()];
+    for (chain, path, _) in &paths {
+        let Ok((.., Some(weight))) = reader.chains.get(*chain) else {
+            continue;
+        };
+        let w = weight.0;
+        let w = if (0.0..=1.0).contains(&w) {
+            w
+        } else {
+            if weight.is_changed() {
+                warn!(
+                    "IK chain {chain} of a body: IkWeight = {w} is out of range 0 to 1; taking {}",
+                    if w.is_nan() { 1.0 } else { w.clamp(0.0, 1.0) }
+                );
+            }
+            if w.is_nan() { 1.0 } else { w.clamp(0.0, 1.0) }
+        };
+        for i in path.iter().filter_map(|&j| index(j)) {
+            weights[i] = if weighed[i] { weights[i].max(w) } else { w };
+            weighed[i] = true;
         }
     }
     let body = solver::Body {
@@ -424,7 +513,7 @@ pub(super) fn measure(root: Entity, members: &[Entity], reader: &BodyReader) -> 
     let mut soft = Vec::with_capacity(paths.len());
     for (chain, path, reached_root) in &paths {
         chains.push(*chain);
-        let Ok((ik, priority, aim, speed, _, soft_reach)) = reader.chains.get(*chain) else {
+        let Ok((ik, priority, aim, speed, _, soft_reach, _)) = reader.chains.get(*chain) else {
             goals.push(Err(IkInvalid::HierarchyBroken));
             soft.push(None);
             continue;
@@ -512,6 +601,8 @@ pub(super) fn measure(root: Entity, members: &[Entity], reader: &BodyReader) -> 
         soft,
         speeds,
         constraints,
+        weights,
+        bend_signs,
     }
 }
 
@@ -544,11 +635,17 @@ pub(super) fn written(rest: (Quat, Vec3), slider: Option<&IkSlider>, value: f64)
     }
 }
 
-/// A body joint's rest, to store on it.
-pub(super) fn rest_component(rest: (Quat, Vec3), written: Option<(Quat, Vec3)>) -> IkBodyRest {
+/// A body joint's rest, to store on it, with what the body wrote last and the animated
+/// angle it blended over.
+pub(super) fn rest_component(
+    rest: (Quat, Vec3),
+    written: Option<(Quat, Vec3)>,
+    base: f32,
+) -> IkBodyRest {
     IkBodyRest {
         rotation: rest.0,
         translation: rest.1,
         written,
+        base,
     }
 }

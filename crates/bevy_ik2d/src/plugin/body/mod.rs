@@ -12,13 +12,17 @@
 //!
 //! What a chain of a body takes from its components: its target and offset, `max_joints`,
 //! `settings.threshold` and `settings.constraints`, [`IkPriority`], [`IkAim`](super::IkAim) (its angle and
-//! threshold), [`IkSpeedLimit`](super::IkSpeedLimit), [`IkSoftReach`](super::IkSoftReach) and
-//! the side of an [`IkBend`](super::IkBend) (the middle one of the joints
-//! the chain has alone held to that sign), and each joint's limits, stiffness, preferred angle
-//! and `max_speed`. In each frame ([`IkSystems::Frame`](super::IkSystems::Frame)) the run goes on
+//! threshold), [`IkSpeedLimit`](super::IkSpeedLimit), [`IkSoftReach`](super::IkSoftReach),
+//! [`IkBend`](super::IkBend) (a side or a pole: the middle one of the joints the chain has
+//! alone is held to that side of the line from the first of them to the target) and
+//! [`IkWeight`](super::IkWeight) (a joint shares the largest weight of its chains), and each
+//! joint's limits, stiffness, preferred angle and `max_speed`; [`IkControl`](super::IkControl)
+//! pauses and steps a body as it does a lone chain. In each frame ([`IkSystems::Frame`](super::IkSystems::Frame)) the run goes on
 //! towards the goals as they stand then, the shown pose follows it under the speed limits, the
-//! joints' `Transform`s are written and each chain's [`IkStatus`](super::IkStatus) is measured on the pose
-//! shown; [`IkRunEnded`](super::IkRunEnded) is sent as for a lone chain.
+//! joints' `Transform`s are written (over the animated pose by weight: a rotation someone else
+//! set on a turning joint is the animation's, a new translation a new rest) and each chain's
+//! [`IkStatus`](super::IkStatus) is measured on the IK's pose shown (the drawn one at weight 1);
+//! [`IkRunEnded`](super::IkRunEnded) is sent as for a lone chain.
 
 use bevy::prelude::*;
 
@@ -178,8 +182,11 @@ pub struct IkBodyChains(Vec<Entity>);
 pub(super) struct IkBodyRest {
     rotation: Quat,
     translation: Vec3,
-    /// The `Transform` the body last wrote (another one is a game's edit: a new rest).
+    /// The `Transform` the body last wrote: another translation is a game's edit (a new
+    /// rest), another rotation of a turning joint the animation's pose.
     written: Option<(Quat, Vec3)>,
+    /// The animated pose's angle from rest that the IK was blended over last (radians).
+    base: f32,
 }
 
 /// A body's solver state, on its [`IkBody`] entity.
@@ -320,5 +327,11 @@ pub(super) fn plugin(
         .add_observer(build::note::<Insert, ChildOf>)
         .add_observer(build::note::<Remove, ChildOf>)
         .add_observer(build::give_back)
-        .add_systems(schedule, solve::solve_bodies.in_set(IkSystems::Solve));
+        .add_systems(
+            schedule,
+            solve::solve_bodies
+                .in_set(IkSystems::Solve)
+                // Before the lone chains spend the steps a pause allows.
+                .before(super::iterate::solve_chains),
+        );
 }

@@ -9,7 +9,9 @@ use super::{IkBody, IkBodyChains, IkBodyRest, IkBodySolver, IkSlider};
 use crate::plugin::components::{
     IkGoal, IkInvalid, IkJoint, IkRunEnded, IkState, IkStatus, IkTarget,
 };
+use crate::plugin::display::{blended, z_angle};
 use crate::plugin::goals::IkAimDirection;
+use crate::plugin::resources::IkControl;
 use crate::plugin::state::{IkJointRest, IkJointShown};
 use crate::solver::{self, EndReason, GoalTarget, MAX_COORDINATE, Point, RunStatus};
 
@@ -37,7 +39,7 @@ fn refresh(
     reader: &BodyReader,
     solver: &mut IkBodySolver,
 ) -> bool {
-    let shape = build::measure(root, members, reader);
+    let shape = build::measure(root, members, reader, &solver.shape);
     if !shape.same_shape(&solver.shape) {
         let old: Vec<Entity> = std::mem::take(&mut solver.shape.joints);
         solver
@@ -53,12 +55,14 @@ fn refresh(
             commands
                 .entity(joint)
                 .try_remove::<(IkJointShown, IkJointRest)>()
-                .try_insert(build::rest_component(rest, None));
+                .try_insert(build::rest_component(rest, None, 0.0));
         }
         // What the components hold now (before the limits): the next write puts the held
-        // values there, and nothing reads the difference as a game's edit.
+        // values there, and nothing reads the difference as a game's edit. The shown pose
+        // stays where it stands and moves within the limits at the joints' speeds (a limb
+        // whose pole took it to the other side crosses over, it does not snap).
         solver.written = shape.values.iter().map(|&v| v as f32).collect();
-        solver.shown.clone_from(&values);
+        solver.shown.clone_from(&shape.values);
         solver.solved = values;
         solver.shape = shape;
         solver.settings = solver::BodySettings {
@@ -69,6 +73,9 @@ fn refresh(
         solver.goal_chain.clear();
         return true;
     }
+    // What is not the shape: the weights, and the sides the poles chose.
+    solver.shape.weights = shape.weights;
+    solver.shape.bend_signs = shape.bend_signs;
     // A value a game wrote since the body's last write: taken as where the joint stands.
     let mut edited = false;
     for (i, &now) in shape.values.iter().enumerate() {
@@ -264,24 +271,34 @@ fn advance(solver: &mut IkBodySolver, reshaped: bool, moved: Option<Moved>, budg
         }
         started = true;
     }
-    if run.status() == Some(RunStatus::Moving) {
-        run.advance(&shape.body, goals, solved, settings, budget.max(1));
+    if budget > 0 && run.status() == Some(RunStatus::Moving) {
+        run.advance(&shape.body, goals, solved, settings, budget);
     }
     started
 }
 
-/// Each tick: every body measured, its goals read, and its run taken on.
+/// The iterations a body may run now: its own budget, or while [`IkControl`] pauses, the
+/// steps it allows (none in a frame).
+fn budget(body: &IkBody, control: &IkControl, steps: u32) -> u32 {
+    let own = body.iterations_per_tick.max(1);
+    if control.paused { own.min(steps) } else { own }
+}
+
+/// Each tick: every body measured, its goals read, and its run taken on (while paused, by
+/// the steps [`IkControl`] allows, which the lone chains then spend too).
 pub(super) fn solve_bodies(
     mut commands: Commands,
+    control: Res<IkControl>,
     mut bodies: Query<(Entity, &IkBody, &IkBodyChains, Option<&mut IkBodySolver>)>,
     reader: BodyReader,
     mut statuses: Query<&mut IkStatus>,
 ) {
     for (root, body, members, solver) in &mut bodies {
+        let budget = budget(body, &control, control.steps);
         take_on(
             &mut commands,
             (root, body, members, solver),
-            &reader,
+            (&reader, budget),
             &mut statuses,
             |_, _| {},
         );
@@ -300,8 +317,8 @@ type BodyItem<'a> = (
 /// taken on; then `then` (the frame's follow); a new solver inserted on the body.
 fn take_on(
     commands: &mut Commands,
-    (root, body, members, solver): BodyItem,
-    reader: &BodyReader,
+    (root, _, members, solver): BodyItem,
+    (reader, budget): (&BodyReader, u32),
     statuses: &mut Query<&mut IkStatus>,
     then: impl FnOnce(&mut IkBodySolver, &mut Query<&mut IkStatus>),
 ) {
@@ -312,7 +329,7 @@ fn take_on(
     };
     let reshaped = refresh(commands, root, members.collection(), reader, solver);
     let moved = read_goals(root, reader, solver);
-    if advance(solver, reshaped, moved, body.iterations_per_tick) {
+    if advance(solver, reshaped, moved, budget) {
         count_runs(solver, statuses);
     }
     then(solver, statuses);
@@ -335,17 +352,18 @@ fn count_runs(solver: &IkBodySolver, statuses: &mut Query<&mut IkStatus>) {
 /// every chain's status measured on the pose shown.
 pub(super) fn show_bodies(
     mut commands: Commands,
-    time: Res<Time>,
+    (time, control): (Res<Time>, Res<IkControl>),
     mut bodies: Query<(Entity, &IkBody, &IkBodyChains, Option<&mut IkBodySolver>)>,
     reader: BodyReader,
     mut statuses: Query<&mut IkStatus>,
 ) {
     let dt = time.delta_secs_f64();
     for item in &mut bodies {
+        let budget = budget(item.1, &control, 0);
         take_on(
             &mut commands,
             item,
-            &reader,
+            (&reader, budget),
             &mut statuses,
             |solver, statuses| {
                 let held = follow(solver, dt);
@@ -369,7 +387,30 @@ fn follow(solver: &mut IkBodySolver, dt: f64) -> bool {
     } = solver;
     moves.clear();
     moves.extend(shape.speeds.iter().map(|s| s * dt));
-    follower.follow(&shape.body, goals, shown, run.best(), moves)
+    let best = run.best();
+    // A joint outside its limits (a limb whose bend side just changed) crosses over along a
+    // straight line in joint space, every joint arriving at once: no pose on the way can
+    // keep the goals it met on the wrong side.
+    let outside = shape.constraints
+        && shown
+            .iter()
+            .zip(&shape.body.joints)
+            .any(|(&v, joint)| !joint.limits.contains(v));
+    if outside && best.len() == shown.len() {
+        let share = shown
+            .iter()
+            .zip(best)
+            .zip(moves.iter())
+            .fold(1.0f64, |share, ((&from, &to), &most)| {
+                let way = (to - from).abs();
+                if way > most { share.min(most / way) } else { share }
+            });
+        for (v, &to) in shown.iter_mut().zip(best) {
+            *v += (to - *v) * share;
+        }
+        return share < 1.0;
+    }
+    follower.follow(&shape.body, goals, shown, best, moves)
 }
 
 /// Every chain's status from the pose shown (`held`: a speed held it short of the
@@ -468,13 +509,24 @@ pub(super) fn write_bodies(
             };
             let value = solver.shown[i];
             let rest_pose = solver.shape.rests[i];
-            let (rotation, translation) = build::written(rest_pose, slider.as_deref(), value);
+            let weight = solver.shape.weights.get(i).copied().unwrap_or(1.0);
+            // The animated pose: the rotation found, where it is not the one written last.
+            let base = match rest.as_deref() {
+                Some(r) if r.written.is_some_and(|(w, _)| w == transform.rotation) => r.base,
+                _ => z_angle(transform.rotation * rest_pose.0.inverse()),
+            };
+            let (rotation, translation) = match slider {
+                None if weight < 1.0 => {
+                    build::written(rest_pose, None, blended(base, value, weight))
+                }
+                _ => build::written(rest_pose, slider.as_deref(), value),
+            };
             if transform.rotation != rotation || transform.translation != translation {
                 transform.rotation = rotation;
                 transform.translation = translation;
             }
             if let Some(mut rest) = rest {
-                let next = build::rest_component(rest_pose, Some((rotation, translation)));
+                let next = build::rest_component(rest_pose, Some((rotation, translation)), base);
                 rest.set_if_neq(next);
             }
             let v = value as f32;
