@@ -725,13 +725,27 @@ fn a_pole_chooses_the_knees_side_inside_a_body_and_it_crosses_over_at_speed() {
     app.world_mut().get_mut::<IkJoint>(knee).unwrap().max = 2.4;
     set_target(&mut app, figure.feet[0], Vec2::new(-14.0, 0.0));
     set_target(&mut app, foot, Vec2::new(30.0, 20.0));
-    let pole = app.world_mut().spawn(Transform::from_xyz(100.0, 60.0, 0.0)).id();
+    let pole = app
+        .world_mut()
+        .spawn(Transform::from_xyz(100.0, 60.0, 0.0))
+        .id();
     app.world_mut()
         .entity_mut(foot)
         .insert(IkBend::TowardEntity(pole));
-    let dt = app.world().resource::<Time<Fixed>>().timestep().as_secs_f32();
-    for pole_at in [Vec2::new(100.0, 60.0), Vec2::new(-60.0, 60.0), Vec2::new(90.0, 40.0)] {
-        app.world_mut().get_mut::<Transform>(pole).unwrap().translation = pole_at.extend(0.0);
+    let dt = app
+        .world()
+        .resource::<Time<Fixed>>()
+        .timestep()
+        .as_secs_f32();
+    for pole_at in [
+        Vec2::new(100.0, 60.0),
+        Vec2::new(-60.0, 60.0),
+        Vec2::new(90.0, 40.0),
+    ] {
+        app.world_mut()
+            .get_mut::<Transform>(pole)
+            .unwrap()
+            .translation = pole_at.extend(0.0);
         let mut was = app.world().get::<IkJoint>(knee).unwrap().angle;
         for frame in 0..150 {
             app.update();
@@ -749,7 +763,11 @@ fn a_pole_chooses_the_knees_side_inside_a_body_and_it_crosses_over_at_speed() {
             "pole at {pole_at}: the knee at {k} (hip {h}, foot {f})"
         );
         let status = common::status(&app, foot);
-        assert_eq!(status.state, IkState::Reached, "pole at {pole_at}: {status:?}");
+        assert_eq!(
+            status.state,
+            IkState::Reached,
+            "pole at {pole_at}: {status:?}"
+        );
         // A feet goal met, on the new side, within its threshold of the drawn frame.
         assert!(f.distance(Vec2::new(30.0, 20.0)) <= THRESHOLD + 1e-3);
     }

@@ -1,17 +1,22 @@
-//! A character built from four chains on one body: a sword arm whose hand reaches towards
-//! the cursor with the blade pointing at it (`IkAim`), a free arm reaching for a ball
-//! circling beside the body, and two legs whose knees bend forward (`IkBend`) while the
-//! feet step on the ground. The body turns around (`scale.x = -1`) when the cursor passes
-//! it; every chain mirrors with it, limits, knees and sword alike.
+//! A character as one body (`IkBody`): five chains on a pelvis that slides, a stiff spine,
+//! two arms and two legs, solved together by priority (`IkPriority`).
 //!
-//! The body is animated by Bevy's `AnimationPlayer`: a clip swings both arms as it walks
-//! and bobs the head as it breathes. The arms' IK sits on top of the clip by its weight
-//! (`IkWeight`): **W** fades it between 1 (the hands reach) and 0 (the clip alone).
-//! **G** turns the IK's debug gizmos on and off.
+//! - level 0: the feet, stepping as it walks, planted while it crouches;
+//! - level 1: the hips, while crouching (**C**): a goal on the pelvis (`IkSlider`), which
+//!   lowers with the feet where they stand;
+//! - level 2: the main hand on a two-handed sword, reaching towards the cursor with the
+//!   blade pointing at it (`IkAim`); **R** reaches for the apple on the branch instead,
+//!   beyond what the arm reaches alone, so the spine leans (the blade free);
+//! - level 3: the off hand on the sword's handle, which the main hand carries.
 //!
-//! `cargo run --release --example character`
+//! The body turns around (`scale.x = -1`) when the cursor passes it; every chain mirrors with
+//! it. Bevy's `AnimationPlayer` swings the arms as it walks; the arms' IK sits on top of the
+//! clip by its weight (`IkWeight`): **W** fades it between 1 (the hands on the sword) and 0
+//! (the clip alone). **G** turns the IK's debug gizmos on and off.
+//!
+//! `cargo run --release -p bevy_ik2d --example character`
 
-use std::f32::consts::TAU;
+use std::f32::consts::{FRAC_PI_2, PI, TAU};
 
 use bevy::animation::{AnimatedBy, AnimationTargetId, animated_field};
 use bevy::prelude::*;
@@ -34,115 +39,118 @@ fn main() {
                 ..default()
             },
         )
-        .init_resource::<ArmWeight>()
+        .init_resource::<Pose>()
         .add_systems(Startup, spawn_character)
         .add_systems(
             Update,
-            (
-                follow_cursor,
-                face_cursor,
-                walk,
-                circle_ball,
-                fade_arm_weight,
-                toggle_gizmos,
-            )
-                .chain(),
+            (keys, face_cursor, walk, reach, crouch, fade_arm_weight).chain(),
         )
         .add_systems(EguiPrimaryContextPass, show_status)
         .run();
 }
 
-/// The arms' IK weight, fading towards `wanted` (W flips it) at [`FADE_PER_SECOND`].
+/// What the keys asked for, and the arms' IK weight fading towards `weight_wanted`.
 #[derive(Resource)]
-struct ArmWeight {
-    wanted: f32,
-    now: f32,
+struct Pose {
+    crouching: bool,
+    reaching_high: bool,
+    weight_wanted: f32,
+    weight: f32,
 }
 
-impl Default for ArmWeight {
+impl Default for Pose {
     fn default() -> Self {
         Self {
-            wanted: 1.0,
-            now: 1.0,
+            crouching: false,
+            reaching_high: false,
+            weight_wanted: 1.0,
+            weight: 1.0,
         }
     }
 }
 
 const FADE_PER_SECOND: f32 = 1.5;
-
-/// The arms' chains: the ones the weight fades.
-#[derive(Component)]
-struct ArmChain;
-
 /// Seconds a walking cycle takes (a step of each leg; the arms swing once).
 const CYCLE: f32 = TAU / 3.0;
-
-#[derive(Component)]
-struct Body;
-
-#[derive(Component)]
-struct Ball;
-
-/// The sword arm's chain: it reaches towards the cursor and points its blade at it.
-#[derive(Component)]
-struct SwordArm {
-    shoulder: Vec2,
-}
-
-/// A leg's chain and the hip it hangs from (in the body's frame), its step's phase.
-#[derive(Component)]
-struct Leg {
-    hip: Vec2,
-    phase: f32,
-}
+const GROUND: f32 = -265.0;
+/// The hips' height over the ground at rest, and while crouching.
+const HIPS: f32 = 180.0;
+const CROUCHED: f32 = 115.0;
+/// The top of the spine (the shoulders) above the hips.
+const SHOULDERS: f32 = 120.0;
+/// The apple R reaches for, in the body's frame (facing +x): forward and well above the
+/// shoulders, beyond the arm's 136.
+const APPLE: Vec2 = Vec2::new(110.0, 375.0);
 
 const SKIN: Color = Color::srgb(0.93, 0.76, 0.62);
 const SHIRT: Color = Color::srgb(0.25, 0.45, 0.8);
 const TROUSERS: Color = Color::srgb(0.3, 0.3, 0.38);
 const STEEL: Color = Color::srgb(0.85, 0.87, 0.92);
-const GROUND: f32 = -265.0;
 
-/// A chain of links hanging from `at` (in `parent`'s frame), each `(length, limits in
-/// degrees counter-clockwise, colour)`, the last carrying `chain`; returns the last joint.
-fn spawn_limb(
-    commands: &mut Commands,
-    parent: Entity,
-    at: Vec2,
-    links: &[(f32, (f32, f32), Color)],
-    chain: IkChain,
-    name: &str,
-) -> Entity {
-    let body = parent;
-    let (mut parent, mut at) = (parent, at);
-    for (i, &(length, (min, max), colour)) in links.iter().enumerate() {
-        // Each joint named, and a target of the body's animation player by that name.
-        let joint_name = Name::new(format!("{name} {i}"));
-        parent = commands
-            .spawn((
-                AnimationTargetId::from_name(&joint_name),
-                AnimatedBy(body),
-                joint_name,
-                IkJoint::new().with_limits_deg(min, max),
-                Transform::from_translation(at.extend(0.1)),
-                Visibility::default(),
-                ChildOf(parent),
-                children![(
-                    Sprite::from_color(colour, Vec2::new(24.0, length)),
-                    Transform::from_xyz(0.0, -length / 2.0, 0.0),
-                )],
-            ))
-            .id();
-        at = Vec2::new(0.0, -length);
-    }
-    commands
-        .entity(parent)
-        .insert((Limb(name.to_owned()), chain.with_offset(at)));
-    parent
+/// The body's root: its `Transform` is the body's frame (on the ground, facing ±x).
+#[derive(Component)]
+struct Body;
+
+/// The pelvis, which slides; it carries the hips' chain while crouching.
+#[derive(Component)]
+struct Pelvis;
+
+/// The main hand's chain; the arms' chains (which the weight fades).
+#[derive(Component)]
+struct MainHand;
+
+#[derive(Component)]
+struct ArmChain;
+
+#[derive(Component)]
+struct Apple;
+
+/// A leg's chain: its hip's x in the body's frame and its step's phase.
+#[derive(Component)]
+struct Leg {
+    x: f32,
+    phase: f32,
 }
 
-/// A limb's name, on its chain's entity.
+/// A chain's name in the panel.
 #[derive(Component)]
-struct Limb(String);
+struct Limb(&'static str);
+
+/// Within a tenth of a pixel: the default (a thousandth) asks more of five goals at once
+/// than a screen shows.
+fn chain(target: IkTarget) -> IkChain {
+    IkChain::new(target).with_settings(IkSettings {
+        threshold: 0.1,
+        ..IkSettings::default()
+    })
+}
+
+/// A joint at `at` in `parent`'s frame, turned `rotation` at rest, with the sprite along its
+/// link (+y, `length` long); `name` makes it a target of the body's animation player.
+fn joint(
+    commands: &mut Commands,
+    (parent, body): (Entity, Entity),
+    (at, rotation): (Vec2, f32),
+    joint: IkJoint,
+    (length, colour): (f32, Color),
+    name: Option<&str>,
+) -> Entity {
+    let mut entity = commands.spawn((
+        joint,
+        Transform::from_translation(at.extend(0.1)).with_rotation(Quat::from_rotation_z(rotation)),
+        Visibility::default(),
+        ChildOf(parent),
+        children![(
+            Sprite::from_color(colour, Vec2::new(22.0, length)),
+            Transform::from_xyz(0.0, length / 2.0, 0.0),
+        )],
+    ));
+    if let Some(name) = name {
+        let name = Name::new(name.to_owned());
+        entity.insert((AnimationTargetId::from_name(&name), AnimatedBy(body), name));
+    }
+    entity.id()
+}
 
 /// A rotation curve over one walking cycle: `angle(phase)` radians about z, sampled.
 fn swing(angle: impl Fn(f32) -> f32) -> UnevenSampleAutoCurve<Quat> {
@@ -153,8 +161,8 @@ fn swing(angle: impl Fn(f32) -> f32) -> UnevenSampleAutoCurve<Quat> {
     UnevenSampleAutoCurve::new(times.zip(values)).expect("a curve of ordered samples")
 }
 
-/// The body's clip: the arms swing against each other as it walks (upper arms ±0.45 rad,
-/// elbows bending with them), and the head bobs as it breathes.
+/// The body's clip: the arms swing against each other as it walks (shoulders ±0.45 rad
+/// about hanging down, elbows bending with them).
 fn walking_clip() -> AnimationClip {
     let mut clip = AnimationClip::default();
     let mut rotate = |joint: &str, curve| {
@@ -163,24 +171,10 @@ fn walking_clip() -> AnimationClip {
             AnimatableCurve::new(animated_field!(Transform::rotation), curve),
         );
     };
-    rotate("sword arm 0", swing(|p| -0.45 * p.sin()));
-    rotate("sword arm 1", swing(|p| 0.45 + 0.25 * p.sin()));
-    rotate("free arm 0", swing(|p| 0.45 * p.sin()));
-    rotate("free arm 1", swing(|p| -0.45 + 0.25 * p.sin()));
-    let bob = (0..=16).map(|k| {
-        let p = TAU * k as f32 / 16.0;
-        (
-            CYCLE * k as f32 / 16.0,
-            Vec3::new(10.0, 150.0 + 4.0 * (2.0 * p).sin(), 0.0),
-        )
-    });
-    clip.add_curve_to_target(
-        AnimationTargetId::from_name(&Name::new("head")),
-        AnimatableCurve::new(
-            animated_field!(Transform::translation),
-            UnevenSampleAutoCurve::new(bob).expect("a curve of ordered samples"),
-        ),
-    );
+    rotate("main shoulder", swing(|p| PI - 0.45 * p.sin()));
+    rotate("main elbow", swing(|p| 0.45 + 0.25 * p.sin()));
+    rotate("off shoulder", swing(|p| PI + 0.45 * p.sin()));
+    rotate("off elbow", swing(|p| 0.45 - 0.25 * p.sin()));
     clip
 }
 
@@ -197,88 +191,166 @@ fn spawn_character(
         Sprite::from_color(Color::srgb(0.2, 0.28, 0.2), Vec2::new(2000.0, 12.0)),
         Transform::from_xyz(0.0, GROUND - 6.0, -1.0),
     ));
+    // The branch and its apple, where R reaches (placed by `reach`).
+    commands.spawn((
+        Apple,
+        Sprite::from_color(Color::srgb(0.85, 0.15, 0.1), Vec2::splat(24.0)),
+        Transform::from_xyz(APPLE.x, GROUND + APPLE.y, 0.5),
+        children![(
+            Sprite::from_color(Color::srgb(0.45, 0.3, 0.2), Vec2::new(260.0, 10.0)),
+            Transform::from_xyz(60.0, 20.0, -0.1),
+        )],
+    ));
     let body = commands
         .spawn((
             Body,
-            Sprite::from_color(SHIRT, Vec2::new(120.0, 200.0)),
-            Transform::default(),
+            IkBody::default(),
+            Transform::from_xyz(0.0, GROUND, 0.0),
+            Visibility::default(),
             player,
             AnimationGraphHandle(graphs.add(graph)),
         ))
         .id();
-    let head = Name::new("head");
-    commands.spawn((
-        AnimationTargetId::from_name(&head),
-        AnimatedBy(body),
-        head,
-        Sprite::from_color(SKIN, Vec2::new(80.0, 90.0)),
-        Transform::from_xyz(10.0, 150.0, 0.0),
-        ChildOf(body),
-    ));
-    let ball = commands
+    // Hips that may drop 120, stiff: they lower only when asked or needed.
+    let pelvis = commands
         .spawn((
-            Ball,
-            Sprite::from_color(Color::srgb(1.0, 0.8, 0.1), Vec2::splat(26.0)),
-            Transform::from_xyz(-250.0, 0.0, 1.0),
+            Pelvis,
+            IkSlider::new(Vec2::Y)
+                .with_limits(-120.0, 10.0)
+                .with_stiffness(2.0),
+            Transform::from_xyz(0.0, HIPS, 0.0),
+            Visibility::default(),
+            ChildOf(body),
+            children![(
+                Sprite::from_color(TROUSERS, Vec2::new(70.0, 26.0)),
+                Transform::default()
+            )],
         ))
         .id();
-    // The sword arm: upper arm, forearm, hand; the hand's end is the grip, and the last
-    // link (wrist to grip) points where the blade does.
-    let shoulder = Vec2::new(60.0, 85.0);
-    let hand = spawn_limb(
+    // A stiff spine of two joints: it leans only as far as the arms cannot reach alone.
+    let stiff = IkJoint::new()
+        .with_limits(-0.5, 0.5)
+        .with_preferred(0.0, 1.0);
+    let half = SHOULDERS / 2.0;
+    let lower = joint(
         &mut commands,
-        body,
-        shoulder,
-        &[
-            (100.0, (-170.0, 170.0), SHIRT),
-            (90.0, (0.0, 150.0), SKIN),
-            (30.0, (-70.0, 70.0), SKIN),
-        ],
-        IkChain::to_point(Vec2::new(200.0, 60.0)),
-        "sword arm",
+        (pelvis, body),
+        (Vec2::ZERO, 0.0),
+        stiff,
+        (half, SHIRT),
+        None,
     );
-    commands
-        .entity(hand)
-        .insert((SwordArm { shoulder }, ArmChain, IkAim::angle(0.0)));
+    let upper = joint(
+        &mut commands,
+        (lower, body),
+        (Vec2::new(0.0, half), 0.0),
+        stiff,
+        (half, SHIRT),
+        None,
+    );
     commands.spawn((
-        Sprite::from_color(STEEL, Vec2::new(8.0, 150.0)),
-        Transform::from_xyz(0.0, -30.0 - 75.0, 0.2),
-        ChildOf(hand),
+        Sprite::from_color(SKIN, Vec2::new(54.0, 60.0)),
+        Transform::from_xyz(6.0, half + 35.0, 0.2),
+        ChildOf(upper),
     ));
-    let free_hand = spawn_limb(
-        &mut commands,
-        body,
-        Vec2::new(-60.0, 85.0),
-        &[
-            (100.0, (-170.0, 170.0), SHIRT),
-            (90.0, (-150.0, 0.0), SKIN),
-            (30.0, (-60.0, 60.0), SKIN),
-        ],
-        IkChain::following(ball),
-        "free arm",
-    );
-    commands.entity(free_hand).insert(ArmChain);
-    // The legs: the knees bend forward, which facing +x is clockwise (the knee to the left
-    // of hip → foot, looking down the leg), in the body's frame: a turned body turns them.
-    for (x, phase, name) in [
-        (-25.0, 0.0, "back leg"),
-        (25.0, std::f32::consts::PI, "front leg"),
-    ] {
-        let hip = Vec2::new(x, -95.0);
-        let foot = spawn_limb(
+    // Two arms from the top of the spine: shoulder, elbow (bends one way), wrist.
+    let mut hands = Vec::new();
+    for (name, level) in [("main", 2), ("off", 3)] {
+        let shoulder = joint(
             &mut commands,
-            body,
-            hip,
-            &[
-                (90.0, (-100.0, 100.0), TROUSERS),
-                (90.0, (-150.0, 150.0), TROUSERS),
-            ],
-            IkChain::to_point(Vec2::new(x, GROUND)),
-            name,
+            (upper, body),
+            (Vec2::new(0.0, half), PI),
+            IkJoint::new().with_limits(-2.6, 2.6),
+            (60.0, SHIRT),
+            Some(&format!("{name} shoulder")),
         );
-        commands
-            .entity(foot)
-            .insert((Leg { hip, phase }, IkBend::Clockwise));
+        let elbow = joint(
+            &mut commands,
+            (shoulder, body),
+            (Vec2::new(0.0, 60.0), 0.0),
+            IkJoint::new().with_limits(0.0, 2.6),
+            (56.0, SKIN),
+            Some(&format!("{name} elbow")),
+        );
+        let wrist = joint(
+            &mut commands,
+            (elbow, body),
+            (Vec2::new(0.0, 56.0), 0.0),
+            IkJoint::new().with_limits(-0.8, 0.8),
+            (20.0, SKIN),
+            None,
+        );
+        let hand = commands
+            .spawn((
+                Limb(if level == 2 { "main hand" } else { "off hand" }),
+                ArmChain,
+                chain(IkTarget::None),
+                IkPriority::level(level),
+                Transform::from_xyz(0.0, 20.0, 0.0),
+                ChildOf(wrist),
+            ))
+            .id();
+        hands.push((hand, wrist));
+    }
+    // The sword, held across the main hand: the blade along the hand's +x, the handle
+    // behind it, where the off hand takes it 22 below the main hand.
+    let (main, main_wrist) = hands[0];
+    commands
+        .entity(main)
+        .insert((MainHand, IkAim::angle(0.0).with_threshold(0.02)));
+    let sword = commands
+        .spawn((
+            Transform::from_xyz(0.0, 20.0, 0.35),
+            Visibility::default(),
+            ChildOf(main_wrist),
+            children![
+                (
+                    Sprite::from_color(Color::srgb(0.45, 0.3, 0.2), Vec2::new(56.0, 10.0)),
+                    Transform::from_xyz(-18.0, 0.0, 0.0),
+                ),
+                (
+                    Sprite::from_color(STEEL, Vec2::new(200.0, 12.0)),
+                    Transform::from_xyz(110.0, 0.0, 0.0),
+                ),
+            ],
+        ))
+        .id();
+    let grip = commands
+        .spawn((Transform::from_xyz(-22.0, 0.0, 0.0), ChildOf(sword)))
+        .id();
+    let (off, _) = hands[1];
+    commands.entity(off).insert(chain(IkTarget::Entity(grip)));
+    // Two legs from the pelvis: hip, knee (bends forward), foot on the ground.
+    for (name, x, phase) in [("back foot", -24.0, 0.0), ("front foot", 24.0, PI)] {
+        let hip = joint(
+            &mut commands,
+            (pelvis, body),
+            (Vec2::new(x, 0.0), PI),
+            IkJoint::new().with_limits(-1.4, 1.4),
+            (90.0, TROUSERS),
+            None,
+        );
+        let knee = joint(
+            &mut commands,
+            (hip, body),
+            (Vec2::new(0.0, 90.0), 0.0),
+            IkJoint::new().with_limits(-2.4, 0.0),
+            (90.0, TROUSERS),
+            None,
+        );
+        commands.spawn((
+            Limb(name),
+            Leg { x, phase },
+            chain(IkTarget::Point(Vec2::new(x, GROUND))),
+            IkPriority::level(0),
+            Transform::from_xyz(0.0, 90.0, 0.0),
+            Visibility::default(),
+            ChildOf(knee),
+            children![(
+                Sprite::from_color(TROUSERS, Vec2::new(26.0, 12.0)),
+                Transform::from_xyz(0.0, 0.0, 0.0),
+            )],
+        ));
     }
 }
 
@@ -289,39 +361,44 @@ fn cursor_world(window: &Window, camera: (&Camera, &GlobalTransform)) -> Option<
         .and_then(|c| camera.viewport_to_world_2d(view, c).ok())
 }
 
-/// The sword hand reaches for the cursor (within most of the arm's reach of the shoulder)
-/// and the blade points at it.
-fn follow_cursor(
-    window: Single<&Window, With<PrimaryWindow>>,
-    camera: Single<(&Camera, &GlobalTransform)>,
-    body: Single<&GlobalTransform, With<Body>>,
-    mut arm: Single<(&mut IkChain, &mut IkAim, &SwordArm)>,
+/// C crouches, R reaches high (one or the other, or neither: walking), W flips the arms'
+/// wanted weight, G the gizmos.
+fn keys(
+    keys: Res<ButtonInput<KeyCode>>,
+    mut pose: ResMut<Pose>,
+    mut store: ResMut<GizmoConfigStore>,
 ) {
-    let Some(cursor) = cursor_world(&window, *camera) else {
-        return;
-    };
-    let shoulder = body.transform_point(arm.2.shoulder.extend(0.0)).truncate();
-    let towards = cursor - shoulder;
-    let reach = towards.length().min(150.0);
-    let grip = shoulder + towards.normalize_or(Vec2::X) * reach;
-    let (chain, aim, _) = &mut *arm;
-    chain.set_if_neq(IkChain {
-        target: IkTarget::Point(grip),
-        ..chain.clone()
-    });
-    aim.set_if_neq(IkAim::angle(towards.to_angle()));
+    if keys.just_pressed(KeyCode::KeyC) {
+        pose.crouching = !pose.crouching;
+        pose.reaching_high = false;
+    }
+    if keys.just_pressed(KeyCode::KeyR) {
+        pose.reaching_high = !pose.reaching_high;
+        pose.crouching = false;
+    }
+    if keys.just_pressed(KeyCode::KeyW) {
+        pose.weight_wanted = 1.0 - pose.weight_wanted;
+    }
+    if keys.just_pressed(KeyCode::KeyG) {
+        let (config, _) = store.config_mut::<IkGizmos>();
+        config.enabled = !config.enabled;
+    }
 }
 
-/// The body faces the cursor: `scale.x = -1` once the cursor is behind it.
+/// The body faces the cursor: `scale.x = -1` once the cursor is behind it (not while it
+/// reaches for the apple).
 fn face_cursor(
     window: Single<&Window, With<PrimaryWindow>>,
     camera: Single<(&Camera, &GlobalTransform)>,
+    pose: Res<Pose>,
     mut body: Single<&mut Transform, With<Body>>,
 ) {
     let Some(cursor) = cursor_world(&window, *camera) else {
         return;
     };
-    let facing = if cursor.x < body.translation.x - 20.0 {
+    let facing = if pose.reaching_high {
+        1.0
+    } else if cursor.x < body.translation.x - 20.0 {
         -1.0
     } else if cursor.x > body.translation.x + 20.0 {
         1.0
@@ -333,46 +410,134 @@ fn face_cursor(
     }
 }
 
-/// The body bobs and drifts; each foot steps on the ground below its hip, half a step out
-/// of phase with the other.
+/// The body drifts to and fro and each foot steps on the ground below its hip, half a step
+/// out of phase with the other; crouching or reaching high, it stands, its feet where they
+/// are.
 fn walk(
     time: Res<Time>,
+    pose: Res<Pose>,
+    mut walked: Local<f32>,
+    mut player: Single<&mut AnimationPlayer>,
     mut body: Single<&mut Transform, With<Body>>,
     mut legs: Query<(&mut IkChain, &Leg)>,
 ) {
-    let t = time.elapsed_secs();
+    let standing = pose.crouching || pose.reaching_high;
+    for (_, animation) in player.playing_animations_mut() {
+        animation.set_speed(if standing { 0.0 } else { 1.0 });
+    }
+    if standing {
+        // Both feet down where they stepped.
+        for (mut chain, _) in &mut legs {
+            if let IkTarget::Point(p) = chain.target
+                && p.y != GROUND
+            {
+                chain.target = IkTarget::Point(Vec2::new(p.x, GROUND));
+            }
+        }
+        return;
+    }
+    *walked += time.delta_secs();
+    let t = *walked;
     body.translation.x = 80.0 * (0.3 * t).sin();
-    body.translation.y = 6.0 * (4.0 * t).sin();
     for (mut chain, leg) in &mut legs {
         let s = 3.0 * t + leg.phase;
-        let hip = body.transform_point(leg.hip.extend(0.0)).truncate();
+        let hip = body.translation.x + leg.x * body.scale.x;
         let foot = Vec2::new(
-            hip.x + 30.0 * s.sin() * body.scale.x,
+            hip + 30.0 * s.sin() * body.scale.x,
             GROUND + 20.0 * s.cos().max(0.0),
         );
-        chain.target = IkTarget::Point(foot);
+        let target = IkTarget::Point(foot);
+        if chain.target != target {
+            chain.target = target;
+        }
     }
 }
 
-fn circle_ball(time: Res<Time>, mut ball: Single<&mut Transform, With<Ball>>) {
-    let t = time.elapsed_secs();
-    ball.translation = Vec3::new(-230.0 + 110.0 * t.cos(), -20.0 + 140.0 * t.sin(), 1.0);
+/// The main hand towards the cursor (within most of the arm's reach of the shoulder), the
+/// blade pointing from the shoulder at the cursor; or, reaching high, on the apple with the
+/// blade free (no `IkAim`: the hand's reach needs every degree of freedom). The blade lies
+/// along the hand's +x, a quarter turn clockwise from its last link (counter-clockwise when
+/// the body is mirrored), which is what `IkAim` points.
+fn reach(
+    mut commands: Commands,
+    window: Single<&Window, With<PrimaryWindow>>,
+    camera: Single<(&Camera, &GlobalTransform)>,
+    pose: Res<Pose>,
+    body: Single<&Transform, With<Body>>,
+    mut apple: Single<&mut Transform, (With<Apple>, Without<Body>)>,
+    mut hand: Single<(Entity, &mut IkChain, Option<&mut IkAim>), With<MainHand>>,
+) {
+    let apple_at = body.transform_point(APPLE.extend(0.0)).truncate();
+    apple.translation = apple_at.extend(0.5);
+    let (entity, chain, aim) = &mut *hand;
+    if pose.reaching_high {
+        let target = IkTarget::Point(apple_at);
+        if chain.target != target {
+            chain.target = target;
+        }
+        if aim.is_some() {
+            commands.entity(*entity).remove::<IkAim>();
+        }
+        return;
+    }
+    let Some(cursor) = cursor_world(&window, *camera) else {
+        return;
+    };
+    // Where the shoulder stands at rest (the hips lowered while crouching), not where it is
+    // drawn: a target that followed the drawn shoulder would let the body sink with it.
+    let hips = if pose.crouching { CROUCHED } else { HIPS };
+    let shoulder = body
+        .transform_point(Vec3::new(0.0, hips + SHOULDERS, 0.0))
+        .truncate();
+    let towards = cursor - shoulder;
+    let goal = shoulder + towards.normalize_or(Vec2::X) * towards.length().min(110.0);
+    let target = IkTarget::Point(goal);
+    if chain.target != target {
+        chain.target = target;
+    }
+    let wanted =
+        IkAim::angle(towards.to_angle() + FRAC_PI_2 * body.scale.x.signum()).with_threshold(0.02);
+    match aim {
+        Some(aim) => {
+            aim.set_if_neq(wanted);
+        }
+        None => {
+            commands.entity(*entity).insert(wanted);
+        }
+    }
 }
 
-/// W flips the arms' wanted weight; the weight fades towards it.
+/// While crouching the pelvis carries a chain of its own (level 1) to a point over the
+/// ground between the feet; standing, none.
+fn crouch(
+    mut commands: Commands,
+    pose: Res<Pose>,
+    body: Single<&Transform, With<Body>>,
+    pelvis: Single<(Entity, Has<IkChain>), With<Pelvis>>,
+) {
+    let (pelvis, has) = *pelvis;
+    if pose.crouching && !has {
+        let low = body.translation.truncate() + Vec2::new(0.0, CROUCHED);
+        commands.entity(pelvis).insert((
+            Limb("hips"),
+            chain(IkTarget::Point(low)).with_max_joints(1),
+            IkPriority::level(1),
+        ));
+    } else if !pose.crouching && has {
+        commands.entity(pelvis).remove::<(IkChain, Limb)>();
+    }
+}
+
+/// The arms' weight fades towards the wanted one; both arms' chains take it.
 fn fade_arm_weight(
     time: Res<Time>,
-    keys: Res<ButtonInput<KeyCode>>,
-    mut weight: ResMut<ArmWeight>,
+    mut pose: ResMut<Pose>,
     mut commands: Commands,
     mut arms: Query<(Entity, Option<&mut IkWeight>), With<ArmChain>>,
 ) {
-    if keys.just_pressed(KeyCode::KeyW) {
-        weight.wanted = 1.0 - weight.wanted;
-    }
     let step = FADE_PER_SECOND * time.delta_secs();
-    let now = weight.now + (weight.wanted - weight.now).clamp(-step, step);
-    weight.now = now;
+    pose.weight += (pose.weight_wanted - pose.weight).clamp(-step, step);
+    let now = pose.weight;
     for (arm, shown) in &mut arms {
         match shown {
             Some(mut shown) => {
@@ -387,37 +552,36 @@ fn fade_arm_weight(
     }
 }
 
-/// G turns the IK's debug gizmos on and off.
-fn toggle_gizmos(keys: Res<ButtonInput<KeyCode>>, mut store: ResMut<GizmoConfigStore>) {
-    if keys.just_pressed(KeyCode::KeyG) {
-        let (config, _) = store.config_mut::<IkGizmos>();
-        config.enabled = !config.enabled;
-    }
-}
-
-/// Each chain's status, as game code reads it.
+/// Each chain's status, level by level, and the chain that held it back.
 fn show_status(
     mut contexts: EguiContexts,
-    weight: Res<ArmWeight>,
-    chains: Query<(&Limb, Has<IkAim>, &IkStatus)>,
+    pose: Res<Pose>,
+    chains: Query<(&Limb, &IkStatus, Option<&IkPriority>)>,
+    names: Query<&Limb>,
 ) -> Result {
-    egui::Window::new("chains").show(contexts.ctx_mut()?, |ui| {
+    egui::Window::new("character").show(contexts.ctx_mut()?, |ui| {
+        ui.label("C crouch, R reach for the apple, W arms' IK weight, G gizmos");
         ui.label(format!(
-            "arms' IK weight {:.2} over the walking clip (W fades it); G: debug gizmos",
-            weight.now
+            "{}; arms' IK weight {:.2} over the walking clip",
+            match (pose.crouching, pose.reaching_high) {
+                (true, _) => "crouching",
+                (false, true) => "reaching for the apple",
+                (false, false) => "walking",
+            },
+            pose.weight
         ));
-        // In the order of their names: an IkWeight inserted moves a chain in the query.
         let mut rows: Vec<_> = chains.iter().collect();
-        rows.sort_by(|a, b| a.0.0.cmp(&b.0.0));
-        for (Limb(name), aims, status) in rows {
-            let aim = if aims {
-                format!(", {:.1}° off its aim", status.angle_error.to_degrees())
-            } else {
-                String::new()
-            };
+        rows.sort_by_key(|(limb, _, p)| (p.map_or(0, |p| p.level), limb.0));
+        for (Limb(name), status, priority) in rows {
+            let held = status
+                .held_by
+                .and_then(|h| names.get(h).ok())
+                .map_or(String::new(), |l| format!(", held by the {}", l.0));
             ui.label(format!(
-                "{name}: {}, {:.1} px away{aim}",
-                status.state, status.distance
+                "level {} {name}: {}, {:.1} px away{held}",
+                priority.map_or(0, |p| p.level),
+                status.state,
+                status.distance
             ));
         }
     });

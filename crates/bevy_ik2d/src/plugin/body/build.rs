@@ -461,7 +461,9 @@ pub(super) fn measure(
             (IkBend::CounterClockwise, _) => 1.0,
             (IkBend::Clockwise, _) => -1.0,
             (_, Some(pole)) => {
-                let base = reader.world(joints[own[0]]).map(|w| in_body(w.translation.into()));
+                let base = reader
+                    .world(joints[own[0]])
+                    .map(|w| in_body(w.translation.into()));
                 match (base, reader.target(ik)) {
                     (Some(base), Some(target)) => {
                         solver::Bend::Toward(in_body(pole)).sign(base, in_body(target), was)

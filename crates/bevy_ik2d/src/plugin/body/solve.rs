@@ -397,14 +397,17 @@ fn follow(solver: &mut IkBodySolver, dt: f64) -> bool {
             .zip(&shape.body.joints)
             .any(|(&v, joint)| !joint.limits.contains(v));
     if outside && best.len() == shown.len() {
-        let share = shown
-            .iter()
-            .zip(best)
-            .zip(moves.iter())
-            .fold(1.0f64, |share, ((&from, &to), &most)| {
+        let share = shown.iter().zip(best).zip(moves.iter()).fold(
+            1.0f64,
+            |share, ((&from, &to), &most)| {
                 let way = (to - from).abs();
-                if way > most { share.min(most / way) } else { share }
-            });
+                if way > most {
+                    share.min(most / way)
+                } else {
+                    share
+                }
+            },
+        );
         for (v, &to) in shown.iter_mut().zip(best) {
             *v += (to - *v) * share;
         }
