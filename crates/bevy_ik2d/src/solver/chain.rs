@@ -395,21 +395,20 @@ fn sin_cos_lanes<const L: usize>(x: &[f64; CHUNK]) -> ([f64; CHUNK], [f64; CHUNK
 }
 
 /// |x| below which [`sin_cos_kernel`] is accurate (its reduction loses nothing there).
-const KERNEL_RANGE: f64 = 1.0e6;
+pub(super) const KERNEL_RANGE: f64 = 1.0e6;
 
-/// The branch-free part of [`sin_cos_lanes`], for |x| < [`KERNEL_RANGE`].
-#[inline(always)]
+/// fdlibm's constants for [`sin_cos_kernel`], which the lane kernels share.
 #[allow(
     clippy::excessive_precision,
     reason = "the constants as fdlibm publishes them; each rounds to the f64 it names"
 )]
-fn sin_cos_kernel(x: f64) -> (f64, f64) {
+pub(super) mod kernel_constants {
     // fdlibm's π/2 in three parts, each with trailing zero bits so that q·part is exact.
-    const PIO2_1: f64 = 1.570_796_326_734_125_614_17e0;
-    const PIO2_2: f64 = 6.077_100_506_303_965_976_6e-11;
-    const PIO2_3: f64 = 2.022_266_248_711_166_455_8e-21;
+    pub(in crate::solver) const PIO2_1: f64 = 1.570_796_326_734_125_614_17e0;
+    pub(in crate::solver) const PIO2_2: f64 = 6.077_100_506_303_965_976_6e-11;
+    pub(in crate::solver) const PIO2_3: f64 = 2.022_266_248_711_166_455_8e-21;
     // fdlibm's __kernel_sin and __kernel_cos coefficients.
-    const S: [f64; 6] = [
+    pub(in crate::solver) const S: [f64; 6] = [
         -1.666_666_666_666_663_243_48e-1,
         8.333_333_333_322_489_461_36e-3,
         -1.984_126_982_985_794_931_69e-4,
@@ -417,7 +416,7 @@ fn sin_cos_kernel(x: f64) -> (f64, f64) {
         -2.505_076_025_340_686_341_92e-8,
         1.589_690_995_211_550_118_47e-10,
     ];
-    const C: [f64; 6] = [
+    pub(in crate::solver) const C: [f64; 6] = [
         4.166_666_666_666_660_190_37e-2,
         -1.388_888_888_887_410_957_49e-3,
         2.480_158_728_947_672_941_2e-5,
@@ -425,10 +424,17 @@ fn sin_cos_kernel(x: f64) -> (f64, f64) {
         2.087_572_321_298_174_827_98e-9,
         -1.135_964_755_778_819_482_94e-11,
     ];
+    /// 1.5·2⁵²: adding and subtracting it rounds to the nearest integer.
+    pub(in crate::solver) const SHIFTER: f64 = 6_755_399_441_055_744.0;
+}
+
+/// The branch-free part of [`sin_cos_lanes`], for |x| < [`KERNEL_RANGE`].
+#[inline(always)]
+pub(super) fn sin_cos_kernel(x: f64) -> (f64, f64) {
+    use kernel_constants::{C, PIO2_1, PIO2_2, PIO2_3, S, SHIFTER};
     // Round to nearest by adding and subtracting 1.5·2⁵²: branch-free, and without the
     // libm call that `round` is on x86-64's baseline. The sum's low mantissa bits are q
     // modulo 2⁵¹, so its two lowest give the quadrant.
-    const SHIFTER: f64 = 6_755_399_441_055_744.0;
     let shifted = x * std::f64::consts::FRAC_2_PI + SHIFTER;
     let q = shifted - SHIFTER;
     let quadrant = shifted.to_bits();

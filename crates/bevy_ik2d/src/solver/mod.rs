@@ -15,6 +15,7 @@
 //! - angle: the angle helpers they share;
 //! - restart: the poses a stalled run restarts from, and [`SplitMix64`];
 //! - body: a tree of joints many goals share ([`Body`]), solved together with priorities;
+//! - [`lanes`]: crowds of chains of one shape, iterated in SIMD lanes across chains;
 //! - [`reach`]: the reachability map.
 //!
 //! Conventions (Bevy's, as `Rot2` and `Quat::from_rotation_z`): a joint angle is relative to
@@ -29,6 +30,7 @@ mod chain;
 pub mod figure;
 mod goals;
 mod interface;
+pub mod lanes;
 mod methods;
 mod motion;
 mod paced;

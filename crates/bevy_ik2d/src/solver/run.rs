@@ -703,7 +703,7 @@ const FRUITLESS_ATTEMPTS: u32 = 2;
 
 /// A tip this near the ring's bound (as a share of reach + bound) is as near an out-of-reach
 /// target as a pose can be, to rounding.
-const OPTIMAL_SHARE: f64 = 1e-9;
+pub(super) const OPTIMAL_SHARE: f64 = 1e-9;
 
 /// `angles` mirrored across the line from the chain's base to `target` (the first joint to
 /// twice the line's heading less its own, every other angle negated), if that pose is

@@ -1,0 +1,431 @@
+//! `cargo bench -p bevy_ik2d --bench lanes`: the lane kernel (`bevy_ik2d::solver::lanes`) against the
+//! single-chain solver, on the same runs in one process, one thread.
+//!
+//! Chains of the report's five-link arm and of three-joint arms (links 1, 0.9, 0.3 with
+//! limits), each with its own target:
+//!
+//! - **tracking**: every target moves a little each tick (along a small circle); each tick
+//!   every chain starts a run from where it stands and iterates to its end;
+//! - **searching**: every chain on a new random target (a random pose's tip, reachable)
+//!   from the rest pose, 8 iterations a tick, so that most are still searching.
+//!
+//! Three ways, side by side at 1, 100, 1,000, 10,000 and 100,000 chains: **alone** (a
+//! `Run` a chain, as the plugin holds them), **lanes** (dispatched: the widest vectors this
+//! CPU has) and **lanes, one at a time** (the same kernel in one lane, pulp's scalar
+//! backend). Figures: ms a tick (median over the ticks), ns a chain-iteration, and the
+//! state a chain holds (heap bytes a chain, counted by an allocator). Beside them the
+//! CPU's estimate: the kernel's vector operations an iteration over the lanes a vector
+//! holds, at two a cycle, at the clock `/proc/cpuinfo` gives.
+//!
+//! `ARM_IK_LANES_MAX=N` stops at N chains; `ARM_IK_LANES_TICKS=N` measures N ticks a case.
+
+#![allow(unsafe_code)]
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicIsize, Ordering};
+use std::time::Instant;
+
+use bevy_ik2d::solver::lanes::{LaneStatus, Lanes};
+use bevy_ik2d::solver::{Chain, Limits, Link, Point, Run, Solve, SolverSettings, SplitMix64};
+
+/// Counts the heap's live bytes, for the bytes a chain holds.
+struct Counting;
+
+static LIVE: AtomicIsize = AtomicIsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        LIVE.fetch_add(layout.size() as isize, Ordering::Relaxed);
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        LIVE.fetch_sub(layout.size() as isize, Ordering::Relaxed);
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        LIVE.fetch_add(
+            new_size as isize - layout.size() as isize,
+            Ordering::Relaxed,
+        );
+        // SAFETY: forwarded unchanged to the system allocator.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn live_bytes() -> isize {
+    LIVE.load(Ordering::Relaxed)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v[v.len() / 2]
+}
+
+fn env_usize(name: &str, default: usize) -> usize {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+/// A three-joint arm with limits.
+fn arm3() -> Chain {
+    Chain {
+        base: Point::ZERO,
+        links: [(1.0, 2.6), (0.9, 2.6), (0.3, 0.8)]
+            .iter()
+            .map(|&(length, limit)| Link {
+                length,
+                limits: Limits {
+                    min: -limit,
+                    max: limit,
+                },
+            })
+            .collect(),
+    }
+}
+
+/// The crowd in one of the three ways.
+enum Crowd {
+    Alone {
+        runs: Vec<Run>,
+        angles: Vec<Vec<f64>>,
+    },
+    Lanes {
+        lanes: Lanes,
+        vectors: bool,
+        angles: Vec<f64>,
+    },
+}
+
+const WAYS: [&str; 3] = ["alone", "lanes", "lanes, one at a time"];
+
+impl Crowd {
+    fn new(way: usize, chain: &Chain, count: usize, settings: &SolverSettings) -> Self {
+        let rest = vec![0.0; chain.len()];
+        match way {
+            0 => Self::Alone {
+                runs: (0..count)
+                    .map(|_| {
+                        let mut run = Run::default();
+                        let target = chain.tip(&rest);
+                        run.start(chain, &rest, target, settings).unwrap();
+                        run
+                    })
+                    .collect(),
+                angles: vec![rest; count],
+            },
+            _ => {
+                let mut lanes = Lanes::new(chain.len(), *settings).unwrap();
+                for _ in 0..count {
+                    lanes.insert(chain).unwrap();
+                }
+                Self::Lanes {
+                    lanes,
+                    vectors: way == 1,
+                    angles: rest,
+                }
+            }
+        }
+    }
+
+    /// Each chain `i` starts a run towards `targets[i]` from where it stands (`from_rest`:
+    /// from the rest pose), then iterates up to `budget` times; returns the
+    /// chain-iterations made.
+    fn tick(
+        &mut self,
+        chain: &Chain,
+        targets: &[Point],
+        settings: &SolverSettings,
+        budget: u32,
+        fresh: bool,
+    ) -> u64 {
+        match self {
+            Self::Alone { runs, angles } => {
+                let mut made = 0;
+                for ((run, a), &t) in runs.iter_mut().zip(angles.iter_mut()).zip(targets) {
+                    if fresh {
+                        a.fill(0.0);
+                        run.start(chain, a, t, settings).unwrap();
+                    }
+                    let before = run.iterations();
+                    for _ in 0..budget {
+                        if run.iterate(chain, a, settings).is_finished() {
+                            break;
+                        }
+                    }
+                    made += u64::from(run.iterations() - before);
+                }
+                made
+            }
+            Self::Lanes {
+                lanes,
+                vectors,
+                angles,
+            } => {
+                let count = targets.len();
+                let before: u64 = (0..count).map(|s| u64::from(lanes.iterations(s))).sum();
+                let mut restarted = 0u64;
+                if fresh {
+                    for (slot, &t) in targets.iter().enumerate() {
+                        angles.fill(0.0);
+                        lanes
+                            .start(slot, chain, angles, t, settings.threshold)
+                            .unwrap();
+                    }
+                    restarted = before;
+                }
+                if *vectors {
+                    lanes.iterate(budget);
+                } else {
+                    lanes.iterate_scalar(budget);
+                }
+                search(lanes, chain, targets, settings, budget, angles);
+                let after: u64 = (0..count).map(|s| u64::from(lanes.iterations(s))).sum();
+                after + restarted - before
+            }
+        }
+    }
+}
+
+/// The clock, GHz, as `/proc/cpuinfo` gives it.
+fn clock_ghz() -> Option<f64> {
+    let info = std::fs::read_to_string("/proc/cpuinfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("cpu MHz"))?;
+    line.split(':')
+        .nth(1)?
+        .trim()
+        .parse::<f64>()
+        .ok()
+        .map(|mhz| mhz / 1000.0)
+}
+
+/// The kernel's vector operations an iteration of a chain of `n` joints, counted from its
+/// code: kinematics ≈ 40 a joint (the sincos 30, the pivots 10), the 2×2 solve and damping
+/// ≈ 40, one active-set pass ≈ 25 a joint, the bookkeeping ≈ 60.
+fn kernel_operations(n: usize) -> f64 {
+    (40 * n + 40 + 25 * n + 60) as f64
+}
+
+fn main() {
+    let max = env_usize("ARM_IK_LANES_MAX", 100_000);
+    let ticks = env_usize("ARM_IK_LANES_TICKS", 20);
+    let (instructions, width) = Lanes::instructions();
+    println!("lanes: {instructions}, {width} f64 lanes a vector; one thread");
+    let clock = clock_ghz();
+    let settings = SolverSettings::default();
+    for (name, chain) in [
+        ("report arm (5 joints)", Chain::report_arm()),
+        ("3-joint arm", arm3()),
+    ] {
+        let n = chain.len();
+        let estimate = clock.map(|ghz| kernel_operations(n) / width as f64 / 2.0 / ghz);
+        println!();
+        println!(
+            "{name}: {} bytes a chain in lanes; CPU estimate {} ns a chain-iteration",
+            Lanes::bytes_per_chain(n),
+            estimate.map_or("?".to_owned(), |e| format!("{e:.1}"))
+        );
+        println!(
+            "| case | chains | way | ms a tick | ns a chain-iteration | iterations a tick | heap bytes a chain |"
+        );
+        println!("| --- | --- | --- | --- | --- | --- | --- |");
+        for case in ["tracking", "searching"] {
+            for count in [1, 100, 1_000, 10_000, 100_000] {
+                if count > max {
+                    break;
+                }
+                let reach = chain.reach();
+                let mut rng = SplitMix64::new(7);
+                // Each chain's own place on a circle, and the random poses' tips.
+                let phases: Vec<f64> = (0..count)
+                    .map(|_| rng.range(0.0, std::f64::consts::TAU))
+                    .collect();
+                let searched: Vec<Vec<Point>> = (0..ticks + 1)
+                    .map(|_| {
+                        (0..count)
+                            .map(|_| {
+                                let pose: Vec<f64> = chain
+                                    .links
+                                    .iter()
+                                    .map(|l| {
+                                        rng.range(l.limits.min.max(-2.0), l.limits.max.min(2.0))
+                                    })
+                                    .collect();
+                                chain.tip(&pose)
+                            })
+                            .collect()
+                    })
+                    .collect();
+                let target = |tick: usize, i: usize| {
+                    if case == "searching" {
+                        return searched[tick][i];
+                    }
+                    let a = phases[i] + 0.02 * tick as f64;
+                    Point::new(
+                        0.55 * reach + 0.05 * reach * a.cos(),
+                        0.3 * reach + 0.05 * reach * a.sin(),
+                    )
+                };
+                for (way, way_name) in WAYS.iter().enumerate() {
+                    let before = live_bytes();
+                    let mut crowd = Crowd::new(way, &chain, count, &settings);
+                    let mut targets: Vec<Point> = (0..count).map(|i| target(0, i)).collect();
+                    // Warm: the first tick's runs to their end.
+                    crowd.tick(&chain, &targets, &settings, 10_000, true);
+                    let bytes = (live_bytes() - before) as f64 / count as f64;
+                    let mut millis = Vec::new();
+                    let mut per = Vec::new();
+                    let mut made_all = Vec::new();
+                    for tick in 1..=ticks {
+                        for (i, t) in targets.iter_mut().enumerate() {
+                            *t = target(tick, i);
+                        }
+                        let (budget, fresh) = if case == "searching" {
+                            (8, true)
+                        } else {
+                            (30, true)
+                        };
+                        let clock = Instant::now();
+                        let made = if case == "tracking" {
+                            // From where each chain stands: a new run on the moved target.
+                            track(&mut crowd, &chain, &targets, &settings, budget)
+                        } else {
+                            crowd.tick(&chain, &targets, &settings, budget, fresh)
+                        };
+                        let seconds = clock.elapsed().as_secs_f64();
+                        millis.push(seconds * 1e3);
+                        per.push(seconds * 1e9 / made.max(1) as f64);
+                        made_all.push(made as f64);
+                    }
+                    println!(
+                        "| {case} | {count} | {way_name} | {:.3} | {:.1} | {:.0} | {:.0} |",
+                        median(millis),
+                        median(per),
+                        median(made_all),
+                        bytes
+                    );
+                    drop(crowd);
+                }
+            }
+        }
+    }
+    // What ends in lanes and what goes to the search: the lanes' status over the report
+    // arm's searching targets.
+    let chain = Chain::report_arm();
+    let mut lanes = Lanes::new(chain.len(), settings).unwrap();
+    let mut rng = SplitMix64::new(9);
+    let count = 10_000.min(max.max(1));
+    for _ in 0..count {
+        let slot = lanes.insert(&chain).unwrap();
+        let pose: Vec<f64> = chain
+            .links
+            .iter()
+            .map(|l| rng.range(l.limits.min.max(-2.0), l.limits.max.min(2.0)))
+            .collect();
+        lanes
+            .start(
+                slot,
+                &chain,
+                &[0.0; 5],
+                chain.tip(&pose),
+                settings.threshold,
+            )
+            .unwrap();
+    }
+    lanes.iterate(10_000);
+    let searched = (0..count)
+        .filter(|&s| lanes.status(s) == LaneStatus::Search)
+        .count();
+    println!();
+    println!(
+        "report arm, {count} reachable targets from rest: {:.1} % end in lanes, {:.1} % go on to the search",
+        100.0 * (count - searched) as f64 / count as f64,
+        100.0 * searched as f64 / count as f64
+    );
+}
+
+/// A tracking tick: each chain's run started afresh from where it stands towards its moved
+/// target, then iterated to its end (up to `budget`).
+fn track(
+    crowd: &mut Crowd,
+    chain: &Chain,
+    targets: &[Point],
+    settings: &SolverSettings,
+    budget: u32,
+) -> u64 {
+    match crowd {
+        Crowd::Alone { runs, angles } => {
+            let mut made = 0;
+            for ((run, a), &t) in runs.iter_mut().zip(angles.iter_mut()).zip(targets) {
+                run.start(chain, a, t, settings).unwrap();
+                for _ in 0..budget {
+                    if run.iterate(chain, a, settings).is_finished() {
+                        break;
+                    }
+                }
+                made += u64::from(run.iterations());
+            }
+            made
+        }
+        Crowd::Lanes {
+            lanes,
+            vectors,
+            angles,
+        } => {
+            for (slot, &t) in targets.iter().enumerate() {
+                lanes.angles(slot, angles);
+                lanes
+                    .start(slot, chain, angles, t, settings.threshold)
+                    .unwrap();
+            }
+            if *vectors {
+                lanes.iterate(budget);
+            } else {
+                lanes.iterate_scalar(budget);
+            }
+            search(lanes, chain, targets, settings, budget, angles);
+            (0..targets.len())
+                .map(|s| u64::from(lanes.iterations(s)))
+                .sum()
+        }
+    }
+}
+
+/// The lanes whose first attempt ended short, solved by a `Run` from their start as the
+/// plugin would (the same run the single-chain solver makes), up to `budget` iterations.
+fn search(
+    lanes: &mut Lanes,
+    chain: &Chain,
+    targets: &[Point],
+    settings: &SolverSettings,
+    budget: u32,
+    angles: &mut [f64],
+) {
+    let mut run = Run::default();
+    for (slot, &t) in targets.iter().enumerate() {
+        if lanes.status(slot) != LaneStatus::Search {
+            continue;
+        }
+        lanes.start_angles(slot, angles);
+        run.start(chain, angles, t, settings).unwrap();
+        let mut status = run.status();
+        for _ in 0..budget {
+            status = run.iterate(chain, angles, settings);
+            if status.is_finished() {
+                break;
+            }
+        }
+        lanes
+            .set_result(slot, angles, status, run.iterations(), run.distance())
+            .unwrap();
+    }
+}
