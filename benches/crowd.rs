@@ -23,13 +23,9 @@
 //! alone, `ARM_IK_CROWD_CASES=resting,tracking` those cases; `ARM_IK_CROWD_TICKS=N`
 //! measures N ticks a case.
 
-#![allow(unsafe_code)]
-
 #[path = "../tests/common/frames.rs"]
 mod frames;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicIsize, Ordering};
 use std::time::Instant;
 
 use arm_ik::arm_file::ArmFile;
@@ -42,38 +38,9 @@ use bevy_ik2d::solver::{
     self, Chain, ChainRun, Method, Point, Solve, SolverSettings, SplitMix64 as Rng,
 };
 
-/// Counts the heap's live bytes, for the bytes a chain holds.
-struct Counting;
-
-static LIVE: AtomicIsize = AtomicIsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        LIVE.fetch_add(layout.size() as isize, Ordering::Relaxed);
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        LIVE.fetch_sub(layout.size() as isize, Ordering::Relaxed);
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        LIVE.fetch_add(
-            new_size as isize - layout.size() as isize,
-            Ordering::Relaxed,
-        );
-        // SAFETY: forwarded unchanged to the system allocator.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn live_bytes() -> isize {
-    LIVE.load(Ordering::Relaxed)
-}
+#[path = "common/heap.rs"]
+mod heap;
+use heap::live_bytes;
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
