@@ -488,7 +488,35 @@ fn st<S: Simd>(values: &mut [f64; BLOCK], chunk: usize, v: S::f64s) {
 #[inline(always)]
 fn st_where<S: Simd>(simd: S, values: &mut [f64; BLOCK], chunk: usize, mask: S::m64s, v: S::f64s) {
     let old = ld::<S>(values, chunk);
-    st::<S>(values, chunk, simd.select_f64s(mask, v, old));
+    st::<S>(values, chunk, select(simd, mask, v, old));
+}
+
+// pulp's provided `select_f64s`, `abs_f64s` and `neg_f64s` are only `#[inline]`: called
+// out of line they leave the instruction set the dispatch chose and pass every vector
+// through memory. These are the same bit operations, always inlined.
+
+/// `if_true` where `mask` is set, else `if_false`.
+#[inline(always)]
+fn select<S: Simd>(simd: S, mask: S::m64s, if_true: S::f64s, if_false: S::f64s) -> S::f64s {
+    simd.transmute_f64s_u64s(simd.select_u64s(
+        mask,
+        simd.transmute_u64s_f64s(if_true),
+        simd.transmute_u64s_f64s(if_false),
+    ))
+}
+
+/// |v|: the sign bit cleared.
+#[inline(always)]
+fn abs<S: Simd>(simd: S, v: S::f64s) -> S::f64s {
+    let magnitude = simd.splat_u64s(!(1u64 << 63));
+    simd.transmute_f64s_u64s(simd.and_u64s(simd.transmute_u64s_f64s(v), magnitude))
+}
+
+/// −v: the sign bit flipped.
+#[inline(always)]
+fn negate<S: Simd>(simd: S, v: S::f64s) -> S::f64s {
+    let sign = simd.splat_u64s(1u64 << 63);
+    simd.transmute_f64s_u64s(simd.xor_u64s(simd.transmute_u64s_f64s(v), sign))
 }
 
 #[inline(always)]
@@ -515,38 +543,33 @@ fn sin_cos<S: Simd>(simd: S, x: S::f64s) -> (S::f64s, S::f64s) {
         mul(q, k(PIO2_3)),
     );
     let z = mul(r, r);
-    let poly = |c: &[f64; 6]| {
-        add(
-            k(c[0]),
-            mul(
-                z,
-                add(
-                    k(c[1]),
-                    mul(
-                        z,
-                        add(
-                            k(c[2]),
-                            mul(z, add(k(c[3]), mul(z, add(k(c[4]), mul(z, k(c[5])))))),
-                        ),
-                    ),
-                ),
-            ),
-        )
-    };
-    let sin = add(r, mul(mul(r, z), poly(&SC)));
-    let cos = add(sub(k(1.0), mul(k(0.5), z)), mul(mul(z, z), poly(&C)));
+    let sin = add(r, mul(mul(r, z), poly(simd, z, &SC)));
+    let cos = add(
+        sub(k(1.0), mul(k(0.5), z)),
+        mul(mul(z, z), poly(simd, z, &C)),
+    );
     let one = simd.splat_u64s(1);
     let two = simd.splat_u64s(2);
     let swap = simd.equal_u64s(simd.and_u64s(quadrant, one), one);
-    let s = simd.select_f64s(swap, cos, sin);
-    let c = simd.select_f64s(swap, sin, cos);
+    let s = select(simd, swap, cos, sin);
+    let c = select(simd, swap, sin, cos);
     let negate_s = simd.equal_u64s(simd.and_u64s(quadrant, two), two);
     let negate_c = simd.equal_u64s(simd.and_u64s(simd.add_u64s(quadrant, one), two), two);
-    let sign = simd.splat_f64s(-0.0);
     (
-        simd.select_f64s(negate_s, simd.xor_f64s(s, sign), s),
-        simd.select_f64s(negate_c, simd.xor_f64s(c, sign), c),
+        select(simd, negate_s, negate(simd, s), s),
+        select(simd, negate_c, negate(simd, c), c),
     )
+}
+
+/// c₀ + z(c₁ + z(c₂ + z(c₃ + z(c₄ + z c₅)))), in that order.
+#[inline(always)]
+fn poly<S: Simd>(simd: S, z: S::f64s, c: &[f64; 6]) -> S::f64s {
+    let k = |v: f64| simd.splat_f64s(v);
+    let mut p = simd.mul_f64s(z, k(c[5]));
+    for &coefficient in c[1..5].iter().rev() {
+        p = simd.mul_f64s(z, simd.add_f64s(k(coefficient), p));
+    }
+    simd.add_f64s(k(c[0]), p)
 }
 
 /// The kinematics at the lanes' angles: each joint's pivot and Jacobian column, and the
@@ -566,18 +589,18 @@ fn kinematics<S: Simd>(
     let mut inside = simd.equal_f64s(heading, heading);
     for (joint, column) in block.joints.iter().zip(columns.iter_mut()).take(n) {
         heading = simd.add_f64s(heading, ld::<S>(&joint.angle, chunk));
-        inside = simd.and_m64s(inside, simd.less_than_f64s(simd.abs_f64s(heading), range));
+        inside = simd.and_m64s(inside, simd.less_than_f64s(abs(simd, heading), range));
         let (sin, cos) = sin_cos(simd, heading);
         *column = (px, py);
         let length = ld::<S>(&joint.length, chunk);
-        px = simd.add_f64s(px, simd.mul_f64s(simd.neg_f64s(sin), length));
+        px = simd.add_f64s(px, simd.mul_f64s(negate(simd, sin), length));
         py = simd.add_f64s(py, simd.mul_f64s(cos, length));
     }
     // Each column (0, 0, 1) × (tip − pivot).
     for column in columns.iter_mut().take(n) {
         let (x, y) = *column;
         let (rx, ry) = (simd.sub_f64s(px, x), simd.sub_f64s(py, y));
-        *column = (simd.neg_f64s(ry), rx);
+        *column = (negate(simd, ry), rx);
     }
     (px, py, simd.not_m64s(inside))
 }
@@ -634,7 +657,8 @@ fn iterate_chunk<S: Simd>(
         }
         let runs = &mut block.runs;
         let attempt_best = ld::<S>(&runs.attempt_best, chunk);
-        let attempt_best = simd.select_f64s(
+        let attempt_best = select(
+            simd,
             simd.less_than_f64s(score, attempt_best),
             score,
             attempt_best,
@@ -689,8 +713,14 @@ fn iterate_chunk<S: Simd>(
         let kept = simd.and_m64s(going, simd.not_m64s(worse));
         // (boost · 10).max(MIN_BOOST · reach²), as `f64::max` for these finite values.
         let tenfold = simd.mul_f64s(boost, k(10.0));
-        let raised = simd.select_f64s(simd.less_than_f64s(tenfold, min_boost), min_boost, tenfold);
-        let eased = simd.select_f64s(
+        let raised = select(
+            simd,
+            simd.less_than_f64s(tenfold, min_boost),
+            min_boost,
+            tenfold,
+        );
+        let eased = select(
+            simd,
             simd.greater_than_f64s(boost, min_boost),
             simd.div_f64s(boost, k(3.0)),
             zero,
@@ -716,11 +746,11 @@ fn iterate_chunk<S: Simd>(
             // The kinematics again at the accepted pose, for the lanes that went back.
             let mut again = [(zero, zero); MAX_LANE_JOINTS];
             let (x, y, _) = kinematics(simd, block, n, chunk, &mut again);
-            tip_x = simd.select_f64s(worse, x, tip_x);
-            tip_y = simd.select_f64s(worse, y, tip_y);
+            tip_x = select(simd, worse, x, tip_x);
+            tip_y = select(simd, worse, y, tip_y);
             for (column, fresh) in columns.iter_mut().zip(&again).take(n) {
-                column.0 = simd.select_f64s(worse, fresh.0, column.0);
-                column.1 = simd.select_f64s(worse, fresh.1, column.1);
+                column.0 = select(simd, worse, fresh.0, column.0);
+                column.1 = select(simd, worse, fresh.1, column.1);
             }
         }
         if any(simd, kept) {
@@ -788,7 +818,7 @@ fn iterate_chunk<S: Simd>(
                 (tip_x, tip_y),
                 (&columns, &mut deltas),
             );
-            motion = simd.select_f64s(held_going, stepped, motion);
+            motion = select(simd, held_going, stepped, motion);
         }
         let runs = &mut block.runs;
         let iterations = simd.add_f64s(ld::<S>(&runs.iterations, chunk), k(1.0));
@@ -867,7 +897,7 @@ fn straight_lanes<S: Simd>(
     st::<S>(
         &mut lanes,
         chunk,
-        simd.select_f64s(mask, simd.splat_f64s(1.0), simd.splat_f64s(0.0)),
+        select(simd, mask, simd.splat_f64s(1.0), simd.splat_f64s(0.0)),
     );
     for k in chunk * w..chunk * w + w {
         if lanes[k] == 0.0 {
@@ -940,8 +970,8 @@ fn held_step<S: Simd>(
         let len = simd.sqrt_f64s(e2);
         let over = simd.and_m64s(long, simd.greater_than_f64s(len, cap));
         let shrink = simd.div_f64s(cap, len);
-        ex = simd.select_f64s(over, simd.mul_f64s(ex, shrink), ex);
-        ey = simd.select_f64s(over, simd.mul_f64s(ey, shrink), ey);
+        ex = select(simd, over, simd.mul_f64s(ex, shrink), ex);
+        ey = select(simd, over, simd.mul_f64s(ey, shrink), ey);
     }
     let reach2 = simd.mul_f64s(reach, reach);
     let region2 = simd.mul_f64s(k(SINGULAR_REGION * SINGULAR_REGION), reach2);
@@ -959,9 +989,9 @@ fn held_step<S: Simd>(
         for j in 0..n {
             let (x, y) = columns[j];
             let free = simd.not_m64s(held[j]);
-            a = simd.add_f64s(a, simd.select_f64s(free, simd.mul_f64s(x, x), zero));
-            b = simd.add_f64s(b, simd.select_f64s(free, simd.mul_f64s(x, y), zero));
-            c = simd.add_f64s(c, simd.select_f64s(free, simd.mul_f64s(y, y), zero));
+            a = simd.add_f64s(a, select(simd, free, simd.mul_f64s(x, x), zero));
+            b = simd.add_f64s(b, select(simd, free, simd.mul_f64s(x, y), zero));
+            c = simd.add_f64s(c, select(simd, free, simd.mul_f64s(y, y), zero));
         }
         // The adaptive damping: 0 away from singular poses.
         let mean = simd.mul_f64s(k(0.5), simd.add_f64s(a, c));
@@ -973,10 +1003,10 @@ fn held_step<S: Simd>(
             simd.less_than_f64s(simd.mul_f64s(over, over), gap2),
         );
         let smallest = simd.sub_f64s(mean, simd.sqrt_f64s(gap2));
-        let smallest = simd.select_f64s(simd.less_than_f64s(smallest, zero), zero, smallest);
+        let smallest = select(simd, simd.less_than_f64s(smallest, zero), zero, smallest);
         let share = simd.sub_f64s(one, simd.div_f64s(smallest, region2));
-        let share = simd.select_f64s(simd.less_than_f64s(share, zero), zero, share);
-        let share = simd.select_f64s(near, share, zero);
+        let share = select(simd, simd.less_than_f64s(share, zero), zero, share);
+        let share = select(simd, near, share, zero);
         let lambda2 = simd.add_f64s(simd.mul_f64s(damping2, share), boost);
         // y = (J Jᵀ + λ² I)⁻¹ e, a millionth of the trace more where that is singular.
         let trace = simd.add_f64s(a, c);
@@ -995,8 +1025,8 @@ fn held_step<S: Simd>(
             lambda2,
             simd.add_f64s(simd.mul_f64s(k(1e-6), trace), k(1e-150)),
         );
-        let lambda2 = simd.select_f64s(singular, lifted, lambda2);
-        let d = simd.select_f64s(singular, det(lambda2), d);
+        let lambda2 = select(simd, singular, lifted, lambda2);
+        let d = select(simd, singular, det(lambda2), d);
         let (a2, c2) = (simd.add_f64s(a, lambda2), simd.add_f64s(c, lambda2));
         let inv = simd.div_f64s(one, d);
         let yx = simd.mul_f64s(
@@ -1012,21 +1042,22 @@ fn held_step<S: Simd>(
         for j in 0..n {
             let (x, y) = columns[j];
             let delta = simd.add_f64s(simd.mul_f64s(x, yx), simd.mul_f64s(y, yy));
-            deltas[j] = simd.select_f64s(open, delta, deltas[j]);
-            let size = simd.abs_f64s(deltas[j]);
+            deltas[j] = select(simd, open, delta, deltas[j]);
+            let size = abs(simd, deltas[j]);
             let bigger = simd.and_m64s(
                 simd.not_m64s(held[j]),
                 simd.greater_than_f64s(size, largest),
             );
-            largest = simd.select_f64s(bigger, size, largest);
+            largest = select(simd, bigger, size, largest);
         }
         let step = k(MAX_JOINT_STEP);
-        let bounded = simd.select_f64s(
+        let bounded = select(
+            simd,
             simd.greater_than_f64s(largest, step),
             simd.div_f64s(step, largest),
             one,
         );
-        scale = simd.select_f64s(open, bounded, scale);
+        scale = select(simd, open, bounded, scale);
         // Hold the free joints the step would push past a limit; else free the held ones
         // it would move back inside.
         let mut changed = simd.equal_f64s(zero, one);
@@ -1067,17 +1098,17 @@ fn held_step<S: Simd>(
         let angle = ld::<S>(&joint.angle, chunk);
         let (min, max) = (ld::<S>(&joint.min, chunk), ld::<S>(&joint.max, chunk));
         let next = simd.add_f64s(angle, simd.mul_f64s(deltas[j], scale));
-        let clamped = simd.select_f64s(simd.less_than_f64s(next, min), min, next);
-        let clamped = simd.select_f64s(simd.greater_than_f64s(clamped, max), max, clamped);
+        let clamped = select(simd, simd.less_than_f64s(next, min), min, next);
+        let clamped = select(simd, simd.greater_than_f64s(clamped, max), max, clamped);
         // A NaN step (never, with the lift above) would go to the value nearest 0 in range.
         let nan = simd.not_m64s(simd.equal_f64s(next, next));
-        let nearest = simd.select_f64s(simd.less_than_f64s(zero, min), min, zero);
-        let nearest = simd.select_f64s(simd.greater_than_f64s(nearest, max), max, nearest);
-        let next = simd.select_f64s(nan, nearest, clamped);
-        let change = simd.abs_f64s(simd.sub_f64s(next, angle));
-        motion = simd.select_f64s(simd.greater_than_f64s(change, motion), change, motion);
+        let nearest = select(simd, simd.less_than_f64s(zero, min), min, zero);
+        let nearest = select(simd, simd.greater_than_f64s(nearest, max), max, nearest);
+        let next = select(simd, nan, nearest, clamped);
+        let change = abs(simd, simd.sub_f64s(next, angle));
+        motion = select(simd, simd.greater_than_f64s(change, motion), change, motion);
         st_where(simd, &mut joint.angle, chunk, mask, next);
-        let h = simd.select_f64s(held[j], one, zero);
+        let h = select(simd, held[j], one, zero);
         st_where(simd, &mut joint.held, chunk, mask, h);
     }
     motion
