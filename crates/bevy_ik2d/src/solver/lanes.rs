@@ -15,21 +15,16 @@ use pulp::{Arch, Simd, WithSimd};
 
 use super::angle::{heading, nearest_turn};
 use super::chain::{Chain, KERNEL_RANGE, Point};
-use super::run::{OPTIMAL_SHARE, out_of_reach};
+use super::run::OPTIMAL_SHARE;
 use super::settings::{
     MAX_BOOST, MAX_JOINT_STEP, MAX_TASK_STEP, MIN_BOOST, Method, SINGULAR_REGION,
     STALL_IMPROVEMENT, STILL_MOTION, SolverSettings,
 };
 use super::{EndReason, MAX_COORDINATE, RunStatus};
 
-/// Each joint's Jacobian column (or pivot) in a vector of lanes, x and y.
-type Columns<S> = [(<S as Simd>::f64s, <S as Simd>::f64s); MAX_LANE_JOINTS];
-
-/// Each joint's value in a vector of lanes.
-type Values<S> = [<S as Simd>::f64s; MAX_LANE_JOINTS];
-
-/// Chains a block holds: one AVX-512 register of f64s, two of AVX2.
-pub const BLOCK: usize = 8;
+/// Chains a block holds: two AVX-512 registers of f64s, four of AVX2 (the kernel runs
+/// two registers side by side).
+pub const BLOCK: usize = 16;
 
 /// The most joints a chain in lanes may have.
 pub const MAX_LANE_JOINTS: usize = 16;
@@ -71,6 +66,8 @@ const CAPPED: f64 = 3.0;
 const OUT_OF_REACH: f64 = 4.0;
 const SEARCH: f64 = 5.0;
 const EMPTY: f64 = 6.0;
+/// Started: the kernel's next iteration sets the run up, then iterates.
+const STARTING: f64 = 7.0;
 
 /// One joint of a block's chains: its values in every lane.
 #[derive(Clone, Copy, Debug)]
@@ -112,6 +109,8 @@ struct RunLanes {
     target_y: [f64; BLOCK],
     threshold: [f64; BLOCK],
     reach: [f64; BLOCK],
+    /// The nearest a target may be to the base and be reached (0 where the links fold).
+    inner: [f64; BLOCK],
     out_of_reach: [f64; BLOCK],
     iterations: [f64; BLOCK],
     boost: [f64; BLOCK],
@@ -134,6 +133,7 @@ impl RunLanes {
         target_y: [0.0; BLOCK],
         threshold: [0.0; BLOCK],
         reach: [0.0; BLOCK],
+        inner: [0.0; BLOCK],
         out_of_reach: [0.0; BLOCK],
         iterations: [0.0; BLOCK],
         boost: [0.0; BLOCK],
@@ -268,7 +268,10 @@ impl Lanes {
         let block = &mut self.blocks[b];
         block.runs.base_x[k] = chain.base.x;
         block.runs.base_y[k] = chain.base.y;
-        block.runs.reach[k] = chain.reach();
+        let reach = chain.reach();
+        let longest = chain.links.iter().fold(0.0f64, |m, l| m.max(l.length));
+        block.runs.reach[k] = reach;
+        block.runs.inner[k] = (2.0 * longest - reach).max(0.0);
         if block.runs.status[k] == EMPTY {
             block.runs.status[k] = REACHED;
         }
@@ -281,50 +284,51 @@ impl Lanes {
     }
 
     /// A new run for the chain in `slot` from `angles` towards `target` (its frame's
-    /// point), met within `threshold`: as [`Run::start`](super::Solve::start) starts one.
-    /// Its first iteration is the next [`iterate`](Self::iterate)'s.
+    /// point), met within `threshold`: the run [`Run::start`](super::Solve::start) starts.
+    /// Only the lane's inputs are written here; the next [`iterate`](Self::iterate) sets
+    /// the run up in lanes (its error at the start, its bound out of reach) and iterates
+    /// it, so that a run already met there ends `Reached` with no iteration, as a `Run`'s.
     pub fn start(
         &mut self,
         slot: usize,
-        chain: &Chain,
         angles: &[f64],
         target: Point,
         threshold: f64,
     ) -> Result<(), LaneError> {
+        let (b, k) = self.retarget_at(slot, target, threshold)?;
+        for (joint, &a) in self.blocks[b].joints.iter_mut().zip(angles) {
+            joint.angle[k] = a;
+        }
+        Ok(())
+    }
+
+    /// A new run for the chain in `slot` from where it stands: [`start`](Self::start) from
+    /// its own angles.
+    pub fn retarget(
+        &mut self,
+        slot: usize,
+        target: Point,
+        threshold: f64,
+    ) -> Result<(), LaneError> {
+        self.retarget_at(slot, target, threshold).map(|_| ())
+    }
+
+    fn retarget_at(
+        &mut self,
+        slot: usize,
+        target: Point,
+        threshold: f64,
+    ) -> Result<(usize, usize), LaneError> {
         if !(target.x.abs() <= MAX_COORDINATE && target.y.abs() <= MAX_COORDINATE) {
             return Err(LaneError::Target);
         }
         let (b, k) = self.at(slot)?;
-        let n = self.n;
-        let block = &mut self.blocks[b];
-        let runs = &mut block.runs;
+        let runs = &mut self.blocks[b].runs;
         runs.target_x[k] = target.x;
         runs.target_y[k] = target.y;
         runs.threshold[k] = threshold;
-        runs.out_of_reach[k] = out_of_reach(chain, target);
-        runs.iterations[k] = 0.0;
-        runs.boost[k] = 0.0;
-        runs.accepted[k] = f64::INFINITY;
-        runs.window[k] = 0.0;
-        for (joint, &a) in block.joints.iter_mut().zip(&angles[..n]) {
-            joint.angle[k] = a;
-            joint.start[k] = a;
-            joint.best[k] = a;
-            joint.held[k] = 0.0;
-        }
-        // The start's own error, from the same kinematics the kernel uses.
-        let tip = chain.tip(angles);
-        let distance = tip.distance(target);
-        runs.distance[k] = distance;
-        runs.best[k] = distance;
-        runs.attempt_best[k] = distance;
-        runs.window_best[k] = distance;
-        runs.status[k] = if distance <= threshold {
-            REACHED
-        } else {
-            MOVING
-        };
-        Ok(())
+        runs.status[k] = STARTING;
+        Ok((b, k))
     }
 
     /// Where the run in `slot` stands.
@@ -333,7 +337,7 @@ impl Lanes {
             return LaneStatus::Empty;
         };
         match self.blocks[b].runs.status[k] {
-            MOVING => LaneStatus::Moving,
+            MOVING | STARTING => LaneStatus::Moving,
             REACHED => LaneStatus::Ended(RunStatus::Reached),
             STALLED => LaneStatus::Ended(RunStatus::BestEffort(EndReason::Stalled)),
             CAPPED => LaneStatus::Ended(RunStatus::BestEffort(EndReason::IterationCap)),
@@ -429,6 +433,12 @@ impl Lanes {
         }
     }
 
+    /// Lanes the kernel runs in lockstep on this CPU: a group iterates while any of its
+    /// lanes moves (slots `g * group_lanes()` on).
+    pub fn group_lanes() -> usize {
+        Self::instructions().1 * PAIR
+    }
+
     /// Which instructions [`iterate`](Self::iterate) runs on this CPU, and its f64 lanes.
     pub fn instructions() -> (&'static str, usize) {
         struct Which;
@@ -462,33 +472,247 @@ impl WithSimd for Kernel<'_> {
 
     #[inline(always)]
     fn with_simd<S: Simd>(self, simd: S) -> Self::Output {
-        let width = S::F64_LANES;
-        debug_assert!(BLOCK.is_multiple_of(width));
-        for chunk in 0..BLOCK / width {
-            iterate_chunk(simd, self.block, self.n, self.settings, self.budget, chunk);
+        let group = S::F64_LANES * PAIR;
+        debug_assert!(BLOCK.is_multiple_of(group));
+        for g in 0..BLOCK / group {
+            let lanes = Group { simd, g };
+            iterate_group(lanes, self.block, self.n, self.settings, self.budget);
         }
     }
 }
 
-/// A vector of the lanes of `chunk` in `values`.
-#[inline(always)]
-fn ld<S: Simd>(values: &[f64; BLOCK], chunk: usize) -> S::f64s {
-    let w = S::F64_LANES;
-    S::as_simd_f64s(&values[chunk * w..chunk * w + w]).0[0]
+/// Vectors a group of lanes takes: every operation runs on both, so that the one's
+/// latency is covered by the other's work (a run's iteration is one long chain of
+/// dependent operations).
+const PAIR: usize = 2;
+
+/// Which lanes of a block the kernel is on: `PAIR` vectors from `g`'s.
+#[derive(Clone, Copy)]
+struct Group<S: Simd> {
+    simd: S,
+    g: usize,
 }
 
-/// Stores `v` in the lanes of `chunk` of `values`.
-#[inline(always)]
-fn st<S: Simd>(values: &mut [f64; BLOCK], chunk: usize, v: S::f64s) {
-    let w = S::F64_LANES;
-    S::as_mut_simd_f64s(&mut values[chunk * w..chunk * w + w]).0[0] = v;
+/// A value in every lane of a group.
+#[derive(Clone, Copy)]
+struct F<S: Simd>(S, [S::f64s; PAIR]);
+
+/// A condition in every lane of a group.
+#[derive(Clone, Copy)]
+struct M<S: Simd>(S, [S::m64s; PAIR]);
+
+macro_rules! pair {
+    ($s:ident, $f:ident, $a:expr, $b:expr) => {
+        [$s.$f($a[0], $b[0]), $s.$f($a[1], $b[1])]
+    };
 }
 
-/// Stores `v` in the lanes of `chunk` of `values` where `mask` is set.
+macro_rules! operator {
+    ($trait:ident, $method:ident, $simd:ident) => {
+        impl<S: Simd> std::ops::$trait for F<S> {
+            type Output = Self;
+            #[inline(always)]
+            fn $method(self, other: Self) -> Self {
+                let s = self.0;
+                F(s, pair!(s, $simd, self.1, other.1))
+            }
+        }
+        impl<S: Simd> std::ops::$trait<f64> for F<S> {
+            type Output = Self;
+            #[inline(always)]
+            fn $method(self, other: f64) -> Self {
+                let s = self.0;
+                let o = s.splat_f64s(other);
+                F(s, [s.$simd(self.1[0], o), s.$simd(self.1[1], o)])
+            }
+        }
+    };
+}
+
+operator!(Add, add, add_f64s);
+operator!(Sub, sub, sub_f64s);
+operator!(Mul, mul, mul_f64s);
+operator!(Div, div, div_f64s);
+
+impl<S: Simd> std::ops::Neg for F<S> {
+    type Output = Self;
+    #[inline(always)]
+    fn neg(self) -> Self {
+        let s = self.0;
+        F(s, [negate(s, self.1[0]), negate(s, self.1[1])])
+    }
+}
+
+macro_rules! comparison {
+    ($method:ident, $simd:ident) => {
+        #[inline(always)]
+        fn $method(self, other: Self) -> M<S> {
+            let s = self.0;
+            M(s, pair!(s, $simd, self.1, other.1))
+        }
+    };
+}
+
+impl<S: Simd> F<S> {
+    #[inline(always)]
+    fn splat(s: S, v: f64) -> Self {
+        F(s, [s.splat_f64s(v); PAIR])
+    }
+
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        let s = self.0;
+        F(s, [s.sqrt_f64s(self.1[0]), s.sqrt_f64s(self.1[1])])
+    }
+
+    #[inline(always)]
+    fn abs(self) -> Self {
+        let s = self.0;
+        F(s, [abs(s, self.1[0]), abs(s, self.1[1])])
+    }
+
+    comparison!(lt, less_than_f64s);
+    comparison!(le, less_than_or_equal_f64s);
+    comparison!(gt, greater_than_f64s);
+    comparison!(ge, greater_than_or_equal_f64s);
+    comparison!(eq, equal_f64s);
+}
+
+impl<S: Simd> M<S> {
+    #[inline(always)]
+    fn none(s: S) -> Self {
+        let zero = s.splat_f64s(0.0);
+        M(s, [s.less_than_f64s(zero, zero); PAIR])
+    }
+
+    /// Whether any lane is set.
+    #[inline(always)]
+    fn any(self) -> bool {
+        let s = self.0;
+        s.first_true_m64s(s.or_m64s(self.1[0], self.1[1])) < S::F64_LANES
+    }
+
+    /// `if_true` where set, else `if_false`.
+    #[inline(always)]
+    fn pick(self, if_true: F<S>, if_false: F<S>) -> F<S> {
+        let s = self.0;
+        F(
+            s,
+            [
+                select(s, self.1[0], if_true.1[0], if_false.1[0]),
+                select(s, self.1[1], if_true.1[1], if_false.1[1]),
+            ],
+        )
+    }
+
+    /// And not `other`.
+    #[inline(always)]
+    fn but(self, other: Self) -> Self {
+        self & !other
+    }
+}
+
+impl<S: Simd> std::ops::BitAnd for M<S> {
+    type Output = Self;
+    #[inline(always)]
+    fn bitand(self, other: Self) -> Self {
+        let s = self.0;
+        M(s, pair!(s, and_m64s, self.1, other.1))
+    }
+}
+
+impl<S: Simd> std::ops::BitOr for M<S> {
+    type Output = Self;
+    #[inline(always)]
+    fn bitor(self, other: Self) -> Self {
+        let s = self.0;
+        M(s, pair!(s, or_m64s, self.1, other.1))
+    }
+}
+
+impl<S: Simd> std::ops::Not for M<S> {
+    type Output = Self;
+    #[inline(always)]
+    fn not(self) -> Self {
+        let s = self.0;
+        M(s, [s.not_m64s(self.1[0]), s.not_m64s(self.1[1])])
+    }
+}
+
+impl<S: Simd> Group<S> {
+    /// The group's lanes, as indices into a block's values.
+    #[inline(always)]
+    fn range(self) -> std::ops::Range<usize> {
+        let w = S::F64_LANES * PAIR;
+        self.g * w..self.g * w + w
+    }
+
+    #[inline(always)]
+    fn k(self, v: f64) -> F<S> {
+        F::splat(self.simd, v)
+    }
+
+    /// The group's lanes of `values`.
+    #[inline(always)]
+    fn ld(self, values: &[f64; BLOCK]) -> F<S> {
+        let w = S::F64_LANES;
+        let at = self.g * w * PAIR;
+        F(
+            self.simd,
+            [
+                S::as_simd_f64s(&values[at..at + w]).0[0],
+                S::as_simd_f64s(&values[at + w..at + 2 * w]).0[0],
+            ],
+        )
+    }
+
+    /// Stores `v` in the group's lanes of `values`.
+    #[inline(always)]
+    fn st(self, values: &mut [f64; BLOCK], v: F<S>) {
+        let w = S::F64_LANES;
+        let at = self.g * w * PAIR;
+        S::as_mut_simd_f64s(&mut values[at..at + w]).0[0] = v.1[0];
+        S::as_mut_simd_f64s(&mut values[at + w..at + 2 * w]).0[0] = v.1[1];
+    }
+
+    /// Stores `v` in the group's lanes of `values` where `mask` is set.
+    #[inline(always)]
+    fn st_where(self, values: &mut [f64; BLOCK], mask: M<S>, v: F<S>) {
+        let old = self.ld(values);
+        self.st(values, merge(opaque(mask), v, old));
+    }
+}
+
+/// `mask` as vectors of all-ones and all-zeros lanes the compiler cannot see through: a
+/// select of a value loaded from where it is stored back is compiled to a masked store,
+/// which AMD's cores run many times slower than a load, a blend and a store.
 #[inline(always)]
-fn st_where<S: Simd>(simd: S, values: &mut [f64; BLOCK], chunk: usize, mask: S::m64s, v: S::f64s) {
-    let old = ld::<S>(values, chunk);
-    st::<S>(values, chunk, select(simd, mask, v, old));
+fn opaque<S: Simd>(mask: M<S>) -> [S::u64s; PAIR] {
+    let s = mask.0;
+    let (ones, zeros) = (s.splat_u64s(!0), s.splat_u64s(0));
+    std::hint::black_box([
+        s.select_u64s(mask.1[0], ones, zeros),
+        s.select_u64s(mask.1[1], ones, zeros),
+    ])
+}
+
+/// `new` where `bits` ([`opaque`]) is set, else `old`: `old ^ ((old ^ new) & bits)`.
+#[inline(always)]
+fn merge<S: Simd>(bits: [S::u64s; PAIR], new: F<S>, old: F<S>) -> F<S> {
+    let s = new.0;
+    F(
+        s,
+        [
+            merge_one(s, bits[0], new.1[0], old.1[0]),
+            merge_one(s, bits[1], new.1[1], old.1[1]),
+        ],
+    )
+}
+
+#[inline(always)]
+fn merge_one<S: Simd>(s: S, bits: S::u64s, new: S::f64s, old: S::f64s) -> S::f64s {
+    let (old, new) = (s.transmute_u64s_f64s(old), s.transmute_u64s_f64s(new));
+    s.transmute_f64s_u64s(s.xor_u64s(old, s.and_u64s(s.xor_u64s(old, new), bits)))
 }
 
 // pulp's provided `select_f64s`, `abs_f64s` and `neg_f64s` are only `#[inline]`: called
@@ -517,11 +741,6 @@ fn abs<S: Simd>(simd: S, v: S::f64s) -> S::f64s {
 fn negate<S: Simd>(simd: S, v: S::f64s) -> S::f64s {
     let sign = simd.splat_u64s(1u64 << 63);
     simd.transmute_f64s_u64s(simd.xor_u64s(simd.transmute_u64s_f64s(v), sign))
-}
-
-#[inline(always)]
-fn any<S: Simd>(simd: S, mask: S::m64s) -> bool {
-    simd.first_true_m64s(mask) < S::F64_LANES
 }
 
 /// sin and cos of every lane: [`sin_cos_kernel`]'s operations lane by lane (the same
@@ -572,311 +791,289 @@ fn poly<S: Simd>(simd: S, z: S::f64s, c: &[f64; 6]) -> S::f64s {
     simd.add_f64s(k(c[0]), p)
 }
 
+/// sin and cos of every lane of a group.
+#[inline(always)]
+fn sin_cos_all<S: Simd>(x: F<S>) -> (F<S>, F<S>) {
+    let s = x.0;
+    let (s0, c0) = sin_cos(s, x.1[0]);
+    let (s1, c1) = sin_cos(s, x.1[1]);
+    (F(s, [s0, s1]), F(s, [c0, c1]))
+}
+
+/// Each joint's Jacobian column (or pivot) in a group's lanes, x and y.
+type Columns<S> = [(F<S>, F<S>); MAX_LANE_JOINTS];
+
 /// The kinematics at the lanes' angles: each joint's pivot and Jacobian column, and the
 /// tip. Where a heading is beyond the kernels' range (or NaN), `far` is set for its lane.
 #[inline(always)]
 fn kinematics<S: Simd>(
-    simd: S,
+    lanes: Group<S>,
     block: &Block,
     n: usize,
-    chunk: usize,
     columns: &mut Columns<S>,
-) -> (S::f64s, S::f64s, S::m64s) {
-    let mut heading = simd.splat_f64s(0.0);
-    let mut px = ld::<S>(&block.runs.base_x, chunk);
-    let mut py = ld::<S>(&block.runs.base_y, chunk);
-    let range = simd.splat_f64s(KERNEL_RANGE);
-    let mut inside = simd.equal_f64s(heading, heading);
+) -> (F<S>, F<S>, M<S>) {
+    let mut heading = lanes.k(0.0);
+    let mut px = lanes.ld(&block.runs.base_x);
+    let mut py = lanes.ld(&block.runs.base_y);
+    let range = lanes.k(KERNEL_RANGE);
+    let mut inside = !M::none(lanes.simd);
     for (joint, column) in block.joints.iter().zip(columns.iter_mut()).take(n) {
-        heading = simd.add_f64s(heading, ld::<S>(&joint.angle, chunk));
-        inside = simd.and_m64s(inside, simd.less_than_f64s(abs(simd, heading), range));
-        let (sin, cos) = sin_cos(simd, heading);
+        heading = heading + lanes.ld(&joint.angle);
+        inside = inside & heading.abs().lt(range);
+        let (sin, cos) = sin_cos_all(heading);
         *column = (px, py);
-        let length = ld::<S>(&joint.length, chunk);
-        px = simd.add_f64s(px, simd.mul_f64s(negate(simd, sin), length));
-        py = simd.add_f64s(py, simd.mul_f64s(cos, length));
+        let length = lanes.ld(&joint.length);
+        px = px + -sin * length;
+        py = py + cos * length;
     }
     // Each column (0, 0, 1) × (tip − pivot).
     for column in columns.iter_mut().take(n) {
         let (x, y) = *column;
-        let (rx, ry) = (simd.sub_f64s(px, x), simd.sub_f64s(py, y));
-        *column = (negate(simd, ry), rx);
+        *column = (-(py - y), px - x);
     }
-    (px, py, simd.not_m64s(inside))
+    (px, py, !inside)
 }
 
-/// Up to `budget` iterations of the lanes of `chunk`: [`Run`](super::Run)'s iteration for
-/// `LimitAware` (limits on, full steps, no goals beside the position), lane by lane.
+/// Up to `budget` iterations of the lanes of the group: [`Run`](super::Run)'s iteration
+/// for `LimitAware` (limits on, full steps, no goals beside the position), lane by lane.
 #[inline(always)]
-fn iterate_chunk<S: Simd>(
-    simd: S,
+fn iterate_group<S: Simd>(
+    lanes: Group<S>,
     block: &mut Block,
     n: usize,
     settings: &SolverSettings,
     budget: u32,
-    chunk: usize,
 ) {
-    let k = |v: f64| simd.splat_f64s(v);
+    let simd = lanes.simd;
+    let k = |v: f64| lanes.k(v);
     let zero = k(0.0);
     let mut columns = [(zero, zero); MAX_LANE_JOINTS];
     let mut deltas = [zero; MAX_LANE_JOINTS];
+    let give_up = if settings.restarts > 0 {
+        SEARCH
+    } else {
+        f64::NAN
+    };
     for _ in 0..budget {
-        let status = ld::<S>(&block.runs.status, chunk);
-        let mut active = simd.equal_f64s(status, k(MOVING));
-        if !any(simd, active) {
+        let status = lanes.ld(&block.runs.status);
+        let starting = status.eq(k(STARTING));
+        let mut active = status.eq(k(MOVING)) | starting;
+        if !active.any() {
             return;
         }
-        let (mut tip_x, mut tip_y, far) = kinematics(simd, block, n, chunk, &mut columns);
+        let begun = starting.any();
+        if begun {
+            begin(lanes, block, n, starting);
+        }
+        let (mut tip_x, mut tip_y, far) = kinematics(lanes, block, n, &mut columns);
         // A lane beyond the polynomial kernels' range is the single-chain solver's to run.
-        if any(simd, simd.and_m64s(active, far)) {
-            let hand_over = simd.and_m64s(active, far);
-            st_where(simd, &mut block.runs.status, chunk, hand_over, k(SEARCH));
-            active = simd.and_m64s(active, simd.not_m64s(far));
+        if (active & far).any() {
+            lanes.st_where(&mut block.runs.status, active & far, k(SEARCH));
+            active = active.but(far);
         }
         let runs = &mut block.runs;
-        let (target_x, target_y) = (
-            ld::<S>(&runs.target_x, chunk),
-            ld::<S>(&runs.target_y, chunk),
-        );
-        let threshold = ld::<S>(&runs.threshold, chunk);
-        let dx = simd.sub_f64s(tip_x, target_x);
-        let dy = simd.sub_f64s(tip_y, target_y);
-        let score = simd.sqrt_f64s(simd.add_f64s(simd.mul_f64s(dx, dx), simd.mul_f64s(dy, dy)));
-        st_where(simd, &mut runs.distance, chunk, active, score);
+        let (target_x, target_y) = (lanes.ld(&runs.target_x), lanes.ld(&runs.target_y));
+        let threshold = lanes.ld(&runs.threshold);
+        let (dx, dy) = (tip_x - target_x, tip_y - target_y);
+        let score = (dx * dx + dy * dy).sqrt();
+        lanes.st_where(&mut runs.distance, active, score);
+        if begun {
+            // The start's error, as `Run::start` takes it: the first iteration's.
+            for field in [
+                &mut runs.best,
+                &mut runs.attempt_best,
+                &mut runs.window_best,
+            ] {
+                lanes.st_where(field, starting, score);
+            }
+        }
         // The best pose so far.
-        let better = simd.and_m64s(
-            active,
-            simd.less_than_f64s(score, ld::<S>(&runs.best, chunk)),
-        );
-        if any(simd, better) {
-            st_where(simd, &mut runs.best, chunk, better, score);
+        let better = active & score.lt(lanes.ld(&runs.best));
+        if better.any() {
+            lanes.st_where(&mut runs.best, better, score);
             for joint in block.joints.iter_mut().take(n) {
-                let angle = ld::<S>(&joint.angle, chunk);
-                st_where(simd, &mut joint.best, chunk, better, angle);
+                let angle = lanes.ld(&joint.angle);
+                lanes.st_where(&mut joint.best, better, angle);
             }
         }
         let runs = &mut block.runs;
-        let attempt_best = ld::<S>(&runs.attempt_best, chunk);
-        let attempt_best = select(
-            simd,
-            simd.less_than_f64s(score, attempt_best),
-            score,
-            attempt_best,
-        );
-        st_where(simd, &mut runs.attempt_best, chunk, active, attempt_best);
+        let attempt_best = lanes.ld(&runs.attempt_best);
+        let attempt_best = score.lt(attempt_best).pick(score, attempt_best);
+        lanes.st_where(&mut runs.attempt_best, active, attempt_best);
         // Met: reached.
-        let met = simd.and_m64s(active, simd.less_than_or_equal_f64s(score, threshold));
-        st_where(simd, &mut runs.status, chunk, met, k(REACHED));
-        let mut going = simd.and_m64s(active, simd.not_m64s(met));
+        let met = active & score.le(threshold);
+        lanes.st_where(&mut runs.status, met, k(REACHED));
+        let mut going = active.but(met);
         // Out of reach and as near as any pose gets: done, at the best pose.
-        let reach = ld::<S>(&runs.reach, chunk);
-        let oor = ld::<S>(&runs.out_of_reach, chunk);
+        let reach = lanes.ld(&runs.reach);
+        let oor = lanes.ld(&runs.out_of_reach);
         if settings.stall_window > 0 {
-            let optimal = simd.and_m64s(
-                simd.greater_than_f64s(oor, threshold),
-                simd.less_than_or_equal_f64s(
-                    simd.sub_f64s(score, oor),
-                    simd.mul_f64s(k(OPTIMAL_SHARE), simd.add_f64s(reach, oor)),
-                ),
-            );
-            let end = simd.and_m64s(going, optimal);
-            if any(simd, end) {
-                end_lanes(simd, block, n, chunk, end, OUT_OF_REACH);
-                going = simd.and_m64s(going, simd.not_m64s(end));
+            let optimal = oor.gt(threshold) & (score - oor).le((reach + oor) * OPTIMAL_SHARE);
+            let end = going & optimal;
+            if end.any() {
+                end_lanes(lanes, block, n, end, OUT_OF_REACH);
+                going = going.but(end);
             }
         }
         let runs = &mut block.runs;
-        let give_up = if settings.restarts > 0 {
-            SEARCH
-        } else {
-            f64::NAN
-        };
-        let iterations = ld::<S>(&runs.iterations, chunk);
-        let capped = simd.and_m64s(
-            going,
-            simd.greater_than_or_equal_f64s(iterations, k(f64::from(settings.max_iterations))),
-        );
-        if any(simd, capped) {
-            over(simd, block, n, chunk, capped, give_up, CAPPED);
-            going = simd.and_m64s(going, simd.not_m64s(capped));
+        let iterations = lanes.ld(&runs.iterations);
+        let capped = going & iterations.ge(k(f64::from(settings.max_iterations)));
+        if capped.any() {
+            over(lanes, block, n, capped, give_up, CAPPED);
+            going = going.but(capped);
         }
         // Levenberg–Marquardt: a step that made things worse is undone, and the next from
         // the accepted pose more damped; else the pose is accepted and the damping eased.
         let runs = &mut block.runs;
-        let reach2 = simd.mul_f64s(reach, reach);
-        let min_boost = simd.mul_f64s(k(MIN_BOOST), reach2);
-        let boost = ld::<S>(&runs.boost, chunk);
-        let worse = simd.and_m64s(
-            going,
-            simd.greater_than_f64s(score, ld::<S>(&runs.accepted, chunk)),
-        );
-        let kept = simd.and_m64s(going, simd.not_m64s(worse));
+        let reach2 = reach * reach;
+        let min_boost = reach2 * MIN_BOOST;
+        let boost = lanes.ld(&runs.boost);
+        let worse = going & score.gt(lanes.ld(&runs.accepted));
+        let kept = going.but(worse);
         // (boost · 10).max(MIN_BOOST · reach²), as `f64::max` for these finite values.
-        let tenfold = simd.mul_f64s(boost, k(10.0));
-        let raised = select(
-            simd,
-            simd.less_than_f64s(tenfold, min_boost),
-            min_boost,
-            tenfold,
-        );
-        let eased = select(
-            simd,
-            simd.greater_than_f64s(boost, min_boost),
-            simd.div_f64s(boost, k(3.0)),
-            zero,
-        );
-        st_where(simd, &mut runs.boost, chunk, worse, raised);
-        st_where(simd, &mut runs.boost, chunk, kept, eased);
-        st_where(simd, &mut runs.accepted, chunk, kept, score);
-        if any(simd, worse) {
-            let accepted_distance = ld::<S>(&runs.accepted, chunk);
-            st_where(simd, &mut runs.distance, chunk, worse, accepted_distance);
+        let tenfold = boost * 10.0;
+        let raised = tenfold.lt(min_boost).pick(min_boost, tenfold);
+        let eased = boost.gt(min_boost).pick(boost / 3.0, zero);
+        lanes.st_where(&mut runs.boost, worse, raised);
+        lanes.st_where(&mut runs.boost, kept, eased);
+        lanes.st_where(&mut runs.accepted, kept, score);
+        if worse.any() {
+            let accepted_distance = lanes.ld(&runs.accepted);
+            lanes.st_where(&mut runs.distance, worse, accepted_distance);
             for joint in block.joints.iter_mut().take(n) {
-                let accepted = ld::<S>(&joint.accepted, chunk);
-                st_where(simd, &mut joint.angle, chunk, worse, accepted);
+                let accepted = lanes.ld(&joint.accepted);
+                lanes.st_where(&mut joint.angle, worse, accepted);
             }
-            let stuck = simd.and_m64s(
-                worse,
-                simd.greater_than_f64s(raised, simd.mul_f64s(k(MAX_BOOST), reach2)),
-            );
-            if any(simd, stuck) {
-                over(simd, block, n, chunk, stuck, give_up, STALLED);
-                going = simd.and_m64s(going, simd.not_m64s(stuck));
+            let stuck = worse & raised.gt(reach2 * MAX_BOOST);
+            if stuck.any() {
+                over(lanes, block, n, stuck, give_up, STALLED);
+                going = going.but(stuck);
             }
-            // The kinematics again at the accepted pose, for the lanes that went back.
-            let mut again = [(zero, zero); MAX_LANE_JOINTS];
-            let (x, y, _) = kinematics(simd, block, n, chunk, &mut again);
-            tip_x = select(simd, worse, x, tip_x);
-            tip_y = select(simd, worse, y, tip_y);
-            for (column, fresh) in columns.iter_mut().zip(&again).take(n) {
-                column.0 = select(simd, worse, fresh.0, column.0);
-                column.1 = select(simd, worse, fresh.1, column.1);
-            }
+            // The kinematics again at the accepted pose, for the lanes that went back. The
+            // other lanes' angles are those of this iteration's kinematics (the lanes that
+            // ended no longer step), so their columns and tips come out the same.
+            (tip_x, tip_y, _) = kinematics(lanes, block, n, &mut columns);
         }
-        if any(simd, kept) {
+        if kept.any() {
             for joint in block.joints.iter_mut().take(n) {
-                let angle = ld::<S>(&joint.angle, chunk);
-                st_where(simd, &mut joint.accepted, chunk, kept, angle);
+                let angle = lanes.ld(&joint.angle);
+                lanes.st_where(&mut joint.accepted, kept, angle);
             }
         }
         // The stall rule, over windows of `stall_window` iterations.
         let runs = &mut block.runs;
         if settings.stall_window > 0 {
-            let window = simd.add_f64s(ld::<S>(&runs.window, chunk), k(1.0));
-            let full = simd.and_m64s(
-                going,
-                simd.greater_than_or_equal_f64s(window, k(f64::from(settings.stall_window))),
-            );
-            st_where(simd, &mut runs.window, chunk, going, window);
-            if any(simd, full) {
-                let attempt_best = ld::<S>(&runs.attempt_best, chunk);
-                let window_best = ld::<S>(&runs.window_best, chunk);
-                let stalled = simd.and_m64s(
-                    full,
-                    simd.greater_than_f64s(
-                        attempt_best,
-                        simd.mul_f64s(window_best, k(1.0 - STALL_IMPROVEMENT)),
-                    ),
-                );
-                let next = simd.and_m64s(full, simd.not_m64s(stalled));
-                st_where(simd, &mut runs.window_best, chunk, next, attempt_best);
-                st_where(simd, &mut runs.window, chunk, next, zero);
-                if any(simd, stalled) {
-                    over(simd, block, n, chunk, stalled, give_up, STALLED);
-                    going = simd.and_m64s(going, simd.not_m64s(stalled));
+            let window = lanes.ld(&runs.window) + 1.0;
+            let full = going & window.ge(k(f64::from(settings.stall_window)));
+            lanes.st_where(&mut runs.window, going, window);
+            if full.any() {
+                let attempt_best = lanes.ld(&runs.attempt_best);
+                let window_best = lanes.ld(&runs.window_best);
+                let stalled = full & attempt_best.gt(window_best * (1.0 - STALL_IMPROVEMENT));
+                let next = full.but(stalled);
+                lanes.st_where(&mut runs.window_best, next, attempt_best);
+                lanes.st_where(&mut runs.window, next, zero);
+                if stalled.any() {
+                    over(lanes, block, n, stalled, give_up, STALLED);
+                    going = going.but(stalled);
                 }
             }
         }
-        if !any(simd, going) {
+        if !going.any() {
             continue;
         }
         // The step. A first step towards a target out of reach takes the straight chain
         // pointing at it where the limits allow (lane by lane: it is rare).
         let runs = &block.runs;
-        let first = simd.and_m64s(
-            going,
-            simd.and_m64s(
-                simd.equal_f64s(ld::<S>(&runs.iterations, chunk), zero),
-                simd.greater_than_f64s(oor, threshold),
-            ),
-        );
-        let mut straight = simd.equal_f64s(zero, k(1.0));
-        let mut straight_motion = zero;
-        if any(simd, first) {
-            (straight, straight_motion) = straight_lanes(simd, block, n, chunk, first);
+        let first = going & lanes.ld(&runs.iterations).eq(zero) & oor.gt(threshold);
+        let mut straight = M::none(simd);
+        let mut motion = zero;
+        if first.any() {
+            (straight, motion) = straight_lanes(lanes, block, n, first);
         }
-        let held_going = simd.and_m64s(going, simd.not_m64s(straight));
-        let mut motion = straight_motion;
-        if any(simd, held_going) {
+        let held_going = going.but(straight);
+        if held_going.any() {
             let stepped = held_step(
-                simd,
+                lanes,
                 block,
                 n,
-                chunk,
                 settings,
                 held_going,
                 (tip_x, tip_y),
                 (&columns, &mut deltas),
             );
-            motion = select(simd, held_going, stepped, motion);
+            motion = held_going.pick(stepped, motion);
         }
         let runs = &mut block.runs;
-        let iterations = simd.add_f64s(ld::<S>(&runs.iterations, chunk), k(1.0));
-        st_where(simd, &mut runs.iterations, chunk, going, iterations);
-        let still = simd.and_m64s(going, simd.less_than_f64s(motion, k(STILL_MOTION)));
-        if any(simd, still) {
-            over(simd, block, n, chunk, still, give_up, STALLED);
+        let iterations = lanes.ld(&runs.iterations) + 1.0;
+        lanes.st_where(&mut runs.iterations, going, iterations);
+        let still = going & motion.lt(k(STILL_MOTION));
+        if still.any() {
+            over(lanes, block, n, still, give_up, STALLED);
         }
+    }
+}
+
+/// The runs of the lanes of `mask` set up from their angles and targets, as
+/// [`Run::start`](super::Solve::start) sets one up (the error at the start pose is the
+/// first iteration's, taken there).
+#[inline(always)]
+fn begin<S: Simd>(lanes: Group<S>, block: &mut Block, n: usize, mask: M<S>) {
+    let k = |v: f64| lanes.k(v);
+    for joint in block.joints.iter_mut().take(n) {
+        let angle = lanes.ld(&joint.angle);
+        lanes.st_where(&mut joint.start, mask, angle);
+        lanes.st_where(&mut joint.best, mask, angle);
+        lanes.st_where(&mut joint.held, mask, k(0.0));
+    }
+    let runs = &mut block.runs;
+    // `out_of_reach`: (d − reach).max(inner − d).max(0), d the base's distance to the target.
+    let dx = lanes.ld(&runs.base_x) - lanes.ld(&runs.target_x);
+    let dy = lanes.ld(&runs.base_y) - lanes.ld(&runs.target_y);
+    let d = (dx * dx + dy * dy).sqrt();
+    let beyond = d - lanes.ld(&runs.reach);
+    let within = lanes.ld(&runs.inner) - d;
+    let bound = beyond.lt(within).pick(within, beyond);
+    let bound = bound.lt(k(0.0)).pick(k(0.0), bound);
+    lanes.st_where(&mut runs.out_of_reach, mask, bound);
+    for (field, value) in [
+        (&mut runs.iterations, 0.0),
+        (&mut runs.boost, 0.0),
+        (&mut runs.accepted, f64::INFINITY),
+        (&mut runs.window, 0.0),
+        (&mut runs.status, MOVING),
+    ] {
+        lanes.st_where(field, mask, k(value));
     }
 }
 
 /// The lanes of `mask` end at their best pose with `code`.
 #[inline(always)]
-fn end_lanes<S: Simd>(
-    simd: S,
-    block: &mut Block,
-    n: usize,
-    chunk: usize,
-    mask: S::m64s,
-    code: f64,
-) {
+fn end_lanes<S: Simd>(lanes: Group<S>, block: &mut Block, n: usize, mask: M<S>, code: f64) {
     for joint in block.joints.iter_mut().take(n) {
-        let best = ld::<S>(&joint.best, chunk);
-        st_where(simd, &mut joint.angle, chunk, mask, best);
+        let best = lanes.ld(&joint.best);
+        lanes.st_where(&mut joint.angle, mask, best);
     }
-    let best = ld::<S>(&block.runs.best, chunk);
-    st_where(simd, &mut block.runs.distance, chunk, mask, best);
-    st_where(
-        simd,
-        &mut block.runs.status,
-        chunk,
-        mask,
-        simd.splat_f64s(code),
-    );
+    let best = lanes.ld(&block.runs.best);
+    lanes.st_where(&mut block.runs.distance, mask, best);
+    lanes.st_where(&mut block.runs.status, mask, lanes.k(code));
 }
 
 /// The attempt of the lanes of `mask` is over: they go to the search (`give_up` is
 /// [`SEARCH`] where the settings allow restarts) or end with `code`.
 #[inline(always)]
 fn over<S: Simd>(
-    simd: S,
+    lanes: Group<S>,
     block: &mut Block,
     n: usize,
-    chunk: usize,
-    mask: S::m64s,
+    mask: M<S>,
     give_up: f64,
     code: f64,
 ) {
     if give_up == SEARCH {
-        st_where(
-            simd,
-            &mut block.runs.status,
-            chunk,
-            mask,
-            simd.splat_f64s(SEARCH),
-        );
+        lanes.st_where(&mut block.runs.status, mask, lanes.k(SEARCH));
     } else {
-        end_lanes(simd, block, n, chunk, mask, code);
+        end_lanes(lanes, block, n, mask, code);
     }
 }
 
@@ -884,23 +1081,17 @@ fn over<S: Simd>(
 /// it: returns those lanes and each one's largest change.
 #[inline(always)]
 fn straight_lanes<S: Simd>(
-    simd: S,
+    lanes: Group<S>,
     block: &mut Block,
     n: usize,
-    chunk: usize,
-    mask: S::m64s,
-) -> (S::m64s, S::f64s) {
-    let w = S::F64_LANES;
+    mask: M<S>,
+) -> (M<S>, F<S>) {
     let mut taken = [0.0f64; BLOCK];
     let mut motions = [0.0f64; BLOCK];
-    let mut lanes = [0.0f64; BLOCK];
-    st::<S>(
-        &mut lanes,
-        chunk,
-        select(simd, mask, simd.splat_f64s(1.0), simd.splat_f64s(0.0)),
-    );
-    for k in chunk * w..chunk * w + w {
-        if lanes[k] == 0.0 {
+    let mut chosen = [0.0f64; BLOCK];
+    lanes.st(&mut chosen, mask.pick(lanes.k(1.0), lanes.k(0.0)));
+    for k in lanes.range() {
+        if chosen[k] == 0.0 {
             continue;
         }
         let runs = &block.runs;
@@ -926,8 +1117,7 @@ fn straight_lanes<S: Simd>(
         taken[k] = 1.0;
         motions[k] = motion;
     }
-    let taken = simd.equal_f64s(ld::<S>(&taken, chunk), simd.splat_f64s(1.0));
-    (taken, ld::<S>(&motions, chunk))
+    (lanes.ld(&taken).eq(lanes.k(1.0)), lanes.ld(&motions))
 }
 
 /// `LimitAware`'s active-set step for the lanes of `mask` (see
@@ -938,47 +1128,40 @@ fn straight_lanes<S: Simd>(
     reason = "the kernel's state, passed apart for borrows"
 )]
 fn held_step<S: Simd>(
-    simd: S,
+    lanes: Group<S>,
     block: &mut Block,
     n: usize,
-    chunk: usize,
     settings: &SolverSettings,
-    mask: S::m64s,
-    (tip_x, tip_y): (S::f64s, S::f64s),
-    (columns, deltas): (&Columns<S>, &mut Values<S>),
-) -> S::f64s {
-    let k = |v: f64| simd.splat_f64s(v);
-    let zero = k(0.0);
-    let one = k(1.0);
+    mask: M<S>,
+    (tip_x, tip_y): (F<S>, F<S>),
+    (columns, deltas): (&Columns<S>, &mut [F<S>; MAX_LANE_JOINTS]),
+) -> F<S> {
+    let simd = lanes.simd;
+    let k = |v: f64| lanes.k(v);
+    let (zero, one) = (k(0.0), k(1.0));
     let runs = &block.runs;
-    let reach = ld::<S>(&runs.reach, chunk);
-    let boost = ld::<S>(&runs.boost, chunk);
+    let reach = lanes.ld(&runs.reach);
+    let boost = lanes.ld(&runs.boost);
     // The task step, bounded to MAX_TASK_STEP of the reach.
-    let fraction = k(settings.step_fraction);
-    let mut ex = simd.mul_f64s(
-        simd.sub_f64s(ld::<S>(&runs.target_x, chunk), tip_x),
-        fraction,
-    );
-    let mut ey = simd.mul_f64s(
-        simd.sub_f64s(ld::<S>(&runs.target_y, chunk), tip_y),
-        fraction,
-    );
-    let cap = simd.mul_f64s(k(MAX_TASK_STEP), reach);
-    let e2 = simd.add_f64s(simd.mul_f64s(ex, ex), simd.mul_f64s(ey, ey));
-    let long = simd.greater_than_f64s(e2, simd.mul_f64s(k(0.99), simd.mul_f64s(cap, cap)));
-    if any(simd, long) {
-        let len = simd.sqrt_f64s(e2);
-        let over = simd.and_m64s(long, simd.greater_than_f64s(len, cap));
-        let shrink = simd.div_f64s(cap, len);
-        ex = select(simd, over, simd.mul_f64s(ex, shrink), ex);
-        ey = select(simd, over, simd.mul_f64s(ey, shrink), ey);
+    let fraction = settings.step_fraction;
+    let mut ex = (lanes.ld(&runs.target_x) - tip_x) * fraction;
+    let mut ey = (lanes.ld(&runs.target_y) - tip_y) * fraction;
+    let cap = reach * MAX_TASK_STEP;
+    let e2 = ex * ex + ey * ey;
+    let long = e2.gt(cap * cap * 0.99);
+    if long.any() {
+        let len = e2.sqrt();
+        let over = long & len.gt(cap);
+        let shrink = cap / len;
+        ex = over.pick(ex * shrink, ex);
+        ey = over.pick(ey * shrink, ey);
     }
-    let reach2 = simd.mul_f64s(reach, reach);
-    let region2 = simd.mul_f64s(k(SINGULAR_REGION * SINGULAR_REGION), reach2);
-    let damping2 = simd.mul_f64s(k(settings.damping * settings.damping), reach2);
-    let mut held = [simd.equal_f64s(zero, one); MAX_LANE_JOINTS];
+    let reach2 = reach * reach;
+    let region2 = reach2 * (SINGULAR_REGION * SINGULAR_REGION);
+    let damping2 = reach2 * (settings.damping * settings.damping);
+    let mut held = [M::none(simd); MAX_LANE_JOINTS];
     for (h, joint) in held.iter_mut().zip(&block.joints).take(n) {
-        *h = simd.equal_f64s(ld::<S>(&joint.held, chunk), one);
+        *h = lanes.ld(&joint.held).eq(one);
     }
     let mut scale = one;
     // Lanes whose held set still changes (the others' passes give what they gave).
@@ -988,106 +1171,69 @@ fn held_step<S: Simd>(
         let (mut a, mut b, mut c) = (zero, zero, zero);
         for j in 0..n {
             let (x, y) = columns[j];
-            let free = simd.not_m64s(held[j]);
-            a = simd.add_f64s(a, select(simd, free, simd.mul_f64s(x, x), zero));
-            b = simd.add_f64s(b, select(simd, free, simd.mul_f64s(x, y), zero));
-            c = simd.add_f64s(c, select(simd, free, simd.mul_f64s(y, y), zero));
+            let free = !held[j];
+            a = a + free.pick(x * x, zero);
+            b = b + free.pick(x * y, zero);
+            c = c + free.pick(y * y, zero);
         }
         // The adaptive damping: 0 away from singular poses.
-        let mean = simd.mul_f64s(k(0.5), simd.add_f64s(a, c));
-        let h = simd.mul_f64s(k(0.5), simd.sub_f64s(a, c));
-        let gap2 = simd.add_f64s(simd.mul_f64s(h, h), simd.mul_f64s(b, b));
-        let over = simd.sub_f64s(mean, region2);
-        let near = simd.or_m64s(
-            simd.less_than_f64s(over, zero),
-            simd.less_than_f64s(simd.mul_f64s(over, over), gap2),
-        );
-        let smallest = simd.sub_f64s(mean, simd.sqrt_f64s(gap2));
-        let smallest = select(simd, simd.less_than_f64s(smallest, zero), zero, smallest);
-        let share = simd.sub_f64s(one, simd.div_f64s(smallest, region2));
-        let share = select(simd, simd.less_than_f64s(share, zero), zero, share);
-        let share = select(simd, near, share, zero);
-        let lambda2 = simd.add_f64s(simd.mul_f64s(damping2, share), boost);
+        let mean = (a + c) * 0.5;
+        let h = (a - c) * 0.5;
+        let gap2 = h * h + b * b;
+        let over = mean - region2;
+        let near = over.lt(zero) | (over * over).lt(gap2);
+        let smallest = mean - gap2.sqrt();
+        let smallest = smallest.lt(zero).pick(zero, smallest);
+        let share = one - smallest / region2;
+        let share = share.lt(zero).pick(zero, share);
+        let share = near.pick(share, zero);
+        let lambda2 = damping2 * share + boost;
         // y = (J Jᵀ + λ² I)⁻¹ e, a millionth of the trace more where that is singular.
-        let trace = simd.add_f64s(a, c);
-        let det = |l: S::f64s| {
-            simd.sub_f64s(
-                simd.mul_f64s(simd.add_f64s(a, l), simd.add_f64s(c, l)),
-                simd.mul_f64s(b, b),
-            )
-        };
+        let trace = a + c;
+        let det = |l: F<S>| (a + l) * (c + l) - b * b;
         let d = det(lambda2);
-        let singular = simd.or_m64s(
-            simd.not_m64s(simd.equal_f64s(d, d)),
-            simd.less_than_or_equal_f64s(d, simd.mul_f64s(simd.mul_f64s(k(1e-12), trace), trace)),
-        );
-        let lifted = simd.add_f64s(
-            lambda2,
-            simd.add_f64s(simd.mul_f64s(k(1e-6), trace), k(1e-150)),
-        );
-        let lambda2 = select(simd, singular, lifted, lambda2);
-        let d = select(simd, singular, det(lambda2), d);
-        let (a2, c2) = (simd.add_f64s(a, lambda2), simd.add_f64s(c, lambda2));
-        let inv = simd.div_f64s(one, d);
-        let yx = simd.mul_f64s(
-            simd.sub_f64s(simd.mul_f64s(c2, ex), simd.mul_f64s(b, ey)),
-            inv,
-        );
-        let yy = simd.mul_f64s(
-            simd.sub_f64s(simd.mul_f64s(a2, ey), simd.mul_f64s(b, ex)),
-            inv,
-        );
+        let singular = !d.eq(d) | d.le(trace * 1e-12 * trace);
+        let lifted = lambda2 + (trace * 1e-6 + 1e-150);
+        let lambda2 = singular.pick(lifted, lambda2);
+        let d = singular.pick(det(lambda2), d);
+        let (a2, c2) = (a + lambda2, c + lambda2);
+        let inv = one / d;
+        let yx = (c2 * ex - b * ey) * inv;
+        let yy = (a2 * ey - b * ex) * inv;
         // Each joint's change, and the factor that bounds the largest free one.
         let mut largest = zero;
+        let open_bits = opaque(open);
         for j in 0..n {
             let (x, y) = columns[j];
-            let delta = simd.add_f64s(simd.mul_f64s(x, yx), simd.mul_f64s(y, yy));
-            deltas[j] = select(simd, open, delta, deltas[j]);
-            let size = abs(simd, deltas[j]);
-            let bigger = simd.and_m64s(
-                simd.not_m64s(held[j]),
-                simd.greater_than_f64s(size, largest),
-            );
-            largest = select(simd, bigger, size, largest);
+            deltas[j] = merge(open_bits, x * yx + y * yy, deltas[j]);
+            let size = deltas[j].abs();
+            let bigger = size.gt(largest).but(held[j]);
+            largest = bigger.pick(size, largest);
         }
         let step = k(MAX_JOINT_STEP);
-        let bounded = select(
-            simd,
-            simd.greater_than_f64s(largest, step),
-            simd.div_f64s(step, largest),
-            one,
-        );
-        scale = select(simd, open, bounded, scale);
+        let bounded = largest.gt(step).pick(step / largest, one);
+        scale = open.pick(bounded, scale);
         // Hold the free joints the step would push past a limit; else free the held ones
         // it would move back inside.
-        let mut changed = simd.equal_f64s(zero, one);
+        let mut changed = M::none(simd);
         let mut inside = [changed; MAX_LANE_JOINTS];
         for j in 0..n {
             let joint = &block.joints[j];
-            let next = simd.add_f64s(
-                ld::<S>(&joint.angle, chunk),
-                simd.mul_f64s(deltas[j], scale),
-            );
-            inside[j] = simd.and_m64s(
-                simd.less_than_or_equal_f64s(ld::<S>(&joint.min, chunk), next),
-                simd.less_than_or_equal_f64s(next, ld::<S>(&joint.max, chunk)),
-            );
-            let hold = simd.and_m64s(
-                open,
-                simd.and_m64s(simd.not_m64s(held[j]), simd.not_m64s(inside[j])),
-            );
-            held[j] = simd.or_m64s(held[j], hold);
-            changed = simd.or_m64s(changed, hold);
+            let next = lanes.ld(&joint.angle) + deltas[j] * scale;
+            inside[j] = lanes.ld(&joint.min).le(next) & next.le(lanes.ld(&joint.max));
+            let hold = open & !held[j] & !inside[j];
+            held[j] = held[j] | hold;
+            changed = changed | hold;
         }
-        let release = simd.and_m64s(open, simd.not_m64s(changed));
-        let mut freed = simd.equal_f64s(zero, one);
+        let release = open.but(changed);
+        let mut freed = M::none(simd);
         for j in 0..n {
-            let free = simd.and_m64s(release, simd.and_m64s(held[j], inside[j]));
-            held[j] = simd.and_m64s(held[j], simd.not_m64s(free));
-            freed = simd.or_m64s(freed, free);
+            let free = release & held[j] & inside[j];
+            held[j] = held[j].but(free);
+            freed = freed | free;
         }
-        open = simd.and_m64s(open, simd.or_m64s(changed, freed));
-        if !any(simd, open) {
+        open = open & (changed | freed);
+        if !open.any() {
             break;
         }
     }
@@ -1095,21 +1241,20 @@ fn held_step<S: Simd>(
     let mut motion = zero;
     for j in 0..n {
         let joint = &mut block.joints[j];
-        let angle = ld::<S>(&joint.angle, chunk);
-        let (min, max) = (ld::<S>(&joint.min, chunk), ld::<S>(&joint.max, chunk));
-        let next = simd.add_f64s(angle, simd.mul_f64s(deltas[j], scale));
-        let clamped = select(simd, simd.less_than_f64s(next, min), min, next);
-        let clamped = select(simd, simd.greater_than_f64s(clamped, max), max, clamped);
+        let angle = lanes.ld(&joint.angle);
+        let (min, max) = (lanes.ld(&joint.min), lanes.ld(&joint.max));
+        let next = angle + deltas[j] * scale;
+        let clamped = next.lt(min).pick(min, next);
+        let clamped = clamped.gt(max).pick(max, clamped);
         // A NaN step (never, with the lift above) would go to the value nearest 0 in range.
-        let nan = simd.not_m64s(simd.equal_f64s(next, next));
-        let nearest = select(simd, simd.less_than_f64s(zero, min), min, zero);
-        let nearest = select(simd, simd.greater_than_f64s(nearest, max), max, nearest);
-        let next = select(simd, nan, nearest, clamped);
-        let change = abs(simd, simd.sub_f64s(next, angle));
-        motion = select(simd, simd.greater_than_f64s(change, motion), change, motion);
-        st_where(simd, &mut joint.angle, chunk, mask, next);
-        let h = select(simd, held[j], one, zero);
-        st_where(simd, &mut joint.held, chunk, mask, h);
+        let nan = !next.eq(next);
+        let nearest = zero.lt(min).pick(min, zero);
+        let nearest = nearest.gt(max).pick(max, nearest);
+        let next = nan.pick(nearest, clamped);
+        let change = (next - angle).abs();
+        motion = change.gt(motion).pick(change, motion);
+        lanes.st_where(&mut joint.angle, mask, next);
+        lanes.st_where(&mut joint.held, mask, held[j].pick(one, zero));
     }
     motion
 }

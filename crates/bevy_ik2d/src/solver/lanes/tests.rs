@@ -161,13 +161,7 @@ fn solved_in_lanes(
         .map(|case| {
             let slot = lanes.insert(&case.chain).unwrap();
             lanes
-                .start(
-                    slot,
-                    &case.chain,
-                    &case.start,
-                    case.target,
-                    settings.threshold,
-                )
+                .start(slot, &case.start, case.target, settings.threshold)
                 .unwrap();
             slot
         })
@@ -274,7 +268,7 @@ fn slots_are_reused_and_bad_input_is_refused() {
     let start = [0.0; 3];
     assert_eq!(
         lanes
-            .start(4, &chain, &start, Point::new(f64::NAN, 0.0), 1e-3)
+            .start(4, &start, Point::new(f64::NAN, 0.0), 1e-3)
             .unwrap_err(),
         LaneError::Target
     );
