@@ -12,12 +12,17 @@
 //! Three ways, side by side at 1, 100, 1,000, 10,000 and 100,000 chains: **alone** (a
 //! `Run` a chain, as the plugin holds them), **lanes** (dispatched: the widest vectors this
 //! CPU has) and **lanes, one at a time** (the same kernel in one lane, pulp's scalar
-//! backend). Figures: ms a tick (median over the ticks), ns a chain-iteration, and the
-//! state a chain holds (heap bytes a chain, counted by an allocator). Beside them the
-//! CPU's estimate: the kernel's vector operations an iteration over the lanes a vector
-//! holds, at two a cycle, at the clock `/proc/cpuinfo` gives.
+//! backend). Figures: ms a tick (median over the ticks), ns a chain-iteration (the whole
+//! tick's, and the kernel's alone: `Lanes::iterate` or the runs' iterations), the **lane
+//! use** (the chain-iterations the kernel made over the lane-iterations its groups ran: a
+//! group runs as long as its longest lane), the tick's shares of starting the runs, the
+//! kernel and the search (the lanes that went on to a `Run`), and the state a chain holds
+//! (heap bytes a chain, counted by an allocator). Beside them the CPU's estimate: the
+//! kernel's vector operations an iteration over the lanes a vector holds, at two a cycle,
+//! at the clock `/proc/cpuinfo` gives.
 //!
-//! `ARM_IK_LANES_MAX=N` stops at N chains; `ARM_IK_LANES_TICKS=N` measures N ticks a case.
+//! `ARM_IK_LANES_MAX=N` stops at N chains; `ARM_IK_LANES_TICKS=N` measures N ticks a case;
+//! `ARM_IK_LANES_CASES=searching` and `ARM_IK_LANES_WAYS=alone,lanes` run those alone.
 
 use std::time::Instant;
 
@@ -104,9 +109,8 @@ impl Crowd {
         }
     }
 
-    /// Each chain `i` starts a run towards `targets[i]` from where it stands (`from_rest`:
-    /// from the rest pose), then iterates up to `budget` times; returns the
-    /// chain-iterations made.
+    /// Each chain `i` starts a run towards `targets[i]` (`fresh`: from the rest pose, else
+    /// from where it stands), then iterates up to `budget` times.
     fn tick(
         &mut self,
         chain: &Chain,
@@ -114,52 +118,96 @@ impl Crowd {
         settings: &SolverSettings,
         budget: u32,
         fresh: bool,
-    ) -> u64 {
+    ) -> Tick {
+        let mut tick = Tick::default();
         match self {
             Self::Alone { runs, angles } => {
-                let mut made = 0;
+                let clock = Instant::now();
                 for ((run, a), &t) in runs.iter_mut().zip(angles.iter_mut()).zip(targets) {
                     if fresh {
                         a.fill(0.0);
-                        run.start(chain, a, t, settings).unwrap();
                     }
-                    let before = run.iterations();
+                    run.start(chain, a, t, settings).unwrap();
+                }
+                tick.start = clock.elapsed().as_secs_f64();
+                let clock = Instant::now();
+                for (run, a) in runs.iter_mut().zip(angles.iter_mut()) {
                     for _ in 0..budget {
                         if run.iterate(chain, a, settings).is_finished() {
                             break;
                         }
                     }
-                    made += u64::from(run.iterations() - before);
                 }
-                made
+                tick.kernel = clock.elapsed().as_secs_f64();
+                tick.made = runs.iter().map(|r| u64::from(r.iterations())).sum();
+                tick.kernel_made = tick.made;
+                tick.lane_use = 1.0;
             }
             Self::Lanes {
                 lanes,
                 vectors,
                 angles,
             } => {
-                let count = targets.len();
-                let before: u64 = (0..count).map(|s| u64::from(lanes.iterations(s))).sum();
-                let mut restarted = 0u64;
-                if fresh {
-                    for (slot, &t) in targets.iter().enumerate() {
-                        angles.fill(0.0);
-                        lanes
-                            .start(slot, chain, angles, t, settings.threshold)
-                            .unwrap();
+                let clock = Instant::now();
+                for (slot, &t) in targets.iter().enumerate() {
+                    if fresh {
+                        lanes.start(slot, &vec_zero(angles), t, settings.threshold)
+                    } else {
+                        lanes.retarget(slot, t, settings.threshold)
                     }
-                    restarted = before;
+                    .unwrap();
                 }
+                tick.start = clock.elapsed().as_secs_f64();
+                let clock = Instant::now();
                 if *vectors {
                     lanes.iterate(budget);
                 } else {
                     lanes.iterate_scalar(budget);
                 }
+                tick.kernel = clock.elapsed().as_secs_f64();
+                let count = targets.len();
+                let made: Vec<u64> = (0..count).map(|s| u64::from(lanes.iterations(s))).collect();
+                tick.kernel_made = made.iter().sum();
+                // Lane use: the iterations made over those the groups ran (each group runs
+                // as long as its longest lane).
+                let group = if *vectors { Lanes::group_lanes() } else { 1 };
+                let ran: u64 = made
+                    .chunks(group)
+                    .map(|g| g.iter().max().copied().unwrap_or(0) * group as u64)
+                    .sum();
+                tick.lane_use = tick.kernel_made as f64 / ran.max(1) as f64;
+                let clock = Instant::now();
                 search(lanes, chain, targets, settings, budget, angles);
-                let after: u64 = (0..count).map(|s| u64::from(lanes.iterations(s))).sum();
-                after + restarted - before
+                tick.search = clock.elapsed().as_secs_f64();
+                tick.made = (0..count).map(|s| u64::from(lanes.iterations(s))).sum();
             }
         }
+        tick
+    }
+}
+
+/// The rest pose, in `angles`.
+fn vec_zero(angles: &mut [f64]) -> &[f64] {
+    angles.fill(0.0);
+    angles
+}
+
+/// What a tick cost, by part (seconds), and the chain-iterations it made (in the kernel
+/// alone, and with the search's).
+#[derive(Default)]
+struct Tick {
+    start: f64,
+    kernel: f64,
+    search: f64,
+    made: u64,
+    kernel_made: u64,
+    /// The share of the kernel's lane-iterations that moved a chain.
+    lane_use: f64,
+}
+
+impl Tick {
+    fn seconds(&self) -> f64 {
+        self.start + self.kernel + self.search
     }
 }
 
@@ -185,6 +233,9 @@ fn kernel_operations(n: usize) -> f64 {
 fn main() {
     let max = env_usize("ARM_IK_LANES_MAX", 100_000);
     let ticks = env_usize("ARM_IK_LANES_TICKS", 20);
+    let only = |name: &str, value: &str| {
+        std::env::var(name).map_or(true, |list| list.split(',').any(|v| v.trim() == value))
+    };
     let (instructions, width) = Lanes::instructions();
     println!("lanes: {instructions}, {width} f64 lanes a vector; one thread");
     let clock = clock_ghz();
@@ -202,10 +253,13 @@ fn main() {
             estimate.map_or("?".to_owned(), |e| format!("{e:.1}"))
         );
         println!(
-            "| case | chains | way | ms a tick | ns a chain-iteration | iterations a tick | heap bytes a chain |"
+            "| case | chains | way | ms a tick | ns a chain-iteration | kernel ns a chain-iteration | lane use | start / kernel / search | iterations a tick | heap bytes a chain |"
         );
-        println!("| --- | --- | --- | --- | --- | --- | --- |");
+        println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
         for case in ["tracking", "searching"] {
+            if !only("ARM_IK_LANES_CASES", case) {
+                continue;
+            }
             for count in [1, 100, 1_000, 10_000, 100_000] {
                 if count > max {
                     break;
@@ -243,6 +297,9 @@ fn main() {
                     )
                 };
                 for (way, way_name) in WAYS.iter().enumerate() {
+                    if !only("ARM_IK_LANES_WAYS", way_name) {
+                        continue;
+                    }
                     let before = live_bytes();
                     let mut crowd = Crowd::new(way, &chain, count, &settings);
                     let mut targets: Vec<Point> = (0..count).map(|i| target(0, i)).collect();
@@ -251,32 +308,39 @@ fn main() {
                     let bytes = (live_bytes() - before) as f64 / count as f64;
                     let mut millis = Vec::new();
                     let mut per = Vec::new();
+                    let mut kernel_per = Vec::new();
+                    let mut shares = [Vec::new(), Vec::new(), Vec::new()];
                     let mut made_all = Vec::new();
+                    let mut lane_use = Vec::new();
                     for tick in 1..=ticks {
                         for (i, t) in targets.iter_mut().enumerate() {
                             *t = target(tick, i);
                         }
+                        // Tracking: each chain from where it stands to its moved target, to
+                        // the run's end. Searching: from rest, 8 iterations a tick.
                         let (budget, fresh) = if case == "searching" {
                             (8, true)
                         } else {
-                            (30, true)
+                            (30, false)
                         };
-                        let clock = Instant::now();
-                        let made = if case == "tracking" {
-                            // From where each chain stands: a new run on the moved target.
-                            track(&mut crowd, &chain, &targets, &settings, budget)
-                        } else {
-                            crowd.tick(&chain, &targets, &settings, budget, fresh)
-                        };
-                        let seconds = clock.elapsed().as_secs_f64();
+                        let t = crowd.tick(&chain, &targets, &settings, budget, fresh);
+                        let seconds = t.seconds();
                         millis.push(seconds * 1e3);
-                        per.push(seconds * 1e9 / made.max(1) as f64);
-                        made_all.push(made as f64);
+                        per.push(seconds * 1e9 / t.made.max(1) as f64);
+                        kernel_per.push(t.kernel * 1e9 / t.kernel_made.max(1) as f64);
+                        for (share, part) in shares.iter_mut().zip([t.start, t.kernel, t.search]) {
+                            share.push(100.0 * part / seconds);
+                        }
+                        made_all.push(t.made as f64);
+                        lane_use.push(100.0 * t.lane_use);
                     }
+                    let [start, kernel, search] = shares.map(median);
                     println!(
-                        "| {case} | {count} | {way_name} | {:.3} | {:.1} | {:.0} | {:.0} |",
+                        "| {case} | {count} | {way_name} | {:.3} | {:.1} | {:.1} | {:.0} % | {start:.0} / {kernel:.0} / {search:.0} % | {:.0} | {:.0} |",
                         median(millis),
                         median(per),
+                        median(kernel_per),
+                        median(lane_use),
                         median(made_all),
                         bytes
                     );
@@ -299,13 +363,7 @@ fn main() {
             .map(|l| rng.range(l.limits.min.max(-2.0), l.limits.max.min(2.0)))
             .collect();
         lanes
-            .start(
-                slot,
-                &chain,
-                &[0.0; 5],
-                chain.tip(&pose),
-                settings.threshold,
-            )
+            .start(slot, &[0.0; 5], chain.tip(&pose), settings.threshold)
             .unwrap();
     }
     lanes.iterate(10_000);
@@ -318,53 +376,6 @@ fn main() {
         100.0 * (count - searched) as f64 / count as f64,
         100.0 * searched as f64 / count as f64
     );
-}
-
-/// A tracking tick: each chain's run started afresh from where it stands towards its moved
-/// target, then iterated to its end (up to `budget`).
-fn track(
-    crowd: &mut Crowd,
-    chain: &Chain,
-    targets: &[Point],
-    settings: &SolverSettings,
-    budget: u32,
-) -> u64 {
-    match crowd {
-        Crowd::Alone { runs, angles } => {
-            let mut made = 0;
-            for ((run, a), &t) in runs.iter_mut().zip(angles.iter_mut()).zip(targets) {
-                run.start(chain, a, t, settings).unwrap();
-                for _ in 0..budget {
-                    if run.iterate(chain, a, settings).is_finished() {
-                        break;
-                    }
-                }
-                made += u64::from(run.iterations());
-            }
-            made
-        }
-        Crowd::Lanes {
-            lanes,
-            vectors,
-            angles,
-        } => {
-            for (slot, &t) in targets.iter().enumerate() {
-                lanes.angles(slot, angles);
-                lanes
-                    .start(slot, chain, angles, t, settings.threshold)
-                    .unwrap();
-            }
-            if *vectors {
-                lanes.iterate(budget);
-            } else {
-                lanes.iterate_scalar(budget);
-            }
-            search(lanes, chain, targets, settings, budget, angles);
-            (0..targets.len())
-                .map(|s| u64::from(lanes.iterations(s)))
-                .sum()
-        }
-    }
 }
 
 /// The lanes whose first attempt ended short, solved by a `Run` from their start as the
