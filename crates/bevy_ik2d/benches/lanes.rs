@@ -15,7 +15,7 @@
 //! backend). Figures: ms a tick (median over the ticks), ns a chain-iteration (the whole
 //! tick's, and the kernel's alone: `Lanes::iterate` or the runs' iterations), the **lane
 //! use** (the chain-iterations the kernel made over the lane-iterations its groups ran: a
-//! group runs as long as its longest lane), the tick's shares of starting the runs, the
+//! group runs as long as its longest lane, until the moving lanes are gathered), the tick's shares of starting the runs, the
 //! kernel and the search (the lanes that went on to a `Run`), and the state a chain holds
 //! (heap bytes a chain, counted by an allocator). Beside them the CPU's estimate: the
 //! kernel's vector operations an iteration over the lanes a vector holds, at two a cycle,
@@ -158,6 +158,7 @@ impl Crowd {
                     .unwrap();
                 }
                 tick.start = clock.elapsed().as_secs_f64();
+                let ran = lanes.lane_iterations();
                 let clock = Instant::now();
                 if *vectors {
                     lanes.iterate(budget);
@@ -165,16 +166,9 @@ impl Crowd {
                     lanes.iterate_scalar(budget);
                 }
                 tick.kernel = clock.elapsed().as_secs_f64();
+                let ran = lanes.lane_iterations() - ran;
                 let count = targets.len();
-                let made: Vec<u64> = (0..count).map(|s| u64::from(lanes.iterations(s))).collect();
-                tick.kernel_made = made.iter().sum();
-                // Lane use: the iterations made over those the groups ran (each group runs
-                // as long as its longest lane).
-                let group = if *vectors { Lanes::group_lanes() } else { 1 };
-                let ran: u64 = made
-                    .chunks(group)
-                    .map(|g| g.iter().max().copied().unwrap_or(0) * group as u64)
-                    .sum();
+                tick.kernel_made = (0..count).map(|s| u64::from(lanes.iterations(s))).sum();
                 tick.lane_use = tick.kernel_made as f64 / ran.max(1) as f64;
                 let clock = Instant::now();
                 search(lanes, chain, targets, settings, budget, angles);

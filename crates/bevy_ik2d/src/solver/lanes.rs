@@ -153,6 +153,59 @@ struct Block {
     joints: Vec<JointLanes>,
 }
 
+macro_rules! copy_fields {
+    ($dst:expr, $to:expr, $src:expr, $at:expr; $($field:ident),+) => {
+        $( $dst.$field[$to] = $src.$field[$at]; )+
+    };
+}
+
+// Every field of a lane's state, so that a gathered lane runs on exactly as it would have
+// in its slot (the sizes checked below catch a field added and not copied).
+macro_rules! copy_run_lane {
+    ($dst:expr, $to:expr, $src:expr, $at:expr) => {
+        copy_fields!($dst, $to, $src, $at; status, base_x, base_y, target_x, target_y,
+            threshold, reach, inner, out_of_reach, iterations, boost, distance, accepted,
+            best, attempt_best, window_best, window)
+    };
+}
+
+macro_rules! copy_joint_lane {
+    ($dst:expr, $to:expr, $src:expr, $at:expr) => {
+        copy_fields!($dst, $to, $src, $at; length, min, max, angle, accepted, best, start, held)
+    };
+}
+
+const _: () = assert!(std::mem::size_of::<RunLanes>() == 17 * BLOCK * 8);
+const _: () = assert!(std::mem::size_of::<JointLanes>() == 8 * BLOCK * 8);
+
+impl Block {
+    /// Lane `to` takes lane `at` of `from`: its whole state.
+    fn copy_lane(&mut self, to: usize, from: &Block, at: usize) {
+        copy_run_lane!(self.runs, to, from.runs, at);
+        for (joint, source) in self.joints.iter_mut().zip(&from.joints) {
+            copy_joint_lane!(joint, to, source, at);
+        }
+    }
+
+    /// Lane `to` takes lane `at`'s whole state.
+    fn move_within(&mut self, to: usize, at: usize) {
+        copy_run_lane!(self.runs, to, self.runs, at);
+        for joint in &mut self.joints {
+            copy_joint_lane!(joint, to, joint, at);
+        }
+    }
+}
+
+/// Which of a group's blocks a round runs.
+#[derive(Clone, Copy)]
+enum Blocks {
+    Own,
+    Spill,
+}
+
+/// Iterations every lane runs before the lanes still moving are gathered.
+pub const FIRST_ROUND: u32 = 2;
+
 /// A group of chains of one shape in lanes: `n` joints each, one [`SolverSettings`] (a
 /// chain's own threshold beside it). Each chain has a slot, `block * BLOCK + lane`.
 #[derive(Clone, Debug)]
@@ -162,6 +215,12 @@ pub struct Lanes {
     blocks: Vec<Block>,
     free: Vec<usize>,
     arch: Arch,
+    /// Where the lanes still moving after a round are gathered, so that the groups the
+    /// next rounds run are full; and each gathered lane's slot. Kept between calls, so
+    /// that a tick allocates nothing.
+    spill: Vec<Block>,
+    home: Vec<usize>,
+    ran: u64,
 }
 
 impl Lanes {
@@ -182,6 +241,9 @@ impl Lanes {
             blocks: Vec::new(),
             free: Vec::new(),
             arch: Arch::new(),
+            spill: Vec::new(),
+            home: Vec::new(),
+            ran: 0,
         })
     }
 
@@ -405,32 +467,167 @@ impl Lanes {
     }
 
     /// Runs every moving lane on, up to `budget` iterations each (fewer where a run ends).
+    ///
+    /// A group of lanes runs as long as its longest run, so after a first round of
+    /// [`FIRST_ROUND`] iterations the lanes still moving are gathered into full groups
+    /// (their state copied, then copied back), as long as that leaves fewer groups to run.
     pub fn iterate(&mut self, budget: u32) {
-        let arch = self.arch;
-        let (n, settings) = (self.n, self.settings);
-        for block in &mut self.blocks {
-            arch.dispatch(Kernel {
-                block,
-                n,
-                settings: &settings,
-                budget,
-            });
-        }
+        self.iterate_with(budget, true);
     }
 
     /// As [`iterate`](Self::iterate), one lane at a time without vectors: the kernel's own
     /// reference, for tests and the benchmark.
     pub fn iterate_scalar(&mut self, budget: u32) {
+        self.iterate_with(budget, false);
+    }
+
+    fn iterate_with(&mut self, budget: u32, vectors: bool) {
+        let group = if vectors { Self::group_lanes() } else { PAIR };
+        let first = budget.min(FIRST_ROUND);
+        self.run(Blocks::Own, first, vectors);
+        let mut left = budget - first;
+        let mut round = FIRST_ROUND;
+        let mut gathered = false;
+        while left > 0 {
+            let from = if gathered { Blocks::Spill } else { Blocks::Own };
+            if !self.gather(from, group) && !gathered {
+                // Nothing to gain: the rest in place.
+                self.run(Blocks::Own, left, vectors);
+                return;
+            }
+            gathered = true;
+            if self.home.is_empty() {
+                break;
+            }
+            round = (round * 2).min(left);
+            self.run(Blocks::Spill, round, vectors);
+            left -= round;
+        }
+        if gathered {
+            self.scatter_all();
+        }
+    }
+
+    /// Up to `budget` iterations of every moving lane of `which` blocks.
+    fn run(&mut self, which: Blocks, budget: u32, vectors: bool) {
+        let arch = self.arch;
         let (n, settings) = (self.n, self.settings);
-        for block in &mut self.blocks {
-            Kernel {
+        let blocks = match which {
+            Blocks::Own => &mut self.blocks,
+            Blocks::Spill => &mut self.spill,
+        };
+        let mut ran = 0;
+        for block in blocks {
+            let kernel = Kernel {
                 block,
                 n,
                 settings: &settings,
                 budget,
-            }
-            .with_simd(pulp::Scalar::new());
+            };
+            ran += if vectors {
+                arch.dispatch(kernel)
+            } else {
+                kernel.with_simd(pulp::Scalar::new())
+            };
         }
+        self.ran += ran;
+    }
+
+    /// Lane-iterations the kernel has run since the group was made: each iteration a
+    /// group of lanes ran, times its lanes, whether each lane moved or waited. The
+    /// chain-iterations made over these are the lanes' use.
+    pub fn lane_iterations(&self) -> u64 {
+        self.ran
+    }
+
+    /// Gathers the moving lanes of `from` at the front of the spill, the lanes of the spill
+    /// that ended going home. From the group's own blocks, only where fewer groups would
+    /// run (`group` lanes a group): returns whether it gathered.
+    fn gather(&mut self, from: Blocks, group: usize) -> bool {
+        let n = self.n;
+        let moving = |status: f64| status == MOVING || status == STARTING;
+        match from {
+            Blocks::Own => {
+                let (mut count, mut groups) = (0, 0);
+                for block in &self.blocks {
+                    for lanes in block.runs.status.chunks(group) {
+                        let m = lanes.iter().filter(|&&s| moving(s)).count();
+                        count += m;
+                        groups += usize::from(m > 0);
+                    }
+                }
+                if count.div_ceil(group) >= groups {
+                    return false;
+                }
+                self.home.clear();
+                let mut at = 0;
+                for (b, block) in self.blocks.iter().enumerate() {
+                    for k in 0..BLOCK {
+                        if moving(block.runs.status[k]) {
+                            if at / BLOCK == self.spill.len() {
+                                self.spill.push(Block {
+                                    runs: RunLanes::EMPTY,
+                                    joints: vec![JointLanes::EMPTY; n],
+                                });
+                            }
+                            self.spill[at / BLOCK].copy_lane(at % BLOCK, block, k);
+                            self.home.push(b * BLOCK + k);
+                            at += 1;
+                        }
+                    }
+                }
+                self.close_spill(at);
+            }
+            Blocks::Spill => {
+                let mut at = 0;
+                for i in 0..self.home.len() {
+                    let (b, k) = (i / BLOCK, i % BLOCK);
+                    let home = self.home[i];
+                    if moving(self.spill[b].runs.status[k]) {
+                        if at != i {
+                            let (to, to_k) = (at / BLOCK, at % BLOCK);
+                            if to == b {
+                                self.spill[b].move_within(to_k, k);
+                            } else {
+                                let (low, high) = self.spill.split_at_mut(b);
+                                low[to].copy_lane(to_k, &high[0], k);
+                            }
+                            self.home[at] = home;
+                        }
+                        at += 1;
+                    } else {
+                        let (hb, hk) = (home / BLOCK, home % BLOCK);
+                        self.blocks[hb].copy_lane(hk, &self.spill[b], k);
+                    }
+                }
+                self.home.truncate(at);
+                self.close_spill(at);
+            }
+        }
+        true
+    }
+
+    /// The spill holds `count` lanes: the rest of its last block empty, no block beyond.
+    fn close_spill(&mut self, count: usize) {
+        let blocks = count.div_ceil(BLOCK);
+        // Blocks beyond are kept, emptied, for the next tick's gathering.
+        for block in &mut self.spill[blocks..] {
+            block.runs.status = [EMPTY; BLOCK];
+        }
+        if let Some(last) = blocks.checked_sub(1) {
+            for k in count - last * BLOCK..BLOCK {
+                self.spill[last].runs.status[k] = EMPTY;
+            }
+        }
+    }
+
+    /// Every gathered lane back to its slot.
+    fn scatter_all(&mut self) {
+        for (i, &home) in self.home.iter().enumerate() {
+            let (hb, hk) = (home / BLOCK, home % BLOCK);
+            self.blocks[hb].copy_lane(hk, &self.spill[i / BLOCK], i % BLOCK);
+        }
+        self.home.clear();
     }
 
     /// Lanes the kernel runs in lockstep on this CPU: a group iterates while any of its
@@ -468,16 +665,20 @@ struct Kernel<'a> {
 }
 
 impl WithSimd for Kernel<'_> {
-    type Output = ();
+    /// The lane-iterations run (a group's lanes, each iteration it ran).
+    type Output = u64;
 
     #[inline(always)]
     fn with_simd<S: Simd>(self, simd: S) -> Self::Output {
         let group = S::F64_LANES * PAIR;
         debug_assert!(BLOCK.is_multiple_of(group));
+        let mut ran = 0;
         for g in 0..BLOCK / group {
             let lanes = Group { simd, g };
-            iterate_group(lanes, self.block, self.n, self.settings, self.budget);
+            let iterations = iterate_group(lanes, self.block, self.n, self.settings, self.budget);
+            ran += u64::from(iterations) * group as u64;
         }
+        ran
     }
 }
 
@@ -843,7 +1044,7 @@ fn iterate_group<S: Simd>(
     n: usize,
     settings: &SolverSettings,
     budget: u32,
-) {
+) -> u32 {
     let simd = lanes.simd;
     let k = |v: f64| lanes.k(v);
     let zero = k(0.0);
@@ -854,12 +1055,12 @@ fn iterate_group<S: Simd>(
     } else {
         f64::NAN
     };
-    for _ in 0..budget {
+    for ran in 0..budget {
         let status = lanes.ld(&block.runs.status);
         let starting = status.eq(k(STARTING));
         let mut active = status.eq(k(MOVING)) | starting;
         if !active.any() {
-            return;
+            return ran;
         }
         let begun = starting.any();
         if begun {
@@ -1012,6 +1213,7 @@ fn iterate_group<S: Simd>(
             over(lanes, block, n, still, give_up, STALLED);
         }
     }
+    budget
 }
 
 /// The runs of the lanes of `mask` set up from their angles and targets, as

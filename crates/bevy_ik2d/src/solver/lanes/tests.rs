@@ -153,7 +153,7 @@ fn solved_in_lanes(
     settings: &SolverSettings,
     budget: u32,
     vectors: bool,
-) -> Vec<Outcome> {
+) -> (Vec<Outcome>, bool) {
     let n = cases[0].chain.len();
     let mut lanes = Lanes::new(n, *settings).unwrap();
     let slots: Vec<usize> = cases
@@ -173,7 +173,13 @@ fn solved_in_lanes(
             lanes.iterate_scalar(budget);
         }
     }
-    slots
+    // Only past the first round are the moving lanes gathered into full groups (and back).
+    if budget <= FIRST_ROUND {
+        assert!(lanes.spill.is_empty(), "budget {budget}");
+    }
+    assert!(lanes.home.is_empty());
+    let gathered = !lanes.spill.is_empty();
+    let outcomes = slots
         .iter()
         .map(|&slot| {
             let mut angles = vec![0.0; n];
@@ -184,17 +190,20 @@ fn solved_in_lanes(
                 angles,
             }
         })
-        .collect()
+        .collect();
+    (outcomes, gathered)
 }
 
 #[test]
 fn lanes_run_the_single_chain_solvers_runs_bit_for_bit() {
     let settings = SolverSettings::default();
+    let mut gathered = 0;
     for (n, count) in [(5, 400), (3, 400), (2, 200), (7, 200)] {
         let cases = cases(n, count, 17 + n as u64);
         let alone = solved_alone(&cases, &settings);
-        for (vectors, budget) in [(true, 1000), (true, 3), (false, 7)] {
-            let lanes = solved_in_lanes(&cases, &settings, budget, vectors);
+        for (vectors, budget) in [(true, 1000), (true, 3), (false, 7), (true, 2)] {
+            let (lanes, spilled) = solved_in_lanes(&cases, &settings, budget, vectors);
+            gathered += usize::from(spilled);
             let mut searched = 0;
             for (i, ((want, restarts), got)) in alone.iter().zip(&lanes).enumerate() {
                 let case = format!("{n} joints, case {i}, vectors {vectors}, budget {budget}");
@@ -231,6 +240,8 @@ fn lanes_run_the_single_chain_solvers_runs_bit_for_bit() {
             );
         }
     }
+    // The gathered lanes were among those compared.
+    assert!(gathered >= 6, "gathered in {gathered} of 12 runs");
 }
 
 #[test]
