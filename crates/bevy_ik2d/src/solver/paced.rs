@@ -41,7 +41,9 @@ enum Phase {
 #[derive(Clone, Debug)]
 pub struct ChainRun {
     run: Run,
-    search: Run,
+    /// The full-step search, only while one runs: its restarts and best poses are memory
+    /// most chains never need.
+    search: Option<Box<Run>>,
     /// The search's restarts, as it last left them (read without touching its memory).
     search_restarts: u32,
     search_angles: Vec<f64>,
@@ -61,7 +63,7 @@ impl Default for ChainRun {
     fn default() -> Self {
         Self {
             run: Run::default(),
-            search: Run::default(),
+            search: None,
             search_restarts: 0,
             search_angles: Vec::new(),
             phase: Phase::Stepping,
@@ -126,15 +128,17 @@ impl Solve for ChainRun {
         self.run.best_angle_error()
     }
 
-    // The goals' setters leave both runs as they are when asked for what they hold (each
-    // run's own setter would change nothing then), so that a chain whose goals stay the
-    // same does not touch the search's memory at every retarget.
+    // The goals' setters leave the runs as they are when asked for what they hold (each
+    // run's own setter would change nothing then). A search takes the visible run's goals
+    // when it begins.
     fn set_posture(&mut self, posture: Option<&Posture>) {
         if posture.filter(|p| p.weight > 0.0) == self.run.posture() {
             return;
         }
         self.run.set_posture(posture);
-        self.search.set_posture(posture);
+        if let Some(search) = &mut self.search {
+            search.set_posture(posture);
+        }
     }
 
     fn set_aim(&mut self, aim: Option<Aim>) {
@@ -142,7 +146,9 @@ impl Solve for ChainRun {
             return;
         }
         self.run.set_aim(aim);
-        self.search.set_aim(aim);
+        if let Some(search) = &mut self.search {
+            search.set_aim(aim);
+        }
     }
 
     fn best_angles(&self) -> &[f64] {
@@ -170,7 +176,9 @@ impl Solve for ChainRun {
             return;
         }
         self.run.set_bend(bend);
-        self.search.set_bend(bend);
+        if let Some(search) = &mut self.search {
+            search.set_bend(bend);
+        }
     }
 
     fn bend_sign(&self) -> f64 {
@@ -185,6 +193,8 @@ impl Solve for ChainRun {
         settings: &SolverSettings,
     ) -> Result<RunStatus, BadTarget> {
         let status = self.run.start(chain, angles, target, &visible(settings))?;
+        // A search the last run left unfinished is over.
+        self.search = None;
         self.phase = Phase::Stepping;
         self.extra_iterations = 0;
         self.own = false;
@@ -265,14 +275,19 @@ impl ChainRun {
         self.search_angles.clear();
         self.search_angles
             .extend_from_slice(self.run.start_angles());
+        let mut search = Box::new(Run::default());
+        search.set_posture(self.run.posture());
+        search.set_aim(self.run.aim());
+        search.set_bend(self.run.bend());
         // The target was accepted when the run started.
-        let _ = self.search.start(
+        let _ = search.start(
             chain,
             &self.search_angles,
             self.run.target(),
             &settings.at_full_steps(),
         );
-        self.search_restarts = self.search.restarts();
+        self.search_restarts = search.restarts();
+        self.search = Some(search);
         self.own_figures();
         self.phase = Phase::Searching(reason);
         self.status = RunStatus::Moving;
@@ -289,18 +304,26 @@ impl ChainRun {
         reason: EndReason,
     ) -> RunStatus {
         let full = settings.at_full_steps();
-        let done = self
-            .search
-            .advance(chain, &mut self.search_angles, &full, SEARCH_CHUNK);
-        self.search_restarts = self.search.restarts();
+        let Some(search) = &mut self.search else {
+            // Never: a search phase has its search. End in the run's best pose.
+            self.phase = Phase::Stepping;
+            angles[..self.best_angles.len()].copy_from_slice(&self.best_angles);
+            self.status = RunStatus::BestEffort(reason);
+            return self.status;
+        };
+        let done = search.advance(chain, &mut self.search_angles, &full, SEARCH_CHUNK);
+        self.search_restarts = search.restarts();
         self.extra_iterations = self.extra_iterations.saturating_add(done);
-        if !self.search.status().is_finished() {
+        if !search.status().is_finished() {
             return self.status;
         }
-        if self.search.best_distance() < self.best_distance {
+        let found = search.best_distance() < self.best_distance;
+        if found {
             self.search_angles.clear();
-            self.search_angles
-                .extend_from_slice(self.search.best_angles());
+            self.search_angles.extend_from_slice(search.best_angles());
+        }
+        self.search = None;
+        if found {
             self.phase = Phase::Gliding;
             return self.status;
         }
@@ -409,30 +432,42 @@ mod tests {
     }
 
     /// The restarts a chain's run reports are its search's while it searches and after,
-    /// into the runs that follow, as the search itself counts them.
+    /// into the runs that follow, as the search itself counts them; the search's memory is
+    /// held only while it runs.
     #[test]
     fn the_restarts_reported_are_the_searchs_own() {
         let (chain, settings, mut angles, mut run) = animated_run(Point::new(-2.8, 3.8));
+        assert!(run.search.is_none());
+        let mut searched = 0;
+        let mut last = 0;
         while !run.iterate(&chain, &mut angles, &settings).is_finished() {
-            assert_eq!(
-                run.restarts(),
-                run.run.restarts().max(run.search.restarts())
-            );
+            if let Some(search) = &run.search {
+                assert!(run.searching());
+                assert_eq!(run.restarts(), run.run.restarts().max(search.restarts()));
+                last = search.restarts();
+                searched += 1;
+            } else {
+                assert!(!run.searching());
+            }
         }
-        assert!(run.search.restarts() > 0, "the search made no restart");
-        assert_eq!(
-            run.restarts(),
-            run.run.restarts().max(run.search.restarts())
-        );
+        assert!(searched > 0 && last > 0, "the search made no restart");
+        assert!(run.search.is_none(), "the search's memory outlived it");
+        // The search is the full-step run from the visible run's start, to its end.
+        let mut alone = Run::default();
+        let mut from = run.start_angles().to_vec();
+        alone
+            .start(&chain, &from, run.target(), &settings.at_full_steps())
+            .unwrap();
+        alone.finish(&chain, &mut from, &settings.at_full_steps());
+        assert!(alone.restarts() >= last);
+        let last = alone.restarts();
+        assert_eq!(run.restarts(), run.run.restarts().max(last));
         // A new run, which does not search: the search's count stays what it was.
         run.start(&chain, &angles, chain.tip(&angles), &settings)
             .unwrap();
         while !run.iterate(&chain, &mut angles, &settings).is_finished() {}
         assert!(!run.searching());
-        assert_eq!(
-            run.restarts(),
-            run.run.restarts().max(run.search.restarts())
-        );
+        assert_eq!(run.restarts(), run.run.restarts().max(last));
     }
 
     /// A run at full steps is the solver's own run, restarts and all.
