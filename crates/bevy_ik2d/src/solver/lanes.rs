@@ -708,32 +708,43 @@ macro_rules! pair {
     };
 }
 
+/// `a op b` lane by lane, for the lane type `$ty` (`F` or `M`).
 macro_rules! operator {
-    ($trait:ident, $method:ident, $simd:ident) => {
-        impl<S: Simd> std::ops::$trait for F<S> {
+    ($ty:ident, $trait:ident, $method:ident, $simd:ident) => {
+        impl<S: Simd> std::ops::$trait for $ty<S> {
             type Output = Self;
             #[inline(always)]
             fn $method(self, other: Self) -> Self {
                 let s = self.0;
-                F(s, pair!(s, $simd, self.1, other.1))
-            }
-        }
-        impl<S: Simd> std::ops::$trait<f64> for F<S> {
-            type Output = Self;
-            #[inline(always)]
-            fn $method(self, other: f64) -> Self {
-                let s = self.0;
-                let o = s.splat_f64s(other);
-                F(s, [s.$simd(self.1[0], o), s.$simd(self.1[1], o)])
+                $ty(s, pair!(s, $simd, self.1, other.1))
             }
         }
     };
 }
 
-operator!(Add, add, add_f64s);
-operator!(Sub, sub, sub_f64s);
-operator!(Mul, mul, mul_f64s);
-operator!(Div, div, div_f64s);
+/// `a op c` for a constant `c` in every lane.
+macro_rules! by_constant {
+    ($trait:ident, $method:ident) => {
+        impl<S: Simd> std::ops::$trait<f64> for F<S> {
+            type Output = Self;
+            #[inline(always)]
+            fn $method(self, other: f64) -> Self {
+                self.$method(F::splat(self.0, other))
+            }
+        }
+    };
+}
+
+operator!(F, Add, add, add_f64s);
+operator!(F, Sub, sub, sub_f64s);
+operator!(F, Mul, mul, mul_f64s);
+operator!(F, Div, div, div_f64s);
+operator!(M, BitAnd, bitand, and_m64s);
+operator!(M, BitOr, bitor, or_m64s);
+by_constant!(Add, add);
+by_constant!(Sub, sub);
+by_constant!(Mul, mul);
+by_constant!(Div, div);
 
 impl<S: Simd> std::ops::Neg for F<S> {
     type Output = Self;
@@ -810,24 +821,6 @@ impl<S: Simd> M<S> {
     #[inline(always)]
     fn but(self, other: Self) -> Self {
         self & !other
-    }
-}
-
-impl<S: Simd> std::ops::BitAnd for M<S> {
-    type Output = Self;
-    #[inline(always)]
-    fn bitand(self, other: Self) -> Self {
-        let s = self.0;
-        M(s, pair!(s, and_m64s, self.1, other.1))
-    }
-}
-
-impl<S: Simd> std::ops::BitOr for M<S> {
-    type Output = Self;
-    #[inline(always)]
-    fn bitor(self, other: Self) -> Self {
-        let s = self.0;
-        M(s, pair!(s, or_m64s, self.1, other.1))
     }
 }
 
