@@ -151,7 +151,7 @@ impl Crowd {
                 let clock = Instant::now();
                 for (slot, &t) in targets.iter().enumerate() {
                     if fresh {
-                        lanes.start(slot, &vec_zero(angles), t, settings.threshold)
+                        lanes.start(slot, at_rest(angles), t, settings.threshold)
                     } else {
                         lanes.retarget(slot, t, settings.threshold)
                     }
@@ -181,7 +181,7 @@ impl Crowd {
 }
 
 /// The rest pose, in `angles`.
-fn vec_zero(angles: &mut [f64]) -> &[f64] {
+fn at_rest(angles: &mut [f64]) -> &[f64] {
     angles.fill(0.0);
     angles
 }
