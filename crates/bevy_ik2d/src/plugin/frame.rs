@@ -20,7 +20,7 @@ use super::iterate::iterate_chain;
 use super::phase::Phase;
 use super::read::{JointReader, read_chain, read_due, write_status};
 use super::resources::{IkControl, IkDisplay};
-use super::sleep::FrameWakers;
+use super::sleep::{FrameWakers, IkWake};
 use super::state::{
     IkChainShown, IkChainSolver, IkJointRest, IkJointShown, IkWritten, ShownRotations,
     for_each_chain,
@@ -45,13 +45,14 @@ pub(super) fn show_chains(
     fixed: Option<Res<Time<Fixed>>>,
     display: Res<IkDisplay>,
     control: Res<IkControl>,
+    found: Res<IkWake>,
     mut written: ResMut<IkWritten>,
     mut wakers: FrameWakers,
     mut reader: JointReader,
     mut chains: Query<ShownChain>,
     joints: Query<(&IkJointOf, &IkJointRest, &IkJointShown, &Transform)>,
 ) {
-    let wake = wakers.wake();
+    let wake = wakers.wake_after(found.looked);
     if !written.awake && wake.nothing() {
         // Every chain rests and nothing moved since the last frame.
         written.shown = false;

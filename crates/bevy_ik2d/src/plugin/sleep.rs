@@ -4,7 +4,8 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use bevy::ecs::system::SystemParam;
+use bevy::ecs::change_detection::Tick;
+use bevy::ecs::system::{SystemChangeTick, SystemParam};
 use bevy::prelude::*;
 
 use super::components::{IkChain, IkJoint};
@@ -88,6 +89,10 @@ pub(super) struct Wakers<'w, 's> {
 pub(super) struct FrameWakers<'w, 's> {
     /// Entities that moved, other than the joints the display turns (it notes those).
     moved: Query<'w, 's, (), (Changed<Transform>, Without<IkJointShown>)>,
+    /// The same entities with their change ticks, for the frame's look at what moved since
+    /// the last tick's.
+    transforms: Query<'w, 's, Ref<'static, Transform>, Without<IkJointShown>>,
+    ticks: SystemChangeTick,
     edited: Query<'w, 's, Entity, EditedChains>,
     unparented: RemovedComponents<'w, 's, ChildOf>,
     untransformed: RemovedComponents<'w, 's, Transform>,
@@ -103,6 +108,22 @@ impl FrameWakers<'_, '_> {
             joints_added: false,
             relinked: false,
         }
+    }
+
+    /// The frame's [`Wake`]: as [`wake`](Self::wake), but an entity counts as moved only if
+    /// it moved after the last tick's wake-up check (`looked`, [`IkWake::looked`]) where
+    /// that came after this system last ran. What moved before it, that tick looked at:
+    /// each chain watching it was read then.
+    pub(super) fn wake_after(&mut self, looked: Tick) -> Wake {
+        let mut wake = self.wake();
+        let this_run = self.ticks.this_run();
+        if wake.moved && looked.is_newer_than(self.ticks.last_run(), this_run) {
+            wake.moved = self
+                .transforms
+                .iter()
+                .any(|t| t.last_changed().is_newer_than(looked, this_run));
+        }
+        wake
     }
 
     /// Whether an entity other than a joint moved: reads change ticks, stopping at the
@@ -127,6 +148,8 @@ impl FrameWakers<'_, '_> {
 #[derive(Resource, Debug, Default, Clone, Copy)]
 pub(super) struct IkWake {
     pub(super) wake: Wake,
+    /// When the tick looked: what moved before then, it found.
+    pub(super) looked: Tick,
     /// Every chain rested at the last tick and nothing could wake one: no chain is looked
     /// at this tick.
     pub(super) quiet: bool,
@@ -187,6 +210,7 @@ impl Wakers<'_, '_> {
     pub(super) fn tell(&mut self, wake: Wake, awake: bool) {
         *self.found = IkWake {
             wake,
+            looked: self.changes.ticks.this_run(),
             quiet: !awake && wake.nothing(),
         };
     }
