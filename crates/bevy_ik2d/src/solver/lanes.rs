@@ -14,6 +14,7 @@
 use pulp::{Arch, Simd, WithSimd};
 
 use super::chain::{Chain, Point};
+use super::run::inner_reach;
 use super::settings::{Method, SolverSettings};
 use super::{EndReason, MAX_COORDINATE, RunStatus};
 use kernel::{Kernel, PAIR};
@@ -192,6 +193,11 @@ impl Block {
     }
 }
 
+/// Whether a lane's run goes on at the next iteration.
+fn moving(status: f64) -> bool {
+    status == MOVING || status == STARTING
+}
+
 /// Which of a group's blocks a round runs.
 #[derive(Clone, Copy)]
 enum Blocks {
@@ -327,9 +333,8 @@ impl Lanes {
         block.runs.base_x[k] = chain.base.x;
         block.runs.base_y[k] = chain.base.y;
         let reach = chain.reach();
-        let longest = chain.links.iter().fold(0.0f64, |m, l| m.max(l.length));
         block.runs.reach[k] = reach;
-        block.runs.inner[k] = (2.0 * longest - reach).max(0.0);
+        block.runs.inner[k] = inner_reach(chain, reach);
         if block.runs.status[k] == EMPTY {
             block.runs.status[k] = REACHED;
         }
@@ -482,26 +487,24 @@ impl Lanes {
         let first = budget.min(FIRST_ROUND);
         self.run(Blocks::Own, first, vectors);
         let mut left = budget - first;
+        if left == 0 {
+            return;
+        }
+        if !self.gather(group) {
+            // Nothing to gain: the rest in place.
+            self.run(Blocks::Own, left, vectors);
+            return;
+        }
         let mut round = FIRST_ROUND;
-        let mut gathered = false;
-        while left > 0 {
-            let from = if gathered { Blocks::Spill } else { Blocks::Own };
-            if !self.gather(from, group) && !gathered {
-                // Nothing to gain: the rest in place.
-                self.run(Blocks::Own, left, vectors);
-                return;
-            }
-            gathered = true;
-            if self.home.is_empty() {
-                break;
-            }
+        while left > 0 && !self.home.is_empty() {
             round = (round * 2).min(left);
             self.run(Blocks::Spill, round, vectors);
             left -= round;
+            if left > 0 {
+                self.compact_spill();
+            }
         }
-        if gathered {
-            self.scatter_all();
-        }
+        self.scatter_all();
     }
 
     /// Up to `budget` iterations of every moving lane of `which` blocks.
@@ -536,71 +539,63 @@ impl Lanes {
         self.ran
     }
 
-    /// Gathers the moving lanes of `from` at the front of the spill, the lanes of the spill
-    /// that ended going home. From the group's own blocks, only where fewer groups would
-    /// run (`group` lanes a group): returns whether it gathered.
-    fn gather(&mut self, from: Blocks, group: usize) -> bool {
-        let n = self.n;
-        let moving = |status: f64| status == MOVING || status == STARTING;
-        match from {
-            Blocks::Own => {
-                let (mut count, mut groups) = (0, 0);
-                for block in &self.blocks {
-                    for lanes in block.runs.status.chunks(group) {
-                        let m = lanes.iter().filter(|&&s| moving(s)).count();
-                        count += m;
-                        groups += usize::from(m > 0);
-                    }
-                }
-                if count.div_ceil(group) >= groups {
-                    return false;
-                }
-                self.home.clear();
-                let mut at = 0;
-                for (b, block) in self.blocks.iter().enumerate() {
-                    for k in 0..BLOCK {
-                        if moving(block.runs.status[k]) {
-                            if at / BLOCK == self.spill.len() {
-                                self.spill.push(Block {
-                                    runs: RunLanes::EMPTY,
-                                    joints: vec![JointLanes::EMPTY; n],
-                                });
-                            }
-                            self.spill[at / BLOCK].copy_lane(at % BLOCK, block, k);
-                            self.home.push(b * BLOCK + k);
-                            at += 1;
-                        }
-                    }
-                }
-                self.close_spill(at);
-            }
-            Blocks::Spill => {
-                let mut at = 0;
-                for i in 0..self.home.len() {
-                    let (b, k) = (i / BLOCK, i % BLOCK);
-                    let home = self.home[i];
-                    if moving(self.spill[b].runs.status[k]) {
-                        if at != i {
-                            let (to, to_k) = (at / BLOCK, at % BLOCK);
-                            if to == b {
-                                self.spill[b].move_within(to_k, k);
-                            } else {
-                                let (low, high) = self.spill.split_at_mut(b);
-                                low[to].copy_lane(to_k, &high[0], k);
-                            }
-                            self.home[at] = home;
-                        }
-                        at += 1;
-                    } else {
-                        let (hb, hk) = (home / BLOCK, home % BLOCK);
-                        self.blocks[hb].copy_lane(hk, &self.spill[b], k);
-                    }
-                }
-                self.home.truncate(at);
-                self.close_spill(at);
+    /// Gathers the moving lanes of the group's own blocks into the spill, where that
+    /// leaves fewer groups (of `group` lanes) to run: returns whether it gathered.
+    fn gather(&mut self, group: usize) -> bool {
+        let (mut count, mut groups) = (0, 0);
+        for block in &self.blocks {
+            for lanes in block.runs.status.chunks(group) {
+                let m = lanes.iter().filter(|&&s| moving(s)).count();
+                count += m;
+                groups += usize::from(m > 0);
             }
         }
+        if count.div_ceil(group) >= groups {
+            return false;
+        }
+        self.home.clear();
+        let mut at = 0;
+        for (b, block) in self.blocks.iter().enumerate() {
+            for k in (0..BLOCK).filter(|&k| moving(block.runs.status[k])) {
+                if at / BLOCK == self.spill.len() {
+                    self.spill.push(Block {
+                        runs: RunLanes::EMPTY,
+                        joints: vec![JointLanes::EMPTY; self.n],
+                    });
+                }
+                self.spill[at / BLOCK].copy_lane(at % BLOCK, block, k);
+                self.home.push(b * BLOCK + k);
+                at += 1;
+            }
+        }
+        self.close_spill(at);
         true
+    }
+
+    /// The spill's lanes that ended go home; the moving ones close up at its front.
+    fn compact_spill(&mut self) {
+        let mut at = 0;
+        for i in 0..self.home.len() {
+            let (b, k) = (i / BLOCK, i % BLOCK);
+            let home = self.home[i];
+            if !moving(self.spill[b].runs.status[k]) {
+                self.blocks[home / BLOCK].copy_lane(home % BLOCK, &self.spill[b], k);
+                continue;
+            }
+            if at != i {
+                let (to, to_k) = (at / BLOCK, at % BLOCK);
+                if to == b {
+                    self.spill[b].move_within(to_k, k);
+                } else {
+                    let (low, high) = self.spill.split_at_mut(b);
+                    low[to].copy_lane(to_k, &high[0], k);
+                }
+                self.home[at] = home;
+            }
+            at += 1;
+        }
+        self.home.truncate(at);
+        self.close_spill(at);
     }
 
     /// The spill holds `count` lanes: the rest of its last block empty, no block beyond.

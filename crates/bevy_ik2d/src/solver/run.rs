@@ -734,10 +734,16 @@ pub fn out_of_reach(chain: &Chain, target: Point) -> f64 {
 
 /// [`out_of_reach`] for a chain whose reach is `reach`.
 fn out_of_reach_of(chain: &Chain, reach: f64, target: Point) -> f64 {
-    let longest = chain.links.iter().fold(0.0f64, |m, l| m.max(l.length));
-    let inner = (2.0 * longest - reach).max(0.0);
+    let inner = inner_reach(chain, reach);
     let d = chain.base.distance(target);
     (d - reach).max(inner - d).max(0.0)
+}
+
+/// The nearest a target may be to the base of `chain` (whose reach is `reach`) and be
+/// reached: 0 where the links fold back onto the base.
+pub(super) fn inner_reach(chain: &Chain, reach: f64) -> f64 {
+    let longest = chain.links.iter().fold(0.0f64, |m, l| m.max(l.length));
+    (2.0 * longest - reach).max(0.0)
 }
 
 /// The relative improvement a stall window must show (see [`ANIMATED_STALL_SHARE`]).
