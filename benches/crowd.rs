@@ -9,6 +9,9 @@
 //! - **searching**: every chain on a new target from the rest pose at the report's 1/100
 //!   step, eight iterations a tick (so that every chain is still searching).
 //!
+//! Resting and tracking run in SIMD lanes (`IkControl::lanes`, on by default); tracking is
+//! measured again in the same world with the lanes off (`tracking*`), side by side.
+//!
 //! Beside each, the **bare loop**: the same runs and the same following of the shown pose
 //! in plain vectors split over every core, without the ECS. The IK's time is that of its
 //! systems alone (`IkSystems::Prepare` to `Writeback`, plus `Frame` and `Display`), from stamps at the
@@ -431,7 +434,11 @@ fn main() {
         "reached"
     );
     println!(
-        "  (IK ms: the plugin's systems, Prepare + Solve + Writeback (a tick's) + Frame and Display (the frame's), whose medians follow each row)"
+        "  (IK ms: the plugin's systems, Prepare + Solve + Writeback (a tick's) + Frame and Display (the frame's), whose medians follow each row;"
+    );
+    println!(
+        "   tracking*: the tracking world again with IkControl::lanes off, every chain solved on its own; {})",
+        solver::lanes::Lanes::instructions().0
     );
     // A first world, dropped: what the first one leaves allocated for good (thread pools,
     // registries) is then not counted against either world.
@@ -492,7 +499,14 @@ fn main() {
             }
             let m = measure(&mut app, case, ticks);
             let bare = bare_loop(&chain, &seats, case, ticks);
-            row(case, n, &m, bare, bytes, bare_update);
+            row(case.name(), n, &m, bare, bytes, bare_update);
+            if case == Case::Tracking {
+                // The same world on, every chain on its own.
+                app.world_mut().resource_mut::<IkControl>().lanes = false;
+                let m = measure(&mut app, case, ticks);
+                app.world_mut().resource_mut::<IkControl>().lanes = true;
+                row("tracking*", n, &m, bare, bytes, bare_update);
+            }
         }
         drop(app);
         if !wanted(Case::Searching) {
@@ -510,7 +524,7 @@ fn main() {
         let m = measure(&mut app, Case::Searching, ticks);
         let bare = bare_loop(&chain, &seats, Case::Searching, ticks);
         searching = Some((n, bare));
-        row(Case::Searching, n, &m, bare, bytes, bare_update);
+        row(Case::Searching.name(), n, &m, bare, bytes, bare_update);
     }
     limits(&chain, largest_bytes, searching);
     if max >= 10_000 {
@@ -632,7 +646,7 @@ fn wanted(case: Case) -> bool {
 }
 
 fn row(
-    case: Case,
+    name: &str,
     n: usize,
     m: &Measured,
     (bare, iterations): (f64, f64),
@@ -641,7 +655,7 @@ fn row(
 ) {
     println!(
         "  {:<10} {:>7} {:>10.3} {:>10.1} {:>10.3} {:>10.2} {:>8.2} {:>8.0} {:>11.3} {:>11.3} {:>9} {:>9}   {:.3} / {:.3} / {:.3} / {:.3}",
-        case.name(),
+        name,
         n,
         m.ik_ms,
         m.ik_ms * 1e6 / n as f64,

@@ -104,7 +104,15 @@ pub(super) fn show_chains(
         let goals = goals.read(entity, &solver.goals, false);
         solver.goals = goals;
         if due {
-            read_chain(entity, &chain, &goals, &mut solver, &mut next, reader);
+            read_chain(
+                entity,
+                &chain,
+                &goals,
+                &mut solver,
+                &mut next,
+                reader,
+                false,
+            );
             // A warm final solve towards the goals as they stand: a full-step run goes on
             // from where the tick left it (a paced run keeps the ticks' pace).
             if !solver.phase.resting() && solver.settings.step_fraction >= 1.0 {

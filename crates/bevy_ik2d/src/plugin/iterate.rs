@@ -1,5 +1,6 @@
 //! The tick's solve: each chain read if it is due ([`read`](super::read)), then the
-//! solver's iterations for this tick: chains in parallel, each in one pass. What is shown
+//! solver's iterations for this tick: chains in parallel, each in one pass, but for the
+//! runs in lanes ([`lanes`](super::lanes)), which run side by side after it. What is shown
 //! of them is the frame's ([`frame`](super::frame)).
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -8,6 +9,7 @@ use bevy::prelude::*;
 
 use super::components::{IkChain, IkStatus};
 use super::goals::{ChainGoals, ChainGoalsItem};
+use super::lanes::IkLanes;
 use super::read::{JointReader, frame_settings, read_chain, read_due};
 use super::resources::IkControl;
 use super::sleep::IkWake;
@@ -15,7 +17,7 @@ use super::state::{IkChainSolver, IkWritten, for_each_chain};
 use crate::solver::{self, Solve};
 
 /// What the solve stage reads and writes of a chain.
-type SolvedChain = (
+pub(super) type SolvedChain = (
     Entity,
     Ref<'static, IkChain>,
     ChainGoals,
@@ -30,6 +32,7 @@ pub(super) fn solve_chains(
     mut control: ResMut<IkControl>,
     mut written: ResMut<IkWritten>,
     found: Res<IkWake>,
+    mut lanes: ResMut<IkLanes>,
     reader: JointReader,
     mut chains: Query<SolvedChain>,
 ) {
@@ -45,6 +48,8 @@ pub(super) fn solve_chains(
     // Set (once, so that the threads do not fight over it) when a chain is awake.
     let awake = AtomicBool::new(false);
     let wake = found.wake;
+    let in_lanes = control.lanes;
+    let laned = &*lanes;
     let step = |(entity, chain, goals, mut solver, mut status): (
         Entity,
         Ref<IkChain>,
@@ -62,18 +67,38 @@ pub(super) fn solve_chains(
         let goals = goals.read(entity, &solver.goals, true);
         solver.goals = goals;
         if due {
-            read_chain(entity, &chain, &goals, &mut solver, &mut next, &reader);
+            read_chain(
+                entity,
+                &chain,
+                &goals,
+                &mut solver,
+                &mut next,
+                &reader,
+                in_lanes,
+            );
         }
         if !solver.phase.resting() {
             if !awake.load(Ordering::Relaxed) {
                 awake.store(true, Ordering::Relaxed);
             }
             keep_before(&mut solver);
-            iterate_chain(&chain, &mut solver, allowance);
+            if !laned.note(entity, &chain, &mut solver, allowance) {
+                iterate_chain(&chain, &mut solver, allowance);
+            }
         }
         status.set_if_neq(next);
     };
     for_each_chain(&mut chains, step);
+    lanes.run(allowance, &mut chains);
+    if lanes.ran() {
+        let laned = &*lanes;
+        for_each_chain(&mut chains, |(_, chain, _, mut solver, _)| {
+            // Looked at without a change for the chains that are not in lanes.
+            if solver.bypass_change_detection().lanes_ran() {
+                laned.take(&chain, &mut solver, allowance);
+            }
+        });
+    }
     if awake.into_inner() {
         written.awake = true;
     }

@@ -430,6 +430,7 @@ fn measure(
         goals: Goals::default(),
         aim: None,
         posture: solver::Posture::default(),
+        lane: Default::default(),
     };
     Ok((solver, rest_rotation))
 }

@@ -75,6 +75,7 @@ mod frame;
 mod gizmos;
 mod goals;
 mod iterate;
+mod lanes;
 mod measure;
 mod phase;
 mod prepare;
@@ -169,6 +170,8 @@ impl Plugin for IkPlugin {
             .init_resource::<sleep::IkHierarchyNews>()
             .init_resource::<sleep::IkJointsMoved>()
             .init_resource::<display::IkNewJoints>()
+            .init_resource::<lanes::IkLanes>()
+            .add_observer(lanes::release_chain)
             .add_observer(sleep::note_new_parent)
             .add_observer(sleep::note_new_joint)
             .add_observer(display::note_joint_to_show)

@@ -12,6 +12,7 @@ use super::components::{
     IkChain, IkGoal, IkInvalid, IkJoint, IkJointOf, IkState, IkStatus, IkTarget,
 };
 use super::goals::{ChainGoalsItem, Goals, IkAim, IkAimDirection, IkBend};
+use super::lanes::fits_lanes;
 use super::measure::Measured;
 use super::phase::Phase;
 use super::settings;
@@ -128,6 +129,8 @@ fn take_joint(solver: &mut IkChainSolver, i: usize, joint: &IkJoint, constraints
         solver.phase.wake();
         solver.solved.clone_from(&solver.shown);
     }
+    // Its lane takes the new limits at its next start.
+    solver.lane.reshaped = true;
     let limits = joint.limits();
     let offset = solver.rest[i];
     let link = &mut solver.chain.links[i];
@@ -150,7 +153,9 @@ fn take_joint(solver: &mut IkChainSolver, i: usize, joint: &IkJoint, constraints
     solver.speeds[i] = joint.speed_limit();
 }
 
-/// Reads one chain (see the module's documentation), its status written to `status`.
+/// Reads one chain (see the module's documentation), its status written to `status`. A
+/// run started with `lanes` (at a tick, lanes on) goes in lanes if it fits them
+/// ([`fits_lanes`]).
 pub(super) fn read_chain(
     entity: Entity,
     chain: &IkChain,
@@ -158,11 +163,12 @@ pub(super) fn read_chain(
     solver: &mut IkChainSolver,
     status: &mut IkStatus,
     reader: &JointReader,
+    lanes: bool,
 ) {
     solver.read_tick = reader.ticks.this_run();
     solver.due.read = false;
     solver.watch.clear();
-    if let Err(cause) = read_and_start(entity, chain, goals, solver, status, reader) {
+    if let Err(cause) = read_and_start(entity, chain, goals, solver, status, reader, lanes) {
         // The one way a chain stops: it holds its pose and says why; its entities are
         // watched, so mending the cause wakes it and a new run starts.
         solver.phase.stop();
@@ -204,6 +210,7 @@ fn read_and_start(
     solver: &mut IkChainSolver,
     status: &mut IkStatus,
     reader: &JointReader,
+    lanes: bool,
 ) -> Result<(), IkInvalid> {
     let Some(frame) = read_frame(solver, reader)? else {
         return Ok(());
@@ -219,7 +226,7 @@ fn read_and_start(
         return Ok(());
     };
     if edited || wanted.differs(solver) {
-        start_run(solver, status, reader, wanted, edited)?;
+        start_run(solver, status, reader, wanted, edited, lanes)?;
     }
     Ok(())
 }
@@ -342,13 +349,14 @@ fn read_goals(
 }
 
 /// A new run towards `wanted` from the current pose (from the last run's best, unless the
-/// chain was `edited`).
+/// chain was `edited`); in lanes, with `lanes`, if it fits them.
 fn start_run(
     solver: &mut IkChainSolver,
     status: &mut IkStatus,
     reader: &JointReader,
     wanted: Wanted,
     edited: bool,
+    lanes: bool,
 ) -> Result<(), IkInvalid> {
     solver.bend = wanted.bend;
     solver.aim = wanted.aim;
@@ -359,13 +367,24 @@ fn start_run(
     if !edited {
         solver::resume_from_best(&solver.run, &mut solver.solved);
     }
-    let run_status = solver
-        .run
-        .start(&solver.chain, &solver.solved, wanted.goal, &settings)
-        .map_err(|e| IkInvalid::TargetNotFinite {
-            x: e.x as f32,
-            y: e.y as f32,
-        })?;
+    let bad_target = |e: solver::BadTarget| IkInvalid::TargetNotFinite {
+        x: e.x as f32,
+        y: e.y as f32,
+    };
+    let run_status = if lanes && fits_lanes(solver, &settings) {
+        // Started in its slot after this pass; moving until the lanes say otherwise.
+        solver
+            .run
+            .start_in_lanes(&solver.solved, wanted.goal, &settings)
+            .map_err(bad_target)?;
+        solver.lane.start = true;
+        RunStatus::Moving
+    } else {
+        solver
+            .run
+            .start(&solver.chain, &solver.solved, wanted.goal, &settings)
+            .map_err(bad_target)?
+    };
     solver.started_from = Some(status.state);
     // A run that starts within the threshold, its pose shown, is over at once (and sends no
     // event); any other is written by the solve stage.

@@ -3,8 +3,8 @@
 use bevy::prelude::*;
 
 /// Pause and single steps for every chain, for watching a solver work iteration by
-/// iteration.
-#[derive(Resource, Debug, Default, Clone, Copy, PartialEq, Eq, Reflect)]
+/// iteration; and whether crowds run in SIMD lanes.
+#[derive(Resource, Debug, Clone, Copy, PartialEq, Eq, Reflect)]
 #[reflect(Resource)]
 pub struct IkControl {
     /// While paused no chain iterates, except for `steps`.
@@ -12,6 +12,21 @@ pub struct IkControl {
     /// Iterations each chain may still run while paused (spent at the next tick, up to a
     /// chain's own budget).
     pub steps: u32,
+    /// The tick's runs that fit them (`limit-aware` at full steps with limits on, 3 to 16
+    /// joints, no bend, aim or posture) run side by side in SIMD lanes, chains of one shape
+    /// together, with the same results as one at a time (on by default). Off, every chain
+    /// runs on its own.
+    pub lanes: bool,
+}
+
+impl Default for IkControl {
+    fn default() -> Self {
+        Self {
+            paused: false,
+            steps: 0,
+            lanes: true,
+        }
+    }
 }
 
 /// How a paced run (a step fraction below 1, which iterates only at ticks) is shown between

@@ -95,6 +95,8 @@ pub struct IkChainSolver {
     pub(super) aim: Option<solver::Aim>,
     /// The posture the current run was started with (weight 0: none).
     pub(super) posture: solver::Posture,
+    /// Where its run stands in lanes, if it is there.
+    pub(super) lane: super::lanes::LaneUse,
 }
 
 impl IkChainSolver {
@@ -160,7 +162,14 @@ impl IkChainSolver {
         self.run.searching()
     }
 
-    /// The damping λ of the run's last damped iteration, in the chain's frame.
+    /// Whether the current run is solved in SIMD lanes beside other chains of its shape
+    /// ([`IkControl::lanes`](super::IkControl::lanes)) rather than on its own.
+    pub fn in_lanes(&self) -> bool {
+        self.run.in_lanes()
+    }
+
+    /// The damping λ of the run's last damped iteration, in the chain's frame (0 for a run
+    /// in lanes, which keep none to report).
     pub fn damping_used(&self) -> f32 {
         self.run.damping_used() as f32
     }

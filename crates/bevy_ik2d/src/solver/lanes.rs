@@ -40,6 +40,28 @@ pub enum LaneStatus {
     Empty,
 }
 
+/// Where a lane's run stands, as [`Lanes::read`] gives it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LaneReport {
+    /// Where the run stands.
+    pub status: LaneStatus,
+    /// Iterations the run has made.
+    pub iterations: u32,
+    /// The distance at the pose it stands at (its best pose's once ended).
+    pub distance: f64,
+    /// The smallest distance it has seen.
+    pub best_distance: f64,
+    /// The smallest distance its current attempt has seen.
+    pub attempt_best: f64,
+    /// For a lane handed over to the search ([`LaneStatus::Search`]) at the end of its
+    /// first attempt, why that attempt ended: a [`Run`](super::Run) goes on from there,
+    /// where it would restart. `None`: the run is to start again from its start pose.
+    pub resume: Option<EndReason>,
+    /// Whether the iteration that ended that attempt made a step (a step too small to go
+    /// on), as the single-chain run's does; otherwise it only ended the attempt.
+    pub stepped_last: bool,
+}
+
 /// Why a group cannot be made, or a chain put in one.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LaneError {
@@ -65,6 +87,14 @@ const SEARCH: f64 = 5.0;
 const EMPTY: f64 = 6.0;
 /// Started: the kernel's next iteration sets the run up, then iterates.
 const STARTING: f64 = 7.0;
+/// As [`SEARCH`], at the end of its first attempt (stalled, or at the iteration cap): a
+/// [`Run`](super::Run) can go on from there rather than from the start
+/// ([`LaneReport::resume`]).
+const RESTART_STALLED: f64 = 8.0;
+const RESTART_CAPPED: f64 = 9.0;
+/// As [`RESTART_STALLED`], stalled by a step too small: the iteration that ended the
+/// attempt made that step.
+const RESTART_STILL: f64 = 10.0;
 
 /// One joint of a block's chains: its values in every lane.
 #[derive(Clone, Copy, Debug)]
@@ -405,7 +435,7 @@ impl Lanes {
             STALLED => LaneStatus::Ended(RunStatus::BestEffort(EndReason::Stalled)),
             CAPPED => LaneStatus::Ended(RunStatus::BestEffort(EndReason::IterationCap)),
             OUT_OF_REACH => LaneStatus::Ended(RunStatus::BestEffort(EndReason::OutOfReach)),
-            SEARCH => LaneStatus::Search,
+            SEARCH | RESTART_STALLED | RESTART_CAPPED | RESTART_STILL => LaneStatus::Search,
             _ => LaneStatus::Empty,
         }
     }
@@ -437,6 +467,52 @@ impl Lanes {
             for (o, joint) in out.iter_mut().zip(&self.blocks[b].joints) {
                 *o = joint.start[k];
             }
+        }
+    }
+
+    /// Where the run in `slot` stands: its angles into `angles` and its best pose into
+    /// `best` (root first), its status, iterations and distances returned.
+    pub fn read(&self, slot: usize, angles: &mut [f64], best: &mut [f64]) -> LaneReport {
+        let status = self.status(slot);
+        let Ok((b, k)) = self.at(slot) else {
+            return LaneReport {
+                status,
+                iterations: 0,
+                distance: f64::NAN,
+                best_distance: f64::NAN,
+                attempt_best: f64::NAN,
+                resume: None,
+                stepped_last: false,
+            };
+        };
+        let block = &self.blocks[b];
+        for ((a, o), joint) in angles.iter_mut().zip(best.iter_mut()).zip(&block.joints) {
+            *a = joint.angle[k];
+            *o = joint.best[k];
+        }
+        let code = block.runs.status[k];
+        LaneReport {
+            status,
+            iterations: block.runs.iterations[k] as u32,
+            distance: block.runs.distance[k],
+            best_distance: block.runs.best[k],
+            attempt_best: block.runs.attempt_best[k],
+            resume: if code == RESTART_STALLED || code == RESTART_STILL {
+                Some(EndReason::Stalled)
+            } else if code == RESTART_CAPPED {
+                Some(EndReason::IterationCap)
+            } else {
+                None
+            },
+            stepped_last: code == RESTART_STILL,
+        }
+    }
+
+    /// Ends the run in `slot` where it stands, as if it had reached: the kernel leaves it
+    /// alone until its next start (its chain is solved elsewhere now).
+    pub fn halt(&mut self, slot: usize) {
+        if let Ok((b, k)) = self.at(slot) {
+            self.blocks[b].runs.status[k] = REACHED;
         }
     }
 

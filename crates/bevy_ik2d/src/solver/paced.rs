@@ -12,6 +12,7 @@
 use super::chain::{Chain, Point};
 use super::goals::{Aim, Bend, Posture};
 use super::interface::Solve;
+use super::lanes::{LaneStatus, Lanes};
 use super::run::Run;
 use super::settings::SolverSettings;
 use super::status::{BadTarget, EndReason, RunStatus};
@@ -57,6 +58,21 @@ pub struct ChainRun {
     best_distance: f64,
     best_angles: Vec<f64>,
     distance: f64,
+    /// A run solved in [`Lanes`] rather than by `run`: its target and iterations, as the
+    /// lanes last gave them (its distances and best pose are the own figures above).
+    lanes: Option<InLanes>,
+    /// The pose a run in lanes started from.
+    lane_start: Vec<f64>,
+}
+
+/// What a [`ChainRun`] keeps of a run in lanes beside its own figures.
+#[derive(Clone, Copy, Debug)]
+struct InLanes {
+    target: Point,
+    iterations: u32,
+    /// The restarts it took over from the run before it, as a [`Run`] started where that
+    /// one stood would (the lanes make none).
+    restarts: u32,
 }
 
 impl Default for ChainRun {
@@ -73,6 +89,8 @@ impl Default for ChainRun {
             best_distance: 0.0,
             best_angles: Vec::new(),
             distance: 0.0,
+            lanes: None,
+            lane_start: Vec::new(),
         }
     }
 }
@@ -97,11 +115,17 @@ fn visible(settings: &SolverSettings) -> SolverSettings {
 
 impl Solve for ChainRun {
     fn target(&self) -> Point {
-        self.run.target()
+        match &self.lanes {
+            Some(lanes) => lanes.target,
+            None => self.run.target(),
+        }
     }
 
     fn iterations(&self) -> u32 {
-        self.run.iterations().saturating_add(self.extra_iterations)
+        match &self.lanes {
+            Some(lanes) => lanes.iterations,
+            None => self.run.iterations().saturating_add(self.extra_iterations),
+        }
     }
 
     fn distance(&self) -> f64 {
@@ -120,12 +144,21 @@ impl Solve for ChainRun {
         }
     }
 
+    // A run in lanes has no aim: its angle errors are 0.
     fn angle_error(&self) -> f64 {
-        self.run.angle_error()
+        if self.lanes.is_some() {
+            0.0
+        } else {
+            self.run.angle_error()
+        }
     }
 
     fn best_angle_error(&self) -> f64 {
-        self.run.best_angle_error()
+        if self.lanes.is_some() {
+            0.0
+        } else {
+            self.run.best_angle_error()
+        }
     }
 
     // The goals' setters leave the runs as they are when asked for what they hold (each
@@ -164,11 +197,20 @@ impl Solve for ChainRun {
     }
 
     fn restarts(&self) -> u32 {
-        self.run.restarts().max(self.search_restarts)
+        // Lanes run a first attempt only: a run that would restart leaves them.
+        match &self.lanes {
+            Some(lanes) => lanes.restarts,
+            None => self.run.restarts().max(self.search_restarts),
+        }
     }
 
+    /// The lanes keep no damping of their own to report: 0 for a run in lanes.
     fn damping_used(&self) -> f64 {
-        self.run.damping_used()
+        if self.lanes.is_some() {
+            0.0
+        } else {
+            self.run.damping_used()
+        }
     }
 
     fn set_bend(&mut self, bend: Bend) {
@@ -192,9 +234,15 @@ impl Solve for ChainRun {
         target: Point,
         settings: &SolverSettings,
     ) -> Result<RunStatus, BadTarget> {
+        if let Some(lanes) = self.lanes {
+            // The run before was solved in lanes: the new one follows on from it.
+            self.run
+                .follow_on(self.status == RunStatus::Moving, lanes.restarts);
+        }
         let status = self.run.start(chain, angles, target, &visible(settings))?;
-        // A search the last run left unfinished is over.
+        // A search the last run left unfinished is over, as is a run in lanes.
         self.search = None;
+        self.lanes = None;
         self.phase = Phase::Stepping;
         self.extra_iterations = 0;
         self.own = false;
@@ -208,6 +256,10 @@ impl Solve for ChainRun {
         angles: &mut [f64],
         settings: &SolverSettings,
     ) -> RunStatus {
+        if self.lanes.is_some() {
+            // Its iterations are the lanes' to run.
+            return self.status;
+        }
         self.step(chain, angles, settings, &visible(settings))
     }
 }
@@ -215,7 +267,134 @@ impl Solve for ChainRun {
 impl ChainRun {
     /// The pose the current run started from.
     pub fn start_angles(&self) -> &[f64] {
-        self.run.start_angles()
+        if self.lanes.is_some() {
+            &self.lane_start
+        } else {
+            self.run.start_angles()
+        }
+    }
+
+    /// A new run to be solved in [`Lanes`] from `angles` towards `target`: only recorded
+    /// here (the caller starts it in its lanes), it is `Moving` until
+    /// [`take_lanes`](Self::take_lanes) says otherwise, and refuses the targets
+    /// [`start`](Solve::start) refuses. Its goals are those last set (a run in lanes has
+    /// no bend, aim or posture); `settings` are those it runs with.
+    pub fn start_in_lanes(
+        &mut self,
+        angles: &[f64],
+        target: Point,
+        settings: &SolverSettings,
+    ) -> Result<(), BadTarget> {
+        if !(target.x.abs() <= super::MAX_COORDINATE && target.y.abs() <= super::MAX_COORDINATE) {
+            return Err(BadTarget {
+                x: target.x,
+                y: target.y,
+            });
+        }
+        // A run started where one still moving stands goes on with its restarts, as
+        // `Run::start` has it.
+        let (moving, restarts) = match &self.lanes {
+            Some(lanes) => (self.status == RunStatus::Moving, lanes.restarts),
+            None => (self.run.status() == RunStatus::Moving, self.run.restarts()),
+        };
+        let restarts = if moving {
+            restarts.min(settings.restarts.saturating_sub(1))
+        } else {
+            0
+        };
+        self.search = None;
+        self.phase = Phase::Stepping;
+        self.extra_iterations = 0;
+        self.lanes = Some(InLanes {
+            target,
+            iterations: 0,
+            restarts,
+        });
+        self.lane_start.clear();
+        self.lane_start.extend_from_slice(angles);
+        self.own = true;
+        self.status = RunStatus::Moving;
+        // Until the lanes report, the start is the best pose there is, at a distance not
+        // measured yet.
+        self.distance = f64::INFINITY;
+        self.best_distance = f64::INFINITY;
+        self.best_angles.clear();
+        self.best_angles.extend_from_slice(angles);
+        Ok(())
+    }
+
+    /// Whether the current run is solved in lanes.
+    pub fn in_lanes(&self) -> bool {
+        self.lanes.is_some()
+    }
+
+    /// Takes where the run in `slot` of `lanes` stands after a tick of `budget`
+    /// iterations: its angles into `angles`, its status, iterations, distances and best
+    /// pose into this run. A lane handed over to the search ([`LaneStatus::Search`], or
+    /// [`Empty`](LaneStatus::Empty)) leaves the lanes: this run goes on as a single-chain
+    /// run on `chain` with `settings` for the rest of the tick's budget, from the end of
+    /// the lane's first attempt ([`LaneReport::resume`](super::lanes::LaneReport)) as it
+    /// would have gone on alone, or else from the start pose.
+    pub fn take_lanes(
+        &mut self,
+        lanes: &Lanes,
+        slot: usize,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+        budget: u32,
+    ) -> LaneStatus {
+        let Some(state) = &mut self.lanes else {
+            return LaneStatus::Empty;
+        };
+        self.best_angles.resize(angles.len(), 0.0);
+        let before = state.iterations;
+        let report = lanes.read(slot, angles, &mut self.best_angles);
+        state.iterations = report.iterations;
+        self.distance = report.distance;
+        self.best_distance = report.best_distance;
+        match report.status {
+            LaneStatus::Moving => self.status = RunStatus::Moving,
+            LaneStatus::Ended(status) => self.status = status,
+            // A slot emptied under the run (never from the plugin, which owns its slots)
+            // starts again on its own too.
+            LaneStatus::Search | LaneStatus::Empty => {
+                let InLanes {
+                    target, restarts, ..
+                } = *state;
+                let start = std::mem::take(&mut self.lane_start);
+                let visible = visible(settings);
+                // The target was accepted when the run started in lanes.
+                let left = match report
+                    .resume
+                    .filter(|_| report.status == LaneStatus::Search)
+                {
+                    Some(reason) => {
+                        self.run.follow_on(restarts > 0, restarts);
+                        let best = std::mem::take(&mut self.best_angles);
+                        let status = self.run.resume_attempt(
+                            chain, &start, target, &visible, &report, &best, reason, angles,
+                        );
+                        self.best_angles = best;
+                        self.lanes = None;
+                        self.own = false;
+                        self.status = status;
+                        // The lane's calls this tick: one a step, and one more for the call
+                        // that ended the attempt without a step.
+                        let steps = report.iterations.saturating_sub(before);
+                        budget.saturating_sub(steps + u32::from(!report.stepped_last))
+                    }
+                    None => {
+                        angles.copy_from_slice(&start);
+                        let _ = self.start(chain, &start, target, settings);
+                        budget
+                    }
+                };
+                self.lane_start = start;
+                self.advance(chain, angles, settings, left);
+            }
+        }
+        report.status
     }
 
     /// Whether the arm holds still while the run searches at full steps for a better pose.

@@ -326,6 +326,56 @@ impl Run {
         &self.start_angles
     }
 
+    /// The state a new run takes over from the one before it: whether that one was still
+    /// moving, and its restarts (a run started on a moving one goes on with its restarts:
+    /// see [`start`](Solve::start)). For a run that was solved elsewhere (in lanes).
+    pub(super) fn follow_on(&mut self, moving: bool, restarts: u32) {
+        self.status = if moving {
+            RunStatus::Moving
+        } else {
+            RunStatus::Reached
+        };
+        self.restarts = restarts;
+    }
+
+    /// This run as it stands at the end of a first attempt made elsewhere (in lanes), the
+    /// attempt having ended for `reason`, then on as [`iterate`](Solve::iterate) goes on
+    /// there: a restart from another pose (into `angles`), or the run's end. The attempt
+    /// started from `start` towards `target` (a target [`start`](Solve::start) takes), made
+    /// `iterations` steps, came nearest at `best` (`best_distance`) and, in the attempt,
+    /// to `attempt_best`. Its state is then what the same run has here after the same
+    /// iterations, so that it goes on bit for bit as it would have.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn resume_attempt(
+        &mut self,
+        chain: &Chain,
+        start: &[f64],
+        target: Point,
+        settings: &SolverSettings,
+        attempt: &super::lanes::LaneReport,
+        best: &[f64],
+        reason: EndReason,
+        angles: &mut [f64],
+    ) -> RunStatus {
+        if self.start(chain, start, target, settings).is_err() {
+            return self.status;
+        }
+        // Past the first iteration: no Jacobian from the start to reuse.
+        self.start_tip = None;
+        self.iterations = attempt.iterations;
+        self.attempt_iterations = attempt.iterations;
+        self.best = Error {
+            score: attempt.best_distance,
+            position: attempt.best_distance,
+            angle: 0.0,
+            met: attempt.best_distance <= settings.threshold,
+        };
+        self.best_angles.copy_from_slice(&best[..chain.len()]);
+        self.attempt_best = attempt.attempt_best;
+        self.status = RunStatus::Moving;
+        self.attempt_over(chain, angles, settings, reason)
+    }
+
     /// One iteration on `chain` (the run's own narrowed copy for a two-joint chain bent one
     /// way): see [`Solve::iterate`].
     #[inline]

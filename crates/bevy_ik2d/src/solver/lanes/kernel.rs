@@ -6,7 +6,8 @@
 use pulp::{Simd, WithSimd};
 
 use super::{
-    BLOCK, Block, CAPPED, MAX_LANE_JOINTS, MOVING, OUT_OF_REACH, REACHED, SEARCH, STALLED, STARTING,
+    BLOCK, Block, CAPPED, MAX_LANE_JOINTS, MOVING, OUT_OF_REACH, REACHED, RESTART_CAPPED,
+    RESTART_STALLED, RESTART_STILL, SEARCH, STALLED, STARTING,
 };
 use crate::solver::angle::{heading, nearest_turn};
 use crate::solver::chain::{KERNEL_RANGE, Point};
@@ -473,7 +474,7 @@ fn iterate_group<S: Simd>(
         let iterations = lanes.ld(&runs.iterations);
         let capped = going & iterations.ge(k(f64::from(settings.max_iterations)));
         if capped.any() {
-            over(lanes, block, n, capped, give_up, CAPPED);
+            over(lanes, block, n, capped, give_up, (CAPPED, RESTART_CAPPED));
             going = going.but(capped);
         }
         // Levenberg–Marquardt: a step that made things worse is undone, and the next from
@@ -500,7 +501,7 @@ fn iterate_group<S: Simd>(
             }
             let stuck = worse & raised.gt(reach2 * MAX_BOOST);
             if stuck.any() {
-                over(lanes, block, n, stuck, give_up, STALLED);
+                over(lanes, block, n, stuck, give_up, (STALLED, RESTART_STALLED));
                 going = going.but(stuck);
             }
             // The kinematics again at the accepted pose, for the lanes that went back. The
@@ -528,7 +529,14 @@ fn iterate_group<S: Simd>(
                 lanes.st_where(&mut runs.window_best, next, attempt_best);
                 lanes.st_where(&mut runs.window, next, zero);
                 if stalled.any() {
-                    over(lanes, block, n, stalled, give_up, STALLED);
+                    over(
+                        lanes,
+                        block,
+                        n,
+                        stalled,
+                        give_up,
+                        (STALLED, RESTART_STALLED),
+                    );
                     going = going.but(stalled);
                 }
             }
@@ -563,7 +571,7 @@ fn iterate_group<S: Simd>(
         lanes.st_where(&mut runs.iterations, going, iterations);
         let still = going & motion.lt(k(STILL_MOTION));
         if still.any() {
-            over(lanes, block, n, still, give_up, STALLED);
+            over(lanes, block, n, still, give_up, (STALLED, RESTART_STILL));
         }
     }
     budget
@@ -614,8 +622,8 @@ fn end_lanes<S: Simd>(lanes: Group<S>, block: &mut Block, n: usize, mask: M<S>, 
     lanes.st_where(&mut block.runs.status, mask, lanes.k(code));
 }
 
-/// The attempt of the lanes of `mask` is over: they go to the search (`give_up` is
-/// [`SEARCH`] where the settings allow restarts) or end with `code`.
+/// The attempt of the lanes of `mask` is over: they go to the search with `restart` (where
+/// `give_up` is [`SEARCH`]: the settings allow restarts) or end with `code`.
 #[inline(always)]
 fn over<S: Simd>(
     lanes: Group<S>,
@@ -623,10 +631,10 @@ fn over<S: Simd>(
     n: usize,
     mask: M<S>,
     give_up: f64,
-    code: f64,
+    (code, restart): (f64, f64),
 ) {
     if give_up == SEARCH {
-        lanes.st_where(&mut block.runs.status, mask, lanes.k(SEARCH));
+        lanes.st_where(&mut block.runs.status, mask, lanes.k(restart));
     } else {
         end_lanes(lanes, block, n, mask, code);
     }

@@ -286,3 +286,90 @@ fn slots_are_reused_and_bad_input_is_refused() {
     );
     assert_eq!(lanes.len(), 10);
 }
+
+/// A [`ChainRun`](super::super::ChainRun) run in lanes, as the plugin runs it (each run
+/// started in lanes, `budget` iterations a tick, taken back each tick, handed over to a
+/// single-chain run where a lane asks for a search), against the same `ChainRun` alone,
+/// tick by tick: the same angles, best pose, distances, status, iterations and restarts,
+/// bit for bit, at every tick, through hand-overs. Half the cases track a target that
+/// moves for a while, a new run each tick from the last one's best pose (so that runs
+/// start on runs still moving, and take over their restarts).
+#[test]
+fn a_chain_run_in_lanes_is_the_chain_run_alone() {
+    use super::super::{ChainRun, resume_from_best};
+    let settings = SolverSettings::default();
+    let budget = 8;
+    let (mut handed_over, mut took_restarts, mut ticks_in_lanes) = (0, 0, 0);
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    for n in [3, 5, 7] {
+        let cases = cases(n, 160, 91 + n as u64);
+        let mut lanes = Lanes::new(n, settings).unwrap();
+        for (i, case) in cases.iter().enumerate() {
+            let what = format!("{n} joints, case {i}");
+            let tracking = i % 2 == 1;
+            let (mut alone, mut laned) = (ChainRun::default(), ChainRun::default());
+            let (mut a, mut b) = (case.start.clone(), case.start.clone());
+            let slot = lanes.insert(&case.chain).unwrap();
+            let mut ticks = 0;
+            loop {
+                // A new run: at the first tick, and each tick of the tracking's first 30.
+                if ticks == 0 || (tracking && ticks < 30) {
+                    let t = f64::from(ticks) * 0.05;
+                    let target = case.target + Point::new(t.cos() - 1.0, t.sin()) * 0.3;
+                    resume_from_best(&alone, &mut a);
+                    resume_from_best(&laned, &mut b);
+                    assert_eq!(bits(&a), bits(&b), "{what}: tick {ticks}, start");
+                    alone.start(&case.chain, &a, target, &settings).unwrap();
+                    laned.start_in_lanes(&b, target, &settings).unwrap();
+                    assert!(laned.in_lanes() && laned.status() == RunStatus::Moving);
+                    assert_eq!(laned.start_angles(), &b[..]);
+                    lanes.start(slot, &b, target, settings.threshold).unwrap();
+                    took_restarts += usize::from(laned.restarts() > 0);
+                }
+                ticks += 1;
+                assert!(ticks < 10_000, "{what}: never ends");
+                alone.advance(&case.chain, &mut a, &settings, budget);
+                if laned.in_lanes() {
+                    ticks_in_lanes += 1;
+                    lanes.iterate(budget);
+                    let status =
+                        laned.take_lanes(&lanes, slot, &case.chain, &mut b, &settings, budget);
+                    if status == LaneStatus::Search {
+                        handed_over += 1;
+                        assert!(!laned.in_lanes(), "{what}");
+                    }
+                } else {
+                    laned.advance(&case.chain, &mut b, &settings, budget);
+                }
+                let at = format!("{what}, tick {ticks}");
+                assert_eq!(laned.status(), alone.status(), "{at}");
+                assert_eq!(laned.iterations(), alone.iterations(), "{at}");
+                assert_eq!(laned.restarts(), alone.restarts(), "{at}");
+                assert_eq!(bits(&a), bits(&b), "{at}: {a:?} vs {b:?}");
+                assert_eq!(bits(laned.best_angles()), bits(alone.best_angles()), "{at}");
+                assert_eq!(
+                    laned.distance().to_bits(),
+                    alone.distance().to_bits(),
+                    "{at}"
+                );
+                assert_eq!(
+                    laned.best_distance().to_bits(),
+                    alone.best_distance().to_bits(),
+                    "{at}"
+                );
+                let done = !(tracking && ticks < 30);
+                if done && alone.status().is_finished() {
+                    break;
+                }
+            }
+            lanes.remove(slot).unwrap();
+        }
+    }
+    // Every way was taken, many times.
+    assert!(handed_over >= 20, "{handed_over} handed over");
+    assert!(
+        took_restarts >= 5,
+        "{took_restarts} runs took over restarts"
+    );
+    assert!(ticks_in_lanes >= 500, "{ticks_in_lanes} ticks in lanes");
+}

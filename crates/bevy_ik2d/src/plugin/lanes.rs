@@ -1,0 +1,428 @@
+//! Crowds in lanes: the tick's iterations of every chain the lanes can run
+//! ([`solver::lanes`]) run there, chains of one shape side by side in SIMD lanes, instead
+//! of one chain at a time.
+//!
+//! A chain goes in lanes when its run starts at a tick with `limit-aware` at full steps,
+//! its limits on, three to [`MAX_LANE_JOINTS`] joints and no bend, aim or posture; every
+//! other run (and every run the frame starts, which solves one chain warm) is the chain's
+//! own [`ChainRun`](solver::ChainRun)'s. Its group is its shape (joint count, settings,
+//! iterations a tick), split in shards of [`SHARD`] chains that run in parallel.
+//!
+//! The solve stage goes over the chains three times:
+//! 1. in parallel, each chain read as before; a run started in lanes is noted with its
+//!    slot, start pose and target ([`IkLanes::note`]);
+//! 2. the noted runs start in their slots (a chain without one gets one first) and every
+//!    shard with a chain due iterates, shards in parallel ([`IkLanes::run`]);
+//! 3. in parallel, each chain whose lane ran takes its pose, status and figures
+//!    ([`IkLanes::take`]). A lane whose first attempt ends short where the run would
+//!    restart from other poses hands its chain back to a single-chain run from the same
+//!    start, which replays the same attempt and restarts as it would have alone.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use bevy::ecs::entity::EntityHashMap;
+use bevy::prelude::*;
+use bevy::tasks::ComputeTaskPool;
+use bevy::utils::Parallel;
+
+use super::components::IkChain;
+use super::iterate::{SolvedChain, iterate_chain};
+use super::read::frame_settings;
+use super::state::IkChainSolver;
+use crate::solver::lanes::{LaneStatus, Lanes, MAX_LANE_JOINTS};
+use crate::solver::{self, Method, Point, Solve, SolverSettings};
+
+/// Chains a shard of a group holds: shards iterate in parallel, so that a crowd of one
+/// shape uses every thread, and each is large enough for its moving lanes to gather.
+pub const SHARD: usize = 256;
+
+/// Where a chain's run stands in lanes, on its [`IkChainSolver`].
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct LaneUse {
+    /// Its slot, as last found (checked against the shard's owner before each use: a
+    /// cloned solver, or one measured again, finds its own).
+    slot: Option<LaneSlot>,
+    /// A run was started in lanes at this tick's read, for its slot to take.
+    pub(super) start: bool,
+    /// Its links or limits changed since its lane last took them.
+    pub(super) reshaped: bool,
+    /// Its lane may still be iterating: the chain takes its results after each tick, and
+    /// a run the chain solves elsewhere halts it.
+    moving: bool,
+}
+
+/// A chain's place in [`IkLanes`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct LaneSlot {
+    group: u32,
+    shard: u32,
+    slot: u32,
+}
+
+/// What makes chains one group: they run in lockstep.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Shape {
+    joints: usize,
+    /// The frame settings, but for the threshold (each lane has its own).
+    settings: SolverSettings,
+    budget: u32,
+}
+
+impl Shape {
+    fn of(solver: &IkChainSolver, budget: u32) -> (Self, f64) {
+        let settings = frame_settings(&solver.settings, solver.scale, solver.joints.len());
+        let shape = Self {
+            joints: solver.joints.len(),
+            settings: SolverSettings {
+                threshold: 0.0,
+                ..settings
+            },
+            budget,
+        };
+        (shape, settings.threshold)
+    }
+}
+
+struct Shard {
+    lanes: Lanes,
+    /// Each slot's chain (`Entity::PLACEHOLDER` where free).
+    owners: Vec<Entity>,
+    /// Whether a chain of the shard runs at this tick (noted in parallel).
+    due: AtomicBool,
+}
+
+struct Group {
+    shape: Shape,
+    shards: Vec<Shard>,
+}
+
+/// A run to start in its slot: what [`Lanes::start`] takes.
+struct Start {
+    slot: LaneSlot,
+    target: Point,
+    threshold: f64,
+    joints: usize,
+    angles: [f64; MAX_LANE_JOINTS],
+}
+
+/// Every group of chains in lanes, and what each tick hands to them.
+#[derive(Resource, Default)]
+pub(super) struct IkLanes {
+    groups: Vec<Group>,
+    slots: EntityHashMap<LaneSlot>,
+    /// The runs started at this tick in the slots their chains hold, noted in parallel.
+    starts: Parallel<Vec<Start>>,
+    /// Chains whose runs started in lanes without a slot that fits (new chains, a new
+    /// shape, new links): given one before the others start.
+    homeless: Parallel<Vec<Entity>>,
+    /// Lanes to halt: their chains' runs are solved elsewhere now.
+    halted: Parallel<Vec<(Entity, LaneSlot)>>,
+    /// Whether a lane runs at this tick.
+    due: bool,
+    /// Kept so that a tick allocates nothing.
+    started: Vec<Start>,
+    entities: Vec<Entity>,
+}
+
+/// Whether a run of `solver`'s chain, with its goals as they stand and `settings` (its
+/// frame settings), can run in lanes.
+pub(super) fn fits_lanes(solver: &IkChainSolver, settings: &SolverSettings) -> bool {
+    settings.method == Method::LimitAware
+        && settings.constraints
+        && settings.step_fraction >= 1.0
+        && (3..=MAX_LANE_JOINTS).contains(&solver.joints.len())
+        && solver.bend == solver::Bend::Free
+        && solver.aim.is_none()
+        // A weight of 0 or NaN is no posture to a run.
+        && (solver.posture.weight.is_nan() || solver.posture.weight <= 0.0)
+}
+
+impl IkLanes {
+    /// The solve stage's first pass, for one awake chain: notes a run started in lanes for
+    /// its slot to take; returns whether its run is in lanes, or was taken out of them and
+    /// iterated (else the chain iterates on its own, and its lane, if it still ran, is
+    /// halted). A run under way in lanes whose chain has a new budget goes on alone.
+    pub(super) fn note(
+        &self,
+        entity: Entity,
+        chain: &IkChain,
+        solver: &mut IkChainSolver,
+        allowance: u32,
+    ) -> bool {
+        let budget = chain.iterations_per_tick.max(1);
+        if solver.run.in_lanes()
+            && solver.lane.moving
+            && !solver.lane.start
+            && let Some(slot) = solver.lane.slot
+            && self.groups[slot.group as usize].shape.budget != budget
+        {
+            solver.lane.moving = false;
+            self.halted.scope(|halted| halted.push((entity, slot)));
+            leave_lanes(chain, solver, allowance);
+            return true;
+        }
+        if !solver.run.in_lanes() {
+            if std::mem::take(&mut solver.lane.moving)
+                && let Some(slot) = solver.lane.slot
+            {
+                self.halted.scope(|halted| halted.push((entity, slot)));
+            }
+            return false;
+        }
+        if std::mem::take(&mut solver.lane.start) {
+            let (shape, threshold) = Shape::of(solver, budget);
+            match solver.lane.slot.filter(|&s| self.holds(s, entity, &shape)) {
+                Some(slot) if !solver.lane.reshaped => {
+                    let mut angles = [0.0; MAX_LANE_JOINTS];
+                    let joints = solver.solved.len();
+                    angles[..joints].copy_from_slice(&solver.solved);
+                    self.starts.scope(|starts| {
+                        starts.push(Start {
+                            slot,
+                            target: solver.run.target(),
+                            threshold,
+                            joints,
+                            angles,
+                        });
+                    });
+                }
+                _ => self.homeless.scope(|homeless| homeless.push(entity)),
+            }
+            solver.lane.moving = true;
+        } else if solver.lane.moving
+            && let Some(slot) = solver.lane.slot
+        {
+            // Under way: its shard runs on.
+            let shard = &self.groups[slot.group as usize].shards[slot.shard as usize];
+            if !shard.due.load(Ordering::Relaxed) {
+                shard.due.store(true, Ordering::Relaxed);
+            }
+        }
+        solver.lane.moving
+    }
+
+    /// Whether `slot` is `entity`'s, in the group of `shape`.
+    fn holds(&self, slot: LaneSlot, entity: Entity, shape: &Shape) -> bool {
+        self.groups.get(slot.group as usize).is_some_and(|g| {
+            g.shape == *shape
+                && g.shards
+                    .get(slot.shard as usize)
+                    .and_then(|s| s.owners.get(slot.slot as usize))
+                    == Some(&entity)
+        })
+    }
+
+    fn shard(&mut self, slot: LaneSlot) -> &mut Shard {
+        &mut self.groups[slot.group as usize].shards[slot.shard as usize]
+    }
+
+    /// The solve stage's second pass: the noted runs start in their slots (homeless chains
+    /// given slots first, through `chains`), and every shard with a chain due iterates up
+    /// to its group's budget (no more than `allowance`), shards in parallel.
+    pub(super) fn run(&mut self, allowance: u32, chains: &mut Query<SolvedChain>) {
+        for (entity, slot) in self.halted.drain() {
+            if let Some(shard) = self
+                .groups
+                .get_mut(slot.group as usize)
+                .and_then(|g| g.shards.get_mut(slot.shard as usize))
+                && shard.owners.get(slot.slot as usize) == Some(&entity)
+            {
+                shard.lanes.halt(slot.slot as usize);
+            }
+        }
+        let mut entities = std::mem::take(&mut self.entities);
+        entities.clear();
+        self.homeless.drain_into(&mut entities);
+        for &entity in &entities {
+            let Ok((_, ik, _, mut solver, _)) = chains.get_mut(entity) else {
+                continue;
+            };
+            let solver = &mut *solver;
+            let (shape, threshold) = Shape::of(solver, ik.iterations_per_tick.max(1));
+            let Some(slot) = self.slot_for(entity, shape, solver) else {
+                // No group takes it: its own run from the start.
+                solver.lane.moving = false;
+                leave_lanes(&ik, solver, allowance);
+                continue;
+            };
+            solver.lane.slot = Some(slot);
+            solver.lane.reshaped = false;
+            let target = solver.run.target();
+            let lanes = &mut self.shard(slot).lanes;
+            let started = lanes
+                .set_chain(slot.slot as usize, &solver.chain)
+                .and_then(|()| lanes.start(slot.slot as usize, &solver.solved, target, threshold));
+            if started.is_err() {
+                // Never: the chain fits its group and its run took the target.
+                solver.lane.moving = false;
+                leave_lanes(&ik, solver, allowance);
+                continue;
+            }
+            *self.shard(slot).due.get_mut() = true;
+        }
+        self.entities = entities;
+        let mut started = std::mem::take(&mut self.started);
+        started.clear();
+        self.starts.drain_into(&mut started);
+        for start in &started {
+            let shard = self.shard(start.slot);
+            *shard.due.get_mut() = true;
+            // Never refused: the slot is the chain's and its run took the target.
+            let _ = shard.lanes.start(
+                start.slot.slot as usize,
+                &start.angles[..start.joints],
+                start.target,
+                start.threshold,
+            );
+        }
+        self.started = started;
+        let mut due = Vec::new();
+        for group in &mut self.groups {
+            let budget = group.shape.budget.min(allowance);
+            for shard in &mut group.shards {
+                if std::mem::take(shard.due.get_mut()) && budget > 0 {
+                    due.push((&mut shard.lanes, budget));
+                }
+            }
+        }
+        self.due = !due.is_empty();
+        if let [(lanes, budget)] = due.as_mut_slice() {
+            lanes.iterate(*budget);
+        } else if !due.is_empty() {
+            ComputeTaskPool::get().scope(|scope| {
+                for (lanes, budget) in due {
+                    scope.spawn(async move { lanes.iterate(budget) });
+                }
+            });
+        }
+    }
+
+    /// Whether the last [`run`](Self::run) iterated a lane: a third pass has work.
+    pub(super) fn ran(&self) -> bool {
+        self.due
+    }
+
+    /// The solve stage's third pass, for one chain: a chain whose run is in lanes takes its
+    /// lane's pose, status and figures; one whose lane asks for a search goes on alone for
+    /// the rest of its budget.
+    pub(super) fn take(&self, chain: &IkChain, solver: &mut IkChainSolver, allowance: u32) {
+        if !solver.lanes_ran() {
+            return;
+        }
+        let Some(slot) = solver.lane.slot else {
+            return;
+        };
+        let settings = frame_settings(&solver.settings, solver.scale, solver.joints.len());
+        let IkChainSolver {
+            run,
+            chain: geometry,
+            solved,
+            ..
+        } = solver;
+        let lanes = &self.groups[slot.group as usize].shards[slot.shard as usize].lanes;
+        let budget = chain.iterations_per_tick.max(1).min(allowance);
+        let status = run.take_lanes(
+            lanes,
+            slot.slot as usize,
+            geometry,
+            solved,
+            &settings,
+            budget,
+        );
+        // Ended, or handed over to its own run.
+        solver.lane.moving = status == LaneStatus::Moving;
+    }
+
+    /// The chain's slot in the group of `shape`: its own if it has one there, else a new
+    /// one (any other it held freed). `None` if no group can take it.
+    fn slot_for(
+        &mut self,
+        entity: Entity,
+        shape: Shape,
+        solver: &IkChainSolver,
+    ) -> Option<LaneSlot> {
+        let held = solver
+            .lane
+            .slot
+            .or_else(|| self.slots.get(&entity).copied());
+        if let Some(held) = held {
+            if self.holds(held, entity, &shape) {
+                return Some(held);
+            }
+            self.release(entity);
+        }
+        let group = match self.groups.iter().position(|g| g.shape == shape) {
+            Some(group) => group,
+            None => {
+                // Refused settings leave the chain out of the lanes.
+                Lanes::new(shape.joints, shape.settings).ok()?;
+                self.groups.push(Group {
+                    shape,
+                    shards: Vec::new(),
+                });
+                self.groups.len() - 1
+            }
+        };
+        let g = &mut self.groups[group];
+        let shard = match g.shards.iter().position(|s| s.lanes.len() < SHARD) {
+            Some(shard) => shard,
+            None => {
+                g.shards.push(Shard {
+                    lanes: Lanes::new(shape.joints, shape.settings).ok()?,
+                    owners: Vec::new(),
+                    due: AtomicBool::new(false),
+                });
+                g.shards.len() - 1
+            }
+        };
+        let s = &mut g.shards[shard];
+        let slot = s.lanes.insert(&solver.chain).ok()?;
+        if s.owners.len() <= slot {
+            s.owners.resize(slot + 1, Entity::PLACEHOLDER);
+        }
+        s.owners[slot] = entity;
+        let slot = LaneSlot {
+            group: group as u32,
+            shard: shard as u32,
+            slot: slot as u32,
+        };
+        self.slots.insert(entity, slot);
+        Some(slot)
+    }
+
+    /// Frees the slot `entity` holds, if any.
+    fn release(&mut self, entity: Entity) {
+        let Some(slot) = self.slots.remove(&entity) else {
+            return;
+        };
+        let shard = self.shard(slot);
+        let at = slot.slot as usize;
+        if shard.owners.get(at) == Some(&entity) {
+            shard.owners[at] = Entity::PLACEHOLDER;
+            let _ = shard.lanes.remove(at);
+        }
+    }
+}
+
+/// A run under way in lanes that cannot stay there: the chain's own run from its start.
+fn leave_lanes(ik: &IkChain, solver: &mut IkChainSolver, allowance: u32) {
+    let settings = frame_settings(&solver.settings, solver.scale, solver.joints.len());
+    let start = solver.run.start_angles().to_vec();
+    let target = solver.run.target();
+    solver.solved.copy_from_slice(&start);
+    // The target was accepted when the run started.
+    let _ = solver.run.start(&solver.chain, &start, target, &settings);
+    iterate_chain(ik, solver, allowance);
+}
+
+/// A chain's solver gone (despawned, removed): its slot is free.
+pub(super) fn release_chain(event: On<Remove, IkChainSolver>, mut lanes: ResMut<IkLanes>) {
+    lanes.release(event.event_target());
+}
+
+impl IkChainSolver {
+    /// Whether the chain's run iterated in lanes at this tick: the third pass takes it.
+    pub(super) fn lanes_ran(&self) -> bool {
+        self.lane.moving && self.run.in_lanes()
+    }
+}

@@ -1,0 +1,327 @@
+//! Crowds in SIMD lanes, as a game meets them, through the prelude only: a crowd with
+//! [`IkControl::lanes`] on draws the frames it draws with it off, and chains despawned,
+//! spawned, retuned or given goals the lanes do not run keep solving correctly.
+
+use std::time::Duration;
+
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_ik2d::prelude::*;
+
+/// Chains in each crowd: 260 of each shape, more than a shard of lanes holds.
+const ARMS: usize = 780;
+
+/// A target that goes round a circle of `radius` about `centre`, moved each fixed tick
+/// before the IK.
+#[derive(Component)]
+struct Orbit {
+    centre: Vec2,
+    radius: f32,
+    speed: f32,
+}
+
+fn orbit(time: Res<Time>, mut targets: Query<(&Orbit, &mut Transform)>) {
+    let t = time.elapsed_secs();
+    for (orbit, mut transform) in &mut targets {
+        let p = orbit.centre + orbit.radius * Vec2::from_angle(t * orbit.speed);
+        transform.translation = p.extend(0.0);
+    }
+}
+
+/// A small deterministic generator, so that both crowds are the same.
+struct Lcg(u64);
+
+impl Lcg {
+    fn next(&mut self) -> f32 {
+        self.0 = self
+            .0
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    fn range(&mut self, lo: f32, hi: f32) -> f32 {
+        lo + (hi - lo) * self.next()
+    }
+}
+
+/// An arm of `joints` joints at `at`, pointing up at rest, each joint limited to
+/// `±limit`; returns its chain (the last joint) and its reach.
+fn spawn_arm(world: &mut World, at: Vec2, joints: usize, limit: f32, target: IkTarget) -> Entity {
+    let mut parent = None;
+    let mut last = Entity::PLACEHOLDER;
+    for i in 0..joints {
+        let place = if i == 0 {
+            at.extend(0.0)
+        } else {
+            Vec3::new(0.0, 60.0, 0.0)
+        };
+        let mut joint = world.spawn((
+            IkJoint::new().with_limits(-limit, limit),
+            Transform::from_translation(place),
+        ));
+        if let Some(parent) = parent {
+            joint.insert(ChildOf(parent));
+        }
+        last = joint.id();
+        parent = Some(last);
+    }
+    world
+        .entity_mut(last)
+        .insert(IkChain::new(target).with_offset(Vec2::new(0.0, 40.0)));
+    last
+}
+
+/// The end of an arm of `joints` joints at `at` (as [`spawn_arm`] makes it) turned to a
+/// random pose within 90 % of its limits: a point it reaches.
+fn reachable_point(at: Vec2, joints: usize, limit: f32, rng: &mut Lcg) -> Vec2 {
+    let (mut p, mut heading) = (at, 0.0);
+    for i in 0..joints {
+        heading += rng.range(-0.9 * limit, 0.9 * limit);
+        let length = if i + 1 == joints { 40.0 } else { 60.0 };
+        p += length * Vec2::new(-f32::sin(heading), f32::cos(heading));
+    }
+    p
+}
+
+/// Where arm `k` of the grid stands, its joints, and its reach.
+fn arm_at(k: usize) -> (Vec2, usize, f32) {
+    let joints = 3 + k % 3;
+    let at = Vec2::new(600.0 * (k % 12) as f32, 600.0 * (k / 12) as f32);
+    (at, joints, 60.0 * (joints - 1) as f32 + 40.0)
+}
+
+/// The joint limit of every arm of the grid, as [`crowd`] gives them.
+fn limit_of(k: usize) -> f32 {
+    0.6 + 2.2 * ((k * 37 % 97) as f32 / 96.0)
+}
+
+/// `ARMS` arms of 3, 4 and 5 joints in a grid: a third after an orbiting target, the rest
+/// after fixed points within reach, beyond it, and where their limits make the first
+/// attempt fall short (a search); a few with a bend, which the lanes do not run.
+fn crowd(lanes: bool) -> (App, Vec<Entity>) {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, TransformPlugin, IkPlugin::default()));
+    // Frames at 60 a second over the 64 Hz fixed clock.
+    app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
+        1.0 / 60.0,
+    )));
+    app.world_mut().resource_mut::<IkControl>().lanes = lanes;
+    app.add_systems(FixedUpdate, orbit.before(IkSystems::Prepare));
+    let mut rng = Lcg(7);
+    let world = app.world_mut();
+    let chains = (0..ARMS)
+        .map(|k| {
+            let (at, joints, reach) = arm_at(k);
+            let limit = limit_of(k);
+            let angle = rng.range(-3.1, 3.1);
+            let direction = Vec2::from_angle(angle);
+            let target = match k % 6 {
+                0 | 3 => {
+                    let ball = world
+                        .spawn((
+                            Orbit {
+                                centre: at + direction * reach * 0.4,
+                                radius: reach * 0.3,
+                                speed: rng.range(0.5, 2.0),
+                            },
+                            Transform::from_translation((at + direction * reach).extend(0.0)),
+                        ))
+                        .id();
+                    IkTarget::Entity(ball)
+                }
+                1 => IkTarget::Point(reachable_point(at, joints, limit, &mut rng)),
+                2 => IkTarget::Point(at + direction * reach * rng.range(1.05, 1.6)),
+                // Down and behind: tight limits leave the first attempt short.
+                _ => IkTarget::Point(at + Vec2::new(rng.range(-0.5, 0.5), -0.6) * reach),
+            };
+            let chain = spawn_arm(world, at, joints, limit, target);
+            if k % 16 == 5 {
+                world.entity_mut(chain).insert(IkBend::Clockwise);
+            }
+            chain
+        })
+        .collect();
+    (app, chains)
+}
+
+/// What a frame drew of a chain: its end effector's `GlobalTransform`, and its status.
+#[derive(Debug, Clone, PartialEq)]
+struct Drawn {
+    tip: Vec3,
+    state: IkState,
+    iterations: u32,
+    restarts: u32,
+    distance: f32,
+}
+
+fn drawn(app: &App, chain: Entity) -> Drawn {
+    let world = app.world();
+    let offset = world.get::<IkChain>(chain).unwrap().offset;
+    let tip = world
+        .get::<GlobalTransform>(chain)
+        .unwrap()
+        .transform_point(offset.extend(0.0));
+    let status = world.get::<IkStatus>(chain).unwrap();
+    Drawn {
+        tip,
+        state: status.state,
+        iterations: status.iterations,
+        restarts: status.restarts,
+        distance: status.distance,
+    }
+}
+
+fn in_lanes(app: &App, chains: &[Entity]) -> usize {
+    chains
+        .iter()
+        .filter(|&&c| {
+            app.world()
+                .get::<IkChainSolver>(c)
+                .is_some_and(IkChainSolver::in_lanes)
+        })
+        .count()
+}
+
+/// Lanes run the single-chain solver's iterations bit for bit, and hand a run that would
+/// restart from other poses over to it where it would restart, so a crowd draws the same
+/// frames with them as without: every chain's drawn end effector and status, in every
+/// frame, are the same, bit for bit.
+#[test]
+fn a_crowd_in_lanes_draws_the_frames_it_draws_one_chain_at_a_time() {
+    let (mut laned, chains) = crowd(true);
+    let (mut alone, same) = crowd(false);
+    assert_eq!(chains, same);
+    let mut most_in_lanes = 0;
+    let mut restarted = vec![false; ARMS];
+    for frame in 0..240 {
+        laned.update();
+        alone.update();
+        most_in_lanes = most_in_lanes.max(in_lanes(&laned, &chains));
+        assert_eq!(
+            in_lanes(&alone, &chains),
+            0,
+            "lanes off, yet a run in lanes"
+        );
+        for (k, &chain) in chains.iter().enumerate() {
+            let (a, b) = (drawn(&laned, chain), drawn(&alone, chain));
+            assert_eq!(a, b, "arm {k}, frame {frame}: in lanes vs alone");
+            restarted[k] |= a.restarts > 0;
+        }
+    }
+    // Not a vacuous match: most chains ran in lanes, and some were handed over.
+    assert!(
+        most_in_lanes * 2 > ARMS,
+        "at most {most_in_lanes} of {ARMS} chains in lanes"
+    );
+    let searched = restarted.iter().filter(|&&r| r).count();
+    assert!(
+        searched >= 20,
+        "{searched} restarted: the hand-over is untested"
+    );
+    for (k, &chain) in chains.iter().enumerate() {
+        let fixed = k % 6 != 0 && k % 6 != 3;
+        if fixed {
+            let end = drawn(&laned, chain);
+            assert!(end.state.is_finished(), "arm {k}: {end:?}");
+        }
+    }
+}
+
+/// A crowd in lanes through what a game does to it: chains despawned mid-run and new ones
+/// spawned in their slots, a chain's budget and method changed mid-run, a bend added
+/// (which takes it out of the lanes), lanes switched off and on. Every chain after a
+/// reachable fixed target ends `Reached`, its drawn end effector on the target.
+#[test]
+fn a_crowd_in_lanes_keeps_solving_through_despawns_edits_and_switches() {
+    let (mut app, mut chains) = crowd(true);
+    let mut rng = Lcg(11);
+    let reachable = |k: usize| k % 6 == 1;
+    let target_of =
+        |app: &App, chain: Entity| match app.world().get::<IkChain>(chain).unwrap().target {
+            IkTarget::Point(p) => p,
+            _ => unreachable!(),
+        };
+    for frame in 0..360 {
+        match frame {
+            // Mid-run: despawn an arm of each shape; spawn new ones, which take free slots.
+            3 => {
+                for k in [7, 13, 19] {
+                    app.world_mut().entity_mut(chains[k]).despawn();
+                }
+            }
+            4 => {
+                for k in [7, 13, 19] {
+                    let (at, joints, _) = arm_at(k);
+                    let target = reachable_point(at, joints, limit_of(k), &mut rng);
+                    let target = IkTarget::Point(target);
+                    chains[k] = spawn_arm(app.world_mut(), at, joints, limit_of(k), target);
+                }
+            }
+            // Mid-run: a new budget, another method, a bend.
+            5 => {
+                let world = app.world_mut();
+                world
+                    .get_mut::<IkChain>(chains[25])
+                    .unwrap()
+                    .iterations_per_tick = 1;
+                world
+                    .get_mut::<IkChain>(chains[31])
+                    .unwrap()
+                    .settings
+                    .method = Method::Ccd;
+                world
+                    .entity_mut(chains[37])
+                    .insert(IkBend::CounterClockwise);
+            }
+            60 => app.world_mut().resource_mut::<IkControl>().lanes = false,
+            // Each arm after a fixed point gets a new one, so that runs start again.
+            61 | 120 => {
+                for k in (0..ARMS).filter(|&k| reachable(k)) {
+                    let (at, joints, _) = arm_at(k);
+                    let target = reachable_point(at, joints, limit_of(k), &mut rng);
+                    app.world_mut()
+                        .get_mut::<IkChain>(chains[k])
+                        .unwrap()
+                        .target = IkTarget::Point(target);
+                }
+            }
+            100 => app.world_mut().resource_mut::<IkControl>().lanes = true,
+            _ => {}
+        }
+        app.update();
+    }
+    let mut checked = 0;
+    // Arms 31 (now `ccd`) and 37 (now bent one way) may find no pose on their targets: they
+    // are checked below for what they say instead.
+    let checked_arms =
+        (0..ARMS).filter(|&k| (reachable(k) && k != 31 && k != 37) || [7, 13, 19].contains(&k));
+    for k in checked_arms {
+        let chain = chains[k];
+        let status = app.world().get::<IkStatus>(chain).unwrap().clone();
+        assert_eq!(status.state, IkState::Reached, "arm {k}: {status:?}");
+        let tip = drawn(&app, chain).tip.truncate();
+        let error = tip.distance(target_of(&app, chain));
+        // The chain's threshold (1 px by default) and f32 rounding through the hierarchy.
+        assert!(
+            error <= 1.0 + 1e-2,
+            "arm {k}: drawn {error} px off its target"
+        );
+        checked += 1;
+    }
+    assert!(checked >= 16, "{checked} checked");
+    // The edited chains solve on: each has a status that is not invalid, and the bent one
+    // and the one under another method are out of the lanes.
+    for k in [25, 31, 37] {
+        let status = app.world().get::<IkStatus>(chains[k]).unwrap();
+        assert!(status.invalid().is_none(), "arm {k}: {status:?}");
+    }
+    for k in [31, 37] {
+        let solver = app.world().get::<IkChainSolver>(chains[k]).unwrap();
+        assert!(!solver.in_lanes(), "arm {k} in lanes");
+    }
+    assert!(
+        in_lanes(&app, &chains) > 0,
+        "no chain in lanes after switching them on"
+    );
+}
