@@ -9,8 +9,8 @@
 //! - **searching**: every chain on a new target from the rest pose at the report's 1/100
 //!   step, eight iterations a tick (so that every chain is still searching).
 //!
-//! Resting and tracking run in SIMD lanes (`IkControl::lanes`, on by default); tracking is
-//! measured again in the same world with the lanes off (`tracking*`), side by side.
+//! Every case runs with the plugin's SIMD lanes on (`IkControl::lanes`); tracking runs
+//! again in the same world with them off (`tracking*`, the default), side by side.
 //!
 //! Beside each, the **bare loop**: the same runs and the same following of the shown pose
 //! in plain vectors split over every core, without the ECS. The IK's time is that of its
@@ -23,8 +23,9 @@
 //! `tests/common/frames.rs`).
 //!
 //! `ARM_IK_CROWD_MAX=N` stops at N chains, `ARM_IK_CROWD_ONLY=1000,10000` runs those counts
-//! alone, `ARM_IK_CROWD_CASES=resting,tracking` those cases; `ARM_IK_CROWD_TICKS=N`
-//! measures N ticks a case.
+//! alone, `ARM_IK_CROWD_CASES=resting,tracking` those cases (`frame`: the frame step's row); `ARM_IK_CROWD_TICKS=N`
+//! measures N ticks a case; `ARM_IK_CROWD_LANES=on` (or `off`) runs every case with the
+//! lanes on (or off) alone, its bytes a chain included.
 
 #[path = "../tests/common/frames.rs"]
 mod frames;
@@ -183,6 +184,8 @@ fn world(file: &ArmFile, crowd: Crowd, ik: bool) -> App {
     app.add_plugins((MinimalPlugins.set(arm_ik::task_pools()), TransformPlugin));
     if ik {
         app.add_plugins(IkPlugin::default());
+        // `ARM_IK_CROWD_LANES=off`: the whole world without lanes, its bytes too.
+        app.world_mut().resource_mut::<IkControl>().lanes = lanes_wanted(true);
     }
     app.init_resource::<Stamps>();
     let before_prepare = (move_balls, stamp::<0>).chain();
@@ -437,7 +440,7 @@ fn main() {
         "  (IK ms: the plugin's systems, Prepare + Solve + Writeback (a tick's) + Frame and Display (the frame's), whose medians follow each row;"
     );
     println!(
-        "   tracking*: the tracking world again with IkControl::lanes off, every chain solved on its own; {})",
+        "   IkControl::lanes on ({}); tracking*: the same world again with it off, every chain solved on its own)",
         solver::lanes::Lanes::instructions().0
     );
     // A first world, dropped: what the first one leaves allocated for good (thread pools,
@@ -497,14 +500,16 @@ fn main() {
             if !wanted(case) {
                 continue;
             }
-            let m = measure(&mut app, case, ticks);
             let bare = bare_loop(&chain, &seats, case, ticks);
-            row(case.name(), n, &m, bare, bytes, bare_update);
-            if case == Case::Tracking {
+            if case != Case::Tracking || lanes_wanted(true) {
+                let m = measure(&mut app, case, ticks);
+                row(case.name(), n, &m, bare, bytes, bare_update);
+            }
+            if case == Case::Tracking && lanes_wanted(false) {
                 // The same world on, every chain on its own.
                 app.world_mut().resource_mut::<IkControl>().lanes = false;
                 let m = measure(&mut app, case, ticks);
-                app.world_mut().resource_mut::<IkControl>().lanes = true;
+                app.world_mut().resource_mut::<IkControl>().lanes = lanes_wanted(true);
                 row("tracking*", n, &m, bare, bytes, bare_update);
             }
         }
@@ -527,7 +532,9 @@ fn main() {
         row(Case::Searching.name(), n, &m, bare, bytes, bare_update);
     }
     limits(&chain, largest_bytes, searching);
-    if max >= 10_000 {
+    let frames_wanted =
+        std::env::var("ARM_IK_CROWD_CASES").map_or(true, |v| v.split(',').any(|c| c == "frame"));
+    if max >= 10_000 && frames_wanted {
         frames::print_frame_costs(10_000);
     }
 }
@@ -638,6 +645,12 @@ fn one_run_in_cache(chain: &Chain) -> (f64, f64) {
         jacobian.push(t0.elapsed().as_secs_f64() * 1e9 / (100.0 * poses.len() as f64));
     }
     (median(iteration), median(jacobian))
+}
+
+/// Whether `ARM_IK_CROWD_LANES` (`on`, `off`; both when unset) asks for tracking with the
+/// lanes `on`.
+fn lanes_wanted(on: bool) -> bool {
+    std::env::var("ARM_IK_CROWD_LANES").map_or(true, |v| v == if on { "on" } else { "off" })
 }
 
 /// Whether `ARM_IK_CROWD_CASES` (a comma-separated list; all when unset) asks for `case`.

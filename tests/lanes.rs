@@ -45,10 +45,17 @@ impl Lcg {
     }
 }
 
-/// An arm of `joints` joints at `at`, pointing up at rest, each joint limited to
-/// `±limit`; returns its chain (the last joint) and its reach.
-fn spawn_arm(world: &mut World, at: Vec2, joints: usize, limit: f32, target: IkTarget) -> Entity {
-    let mut parent = None;
+/// An arm of `joints` joints at `at` (under `body`, if any), pointing up at rest, each
+/// joint limited to `±limit`; returns its chain (the last joint).
+fn spawn_arm(
+    world: &mut World,
+    body: Option<Entity>,
+    at: Vec2,
+    joints: usize,
+    limit: f32,
+    target: IkTarget,
+) -> Entity {
+    let mut parent = body;
     let mut last = Entity::PLACEHOLDER;
     for i in 0..joints {
         let place = if i == 0 {
@@ -98,7 +105,8 @@ fn limit_of(k: usize) -> f32 {
 
 /// `ARMS` arms of 3, 4 and 5 joints in a grid: a third after an orbiting target, the rest
 /// after fixed points within reach, beyond it, and where their limits make the first
-/// attempt fall short (a search); a few with a bend, which the lanes do not run.
+/// attempt fall short (a search); a third under bodies of their own, turned, half of those
+/// mirrored; a few with a bend, which the lanes do not run.
 fn crowd(lanes: bool) -> (App, Vec<Entity>) {
     let mut app = App::new();
     app.add_plugins((MinimalPlugins, TransformPlugin, IkPlugin::default()));
@@ -135,7 +143,24 @@ fn crowd(lanes: bool) -> (App, Vec<Entity>) {
                 // Down and behind: tight limits leave the first attempt short.
                 _ => IkTarget::Point(at + Vec2::new(rng.range(-0.5, 0.5), -0.6) * reach),
             };
-            let chain = spawn_arm(world, at, joints, limit, target);
+            // Some under a body of their own, turned, and every other one of those mirrored.
+            let body = (k % 6 == 0 || k % 6 == 4).then(|| {
+                let turn = Quat::from_rotation_z(0.3 + 0.01 * k as f32);
+                let scale = if k % 12 < 6 {
+                    Vec3::new(-1.0, 1.0, 1.0)
+                } else {
+                    Vec3::ONE
+                };
+                world
+                    .spawn(
+                        Transform::from_translation(at.extend(0.0))
+                            .with_rotation(turn)
+                            .with_scale(scale),
+                    )
+                    .id()
+            });
+            let base = if body.is_some() { Vec2::ZERO } else { at };
+            let chain = spawn_arm(world, body, base, joints, limit, target);
             if k % 16 == 5 {
                 world.entity_mut(chain).insert(IkBend::Clockwise);
             }
@@ -255,7 +280,7 @@ fn a_crowd_in_lanes_keeps_solving_through_despawns_edits_and_switches() {
                     let (at, joints, _) = arm_at(k);
                     let target = reachable_point(at, joints, limit_of(k), &mut rng);
                     let target = IkTarget::Point(target);
-                    chains[k] = spawn_arm(app.world_mut(), at, joints, limit_of(k), target);
+                    chains[k] = spawn_arm(app.world_mut(), None, at, joints, limit_of(k), target);
                 }
             }
             // Mid-run: a new budget, another method, a bend.

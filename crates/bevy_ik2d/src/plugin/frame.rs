@@ -18,7 +18,7 @@ use super::display::blended;
 use super::goals::{ChainGoals, ChainGoalsItem, Goals};
 use super::iterate::iterate_chain;
 use super::phase::Phase;
-use super::read::{JointReader, read_chain, read_due, write_status};
+use super::read::{JointReader, read_due, read_if_due, write_status};
 use super::resources::{IkControl, IkDisplay};
 use super::sleep::{FrameWakers, IkWake};
 use super::state::{
@@ -100,26 +100,23 @@ pub(super) fn show_chains(
         if !looked.load(Ordering::Relaxed) {
             looked.store(true, Ordering::Relaxed);
         }
-        let mut next = status.clone();
-        let goals = goals.read(entity, &solver.goals, false);
-        solver.goals = goals;
-        if due {
-            read_chain(
-                entity,
-                &chain,
-                &goals,
-                &mut solver,
-                &mut next,
-                reader,
-                false,
-            );
-            // A warm final solve towards the goals as they stand: a full-step run goes on
-            // from where the tick left it (a paced run keeps the ticks' pace).
-            if !solver.phase.resting() && solver.settings.step_fraction >= 1.0 {
-                iterate_chain(&chain, &mut solver, allowance);
-            }
+        let mut next = read_if_due(
+            entity,
+            &chain,
+            &goals,
+            &mut solver,
+            &status,
+            reader,
+            due,
+            (false, false),
+        );
+        // A warm final solve towards the goals as they stand: a full-step run goes on from
+        // where the tick left it (a paced run keeps the ticks' pace).
+        if due && !solver.phase.resting() && solver.settings.step_fraction >= 1.0 {
+            iterate_chain(&chain, &mut solver, allowance);
         }
         if !solver.phase.resting() {
+            let goals = solver.goals;
             show_chain(&goals, &mut solver, &mut next, dt, blend);
             if !solver.phase.resting() && !awake.load(Ordering::Relaxed) {
                 awake.store(true, Ordering::Relaxed);

@@ -10,7 +10,7 @@ use bevy::prelude::*;
 use super::components::{IkChain, IkStatus};
 use super::goals::{ChainGoals, ChainGoalsItem};
 use super::lanes::IkLanes;
-use super::read::{JointReader, frame_settings, read_chain, read_due};
+use super::read::{JointReader, frame_settings, read_due, read_if_due};
 use super::resources::IkControl;
 use super::sleep::IkWake;
 use super::state::{IkChainSolver, IkWritten, for_each_chain};
@@ -25,6 +25,9 @@ pub(super) type SolvedChain = (
     &'static mut IkStatus,
 );
 
+/// What the solve stage's last pass, which takes the lanes' results, reads and writes.
+type LanedChain = (&'static IkChain, &'static mut IkChainSolver);
+
 /// Reads each chain that is due (its target moved, say), then runs each moving chain's
 /// iterations for this tick, up to its [`IkChain::iterations_per_tick`] (or the steps
 /// [`IkControl`] allows while paused).
@@ -34,7 +37,8 @@ pub(super) fn solve_chains(
     found: Res<IkWake>,
     mut lanes: ResMut<IkLanes>,
     reader: JointReader,
-    mut chains: Query<SolvedChain>,
+    // The chains, and what the pass that takes the lanes' results reads of them.
+    mut chains: ParamSet<(Query<SolvedChain>, Query<LanedChain>)>,
 ) {
     let allowance = if control.paused {
         std::mem::take(&mut control.steps)
@@ -61,22 +65,16 @@ pub(super) fn solve_chains(
         if solver.phase.resting() && !due {
             return;
         }
-        // The status is written only where this changed it, so that a chain woken for
-        // nothing (a watched entity written with the same values) is no news.
-        let mut next = status.clone();
-        let goals = goals.read(entity, &solver.goals, true);
-        solver.goals = goals;
-        if due {
-            read_chain(
-                entity,
-                &chain,
-                &goals,
-                &mut solver,
-                &mut next,
-                &reader,
-                in_lanes,
-            );
-        }
+        let next = read_if_due(
+            entity,
+            &chain,
+            &goals,
+            &mut solver,
+            &status,
+            &reader,
+            due,
+            (true, in_lanes),
+        );
         if !solver.phase.resting() {
             if !awake.load(Ordering::Relaxed) {
                 awake.store(true, Ordering::Relaxed);
@@ -88,14 +86,14 @@ pub(super) fn solve_chains(
         }
         status.set_if_neq(next);
     };
-    for_each_chain(&mut chains, step);
-    lanes.run(allowance, &mut chains);
+    for_each_chain(&mut chains.p0(), step);
+    lanes.run(allowance, &mut chains.p0());
     if lanes.ran() {
         let laned = &*lanes;
-        for_each_chain(&mut chains, |(_, chain, _, mut solver, _)| {
+        for_each_chain(&mut chains.p1(), |(chain, mut solver)| {
             // Looked at without a change for the chains that are not in lanes.
             if solver.bypass_change_detection().lanes_ran() {
-                laned.take(&chain, &mut solver, allowance);
+                laned.take(chain, &mut solver, allowance);
             }
         });
     }

@@ -153,6 +153,31 @@ fn take_joint(solver: &mut IkChainSolver, i: usize, joint: &IkJoint, constraints
     solver.speeds[i] = joint.speed_limit();
 }
 
+/// The chain's goals taken into its solver (`tick`: at a tick, which warns of bad values;
+/// else in a frame) and, if it is `due`, the chain read with them (`lanes`: its run may
+/// start in lanes); returns the status to write.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn read_if_due(
+    entity: Entity,
+    chain: &IkChain,
+    goals: &ChainGoalsItem,
+    solver: &mut IkChainSolver,
+    status: &IkStatus,
+    reader: &JointReader,
+    due: bool,
+    (tick, lanes): (bool, bool),
+) -> IkStatus {
+    // The status is written only where this changed it, so that a chain woken for
+    // nothing (a watched entity written with the same values) is no news.
+    let mut next = status.clone();
+    let goals = goals.read(entity, &solver.goals, tick);
+    solver.goals = goals;
+    if due {
+        read_chain(entity, chain, &goals, solver, &mut next, reader, lanes);
+    }
+    next
+}
+
 /// Reads one chain (see the module's documentation), its status written to `status`. A
 /// run started with `lanes` (at a tick, lanes on) goes in lanes if it fits them
 /// ([`fits_lanes`]).

@@ -4,7 +4,7 @@ use bevy::prelude::*;
 
 /// Pause and single steps for every chain, for watching a solver work iteration by
 /// iteration; and whether crowds run in SIMD lanes.
-#[derive(Resource, Debug, Clone, Copy, PartialEq, Eq, Reflect)]
+#[derive(Resource, Debug, Default, Clone, Copy, PartialEq, Eq, Reflect)]
 #[reflect(Resource)]
 pub struct IkControl {
     /// While paused no chain iterates, except for `steps`.
@@ -14,19 +14,9 @@ pub struct IkControl {
     pub steps: u32,
     /// The tick's runs that fit them (`limit-aware` at full steps with limits on, 3 to 16
     /// joints, no bend, aim or posture) run side by side in SIMD lanes, chains of one shape
-    /// together, with the same results as one at a time (on by default). Off, every chain
-    /// runs on its own.
+    /// together, with the same results, bit for bit, as one at a time. Off (the default),
+    /// every chain runs on its own. See the crowd benchmark for what each costs.
     pub lanes: bool,
-}
-
-impl Default for IkControl {
-    fn default() -> Self {
-        Self {
-            paused: false,
-            steps: 0,
-            lanes: true,
-        }
-    }
 }
 
 /// How a paced run (a step fraction below 1, which iterates only at ticks) is shown between
