@@ -16,9 +16,8 @@ use bevy::prelude::*;
 use super::components::{IkChain, IkJointOf, IkStatus};
 use super::display::blended;
 use super::goals::{ChainGoals, ChainGoalsItem, Goals};
-use super::iterate::iterate_chain;
 use super::phase::Phase;
-use super::read::{JointReader, read_due, read_if_due, write_status};
+use super::read::{JointReader, iterate_chain, read_due, read_if_due, write_status};
 use super::resources::{IkControl, IkDisplay};
 use super::sleep::{FrameWakers, IkWake};
 use super::state::{

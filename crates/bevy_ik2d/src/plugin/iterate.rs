@@ -9,24 +9,21 @@ use bevy::prelude::*;
 
 use super::components::{IkChain, IkStatus};
 use super::goals::{ChainGoals, ChainGoalsItem};
-use super::lanes::IkLanes;
-use super::read::{JointReader, frame_settings, read_due, read_if_due};
+use super::lanes::{IkLanes, LanedChain};
+use super::read::{JointReader, iterate_chain, read_due, read_if_due};
 use super::resources::IkControl;
 use super::sleep::IkWake;
 use super::state::{IkChainSolver, IkWritten, for_each_chain};
-use crate::solver::{self, Solve};
+use crate::solver;
 
 /// What the solve stage reads and writes of a chain.
-pub(super) type SolvedChain = (
+type SolvedChain = (
     Entity,
     Ref<'static, IkChain>,
     ChainGoals,
     &'static mut IkChainSolver,
     &'static mut IkStatus,
 );
-
-/// What the solve stage's last pass, which takes the lanes' results, reads and writes.
-type LanedChain = (&'static IkChain, &'static mut IkChainSolver);
 
 /// Reads each chain that is due (its target moved, say), then runs each moving chain's
 /// iterations for this tick, up to its [`IkChain::iterations_per_tick`] (or the steps
@@ -37,7 +34,7 @@ pub(super) fn solve_chains(
     found: Res<IkWake>,
     mut lanes: ResMut<IkLanes>,
     reader: JointReader,
-    // The chains, and what the pass that takes the lanes' results reads of them.
+    // The chains, and what the lanes' passes read of them.
     mut chains: ParamSet<(Query<SolvedChain>, Query<LanedChain>)>,
 ) {
     let allowance = if control.paused {
@@ -87,7 +84,7 @@ pub(super) fn solve_chains(
         status.set_if_neq(next);
     };
     for_each_chain(&mut chains.p0(), step);
-    lanes.run(allowance, &mut chains.p0());
+    lanes.run(allowance, &mut chains.p1());
     if lanes.ran() {
         let laned = &*lanes;
         for_each_chain(&mut chains.p1(), |(chain, mut solver)| {
@@ -113,24 +110,4 @@ fn keep_before(solver: &mut IkChainSolver) {
     } = solver;
     before.clear();
     before.extend_from_slice(solver::pose_to_follow(run, solved));
-}
-
-/// An awake chain's iterations: its run goes on up to its budget (`allowance` while paused),
-/// at a tick, and once more in the frame for a full-step run.
-pub(super) fn iterate_chain(chain: &IkChain, solver: &mut IkChainSolver, allowance: u32) {
-    let stands = solver.phase.run_stands();
-    let IkChainSolver {
-        chain: geometry,
-        solved,
-        run,
-        settings,
-        scale,
-        joints,
-        ..
-    } = solver;
-    let budget = chain.iterations_per_tick.max(1).min(allowance);
-    if budget > 0 && stands && !run.status().is_finished() {
-        let settings = frame_settings(settings, *scale, joints.len());
-        run.advance(geometry, solved, &settings, budget);
-    }
 }

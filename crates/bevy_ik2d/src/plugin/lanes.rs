@@ -26,38 +26,14 @@ use bevy::tasks::ComputeTaskPool;
 use bevy::utils::Parallel;
 
 use super::components::IkChain;
-use super::iterate::{SolvedChain, iterate_chain};
-use super::read::frame_settings;
-use super::state::IkChainSolver;
+use super::read::{frame_settings, iterate_chain};
+use super::state::{IkChainSolver, LaneSlot};
 use crate::solver::lanes::{LaneStatus, Lanes, MAX_LANE_JOINTS};
-use crate::solver::{self, Method, Point, Solve, SolverSettings};
+use crate::solver::{Point, Solve, SolverSettings};
 
 /// Chains a shard of a group holds: shards iterate in parallel, so that a crowd of one
 /// shape uses every thread, and each is large enough for its moving lanes to gather.
 pub const SHARD: usize = 256;
-
-/// Where a chain's run stands in lanes, on its [`IkChainSolver`].
-#[derive(Debug, Clone, Copy, Default)]
-pub(super) struct LaneUse {
-    /// Its slot, as last found (checked against the shard's owner before each use: a
-    /// cloned solver, or one measured again, finds its own).
-    slot: Option<LaneSlot>,
-    /// A run was started in lanes at this tick's read, for its slot to take.
-    pub(super) start: bool,
-    /// Its links or limits changed since its lane last took them.
-    pub(super) reshaped: bool,
-    /// Its lane may still be iterating: the chain takes its results after each tick, and
-    /// a run the chain solves elsewhere halts it.
-    moving: bool,
-}
-
-/// A chain's place in [`IkLanes`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-struct LaneSlot {
-    group: u32,
-    shard: u32,
-    slot: u32,
-}
 
 /// What makes chains one group: they run in lockstep.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -105,6 +81,9 @@ struct Start {
     angles: [f64; MAX_LANE_JOINTS],
 }
 
+/// What the lanes' passes read and write of a chain.
+pub(super) type LanedChain = (&'static IkChain, &'static mut IkChainSolver);
+
 /// Every group of chains in lanes, and what each tick hands to them.
 #[derive(Resource, Default)]
 pub(super) struct IkLanes {
@@ -122,19 +101,6 @@ pub(super) struct IkLanes {
     /// Kept so that a tick allocates nothing.
     started: Vec<Start>,
     entities: Vec<Entity>,
-}
-
-/// Whether a run of `solver`'s chain, with its goals as they stand and `settings` (its
-/// frame settings), can run in lanes.
-pub(super) fn fits_lanes(solver: &IkChainSolver, settings: &SolverSettings) -> bool {
-    settings.method == Method::LimitAware
-        && settings.constraints
-        && settings.step_fraction >= 1.0
-        && (3..=MAX_LANE_JOINTS).contains(&solver.joints.len())
-        && solver.bend == solver::Bend::Free
-        && solver.aim.is_none()
-        // A weight of 0 or NaN is no posture to a run.
-        && (solver.posture.weight.is_nan() || solver.posture.weight <= 0.0)
 }
 
 impl IkLanes {
@@ -219,7 +185,7 @@ impl IkLanes {
     /// The solve stage's second pass: the noted runs start in their slots (homeless chains
     /// given slots first, through `chains`), and every shard with a chain due iterates up
     /// to its group's budget (no more than `allowance`), shards in parallel.
-    pub(super) fn run(&mut self, allowance: u32, chains: &mut Query<SolvedChain>) {
+    pub(super) fn run(&mut self, allowance: u32, chains: &mut Query<LanedChain>) {
         for (entity, slot) in self.halted.drain() {
             if let Some(shard) = self
                 .groups
@@ -234,7 +200,7 @@ impl IkLanes {
         entities.clear();
         self.homeless.drain_into(&mut entities);
         for &entity in &entities {
-            let Ok((_, ik, _, mut solver, _)) = chains.get_mut(entity) else {
+            let Ok((ik, mut solver)) = chains.get_mut(entity) else {
                 continue;
             };
             let solver = &mut *solver;
@@ -242,7 +208,7 @@ impl IkLanes {
             let Some(slot) = self.slot_for(entity, shape, solver) else {
                 // No group takes it: its own run from the start.
                 solver.lane.moving = false;
-                leave_lanes(&ik, solver, allowance);
+                leave_lanes(ik, solver, allowance);
                 continue;
             };
             solver.lane.slot = Some(slot);
@@ -255,7 +221,7 @@ impl IkLanes {
             if started.is_err() {
                 // Never: the chain fits its group and its run took the target.
                 solver.lane.moving = false;
-                leave_lanes(&ik, solver, allowance);
+                leave_lanes(ik, solver, allowance);
                 continue;
             }
             *self.shard(slot).due.get_mut() = true;
@@ -418,11 +384,4 @@ fn leave_lanes(ik: &IkChain, solver: &mut IkChainSolver, allowance: u32) {
 /// A chain's solver gone (despawned, removed): its slot is free.
 pub(super) fn release_chain(event: On<Remove, IkChainSolver>, mut lanes: ResMut<IkLanes>) {
     lanes.release(event.event_target());
-}
-
-impl IkChainSolver {
-    /// Whether the chain's run iterated in lanes at this tick: the third pass takes it.
-    pub(super) fn lanes_ran(&self) -> bool {
-        self.lane.moving && self.run.in_lanes()
-    }
 }

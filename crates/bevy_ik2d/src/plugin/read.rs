@@ -1,7 +1,8 @@
 //! Reading a measured chain at a tick: its frame, its target, the joints and settings a
 //! game edited; a new run starts from the current pose when the target moved or something
 //! was edited. The prepare stage takes the joints' edits ([`JointEdits`]); the solve stage
-//! reads each chain that is due ([`read_due`]) just before its iterations, so that a tick
+//! reads each chain that is due ([`read_due`]) just before its iterations
+//! ([`iterate_chain`], or in lanes where the run fits them: [`fits_lanes`]), so that a tick
 //! goes over a chain's state once.
 
 use bevy::ecs::system::{SystemChangeTick, SystemParam};
@@ -12,7 +13,6 @@ use super::components::{
     IkChain, IkGoal, IkInvalid, IkJoint, IkJointOf, IkState, IkStatus, IkTarget,
 };
 use super::goals::{ChainGoalsItem, Goals, IkAim, IkAimDirection, IkBend};
-use super::lanes::fits_lanes;
 use super::measure::Measured;
 use super::phase::Phase;
 use super::settings;
@@ -553,4 +553,37 @@ pub(super) fn write_status(
     status.angle_error = solver.aim.map_or(0.0, |aim| {
         solver::wrap_angle(aim.heading - solver.shown.iter().sum::<f64>()).abs() as f32
     });
+}
+
+/// Whether a run of `solver`'s chain, with its goals as they stand and `settings` (its
+/// frame settings), can run in lanes.
+pub(super) fn fits_lanes(solver: &IkChainSolver, settings: &solver::SolverSettings) -> bool {
+    settings.method == solver::Method::LimitAware
+        && settings.constraints
+        && settings.step_fraction >= 1.0
+        && (3..=solver::lanes::MAX_LANE_JOINTS).contains(&solver.joints.len())
+        && solver.bend == solver::Bend::Free
+        && solver.aim.is_none()
+        // A weight of 0 or NaN is no posture to a run.
+        && (solver.posture.weight.is_nan() || solver.posture.weight <= 0.0)
+}
+
+/// An awake chain's iterations: its run goes on up to its budget (`allowance` while paused),
+/// at a tick, and once more in the frame for a full-step run.
+pub(super) fn iterate_chain(chain: &IkChain, solver: &mut IkChainSolver, allowance: u32) {
+    let stands = solver.phase.run_stands();
+    let IkChainSolver {
+        chain: geometry,
+        solved,
+        run,
+        settings,
+        scale,
+        joints,
+        ..
+    } = solver;
+    let budget = chain.iterations_per_tick.max(1).min(allowance);
+    if budget > 0 && stands && !run.status().is_finished() {
+        let settings = frame_settings(settings, *scale, joints.len());
+        run.advance(geometry, solved, &settings, budget);
+    }
 }

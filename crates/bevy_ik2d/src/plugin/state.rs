@@ -96,7 +96,7 @@ pub struct IkChainSolver {
     /// The posture the current run was started with (weight 0: none).
     pub(super) posture: solver::Posture,
     /// Where its run stands in lanes, if it is there.
-    pub(super) lane: super::lanes::LaneUse,
+    pub(super) lane: LaneUse,
 }
 
 impl IkChainSolver {
@@ -224,6 +224,36 @@ pub struct SolverView<'a> {
     pub best_distance: f64,
     /// The current run's iterations so far, over all its attempts.
     pub iterations: u32,
+}
+
+/// Where a chain's run stands in lanes, on its [`IkChainSolver`].
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct LaneUse {
+    /// Its slot, as last found (checked against the shard's owner before each use: a
+    /// cloned solver, or one measured again, finds its own).
+    pub(super) slot: Option<LaneSlot>,
+    /// A run was started in lanes at this tick's read, for its slot to take.
+    pub(super) start: bool,
+    /// Its links or limits changed since its lane last took them.
+    pub(super) reshaped: bool,
+    /// Its lane may still be iterating: the chain takes its results after each tick, and
+    /// a run the chain solves elsewhere halts it.
+    pub(super) moving: bool,
+}
+
+/// A chain's place in the plugin's lanes ([`lanes`](super::lanes)).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) struct LaneSlot {
+    pub(super) group: u32,
+    pub(super) shard: u32,
+    pub(super) slot: u32,
+}
+
+impl IkChainSolver {
+    /// Whether the chain's run iterated in lanes at this tick: the third pass takes it.
+    pub(super) fn lanes_ran(&self) -> bool {
+        self.lane.moving && self.run.in_lanes()
+    }
 }
 
 /// Joints a chain's [`IkChainShown`] holds inline.

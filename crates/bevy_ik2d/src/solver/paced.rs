@@ -13,7 +13,7 @@ use super::chain::{Chain, Point};
 use super::goals::{Aim, Bend, Posture};
 use super::interface::Solve;
 use super::lanes::{LaneStatus, Lanes};
-use super::run::Run;
+use super::run::{Attempt, Run};
 use super::settings::SolverSettings;
 use super::status::{BadTarget, EndReason, RunStatus};
 
@@ -371,11 +371,16 @@ impl ChainRun {
                 {
                     Some(reason) => {
                         self.run.follow_on(restarts > 0, restarts);
-                        let best = std::mem::take(&mut self.best_angles);
-                        let status = self.run.resume_attempt(
-                            chain, &start, target, &visible, &report, &best, reason, angles,
-                        );
-                        self.best_angles = best;
+                        let attempt = Attempt {
+                            start: &start,
+                            target,
+                            iterations: report.iterations,
+                            best: &self.best_angles,
+                            best_distance: report.best_distance,
+                            attempt_best: report.attempt_best,
+                            reason,
+                        };
+                        let status = self.run.resume_attempt(chain, &visible, &attempt, angles);
                         self.lanes = None;
                         self.own = false;
                         self.status = status;

@@ -25,6 +25,22 @@ use super::settings::{
 };
 use super::status::{BadTarget, EndReason, RunStatus};
 
+/// A first attempt of a run (no aim, bend or posture) made elsewhere, in lanes, as
+/// [`Run::resume_attempt`] takes it: from `start` towards `target` (a target
+/// [`start`](Solve::start) takes), it made `iterations` steps, came nearest at `best`
+/// (`best_distance` away) and ended for `reason`, its nearest within the attempt
+/// `attempt_best`.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Attempt<'a> {
+    pub(super) start: &'a [f64],
+    pub(super) target: Point,
+    pub(super) iterations: u32,
+    pub(super) best: &'a [f64],
+    pub(super) best_distance: f64,
+    pub(super) attempt_best: f64,
+    pub(super) reason: EndReason,
+}
+
 /// The state of one attempt to reach one target.
 #[derive(Clone, Debug)]
 pub struct Run {
@@ -338,40 +354,41 @@ impl Run {
         self.restarts = restarts;
     }
 
-    /// This run as it stands at the end of a first attempt made elsewhere (in lanes), the
-    /// attempt having ended for `reason`, then on as [`iterate`](Solve::iterate) goes on
-    /// there: a restart from another pose (into `angles`), or the run's end. The attempt
-    /// started from `start` towards `target` (a target [`start`](Solve::start) takes), made
-    /// `iterations` steps, came nearest at `best` (`best_distance`) and, in the attempt,
-    /// to `attempt_best`. Its state is then what the same run has here after the same
-    /// iterations, so that it goes on bit for bit as it would have.
-    #[allow(clippy::too_many_arguments)]
+    /// This run as it stands at the end of a first `attempt` made elsewhere (in lanes),
+    /// then on as [`iterate`](Solve::iterate) goes on there: a restart from another pose
+    /// (into `angles`), or the run's end. Its state is then what the same run has here
+    /// after the same iterations, so that it goes on bit for bit as it would have.
     pub(super) fn resume_attempt(
         &mut self,
         chain: &Chain,
-        start: &[f64],
-        target: Point,
         settings: &SolverSettings,
-        attempt: &super::lanes::LaneReport,
-        best: &[f64],
-        reason: EndReason,
+        attempt: &Attempt,
         angles: &mut [f64],
     ) -> RunStatus {
+        let Attempt {
+            start,
+            target,
+            iterations,
+            best,
+            best_distance,
+            attempt_best,
+            reason,
+        } = *attempt;
         if self.start(chain, start, target, settings).is_err() {
             return self.status;
         }
         // Past the first iteration: no Jacobian from the start to reuse.
         self.start_tip = None;
-        self.iterations = attempt.iterations;
-        self.attempt_iterations = attempt.iterations;
+        self.iterations = iterations;
+        self.attempt_iterations = iterations;
         self.best = Error {
-            score: attempt.best_distance,
-            position: attempt.best_distance,
+            score: best_distance,
+            position: best_distance,
             angle: 0.0,
-            met: attempt.best_distance <= settings.threshold,
+            met: best_distance <= settings.threshold,
         };
         self.best_angles.copy_from_slice(&best[..chain.len()]);
-        self.attempt_best = attempt.attempt_best;
+        self.attempt_best = attempt_best;
         self.status = RunStatus::Moving;
         self.attempt_over(chain, angles, settings, reason)
     }
