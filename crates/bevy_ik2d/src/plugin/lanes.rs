@@ -2,7 +2,8 @@
 //! ([`solver::lanes`]) run there, chains of one shape side by side in SIMD lanes, instead
 //! of one chain at a time.
 //!
-//! A chain goes in lanes when its run starts at a tick with `limit-aware` at full steps,
+//! With [`IkControl::lanes`](super::IkControl::lanes) on, a chain goes in lanes when its
+//! run starts at a tick with `limit-aware` at full steps,
 //! its limits on, three to [`MAX_LANE_JOINTS`] joints and no bend, aim or posture; every
 //! other run (and every run the frame starts, which solves one chain warm) is the chain's
 //! own [`ChainRun`](solver::ChainRun)'s. Its group is its shape (joint count, settings,
@@ -15,8 +16,8 @@
 //!    shard with a chain due iterates, shards in parallel ([`IkLanes::run`]);
 //! 3. in parallel, each chain whose lane ran takes its pose, status and figures
 //!    ([`IkLanes::take`]). A lane whose first attempt ends short where the run would
-//!    restart from other poses hands its chain back to a single-chain run from the same
-//!    start, which replays the same attempt and restarts as it would have alone.
+//!    restart from other poses hands its chain over to a single-chain run, which takes
+//!    it on from there as it would have gone on alone.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -33,7 +34,7 @@ use crate::solver::{Point, Solve, SolverSettings};
 
 /// Chains a shard of a group holds: shards iterate in parallel, so that a crowd of one
 /// shape uses every thread, and each is large enough for its moving lanes to gather.
-pub const SHARD: usize = 256;
+pub(super) const SHARD: usize = 256;
 
 /// What makes chains one group: they run in lockstep.
 #[derive(Debug, Clone, Copy, PartialEq)]
