@@ -99,7 +99,7 @@ pub(super) struct IkLanes {
     halted: Parallel<Vec<(Entity, LaneSlot)>>,
     /// Whether a lane runs at this tick.
     due: bool,
-    /// Kept so that a tick allocates nothing.
+    /// Kept between ticks, so that their memory is reused.
     started: Vec<Start>,
     entities: Vec<Entity>,
 }
@@ -371,14 +371,14 @@ impl IkLanes {
     }
 }
 
-/// A run under way in lanes that cannot stay there: the chain's own run from its start.
+/// A run under way in lanes that cannot stay there: the chain's own run from its start,
+/// iterated at once.
 fn leave_lanes(ik: &IkChain, solver: &mut IkChainSolver, allowance: u32) {
     let settings = frame_settings(&solver.settings, solver.scale, solver.joints.len());
-    let start = solver.run.start_angles().to_vec();
-    let target = solver.run.target();
-    solver.solved.copy_from_slice(&start);
-    // The target was accepted when the run started.
-    let _ = solver.run.start(&solver.chain, &start, target, &settings);
+    let IkChainSolver {
+        run, chain, solved, ..
+    } = solver;
+    run.leave_lanes(chain, solved, &settings);
     iterate_chain(ik, solver, allowance);
 }
 

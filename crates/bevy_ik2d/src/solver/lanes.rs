@@ -14,9 +14,9 @@
 use pulp::{Arch, Simd, WithSimd};
 
 use super::chain::{Chain, Point};
-use super::run::inner_reach;
+use super::run::{check_target, inner_reach};
 use super::settings::{Method, SolverSettings};
-use super::{EndReason, MAX_COORDINATE, RunStatus};
+use super::{EndReason, RunStatus};
 use kernel::{Kernel, PAIR};
 
 /// Chains a block holds: two AVX-512 registers of f64s, four of AVX2 (the kernel runs
@@ -71,7 +71,7 @@ pub enum LaneError {
     Joints,
     /// The chain has another joint count than the group's.
     Shape,
-    /// The target lies beyond [`MAX_COORDINATE`], or is NaN.
+    /// The target lies beyond [`MAX_COORDINATE`](super::MAX_COORDINATE), or is NaN.
     Target,
     /// No chain in that slot.
     Slot,
@@ -412,9 +412,7 @@ impl Lanes {
         target: Point,
         threshold: f64,
     ) -> Result<(usize, usize), LaneError> {
-        if !(target.x.abs() <= MAX_COORDINATE && target.y.abs() <= MAX_COORDINATE) {
-            return Err(LaneError::Target);
-        }
+        check_target(target).map_err(|_| LaneError::Target)?;
         let (b, k) = self.at(slot)?;
         let runs = &mut self.blocks[b].runs;
         runs.target_x[k] = target.x;

@@ -13,7 +13,7 @@ use super::chain::{Chain, Point};
 use super::goals::{Aim, Bend, Posture};
 use super::interface::Solve;
 use super::lanes::{LaneStatus, Lanes};
-use super::run::{Attempt, Run};
+use super::run::{Attempt, Run, carried_restarts, check_target};
 use super::settings::SolverSettings;
 use super::status::{BadTarget, EndReason, RunStatus};
 
@@ -285,23 +285,14 @@ impl ChainRun {
         target: Point,
         settings: &SolverSettings,
     ) -> Result<(), BadTarget> {
-        if !(target.x.abs() <= super::MAX_COORDINATE && target.y.abs() <= super::MAX_COORDINATE) {
-            return Err(BadTarget {
-                x: target.x,
-                y: target.y,
-            });
-        }
+        check_target(target)?;
         // A run started where one still moving stands goes on with its restarts, as
         // `Run::start` has it.
         let (moving, restarts) = match &self.lanes {
             Some(lanes) => (self.status == RunStatus::Moving, lanes.restarts),
             None => (self.run.status() == RunStatus::Moving, self.run.restarts()),
         };
-        let restarts = if moving {
-            restarts.min(settings.restarts.saturating_sub(1))
-        } else {
-            0
-        };
+        let restarts = carried_restarts(moving, restarts, settings);
         self.search = None;
         self.phase = Phase::Stepping;
         self.extra_iterations = 0;
@@ -326,6 +317,20 @@ impl ChainRun {
     /// Whether the current run is solved in lanes.
     pub fn in_lanes(&self) -> bool {
         self.lanes.is_some()
+    }
+
+    /// A run in lanes that cannot go on there starts again on its own, from its start pose
+    /// (into `angles`) on `chain` with `settings`, as [`start`](Solve::start) starts it;
+    /// any other run is left as it is.
+    pub fn leave_lanes(&mut self, chain: &Chain, angles: &mut [f64], settings: &SolverSettings) {
+        let Some(InLanes { target, .. }) = self.lanes else {
+            return;
+        };
+        let start = std::mem::take(&mut self.lane_start);
+        angles.copy_from_slice(&start);
+        // The target was accepted when the run started in lanes.
+        let _ = self.start(chain, &start, target, settings);
+        self.lane_start = start;
     }
 
     /// Takes where the run in `slot` of `lanes` stands after a tick of `budget`
@@ -362,17 +367,12 @@ impl ChainRun {
                 let InLanes {
                     target, restarts, ..
                 } = *state;
-                let start = std::mem::take(&mut self.lane_start);
-                let visible = visible(settings);
-                // The target was accepted when the run started in lanes.
-                let left = match report
-                    .resume
-                    .filter(|_| report.status == LaneStatus::Search)
-                {
+                // An empty slot's report has no attempt to resume.
+                let left = match report.resume {
                     Some(reason) => {
                         self.run.follow_on(restarts > 0, restarts);
                         let attempt = Attempt {
-                            start: &start,
+                            start: &self.lane_start,
                             target,
                             iterations: report.iterations,
                             best: &self.best_angles,
@@ -380,7 +380,9 @@ impl ChainRun {
                             attempt_best: report.attempt_best,
                             reason,
                         };
-                        let status = self.run.resume_attempt(chain, &visible, &attempt, angles);
+                        let status =
+                            self.run
+                                .resume_attempt(chain, &visible(settings), &attempt, angles);
                         self.lanes = None;
                         self.own = false;
                         self.status = status;
@@ -390,12 +392,10 @@ impl ChainRun {
                         budget.saturating_sub(steps + u32::from(!report.stepped_last))
                     }
                     None => {
-                        angles.copy_from_slice(&start);
-                        let _ = self.start(chain, &start, target, settings);
+                        self.leave_lanes(chain, angles, settings);
                         budget
                     }
                 };
-                self.lane_start = start;
                 self.advance(chain, angles, settings, left);
             }
         }

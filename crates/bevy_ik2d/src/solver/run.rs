@@ -155,12 +155,7 @@ impl Solve for Run {
         target: Point,
         settings: &SolverSettings,
     ) -> Result<RunStatus, BadTarget> {
-        if !(target.x.abs() <= MAX_COORDINATE && target.y.abs() <= MAX_COORDINATE) {
-            return Err(BadTarget {
-                x: target.x,
-                y: target.y,
-            });
-        }
+        check_target(target)?;
         let n = chain.len();
         self.pivots.resize(n, Point::ZERO);
         self.columns.resize(n, Point::ZERO);
@@ -183,11 +178,7 @@ impl Solve for Run {
         // short of the cap: each such run's attempt from its start pose stalls where the
         // last one did, and the restarts before it would be made again, never reaching
         // the random poses that can find a way round.
-        self.restarts = if self.status == RunStatus::Moving {
-            self.restarts.min(settings.restarts.saturating_sub(1))
-        } else {
-            0
-        };
+        self.restarts = carried_restarts(self.status == RunStatus::Moving, self.restarts, settings);
         self.reach = chain.reach();
         // The Jacobian rather than the tip alone: the first iteration starts from it. The
         // last run's, if it reached this very pose on these links.
@@ -804,6 +795,28 @@ fn out_of_reach_of(chain: &Chain, reach: f64, target: Point) -> f64 {
     let inner = inner_reach(chain, reach);
     let d = chain.base.distance(target);
     (d - reach).max(inner - d).max(0.0)
+}
+
+/// `target` as a run takes it: within [`MAX_COORDINATE`] (so not NaN), else refused.
+pub(super) fn check_target(target: Point) -> Result<(), BadTarget> {
+    if target.x.abs() <= MAX_COORDINATE && target.y.abs() <= MAX_COORDINATE {
+        Ok(())
+    } else {
+        Err(BadTarget {
+            x: target.x,
+            y: target.y,
+        })
+    }
+}
+
+/// The restarts a run with `settings` takes over from the run before it, which had made
+/// `restarts` and was still `moving` (see [`Run::start`](Solve::start)).
+pub(super) fn carried_restarts(moving: bool, restarts: u32, settings: &SolverSettings) -> u32 {
+    if moving {
+        restarts.min(settings.restarts.saturating_sub(1))
+    } else {
+        0
+    }
 }
 
 /// The nearest a target may be to the base of `chain` (whose reach is `reach`) and be
