@@ -481,6 +481,7 @@ fn main() {
             false,
         );
         let bare_heap = live_bytes() - heap0;
+        let bare_tables = table_bytes(bare_world.world());
         let bare_update = measure(&mut bare_world, Case::Tracking, ticks).update_ms;
         drop(bare_world);
 
@@ -496,6 +497,9 @@ fn main() {
         );
         let bytes = (live_bytes() - heap0 - bare_heap) as f64 / n as f64;
         largest_bytes = Some((n, bytes));
+        if n == max.min(10_000) || only.len() == 1 {
+            where_bytes_go(app.world(), n, bytes, bare_tables);
+        }
         for case in [Case::Resting, Case::Tracking] {
             if !wanted(case) {
                 continue;
@@ -550,6 +554,75 @@ const ITERATION_FLOPS: f64 = 340.0;
 /// f64 operations a core can issue a cycle with AVX2 (four lanes) on two vector ports;
 /// Rust fuses no multiply-add by itself, so FMA does not double it.
 const FLOPS_A_CYCLE: f64 = 8.0;
+
+/// The bytes the ECS tables hold, and those of the tables left empty (entities moved out
+/// when components were inserted keep their old table's capacity): each table's entity
+/// capacity times its row (each column's component, its added and changed ticks, and the
+/// entity).
+fn table_bytes(world: &World) -> (usize, usize) {
+    let mut all = 0;
+    let mut empty = 0;
+    for table in world.storages().tables.iter() {
+        let bytes = table.capacity() * row_bytes(world, table, |_| true);
+        all += bytes;
+        if table.is_empty() {
+            empty += bytes;
+        }
+    }
+    (all, empty)
+}
+
+/// A table's row bytes over the components `keep` takes (the entity's own beside them).
+fn row_bytes(
+    world: &World,
+    table: &bevy::ecs::storage::Table,
+    keep: impl Fn(&bevy::ecs::component::ComponentInfo) -> bool,
+) -> usize {
+    let ticks = 2 * std::mem::size_of::<bevy::ecs::change_detection::Tick>();
+    std::mem::size_of::<Entity>()
+        + world
+            .components()
+            .iter_registered()
+            .filter(|info| table.has_column(info.id()) && keep(info))
+            .map(|info| info.layout().size() + ticks)
+            .sum::<usize>()
+}
+
+/// Where a chain's heap bytes go: the ECS tables' growth over the world without chains
+/// (the IK's components and their change ticks, at the tables' capacity), the IK's own
+/// components among them, and the rest (the heap behind the components, the lanes).
+fn where_bytes_go(world: &World, n: usize, bytes: f64, bare_tables: (usize, usize)) {
+    let (all, empty) = table_bytes(world);
+    let tables = (all as f64 - bare_tables.0 as f64) / n as f64;
+    let empty = (empty as f64 - bare_tables.1 as f64) / n as f64;
+    let mut own: Vec<(String, f64)> = world
+        .components()
+        .iter_registered()
+        .filter(|info| info.name().to_string().starts_with("bevy_ik2d"))
+        .map(|info| {
+            let ticks = 2 * std::mem::size_of::<bevy::ecs::change_detection::Tick>();
+            let held: usize = world
+                .storages()
+                .tables
+                .iter()
+                .filter(|table| table.has_column(info.id()))
+                .map(|table| table.capacity() * (info.layout().size() + ticks))
+                .sum();
+            let name = info.name().to_string();
+            let short = name.rsplit("::").next().unwrap_or(&name).to_string();
+            (short, held as f64 / n as f64)
+        })
+        .filter(|(_, b)| *b > 0.0)
+        .collect();
+    own.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let listed: Vec<String> = own.iter().map(|(c, b)| format!("{c} {b:.0}")).collect();
+    println!(
+        "  where a chain's {bytes:.0} bytes go at {n} chains: {tables:.0} in the ECS tables' growth (columns at capacity, change ticks included; {empty:.0} of it in tables the entities left when the plugin's components were inserted; the IK's columns, in every table that has them: {}), {:.0} elsewhere (the heap behind the components, the lanes); IkChainSolver is {} bytes inline",
+        listed.join(", "),
+        bytes - tables,
+        std::mem::size_of::<IkChainSolver>()
+    );
+}
 
 /// What bounds the figures above on this machine, estimated and measured side by side:
 /// the memory a tick streams if it touches each chain's bytes once, and the arithmetic of
