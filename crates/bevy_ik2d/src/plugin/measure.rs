@@ -206,11 +206,71 @@ pub(super) fn bits(v: Vec2) -> [u32; 2] {
     v.to_array().map(f32::to_bits)
 }
 
+/// What a stage's measures insert, applied by one command ([`insert`](Self::insert)): as a
+/// command an insert, a crowd's new chains would leave the stage's command buffer, which
+/// keeps its capacity, holding every solver's bytes for good.
+#[derive(Default)]
+pub(super) struct Links {
+    /// Each chain's: its joints, the other entities of its path, and (a new chain) its
+    /// solver; the joints' and the path's up to the ends of the ranges.
+    chains: Vec<(usize, usize, Option<(Entity, IkChainSolver)>)>,
+    joints: Vec<(Entity, JointLinks)>,
+    shapes: Vec<(Entity, IkShape)>,
+}
+
+/// What links a joint to its chain.
+type JointLinks = (IkJointOf, IkJointRest, IkJointShown, IkShape);
+
+impl Links {
+    /// A newly measured chain's solver, inserted after its joints' and path's links.
+    pub(super) fn solver(&mut self, chain: Entity, solver: IkChainSolver) {
+        if let Some(last) = self.chains.last_mut() {
+            last.2 = Some((chain, solver));
+        }
+    }
+
+    /// Queues the inserts, chain by chain, every entity's in one insert but the chain's
+    /// solver, which follows its links at once: an entity moves out of its table and into
+    /// another by itself, and the tables it passes through hold no more than one.
+    pub(super) fn insert(self, commands: &mut Commands) {
+        if self.chains.is_empty() {
+            return;
+        }
+        commands.queue(move |world: &mut World| {
+            let Self {
+                chains,
+                joints,
+                shapes,
+            } = self;
+            let (mut joints, mut shapes) = (joints.into_iter(), shapes.into_iter());
+            let (mut joints_at, mut shapes_at) = (0, 0);
+            for (joints_end, shapes_end, solver) in chains {
+                for (entity, links) in joints.by_ref().take(joints_end - joints_at) {
+                    if let Ok(mut entity) = world.get_entity_mut(entity) {
+                        entity.insert(links);
+                    }
+                }
+                for (entity, shape) in shapes.by_ref().take(shapes_end - shapes_at) {
+                    if let Ok(mut entity) = world.get_entity_mut(entity) {
+                        entity.insert(shape);
+                    }
+                }
+                (joints_at, shapes_at) = (joints_end, shapes_end);
+                if let Some((chain, solver)) = solver
+                    && let Ok(mut chain) = world.get_entity_mut(chain)
+                {
+                    chain.insert(solver);
+                }
+            }
+        });
+    }
+}
+
 /// Measures the chain ending at `entity`: finds its joints up the hierarchy (none that
 /// another chain or `claimed` has), reads its links and rest directions from the
-/// `Transform`s, and links its joints and path to it (by `commands`).
+/// `Transform`s, and links its joints and path to it (in `links`).
 pub(super) fn measure_and_link(
-    commands: &mut Commands,
+    links: &mut Links,
     entity: Entity,
     chain: &IkChain,
     skeleton: &Skeleton,
@@ -228,23 +288,33 @@ pub(super) fn measure_and_link(
         .zip(&solver.rest)
         .enumerate()
     {
-        commands.entity(joint).insert((
-            IkJointOf(entity),
-            IkJointRest {
-                rotation,
-                index,
-                offset,
-            },
-            IkJointShown::default(),
-        ));
+        let (transform, parent) = skeleton.transforms.get(joint).ok().unzip();
+        let shape = IkShape::of(
+            entity,
+            transform.unwrap_or(&Transform::IDENTITY),
+            parent.flatten().map(ChildOf::parent),
+            true,
+        );
+        let rest = IkJointRest {
+            rotation,
+            index,
+            offset,
+        };
+        let links_of = (IkJointOf(entity), rest, IkJointShown::default(), shape);
+        links.joints.push((joint, links_of));
     }
     for &e in &path {
-        if let Ok((transform, parent)) = skeleton.transforms.get(e) {
+        if let Ok((transform, parent)) = skeleton.transforms.get(e)
+            && !members.contains(&e)
+        {
             let joint = skeleton.joints.contains(e);
             let shape = IkShape::of(entity, transform, parent.map(ChildOf::parent), joint);
-            commands.entity(e).insert(shape);
+            links.shapes.push((e, shape));
         }
     }
+    links
+        .chains
+        .push((links.joints.len(), links.shapes.len(), None));
     solver.path = path;
     Ok(solver)
 }

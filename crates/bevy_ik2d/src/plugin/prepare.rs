@@ -8,7 +8,8 @@ use bevy::prelude::*;
 use super::body::IkBodyChain;
 use super::components::{IkChain, IkStatus};
 use super::measure::{
-    Measured, ShapeChanges, Skeleton, measure_and_link, measured_status, unlink_path, unmeasurable,
+    Links, Measured, ShapeChanges, Skeleton, measure_and_link, measured_status, unlink_path,
+    unmeasurable,
 };
 use super::read::JointEdits;
 use super::sleep::Wakers;
@@ -32,13 +33,14 @@ pub(super) fn prepare_chains(
     let wake = wakers.wake();
     let reshaped = changes.reshaped(&chains, wake, wakers.edited());
     let changed = !(reshaped.is_empty() && new.is_empty());
+    let mut links = Links::default();
     for entity in reshaped {
         let Ok((_, chain, mut solver, mut status)) = chains.get_mut(entity) else {
             continue;
         };
-        // The old links go first: the commands below link the new shape.
+        // The old links go first: the links inserted after them are the new shape's.
         unlink_path(&mut commands, &solver.path);
-        match measure_and_link(&mut commands, entity, &chain, &skeleton, &mut claimed) {
+        match measure_and_link(&mut links, entity, &chain, &skeleton, &mut claimed) {
             Ok(fresh) => {
                 *status = measured_status(&fresh, &status);
                 *solver = fresh;
@@ -52,14 +54,15 @@ pub(super) fn prepare_chains(
         }
     }
     for (entity, chain, mut status) in &mut new {
-        match measure_and_link(&mut commands, entity, chain, &skeleton, &mut claimed) {
+        match measure_and_link(&mut links, entity, chain, &skeleton, &mut claimed) {
             Ok(solver) => {
                 *status = measured_status(&solver, &status);
-                commands.entity(entity).insert(solver);
+                links.solver(entity, solver);
             }
             Err(problem) => unmeasurable(entity, &mut status, problem),
         }
     }
+    links.insert(&mut commands);
     let edited = edits.take(&mut chains);
     wakers.tell(wake, edited || changed || edits.awake());
 }
