@@ -206,16 +206,22 @@ pub(super) fn bits(v: Vec2) -> [u32; 2] {
     v.to_array().map(f32::to_bits)
 }
 
-/// What a stage's measures insert, applied by one command ([`insert`](Self::insert)): as a
-/// command an insert, a crowd's new chains would leave the stage's command buffer, which
-/// keeps its capacity, holding every solver's bytes for good.
+/// What a stage's measures insert, applied by one command ([`insert`](Self::insert)). With a
+/// command for each insert, a crowd's new chains would leave the stage's command buffer
+/// (which keeps its capacity) holding every solver's bytes for good.
 #[derive(Default)]
 pub(super) struct Links {
-    /// Each chain's: its joints, the other entities of its path, and (a new chain) its
-    /// solver; the joints' and the path's up to the ends of the ranges.
-    chains: Vec<(usize, usize, Option<(Entity, IkChainSolver)>)>,
+    chains: Vec<Linked>,
     joints: Vec<(Entity, JointLinks)>,
     shapes: Vec<(Entity, IkShape)>,
+}
+
+/// A chain's share of [`Links`]: its joints' links and its path's shapes up to these ends
+/// of the lists (from the chain before's), and a new chain's solver.
+struct Linked {
+    joints_end: usize,
+    shapes_end: usize,
+    solver: Option<(Entity, IkChainSolver)>,
 }
 
 /// What links a joint to its chain.
@@ -225,7 +231,7 @@ impl Links {
     /// A newly measured chain's solver, inserted after its joints' and path's links.
     pub(super) fn solver(&mut self, chain: Entity, solver: IkChainSolver) {
         if let Some(last) = self.chains.last_mut() {
-            last.2 = Some((chain, solver));
+            last.solver = Some((chain, solver));
         }
     }
 
@@ -244,7 +250,12 @@ impl Links {
             } = self;
             let (mut joints, mut shapes) = (joints.into_iter(), shapes.into_iter());
             let (mut joints_at, mut shapes_at) = (0, 0);
-            for (joints_end, shapes_end, solver) in chains {
+            for Linked {
+                joints_end,
+                shapes_end,
+                solver,
+            } in chains
+            {
                 for (entity, links) in joints.by_ref().take(joints_end - joints_at) {
                     if let Ok(mut entity) = world.get_entity_mut(entity) {
                         entity.insert(links);
@@ -312,9 +323,11 @@ pub(super) fn measure_and_link(
             links.shapes.push((e, shape));
         }
     }
-    links
-        .chains
-        .push((links.joints.len(), links.shapes.len(), None));
+    links.chains.push(Linked {
+        joints_end: links.joints.len(),
+        shapes_end: links.shapes.len(),
+        solver: None,
+    });
     solver.path = path;
     Ok(solver)
 }
