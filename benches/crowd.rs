@@ -555,6 +555,9 @@ const ITERATION_FLOPS: f64 = 340.0;
 /// Rust fuses no multiply-add by itself, so FMA does not double it.
 const FLOPS_A_CYCLE: f64 = 8.0;
 
+/// The change ticks a table keeps for each of its components, beside the component.
+const TICKS: usize = 2 * std::mem::size_of::<bevy::ecs::change_detection::Tick>();
+
 /// The bytes the ECS tables hold, and those of the tables left empty (entities moved out
 /// when components were inserted keep their old table's capacity): each table's entity
 /// capacity times its row (each column's component, its added and changed ticks, and the
@@ -563,7 +566,7 @@ fn table_bytes(world: &World) -> (usize, usize) {
     let mut all = 0;
     let mut empty = 0;
     for table in world.storages().tables.iter() {
-        let bytes = table.capacity() * row_bytes(world, table, |_| true);
+        let bytes = table.capacity() * row_bytes(world, table);
         all += bytes;
         if table.is_empty() {
             empty += bytes;
@@ -572,19 +575,14 @@ fn table_bytes(world: &World) -> (usize, usize) {
     (all, empty)
 }
 
-/// A table's row bytes over the components `keep` takes (the entity's own beside them).
-fn row_bytes(
-    world: &World,
-    table: &bevy::ecs::storage::Table,
-    keep: impl Fn(&bevy::ecs::component::ComponentInfo) -> bool,
-) -> usize {
-    let ticks = 2 * std::mem::size_of::<bevy::ecs::change_detection::Tick>();
+/// A table's row bytes: its components', their ticks, and the entity's own.
+fn row_bytes(world: &World, table: &bevy::ecs::storage::Table) -> usize {
     std::mem::size_of::<Entity>()
         + world
             .components()
             .iter_registered()
-            .filter(|info| table.has_column(info.id()) && keep(info))
-            .map(|info| info.layout().size() + ticks)
+            .filter(|info| table.has_column(info.id()))
+            .map(|info| info.layout().size() + TICKS)
             .sum::<usize>()
 }
 
@@ -600,13 +598,12 @@ fn where_bytes_go(world: &World, n: usize, bytes: f64, bare_tables: (usize, usiz
         .iter_registered()
         .filter(|info| info.name().to_string().starts_with("bevy_ik2d"))
         .map(|info| {
-            let ticks = 2 * std::mem::size_of::<bevy::ecs::change_detection::Tick>();
             let held: usize = world
                 .storages()
                 .tables
                 .iter()
                 .filter(|table| table.has_column(info.id()))
-                .map(|table| table.capacity() * (info.layout().size() + ticks))
+                .map(|table| table.capacity() * (info.layout().size() + TICKS))
                 .sum();
             let name = info.name().to_string();
             let short = name.rsplit("::").next().unwrap_or(&name).to_string();

@@ -292,28 +292,30 @@ pub(super) fn measure_and_link(
         return Err(IkInvalid::JointsTaken { joint, owner });
     }
     let (mut solver, rest_rotations) = measure(entity, chain, &members, skeleton)?;
-    claimed.extend(members.iter().copied());
-    for (index, ((&joint, &rotation), &offset)) in members
+    let joint_links = members
         .iter()
         .zip(&rest_rotations)
         .zip(&solver.rest)
         .enumerate()
-    {
-        let (transform, parent) = skeleton.transforms.get(joint).ok().unzip();
-        let shape = IkShape::of(
-            entity,
-            transform.unwrap_or(&Transform::IDENTITY),
-            parent.flatten().map(ChildOf::parent),
-            true,
-        );
-        let rest = IkJointRest {
-            rotation,
-            index,
-            offset,
-        };
-        let links_of = (IkJointOf(entity), rest, IkJointShown::default(), shape);
-        links.joints.push((joint, links_of));
-    }
+        .map(|(index, ((&joint, &rotation), &offset))| {
+            let (transform, parent) = skeleton
+                .transforms
+                .get(joint)
+                .map_err(|_| IkInvalid::HierarchyBroken)?;
+            let shape = IkShape::of(entity, transform, parent.map(ChildOf::parent), true);
+            let rest = IkJointRest {
+                rotation,
+                index,
+                offset,
+            };
+            Ok((
+                joint,
+                (IkJointOf(entity), rest, IkJointShown::default(), shape),
+            ))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    claimed.extend(members.iter().copied());
+    links.joints.extend(joint_links);
     for &e in &path {
         if let Ok((transform, parent)) = skeleton.transforms.get(e)
             && !members.contains(&e)
