@@ -9,6 +9,9 @@
 //! the arm holds still, after which the arm moves to the best pose found in joint space.
 //! The plugin solves every chain with one; the benchmark drives it as the plugin does.
 
+use std::ops::{Deref, DerefMut};
+use std::sync::LazyLock;
+
 use super::chain::{Chain, Point};
 use super::goals::{Aim, Bend, Posture};
 use super::interface::Solve;
@@ -41,7 +44,7 @@ enum Phase {
 /// A chain's run: see the module's documentation.
 #[derive(Clone, Debug)]
 pub struct ChainRun {
-    run: Run,
+    run: LazyRun,
     /// The full-step search, only while one runs: its restarts and best poses are memory
     /// most chains never need.
     search: Option<Box<Run>>,
@@ -65,6 +68,28 @@ pub struct ChainRun {
     lane_start: Vec<f64>,
 }
 
+/// A chain's single-chain [`Run`], allocated by the first call that changes it: a chain
+/// whose runs are all solved in lanes holds none, and reads an idle run's figures.
+#[derive(Clone, Debug, Default)]
+struct LazyRun(Option<Box<Run>>);
+
+/// What a [`LazyRun`] not allocated reads as.
+static IDLE_RUN: LazyLock<Run> = LazyLock::new(Run::default);
+
+impl Deref for LazyRun {
+    type Target = Run;
+
+    fn deref(&self) -> &Run {
+        self.0.as_deref().unwrap_or(&IDLE_RUN)
+    }
+}
+
+impl DerefMut for LazyRun {
+    fn deref_mut(&mut self) -> &mut Run {
+        self.0.get_or_insert_with(Box::default)
+    }
+}
+
 /// What a [`ChainRun`] keeps of a run in lanes beside its own figures.
 #[derive(Clone, Copy, Debug)]
 struct InLanes {
@@ -78,7 +103,7 @@ struct InLanes {
 impl Default for ChainRun {
     fn default() -> Self {
         Self {
-            run: Run::default(),
+            run: LazyRun::default(),
             search: None,
             search_restarts: 0,
             search_angles: Vec::new(),
@@ -652,6 +677,30 @@ mod tests {
         while !run.iterate(&chain, &mut angles, &settings).is_finished() {}
         assert!(!run.searching());
         assert_eq!(run.restarts(), run.run.restarts().max(last));
+    }
+
+    /// A chain whose runs are solved in lanes holds no single-chain run, goals set to what
+    /// it has or not; its first run of its own allocates one.
+    #[test]
+    fn a_run_in_lanes_holds_no_single_chain_run() {
+        let chain = Chain::report_arm();
+        let settings = SolverSettings::default();
+        let angles = chain.rest_pose(true);
+        let target = Point::new(1.8, -0.6);
+        let mut run = ChainRun::default();
+        run.set_posture(None);
+        run.set_aim(None);
+        run.set_bend(Bend::Free);
+        run.start_in_lanes(&angles, target, &settings).unwrap();
+        assert!(run.run.0.is_none());
+        assert_eq!(run.status(), RunStatus::Moving);
+        assert_eq!(run.target(), target);
+        assert_eq!(run.start_angles(), &angles[..]);
+        let mut shown = angles.clone();
+        run.leave_lanes(&chain, &mut shown, &settings);
+        assert!(run.run.0.is_some());
+        assert!(!run.in_lanes());
+        assert_eq!(run.target(), target);
     }
 
     /// A run at full steps is the solver's own run, restarts and all.
