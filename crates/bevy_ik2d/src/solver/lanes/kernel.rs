@@ -33,14 +33,41 @@ impl WithSimd for Kernel<'_> {
     fn with_simd<S: Simd>(self, simd: S) -> Self::Output {
         let group = S::F64_LANES * PAIR;
         debug_assert!(BLOCK.is_multiple_of(group));
-        let mut ran = 0;
-        for g in 0..BLOCK / group {
-            let lanes = Group { simd, g };
-            let iterations = iterate_group(lanes, self.block, self.n, self.settings, self.budget);
-            ran += u64::from(iterations) * group as u64;
+        let Self {
+            block,
+            n,
+            settings,
+            budget,
+        } = self;
+        // The usual joint counts as constants, so that every loop over the joints unrolls.
+        match n {
+            3 => iterate_block(simd, block, 3, settings, budget),
+            4 => iterate_block(simd, block, 4, settings, budget),
+            5 => iterate_block(simd, block, 5, settings, budget),
+            6 => iterate_block(simd, block, 6, settings, budget),
+            n => iterate_block(simd, block, n, settings, budget),
         }
-        ran
     }
+}
+
+/// Up to `budget` iterations of each group of lanes of `block`: returns the
+/// lane-iterations run (a group's lanes, each iteration it ran).
+#[inline(always)]
+fn iterate_block<S: Simd>(
+    simd: S,
+    block: &mut Block,
+    n: usize,
+    settings: &SolverSettings,
+    budget: u32,
+) -> u64 {
+    let group = S::F64_LANES * PAIR;
+    let mut ran = 0;
+    for g in 0..BLOCK / group {
+        let lanes = Group { simd, g };
+        let iterations = iterate_group(lanes, block, n, settings, budget);
+        ran += u64::from(iterations) * group as u64;
+    }
+    ran
 }
 
 /// Vectors a group of lanes takes: every operation runs on both, so that the one's
@@ -233,8 +260,15 @@ impl<S: Simd> Group<S> {
     /// Stores `v` in the group's lanes of `values` where `mask` is set.
     #[inline(always)]
     fn st_where(self, values: &mut [f64; BLOCK], mask: M<S>, v: F<S>) {
+        self.st_bits(values, opaque(mask), v);
+    }
+
+    /// Stores `v` in the group's lanes of `values` where `bits` ([`opaque`]) is set: for
+    /// the stores of one mask, which takes it apart once.
+    #[inline(always)]
+    fn st_bits(self, values: &mut [f64; BLOCK], bits: [S::u64s; PAIR], v: F<S>) {
         let old = self.ld(values);
-        self.st(values, merge(opaque(mask), v, old));
+        self.st(values, merge(bits, v, old));
     }
 }
 
@@ -445,10 +479,11 @@ fn iterate_group<S: Simd>(
         // The best pose so far.
         let better = active & score.lt(lanes.ld(&runs.best));
         if better.any() {
-            lanes.st_where(&mut runs.best, better, score);
+            let better = opaque(better);
+            lanes.st_bits(&mut runs.best, better, score);
             for joint in block.joints.iter_mut().take(n) {
                 let angle = lanes.ld(&joint.angle);
-                lanes.st_where(&mut joint.best, better, angle);
+                lanes.st_bits(&mut joint.best, better, angle);
             }
         }
         let runs = &mut block.runs;
@@ -489,15 +524,17 @@ fn iterate_group<S: Simd>(
         let tenfold = boost * 10.0;
         let raised = tenfold.lt(min_boost).pick(min_boost, tenfold);
         let eased = boost.gt(min_boost).pick(boost / 3.0, zero);
+        let kept_bits = opaque(kept);
         lanes.st_where(&mut runs.boost, worse, raised);
-        lanes.st_where(&mut runs.boost, kept, eased);
-        lanes.st_where(&mut runs.accepted, kept, score);
+        lanes.st_bits(&mut runs.boost, kept_bits, eased);
+        lanes.st_bits(&mut runs.accepted, kept_bits, score);
         if worse.any() {
+            let worse_bits = opaque(worse);
             let accepted_distance = lanes.ld(&runs.accepted);
-            lanes.st_where(&mut runs.distance, worse, accepted_distance);
+            lanes.st_bits(&mut runs.distance, worse_bits, accepted_distance);
             for joint in block.joints.iter_mut().take(n) {
                 let accepted = lanes.ld(&joint.accepted);
-                lanes.st_where(&mut joint.angle, worse, accepted);
+                lanes.st_bits(&mut joint.angle, worse_bits, accepted);
             }
             let stuck = worse & raised.gt(reach2 * MAX_BOOST);
             if stuck.any() {
@@ -512,7 +549,7 @@ fn iterate_group<S: Simd>(
         if kept.any() {
             for joint in block.joints.iter_mut().take(n) {
                 let angle = lanes.ld(&joint.angle);
-                lanes.st_where(&mut joint.accepted, kept, angle);
+                lanes.st_bits(&mut joint.accepted, kept_bits, angle);
             }
         }
         // The stall rule, over windows of `stall_window` iterations.
@@ -583,11 +620,12 @@ fn iterate_group<S: Simd>(
 #[inline(always)]
 fn begin<S: Simd>(lanes: Group<S>, block: &mut Block, n: usize, mask: M<S>) {
     let k = |v: f64| lanes.k(v);
+    let bits = opaque(mask);
     for joint in block.joints.iter_mut().take(n) {
         let angle = lanes.ld(&joint.angle);
-        lanes.st_where(&mut joint.start, mask, angle);
-        lanes.st_where(&mut joint.best, mask, angle);
-        lanes.st_where(&mut joint.held, mask, k(0.0));
+        lanes.st_bits(&mut joint.start, bits, angle);
+        lanes.st_bits(&mut joint.best, bits, angle);
+        lanes.st_bits(&mut joint.held, bits, k(0.0));
     }
     let runs = &mut block.runs;
     // `out_of_reach`: (d − reach).max(inner − d).max(0), d the base's distance to the target.
@@ -598,7 +636,7 @@ fn begin<S: Simd>(lanes: Group<S>, block: &mut Block, n: usize, mask: M<S>) {
     let within = lanes.ld(&runs.inner) - d;
     let bound = beyond.lt(within).pick(within, beyond);
     let bound = bound.lt(k(0.0)).pick(k(0.0), bound);
-    lanes.st_where(&mut runs.out_of_reach, mask, bound);
+    lanes.st_bits(&mut runs.out_of_reach, bits, bound);
     for (field, value) in [
         (&mut runs.iterations, 0.0),
         (&mut runs.boost, 0.0),
@@ -606,20 +644,21 @@ fn begin<S: Simd>(lanes: Group<S>, block: &mut Block, n: usize, mask: M<S>) {
         (&mut runs.window, 0.0),
         (&mut runs.status, MOVING),
     ] {
-        lanes.st_where(field, mask, k(value));
+        lanes.st_bits(field, bits, k(value));
     }
 }
 
 /// The lanes of `mask` end at their best pose with `code`.
 #[inline(always)]
 fn end_lanes<S: Simd>(lanes: Group<S>, block: &mut Block, n: usize, mask: M<S>, code: f64) {
+    let bits = opaque(mask);
     for joint in block.joints.iter_mut().take(n) {
         let best = lanes.ld(&joint.best);
-        lanes.st_where(&mut joint.angle, mask, best);
+        lanes.st_bits(&mut joint.angle, bits, best);
     }
     let best = lanes.ld(&block.runs.best);
-    lanes.st_where(&mut block.runs.distance, mask, best);
-    lanes.st_where(&mut block.runs.status, mask, lanes.k(code));
+    lanes.st_bits(&mut block.runs.distance, bits, best);
+    lanes.st_bits(&mut block.runs.status, bits, lanes.k(code));
 }
 
 /// The attempt of the lanes of `mask` is over: they go to the search with `restart` (where
@@ -802,6 +841,7 @@ fn held_step<S: Simd>(
     }
     // Each joint to its step, a held one to the limit it pushed against.
     let mut motion = zero;
+    let mask_bits = opaque(mask);
     for j in 0..n {
         let joint = &mut block.joints[j];
         let angle = lanes.ld(&joint.angle);
@@ -816,8 +856,8 @@ fn held_step<S: Simd>(
         let next = nan.pick(nearest, clamped);
         let change = (next - angle).abs();
         motion = change.gt(motion).pick(change, motion);
-        lanes.st_where(&mut joint.angle, mask, next);
-        lanes.st_where(&mut joint.held, mask, held[j].pick(one, zero));
+        lanes.st_bits(&mut joint.angle, mask_bits, next);
+        lanes.st_bits(&mut joint.held, mask_bits, held[j].pick(one, zero));
     }
     motion
 }

@@ -199,7 +199,8 @@ fn solved_in_lanes(
 fn lanes_run_the_single_chain_solvers_runs_bit_for_bit() {
     let settings = SolverSettings::default();
     let mut gathered = 0;
-    for (n, count) in [(5, 400), (3, 400), (2, 200), (7, 200)] {
+    // The joint counts the kernel unrolls (3 to 6), and others.
+    for (n, count) in [(5, 400), (3, 400), (4, 100), (6, 100), (2, 200), (7, 200)] {
         let cases = cases(n, count, 17 + n as u64);
         let alone = solved_alone(&cases, &settings);
         for (vectors, budget) in [(true, 1000), (true, 3), (false, 7), (true, 2)] {
