@@ -2,13 +2,16 @@
 //! propagation: each joint's `Transform` turned to its shown angle, over the pose the
 //! hierarchy already has by its chain's [`IkWeight`](super::IkWeight).
 
+use bevy::ecs::system::SystemChangeTick;
 use bevy::prelude::*;
 
 use super::components::{IkJoint, IkJointOf};
 use super::measure::IkReshaped;
 use super::resources::IkDisplay;
 use super::sleep::IkJointsMoved;
-use super::state::{IkChainShown, IkJointRest, IkJointShown, IkShape, IkWritten, joint_batches};
+use super::state::{
+    IkChainShown, IkJointRest, IkJointShown, IkShape, IkWritten, changed_since, joint_batches,
+};
 use crate::solver::wrap_angle;
 
 /// The angle of `rotation` about z, radians counter-clockwise.
@@ -80,12 +83,20 @@ pub(super) fn display_joints(
     // note the joints that moved (for the next tick's wake-up check).
     (written, mut new, moved): (Res<IkWritten>, ResMut<IkNewJoints>, Res<IkJointsMoved>),
     chains: Query<&IkChainShown>,
-    mut joints: ParamSet<(DisplayQuery, DisplayQuery<Changed<Transform>>)>,
+    ticks: SystemChangeTick,
+    mut joints: ParamSet<(
+        DisplayQuery,
+        DisplayQuery<Changed<Transform>>,
+        Query<Ref<Transform>, With<IkJointShown>>,
+    )>,
 ) {
     let show = |item: Shown| show_joint(item, &chains, &reshaped, &moved);
     let new_joints = std::mem::take(&mut new.0);
     if !(written.shown || display.is_changed() || new_joints) {
-        joints.p1().iter_mut().for_each(show);
+        // Read as change ticks alone first: most frames, no joint was moved by anyone.
+        if changed_since(&joints.p2(), ticks.last_run(), ticks.this_run()) {
+            joints.p1().iter_mut().for_each(show);
+        }
         return;
     }
     joints

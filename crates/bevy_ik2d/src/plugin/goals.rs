@@ -364,7 +364,8 @@ impl Default for Goals {
     }
 }
 
-/// Filters the chains one of whose goals was added or edited.
+/// Filters the chains one of whose goals was added or edited (the goals the wake-up
+/// check's `ChainEdits` scans).
 pub(super) type GoalChanged = Or<(
     Changed<IkBend>,
     Changed<IkAim>,

@@ -18,7 +18,8 @@ use super::phase::Phase;
 use super::settings;
 use super::sleep::Wake;
 use super::state::{
-    Hierarchy, IkChainSolver, IkJointRest, IkWritten, ShownRotations, watched_affine,
+    Hierarchy, IkChainSolver, IkJointRest, IkWritten, ShownRotations, changed_since, later,
+    watched_affine,
 };
 use crate::solver::{self, Point, RunStatus, Solve};
 
@@ -38,6 +39,8 @@ pub(super) struct JointEdits<'w, 's> {
         ),
         Changed<IkJoint>,
     >,
+    /// The same joints' change ticks, scanned before the pass.
+    ticks_of: Query<'w, 's, Ref<'static, IkJoint>, (With<IkJointOf>, With<IkJointRest>)>,
 }
 
 impl JointEdits<'_, '_> {
@@ -47,6 +50,12 @@ impl JointEdits<'_, '_> {
     pub(super) fn take(&mut self, chains: &mut Measured) -> bool {
         let (this_run, written) = (self.ticks.this_run(), self.written.last);
         self.written.taken = this_run;
+        // An edit is newer than the plugin's last write and than this system's last run:
+        // when no joint's tick is, there is none, and no pass.
+        let since = later(written, self.ticks.last_run(), this_run);
+        if !changed_since(&self.ticks_of, since, this_run) {
+            return false;
+        }
         let mut any = false;
         for (entity, of, rest, joint) in &self.edits {
             if !joint.last_changed().is_newer_than(written, this_run) {

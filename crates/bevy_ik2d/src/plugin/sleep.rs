@@ -9,8 +9,8 @@ use bevy::ecs::system::{SystemChangeTick, SystemParam};
 use bevy::prelude::*;
 
 use super::components::{IkChain, IkJoint};
-use super::goals::GoalChanged;
-use super::state::{IkChainSolver, IkJointShown};
+use super::goals::{GoalChanged, IkAim, IkBend, IkPosture, IkSoftReach, IkSpeedLimit, IkWeight};
+use super::state::{IkChainSolver, IkJointShown, changed_since};
 
 /// What happened in the hierarchy since the last tick looked, as observers saw it: an
 /// entity given a parent (`ChildOf` is immutable, so every new parent is an insert) and a
@@ -87,12 +87,12 @@ pub(super) struct Wakers<'w, 's> {
 /// (reparenting, joints added, goals removed) and the joints the display moved.
 #[derive(SystemParam)]
 pub(super) struct FrameWakers<'w, 's> {
-    /// Entities that moved, other than the joints the display turns (it notes those).
-    moved: Query<'w, 's, (), (Changed<Transform>, Without<IkJointShown>)>,
-    /// The same entities with their change ticks, for the frame's look at what moved since
-    /// the last tick's.
+    /// The entities whose moves wake chains: all but the joints the display turns (it notes
+    /// those).
     transforms: Query<'w, 's, Ref<'static, Transform>, Without<IkJointShown>>,
     ticks: SystemChangeTick,
+    /// What says whether a measured chain was edited, read as change ticks alone.
+    edits: ChainEdits<'w, 's>,
     edited: Query<'w, 's, Entity, EditedChains>,
     unparented: RemovedComponents<'w, 's, ChildOf>,
     untransformed: RemovedComponents<'w, 's, Transform>,
@@ -118,18 +118,19 @@ impl FrameWakers<'_, '_> {
         let mut wake = self.wake();
         let this_run = self.ticks.this_run();
         if wake.moved && looked.is_newer_than(self.ticks.last_run(), this_run) {
-            wake.moved = self
-                .transforms
-                .iter()
-                .any(|t| t.last_changed().is_newer_than(looked, this_run));
+            wake.moved = changed_since(&self.transforms, looked, this_run);
         }
         wake
     }
 
-    /// Whether an entity other than a joint moved: reads change ticks, stopping at the
-    /// first changed entity.
+    /// Whether an entity other than a joint moved since the system last ran: reads change
+    /// ticks alone.
     fn moved(&self) -> bool {
-        !self.moved.is_empty()
+        changed_since(
+            &self.transforms,
+            self.ticks.last_run(),
+            self.ticks.this_run(),
+        )
     }
 
     /// Whether a parent or a transform was removed (an entity despawned, say).
@@ -139,7 +140,33 @@ impl FrameWakers<'_, '_> {
 
     /// Whether a measured chain's [`IkChain`] or one of its goals was edited or added.
     fn edited(&self) -> bool {
-        !self.edited.is_empty()
+        self.edits.any(self.ticks.last_run(), self.ticks.this_run())
+    }
+}
+
+/// The change ticks of the components whose edits wake a measured chain (its [`IkChain`]
+/// and goals: [`EditedChains`]).
+#[derive(SystemParam)]
+struct ChainEdits<'w, 's> {
+    chains: Query<'w, 's, Ref<'static, IkChain>, With<IkChainSolver>>,
+    bends: Query<'w, 's, Ref<'static, IkBend>, With<IkChainSolver>>,
+    aims: Query<'w, 's, Ref<'static, IkAim>, With<IkChainSolver>>,
+    postures: Query<'w, 's, Ref<'static, IkPosture>, With<IkChainSolver>>,
+    speeds: Query<'w, 's, Ref<'static, IkSpeedLimit>, With<IkChainSolver>>,
+    soft: Query<'w, 's, Ref<'static, IkSoftReach>, With<IkChainSolver>>,
+    weights: Query<'w, 's, Ref<'static, IkWeight>, With<IkChainSolver>>,
+}
+
+impl ChainEdits<'_, '_> {
+    /// Whether one of them changed after `since`.
+    fn any(&self, since: Tick, now: Tick) -> bool {
+        changed_since(&self.chains, since, now)
+            || changed_since(&self.bends, since, now)
+            || changed_since(&self.aims, since, now)
+            || changed_since(&self.postures, since, now)
+            || changed_since(&self.speeds, since, now)
+            || changed_since(&self.soft, since, now)
+            || changed_since(&self.weights, since, now)
     }
 }
 

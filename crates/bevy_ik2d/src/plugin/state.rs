@@ -499,3 +499,34 @@ pub(super) fn joint_batches() -> BatchingStrategy {
         .batches_per_thread(8)
         .min_batch_size(MIN_JOINT_BATCH)
 }
+
+/// Whether the `T` of an entity `query` matches changed after `since` (at `now`): a scan
+/// of the change ticks, table by table, that the compiler vectorises, rather than a pass
+/// entity by entity through a `Changed` filter.
+pub(super) fn changed_since<T: Component, F: ArchetypeFilter>(
+    query: &Query<Ref<'static, T>, F>,
+    since: Tick,
+    now: Tick,
+) -> bool {
+    match query.contiguous_iter() {
+        Ok(mut tables) => tables.any(|table| any_newer(table.changed_ticks_slice(), since, now)),
+        // Never for the plugin's queries (their components are in tables): one by one.
+        Err(_) => query
+            .iter()
+            .any(|item| item.last_changed().is_newer_than(since, now)),
+    }
+}
+
+/// Whether a tick of `ticks` is newer than `since`, read in chunks without a branch each.
+fn any_newer(ticks: &[Tick], since: Tick, now: Tick) -> bool {
+    ticks.chunks(64).any(|chunk| {
+        chunk
+            .iter()
+            .fold(false, |any, tick| any | tick.is_newer_than(since, now))
+    })
+}
+
+/// The later of two ticks, as seen at `now`.
+pub(super) fn later(a: Tick, b: Tick, now: Tick) -> Tick {
+    if a.is_newer_than(b, now) { a } else { b }
+}
