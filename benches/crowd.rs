@@ -13,10 +13,15 @@
 //! again in the same world with them off (`tracking*`, the default), side by side.
 //!
 //! Beside each, the **bare loop**: the same runs and the same following of the shown pose
-//! in plain vectors split over every core, without the ECS. The IK's time is that of its
+//! in plain vectors split over every core, without the ECS. Where the row's runs are in
+//! lanes (tracking with the lanes on), so are the bare loop's: the lane kernel in shards of
+//! 256 chains, each chain starting its run in its slot and taking its lane's result, as the
+//! plugin's lanes do. The searching case's runs are paced (the report's 1/100 step), which
+//! the lanes do not run: its bare loop is one run a chain. The IK's time is that of its
 //! systems alone (`IkSystems::Prepare` to `Writeback`, plus `Frame` and `Display`), from stamps at the
-//! set boundaries; medians over the measured ticks. Bytes per chain: the heap the world
-//! holds with the IK, less the same world without it, a chain.
+//! set boundaries; medians over the measured ticks. The floor (`no-IK upd`) is the same
+//! world without the IK, its joints turned a little each tick by a plain system. Bytes per
+//! chain: the heap the world holds with the IK, less the same world without it, a chain.
 //!
 //! Last, the frame step's own row: 10,000 three-joint arms after balls moved in `Update` at
 //! 60 frames a second over the 64 Hz fixed clock, ms a tick and ms a frame (the scenes of
@@ -38,6 +43,7 @@ use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_ik2d::plugin::IkSystems;
 use bevy_ik2d::prelude::*;
+use bevy_ik2d::solver::lanes::Lanes;
 use bevy_ik2d::solver::{
     self, Chain, ChainRun, Method, Point, Solve, SolverSettings, SplitMix64 as Rng,
 };
@@ -149,6 +155,16 @@ fn move_balls(mut crowd: ResMut<Crowd>, mut balls: Query<(&Ball, &mut Transform)
     });
 }
 
+/// The floor's own work in the world without the IK: every joint turned a little each
+/// tick by a plain system, so that its update writes and propagates every joint's
+/// `Transform` as the IK's does (the links are the only entities with a parent).
+fn turn_joints(crowd: Res<Crowd>, mut joints: Query<&mut Transform, With<ChildOf>>) {
+    let angle = 0.001 * (crowd.tick % 100) as f32;
+    joints.par_iter_mut().for_each(|mut transform| {
+        transform.rotation = Quat::from_rotation_z(angle);
+    });
+}
+
 /// Wall-clock instants at the plugin's set boundaries in the last update: before Prepare,
 /// after Prepare, after Solve, after Writeback, before Frame, after Display.
 #[derive(Resource, Default)]
@@ -213,7 +229,7 @@ fn world(file: &ArmFile, crowd: Crowd, ik: bool) -> App {
             ),
         );
     } else {
-        app.add_systems(FixedUpdate, before_prepare);
+        app.add_systems(FixedUpdate, (before_prepare, turn_joints).chain());
     }
     let step = app.world().resource::<Time<Fixed>>().timestep();
     app.insert_resource(TimeUpdateStrategy::ManualDuration(step));
@@ -406,6 +422,99 @@ fn bare_loop(chain: &Chain, seats: &[Seat], case: Case, ticks: usize) -> (f64, f
     (median(times), iterations)
 }
 
+/// Chains a shard of the bare lanes holds, as the plugin's lanes shard a group.
+const BARE_SHARD: usize = 256;
+
+/// The bare loop with the runs in lanes, as the plugin's lanes run them (tracking: every
+/// run fits them): shards of [`BARE_SHARD`] chains in a `Lanes` each, split over every core.
+/// Each tick every chain starts its run in its slot from where it stands, every shard
+/// iterates its budget, and each chain takes its lane's result (a lane handed to the search
+/// going on in its own run) and its shown pose follows. Median tick and mean iterations a
+/// chain a tick, as [`bare_loop`]'s.
+fn bare_lanes(chain: &Chain, seats: &[Seat], ticks: usize) -> (f64, f64) {
+    let case = Case::Tracking;
+    let (settings, budget) = settings_for(case);
+    let settings = settings.mended();
+    let rest = chain.rest_pose(settings.constraints);
+    let max_turn = solver::DEFAULT_MAX_SPEED / 64.0;
+    // Each chain at rest on its first target, as in `bare_loop`.
+    let mut shards: Vec<(Lanes, Vec<Bare>)> = seats
+        .chunks(BARE_SHARD)
+        .map(|part| {
+            let mut lanes = Lanes::new(chain.len(), settings).expect("settings the lanes take");
+            let chains = part
+                .iter()
+                .map(|seat| {
+                    lanes.insert(chain).expect("a chain the lanes take");
+                    let mut b = Bare {
+                        solved: rest.clone(),
+                        shown: rest.clone(),
+                        run: ChainRun::default(),
+                        settled: true,
+                    };
+                    b.run
+                        .start(chain, &b.solved, seat.target_at(0, case), &settings)
+                        .expect("a finite target");
+                    while !b.run.status().is_finished() {
+                        b.run.advance(chain, &mut b.solved, &settings, budget);
+                    }
+                    b.shown.clone_from(&b.solved);
+                    b
+                })
+                .collect();
+            (lanes, chains)
+        })
+        .collect();
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let per_thread = shards.len().div_ceil(threads).max(1);
+    let mut times = Vec::new();
+    let iterations = std::sync::atomic::AtomicU64::new(0);
+    for tick in 1..=ticks as u32 {
+        let t0 = Instant::now();
+        std::thread::scope(|scope| {
+            for (part, seats) in shards
+                .chunks_mut(per_thread)
+                .zip(seats.chunks(per_thread * BARE_SHARD))
+            {
+                let (settings, iterations) = (&settings, &iterations);
+                scope.spawn(move || {
+                    let mut done = 0;
+                    for ((lanes, chains), seats) in part.iter_mut().zip(seats.chunks(BARE_SHARD)) {
+                        for (slot, (b, seat)) in chains.iter_mut().zip(seats).enumerate() {
+                            solver::resume_from_best(&b.run, &mut b.solved);
+                            let target = seat.target_at(tick, case);
+                            b.run
+                                .start_in_lanes(&b.solved, target, settings)
+                                .expect("a finite target");
+                            lanes
+                                .start(slot, &b.solved, target, settings.threshold)
+                                .expect("the slot's own run");
+                        }
+                        lanes.iterate(budget);
+                        for (slot, b) in chains.iter_mut().enumerate() {
+                            b.run
+                                .take_lanes(lanes, slot, chain, &mut b.solved, settings, budget);
+                            done += u64::from(b.run.iterations());
+                            let heading = solver::pose_to_follow(&b.run, &b.solved);
+                            solver::follow(
+                                chain,
+                                settings.constraints,
+                                &mut b.shown,
+                                heading,
+                                |_| max_turn,
+                            );
+                        }
+                    }
+                    iterations.fetch_add(done, std::sync::atomic::Ordering::Relaxed);
+                });
+            }
+        });
+        times.push(t0.elapsed().as_secs_f64() * 1e3);
+    }
+    let iterations = iterations.into_inner() as f64 / (ticks as f64 * seats.len() as f64);
+    (median(times), iterations)
+}
+
 fn main() {
     let max: usize = std::env::var("ARM_IK_CROWD_MAX")
         .ok()
@@ -440,7 +549,7 @@ fn main() {
         "  (IK ms: the plugin's systems, Prepare + Solve + Writeback (a tick's) + Frame and Display (the frame's), whose medians follow each row;"
     );
     println!(
-        "   IkControl::lanes on ({}); tracking*: the same world again with it off, every chain solved on its own)",
+        "   IkControl::lanes on ({}); tracking*: the same world again with it off, every chain solved on its own; bare ms: the same runs without the ECS, in lanes where the row's are)",
         solver::lanes::Lanes::instructions().0
     );
     // A first world, dropped: what the first one leaves allocated for good (thread pools,
@@ -507,7 +616,13 @@ fn main() {
             let bare = bare_loop(&chain, &seats, case, ticks);
             if case != Case::Tracking || lanes_wanted(true) {
                 let m = measure(&mut app, case, ticks);
-                row(case.name(), n, &m, bare, bytes, bare_update);
+                // Beside the bare loop that runs as the row's chains do: in lanes.
+                let laned = if case == Case::Tracking && lanes_wanted(true) {
+                    bare_lanes(&chain, &seats, ticks)
+                } else {
+                    bare
+                };
+                row(case.name(), n, &m, laned, bytes, bare_update);
             }
             if case == Case::Tracking && lanes_wanted(false) {
                 // The same world on, every chain on its own.
