@@ -343,47 +343,69 @@ struct Bare {
     settled: bool,
 }
 
+impl Bare {
+    /// A chain's run started from the rest pose towards its first target: at rest on it
+    /// but when searching, as the plugin's chains are when measured.
+    fn new(chain: &Chain, seat: &Seat, case: Case, settings: &SolverSettings, budget: u32) -> Self {
+        let rest = chain.rest_pose(settings.constraints);
+        let mut b = Bare {
+            solved: rest.clone(),
+            shown: rest,
+            run: ChainRun::default(),
+            settled: false,
+        };
+        b.run
+            .start(chain, &b.solved, seat.target_at(0, case), settings)
+            .expect("a finite target");
+        if case != Case::Searching {
+            while !b.run.status().is_finished() {
+                b.run.advance(chain, &mut b.solved, settings, budget);
+            }
+            b.shown.clone_from(&b.solved);
+            b.settled = true;
+        }
+        b
+    }
+}
+
+/// Times `ticks` ticks of `tick` (given the tick's number, from 1, and the counter it adds
+/// its chain-iterations to): the median ms a tick and the iterations a chain a tick, over
+/// `chains` chains.
+fn timed_ticks(
+    ticks: usize,
+    chains: usize,
+    mut tick: impl FnMut(u32, &std::sync::atomic::AtomicU64),
+) -> (f64, f64) {
+    let iterations = std::sync::atomic::AtomicU64::new(0);
+    let times = (1..=ticks as u32)
+        .map(|n| {
+            let t0 = Instant::now();
+            tick(n, &iterations);
+            t0.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    let iterations = iterations.into_inner() as f64 / (ticks as f64 * chains as f64);
+    (median(times), iterations)
+}
+
 /// The bare loop's median tick for `case` and its mean iterations a chain a tick: the same
 /// runs as the plugin's, and the shown pose following the run's best at the default speed
 /// limit, in plain vectors over every core (`std::thread::scope`).
 fn bare_loop(chain: &Chain, seats: &[Seat], case: Case, ticks: usize) -> (f64, f64) {
     let (settings, budget) = settings_for(case);
     let settings = settings.mended();
-    let rest = chain.rest_pose(settings.constraints);
     let dt = 1.0 / 64.0;
     let max_turn = solver::DEFAULT_MAX_SPEED * dt;
     let mut state: Vec<Bare> = seats
         .iter()
-        .map(|seat| {
-            let mut b = Bare {
-                solved: rest.clone(),
-                shown: rest.clone(),
-                run: ChainRun::default(),
-                settled: false,
-            };
-            b.run
-                .start(chain, &b.solved, seat.target_at(0, case), &settings)
-                .expect("a finite target");
-            if case != Case::Searching {
-                // At rest on the target, as the plugin's chains are when measured.
-                while !b.run.status().is_finished() {
-                    b.run.advance(chain, &mut b.solved, &settings, budget);
-                }
-                b.shown.clone_from(&b.solved);
-                b.settled = true;
-            }
-            b
-        })
+        .map(|seat| Bare::new(chain, seat, case, &settings, budget))
         .collect();
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let per_thread = state.len().div_ceil(threads).max(1);
-    let mut times = Vec::new();
-    let iterations = std::sync::atomic::AtomicU64::new(0);
-    for tick in 1..=ticks as u32 {
-        let t0 = Instant::now();
+    timed_ticks(ticks, seats.len(), |tick, iterations| {
         std::thread::scope(|scope| {
             for (part, seats) in state.chunks_mut(per_thread).zip(seats.chunks(per_thread)) {
-                let (settings, iterations) = (&settings, &iterations);
+                let settings = &settings;
                 scope.spawn(move || {
                     let mut done = 0;
                     for (b, seat) in part.iter_mut().zip(seats) {
@@ -416,10 +438,7 @@ fn bare_loop(chain: &Chain, seats: &[Seat], case: Case, ticks: usize) -> (f64, f
                 });
             }
         });
-        times.push(t0.elapsed().as_secs_f64() * 1e3);
-    }
-    let iterations = iterations.into_inner() as f64 / (ticks as f64 * seats.len() as f64);
-    (median(times), iterations)
+    })
 }
 
 /// Chains a shard of the bare lanes holds, as the plugin's lanes shard a group.
@@ -435,7 +454,6 @@ fn bare_lanes(chain: &Chain, seats: &[Seat], ticks: usize) -> (f64, f64) {
     let case = Case::Tracking;
     let (settings, budget) = settings_for(case);
     let settings = settings.mended();
-    let rest = chain.rest_pose(settings.constraints);
     let max_turn = solver::DEFAULT_MAX_SPEED / 64.0;
     // Each chain at rest on its first target, as in `bare_loop`.
     let mut shards: Vec<(Lanes, Vec<Bare>)> = seats
@@ -446,20 +464,7 @@ fn bare_lanes(chain: &Chain, seats: &[Seat], ticks: usize) -> (f64, f64) {
                 .iter()
                 .map(|seat| {
                     lanes.insert(chain).expect("a chain the lanes take");
-                    let mut b = Bare {
-                        solved: rest.clone(),
-                        shown: rest.clone(),
-                        run: ChainRun::default(),
-                        settled: true,
-                    };
-                    b.run
-                        .start(chain, &b.solved, seat.target_at(0, case), &settings)
-                        .expect("a finite target");
-                    while !b.run.status().is_finished() {
-                        b.run.advance(chain, &mut b.solved, &settings, budget);
-                    }
-                    b.shown.clone_from(&b.solved);
-                    b
+                    Bare::new(chain, seat, case, &settings, budget)
                 })
                 .collect();
             (lanes, chains)
@@ -467,16 +472,13 @@ fn bare_lanes(chain: &Chain, seats: &[Seat], ticks: usize) -> (f64, f64) {
         .collect();
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let per_thread = shards.len().div_ceil(threads).max(1);
-    let mut times = Vec::new();
-    let iterations = std::sync::atomic::AtomicU64::new(0);
-    for tick in 1..=ticks as u32 {
-        let t0 = Instant::now();
+    timed_ticks(ticks, seats.len(), |tick, iterations| {
         std::thread::scope(|scope| {
             for (part, seats) in shards
                 .chunks_mut(per_thread)
                 .zip(seats.chunks(per_thread * BARE_SHARD))
             {
-                let (settings, iterations) = (&settings, &iterations);
+                let settings = &settings;
                 scope.spawn(move || {
                     let mut done = 0;
                     for ((lanes, chains), seats) in part.iter_mut().zip(seats.chunks(BARE_SHARD)) {
@@ -509,10 +511,7 @@ fn bare_lanes(chain: &Chain, seats: &[Seat], ticks: usize) -> (f64, f64) {
                 });
             }
         });
-        times.push(t0.elapsed().as_secs_f64() * 1e3);
-    }
-    let iterations = iterations.into_inner() as f64 / (ticks as f64 * seats.len() as f64);
-    (median(times), iterations)
+    })
 }
 
 fn main() {
