@@ -394,8 +394,6 @@ fn timed_ticks(
 fn bare_loop(chain: &Chain, seats: &[Seat], case: Case, ticks: usize) -> (f64, f64) {
     let (settings, budget) = settings_for(case);
     let settings = settings.mended();
-    let dt = 1.0 / 64.0;
-    let max_turn = solver::DEFAULT_MAX_SPEED * dt;
     let mut state: Vec<Bare> = seats
         .iter()
         .map(|seat| Bare::new(chain, seat, case, &settings, budget))
@@ -430,7 +428,7 @@ fn bare_loop(chain: &Chain, seats: &[Seat], case: Case, ticks: usize) -> (f64, f
                             settings.constraints,
                             &mut b.shown,
                             heading,
-                            |_| max_turn,
+                            |_| MAX_TURN,
                         );
                         b.settled = b.run.status().is_finished() && share >= 1.0;
                     }
@@ -440,6 +438,10 @@ fn bare_loop(chain: &Chain, seats: &[Seat], case: Case, ticks: usize) -> (f64, f
         });
     })
 }
+
+/// The most a bare loop's shown joint turns a tick: the default speed limit over a tick of
+/// the 64 Hz fixed clock.
+const MAX_TURN: f64 = solver::DEFAULT_MAX_SPEED / 64.0;
 
 /// Chains a shard of the bare lanes holds, as the plugin's lanes shard a group.
 const BARE_SHARD: usize = 256;
@@ -454,7 +456,6 @@ fn bare_lanes(chain: &Chain, seats: &[Seat], ticks: usize) -> (f64, f64) {
     let case = Case::Tracking;
     let (settings, budget) = settings_for(case);
     let settings = settings.mended();
-    let max_turn = solver::DEFAULT_MAX_SPEED / 64.0;
     // Each chain at rest on its first target, as in `bare_loop`.
     let mut shards: Vec<(Lanes, Vec<Bare>)> = seats
         .chunks(BARE_SHARD)
@@ -503,7 +504,7 @@ fn bare_lanes(chain: &Chain, seats: &[Seat], ticks: usize) -> (f64, f64) {
                                 settings.constraints,
                                 &mut b.shown,
                                 heading,
-                                |_| max_turn,
+                                |_| MAX_TURN,
                             );
                         }
                     }
@@ -612,23 +613,23 @@ fn main() {
             if !wanted(case) {
                 continue;
             }
-            let bare = bare_loop(&chain, &seats, case, ticks);
+            let bare = || bare_loop(&chain, &seats, case, ticks);
             if case != Case::Tracking || lanes_wanted(true) {
                 let m = measure(&mut app, case, ticks);
-                // Beside the bare loop that runs as the row's chains do: in lanes.
-                let laned = if case == Case::Tracking && lanes_wanted(true) {
+                // Beside the bare loop that runs as the row's chains do: tracking's in lanes.
+                let beside = if case == Case::Tracking {
                     bare_lanes(&chain, &seats, ticks)
                 } else {
-                    bare
+                    bare()
                 };
-                row(case.name(), n, &m, laned, bytes, bare_update);
+                row(case.name(), n, &m, beside, bytes, bare_update);
             }
             if case == Case::Tracking && lanes_wanted(false) {
                 // The same world on, every chain on its own.
                 app.world_mut().resource_mut::<IkControl>().lanes = false;
                 let m = measure(&mut app, case, ticks);
                 app.world_mut().resource_mut::<IkControl>().lanes = lanes_wanted(true);
-                row("tracking*", n, &m, bare, bytes, bare_update);
+                row("tracking*", n, &m, bare(), bytes, bare_update);
             }
         }
         drop(app);

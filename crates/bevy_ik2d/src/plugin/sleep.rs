@@ -10,7 +10,7 @@ use bevy::prelude::*;
 
 use super::components::{IkChain, IkJoint};
 use super::goals::{GoalChanged, IkAim, IkBend, IkPosture, IkSoftReach, IkSpeedLimit, IkWeight};
-use super::state::{IkChainSolver, IkJointShown, changed_since};
+use super::state::{IkChainSolver, IkJointShown, changed_since, later};
 
 /// What happened in the hierarchy since the last tick looked, as observers saw it: an
 /// entity given a parent (`ChildOf` is immutable, so every new parent is an insert) and a
@@ -99,10 +99,14 @@ pub(super) struct FrameWakers<'w, 's> {
 }
 
 impl FrameWakers<'_, '_> {
-    /// This frame's [`Wake`].
-    pub(super) fn wake(&mut self) -> Wake {
+    /// The frame's [`Wake`]: an entity counts as moved only if it moved after this system
+    /// last ran and after the last tick's wake-up check (`looked`, [`IkWake::looked`]).
+    /// What moved before that check, that tick looked at: each chain watching it was read
+    /// then.
+    pub(super) fn wake_after(&mut self, looked: Tick) -> Wake {
+        let this_run = self.ticks.this_run();
         Wake {
-            moved: self.moved(),
+            moved: self.moved(later(looked, self.ticks.last_run(), this_run)),
             all: self.removed(),
             edited: self.edited(),
             joints_added: false,
@@ -110,27 +114,9 @@ impl FrameWakers<'_, '_> {
         }
     }
 
-    /// The frame's [`Wake`]: as [`wake`](Self::wake), but an entity counts as moved only if
-    /// it moved after the last tick's wake-up check (`looked`, [`IkWake::looked`]) where
-    /// that came after this system last ran. What moved before it, that tick looked at:
-    /// each chain watching it was read then.
-    pub(super) fn wake_after(&mut self, looked: Tick) -> Wake {
-        let mut wake = self.wake();
-        let this_run = self.ticks.this_run();
-        if wake.moved && looked.is_newer_than(self.ticks.last_run(), this_run) {
-            wake.moved = changed_since(&self.transforms, looked, this_run);
-        }
-        wake
-    }
-
-    /// Whether an entity other than a joint moved since the system last ran: reads change
-    /// ticks alone.
-    fn moved(&self) -> bool {
-        changed_since(
-            &self.transforms,
-            self.ticks.last_run(),
-            self.ticks.this_run(),
-        )
+    /// Whether an entity other than a joint moved after `since`: reads change ticks alone.
+    fn moved(&self, since: Tick) -> bool {
+        changed_since(&self.transforms, since, self.ticks.this_run())
     }
 
     /// Whether a parent or a transform was removed (an entity despawned, say).
@@ -219,7 +205,7 @@ impl Wakers<'_, '_> {
         Wake {
             moved: news.reparented
                 || self.joints_moved.0.swap(false, Ordering::Relaxed)
-                || self.changes.moved(),
+                || self.changes.moved(self.changes.ticks.last_run()),
             all: self.changes.removed(),
             edited: news.goals_removed || self.changes.edited(),
             joints_added: news.joints_added,
