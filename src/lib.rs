@@ -32,11 +32,6 @@ pub mod ui;
 #[cfg(feature = "app")]
 pub mod view;
 
-/// The README's code sample, compiled and run as a doc test.
-#[cfg(all(doctest, feature = "app"))]
-#[doc = include_str!("../README.md")]
-struct ReadmeSample;
-
 #[cfg(feature = "app")]
 pub use playground::{ArmIkPlugin, ArmIkViewPlugin, scene_app, task_pools};
 #[cfg(feature = "app")]

@@ -20,8 +20,9 @@ pub use crate::solver::EndReason as IkEndReason;
 /// `Transform::rotate_z` count them: `max` is how far the joint may turn counter-clockwise
 /// and `min` (usually negative) how far clockwise.
 ///
-/// The solver writes `angle` every tick; a game may write it, or the limits, at any time
-/// and the chain picks the edit up at its next tick (starting a new run from there).
+/// The plugin writes `angle` in each drawn frame whose pose moved ([`IkSystems::Frame`](super::IkSystems::Frame)):
+/// the angle that frame shows. A game may write it, or the limits, at any time and the
+/// chain picks the edit up at its next tick (starting a new run from there).
 ///
 /// ```
 /// # use bevy::prelude::*;
@@ -437,14 +438,16 @@ pub struct IkStatus {
     pub iterations: u32,
     /// How many times the current run restarted from another pose.
     pub restarts: u32,
-    /// Distance from the end effector to the target at the last tick, world units.
+    /// Distance from the end effector, in the pose the latest frame shows, to the target,
+    /// world units. Written in each drawn frame ([`IkSystems::Frame`](super::IkSystems::Frame)) while the chain is
+    /// awake; a resting chain keeps the value it rested with.
     pub distance: f32,
     /// Smallest distance the current run has seen, world units.
     pub best_distance: f32,
-    /// With an [`IkAim`](super::IkAim): the angle between the last link and the aim at the last tick,
-    /// radians (0 without one).
+    /// With an [`IkAim`](super::IkAim): the angle between the last link, in the pose the latest frame
+    /// shows, and the aim, radians (0 without one).
     pub angle_error: f32,
-    /// The speed limit held the chain back at the last tick: the solver's pose is further
+    /// The speed limit held the chain back in the latest frame: the solver's pose is further
     /// on than the one shown, which follows it at the [`IkSpeedLimit`](super::IkSpeedLimit). The run counts as
     /// ended (reached or best effort) only once the shown pose has caught up; `distance` is
     /// the shown pose's.

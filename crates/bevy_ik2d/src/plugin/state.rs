@@ -19,7 +19,7 @@ use crate::solver::{self, ChainRun, Point, Solve};
 ///
 /// The chain is solved in the frame of its root joint's parent (the world if the root joint
 /// has none), so that a moving body carries its chains with it: targets are taken into that
-/// frame each tick. Angles here are the solver's: the rest offset of each joint (its
+/// frame each tick, and again in a frame when they moved since. Angles here are the solver's: the rest offset of each joint (its
 /// direction at rest relative to its parent link) plus the [`IkJoint::angle`](super::IkJoint).
 ///
 /// Reflected as an opaque value: the world inspector shows it, nothing edits it.
@@ -105,15 +105,16 @@ impl IkChainSolver {
         &self.joints
     }
 
-    /// The joint angles shown at the last tick, radians, counter-clockwise, root first, each
-    /// with its rest direction (relative to its parent link) included: the solver's,
-    /// followed under the speed limits.
+    /// The joint angles the latest frame shows ([`IkSystems::Frame`](super::IkSystems::Frame)), radians,
+    /// counter-clockwise, root first, each with its rest direction (relative to its parent
+    /// link) included: the solver's, followed under the speed limits.
     pub fn angles(&self) -> impl ExactSizeIterator<Item = f32> + '_ {
         self.shown.iter().map(|&a| a as f32)
     }
 
-    /// The solver's own joint angles at the last tick, as [`angles`](Self::angles) gives
-    /// them: where the shown pose is heading.
+    /// The solver's own joint angles as its latest iterations left them (the tick's, or
+    /// the frame's warm ones), as [`angles`](Self::angles) gives them: where the shown pose
+    /// is heading.
     pub fn solved_angles(&self) -> impl ExactSizeIterator<Item = f32> + '_ {
         self.solved.iter().map(|&a| a as f32)
     }
@@ -140,8 +141,9 @@ impl IkChainSolver {
         self.scale as f32
     }
 
-    /// The current run's distance to its target at the last tick, in the chain's frame
-    /// ([`IkStatus::distance`](super::IkStatus) has it in world units).
+    /// The current run's distance to its target in the solver's pose, as its latest
+    /// iterations (the tick's or the frame's) left it, in the chain's frame
+    /// ([`IkStatus::distance`](super::IkStatus) has the shown pose's, in world units).
     pub fn distance(&self) -> f32 {
         self.run.distance() as f32
     }
@@ -208,9 +210,9 @@ impl IkChainSolver {
 pub struct SolverView<'a> {
     /// The chain as the solver sees it.
     pub chain: &'a solver::Chain,
-    /// The pose shown at the last tick.
+    /// The pose the latest frame shows.
     pub shown: &'a [f64],
-    /// The solver's pose at the last tick.
+    /// The solver's pose, as its latest iterations (the tick's or the frame's) left it.
     pub solved: &'a [f64],
     /// The pose the current run started from.
     pub start: &'a [f64],
@@ -218,7 +220,7 @@ pub struct SolverView<'a> {
     pub best: &'a [f64],
     /// The current run's target.
     pub target: Point,
-    /// The current run's distance to its target at the last tick.
+    /// The current run's distance to its target in the solver's pose.
     pub distance: f64,
     /// The smallest distance the current run has seen.
     pub best_distance: f64,
