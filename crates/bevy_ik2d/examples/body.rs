@@ -10,16 +10,20 @@
 //! Drag the ball or a foot's ring with the mouse; **R** puts the ball high and far, where
 //! only a leaning torso gets the hands there (the spine's joints are stiff: it leans only as
 //! far as the arms cannot reach alone). Every chain is met within 0.1 px. Each chain's status names the chain that held it back.
-//! **G** turns the gizmos (bones, and one ring round each target per priority level) off.
+//! **G** turns the gizmos (bones, and one ring round each target per priority level) off;
+//! **F2** opens Bevy's world inspector, where each joint's limits, each chain's priority
+//! and the slider's range are edited live (every entity named).
 //!
 //! `cargo run --release -p bevy_ik2d --example body`
 
 use std::f32::consts::PI;
 
+use bevy::input::common_conditions::input_toggle_active;
 use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
 use bevy_ik2d::prelude::*;
+use bevy_inspector_egui::quick::WorldInspectorPlugin;
 
 fn main() {
     App::new()
@@ -29,6 +33,7 @@ fn main() {
             IkPlugin::default(),
             IkGizmosPlugin,
         ))
+        .add_plugins(WorldInspectorPlugin::new().run_if(input_toggle_active(false, KeyCode::F2)))
         .init_resource::<Dragging>()
         .add_systems(Startup, spawn)
         .add_systems(Update, (keys, drag, place_goals).chain())
@@ -76,9 +81,10 @@ fn chain(target: IkTarget) -> IkChain {
     })
 }
 
-/// A joint and the sprite along its link.
+/// A joint, named for the inspector, and the sprite along its link.
 fn joint(
     commands: &mut Commands,
+    name: String,
     parent: Entity,
     at: Vec2,
     rotation: f32,
@@ -87,6 +93,7 @@ fn joint(
 ) -> Entity {
     commands
         .spawn((
+            Name::new(name),
             joint,
             Transform::from_translation(at.extend(0.1))
                 .with_rotation(Quat::from_rotation_z(rotation)),
@@ -108,6 +115,7 @@ fn spawn(mut commands: Commands) {
     ));
     let root = commands
         .spawn((
+            Name::new("body"),
             IkBody::default(),
             Transform::from_xyz(0.0, GROUND, 0.0),
             Visibility::default(),
@@ -117,6 +125,7 @@ fn spawn(mut commands: Commands) {
     // Hips 180 up that may drop 120, stiff: they lower only when asked or needed.
     let pelvis = commands
         .spawn((
+            Name::new("pelvis"),
             Pelvis,
             IkSlider::new(Vec2::Y)
                 .with_limits(-120.0, 10.0)
@@ -133,9 +142,18 @@ fn spawn(mut commands: Commands) {
     let stiff = IkJoint::new()
         .with_limits(-0.5, 0.5)
         .with_preferred(0.0, 1.0);
-    let lower = joint(&mut commands, pelvis, Vec2::ZERO, 0.0, stiff, (60.0, SHIRT));
+    let lower = joint(
+        &mut commands,
+        "lower spine".into(),
+        pelvis,
+        Vec2::ZERO,
+        0.0,
+        stiff,
+        (60.0, SHIRT),
+    );
     let upper = joint(
         &mut commands,
+        "upper spine".into(),
         lower,
         Vec2::new(0.0, 60.0),
         0.0,
@@ -152,6 +170,7 @@ fn spawn(mut commands: Commands) {
     for (name, level) in [("main hand", 2), ("off hand", 3)] {
         let shoulder = joint(
             &mut commands,
+            format!("{name}: shoulder"),
             upper,
             Vec2::new(0.0, 60.0),
             PI,
@@ -160,6 +179,7 @@ fn spawn(mut commands: Commands) {
         );
         let elbow = joint(
             &mut commands,
+            format!("{name}: elbow"),
             shoulder,
             Vec2::new(0.0, 60.0),
             0.0,
@@ -168,6 +188,7 @@ fn spawn(mut commands: Commands) {
         );
         let wrist = joint(
             &mut commands,
+            format!("{name}: wrist"),
             elbow,
             Vec2::new(0.0, 56.0),
             0.0,
@@ -176,6 +197,7 @@ fn spawn(mut commands: Commands) {
         );
         let hand = commands
             .spawn((
+                Name::new(name),
                 Limb(name),
                 chain(IkTarget::None),
                 IkPriority::level(level),
@@ -221,6 +243,7 @@ fn spawn(mut commands: Commands) {
     for (name, x) in [("back foot", -24.0), ("front foot", 24.0)] {
         let hip = joint(
             &mut commands,
+            format!("{name}: hip"),
             pelvis,
             Vec2::new(x, 0.0),
             PI,
@@ -229,6 +252,7 @@ fn spawn(mut commands: Commands) {
         );
         let knee = joint(
             &mut commands,
+            format!("{name}: knee"),
             hip,
             Vec2::new(0.0, 90.0),
             0.0,
@@ -237,6 +261,7 @@ fn spawn(mut commands: Commands) {
         );
         let foot = commands
             .spawn((
+                Name::new(name),
                 Limb(name),
                 chain(IkTarget::None),
                 IkPriority::level(0),
@@ -342,7 +367,7 @@ fn panel(
     names: Query<&Limb>,
 ) -> Result {
     egui::Window::new("body").show(contexts.ctx_mut()?, |ui| {
-        ui.label("drag the ball or a foot's ring; C crouch, R reach high, G gizmos");
+        ui.label("drag the ball or a foot's ring; C crouch, R reach high, G gizmos, F2 inspector");
         let mut rows: Vec<_> = chains.iter().collect();
         rows.sort_by_key(|(_, _, p)| p.map_or(0, |p| p.level));
         for (Limb(name), status, priority) in rows {

@@ -3,7 +3,8 @@
 //!
 //! Keys: **Up** / **Down** double or halve the number of chains (or the panel's buttons),
 //! **Space** stops the targets (the chains come to rest and sleep) or sets them circling
-//! again, **G** the IK's debug gizmos (every chain drawn: slow with many). The first
+//! again, **G** the IK's debug gizmos (every chain drawn: slow with many). The panel plots
+//! the last 120 frames' times beside the IK's own in them. The first
 //! argument is the starting count (default 2,000).
 //!
 //! `cargo run --release --example many_chains -- 5000`
@@ -15,6 +16,7 @@ use bevy::prelude::*;
 use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
 use bevy_ik2d::plugin::IkSystems;
 use bevy_ik2d::prelude::*;
+use egui_plot::{Legend, Line, Plot, PlotPoints};
 
 fn main() {
     let count = std::env::args()
@@ -331,9 +333,34 @@ fn readout(
         ui.label(format!(
             "frame: median {frame_median:.1} ms, worst {frame_worst:.1} ms (last 120)"
         ));
+        times_plot(ui, &frames, &clock.frames);
         ui.weak("Up / Down: ×2 / ÷2 chains · Space: stop or circle the targets · G: gizmos");
     });
     Ok(())
+}
+
+/// The last 120 frames' times and the IK's own in them, milliseconds.
+fn times_plot(ui: &mut egui::Ui, frames: &VecDeque<f32>, ik: &VecDeque<f32>) {
+    let series = |times: &VecDeque<f32>| -> PlotPoints<'static> {
+        times
+            .iter()
+            .enumerate()
+            .map(|(i, &ms)| [i as f64, f64::from(ms)])
+            .collect()
+    };
+    Plot::new("times")
+        .height(120.0)
+        .legend(Legend::default())
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .include_y(0.0)
+        .x_axis_label("frame (last 120)")
+        .y_axis_label("ms")
+        .show(ui, |plot| {
+            plot.line(Line::new("frame", series(frames)));
+            plot.line(Line::new("IK", series(ik)));
+        });
 }
 
 fn median_and_worst(values: impl Iterator<Item = f32>) -> (f32, f32) {
