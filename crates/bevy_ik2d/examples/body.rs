@@ -28,7 +28,12 @@ use bevy_inspector_egui::quick::WorldInspectorPlugin;
 fn main() {
     App::new()
         .add_plugins((
-            DefaultPlugins,
+            // No files to load, so no file watcher (the workspace builds Bevy with one, for
+            // the playground's hot reload).
+            DefaultPlugins.set(AssetPlugin {
+                watch_for_changes_override: Some(false),
+                ..default()
+            }),
             EguiPlugin::default(),
             IkPlugin::default(),
             IkGizmosPlugin,

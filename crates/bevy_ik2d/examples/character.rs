@@ -27,7 +27,12 @@ use bevy_ik2d::prelude::*;
 fn main() {
     App::new()
         .add_plugins((
-            DefaultPlugins,
+            // No files to load, so no file watcher (the workspace builds Bevy with one, for
+            // the playground's hot reload).
+            DefaultPlugins.set(AssetPlugin {
+                watch_for_changes_override: Some(false),
+                ..default()
+            }),
             EguiPlugin::default(),
             IkPlugin::default(),
             IkGizmosPlugin,

@@ -25,7 +25,12 @@ fn main() {
         .unwrap_or(2_000usize);
     App::new()
         .add_plugins((
-            DefaultPlugins,
+            // No files to load, so no file watcher (the workspace builds Bevy with one, for
+            // the playground's hot reload).
+            DefaultPlugins.set(AssetPlugin {
+                watch_for_changes_override: Some(false),
+                ..default()
+            }),
             EguiPlugin::default(),
             IkPlugin::default(),
             IkGizmosPlugin,

@@ -9,7 +9,16 @@ use bevy_ik2d::prelude::*;
 
 fn main() {
     App::new()
-        .add_plugins((DefaultPlugins, IkPlugin::default(), IkGizmosPlugin))
+        .add_plugins((
+            // No files to load, so no file watcher (the workspace builds Bevy with one, for
+            // the playground's hot reload).
+            DefaultPlugins.set(AssetPlugin {
+                watch_for_changes_override: Some(false),
+                ..default()
+            }),
+            IkPlugin::default(),
+            IkGizmosPlugin,
+        ))
         .add_systems(Startup, spawn_arm)
         .add_systems(Update, (follow_cursor, toggle_gizmos))
         .run();
