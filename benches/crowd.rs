@@ -25,15 +25,15 @@
 //!
 //! Last, the frame step's own row: 10,000 three-joint arms after balls moved in `Update` at
 //! 60 frames a second over the 64 Hz fixed clock, ms a tick and ms a frame (the scenes of
-//! `tests/common/frames.rs`).
+//! `crates/bevy_ik2d/tests/plugin/harness/frames.rs`).
 //!
 //! `ARM_IK_CROWD_MAX=N` stops at N chains, `ARM_IK_CROWD_ONLY=1000,10000` runs those counts
 //! alone, `ARM_IK_CROWD_CASES=resting,tracking` those cases (`frame`: the frame step's row); `ARM_IK_CROWD_TICKS=N`
 //! measures N ticks a case; `ARM_IK_CROWD_LANES=on` (or `off`) runs every case with the
 //! lanes on (or off) alone, its bytes a chain included.
 
-#[path = "../tests/common/frames.rs"]
-mod frames;
+#[path = "../crates/bevy_ik2d/tests/plugin/harness/mod.rs"]
+mod harness;
 
 use std::time::Instant;
 
@@ -654,7 +654,7 @@ fn main() {
     let frames_wanted =
         std::env::var("ARM_IK_CROWD_CASES").map_or(true, |v| v.split(',').any(|c| c == "frame"));
     if max >= 10_000 && frames_wanted {
-        frames::print_frame_costs(10_000);
+        harness::frames::print_frame_costs(10_000);
     }
 }
 

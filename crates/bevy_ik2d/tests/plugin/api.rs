@@ -4,17 +4,16 @@
 //!
 //! Frame timeline of every test: update N runs the fixed loop once (`IkSystems::Prepare`
 //! measures new chains and takes the joints' edits, `Solve` reads targets and settings and
-//! iterates, `Writeback` writes the joints' angles and sends `IkRunEnded`), then in
-//! `PostUpdate` `IkSystems::Display` turns the joints' `Transform`s and Bevy propagates
-//! them to `GlobalTransform`.
+//! iterates, `Writeback` ends the tick's IK), then in `PostUpdate` `IkSystems::Frame`
+//! brings the chains to their goals as they stand, writes the joints' angles and statuses
+//! and sends `IkRunEnded`, `IkSystems::Display` turns the joints' `Transform`s and Bevy
+//! propagates them to `GlobalTransform`.
 
 use std::sync::{Arc, Mutex};
 
+use crate::harness::{angles, create_app, drawn_tip, put, set_target, status, world_point};
 use bevy::prelude::*;
 use bevy_ik2d::prelude::*;
-use common::{create_app, drawn_tip, status, world_point};
-
-mod common;
 
 /// A skeleton under a rotated, moved, scaled body: three joints with unequal links whose
 /// rest directions are not straight on (each child sits off its parent's axis), the last
@@ -67,18 +66,9 @@ fn joint(app: &App, e: Entity) -> IkJoint {
 }
 
 /// Lifts the chain's speed limit, for tests of what the solver reaches in a tick (the
-/// speed limit's own tests are in `tests/motion.rs`).
+/// speed limit's own tests are in [`crate::motion`]).
 fn lift_speed_limit(app: &mut App, chain: Entity) {
     app.world_mut().entity_mut(chain).remove::<IkSpeedLimit>();
-}
-
-/// Puts goal components (`IkAim`, `IkBend`, `IkPosture`, ...) on a chain.
-fn put(app: &mut App, chain: Entity, goals: impl Bundle) {
-    app.world_mut().entity_mut(chain).insert(goals);
-}
-
-fn set_target(app: &mut App, chain: Entity, target: IkTarget) {
-    app.world_mut().get_mut::<IkChain>(chain).unwrap().target = target;
 }
 
 fn assert_within_limits(app: &App, joints: &[Entity]) {
@@ -320,10 +310,6 @@ fn a_bad_target_or_a_chain_without_joints_is_reported_and_the_app_runs_on() {
 }
 
 /// The joints' angles, as the plugin wrote them.
-fn angles(app: &App, joints: &[Entity]) -> Vec<f32> {
-    joints.iter().map(|&e| joint(app, e).angle).collect()
-}
-
 /// The chain is `Invalid` for `cause`, its joints at `held`.
 fn assert_held_invalid(
     app: &App,

@@ -9,86 +9,17 @@
 use std::f32::consts::TAU;
 
 use bevy::prelude::*;
-use bevy::time::TimeUpdateStrategy;
 use bevy_ik2d::prelude::*;
 
-/// An app ticking `hz` times a second, one fixed tick per update.
-fn app_at(hz: f64) -> App {
-    app_with(hz, ())
-}
-
-/// An app ticking `hz` times a second with `plugins` besides.
-fn app_with<M>(hz: f64, plugins: impl bevy::app::Plugins<M>) -> App {
-    app_solving_in(IkPlugin::default(), hz, plugins)
-}
-
-/// An app with `ik`, one frame (and one fixed tick) of `1 / hz` seconds per update.
-fn app_solving_in<M>(ik: IkPlugin, hz: f64, plugins: impl bevy::app::Plugins<M>) -> App {
-    let mut app = App::new();
-    app.add_plugins((MinimalPlugins, TransformPlugin, ik));
-    app.add_plugins(plugins);
-    app.insert_resource(Time::<Fixed>::from_hz(hz));
-    app.insert_resource(TimeUpdateStrategy::ManualDuration(
-        std::time::Duration::from_secs_f64(1.0 / hz),
-    ));
-    // The first frame's time delta is zero: no fixed tick yet.
-    app.update();
-    app
-}
+use crate::harness::{
+    Arm, angles, app_at, app_drawing, app_solving_in, app_with, chain_mut, drawn_tip, put, status,
+};
 
 /// A three-joint arm at the origin, links 1.0, 0.8 and 0.5 (reach 2.3), pointing up at rest,
 /// each joint within ±2.5 rad, reaching for `target`. Returns (joints, chain).
 fn spawn_arm(app: &mut App, target: IkTarget) -> (Vec<Entity>, Entity) {
-    let world = app.world_mut();
-    let shoulder = world
-        .spawn((IkJoint::new().with_limits(-2.5, 2.5), Transform::default()))
-        .id();
-    let elbow = world
-        .spawn((
-            IkJoint::new().with_limits(-2.5, 2.5),
-            Transform::from_xyz(0.0, 1.0, 0.0),
-            ChildOf(shoulder),
-        ))
-        .id();
-    let wrist = world
-        .spawn((
-            IkJoint::new().with_limits(-2.5, 2.5),
-            Transform::from_xyz(0.0, 0.8, 0.0),
-            ChildOf(elbow),
-            IkChain::new(target).with_offset(Vec2::new(0.0, 0.5)),
-        ))
-        .id();
-    (vec![shoulder, elbow, wrist], wrist)
-}
-
-fn angles(app: &App, joints: &[Entity]) -> Vec<f32> {
-    joints
-        .iter()
-        .map(|&e| app.world().get::<IkJoint>(e).expect("a joint").angle)
-        .collect()
-}
-
-fn status(app: &App, chain: Entity) -> IkStatus {
-    app.world()
-        .get::<IkStatus>(chain)
-        .expect("a status")
-        .clone()
-}
-
-fn chain_mut(app: &mut App, chain: Entity) -> Mut<'_, IkChain> {
-    app.world_mut().get_mut::<IkChain>(chain).expect("a chain")
-}
-
-/// Puts goal components (`IkSpeedLimit`, `IkSoftReach`, `IkWeight`, ...) on a chain.
-fn put(app: &mut App, chain: Entity, goals: impl Bundle) {
-    app.world_mut().entity_mut(chain).insert(goals);
-}
-
-/// The end effector as Bevy draws it.
-fn drawn_tip(app: &App, chain: Entity) -> Vec2 {
-    let offset = app.world().get::<IkChain>(chain).unwrap().offset;
-    let global = app.world().get::<GlobalTransform>(chain).unwrap();
-    global.transform_point(offset.extend(0.0)).truncate()
+    let arm = Arm::new(&[1.0, 0.8], 0.5).spawn(app.world_mut(), target);
+    (arm.joints, arm.chain)
 }
 
 /// The largest turn of any joint between two poses, radians.
@@ -425,13 +356,10 @@ mod animation {
     }
 
     fn ik_over_an_animation_at(fps: f64) {
-        let mut app = App::new();
-        app.add_plugins((MinimalPlugins, TransformPlugin, IkPlugin::default()));
-        app.add_plugins((AssetPlugin::default(), bevy::animation::AnimationPlugin));
-        app.insert_resource(TimeUpdateStrategy::ManualDuration(
-            std::time::Duration::from_secs_f64(1.0 / fps),
-        ));
-        app.update();
+        let mut app = app_drawing(
+            fps,
+            (AssetPlugin::default(), bevy::animation::AnimationPlugin),
+        );
 
         // The clip swings the shoulder by 0.6 rad and the elbow by -0.9 rad each second.
         let swings = [0.6f32, -0.9];

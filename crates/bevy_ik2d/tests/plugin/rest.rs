@@ -7,12 +7,10 @@
 //! added above the root, the target despawned, a goal added or removed; and a chain on
 //! another chain's joint, moved by that chain.
 
+use crate::harness::{create_app, drawn_tip, status, world_point};
 use bevy::ecs::change_detection::Tick;
 use bevy::prelude::*;
 use bevy_ik2d::prelude::*;
-use common::{create_app, drawn_tip, status, world_point};
-
-mod common;
 
 /// A body (turned and moved), a three-joint arm under it, a ball under a holder entity as
 /// the target, another ball elsewhere, a pole entity for the elbow.

@@ -1,16 +1,15 @@
-//! The drawn-frame scenes the test (`tests/drawn.rs`) and the benchmark
-//! (`benches/drawn.rs`) share: a game moving things the way games do, with frames of its
+//! The drawn-frame scenes the test ([`crate::drawn`]) and the benchmarks (`benches/drawn.rs`,
+//! and the workspace's `benches/crowd.rs`) share: a game moving things the way games do, with frames of its
 //! own rate over the default 64 Hz fixed clock, through the prelude only. Lengths are
 //! pixels (world units).
-
-// The test and the benchmark each use part of it.
-#![allow(dead_code)]
 
 use std::time::{Duration, Instant};
 
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_ik2d::prelude::*;
+
+use super::{Arm, drawn_tip, world_point};
 
 pub const FRAME_RATES: [f64; 3] = [30.0, 60.0, 144.0];
 pub const WARM_UP_S: f64 = 0.5;
@@ -116,31 +115,14 @@ pub fn spawn_ball(world: &mut World, at: Vec2) -> Entity {
 }
 
 /// A three-joint arm under `parent` at `at`, links 100 and 80 and a hand of 50 (reach 230),
-/// pointing up at rest; returns its shoulder and its chain (the wrist).
+/// pointing up at rest, each joint within ±2.8 rad; returns its chain (the wrist).
 pub fn spawn_arm(world: &mut World, parent: Option<Entity>, at: Vec2, target: IkTarget) -> Entity {
-    let mut shoulder = world.spawn((
-        IkJoint::new().with_limits(-2.8, 2.8),
-        Transform::from_translation(at.extend(0.0)),
-    ));
-    if let Some(parent) = parent {
-        shoulder.insert(ChildOf(parent));
-    }
-    let shoulder = shoulder.id();
-    let elbow = world
-        .spawn((
-            IkJoint::new().with_limits(-2.8, 2.8),
-            Transform::from_xyz(0.0, 100.0, 0.0),
-            ChildOf(shoulder),
-        ))
-        .id();
-    world
-        .spawn((
-            IkJoint::new().with_limits(-2.8, 2.8),
-            Transform::from_xyz(0.0, 80.0, 0.0),
-            ChildOf(elbow),
-            IkChain::new(target).with_offset(Vec2::new(0.0, 50.0)),
-        ))
-        .id()
+    Arm::new(&[100.0, 80.0], 50.0)
+        .at(at)
+        .under(parent)
+        .limit(2.8)
+        .spawn(world, target)
+        .chain
 }
 
 pub fn app_for(case: Case, fps: f64) -> App {
@@ -251,27 +233,13 @@ pub struct Frame {
     pub angles: Vec<f32>,
 }
 
-/// `chain`'s end effector as the frame just drawn has it: its `GlobalTransform` applied to
-/// its offset.
-pub fn drawn_tip(app: &App, chain: Entity) -> Vec2 {
-    let offset = app.world().get::<IkChain>(chain).unwrap().offset;
-    let global = app.world().get::<GlobalTransform>(chain).unwrap();
-    global.transform_point(offset.extend(0.0)).truncate()
-}
-
-/// Where the frame just drawn has `entity`.
-pub fn drawn_point(app: &App, entity: Entity) -> Vec2 {
-    let global = app.world().get::<GlobalTransform>(entity).unwrap();
-    global.translation().truncate()
-}
-
 /// What the frame just drawn shows of the measured chain.
 pub fn measure(app: &App) -> Frame {
     let measured = app.world().resource::<Measured>();
     let chain = app.world().get::<IkChain>(measured.chain).unwrap();
     let tip = drawn_tip(app, measured.chain);
     let target = match (measured.target, chain.target) {
-        (Some(e), _) => drawn_point(app, e),
+        (Some(e), _) => world_point(app, e),
         (None, IkTarget::Point(p)) => p,
         _ => unreachable!("every case has a target"),
     };

@@ -8,6 +8,8 @@ use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_ik2d::prelude::*;
 
+use crate::harness::{Arm, Lcg};
+
 /// Chains in each crowd: 260 of each shape, more than a shard of lanes holds.
 const ARMS: usize = 780;
 
@@ -28,25 +30,8 @@ fn orbit(time: Res<Time>, mut targets: Query<(&Orbit, &mut Transform)>) {
     }
 }
 
-/// A small deterministic generator, so that both crowds are the same.
-struct Lcg(u64);
-
-impl Lcg {
-    fn next(&mut self) -> f32 {
-        self.0 = self
-            .0
-            .wrapping_mul(6_364_136_223_846_793_005)
-            .wrapping_add(1_442_695_040_888_963_407);
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-
-    fn range(&mut self, lo: f32, hi: f32) -> f32 {
-        lo + (hi - lo) * self.next()
-    }
-}
-
-/// An arm of `joints` joints at `at` (under `body`, if any), pointing up at rest, each
-/// joint limited to `±limit`; returns its chain (the last joint).
+/// An arm of `joints` joints at `at` (under `body`, if any), pointing up at rest, links of
+/// 60 and a hand of 40, each joint limited to `±limit`; returns its chain (the last joint).
 fn spawn_arm(
     world: &mut World,
     body: Option<Entity>,
@@ -55,28 +40,12 @@ fn spawn_arm(
     limit: f32,
     target: IkTarget,
 ) -> Entity {
-    let mut parent = body;
-    let mut last = Entity::PLACEHOLDER;
-    for i in 0..joints {
-        let place = if i == 0 {
-            at.extend(0.0)
-        } else {
-            Vec3::new(0.0, 60.0, 0.0)
-        };
-        let mut joint = world.spawn((
-            IkJoint::new().with_limits(-limit, limit),
-            Transform::from_translation(place),
-        ));
-        if let Some(parent) = parent {
-            joint.insert(ChildOf(parent));
-        }
-        last = joint.id();
-        parent = Some(last);
-    }
-    world
-        .entity_mut(last)
-        .insert(IkChain::new(target).with_offset(Vec2::new(0.0, 40.0)));
-    last
+    Arm::new(&vec![60.0; joints - 1], 40.0)
+        .at(at)
+        .under(body)
+        .limit(limit)
+        .spawn(world, target)
+        .chain
 }
 
 /// The end of an arm of `joints` joints at `at` (as [`spawn_arm`] makes it) turned to a

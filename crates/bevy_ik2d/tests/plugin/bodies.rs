@@ -8,13 +8,13 @@
 //! (hip ±1.4, knee −2.4 to 0; 45 and 45) from the pelvis at x = ∓12. Every measure is of the
 //! `GlobalTransform`s Bevy propagated, as a renderer draws them.
 
-mod common;
-
 use std::f32::consts::PI;
 
+use crate::harness::{
+    Lcg, create_app, drawn_tip, in_a_process_with_threads, status, threads_asked, tick, world_point,
+};
 use bevy::prelude::*;
 use bevy_ik2d::prelude::*;
-use common::create_app;
 
 const THRESHOLD: f32 = 0.01;
 
@@ -145,22 +145,17 @@ fn spawn_figure(world: &mut World, at: Vec2, scale: Vec3, order: [usize; 4]) -> 
 }
 
 fn drawn(app: &App, e: Entity) -> Vec2 {
-    common::world_point(app, e)
+    world_point(app, e)
 }
 
 fn set_target(app: &mut App, chain: Entity, target: Vec2) {
-    app.world_mut().get_mut::<IkChain>(chain).unwrap().target = IkTarget::Point(target);
+    crate::harness::set_target(app, chain, IkTarget::Point(target));
 }
 
 /// A pose of the figure within its limits, by hand: the world points of its hands and feet
 /// (the test's own forward kinematics, not the plugin's).
-fn random_ends(rng: &mut u64, at: Vec2) -> ([Vec2; 2], [Vec2; 2]) {
-    let mut next = |lo: f32, hi: f32| {
-        *rng = rng
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        lo + (hi - lo) * ((*rng >> 40) as f32 / (1u64 << 24) as f32)
-    };
+fn random_ends(rng: &mut Lcg, at: Vec2) -> ([Vec2; 2], [Vec2; 2]) {
+    let mut next = |lo: f32, hi: f32| rng.range(lo, hi);
     let slide = next(-60.0, 5.0);
     let pelvis = at + Vec2::new(0.0, 90.0 + slide);
     let s1 = next(-0.5, 0.5);
@@ -183,13 +178,6 @@ fn random_ends(rng: &mut u64, at: Vec2) -> ([Vec2; 2], [Vec2; 2]) {
     (hands, feet)
 }
 
-/// Runs `frames` updates.
-fn run(app: &mut App, frames: usize) {
-    for _ in 0..frames {
-        app.update();
-    }
-}
-
 #[test]
 fn attainable_goal_sets_are_met_by_both_hands_and_both_feet() {
     let mut app = create_app();
@@ -199,7 +187,7 @@ fn attainable_goal_sets_are_met_by_both_hands_and_both_feet() {
         Vec3::ONE,
         [0, 1, 2, 3],
     );
-    let mut rng = 7;
+    let mut rng = Lcg(7);
     let mut met = 0;
     let sets = 40;
     for set in 0..sets {
@@ -220,7 +208,7 @@ fn attainable_goal_sets_are_met_by_both_hands_and_both_feet() {
                 .hands
                 .iter()
                 .chain(&figure.feet)
-                .all(|&c| common::status(&app, c).state == IkState::Reached);
+                .all(|&c| status(&app, c).state == IkState::Reached);
             if all {
                 break;
             }
@@ -254,9 +242,9 @@ fn planted_feet_never_move_for_a_hand_that_cannot_reach() {
     }
     set_target(&mut app, figure.hands[0], Vec2::new(-40.0, 100.0));
     set_target(&mut app, figure.hands[1], Vec2::new(40.0, 100.0));
-    run(&mut app, 120);
+    tick(&mut app, 120);
     for &foot in &figure.feet {
-        assert_eq!(common::status(&app, foot).state, IkState::Reached);
+        assert_eq!(status(&app, foot).state, IkState::Reached);
     }
     // Now the right hand far beyond what the planted feet allow.
     let mut violations = 0;
@@ -275,7 +263,7 @@ fn planted_feet_never_move_for_a_hand_that_cannot_reach() {
         }
     }
     assert_eq!(violations, 0, "frames with a foot off its plant");
-    let right = common::status(&app, figure.hands[1]);
+    let right = status(&app, figure.hands[1]);
     assert!(
         matches!(right.state, IkState::BestEffort { .. }),
         "{right:?}"
@@ -286,7 +274,7 @@ fn planted_feet_never_move_for_a_hand_that_cannot_reach() {
         right.held_by
     );
     // The left hand, at its own level, still reaches what it can.
-    assert!(common::status(&app, figure.hands[0]).held_by.is_none());
+    assert!(status(&app, figure.hands[0]).held_by.is_none());
 }
 
 #[test]
@@ -298,9 +286,9 @@ fn goals_of_one_level_that_conflict_share_the_miss_and_name_no_holder() {
     }
     set_target(&mut app, figure.hands[0], Vec2::new(-400.0, 150.0));
     set_target(&mut app, figure.hands[1], Vec2::new(400.0, 150.0));
-    run(&mut app, 200);
+    tick(&mut app, 200);
     for &hand in &figure.hands {
-        let status = common::status(&app, hand);
+        let status = status(&app, hand);
         assert!(
             matches!(status.state, IkState::BestEffort { .. }),
             "{:?}",
@@ -315,7 +303,7 @@ fn goals_of_one_level_that_conflict_share_the_miss_and_name_no_holder() {
 fn every_shared_joint_keeps_its_limits_in_every_frame() {
     let mut app = create_app();
     let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
-    let mut rng = 99;
+    let mut rng = Lcg(99);
     for _ in 0..10 {
         let (hands, _) = random_ends(&mut rng, Vec2::ZERO);
         // Targets pushed beyond reach, so that the joints press on their limits.
@@ -360,11 +348,8 @@ fn the_hips_lower_to_help_a_hand_to_the_ground_and_the_feet_stay() {
         IkChain::to_point(Vec2::new(25.0, 50.0)),
         IkPriority::level(1),
     ));
-    run(&mut app, 200);
-    assert_eq!(
-        common::status(&app, figure.hands[1]).state,
-        IkState::Reached
-    );
+    tick(&mut app, 200);
+    assert_eq!(status(&app, figure.hands[1]).state, IkState::Reached);
     let slid = app.world().get::<IkSlider>(figure.pelvis).unwrap().position;
     assert!(slid < -5.0, "the pelvis slid {slid}");
     for (&foot, p) in figure.feet.iter().zip(planted) {
@@ -384,14 +369,14 @@ fn a_mirrored_body_reaches_the_mirrored_goals() {
         for (&foot, x) in figure.feet.iter().zip([-15.0, 15.0]) {
             set_target(app, foot, Vec2::new(x * sign, 5.0));
         }
-        run(app, 150);
+        tick(app, 150);
         let mut angles = Vec::new();
         for &j in &figure.joints {
             angles.push(app.world().get::<IkJoint>(j).map_or(0.0, |j| j.angle));
         }
         for (&hand, p) in figure.hands.iter().zip(targets) {
             let d = drawn(app, hand).distance(Vec2::new(p.x * sign, p.y));
-            let status = common::status(app, hand);
+            let status = status(app, hand);
             assert!(d <= THRESHOLD + 1e-3, "mirror {sign}: {d} away, {status:?}");
         }
         angles
@@ -415,13 +400,16 @@ fn a_mirrored_body_reaches_the_mirrored_goals() {
     );
 }
 
+/// Bevy's task pools are made once a process, by the first app that asks: the thread count
+/// is set in a process of its own ([`in_a_process_with_threads`]), which prints its bits.
 #[test]
 fn the_same_angles_bit_for_bit_whatever_the_spawn_order_and_threads() {
-    let solve = |order: [usize; 4], threads: usize| {
+    const NAME: &str = "bodies::the_same_angles_bit_for_bit_whatever_the_spawn_order_and_threads";
+    let solve = |order: [usize; 4]| {
         let mut app = App::new();
         app.add_plugins((
             MinimalPlugins.set(TaskPoolPlugin {
-                task_pool_options: TaskPoolOptions::with_num_threads(threads),
+                task_pool_options: TaskPoolOptions::with_num_threads(threads_asked().unwrap_or(1)),
             }),
             TransformPlugin,
             IkPlugin::default(),
@@ -436,7 +424,7 @@ fn the_same_angles_bit_for_bit_whatever_the_spawn_order_and_threads() {
         set_target(&mut app, rh, Vec2::new(50.0, 120.0));
         set_target(&mut app, lf, Vec2::new(-18.0, 4.0));
         set_target(&mut app, rf, Vec2::new(22.0, 0.0));
-        run(&mut app, 60);
+        tick(&mut app, 60);
         // Named by role, not by spawn order: pelvis, spine, then each limb's joints.
         let mut bits = vec![
             app.world()
@@ -462,9 +450,20 @@ fn the_same_angles_bit_for_bit_whatever_the_spawn_order_and_threads() {
         let _ = figure.wrists;
         bits
     };
-    let reference = solve([0, 1, 2, 3], 1);
-    assert_eq!(solve([3, 1, 0, 2], 1), reference);
-    assert_eq!(solve([1, 0, 3, 2], 4), reference);
+    let orders = [[0, 1, 2, 3], [3, 1, 0, 2], [1, 0, 3, 2]];
+    let bits: Vec<Vec<u32>> = orders.iter().map(|&order| solve(order)).collect();
+    if threads_asked().is_some() {
+        // The child: its bits for the parent to compare.
+        println!("bits {bits:?}");
+        return;
+    }
+    for (order, b) in orders.iter().zip(&bits) {
+        assert_eq!(b, &bits[0], "spawn order {order:?}");
+    }
+    let in_one = in_a_process_with_threads(NAME, 1);
+    let in_four = in_a_process_with_threads(NAME, 4);
+    assert_eq!(in_one, format!("{bits:?}"), "one thread");
+    assert_eq!(in_four, in_one, "four threads");
 }
 
 #[test]
@@ -498,11 +497,11 @@ fn an_off_hand_holds_a_sword_the_main_hand_carries() {
         );
         app.update();
     }
-    let main = common::status(&app, figure.hands[1]);
+    let main = status(&app, figure.hands[1]);
     assert_eq!(main.state, IkState::Reached, "{main:?}");
-    let off = common::status(&app, figure.hands[0]);
+    let off = status(&app, figure.hands[0]);
     assert_eq!(off.state, IkState::Reached, "{off:?}");
-    let d = common::drawn_tip(&app, figure.hands[0]).distance(drawn(&app, grip));
+    let d = drawn_tip(&app, figure.hands[0]).distance(drawn(&app, grip));
     assert!(
         d <= THRESHOLD + 1e-3,
         "the off hand is drawn {d} from the grip"
@@ -518,15 +517,12 @@ fn a_bad_target_on_one_chain_is_its_own_invalid_and_the_others_go_on() {
     }
     set_target(&mut app, figure.hands[0], Vec2::new(f32::NAN, 3.0));
     set_target(&mut app, figure.hands[1], Vec2::new(40.0, 100.0));
-    run(&mut app, 100);
+    tick(&mut app, 100);
     assert!(matches!(
-        common::status(&app, figure.hands[0]).state,
+        status(&app, figure.hands[0]).state,
         IkState::Invalid(IkInvalid::TargetNotFinite { .. })
     ));
-    assert_eq!(
-        common::status(&app, figure.hands[1]).state,
-        IkState::Reached
-    );
+    assert_eq!(status(&app, figure.hands[1]).state, IkState::Reached);
     // A target entity despawned: gone, the other still on its own.
     let ball = app
         .world_mut()
@@ -536,21 +532,15 @@ fn a_bad_target_on_one_chain_is_its_own_invalid_and_the_others_go_on() {
         .get_mut::<IkChain>(figure.hands[0])
         .unwrap()
         .target = IkTarget::Entity(ball);
-    run(&mut app, 200);
-    assert_eq!(
-        common::status(&app, figure.hands[0]).state,
-        IkState::Reached
-    );
+    tick(&mut app, 200);
+    assert_eq!(status(&app, figure.hands[0]).state, IkState::Reached);
     app.world_mut().despawn(ball);
-    run(&mut app, 5);
+    tick(&mut app, 5);
     assert_eq!(
-        common::status(&app, figure.hands[0]).state,
+        status(&app, figure.hands[0]).state,
         IkState::Invalid(IkInvalid::TargetGone)
     );
-    assert_eq!(
-        common::status(&app, figure.hands[1]).state,
-        IkState::Reached
-    );
+    assert_eq!(status(&app, figure.hands[1]).state, IkState::Reached);
 }
 
 #[test]
@@ -558,7 +548,7 @@ fn a_chain_moved_out_of_the_body_is_a_chain_of_its_own_again() {
     let mut app = create_app();
     let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
     set_target(&mut app, figure.hands[0], Vec2::new(-30.0, 90.0));
-    run(&mut app, 60);
+    tick(&mut app, 60);
     assert!(app.world().get::<IkBodyChain>(figure.hands[0]).is_some());
     // The whole left arm reparented to a stand of its own, outside the body.
     let stand = app
@@ -574,14 +564,14 @@ fn a_chain_moved_out_of_the_body_is_a_chain_of_its_own_again() {
     };
     app.world_mut().entity_mut(shoulder).insert(ChildOf(stand));
     set_target(&mut app, figure.hands[0], Vec2::new(320.0, 40.0));
-    run(&mut app, 120);
+    tick(&mut app, 120);
     assert!(app.world().get::<IkBodyChain>(figure.hands[0]).is_none());
-    let status = common::status(&app, figure.hands[0]);
+    let status = status(&app, figure.hands[0]);
     assert_eq!(status.state, IkState::Reached, "{status:?}");
     assert_eq!(status.joints, 3);
     // Removing the body lets its chains go their own ways too.
     app.world_mut().entity_mut(figure.root).remove::<IkBody>();
-    run(&mut app, 5);
+    tick(&mut app, 5);
     assert!(app.world().get::<IkBodyChain>(figure.hands[1]).is_none());
 }
 
@@ -611,9 +601,7 @@ fn drawn_hands_are_on_their_moving_targets_at_30_60_and_144_fps() {
             }
             let d = drawn(&app, figure.hands[1]).distance(target(t));
             worst = worst.max(d);
-            if common::status(&app, figure.hands[1]).state == IkState::Reached
-                && d > THRESHOLD + 1e-3
-            {
+            if status(&app, figure.hands[1]).state == IkState::Reached && d > THRESHOLD + 1e-3 {
                 off_but_reached += 1;
             }
         }
@@ -634,7 +622,7 @@ fn a_goal_on_the_sliding_pelvis_crouches_the_body_with_its_feet_planted() {
         set_target(&mut app, foot, p);
     }
     set_target(&mut app, figure.hands[1], Vec2::new(40.0, 110.0));
-    run(&mut app, 60);
+    tick(&mut app, 60);
     app.world_mut().entity_mut(figure.pelvis).insert((
         IkChain::to_point(Vec2::new(0.0, 50.0)).with_max_joints(1),
         IkPriority::level(1),
@@ -649,7 +637,7 @@ fn a_goal_on_the_sliding_pelvis_crouches_the_body_with_its_feet_planted() {
             );
         }
     }
-    let hips = common::status(&app, figure.pelvis);
+    let hips = status(&app, figure.pelvis);
     assert_eq!(hips.state, IkState::Reached, "{hips:?}");
     assert!((drawn(&app, figure.pelvis).y - 50.0).abs() <= THRESHOLD + 1e-3);
 }
@@ -669,10 +657,10 @@ fn a_limbs_bend_side_holds_inside_a_body() {
     set_target(&mut app, figure.feet[1], Vec2::new(30.0, 20.0));
     for (bend, sign) in [(IkBend::CounterClockwise, 1.0), (IkBend::Clockwise, -1.0)] {
         app.world_mut().entity_mut(figure.feet[1]).insert(bend);
-        run(&mut app, 120);
+        tick(&mut app, 120);
         let angle = app.world().get::<IkJoint>(knee).unwrap().angle;
         assert!(angle * sign > 0.05, "{bend:?}: the knee at {angle}");
-        let status = common::status(&app, figure.feet[1]);
+        let status = status(&app, figure.feet[1]);
         assert_eq!(status.state, IkState::Reached, "{bend:?}: {status:?}");
     }
 }
@@ -694,15 +682,15 @@ fn a_soft_reach_eases_a_hand_in_short_of_full_stretch_inside_a_body() {
                 ..IkSettings::default()
             }),
     );
-    run(&mut app, 120);
+    tick(&mut app, 120);
     let stretched = drawn(&app, hand).distance(Vec2::new(0.0, 150.0));
     assert!((stretched - 68.0).abs() < 0.01, "without: {stretched}");
     // Softness 20: a target at full stretch is reached a quarter of the softness short.
     app.world_mut().entity_mut(hand).insert(IkSoftReach(20.0));
-    run(&mut app, 120);
+    tick(&mut app, 120);
     let eased = drawn(&app, hand).distance(Vec2::new(0.0, 150.0));
     assert!((eased - 63.0).abs() < 0.05, "with: {eased}");
-    assert_eq!(common::status(&app, hand).state, IkState::Reached);
+    assert_eq!(status(&app, hand).state, IkState::Reached);
 }
 
 /// The side of the line `from` → `to` that `p` lies on: + to the left, − to the right.
@@ -762,7 +750,7 @@ fn a_pole_chooses_the_knees_side_inside_a_body_and_it_crosses_over_at_speed() {
             side(h, f, pole_at),
             "pole at {pole_at}: the knee at {k} (hip {h}, foot {f})"
         );
-        let status = common::status(&app, foot);
+        let status = status(&app, foot);
         assert_eq!(
             status.state,
             IkState::Reached,
@@ -821,14 +809,14 @@ fn an_ik_weight_blends_a_body_over_its_animated_pose_without_new_runs() {
         frame: 0,
     })
     .add_systems(Update, animate);
-    run(&mut app, 120);
+    tick(&mut app, 120);
     // Weight 1 (no component): the IK alone, the animation overridden.
     assert!(drawn(&app, hand).distance(target) <= THRESHOLD + 1e-3);
-    assert_eq!(common::status(&app, hand).state, IkState::Reached);
-    let runs = common::status(&app, hand).runs;
+    assert_eq!(status(&app, hand).state, IkState::Reached);
+    let runs = status(&app, hand).runs;
     for weight in [0.0, 0.5, 1.0] {
         app.world_mut().entity_mut(hand).insert(IkWeight(weight));
-        run(&mut app, 60);
+        tick(&mut app, 60);
         for frame in 0..30 {
             app.update();
             let ik = app.world().get::<IkJoint>(shoulder).unwrap().angle;
@@ -845,8 +833,8 @@ fn an_ik_weight_blends_a_body_over_its_animated_pose_without_new_runs() {
         }
     }
     // The animated rotation is a pose blended over, never a new rest: the run went on.
-    assert_eq!(common::status(&app, hand).runs, runs);
-    assert_eq!(common::status(&app, hand).state, IkState::Reached);
+    assert_eq!(status(&app, hand).runs, runs);
+    assert_eq!(status(&app, hand).state, IkState::Reached);
 }
 
 #[test]
@@ -857,24 +845,24 @@ fn a_paused_body_holds_still_and_steps_when_asked() {
     set_target(&mut app, figure.feet[1], Vec2::new(14.0, 0.0));
     set_target(&mut app, figure.hands[0], Vec2::new(-40.0, 150.0));
     set_target(&mut app, figure.hands[1], Vec2::new(40.0, 150.0));
-    run(&mut app, 120);
+    tick(&mut app, 120);
     let hand = figure.hands[1];
-    assert_eq!(common::status(&app, hand).state, IkState::Reached);
+    assert_eq!(status(&app, hand).state, IkState::Reached);
     app.world_mut().resource_mut::<IkControl>().paused = true;
     let target = Vec2::new(60.0, 120.0);
     set_target(&mut app, hand, target);
     let held = drawn(&app, hand);
-    run(&mut app, 30);
+    tick(&mut app, 30);
     assert_eq!(drawn(&app, hand), held, "paused, yet the hand moved");
-    assert_eq!(common::status(&app, hand).iterations, 0);
-    assert_eq!(common::status(&app, hand).state, IkState::Moving);
+    assert_eq!(status(&app, hand).iterations, 0);
+    assert_eq!(status(&app, hand).state, IkState::Moving);
     // One step: one iteration, spent at the next tick.
     app.world_mut().resource_mut::<IkControl>().steps = 1;
-    run(&mut app, 30);
-    assert_eq!(common::status(&app, hand).iterations, 1);
+    tick(&mut app, 30);
+    assert_eq!(status(&app, hand).iterations, 1);
     assert_eq!(app.world().resource::<IkControl>().steps, 0);
     app.world_mut().resource_mut::<IkControl>().paused = false;
-    run(&mut app, 120);
+    tick(&mut app, 120);
     assert!(drawn(&app, hand).distance(target) <= THRESHOLD + 1e-3);
-    assert_eq!(common::status(&app, hand).state, IkState::Reached);
+    assert_eq!(status(&app, hand).state, IkState::Reached);
 }

@@ -3,14 +3,15 @@
 //! does not hold it back has its end effector (from its `GlobalTransform`, after Bevy's
 //! propagation) on its target as the target stands in that frame, and a `Reached` status
 //! is true of that frame. No joint turns faster than its speed limit in the frame's own
-//! time. Through the prelude only; the scenes are `tests/common/frames.rs`'s.
-
-#[path = "common/frames.rs"]
-mod frames;
+//! time. Through the prelude only; the scenes are [`crate::harness::frames`]'s.
 
 use bevy::prelude::*;
 use bevy_ik2d::prelude::*;
-use frames::{Case, FRAME_RATES, MEASURED_S, THRESHOLD, WARM_UP_S, app_for, measure};
+
+use crate::harness::frames::{
+    self, Case, FRAME_RATES, MEASURED_S, THRESHOLD, WARM_UP_S, app_for, measure,
+};
+use crate::harness::{drawn_tip, world_point};
 
 /// f32 rounding over a few hundred pixels of hierarchy, beyond the chain's threshold.
 const ROUNDING: f32 = 1e-3;
@@ -233,10 +234,7 @@ fn chains_that_hold_each_others_targets_are_shown_in_the_hierarchys_order() {
         for frame in 0..(2.0 * fps) as usize {
             app.update();
             for (chain, target) in [(main, ball), (off, grip), (third, ring)] {
-                let (tip, at) = (
-                    frames::drawn_tip(&app, chain),
-                    frames::drawn_point(&app, target),
-                );
+                let (tip, at) = (drawn_tip(&app, chain), world_point(&app, target));
                 let status = app.world().get::<IkStatus>(chain).unwrap();
                 assert!(
                     status.speed_limited || tip.distance(at) <= THRESHOLD + ROUNDING,

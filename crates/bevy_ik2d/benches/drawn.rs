@@ -1,4 +1,4 @@
-//! `cargo bench --bench drawn`: how far the drawn end effector is from its target, frame by
+//! `cargo bench -p bevy_ik2d --bench drawn`: how far the drawn end effector is from its target, frame by
 //! frame, as a game moves things.
 //!
 //! Each case is `MinimalPlugins` + `TransformPlugin` + `IkPlugin` through the prelude, with
@@ -27,10 +27,12 @@
 
 use bevy::prelude::*;
 
-#[path = "../tests/common/frames.rs"]
-mod frames;
+#[path = "../tests/plugin/harness/mod.rs"]
+mod harness;
 
-use frames::{Case, FRAME_RATES, MEASURED_S, THRESHOLD, WARM_UP_S, app_for, measure};
+use harness::frames::{
+    self, Case, FRAME_RATES, MEASURED_S, THRESHOLD, WARM_UP_S, app_for, measure,
+};
 
 fn main() {
     println!(
