@@ -9,7 +9,7 @@
 //! - **searching**: every chain on a new target from the rest pose at the report's 1/100
 //!   step, eight iterations a tick (so that every chain is still searching).
 //!
-//! Every case runs with the plugin's SIMD lanes on (`IkControl::lanes`); tracking runs
+//! Every case runs with the plugin's SIMD lanes on (`IkLanes::enabled`); tracking runs
 //! again in the same world with them off (`tracking*`, the default), side by side.
 //!
 //! Beside each, the **bare loop**: the same runs and the same following of the shown pose
@@ -201,7 +201,7 @@ fn world(file: &ArmFile, crowd: Crowd, ik: bool) -> App {
     if ik {
         app.add_plugins(IkPlugin::default());
         // `ARM_IK_CROWD_LANES=off`: the whole world without lanes, its bytes too.
-        app.world_mut().resource_mut::<IkControl>().lanes = lanes_wanted(true);
+        app.world_mut().resource_mut::<IkLanes>().enabled = lanes_wanted(true);
     }
     app.init_resource::<Stamps>();
     let before_prepare = (move_balls, stamp::<0>).chain();
@@ -549,7 +549,7 @@ fn main() {
         "  (IK ms: the plugin's systems, Prepare + Solve + Writeback (a tick's) + Frame and Display (the frame's), whose medians follow each row;"
     );
     println!(
-        "   IkControl::lanes on ({}); tracking*: the same world again with it off, every chain solved on its own; bare ms: the same runs without the ECS, in lanes where the row's are)",
+        "   IkLanes::enabled on ({}); tracking*: the same world again with it off, every chain solved on its own; bare ms: the same runs without the ECS, in lanes where the row's are)",
         solver::lanes::Lanes::instructions().0
     );
     // A first world, dropped: what the first one leaves allocated for good (thread pools,
@@ -626,9 +626,9 @@ fn main() {
             }
             if case == Case::Tracking && lanes_wanted(false) {
                 // The same world on, every chain on its own.
-                app.world_mut().resource_mut::<IkControl>().lanes = false;
+                app.world_mut().resource_mut::<IkLanes>().enabled = false;
                 let m = measure(&mut app, case, ticks);
-                app.world_mut().resource_mut::<IkControl>().lanes = lanes_wanted(true);
+                app.world_mut().resource_mut::<IkLanes>().enabled = lanes_wanted(true);
                 row("tracking*", n, &m, bare(), bytes, bare_update);
             }
         }

@@ -150,7 +150,7 @@ pub const INSPECTOR: [(&str, &str); 8] = [
     ),
     (
         "Solver",
-        "method, damping, step fraction, threshold, iteration cap, stall window, restarts, iterations per tick, limits, smoothing; Reset pose, Report's method, Defaults",
+        "method, damping, step fraction, threshold, iteration cap, stall window, restarts, iterations per tick, limits, interpolation; Reset pose, Report's method, Defaults",
     ),
     (
         "show",

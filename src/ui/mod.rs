@@ -308,7 +308,7 @@ fn inspector_panel(
                         goals.apply(before, &mut arm.commands.entity(entity));
                     }
                     ui.separator();
-                    wants_reset |= solver_section(ui, edited, &mut arm.display.smoothing);
+                    wants_reset |= solver_section(ui, edited, &mut arm.display.interpolate);
                 }
                 ui.separator();
                 let FilePanel { field, notice, source, load, save } = &mut files;

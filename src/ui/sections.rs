@@ -140,13 +140,13 @@ pub(super) fn status_section(
         ui.label("best distance");
         ui.label(format!("{:.5}", status.best_distance));
         ui.end_row();
-        if solver.aim().is_some() {
+        if let Some(angle_error) = status.angle_error {
             ui.label("angle error");
             let given_up = match status.state.given_up() {
                 Some(goal) => format!(" (gave up the {})", format!("{goal:?}").to_lowercase()),
                 None => String::new(),
             };
-            ui.label(format!("{:.2}°{given_up}", status.angle_error.to_degrees()));
+            ui.label(format!("{:.2}°{given_up}", angle_error.to_degrees()));
             ui.end_row();
         }
         ui.label("damping in use");
@@ -248,13 +248,13 @@ pub(super) fn joints_section(
         });
 }
 
-/// The main chain's solver settings and iterations per tick, and the display's smoothing;
+/// The main chain's solver settings and iterations per tick, and the display's interpolation;
 /// a changed setting starts a new run (the plugin sees it). Returns whether to reset the
 /// pose.
 pub(super) fn solver_section(
     ui: &mut egui::Ui,
     chain: &mut Mut<IkChain>,
-    smoothing: &mut bool,
+    interpolate: &mut bool,
 ) -> bool {
     let mut reset = false;
     // Edited on a copy and written back only when changed, so that an untouched panel
@@ -315,7 +315,7 @@ pub(super) fn solver_section(
         ui.end_row();
     });
     ui.checkbox(&mut settings.constraints, "joint limits (constraints)");
-    ui.checkbox(smoothing, "smooth display between ticks");
+    ui.checkbox(interpolate, "interpolate between ticks");
     ui.horizontal(|ui| {
         if ui
             .button("Reset pose")

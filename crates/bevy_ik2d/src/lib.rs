@@ -20,12 +20,12 @@ pub mod plugin;
 #[cfg(feature = "bevy")]
 pub mod prelude {
     pub use crate::plugin::{
-        IkAim, IkAimDirection, IkBend, IkBody, IkBodyChain, IkBodyChains, IkBodySolver, IkChain,
-        IkChainJoints, IkChainSolver, IkControl, IkDisplay, IkEndReason, IkGoal, IkInvalid,
-        IkJoint, IkJointOf, IkPlugin, IkPosture, IkPriority, IkRunEnded, IkSettings, IkSlider,
-        IkSoftReach, IkSpeedLimit, IkState, IkStatus, IkSystems, IkTarget, IkWeight,
+        IkAim, IkAimDirection, IkBend, IkBody, IkBodyChains, IkBodySolver, IkChain, IkChainJoints,
+        IkChainOf, IkChainSolver, IkControl, IkDisplay, IkGoal, IkInvalid, IkJoint, IkJointOf,
+        IkLanes, IkPlugin, IkPosture, IkPriority, IkRunEnded, IkSettings, IkSlider, IkSoftReach,
+        IkSpeedLimit, IkState, IkStatus, IkSystems, IkTarget, IkWeight,
     };
     #[cfg(feature = "gizmos")]
     pub use crate::plugin::{IkGizmos, IkGizmosPlugin};
-    pub use crate::solver::Method;
+    pub use crate::solver::{EndReason, Method};
 }

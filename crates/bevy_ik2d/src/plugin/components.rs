@@ -7,10 +7,7 @@ use bevy::prelude::*;
 
 use super::goals::IkSpeedLimit;
 use super::settings::IkSettings;
-use crate::solver::{self, RunStatus};
-
-/// Why a run ended short of its target: the solver's [`EndReason`](crate::solver::EndReason).
-pub use crate::solver::EndReason as IkEndReason;
+use crate::solver::{self, EndReason, RunStatus};
 
 /// A revolute joint at this entity's origin, turning it about its parent's z axis.
 ///
@@ -204,8 +201,8 @@ pub struct IkChain {
     /// chain of two joints).
     pub settings: IkSettings,
     /// Solver iterations this chain may run per tick of the plugin's schedule, ≥ 1 (0 is
-    /// taken as 1); a run that needs more goes on over later ticks. Default
-    /// [`IkChain::DEFAULT_ITERATIONS_PER_TICK`].
+    /// refused with a warning, the chain keeping its budget); a run that needs more goes on
+    /// over later ticks. Default: [`IkChain::DEFAULT_ITERATIONS_PER_TICK`], 64.
     pub iterations_per_tick: u32,
 }
 
@@ -247,12 +244,23 @@ impl IkChain {
         Self { offset, ..self }
     }
 
-    /// This chain with at most `joints` joints; 0 is every joint up to the root, as
-    /// `max_joints: None` says.
+    /// This chain with at most `joints` joints, ≥ 1. Every joint up to the root is
+    /// `max_joints: None`, the default; 0 is refused with a warning, the chain keeping the
+    /// joints it had.
     pub fn with_max_joints(self, joints: u32) -> Self {
-        Self {
-            max_joints: NonZeroU32::new(joints),
-            ..self
+        match NonZeroU32::new(joints) {
+            Some(joints) => Self {
+                max_joints: Some(joints),
+                ..self
+            },
+            None => {
+                warn!(
+                    "IkChain::with_max_joints(0): a chain has at least one joint (every joint \
+                     up to the root is `max_joints: None`); keeping {:?}",
+                    self.max_joints
+                );
+                self
+            }
         }
     }
 
@@ -265,7 +273,8 @@ impl IkChain {
         }
     }
 
-    /// This chain with another iteration budget per tick (at least 1 is used).
+    /// This chain with another iteration budget per tick, ≥ 1 (0 is refused where the chain
+    /// is read, with a warning).
     pub fn with_iterations_per_tick(self, iterations: u32) -> Self {
         Self {
             iterations_per_tick: iterations,
@@ -301,7 +310,7 @@ pub enum IkState {
     /// The run ended short of the target, holding the best pose it found.
     BestEffort {
         /// Why the run ended short.
-        reason: IkEndReason,
+        reason: EndReason,
         /// The goal its best pose missed: the position, or (the position met) the aim.
         given_up: IkGoal,
     },
@@ -445,8 +454,8 @@ pub struct IkStatus {
     /// Smallest distance the current run has seen, world units.
     pub best_distance: f32,
     /// With an [`IkAim`](super::IkAim): the angle between the last link, in the pose the latest frame
-    /// shows, and the aim, radians (0 without one).
-    pub angle_error: f32,
+    /// shows, and the aim, radians, ≥ 0; `None` without an aim.
+    pub angle_error: Option<f32>,
     /// The speed limit held the chain back in the latest frame: the solver's pose is further
     /// on than the one shown, which follows it at the [`IkSpeedLimit`](super::IkSpeedLimit). The run counts as
     /// ended (reached or best effort) only once the shown pose has caught up; `distance` is
@@ -486,8 +495,8 @@ pub struct IkRunEnded {
     pub iterations: u32,
     /// Final distance to the target, world units.
     pub distance: f32,
-    /// Final angle between the last link and the aim, radians (0 without one).
-    pub angle_error: f32,
+    /// Final angle between the last link and the aim, radians; `None` without an aim.
+    pub angle_error: Option<f32>,
 }
 
 impl IkRunEnded {

@@ -5,7 +5,7 @@
 //! the pose the frame draws.
 //!
 //! Ticks solve; frames show. A paced run (a step fraction below 1, the report's animation)
-//! iterates only at ticks; with [`IkDisplay::smoothing`] its shown pose heads for the pose
+//! iterates only at ticks; with [`IkDisplay::interpolate`] its shown pose heads for the pose
 //! between the last two ticks' by the fixed clock's overstep, so that it does not step at
 //! a low tick rate.
 
@@ -59,7 +59,7 @@ pub(super) fn show_chains(
     }
     let dt = time.delta_secs_f64();
     let blend = match fixed {
-        Some(fixed) if display.smoothing => fixed.overstep_fraction_f64(),
+        Some(fixed) if display.interpolate => fixed.overstep_fraction_f64(),
         _ => 1.0,
     };
     let allowance = if control.paused { 0 } else { u32::MAX };
@@ -112,7 +112,7 @@ pub(super) fn show_chains(
         // A warm final solve towards the goals as they stand: a full-step run goes on from
         // where the tick left it (a paced run keeps the ticks' pace).
         if due && !solver.phase.resting() && solver.settings.step_fraction >= 1.0 {
-            iterate_chain(&chain, &mut solver, allowance);
+            iterate_chain(&mut solver, allowance);
         }
         if !solver.phase.resting() {
             let goals = solver.goals;

@@ -9,9 +9,9 @@ use bevy::prelude::*;
 
 use super::components::{IkChain, IkStatus};
 use super::goals::{ChainGoals, ChainGoalsItem};
-use super::lanes::{IkLanes, LanedChain};
+use super::lanes::{LaneShards, LanedChain};
 use super::read::{JointReader, iterate_chain, read_due, read_if_due};
-use super::resources::IkControl;
+use super::resources::{IkControl, IkLanes};
 use super::sleep::IkWake;
 use super::state::{IkChainSolver, IkWritten, for_each_chain};
 use crate::solver;
@@ -30,9 +30,10 @@ type SolvedChain = (
 /// [`IkControl`] allows while paused).
 pub(super) fn solve_chains(
     mut control: ResMut<IkControl>,
+    switch: Res<IkLanes>,
     mut written: ResMut<IkWritten>,
     found: Res<IkWake>,
-    mut lanes: ResMut<IkLanes>,
+    mut lanes: ResMut<LaneShards>,
     reader: JointReader,
     // The chains, and what the lanes' passes read of them.
     mut chains: ParamSet<(Query<SolvedChain>, Query<LanedChain>)>,
@@ -49,7 +50,7 @@ pub(super) fn solve_chains(
     // Set (once, so that the threads do not fight over it) when a chain is awake.
     let awake = AtomicBool::new(false);
     let wake = found.wake;
-    let in_lanes = control.lanes;
+    let in_lanes = switch.enabled;
     let laned = &*lanes;
     let step = |(entity, chain, goals, mut solver, mut status): (
         Entity,
@@ -77,8 +78,8 @@ pub(super) fn solve_chains(
                 awake.store(true, Ordering::Relaxed);
             }
             keep_before(&mut solver);
-            if !laned.note(entity, &chain, &mut solver, allowance) {
-                iterate_chain(&chain, &mut solver, allowance);
+            if !laned.note(entity, &mut solver, allowance) {
+                iterate_chain(&mut solver, allowance);
             }
         }
         status.set_if_neq(next);
@@ -87,10 +88,10 @@ pub(super) fn solve_chains(
     lanes.run(allowance, &mut chains.p1());
     if lanes.ran() {
         let laned = &*lanes;
-        for_each_chain(&mut chains.p1(), |(chain, mut solver)| {
+        for_each_chain(&mut chains.p1(), |(_, mut solver)| {
             // Looked at without a change for the chains that are not in lanes.
             if solver.bypass_change_detection().lanes_ran() {
-                laned.take(chain, &mut solver, allowance);
+                laned.take(&mut solver, allowance);
             }
         });
     }

@@ -2,7 +2,7 @@
 //! ([`solver::lanes`]) run there, chains of one shape side by side in SIMD lanes, instead
 //! of one chain at a time.
 //!
-//! With [`IkControl::lanes`](super::IkControl::lanes) on, a chain goes in lanes when its
+//! With [`IkLanes::enabled`](super::IkLanes::enabled) on, a chain goes in lanes when its
 //! run starts at a tick with `limit-aware` at full steps,
 //! its limits on, three to [`MAX_LANE_JOINTS`] joints and no bend, aim or posture; every
 //! other run (and every run the frame starts, which solves one chain warm) is the chain's
@@ -11,11 +11,11 @@
 //!
 //! The solve stage goes over the chains three times:
 //! 1. in parallel, each chain read as before; a run started in lanes is noted with its
-//!    slot, start pose and target ([`IkLanes::note`]);
+//!    slot, start pose and target ([`LaneShards::note`]);
 //! 2. the noted runs start in their slots (a chain without one gets one first) and every
-//!    shard with a chain due iterates, shards in parallel ([`IkLanes::run`]);
+//!    shard with a chain due iterates, shards in parallel ([`LaneShards::run`]);
 //! 3. in parallel, each chain whose lane ran takes its pose, status and figures
-//!    ([`IkLanes::take`]). A lane whose first attempt ends short where the run would
+//!    ([`LaneShards::take`]). A lane whose first attempt ends short where the run would
 //!    restart from other poses hands its chain over to a single-chain run, which takes
 //!    it on from there as it would have gone on alone.
 
@@ -87,7 +87,7 @@ pub(super) type LanedChain = (&'static IkChain, &'static mut IkChainSolver);
 
 /// Every group of chains in lanes, and what each tick hands to them.
 #[derive(Resource, Default)]
-pub(super) struct IkLanes {
+pub(super) struct LaneShards {
     groups: Vec<Group>,
     slots: EntityHashMap<LaneSlot>,
     /// The runs started at this tick in the slots their chains hold, noted in parallel.
@@ -104,19 +104,13 @@ pub(super) struct IkLanes {
     entities: Vec<Entity>,
 }
 
-impl IkLanes {
+impl LaneShards {
     /// The solve stage's first pass, for one awake chain: notes a run started in lanes for
     /// its slot to take; returns whether its run is in lanes, or was taken out of them and
     /// iterated (else the chain iterates on its own, and its lane, if it still ran, is
     /// halted). A run under way in lanes whose chain has a new budget goes on alone.
-    pub(super) fn note(
-        &self,
-        entity: Entity,
-        chain: &IkChain,
-        solver: &mut IkChainSolver,
-        allowance: u32,
-    ) -> bool {
-        let budget = chain.iterations_per_tick.max(1);
+    pub(super) fn note(&self, entity: Entity, solver: &mut IkChainSolver, allowance: u32) -> bool {
+        let budget = solver.budget;
         if solver.run.in_lanes()
             && solver.lane.moving
             && !solver.lane.start
@@ -125,7 +119,7 @@ impl IkLanes {
         {
             solver.lane.moving = false;
             self.halted.scope(|halted| halted.push((entity, slot)));
-            leave_lanes(chain, solver, allowance);
+            leave_lanes(solver, allowance);
             return true;
         }
         if !solver.run.in_lanes() {
@@ -201,15 +195,16 @@ impl IkLanes {
         entities.clear();
         self.homeless.drain_into(&mut entities);
         for &entity in &entities {
-            let Ok((ik, mut solver)) = chains.get_mut(entity) else {
+            let Ok((_, mut solver)) = chains.get_mut(entity) else {
                 continue;
             };
             let solver = &mut *solver;
-            let (shape, threshold) = Shape::of(solver, ik.iterations_per_tick.max(1));
+            let budget = solver.budget;
+            let (shape, threshold) = Shape::of(solver, budget);
             let Some(slot) = self.slot_for(entity, shape, solver) else {
                 // No group takes it: its own run from the start.
                 solver.lane.moving = false;
-                leave_lanes(ik, solver, allowance);
+                leave_lanes(solver, allowance);
                 continue;
             };
             solver.lane.slot = Some(slot);
@@ -222,7 +217,7 @@ impl IkLanes {
             if started.is_err() {
                 // Never: the chain fits its group and its run took the target.
                 solver.lane.moving = false;
-                leave_lanes(ik, solver, allowance);
+                leave_lanes(solver, allowance);
                 continue;
             }
             *self.shard(slot).due.get_mut() = true;
@@ -272,7 +267,7 @@ impl IkLanes {
     /// The solve stage's third pass, for one chain: a chain whose run is in lanes takes its
     /// lane's pose, status and figures; one whose lane asks for a search goes on alone for
     /// the rest of its budget.
-    pub(super) fn take(&self, chain: &IkChain, solver: &mut IkChainSolver, allowance: u32) {
+    pub(super) fn take(&self, solver: &mut IkChainSolver, allowance: u32) {
         if !solver.lanes_ran() {
             return;
         }
@@ -287,7 +282,7 @@ impl IkLanes {
             ..
         } = solver;
         let lanes = &self.groups[slot.group as usize].shards[slot.shard as usize].lanes;
-        let budget = chain.iterations_per_tick.max(1).min(allowance);
+        let budget = solver.budget.min(allowance);
         let status = run.take_lanes(
             lanes,
             slot.slot as usize,
@@ -373,16 +368,16 @@ impl IkLanes {
 
 /// A run under way in lanes that cannot stay there: the chain's own run from its start,
 /// iterated at once.
-fn leave_lanes(ik: &IkChain, solver: &mut IkChainSolver, allowance: u32) {
+fn leave_lanes(solver: &mut IkChainSolver, allowance: u32) {
     let settings = frame_settings(&solver.settings, solver.scale, solver.joints.len());
     let IkChainSolver {
         run, chain, solved, ..
     } = solver;
     run.leave_lanes(chain, solved, &settings);
-    iterate_chain(ik, solver, allowance);
+    iterate_chain(solver, allowance);
 }
 
 /// A chain's solver gone (despawned, removed): its slot is free.
-pub(super) fn release_chain(event: On<Remove, IkChainSolver>, mut lanes: ResMut<IkLanes>) {
+pub(super) fn release_chain(event: On<Remove, IkChainSolver>, mut lanes: ResMut<LaneShards>) {
     lanes.release(event.event_target());
 }

@@ -509,6 +509,12 @@ fn measure(
         frame: Affine3A::IDENTITY,
         seen: chain.settings,
         settings: settings::take(end, &chain.settings, &solver::SolverSettings::default()),
+        seen_budget: chain.iterations_per_tick,
+        budget: settings::take_budget(
+            end,
+            chain.iterations_per_tick,
+            IkChain::DEFAULT_ITERATIONS_PER_TICK,
+        ),
         offset_bits: bits(chain.offset),
         max_joints: chain.max_joints,
         bend: solver::Bend::Free,

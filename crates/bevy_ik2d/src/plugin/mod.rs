@@ -86,15 +86,15 @@ mod sleep;
 mod state;
 mod writeback;
 
-pub use body::{IkBody, IkBodyChain, IkBodyChains, IkBodySolver, IkPriority, IkSlider};
+pub use body::{IkBody, IkBodyChains, IkBodySolver, IkChainOf, IkPriority, IkSlider};
 pub use components::{
-    IkChain, IkChainJoints, IkEndReason, IkGoal, IkInvalid, IkJoint, IkJointOf, IkRunEnded,
-    IkState, IkStatus, IkTarget,
+    IkChain, IkChainJoints, IkGoal, IkInvalid, IkJoint, IkJointOf, IkRunEnded, IkState, IkStatus,
+    IkTarget,
 };
 #[cfg(feature = "gizmos")]
 pub use gizmos::{IkGizmos, IkGizmosPlugin, status_color};
 pub use goals::{IkAim, IkAimDirection, IkBend, IkPosture, IkSoftReach, IkSpeedLimit, IkWeight};
-pub use resources::{IkControl, IkDisplay};
+pub use resources::{IkControl, IkDisplay, IkLanes};
 pub use settings::IkSettings;
 pub use state::{IkChainSolver, SolverView};
 
@@ -156,21 +156,23 @@ impl Plugin for IkPlugin {
             .register_type::<IkChainSolver>()
             .register_type::<IkControl>()
             .register_type::<IkDisplay>()
+            .register_type::<IkLanes>()
             .register_type::<IkBend>()
             .register_type::<IkAim>()
             .register_type::<IkPosture>()
             .register_type::<IkSpeedLimit>()
             .register_type::<IkSoftReach>()
             .register_type::<IkWeight>();
-        app.insert_resource(IkDisplay { smoothing: fixed })
+        app.insert_resource(IkDisplay { interpolate: fixed })
             .init_resource::<IkControl>()
+            .init_resource::<IkLanes>()
             .init_resource::<state::IkWritten>()
             .init_resource::<sleep::IkWake>()
             .init_resource::<measure::IkReshaped>()
             .init_resource::<sleep::IkHierarchyNews>()
             .init_resource::<sleep::IkJointsMoved>()
             .init_resource::<display::IkNewJoints>()
-            .init_resource::<lanes::IkLanes>()
+            .init_resource::<lanes::LaneShards>()
             .add_observer(lanes::release_chain)
             .add_observer(sleep::note_new_parent)
             .add_observer(sleep::note_new_joint)

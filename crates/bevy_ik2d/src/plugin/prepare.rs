@@ -5,7 +5,7 @@
 use bevy::platform::collections::HashSet;
 use bevy::prelude::*;
 
-use super::body::IkBodyChain;
+use super::body::IkChainOf;
 use super::components::{IkChain, IkStatus};
 use super::measure::{
     Links, Measured, ShapeChanges, Skeleton, measure_and_link, measured_status, unlink_path,
@@ -16,7 +16,7 @@ use super::sleep::Wakers;
 use super::state::{IkChainShown, IkChainSolver};
 
 /// A chain not measured yet that is not a body's.
-type Unmeasured = (Without<IkChainSolver>, Without<IkBodyChain>);
+type Unmeasured = (Without<IkChainSolver>, Without<IkChainOf>);
 
 /// Measures changed and new chains and takes the joints' edits: see the module's
 /// documentation.

@@ -317,6 +317,10 @@ fn take_settings(
             }
         }
     }
+    if chain.iterations_per_tick != solver.seen_budget {
+        solver.seen_budget = chain.iterations_per_tick;
+        solver.budget = settings::take_budget(entity, chain.iterations_per_tick, solver.budget);
+    }
     std::mem::take(&mut solver.due.edited) || resettled
 }
 
@@ -559,9 +563,9 @@ pub(super) fn write_status(
     status.best_distance = (run.best_distance() * solver.scale) as f32;
     // The shown pose's too: mid-run, or held back by the speed limit, the solver's last
     // link may point elsewhere than the drawn one.
-    status.angle_error = solver.aim.map_or(0.0, |aim| {
-        solver::wrap_angle(aim.heading - solver.shown.iter().sum::<f64>()).abs() as f32
-    });
+    status.angle_error = solver
+        .aim
+        .map(|aim| solver::wrap_angle(aim.heading - solver.shown.iter().sum::<f64>()).abs() as f32);
 }
 
 /// Whether a run of `solver`'s chain, with its goals as they stand and `settings` (its
@@ -579,7 +583,7 @@ pub(super) fn fits_lanes(solver: &IkChainSolver, settings: &solver::SolverSettin
 
 /// An awake chain's iterations: its run goes on up to its budget (`allowance` while paused),
 /// at a tick, and once more in the frame for a full-step run.
-pub(super) fn iterate_chain(chain: &IkChain, solver: &mut IkChainSolver, allowance: u32) {
+pub(super) fn iterate_chain(solver: &mut IkChainSolver, allowance: u32) {
     let stands = solver.phase.run_stands();
     let IkChainSolver {
         chain: geometry,
@@ -588,9 +592,10 @@ pub(super) fn iterate_chain(chain: &IkChain, solver: &mut IkChainSolver, allowan
         settings,
         scale,
         joints,
+        budget,
         ..
     } = solver;
-    let budget = chain.iterations_per_tick.max(1).min(allowance);
+    let budget = (*budget).min(allowance);
     if budget > 0 && stands && !run.status().is_finished() {
         let settings = frame_settings(settings, *scale, joints.len());
         run.advance(geometry, solved, &settings, budget);

@@ -137,6 +137,20 @@ pub(super) fn take(entity: Entity, written: &IkSettings, kept: &SolverSettings) 
     settings
 }
 
+/// The iterations a tick `written` stands for on chain `entity`: 0 refused with a warning,
+/// the chain keeping `kept`.
+pub(super) fn take_budget(entity: Entity, written: u32, kept: u32) -> u32 {
+    if written == 0 {
+        warn!(
+            "IK chain {entity}: IkChain::iterations_per_tick = 0 is out of range (a tick runs at \
+             least one iteration; pause with IkControl::paused); keeping {kept}"
+        );
+        kept
+    } else {
+        written
+    }
+}
+
 /// A settings field refused: its name, the value written and the value kept.
 pub(super) struct Refused {
     pub(super) field: &'static str,

@@ -82,6 +82,10 @@ pub struct IkChainSolver {
     /// The solver's settings they stand for, each value in its range: what a bad value
     /// written since keeps.
     pub(super) settings: solver::SolverSettings,
+    /// The chain's `iterations_per_tick` as last written.
+    pub(super) seen_budget: u32,
+    /// The iterations it may run a tick, ≥ 1: what a 0 written since keeps.
+    pub(super) budget: u32,
     /// The offset (as bits, so that NaN is itself) and joint count the chain was measured
     /// with.
     pub(super) offset_bits: [u32; 2],
@@ -165,7 +169,7 @@ impl IkChainSolver {
     }
 
     /// Whether the current run is solved in SIMD lanes beside other chains of its shape
-    /// ([`IkControl::lanes`](super::IkControl::lanes)) rather than on its own.
+    /// ([`IkLanes::enabled`](super::IkLanes::enabled)) rather than on its own.
     pub fn in_lanes(&self) -> bool {
         self.run.in_lanes()
     }

@@ -540,6 +540,39 @@ fn a_nan_setting_is_refused_and_a_good_one_taken() {
     assert_eq!(after.state, IkState::Reached, "{after:?}");
 }
 
+/// The old sentinels are refused, not taken: 0 iterations a tick keeps the chain's budget
+/// (it still arrives within its first tick, where a budget of 1 would leave it two
+/// iterations in, one at the tick and one in the frame), and `with_max_joints(0)` keeps
+/// every joint up to the root.
+#[test]
+fn zero_iterations_a_tick_or_zero_joints_are_refused() {
+    assert_eq!(
+        IkChain::to_point(Vec2::ZERO).with_max_joints(0).max_joints,
+        None
+    );
+    assert_eq!(
+        IkChain::to_point(Vec2::ZERO)
+            .with_max_joints(2)
+            .with_max_joints(0)
+            .max_joints,
+        std::num::NonZeroU32::new(2)
+    );
+    let mut app = create_app();
+    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::None);
+    lift_speed_limit(&mut app, chain);
+    app.update();
+    let target = reachable_from_rest(&mut app, &joints, chain, &[0.3, -0.9, 0.4]);
+    app.world_mut()
+        .get_mut::<IkChain>(chain)
+        .unwrap()
+        .iterations_per_tick = 0;
+    set_target(&mut app, chain, IkTarget::Point(target));
+    app.update();
+    let s = status(&app, chain);
+    assert_eq!(s.state, IkState::Reached, "{s:?}");
+    assert!(s.iterations > 2, "{s:?}");
+}
+
 /// Removing a chain unlinks its joints, so that a chain put on the same joints later owns
 /// all of them.
 #[test]
@@ -978,7 +1011,7 @@ fn a_hand_meets_its_aim_and_its_position_at_every_tick() {
         assert_within_limits(&app, &joints);
         let s = status(&app, chain);
         assert_eq!(s.state, IkState::Reached, "{s:?}");
-        assert!(s.angle_error <= IkAim::DEFAULT_THRESHOLD, "{s:?}");
+        assert!(s.angle_error.unwrap() <= IkAim::DEFAULT_THRESHOLD, "{s:?}");
         let solver = app.world().get::<IkChainSolver>(chain).unwrap();
         assert!(solver.tip_world().distance(at) < 2e-3, "{s:?}");
     }
@@ -1011,7 +1044,7 @@ fn the_status_says_which_goal_was_given_up() {
     assert!(matches!(s.state, IkState::BestEffort { .. }), "{s:?}");
     assert_eq!(s.state.given_up(), Some(IkGoal::Angle), "{s:?}");
     assert!(s.best_distance <= 1e-3, "position first: {s:?}");
-    assert!(s.angle_error > 0.5, "{s:?}");
+    assert!(s.angle_error.unwrap() > 0.5, "{s:?}");
     let event = *ended.lock().unwrap().last().expect("an end event");
     assert_eq!(event.state.given_up(), Some(IkGoal::Angle));
     assert_eq!(event.angle_error, s.angle_error);
@@ -1025,7 +1058,7 @@ fn the_status_says_which_goal_was_given_up() {
     set_target(&mut app, chain, IkTarget::Point(reachable));
     let s = run_to_end(&mut app, chain, &joints);
     assert_eq!(s.state, IkState::Reached, "the position alone: {s:?}");
-    assert_eq!(s.angle_error, 0.0, "{s:?}");
+    assert_eq!(s.angle_error, None, "{s:?}");
 }
 
 /// A goal removed from a chain at rest wakes it, and its next run goes without the goal:
@@ -1049,7 +1082,7 @@ fn a_goal_removed_wakes_the_chain_and_is_gone() {
     let s = run_to_end(&mut app, chain, &joints);
     assert!(s.runs > rested.runs, "woken: {s:?}");
     assert_eq!(s.state, IkState::Reached, "{s:?}");
-    assert_eq!(s.angle_error, 0.0, "{s:?}");
+    assert_eq!(s.angle_error, None, "{s:?}");
 
     // Far from where it rests, with the speed limit gone: there at the first tick.
     let far = tip_at(&mut app, &joints, chain, &[-0.4, -1.6, 0.9]);
@@ -1279,7 +1312,7 @@ fn odd_goal_values_give_a_finite_pose_or_a_clear_status() {
             None => {
                 assert!(s.state.is_finished(), "{what}: {s:?}");
                 assert!(
-                    s.distance.is_finite() && s.angle_error.is_finite(),
+                    s.distance.is_finite() && s.angle_error.is_none_or(f32::is_finite),
                     "{what}: {s:?}"
                 );
             }

@@ -549,7 +549,7 @@ fn a_chain_moved_out_of_the_body_is_a_chain_of_its_own_again() {
     let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
     set_target(&mut app, figure.hands[0], Vec2::new(-30.0, 90.0));
     tick(&mut app, 60);
-    assert!(app.world().get::<IkBodyChain>(figure.hands[0]).is_some());
+    assert!(app.world().get::<IkChainOf>(figure.hands[0]).is_some());
     // The whole left arm reparented to a stand of its own, outside the body.
     let stand = app
         .world_mut()
@@ -565,14 +565,14 @@ fn a_chain_moved_out_of_the_body_is_a_chain_of_its_own_again() {
     app.world_mut().entity_mut(shoulder).insert(ChildOf(stand));
     set_target(&mut app, figure.hands[0], Vec2::new(320.0, 40.0));
     tick(&mut app, 120);
-    assert!(app.world().get::<IkBodyChain>(figure.hands[0]).is_none());
+    assert!(app.world().get::<IkChainOf>(figure.hands[0]).is_none());
     let status = status(&app, figure.hands[0]);
     assert_eq!(status.state, IkState::Reached, "{status:?}");
     assert_eq!(status.joints, 3);
     // Removing the body lets its chains go their own ways too.
     app.world_mut().entity_mut(figure.root).remove::<IkBody>();
     tick(&mut app, 5);
-    assert!(app.world().get::<IkBodyChain>(figure.hands[1]).is_none());
+    assert!(app.world().get::<IkChainOf>(figure.hands[1]).is_none());
 }
 
 #[test]

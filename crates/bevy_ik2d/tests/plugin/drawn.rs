@@ -134,8 +134,8 @@ fn the_angle_error_is_the_drawn_last_links() {
                 continue;
             }
             assert!(
-                (status.angle_error - drawn).abs() < 1e-3,
-                "{fps} fps, frame {frame}: the status says {} rad off the aim, the drawn link is {drawn}",
+                (status.angle_error.unwrap() - drawn).abs() < 1e-3,
+                "{fps} fps, frame {frame}: the status says {:?} rad off the aim, the drawn link is {drawn}",
                 status.angle_error
             );
         }

@@ -1,5 +1,5 @@
 //! Crowds in SIMD lanes, as a game meets them, through the prelude only: a crowd with
-//! [`IkControl::lanes`] on draws the frames it draws with it off, and chains despawned,
+//! [`IkLanes::enabled`] on draws the frames it draws with it off, and chains despawned,
 //! spawned, retuned or given goals the lanes do not run keep solving correctly.
 
 use std::time::Duration;
@@ -83,7 +83,7 @@ fn crowd(lanes: bool) -> (App, Vec<Entity>) {
     app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
         1.0 / 60.0,
     )));
-    app.world_mut().resource_mut::<IkControl>().lanes = lanes;
+    app.world_mut().resource_mut::<IkLanes>().enabled = lanes;
     app.add_systems(FixedUpdate, orbit.before(IkSystems::Prepare));
     let mut rng = Lcg(7);
     let world = app.world_mut();
@@ -268,7 +268,7 @@ fn a_crowd_in_lanes_keeps_solving_through_despawns_edits_and_switches() {
                     .entity_mut(chains[37])
                     .insert(IkBend::CounterClockwise);
             }
-            60 => app.world_mut().resource_mut::<IkControl>().lanes = false,
+            60 => app.world_mut().resource_mut::<IkLanes>().enabled = false,
             // Each arm after a fixed point gets a new one, so that runs start again.
             61 | 120 => {
                 for k in (0..ARMS).filter(|&k| reachable(k)) {
@@ -280,7 +280,7 @@ fn a_crowd_in_lanes_keeps_solving_through_despawns_edits_and_switches() {
                         .target = IkTarget::Point(target);
                 }
             }
-            100 => app.world_mut().resource_mut::<IkControl>().lanes = true,
+            100 => app.world_mut().resource_mut::<IkLanes>().enabled = true,
             _ => {}
         }
         app.update();

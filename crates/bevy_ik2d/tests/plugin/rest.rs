@@ -422,7 +422,7 @@ fn a_goal_added_wakes_it() {
         |app| {
             let st = status(app, chain);
             assert!(st.state.is_finished(), "{st:?}");
-            assert!(st.angle_error.is_finite(), "{st:?}");
+            assert!(st.angle_error.is_none_or(f32::is_finite), "{st:?}");
         },
     );
 }

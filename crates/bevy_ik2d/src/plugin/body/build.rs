@@ -6,7 +6,7 @@ use bevy::ecs::system::SystemParam;
 use bevy::math::Affine3A;
 use bevy::prelude::*;
 
-use super::{IkBody, IkBodyChain, IkBodyRest, IkBodySolver, IkPriority, IkSlider};
+use super::{IkBody, IkBodyRest, IkBodySolver, IkChainOf, IkPriority, IkSlider};
 use crate::plugin::components::{IkChain, IkInvalid, IkJoint, IkTarget, mended_limits};
 use crate::plugin::goals::{IkAim, IkBend, IkSoftReach, IkWeight};
 use crate::plugin::measure::unlink_path;
@@ -55,7 +55,7 @@ pub(super) fn give_back(
 /// A chain's body, and its own solver when it had one.
 type Membership = (
     Entity,
-    Option<&'static IkBodyChain>,
+    Option<&'static IkChainOf>,
     Option<&'static IkChainSolver>,
 );
 
@@ -81,7 +81,7 @@ type ChainItem = (
     Option<Ref<'static, IkWeight>>,
 );
 
-/// Each chain linked to the nearest [`IkBody`] above it ([`IkBodyChain`]), or unlinked when
+/// Each chain linked to the nearest [`IkBody`] above it ([`IkChainOf`]), or unlinked when
 /// it has none; a chain that joins a body leaves its own solver. Only after news.
 pub(in crate::plugin) fn assign_chains(
     mut news: ResMut<IkBodyNews>,
@@ -112,10 +112,10 @@ pub(in crate::plugin) fn assign_chains(
                 commands
                     .entity(entity)
                     .remove::<(IkChainSolver, IkChainShown)>()
-                    .insert(IkBodyChain(b));
+                    .insert(IkChainOf(b));
             }
             (None, Some(_)) => {
-                commands.entity(entity).remove::<IkBodyChain>();
+                commands.entity(entity).remove::<IkChainOf>();
             }
             (None, None) => {}
         }

@@ -2,7 +2,7 @@
 //!
 //! Put [`IkBody`] on the entity a character hangs from (not a joint: its `Transform` is the
 //! body's frame, so mirror or move the whole body there). Every [`IkChain`] below it joins it
-//! ([`IkBodyChain`]): the joints from each chain's end up to the body (its `max_joints` of
+//! ([`IkChainOf`]): the joints from each chain's end up to the body (its `max_joints` of
 //! them) form one tree, and each tick one run over that tree serves every chain's goal at
 //! once (`solver::Body`), level by level of [`IkPriority`]: a lower level moves in the null
 //! space of the higher ones, and gives up what it cannot do there, its status naming the
@@ -64,14 +64,20 @@ mod solve;
 #[require(Transform)]
 pub struct IkBody {
     /// Iterations the body's run may take each tick, and again each frame when its goals
-    /// moved since, ≥ 1. Default 30.
+    /// moved since, ≥ 1 (0 is refused with a warning). Default:
+    /// [`IkBody::DEFAULT_ITERATIONS_PER_TICK`], 30.
     pub iterations_per_tick: u32,
+}
+
+impl IkBody {
+    /// Iterations a tick unless set otherwise.
+    pub const DEFAULT_ITERATIONS_PER_TICK: u32 = 30;
 }
 
 impl Default for IkBody {
     fn default() -> Self {
         Self {
-            iterations_per_tick: 30,
+            iterations_per_tick: Self::DEFAULT_ITERATIONS_PER_TICK,
         }
     }
 }
@@ -168,12 +174,12 @@ impl IkSlider {
 #[derive(Component, Debug, Clone, Copy, PartialEq, Eq, Reflect)]
 #[reflect(Component, Debug, Clone, PartialEq)]
 #[relationship(relationship_target = IkBodyChains)]
-pub struct IkBodyChain(#[entities] pub Entity);
+pub struct IkChainOf(#[entities] pub Entity);
 
-/// The chains of a body ([`IkBodyChain`]'s other side, kept by Bevy).
+/// The chains of a body ([`IkChainOf`]'s other side, kept by Bevy).
 #[derive(Component, Debug, Default, Clone, PartialEq, Eq, Reflect)]
 #[reflect(Component, Debug, Clone, PartialEq)]
-#[relationship_target(relationship = IkBodyChain)]
+#[relationship_target(relationship = IkChainOf)]
 pub struct IkBodyChains(Vec<Entity>);
 
 /// What a body's joint stood at when the body took it: the rotation and translation its
@@ -318,7 +324,7 @@ pub(super) fn plugin(
     app.register_type::<IkBody>()
         .register_type::<IkPriority>()
         .register_type::<IkSlider>()
-        .register_type::<IkBodyChain>()
+        .register_type::<IkChainOf>()
         .register_type::<IkBodyChains>()
         .init_resource::<build::IkBodyNews>()
         .add_observer(build::note::<Add, IkBody>)
@@ -329,7 +335,8 @@ pub(super) fn plugin(
         .add_observer(build::give_back)
         .add_systems(
             schedule,
-            solve::solve_bodies
+            (solve::warn_zero_budgets, solve::solve_bodies)
+                .chain()
                 .in_set(IkSystems::Solve)
                 // Before the lone chains spend the steps a pause allows.
                 .before(super::iterate::solve_chains),

@@ -280,8 +280,26 @@ fn advance(solver: &mut IkBodySolver, reshaped: bool, moved: Option<Moved>, budg
 /// The iterations a body may run now: its own budget, or while [`IkControl`] pauses, the
 /// steps it allows (none in a frame).
 fn budget(body: &IkBody, control: &IkControl, steps: u32) -> u32 {
-    let own = body.iterations_per_tick.max(1);
+    // 0 is refused where it is written (`warn_zero_budgets`).
+    let own = match body.iterations_per_tick {
+        0 => IkBody::DEFAULT_ITERATIONS_PER_TICK,
+        n => n,
+    };
     if control.paused { own.min(steps) } else { own }
+}
+
+/// A body whose `iterations_per_tick` was set to 0 is told once a write that it runs
+/// [`IkBody::DEFAULT_ITERATIONS_PER_TICK`] instead.
+pub(super) fn warn_zero_budgets(bodies: Query<(Entity, &IkBody), Changed<IkBody>>) {
+    for (root, body) in &bodies {
+        if body.iterations_per_tick == 0 {
+            warn!(
+                "IK body {root}: IkBody::iterations_per_tick = 0 is out of range (a tick runs at \
+                 least one iteration; pause with IkControl::paused); running {}",
+                IkBody::DEFAULT_ITERATIONS_PER_TICK
+            );
+        }
+    }
 }
 
 /// Each tick: every body measured, its goals read, and its run taken on (while paused, by
@@ -447,16 +465,16 @@ fn write_statuses(solver: &IkBodySolver, held: bool, statuses: &mut Query<&mut I
         };
         let goal = &solver.goals[g];
         let (effector, target) = pose.goal_ends(goal);
-        let angle = goal.aim.map_or(0.0, |aim| {
-            solver::wrap_angle(aim - pose.heading(goal.joint)).abs()
-        });
+        let angle = goal
+            .aim
+            .map(|aim| solver::wrap_angle(aim - pose.heading(goal.joint)).abs());
         let distance = effector.distance(target);
         next.distance = (distance * solver.scale) as f32;
         next.best_distance = next.distance;
-        next.angle_error = angle as f32;
+        next.angle_error = angle.map(|a| a as f32);
         next.iterations = solver.run.iterations();
         next.speed_limited = held;
-        let met = distance <= goal.threshold && angle <= goal.aim_threshold;
+        let met = distance <= goal.threshold && angle.is_none_or(|a| a <= goal.aim_threshold);
         let outcome = outcomes.get(g).copied().unwrap_or_default();
         next.held_by = outcome
             .held_by
@@ -551,7 +569,7 @@ pub(super) fn write_bodies(
 /// [`IkRunEnded`] for every chain of a body whose status has just become finished.
 pub(super) fn end_body_runs(
     mut commands: Commands,
-    chains: Query<(Entity, Ref<IkStatus>), With<super::IkBodyChain>>,
+    chains: Query<(Entity, Ref<IkStatus>), With<super::IkChainOf>>,
     mut last: Local<bevy::platform::collections::HashMap<Entity, IkState>>,
 ) {
     for (entity, status) in &chains {
