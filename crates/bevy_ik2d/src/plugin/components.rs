@@ -37,23 +37,25 @@ use crate::solver::{self, EndReason, RunStatus};
 #[reflect(Component, Debug, Clone, PartialEq)]
 #[require(Transform)]
 pub struct IkJoint {
-    /// Angle from the rest pose, radians, counter-clockwise positive.
+    /// Angle from the rest pose, radians, counter-clockwise positive. Default: 0.
     pub angle: f32,
     /// Lower limit (the furthest clockwise), radians, counter-clockwise positive
-    /// (`-f32::INFINITY` for none).
+    /// (`-f32::INFINITY` for none). Default: `-f32::INFINITY`.
     pub min: f32,
     /// Upper limit (the furthest counter-clockwise), radians, counter-clockwise positive
-    /// (`f32::INFINITY` for none); `min <= max`.
+    /// (`f32::INFINITY` for none); `min <= max`. Default: `f32::INFINITY`.
     pub max: f32,
     /// The angle this joint's chain pulls it towards with its [`IkPosture`](super::IkPosture),
-    /// radians from the rest pose, counter-clockwise positive (0: the rest pose).
+    /// radians from the rest pose, counter-clockwise positive (0: the rest pose). Default: 0.
     pub preferred: f32,
     /// How strongly the posture holds this joint at `preferred`, ≥ 0 (1 the usual; 0 not
     /// at all; a stiff joint strays less, and the chain's other joints move more).
+    /// Default: 1.
     pub stiffness: f32,
     /// This joint's own speed limit, radians per second of the plugin's schedule time
     /// (infinite, the default: only its chain's [`IkSpeedLimit`](super::IkSpeedLimit)); the lower of the
-    /// two holds. NaN is none; below 0 is 0 (the joint holds still).
+    /// two holds. NaN is none; below 0 is 0 (the joint holds still). Default:
+    /// `f32::INFINITY`.
     pub max_speed: f32,
 }
 
@@ -187,12 +189,12 @@ pub enum IkGoal {
 #[reflect(Component, Debug, Clone, PartialEq)]
 #[require(IkStatus, Transform, IkSpeedLimit)]
 pub struct IkChain {
-    /// What the end effector reaches for. Default [`IkTarget::None`].
+    /// What the end effector reaches for. Default: [`IkTarget::None`].
     pub target: IkTarget,
     /// The end effector in this entity's frame, local units (e.g. the length of a hand
-    /// whose entity is the wrist joint). Default 0.
+    /// whose entity is the wrist joint). Default: 0.
     pub offset: Vec2,
-    /// How many joints up the hierarchy belong to the chain, at most. Default `None`:
+    /// How many joints up the hierarchy belong to the chain, at most. Default: `None`:
     /// every joint up to the root.
     pub max_joints: Option<NonZeroU32>,
     /// The solver's settings: method, damping, step fraction, threshold (world units),

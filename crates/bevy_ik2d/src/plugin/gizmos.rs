@@ -42,13 +42,16 @@ use crate::solver::{self, Point, Solve};
 #[reflect(Clone, Default)]
 pub struct IkGizmos {
     /// Each chain's bones (root to end effector) and joints, coloured by its status.
+    /// Default: `true`.
     pub bones: bool,
     /// Each limited joint's range as an arc around it, with a tick at its current angle.
+    /// Default: `true`.
     pub limits: bool,
     /// The target (a cross; with a soft reach, the point the run reaches for as a ring), its
-    /// orientation goal as an arrow, and the pole as a ring.
+    /// orientation goal as an arrow, and the pole as a ring. Default: `true`.
     pub targets: bool,
     /// The reach: a circle around the root joint as long as the straightened chain.
+    /// Default: `true`.
     pub reach: bool,
 }
 

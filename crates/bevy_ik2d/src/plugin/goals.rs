@@ -66,12 +66,13 @@ pub enum IkBend {
 #[derive(Component, Debug, Clone, Copy, PartialEq, Reflect)]
 #[reflect(Component, Debug, Clone, PartialEq)]
 pub struct IkAim {
-    /// Where the last link is to point.
+    /// Where the last link is to point. Default: none; an aim is made with [`IkAim::angle`]
+    /// or [`IkAim::rotation_of`].
     pub direction: IkAimDirection,
-    /// The share of the angle error each iteration asks for, 0 to 1. Default 1.
+    /// The share of the angle error each iteration asks for, 0 to 1. Default: 1.
     pub weight: f32,
     /// A run is reached only when the last link's angle is within this of the aim, radians,
-    /// ≥ 0. Default [`IkAim::DEFAULT_THRESHOLD`] (about half a degree).
+    /// ≥ 0. Default: [`IkAim::DEFAULT_THRESHOLD`] (about half a degree).
     pub threshold: f32,
 }
 
@@ -138,7 +139,7 @@ impl IkAim {
 #[derive(Component, Debug, Clone, Copy, PartialEq, Reflect)]
 #[reflect(Component, Debug, Clone, PartialEq)]
 pub struct IkPosture {
-    /// The pull, 0 to 1 (0: none).
+    /// The pull, 0 to 1 (0: none). Default: none; [`IkPosture::new`] sets it.
     pub weight: f32,
 }
 
@@ -170,7 +171,10 @@ impl IkPosture {
 /// ```
 #[derive(Component, Debug, Clone, Copy, PartialEq, Reflect)]
 #[reflect(Component, Debug, Clone, PartialEq, Default)]
-pub struct IkSpeedLimit(pub f32);
+pub struct IkSpeedLimit(
+    /// Radians per second, ≥ 0. Default: [`IkSpeedLimit::DEFAULT`], 10.
+    pub f32,
+);
 
 impl IkSpeedLimit {
     /// The limit a chain starts with, radians per second: no joint turns more than
@@ -197,7 +201,10 @@ impl Default for IkSpeedLimit {
 /// ```
 #[derive(Component, Debug, Clone, Copy, PartialEq, Reflect)]
 #[reflect(Component, Debug, Clone, PartialEq)]
-pub struct IkSoftReach(pub f32);
+pub struct IkSoftReach(
+    /// World units, finite and ≥ 0. Default: none (without the component, off).
+    pub f32,
+);
 
 /// How much of the IK pose is shown over the pose the hierarchy already has (Bevy's
 /// `AnimationPlayer`'s, or a game's own `Transform` rotations), 0 to 1 (0: the animation
@@ -215,7 +222,10 @@ pub struct IkSoftReach(pub f32);
 /// ```
 #[derive(Component, Debug, Clone, Copy, PartialEq, Reflect)]
 #[reflect(Component, Debug, Clone, PartialEq)]
-pub struct IkWeight(pub f32);
+pub struct IkWeight(
+    /// 0 to 1. Default: none (without the component, 1).
+    pub f32,
+);
 
 /// A chain's goals beside its position, as one query item: each absent component is that
 /// goal off.

@@ -23,28 +23,28 @@ use crate::solver::{Method, SolverSettings};
 #[derive(Clone, Copy, Debug, PartialEq, Reflect)]
 #[reflect(Debug, Clone, PartialEq, Default)]
 pub struct IkSettings {
-    /// The update rule. Default [`Method::LimitAware`] (`two-bone`, exact, on a chain of
+    /// The update rule. Default: [`Method::LimitAware`] (`two-bone`, exact, on a chain of
     /// two joints).
     pub method: Method,
     /// Damping, ≥ 0. `Report`: the constant λ, world units; `Dls`, `LimitAware`: the largest
-    /// λ the adaptive damping reaches, as a share of the chain's reach. Default 0.13 (the
+    /// λ the adaptive damping reaches, as a share of the chain's reach. Default: 0.13 (the
     /// report's preset: 0).
     pub damping: f32,
-    /// The share of the remaining error each iteration asks for, in (0, 1]. Default 1
+    /// The share of the remaining error each iteration asks for, in (0, 1]. Default: 1
     /// (the report's: 0.01).
     pub step_fraction: f32,
-    /// A run ends reached at or within this distance, world units, ≥ 0. Default 0.001.
+    /// A run ends reached at or within this distance, world units, ≥ 0. Default: 0.001.
     pub threshold: f32,
     /// A run ends best effort after this many iterations (each attempt's, with restarts).
-    /// Default 10,000.
+    /// Default: 10,000.
     pub max_iterations: u32,
     /// A run ends best effort when its best distance has hardly improved over this many
-    /// iterations, or its joints stop; 0 turns the checks off. Default 20 (the report's: 0).
+    /// iterations, or its joints stop; 0 turns the checks off. Default: 20 (the report's: 0).
     pub stall_window: u32,
-    /// Whether the joints' limits are kept. Default `true`.
+    /// Whether the joints' limits are kept. Default: `true`.
     pub constraints: bool,
     /// `LimitAware`, `TwoBone`: how many more attempts a stalled run makes from other
-    /// poses. Default 12 (0 for the other methods).
+    /// poses. Default: 12 (0 for the other methods).
     pub restarts: u32,
 }
 

@@ -89,9 +89,9 @@ impl Default for IkBody {
 #[derive(Component, Debug, Clone, Copy, PartialEq, Reflect)]
 #[reflect(Component, Debug, Clone, PartialEq)]
 pub struct IkPriority {
-    /// The level, 0 first.
+    /// The level, 0 first. Default: 0.
     pub level: u8,
-    /// The goal's weight among the goals of its level, > 0. Default 1.
+    /// The goal's weight among the goals of its level, > 0. Default: 1.
     pub weight: f32,
 }
 
@@ -134,16 +134,18 @@ impl IkPriority {
 #[require(Transform)]
 pub struct IkSlider {
     /// The direction of the slide, in the parent's space (its length is the distance one
-    /// unit of `position` moves).
+    /// unit of `position` moves). Default: none; [`IkSlider::new`] sets it.
     pub axis: Vec2,
-    /// How far along `axis` the joint stands from its rest, units of `axis`.
+    /// How far along `axis` the joint stands from its rest, units of `axis`. Default: 0.
     pub position: f32,
-    /// The smallest `position` (`-f32::INFINITY` for none).
+    /// The smallest `position` (`-f32::INFINITY` for none). Default: `-f32::INFINITY`.
     pub min: f32,
-    /// The largest `position` (`f32::INFINITY` for none); `min <= max`.
+    /// The largest `position` (`f32::INFINITY` for none); `min <= max`. Default:
+    /// `f32::INFINITY`.
     pub max: f32,
     /// How much it resists moving, ≥ 0 (0 free; 1 as much as the others together): its
     /// share of each step is 1 / (1 + stiffness), and the posture pulls it back to 0.
+    /// Default: 0.
     pub stiffness: f32,
 }
 
