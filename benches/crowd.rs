@@ -4,7 +4,7 @@
 //! own ball entity: `MinimalPlugins` + `TransformPlugin` + `IkPlugin`, one fixed tick an
 //! `app.update()`. Three cases at 1, 100, 1,000, 10,000 and 100,000 chains:
 //!
-//! - **resting**: every ball still and every chain at rest on it;
+//! - **sleeping**: every ball still and every chain at rest on it;
 //! - **tracking**: every ball moving a little each tick (along a small circle);
 //! - **searching**: every chain on a new target from the rest pose at the report's 1/100
 //!   step, eight iterations a tick (so that every chain is still searching).
@@ -28,7 +28,7 @@
 //! `crates/bevy_ik2d/tests/plugin/harness/frames.rs`).
 //!
 //! `ARM_IK_CROWD_MAX=N` stops at N chains, `ARM_IK_CROWD_ONLY=1000,10000` runs those counts
-//! alone, `ARM_IK_CROWD_CASES=resting,tracking` those cases (`frame`: the frame step's row); `ARM_IK_CROWD_TICKS=N`
+//! alone, `ARM_IK_CROWD_CASES=sleeping,tracking` those cases (`frame`: the frame step's row); `ARM_IK_CROWD_TICKS=N`
 //! measures N ticks a case; `ARM_IK_CROWD_LANES=on` (or `off`) runs every case with the
 //! lanes on (or off) alone, its bytes a chain included.
 
@@ -64,7 +64,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// The three cases.
 #[derive(Clone, Copy, PartialEq, Debug)]
 enum Case {
-    Resting,
+    Sleeping,
     Tracking,
     Searching,
 }
@@ -72,7 +72,7 @@ enum Case {
 impl Case {
     fn name(self) -> &'static str {
         match self {
-            Case::Resting => "resting",
+            Case::Sleeping => "sleeping",
             Case::Tracking => "tracking",
             Case::Searching => "searching",
         }
@@ -192,7 +192,7 @@ fn settings_for(case: Case) -> (SolverSettings, u32) {
 }
 
 /// The world for `n` chains (or none: the same hierarchy without the IK), ticked until
-/// every chain rests for the resting and tracking cases.
+/// every chain sleeps for the sleeping and tracking cases.
 fn world(file: &ArmFile, crowd: Crowd, ik: bool) -> App {
     let chain = file.chain();
     let case = crowd.case;
@@ -270,7 +270,7 @@ fn world(file: &ArmFile, crowd: Crowd, ik: bool) -> App {
     app.insert_resource(crowd);
     app.update();
     if ik && case != Case::Searching {
-        // Until every chain rests on its ball.
+        // Until every chain sleeps on its ball.
         for _ in 0..400 {
             app.update();
             let moving = app
@@ -558,7 +558,7 @@ fn main() {
         &file,
         Crowd {
             seats: seats(&chain, 1),
-            case: Case::Resting,
+            case: Case::Sleeping,
             tick: 0,
         },
         true,
@@ -584,7 +584,7 @@ fn main() {
             &file,
             Crowd {
                 seats: seats.clone(),
-                case: Case::Resting,
+                case: Case::Sleeping,
                 tick: 0,
             },
             false,
@@ -599,7 +599,7 @@ fn main() {
             &file,
             Crowd {
                 seats: seats.clone(),
-                case: Case::Resting,
+                case: Case::Sleeping,
                 tick: 0,
             },
             true,
@@ -609,7 +609,7 @@ fn main() {
         if n == max.min(10_000) || only.len() == 1 {
             where_bytes_go(app.world(), n, bytes, bare_tables);
         }
-        for case in [Case::Resting, Case::Tracking] {
+        for case in [Case::Sleeping, Case::Tracking] {
             if !wanted(case) {
                 continue;
             }

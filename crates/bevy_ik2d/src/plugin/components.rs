@@ -451,7 +451,7 @@ pub struct IkStatus {
     pub restarts: u32,
     /// Distance from the end effector, in the pose the latest frame shows, to the target,
     /// world units. Written in each drawn frame ([`IkSystems::Frame`](super::IkSystems::Frame)) while the chain is
-    /// awake; a resting chain keeps the value it rested with.
+    /// awake; a sleeping chain keeps the value it fell asleep with.
     pub distance: f32,
     /// Smallest distance the current run has seen, world units.
     pub best_distance: f32,

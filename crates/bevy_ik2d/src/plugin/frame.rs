@@ -53,7 +53,7 @@ pub(super) fn show_chains(
 ) {
     let wake = wakers.wake_after(found.looked);
     if !written.awake && wake.nothing() {
-        // Every chain rests and nothing moved since the last frame.
+        // Every chain sleeps and nothing moved since the last frame.
         written.shown = false;
         return;
     }
@@ -93,7 +93,7 @@ pub(super) fn show_chains(
         }
         let due = read_due(&chain, &goals, &solver, wake, reader)
             || (level > 0 && reader.shown.keys().any(|e| solver.watch.contains(e)));
-        if solver.phase.resting() && !due {
+        if solver.phase.sleeping() && !due {
             return;
         }
         if !looked.load(Ordering::Relaxed) {
@@ -111,13 +111,13 @@ pub(super) fn show_chains(
         );
         // A warm final solve towards the goals as they stand: a full-step run goes on from
         // where the tick left it (a paced run keeps the ticks' pace).
-        if due && !solver.phase.resting() && solver.settings.step_fraction >= 1.0 {
+        if due && !solver.phase.sleeping() && solver.settings.step_fraction >= 1.0 {
             iterate_chain(&mut solver, allowance);
         }
-        if !solver.phase.resting() {
+        if !solver.phase.sleeping() {
             let goals = solver.goals;
             show_chain(&goals, &mut solver, &mut next, dt, blend);
-            if !solver.phase.resting() && !awake.load(Ordering::Relaxed) {
+            if !solver.phase.sleeping() && !awake.load(Ordering::Relaxed) {
                 awake.store(true, Ordering::Relaxed);
             }
         }
@@ -222,7 +222,7 @@ fn shown_rotations(
 
 /// One awake chain's part of [`show_chains`]: its shown pose follows the solver's (a paced
 /// run's between the last two ticks' by `blend`) over `dt` seconds, and `status` is written
-/// from the pose shown. A chain whose run has ended and whose shown pose has arrived rests
+/// from the pose shown. A chain whose run has ended and whose shown pose has arrived sleeps
 /// from the next frame on.
 fn show_chain(
     goals: &Goals,

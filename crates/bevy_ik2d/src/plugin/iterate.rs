@@ -44,7 +44,7 @@ pub(super) fn solve_chains(
         u32::MAX
     };
     if found.quiet {
-        // Every chain rests and nothing woke one.
+        // Every chain sleeps and nothing woke one.
         return;
     }
     // Set (once, so that the threads do not fight over it) when a chain is awake.
@@ -60,7 +60,7 @@ pub(super) fn solve_chains(
         Mut<IkStatus>,
     )| {
         let due = read_due(&chain, &goals, &solver, wake, &reader);
-        if solver.phase.resting() && !due {
+        if solver.phase.sleeping() && !due {
             return;
         }
         let next = read_if_due(
@@ -73,7 +73,7 @@ pub(super) fn solve_chains(
             due,
             (true, in_lanes),
         );
-        if !solver.phase.resting() {
+        if !solver.phase.sleeping() {
             if !awake.load(Ordering::Relaxed) {
                 awake.store(true, Ordering::Relaxed);
             }

@@ -51,7 +51,7 @@
 //!
 //! A chain is read only when something its last read depended on changed (its target or
 //! pole entity or their ancestors, its root joint's ancestors, its `IkChain`, its joints);
-//! one whose run has ended and whose shown pose has arrived rests, and costs nothing until
+//! one whose run has ended and whose shown pose has arrived sleeps, and costs nothing until
 //! then. [`IkRunEnded`] is not sent for a run that ends within its first tick in the state
 //! the chain was already in (a chain keeping up with a moving target).
 //!
@@ -101,7 +101,7 @@ pub use state::{IkChainSolver, SolverView};
 /// The plugin's system sets, chained in its schedule in this order.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum IkSystems {
-    /// Changed and new chains measured; edited joints taken; what could wake a resting
+    /// Changed and new chains measured; edited joints taken; what could wake a sleeping
     /// chain found.
     Prepare,
     /// Each chain whose inputs changed read (its target, settings and edits; a new run

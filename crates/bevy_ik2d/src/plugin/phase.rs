@@ -1,39 +1,39 @@
 //! Each chain's state machine: where it stands between ticks and frames ([`Phase`]: running,
-//! settled, resting) and what it is due for at the next read or frame ([`Due`]). What wakes a resting chain is
+//! settled, sleeping) and what it is due for at the next read or frame ([`Due`]). What wakes a sleeping chain is
 //! in [`sleep`](super::sleep).
 
 /// Where a chain stands between ticks: its run, and whether it sleeps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub(super) enum Phase {
     /// No run stands: none has started yet, or the last was refused (its status says why).
-    /// It rests from the next frame on.
+    /// It sleeps from the next frame on.
     #[default]
     Stopped,
     /// A run is under way, or the shown pose still follows its solution.
     Running,
-    /// The run has ended and the shown pose is the solver's; it rests from the next frame
+    /// The run has ended and the shown pose is the solver's; it sleeps from the next frame
     /// on. `news`: it ended in this frame, and an [`IkRunEnded`](super::IkRunEnded) is due.
     Settled { news: bool },
     /// Asleep: shown as it stands, so that neither a tick nor a frame does anything for it
     /// until something it depends on changes ([`read_due`](super::read::read_due)). `run`:
     /// whether a run stands (it settled) or none (it stopped).
-    Resting { run: bool },
+    Sleeping { run: bool },
 }
 
 impl Phase {
     /// Whether a run stands: one started and was not refused.
     pub(super) fn run_stands(self) -> bool {
-        !matches!(self, Self::Stopped | Self::Resting { run: false })
+        !matches!(self, Self::Stopped | Self::Sleeping { run: false })
     }
 
-    pub(super) fn resting(self) -> bool {
-        matches!(self, Self::Resting { .. })
+    pub(super) fn sleeping(self) -> bool {
+        matches!(self, Self::Sleeping { .. })
     }
 
-    /// Awake again (to be shown once more, say): a resting chain goes back to where it
+    /// Awake again (to be shown once more, say): a sleeping chain goes back to where it
     /// fell asleep from.
     pub(super) fn wake(&mut self) {
-        if let Self::Resting { run } = *self {
+        if let Self::Sleeping { run } = *self {
             *self = if run {
                 Self::Settled { news: false }
             } else {
@@ -42,10 +42,10 @@ impl Phase {
         }
     }
 
-    /// The run refused or dropped: an awake chain stops, a resting one stays asleep.
+    /// The run refused or dropped: an awake chain stops, a sleeping one stays asleep.
     pub(super) fn stop(&mut self) {
         *self = match *self {
-            Self::Resting { .. } => Self::Resting { run: false },
+            Self::Sleeping { .. } => Self::Sleeping { run: false },
             _ => Self::Stopped,
         };
     }
@@ -66,14 +66,14 @@ impl Phase {
         match *self {
             Self::Running => true,
             Self::Stopped => {
-                *self = Self::Resting { run: false };
+                *self = Self::Sleeping { run: false };
                 false
             }
             Self::Settled { .. } => {
-                *self = Self::Resting { run: true };
+                *self = Self::Sleeping { run: true };
                 false
             }
-            Self::Resting { .. } => false,
+            Self::Sleeping { .. } => false,
         }
     }
 

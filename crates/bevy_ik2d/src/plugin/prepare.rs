@@ -1,5 +1,5 @@
 //! The first stage of a tick, in one system: chains whose shape changed measured again in
-//! place, new chains measured, the joints' edits taken, and what could wake a resting chain
+//! place, new chains measured, the joints' edits taken, and what could wake a sleeping chain
 //! found for the solve stage, which reads the chains ([`read`](super::read)).
 
 use bevy::platform::collections::HashSet;

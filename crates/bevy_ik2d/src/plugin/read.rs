@@ -84,7 +84,7 @@ pub(super) struct JointReader<'w, 's> {
     ticks: SystemChangeTick,
     joints: Query<'w, 's, &'static IkJoint>,
     hierarchy: Hierarchy<'w, 's>,
-    /// The change ticks of the entities resting chains watch.
+    /// The change ticks of the entities sleeping chains watch.
     watched: Query<'w, 's, (Ref<'static, Transform>, Option<Ref<'static, ChildOf>>)>,
     /// The frame's second pass: the joints the first pass moved, at their new rotations.
     pub(super) shown: Local<'s, ShownRotations>,
@@ -111,7 +111,7 @@ impl JointReader<'_, '_> {
 
 /// Whether a chain is to be read this tick: something its last read depended on changed.
 /// An edit of its [`IkChain`] or of one of its joints, or a change to an entity it watches
-/// (`wake`), is one; a chain with none (a resting chain, or one still moving towards a
+/// (`wake`), is one; a chain with none (a sleeping chain, or one still moving towards a
 /// target that stands still) would find what it found then.
 pub(super) fn read_due(
     chain: &Ref<IkChain>,

@@ -1,4 +1,4 @@
-//! What can wake a resting chain ([`Phase::Resting`](super::phase::Phase)) besides its own
+//! What can wake a sleeping chain ([`Phase::Sleeping`](super::phase::Phase)) besides its own
 //! components, found from Bevy's change ticks before the chains are read
 //! ([`read_due`](super::read::read_due) looks at what each one watches).
 
@@ -69,7 +69,7 @@ pub(super) fn note_goal_removed<G: Component>(
 /// The measured chains whose [`IkChain`] or one of whose goals was added or edited.
 type EditedChains = (With<IkChainSolver>, Or<(Changed<IkChain>, GoalChanged)>);
 
-/// What can wake a resting chain besides its own components: anything moved or
+/// What can wake a sleeping chain besides its own components: anything moved or
 /// reparented since the last tick, and any parent or transform removed (an entity
 /// despawned, say), which wakes every chain.
 #[derive(SystemParam)]
@@ -81,7 +81,7 @@ pub(super) struct Wakers<'w, 's> {
     found: ResMut<'w, IkWake>,
 }
 
-/// What Bevy's change ticks say can wake a resting chain since the system last looked:
+/// What Bevy's change ticks say can wake a sleeping chain since the system last looked:
 /// anything moved (a target in `Update`, say), a chain or goal edited, a parent or transform
 /// removed. The frame's step reads these alone; the tick's [`Wakers`] add what observers saw
 /// (reparenting, joints added, goals removed) and the joints the display moved.
@@ -163,7 +163,7 @@ pub(super) struct IkWake {
     pub(super) wake: Wake,
     /// When the tick looked: what moved before then, it found.
     pub(super) looked: Tick,
-    /// Every chain rested at the last tick and nothing could wake one: no chain is looked
+    /// Every chain slept at the last tick and nothing could wake one: no chain is looked
     /// at this tick.
     pub(super) quiet: bool,
 }
@@ -171,7 +171,7 @@ pub(super) struct IkWake {
 /// What [`Wakers`] found this tick.
 #[derive(Debug, Default, Clone, Copy)]
 pub(super) struct Wake {
-    /// Something moved or was reparented: resting chains look at what they watch.
+    /// Something moved or was reparented: sleeping chains look at what they watch.
     pub(super) moved: bool,
     /// Every chain is read.
     pub(super) all: bool,

@@ -271,7 +271,7 @@ const INLINE_JOINTS: usize = 6;
 /// inline, rather than behind the solver's buffers.
 #[derive(Component, Debug, Clone, Default)]
 pub(super) struct IkChainShown {
-    pub(super) resting: bool,
+    pub(super) sleeping: bool,
     /// Its joints are to be shown again though no angle changed.
     pub(super) shown_again: bool,
     pub(super) weight: f32,
@@ -282,7 +282,7 @@ pub(super) struct IkChainShown {
 impl IkChainShown {
     /// Copies what the joint-wise stages read from `solver`.
     pub(super) fn copy_from(&mut self, solver: &IkChainSolver) {
-        self.resting = solver.phase.resting();
+        self.sleeping = solver.phase.sleeping();
         self.shown_again = solver.due.shown;
         self.weight = solver.weight;
         self.shown.clear();

@@ -32,7 +32,7 @@ fn write_joint<'a>(
             Err(_) => return,
         },
     };
-    if solver.resting && !solver.shown_again {
+    if solver.sleeping && !solver.shown_again {
         return;
     }
     let Some(&angle) = solver.shown.get(rest.index) else {
@@ -56,7 +56,7 @@ pub(super) fn write_joints(
     mut joints: Query<(&IkJointOf, &IkJointRest, &mut IkJoint)>,
 ) {
     if !written.shown {
-        // Every chain rests: nothing moved.
+        // Every chain sleeps: nothing moved.
         return;
     }
     // A chain's joints are mostly spawned together and so come one after another: each
@@ -101,7 +101,7 @@ pub(super) fn end_frames(
         return;
     }
     for (entity, mut solver, mut shown, status) in &mut chains {
-        if solver.phase.resting() && !solver.due.shown {
+        if solver.phase.sleeping() && !solver.due.shown {
             continue;
         }
         let solver = solver.bypass_change_detection();

@@ -1077,14 +1077,14 @@ fn a_goal_removed_wakes_the_chain_and_is_gone() {
     for _ in 0..5 {
         app.update();
     }
-    let rested = status(&app, chain);
+    let asleep = status(&app, chain);
     app.world_mut().entity_mut(chain).remove::<IkAim>();
     let s = run_to_end(&mut app, chain, &joints);
-    assert!(s.runs > rested.runs, "woken: {s:?}");
+    assert!(s.runs > asleep.runs, "woken: {s:?}");
     assert_eq!(s.state, IkState::Reached, "{s:?}");
     assert_eq!(s.angle_error, None, "{s:?}");
 
-    // Far from where it rests, with the speed limit gone: there at the first tick.
+    // Far from where it sleeps, with the speed limit gone: there at the first tick.
     let far = tip_at(&mut app, &joints, chain, &[-0.4, -1.6, 0.9]);
     tip_at(&mut app, &joints, chain, &[0.3, -1.0, 0.4]);
     for _ in 0..5 {

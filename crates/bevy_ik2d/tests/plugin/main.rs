@@ -6,7 +6,7 @@
 //! - [`api`]: components, statuses, events and invalid input, tick by tick;
 //! - [`motion`]: speed limits at any tick rate, tracking, soft reach, IK over a real
 //!   `AnimationPlayer`, the gizmos;
-//! - [`rest`]: resting chains sleep, and every cause wakes them;
+//! - [`sleep`]: chains that arrive sleep, and every cause wakes them;
 //! - [`drawn`]: every drawn frame on its targets at 30, 60 and 144 fps over the 64 Hz tick;
 //! - [`bodies`]: chains that share joints, priorities, the slider, mirroring, spawn order;
 //! - [`lanes`]: crowds in SIMD lanes draw what they draw without;
@@ -18,4 +18,4 @@ mod drawn;
 mod harness;
 mod lanes;
 mod motion;
-mod rest;
+mod sleep;

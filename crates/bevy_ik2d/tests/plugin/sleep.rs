@@ -1,4 +1,4 @@
-//! Resting chains sleep: a chain whose run has ended does no work at a tick where nothing
+//! Chains that arrive sleep: a chain whose run has ended does no work at a tick where nothing
 //! it depends on changed (its solver, status and joints are not touched, which Bevy's
 //! change ticks show), and wakes at the tick something does — each cause a test of its own,
 //! on a fresh scene, through the public API only, the result checked after it: the target
@@ -95,7 +95,7 @@ fn touched(app: &App, scene: &Scene) -> Vec<Tick> {
 /// checks that
 /// for 10 more ticks — an entity it does not depend on moving every tick —
 /// the plugin touches nothing of it. Returns how many ticks it took to rest.
-fn rests(app: &mut App, scene: &Scene) -> usize {
+fn sleeps(app: &mut App, scene: &Scene) -> usize {
     let mut ticks = 0;
     loop {
         app.update();
@@ -121,14 +121,14 @@ fn rests(app: &mut App, scene: &Scene) -> usize {
     assert_eq!(
         touched(app, scene),
         before,
-        "a resting chain was worked on: {:?}",
+        "a sleeping chain was worked on: {:?}",
         status(app, scene.chain)
     );
     ticks
 }
 
 /// One waking cause: `cause` changes something, the next tick must touch the chain (its
-/// solver at least), and `check` sees the result once it rests again.
+/// solver at least), and `check` sees the result once it sleeps again.
 fn wakes(
     app: &mut App,
     scene: &Scene,
@@ -142,7 +142,7 @@ fn wakes(
     app.update();
     let after = touched(app, scene);
     assert_ne!(after[0], before[0], "{what}: the chain did not wake");
-    rests(app, scene);
+    sleeps(app, scene);
     check(app);
     let s = status(app, scene.chain);
     assert!(
@@ -162,17 +162,17 @@ fn on_ball(app: &App, scene: &Scene, ball: Entity, what: &str) {
 
 /// A fresh scene whose chain has come to rest on its ball: each waking cause below starts
 /// from one of its own.
-fn rested() -> (App, Scene) {
+fn asleep() -> (App, Scene) {
     let mut app = create_app();
     let scene = spawn(&mut app);
-    rests(&mut app, &scene);
+    sleeps(&mut app, &scene);
     on_ball(&app, &scene, scene.ball, "at first");
     (app, scene)
 }
 
 #[test]
 fn the_target_entity_moving_wakes_it() {
-    let (mut app, s) = rested();
+    let (mut app, s) = asleep();
     let ball = s.ball;
     wakes(
         &mut app,
@@ -187,7 +187,7 @@ fn the_target_entity_moving_wakes_it() {
 /// joints and pose stay untouched.
 #[test]
 fn a_watched_entity_written_with_the_same_values_is_no_news() {
-    let (mut app, s) = rested();
+    let (mut app, s) = asleep();
     let before = touched(&app, &s);
     app.world_mut()
         .get_mut::<Transform>(s.body)
@@ -208,7 +208,7 @@ fn a_watched_entity_written_with_the_same_values_is_no_news() {
 /// untouched, so game code need not guard its writes.
 #[test]
 fn the_same_target_written_again_is_no_news() {
-    let (mut app, s) = rested();
+    let (mut app, s) = asleep();
     let before = touched(&app, &s);
     let runs = status(&app, s.chain).runs;
     let target = app.world().get::<IkChain>(s.chain).unwrap().target;
@@ -227,7 +227,7 @@ fn the_same_target_written_again_is_no_news() {
 
 #[test]
 fn the_targets_parent_moving_wakes_it() {
-    let (mut app, s) = rested();
+    let (mut app, s) = asleep();
     let holder = s.holder;
     wakes(
         &mut app,
@@ -240,7 +240,7 @@ fn the_targets_parent_moving_wakes_it() {
 
 #[test]
 fn an_ancestor_moving_wakes_it() {
-    let (mut app, s) = rested();
+    let (mut app, s) = asleep();
     let body = s.body;
     wakes(
         &mut app,
@@ -253,7 +253,7 @@ fn an_ancestor_moving_wakes_it() {
 
 #[test]
 fn an_ancestor_turning_wakes_it() {
-    let (mut app, s) = rested();
+    let (mut app, s) = asleep();
     let body = s.body;
     wakes(
         &mut app,
@@ -266,7 +266,7 @@ fn an_ancestor_turning_wakes_it() {
 
 #[test]
 fn an_ancestor_getting_a_new_parent_wakes_it() {
-    let (mut app, s) = rested();
+    let (mut app, s) = asleep();
     let body = s.body;
     wakes(
         &mut app,
@@ -282,7 +282,7 @@ fn an_ancestor_getting_a_new_parent_wakes_it() {
 
 #[test]
 fn a_joint_edited_wakes_it() {
-    let (mut app, s) = rested();
+    let (mut app, s) = asleep();
     let elbow = s.joints[1];
     wakes(
         &mut app,
@@ -295,7 +295,7 @@ fn a_joint_edited_wakes_it() {
 
 #[test]
 fn a_limit_edited_wakes_it() {
-    let (mut app, s) = rested();
+    let (mut app, s) = asleep();
     let shoulder = s.joints[0];
     wakes(
         &mut app,
@@ -314,7 +314,7 @@ fn a_limit_edited_wakes_it() {
 
 #[test]
 fn a_setting_edited_wakes_it() {
-    let (mut app, s) = rested();
+    let (mut app, s) = asleep();
     let chain = s.chain;
     wakes(
         &mut app,
@@ -327,7 +327,7 @@ fn a_setting_edited_wakes_it() {
 
 #[test]
 fn the_target_replaced_wakes_it() {
-    let (mut app, s) = rested();
+    let (mut app, s) = asleep();
     let (chain, other) = (s.chain, s.other);
     wakes(
         &mut app,
@@ -340,7 +340,7 @@ fn the_target_replaced_wakes_it() {
 
 #[test]
 fn the_pole_moving_across_wakes_it_and_the_elbow_follows() {
-    let (mut app, s) = rested();
+    let (mut app, s) = asleep();
     let (shoulder, ball, pole) = (s.joints[0], s.ball, s.pole);
     let side = |app: &App| {
         // Which side of the root–target line the elbow lies on.
@@ -373,7 +373,7 @@ fn the_pole_moving_across_wakes_it_and_the_elbow_follows() {
 
 #[test]
 fn a_joint_added_above_the_root_wakes_it_and_joins() {
-    let (mut app, s) = rested();
+    let (mut app, s) = asleep();
     let (body, chain) = (s.body, s.chain);
     wakes(
         &mut app,
@@ -392,7 +392,7 @@ fn a_joint_added_above_the_root_wakes_it_and_joins() {
 
 #[test]
 fn the_target_despawned_wakes_it_to_say_so() {
-    let (mut app, s) = rested();
+    let (mut app, s) = asleep();
     let (ball, chain) = (s.ball, s.chain);
     wakes(
         &mut app,
@@ -410,7 +410,7 @@ fn the_target_despawned_wakes_it_to_say_so() {
 
 #[test]
 fn a_goal_added_wakes_it() {
-    let (mut app, s) = rested();
+    let (mut app, s) = asleep();
     let chain = s.chain;
     wakes(
         &mut app,
@@ -429,7 +429,7 @@ fn a_goal_added_wakes_it() {
 
 #[test]
 fn a_goal_removed_wakes_it() {
-    let (mut app, s) = rested();
+    let (mut app, s) = asleep();
     let chain = s.chain;
     // The elbow's pole taken away: the next run is free to bend either way, and reaches.
     wakes(
@@ -449,7 +449,7 @@ fn only_the_chain_whose_target_moved_wakes() {
     let mut app = create_app();
     let a = spawn(&mut app);
     let b = spawn(&mut app);
-    rests(&mut app, &a);
+    sleeps(&mut app, &a);
     let b_before = touched(&app, &b);
     wakes(
         &mut app,
@@ -462,7 +462,7 @@ fn only_the_chain_whose_target_moved_wakes() {
 }
 
 /// A chain on a joint of another chain (a finger on the arm's hand) sleeps while the arm
-/// rests, and wakes when the arm moves it: the arm's joints are its frame's ancestors. It
+/// sleeps, and wakes when the arm moves it: the arm's joints are its frame's ancestors. It
 /// reaches its own target again from where the arm took it.
 #[test]
 fn a_chain_on_another_chain_wakes_when_that_chain_moves_it() {
@@ -506,8 +506,8 @@ fn a_chain_on_another_chain_wakes_when_that_chain_moves_it() {
         (Some(3), Some(2)),
         "the arm's and the finger's joints"
     );
-    rests(&mut app, &arm);
-    rests(&mut app, &finger);
+    sleeps(&mut app, &arm);
+    sleeps(&mut app, &finger);
     on_ball(&app, &arm, arm.ball, "the arm at first");
     on_ball(&app, &finger, ball, "the finger at first");
     let finger_before = touched(&app, &finger);
@@ -528,15 +528,15 @@ fn a_chain_on_another_chain_wakes_when_that_chain_moves_it() {
         finger_before[0],
         "the finger did not wake"
     );
-    rests(&mut app, &arm);
-    rests(&mut app, &finger);
+    sleeps(&mut app, &arm);
+    sleeps(&mut app, &finger);
     on_ball(&app, &arm, arm.ball, "the arm after its target moved");
     on_ball(&app, &finger, ball, "the finger after the arm moved");
     assert!(status(&app, tip).runs > runs, "{:?}", status(&app, tip));
 }
 
 /// A joint no chain owns (above a chain limited to two joints) is part of the chain's
-/// frame like any other entity: turned by someone else, it wakes the resting chain, which
+/// frame like any other entity: turned by someone else, it wakes the sleeping chain, which
 /// reaches its ball again.
 #[test]
 fn a_free_joint_above_a_resting_chain_turning_wakes_it() {
@@ -551,7 +551,7 @@ fn a_free_joint_above_a_resting_chain_turning_wakes_it() {
         joints: arm.joints[1..].to_vec(),
         ..arm
     };
-    rests(&mut app, &short);
+    sleeps(&mut app, &short);
     on_ball(&app, &short, short.ball, "at first");
     wakes(
         &mut app,
