@@ -774,7 +774,10 @@ fn extreme_settings_do_not_break_the_scene() {
             },
             per_tick,
         ),
-        (IkSettings::for_method(solver::Method::Report), per_tick),
+        (
+            IkSettings::for_method(solver::Method::PseudoInverse),
+            per_tick,
+        ),
     ];
     for (settings, per_tick) in extremes {
         let mut app = create_app();
@@ -973,7 +976,7 @@ fn the_comparison_arm_solves_the_same_target_from_the_same_start() {
     run_to_end(&mut app);
     *app.world_mut().resource_mut::<CompareSettings>() = CompareSettings {
         enabled: true,
-        method: solver::Method::Report,
+        method: solver::Method::PseudoInverse,
     };
     updates(&mut app, 2);
     let main_pose: Vec<f32> = joints(&mut app).iter().map(|j| j.angle).collect();
@@ -981,7 +984,7 @@ fn the_comparison_arm_solves_the_same_target_from_the_same_start() {
         .world_mut()
         .query::<(&IkChainSolver, &Comparison, &IkChain)>();
     let (solver, comparison, chain) = q.single(app.world()).expect("a comparison arm");
-    assert_eq!(comparison.method, solver::Method::Report);
+    assert_eq!(comparison.method, solver::Method::PseudoInverse);
     assert_eq!(
         chain.target,
         IkTarget::Point(Vec2::new(-1.0, 1.5)),

@@ -65,7 +65,7 @@ pub struct SceneOptions {
     /// Start with the reachability map shown.
     #[arg(long)]
     pub reach_map: bool,
-    /// Start with a see-through comparison arm using this method (report, dls, limit-aware, ccd,
+    /// Start with a see-through comparison arm using this method (pseudo-inverse, dls, limit-aware, ccd,
     /// fabrik, transpose, sdls, or two-bone: exact on two joints, limit-aware's step on more).
     #[arg(long, value_name = "METHOD", value_parser = parse_scene_method)]
     pub compare: Option<bevy_ik2d::solver::Method>,

@@ -20,7 +20,7 @@ pub struct SolveArgs {
     /// line, in input order.
     #[arg(long, value_name = "FILE")]
     pub targets: Option<PathBuf>,
-    /// The update rule: report, dls, limit-aware, ccd, fabrik, transpose, sdls, or two-bone
+    /// The update rule: pseudo-inverse (the report's; `report` works too), dls, limit-aware, ccd, fabrik, transpose, sdls, or two-bone
     /// (exact on two joints; on the arm's five, limit-aware's step wherever it is not).
     #[arg(long, default_value = "limit-aware", value_parser = parse_method)]
     pub method: Method,

@@ -28,7 +28,7 @@ impl Default for CompareSettings {
     fn default() -> Self {
         Self {
             enabled: false,
-            method: Method::Report,
+            method: Method::PseudoInverse,
         }
     }
 }

@@ -14,7 +14,7 @@ pub const SCENE_ITERATIONS_PER_TICK: u32 = 8;
 /// preset is animated already.
 pub fn scene_settings(method: Method) -> SolverSettings {
     match method {
-        Method::Report => SolverSettings::report(),
+        Method::PseudoInverse => SolverSettings::report(),
         _ => SolverSettings {
             step_fraction: 0.01,
             stall_window: 200,
@@ -46,9 +46,9 @@ pub fn report_settings(current: &SolverSettings) -> SolverSettings {
 pub fn compared_with(main: &IkSettings, method: Method) -> IkSettings {
     let mut s = *main;
     s.method = method;
-    let own = if method == Method::Report {
-        Some(IkSettings::for_method(Method::Report))
-    } else if main.method == Method::Report {
+    let own = if method == Method::PseudoInverse {
+        Some(IkSettings::for_method(Method::PseudoInverse))
+    } else if main.method == Method::PseudoInverse {
         Some(IkSettings::from(scene_settings(method)))
     } else {
         None

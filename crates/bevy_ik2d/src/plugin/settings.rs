@@ -14,7 +14,7 @@ use crate::solver::{Method, SolverSettings};
 /// ```
 /// # use bevy_ik2d::prelude::*;
 /// // The report's method: undamped pseudo-inverse steps of 1/100 of the error.
-/// let report = IkSettings::for_method(Method::Report);
+/// let report = IkSettings::for_method(Method::PseudoInverse);
 /// assert_eq!(report.step_fraction, 0.01);
 /// // The default method with a looser threshold, one world unit.
 /// let loose = IkSettings { threshold: 1.0, ..IkSettings::default() };
@@ -26,7 +26,7 @@ pub struct IkSettings {
     /// The update rule. Default: [`Method::LimitAware`] (`two-bone`, exact, on a chain of
     /// two joints).
     pub method: Method,
-    /// Damping, ≥ 0. `Report`: the constant λ, world units; `Dls`, `LimitAware`: the largest
+    /// Damping, ≥ 0. `PseudoInverse`: the constant λ, world units; `Dls`, `LimitAware`: the largest
     /// λ the adaptive damping reaches, as a share of the chain's reach. Default: 0.13 (the
     /// report's preset: 0).
     pub damping: f32,
@@ -55,7 +55,7 @@ impl Default for IkSettings {
 }
 
 impl IkSettings {
-    /// Each method's preset: the report's for [`Method::Report`], full steps for the others.
+    /// Each method's preset: the report's for [`Method::PseudoInverse`], full steps for the others.
     pub fn for_method(method: Method) -> Self {
         Self::from(&SolverSettings::for_method(method))
     }

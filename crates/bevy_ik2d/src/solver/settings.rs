@@ -4,13 +4,15 @@
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 pub enum Method {
-    /// The report's method: constant damping (0 in its preset), then every angle clamped
-    /// into its limits. A clamped joint's share of the step is simply lost.
-    Report,
+    /// The iterative pseudo-inverse (the right inverse Jᵀ(JJᵀ)⁻¹) with a constant damping,
+    /// then every angle clamped into its limits: the arm-IK report's method, whose preset
+    /// (no damping, 1/100 of the error a step) is the report's. A clamped joint's share of
+    /// the step is simply lost. Named `pseudo-inverse`; `report` is taken too.
+    PseudoInverse,
     /// Damped least squares whose damping adapts to the pose: λ grows from 0 to `damping`
     /// as the smallest singular value of J falls below a quarter of the reach, and each
     /// iteration's task step and joint step are bounded, so full steps converge in a few
-    /// iterations without vibrating. Limits are clamped as in `Report`.
+    /// iterations without vibrating. Limits are clamped as in `PseudoInverse`.
     Dls,
     /// `Dls` plus limits handled in the solve: a joint that the step would push past its
     /// limit is held there and removed from the Jacobian, and the step is solved again with
@@ -48,7 +50,7 @@ pub enum Method {
 impl Method {
     /// Every method, in the order people read about them.
     pub const ALL: [Self; 8] = [
-        Self::Report,
+        Self::PseudoInverse,
         Self::Dls,
         Self::LimitAware,
         Self::Ccd,
@@ -61,7 +63,7 @@ impl Method {
     /// The methods for a chain of any length (every one but `TwoBone`): the ones the
     /// playground's arms race and compare.
     pub const ITERATIVE: [Self; 7] = [
-        Self::Report,
+        Self::PseudoInverse,
         Self::Dls,
         Self::LimitAware,
         Self::Ccd,
@@ -73,7 +75,7 @@ impl Method {
     /// The name used on the command line and in files.
     pub fn name(self) -> &'static str {
         match self {
-            Self::Report => "report",
+            Self::PseudoInverse => "pseudo-inverse",
             Self::Dls => "dls",
             Self::LimitAware => "limit-aware",
             Self::Ccd => "ccd",
@@ -95,8 +97,12 @@ impl Method {
         matches!(self, Self::LimitAware | Self::TwoBone)
     }
 
-    /// The method called `name`, if any.
+    /// The method called `name`, if any; `report`, the name the arm-IK report's method had,
+    /// is [`Method::PseudoInverse`].
     pub fn from_name(name: &str) -> Option<Self> {
+        if name == "report" {
+            return Some(Self::PseudoInverse);
+        }
         Self::ALL.into_iter().find(|m| m.name() == name)
     }
 
@@ -104,7 +110,7 @@ impl Method {
     /// joint limits.
     pub fn summary(self) -> [&'static str; 2] {
         match self {
-            Self::Report => [
+            Self::PseudoInverse => [
                 "the report's pseudo-inverse, 1/100 of the error a step, undamped",
                 "limits: every angle clamped after the step; a clamped joint's share is lost",
             ],
@@ -170,7 +176,7 @@ impl<'de> serde::Deserialize<'de> for Method {
 pub struct SolverSettings {
     /// The update rule.
     pub method: Method,
-    /// Damping. `Report`: the constant λ, world units (0 is the report's undamped method).
+    /// Damping. `PseudoInverse`: the constant λ, world units (0 is the report's undamped method).
     /// `Dls` and `LimitAware`: the largest λ the adaptive damping reaches, as a share of the
     /// chain's reach, so that the same setting suits a chain of any size.
     pub damping: f64,
@@ -240,7 +246,7 @@ impl SolverSettings {
     /// no stall detection.
     pub fn report() -> Self {
         Self {
-            method: Method::Report,
+            method: Method::PseudoInverse,
             damping: 0.0,
             step_fraction: 0.01,
             threshold: 1e-3,
@@ -304,10 +310,10 @@ impl SolverSettings {
         key(self) == key(other)
     }
 
-    /// Each method's own preset: the report's for `Report`, full steps for the others.
+    /// Each method's own preset: the report's for `PseudoInverse`, full steps for the others.
     pub fn for_method(method: Method) -> Self {
         match method {
-            Method::Report => Self::report(),
+            Method::PseudoInverse => Self::report(),
             Method::Dls
             | Method::LimitAware
             | Method::Ccd

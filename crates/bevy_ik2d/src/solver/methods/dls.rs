@@ -1,10 +1,10 @@
-//! `Report` and `Dls`: the damped right inverse with every joint, then each angle clamped
-//! into its limits. `Report` keeps its damping constant (0 in its preset, the report's
+//! `PseudoInverse` and `Dls`: the damped right inverse with every joint, then each angle clamped
+//! into its limits. `PseudoInverse` keeps its damping constant (0 in its preset, the report's
 //! undamped pseudo-inverse); `Dls` adapts it to the pose and bounds the task and joint steps.
 
 use super::{Normal, Scratch, Step, add_clamped, step_scale};
 
-/// λ² for this pose, Levenberg–Marquardt boost included: constant for `Report`,
+/// λ² for this pose, Levenberg–Marquardt boost included: constant for `PseudoInverse`,
 /// adaptive otherwise. (Squared throughout: no square root on the per-iteration path.)
 fn damping2(step: &Step, adaptive: bool, normal: Normal) -> f64 {
     if !adaptive {

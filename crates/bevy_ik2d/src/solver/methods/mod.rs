@@ -150,7 +150,7 @@ pub(super) fn step(rule: Method, step: &Step, scratch: &mut Scratch, angles: &mu
 
 fn rule_step(rule: Method, step: &Step, scratch: &mut Scratch, angles: &mut [f64]) -> f64 {
     match rule {
-        Method::Report => dls::clamped_step(step, scratch, angles, false),
+        Method::PseudoInverse => dls::clamped_step(step, scratch, angles, false),
         Method::Dls => dls::clamped_step(step, scratch, angles, true),
         Method::LimitAware => limit_aware::step(step, scratch, angles),
         Method::Ccd => ccd::step(step, angles),
@@ -370,7 +370,7 @@ mod tests {
         let bound = out_of_reach(&chain, target);
         assert!(bound > 0.0);
         for method in Method::ALL {
-            if method == Method::Report {
+            if method == Method::PseudoInverse {
                 continue; // undamped 1/100 steps take thousands of iterations to straighten
             }
             let (run, angles) = solve(&chain, method, &[0.1, -0.3, -0.4, 0.2, 0.1], target);

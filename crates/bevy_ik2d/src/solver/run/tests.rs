@@ -150,6 +150,8 @@ fn method_names_round_trip() {
     for m in Method::ALL {
         assert_eq!(Method::from_name(m.name()), Some(m));
     }
+    // The name the report's method had still reads as it, in files and on the command line.
+    assert_eq!(Method::from_name("report"), Some(Method::PseudoInverse));
     assert_eq!(Method::from_name("nope"), None);
 }
 
@@ -194,7 +196,7 @@ fn every_method_meets_position_and_angle_together_within_limits() {
             assert!((run.angle_error() - angle).abs() < 1e-12);
         }
         println!("{method:?}: {met} of {} met", goals.len());
-        let floor = if method == Method::Report {
+        let floor = if method == Method::PseudoInverse {
             0
         } else {
             goals.len() / 2
