@@ -18,7 +18,7 @@
 //! 256 chains, each chain starting its run in its slot and taking its lane's result, as the
 //! plugin's lanes do. The searching case's runs are paced (the report's 1/100 step), which
 //! the lanes do not run: its bare loop is one run a chain. The IK's time is that of its
-//! systems alone (`IkSystems::Prepare` to `Writeback`, plus `Frame` and `Display`), from stamps at the
+//! systems alone (`IkSystems::Prepare` and `Solve`, plus `Frame` and `Display`), from stamps at the
 //! set boundaries; medians over the measured ticks. The floor (`no-IK upd`) is the same
 //! world without the IK, its joints turned a little each tick by a plain system. Bytes per
 //! chain: the heap the world holds with the IK, less the same world without it, a chain.
@@ -166,9 +166,9 @@ fn turn_joints(crowd: Res<Crowd>, mut joints: Query<&mut Transform, With<ChildOf
 }
 
 /// Wall-clock instants at the plugin's set boundaries in the last update: before Prepare,
-/// after Prepare, after Solve, after Writeback, before Frame, after Display.
+/// after Prepare, after Solve, before Frame, after Display.
 #[derive(Resource, Default)]
-struct Stamps([Option<Instant>; 6]);
+struct Stamps([Option<Instant>; 5]);
 
 fn stamp<const K: usize>(mut stamps: ResMut<Stamps>) {
     stamps.0[K] = Some(Instant::now());
@@ -213,17 +213,14 @@ fn world(file: &ArmFile, crowd: Crowd, ik: bool) -> App {
                 stamp::<1>
                     .after(IkSystems::Prepare)
                     .before(IkSystems::Solve),
-                stamp::<2>
-                    .after(IkSystems::Solve)
-                    .before(IkSystems::Writeback),
-                stamp::<3>.after(IkSystems::Writeback),
+                stamp::<2>.after(IkSystems::Solve),
             ),
         )
         .add_systems(
             PostUpdate,
             (
-                stamp::<4>.before(IkSystems::Frame),
-                stamp::<5>
+                stamp::<3>.before(IkSystems::Frame),
+                stamp::<4>
                     .after(IkSystems::Display)
                     .before(TransformSystems::Propagate),
             ),
@@ -291,8 +288,8 @@ fn world(file: &ArmFile, crowd: Crowd, ik: bool) -> App {
 
 struct Measured {
     ik_ms: f64,
-    /// Prepare, Solve, Writeback (the tick's), Frame + Display.
-    sets_ms: [f64; 4],
+    /// Prepare, Solve (the tick's), Frame + Display.
+    sets_ms: [f64; 3],
     update_ms: f64,
     moving: usize,
     reached: usize,
@@ -301,19 +298,14 @@ struct Measured {
 fn measure(app: &mut App, case: Case, ticks: usize) -> Measured {
     app.world_mut().resource_mut::<Crowd>().case = case;
     let mut ik = Vec::new();
-    let mut sets: [Vec<f64>; 4] = Default::default();
+    let mut sets: [Vec<f64>; 3] = Default::default();
     let mut update = Vec::new();
     for _ in 0..ticks {
         let t0 = Instant::now();
         app.update();
         update.push(t0.elapsed().as_secs_f64() * 1e3);
         let stamps = app.world().resource::<Stamps>();
-        let parts = [
-            span(stamps, 0, 1),
-            span(stamps, 1, 2),
-            span(stamps, 2, 3),
-            span(stamps, 4, 5),
-        ];
+        let parts = [span(stamps, 0, 1), span(stamps, 1, 2), span(stamps, 3, 4)];
         for (v, ms) in sets.iter_mut().zip(parts) {
             v.push(ms);
         }
@@ -546,7 +538,7 @@ fn main() {
         "reached"
     );
     println!(
-        "  (IK ms: the plugin's systems, Prepare + Solve + Writeback (a tick's) + Frame and Display (the frame's), whose medians follow each row;"
+        "  (IK ms: the plugin's systems, Prepare + Solve (a tick's) + Frame and Display (the frame's), whose medians follow each row;"
     );
     println!(
         "   IkLanes::enabled on ({}); tracking*: the same world again with it off, every chain solved on its own; bare ms: the same runs without the ECS, in lanes where the row's are)",
@@ -852,7 +844,7 @@ fn row(
     bare_update: f64,
 ) {
     println!(
-        "  {:<10} {:>7} {:>10.3} {:>10.1} {:>10.3} {:>10.2} {:>8.2} {:>8.0} {:>11.3} {:>11.3} {:>9} {:>9}   {:.3} / {:.3} / {:.3} / {:.3}",
+        "  {:<10} {:>7} {:>10.3} {:>10.1} {:>10.3} {:>10.2} {:>8.2} {:>8.0} {:>11.3} {:>11.3} {:>9} {:>9}   {:.3} / {:.3} / {:.3}",
         name,
         n,
         m.ik_ms,
@@ -868,6 +860,5 @@ fn row(
         m.sets_ms[0],
         m.sets_ms[1],
         m.sets_ms[2],
-        m.sets_ms[3],
     );
 }

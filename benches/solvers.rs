@@ -269,17 +269,17 @@ fn method_table_row(name: &str, o: &Outcome) -> Value {
 }
 
 /// Wall-clock instants at the plugin's set boundaries in the last fixed tick: before
-/// Prepare, after Prepare, after Solve, after Writeback.
+/// Prepare, after Prepare, after Solve.
 #[derive(Resource, Default)]
-struct SetStamps([Option<Instant>; 4]);
+struct SetStamps([Option<Instant>; 3]);
 
 fn stamp<const K: usize>(mut stamps: ResMut<SetStamps>) {
     stamps.0[K] = Some(Instant::now());
 }
 
-/// Milliseconds between consecutive stamps: Prepare, Solve, Writeback.
-fn set_ms(stamps: &SetStamps) -> [f64; 3] {
-    let mut out = [f64::NAN; 3];
+/// Milliseconds between consecutive stamps: Prepare, Solve.
+fn set_ms(stamps: &SetStamps) -> [f64; 2] {
+    let mut out = [f64::NAN; 2];
     for (k, ms) in out.iter_mut().enumerate() {
         if let (Some(a), Some(b)) = (stamps.0[k], stamps.0[k + 1]) {
             *ms = b.saturating_duration_since(a).as_secs_f64() * 1e3;
@@ -303,10 +303,7 @@ fn ecs_scale(file: &ArmFile, targets: &[Point], arms: usize) -> Value {
                 stamp::<1>
                     .after(IkSystems::Prepare)
                     .before(IkSystems::Solve),
-                stamp::<2>
-                    .after(IkSystems::Solve)
-                    .before(IkSystems::Writeback),
-                stamp::<3>.after(IkSystems::Writeback),
+                stamp::<2>.after(IkSystems::Solve),
             ),
         );
     let step = app.world().resource::<Time<Fixed>>().timestep();
@@ -330,7 +327,7 @@ fn ecs_scale(file: &ArmFile, targets: &[Point], arms: usize) -> Value {
     app.update();
     let mut solver_ms = Vec::new();
     let mut frame_ms = Vec::new();
-    let mut sets: [Vec<f64>; 3] = Default::default();
+    let mut sets: [Vec<f64>; 2] = Default::default();
     for _ in 0..30 {
         let t0 = Instant::now();
         app.update();
@@ -361,15 +358,14 @@ fn ecs_scale(file: &ArmFile, targets: &[Point], arms: usize) -> Value {
     let worst = solver_ms.last().copied().unwrap_or(f64::NAN);
     let sets = sets.map(|v| quantile(&sorted(v), 0.5));
     println!(
-        "  {arms:>6} {:>12.3} {:>12.3} {:>12.3} {:>12.1} {:>10}   {:.3} / {:.3} / {:.3}",
+        "  {arms:>6} {:>12.3} {:>12.3} {:>12.3} {:>12.1} {:>10}   {:.3} / {:.3}",
         per_tick,
         worst,
         quantile(&frame_ms, 0.5),
         per_tick * 1e6 / arms as f64,
         moving,
         sets[0],
-        sets[1],
-        sets[2]
+        sets[1]
     );
     json!({
         "arms": arms,
@@ -379,7 +375,7 @@ fn ecs_scale(file: &ArmFile, targets: &[Point], arms: usize) -> Value {
         "solver_ns_per_arm": per_tick * 1e6 / arms as f64,
         "iterations_per_tick": SCENE_ITERATIONS_PER_TICK,
         "still_moving_after_32_ticks": moving,
-        "set_ms_median": {"prepare": sets[0], "solve": sets[1], "writeback": sets[2]},
+        "set_ms_median": {"prepare": sets[0], "solve": sets[1]},
     })
 }
 
@@ -924,11 +920,11 @@ fn plain_loop(file: &ArmFile, targets: &[Point], arms: usize, threads: usize) ->
 /// then the same runs for the most arms without the ECS, on one thread and on every core.
 fn ecs_section(file: &ArmFile, targets: &[Point]) -> (Vec<Value>, Value) {
     println!(
-        "\n4. the IK plugin's systems (IkSystems::Prepare..Writeback) per fixed tick, {} iterations a tick, headless",
+        "\n4. the IK plugin's systems (IkSystems::Prepare and Solve) per fixed tick, {} iterations a tick, headless",
         SCENE_ITERATIONS_PER_TICK
     );
     println!(
-        "  {:>6} {:>12} {:>12} {:>12} {:>12} {:>10}   ms in Prepare / Solve / Writeback (medians)",
+        "  {:>6} {:>12} {:>12} {:>12} {:>12} {:>10}   ms in Prepare / Solve (medians)",
         "arms", "solver ms", "worst tick", "update ms", "ns per arm", "moving"
     );
     let rows = [1, 100, 1_000, 10_000]

@@ -3,8 +3,8 @@
 //!
 //! Frame timeline of every test: update N runs `SceneSystems::Input` (clicks -> `Retarget`)
 //! before the fixed loop, then the fixed loop once (`SceneSystems::Requests` ->
-//! `IkSystems::Prepare` -> `Solve`: `iterations_per_tick` iterations -> `Writeback`), then
-//! `IkSystems::Display` and transform propagation in `PostUpdate`.
+//! `IkSystems::Prepare` -> `Solve`: `iterations_per_tick` iterations), then
+//! `IkSystems::Frame`, `IkSystems::Display` and transform propagation in `PostUpdate`.
 
 use bevy::input::ButtonState;
 use bevy::input::InputPlugin;

@@ -27,7 +27,7 @@ pub(super) fn plugin(app: &mut App) {
             FixedUpdate,
             (
                 apply_requests.in_set(SceneSystems::Requests),
-                record_histories.after(IkSystems::Writeback),
+                record_histories.after(IkSystems::Solve),
             ),
         )
         .add_systems(

@@ -10,7 +10,7 @@
 //!
 //! - **cursor**: a hand following a ball moved in `Update` round a circle at 120 px/s;
 //! - **fixed**: the same ball moved in `FixedUpdate`, before `IkSystems::Prepare`;
-//! - **fixed after**: the same ball moved in `FixedUpdate`, after `IkSystems::Writeback`;
+//! - **fixed after**: the same ball moved in `FixedUpdate`, after `IkSystems::Solve`;
 //! - **walking**: a body walking at 90 px/s in `Update`, its foot planted on a point of the
 //!   ground and planted again a stride ahead when it falls behind;
 //! - **sword**: an off hand on the grip of a sword that the main hand (following the
@@ -18,7 +18,7 @@
 //! - **update**: the cursor case with the plugin in `Update`.
 //!
 //! Then the cost: 10,000 such arms after their own balls at 60 fps over 64 Hz, the
-//! plugin's time a frame in its tick (`IkSystems::Prepare` to `Writeback`, in the frames
+//! plugin's time a frame in its tick (`IkSystems::Prepare` and `Solve`, in the frames
 //! that had one) and in the frame (`IkSystems::Frame` and `Display`), medians over 120
 //! frames; and the same crowd with every ball still (resting).
 //!

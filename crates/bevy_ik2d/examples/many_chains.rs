@@ -54,7 +54,7 @@ fn main() {
             (
                 move_targets.before(IkSystems::Prepare),
                 clock_start.before(IkSystems::Prepare).after(move_targets),
-                clock_stop.after(IkSystems::Writeback),
+                clock_stop.after(IkSystems::Solve),
                 count_tick,
             ),
         )
@@ -91,7 +91,7 @@ struct Orbit {
 }
 
 /// The wall-clock time the plugin's systems took: summed over the spans of this frame (the
-/// fixed ticks' Prepare to Writeback, and the frame's Frame and Display), with the last 120
+/// fixed ticks' Prepare and Solve, and the frame's Frame and Display), with the last 120
 /// frames' sums, and how many fixed ticks each of those frames ran. A span is wall time: on a machine
 /// whose cores are busy (software rendering, say) it includes the systems' waits for a
 /// free thread.

@@ -105,12 +105,10 @@ pub enum IkSystems {
     /// chain found.
     Prepare,
     /// Each chain whose inputs changed read (its target, settings and edits; a new run
-    /// started), then its iterations run and its shown pose moved: chains in parallel,
-    /// each in one pass.
+    /// started), then its iterations run: chains in parallel, each in one pass, and the
+    /// bodies. The last of the tick's IK: a game system that reads the solver's work of
+    /// this tick goes after it. (What is shown is the frame's: [`IkSystems::Frame`].)
     Solve,
-    /// The end of the tick's IK: a game system that reads the solver's work of this tick
-    /// goes after it. (What is shown is the frame's: [`IkSystems::Frame`].)
-    Writeback,
     /// In `PostUpdate`, after `AnimationSystems`: each awake chain brought to its goals as
     /// they stand in this frame, its shown pose followed under the speed limits in the
     /// frame's time, the angles written to the [`IkJoint`]s, [`IkStatus`] updated from the
@@ -187,7 +185,7 @@ impl Plugin for IkPlugin {
             .add_observer(measure::unlink_chain::<Remove>)
             .configure_sets(
                 self.schedule,
-                (IkSystems::Prepare, IkSystems::Solve, IkSystems::Writeback).chain(),
+                (IkSystems::Prepare, IkSystems::Solve).chain(),
             )
             .configure_sets(
                 PostUpdate,

@@ -4,7 +4,7 @@
 //!
 //! Frame timeline of every test: update N runs the fixed loop once (`IkSystems::Prepare`
 //! measures new chains and takes the joints' edits, `Solve` reads targets and settings and
-//! iterates, `Writeback` ends the tick's IK), then in `PostUpdate` `IkSystems::Frame`
+//! iterates), then in `PostUpdate` `IkSystems::Frame`
 //! brings the chains to their goals as they stand, writes the joints' angles and statuses
 //! and sends `IkRunEnded`, `IkSystems::Display` turns the joints' `Transform`s and Bevy
 //! propagates them to `GlobalTransform`.

@@ -194,7 +194,7 @@ pub fn app_for(case: Case, fps: f64) -> App {
             app.add_systems(FixedUpdate, move_ball.before(IkSystems::Prepare));
         }
         Case::FixedAfter => {
-            app.add_systems(FixedUpdate, move_ball.after(IkSystems::Writeback));
+            app.add_systems(FixedUpdate, move_ball.after(IkSystems::Solve));
         }
         Case::Walking => {
             app.add_systems(Update, (walk, plant).chain());
@@ -259,7 +259,7 @@ pub fn measure(app: &App) -> Frame {
 }
 
 /// Instants at the plugin's set boundaries in the last frame: before Prepare, after
-/// Writeback, before Frame, after Display.
+/// Solve, before Frame, after Display.
 #[derive(Resource, Default)]
 struct Stamps([Option<Instant>; 4]);
 
@@ -293,7 +293,7 @@ pub fn crowd_costs(n: usize, fps: f64, frames: usize, still: bool) -> (f64, f64)
         FixedUpdate,
         (
             stamp::<0>.before(IkSystems::Prepare),
-            stamp::<1>.after(IkSystems::Writeback),
+            stamp::<1>.after(IkSystems::Solve),
         ),
     )
     .add_systems(
