@@ -2,11 +2,12 @@
 //! propagation: each joint's `Transform` turned to its shown angle, over the pose the
 //! hierarchy already has by its chain's [`IkWeight`](super::IkWeight).
 
+use super::sets::IkSystems;
 use bevy::ecs::system::SystemChangeTick;
 use bevy::prelude::*;
 
 use super::components::{IkJoint, IkJointOf};
-use super::measure::IkReshaped;
+use super::prepare::measure::IkReshaped;
 use super::resources::IkDisplay;
 use super::sleep::IkJointsMoved;
 use super::state::{
@@ -158,4 +159,12 @@ fn show_joint(
         kept.written = rotation;
         kept.base = base;
     }
+}
+
+/// The display stage, in `PostUpdate`: the joints' `Transform`s turned to their shown
+/// angles; a new joint noted for its first display.
+pub(super) fn plugin(app: &mut App) {
+    app.init_resource::<IkNewJoints>()
+        .add_observer(note_joint_to_show)
+        .add_systems(PostUpdate, display_joints.in_set(IkSystems::Display));
 }

@@ -29,10 +29,10 @@
 
 use bevy::prelude::*;
 
-use super::IkSystems;
 use super::body::IkBodySolver;
 use super::components::{IkState, IkStatus};
 use super::goals::IkSoftReach;
+use super::sets::IkSystems;
 use super::state::IkChainSolver;
 use crate::solver::{self, Point, Solve};
 

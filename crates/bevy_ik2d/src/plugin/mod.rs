@@ -74,17 +74,13 @@ mod frame;
 #[cfg(feature = "gizmos")]
 mod gizmos;
 mod goals;
-mod iterate;
-mod lanes;
-mod measure;
-mod phase;
 mod prepare;
-mod read;
 mod resources;
+mod sets;
 mod settings;
 mod sleep;
+mod solve;
 mod state;
-mod writeback;
 
 pub use body::{IkBody, IkBodyChains, IkBodySolver, IkChainOf, IkPriority, IkSlider};
 pub use components::{
@@ -95,30 +91,9 @@ pub use components::{
 pub use gizmos::{IkGizmos, IkGizmosPlugin, status_color};
 pub use goals::{IkAim, IkAimDirection, IkBend, IkPosture, IkSoftReach, IkSpeedLimit, IkWeight};
 pub use resources::{IkControl, IkDisplay, IkLanes};
+pub use sets::IkSystems;
 pub use settings::IkSettings;
 pub use state::{IkChainSolver, SolverView};
-
-/// The plugin's system sets, chained in its schedule in this order.
-#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum IkSystems {
-    /// Changed and new chains measured; edited joints taken; what could wake a sleeping
-    /// chain found.
-    Prepare,
-    /// Each chain whose inputs changed read (its target, settings and edits; a new run
-    /// started), then its iterations run: chains in parallel, each in one pass, and the
-    /// bodies. The last of the tick's IK: a game system that reads the solver's work of
-    /// this tick goes after it. (What is shown is the frame's: [`IkSystems::Frame`].)
-    Solve,
-    /// In `PostUpdate`, after `AnimationSystems`: each awake chain brought to its goals as
-    /// they stand in this frame, its shown pose followed under the speed limits in the
-    /// frame's time, the angles written to the [`IkJoint`]s, [`IkStatus`] updated from the
-    /// pose shown, [`IkRunEnded`] sent.
-    Frame,
-    /// In `PostUpdate`, after [`IkSystems::Frame`] and before `TransformSystems::Propagate`:
-    /// the joints' `Transform`s turned to their shown angles, over the animated pose by each
-    /// chain's [`IkWeight`].
-    Display,
-}
 
 /// Solves every [`IkChain`] in the world each tick of `schedule`.
 pub struct IkPlugin {
@@ -165,63 +140,24 @@ impl Plugin for IkPlugin {
             .init_resource::<IkControl>()
             .init_resource::<IkLanes>()
             .init_resource::<state::IkWritten>()
-            .init_resource::<sleep::IkWake>()
-            .init_resource::<measure::IkReshaped>()
-            .init_resource::<sleep::IkHierarchyNews>()
-            .init_resource::<sleep::IkJointsMoved>()
-            .init_resource::<display::IkNewJoints>()
-            .init_resource::<lanes::LaneShards>()
-            .add_observer(lanes::release_chain)
-            .add_observer(sleep::note_new_parent)
-            .add_observer(sleep::note_new_joint)
-            .add_observer(display::note_joint_to_show)
-            .add_observer(sleep::note_goal_removed::<IkBend>)
-            .add_observer(sleep::note_goal_removed::<IkAim>)
-            .add_observer(sleep::note_goal_removed::<IkPosture>)
-            .add_observer(sleep::note_goal_removed::<IkSpeedLimit>)
-            .add_observer(sleep::note_goal_removed::<IkSoftReach>)
-            .add_observer(sleep::note_goal_removed::<IkWeight>)
-            .add_observer(measure::unlink_chain::<Insert>)
-            .add_observer(measure::unlink_chain::<Remove>)
             .configure_sets(
                 self.schedule,
                 (IkSystems::Prepare, IkSystems::Solve).chain(),
             )
             .configure_sets(
                 PostUpdate,
-                IkSystems::Display
+                (IkSystems::Frame, IkSystems::Display)
+                    .chain()
                     .after(AnimationSystems)
                     .before(TransformSystems::Propagate),
-            )
-            .add_systems(
-                self.schedule,
-                (
-                    (body::assign_chains, prepare::prepare_chains)
-                        .chain()
-                        .in_set(IkSystems::Prepare),
-                    iterate::solve_chains.in_set(IkSystems::Solve),
-                ),
-            )
-            .configure_sets(
-                PostUpdate,
-                IkSystems::Frame
-                    .after(AnimationSystems)
-                    .before(IkSystems::Display),
-            )
-            .add_systems(
-                PostUpdate,
-                (
-                    (
-                        body::frame_systems(),
-                        frame::show_chains,
-                        writeback::write_joints,
-                        writeback::end_frames,
-                    )
-                        .chain()
-                        .in_set(IkSystems::Frame),
-                    display::display_joints.in_set(IkSystems::Display),
-                ),
             );
+        // A stage or concept a plugin, each adding its systems, observers and resources.
+        prepare::plugin(app, self.schedule);
+        solve::plugin(app, self.schedule);
+        solve::lanes::plugin(app);
+        sleep::plugin(app);
+        frame::plugin(app);
+        display::plugin(app);
         body::plugin(app, self.schedule);
     }
 }

@@ -10,8 +10,8 @@ use smallvec::SmallVec;
 
 use super::components::IkJoint;
 use super::goals::Goals;
-use super::phase::{Due, Phase};
 use super::settings::IkSettings;
+use super::sleep::phase::{Due, Phase};
 use crate::solver::{self, ChainRun, Point, Solve};
 
 /// The solver's state for one chain, on the chain's entity (inserted by the plugin): a
@@ -247,7 +247,7 @@ pub(super) struct LaneUse {
     pub(super) moving: bool,
 }
 
-/// A chain's place in the plugin's lanes ([`lanes`](super::lanes)).
+/// A chain's place in the plugin's lanes ([`lanes`](super::solve::lanes)).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) struct LaneSlot {
     pub(super) group: u32,

@@ -9,7 +9,7 @@ use bevy::prelude::*;
 use super::{IkBody, IkBodyRest, IkBodySolver, IkChainOf, IkPriority, IkSlider};
 use crate::plugin::components::{IkChain, IkInvalid, IkJoint, IkTarget, mended_limits};
 use crate::plugin::goals::{IkAim, IkBend, IkSoftReach, IkWeight};
-use crate::plugin::measure::unlink_path;
+use crate::plugin::prepare::measure::unlink_path;
 use crate::plugin::state::{IkChainShown, IkChainSolver, IkJointRest};
 use crate::solver::{self, BodyGoal, BodyJoint, GoalTarget, JointKind, Point};
 

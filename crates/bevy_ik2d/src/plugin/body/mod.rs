@@ -29,7 +29,7 @@ use bevy::prelude::*;
 use super::components::{IkChain, IkInvalid};
 use crate::solver::{self, BodyGoal, BodyRun};
 
-mod build;
+pub(super) mod build;
 mod solve;
 
 /// The root of a body: every [`IkChain`] below this entity is solved with the others, in one
@@ -300,29 +300,16 @@ impl IkBodySolver {
     }
 }
 
-/// Which chains belong to which body, before the chains of their own are measured: the
-/// plugin orders it first in [`IkSystems::Prepare`](super::IkSystems::Prepare).
-pub(super) use build::assign_chains;
-
-/// A body's frame: its run on towards the goals as they stand, its shown pose followed, its
-/// joints and statuses written, its ended runs told; the plugin orders it in
-/// [`IkSystems::Frame`](super::IkSystems::Frame) before the lone chains'.
-pub(super) fn frame_systems()
--> bevy::ecs::schedule::ScheduleConfigs<bevy::ecs::system::ScheduleSystem> {
-    (
-        solve::show_bodies,
-        solve::write_bodies,
-        solve::end_body_runs,
-    )
-        .chain()
-}
-
-/// The body's part of the plugin: its types, observers and its tick's solve.
+/// The bodies' part of the plugin: their types and observers; which chains belong to which
+/// body, before the lone chains are measured; their tick's solve, before the lone chains
+/// spend the steps a pause allows; and their frame (their run on towards the goals as they
+/// stand, the shown pose followed, joints and statuses written, ended runs told), before the
+/// lone chains'.
 pub(super) fn plugin(
     app: &mut App,
     schedule: bevy::ecs::intern::Interned<dyn bevy::ecs::schedule::ScheduleLabel>,
 ) {
-    use super::IkSystems;
+    use super::sets::IkSystems;
     app.register_type::<IkBody>()
         .register_type::<IkPriority>()
         .register_type::<IkSlider>()
@@ -341,6 +328,18 @@ pub(super) fn plugin(
                 .chain()
                 .in_set(IkSystems::Solve)
                 // Before the lone chains spend the steps a pause allows.
-                .before(super::iterate::solve_chains),
+                .before(crate::plugin::solve::solve_chains),
+        )
+        .add_systems(schedule, build::assign_chains.in_set(IkSystems::Prepare))
+        .add_systems(
+            PostUpdate,
+            (
+                solve::show_bodies,
+                solve::write_bodies,
+                solve::end_body_runs,
+            )
+                .chain()
+                .in_set(IkSystems::Frame)
+                .before(crate::plugin::frame::show_chains),
         );
 }

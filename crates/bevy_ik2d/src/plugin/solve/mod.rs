@@ -1,19 +1,26 @@
-//! The tick's solve: each chain read if it is due ([`read`](super::read)), then the
+//! The tick's solve: each chain read if it is due ([`read`](crate::plugin::solve::read)), then the
 //! solver's iterations for this tick: chains in parallel, each in one pass, but for the
-//! runs in lanes ([`lanes`](super::lanes)), which run side by side after it. What is shown
-//! of them is the frame's ([`frame`](super::frame)).
+//! runs in lanes ([`lanes`](crate::plugin::solve::lanes)), which run side by side after it. What is shown
+//! of them is the frame's ([`frame`](crate::plugin::frame)).
+
+pub(in crate::plugin) mod lanes;
+pub(in crate::plugin) mod read;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use bevy::ecs::intern::Interned;
+use bevy::ecs::schedule::ScheduleLabel;
 use bevy::prelude::*;
 
-use super::components::{IkChain, IkStatus};
-use super::goals::{ChainGoals, ChainGoalsItem};
-use super::lanes::{LaneShards, LanedChain};
-use super::read::{JointReader, iterate_chain, read_due, read_if_due};
-use super::resources::{IkControl, IkLanes};
-use super::sleep::IkWake;
-use super::state::{IkChainSolver, IkWritten, for_each_chain};
+use crate::plugin::sets::IkSystems;
+
+use crate::plugin::components::{IkChain, IkStatus};
+use crate::plugin::goals::{ChainGoals, ChainGoalsItem};
+use crate::plugin::resources::{IkControl, IkLanes};
+use crate::plugin::sleep::IkWake;
+use crate::plugin::solve::lanes::{LaneShards, LanedChain};
+use crate::plugin::solve::read::{JointReader, iterate_chain, read_due, read_if_due};
+use crate::plugin::state::{IkChainSolver, IkWritten, for_each_chain};
 use crate::solver;
 
 /// What the solve stage reads and writes of a chain.
@@ -28,7 +35,7 @@ type SolvedChain = (
 /// Reads each chain that is due (its target moved, say), then runs each moving chain's
 /// iterations for this tick, up to its [`IkChain::iterations_per_tick`] (or the steps
 /// [`IkControl`] allows while paused).
-pub(super) fn solve_chains(
+pub(in crate::plugin) fn solve_chains(
     mut control: ResMut<IkControl>,
     switch: Res<IkLanes>,
     mut written: ResMut<IkWritten>,
@@ -111,4 +118,9 @@ fn keep_before(solver: &mut IkChainSolver) {
     } = solver;
     before.clear();
     before.extend_from_slice(solver::pose_to_follow(run, solved));
+}
+
+/// The solve stage: every lone chain read if due and iterated (the bodies add theirs).
+pub(in crate::plugin) fn plugin(app: &mut App, schedule: Interned<dyn ScheduleLabel>) {
+    app.add_systems(schedule, solve_chains.in_set(IkSystems::Solve));
 }

@@ -2,7 +2,7 @@
 //! its links and rest directions read from the `Transform`s; and every change to that shape
 //! (a joint moved along its parent, a joint added or removed, a new parent anywhere from the
 //! chain's end to its root joint, a new offset or joint count, the component inserted again
-//! or removed) found, for [`prepare_chains`](super::prepare::prepare_chains) to measure the
+//! or removed) found, for [`prepare_chains`](crate::plugin::prepare::prepare_chains) to measure the
 //! chain again.
 
 use bevy::ecs::change_detection::Tick;
@@ -13,19 +13,19 @@ use std::sync::Mutex;
 use bevy::platform::collections::HashSet;
 use bevy::prelude::*;
 
-use super::components::{IkChain, IkInvalid, IkJoint, IkJointOf, IkState, IkStatus};
-use super::goals::Goals;
-use super::phase::{Due, Phase};
-use super::settings;
-use super::sleep::Wake;
-use super::state::{
+use crate::plugin::components::{IkChain, IkInvalid, IkJoint, IkJointOf, IkState, IkStatus};
+use crate::plugin::goals::Goals;
+use crate::plugin::settings;
+use crate::plugin::sleep::Wake;
+use crate::plugin::sleep::phase::{Due, Phase};
+use crate::plugin::state::{
     Hierarchy, IkChainShown, IkChainSolver, IkJointRest, IkJointShown, IkShape, relative_affine,
 };
 use crate::solver::{self, ChainRun, Point, wrap_angle};
 
 /// The hierarchy as measuring sees it.
 #[derive(SystemParam)]
-pub(super) struct Skeleton<'w, 's> {
+pub(in crate::plugin) struct Skeleton<'w, 's> {
     joints: Query<
         'w,
         's,
@@ -50,7 +50,7 @@ impl Skeleton<'_, '_> {
 }
 
 /// Unlinks a chain's joints and path from it (a new measure links them again).
-pub(super) fn unlink_path(commands: &mut Commands, path: &[Entity]) {
+pub(in crate::plugin) fn unlink_path(commands: &mut Commands, path: &[Entity]) {
     for &entity in path {
         if let Ok(mut e) = commands.get_entity(entity) {
             e.try_remove::<(IkShape, IkJointOf)>();
@@ -69,7 +69,7 @@ fn unlink(commands: &mut Commands, chain: Entity, solver: &IkChainSolver) {
 
 /// An [`IkChain`] inserted again, or removed (its entity despawned included): its joints
 /// and path are unlinked, to be measured afresh at the next tick or free for another chain.
-pub(super) fn unlink_chain<E: EntityEvent>(
+pub(in crate::plugin) fn unlink_chain<E: EntityEvent>(
     event: On<E, IkChain>,
     mut commands: Commands,
     solvers: Query<&IkChainSolver>,
@@ -83,7 +83,7 @@ pub(super) fn unlink_chain<E: EntityEvent>(
 /// Chains a joint of which the display found moved along its parent or rescaled (it looks
 /// at every joint each frame, before it turns it): measured again at the next tick.
 #[derive(Resource, Debug, Default)]
-pub(super) struct IkReshaped(pub(super) Mutex<Vec<Entity>>);
+pub(in crate::plugin) struct IkReshaped(pub(in crate::plugin) Mutex<Vec<Entity>>);
 
 /// A rigid path entity (not a joint) whose `Transform` or parent changed.
 type Moved = (Without<IkJoint>, Or<(Changed<Transform>, Changed<ChildOf>)>);
@@ -93,7 +93,7 @@ type Relinked = (With<IkJoint>, Or<(Changed<ChildOf>, Added<IkJoint>)>);
 
 /// What tells a chain's shape changed, besides what the display finds ([`IkReshaped`]).
 #[derive(SystemParam)]
-pub(super) struct ShapeChanges<'w, 's> {
+pub(in crate::plugin) struct ShapeChanges<'w, 's> {
     /// Rigid path entities (not joints) whose `Transform` or parent changed.
     moved: Query<
         'w,
@@ -116,7 +116,7 @@ pub(super) struct ShapeChanges<'w, 's> {
 }
 
 /// The measured chains, as [`ShapeChanges::reshaped`] reads them.
-pub(super) type Measured<'w, 's> = Query<
+pub(in crate::plugin) type Measured<'w, 's> = Query<
     'w,
     's,
     (
@@ -131,7 +131,7 @@ impl ShapeChanges<'_, '_> {
     /// The chains whose shape changed since the last tick, given what [`Wake`] found and
     /// the chains whose [`IkChain`] was `edited`. The path entities and joints are looked
     /// at only when something moved or a joint was added.
-    pub(super) fn reshaped(
+    pub(in crate::plugin) fn reshaped(
         &mut self,
         chains: &Measured,
         wake: Wake,
@@ -202,7 +202,7 @@ impl ShapeChanges<'_, '_> {
 }
 
 /// `v`'s bits, so that a NaN compares equal to itself.
-pub(super) fn bits(v: Vec2) -> [u32; 2] {
+pub(in crate::plugin) fn bits(v: Vec2) -> [u32; 2] {
     v.to_array().map(f32::to_bits)
 }
 
@@ -210,7 +210,7 @@ pub(super) fn bits(v: Vec2) -> [u32; 2] {
 /// command for each insert, a crowd's new chains would leave the stage's command buffer
 /// (which keeps its capacity) holding every solver's bytes for good.
 #[derive(Default)]
-pub(super) struct Links {
+pub(in crate::plugin) struct Links {
     chains: Vec<Linked>,
     joints: Vec<(Entity, JointLinks)>,
     shapes: Vec<(Entity, IkShape)>,
@@ -229,7 +229,7 @@ type JointLinks = (IkJointOf, IkJointRest, IkJointShown, IkShape);
 
 impl Links {
     /// A newly measured chain's solver, inserted after its joints' and path's links.
-    pub(super) fn solver(&mut self, chain: Entity, solver: IkChainSolver) {
+    pub(in crate::plugin) fn solver(&mut self, chain: Entity, solver: IkChainSolver) {
         if let Some(last) = self.chains.last_mut() {
             last.solver = Some((chain, solver));
         }
@@ -238,7 +238,7 @@ impl Links {
     /// Queues the inserts, chain by chain, every entity's in one insert but the chain's
     /// solver, which follows its links at once: an entity moves out of its table and into
     /// another by itself, and the tables it passes through hold no more than one.
-    pub(super) fn insert(self, commands: &mut Commands) {
+    pub(in crate::plugin) fn insert(self, commands: &mut Commands) {
         if self.chains.is_empty() {
             return;
         }
@@ -280,7 +280,7 @@ impl Links {
 /// Measures the chain ending at `entity`: finds its joints up the hierarchy (none that
 /// another chain or `claimed` has), reads its links and rest directions from the
 /// `Transform`s, and links its joints and path to it (in `links`).
-pub(super) fn measure_and_link(
+pub(in crate::plugin) fn measure_and_link(
     links: &mut Links,
     entity: Entity,
     chain: &IkChain,
@@ -335,7 +335,7 @@ pub(super) fn measure_and_link(
 }
 
 /// A chain's status once it is measured: a new start, its run count kept.
-pub(super) fn measured_status(solver: &IkChainSolver, status: &IkStatus) -> IkStatus {
+pub(in crate::plugin) fn measured_status(solver: &IkChainSolver, status: &IkStatus) -> IkStatus {
     IkStatus {
         joints: solver.joints.len() as u32,
         runs: status.runs,
@@ -344,7 +344,7 @@ pub(super) fn measured_status(solver: &IkChainSolver, status: &IkStatus) -> IkSt
 }
 
 /// A chain that cannot be measured: `Invalid`, with the problem (warned about once).
-pub(super) fn unmeasurable(entity: Entity, status: &mut IkStatus, cause: IkInvalid) {
+pub(in crate::plugin) fn unmeasurable(entity: Entity, status: &mut IkStatus, cause: IkInvalid) {
     if status.invalid() != Some(cause) {
         warn!("IK chain {entity}: {cause}");
         *status = IkStatus {

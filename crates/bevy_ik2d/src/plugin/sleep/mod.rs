@@ -1,6 +1,8 @@
-//! What can wake a sleeping chain ([`Phase::Sleeping`](super::phase::Phase)) besides its own
+//! What can wake a sleeping chain ([`Phase::Sleeping`](crate::plugin::sleep::phase::Phase)) besides its own
 //! components, found from Bevy's change ticks before the chains are read
-//! ([`read_due`](super::read::read_due) looks at what each one watches).
+//! ([`read_due`](crate::plugin::solve::read::read_due) looks at what each one watches).
+
+pub(in crate::plugin) mod phase;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -8,19 +10,21 @@ use bevy::ecs::change_detection::Tick;
 use bevy::ecs::system::{SystemChangeTick, SystemParam};
 use bevy::prelude::*;
 
-use super::components::{IkChain, IkJoint};
-use super::goals::{GoalChanged, IkAim, IkBend, IkPosture, IkSoftReach, IkSpeedLimit, IkWeight};
-use super::state::{IkChainSolver, IkJointShown, changed_since, later};
+use crate::plugin::components::{IkChain, IkJoint};
+use crate::plugin::goals::{
+    GoalChanged, IkAim, IkBend, IkPosture, IkSoftReach, IkSpeedLimit, IkWeight,
+};
+use crate::plugin::state::{IkChainSolver, IkJointShown, changed_since, later};
 
 /// What happened in the hierarchy since the last tick looked, as observers saw it: an
 /// entity given a parent (`ChildOf` is immutable, so every new parent is an insert) and a
 /// joint added anywhere. Observers see these without a pass over every entity's change
 /// ticks.
 #[derive(Resource, Debug, Default)]
-pub(super) struct IkHierarchyNews {
+pub(in crate::plugin) struct IkHierarchyNews {
     reparented: bool,
     joints_added: bool,
-    /// A chain lost one of its goals (an [`IkAim`](super::IkAim) removed, say).
+    /// A chain lost one of its goals (an [`IkAim`](crate::plugin::IkAim) removed, say).
     goals_removed: bool,
 }
 
@@ -32,11 +36,11 @@ pub(super) struct IkHierarchyNews {
 /// joints included). A joint moved after the display and before the next tick (in
 /// `First`, say) is seen a frame later.
 #[derive(Resource, Debug, Default)]
-pub(super) struct IkJointsMoved(AtomicBool);
+pub(in crate::plugin) struct IkJointsMoved(AtomicBool);
 
 impl IkJointsMoved {
     /// Notes a joint moved (once, so that the display's threads do not fight over it).
-    pub(super) fn note(&self) {
+    pub(in crate::plugin) fn note(&self) {
         if !self.0.load(Ordering::Relaxed) {
             self.0.store(true, Ordering::Relaxed);
         }
@@ -44,18 +48,21 @@ impl IkJointsMoved {
 }
 
 /// Notes a new parent for the next tick ([`IkHierarchyNews`]).
-pub(super) fn note_new_parent(_: On<Insert, ChildOf>, mut news: ResMut<IkHierarchyNews>) {
+pub(in crate::plugin) fn note_new_parent(
+    _: On<Insert, ChildOf>,
+    mut news: ResMut<IkHierarchyNews>,
+) {
     news.reparented = true;
 }
 
 /// Notes a new joint for the next tick ([`IkHierarchyNews`]).
-pub(super) fn note_new_joint(_: On<Add, IkJoint>, mut news: ResMut<IkHierarchyNews>) {
+pub(in crate::plugin) fn note_new_joint(_: On<Add, IkJoint>, mut news: ResMut<IkHierarchyNews>) {
     news.joints_added = true;
 }
 
 /// A goal component `G` removed from a chain: the chain is read at the next tick, as after
 /// an edit, and finds the goal gone.
-pub(super) fn note_goal_removed<G: Component>(
+pub(in crate::plugin) fn note_goal_removed<G: Component>(
     removed: On<Remove, G>,
     mut chains: Query<&mut IkChainSolver>,
     mut news: ResMut<IkHierarchyNews>,
@@ -73,7 +80,7 @@ type EditedChains = (With<IkChainSolver>, Or<(Changed<IkChain>, GoalChanged)>);
 /// reparented since the last tick, and any parent or transform removed (an entity
 /// despawned, say), which wakes every chain.
 #[derive(SystemParam)]
-pub(super) struct Wakers<'w, 's> {
+pub(in crate::plugin) struct Wakers<'w, 's> {
     changes: FrameWakers<'w, 's>,
     joints_moved: Res<'w, IkJointsMoved>,
     news: ResMut<'w, IkHierarchyNews>,
@@ -86,7 +93,7 @@ pub(super) struct Wakers<'w, 's> {
 /// removed. The frame's step reads these alone; the tick's [`Wakers`] add what observers saw
 /// (reparenting, joints added, goals removed) and the joints the display moved.
 #[derive(SystemParam)]
-pub(super) struct FrameWakers<'w, 's> {
+pub(in crate::plugin) struct FrameWakers<'w, 's> {
     /// The entities whose moves wake chains: all but the joints the display turns (it notes
     /// those).
     transforms: Query<'w, 's, Ref<'static, Transform>, Without<IkJointShown>>,
@@ -103,7 +110,7 @@ impl FrameWakers<'_, '_> {
     /// last ran and after the last tick's wake-up check (`looked`, [`IkWake::looked`]).
     /// What moved before that check, that tick looked at: each chain watching it was read
     /// then.
-    pub(super) fn wake_after(&mut self, looked: Tick) -> Wake {
+    pub(in crate::plugin) fn wake_after(&mut self, looked: Tick) -> Wake {
         let this_run = self.ticks.this_run();
         Wake {
             moved: self.moved(later(looked, self.ticks.last_run(), this_run)),
@@ -157,42 +164,42 @@ impl ChainEdits<'_, '_> {
 }
 
 /// What the prepare stage found at this tick, for the solve stage, which reads the chains
-/// it may have woken ([`read_due`](super::read::read_due)).
+/// it may have woken ([`read_due`](crate::plugin::solve::read::read_due)).
 #[derive(Resource, Debug, Default, Clone, Copy)]
-pub(super) struct IkWake {
-    pub(super) wake: Wake,
+pub(in crate::plugin) struct IkWake {
+    pub(in crate::plugin) wake: Wake,
     /// When the tick looked: what moved before then, it found.
-    pub(super) looked: Tick,
+    pub(in crate::plugin) looked: Tick,
     /// Every chain slept at the last tick and nothing could wake one: no chain is looked
     /// at this tick.
-    pub(super) quiet: bool,
+    pub(in crate::plugin) quiet: bool,
 }
 
 /// What [`Wakers`] found this tick.
 #[derive(Debug, Default, Clone, Copy)]
-pub(super) struct Wake {
+pub(in crate::plugin) struct Wake {
     /// Something moved or was reparented: sleeping chains look at what they watch.
-    pub(super) moved: bool,
+    pub(in crate::plugin) moved: bool,
     /// Every chain is read.
-    pub(super) all: bool,
+    pub(in crate::plugin) all: bool,
     /// Some chain's [`IkChain`] or one of its goals was edited, added or removed.
-    pub(super) edited: bool,
+    pub(in crate::plugin) edited: bool,
     /// A joint was added somewhere.
-    pub(super) joints_added: bool,
+    pub(in crate::plugin) joints_added: bool,
     /// An entity was given a parent or a joint added somewhere: only then may a joint
     /// have a new parent or a path entity have become a joint.
-    pub(super) relinked: bool,
+    pub(in crate::plugin) relinked: bool,
 }
 
 impl Wake {
     /// Nothing that could wake a chain happened.
-    pub(super) fn nothing(self) -> bool {
+    pub(in crate::plugin) fn nothing(self) -> bool {
         !(self.moved || self.all || self.edited)
     }
 
     /// Whether a chain's shape may have changed in the hierarchy (an entity moved or
     /// reparented, a joint added): only then are the path entities and joints looked at.
-    pub(super) fn hierarchy_changed(self) -> bool {
+    pub(in crate::plugin) fn hierarchy_changed(self) -> bool {
         self.moved || self.joints_added
     }
 }
@@ -200,7 +207,7 @@ impl Wake {
 impl Wakers<'_, '_> {
     /// This tick's [`Wake`]: on a tick when nothing moved, this reads only change ticks,
     /// once each, and stops at the first changed entity otherwise.
-    pub(super) fn wake(&mut self) -> Wake {
+    pub(in crate::plugin) fn wake(&mut self) -> Wake {
         let news = std::mem::take(&mut *self.news);
         Wake {
             moved: news.reparented
@@ -214,17 +221,34 @@ impl Wakers<'_, '_> {
     }
 
     /// The chains whose [`IkChain`] or a goal of which was edited since the last tick.
-    pub(super) fn edited(&self) -> impl Iterator<Item = Entity> + '_ {
+    pub(in crate::plugin) fn edited(&self) -> impl Iterator<Item = Entity> + '_ {
         self.changes.edited.iter()
     }
 
     /// Tells the solve stage what `wake` found, and whether any chain may be awake this
     /// tick (`awake`: one was at the last tick, or one was measured or edited at this one).
-    pub(super) fn tell(&mut self, wake: Wake, awake: bool) {
+    pub(in crate::plugin) fn tell(&mut self, wake: Wake, awake: bool) {
         *self.found = IkWake {
             wake,
             looked: self.changes.ticks.this_run(),
             quiet: !awake && wake.nothing(),
         };
     }
+}
+
+/// What wakes a sleeping chain: the change-tick scan's resources, and the observers that
+/// note new parents, new joints and goals removed.
+pub(in crate::plugin) fn plugin(app: &mut App) {
+    use crate::plugin::goals::{IkAim, IkBend, IkPosture, IkSoftReach, IkSpeedLimit, IkWeight};
+    app.init_resource::<IkWake>()
+        .init_resource::<IkHierarchyNews>()
+        .init_resource::<IkJointsMoved>()
+        .add_observer(note_new_parent)
+        .add_observer(note_new_joint)
+        .add_observer(note_goal_removed::<IkBend>)
+        .add_observer(note_goal_removed::<IkAim>)
+        .add_observer(note_goal_removed::<IkPosture>)
+        .add_observer(note_goal_removed::<IkSpeedLimit>)
+        .add_observer(note_goal_removed::<IkSoftReach>)
+        .add_observer(note_goal_removed::<IkWeight>);
 }

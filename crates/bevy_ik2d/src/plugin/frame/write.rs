@@ -5,8 +5,8 @@ use bevy::ecs::change_detection::Tick;
 use bevy::ecs::system::SystemChangeTick;
 use bevy::prelude::*;
 
-use super::components::{IkJoint, IkJointOf, IkRunEnded, IkStatus};
-use super::state::{
+use crate::plugin::components::{IkJoint, IkJointOf, IkRunEnded, IkStatus};
+use crate::plugin::state::{
     IkChainShown, IkChainSolver, IkJointRest, IkWritten, MIN_JOINT_BATCH, joint_batches,
 };
 
@@ -49,7 +49,7 @@ fn write_joint<'a>(
 
 /// Writes the shown angles to the joints (only those that changed), joints in parallel,
 /// each finding its angle in its chain's [`IkChainShown`] by its place in the chain.
-pub(super) fn write_joints(
+pub(in crate::plugin) fn write_joints(
     written: Res<IkWritten>,
     now: SystemChangeTick,
     chains: Query<&IkChainShown>,
@@ -90,7 +90,7 @@ pub(super) fn write_joints(
 
 /// Notes the tick of the write (so that later edits tell from it) and sends [`IkRunEnded`]
 /// for the runs that ended this frame.
-pub(super) fn end_frames(
+pub(in crate::plugin) fn end_frames(
     mut commands: Commands,
     ticks: SystemChangeTick,
     mut written: ResMut<IkWritten>,

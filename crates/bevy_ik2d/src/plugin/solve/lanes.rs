@@ -2,7 +2,7 @@
 //! ([`solver::lanes`]) run there, chains of one shape side by side in SIMD lanes, instead
 //! of one chain at a time.
 //!
-//! With [`IkLanes::enabled`](super::IkLanes::enabled) on, a chain goes in lanes when its
+//! With [`IkLanes::enabled`](crate::plugin::IkLanes::enabled) on, a chain goes in lanes when its
 //! run starts at a tick with `limit-aware` at full steps,
 //! its limits on, three to [`MAX_LANE_JOINTS`] joints and no bend, aim or posture; every
 //! other run (and every run the frame starts, which solves one chain warm) is the chain's
@@ -26,15 +26,15 @@ use bevy::prelude::*;
 use bevy::tasks::ComputeTaskPool;
 use bevy::utils::Parallel;
 
-use super::components::IkChain;
-use super::read::{frame_settings, iterate_chain};
-use super::state::{IkChainSolver, LaneSlot};
+use crate::plugin::components::IkChain;
+use crate::plugin::solve::read::{frame_settings, iterate_chain};
+use crate::plugin::state::{IkChainSolver, LaneSlot};
 use crate::solver::lanes::{LaneStatus, Lanes, MAX_LANE_JOINTS};
 use crate::solver::{Point, Solve, SolverSettings};
 
 /// Chains a shard of a group holds: shards iterate in parallel, so that a crowd of one
 /// shape uses every thread, and each is large enough for its moving lanes to gather.
-pub(super) const SHARD: usize = 256;
+pub(in crate::plugin) const SHARD: usize = 256;
 
 /// What makes chains one group: they run in lockstep.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -83,11 +83,11 @@ struct Start {
 }
 
 /// What the lanes' passes read and write of a chain.
-pub(super) type LanedChain = (&'static IkChain, &'static mut IkChainSolver);
+pub(in crate::plugin) type LanedChain = (&'static IkChain, &'static mut IkChainSolver);
 
 /// Every group of chains in lanes, and what each tick hands to them.
 #[derive(Resource, Default)]
-pub(super) struct LaneShards {
+pub(in crate::plugin) struct LaneShards {
     groups: Vec<Group>,
     slots: EntityHashMap<LaneSlot>,
     /// The runs started at this tick in the slots their chains hold, noted in parallel.
@@ -109,7 +109,12 @@ impl LaneShards {
     /// its slot to take; returns whether its run is in lanes, or was taken out of them and
     /// iterated (else the chain iterates on its own, and its lane, if it still ran, is
     /// halted). A run under way in lanes whose chain has a new budget goes on alone.
-    pub(super) fn note(&self, entity: Entity, solver: &mut IkChainSolver, allowance: u32) -> bool {
+    pub(in crate::plugin) fn note(
+        &self,
+        entity: Entity,
+        solver: &mut IkChainSolver,
+        allowance: u32,
+    ) -> bool {
         let budget = solver.budget;
         if solver.run.in_lanes()
             && solver.lane.moving
@@ -180,7 +185,7 @@ impl LaneShards {
     /// The solve stage's second pass: the noted runs start in their slots (homeless chains
     /// given slots first, through `chains`), and every shard with a chain due iterates up
     /// to its group's budget (no more than `allowance`), shards in parallel.
-    pub(super) fn run(&mut self, allowance: u32, chains: &mut Query<LanedChain>) {
+    pub(in crate::plugin) fn run(&mut self, allowance: u32, chains: &mut Query<LanedChain>) {
         for (entity, slot) in self.halted.drain() {
             if let Some(shard) = self
                 .groups
@@ -260,14 +265,14 @@ impl LaneShards {
     }
 
     /// Whether the last [`run`](Self::run) iterated a lane: a third pass has work.
-    pub(super) fn ran(&self) -> bool {
+    pub(in crate::plugin) fn ran(&self) -> bool {
         self.due
     }
 
     /// The solve stage's third pass, for one chain: a chain whose run is in lanes takes its
     /// lane's pose, status and figures; one whose lane asks for a search goes on alone for
     /// the rest of its budget.
-    pub(super) fn take(&self, solver: &mut IkChainSolver, allowance: u32) {
+    pub(in crate::plugin) fn take(&self, solver: &mut IkChainSolver, allowance: u32) {
         if !solver.lanes_ran() {
             return;
         }
@@ -378,6 +383,15 @@ fn leave_lanes(solver: &mut IkChainSolver, allowance: u32) {
 }
 
 /// A chain's solver gone (despawned, removed): its slot is free.
-pub(super) fn release_chain(event: On<Remove, IkChainSolver>, mut lanes: ResMut<LaneShards>) {
+pub(in crate::plugin) fn release_chain(
+    event: On<Remove, IkChainSolver>,
+    mut lanes: ResMut<LaneShards>,
+) {
     lanes.release(event.event_target());
+}
+
+/// The lanes' shards, and a chain's slot freed when its solver goes.
+pub(in crate::plugin) fn plugin(app: &mut App) {
+    app.init_resource::<LaneShards>()
+        .add_observer(release_chain);
 }

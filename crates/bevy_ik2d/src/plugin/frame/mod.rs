@@ -9,18 +9,21 @@
 //! between the last two ticks' by the fixed clock's overstep, so that it does not step at
 //! a low tick rate.
 
+pub(in crate::plugin) mod write;
+
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use crate::plugin::sets::IkSystems;
 use bevy::prelude::*;
 
-use super::components::{IkChain, IkJointOf, IkStatus};
-use super::display::blended;
-use super::goals::{ChainGoals, ChainGoalsItem, Goals};
-use super::phase::Phase;
-use super::read::{JointReader, iterate_chain, read_due, read_if_due, write_status};
-use super::resources::{IkControl, IkDisplay};
-use super::sleep::{FrameWakers, IkWake};
-use super::state::{
+use crate::plugin::components::{IkChain, IkJointOf, IkStatus};
+use crate::plugin::display::blended;
+use crate::plugin::goals::{ChainGoals, ChainGoalsItem, Goals};
+use crate::plugin::resources::{IkControl, IkDisplay};
+use crate::plugin::sleep::phase::Phase;
+use crate::plugin::sleep::{FrameWakers, IkWake};
+use crate::plugin::solve::read::{JointReader, iterate_chain, read_due, read_if_due, write_status};
+use crate::plugin::state::{
     IkChainShown, IkChainSolver, IkJointRest, IkJointShown, IkWritten, ShownRotations,
     for_each_chain,
 };
@@ -39,7 +42,7 @@ type ShownChain = (
 /// Brings every awake chain to this frame's goals and moves its shown pose: see the
 /// module's documentation.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn show_chains(
+pub(in crate::plugin) fn show_chains(
     time: Res<Time>,
     fixed: Option<Res<Time<Fixed>>>,
     display: Res<IkDisplay>,
@@ -269,4 +272,15 @@ fn show_chain(
     let first_from = solver.started_from.take();
     let news = first_from != Some(status.state);
     solver.phase = Phase::of_run(run_status.is_finished(), caught_up, news);
+}
+
+/// The frame stage, in `PostUpdate`: the lone chains' frame step (the bodies' goes first),
+/// their joints written and their runs' ends sent.
+pub(in crate::plugin) fn plugin(app: &mut App) {
+    app.add_systems(
+        PostUpdate,
+        (show_chains, write::write_joints, write::end_frames)
+            .chain()
+            .in_set(IkSystems::Frame),
+    );
 }

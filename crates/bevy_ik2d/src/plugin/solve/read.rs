@@ -9,15 +9,15 @@ use bevy::ecs::system::{SystemChangeTick, SystemParam};
 use bevy::math::Affine3A;
 use bevy::prelude::*;
 
-use super::components::{
+use crate::plugin::components::{
     IkChain, IkGoal, IkInvalid, IkJoint, IkJointOf, IkState, IkStatus, IkTarget,
 };
-use super::goals::{ChainGoalsItem, Goals, IkAim, IkAimDirection, IkBend};
-use super::measure::Measured;
-use super::phase::Phase;
-use super::settings;
-use super::sleep::Wake;
-use super::state::{
+use crate::plugin::goals::{ChainGoalsItem, Goals, IkAim, IkAimDirection, IkBend};
+use crate::plugin::prepare::measure::Measured;
+use crate::plugin::settings;
+use crate::plugin::sleep::Wake;
+use crate::plugin::sleep::phase::Phase;
+use crate::plugin::state::{
     Hierarchy, IkChainSolver, IkJointRest, IkWritten, ShownRotations, changed_since, later,
     watched_affine,
 };
@@ -25,7 +25,7 @@ use crate::solver::{self, Point, RunStatus, Solve};
 
 /// The joints edited since the plugin last wrote them, for the prepare stage.
 #[derive(SystemParam)]
-pub(super) struct JointEdits<'w, 's> {
+pub(in crate::plugin) struct JointEdits<'w, 's> {
     ticks: SystemChangeTick,
     written: ResMut<'w, IkWritten>,
     edits: Query<
@@ -47,7 +47,7 @@ impl JointEdits<'_, '_> {
     /// Every joint edited since the plugin last wrote the joints goes into its chain's
     /// solver, in one pass over the joints (edits are rare; most ticks this only reads
     /// change ticks). Returns whether there was one.
-    pub(super) fn take(&mut self, chains: &mut Measured) -> bool {
+    pub(in crate::plugin) fn take(&mut self, chains: &mut Measured) -> bool {
         let (this_run, written) = (self.ticks.this_run(), self.written.last);
         self.written.taken = this_run;
         // An edit is newer than the plugin's last write and than this system's last run:
@@ -73,27 +73,27 @@ impl JointEdits<'_, '_> {
     }
 
     /// Whether any chain was awake at the last tick.
-    pub(super) fn awake(&self) -> bool {
+    pub(in crate::plugin) fn awake(&self) -> bool {
         self.written.awake
     }
 }
 
 /// The joints and hierarchy as reading a chain sees them.
 #[derive(SystemParam)]
-pub(super) struct JointReader<'w, 's> {
+pub(in crate::plugin) struct JointReader<'w, 's> {
     ticks: SystemChangeTick,
     joints: Query<'w, 's, &'static IkJoint>,
     hierarchy: Hierarchy<'w, 's>,
     /// The change ticks of the entities sleeping chains watch.
     watched: Query<'w, 's, (Ref<'static, Transform>, Option<Ref<'static, ChildOf>>)>,
     /// The frame's second pass: the joints the first pass moved, at their new rotations.
-    pub(super) shown: Local<'s, ShownRotations>,
+    pub(in crate::plugin) shown: Local<'s, ShownRotations>,
 }
 
 impl JointReader<'_, '_> {
     /// Whether an entity `solver` watches moved, was reparented or is gone since its last
     /// read.
-    pub(super) fn watched_moved(&self, solver: &IkChainSolver) -> bool {
+    pub(in crate::plugin) fn watched_moved(&self, solver: &IkChainSolver) -> bool {
         let this_run = self.ticks.this_run();
         solver.watch.iter().any(|&e| match self.watched.get(e) {
             Ok((transform, parent)) => {
@@ -113,7 +113,7 @@ impl JointReader<'_, '_> {
 /// An edit of its [`IkChain`] or of one of its joints, or a change to an entity it watches
 /// (`wake`), is one; a chain with none (a sleeping chain, or one still moving towards a
 /// target that stands still) would find what it found then.
-pub(super) fn read_due(
+pub(in crate::plugin) fn read_due(
     chain: &Ref<IkChain>,
     goals: &ChainGoalsItem,
     solver: &IkChainSolver,
@@ -166,7 +166,7 @@ fn take_joint(solver: &mut IkChainSolver, i: usize, joint: &IkJoint, constraints
 /// else in a frame) and, if it is `due`, the chain read with them (`lanes`: its run may
 /// start in lanes); returns the status to write.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn read_if_due(
+pub(in crate::plugin) fn read_if_due(
     entity: Entity,
     chain: &IkChain,
     goals: &ChainGoalsItem,
@@ -190,7 +190,7 @@ pub(super) fn read_if_due(
 /// Reads one chain (see the module's documentation), its status written to `status`. A
 /// run started with `lanes` (at a tick, lanes on) goes in lanes if it fits them
 /// ([`fits_lanes`]).
-pub(super) fn read_chain(
+pub(in crate::plugin) fn read_chain(
     entity: Entity,
     chain: &IkChain,
     goals: &Goals,
@@ -501,7 +501,7 @@ fn aim_in_frame(
 /// `settings` as the solver takes them for a chain of `joints` joints in a frame of `scale`
 /// world units per unit: the threshold in the frame's units, and `limit-aware` on
 /// two joints solved exactly by `two-bone`.
-pub(super) fn frame_settings(
+pub(in crate::plugin) fn frame_settings(
     settings: &solver::SolverSettings,
     scale: f64,
     joints: usize,
@@ -524,7 +524,7 @@ fn set_invalid(status: &mut IkStatus, cause: IkInvalid) {
 /// `status` of `chain` from its run, which stands at `run_status`, and its shown pose. A
 /// run whose shown pose has not caught up with the solver's (`caught_up` false: the speed
 /// limit holds it back) is still moving.
-pub(super) fn write_status(
+pub(in crate::plugin) fn write_status(
     status: &mut IkStatus,
     solver: &IkChainSolver,
     run_status: RunStatus,
@@ -570,7 +570,10 @@ pub(super) fn write_status(
 
 /// Whether a run of `solver`'s chain, with its goals as they stand and `settings` (its
 /// frame settings), can run in lanes.
-pub(super) fn fits_lanes(solver: &IkChainSolver, settings: &solver::SolverSettings) -> bool {
+pub(in crate::plugin) fn fits_lanes(
+    solver: &IkChainSolver,
+    settings: &solver::SolverSettings,
+) -> bool {
     settings.method == solver::Method::LimitAware
         && settings.constraints
         && settings.step_fraction >= 1.0
@@ -583,7 +586,7 @@ pub(super) fn fits_lanes(solver: &IkChainSolver, settings: &solver::SolverSettin
 
 /// An awake chain's iterations: its run goes on up to its budget (`allowance` while paused),
 /// at a tick, and once more in the frame for a full-step run.
-pub(super) fn iterate_chain(solver: &mut IkChainSolver, allowance: u32) {
+pub(in crate::plugin) fn iterate_chain(solver: &mut IkChainSolver, allowance: u32) {
     let stands = solver.phase.run_stands();
     let IkChainSolver {
         chain: geometry,

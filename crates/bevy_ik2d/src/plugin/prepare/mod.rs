@@ -1,26 +1,32 @@
 //! The first stage of a tick, in one system: chains whose shape changed measured again in
 //! place, new chains measured, the joints' edits taken, and what could wake a sleeping chain
-//! found for the solve stage, which reads the chains ([`read`](super::read)).
+//! found for the solve stage, which reads the chains ([`read`](crate::plugin::solve::read)).
 
+pub(in crate::plugin) mod measure;
+
+use bevy::ecs::intern::Interned;
+use bevy::ecs::schedule::ScheduleLabel;
 use bevy::platform::collections::HashSet;
 use bevy::prelude::*;
 
-use super::body::IkChainOf;
-use super::components::{IkChain, IkStatus};
-use super::measure::{
+use crate::plugin::sets::IkSystems;
+
+use crate::plugin::body::IkChainOf;
+use crate::plugin::components::{IkChain, IkStatus};
+use crate::plugin::prepare::measure::{
     Links, Measured, ShapeChanges, Skeleton, measure_and_link, measured_status, unlink_path,
     unmeasurable,
 };
-use super::read::JointEdits;
-use super::sleep::Wakers;
-use super::state::{IkChainShown, IkChainSolver};
+use crate::plugin::sleep::Wakers;
+use crate::plugin::solve::read::JointEdits;
+use crate::plugin::state::{IkChainShown, IkChainSolver};
 
 /// A chain not measured yet that is not a body's.
 type Unmeasured = (Without<IkChainSolver>, Without<IkChainOf>);
 
 /// Measures changed and new chains and takes the joints' edits: see the module's
 /// documentation.
-pub(super) fn prepare_chains(
+pub(in crate::plugin) fn prepare_chains(
     mut commands: Commands,
     mut chains: Measured,
     mut new: Query<(Entity, &IkChain, &mut IkStatus), Unmeasured>,
@@ -65,4 +71,18 @@ pub(super) fn prepare_chains(
     links.insert(&mut commands);
     let edited = edits.take(&mut chains);
     wakers.tell(wake, edited || changed || edits.awake());
+}
+
+/// The prepare stage: the chains measured (the bodies assign theirs first), and a chain
+/// freed when its joints are taken from it.
+pub(in crate::plugin) fn plugin(app: &mut App, schedule: Interned<dyn ScheduleLabel>) {
+    app.init_resource::<measure::IkReshaped>()
+        .add_observer(measure::unlink_chain::<Insert>)
+        .add_observer(measure::unlink_chain::<Remove>)
+        .add_systems(
+            schedule,
+            prepare_chains
+                .in_set(IkSystems::Prepare)
+                .after(crate::plugin::body::build::assign_chains),
+        );
 }
