@@ -1,6 +1,7 @@
 use super::*;
 use crate::solver::SplitMix64;
 use crate::solver::figure::{self, Figure, HAND};
+use crate::solver::{Point, RunStatus, wrap_angle};
 
 fn solve(figure: &Figure, goals: &[BodyGoal], from: &[f64]) -> (BodyRun, Vec<f64>, RunStatus) {
     let mut values = from.to_vec();
