@@ -16,14 +16,15 @@
 //!
 //! `cargo run --release -p bevy_ik2d --example body`
 
-use std::f32::consts::PI;
-
 use bevy::input::common_conditions::input_toggle_active;
 use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
 use bevy_ik2d::prelude::*;
 use bevy_inspector_egui::quick::WorldInspectorPlugin;
+use rig::{Limb, Pelvis, chain, spawn_rig};
+
+mod rig;
 
 fn main() {
     App::new()
@@ -47,10 +48,6 @@ fn main() {
 }
 
 const GROUND: f32 = -260.0;
-const SKIN: Color = Color::srgb(0.93, 0.76, 0.62);
-const SHIRT: Color = Color::srgb(0.25, 0.45, 0.8);
-const TROUSERS: Color = Color::srgb(0.3, 0.3, 0.38);
-const STEEL: Color = Color::srgb(0.85, 0.87, 0.92);
 
 /// A goal a person moves: the ball the main hand reaches for, and the feet's plants.
 #[derive(Component)]
@@ -62,55 +59,12 @@ struct Goal {
     chain: Entity,
 }
 
-/// A chain's name in the panel, and its priority level.
-#[derive(Component)]
-struct Limb(&'static str);
-
-/// The pelvis, and the hips' goal while crouching.
-#[derive(Component)]
-struct Pelvis;
-
 #[derive(Resource, Default)]
 struct Dragging(Option<Entity>);
 
 /// Whether the figure crouches.
 #[derive(Component)]
 struct Crouch(bool);
-
-/// Within a tenth of a pixel: the default (a thousandth) asks more of four goals at once
-/// than a screen shows.
-fn chain(target: IkTarget) -> IkChain {
-    IkChain::new(target).with_settings(IkSettings {
-        threshold: 0.1,
-        ..IkSettings::default()
-    })
-}
-
-/// A joint, named for the inspector, and the sprite along its link.
-fn joint(
-    commands: &mut Commands,
-    name: String,
-    parent: Entity,
-    at: Vec2,
-    rotation: f32,
-    joint: IkJoint,
-    (length, colour): (f32, Color),
-) -> Entity {
-    commands
-        .spawn((
-            Name::new(name),
-            joint,
-            Transform::from_translation(at.extend(0.1))
-                .with_rotation(Quat::from_rotation_z(rotation)),
-            Visibility::default(),
-            ChildOf(parent),
-            children![(
-                Sprite::from_color(colour, Vec2::new(22.0, length)),
-                Transform::from_xyz(0.0, length / 2.0, 0.0),
-            )],
-        ))
-        .id()
-}
 
 fn spawn(mut commands: Commands) {
     commands.spawn(Camera2d);
@@ -127,153 +81,18 @@ fn spawn(mut commands: Commands) {
             Crouch(false),
         ))
         .id();
-    // Hips 180 up that may drop 120, stiff: they lower only when asked or needed.
-    let pelvis = commands
-        .spawn((
-            Name::new("pelvis"),
-            Pelvis,
-            IkSlider::new(Vec2::Y)
-                .with_limits(-120.0, 10.0)
-                .with_stiffness(2.0),
-            Transform::from_xyz(0.0, 180.0, 0.0),
-            Visibility::default(),
-            ChildOf(root),
-            children![(
-                Sprite::from_color(TROUSERS, Vec2::new(70.0, 26.0)),
-                Transform::default()
-            )],
-        ))
-        .id();
-    let stiff = IkJoint::new()
-        .with_limits(-0.5, 0.5)
-        .with_preferred(0.0, 1.0);
-    let lower = joint(
-        &mut commands,
-        "lower spine".into(),
-        pelvis,
-        Vec2::ZERO,
-        0.0,
-        stiff,
-        (60.0, SHIRT),
-    );
-    let upper = joint(
-        &mut commands,
-        "upper spine".into(),
-        lower,
-        Vec2::new(0.0, 60.0),
-        0.0,
-        stiff,
-        (60.0, SHIRT),
-    );
-    commands.spawn((
-        Sprite::from_color(SKIN, Vec2::new(54.0, 60.0)),
-        Transform::from_xyz(0.0, 95.0, 0.2),
-        ChildOf(upper),
-    ));
-    // Two arms from the top of the spine: shoulder, elbow (bends one way), wrist.
-    let mut hands = Vec::new();
-    for (name, level) in [("main hand", 2), ("off hand", 3)] {
-        let shoulder = joint(
-            &mut commands,
-            format!("{name}: shoulder"),
-            upper,
-            Vec2::new(0.0, 60.0),
-            PI,
-            IkJoint::new().with_limits(-2.6, 2.6),
-            (60.0, SHIRT),
-        );
-        let elbow = joint(
-            &mut commands,
-            format!("{name}: elbow"),
-            shoulder,
-            Vec2::new(0.0, 60.0),
-            0.0,
-            IkJoint::new().with_limits(0.0, 2.6),
-            (56.0, SKIN),
-        );
-        let wrist = joint(
-            &mut commands,
-            format!("{name}: wrist"),
-            elbow,
-            Vec2::new(0.0, 56.0),
-            0.0,
-            IkJoint::new().with_limits(-0.8, 0.8),
-            (20.0, SKIN),
-        );
-        let hand = commands
-            .spawn((
-                Name::new(name),
-                Limb(name),
-                chain(IkTarget::None),
-                IkPriority::level(level),
-                Transform::from_xyz(0.0, 20.0, 0.0),
-                ChildOf(wrist),
-            ))
-            .id();
-        hands.push((hand, wrist));
-    }
-    // The sword, held across the main hand: the blade along the hand's +x, the handle
-    // behind it, where the off hand takes it 22 below the main hand.
-    let (main, main_wrist) = hands[0];
-    let sword = commands
-        .spawn((
-            Transform::from_xyz(0.0, 20.0, 0.3),
-            Visibility::default(),
-            ChildOf(main_wrist),
-            children![
-                (
-                    Sprite::from_color(Color::srgb(0.45, 0.3, 0.2), Vec2::new(56.0, 10.0)),
-                    Transform::from_xyz(-18.0, 0.0, 0.0),
-                ),
-                (
-                    Sprite::from_color(STEEL, Vec2::new(200.0, 12.0)),
-                    Transform::from_xyz(110.0, 0.0, 0.0),
-                ),
-            ],
-        ))
-        .id();
-    let grip = commands
-        .spawn((Transform::from_xyz(-22.0, 0.0, 0.0), ChildOf(sword)))
-        .id();
-    let (off, _) = hands[1];
-    commands.entity(off).insert(chain(IkTarget::Entity(grip)));
+    let rig = spawn_rig(&mut commands, root);
     // The ball the main hand reaches for.
     commands.spawn((
         Handle,
-        Goal { chain: main },
+        Goal {
+            chain: rig.hands[0],
+        },
         Sprite::from_color(Color::srgb(1.0, 0.8, 0.1), Vec2::splat(22.0)),
         Transform::from_xyz(110.0, 20.0, 1.0),
     ));
-    // Two legs from the pelvis: hip, knee (bends forward), planted on the ground.
-    for (name, x) in [("back foot", -24.0), ("front foot", 24.0)] {
-        let hip = joint(
-            &mut commands,
-            format!("{name}: hip"),
-            pelvis,
-            Vec2::new(x, 0.0),
-            PI,
-            IkJoint::new().with_limits(-1.4, 1.4),
-            (90.0, TROUSERS),
-        );
-        let knee = joint(
-            &mut commands,
-            format!("{name}: knee"),
-            hip,
-            Vec2::new(0.0, 90.0),
-            0.0,
-            IkJoint::new().with_limits(-2.4, 0.0),
-            (90.0, TROUSERS),
-        );
-        let foot = commands
-            .spawn((
-                Name::new(name),
-                Limb(name),
-                chain(IkTarget::None),
-                IkPriority::level(0),
-                Transform::from_xyz(0.0, 90.0, 0.0),
-                ChildOf(knee),
-            ))
-            .id();
+    // The feet's plants, twice as far apart as the hips.
+    for (foot, x) in rig.feet.into_iter().zip([-24.0, 24.0]) {
         commands.spawn((
             Handle,
             Goal { chain: foot },

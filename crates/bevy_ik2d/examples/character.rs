@@ -23,6 +23,9 @@ use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
 use bevy_ik2d::prelude::*;
+use rig::{HIPS, Limb, Pelvis, SHOULDERS, chain, spawn_rig};
+
+mod rig;
 
 fn main() {
     App::new()
@@ -78,27 +81,15 @@ const FADE_PER_SECOND: f32 = 1.5;
 /// Seconds a walking cycle takes (a step of each leg; the arms swing once).
 const CYCLE: f32 = TAU / 3.0;
 const GROUND: f32 = -265.0;
-/// The hips' height over the ground at rest, and while crouching.
-const HIPS: f32 = 180.0;
+/// The hips' height over the ground while crouching (the rig's `HIPS` at rest).
 const CROUCHED: f32 = 115.0;
-/// The top of the spine (the shoulders) above the hips.
-const SHOULDERS: f32 = 120.0;
 /// The apple R reaches for, in the body's frame (facing +x): forward and well above the
 /// shoulders, beyond the arm's 136.
 const APPLE: Vec2 = Vec2::new(110.0, 375.0);
 
-const SKIN: Color = Color::srgb(0.93, 0.76, 0.62);
-const SHIRT: Color = Color::srgb(0.25, 0.45, 0.8);
-const TROUSERS: Color = Color::srgb(0.3, 0.3, 0.38);
-const STEEL: Color = Color::srgb(0.85, 0.87, 0.92);
-
 /// The body's root: its `Transform` is the body's frame (on the ground, facing ±x).
 #[derive(Component)]
 struct Body;
-
-/// The pelvis, which slides; it carries the hips' chain while crouching.
-#[derive(Component)]
-struct Pelvis;
 
 /// The main hand's chain; the arms' chains (which the weight fades).
 #[derive(Component)]
@@ -115,46 +106,6 @@ struct Apple;
 struct Leg {
     x: f32,
     phase: f32,
-}
-
-/// A chain's name in the panel.
-#[derive(Component)]
-struct Limb(&'static str);
-
-/// Within a tenth of a pixel: the default (a thousandth) asks more of five goals at once
-/// than a screen shows.
-fn chain(target: IkTarget) -> IkChain {
-    IkChain::new(target).with_settings(IkSettings {
-        threshold: 0.1,
-        ..IkSettings::default()
-    })
-}
-
-/// A joint at `at` in `parent`'s frame, turned `rotation` at rest, with the sprite along its
-/// link (+y, `length` long); `name` makes it a target of the body's animation player.
-fn joint(
-    commands: &mut Commands,
-    (parent, body): (Entity, Entity),
-    (at, rotation): (Vec2, f32),
-    joint: IkJoint,
-    (length, colour): (f32, Color),
-    name: Option<&str>,
-) -> Entity {
-    let mut entity = commands.spawn((
-        joint,
-        Transform::from_translation(at.extend(0.1)).with_rotation(Quat::from_rotation_z(rotation)),
-        Visibility::default(),
-        ChildOf(parent),
-        children![(
-            Sprite::from_color(colour, Vec2::new(22.0, length)),
-            Transform::from_xyz(0.0, length / 2.0, 0.0),
-        )],
-    ));
-    if let Some(name) = name {
-        let name = Name::new(name.to_owned());
-        entity.insert((AnimationTargetId::from_name(&name), AnimatedBy(body), name));
-    }
-    entity.id()
 }
 
 /// A rotation curve over one walking cycle: `angle(phase)` radians about z, sampled.
@@ -208,6 +159,7 @@ fn spawn_character(
     ));
     let body = commands
         .spawn((
+            Name::new("body"),
             Body,
             IkBody::default(),
             Transform::from_xyz(0.0, GROUND, 0.0),
@@ -216,145 +168,27 @@ fn spawn_character(
             AnimationGraphHandle(graphs.add(graph)),
         ))
         .id();
-    // Hips that may drop 120, stiff: they lower only when asked or needed.
-    let pelvis = commands
-        .spawn((
-            Pelvis,
-            IkSlider::new(Vec2::Y)
-                .with_limits(-120.0, 10.0)
-                .with_stiffness(2.0),
-            Transform::from_xyz(0.0, HIPS, 0.0),
-            Visibility::default(),
-            ChildOf(body),
-            children![(
-                Sprite::from_color(TROUSERS, Vec2::new(70.0, 26.0)),
-                Transform::default()
-            )],
-        ))
-        .id();
-    // A stiff spine of two joints: it leans only as far as the arms cannot reach alone.
-    let stiff = IkJoint::new()
-        .with_limits(-0.5, 0.5)
-        .with_preferred(0.0, 1.0);
-    let half = SHOULDERS / 2.0;
-    let lower = joint(
-        &mut commands,
-        (pelvis, body),
-        (Vec2::ZERO, 0.0),
-        stiff,
-        (half, SHIRT),
-        None,
-    );
-    let upper = joint(
-        &mut commands,
-        (lower, body),
-        (Vec2::new(0.0, half), 0.0),
-        stiff,
-        (half, SHIRT),
-        None,
-    );
-    commands.spawn((
-        Sprite::from_color(SKIN, Vec2::new(54.0, 60.0)),
-        Transform::from_xyz(6.0, half + 35.0, 0.2),
-        ChildOf(upper),
-    ));
-    // Two arms from the top of the spine: shoulder, elbow (bends one way), wrist.
-    let mut hands = Vec::new();
-    for (name, level) in [("main", 2), ("off", 3)] {
-        let shoulder = joint(
-            &mut commands,
-            (upper, body),
-            (Vec2::new(0.0, half), PI),
-            IkJoint::new().with_limits(-2.6, 2.6),
-            (60.0, SHIRT),
-            Some(&format!("{name} shoulder")),
-        );
-        let elbow = joint(
-            &mut commands,
-            (shoulder, body),
-            (Vec2::new(0.0, 60.0), 0.0),
-            IkJoint::new().with_limits(0.0, 2.6),
-            (56.0, SKIN),
-            Some(&format!("{name} elbow")),
-        );
-        let wrist = joint(
-            &mut commands,
-            (elbow, body),
-            (Vec2::new(0.0, 56.0), 0.0),
-            IkJoint::new().with_limits(-0.8, 0.8),
-            (20.0, SKIN),
-            None,
-        );
-        let hand = commands
-            .spawn((
-                Limb(if level == 2 { "main hand" } else { "off hand" }),
-                ArmChain,
-                chain(IkTarget::None),
-                IkPriority::level(level),
-                Transform::from_xyz(0.0, 20.0, 0.0),
-                ChildOf(wrist),
-            ))
-            .id();
-        hands.push((hand, wrist));
+    let rig = spawn_rig(&mut commands, body);
+    // The clip turns the shoulders and elbows, by the names the rig gave them.
+    let animated = [rig.shoulders, rig.elbows].concat();
+    let names = ["main shoulder", "off shoulder", "main elbow", "off elbow"];
+    for (joint, name) in animated.into_iter().zip(names) {
+        commands.entity(joint).insert((
+            AnimationTargetId::from_name(&Name::new(name)),
+            AnimatedBy(body),
+        ));
     }
-    // The sword, held across the main hand: the blade along the hand's +x, the handle
-    // behind it, where the off hand takes it 22 below the main hand.
-    let (main, main_wrist) = hands[0];
-    commands
-        .entity(main)
-        .insert((MainHand, IkAim::angle(0.0).with_threshold(0.02)));
-    let sword = commands
-        .spawn((
-            Transform::from_xyz(0.0, 20.0, 0.35),
-            Visibility::default(),
-            ChildOf(main_wrist),
-            children![
-                (
-                    Sprite::from_color(Color::srgb(0.45, 0.3, 0.2), Vec2::new(56.0, 10.0)),
-                    Transform::from_xyz(-18.0, 0.0, 0.0),
-                ),
-                (
-                    Sprite::from_color(STEEL, Vec2::new(200.0, 12.0)),
-                    Transform::from_xyz(110.0, 0.0, 0.0),
-                ),
-            ],
-        ))
-        .id();
-    let grip = commands
-        .spawn((Transform::from_xyz(-22.0, 0.0, 0.0), ChildOf(sword)))
-        .id();
-    let (off, _) = hands[1];
-    commands.entity(off).insert(chain(IkTarget::Entity(grip)));
-    // Two legs from the pelvis: hip, knee (bends forward), foot on the ground.
-    for (name, x, phase) in [("back foot", -24.0, 0.0), ("front foot", 24.0, PI)] {
-        let hip = joint(
-            &mut commands,
-            (pelvis, body),
-            (Vec2::new(x, 0.0), PI),
-            IkJoint::new().with_limits(-1.4, 1.4),
-            (90.0, TROUSERS),
-            None,
-        );
-        let knee = joint(
-            &mut commands,
-            (hip, body),
-            (Vec2::new(0.0, 90.0), 0.0),
-            IkJoint::new().with_limits(-2.4, 0.0),
-            (90.0, TROUSERS),
-            None,
-        );
-        commands.spawn((
-            Limb(name),
+    commands.entity(rig.hands[0]).insert((
+        MainHand,
+        ArmChain,
+        IkAim::angle(0.0).with_threshold(0.02),
+    ));
+    commands.entity(rig.hands[1]).insert(ArmChain);
+    // The feet step by the walk (`walk`), each half a cycle after the other.
+    for (foot, (x, phase)) in rig.feet.into_iter().zip([(-24.0, 0.0), (24.0, PI)]) {
+        commands.entity(foot).insert((
             Leg { x, phase },
             chain(IkTarget::Point(Vec2::new(x, GROUND))),
-            IkPriority::level(0),
-            Transform::from_xyz(0.0, 90.0, 0.0),
-            Visibility::default(),
-            ChildOf(knee),
-            children![(
-                Sprite::from_color(TROUSERS, Vec2::new(26.0, 12.0)),
-                Transform::from_xyz(0.0, 0.0, 0.0),
-            )],
         ));
     }
 }
