@@ -87,6 +87,34 @@ impl IkJoint {
         }
     }
 
+    /// The angle as the plugin takes it, radians from the rest pose: a NaN or infinite one
+    /// is the rest pose. The one place a joint's angle is mended, for lone chains and bodies.
+    pub(super) fn mended_angle(&self) -> f32 {
+        if self.angle.is_finite() {
+            self.angle
+        } else {
+            0.0
+        }
+    }
+
+    /// The preferred angle as the plugin takes it: a NaN or infinite one is the rest pose.
+    pub(super) fn mended_preferred(&self) -> f64 {
+        if self.preferred.is_finite() {
+            f64::from(self.preferred)
+        } else {
+            0.0
+        }
+    }
+
+    /// The stiffness as the plugin takes it: below 0, NaN or infinite is 0 (not held).
+    pub(super) fn mended_stiffness(&self) -> f64 {
+        if self.stiffness.is_finite() {
+            f64::from(self.stiffness.max(0.0))
+        } else {
+            0.0
+        }
+    }
+
     /// This joint's speed limit as the plugin takes it: NaN none, below 0 is 0.
     pub(super) fn speed_limit(&self) -> f64 {
         if self.max_speed.is_nan() {

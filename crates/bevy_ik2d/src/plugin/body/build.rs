@@ -155,7 +155,7 @@ pub(super) fn rest_of(
         return match slider {
             Some(slider) => (
                 transform.rotation,
-                transform.translation - (slider.axis * finite(slider.position)).extend(0.0),
+                transform.translation - (slider.axis * slider.mended_position()).extend(0.0),
             ),
             None => (rest.rotation, transform.translation),
         };
@@ -163,17 +163,13 @@ pub(super) fn rest_of(
     let mut rotation = chain_rest.map_or(transform.rotation, |r| r.rotation);
     let mut translation = transform.translation;
     if let Some(slider) = slider {
-        translation -= (slider.axis * finite(slider.position)).extend(0.0);
+        translation -= (slider.axis * slider.mended_position()).extend(0.0);
     } else if let Some(joint) = joint
         && chain_rest.is_none()
     {
-        rotation *= Quat::from_rotation_z(-finite(joint.angle));
+        rotation *= Quat::from_rotation_z(-joint.mended_angle());
     }
     (rotation, translation)
-}
-
-fn finite(v: f32) -> f32 {
-    if v.is_finite() { v } else { 0.0 }
 }
 
 impl BodyReader<'_, '_> {
@@ -398,17 +394,13 @@ pub(super) fn measure(
             body_joint.kind = JointKind::Slide { axis };
             body_joint.limits = mended_limits(slider.min, slider.max);
             body_joint.stiffness = f64::from(slider.stiffness.max(0.0));
-            values.push(f64::from(finite(slider.position)));
+            values.push(f64::from(slider.mended_position()));
             speeds.push(f64::INFINITY);
         } else if let Some(joint) = joint {
             body_joint.limits = joint.limits();
-            body_joint.stiffness = if joint.stiffness.is_finite() {
-                f64::from(joint.stiffness.max(0.0))
-            } else {
-                0.0
-            };
-            body_joint.preferred = f64::from(finite(joint.preferred));
-            values.push(f64::from(finite(joint.angle)));
+            body_joint.stiffness = joint.mended_stiffness();
+            body_joint.preferred = joint.mended_preferred();
+            values.push(f64::from(joint.mended_angle()));
             speeds.push(joint.speed_limit());
         } else {
             values.push(0.0);

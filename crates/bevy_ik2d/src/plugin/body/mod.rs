@@ -150,6 +150,15 @@ pub struct IkSlider {
 }
 
 impl IkSlider {
+    /// The position as the plugin takes it: a NaN or infinite one is the rest.
+    pub(super) fn mended_position(&self) -> f32 {
+        if self.position.is_finite() {
+            self.position
+        } else {
+            0.0
+        }
+    }
+
     /// A free slide along `axis`, at rest.
     pub const fn new(axis: Vec2) -> Self {
         Self {

@@ -147,11 +147,7 @@ fn take_joint(solver: &mut IkChainSolver, i: usize, joint: &IkJoint, constraints
         min: offset + limits.min,
         max: offset + limits.max,
     };
-    let angle = if joint.angle.is_finite() {
-        offset + f64::from(joint.angle)
-    } else {
-        offset
-    };
+    let angle = offset + f64::from(joint.mended_angle());
     solver.solved[i] = if constraints {
         link.limits.clamp(angle)
     } else {
@@ -447,14 +443,9 @@ fn take_posture(solver: &mut IkChainSolver, weight: f64, reader: &JointReader) {
             let (preferred, stiffness) = reader
                 .joints
                 .get(entity)
-                .map_or((0.0, 1.0), |j| (j.preferred, j.stiffness));
-            let preferred = if preferred.is_finite() {
-                f64::from(preferred)
-            } else {
-                0.0
-            };
+                .map_or((0.0, 1.0), |j| (j.mended_preferred(), j.mended_stiffness()));
             posture.preferred.push(solver.rest[i] + preferred);
-            posture.stiffness.push(f64::from(stiffness));
+            posture.stiffness.push(stiffness);
         }
     }
     // A weight of 0 or NaN is no posture to the run.
