@@ -94,15 +94,7 @@ pub(in crate::plugin) fn assign_chains(
         return;
     }
     for (entity, member, solver) in &chains {
-        let mut at = parents.get(entity).ok().map(ChildOf::parent);
-        let mut body = None;
-        while let Some(e) = at {
-            if bodies.contains(e) {
-                body = Some(e);
-                break;
-            }
-            at = parents.get(e).ok().map(ChildOf::parent);
-        }
+        let body = parents.iter_ancestors(entity).find(|&e| bodies.contains(e));
         match (body, member) {
             (Some(b), Some(m)) if m.0 == b => {}
             (Some(b), _) => {
