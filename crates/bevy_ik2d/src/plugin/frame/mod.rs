@@ -21,8 +21,10 @@ use crate::plugin::display::blended;
 use crate::plugin::goals::{ChainGoals, ChainGoalsItem, Goals};
 use crate::plugin::resources::{IkControl, IkDisplay};
 use crate::plugin::sleep::phase::Phase;
-use crate::plugin::sleep::{FrameWakers, IkWake};
-use crate::plugin::solve::read::{JointReader, iterate_chain, read_due, read_if_due, write_status};
+use crate::plugin::sleep::{FrameWakers, IkWake, Wake};
+use crate::plugin::solve::read::{
+    JointReader, ReadAt, iterate_chain, read_due, read_if_due, write_status,
+};
 use crate::plugin::state::{
     IkChainShown, IkChainSolver, IkJointRest, IkJointShown, IkWritten, ShownRotations,
     for_each_chain,
@@ -39,69 +41,75 @@ type ShownChain = (
     &'static mut IkChainShown,
 );
 
-/// Brings every awake chain to this frame's goals and moves its shown pose: see the
-/// module's documentation.
-#[allow(clippy::too_many_arguments)]
-pub(in crate::plugin) fn show_chains(
-    time: Res<Time>,
-    fixed: Option<Res<Time<Fixed>>>,
-    display: Res<IkDisplay>,
-    control: Res<IkControl>,
-    found: Res<IkWake>,
-    mut written: ResMut<IkWritten>,
-    mut wakers: FrameWakers,
-    mut reader: JointReader,
-    mut chains: Query<ShownChain>,
-    joints: Query<(&IkJointOf, &IkJointRest, &IkJointShown, &Transform)>,
-) {
-    let wake = wakers.wake_after(found.looked);
-    if !written.awake && wake.nothing() {
-        // Every chain sleeps and nothing moved since the last frame.
-        written.shown = false;
-        return;
+/// One chain's item of [`ShownChain`].
+type ShownItem<'w, 's> = (
+    Entity,
+    Ref<'w, IkChain>,
+    ChainGoalsItem<'w, 's>,
+    Mut<'w, IkChainSolver>,
+    Mut<'w, IkStatus>,
+    Mut<'w, IkChainShown>,
+);
+
+/// What the frame's step found, from every chain in parallel.
+#[derive(Default)]
+struct Found {
+    /// A chain is awake after the step.
+    awake: AtomicBool,
+    /// The step looked at a chain (read or showed it).
+    looked: AtomicBool,
+    /// A chain hangs below another chain's joints: it waits for a later pass.
+    hanging: AtomicBool,
+}
+
+impl Found {
+    fn note(flag: &AtomicBool) {
+        if !flag.load(Ordering::Relaxed) {
+            flag.store(true, Ordering::Relaxed);
+        }
     }
-    let dt = time.delta_secs_f64();
-    let blend = match fixed {
-        Some(fixed) if display.interpolate => fixed.overstep_fraction_f64(),
-        _ => 1.0,
-    };
-    let allowance = if control.paused { 0 } else { u32::MAX };
-    let awake = AtomicBool::new(false);
-    let looked = AtomicBool::new(false);
-    let hanging = AtomicBool::new(false);
-    // The first pass takes every chain but those that hang below another chain's joints;
-    // each later one the chains a level further down, reading the joints above them as the
-    // passes before left them.
-    let step = |reader: &JointReader,
-                levels: &Levels,
-                level: u32,
-                (entity, chain, goals, mut solver, mut status, mut chain_shown): (
-        Entity,
-        Ref<IkChain>,
-        ChainGoalsItem,
-        Mut<IkChainSolver>,
-        Mut<IkStatus>,
-        Mut<IkChainShown>,
-    )| {
+}
+
+/// The frame's step for one chain, the same for every chain of a frame.
+struct FrameStep {
+    /// What could wake a sleeping chain since the tick looked.
+    wake: Wake,
+    /// The frame's time, seconds.
+    dt: f64,
+    /// Where between the last two ticks a paced run is shown (1: at the last).
+    blend: f64,
+    /// Iterations a chain may run in the frame (none while paused).
+    allowance: u32,
+}
+
+impl FrameStep {
+    /// Brings `item`'s chain to its goals as they stand and moves its shown pose, if it is at
+    /// `level` (0: hangs below no other chain's joints; see [`levels`]) and not asleep with
+    /// nothing to wake it.
+    fn show<'w, 's>(
+        &self,
+        reader: &JointReader,
+        (levels, level): (&Levels, u32),
+        found: &Found,
+        (entity, chain, goals, mut solver, mut status, mut chain_shown): ShownItem<'w, 's>,
+    ) {
         let own = if solver.below_joints {
             levels.get(&entity).copied().unwrap_or(1)
         } else {
             0
         };
         if own != level {
-            if own > 0 && !hanging.load(Ordering::Relaxed) {
-                hanging.store(true, Ordering::Relaxed);
+            if own > 0 {
+                Found::note(&found.hanging);
             }
             return;
         }
-        let due = read_due(&chain, &goals, &solver, wake, reader)
+        let due = read_due(&chain, &goals, &solver, self.wake, reader)
             || (level > 0 && reader.shown.keys().any(|e| solver.watch.contains(e)));
         if solver.phase.sleeping() && !due {
             return;
         }
-        if !looked.load(Ordering::Relaxed) {
-            looked.store(true, Ordering::Relaxed);
-        }
+        Found::note(&found.looked);
         let mut next = read_if_due(
             entity,
             &chain,
@@ -110,38 +118,77 @@ pub(in crate::plugin) fn show_chains(
             &status,
             reader,
             due,
-            (false, false),
+            ReadAt::Frame,
         );
         // A warm final solve towards the goals as they stand: a full-step run goes on from
         // where the tick left it (a paced run keeps the ticks' pace).
         if due && !solver.phase.sleeping() && solver.settings.step_fraction >= 1.0 {
-            iterate_chain(&mut solver, allowance);
+            iterate_chain(&mut solver, self.allowance);
         }
         if !solver.phase.sleeping() {
             let goals = solver.goals;
-            show_chain(&goals, &mut solver, &mut next, dt, blend);
-            if !solver.phase.sleeping() && !awake.load(Ordering::Relaxed) {
-                awake.store(true, Ordering::Relaxed);
+            show_chain(&goals, &mut solver, &mut next, self.dt, self.blend);
+            if !solver.phase.sleeping() {
+                Found::note(&found.awake);
             }
         }
         status.set_if_neq(next);
         chain_shown.copy_from(&solver);
+    }
+}
+
+/// Brings every awake chain to this frame's goals and moves its shown pose: see the
+/// module's documentation. The first pass takes every chain but those that hang below
+/// another chain's joints; each later one the chains a level further down, reading the
+/// joints above them as the passes before left them.
+#[allow(clippy::too_many_arguments)]
+pub(in crate::plugin) fn show_chains(
+    time: Res<Time>,
+    fixed: Option<Res<Time<Fixed>>>,
+    display: Res<IkDisplay>,
+    control: Res<IkControl>,
+    looked: Res<IkWake>,
+    mut written: ResMut<IkWritten>,
+    mut wakers: FrameWakers,
+    mut reader: JointReader,
+    mut chains: Query<ShownChain>,
+    joints: Query<(&IkJointOf, &IkJointRest, &IkJointShown, &Transform)>,
+) {
+    let wake = wakers.wake_after(looked.looked);
+    if !written.awake && wake.nothing() {
+        // Every chain sleeps and nothing moved since the last frame.
+        written.shown = false;
+        return;
+    }
+    let step = FrameStep {
+        wake,
+        dt: time.delta_secs_f64(),
+        blend: match fixed {
+            Some(fixed) if display.interpolate => fixed.overstep_fraction_f64(),
+            _ => 1.0,
+        },
+        allowance: if control.paused { 0 } else { u32::MAX },
     };
+    let found = Found::default();
     let none = Levels::default();
     let first = &reader;
-    for_each_chain(&mut chains, |item| step(first, &none, 0, item));
-    if hanging.load(Ordering::Relaxed) {
+    for_each_chain(&mut chains, |item| {
+        step.show(first, (&none, 0), &found, item)
+    });
+    if found.hanging.load(Ordering::Relaxed) {
         let levels = levels(&chains, &joints);
         let deepest = levels.values().copied().max().unwrap_or(1);
         for level in 1..=deepest {
             *reader.shown = shown_rotations(&chains, &joints);
             let later = &reader;
-            for_each_chain(&mut chains, |item| step(later, &levels, level, item));
+            for_each_chain(&mut chains, |item| {
+                step.show(later, (&levels, level), &found, item)
+            });
         }
         reader.shown.clear();
     }
-    written.awake = awake.into_inner();
-    written.shown = looked.into_inner();
+    written.awake = found.awake.into_inner();
+    written.shown = found.looked.into_inner();
 }
 
 /// How far down each chain that hangs below other chains' joints is: 1 below chains that

@@ -19,7 +19,7 @@ use crate::plugin::goals::{ChainGoals, ChainGoalsItem};
 use crate::plugin::resources::{IkControl, IkLanes};
 use crate::plugin::sleep::IkWake;
 use crate::plugin::solve::lanes::{LaneShards, LanedChain};
-use crate::plugin::solve::read::{JointReader, iterate_chain, read_due, read_if_due};
+use crate::plugin::solve::read::{JointReader, ReadAt, iterate_chain, read_due, read_if_due};
 use crate::plugin::state::{IkChainSolver, IkWritten, for_each_chain};
 use crate::solver;
 
@@ -78,7 +78,7 @@ pub(in crate::plugin) fn solve_chains(
             &status,
             &reader,
             due,
-            (true, in_lanes),
+            ReadAt::Tick { lanes: in_lanes },
         );
         if !solver.phase.sleeping() {
             if !awake.load(Ordering::Relaxed) {

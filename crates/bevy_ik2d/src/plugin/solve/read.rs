@@ -158,9 +158,18 @@ fn take_joint(solver: &mut IkChainSolver, i: usize, joint: &IkJoint, constraints
     solver.speeds[i] = joint.speed_limit();
 }
 
-/// The chain's goals taken into its solver (`tick`: at a tick, which warns of bad values;
-/// else in a frame) and, if it is `due`, the chain read with them (`lanes`: its run may
-/// start in lanes); returns the status to write.
+/// Where a chain is read: at a tick, which warns of bad goal values and may start its run in
+/// lanes, or in a frame, which does neither.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(in crate::plugin) enum ReadAt {
+    /// At a tick; `lanes`: a run it starts goes in lanes if it fits them.
+    Tick { lanes: bool },
+    /// In a frame's step.
+    Frame,
+}
+
+/// The chain's goals taken into its solver and, if it is `due`, the chain read with them
+/// (`at` a tick or in a frame); returns the status to write.
 #[allow(clippy::too_many_arguments)]
 pub(in crate::plugin) fn read_if_due(
     entity: Entity,
@@ -170,14 +179,16 @@ pub(in crate::plugin) fn read_if_due(
     status: &IkStatus,
     reader: &JointReader,
     due: bool,
-    (tick, lanes): (bool, bool),
+    at: ReadAt,
 ) -> IkStatus {
     // The status is written only where this changed it, so that a chain woken for
     // nothing (a watched entity written with the same values) is no news.
     let mut next = status.clone();
+    let tick = matches!(at, ReadAt::Tick { .. });
     let goals = goals.read(entity, &solver.goals, tick);
     solver.goals = goals;
     if due {
+        let lanes = matches!(at, ReadAt::Tick { lanes: true });
         read_chain(entity, chain, &goals, solver, &mut next, reader, lanes);
     }
     next
