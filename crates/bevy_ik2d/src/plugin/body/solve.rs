@@ -7,10 +7,10 @@ use bevy::prelude::*;
 use super::build::{self, BodyReader, Measured};
 use super::{IkBody, IkBodyChains, IkBodyRest, IkBodySolver, IkSlider};
 use crate::plugin::components::{
-    IkGoal, IkInvalid, IkJoint, IkRunEnded, IkState, IkStatus, IkTarget,
+    IkChain, IkGoal, IkInvalid, IkJoint, IkRunEnded, IkState, IkStatus, IkTarget,
 };
 use crate::plugin::display::{blended, z_angle};
-use crate::plugin::goals::IkAimDirection;
+use crate::plugin::goals::{IkAim, IkAimDirection};
 use crate::plugin::resources::IkControl;
 use crate::plugin::state::{IkJointRest, IkJointShown};
 use crate::solver::{self, EndReason, GoalTarget, MAX_COORDINATE, Point, RunStatus};
@@ -93,116 +93,17 @@ fn refresh(
 /// chain whose target cannot be read has none this time, and is `Invalid`. Returns how the
 /// goals moved from those the run has, if they did.
 fn read_goals(root: Entity, reader: &BodyReader, solver: &mut IkBodySolver) -> Option<Moved> {
-    let frame = reader.world(root).unwrap_or(Affine3A::NAN);
-    let scale = f64::from(Vec3::from(frame.matrix3.x_axis).length());
-    let frame_problem = if !frame.is_finite() {
-        Some(IkInvalid::FrameNotFinite)
-    } else if !(scale.is_finite() && scale > 0.0) || frame.matrix3.determinant() == 0.0 {
-        Some(IkInvalid::FrameScale)
-    } else {
-        None
-    };
-    solver.frame = frame;
-    solver.scale = scale;
-    let inverse = if frame_problem.is_none() {
-        frame.inverse()
-    } else {
-        Affine3A::IDENTITY
-    };
-    let to_body = |p: Vec3| {
-        let local = inverse.transform_point3(p);
-        Point::new(f64::from(local.x), f64::from(local.y))
-    };
+    let frame = BodyFrame::read(root, reader);
+    solver.frame = frame.affine;
+    solver.scale = frame.scale;
     let mut goals = Vec::with_capacity(solver.shape.goals.len());
     let mut goal_chain = Vec::with_capacity(solver.shape.goals.len());
     solver.invalid.clear();
-    for (c, (&chain, base)) in solver
-        .shape
-        .chains
-        .iter()
-        .zip(&solver.shape.goals)
-        .enumerate()
-    {
-        let goal = (|| {
-            if let Some(problem) = frame_problem {
-                return Err(problem);
-            }
-            let mut goal = (*base)?;
-            let (ik, _, aim, ..) = reader
-                .chains
-                .get(chain)
-                .map_err(|_| IkInvalid::HierarchyBroken)?;
-            let target = match ik.target {
-                IkTarget::None => return Ok(None),
-                IkTarget::Point(p) => GoalTarget::Fixed(to_body(p.extend(0.0))),
-                IkTarget::Entity(e) => {
-                    match build::holder(reader, root, &solver.shape.joints, e) {
-                        Some(joint) => {
-                            // Its origin at rest in the body's frame, into the joint's frame.
-                            let rest = reader.relative(root, e).ok_or(IkInvalid::TargetGone)?;
-                            let (origin, heading) = solver.shape.frames[joint];
-                            let at = Point::new(
-                                f64::from(rest.translation.x),
-                                f64::from(rest.translation.y),
-                            );
-                            GoalTarget::On {
-                                joint,
-                                point: solver::turned(at - origin, -heading),
-                            }
-                        }
-                        None => {
-                            let world = reader.world(e).ok_or(IkInvalid::TargetGone)?;
-                            GoalTarget::Fixed(to_body(Vec3::from(world.translation)))
-                        }
-                    }
-                }
-            };
-            let point = match target {
-                GoalTarget::Fixed(p) | GoalTarget::On { point: p, .. } => p,
-            };
-            if !point.is_finite()
-                || point.x.abs() > MAX_COORDINATE
-                || point.y.abs() > MAX_COORDINATE
-            {
-                let shown = match ik.target {
-                    IkTarget::Point(p) => p,
-                    _ => Vec2::from(point),
-                };
-                return Err(IkInvalid::TargetNotFinite {
-                    x: shown.x,
-                    y: shown.y,
-                });
-            }
-            goal.target = match (target, solver.shape.soft[c]) {
-                // Eased from where the chain's root joint stands in the solver's pose.
-                (GoalTarget::Fixed(p), Some((root, reach, softness)))
-                    if solver.solved.len() == solver.shape.body.joints.len() =>
-                {
-                    let base = solver.shape.body.point(&solver.solved, root, Point::ZERO);
-                    GoalTarget::Fixed(solver::soften(base, p, reach, softness / scale))
-                }
-                _ => target,
-            };
-            goal.threshold /= scale;
-            if let (Some(aim), Some(link)) = (aim, goal.aim) {
-                let direction = match aim.direction {
-                    IkAimDirection::Angle(a) => Some(Vec3::new(a.cos(), a.sin(), 0.0)),
-                    IkAimDirection::RotationOf(e) => {
-                        reader.world(e).map(|w| Vec3::from(w.matrix3.x_axis))
-                    }
-                };
-                goal.aim = match direction {
-                    Some(d) if d.is_finite() => {
-                        let d = inverse.transform_vector3(d);
-                        let heading = solver::heading(Point::new(f64::from(d.x), f64::from(d.y)));
-                        Some(solver::wrap_angle(heading - link))
-                    }
-                    Some(_) => return Err(IkInvalid::AimNotFinite),
-                    None => None,
-                };
-            }
-            Ok(Some(goal))
-        })();
+    for c in 0..solver.shape.chains.len() {
+        let goal = match frame.problem {
+            Some(problem) => Err(problem),
+            None => read_goal(c, root, reader, solver, &frame),
+        };
         match goal {
             Ok(Some(goal)) => {
                 goals.push(goal);
@@ -215,23 +116,176 @@ fn read_goals(root: Entity, reader: &BodyReader, solver: &mut IkBodySolver) -> O
     }
     let news = if goal_chain != solver.goal_chain {
         Some(Moved::Jumped)
-    } else if goals != solver.goals {
-        // A step of a tenth of the body's size or more is a new place to search from; less,
-        // a goal tracked (no restarts: they would jump the pose away from the one it has).
-        let size = solver.shape.body.size();
-        let far = goals.iter().zip(&solver.goals).any(|(a, b)| {
-            let at = |g: &solver::BodyGoal| match g.target {
-                GoalTarget::Fixed(p) | GoalTarget::On { point: p, .. } => p,
-            };
-            at(a).distance(at(b)) > 0.1 * size || a.aim != b.aim
-        });
-        Some(if far { Moved::Jumped } else { Moved::Tracked })
     } else {
-        None
+        goals_moved(&goals, &solver.goals, solver.shape.body.size())
     };
     solver.goals = goals;
     solver.goal_chain = goal_chain;
     news
+}
+
+/// The body's frame as the `Transform`s stand: its root's world affine, its scale, and why
+/// it cannot be solved in it, if it cannot.
+struct BodyFrame {
+    affine: Affine3A,
+    /// The world into the body's frame (the identity where the frame has a problem).
+    inverse: Affine3A,
+    scale: f64,
+    problem: Option<IkInvalid>,
+}
+
+impl BodyFrame {
+    fn read(root: Entity, reader: &BodyReader) -> Self {
+        let affine = reader.world(root).unwrap_or(Affine3A::NAN);
+        let scale = f64::from(Vec3::from(affine.matrix3.x_axis).length());
+        let problem = if !affine.is_finite() {
+            Some(IkInvalid::FrameNotFinite)
+        } else if !(scale.is_finite() && scale > 0.0) || affine.matrix3.determinant() == 0.0 {
+            Some(IkInvalid::FrameScale)
+        } else {
+            None
+        };
+        let inverse = if problem.is_none() {
+            affine.inverse()
+        } else {
+            Affine3A::IDENTITY
+        };
+        Self {
+            affine,
+            inverse,
+            scale,
+            problem,
+        }
+    }
+
+    /// A world point in the body's frame.
+    fn to_body(&self, p: Vec3) -> Point {
+        let local = self.inverse.transform_point3(p);
+        Point::new(f64::from(local.x), f64::from(local.y))
+    }
+}
+
+/// Chain `c`'s goal as its components stand, in the body's frame: `None` without a target,
+/// or why it cannot be solved.
+fn read_goal(
+    c: usize,
+    root: Entity,
+    reader: &BodyReader,
+    solver: &IkBodySolver,
+    frame: &BodyFrame,
+) -> Result<Option<solver::BodyGoal>, IkInvalid> {
+    let mut goal = solver.shape.goals[c]?;
+    let (ik, _, aim, ..) = reader
+        .chains
+        .get(solver.shape.chains[c])
+        .map_err(|_| IkInvalid::HierarchyBroken)?;
+    let Some(target) = goal_target(ik, root, reader, solver, frame)? else {
+        return Ok(None);
+    };
+    goal.target = match (target, solver.shape.soft[c]) {
+        // Eased from where the chain's root joint stands in the solver's pose.
+        (GoalTarget::Fixed(p), Some((root, reach, softness)))
+            if solver.solved.len() == solver.shape.body.joints.len() =>
+        {
+            let base = solver.shape.body.point(&solver.solved, root, Point::ZERO);
+            GoalTarget::Fixed(solver::soften(base, p, reach, softness / frame.scale))
+        }
+        _ => target,
+    };
+    goal.threshold /= frame.scale;
+    if let (Some(aim), Some(link)) = (aim, goal.aim) {
+        goal.aim = goal_aim(aim, link, reader, frame)?;
+    }
+    Ok(Some(goal))
+}
+
+/// Where a chain's target is, in the body's frame: on a joint of the body that carries it
+/// (a grip on a sword the other hand holds), or fixed; `None` without a target.
+fn goal_target(
+    ik: &IkChain,
+    root: Entity,
+    reader: &BodyReader,
+    solver: &IkBodySolver,
+    frame: &BodyFrame,
+) -> Result<Option<GoalTarget>, IkInvalid> {
+    let target = match ik.target {
+        IkTarget::None => return Ok(None),
+        IkTarget::Point(p) => GoalTarget::Fixed(frame.to_body(p.extend(0.0))),
+        IkTarget::Entity(e) => match build::holder(reader, root, &solver.shape.joints, e) {
+            Some(joint) => {
+                // Its origin at rest in the body's frame, into the joint's frame.
+                let rest = reader.relative(root, e).ok_or(IkInvalid::TargetGone)?;
+                let (origin, heading) = solver.shape.frames[joint];
+                let at = Point::new(f64::from(rest.translation.x), f64::from(rest.translation.y));
+                GoalTarget::On {
+                    joint,
+                    point: solver::turned(at - origin, -heading),
+                }
+            }
+            None => {
+                let world = reader.world(e).ok_or(IkInvalid::TargetGone)?;
+                GoalTarget::Fixed(frame.to_body(Vec3::from(world.translation)))
+            }
+        },
+    };
+    let point = match target {
+        GoalTarget::Fixed(p) | GoalTarget::On { point: p, .. } => p,
+    };
+    if !point.is_finite() || point.x.abs() > MAX_COORDINATE || point.y.abs() > MAX_COORDINATE {
+        let shown = match ik.target {
+            IkTarget::Point(p) => p,
+            _ => Vec2::from(point),
+        };
+        return Err(IkInvalid::TargetNotFinite {
+            x: shown.x,
+            y: shown.y,
+        });
+    }
+    Ok(Some(target))
+}
+
+/// The heading a chain's last link (`link` its rest direction) is to take for its aim, in
+/// the body's frame; `None` when the entity it follows cannot be read.
+fn goal_aim(
+    aim: &IkAim,
+    link: f64,
+    reader: &BodyReader,
+    frame: &BodyFrame,
+) -> Result<Option<f64>, IkInvalid> {
+    let direction = match aim.direction {
+        IkAimDirection::Angle(a) => Some(Vec3::new(a.cos(), a.sin(), 0.0)),
+        IkAimDirection::RotationOf(e) => reader.world(e).map(|w| Vec3::from(w.matrix3.x_axis)),
+    };
+    match direction {
+        Some(d) if d.is_finite() => {
+            let d = frame.inverse.transform_vector3(d);
+            let heading = solver::heading(Point::new(f64::from(d.x), f64::from(d.y)));
+            Ok(Some(solver::wrap_angle(heading - link)))
+        }
+        Some(_) => Err(IkInvalid::AimNotFinite),
+        None => Ok(None),
+    }
+}
+
+/// How the goals moved since the last read: a step of a tenth of the body's `size` or more
+/// is a new place to search from; less, a goal tracked (no restarts: they would jump the
+/// pose away from the one it has).
+fn goals_moved(
+    goals: &[solver::BodyGoal],
+    before: &[solver::BodyGoal],
+    size: f64,
+) -> Option<Moved> {
+    if goals == before {
+        return None;
+    }
+    let at = |g: &solver::BodyGoal| match g.target {
+        GoalTarget::Fixed(p) | GoalTarget::On { point: p, .. } => p,
+    };
+    let far = goals
+        .iter()
+        .zip(before)
+        .any(|(a, b)| at(a).distance(at(b)) > 0.1 * size || a.aim != b.aim);
+    Some(if far { Moved::Jumped } else { Moved::Tracked })
 }
 
 /// How a body's goals moved since its run started.
