@@ -266,40 +266,125 @@ pub(super) fn measure(
     reader: &BodyReader,
     previous: &Measured,
 ) -> Measured {
-    // Each chain's path of joints, end first, up to the body (or its max_joints).
-    let mut paths: Vec<(Entity, Vec<Entity>, Option<Entity>)> = Vec::new();
+    // The body's frame, from the world: where twins' targets and poles are compared.
+    let inverse = reader
+        .world(root)
+        .filter(|f| f.is_finite() && f.matrix3.determinant() != 0.0)
+        .map_or(Affine3A::IDENTITY, |f| f.inverse());
+    let mut paths = chain_paths(root, members, reader);
+    order_chains(&mut paths, reader, &inverse);
+    let joints = joints_of(&paths);
+    let mut tree = measure_joints(root, &joints, reader);
+    let bend_signs = bend_sides(&paths, &joints, &mut tree, reader, &inverse, previous);
+    let weights = joint_weights(&paths, &joints, reader);
+    let body = solver::Body {
+        joints: tree.body_joints,
+    };
+    let mut constraints = true;
+    let mut chains = Vec::with_capacity(paths.len());
+    let mut goals = Vec::with_capacity(paths.len());
+    let mut soft = Vec::with_capacity(paths.len());
+    for path in &paths {
+        chains.push(path.chain);
+        let Ok((ik, priority, aim, speed, _, soft_reach, _)) = reader.chains.get(path.chain) else {
+            goals.push(Err(IkInvalid::HierarchyBroken));
+            soft.push(None);
+            continue;
+        };
+        constraints &= ik.settings.constraints;
+        let goal = chain_goal(
+            root,
+            path,
+            &joints,
+            &tree.frames,
+            reader,
+            (ik, priority, aim),
+        );
+        // A chain's own speed limit (radians a second) holds its turning joints too.
+        if let Some(speed) = speed
+            && speed.0 >= 0.0
+        {
+            for i in path.joints.iter().filter_map(|&j| index(&joints, j)) {
+                if body.joints[i].kind == JointKind::Turn {
+                    tree.speeds[i] = tree.speeds[i].min(f64::from(speed.0));
+                }
+            }
+        }
+        soft.push(soft_reach.and_then(|s| {
+            let goal = goal.as_ref().ok()?;
+            soft_reach_of(path, &joints, &body, goal, s.0)
+        }));
+        goals.push(goal);
+    }
+    Measured {
+        joints,
+        chains,
+        body,
+        goals,
+        values: tree.values,
+        rests: tree.rests,
+        frames: tree.frames,
+        soft,
+        speeds: tree.speeds,
+        constraints,
+        weights,
+        bend_signs,
+    }
+}
+
+/// A chain of a body and its path of joints, end first, up to the body (or its
+/// `max_joints`); `reached` is whether the walk got to the body's root.
+struct ChainPath {
+    chain: Entity,
+    joints: Vec<Entity>,
+    reached: bool,
+}
+
+/// Where `e` is among `joints`.
+fn index(joints: &[Entity], e: Entity) -> Option<usize> {
+    joints.iter().position(|&j| j == e)
+}
+
+/// Each chain's path of joints, end first, up to the body (or its `max_joints`).
+fn chain_paths(root: Entity, members: &[Entity], reader: &BodyReader) -> Vec<ChainPath> {
+    let mut paths = Vec::with_capacity(members.len());
     for &chain in members {
         let Ok((ik, ..)) = reader.chains.get(chain) else {
             continue;
         };
         let most = ik.max_joints.map_or(usize::MAX, |m| m.get() as usize);
-        let mut path = Vec::new();
+        let mut joints = Vec::new();
         let mut at = Some(chain);
         let mut broken = false;
         while let Some(e) = at
             && e != root
         {
-            if reader.is_joint(e) && path.len() < most {
-                path.push(e);
+            if reader.is_joint(e) && joints.len() < most {
+                joints.push(e);
             }
             at = reader.parent(e);
             if at.is_none() {
                 broken = true;
             }
         }
-        paths.push((chain, path, (!broken).then_some(root)));
+        paths.push(ChainPath {
+            chain,
+            joints,
+            reached: !broken,
+        });
     }
-    // Chains in an order of what they are, not of when they were spawned: their level,
-    // offset and rest geometry; between twins (two arms alike), their targets in the body's
-    // frame, so that a mirrored body orders its chains as the plain one does.
-    let inverse = reader
-        .world(root)
-        .filter(|f| f.is_finite() && f.matrix3.determinant() != 0.0)
-        .map_or(Affine3A::IDENTITY, |f| f.inverse());
-    let key = |(chain, path, _): &(Entity, Vec<Entity>, Option<Entity>)| {
+    paths
+}
+
+/// Chains in an order of what they are, not of when they were spawned: their level, offset
+/// and rest geometry; between twins (two arms alike), their targets in the body's frame
+/// (`inverse` takes the world into it), so that a mirrored body orders its chains as the
+/// plain one does.
+fn order_chains(paths: &mut [ChainPath], reader: &BodyReader, inverse: &Affine3A) {
+    let key = |path: &ChainPath| {
         let mut k: Vec<u64> = Vec::new();
         let mut tie = [0u64; 2];
-        if let Ok((ik, priority, ..)) = reader.chains.get(*chain) {
+        if let Ok((ik, priority, ..)) = reader.chains.get(path.chain) {
             k.push(u64::from(priority.map_or(0, |p| p.level)));
             k.extend([
                 u64::from(ik.offset.x.to_bits()),
@@ -310,7 +395,7 @@ pub(super) fn measure(
                 tie = [u64::from(t.x.to_bits()), u64::from(t.y.to_bits())];
             }
         }
-        for &j in path.iter().rev() {
+        for &j in path.joints.iter().rev() {
             if let Some(a) = reader.local(j) {
                 for v in a
                     .translation
@@ -326,28 +411,49 @@ pub(super) fn measure(
         k
     };
     paths.sort_by_cached_key(key);
+}
+
+/// The body's joints, each once, root first along each chain in the chains' order.
+fn joints_of(paths: &[ChainPath]) -> Vec<Entity> {
     let mut joints: Vec<Entity> = Vec::new();
-    for (_, path, _) in &paths {
-        for &j in path.iter().rev() {
+    for path in paths {
+        for &j in path.joints.iter().rev() {
             if !joints.contains(&j) {
                 joints.push(j);
             }
         }
     }
-    let index = |e: Entity| joints.iter().position(|&j| j == e);
-    let mut body_joints = Vec::with_capacity(joints.len());
-    let mut frames: Vec<(Point, f64)> = Vec::with_capacity(joints.len());
-    let mut values = Vec::with_capacity(joints.len());
-    let mut rests = Vec::with_capacity(joints.len());
-    let mut speeds = Vec::with_capacity(joints.len());
-    for &j in &joints {
+    joints
+}
+
+/// The body's joints as measured, one entry each, in the order of `joints`.
+struct JointTree {
+    body_joints: Vec<BodyJoint>,
+    /// Each joint's frame at rest in the body's frame: origin and heading.
+    frames: Vec<(Point, f64)>,
+    values: Vec<f64>,
+    rests: Vec<(Quat, Vec3)>,
+    speeds: Vec<f64>,
+}
+
+/// Each joint's place in the tree (its parent joint, offset and rest direction), how it
+/// moves (a turn, or a slide along its axis), its limits, stiffness, value and speed.
+fn measure_joints(root: Entity, joints: &[Entity], reader: &BodyReader) -> JointTree {
+    let mut tree = JointTree {
+        body_joints: Vec::with_capacity(joints.len()),
+        frames: Vec::with_capacity(joints.len()),
+        values: Vec::with_capacity(joints.len()),
+        rests: Vec::with_capacity(joints.len()),
+        speeds: Vec::with_capacity(joints.len()),
+    };
+    for &j in joints {
         let parent_joint = {
             let mut at = reader.parent(j);
             let mut found = None;
             while let Some(e) = at
                 && e != root
             {
-                if let Some(i) = index(e) {
+                if let Some(i) = index(joints, e) {
                     found = Some(i);
                     break;
                 }
@@ -357,8 +463,8 @@ pub(super) fn measure(
         };
         let affine = reader.relative(root, j).unwrap_or(Affine3A::IDENTITY);
         let (origin, heading) = pose(&affine);
-        let (p_origin, p_heading) = parent_joint.map_or((Point::ZERO, 0.0), |p| frames[p]);
-        frames.push((origin, heading));
+        let (p_origin, p_heading) = parent_joint.map_or((Point::ZERO, 0.0), |p| tree.frames[p]);
+        tree.frames.push((origin, heading));
         let offset = solver::turned(origin - p_origin, -p_heading);
         let (joint, slider, body_rest, chain_rest) = reader.joints.get(j).unwrap_or_default();
         let transform = reader
@@ -366,7 +472,8 @@ pub(super) fn measure(
             .get(j)
             .map(|(t, _)| *t)
             .unwrap_or_default();
-        rests.push(rest_of(&transform, joint, slider, body_rest, chain_rest));
+        tree.rests
+            .push(rest_of(&transform, joint, slider, body_rest, chain_rest));
         let mut body_joint = BodyJoint::turn(parent_joint, offset);
         body_joint.rest = solver::wrap_angle(heading - p_heading);
         if let Some(slider) = slider {
@@ -386,38 +493,51 @@ pub(super) fn measure(
             body_joint.kind = JointKind::Slide { axis };
             body_joint.limits = mended_limits(slider.min, slider.max);
             body_joint.stiffness = f64::from(slider.stiffness.max(0.0));
-            values.push(f64::from(slider.mended_position()));
-            speeds.push(f64::INFINITY);
+            tree.values.push(f64::from(slider.mended_position()));
+            tree.speeds.push(f64::INFINITY);
         } else if let Some(joint) = joint {
             body_joint.limits = joint.limits();
             body_joint.stiffness = joint.mended_stiffness();
             body_joint.preferred = joint.mended_preferred();
-            values.push(f64::from(joint.mended_angle()));
-            speeds.push(joint.speed_limit());
+            tree.values.push(f64::from(joint.mended_angle()));
+            tree.speeds.push(joint.speed_limit());
         } else {
-            values.push(0.0);
-            speeds.push(f64::INFINITY);
+            tree.values.push(0.0);
+            tree.speeds.push(f64::INFINITY);
         }
-        body_joints.push(body_joint);
+        tree.body_joints.push(body_joint);
     }
-    // A limb's bend side holds the middle one of the joints its chain has alone (the elbow
-    // of shoulder, elbow, wrist; the knee of hip, knee) to that sign, in the body's frame; a
-    // pole gives the side of the line from the first of those joints to the target it lies
-    // on, as it stands now, keeping the last side while it is near that line.
+    tree
+}
+
+/// A limb's bend side holds the middle one of the joints its chain has alone (the elbow of
+/// shoulder, elbow, wrist; the knee of hip, knee) to that sign, in the body's frame; a pole
+/// gives the side of the line from the first of those joints to the target it lies on, as
+/// it stands now, keeping the last side while it is near that line. Returns each chain's
+/// side (+1, −1; 0 for none).
+fn bend_sides(
+    paths: &[ChainPath],
+    joints: &[Entity],
+    tree: &mut JointTree,
+    reader: &BodyReader,
+    inverse: &Affine3A,
+    previous: &Measured,
+) -> Vec<f64> {
     let mut bend_signs = Vec::with_capacity(paths.len());
-    for (chain, path, _) in &paths {
-        let Ok((ik, _, _, _, Some(bend), ..)) = reader.chains.get(*chain) else {
+    for path in paths {
+        let Ok((ik, _, _, _, Some(bend), ..)) = reader.chains.get(path.chain) else {
             bend_signs.push(0.0);
             continue;
         };
         let own: Vec<usize> = path
+            .joints
             .iter()
             .rev()
-            .filter_map(|&j| index(j))
+            .filter_map(|&j| index(joints, j))
             .filter(|&i| {
                 paths
                     .iter()
-                    .filter(|(_, p, _)| p.iter().any(|&e| index(e) == Some(i)))
+                    .filter(|p| p.joints.iter().any(|&e| index(joints, e) == Some(i)))
                     .count()
                     == 1
             })
@@ -433,7 +553,7 @@ pub(super) fn measure(
         let was = previous
             .chains
             .iter()
-            .position(|c| c == chain)
+            .position(|&c| c == path.chain)
             .and_then(|c| previous.bend_signs.get(c).copied())
             .unwrap_or(0.0);
         let pole = match *bend {
@@ -459,18 +579,22 @@ pub(super) fn measure(
             (_, None) => 0.0,
         };
         bend_signs.push(sign);
-        let limits = &mut body_joints[own[own.len() / 2]].limits;
+        let limits = &mut tree.body_joints[own[own.len() / 2]].limits;
         if sign > 0.0 {
             limits.min = limits.min.max(0.0).min(limits.max);
         } else if sign < 0.0 {
             limits.max = limits.max.min(0.0).max(limits.min);
         }
     }
-    // Each joint's weight: the largest of the chains' that have it.
+    bend_signs
+}
+
+/// Each joint's weight: the largest of the chains' that have it (1 without one).
+fn joint_weights(paths: &[ChainPath], joints: &[Entity], reader: &BodyReader) -> Vec<f32> {
     let mut weights = vec![1.0f32; joints.len()];
     let mut weighed = vec![false; joints.len()];
-    for (chain, path, _) in &paths {
-        let Ok((.., Some(weight))) = reader.chains.get(*chain) else {
+    for path in paths {
+        let Ok((.., Some(weight))) = reader.chains.get(path.chain) else {
             continue;
         };
         let w = weight.0;
@@ -479,117 +603,96 @@ pub(super) fn measure(
         } else {
             if weight.is_changed() {
                 warn!(
-                    "IK chain {chain} of a body: IkWeight = {w} is out of range 0 to 1; taking {}",
+                    "IK chain {} of a body: IkWeight = {w} is out of range 0 to 1; taking {}",
+                    path.chain,
                     if w.is_nan() { 1.0 } else { w.clamp(0.0, 1.0) }
                 );
             }
             if w.is_nan() { 1.0 } else { w.clamp(0.0, 1.0) }
         };
-        for i in path.iter().filter_map(|&j| index(j)) {
+        for i in path.joints.iter().filter_map(|&j| index(joints, j)) {
             weights[i] = if weighed[i] { weights[i].max(w) } else { w };
             weighed[i] = true;
         }
     }
-    let body = solver::Body {
-        joints: body_joints,
+    weights
+}
+
+/// A chain's goal less its target (read each tick): its effector in its end joint's frame,
+/// its level and weight, threshold and aim; or why it has none.
+fn chain_goal(
+    root: Entity,
+    path: &ChainPath,
+    joints: &[Entity],
+    frames: &[(Point, f64)],
+    reader: &BodyReader,
+    (ik, priority, aim): (&IkChain, Option<&IkPriority>, Option<&IkAim>),
+) -> Result<BodyGoal, IkInvalid> {
+    if !path.reached {
+        return Err(IkInvalid::HierarchyBroken);
+    }
+    let &end = path.joints.first().ok_or(IkInvalid::NoJoints)?;
+    if !ik.offset.is_finite() {
+        return Err(IkInvalid::OffsetNotFinite);
+    }
+    let k = index(joints, end).ok_or(IkInvalid::HierarchyBroken)?;
+    let affine = reader
+        .relative(root, path.chain)
+        .ok_or(IkInvalid::HierarchyBroken)?;
+    let tip = affine.transform_point3(ik.offset.extend(0.0));
+    let (origin, heading) = frames[k];
+    let point = solver::turned(
+        Point::new(f64::from(tip.x), f64::from(tip.y)) - origin,
+        -heading,
+    );
+    if !point.is_finite() {
+        return Err(IkInvalid::JointNotFinite);
+    }
+    let priority = priority.copied().unwrap_or_default();
+    let weight = if priority.weight.is_finite() && priority.weight > 0.0 {
+        f64::from(priority.weight)
+    } else {
+        1.0
     };
-    let mut constraints = true;
-    let mut chains = Vec::with_capacity(paths.len());
-    let mut goals = Vec::with_capacity(paths.len());
-    let mut soft = Vec::with_capacity(paths.len());
-    for (chain, path, reached_root) in &paths {
-        chains.push(*chain);
-        let Ok((ik, priority, aim, speed, _, soft_reach, _)) = reader.chains.get(*chain) else {
-            goals.push(Err(IkInvalid::HierarchyBroken));
-            soft.push(None);
-            continue;
-        };
-        constraints &= ik.settings.constraints;
-        let goal = (|| {
-            reached_root.ok_or(IkInvalid::HierarchyBroken)?;
-            let &end = path.first().ok_or(IkInvalid::NoJoints)?;
-            if !ik.offset.is_finite() {
-                return Err(IkInvalid::OffsetNotFinite);
-            }
-            let k = index(end).ok_or(IkInvalid::HierarchyBroken)?;
-            let affine = reader
-                .relative(root, *chain)
-                .ok_or(IkInvalid::HierarchyBroken)?;
-            let tip = affine.transform_point3(ik.offset.extend(0.0));
-            let (origin, heading) = frames[k];
-            let point = solver::turned(
-                Point::new(f64::from(tip.x), f64::from(tip.y)) - origin,
-                -heading,
-            );
-            if !point.is_finite() {
-                return Err(IkInvalid::JointNotFinite);
-            }
-            let priority = priority.copied().unwrap_or_default();
-            let weight = if priority.weight.is_finite() && priority.weight > 0.0 {
-                f64::from(priority.weight)
-            } else {
-                1.0
-            };
-            let mut goal = BodyGoal::new(
-                k,
-                point,
-                GoalTarget::Fixed(Point::ZERO),
-                f64::from(ik.settings.threshold).max(1e-9),
-            );
-            goal.level = priority.level;
-            goal.weight = weight;
-            goal.joints = path.len() as u32;
-            if let Some(aim) = aim {
-                goal.aim_threshold = f64::from(aim.threshold).max(1e-6);
-                // The aim's heading is read with the target; the last link's heading in its
-                // joint's frame is the point's.
-                goal.aim = Some(solver::heading(point));
-            }
-            Ok(goal)
-        })();
-        // A chain's own speed limit (radians a second) holds its turning joints too.
-        if let Some(speed) = speed
-            && speed.0 >= 0.0
-        {
-            for &j in path {
-                if let Some(i) = index(j)
-                    && body.joints[i].kind == JointKind::Turn
-                {
-                    speeds[i] = speeds[i].min(f64::from(speed.0));
-                }
-            }
-        }
-        // The soft reach eases the end in by the chain's own straight length: its links from
-        // its root joint to its end, and the effector's arm.
-        soft.push(
-            match (soft_reach, &goal, path.last().and_then(|&r| index(r))) {
-                (Some(s), Ok(g), Some(root)) if s.0 > 0.0 => {
-                    let links: f64 = path[..path.len() - 1]
-                        .iter()
-                        .filter_map(|&j| index(j))
-                        .map(|i| body.joints[i].offset.length())
-                        .sum();
-                    Some((root, links + g.point.length(), f64::from(s.0)))
-                }
-                _ => None,
-            },
-        );
-        goals.push(goal);
+    let mut goal = BodyGoal::new(
+        k,
+        point,
+        GoalTarget::Fixed(Point::ZERO),
+        f64::from(ik.settings.threshold).max(1e-9),
+    );
+    goal.level = priority.level;
+    goal.weight = weight;
+    goal.joints = path.joints.len() as u32;
+    if let Some(aim) = aim {
+        goal.aim_threshold = f64::from(aim.threshold).max(1e-6);
+        // The aim's heading is read with the target; the last link's heading in its joint's
+        // frame is the point's.
+        goal.aim = Some(solver::heading(point));
     }
-    Measured {
-        joints,
-        chains,
-        body,
-        goals,
-        values,
-        rests,
-        frames,
-        soft,
-        speeds,
-        constraints,
-        weights,
-        bend_signs,
+    Ok(goal)
+}
+
+/// The soft reach eases the end in by the chain's own straight length: its links from its
+/// root joint to its end, and the effector's arm. Its root joint, that length and the
+/// softness (world units).
+fn soft_reach_of(
+    path: &ChainPath,
+    joints: &[Entity],
+    body: &solver::Body,
+    goal: &BodyGoal,
+    softness: f32,
+) -> Option<(usize, f64, f64)> {
+    let root = path.joints.last().and_then(|&r| index(joints, r))?;
+    // Off at 0, and at NaN.
+    if softness.is_nan() || softness <= 0.0 {
+        return None;
     }
+    let links: f64 = path.joints[..path.joints.len() - 1]
+        .iter()
+        .filter_map(|&j| index(joints, j))
+        .map(|i| body.joints[i].offset.length())
+        .sum();
+    Some((root, links + goal.point.length(), f64::from(softness)))
 }
 
 /// The nearest of `joints` at or above `e`, below `root`: the body joint that carries `e`
