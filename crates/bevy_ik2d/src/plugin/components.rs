@@ -53,7 +53,7 @@ pub struct IkJoint {
     /// Default: 1.
     pub stiffness: f32,
     /// This joint's own speed limit, radians per second of the plugin's schedule time
-    /// (infinite, the default: only its chain's [`IkSpeedLimit`](super::IkSpeedLimit)); the lower of the
+    /// (infinite, the default: only its chain's [`IkSpeedLimit`]); the lower of the
     /// two holds. NaN is none; below 0 is 0 (the joint holds still). Default:
     /// `f32::INFINITY`.
     pub max_speed: f32,
@@ -197,7 +197,7 @@ pub enum IkGoal {
 /// own on the same entity, each off while absent: [`IkBend`](super::IkBend),
 /// [`IkAim`](super::IkAim), [`IkPosture`](super::IkPosture),
 /// [`IkSoftReach`](super::IkSoftReach), [`IkWeight`](super::IkWeight), and
-/// [`IkSpeedLimit`](super::IkSpeedLimit), which a chain has (10 rad/s) until it is removed.
+/// [`IkSpeedLimit`], which a chain has (10 rad/s) until it is removed.
 ///
 /// ```
 /// # use bevy::prelude::*;
@@ -487,7 +487,7 @@ pub struct IkStatus {
     /// shows, and the aim, radians, ≥ 0; `None` without an aim.
     pub angle_error: Option<f32>,
     /// The speed limit held the chain back in the latest frame: the solver's pose is further
-    /// on than the one shown, which follows it at the [`IkSpeedLimit`](super::IkSpeedLimit). The run counts as
+    /// on than the one shown, which follows it at the [`IkSpeedLimit`]. The run counts as
     /// ended (reached or best effort) only once the shown pose has caught up; `distance` is
     /// the shown pose's.
     pub speed_limited: bool,

@@ -361,7 +361,7 @@ impl IkShape {
     }
 }
 
-/// When the plugin last wrote the joints (an [`IkJoint`](super::IkJoint) changed after that
+/// When the plugin last wrote the joints (an [`IkJoint`] changed after that
 /// was edited by someone else), and whether any chain is awake.
 #[derive(Resource, Debug, Default, Clone, Copy)]
 pub(super) struct IkWritten {

@@ -21,10 +21,8 @@ use crate::plugin::display::blended;
 use crate::plugin::goals::{ChainGoals, ChainGoalsItem, Goals};
 use crate::plugin::resources::{IkControl, IkDisplay};
 use crate::plugin::sleep::phase::Phase;
-use crate::plugin::sleep::{FrameWakers, IkWake, Wake};
-use crate::plugin::solve::read::{
-    JointReader, ReadAt, iterate_chain, read_due, read_if_due, write_status,
-};
+use crate::plugin::sleep::{FrameWakers, IkWake, Wake, read_due};
+use crate::plugin::solve::read::{JointReader, ReadAt, iterate_chain, read_if_due, write_status};
 use crate::plugin::state::{
     IkChainShown, IkChainSolver, IkJointRest, IkJointShown, IkWritten, ShownRotations,
     for_each_chain,

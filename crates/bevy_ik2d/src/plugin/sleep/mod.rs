@@ -1,6 +1,6 @@
 //! What can wake a sleeping chain ([`Phase::Sleeping`](crate::plugin::sleep::phase::Phase)) besides its own
 //! components, found from Bevy's change ticks before the chains are read
-//! ([`read_due`](crate::plugin::solve::read::read_due) looks at what each one watches).
+//! ([`read_due`], here, looks at what each one watches).
 
 pub(in crate::plugin) mod phase;
 
@@ -12,8 +12,9 @@ use bevy::prelude::*;
 
 use crate::plugin::components::{IkChain, IkJoint};
 use crate::plugin::goals::{
-    GoalChanged, IkAim, IkBend, IkPosture, IkSoftReach, IkSpeedLimit, IkWeight,
+    ChainGoalsItem, GoalChanged, IkAim, IkBend, IkPosture, IkSoftReach, IkSpeedLimit, IkWeight,
 };
+use crate::plugin::solve::read::JointReader;
 use crate::plugin::state::{IkChainSolver, IkJointShown, changed_since, later};
 
 /// What happened in the hierarchy since the last tick looked, as observers saw it: an
@@ -24,7 +25,7 @@ use crate::plugin::state::{IkChainSolver, IkJointShown, changed_since, later};
 pub(in crate::plugin) struct IkHierarchyNews {
     reparented: bool,
     joints_added: bool,
-    /// A chain lost one of its goals (an [`IkAim`](crate::plugin::IkAim) removed, say).
+    /// A chain lost one of its goals (an [`IkAim`] removed, say).
     goals_removed: bool,
 }
 
@@ -164,7 +165,7 @@ impl ChainEdits<'_, '_> {
 }
 
 /// What the prepare stage found at this tick, for the solve stage, which reads the chains
-/// it may have woken ([`read_due`](crate::plugin::solve::read::read_due)).
+/// it may have woken ([`read_due`]).
 #[derive(Resource, Debug, Default, Clone, Copy)]
 pub(in crate::plugin) struct IkWake {
     pub(in crate::plugin) wake: Wake,
@@ -251,4 +252,23 @@ pub(in crate::plugin) fn plugin(app: &mut App) {
         .add_observer(note_goal_removed::<IkSpeedLimit>)
         .add_observer(note_goal_removed::<IkSoftReach>)
         .add_observer(note_goal_removed::<IkWeight>);
+}
+
+/// Whether a chain is to be read this tick: something its last read depended on changed.
+/// An edit of its [`IkChain`] or of one of its joints, or a change to an entity it watches
+/// (`wake`), is one; a chain with none (a sleeping chain, or one still moving towards a
+/// target that stands still) would find what it found then.
+pub(in crate::plugin) fn read_due(
+    chain: &Ref<IkChain>,
+    goals: &ChainGoalsItem,
+    solver: &IkChainSolver,
+    wake: Wake,
+    reader: &JointReader,
+) -> bool {
+    solver.due.edited
+        || solver.due.read
+        || wake.all
+        || chain.is_changed()
+        || goals.is_changed()
+        || (wake.moved && reader.watched_moved(solver))
 }

@@ -15,7 +15,7 @@ pub(in crate::plugin) enum Phase {
     /// on. `news`: it ended in this frame, and an [`IkRunEnded`](crate::plugin::IkRunEnded) is due.
     Settled { news: bool },
     /// Asleep: shown as it stands, so that neither a tick nor a frame does anything for it
-    /// until something it depends on changes ([`read_due`](crate::plugin::solve::read::read_due)). `run`:
+    /// until something it depends on changes ([`read_due`](crate::plugin::sleep::read_due)). `run`:
     /// whether a run stands (it settled) or none (it stopped).
     Sleeping { run: bool },
 }

@@ -1,12 +1,12 @@
 //! Crowds in lanes: the tick's iterations of every chain the lanes can run
-//! ([`solver::lanes`]) run there, chains of one shape side by side in SIMD lanes, instead
+//! ([`solver::lanes`](crate::solver::lanes)) run there, chains of one shape side by side in SIMD lanes, instead
 //! of one chain at a time.
 //!
 //! With [`IkLanes::enabled`](crate::plugin::IkLanes::enabled) on, a chain goes in lanes when its
 //! run starts at a tick with `limit-aware` at full steps,
 //! its limits on, three to [`MAX_LANE_JOINTS`] joints and no bend, aim or posture; every
 //! other run (and every run the frame starts, which solves one chain warm) is the chain's
-//! own [`ChainRun`](solver::ChainRun)'s. Its group is its shape (joint count, settings,
+//! own [`ChainRun`](crate::solver::ChainRun)'s. Its group is its shape (joint count, settings,
 //! iterations a tick), split in shards of [`SHARD`] chains that run in parallel.
 //!
 //! The solve stage goes over the chains three times:

@@ -1,6 +1,6 @@
-//! The tick's solve: each chain read if it is due ([`read`](crate::plugin::solve::read)), then the
+//! The tick's solve: each chain read if it is due ([`read`]), then the
 //! solver's iterations for this tick: chains in parallel, each in one pass, but for the
-//! runs in lanes ([`lanes`](crate::plugin::solve::lanes)), which run side by side after it. What is shown
+//! runs in lanes ([`lanes`]), which run side by side after it. What is shown
 //! of them is the frame's ([`frame`](crate::plugin::frame)).
 
 pub(in crate::plugin) mod lanes;
@@ -18,8 +18,9 @@ use crate::plugin::components::{IkChain, IkStatus};
 use crate::plugin::goals::{ChainGoals, ChainGoalsItem};
 use crate::plugin::resources::{IkControl, IkLanes};
 use crate::plugin::sleep::IkWake;
+use crate::plugin::sleep::read_due;
 use crate::plugin::solve::lanes::{LaneShards, LanedChain};
-use crate::plugin::solve::read::{JointReader, ReadAt, iterate_chain, read_due, read_if_due};
+use crate::plugin::solve::read::{JointReader, ReadAt, iterate_chain, read_if_due};
 use crate::plugin::state::{IkChainSolver, IkWritten, for_each_chain};
 use crate::solver;
 

@@ -1,7 +1,7 @@
 //! Reading a measured chain at a tick: its frame, its target, the joints and settings a
 //! game edited; a new run starts from the current pose when the target moved or something
 //! was edited. The prepare stage takes the joints' edits ([`JointEdits`]); the solve stage
-//! reads each chain that is due ([`read_due`]) just before its iterations
+//! reads each chain that is due ([`read_due`](crate::plugin::sleep::read_due)) just before its iterations
 //! ([`iterate_chain`], or in lanes where the run fits them: [`fits_lanes`]), so that a tick
 //! goes over a chain's state once.
 
@@ -15,7 +15,6 @@ use crate::plugin::components::{
 use crate::plugin::goals::{ChainGoalsItem, Goals, IkAim, IkAimDirection, IkBend};
 use crate::plugin::prepare::measure::Measured;
 use crate::plugin::settings;
-use crate::plugin::sleep::Wake;
 use crate::plugin::sleep::phase::Phase;
 use crate::plugin::state::{
     Hierarchy, IkChainSolver, IkJointRest, IkWritten, ShownRotations, changed_since, later,
@@ -107,25 +106,6 @@ impl JointReader<'_, '_> {
             Err(_) => false,
         })
     }
-}
-
-/// Whether a chain is to be read this tick: something its last read depended on changed.
-/// An edit of its [`IkChain`] or of one of its joints, or a change to an entity it watches
-/// (`wake`), is one; a chain with none (a sleeping chain, or one still moving towards a
-/// target that stands still) would find what it found then.
-pub(in crate::plugin) fn read_due(
-    chain: &Ref<IkChain>,
-    goals: &ChainGoalsItem,
-    solver: &IkChainSolver,
-    wake: Wake,
-    reader: &JointReader,
-) -> bool {
-    solver.due.edited
-        || solver.due.read
-        || wake.all
-        || chain.is_changed()
-        || goals.is_changed()
-        || (wake.moved && reader.watched_moved(solver))
 }
 
 /// Puts joint `i`'s limits and angle (from its authored pose) into the solver's, in the

@@ -332,7 +332,7 @@ fn negate<S: Simd>(simd: S, v: S::f64s) -> S::f64s {
     simd.transmute_f64s_u64s(simd.xor_u64s(simd.transmute_u64s_f64s(v), sign))
 }
 
-/// sin and cos of every lane: [`sin_cos_kernel`]'s operations lane by lane (the same
+/// sin and cos of every lane: [`sin_cos_kernel`](crate::solver::chain::sin_cos_kernel)'s operations lane by lane (the same
 /// reduction, polynomials and quadrant swaps), so each lane's result is the scalar's.
 #[inline(always)]
 pub(super) fn sin_cos<S: Simd>(simd: S, x: S::f64s) -> (S::f64s, S::f64s) {
@@ -423,7 +423,7 @@ fn kinematics<S: Simd>(
     (px, py, !inside)
 }
 
-/// Up to `budget` iterations of the lanes of the group: [`Run`](super::Run)'s iteration
+/// Up to `budget` iterations of the lanes of the group: [`Run`](crate::solver::Run)'s iteration
 /// for `LimitAware` (limits on, full steps, no goals beside the position), lane by lane.
 #[inline(always)]
 fn iterate_group<S: Simd>(
@@ -615,7 +615,7 @@ fn iterate_group<S: Simd>(
 }
 
 /// The runs of the lanes of `mask` set up from their angles and targets, as
-/// [`Run::start`](super::Solve::start) sets one up (the error at the start pose is the
+/// [`Run::start`](crate::solver::Solve::start) sets one up (the error at the start pose is the
 /// first iteration's, taken there).
 #[inline(always)]
 fn begin<S: Simd>(lanes: Group<S>, block: &mut Block, n: usize, mask: M<S>) {
