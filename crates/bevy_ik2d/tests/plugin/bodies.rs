@@ -11,7 +11,8 @@
 use std::f32::consts::PI;
 
 use crate::harness::{
-    Lcg, create_app, drawn_tip, in_a_process_with_threads, status, threads_asked, tick, world_point,
+    Lcg, app_drawing, create_app, drawn_tip, in_a_process_with_threads, status, threads_asked,
+    tick, world_point,
 };
 use bevy::prelude::*;
 use bevy_ik2d::prelude::*;
@@ -578,12 +579,7 @@ fn a_chain_moved_out_of_the_body_is_a_chain_of_its_own_again() {
 #[test]
 fn drawn_hands_are_on_their_moving_targets_at_30_60_and_144_fps() {
     for fps in [30.0, 60.0, 144.0] {
-        let mut app = App::new();
-        app.add_plugins((MinimalPlugins, TransformPlugin, IkPlugin::default()));
-        app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
-            std::time::Duration::from_secs_f64(1.0 / fps),
-        ));
-        app.update();
+        let mut app = app_drawing(fps, ());
         let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
         for (&foot, x) in figure.feet.iter().zip([-15.0, 15.0]) {
             set_target(&mut app, foot, Vec2::new(x, 2.0));

@@ -11,7 +11,7 @@ use bevy_ik2d::prelude::*;
 use crate::harness::frames::{
     self, Case, FRAME_RATES, MEASURED_S, THRESHOLD, WARM_UP_S, app_for, measure,
 };
-use crate::harness::{drawn_tip, world_point};
+use crate::harness::{app_framed, drawn_tip, world_point};
 
 /// f32 rounding over a few hundred pixels of hierarchy, beyond the chain's threshold.
 const ROUNDING: f32 = 1e-3;
@@ -149,11 +149,7 @@ fn the_angle_error_is_the_drawn_last_links() {
 #[test]
 fn every_goal_moves_alike_at_30_and_144_frames_a_second() {
     let poses = |fps: f64| -> Vec<Vec<f32>> {
-        let mut app = App::new();
-        app.add_plugins((MinimalPlugins, TransformPlugin, IkPlugin::default()));
-        app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
-            std::time::Duration::from_secs_f64(1.0 / fps),
-        ));
+        let mut app = app_framed(IkPlugin::default(), fps);
         let chain = frames::spawn_arm(app.world_mut(), None, Vec2::ZERO, IkTarget::None);
         app.world_mut().entity_mut(chain).insert((
             IkSpeedLimit(2.0),
@@ -211,11 +207,7 @@ fn every_goal_moves_alike_at_30_and_144_frames_a_second() {
 #[test]
 fn chains_that_hold_each_others_targets_are_shown_in_the_hierarchys_order() {
     for fps in FRAME_RATES {
-        let mut app = App::new();
-        app.add_plugins((MinimalPlugins, TransformPlugin, IkPlugin::default()));
-        app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
-            std::time::Duration::from_secs_f64(1.0 / fps),
-        ));
+        let mut app = app_framed(IkPlugin::default(), fps);
         app.add_systems(Update, frames::move_ball);
         let world = app.world_mut();
         let ball = frames::spawn_ball(world, Vec2::ZERO);

@@ -2,13 +2,10 @@
 //! [`IkLanes::enabled`] on draws the frames it draws with it off, and chains despawned,
 //! spawned, retuned or given goals the lanes do not run keep solving correctly.
 
-use std::time::Duration;
-
 use bevy::prelude::*;
-use bevy::time::TimeUpdateStrategy;
 use bevy_ik2d::prelude::*;
 
-use crate::harness::{Arm, Lcg};
+use crate::harness::{Arm, Lcg, app_framed};
 
 /// Chains in each crowd: 260 of each shape, more than a shard of lanes holds.
 const ARMS: usize = 780;
@@ -77,12 +74,8 @@ fn limit_of(k: usize) -> f32 {
 /// attempt fall short (a search); a third under bodies of their own, turned, half of those
 /// mirrored; a few with a bend, which the lanes do not run.
 fn crowd(lanes: bool) -> (App, Vec<Entity>) {
-    let mut app = App::new();
-    app.add_plugins((MinimalPlugins, TransformPlugin, IkPlugin::default()));
     // Frames at 60 a second over the 64 Hz fixed clock.
-    app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
-        1.0 / 60.0,
-    )));
+    let mut app = app_framed(IkPlugin::default(), 60.0);
     app.world_mut().resource_mut::<IkLanes>().enabled = lanes;
     app.add_systems(FixedUpdate, orbit.before(IkSystems::Prepare));
     let mut rng = Lcg(7);

@@ -3,13 +3,12 @@
 //! own rate over the default 64 Hz fixed clock, through the prelude only. Lengths are
 //! pixels (world units).
 
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use bevy::prelude::*;
-use bevy::time::TimeUpdateStrategy;
 use bevy_ik2d::prelude::*;
 
-use super::{Arm, drawn_tip, world_point};
+use super::{Arm, app_framed, drawn_tip, world_point};
 
 pub const FRAME_RATES: [f64; 3] = [30.0, 60.0, 144.0];
 pub const WARM_UP_S: f64 = 0.5;
@@ -126,16 +125,12 @@ pub fn spawn_arm(world: &mut World, parent: Option<Entity>, at: Vec2, target: Ik
 }
 
 pub fn app_for(case: Case, fps: f64) -> App {
-    let mut app = App::new();
     let ik = if case == Case::Update {
         IkPlugin::new(Update)
     } else {
         IkPlugin::default()
     };
-    app.add_plugins((MinimalPlugins, TransformPlugin, ik));
-    app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
-        1.0 / fps,
-    )));
+    let mut app = app_framed(ik, fps);
     let world = app.world_mut();
     let measured = match case {
         Case::Cursor | Case::Fixed | Case::FixedAfter | Case::Update => {
@@ -206,11 +201,7 @@ pub fn app_for(case: Case, fps: f64) -> App {
 /// A crowd of `n` cursor-case arms side by side, each after its own ball moved in `Update`,
 /// at `fps` frames a second over the 64 Hz fixed clock.
 pub fn crowd_app(n: usize, fps: f64) -> App {
-    let mut app = App::new();
-    app.add_plugins((MinimalPlugins, TransformPlugin, IkPlugin::default()));
-    app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
-        1.0 / fps,
-    )));
+    let mut app = app_framed(IkPlugin::default(), fps);
     let world = app.world_mut();
     for k in 0..n {
         let at = Vec2::new(500.0 * (k % 100) as f32, 500.0 * (k / 100) as f32);

@@ -50,15 +50,21 @@ pub fn app_solving_in<M>(ik: IkPlugin, hz: f64, plugins: impl bevy::app::Plugins
     app
 }
 
-/// An app with `IkPlugin::default()` and `plugins`, frames of `1 / fps` seconds over the
-/// default 64 Hz fixed clock (zero, one or more ticks a frame), past the first frame.
-pub fn app_drawing<M>(fps: f64, plugins: impl bevy::app::Plugins<M>) -> App {
+/// An app with `ik`, frames of `1 / fps` seconds over the default 64 Hz fixed clock (zero,
+/// one or more ticks a frame); not updated yet.
+pub fn app_framed(ik: IkPlugin, fps: f64) -> App {
     let mut app = App::new();
-    app.add_plugins((MinimalPlugins, TransformPlugin, IkPlugin::default()));
-    app.add_plugins(plugins);
+    app.add_plugins((MinimalPlugins, TransformPlugin, ik));
     app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(
         1.0 / fps,
     )));
+    app
+}
+
+/// [`app_framed`] with `IkPlugin::default()` and `plugins`, past the first frame.
+pub fn app_drawing<M>(fps: f64, plugins: impl bevy::app::Plugins<M>) -> App {
+    let mut app = app_framed(IkPlugin::default(), fps);
+    app.add_plugins(plugins);
     app.update();
     app
 }
