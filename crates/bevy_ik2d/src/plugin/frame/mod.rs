@@ -102,8 +102,9 @@ impl FrameStep {
             }
             return;
         }
-        let due = read_due(&chain, &goals, &solver, self.wake, reader)
-            || (level > 0 && reader.shown.keys().any(|e| solver.watch.contains(e)));
+        let due = read_due(&chain, &goals, &solver, self.wake, || {
+            reader.watched_moved(&solver)
+        }) || (level > 0 && reader.shown.keys().any(|e| solver.watch.contains(e)));
         if solver.phase.sleeping() && !due {
             return;
         }

@@ -14,7 +14,6 @@ use crate::plugin::components::{IkChain, IkJoint};
 use crate::plugin::goals::{
     ChainGoalsItem, GoalChanged, IkAim, IkBend, IkPosture, IkSoftReach, IkSpeedLimit, IkWeight,
 };
-use crate::plugin::solve::read::JointReader;
 use crate::plugin::state::{IkChainSolver, IkJointShown, changed_since, later};
 
 /// What happened in the hierarchy since the last tick looked, as observers saw it: an
@@ -256,19 +255,20 @@ pub(in crate::plugin) fn plugin(app: &mut App) {
 
 /// Whether a chain is to be read this tick: something its last read depended on changed.
 /// An edit of its [`IkChain`] or of one of its joints, or a change to an entity it watches
-/// (`wake`), is one; a chain with none (a sleeping chain, or one still moving towards a
-/// target that stands still) would find what it found then.
+/// (`wake`, and `watched_moved`, asked only when something moved), is one; a chain with none
+/// (a sleeping chain, or one still moving towards a target that stands still) would find
+/// what it found then.
 pub(in crate::plugin) fn read_due(
     chain: &Ref<IkChain>,
     goals: &ChainGoalsItem,
     solver: &IkChainSolver,
     wake: Wake,
-    reader: &JointReader,
+    watched_moved: impl FnOnce() -> bool,
 ) -> bool {
     solver.due.edited
         || solver.due.read
         || wake.all
         || chain.is_changed()
         || goals.is_changed()
-        || (wake.moved && reader.watched_moved(solver))
+        || (wake.moved && watched_moved())
 }

@@ -67,7 +67,9 @@ pub(in crate::plugin) fn solve_chains(
         Mut<IkChainSolver>,
         Mut<IkStatus>,
     )| {
-        let due = read_due(&chain, &goals, &solver, wake, &reader);
+        let due = read_due(&chain, &goals, &solver, wake, || {
+            reader.watched_moved(&solver)
+        });
         if solver.phase.sleeping() && !due {
             return;
         }
