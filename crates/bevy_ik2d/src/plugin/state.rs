@@ -435,17 +435,10 @@ fn walk_affine(
     mut note: impl FnMut(Entity),
     shown: impl Fn(Entity) -> Option<Quat>,
 ) -> Option<Affine3A> {
-    let mut affine = Affine3A::IDENTITY;
-    let mut at = entity;
-    loop {
-        if Some(at) == ancestor {
-            return Some(affine);
-        }
+    walk_up(entity, ancestor, |at| {
         note(at);
-        let Ok((transform, parent, rest, joint)) = hierarchy.get(at) else {
-            // A broken link: `at` is not a transform entity.
-            return None;
-        };
+        // A broken link: `at` is not a transform entity.
+        let (transform, parent, rest, joint) = hierarchy.get(at).ok()?;
         let mut local = *transform;
         if at_rest
             && joint
@@ -455,9 +448,29 @@ fn walk_affine(
         } else if let Some(rotation) = shown(at) {
             local.rotation = rotation;
         }
-        affine = local.compute_affine() * affine;
+        Some((local.compute_affine(), parent.map(ChildOf::parent)))
+    })
+}
+
+/// The one walk up the hierarchy: the affine of `entity` relative to `ancestor` (the world
+/// when `None`), composed from each entity's local affine and parent as `local` gives them
+/// (`None`: a broken link). `None` too when `ancestor` is not above `entity`.
+#[inline]
+pub(super) fn walk_up(
+    entity: Entity,
+    ancestor: Option<Entity>,
+    mut local: impl FnMut(Entity) -> Option<(Affine3A, Option<Entity>)>,
+) -> Option<Affine3A> {
+    let mut affine = Affine3A::IDENTITY;
+    let mut at = entity;
+    loop {
+        if Some(at) == ancestor {
+            return Some(affine);
+        }
+        let (here, parent) = local(at)?;
+        affine = here * affine;
         match parent {
-            Some(p) => at = p.parent(),
+            Some(p) => at = p,
             None => return ancestor.is_none().then_some(affine),
         }
     }

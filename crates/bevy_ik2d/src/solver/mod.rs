@@ -52,7 +52,9 @@ pub use chain::{Chain, Limits, Link, MAX_COORDINATE, Point, manipulability};
 pub use goals::{Aim, Bend, POLE_HYSTERESIS, Posture};
 pub use interface::Solve;
 pub use methods::damped_right_inverse;
-pub use motion::{DEFAULT_MAX_SPEED, follow, pose_to_follow, resume_from_best, soften};
+pub use motion::{
+    DEFAULT_MAX_SPEED, follow, follow_line, pose_to_follow, resume_from_best, soften,
+};
 pub use paced::ChainRun;
 pub use restart::{SplitMix64, random_pose};
 pub use run::{POSTURE_SETTLED, Run, out_of_reach};

@@ -31,11 +31,25 @@ pub fn follow(
         let limits = chain.links[i].limits;
         !constraints || !(limits.min.is_finite() || limits.max.is_finite())
     };
+    let n = shown.len().min(solved.len()).min(chain.len());
+    follow_line(&mut shown[..n], &solved[..n], max_turn, wraps)
+}
+
+/// The one step along a straight line in joint space, for a chain's shown pose and a
+/// body's: `shown` moved towards `to` (every joint arriving at once), joint `i` by no more
+/// than `max_turn(i)`, going the shorter way round where `wraps(i)`. Returns the share of
+/// the way taken, as [`follow`] does.
+pub fn follow_line(
+    shown: &mut [f64],
+    to: &[f64],
+    max_turn: impl Fn(usize) -> f64,
+    wraps: impl Fn(usize) -> bool,
+) -> f64 {
     let delta = |i: usize, shown: f64| {
-        let d = solved[i] - shown;
+        let d = to[i] - shown;
         if wraps(i) { wrap_angle(d) } else { d }
     };
-    let n = shown.len().min(solved.len()).min(chain.len());
+    let n = shown.len().min(to.len());
     let mut share: f64 = 1.0;
     for (i, &at) in shown[..n].iter().enumerate() {
         let d = delta(i, at).abs();
@@ -48,7 +62,7 @@ pub fn follow(
         }
     }
     if share >= 1.0 {
-        shown[..n].copy_from_slice(&solved[..n]);
+        shown[..n].copy_from_slice(&to[..n]);
         return 1.0;
     }
     for (i, at) in shown[..n].iter_mut().enumerate() {

@@ -10,7 +10,7 @@ use super::{IkBody, IkBodyRest, IkBodySolver, IkChainOf, IkPriority, IkSlider};
 use crate::plugin::components::{IkChain, IkInvalid, IkJoint, IkTarget, mended_limits};
 use crate::plugin::goals::{IkAim, IkBend, IkSoftReach, IkWeight};
 use crate::plugin::prepare::measure::unlink_path;
-use crate::plugin::state::{IkChainShown, IkChainSolver, IkJointRest};
+use crate::plugin::state::{IkChainShown, IkChainSolver, IkJointRest, walk_up};
 use crate::solver::{self, BodyGoal, BodyJoint, GoalTarget, JointKind, Point};
 
 /// Set when a body, a chain or a parent was added or removed: which chains belong to which
@@ -118,6 +118,7 @@ pub(in crate::plugin) fn assign_chains(
 #[derive(SystemParam)]
 pub(super) struct BodyReader<'w, 's> {
     transforms: Query<'w, 's, (&'static Transform, Option<&'static ChildOf>)>,
+    parents: Query<'w, 's, &'static ChildOf>,
     joints: Query<'w, 's, JointItem, AnyJoint>,
     pub(super) chains: Query<'w, 's, ChainItem>,
 }
@@ -165,46 +166,34 @@ pub(super) fn rest_of(
 }
 
 impl BodyReader<'_, '_> {
-    fn parent(&self, e: Entity) -> Option<Entity> {
-        self.transforms
-            .get(e)
-            .ok()
-            .and_then(|(_, p)| p.map(ChildOf::parent))
-    }
-
-    /// The local affine of `e` at rest (a joint) or as it stands.
-    fn local(&self, e: Entity) -> Option<Affine3A> {
-        let (transform, _) = self.transforms.get(e).ok()?;
+    /// The local affine of `e` at rest (a joint) or as it stands, and its parent.
+    fn local(&self, e: Entity) -> Option<(Affine3A, Option<Entity>)> {
+        let (transform, parent) = self.transforms.get(e).ok()?;
         let mut local = *transform;
         if let Ok((joint, slider, body_rest, chain_rest)) = self.joints.get(e) {
             let (rotation, translation) = rest_of(transform, joint, slider, body_rest, chain_rest);
             local.rotation = rotation;
             local.translation = translation;
         }
-        Some(local.compute_affine())
+        Some((local.compute_affine(), parent.map(ChildOf::parent)))
     }
 
     /// The affine of `e` relative to `above` (which must be above it), joints at rest.
     pub(super) fn relative(&self, above: Entity, e: Entity) -> Option<Affine3A> {
-        let mut affine = Affine3A::IDENTITY;
-        let mut at = e;
-        while at != above {
-            affine = self.local(at)? * affine;
-            at = self.parent(at)?;
-        }
-        Some(affine)
+        walk_up(e, Some(above), |at| self.local(at))
     }
 
     /// The world affine of `e` as the `Transform`s stand.
     pub(super) fn world(&self, e: Entity) -> Option<Affine3A> {
-        let mut affine = Affine3A::IDENTITY;
-        let mut at = Some(e);
-        while let Some(a) = at {
-            let (transform, parent) = self.transforms.get(a).ok()?;
-            affine = transform.compute_affine() * affine;
-            at = parent.map(ChildOf::parent);
-        }
-        Some(affine)
+        walk_up(e, None, |at| {
+            let (transform, parent) = self.transforms.get(at).ok()?;
+            Some((transform.compute_affine(), parent.map(ChildOf::parent)))
+        })
+    }
+
+    /// `e` and every entity above it, nearest first.
+    fn up_from(&self, e: Entity) -> impl Iterator<Item = Entity> + '_ {
+        std::iter::once(e).chain(self.parents.iter_ancestors(e))
     }
 
     /// Where a chain's target stands in the world, if it has one that can be read.
@@ -354,17 +343,14 @@ fn chain_paths(root: Entity, members: &[Entity], reader: &BodyReader) -> Vec<Cha
         };
         let most = ik.max_joints.map_or(usize::MAX, |m| m.get() as usize);
         let mut joints = Vec::new();
-        let mut at = Some(chain);
-        let mut broken = false;
-        while let Some(e) = at
-            && e != root
-        {
+        let mut broken = true;
+        for e in reader.up_from(chain) {
+            if e == root {
+                broken = false;
+                break;
+            }
             if reader.is_joint(e) && joints.len() < most {
                 joints.push(e);
-            }
-            at = reader.parent(e);
-            if at.is_none() {
-                broken = true;
             }
         }
         paths.push(ChainPath {
@@ -396,7 +382,7 @@ fn order_chains(paths: &mut [ChainPath], reader: &BodyReader, inverse: &Affine3A
             }
         }
         for &j in path.joints.iter().rev() {
-            if let Some(a) = reader.local(j) {
+            if let Some((a, _)) = reader.local(j) {
                 for v in a
                     .translation
                     .to_array()
@@ -447,20 +433,11 @@ fn measure_joints(root: Entity, joints: &[Entity], reader: &BodyReader) -> Joint
         speeds: Vec::with_capacity(joints.len()),
     };
     for &j in joints {
-        let parent_joint = {
-            let mut at = reader.parent(j);
-            let mut found = None;
-            while let Some(e) = at
-                && e != root
-            {
-                if let Some(i) = index(joints, e) {
-                    found = Some(i);
-                    break;
-                }
-                at = reader.parent(e);
-            }
-            found
-        };
+        let parent_joint = reader
+            .up_from(j)
+            .skip(1)
+            .take_while(|&e| e != root)
+            .find_map(|e| index(joints, e));
         let affine = reader.relative(root, j).unwrap_or(Affine3A::IDENTITY);
         let (origin, heading) = pose(&affine);
         let (p_origin, p_heading) = parent_joint.map_or((Point::ZERO, 0.0), |p| tree.frames[p]);
@@ -479,7 +456,10 @@ fn measure_joints(root: Entity, joints: &[Entity], reader: &BodyReader) -> Joint
         if let Some(slider) = slider {
             // The axis from the slider's parent's space into the parent joint's frame.
             let parent_affine = reader
-                .parent(j)
+                .parents
+                .get(j)
+                .ok()
+                .map(ChildOf::parent)
                 .and_then(|p| {
                     if p == root {
                         Some(Affine3A::IDENTITY)
@@ -703,16 +683,10 @@ pub(super) fn holder(
     joints: &[Entity],
     e: Entity,
 ) -> Option<usize> {
-    let mut at = e;
-    loop {
-        if at == root {
-            return None;
-        }
-        if let Some(i) = joints.iter().position(|&j| j == at) {
-            return Some(i);
-        }
-        at = reader.parent(at)?;
-    }
+    reader
+        .up_from(e)
+        .take_while(|&at| at != root)
+        .find_map(|at| joints.iter().position(|&j| j == at))
 }
 
 /// The z rotation of `joint` at rest times `value` (a turn), or its translation moved along

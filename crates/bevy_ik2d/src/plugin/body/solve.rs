@@ -10,10 +10,12 @@ use crate::plugin::components::{
     IkChain, IkGoal, IkInvalid, IkJoint, IkRunEnded, IkState, IkStatus, IkTarget,
 };
 use crate::plugin::display::{blended, z_angle};
-use crate::plugin::goals::{IkAim, IkAimDirection};
+use crate::plugin::goals::IkAim;
+use crate::plugin::solve::read::set_invalid;
+use crate::plugin::solve::space::{SolveSpace, aim_direction, checked_target};
 use crate::plugin::resources::IkControl;
 use crate::plugin::state::{IkJointRest, IkJointShown};
-use crate::solver::{self, EndReason, GoalTarget, MAX_COORDINATE, Point, RunStatus};
+use crate::solver::{self, EndReason, GoalTarget, Point, RunStatus};
 
 impl Measured {
     /// Whether `other` is the same body: joints, chains, tree and goals (not the values).
@@ -95,14 +97,16 @@ fn refresh(
 fn read_goals(root: Entity, reader: &BodyReader, solver: &mut IkBodySolver) -> Option<Moved> {
     let frame = BodyFrame::read(root, reader);
     solver.frame = frame.affine;
-    solver.scale = frame.scale;
+    solver.scale = frame
+        .space
+        .map_or(f64::from(Vec3::from(frame.affine.matrix3.x_axis).length()), |s| s.scale);
     let mut goals = Vec::with_capacity(solver.shape.goals.len());
     let mut goal_chain = Vec::with_capacity(solver.shape.goals.len());
     solver.invalid.clear();
     for c in 0..solver.shape.chains.len() {
-        let goal = match frame.problem {
-            Some(problem) => Err(problem),
-            None => read_goal(c, root, reader, solver, &frame),
+        let goal = match frame.space {
+            Err(problem) => Err(problem),
+            Ok(space) => read_goal(c, root, reader, solver, &space),
         };
         match goal {
             Ok(Some(goal)) => {
@@ -124,44 +128,20 @@ fn read_goals(root: Entity, reader: &BodyReader, solver: &mut IkBodySolver) -> O
     news
 }
 
-/// The body's frame as the `Transform`s stand: its root's world affine, its scale, and why
-/// it cannot be solved in it, if it cannot.
+/// The body's space as the `Transform`s stand (its root's, [`SolveSpace::of`]), or why it
+/// cannot be solved in.
 struct BodyFrame {
     affine: Affine3A,
-    /// The world into the body's frame (the identity where the frame has a problem).
-    inverse: Affine3A,
-    scale: f64,
-    problem: Option<IkInvalid>,
+    space: Result<SolveSpace, IkInvalid>,
 }
 
 impl BodyFrame {
     fn read(root: Entity, reader: &BodyReader) -> Self {
         let affine = reader.world(root).unwrap_or(Affine3A::NAN);
-        let scale = f64::from(Vec3::from(affine.matrix3.x_axis).length());
-        let problem = if !affine.is_finite() {
-            Some(IkInvalid::FrameNotFinite)
-        } else if !(scale.is_finite() && scale > 0.0) || affine.matrix3.determinant() == 0.0 {
-            Some(IkInvalid::FrameScale)
-        } else {
-            None
-        };
-        let inverse = if problem.is_none() {
-            affine.inverse()
-        } else {
-            Affine3A::IDENTITY
-        };
         Self {
             affine,
-            inverse,
-            scale,
-            problem,
+            space: SolveSpace::of(affine),
         }
-    }
-
-    /// A world point in the body's frame.
-    fn to_body(&self, p: Vec3) -> Point {
-        let local = self.inverse.transform_point3(p);
-        Point::new(f64::from(local.x), f64::from(local.y))
     }
 }
 
@@ -172,7 +152,7 @@ fn read_goal(
     root: Entity,
     reader: &BodyReader,
     solver: &IkBodySolver,
-    frame: &BodyFrame,
+    frame: &SolveSpace,
 ) -> Result<Option<solver::BodyGoal>, IkInvalid> {
     let mut goal = solver.shape.goals[c]?;
     let (ik, _, aim, ..) = reader
@@ -206,11 +186,11 @@ fn goal_target(
     root: Entity,
     reader: &BodyReader,
     solver: &IkBodySolver,
-    frame: &BodyFrame,
+    frame: &SolveSpace,
 ) -> Result<Option<GoalTarget>, IkInvalid> {
     let target = match ik.target {
         IkTarget::None => return Ok(None),
-        IkTarget::Point(p) => GoalTarget::Fixed(frame.to_body(p.extend(0.0))),
+        IkTarget::Point(p) => GoalTarget::Fixed(checked_target(frame.point(p), Some(p))?),
         IkTarget::Entity(e) => match build::holder(reader, root, &solver.shape.joints, e) {
             Some(joint) => {
                 // Its origin at rest in the body's frame, into the joint's frame.
@@ -224,45 +204,27 @@ fn goal_target(
             }
             None => {
                 let world = reader.world(e).ok_or(IkInvalid::TargetGone)?;
-                GoalTarget::Fixed(frame.to_body(Vec3::from(world.translation)))
+                let world = Vec3::from(world.translation).truncate();
+                GoalTarget::Fixed(checked_target(frame.point(world), Some(world))?)
             }
         },
     };
-    let point = match target {
-        GoalTarget::Fixed(p) | GoalTarget::On { point: p, .. } => p,
-    };
-    if !point.is_finite() || point.x.abs() > MAX_COORDINATE || point.y.abs() > MAX_COORDINATE {
-        let shown = match ik.target {
-            IkTarget::Point(p) => p,
-            _ => Vec2::from(point),
-        };
-        return Err(IkInvalid::TargetNotFinite {
-            x: shown.x,
-            y: shown.y,
-        });
+    if let GoalTarget::On { point, .. } = target {
+        checked_target(point, None)?;
     }
     Ok(Some(target))
 }
 
 /// The heading a chain's last link (`link` its rest direction) is to take for its aim, in
-/// the body's frame; `None` when the entity it follows cannot be read.
+/// the body's space; `None` when the entity it follows cannot be read.
 fn goal_aim(
     aim: &IkAim,
     link: f64,
     reader: &BodyReader,
-    frame: &BodyFrame,
+    frame: &SolveSpace,
 ) -> Result<Option<f64>, IkInvalid> {
-    let direction = match aim.direction {
-        IkAimDirection::Angle(a) => Some(Vec3::new(a.cos(), a.sin(), 0.0)),
-        IkAimDirection::RotationOf(e) => reader.world(e).map(|w| Vec3::from(w.matrix3.x_axis)),
-    };
-    match direction {
-        Some(d) if d.is_finite() => {
-            let d = frame.inverse.transform_vector3(d);
-            let heading = solver::heading(Point::new(f64::from(d.x), f64::from(d.y)));
-            Ok(Some(solver::wrap_angle(heading - link)))
-        }
-        Some(_) => Err(IkInvalid::AimNotFinite),
+    match aim_direction(aim.direction, |e| reader.world(e)) {
+        Some(d) => Ok(Some(solver::wrap_angle(frame.heading(d)? - link))),
         None => Ok(None),
     }
 }
@@ -469,21 +431,7 @@ fn follow(solver: &mut IkBodySolver, dt: f64) -> bool {
             .zip(&shape.body.joints)
             .any(|(&v, joint)| !joint.limits.contains(v));
     if outside && best.len() == shown.len() {
-        let share = shown.iter().zip(best).zip(moves.iter()).fold(
-            1.0f64,
-            |share, ((&from, &to), &most)| {
-                let way = (to - from).abs();
-                if way > most {
-                    share.min(most / way)
-                } else {
-                    share
-                }
-            },
-        );
-        for (v, &to) in shown.iter_mut().zip(best) {
-            *v += (to - *v) * share;
-        }
-        return share < 1.0;
+        return solver::follow_line(shown, best, |j| moves[j], |_| false) < 1.0;
     }
     follower.follow(&shape.body, goals, shown, best, moves)
 }
@@ -506,10 +454,8 @@ fn write_statuses(solver: &IkBodySolver, held: bool, statuses: &mut Query<&mut I
         // A chain that has no goal this frame, or none at all.
         let problem = solver.invalid.get(c).copied().flatten();
         if let Some(problem) = problem.or(solver.shape.goals[c].err()) {
-            next.state = IkState::Invalid(problem);
-            if status.invalid() != Some(problem) {
-                warn!("IK chain {chain} of a body: {problem}");
-            }
+            next.state = status.state;
+            set_invalid(&mut next, chain, problem);
             status.set_if_neq(next);
             continue;
         }

@@ -187,13 +187,13 @@ impl ShapeChanges<'_, '_> {
                 let room = chain
                     .max_joints
                     .is_none_or(|most| (solver.joints.len() as u32) < most.get());
-                let mut at = solver.parent;
-                while room && let Some(e) = at {
-                    if new_joints.contains(&e) {
-                        reshaped.insert(entity);
-                        break;
-                    }
-                    at = self.parents.get(e).ok().map(ChildOf::parent);
+                if room
+                    && let Some(parent) = solver.parent
+                    && std::iter::once(parent)
+                        .chain(self.parents.iter_ancestors(parent))
+                        .any(|e| new_joints.contains(&e))
+                {
+                    reshaped.insert(entity);
                 }
             }
         }
@@ -371,8 +371,7 @@ fn find_joints(
     let mut taken = None;
     let mut members = Vec::new();
     let mut path = Vec::new();
-    let mut at = Some(entity);
-    while let Some(e) = at {
+    for e in std::iter::once(entity).chain(skeleton.parents.iter_ancestors(entity)) {
         // Another chain's end (a finger chain's walk reaching the arm's hand) is where this
         // chain's frame begins, whichever of the two is measured first.
         if e != entity && skeleton.ends.contains(e) {
@@ -394,7 +393,6 @@ fn find_joints(
             }
         }
         path.push(e);
-        at = skeleton.parent(e);
     }
     // Above the root joint is the chain's frame, read every tick, not its shape.
     let root_at = members

@@ -5,6 +5,7 @@
 
 pub(in crate::plugin) mod lanes;
 pub(in crate::plugin) mod read;
+pub(in crate::plugin) mod space;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 

@@ -12,7 +12,8 @@ use bevy::prelude::*;
 use crate::plugin::components::{
     IkChain, IkGoal, IkInvalid, IkJoint, IkJointOf, IkState, IkStatus, IkTarget,
 };
-use crate::plugin::goals::{ChainGoalsItem, Goals, IkAim, IkAimDirection, IkBend};
+use crate::plugin::goals::{ChainGoalsItem, Goals, IkAim, IkBend};
+use crate::plugin::solve::space::{SolveSpace, aim_direction, checked_target};
 use crate::plugin::prepare::measure::Measured;
 use crate::plugin::settings;
 use crate::plugin::sleep::phase::Phase;
@@ -193,7 +194,7 @@ pub(in crate::plugin) fn read_chain(
         // The one way a chain stops: it holds its pose and says why; its entities are
         // watched, so mending the cause wakes it and a new run starts.
         solver.phase.stop();
-        set_invalid(status, cause);
+        set_invalid(status, entity, cause);
     }
     solver.below_joints = solver
         .watch
@@ -252,14 +253,13 @@ fn read_and_start(
     Ok(())
 }
 
-/// The frame the chain is solved in (its root joint's parent's), into `solver`; `None` when
-/// the parent has no `Transform` (yet). A frame with nothing to solve in is an error,
-/// found here before any point is taken into it, so that the status names the cause rather
-/// than the target, pole or aim it would spoil.
+/// The space the chain is solved in (its root joint's parent's), into `solver`; `None` when
+/// the parent has no `Transform` (yet), or why the chain cannot be solved in it
+/// ([`SolveSpace::of`]).
 fn read_frame(
     solver: &mut IkChainSolver,
     reader: &JointReader,
-) -> Result<Option<Affine3A>, IkInvalid> {
+) -> Result<Option<SolveSpace>, IkInvalid> {
     let frame = match solver.parent {
         Some(parent) => watched_affine(&reader.hierarchy, &reader.shown, parent, &mut solver.watch),
         None => Some(Affine3A::IDENTITY),
@@ -267,16 +267,10 @@ fn read_frame(
     let Some(frame) = frame else {
         return Ok(None);
     };
-    let scale = f64::from(Vec3::from(frame.matrix3.x_axis).length());
-    if !frame.is_finite() {
-        return Err(IkInvalid::FrameNotFinite);
-    }
-    if !(scale.is_finite() && scale > 0.0) {
-        return Err(IkInvalid::FrameScale);
-    }
-    solver.frame = frame;
-    solver.scale = scale;
-    Ok(Some(frame))
+    let space = SolveSpace::of(frame)?;
+    solver.frame = space.affine;
+    solver.scale = space.scale;
+    Ok(Some(space))
 }
 
 /// New settings (limits switched on, say) take every joint afresh; otherwise the joints
@@ -316,7 +310,7 @@ fn take_settings(
 fn read_goals(
     chain: &IkChain,
     goals: &Goals,
-    frame: &Affine3A,
+    space: &SolveSpace,
     solver: &mut IkChainSolver,
     reader: &JointReader,
 ) -> Result<Option<Wanted>, IkInvalid> {
@@ -330,15 +324,8 @@ fn read_goals(
         // Despawned, or never a transform entity.
         IkTarget::Entity(e) => world_point(e, &mut solver.watch).ok_or(IkInvalid::TargetGone)?,
     };
-    let inverse = frame.inverse();
-    let to_frame = |world: Vec2| {
-        let local = inverse
-            .transform_point3(world.extend(0.0))
-            .truncate()
-            .as_dvec2();
-        Point::new(local.x, local.y)
-    };
-    solver.goal = to_frame(target_world);
+    let to_frame = |world: Vec2| space.point(world);
+    solver.goal = checked_target(to_frame(target_world), Some(target_world))?;
     let softness = f64::from(goals.softness);
     let goal = if softness > 0.0 {
         let reach = solver.chain.reach();
@@ -364,7 +351,7 @@ fn read_goals(
     {
         return Err(IkInvalid::PoleNotFinite);
     }
-    let aim = aim_in_frame(goals.aim, &inverse, reader, &mut solver.watch)?;
+    let aim = aim_in_frame(goals.aim, space, reader, &mut solver.watch)?;
     Ok(Some(Wanted {
         goal,
         bend,
@@ -444,37 +431,24 @@ fn take_posture(solver: &mut IkChainSolver, weight: f64, reader: &JointReader) {
 }
 
 /// The chain's aim as the solver takes it: the wanted world direction taken into the
-/// chain's frame (`inverse` maps the world into it), as a heading.
+/// chain's space, as a heading.
 fn aim_in_frame(
     aim: Option<IkAim>,
-    inverse: &Affine3A,
+    space: &SolveSpace,
     reader: &JointReader,
     watch: &mut Vec<Entity>,
 ) -> Result<Option<solver::Aim>, IkInvalid> {
     let Some(aim) = aim else {
         return Ok(None);
     };
-    let world = match aim.direction {
-        IkAimDirection::Angle(angle) => Vec2::from_angle(angle),
-        IkAimDirection::RotationOf(e) => {
-            let Some(affine) = watched_affine(&reader.hierarchy, &reader.shown, e, watch) else {
-                return Ok(None);
-            };
-            let (_, rotation, _) = affine.to_scale_rotation_translation();
-            (rotation * Vec3::X).truncate()
-        }
+    let world = |e| watched_affine(&reader.hierarchy, &reader.shown, e, watch);
+    let Some(direction) = aim_direction(aim.direction, world) else {
+        return Ok(None);
     };
-    let local = inverse
-        .transform_vector3(world.extend(0.0))
-        .truncate()
-        .as_dvec2();
-    if !(local.is_finite() && local.length() > 0.0) {
-        return Err(IkInvalid::AimNotFinite);
-    }
     // Mended as settings are (a NaN is the default, values held in range), so that the aim
     // compares equal from one tick to the next and a NaN is one edit, not one a tick.
     Ok(Some(solver::Aim {
-        heading: solver::heading(Point::new(local.x, local.y)),
+        heading: space.heading(direction)?,
         weight: f64::from(aim.weight),
         threshold: f64::from(aim.threshold),
     }))
@@ -496,9 +470,10 @@ pub(in crate::plugin) fn frame_settings(
     s
 }
 
-fn set_invalid(status: &mut IkStatus, cause: IkInvalid) {
+/// `status` made `Invalid` for `cause`, warned about once (a lone chain's or a body's).
+pub(in crate::plugin) fn set_invalid(status: &mut IkStatus, chain: Entity, cause: IkInvalid) {
     if status.invalid() != Some(cause) {
-        warn!("IK chain: {cause}");
+        warn!("IK chain {chain}: {cause}");
     }
     status.state = IkState::Invalid(cause);
 }
