@@ -17,7 +17,8 @@ use super::chain::{Chain, Point};
 use super::run::{check_target, inner_reach};
 use super::settings::{Method, SolverSettings};
 use super::{EndReason, RunStatus};
-use kernel::{Kernel, PAIR};
+use kernel::Kernel;
+use vector::PAIR;
 
 /// Chains a block holds: two AVX-512 registers of f64s, four of AVX2 (the kernel runs
 /// two registers side by side).
@@ -722,6 +723,7 @@ impl Lanes {
 }
 
 mod kernel;
+mod vector;
 
 #[cfg(test)]
 mod tests;

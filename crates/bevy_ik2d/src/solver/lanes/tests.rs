@@ -2,7 +2,7 @@
 
 use super::super::chain::sin_cos_kernel;
 use super::super::{Chain, Limits, Link, Run, Solve, SplitMix64, random_pose};
-use super::kernel::sin_cos;
+use super::vector::sin_cos;
 use super::*;
 
 /// sin and cos of `x` through the lane kernel of `simd`, lane by lane.
