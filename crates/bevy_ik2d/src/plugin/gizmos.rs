@@ -116,86 +116,120 @@ fn draw_chains(
         if geometry.is_empty() || angles.len() < geometry.len() {
             continue;
         }
-        let color = status_color(status);
-        let faint = color.with_alpha(0.35);
         pivots.resize(geometry.len(), Point::ZERO);
         let tip = geometry.pivots(angles, &mut pivots);
-        let world = |p: Point| solver.to_world(p.into());
+        let color = status_color(status);
         // Sizes in the frame's units: a joint's ring is a fortieth of the reach.
-        let reach = geometry.reach();
-        let ring = reach * 0.025;
-        let world_ring = (ring * solver.scale) as f32;
+        let ring = geometry.reach() * 0.025;
+        let drawn = DrawnChain {
+            solver,
+            pivots: &pivots,
+            color,
+            faint: color.with_alpha(0.35),
+            ring,
+            world_ring: (ring * solver.scale) as f32,
+        };
         if config.bones {
-            let mut at = pivots.iter().copied().chain([tip]);
-            let mut from = at.next().map(world);
-            for p in at {
-                let to = world(p);
-                if let Some(from) = from {
-                    gizmos.line_2d(from, to, color);
-                }
-                from = Some(to);
-            }
-            for &p in pivots.iter() {
-                gizmos.circle_2d(Isometry2d::from_translation(world(p)), world_ring, color);
-            }
+            drawn.bones(&mut gizmos, tip);
         }
         if config.limits {
-            let mut heading = 0.0;
-            for (i, link) in geometry.links.iter().enumerate() {
-                let limits = link.limits;
-                let parent = heading;
-                heading += angles[i];
-                if !(limits.min.is_finite() && limits.max.is_finite()) {
-                    continue;
-                }
-                let radius = 3.0 * ring;
-                let points =
-                    arc_points(pivots[i], radius, parent + limits.min, parent + limits.max);
-                gizmos.linestrip_2d(points.map(world), faint);
-                let now = solver::direction(heading);
-                gizmos.line_2d(
-                    world(pivots[i] + now * (2.2 * ring)),
-                    world(pivots[i] + now * (3.8 * ring)),
-                    Color::WHITE,
-                );
-            }
+            drawn.limits(&mut gizmos);
         }
         if config.reach {
-            let steps = arc_points(geometry.base, reach, 0.0, std::f64::consts::TAU);
-            gizmos.linestrip_2d(steps.map(world), faint);
+            let steps = arc_points(geometry.base, geometry.reach(), 0.0, std::f64::consts::TAU);
+            gizmos.linestrip_2d(steps.map(|p| drawn.world(p)), drawn.faint);
         }
         // A chain without a target, or with one the plugin refused (NaN), has none to draw.
         if config.targets && status.state != IkState::Idle && solver.goal.is_finite() {
-            let goal = world(solver.goal);
-            let cross = 2.0 * world_ring;
-            gizmos.line_2d(goal - Vec2::splat(cross), goal + Vec2::splat(cross), color);
+            drawn.goals(&mut gizmos, soft);
+        }
+    }
+}
+
+/// A chain as [`draw_chains`] draws it: its solver, its pivots in the pose shown, its
+/// colours, and its joint ring's radius in the frame's units and in the world's.
+struct DrawnChain<'a> {
+    solver: &'a IkChainSolver,
+    pivots: &'a [Point],
+    color: Color,
+    faint: Color,
+    ring: f64,
+    world_ring: f32,
+}
+
+impl DrawnChain<'_> {
+    fn world(&self, p: Point) -> Vec2 {
+        self.solver.to_world(p.into())
+    }
+
+    /// The links from pivot to pivot and on to the `tip`, and a ring at every joint.
+    fn bones(&self, gizmos: &mut Gizmos<IkGizmos>, tip: Point) {
+        let mut at = self.pivots.iter().copied().chain([tip]);
+        let mut from = at.next().map(|p| self.world(p));
+        for p in at {
+            let to = self.world(p);
+            if let Some(from) = from {
+                gizmos.line_2d(from, to, self.color);
+            }
+            from = Some(to);
+        }
+        for &p in self.pivots {
+            let at = Isometry2d::from_translation(self.world(p));
+            gizmos.circle_2d(at, self.world_ring, self.color);
+        }
+    }
+
+    /// Each limited joint's range as an arc about it, and a tick where the joint stands.
+    fn limits(&self, gizmos: &mut Gizmos<IkGizmos>) {
+        let angles = &self.solver.shown;
+        let ring = self.ring;
+        let mut heading = 0.0;
+        for (i, link) in self.solver.chain.links.iter().enumerate() {
+            let limits = link.limits;
+            let parent = heading;
+            heading += angles[i];
+            if !(limits.min.is_finite() && limits.max.is_finite()) {
+                continue;
+            }
+            let pivot = self.pivots[i];
+            let points = arc_points(pivot, 3.0 * ring, parent + limits.min, parent + limits.max);
+            gizmos.linestrip_2d(points.map(|p| self.world(p)), self.faint);
+            let now = solver::direction(heading);
             gizmos.line_2d(
-                goal + Vec2::new(-cross, cross),
-                goal + Vec2::new(cross, -cross),
-                color,
+                self.world(pivot + now * (2.2 * ring)),
+                self.world(pivot + now * (3.8 * ring)),
+                Color::WHITE,
             );
-            let target = solver.run.target();
-            if soft && target != solver.goal && target.is_finite() {
-                gizmos.circle_2d(
-                    Isometry2d::from_translation(world(target)),
-                    world_ring,
-                    faint,
-                );
-            }
-            if let Some(aim) = solver.aim {
-                let along = solver::direction(aim.heading) * (0.2 * reach);
-                let end = world(solver.goal + along);
-                gizmos.arrow_2d(goal, end, color);
-            }
-            if let solver::Bend::Toward(pole) = solver.bend
-                && pole.is_finite()
-            {
-                gizmos.circle_2d(
-                    Isometry2d::from_translation(world(pole)),
-                    1.5 * world_ring,
-                    faint,
-                );
-            }
+        }
+    }
+
+    /// The goal as a cross, the eased target of a `soft` reach as a ring, the aim as an
+    /// arrow and the pole as a larger ring.
+    fn goals(&self, gizmos: &mut Gizmos<IkGizmos>, soft: bool) {
+        let solver = self.solver;
+        let (color, faint, world_ring) = (self.color, self.faint, self.world_ring);
+        let goal = self.world(solver.goal);
+        let cross = 2.0 * world_ring;
+        gizmos.line_2d(goal - Vec2::splat(cross), goal + Vec2::splat(cross), color);
+        gizmos.line_2d(
+            goal + Vec2::new(-cross, cross),
+            goal + Vec2::new(cross, -cross),
+            color,
+        );
+        let target = solver.run.target();
+        if soft && target != solver.goal && target.is_finite() {
+            let at = Isometry2d::from_translation(self.world(target));
+            gizmos.circle_2d(at, world_ring, faint);
+        }
+        if let Some(aim) = solver.aim {
+            let along = solver::direction(aim.heading) * (0.2 * solver.chain.reach());
+            gizmos.arrow_2d(goal, self.world(solver.goal + along), color);
+        }
+        if let solver::Bend::Toward(pole) = solver.bend
+            && pole.is_finite()
+        {
+            let at = Isometry2d::from_translation(self.world(pole));
+            gizmos.circle_2d(at, 1.5 * world_ring, faint);
         }
     }
 }

@@ -13,17 +13,17 @@
 //! A run that ends short of the threshold leaves the chain in the best pose it saw. No
 //! iteration allocates: the scratch buffers are sized when a run starts.
 
-use super::angle::{heading, nearest_turn, wrap_angle};
-use super::chain::{Chain, Limits, MAX_COORDINATE, Point};
+use super::angle::wrap_angle;
+use super::chain::{Chain, MAX_COORDINATE, Point};
 use super::goals::{Aim, Bend, Posture, on_side};
 use super::interface::Solve;
 use super::methods::{self, Scratch, Step};
-use super::restart::restart_pose;
 use super::settings::{
     ANIMATED_STALL_SHARE, MAX_BOOST, MIN_BOOST, Method, STALL_IMPROVEMENT, STILL_MOTION,
     SolverSettings,
 };
 use super::status::{BadTarget, EndReason, RunStatus};
+use attempt::mirror_across;
 
 /// A first attempt of a run (no aim, bend or posture) made elsewhere, in lanes, as
 /// [`Run::resume_attempt`] takes it: from `start` towards `target` (a target
@@ -393,46 +393,12 @@ impl Run {
         angles: &mut [f64],
         settings: &SolverSettings,
     ) -> RunStatus {
-        let mut start_tip = self.start_tip.take();
-        if std::mem::take(&mut self.mirror_first) {
-            mirror_across(chain, self.target, settings.constraints, angles);
-            start_tip = None;
-        }
-        // The first iteration from the start pose (the caller left it as it was) reuses
-        // the Jacobian the start evaluated there.
-        let tip = match start_tip {
-            Some(tip) if angles[..self.start_angles.len()] == self.start_angles[..] => tip,
-            _ => chain.jacobian(angles, &mut self.pivots, &mut self.columns),
-        };
-        let error = self.error_of(tip, angles, settings);
-        let score = error.score;
-        self.error = error;
-        if score < self.best.score {
-            self.best = error;
-            self.best_angles.copy_from_slice(angles);
-        }
-        self.attempt_best = self.attempt_best.min(score);
+        let (tip, error) = self.measure_pose(chain, angles, settings);
         // A two-joint chain that meets the goals bent the other way than asked gets one
         // step (the exact pose bent as asked, where the limits allow it) before it is done.
         let rebend = self.iterations == 0 && self.two_joints_bent_wrong(chain, angles);
         if error.met && !rebend {
-            // With a posture, a reached run goes on while the pull still moves the joints
-            // (within its iteration cap), with no stall rule: the goals are met already.
-            // The pull starts only here, so that it never slows the reaching, and stops for
-            // good if it ever takes the goals out of their thresholds.
-            let pulls = self.posture.is_some() || self.bend_point.is_some();
-            if !pulls
-                || self.pull_lost
-                || self.scratch.posture_motion() <= POSTURE_SETTLED
-                || self.attempt_iterations >= settings.max_iterations
-            {
-                self.status = RunStatus::Reached;
-                self.note_reached(chain, tip, angles);
-                return self.status;
-            }
-            self.pulled = true;
-            self.step_once(chain, angles, settings, tip, true);
-            return self.status;
+            return self.met(chain, angles, settings, tip);
         }
         if std::mem::take(&mut self.pulled) {
             self.pull_lost = true;
@@ -449,46 +415,131 @@ impl Run {
         if self.attempt_iterations >= settings.max_iterations {
             return self.attempt_over(chain, angles, settings, EndReason::IterationCap);
         }
-        let mut tip = tip;
-        if settings.method.backs_off() {
-            let reach2 = self.reach * self.reach;
-            if score > self.accepted_error.score {
-                // The last step made things worse: undo it and step again from the last
-                // good pose with more damping (Levenberg–Marquardt), which turns the step
-                // towards plain gradient descent.
-                angles.copy_from_slice(&self.accepted);
-                self.error = self.accepted_error;
-                self.boost = (self.boost * 10.0).max(MIN_BOOST * reach2);
-                if self.boost > MAX_BOOST * reach2 {
-                    return self.attempt_over(chain, angles, settings, EndReason::Stalled);
-                }
-                tip = chain.jacobian(angles, &mut self.pivots, &mut self.columns);
-            } else {
-                self.accepted_error = error;
-                self.accepted.copy_from_slice(angles);
-                self.boost = if self.boost > MIN_BOOST * reach2 {
-                    self.boost / 3.0
-                } else {
-                    0.0
-                };
+        let tip = if settings.method.backs_off() {
+            match self.back_off(chain, angles, error, tip) {
+                Some(tip) => tip,
+                None => return self.attempt_over(chain, angles, settings, EndReason::Stalled),
             }
+        } else {
+            tip
+        };
+        if self.window_stalled(settings) {
+            return self.attempt_over(chain, angles, settings, EndReason::Stalled);
         }
-        if settings.stall_window > 0 {
-            self.window_iterations += 1;
-            if self.window_iterations >= settings.stall_window {
-                if self.attempt_best > self.window_best * (1.0 - stall_improvement(settings)) {
-                    return self.attempt_over(chain, angles, settings, EndReason::Stalled);
-                }
-                self.window_best = self.attempt_best;
-                self.window_iterations = 0;
-            }
-        }
-
         let motion = self.step_once(chain, angles, settings, tip, false);
         if settings.stall_window > 0 && motion < STILL_MOTION {
             return self.attempt_over(chain, angles, settings, EndReason::Stalled);
         }
         self.status
+    }
+
+    /// The tip and the error at `angles` (the first iteration from the start pose reuses the
+    /// Jacobian the start evaluated there), noted as the run's and, where it is the best so
+    /// far, as its best.
+    #[inline]
+    fn measure_pose(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+    ) -> (Point, Error) {
+        let mut start_tip = self.start_tip.take();
+        if std::mem::take(&mut self.mirror_first) {
+            mirror_across(chain, self.target, settings.constraints, angles);
+            start_tip = None;
+        }
+        // The caller left the start pose as it was.
+        let tip = match start_tip {
+            Some(tip) if angles[..self.start_angles.len()] == self.start_angles[..] => tip,
+            _ => chain.jacobian(angles, &mut self.pivots, &mut self.columns),
+        };
+        let error = self.error_of(tip, angles, settings);
+        self.error = error;
+        if error.score < self.best.score {
+            self.best = error;
+            self.best_angles.copy_from_slice(angles);
+        }
+        self.attempt_best = self.attempt_best.min(error.score);
+        (tip, error)
+    }
+
+    /// An iteration that found the goals met at `angles` (tip `tip`). With a posture, a
+    /// reached run goes on while the pull still moves the joints (within its iteration cap),
+    /// with no stall rule: the goals are met already. The pull starts only here, so that it
+    /// never slows the reaching, and stops for good if it ever takes the goals out of their
+    /// thresholds.
+    #[inline]
+    fn met(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        settings: &SolverSettings,
+        tip: Point,
+    ) -> RunStatus {
+        let pulls = self.posture.is_some() || self.bend_point.is_some();
+        if !pulls
+            || self.pull_lost
+            || self.scratch.posture_motion() <= POSTURE_SETTLED
+            || self.attempt_iterations >= settings.max_iterations
+        {
+            self.status = RunStatus::Reached;
+            self.note_reached(chain, tip, angles);
+            return self.status;
+        }
+        self.pulled = true;
+        self.step_once(chain, angles, settings, tip, true);
+        self.status
+    }
+
+    /// Levenberg–Marquardt: where the last step made things worse (`error` above the
+    /// accepted pose's), it is undone and the next step goes from the last good pose with
+    /// more damping, which turns the step towards plain gradient descent; else the pose is
+    /// accepted and the damping eased. Returns the tip the step goes from, `None` where the
+    /// damping passed its most (the attempt has stalled).
+    #[inline]
+    fn back_off(
+        &mut self,
+        chain: &Chain,
+        angles: &mut [f64],
+        error: Error,
+        tip: Point,
+    ) -> Option<Point> {
+        let reach2 = self.reach * self.reach;
+        if error.score > self.accepted_error.score {
+            angles.copy_from_slice(&self.accepted);
+            self.error = self.accepted_error;
+            self.boost = (self.boost * 10.0).max(MIN_BOOST * reach2);
+            if self.boost > MAX_BOOST * reach2 {
+                return None;
+            }
+            return Some(chain.jacobian(angles, &mut self.pivots, &mut self.columns));
+        }
+        self.accepted_error = error;
+        self.accepted.copy_from_slice(angles);
+        self.boost = if self.boost > MIN_BOOST * reach2 {
+            self.boost / 3.0
+        } else {
+            0.0
+        };
+        Some(tip)
+    }
+
+    /// The stall rule, over windows of `stall_window` iterations: whether the attempt
+    /// gained too little over the window that this iteration fills.
+    #[inline]
+    fn window_stalled(&mut self, settings: &SolverSettings) -> bool {
+        if settings.stall_window == 0 {
+            return false;
+        }
+        self.window_iterations += 1;
+        if self.window_iterations >= settings.stall_window {
+            if self.attempt_best > self.window_best * (1.0 - stall_improvement(settings)) {
+                return true;
+            }
+            self.window_best = self.attempt_best;
+            self.window_iterations = 0;
+        }
+        false
     }
 
     /// Notes that the run reached at `angles`, whose tip is `tip` and whose Jacobian
@@ -519,136 +570,6 @@ impl Run {
             && self.pivots.first().is_some_and(|p| {
                 [p.x, p.y].map(f64::to_bits) == [chain.base.x, chain.base.y].map(f64::to_bits)
             })
-    }
-
-    /// For a two-joint chain the bend gives a sign: its own copy of the chain with the
-    /// middle joint's range cut to that half (counter-clockwise: [0, π]; clockwise: [−π, 0]),
-    /// where the range has any of it. Returns whether it made one.
-    fn narrow_to_side(&mut self, chain: &Chain) -> bool {
-        if chain.len() != 2 || self.side == 0.0 {
-            return false;
-        }
-        let limits = chain.links[1].limits;
-        let (lo, hi) = if self.side > 0.0 {
-            (0.0, std::f64::consts::PI)
-        } else {
-            (-std::f64::consts::PI, 0.0)
-        };
-        let (min, max) = (limits.min.max(lo), limits.max.min(hi));
-        if min > max {
-            return false;
-        }
-        // Boxed, so that the runs of other chains carry one pointer for it; made at the first
-        // such start and reused after.
-        let narrowed = match &mut self.narrowed {
-            Some(narrowed) => {
-                (**narrowed).clone_from(chain);
-                narrowed
-            }
-            None => self.narrowed.insert(Box::new(chain.clone())),
-        };
-        narrowed.links[1].limits = Limits { min, max };
-        true
-    }
-
-    /// This attempt has stalled or used its iterations. `LimitAware` then tries again, up to
-    /// `restarts` times: first with plain clamping from the run's start pose (so that it is
-    /// never worse than clamping alone), then from pseudo-random in-limit poses; the run
-    /// ends when none is left, in the best pose of all attempts.
-    fn attempt_over(
-        &mut self,
-        chain: &Chain,
-        angles: &mut [f64],
-        settings: &SolverSettings,
-        reason: EndReason,
-    ) -> RunStatus {
-        if !settings.method.restarts() || self.restarts >= settings.restarts {
-            return self.end_or_defer(chain, angles, settings, reason);
-        }
-        // Beyond the ring the links can reach, the target is never reached: after the
-        // clamped attempt and one from another pose, a further attempt is only worth it
-        // while the last one still found a nearer pose.
-        let improved = self.attempt_best < self.attempt_start_best * (1.0 - STALL_IMPROVEMENT);
-        self.fruitless = if improved { 0 } else { self.fruitless + 1 };
-        if self.out_of_reach > settings.threshold
-            && self.restarts >= 2
-            && self.fruitless >= FRUITLESS_ATTEMPTS
-        {
-            return self.end_or_defer(chain, angles, settings, reason);
-        }
-        self.restarts += 1;
-        if self.restarts == 1 && settings.constraints {
-            angles.copy_from_slice(&self.start_angles);
-            self.attempt_rule = Method::Dls;
-        } else {
-            restart_pose(
-                chain,
-                self.target,
-                self.restarts,
-                settings.constraints,
-                angles,
-            );
-            self.attempt_rule = Method::LimitAware;
-        }
-        self.fresh_attempt(chain, angles, settings)
-    }
-
-    /// Whether `chain` has two joints and its middle angle has the other sign than the bend
-    /// asks.
-    fn two_joints_bent_wrong(&self, chain: &Chain, angles: &[f64]) -> bool {
-        chain.len() == 2 && self.side * angles[1] < 0.0
-    }
-
-    /// The run's end, unless it is aimed and short of the position: position first, it then
-    /// tries once more from its start with the aim left out until the position is met (the
-    /// turns can lead the joints onto limits the position needs). Not out of reach, where no
-    /// pose meets the position.
-    fn end_or_defer(
-        &mut self,
-        chain: &Chain,
-        angles: &mut [f64],
-        settings: &SolverSettings,
-        reason: EndReason,
-    ) -> RunStatus {
-        if self.aim.is_none()
-            || self.aim_deferred
-            || self.best.position <= settings.threshold
-            || self.out_of_reach > settings.threshold
-        {
-            return self.end(angles, reason);
-        }
-        self.aim_deferred = true;
-        angles.copy_from_slice(&self.start_angles);
-        self.attempt_rule = settings.method;
-        self.fresh_attempt(chain, angles, settings)
-    }
-
-    /// A new attempt from `angles`, as a fresh run would start (the best pose kept).
-    fn fresh_attempt(
-        &mut self,
-        chain: &Chain,
-        angles: &mut [f64],
-        settings: &SolverSettings,
-    ) -> RunStatus {
-        let error = self.error_of(chain.tip(angles), angles, settings);
-        let score = error.score;
-        self.error = error;
-        self.accepted_error = Error::WORST;
-        self.boost = 0.0;
-        self.scratch.release_holds();
-        self.attempt_best = score;
-        self.window_best = score;
-        self.window_iterations = 0;
-        self.attempt_iterations = 0;
-        if score < self.best.score {
-            self.best = error;
-            self.best_angles.copy_from_slice(angles);
-        }
-        self.attempt_start_best = self.best.score;
-        if error.met {
-            self.status = RunStatus::Reached;
-        }
-        self.status
     }
 
     /// One iteration of the attempt's rule from the pose whose tip is `tip` (its pivots and
@@ -763,26 +684,6 @@ const FRUITLESS_ATTEMPTS: u32 = 2;
 /// target as a pose can be, to rounding.
 pub(super) const OPTIMAL_SHARE: f64 = 1e-9;
 
-/// `angles` mirrored across the line from the chain's base to `target` (the first joint to
-/// twice the line's heading less its own, every other angle negated), if that pose is
-/// within the limits or they are off; else unchanged. Its middle joint then lies on the
-/// other side of the line.
-fn mirror_across(chain: &Chain, target: Point, constraints: bool, angles: &mut [f64]) {
-    let n = chain.len();
-    if n == 0 || target == chain.base {
-        return;
-    }
-    let line = heading(target - chain.base);
-    let first = nearest_turn(2.0 * line - angles[0], angles[0]);
-    let fits = |i: usize, a: f64| !constraints || chain.links[i].limits.contains(a);
-    if !fits(0, first) || !(1..n).all(|i| fits(i, -angles[i])) {
-        return;
-    }
-    angles[0] = first;
-    for a in &mut angles[1..n] {
-        *a = -*a;
-    }
-}
 
 /// How far `target` is from the ring the chain's tip can reach with every joint free: 0
 /// inside it, else the distance no pose can beat (a lower bound under limits too).
@@ -836,5 +737,6 @@ fn stall_improvement(settings: &SolverSettings) -> f64 {
     (ANIMATED_STALL_SHARE * healthy).max(STALL_IMPROVEMENT)
 }
 
+mod attempt;
 #[cfg(test)]
 mod tests;

@@ -416,9 +416,42 @@ fn measure(
         return Err(IkInvalid::NoJoints);
     };
     let parent = skeleton.parent(root);
+    let points = rest_points(end, chain, members, parent, skeleton)?;
+    let joints = measure_joints(members, &points, skeleton)?;
+    let base = points[0].as_dvec2();
+    let chain_geometry = solver::Chain {
+        base: Point::new(base.x, base.y),
+        links: joints.links,
+    };
+    if chain_geometry.reach() <= 0.0 {
+        return Err(IkInvalid::ZeroLength);
+    }
+    let mut angles = joints.angles;
+    if chain.settings.constraints {
+        chain_geometry.clamp_to_limits(&mut angles);
+    }
+    let measured = MeasuredChain {
+        members,
+        parent,
+        rest: joints.rest,
+        chain: chain_geometry,
+        angles,
+        speeds: joints.speeds,
+    };
+    Ok((new_solver(end, chain, measured), joints.rest_rotations))
+}
+
+/// Every joint's origin and the end effector, in the frame of the root joint's parent
+/// (`parent`), at rest.
+fn rest_points(
+    end: Entity,
+    chain: &IkChain,
+    members: &[Entity],
+    parent: Option<Entity>,
+    skeleton: &Skeleton,
+) -> Result<Vec<Vec2>, IkInvalid> {
     let hierarchy = &skeleton.hierarchy;
     let broken = || IkInvalid::HierarchyBroken;
-    // Every joint's origin and the end effector, in the parent's frame, at rest.
     let mut points = Vec::with_capacity(members.len() + 1);
     for &joint in members {
         let affine = relative_affine(hierarchy, parent, joint, true).ok_or_else(broken)?;
@@ -436,49 +469,83 @@ fn measure(
     if points.iter().any(|p| !p.is_finite()) {
         return Err(IkInvalid::JointNotFinite);
     }
+    Ok(points)
+}
 
-    let mut links = Vec::with_capacity(members.len());
-    let mut rest = Vec::with_capacity(members.len());
-    let mut rest_rotation = Vec::with_capacity(members.len());
-    let mut angles = Vec::with_capacity(members.len());
-    let mut speeds = Vec::with_capacity(members.len());
+/// What a chain's joints give its solver: each link (its length and its limits in the
+/// solver's angles), its rest direction (`rest`), its angle and speed limit, and its rest
+/// rotation.
+struct JointsMeasured {
+    links: Vec<solver::Link>,
+    rest: Vec<f64>,
+    rest_rotations: Vec<Quat>,
+    angles: Vec<f64>,
+    speeds: Vec<f64>,
+}
+
+/// The joints `members` measured between their rest `points` (see [`JointsMeasured`]).
+fn measure_joints(
+    members: &[Entity],
+    points: &[Vec2],
+    skeleton: &Skeleton,
+) -> Result<JointsMeasured, IkInvalid> {
+    let n = members.len();
+    let mut out = JointsMeasured {
+        links: Vec::with_capacity(n),
+        rest: Vec::with_capacity(n),
+        rest_rotations: Vec::with_capacity(n),
+        angles: Vec::with_capacity(n),
+        speeds: Vec::with_capacity(n),
+    };
     let mut heading_before = 0.0;
     for (i, &entity) in members.iter().enumerate() {
-        let (joint, transform, rest_rot, _) = skeleton.joints.get(entity).map_err(|_| broken())?;
+        let (joint, transform, rest_rot, _) = skeleton
+            .joints
+            .get(entity)
+            .map_err(|_| IkInvalid::HierarchyBroken)?;
         let d = (points[i + 1] - points[i]).as_dvec2();
         let heading = solver::heading(Point::new(d.x, d.y));
         let offset = wrap_angle(heading - heading_before);
         heading_before = heading;
         let limits = joint.limits();
-        links.push(solver::Link {
+        out.links.push(solver::Link {
             length: d.length(),
             limits: solver::Limits {
                 min: offset + limits.min,
                 max: offset + limits.max,
             },
         });
-        let angle = if joint.angle.is_finite() {
-            f64::from(joint.angle)
-        } else {
-            0.0
-        };
-        angles.push(offset + angle);
-        speeds.push(joint.speed_limit());
-        rest.push(offset);
-        rest_rotation.push(rest_rot.map_or(transform.rotation, |r| r.rotation));
+        out.angles.push(offset + f64::from(joint.mended_angle()));
+        out.speeds.push(joint.speed_limit());
+        out.rest.push(offset);
+        out.rest_rotations
+            .push(rest_rot.map_or(transform.rotation, |r| r.rotation));
     }
-    let base = points[0].as_dvec2();
-    let chain_geometry = solver::Chain {
-        base: Point::new(base.x, base.y),
-        links,
-    };
-    if chain_geometry.reach() <= 0.0 {
-        return Err(IkInvalid::ZeroLength);
-    }
-    if chain.settings.constraints {
-        chain_geometry.clamp_to_limits(&mut angles);
-    }
-    let solver = IkChainSolver {
+    Ok(out)
+}
+
+/// A measured chain, as its new solver takes it.
+struct MeasuredChain<'a> {
+    members: &'a [Entity],
+    parent: Option<Entity>,
+    rest: Vec<f64>,
+    chain: solver::Chain,
+    angles: Vec<f64>,
+    speeds: Vec<f64>,
+}
+
+/// The solver of the chain `end` (its [`IkChain`] `chain`), newly `measured`: due to be read
+/// and shown at once, its settings and budget taken.
+fn new_solver(end: Entity, chain: &IkChain, measured: MeasuredChain) -> IkChainSolver {
+    let MeasuredChain {
+        members,
+        parent,
+        rest,
+        chain: chain_geometry,
+        angles,
+        speeds,
+    } = measured;
+    IkChainSolver {
         joints: members.to_vec(),
         path: Vec::new(),
         parent,
@@ -520,6 +587,5 @@ fn measure(
         aim: None,
         posture: solver::Posture::default(),
         lane: Default::default(),
-    };
-    Ok((solver, rest_rotation))
+    }
 }

@@ -99,9 +99,23 @@ impl BodyRun {
         values: &[f64],
     ) -> Result<(), BodyError> {
         body.check(goals, values)?;
-        let n = body.joints.len();
-        self.frames.clear();
-        self.frames.resize(n, Frame::default());
+        self.order_levels(goals);
+        self.size_buffers(body, goals);
+        self.best.clear();
+        self.best.extend_from_slice(values);
+        self.size = body.size();
+        self.iterations = 0;
+        self.since_best = 0;
+        self.met_for = 0;
+        self.restarts = 0;
+        self.motion = f64::INFINITY;
+        self.status = Some(RunStatus::Moving);
+        Ok(())
+    }
+
+    /// The goals' order by level (stable: the goals of one level keep their given order),
+    /// and where each level starts in it.
+    fn order_levels(&mut self, goals: &[BodyGoal]) {
         self.order.clear();
         self.order.extend(0..goals.len());
         // Stable: the goals of one level keep their given order.
@@ -112,6 +126,14 @@ impl BodyRun {
                 self.levels.push(k);
             }
         }
+    }
+
+    /// Every buffer sized for `body` and `goals` (their levels ordered), so that no
+    /// iteration allocates; each joint's unit, and which joints a goal uses.
+    fn size_buffers(&mut self, body: &Body, goals: &[BodyGoal]) {
+        let n = body.joints.len();
+        self.frames.clear();
+        self.frames.resize(n, Frame::default());
         let most = self
             .levels
             .iter()
@@ -148,8 +170,6 @@ impl BodyRun {
                 JointKind::Turn => 1.0,
                 JointKind::Slide { axis } => axis.length() / size,
             }));
-        self.best.clear();
-        self.best.extend_from_slice(values);
         // One score a level, and the posture's last.
         self.best_score.clear();
         self.best_score.resize(self.levels.len() + 1, f64::INFINITY);
@@ -172,14 +192,6 @@ impl BodyRun {
         }
         self.outcomes.clear();
         self.outcomes.resize(goals.len(), GoalOutcome::default());
-        self.size = body.size();
-        self.iterations = 0;
-        self.since_best = 0;
-        self.met_for = 0;
-        self.restarts = 0;
-        self.motion = f64::INFINITY;
-        self.status = Some(RunStatus::Moving);
-        Ok(())
     }
 
     /// One iteration: the pose evaluated, the run ended if it should (at its best pose),
