@@ -168,9 +168,16 @@ impl ArmFile {
     pub fn problems(&self) -> Vec<Problem> {
         let mut out = Vec::new();
         let mut bad = |field: String, message: String| out.push(Problem { field, message });
+        self.placement_problems(&mut bad);
+        self.link_problems(&mut bad);
+        self.solver_problems(&mut bad);
+        out
+    }
+
+    /// The base, the reach, the first target and the canvas.
+    fn placement_problems(&self, bad: &mut impl FnMut(String, String)) {
         // Within ±MAX_COORDINATE (which NaN is not), so that no distance can overflow.
         let finite2 = |p: (f64, f64)| p.0.abs() <= MAX_COORDINATE && p.1.abs() <= MAX_COORDINATE;
-
         if !finite2(self.base) {
             bad(
                 "base".into(),
@@ -212,6 +219,10 @@ impl ArmFile {
                 format!("does not contain the base {:?}", self.base),
             );
         }
+    }
+
+    /// The links: how many, and each one's length, width and limits.
+    fn link_problems(&self, bad: &mut impl FnMut(String, String)) {
         if self.links.is_empty() {
             bad("links".into(), "the chain needs at least one link".into());
         }
@@ -261,6 +272,10 @@ impl ArmFile {
                 );
             }
         }
+    }
+
+    /// The solver's settings and the iterations a tick.
+    fn solver_problems(&self, bad: &mut impl FnMut(String, String)) {
         if let Some(solver) = &self.solver {
             if !(solver.damping.is_finite() && solver.damping >= 0.0) {
                 bad(
@@ -289,7 +304,6 @@ impl ArmFile {
                 format!("must be 1 to {MAX_ITERATIONS_PER_TICK}, got {per_tick}"),
             );
         }
-        out
     }
 
     /// Writes this arm as commented-free pretty RON to `path`, atomically: to a temporary

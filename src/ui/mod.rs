@@ -199,20 +199,7 @@ fn inspector_panel(
             .max_rect(ctx.viewport_rect()),
     );
 
-    let mut banner = 0.0;
-    if let Some(message) = load_error.0.clone() {
-        let response = egui::Panel::top("arm_error").show_inside(&mut root, |ui| {
-            ui.horizontal_wrapped(|ui| {
-                ui.colored_label(egui::Color32::from_rgb(255, 110, 100), "⚠ Arm file error:");
-                ui.label(message);
-                if ui.button("Dismiss").clicked() {
-                    load_error.0 = None;
-                }
-            });
-        });
-        banner = response.response.rect.height();
-    }
-
+    let banner = error_banner(&mut root, &mut load_error);
     let cursor_world = pointer.window.single().ok().and_then(|w| {
         let viewport = canvas_viewport(w.size(), &layout);
         w.cursor_position()
@@ -232,95 +219,9 @@ fn inspector_panel(
                     None => format!("{} — built in", source.file.name),
                 });
                 ui.separator();
-                let control = &mut *arm.control;
-                if let Ok((main, mut chain, solver, status, history)) = arm.main.single_mut() {
-                    status_section(ui, &chain, solver, status, cursor_world, control.paused);
-                    ui.horizontal(|ui| {
-                        let label = if control.paused {
-                            "▶ Resume (space)"
-                        } else {
-                            "⏸ Pause (space)"
-                        };
-                        if ui.button(label).clicked() {
-                            control.paused = !control.paused;
-                        }
-                        if ui
-                            .button("Step (.)")
-                            .on_hover_text("one iteration, paused")
-                            .clicked()
-                        {
-                            control.paused = true;
-                            control.steps += 1;
-                        }
-                    });
-                    convergence_plot(ui, history, f64::from(chain.settings.threshold));
-                    let mut compared = arm.compared.iter_mut().next();
-                    compare_section(
-                        ui,
-                        &mut arm.compare,
-                        compared.as_ref().map(|(_, _, _, s, c)| (*s, *c)),
-                    );
-                    let ViewSwitches { overlays, reach_map, race, .. } = &mut view;
-                    ui.horizontal(|ui| {
-                        ui.label("show");
-                        ui.checkbox(&mut overlays.limits, "limit arcs");
-                        ui.checkbox(&mut overlays.ghost, "best pose");
-                        ui.checkbox(&mut overlays.ellipse, "ellipse");
-                    })
-                    .response
-                    .on_hover_text("limit arcs at the pivots (orange: joint at its limit), the best pose of the run, the manipulability ellipse at the tip (its axes: how far the tip moves per radian)");
-                    ui.horizontal(|ui| {
-                        ui.checkbox(&mut reach_map.enabled, "reachability map")
-                            .on_hover_text("green: reached, amber: within 0.25, red: further, under the current limits");
-                        if let Some((done, rows)) = reach_map.progress {
-                            ui.add(egui::ProgressBar::new(done as f32 / rows.max(1) as f32).desired_width(110.0).show_percentage());
-                        }
-                    });
-                    ui.checkbox(&mut race.enabled, "race every method")
-                        .on_hover_text("each new run, every method from the same start towards the same target at its own preset (full steps but the report's): their distance against iteration in one plot");
-                    ui.separator();
-                    // The sections below edit the chain chosen here (the main arm's unless
-                    // a comparison arm is there and chosen).
-                    let editing = &mut arm.editing.comparison;
-                    if compared.is_some() {
-                        ui.horizontal(|ui| {
-                            ui.label("edit");
-                            ui.radio_value(editing, false, "main arm");
-                            ui.radio_value(editing, true, "comparison arm");
-                        })
-                        .response
-                        .on_hover_text("whose joints and solver settings the sections below edit; the comparison arm takes the main arm's settings, with its own method, whenever the main arm's change");
-                    } else {
-                        *editing = false;
-                    }
-                    let (entity, edited, edited_solver) = match (*editing, compared.as_mut()) {
-                        (true, Some((e, c, s, _, _))) => (*e, c, *s),
-                        _ => (main, &mut chain, solver),
-                    };
-                    joints_section(ui, edited_solver, &mut arm.joints, edited.settings.constraints);
-                    ui.separator();
-                    if let Ok(components) = arm.goals.get(entity) {
-                        let before = GoalEdit::of(components);
-                        let mut goals = before;
-                        goals_section(ui, &mut goals);
-                        ui.separator();
-                        motion_section(ui, edited, &mut goals, &mut view.tour);
-                        goals.apply(before, &mut arm.commands.entity(entity));
-                    }
-                    ui.separator();
-                    wants_reset |= solver_section(ui, edited, &mut arm.display.interpolate);
-                }
+                wants_reset = arm_sections(ui, &mut arm, &mut view, cursor_world);
                 ui.separator();
-                let FilePanel { field, notice, source, load, save } = &mut files;
-                match files_section(ui, field, source, notice.0.as_deref()) {
-                    Some(FileRequest::Load(path)) => {
-                        load.write(LoadArm { path });
-                    }
-                    Some(FileRequest::Save(path)) => {
-                        save.write(SaveArm { path });
-                    }
-                    None => {}
-                }
+                file_buttons(ui, &mut files);
                 ui.separator();
                 controls_section(ui);
             });
@@ -346,4 +247,157 @@ fn inspector_panel(
     layout.pointer_over_ui = over_window || ctx.egui_is_using_pointer();
     layout.keyboard_taken = ctx.egui_wants_keyboard_input();
     Ok(())
+}
+
+/// The arm file's error across the top, until dismissed; returns its height (0 without).
+fn error_banner(root: &mut egui::Ui, load_error: &mut ArmLoadError) -> f32 {
+    let Some(message) = load_error.0.clone() else {
+        return 0.0;
+    };
+    let response = egui::Panel::top("arm_error").show_inside(root, |ui| {
+        ui.horizontal_wrapped(|ui| {
+            ui.colored_label(egui::Color32::from_rgb(255, 110, 100), "⚠ Arm file error:");
+            ui.label(message);
+            if ui.button("Dismiss").clicked() {
+                load_error.0 = None;
+            }
+        });
+    });
+    response.response.rect.height()
+}
+
+/// The main arm's sections: its status, pause and step, convergence, comparison, the
+/// view's switches, and the joints, goals, motion and solver of the arm chosen to edit.
+/// Returns whether the pose is to be reset.
+fn arm_sections(
+    ui: &mut egui::Ui,
+    arm: &mut ArmPanel,
+    view: &mut ViewSwitches,
+    cursor_world: Option<Vec2>,
+) -> bool {
+    let control = &mut *arm.control;
+    let Ok((main, mut chain, solver, status, history)) = arm.main.single_mut() else {
+        return false;
+    };
+    status_section(ui, &chain, solver, status, cursor_world, control.paused);
+    pause_buttons(ui, control);
+    convergence_plot(ui, history, f64::from(chain.settings.threshold));
+    let mut compared = arm.compared.iter_mut().next();
+    compare_section(
+        ui,
+        &mut arm.compare,
+        compared.as_ref().map(|(_, _, _, s, c)| (*s, *c)),
+    );
+    view_switches(ui, view);
+    ui.separator();
+    // The sections below edit the chain chosen here (the main arm's unless a comparison
+    // arm is there and chosen).
+    let editing = &mut arm.editing.comparison;
+    if compared.is_some() {
+        ui.horizontal(|ui| {
+            ui.label("edit");
+            ui.radio_value(editing, false, "main arm");
+            ui.radio_value(editing, true, "comparison arm");
+        })
+        .response
+        .on_hover_text("whose joints and solver settings the sections below edit; the comparison arm takes the main arm's settings, with its own method, whenever the main arm's change");
+    } else {
+        *editing = false;
+    }
+    let (entity, edited, edited_solver) = match (*editing, compared.as_mut()) {
+        (true, Some((e, c, s, _, _))) => (*e, c, *s),
+        _ => (main, &mut chain, solver),
+    };
+    joints_section(
+        ui,
+        edited_solver,
+        &mut arm.joints,
+        edited.settings.constraints,
+    );
+    ui.separator();
+    if let Ok(components) = arm.goals.get(entity) {
+        let before = GoalEdit::of(components);
+        let mut goals = before;
+        goals_section(ui, &mut goals);
+        ui.separator();
+        motion_section(ui, edited, &mut goals, &mut view.tour);
+        goals.apply(before, &mut arm.commands.entity(entity));
+    }
+    ui.separator();
+    solver_section(ui, edited, &mut arm.display.interpolate)
+}
+
+/// Pause or resume, and one step.
+fn pause_buttons(ui: &mut egui::Ui, control: &mut IkControl) {
+    ui.horizontal(|ui| {
+        let label = if control.paused {
+            "▶ Resume (space)"
+        } else {
+            "⏸ Pause (space)"
+        };
+        if ui.button(label).clicked() {
+            control.paused = !control.paused;
+        }
+        if ui
+            .button("Step (.)")
+            .on_hover_text("one iteration, paused")
+            .clicked()
+        {
+            control.paused = true;
+            control.steps += 1;
+        }
+    });
+}
+
+/// What the canvas shows besides the arm: overlays, the reachability map, the race.
+fn view_switches(ui: &mut egui::Ui, view: &mut ViewSwitches) {
+    let ViewSwitches {
+        overlays,
+        reach_map,
+        race,
+        ..
+    } = view;
+    ui.horizontal(|ui| {
+        ui.label("show");
+        ui.checkbox(&mut overlays.limits, "limit arcs");
+        ui.checkbox(&mut overlays.ghost, "best pose");
+        ui.checkbox(&mut overlays.ellipse, "ellipse");
+    })
+    .response
+    .on_hover_text("limit arcs at the pivots (orange: joint at its limit), the best pose of the run, the manipulability ellipse at the tip (its axes: how far the tip moves per radian)");
+    ui.horizontal(|ui| {
+        ui.checkbox(&mut reach_map.enabled, "reachability map")
+            .on_hover_text(
+                "green: reached, amber: within 0.25, red: further, under the current limits",
+            );
+        if let Some((done, rows)) = reach_map.progress {
+            ui.add(
+                egui::ProgressBar::new(done as f32 / rows.max(1) as f32)
+                    .desired_width(110.0)
+                    .show_percentage(),
+            );
+        }
+    });
+    ui.checkbox(&mut race.enabled, "race every method")
+        .on_hover_text("each new run, every method from the same start towards the same target at its own preset (full steps but the report's): their distance against iteration in one plot");
+}
+
+/// The file field with load and save, their requests sent as events.
+fn file_buttons(ui: &mut egui::Ui, files: &mut FilePanel) {
+    let FilePanel {
+        field,
+        notice,
+        source,
+        load,
+        save,
+    } = files;
+    match files_section(ui, field, source, notice.0.as_deref()) {
+        Some(FileRequest::Load(path)) => {
+            load.write(LoadArm { path });
+        }
+        Some(FileRequest::Save(path)) => {
+            save.write(SaveArm { path });
+        }
+        None => {}
+    }
 }

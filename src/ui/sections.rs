@@ -91,22 +91,15 @@ pub(super) fn convergence_plot(ui: &mut egui::Ui, history: &RunHistory, threshol
         });
 }
 
-pub(super) fn status_section(
-    ui: &mut egui::Ui,
-    chain: &IkChain,
-    solver: &IkChainSolver,
-    status: &IkStatus,
-    cursor: Option<Vec2>,
-    paused: bool,
-) {
-    let settings = &chain.settings;
-    let target = target_point(chain).unwrap_or(Vec2::NAN);
+/// The status as one coloured line: moving (paused, searching, held to the speed limit),
+/// reached, short of the goal and why, or what is wrong.
+fn status_line(solver: &IkChainSolver, status: &IkStatus, paused: bool) -> (String, egui::Color32) {
     let (moving, reached, short) = (
         egui::Color32::from_rgb(250, 210, 80),
         egui::Color32::from_rgb(110, 220, 120),
         egui::Color32::from_rgb(250, 150, 70),
     );
-    let (text, colour) = match status.state {
+    match status.state {
         IkState::Moving if paused => (
             "⏸ paused (space resumes)".to_owned(),
             egui::Color32::from_rgb(150, 190, 250),
@@ -123,7 +116,20 @@ pub(super) fn status_section(
             (format!("⚠ {} ({})", status.state, reason.why()), short)
         }
         IkState::Invalid(cause) => (format!("⚠ {cause}"), short),
-    };
+    }
+}
+
+pub(super) fn status_section(
+    ui: &mut egui::Ui,
+    chain: &IkChain,
+    solver: &IkChainSolver,
+    status: &IkStatus,
+    cursor: Option<Vec2>,
+    paused: bool,
+) {
+    let settings = &chain.settings;
+    let target = target_point(chain).unwrap_or(Vec2::NAN);
+    let (text, colour) = status_line(solver, status, paused);
     ui.strong("Status");
     ui.colored_label(colour, text);
     let tip = solver.tip_world();
@@ -262,6 +268,41 @@ pub(super) fn solver_section(
     let mut settings = SolverSettings::from(&chain.settings);
     let mut per_tick = chain.iterations_per_tick;
     ui.strong("Solver");
+    solver_grid(ui, &mut settings, &mut per_tick);
+    ui.checkbox(&mut settings.constraints, "joint limits (constraints)");
+    ui.checkbox(interpolate, "interpolate between ticks");
+    ui.horizontal(|ui| {
+        if ui
+            .button("Reset pose")
+            .on_hover_text("back to the straight rest pose, then solve again")
+            .clicked()
+        {
+            reset = true;
+        }
+        if ui
+            .button("Report's method")
+            .on_hover_text("λ = 0, 1/100 steps, clamping, no stall detection: the report exactly")
+            .clicked()
+        {
+            settings = report_settings(&settings);
+        }
+        if ui.button("Defaults").clicked() {
+            settings = scene_settings(Method::default());
+            per_tick = SCENE_ITERATIONS_PER_TICK;
+        }
+    });
+    let settings = IkSettings::from(&settings);
+    if settings != chain.settings {
+        chain.settings = settings;
+    }
+    if per_tick != chain.iterations_per_tick {
+        chain.iterations_per_tick = per_tick;
+    }
+    reset
+}
+
+/// The solver's settings, one row each, and the iterations a tick.
+fn solver_grid(ui: &mut egui::Ui, settings: &mut SolverSettings, per_tick: &mut u32) {
     egui::Grid::new("solver").num_columns(2).show(ui, |ui| {
         ui.label("method").on_hover_text(method_help());
         egui::ComboBox::from_id_salt("method")
@@ -309,41 +350,11 @@ pub(super) fn solver_section(
         ui.end_row();
         ui.label("iterations / tick").on_hover_text("64 fixed ticks a second");
         ui.add(
-            egui::Slider::new(&mut per_tick, 1..=MAX_ITERATIONS_PER_TICK)
+            egui::Slider::new(per_tick, 1..=MAX_ITERATIONS_PER_TICK)
                 .logarithmic(true),
         );
         ui.end_row();
     });
-    ui.checkbox(&mut settings.constraints, "joint limits (constraints)");
-    ui.checkbox(interpolate, "interpolate between ticks");
-    ui.horizontal(|ui| {
-        if ui
-            .button("Reset pose")
-            .on_hover_text("back to the straight rest pose, then solve again")
-            .clicked()
-        {
-            reset = true;
-        }
-        if ui
-            .button("Report's method")
-            .on_hover_text("λ = 0, 1/100 steps, clamping, no stall detection: the report exactly")
-            .clicked()
-        {
-            settings = report_settings(&settings);
-        }
-        if ui.button("Defaults").clicked() {
-            settings = scene_settings(Method::default());
-            per_tick = SCENE_ITERATIONS_PER_TICK;
-        }
-    });
-    let settings = IkSettings::from(&settings);
-    if settings != chain.settings {
-        chain.settings = settings;
-    }
-    if per_tick != chain.iterations_per_tick {
-        chain.iterations_per_tick = per_tick;
-    }
-    reset
 }
 
 /// A chain's goal components as the inspector edits them, each `None` absent: edited on
@@ -449,37 +460,7 @@ pub(super) fn goals_section(ui: &mut egui::Ui, goals: &mut GoalEdit) {
             );
         });
         ui.end_row();
-        ui.label("bend").on_hover_text(
-            "the side of the line from the root to the target the elbow takes: the sign of its angle, or towards a pole (drawn as a ring); a two-joint chain is solved exactly that way; a longer one starts from its pose mirrored across the root–target line when its middle joint lies on the other side, and pulls it over once the target is met",
-        );
-        let name = match bend {
-            None => "free",
-            Some(IkBend::CounterClockwise) => "counter-clockwise",
-            Some(IkBend::Clockwise) => "clockwise",
-            Some(IkBend::TowardPoint(_) | IkBend::TowardEntity(_)) => "towards a pole",
-        };
-        egui::ComboBox::from_id_salt("bend")
-            .selected_text(name)
-            .show_ui(ui, |ui| {
-                ui.selectable_value(&mut bend, None, "free");
-                ui.selectable_value(&mut bend, Some(IkBend::CounterClockwise), "counter-clockwise");
-                ui.selectable_value(&mut bend, Some(IkBend::Clockwise), "clockwise");
-                let pole = match bend {
-                    Some(IkBend::TowardPoint(p)) => p,
-                    _ => Vec2::new(2.5, 0.5),
-                };
-                ui.selectable_value(&mut bend, Some(IkBend::TowardPoint(pole)), "towards a pole");
-            });
-        ui.end_row();
-        if let Some(IkBend::TowardPoint(mut pole)) = bend {
-            ui.label("pole x, y");
-            ui.horizontal(|ui| {
-                ui.add(egui::DragValue::new(&mut pole.x).range(-10.0..=10.0).speed(0.02));
-                ui.add(egui::DragValue::new(&mut pole.y).range(-10.0..=10.0).speed(0.02));
-            });
-            bend = Some(IkBend::TowardPoint(pole));
-            ui.end_row();
-        }
+        bend_rows(ui, &mut bend);
         ui.label("posture").on_hover_text(
             "the pull, 0 to 1, towards the rest pose once the target is met, in the joints the goals leave free (0: no posture); each joint's stiffness (in Joints) says how strongly it is held",
         );
@@ -501,6 +482,49 @@ pub(super) fn goals_section(ui: &mut egui::Ui, goals: &mut GoalEdit) {
     };
     goals.bend = bend;
     goals.posture = (posture > 0.0).then_some(IkPosture::new(posture));
+}
+
+/// The goals grid's bend rows: the side, and a pole's point where it bends towards one.
+fn bend_rows(ui: &mut egui::Ui, bend: &mut Option<IkBend>) {
+    ui.label("bend").on_hover_text(
+        "the side of the line from the root to the target the elbow takes: the sign of its angle, or towards a pole (drawn as a ring); a two-joint chain is solved exactly that way; a longer one starts from its pose mirrored across the root–target line when its middle joint lies on the other side, and pulls it over once the target is met",
+    );
+    let name = match *bend {
+        None => "free",
+        Some(IkBend::CounterClockwise) => "counter-clockwise",
+        Some(IkBend::Clockwise) => "clockwise",
+        Some(IkBend::TowardPoint(_) | IkBend::TowardEntity(_)) => "towards a pole",
+    };
+    egui::ComboBox::from_id_salt("bend")
+        .selected_text(name)
+        .show_ui(ui, |ui| {
+            ui.selectable_value(bend, None, "free");
+            ui.selectable_value(bend, Some(IkBend::CounterClockwise), "counter-clockwise");
+            ui.selectable_value(bend, Some(IkBend::Clockwise), "clockwise");
+            let pole = match *bend {
+                Some(IkBend::TowardPoint(p)) => p,
+                _ => Vec2::new(2.5, 0.5),
+            };
+            ui.selectable_value(bend, Some(IkBend::TowardPoint(pole)), "towards a pole");
+        });
+    ui.end_row();
+    if let Some(IkBend::TowardPoint(mut pole)) = *bend {
+        ui.label("pole x, y");
+        ui.horizontal(|ui| {
+            ui.add(
+                egui::DragValue::new(&mut pole.x)
+                    .range(-10.0..=10.0)
+                    .speed(0.02),
+            );
+            ui.add(
+                egui::DragValue::new(&mut pole.y)
+                    .range(-10.0..=10.0)
+                    .speed(0.02),
+            );
+        });
+        *bend = Some(IkBend::TowardPoint(pole));
+        ui.end_row();
+    }
 }
 
 /// How the arm moves: its speed limit, soft reach and weight, and the figure-eight tour.

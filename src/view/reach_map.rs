@@ -61,6 +61,8 @@ fn key(chain: &Chain, constraints: bool, canvas: Rect) -> u64 {
     h.finish()
 }
 
+/// Keeps the reachability map's sprite to the switch and the arm: a new map computed off
+/// the main thread whenever the chain, its limits or the canvas change, shown once ready.
 fn update_reach_map(
     mut commands: Commands,
     mut map: ResMut<ReachMap>,
@@ -96,27 +98,12 @@ fn update_reach_map(
         if let Some(old) = map.job.take() {
             old.cancel.store(true, Ordering::Relaxed);
         }
-        let chain = solver.exact().chain.clone();
-        let c = canvas.0;
-        let grid = reach::Grid {
-            min: Point::new(f64::from(c.min.x), f64::from(c.min.y)),
-            max: Point::new(f64::from(c.max.x), f64::from(c.max.y)),
-            cols: MAP_CELLS,
-            rows: MAP_CELLS,
-        };
-        let solve = reach::map_settings(constraints);
-        let rows = Arc::new(AtomicU32::new(0));
-        let cancel = Arc::new(AtomicBool::new(false));
-        let (r, x) = (rows.clone(), cancel.clone());
-        let task = AsyncComputeTaskPool::get().spawn(async move {
-            reach::reach_map(&chain, grid, &solve, &r, &|| x.load(Ordering::Relaxed))
-        });
-        map.job = Some(Job {
-            key: wanted,
-            rows,
-            cancel,
-            task,
-        });
+        map.job = Some(start_job(
+            solver.exact().chain.clone(),
+            constraints,
+            canvas.0,
+            wanted,
+        ));
     }
     let Some(job) = map.job.as_mut() else {
         map.progress = None;
@@ -142,7 +129,41 @@ fn update_reach_map(
         TextureFormat::Rgba8UnormSrgb,
         RenderAssetUsages::default(),
     ));
-    let c = canvas.0;
+    show_map(&mut commands, map, &mut sprites, image, canvas.0);
+}
+
+/// The map of `chain` over `canvas` computed on the async pool, row by row, until done or
+/// cancelled.
+fn start_job(chain: Chain, constraints: bool, canvas: Rect, key: u64) -> Job {
+    let grid = reach::Grid {
+        min: Point::new(f64::from(canvas.min.x), f64::from(canvas.min.y)),
+        max: Point::new(f64::from(canvas.max.x), f64::from(canvas.max.y)),
+        cols: MAP_CELLS,
+        rows: MAP_CELLS,
+    };
+    let solve = reach::map_settings(constraints);
+    let rows = Arc::new(AtomicU32::new(0));
+    let cancel = Arc::new(AtomicBool::new(false));
+    let (r, x) = (rows.clone(), cancel.clone());
+    let task = AsyncComputeTaskPool::get().spawn(async move {
+        reach::reach_map(&chain, grid, &solve, &r, &|| x.load(Ordering::Relaxed))
+    });
+    Job {
+        key,
+        rows,
+        cancel,
+        task,
+    }
+}
+
+/// `image` shown over the canvas: on the map's sprite, or a new one.
+fn show_map(
+    commands: &mut Commands,
+    map: &mut ReachMap,
+    sprites: &mut Query<(&mut Sprite, &mut Visibility)>,
+    image: Handle<Image>,
+    c: Rect,
+) {
     match map.sprite.and_then(|e| sprites.get_mut(e).ok()) {
         Some((mut sprite, _)) => {
             sprite.image = image;

@@ -684,7 +684,6 @@ const FRUITLESS_ATTEMPTS: u32 = 2;
 /// target as a pose can be, to rounding.
 pub(super) const OPTIMAL_SHARE: f64 = 1e-9;
 
-
 /// How far `target` is from the ring the chain's tip can reach with every joint free: 0
 /// inside it, else the distance no pose can beat (a lower bound under limits too).
 pub fn out_of_reach(chain: &Chain, target: Point) -> f64 {

@@ -11,9 +11,9 @@ use crate::plugin::components::{
 };
 use crate::plugin::display::{blended, z_angle};
 use crate::plugin::goals::IkAim;
+use crate::plugin::resources::IkControl;
 use crate::plugin::solve::read::set_invalid;
 use crate::plugin::solve::space::{SolveSpace, aim_direction, checked_target};
-use crate::plugin::resources::IkControl;
 use crate::plugin::state::{IkJointRest, IkJointShown};
 use crate::solver::{self, EndReason, GoalTarget, Point, RunStatus};
 
@@ -97,9 +97,10 @@ fn refresh(
 fn read_goals(root: Entity, reader: &BodyReader, solver: &mut IkBodySolver) -> Option<Moved> {
     let frame = BodyFrame::read(root, reader);
     solver.frame = frame.affine;
-    solver.scale = frame
-        .space
-        .map_or(f64::from(Vec3::from(frame.affine.matrix3.x_axis).length()), |s| s.scale);
+    solver.scale = frame.space.map_or(
+        f64::from(Vec3::from(frame.affine.matrix3.x_axis).length()),
+        |s| s.scale,
+    );
     let mut goals = Vec::with_capacity(solver.shape.goals.len());
     let mut goal_chain = Vec::with_capacity(solver.shape.goals.len());
     solver.invalid.clear();

@@ -13,10 +13,10 @@ use crate::plugin::components::{
     IkChain, IkGoal, IkInvalid, IkJoint, IkJointOf, IkState, IkStatus, IkTarget,
 };
 use crate::plugin::goals::{ChainGoalsItem, Goals, IkAim, IkBend};
-use crate::plugin::solve::space::{SolveSpace, aim_direction, checked_target};
 use crate::plugin::prepare::measure::Measured;
 use crate::plugin::settings;
 use crate::plugin::sleep::phase::Phase;
+use crate::plugin::solve::space::{SolveSpace, aim_direction, checked_target};
 use crate::plugin::state::{
     Hierarchy, IkChainSolver, IkJointRest, IkWritten, ShownRotations, changed_since, later,
     watched_affine,

@@ -4,11 +4,11 @@
 
 use pulp::{Simd, WithSimd};
 
+use super::vector::{F, Group, M, PAIR, merge, opaque, sin_cos_all};
 use super::{
     BLOCK, Block, CAPPED, MAX_LANE_JOINTS, MOVING, OUT_OF_REACH, REACHED, RESTART_CAPPED,
     RESTART_STALLED, RESTART_STILL, SEARCH, STALLED, STARTING,
 };
-use super::vector::{F, Group, M, PAIR, merge, opaque, sin_cos_all};
 use crate::solver::angle::{heading, nearest_turn};
 use crate::solver::chain::{KERNEL_RANGE, Point};
 use crate::solver::run::OPTIMAL_SHARE;
@@ -69,6 +69,9 @@ fn iterate_block<S: Simd>(
     }
     ran
 }
+
+/// The tips of a group's lanes, x and y.
+type Tip<S> = (F<S>, F<S>);
 
 /// Each joint's Jacobian column (or pivot) in a group's lanes, x and y.
 type Columns<S> = [(F<S>, F<S>); MAX_LANE_JOINTS];
@@ -146,7 +149,15 @@ fn iterate_group<S: Simd>(
         let going = going.but(stall_rule(lanes, block, n, settings, going, give_up));
         if going.any() {
             let tip = tip.unwrap_or((tip_x, tip_y));
-            step(lanes, block, n, settings, (going, tip), (&columns, &mut deltas), give_up);
+            step(
+                lanes,
+                block,
+                n,
+                settings,
+                (going, tip),
+                (&columns, &mut deltas),
+                give_up,
+            );
         }
     }
     budget
@@ -247,7 +258,7 @@ fn damp<S: Simd>(
     (mut going, score): (M<S>, F<S>),
     give_up: f64,
     columns: &mut Columns<S>,
-) -> (M<S>, Option<(F<S>, F<S>)>) {
+) -> (M<S>, Option<Tip<S>>) {
     let runs = &mut block.runs;
     let reach = lanes.ld(&runs.reach);
     let reach2 = reach * reach;

@@ -246,7 +246,12 @@ pub(super) fn merge_one<S: Simd>(s: S, bits: S::u64s, new: S::f64s, old: S::f64s
 
 /// `if_true` where `mask` is set, else `if_false`.
 #[inline(always)]
-pub(super) fn select<S: Simd>(simd: S, mask: S::m64s, if_true: S::f64s, if_false: S::f64s) -> S::f64s {
+pub(super) fn select<S: Simd>(
+    simd: S,
+    mask: S::m64s,
+    if_true: S::f64s,
+    if_false: S::f64s,
+) -> S::f64s {
     simd.transmute_f64s_u64s(simd.select_u64s(
         mask,
         simd.transmute_u64s_f64s(if_true),
@@ -324,4 +329,3 @@ pub(super) fn sin_cos_all<S: Simd>(x: F<S>) -> (F<S>, F<S>) {
     let (s1, c1) = sin_cos(s, x.1[1]);
     (F(s, [s0, s1]), F(s, [c0, c1]))
 }
-
