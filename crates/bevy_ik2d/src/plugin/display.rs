@@ -7,11 +7,11 @@ use bevy::ecs::system::SystemChangeTick;
 use bevy::prelude::*;
 
 use super::components::{IkJoint, IkJointOf};
-use super::prepare::measure::IkReshaped;
 use super::resources::IkDisplay;
 use super::sleep::IkJointsMoved;
 use super::state::{
-    IkChainShown, IkJointRest, IkJointShown, IkShape, IkWritten, changed_since, joint_batches,
+    IkChainShown, IkJointRest, IkJointShown, IkReshaped, IkShape, IkWritten, changed_since,
+    joint_batches,
 };
 use crate::solver::wrap_angle;
 

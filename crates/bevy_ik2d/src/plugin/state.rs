@@ -1,6 +1,8 @@
 //! The plugin's state for each chain and joint, and what every stage shares: walking the
 //! hierarchy and splitting work over threads.
 
+use std::sync::Mutex;
+
 use bevy::ecs::batching::BatchingStrategy;
 use bevy::ecs::change_detection::Tick;
 use bevy::ecs::query::{ArchetypeFilter, ArchetypeQueryData, IterQueryData};
@@ -8,19 +10,19 @@ use bevy::math::Affine3A;
 use bevy::prelude::*;
 use smallvec::SmallVec;
 
-use super::components::IkJoint;
+use super::components::{IkChain, IkJoint, IkJointOf, IkStatus};
 use super::goals::Goals;
 use super::settings::IkSettings;
 use super::sleep::phase::{Due, Phase};
 use crate::solver::{self, ChainRun, Point, Solve};
 
 /// The solver's state for one chain, on the chain's entity (inserted by the plugin): a
-/// read-only view for game code and tools, beside [`IkStatus`](super::IkStatus).
+/// read-only view for game code and tools, beside [`IkStatus`](super::components::IkStatus).
 ///
 /// The chain is solved in the frame of its root joint's parent (the world if the root joint
 /// has none), so that a moving body carries its chains with it: targets are taken into that
 /// frame each tick, and again in a frame when they moved since. Angles here are the solver's: the rest offset of each joint (its
-/// direction at rest relative to its parent link) plus the [`IkJoint::angle`](super::IkJoint).
+/// direction at rest relative to its parent link) plus the [`IkJoint::angle`](super::components::IkJoint).
 ///
 /// Reflected as an opaque value: the world inspector shows it, nothing edits it.
 #[derive(Component, Debug, Clone, Reflect)]
@@ -66,7 +68,7 @@ pub struct IkChainSolver {
     /// While the current run is in its first tick, the state the chain was in when it
     /// started, so that a run that ends then in that same state (a tracking chain keeping
     /// up with its target) sends no event.
-    pub(super) started_from: Option<super::IkState>,
+    pub(super) started_from: Option<super::components::IkState>,
     /// The share of the IK pose the display shows over the hierarchy's own, 0 to 1.
     pub(super) weight: f32,
     /// The target as the chain was given it, in its frame, before any soft reach.
@@ -109,7 +111,7 @@ impl IkChainSolver {
         &self.joints
     }
 
-    /// The joint angles the latest frame shows ([`IkSystems::Frame`](super::IkSystems::Frame)), radians,
+    /// The joint angles the latest frame shows ([`IkSystems::Frame`](super::sets::IkSystems::Frame)), radians,
     /// counter-clockwise, root first, each with its rest direction (relative to its parent
     /// link) included: the solver's, followed under the speed limits.
     pub fn angles(&self) -> impl ExactSizeIterator<Item = f32> + '_ {
@@ -147,7 +149,7 @@ impl IkChainSolver {
 
     /// The current run's distance to its target in the solver's pose, as its latest
     /// iterations (the tick's or the frame's) left it, in the chain's frame
-    /// ([`IkStatus::distance`](super::IkStatus) has the shown pose's, in world units).
+    /// ([`IkStatus::distance`](super::components::IkStatus) has the shown pose's, in world units).
     pub fn distance(&self) -> f32 {
         self.run.distance() as f32
     }
@@ -169,7 +171,7 @@ impl IkChainSolver {
     }
 
     /// Whether the current run is solved in SIMD lanes beside other chains of its shape
-    /// ([`IkLanes::enabled`](super::IkLanes::enabled)) rather than on its own.
+    /// ([`IkLanes::enabled`](super::resources::IkLanes::enabled)) rather than on its own.
     pub fn in_lanes(&self) -> bool {
         self.run.in_lanes()
     }
@@ -362,7 +364,7 @@ impl IkShape {
 }
 
 /// When the plugin last wrote the joints (an [`IkJoint`] changed after that
-/// was edited by someone else), and whether any chain is awake.
+/// was edited by someone else), and whether the frame looked at any chain.
 #[derive(Resource, Debug, Default, Clone, Copy)]
 pub(super) struct IkWritten {
     /// The end of the last write.
@@ -370,9 +372,6 @@ pub(super) struct IkWritten {
     /// When the last tick took the joints' edits: a joint changed after it and after the
     /// last write was edited by someone else, for the next tick to take.
     pub(super) taken: Tick,
-    /// Whether any chain was awake at the last tick or frame: with none, and nothing moved,
-    /// the frame has nothing to show.
-    pub(super) awake: bool,
     /// Whether the frame's step looked at any chain: with none, writing and displaying the
     /// joints have nothing to do but what someone else changed.
     pub(super) shown: bool,
@@ -549,3 +548,30 @@ fn any_newer(ticks: &[Tick], since: Tick, now: Tick) -> bool {
 pub(super) fn later(a: Tick, b: Tick, now: Tick) -> Tick {
     if a.is_newer_than(b, now) { a } else { b }
 }
+
+/// Unlinks a chain's joints and path from it (a new measure links them again).
+pub(in crate::plugin) fn unlink_path(commands: &mut Commands, path: &[Entity]) {
+    for &entity in path {
+        if let Ok(mut e) = commands.get_entity(entity) {
+            e.try_remove::<(IkShape, IkJointOf)>();
+        }
+    }
+}
+
+/// Chains a joint of which the display found moved along its parent or rescaled (it looks
+/// at every joint each frame, before it turns it): measured again at the next tick.
+#[derive(Resource, Debug, Default)]
+pub(in crate::plugin) struct IkReshaped(pub(in crate::plugin) Mutex<Vec<Entity>>);
+
+/// The measured chains with their statuses, as the prepare stage and the joints' edits
+/// read them.
+pub(in crate::plugin) type MeasuredChains<'w, 's> = Query<
+    'w,
+    's,
+    (
+        Entity,
+        Ref<'static, IkChain>,
+        &'static mut IkChainSolver,
+        &'static mut IkStatus,
+    ),
+>;

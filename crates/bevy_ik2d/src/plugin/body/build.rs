@@ -9,8 +9,7 @@ use bevy::prelude::*;
 use super::{IkBody, IkBodyRest, IkBodySolver, IkChainOf, IkPriority, IkSlider};
 use crate::plugin::components::{IkChain, IkInvalid, IkJoint, IkTarget, mended_limits};
 use crate::plugin::goals::{IkAim, IkBend, IkSoftReach, IkWeight};
-use crate::plugin::prepare::measure::unlink_path;
-use crate::plugin::state::{IkChainShown, IkChainSolver, IkJointRest, walk_up};
+use crate::plugin::state::{IkChainShown, IkChainSolver, IkJointRest, unlink_path, walk_up};
 use crate::solver::{self, BodyGoal, BodyJoint, GoalTarget, JointKind, Point};
 
 /// Set when a body, a chain or a parent was added or removed: which chains belong to which
@@ -223,7 +222,7 @@ fn pose(affine: &Affine3A) -> (Point, f64) {
 
 /// A body as measured: what [`IkBodySolver`] keeps of its structure.
 #[derive(Debug, Clone, Default, PartialEq)]
-pub(super) struct Measured {
+pub(super) struct BodyShape {
     pub(super) joints: Vec<Entity>,
     pub(super) chains: Vec<Entity>,
     pub(super) body: solver::Body,
@@ -253,8 +252,8 @@ pub(super) fn measure(
     root: Entity,
     members: &[Entity],
     reader: &BodyReader,
-    previous: &Measured,
-) -> Measured {
+    previous: &BodyShape,
+) -> BodyShape {
     // The body's frame, from the world: where twins' targets and poles are compared.
     let inverse = reader
         .world(root)
@@ -305,7 +304,7 @@ pub(super) fn measure(
         }));
         goals.push(goal);
     }
-    Measured {
+    BodyShape {
         joints,
         chains,
         body,
@@ -501,7 +500,7 @@ fn bend_sides(
     tree: &mut JointTree,
     reader: &BodyReader,
     inverse: &Affine3A,
-    previous: &Measured,
+    previous: &BodyShape,
 ) -> Vec<f64> {
     let mut bend_signs = Vec::with_capacity(paths.len());
     for path in paths {

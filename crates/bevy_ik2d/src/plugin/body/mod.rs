@@ -210,7 +210,7 @@ pub(super) struct IkBodyRest {
 #[derive(Component, Debug, Clone, Default)]
 pub struct IkBodySolver {
     /// The body as last measured: joints, chains, the tree, each chain's goal.
-    shape: build::Measured,
+    shape: build::BodyShape,
     /// Why each chain has no goal this frame, when it has none.
     invalid: Vec<Option<IkInvalid>>,
     /// The goals of the chains that have one, and the chain (index) of each.

@@ -4,7 +4,7 @@
 use bevy::math::Affine3A;
 use bevy::prelude::*;
 
-use super::build::{self, BodyReader, Measured};
+use super::build::{self, BodyReader, BodyShape};
 use super::{IkBody, IkBodyChains, IkBodyRest, IkBodySolver, IkSlider};
 use crate::plugin::components::{
     IkChain, IkGoal, IkInvalid, IkJoint, IkRunEnded, IkState, IkStatus, IkTarget,
@@ -17,7 +17,7 @@ use crate::plugin::solve::space::{SolveSpace, aim_direction, checked_target};
 use crate::plugin::state::{IkJointRest, IkJointShown};
 use crate::solver::{self, EndReason, GoalTarget, Point, RunStatus};
 
-impl Measured {
+impl BodyShape {
     /// Whether `other` is the same body: joints, chains, tree and goals (not the values).
     fn same_shape(&self, other: &Self) -> bool {
         self.joints == other.joints

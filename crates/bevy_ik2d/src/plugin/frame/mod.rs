@@ -21,7 +21,7 @@ use crate::plugin::display::blended;
 use crate::plugin::goals::{ChainGoals, ChainGoalsItem, Goals};
 use crate::plugin::resources::{IkControl, IkDisplay};
 use crate::plugin::sleep::phase::Phase;
-use crate::plugin::sleep::{FrameWakers, IkWake, Wake, read_due};
+use crate::plugin::sleep::{FrameWakers, IkAwake, IkWake, Wake, read_due};
 use crate::plugin::solve::read::{JointReader, ReadAt, iterate_chain, read_if_due, write_status};
 use crate::plugin::state::{
     IkChainShown, IkChainSolver, IkJointRest, IkJointShown, IkWritten, ShownRotations,
@@ -147,14 +147,14 @@ pub(in crate::plugin) fn show_chains(
     display: Res<IkDisplay>,
     control: Res<IkControl>,
     looked: Res<IkWake>,
-    mut written: ResMut<IkWritten>,
+    (mut written, mut awake): (ResMut<IkWritten>, ResMut<IkAwake>),
     mut wakers: FrameWakers,
     mut reader: JointReader,
     mut chains: Query<ShownChain>,
     joints: Query<(&IkJointOf, &IkJointRest, &IkJointShown, &Transform)>,
 ) {
     let wake = wakers.wake_after(looked.looked);
-    if !written.awake && wake.nothing() {
+    if !awake.0 && wake.nothing() {
         // Every chain sleeps and nothing moved since the last frame.
         written.shown = false;
         return;
@@ -186,7 +186,7 @@ pub(in crate::plugin) fn show_chains(
         }
         reader.shown.clear();
     }
-    written.awake = found.awake.into_inner();
+    awake.0 = found.awake.into_inner();
     written.shown = found.looked.into_inner();
 }
 

@@ -8,7 +8,6 @@
 use bevy::ecs::change_detection::Tick;
 use bevy::ecs::system::SystemParam;
 use bevy::math::Affine3A;
-use std::sync::Mutex;
 
 use bevy::platform::collections::HashSet;
 use bevy::prelude::*;
@@ -19,7 +18,8 @@ use crate::plugin::settings;
 use crate::plugin::sleep::Wake;
 use crate::plugin::sleep::phase::{Due, Phase};
 use crate::plugin::state::{
-    Hierarchy, IkChainShown, IkChainSolver, IkJointRest, IkJointShown, IkShape, relative_affine,
+    Hierarchy, IkChainShown, IkChainSolver, IkJointRest, IkJointShown, IkReshaped, IkShape,
+    MeasuredChains, relative_affine, unlink_path,
 };
 use crate::solver::{self, ChainRun, Point, wrap_angle};
 
@@ -49,15 +49,6 @@ impl Skeleton<'_, '_> {
     }
 }
 
-/// Unlinks a chain's joints and path from it (a new measure links them again).
-pub(in crate::plugin) fn unlink_path(commands: &mut Commands, path: &[Entity]) {
-    for &entity in path {
-        if let Ok(mut e) = commands.get_entity(entity) {
-            e.try_remove::<(IkShape, IkJointOf)>();
-        }
-    }
-}
-
 /// Unlinks a chain from its joints and path and drops its solver, so that the next tick
 /// finds and measures it afresh (or, if it is gone, its joints are free).
 fn unlink(commands: &mut Commands, chain: Entity, solver: &IkChainSolver) {
@@ -79,11 +70,6 @@ pub(in crate::plugin) fn unlink_chain<E: EntityEvent>(
         unlink(&mut commands, chain, solver);
     }
 }
-
-/// Chains a joint of which the display found moved along its parent or rescaled (it looks
-/// at every joint each frame, before it turns it): measured again at the next tick.
-#[derive(Resource, Debug, Default)]
-pub(in crate::plugin) struct IkReshaped(pub(in crate::plugin) Mutex<Vec<Entity>>);
 
 /// A rigid path entity (not a joint) whose `Transform` or parent changed.
 type Moved = (Without<IkJoint>, Or<(Changed<Transform>, Changed<ChildOf>)>);
@@ -115,25 +101,13 @@ pub(in crate::plugin) struct ShapeChanges<'w, 's> {
     queued: Res<'w, IkReshaped>,
 }
 
-/// The measured chains, as [`ShapeChanges::reshaped`] reads them.
-pub(in crate::plugin) type Measured<'w, 's> = Query<
-    'w,
-    's,
-    (
-        Entity,
-        Ref<'static, IkChain>,
-        &'static mut IkChainSolver,
-        &'static mut IkStatus,
-    ),
->;
-
 impl ShapeChanges<'_, '_> {
     /// The chains whose shape changed since the last tick, given what [`Wake`] found and
     /// the chains whose [`IkChain`] was `edited`. The path entities and joints are looked
     /// at only when something moved or a joint was added.
     pub(in crate::plugin) fn reshaped(
         &mut self,
-        chains: &Measured,
+        chains: &MeasuredChains,
         wake: Wake,
         edited: impl Iterator<Item = Entity>,
     ) -> HashSet<Entity> {

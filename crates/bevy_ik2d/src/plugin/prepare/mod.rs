@@ -14,12 +14,11 @@ use crate::plugin::sets::IkSystems;
 use crate::plugin::body::IkChainOf;
 use crate::plugin::components::{IkChain, IkStatus};
 use crate::plugin::prepare::measure::{
-    Links, Measured, ShapeChanges, Skeleton, measure_and_link, measured_status, unlink_path,
-    unmeasurable,
+    Links, ShapeChanges, Skeleton, measure_and_link, measured_status, unmeasurable,
 };
 use crate::plugin::sleep::Wakers;
 use crate::plugin::solve::read::JointEdits;
-use crate::plugin::state::{IkChainShown, IkChainSolver};
+use crate::plugin::state::{IkChainShown, IkChainSolver, IkReshaped, MeasuredChains, unlink_path};
 
 /// A chain not measured yet that is not a body's.
 type Unmeasured = (Without<IkChainSolver>, Without<IkChainOf>);
@@ -28,7 +27,7 @@ type Unmeasured = (Without<IkChainSolver>, Without<IkChainOf>);
 /// documentation.
 pub(in crate::plugin) fn prepare_chains(
     mut commands: Commands,
-    mut chains: Measured,
+    mut chains: MeasuredChains,
     mut new: Query<(Entity, &IkChain, &mut IkStatus), Unmeasured>,
     mut changes: ShapeChanges,
     skeleton: Skeleton,
@@ -76,7 +75,7 @@ pub(in crate::plugin) fn prepare_chains(
 /// The prepare stage: the chains measured (the bodies assign theirs first), and a chain
 /// freed when its joints are taken from it.
 pub(in crate::plugin) fn plugin(app: &mut App, schedule: Interned<dyn ScheduleLabel>) {
-    app.init_resource::<measure::IkReshaped>()
+    app.init_resource::<IkReshaped>()
         .add_observer(measure::unlink_chain::<Insert>)
         .add_observer(measure::unlink_chain::<Remove>)
         .add_systems(

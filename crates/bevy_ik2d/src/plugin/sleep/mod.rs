@@ -238,9 +238,15 @@ impl Wakers<'_, '_> {
 
 /// What wakes a sleeping chain: the change-tick scan's resources, and the observers that
 /// note new parents, new joints and goals removed.
+/// Whether any chain was awake at the last tick or frame: with none, and nothing moved, the
+/// frame has nothing to show.
+#[derive(Resource, Debug, Default, Clone, Copy)]
+pub(in crate::plugin) struct IkAwake(pub(in crate::plugin) bool);
+
 pub(in crate::plugin) fn plugin(app: &mut App) {
     use crate::plugin::goals::{IkAim, IkBend, IkPosture, IkSoftReach, IkSpeedLimit, IkWeight};
     app.init_resource::<IkWake>()
+        .init_resource::<IkAwake>()
         .init_resource::<IkHierarchyNews>()
         .init_resource::<IkJointsMoved>()
         .add_observer(note_new_parent)

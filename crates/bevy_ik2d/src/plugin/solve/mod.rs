@@ -18,11 +18,11 @@ use crate::plugin::sets::IkSystems;
 use crate::plugin::components::{IkChain, IkStatus};
 use crate::plugin::goals::{ChainGoals, ChainGoalsItem};
 use crate::plugin::resources::{IkControl, IkLanes};
-use crate::plugin::sleep::IkWake;
 use crate::plugin::sleep::read_due;
+use crate::plugin::sleep::{IkAwake, IkWake};
 use crate::plugin::solve::lanes::{LaneShards, LanedChain};
 use crate::plugin::solve::read::{JointReader, ReadAt, iterate_chain, read_if_due};
-use crate::plugin::state::{IkChainSolver, IkWritten, for_each_chain};
+use crate::plugin::state::{IkChainSolver, for_each_chain};
 use crate::solver;
 
 /// What the solve stage reads and writes of a chain.
@@ -40,7 +40,7 @@ type SolvedChain = (
 pub(in crate::plugin) fn solve_chains(
     mut control: ResMut<IkControl>,
     switch: Res<IkLanes>,
-    mut written: ResMut<IkWritten>,
+    mut any_awake: ResMut<IkAwake>,
     found: Res<IkWake>,
     mut lanes: ResMut<LaneShards>,
     reader: JointReader,
@@ -107,7 +107,7 @@ pub(in crate::plugin) fn solve_chains(
         });
     }
     if awake.into_inner() {
-        written.awake = true;
+        any_awake.0 = true;
     }
 }
 

@@ -13,13 +13,13 @@ use crate::plugin::components::{
     IkChain, IkGoal, IkInvalid, IkJoint, IkJointOf, IkState, IkStatus, IkTarget,
 };
 use crate::plugin::goals::{ChainGoalsItem, Goals, IkAim, IkBend};
-use crate::plugin::prepare::measure::Measured;
 use crate::plugin::settings;
+use crate::plugin::sleep::IkAwake;
 use crate::plugin::sleep::phase::Phase;
 use crate::plugin::solve::space::{SolveSpace, aim_direction, checked_target};
 use crate::plugin::state::{
-    Hierarchy, IkChainSolver, IkJointRest, IkWritten, ShownRotations, changed_since, later,
-    watched_affine,
+    Hierarchy, IkChainSolver, IkJointRest, IkWritten, MeasuredChains, ShownRotations,
+    changed_since, later, watched_affine,
 };
 use crate::solver::{self, Point, RunStatus, Solve};
 
@@ -28,6 +28,7 @@ use crate::solver::{self, Point, RunStatus, Solve};
 pub(in crate::plugin) struct JointEdits<'w, 's> {
     ticks: SystemChangeTick,
     written: ResMut<'w, IkWritten>,
+    awake: Res<'w, IkAwake>,
     edits: Query<
         'w,
         's,
@@ -47,7 +48,7 @@ impl JointEdits<'_, '_> {
     /// Every joint edited since the plugin last wrote the joints goes into its chain's
     /// solver, in one pass over the joints (edits are rare; most ticks this only reads
     /// change ticks). Returns whether there was one.
-    pub(in crate::plugin) fn take(&mut self, chains: &mut Measured) -> bool {
+    pub(in crate::plugin) fn take(&mut self, chains: &mut MeasuredChains) -> bool {
         let (this_run, written) = (self.ticks.this_run(), self.written.last);
         self.written.taken = this_run;
         // An edit is newer than the plugin's last write and than this system's last run:
@@ -74,7 +75,7 @@ impl JointEdits<'_, '_> {
 
     /// Whether any chain was awake at the last tick.
     pub(in crate::plugin) fn awake(&self) -> bool {
-        self.written.awake
+        self.awake.0
     }
 }
 
