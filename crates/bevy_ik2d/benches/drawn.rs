@@ -20,7 +20,7 @@
 //! Then the cost: 10,000 such arms after their own balls at 60 fps over 64 Hz, the
 //! plugin's time a frame in its tick (`IkSystems::Prepare` and `Solve`, in the frames
 //! that had one) and in the frame (`IkSystems::Frame` and `Display`), medians over 120
-//! frames; and the same crowd with every ball still (resting).
+//! frames; and the same crowd with every ball still (sleeping).
 //!
 //! "Reached but off": frames whose `IkStatus` said `Reached` while the drawn end effector was
 //! more than 0.05 px beyond the threshold from its target.

@@ -539,7 +539,7 @@ fn a_chain_on_another_chain_wakes_when_that_chain_moves_it() {
 /// frame like any other entity: turned by someone else, it wakes the sleeping chain, which
 /// reaches its ball again.
 #[test]
-fn a_free_joint_above_a_resting_chain_turning_wakes_it() {
+fn a_free_joint_above_a_sleeping_chain_turning_wakes_it() {
     let mut app = create_app();
     let arm = spawn(&mut app);
     app.world_mut()
