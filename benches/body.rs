@@ -9,7 +9,9 @@
 //!   two two-joint legs, 13 degrees of freedom; feet at level 0, hands at level 1.
 //!
 //! Each goal set is the limbs' ends of a random pose within every limit, so that every set
-//! can be met. **together**: one run over every goal from the rest pose. **in order**: each
+//! can be met. **together**: one run over every goal from the rest pose, spawned
+//! **straight** (every elbow and knee on its one-way limit) or **bent** (elbows 0.8 rad,
+//! knees −0.8); **no restarts**: the same run with none, as a tracking tick runs it. **in order**: each
 //! chain (its end up to the root, its joints only) solved alone to its end from where the
 //! chain before left the body, feet first, then the hands, left before right; once ("1
 //! pass", one frame of an engine) and ten times over (ten frames on the same goals); and for
@@ -17,7 +19,8 @@
 //! body (the first hand's chain has the spine, the second only its arm). A goal
 //! is met within 0.01 units (the body is about 200 tall). Then the warm case: the same body
 //! following its goal sets as they move 1 unit a tick, each tick's run starting from the last
-//! tick's pose.
+//! tick's pose, from the straight rest pose; with the run's restarts, without them, and in
+//! order.
 //!
 //! `ARM_IK_BODY_SETS=N` sets the number of goal sets (default 1,000).
 
@@ -68,7 +71,7 @@ impl Tally {
             })
             .collect();
         println!(
-            "  {body:<7} {way:<16} {:>5}/{:<5} {share:>6.1} % {:>8.1} {:>8.1} {:>9.1} {:>9.1}   {}",
+            "  {body:<7} {way:<27} {:>5}/{:<5} {share:>6.1} % {:>8.1} {:>8.1} {:>9.1} {:>9.1}   {}",
             self.met,
             self.sets,
             mean(&self.iterations),
@@ -153,7 +156,7 @@ fn main() {
         "body benchmark: {sets} attainable goal sets a body, met within {THRESHOLD}; one thread"
     );
     println!(
-        "  {:<7} {:<16} {:>11} {:>8} {:>8} {:>8} {:>9} {:>9}   residual p99/max by goal",
+        "  {:<7} {:<27} {:>11} {:>8} {:>8} {:>8} {:>9} {:>9}   residual p99/max by goal",
         "body", "solved", "met", "share", "iters", "p99 it", "µs med", "µs p99"
     );
     for (name, figure, hand_level, names) in [
@@ -192,20 +195,33 @@ fn main() {
             }
             tally.print(name, "lone chains", names);
         }
-        let ways: [(&str, u32); 3] = [
-            ("together", 0),
-            ("in order, 1 pass", 1),
-            ("in order, 10", 10),
+        // Cold: each set from the rest pose, spawned straight (every elbow and knee on its
+        // one-way limit) or bent; together with the run's restarts and without them.
+        let no_restarts = BodySettings {
+            restarts: 0,
+            ..settings
+        };
+        let ways: [(&str, u32, &BodySettings, bool); 6] = [
+            ("together, straight", 0, &settings, false),
+            ("together, bent", 0, &settings, true),
+            ("no restarts, straight", 0, &no_restarts, false),
+            ("no restarts, bent", 0, &no_restarts, true),
+            ("in order, 1 pass", 1, &settings, false),
+            ("in order, 10", 10, &settings, false),
         ];
-        for (way, passes) in ways {
+        for (way, passes, settings, bent) in ways {
             let mut tally = Tally::default();
             for goals in &goal_sets {
-                let mut values = figure.rest_pose();
+                let mut values = if bent {
+                    figure.bent_pose()
+                } else {
+                    figure.rest_pose()
+                };
                 let start = Instant::now();
                 let iterations = if passes == 0 {
-                    together(&figure, goals, &mut values, &mut run, &settings)
+                    together(&figure, goals, &mut values, &mut run, settings)
                 } else {
-                    in_order(&figure, goals, &mut values, &mut run, &settings, passes)
+                    in_order(&figure, goals, &mut values, &mut run, settings, passes)
                 };
                 let micros = start.elapsed().as_secs_f64() * 1e6;
                 tally.add(&distances(&figure, goals, &values), iterations, micros);
@@ -215,12 +231,16 @@ fn main() {
         // Warm: the body in a game, its goals moving. The pose that made one goal set is
         // turned towards the next one's, so that the limbs' ends move at most 1 unit a tick
         // and every tick's goals can be met; each tick's run starts from the last tick's pose.
-        for (way, passes) in [("together", 0), ("in order, 1 pass", 1)] {
+        for (way, passes, settings) in [
+            ("together", 0, &settings),
+            ("no restarts", 0, &no_restarts),
+            ("in order, 1 pass", 1, &settings),
+        ] {
             let mut tally = Tally::default();
             let mut values = figure.rest_pose();
             let mut pose = poses[0].clone();
             let mut goals = figure.goals_of(&pose, hand_level, THRESHOLD);
-            together(&figure, &goals, &mut values, &mut run, &settings);
+            together(&figure, &goals, &mut values, &mut run, settings);
             for next in poses.iter().skip(1).take(50) {
                 let from = pose.clone();
                 let ends = |p: &[f64]| -> Vec<Point> {
@@ -244,9 +264,9 @@ fn main() {
                     goals = figure.goals_of(&pose, hand_level, THRESHOLD);
                     let start = Instant::now();
                     let iterations = if passes == 0 {
-                        together(&figure, &goals, &mut values, &mut run, &settings)
+                        together(&figure, &goals, &mut values, &mut run, settings)
                     } else {
-                        in_order(&figure, &goals, &mut values, &mut run, &settings, passes)
+                        in_order(&figure, &goals, &mut values, &mut run, settings, passes)
                     };
                     let micros = start.elapsed().as_secs_f64() * 1e6;
                     tally.add(&distances(&figure, &goals, &values), iterations, micros);

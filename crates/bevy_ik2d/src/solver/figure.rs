@@ -146,13 +146,28 @@ impl Figure {
             .collect()
     }
 
-    /// The rest pose (every value 0, held in its limits).
+    /// The rest pose (every value 0, held in its limits): every limb straight, each elbow
+    /// and knee on its one-way limit.
     pub fn rest_pose(&self) -> Vec<f64> {
         self.body
             .joints
             .iter()
             .map(|joint| joint.limits.clamp(0.0))
             .collect()
+    }
+
+    /// The rest pose with its limbs bent: every elbow by 0.8 rad and every knee by −0.8,
+    /// each on the side its limits open (the pose of a figure spawned with bent limbs).
+    pub fn bent_pose(&self) -> Vec<f64> {
+        let mut values = self.rest_pose();
+        for &hand in &self.hands {
+            let elbow = hand - 1;
+            values[elbow] = self.body.joints[elbow].limits.clamp(0.8);
+        }
+        for &knee in self.feet.iter().flatten() {
+            values[knee] = self.body.joints[knee].limits.clamp(-0.8);
+        }
+        values
     }
 
     /// Where each hand's effector is at `values`.

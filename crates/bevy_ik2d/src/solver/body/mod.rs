@@ -30,6 +30,7 @@ mod priority;
 mod run;
 #[cfg(test)]
 mod tests;
+mod unbend;
 
 pub use follower::BodyFollower;
 pub use model::{

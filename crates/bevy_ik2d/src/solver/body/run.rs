@@ -209,7 +209,9 @@ impl BodyRun {
         if status.is_finished() {
             return status;
         }
-        self.evaluate(body, goals, values, settings);
+        if !self.evaluate(body, goals, values, settings) && self.unbend(body, goals, values) {
+            self.evaluate(body, goals, values, settings);
+        }
         // Progress is a pose nearer its goals by a hundredth than the one the count started
         // from (the posture counted only once every goal is met): a run creeping along a
         // limit, or only settling its posture while a goal is stuck, stalls as one that

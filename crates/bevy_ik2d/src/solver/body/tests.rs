@@ -320,3 +320,68 @@ fn once_met_a_higher_goal_stays_met_at_every_iteration() {
     }
     assert!(checked > 500, "{checked} iterations checked");
 }
+
+/// Runs `goals` from `from` with no restarts, as a tracking tick runs them.
+fn solve_without_restarts(
+    figure: &Figure,
+    goals: &[BodyGoal],
+    from: &[f64],
+) -> (Vec<f64>, RunStatus) {
+    let mut values = from.to_vec();
+    let mut run = BodyRun::default();
+    run.start(&figure.body, goals, &values).unwrap();
+    let settings = BodySettings {
+        restarts: 0,
+        ..BodySettings::default()
+    };
+    let status = run.finish(&figure.body, goals, &mut values, &settings);
+    (values, status)
+}
+
+#[test]
+fn straight_limbs_on_their_limits_bend_to_goals_inside_their_reach_without_restarts() {
+    let figure = figure::figure();
+    let straight = figure.rest_pose();
+    let [left, _] = figure.hands;
+    let (left_elbow, [left_knee, _]) = (left - 1, figure.feet.unwrap());
+    assert_eq!(straight[left_elbow], 0.0, "the elbow rests on its limit");
+    assert_eq!(straight[left_knee], 0.0, "so does the knee");
+    let mut rng = SplitMix64::new(11);
+    let mut met = 0;
+    let sets = 60;
+    for _ in 0..sets {
+        let pose = figure.random_pose(&mut rng);
+        let goals = figure.goals_of(&pose, 1, 0.01);
+        let (values, status) = solve_without_restarts(&figure, &goals, &straight);
+        assert!(within_limits(&figure.body, &values));
+        if status == RunStatus::Reached {
+            met += 1;
+        }
+    }
+    // The same sets from the straight pose without the way out stall where they stand
+    // (about half of them): the way out meets nearly all, with no restart.
+    assert!(met >= sets * 9 / 10, "{met} of {sets} met from straight limbs");
+}
+
+#[test]
+fn a_straight_elbow_bends_to_the_side_its_limits_open_most() {
+    // The arm alone (its shoulder, elbow and wrist), the elbow free a little the wrong way.
+    let mut figure = figure::torso();
+    let [hand, _] = figure.hands;
+    let elbow = hand - 1;
+    figure.body.joints[elbow].limits = crate::solver::Limits {
+        min: -0.2,
+        max: 2.5,
+    };
+    let mut pose = figure.rest_pose();
+    pose[elbow] = 1.2;
+    pose[elbow - 1] = 0.4;
+    let target = figure.hands_at(&pose)[0];
+    let goal = BodyGoal {
+        joints: 3,
+        ..BodyGoal::new(hand, Point::new(0.0, HAND), GoalTarget::Fixed(target), 0.01)
+    };
+    let (values, status) = solve_without_restarts(&figure, &[goal], &figure.rest_pose());
+    assert_eq!(status, RunStatus::Reached, "{values:?}");
+    assert!(values[elbow] > 0.3, "the elbow bent its open way: {}", values[elbow]);
+}
