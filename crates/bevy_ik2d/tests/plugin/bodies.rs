@@ -862,3 +862,186 @@ fn a_paused_body_holds_still_and_steps_when_asked() {
     assert!(drawn(&app, hand).distance(target) <= THRESHOLD + 1e-3);
     assert_eq!(status(&app, hand).state, IkState::Reached);
 }
+
+/// The joint above `e`.
+fn parent(app: &App, e: Entity) -> Entity {
+    app.world().get::<ChildOf>(e).unwrap().parent()
+}
+
+/// A joint's angle as the plugin wrote it.
+fn angle(app: &App, joint: Entity) -> f32 {
+    app.world().get::<IkJoint>(joint).unwrap().angle
+}
+
+#[test]
+fn attainable_goal_sets_are_met_by_a_figure_spawned_with_straight_limbs() {
+    // Each set from a new figure, spawned as games spawn one: elbows and knees straight,
+    // on their one-way limits.
+    let mut rng = Lcg(41);
+    let sets = 60;
+    let mut met = 0;
+    for _ in 0..sets {
+        let mut app = create_app();
+        let at = Vec2::new(100.0, -50.0);
+        let figure = spawn_figure(app.world_mut(), at, Vec3::ONE, [0, 1, 2, 3]);
+        let (hands, feet) = random_ends(&mut rng, at);
+        for (chain, target) in figure
+            .hands
+            .iter()
+            .zip(hands)
+            .chain(figure.feet.iter().zip(feet))
+        {
+            set_target(&mut app, *chain, target);
+        }
+        let mut all = false;
+        for _ in 0..128 {
+            app.update();
+            all = figure
+                .hands
+                .iter()
+                .chain(&figure.feet)
+                .all(|&c| status(&app, c).state == IkState::Reached);
+            if all {
+                break;
+            }
+        }
+        if all {
+            met += 1;
+            for (chain, target) in figure.hands.iter().zip(hands) {
+                let d = drawn(&app, *chain).distance(target);
+                assert!(d <= THRESHOLD + 1e-3, "Reached, but drawn {d} away");
+            }
+        }
+    }
+    assert!(met >= sets * 99 / 100, "{met} of {sets} goal sets met");
+}
+
+#[test]
+fn straight_arms_bend_to_track_a_cursor_and_a_grip_at_30_60_and_144_fps() {
+    // The main hand after a cursor at 120 units a second round a circle whose every point
+    // the arm meets bent (its elbow 0.85 to 2.2 rad), the off hand on the grip of the sword
+    // the main hand holds; speed limits lifted; the figure spawned straight.
+    for fps in [30.0, 60.0, 144.0] {
+        let mut app = app_drawing(fps, ());
+        let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
+        for &foot in &figure.feet {
+            app.world_mut().entity_mut(foot).remove::<IkChain>();
+        }
+        let grip = app
+            .world_mut()
+            .spawn((
+                Transform::from_xyz(0.0, 25.0, 0.0),
+                ChildOf(figure.wrists[1]),
+            ))
+            .id();
+        let settings = IkSettings {
+            threshold: THRESHOLD,
+            ..IkSettings::default()
+        };
+        app.world_mut()
+            .entity_mut(figure.hands[0])
+            .insert(IkChain::following(grip).with_settings(settings))
+            .insert(IkPriority::level(2));
+        for &hand in &figure.hands {
+            app.world_mut()
+                .entity_mut(hand)
+                .insert(IkSpeedLimit(f32::INFINITY));
+        }
+        let elbow = parent(&app, figure.wrists[1]);
+        // To the arm's clockwise side, the way its elbow's limit does not bend.
+        let (centre, radius, speed) = (Vec2::new(-25.0, 110.0), 15.0, 120.0);
+        // The cursor starts on the straight arm's hand and goes to the circle at the same
+        // speed: every run after the first is tracked (no restarts).
+        let hand = drawn_tip(&app, figure.hands[1]);
+        let start = centre + Vec2::new(radius, 0.0);
+        let lead = hand.distance(start) / speed;
+        let cursor = |t: f32| {
+            if t < lead {
+                return hand.lerp(start, t / lead);
+            }
+            let a = speed / radius * (t - lead);
+            centre + radius * Vec2::new(a.cos(), a.sin())
+        };
+        let frames = (3.0 * fps) as usize;
+        let (mut worst_main, mut worst_grip, mut least_bend) = (0.0f32, 0.0f32, f32::MAX);
+        let mut settled = None;
+        for frame in 0..frames {
+            let t = frame as f32 / fps as f32;
+            set_target(&mut app, figure.hands[1], cursor(t));
+            app.update();
+            let main = drawn(&app, figure.hands[1]).distance(cursor(t));
+            let off = drawn(&app, figure.hands[0]).distance(drawn(&app, grip));
+            // Every frame once both hands have first arrived (the off hand starts hanging
+            // straight, 60 from the grip).
+            if settled.is_none() && main.max(off) <= 0.05 {
+                settled = Some(t);
+            }
+            if settled.is_none() {
+                continue;
+            }
+            worst_main = worst_main.max(main);
+            worst_grip = worst_grip.max(off);
+            least_bend = least_bend.min(angle(&app, elbow));
+        }
+        let settled = settled.expect("both hands arrive");
+        assert!(
+            settled < 0.5,
+            "{fps} fps: the hands arrive only after {settled} s"
+        );
+        assert!(
+            least_bend > 0.3,
+            "{fps} fps: the elbow stays near straight, {least_bend}"
+        );
+        assert!(
+            worst_main <= 0.05,
+            "{fps} fps: the main hand is drawn {worst_main} off the cursor"
+        );
+        assert!(
+            worst_grip <= 0.05,
+            "{fps} fps: the off hand is drawn {worst_grip} off the grip"
+        );
+    }
+}
+
+#[test]
+fn a_leg_spawned_straight_crouches_when_the_hips_are_asked_down() {
+    let mut app = create_app();
+    let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
+    // The feet where they stand, straight below the hips; the hips lowered by 30 over two
+    // seconds, a little each tick (tracked: no restart draws the knees bent).
+    for (&foot, x) in figure.feet.iter().zip([-12.0, 12.0]) {
+        set_target(&mut app, foot, Vec2::new(x, 0.0));
+    }
+    let hips = app
+        .world_mut()
+        .spawn((
+            Transform::from_xyz(0.0, 0.0, 0.0),
+            IkChain::to_point(Vec2::new(0.0, 90.0)).with_settings(IkSettings {
+                threshold: THRESHOLD,
+                ..IkSettings::default()
+            }),
+            IkPriority::level(1),
+            ChildOf(figure.pelvis),
+        ))
+        .id();
+    for k in 0..=128 {
+        set_target(
+            &mut app,
+            hips,
+            Vec2::new(0.0, 90.0 - 30.0 * k as f32 / 128.0),
+        );
+        app.update();
+    }
+    tick(&mut app, 60);
+    let hips_status = status(&app, hips);
+    assert_eq!(hips_status.state, IkState::Reached, "{hips_status:?}");
+    for &foot in &figure.feet {
+        let knee = parent(&app, foot);
+        assert!(
+            angle(&app, knee) < -0.3,
+            "the knee bends back: {}",
+            angle(&app, knee)
+        );
+        assert_eq!(status(&app, foot).state, IkState::Reached);
+    }
+}

@@ -360,7 +360,10 @@ fn straight_limbs_on_their_limits_bend_to_goals_inside_their_reach_without_resta
     }
     // The same sets from the straight pose without the way out stall where they stand
     // (about half of them): the way out meets nearly all, with no restart.
-    assert!(met >= sets * 9 / 10, "{met} of {sets} met from straight limbs");
+    assert!(
+        met >= sets * 9 / 10,
+        "{met} of {sets} met from straight limbs"
+    );
 }
 
 #[test]
@@ -383,5 +386,9 @@ fn a_straight_elbow_bends_to_the_side_its_limits_open_most() {
     };
     let (values, status) = solve_without_restarts(&figure, &[goal], &figure.rest_pose());
     assert_eq!(status, RunStatus::Reached, "{values:?}");
-    assert!(values[elbow] > 0.3, "the elbow bent its open way: {}", values[elbow]);
+    assert!(
+        values[elbow] > 0.3,
+        "the elbow bent its open way: {}",
+        values[elbow]
+    );
 }
