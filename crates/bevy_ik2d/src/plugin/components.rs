@@ -473,15 +473,19 @@ impl std::fmt::Display for IkState {
 pub struct IkStatus {
     /// Where the run stands.
     pub state: IkState,
-    /// Iterations the current run has done (over all its restarts).
+    /// Iterations the current run has done (over all its restarts). In an
+    /// [`IkBody`](super::IkBody): the body's run's, which serves every chain of it.
     pub iterations: u32,
-    /// How many times the current run restarted from another pose.
+    /// How many times the current run restarted from another pose (in a body: the body's
+    /// run).
     pub restarts: u32,
     /// Distance from the end effector, in the pose the latest frame shows, to the target,
     /// world units. Written in each drawn frame ([`IkSystems::Frame`](super::IkSystems::Frame)) while the chain is
     /// awake; a sleeping chain keeps the value it fell asleep with.
     pub distance: f32,
-    /// Smallest distance the current run has seen, world units.
+    /// Smallest distance the current run has seen, world units. In a body: the distance at
+    /// the best pose of the body's run, which ranks poses by every goal, level by level (a
+    /// lower level's chain may have been nearer its target in a pose the run did not keep).
     pub best_distance: f32,
     /// With an [`IkAim`](super::IkAim): the angle between the last link, in the pose the latest frame
     /// shows, and the aim, radians, ≥ 0; `None` without an aim.

@@ -11,6 +11,10 @@ use crate::solver::{Method, SolverSettings};
 /// fraction outside (0, 1]) is refused where it is written: the plugin warns once, naming
 /// the chain and the field, and the chain keeps the value it had.
 ///
+/// A chain of an [`IkBody`](super::IkBody) takes only `threshold` and `constraints` from
+/// here: the body's run has its own iterations and restarts, on the `IkBody`. A chain of a
+/// body that sets any other field is told once that it does not apply.
+///
 /// ```
 /// # use bevy_ik2d::prelude::*;
 /// // The report's method: undamped pseudo-inverse steps of 1/100 of the error.

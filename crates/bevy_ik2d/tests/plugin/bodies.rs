@@ -1045,3 +1045,57 @@ fn a_leg_spawned_straight_crouches_when_the_hips_are_asked_down() {
         assert_eq!(status(&app, foot).state, IkState::Reached);
     }
 }
+
+#[test]
+fn a_bodys_own_iterations_and_restarts_count_and_its_statuses_show_them() {
+    let mut app = create_app();
+    let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
+    for &chain in figure.feet.iter().chain(&figure.hands[..1]) {
+        app.world_mut().entity_mut(chain).remove::<IkChain>();
+    }
+    let hand = figure.hands[1];
+    // One iteration a run: a goal the shoulder turns more than a step for ends at the cap.
+    app.world_mut()
+        .get_mut::<IkBody>(figure.root)
+        .unwrap()
+        .max_iterations = 1;
+    set_target(&mut app, hand, Vec2::new(40.0, 120.0));
+    tick(&mut app, 30);
+    let capped = status(&app, hand);
+    assert!(
+        matches!(
+            capped.state,
+            IkState::BestEffort {
+                reason: EndReason::IterationCap,
+                ..
+            }
+        ),
+        "{capped:?}"
+    );
+    assert!(capped.iterations <= 1, "{capped:?}");
+    // The default cap: the same goal, set again as a new one, is met.
+    app.world_mut()
+        .get_mut::<IkBody>(figure.root)
+        .unwrap()
+        .max_iterations = IkBody::DEFAULT_MAX_ITERATIONS;
+    set_target(&mut app, hand, Vec2::new(-40.0, 100.0));
+    tick(&mut app, 30);
+    set_target(&mut app, hand, Vec2::new(40.0, 120.0));
+    tick(&mut app, 60);
+    assert_eq!(status(&app, hand).state, IkState::Reached);
+    // A goal beyond every pose stalls: the run makes the restarts the body allows, and
+    // the status counts them; its best distance is the best pose's, the one shown.
+    for restarts in [0, 3] {
+        app.world_mut()
+            .get_mut::<IkBody>(figure.root)
+            .unwrap()
+            .restarts = restarts;
+        let side = if restarts == 0 { -1.0 } else { 1.0 };
+        set_target(&mut app, hand, Vec2::new(300.0 * side, 400.0));
+        tick(&mut app, 120);
+        let s = status(&app, hand);
+        assert!(s.state.is_finished(), "{s:?}");
+        assert_eq!(s.restarts, restarts, "{s:?}");
+        assert!((s.best_distance - s.distance).abs() < 1e-3, "{s:?}");
+    }
+}

@@ -10,8 +10,11 @@
 //! turning. A chain whose target is an entity of the same body (a grip on a sword the main
 //! hand holds) reaches for it as the body moves it, in the same run.
 //!
-//! What a chain of a body takes from its components: its target and offset, `max_joints`,
-//! `settings.threshold` and `settings.constraints`, [`IkPriority`], [`IkAim`](super::IkAim) (its angle and
+//! The body's run has its own settings, on [`IkBody`]: iterations a tick, a run's iterations
+//! and its restarts. What a chain of a body takes from its components: its target and
+//! offset, `max_joints`, `settings.threshold` and `settings.constraints` (the others of its
+//! [`IkSettings`](super::IkSettings), the method and its knobs, are the lone chain's: a chain
+//! of a body that sets one is told once that it does not apply), [`IkPriority`], [`IkAim`](super::IkAim) (its angle and
 //! threshold), [`IkSpeedLimit`](super::IkSpeedLimit), [`IkSoftReach`](super::IkSoftReach),
 //! [`IkBend`](super::IkBend) (a side or a pole: the middle one of the joints the chain has
 //! alone is held to that side of the line from the first of them to the target) and
@@ -67,17 +70,34 @@ pub struct IkBody {
     /// moved since, ≥ 1 (0 is refused with a warning). Default:
     /// [`IkBody::DEFAULT_ITERATIONS_PER_TICK`], 30.
     pub iterations_per_tick: u32,
+    /// A run ends best effort after this many iterations, over its restarts, ≥ 1 (0 is
+    /// refused with a warning). The body's run serves every chain of it: a chain's own
+    /// [`IkSettings::max_iterations`](super::IkSettings::max_iterations) does not apply
+    /// inside a body. Default: [`IkBody::DEFAULT_MAX_ITERATIONS`], 200.
+    pub max_iterations: u32,
+    /// How many more attempts a stalled run makes from other poses, when its goals jumped
+    /// (a goal that moves a little each tick is tracked from the pose it has, without
+    /// restarts: they would jump the pose away). A chain's own
+    /// [`IkSettings::restarts`](super::IkSettings::restarts) does not apply inside a body.
+    /// Default: [`IkBody::DEFAULT_RESTARTS`], 8.
+    pub restarts: u32,
 }
 
 impl IkBody {
     /// Iterations a tick unless set otherwise.
     pub const DEFAULT_ITERATIONS_PER_TICK: u32 = 30;
+    /// A run's iterations unless set otherwise.
+    pub const DEFAULT_MAX_ITERATIONS: u32 = 200;
+    /// A run's restarts unless set otherwise.
+    pub const DEFAULT_RESTARTS: u32 = 8;
 }
 
 impl Default for IkBody {
     fn default() -> Self {
         Self {
             iterations_per_tick: Self::DEFAULT_ITERATIONS_PER_TICK,
+            max_iterations: Self::DEFAULT_MAX_ITERATIONS,
+            restarts: Self::DEFAULT_RESTARTS,
         }
     }
 }
@@ -333,7 +353,11 @@ pub(super) fn plugin(
         .add_observer(build::give_back)
         .add_systems(
             schedule,
-            (solve::warn_zero_budgets, solve::solve_bodies)
+            (
+                solve::warn_bad_bodies,
+                solve::warn_ignored_settings,
+                solve::solve_bodies,
+            )
                 .chain()
                 .in_set(IkSystems::Solve)
                 // Before the lone chains spend the steps a pause allows.

@@ -12,6 +12,7 @@ use crate::plugin::components::{
 use crate::plugin::display::{blended, z_angle};
 use crate::plugin::goals::IkAim;
 use crate::plugin::resources::IkControl;
+use crate::plugin::settings::IkSettings;
 use crate::plugin::solve::read::set_invalid;
 use crate::plugin::solve::space::{SolveSpace, aim_direction, checked_target};
 use crate::plugin::state::{IkJointRest, IkJointShown};
@@ -262,7 +263,12 @@ enum Moved {
 
 /// Runs the body's iterations for this tick or frame: a new run where the goals or the
 /// shape changed, then up to `budget` iterations of an unfinished one.
-fn advance(solver: &mut IkBodySolver, reshaped: bool, moved: Option<Moved>, budget: u32) -> bool {
+fn advance(
+    solver: &mut IkBodySolver,
+    body: &IkBody,
+    (reshaped, moved): (bool, Option<Moved>),
+    budget: u32,
+) -> bool {
     let IkBodySolver {
         shape,
         goals,
@@ -274,10 +280,11 @@ fn advance(solver: &mut IkBodySolver, reshaped: bool, moved: Option<Moved>, budg
     let mut started = false;
     let search = reshaped || moved == Some(Moved::Jumped) || run.status().is_none();
     if search || moved.is_some() {
-        settings.restarts = if search {
-            solver::BodySettings::default().restarts
-        } else {
-            0
+        settings.restarts = if search { body.restarts } else { 0 };
+        // 0 is refused where it is written (`warn_bad_bodies`).
+        settings.max_iterations = match body.max_iterations {
+            0 => IkBody::DEFAULT_MAX_ITERATIONS,
+            n => n,
         };
         // From the best pose so far, not where a search's restart has jumped to.
         if run.status().is_some() && run.best().len() == solved.len() && !reshaped {
@@ -297,7 +304,7 @@ fn advance(solver: &mut IkBodySolver, reshaped: bool, moved: Option<Moved>, budg
 /// The iterations a body may run now: its own budget, or while [`IkControl`] pauses, the
 /// steps it allows (none in a frame).
 fn budget(body: &IkBody, control: &IkControl, steps: u32) -> u32 {
-    // 0 is refused where it is written (`warn_zero_budgets`).
+    // 0 is refused where it is written (`warn_bad_bodies`).
     let own = match body.iterations_per_tick {
         0 => IkBody::DEFAULT_ITERATIONS_PER_TICK,
         n => n,
@@ -305,9 +312,9 @@ fn budget(body: &IkBody, control: &IkControl, steps: u32) -> u32 {
     if control.paused { own.min(steps) } else { own }
 }
 
-/// A body whose `iterations_per_tick` was set to 0 is told once a write that it runs
-/// [`IkBody::DEFAULT_ITERATIONS_PER_TICK`] instead.
-pub(super) fn warn_zero_budgets(bodies: Query<(Entity, &IkBody), Changed<IkBody>>) {
+/// A body whose `iterations_per_tick` or `max_iterations` was set to 0 is told once a
+/// write what it runs instead.
+pub(super) fn warn_bad_bodies(bodies: Query<(Entity, &IkBody), Changed<IkBody>>) {
     for (root, body) in &bodies {
         if body.iterations_per_tick == 0 {
             warn!(
@@ -316,6 +323,65 @@ pub(super) fn warn_zero_budgets(bodies: Query<(Entity, &IkBody), Changed<IkBody>
                 IkBody::DEFAULT_ITERATIONS_PER_TICK
             );
         }
+        if body.max_iterations == 0 {
+            warn!(
+                "IK body {root}: IkBody::max_iterations = 0 is out of range (a run takes at \
+                 least one iteration); running {}",
+                IkBody::DEFAULT_MAX_ITERATIONS
+            );
+        }
+    }
+}
+
+/// The fields of a chain's [`IkSettings`] that a body's run does not take, named, where
+/// `settings` sets one other than its default.
+fn ignored_in_a_body(settings: &IkSettings) -> Vec<&'static str> {
+    let default = IkSettings::default();
+    let mut fields = Vec::new();
+    if settings.method != default.method {
+        fields.push("method");
+    }
+    if settings.damping.to_bits() != default.damping.to_bits() {
+        fields.push("damping");
+    }
+    if settings.step_fraction.to_bits() != default.step_fraction.to_bits() {
+        fields.push("step_fraction");
+    }
+    if settings.max_iterations != default.max_iterations {
+        fields.push("max_iterations (IkBody::max_iterations is the body's)");
+    }
+    if settings.stall_window != default.stall_window {
+        fields.push("stall_window");
+    }
+    if settings.restarts != default.restarts {
+        fields.push("restarts (IkBody::restarts is the body's)");
+    }
+    fields
+}
+
+/// A chain of a body whose [`IkSettings`] set what a body's run does not take is told once
+/// (again only when those fields change).
+pub(super) fn warn_ignored_settings(
+    chains: Query<(Entity, Ref<IkChain>, Ref<super::IkChainOf>)>,
+    mut told: Local<bevy::platform::collections::HashMap<Entity, Vec<&'static str>>>,
+) {
+    for (chain, ik, of) in &chains {
+        if !(ik.is_changed() || of.is_changed()) {
+            continue;
+        }
+        let fields = ignored_in_a_body(&ik.settings);
+        if told.get(&chain) == Some(&fields) {
+            continue;
+        }
+        if !fields.is_empty() {
+            warn!(
+                "IK chain {chain} is solved in the body {}: its IkSettings' {} do not apply \
+                 there (the body's run takes only each chain's threshold and constraints)",
+                of.0,
+                fields.join(", ")
+            );
+        }
+        told.insert(chain, fields);
     }
 }
 
@@ -352,7 +418,7 @@ type BodyItem<'a> = (
 /// taken on; then `then` (the frame's follow); a new solver inserted on the body.
 fn take_on(
     commands: &mut Commands,
-    (root, _, members, solver): BodyItem,
+    (root, body, members, solver): BodyItem,
     (reader, budget): (&BodyReader, u32),
     statuses: &mut Query<&mut IkStatus>,
     then: impl FnOnce(&mut IkBodySolver, &mut Query<&mut IkStatus>),
@@ -364,7 +430,7 @@ fn take_on(
     };
     let reshaped = refresh(commands, root, members.collection(), reader, solver);
     let moved = read_goals(root, reader, solver);
-    if advance(solver, reshaped, moved, budget) {
+    if advance(solver, body, (reshaped, moved), budget) {
         count_runs(solver, statuses);
     }
     then(solver, statuses);
@@ -441,6 +507,8 @@ fn follow(solver: &mut IkBodySolver, dt: f64) -> bool {
 /// solver's best).
 fn write_statuses(solver: &IkBodySolver, held: bool, statuses: &mut Query<&mut IkStatus>) {
     let pose = solver.shape.body.pose(&solver.shown);
+    let best = (solver.run.best().len() == solver.shape.body.joints.len())
+        .then(|| solver.shape.body.pose(solver.run.best()));
     let run_status = solver.run.status();
     let outcomes = solver.run.outcomes();
     for (c, &chain) in solver.shape.chains.iter().enumerate() {
@@ -471,9 +539,15 @@ fn write_statuses(solver: &IkBodySolver, held: bool, statuses: &mut Query<&mut I
             .map(|aim| solver::wrap_angle(aim - pose.heading(goal.joint)).abs());
         let distance = effector.distance(target);
         next.distance = (distance * solver.scale) as f32;
-        next.best_distance = next.distance;
+        // The run's best pose is the best for every goal of it (level by level).
+        let best_distance = best.as_ref().map_or(distance, |best| {
+            let (effector, target) = best.goal_ends(goal);
+            effector.distance(target)
+        });
+        next.best_distance = (best_distance * solver.scale) as f32;
         next.angle_error = angle.map(|a| a as f32);
         next.iterations = solver.run.iterations();
+        next.restarts = solver.run.restarts();
         next.speed_limited = held;
         let met = distance <= goal.threshold && angle.is_none_or(|a| a <= goal.aim_threshold);
         let outcome = outcomes.get(g).copied().unwrap_or_default();
@@ -581,5 +655,33 @@ pub(super) fn end_body_runs(
         if status.state.is_finished() && was != Some(status.state) {
             commands.trigger(IkRunEnded::of(entity, &status));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::Method;
+
+    #[test]
+    fn a_body_names_the_settings_it_does_not_take() {
+        assert!(ignored_in_a_body(&IkSettings::default()).is_empty());
+        let own = IkSettings {
+            threshold: 0.5,
+            constraints: false,
+            ..IkSettings::default()
+        };
+        assert!(
+            ignored_in_a_body(&own).is_empty(),
+            "threshold and limits apply"
+        );
+        let lone = IkSettings {
+            method: Method::Ccd,
+            restarts: 2,
+            ..IkSettings::default()
+        };
+        let named = ignored_in_a_body(&lone);
+        assert_eq!(named.len(), 2, "{named:?}");
+        assert!(named[0] == "method" && named[1].starts_with("restarts"));
     }
 }

@@ -300,9 +300,14 @@ impl BodyRun {
         self.status
     }
 
-    /// Iterations done so far.
+    /// Iterations done so far (over every restart).
     pub fn iterations(&self) -> u32 {
         self.iterations
+    }
+
+    /// How many times the run restarted from another pose.
+    pub fn restarts(&self) -> u32 {
+        self.restarts
     }
 
     /// How each goal stands at the last evaluation, in the order given.
