@@ -40,16 +40,21 @@ fn joint(min: f32, max: f32, stiffness: f32) -> IkJoint {
 /// Spawns the figure at `at` (scale `scale` on the root), its limbs in `order` (a
 /// permutation of 0..4: left arm, right arm, left leg, right leg).
 fn spawn_figure(world: &mut World, at: Vec2, scale: Vec3, order: [usize; 4]) -> Figure {
-    let settings = IkSettings {
-        threshold: THRESHOLD,
-        ..IkSettings::default()
-    };
     let root = world
         .spawn((
             Transform::from_translation(at.extend(0.0)).with_scale(scale),
             IkBody::default(),
         ))
         .id();
+    spawn_figure_on(world, root, order)
+}
+
+/// The figure's joints and chains below `root` (which may not be an [`IkBody`] yet).
+fn spawn_figure_on(world: &mut World, root: Entity, order: [usize; 4]) -> Figure {
+    let settings = IkSettings {
+        threshold: THRESHOLD,
+        ..IkSettings::default()
+    };
     let pelvis = world
         .spawn((
             Transform::from_xyz(0.0, 90.0, 0.0),
@@ -1098,4 +1103,105 @@ fn a_bodys_own_iterations_and_restarts_count_and_its_statuses_show_them() {
         assert_eq!(s.restarts, restarts, "{s:?}");
         assert!((s.best_distance - s.distance).abs() < 1e-3, "{s:?}");
     }
+}
+
+#[test]
+fn alike_limbs_without_targets_then_with_give_the_same_frames_in_any_spawn_order() {
+    const NAME: &str =
+        "bodies::alike_limbs_without_targets_then_with_give_the_same_frames_in_any_spawn_order";
+    // Every drawn frame's joint values, by role, for the figure spawned in `order` after
+    // `unrelated` entities spawned and despawned, its IkBody inserted last, five frames on.
+    let frames = |order: [usize; 4], unrelated: usize| {
+        let mut app = App::new();
+        app.add_plugins((
+            MinimalPlugins.set(TaskPoolPlugin {
+                task_pool_options: TaskPoolOptions::with_num_threads(threads_asked().unwrap_or(1)),
+            }),
+            TransformPlugin,
+            IkPlugin::default(),
+        ));
+        app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
+            std::time::Duration::from_secs_f64(1.0 / 60.0),
+        ));
+        app.update();
+        let junk: Vec<Entity> = (0..unrelated)
+            .map(|i| {
+                app.world_mut()
+                    .spawn(Transform::from_xyz(i as f32, 0.0, 0.0))
+                    .id()
+            })
+            .collect();
+        for e in junk {
+            app.world_mut().despawn(e);
+        }
+        let root = app.world_mut().spawn(Transform::default()).id();
+        let figure = spawn_figure_on(app.world_mut(), root, order);
+        let roles: Vec<Entity> = figure.joints.clone();
+        let by_role = |app: &App, figure: &Figure| {
+            // Pelvis, spine, then each limb's joints by role (not by spawn order).
+            let mut out = vec![
+                app.world()
+                    .get::<IkSlider>(figure.pelvis)
+                    .unwrap()
+                    .position
+                    .to_bits(),
+            ];
+            for &end in figure.hands.iter().chain(&figure.feet) {
+                let mut at = Some(end);
+                while let Some(a) = at {
+                    if let Some(j) = app.world().get::<IkJoint>(a) {
+                        out.push(j.angle.to_bits());
+                    }
+                    at = app.world().get::<ChildOf>(a).map(ChildOf::parent);
+                }
+            }
+            out
+        };
+        let _ = roles;
+        let mut all = Vec::new();
+        for frame in 0..90 {
+            // The body made a body only after its limbs have been lone chains a while.
+            if frame == 5 {
+                app.world_mut().entity_mut(root).insert(IkBody::default());
+            }
+            // The feet planted from the first frame, the alike arms given targets at the 20th.
+            if frame == 0 {
+                set_target(&mut app, figure.feet[0], Vec2::new(-18.0, 4.0));
+                set_target(&mut app, figure.feet[1], Vec2::new(22.0, 0.0));
+            }
+            if frame == 20 {
+                set_target(&mut app, figure.hands[0], Vec2::new(-45.0, 80.0));
+                set_target(&mut app, figure.hands[1], Vec2::new(50.0, 120.0));
+            }
+            app.update();
+            all.push(by_role(&app, &figure));
+        }
+        all
+    };
+    let runs = [
+        ([0, 1, 2, 3], 0),
+        ([1, 0, 3, 2], 7),
+        ([3, 2, 1, 0], 3),
+        ([2, 0, 1, 3], 1),
+        ([1, 3, 0, 2], 12),
+    ];
+    let results: Vec<_> = runs
+        .iter()
+        .map(|&(order, junk)| frames(order, junk))
+        .collect();
+    if threads_asked().is_some() {
+        println!("bits {results:?}");
+        return;
+    }
+    for ((order, junk), r) in runs.iter().zip(&results) {
+        let differ = r.iter().zip(&results[0]).filter(|(a, b)| a != b).count();
+        assert_eq!(
+            differ, 0,
+            "spawn order {order:?} after {junk} unrelated: {differ} frames differ"
+        );
+    }
+    let in_one = in_a_process_with_threads(NAME, 1);
+    let in_four = in_a_process_with_threads(NAME, 4);
+    assert_eq!(in_one, format!("{results:?}"), "one thread");
+    assert_eq!(in_four, in_one, "four threads");
 }

@@ -43,6 +43,12 @@ fn refresh(
     solver: &mut IkBodySolver,
 ) -> bool {
     let shape = build::measure(root, members, reader, &solver.shape);
+    if !shape.same_shape(&solver.shape)
+        && let Some(from) = reordering(&solver.shape, &shape)
+    {
+        carry_over(solver, shape, &from);
+        return true;
+    }
     if !shape.same_shape(&solver.shape) {
         let old: Vec<Entity> = std::mem::take(&mut solver.shape.joints);
         solver
@@ -90,6 +96,49 @@ fn refresh(
         }
     }
     edited
+}
+
+/// Where `new` holds the joints and chains of `old` in another order (alike limbs told
+/// apart once their targets come, which the chains' order then follows): each new joint's
+/// index in `old`.
+fn reordering(old: &BodyShape, new: &BodyShape) -> Option<Vec<usize>> {
+    let same_sets = old.joints.len() == new.joints.len()
+        && old.chains.len() == new.chains.len()
+        && new.chains.iter().all(|c| old.chains.contains(c))
+        && (old.joints != new.joints || old.chains != new.chains);
+    if !same_sets || old.values.len() != old.joints.len() {
+        return None;
+    }
+    new.joints
+        .iter()
+        .map(|j| old.joints.iter().position(|o| o == j))
+        .collect()
+}
+
+/// The solver's pose carried over joint by joint into `shape`, the same joints in the order
+/// `from` gives (see [`reordering`]), from the run's best as a run that goes on starts: the
+/// same numbers as a body whose chains came in that order from the start, whatever order
+/// they were spawned in. A value a game wrote since the last write is taken, as ever.
+fn carry_over(solver: &mut IkBodySolver, shape: BodyShape, from: &[usize]) {
+    if solver.run.status().is_some() && solver.run.best().len() == solver.solved.len() {
+        solver.solved.copy_from_slice(solver.run.best());
+    }
+    let permuted = |v: &[f64]| -> Vec<f64> { from.iter().map(|&o| v[o]).collect() };
+    let mut solved = permuted(&solver.solved);
+    let mut shown = permuted(&solver.shown);
+    let mut written: Vec<f32> = from.iter().map(|&o| solver.written[o]).collect();
+    for (i, &now) in shape.values.iter().enumerate() {
+        if now as f32 != written[i] {
+            (solved[i], shown[i], written[i]) = (now, now, now as f32);
+        }
+        if shape.constraints {
+            solved[i] = shape.body.joints[i].limits.clamp(solved[i]);
+        }
+    }
+    (solver.solved, solver.shown, solver.written) = (solved, shown, written);
+    solver.shape = shape;
+    solver.goals.clear();
+    solver.goal_chain.clear();
 }
 
 /// Reads every chain's target (and aim) into the solver's goals, in the body's frame; a
