@@ -22,9 +22,16 @@
 //! tick's pose, from the straight rest pose; with the run's restarts, without them, and in
 //! order.
 //!
-//! `ARM_IK_BODY_SETS=N` sets the number of goal sets (default 1,000).
+//! Last, the plugin's rows ([`plugin`]): whole updates of 1, 10, 100 and 1,000 figures
+//! tracking against the same world without the IK.
+//!
+//! `ARM_IK_BODY_SETS=N` sets the number of goal sets (default 1,000);
+//! `ARM_IK_BODY_FIGURES=1,100` the plugin rows' figure counts (empty: none).
 
 use std::time::Instant;
+
+#[path = "body/plugin.rs"]
+mod plugin;
 
 use bevy_ik2d::solver::figure::{self, Figure};
 use bevy_ik2d::solver::{BodyGoal, BodyRun, BodySettings, GoalTarget, Point, SplitMix64};
@@ -278,6 +285,13 @@ fn main() {
     println!(
         "  met: goal sets with every goal within {THRESHOLD}; iters: iterations a set (in order: of every chain's run); µs: a set's solve (warm: a tick's)"
     );
+    let figures: Vec<usize> = std::env::var("ARM_IK_BODY_FIGURES")
+        .ok()
+        .map(|s| s.split(',').filter_map(|n| n.trim().parse().ok()).collect())
+        .unwrap_or_else(|| vec![1, 10, 100, 1000]);
+    if !figures.is_empty() {
+        plugin::rows(&figures);
+    }
 }
 
 fn target(goal: &BodyGoal) -> Point {

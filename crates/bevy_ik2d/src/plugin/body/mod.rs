@@ -252,6 +252,10 @@ pub struct IkBodySolver {
     /// Joints the body had before its last measure and has no longer: given back their
     /// rest at the next write.
     dropped: Vec<Entity>,
+    /// Whether a run started since its chains' statuses were last told, and in a frame,
+    /// whether a speed held the shown pose back (the statuses are then measured on it).
+    started: bool,
+    held: Option<bool>,
 }
 
 impl IkBodySolver {

@@ -437,54 +437,124 @@ pub(super) fn warn_ignored_settings(
 /// Each tick: every body measured, its goals read, and its run taken on (while paused, by
 /// the steps [`IkControl`] allows, which the lone chains then spend too).
 pub(super) fn solve_bodies(
-    mut commands: Commands,
+    commands: ParallelCommands,
     control: Res<IkControl>,
-    mut bodies: Query<(Entity, &IkBody, &IkBodyChains, Option<&mut IkBodySolver>)>,
+    mut bodies: Query<BodyItem>,
     reader: BodyReader,
     mut statuses: Query<&mut IkStatus>,
 ) {
-    for (root, body, members, solver) in &mut bodies {
-        let budget = budget(body, &control, control.steps);
-        take_on(
-            &mut commands,
-            (root, body, members, solver),
-            (&reader, budget),
-            &mut statuses,
-            |_, _| {},
-        );
+    let budget = |body: &IkBody| budget(body, &control, control.steps);
+    take_on_all(
+        &commands,
+        &mut bodies,
+        (&reader, &mut statuses),
+        budget,
+        None,
+    );
+    tell_all(&mut bodies, &mut statuses);
+}
+
+/// Each frame: the goals read as they stand now (a run taken on where they moved), the shown
+/// pose moved towards the solver's best under the speed limits in the frame's time, and
+/// every chain's status measured on the pose shown.
+pub(super) fn show_bodies(
+    commands: ParallelCommands,
+    (time, control): (Res<Time>, Res<IkControl>),
+    mut bodies: Query<BodyItem>,
+    reader: BodyReader,
+    mut statuses: Query<&mut IkStatus>,
+) {
+    let dt = time.delta_secs_f64();
+    let budget = |body: &IkBody| budget(body, &control, 0);
+    take_on_all(
+        &commands,
+        &mut bodies,
+        (&reader, &mut statuses),
+        budget,
+        Some(dt),
+    );
+    tell_all(&mut bodies, &mut statuses);
+}
+
+/// What the tick's and the frame's systems take of a body.
+type BodyItem = (
+    Entity,
+    &'static IkBody,
+    &'static IkBodyChains,
+    Option<&'static mut IkBodySolver>,
+);
+
+/// Every body taken on ([`take_on`]): those with a solver in parallel (a body's run is
+/// its own: nothing it reads or writes is another body's), then in place each new one,
+/// its solver inserted and its news told at once.
+fn take_on_all(
+    commands: &ParallelCommands,
+    bodies: &mut Query<BodyItem>,
+    (reader, statuses): (&BodyReader, &mut Query<&mut IkStatus>),
+    budget: impl Fn(&IkBody) -> u32 + Sync,
+    follow_for: Option<f64>,
+) {
+    bodies
+        .par_iter_mut()
+        .for_each(|(root, body, members, solver)| {
+            if let Some(mut solver) = solver {
+                commands.command_scope(|mut commands| {
+                    let on = (reader, budget(body), follow_for);
+                    take_on(&mut commands, (root, body, members), &mut solver, on);
+                });
+            }
+        });
+    for (root, body, members, solver) in bodies.iter_mut() {
+        if solver.is_some() {
+            continue;
+        }
+        let mut solver = IkBodySolver::default();
+        commands.command_scope(|mut commands| {
+            let on = (reader, budget(body), follow_for);
+            take_on(&mut commands, (root, body, members), &mut solver, on);
+            tell(&mut solver, statuses);
+            commands.entity(root).insert(solver);
+        });
     }
 }
 
-/// A body's item in the tick's and the frame's queries.
-type BodyItem<'a> = (
-    Entity,
-    &'a IkBody,
-    &'a IkBodyChains,
-    Option<Mut<'a, IkBodySolver>>,
-);
+/// Each body's news for its chains' statuses, one body after another: the runs it
+/// started, and in a frame every chain's status. (A new body's were told as its solver was
+/// made: [`take_on_all`].)
+fn tell_all(bodies: &mut Query<BodyItem>, statuses: &mut Query<&mut IkStatus>) {
+    for (_, _, _, solver) in bodies.iter_mut() {
+        if let Some(mut solver) = solver {
+            tell(solver.bypass_change_detection(), statuses);
+        }
+    }
+}
+
+/// The body's news since it was taken on, into its chains' statuses.
+fn tell(solver: &mut IkBodySolver, statuses: &mut Query<&mut IkStatus>) {
+    if std::mem::take(&mut solver.started) {
+        count_runs(solver, statuses);
+    }
+    if let Some(held) = solver.held.take() {
+        write_statuses(solver, held, statuses);
+    }
+}
 
 /// The part of a tick and a frame they share: the body measured, its goals read, its run
-/// taken on; then `then` (the frame's follow); a new solver inserted on the body.
+/// taken on; in a frame (`follow_for` its time), the shown pose followed. What its chains'
+/// statuses are to be told is kept on the solver ([`tell`]).
 fn take_on(
     commands: &mut Commands,
-    (root, body, members, solver): BodyItem,
-    (reader, budget): (&BodyReader, u32),
-    statuses: &mut Query<&mut IkStatus>,
-    then: impl FnOnce(&mut IkBodySolver, &mut Query<&mut IkStatus>),
+    (root, body, members): (Entity, &IkBody, &IkBodyChains),
+    solver: &mut IkBodySolver,
+    (reader, budget, follow_for): (&BodyReader, u32, Option<f64>),
 ) {
-    let mut fresh_solver = IkBodySolver::default();
-    let (solver, new) = match solver {
-        Some(s) => (s.into_inner(), false),
-        None => (&mut fresh_solver, true),
-    };
     let reshaped = refresh(commands, root, members.collection(), reader, solver);
     let moved = read_goals(root, reader, solver);
     if advance(solver, body, (reshaped, moved), budget) {
-        count_runs(solver, statuses);
+        solver.started = true;
     }
-    then(solver, statuses);
-    if new {
-        commands.entity(root).insert(std::mem::take(solver));
+    if let Some(dt) = follow_for {
+        solver.held = Some(follow(solver, dt));
     }
 }
 
@@ -494,32 +564,6 @@ fn count_runs(solver: &IkBodySolver, statuses: &mut Query<&mut IkStatus>) {
         if let Ok(mut status) = statuses.get_mut(solver.shape.chains[c]) {
             status.runs += 1;
         }
-    }
-}
-
-/// Each frame: the goals read as they stand now (a run taken on where they moved), the shown
-/// pose moved towards the solver's best under the speed limits in the frame's time, and
-/// every chain's status measured on the pose shown.
-pub(super) fn show_bodies(
-    mut commands: Commands,
-    (time, control): (Res<Time>, Res<IkControl>),
-    mut bodies: Query<(Entity, &IkBody, &IkBodyChains, Option<&mut IkBodySolver>)>,
-    reader: BodyReader,
-    mut statuses: Query<&mut IkStatus>,
-) {
-    let dt = time.delta_secs_f64();
-    for item in &mut bodies {
-        let budget = budget(item.1, &control, 0);
-        take_on(
-            &mut commands,
-            item,
-            (&reader, budget),
-            &mut statuses,
-            |solver, statuses| {
-                let held = follow(solver, dt);
-                write_statuses(solver, held, statuses);
-            },
-        );
     }
 }
 

@@ -1,0 +1,213 @@
+//! The body bench's plugin rows: whole `app.update()`s of 1 to 1,000 figures tracking, as a
+//! game runs them, against the floor: the same world without the IK, its joints turned a
+//! little each tick by a plain system.
+//!
+//! Each figure is the bench's 13 degrees of freedom (`solver::figure::figure`) spawned as
+//! games spawn one, elbows and knees straight on their one-way limits: its feet planted
+//! where they stand, its hands after goals going round circles of 15 at 15 units a second
+//! (one fixed tick of 1/64 s an update). After two seconds to settle, 200 updates each,
+//! the two worlds alternating in blocks of 50; medians.
+
+use std::time::Instant;
+
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_ik2d::prelude::*;
+
+/// The circle each hand's goal goes round: its centre in the figure's frame (left, right).
+const CENTRES: [Vec2; 2] = [Vec2::new(-25.0, 110.0), Vec2::new(25.0, 110.0)];
+const RADIUS: f32 = 15.0;
+/// Units a second along the circle.
+const SPEED: f32 = 15.0;
+
+/// A figure's hand chain and the circle its goal goes round.
+#[derive(Component, Clone, Copy)]
+struct Hand {
+    centre: Vec2,
+    phase: f32,
+}
+
+fn joint(min: f32, max: f32, stiffness: f32) -> IkJoint {
+    IkJoint::new()
+        .with_limits(min, max)
+        .with_preferred(0.0, stiffness)
+}
+
+/// One figure at `at`, as `solver::figure::figure` builds it: a pelvis 90 up sliding −60 to
+/// +5, two spine joints, two arms (shoulder ±2.6, elbow 0 to 2.6, wrist ±0.8) and two legs
+/// (hip ±1.4, knee −2.4 to 0), every limb straight.
+fn spawn_figure(world: &mut World, at: Vec2, phase: f32) {
+    let root = world
+        .spawn((
+            Transform::from_translation(at.extend(0.0)),
+            IkBody::default(),
+        ))
+        .id();
+    let pelvis = world
+        .spawn((
+            Transform::from_xyz(0.0, 90.0, 0.0),
+            IkSlider::new(Vec2::Y)
+                .with_limits(-60.0, 5.0)
+                .with_stiffness(2.0),
+            ChildOf(root),
+        ))
+        .id();
+    let lower = world
+        .spawn((Transform::default(), joint(-0.5, 0.5, 1.0), ChildOf(pelvis)))
+        .id();
+    let upper = world
+        .spawn((
+            Transform::from_xyz(0.0, 30.0, 0.0),
+            joint(-0.5, 0.5, 1.0),
+            ChildOf(lower),
+        ))
+        .id();
+    let settings = IkSettings {
+        threshold: 0.01,
+        ..IkSettings::default()
+    };
+    for (side, centre) in CENTRES.into_iter().enumerate() {
+        let shoulder = world
+            .spawn((
+                Transform::from_xyz(0.0, 30.0, 0.0)
+                    .with_rotation(Quat::from_rotation_z(std::f32::consts::PI)),
+                joint(-2.6, 2.6, 0.0),
+                ChildOf(upper),
+            ))
+            .id();
+        let elbow = world
+            .spawn((
+                Transform::from_xyz(0.0, 30.0, 0.0),
+                joint(0.0, 2.6, 0.0),
+                ChildOf(shoulder),
+            ))
+            .id();
+        let wrist = world
+            .spawn((
+                Transform::from_xyz(0.0, 28.0, 0.0),
+                joint(-0.8, 0.8, 0.0),
+                ChildOf(elbow),
+            ))
+            .id();
+        world.spawn((
+            Transform::from_xyz(0.0, 10.0, 0.0),
+            IkChain::to_point(at + centre).with_settings(settings),
+            IkPriority::level(1),
+            Hand {
+                centre: at + centre,
+                phase: phase + side as f32,
+            },
+            ChildOf(wrist),
+        ));
+    }
+    for x in [-12.0, 12.0] {
+        let hip = world
+            .spawn((
+                Transform::from_xyz(x, 0.0, 0.0)
+                    .with_rotation(Quat::from_rotation_z(std::f32::consts::PI)),
+                joint(-1.4, 1.4, 0.0),
+                ChildOf(pelvis),
+            ))
+            .id();
+        let knee = world
+            .spawn((
+                Transform::from_xyz(0.0, 45.0, 0.0),
+                joint(-2.4, 0.0, 0.0),
+                ChildOf(hip),
+            ))
+            .id();
+        world.spawn((
+            Transform::from_xyz(0.0, 45.0, 0.0),
+            IkChain::to_point(at + Vec2::new(x, 0.0)).with_settings(settings),
+            ChildOf(knee),
+        ));
+    }
+}
+
+/// The game's part of a tick: each hand's goal a step further round its circle.
+fn move_goals(time: Res<Time>, mut hands: Query<(&Hand, &mut IkChain)>) {
+    let t = time.elapsed_secs();
+    for (hand, mut chain) in &mut hands {
+        let a = hand.phase + SPEED / RADIUS * t;
+        chain.target = IkTarget::Point(hand.centre + RADIUS * Vec2::from_angle(a));
+    }
+}
+
+/// The floor's stand-in for the IK: every joint turned a little each tick.
+fn turn_joints(time: Res<Time>, mut joints: Query<&mut Transform, With<IkJoint>>) {
+    let a = 0.1 * (time.elapsed_secs()).sin();
+    for mut transform in &mut joints {
+        transform.rotation = Quat::from_rotation_z(a);
+    }
+}
+
+/// An app of `figures` figures, with the IK or (`ik` false) the floor's plain system.
+fn app(figures: usize, ik: bool) -> App {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, TransformPlugin));
+    if ik {
+        app.add_plugins(IkPlugin::default());
+    } else {
+        app.add_systems(FixedUpdate, turn_joints);
+    }
+    app.add_systems(FixedUpdate, move_goals.before(IkSystems::Prepare));
+    let step = app.world().resource::<Time<Fixed>>().timestep();
+    app.insert_resource(TimeUpdateStrategy::ManualDuration(step));
+    for i in 0..figures {
+        let at = Vec2::new(300.0 * (i % 40) as f32, 300.0 * (i / 40) as f32);
+        spawn_figure(app.world_mut(), at, 0.37 * i as f32);
+    }
+    app
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// `updates` timed updates, ms each.
+fn timed(app: &mut App, updates: usize) -> Vec<f64> {
+    (0..updates)
+        .map(|_| {
+            let start = Instant::now();
+            app.update();
+            start.elapsed().as_secs_f64() * 1e3
+        })
+        .collect()
+}
+
+/// The plugin rows, for each count of `figures`.
+pub fn rows(figures: &[usize]) {
+    println!(
+        "plugin: whole updates of figures tracking (hands 15 u/s, feet planted), one fixed tick an update; medians of 200"
+    );
+    println!(
+        "  {:>8} {:>10} {:>10} {:>11} {:>10} {:>12}",
+        "figures", "IK ms", "floor ms", "beyond ms", "µs a body", "on target"
+    );
+    for &n in figures {
+        let (mut with, mut floor) = (app(n, true), app(n, false));
+        // Two seconds to settle, then side by side: the two alternate in blocks of 50.
+        timed(&mut with, 128);
+        timed(&mut floor, 128);
+        let (mut ik, mut bare) = (Vec::new(), Vec::new());
+        for _ in 0..4 {
+            ik.extend(timed(&mut with, 50));
+            bare.extend(timed(&mut floor, 50));
+        }
+        let (ik, bare) = (median(ik), median(bare));
+        let mut statuses = with.world_mut().query::<&IkStatus>();
+        let chains = statuses.iter(with.world()).count();
+        let reached = statuses
+            .iter(with.world())
+            .filter(|s| s.state == IkState::Reached)
+            .count();
+        println!(
+            "  {n:>8} {ik:>10.3} {bare:>10.3} {:>11.3} {:>10.1} {:>7}/{:<5}",
+            ik - bare,
+            (ik - bare) * 1e3 / n as f64,
+            reached,
+            chains
+        );
+    }
+}
