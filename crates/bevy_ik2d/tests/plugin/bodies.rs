@@ -1205,3 +1205,52 @@ fn alike_limbs_without_targets_then_with_give_the_same_frames_in_any_spawn_order
     assert_eq!(in_one, format!("{results:?}"), "one thread");
     assert_eq!(in_four, in_one, "four threads");
 }
+
+#[test]
+fn a_tracking_body_takes_edits_to_its_limits_links_and_chains_at_once() {
+    let mut app = create_app();
+    let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
+    for &chain in figure.feet.iter().chain(&figure.hands[..1]) {
+        app.world_mut().entity_mut(chain).remove::<IkChain>();
+    }
+    let hand = figure.hands[1];
+    let wrist = figure.wrists[1];
+    let elbow = parent(&app, wrist);
+    let goal = |k: usize| Vec2::new(30.0 + 5.0 * (k as f32 * 0.05).cos(), 110.0);
+    let track = |app: &mut App, from: usize, ticks: usize| {
+        for k in from..from + ticks {
+            set_target(app, hand, goal(k));
+            app.update();
+        }
+    };
+    track(&mut app, 0, 60);
+    assert!(drawn_tip(&app, hand).distance(goal(59)) <= THRESHOLD + 1e-3);
+    // The elbow's limit narrowed mid-track: held at once, the hand tracking on.
+    let bent = angle(&app, elbow);
+    app.world_mut().get_mut::<IkJoint>(elbow).unwrap().max = bent - 0.3;
+    track(&mut app, 60, 60);
+    assert!(
+        angle(&app, elbow) <= bent - 0.3 + 1e-5,
+        "{} past {}",
+        angle(&app, elbow),
+        bent - 0.3
+    );
+    assert!(drawn_tip(&app, hand).distance(goal(119)) <= THRESHOLD + 1e-3);
+    // The forearm made longer by the game: the body measures its new rest.
+    app.world_mut()
+        .get_mut::<Transform>(wrist)
+        .unwrap()
+        .translation
+        .y = 34.0;
+    track(&mut app, 120, 60);
+    assert!(
+        drawn_tip(&app, hand).distance(goal(179)) <= THRESHOLD + 1e-3,
+        "the hand is drawn {} off with the longer forearm",
+        drawn_tip(&app, hand).distance(goal(179))
+    );
+    // The chain's effector moved up its frame: reached with the new offset.
+    app.world_mut().get_mut::<IkChain>(hand).unwrap().offset = Vec2::new(0.0, 6.0);
+    track(&mut app, 180, 60);
+    let d = drawn_tip(&app, hand).distance(goal(239));
+    assert!(d <= THRESHOLD + 1e-3, "the new effector is drawn {d} off");
+}

@@ -244,6 +244,9 @@ pub(super) struct BodyShape {
     /// The side each chain's pole chose (+1, −1; 0 for none), which it keeps while the pole
     /// is near the line from the limb's root to its target.
     pub(super) bend_signs: Vec<f64>,
+    /// What the measure read, to tell whether it could read otherwise now
+    /// ([`watch`](super::watch)).
+    pub(super) read: super::watch::Read,
 }
 
 /// Measures the body at `root` with the chains `members`; `previous` is the body as measured
@@ -251,7 +254,7 @@ pub(super) struct BodyShape {
 pub(super) fn measure(
     root: Entity,
     members: &[Entity],
-    reader: &BodyReader,
+    (reader, watch): (&BodyReader, &super::watch::Watch),
     previous: &BodyShape,
 ) -> BodyShape {
     // The body's frame, from the world: where twins' targets and poles are compared.
@@ -260,7 +263,7 @@ pub(super) fn measure(
         .filter(|f| f.is_finite() && f.matrix3.determinant() != 0.0)
         .map_or(Affine3A::IDENTITY, |f| f.inverse());
     let mut paths = chain_paths(root, members, reader);
-    order_chains(&mut paths, reader, &inverse);
+    let undecided = order_chains(&mut paths, reader, &inverse);
     let joints = joints_of(&paths);
     let mut tree = measure_joints(root, &joints, reader);
     let bend_signs = bend_sides(&paths, &joints, &mut tree, reader, &inverse, previous);
@@ -317,6 +320,12 @@ pub(super) fn measure(
         constraints,
         weights,
         bend_signs,
+        read: super::watch::Read::of(
+            members,
+            paths.iter().flat_map(|p| p.walked.iter().copied()),
+            watch,
+            undecided,
+        ),
     }
 }
 
@@ -326,6 +335,8 @@ struct ChainPath {
     chain: Entity,
     joints: Vec<Entity>,
     reached: bool,
+    /// Every entity of the walk, the chain's own first, joints or not.
+    walked: Vec<Entity>,
 }
 
 /// Where `e` is among `joints`.
@@ -342,12 +353,14 @@ fn chain_paths(root: Entity, members: &[Entity], reader: &BodyReader) -> Vec<Cha
         };
         let most = ik.max_joints.map_or(usize::MAX, |m| m.get() as usize);
         let mut joints = Vec::new();
+        let mut walked = Vec::new();
         let mut broken = true;
         for e in reader.up_from(chain) {
             if e == root {
                 broken = false;
                 break;
             }
+            walked.push(e);
             if reader.is_joint(e) && joints.len() < most {
                 joints.push(e);
             }
@@ -356,6 +369,7 @@ fn chain_paths(root: Entity, members: &[Entity], reader: &BodyReader) -> Vec<Cha
             chain,
             joints,
             reached: !broken,
+            walked,
         });
     }
     paths
@@ -365,7 +379,11 @@ fn chain_paths(root: Entity, members: &[Entity], reader: &BodyReader) -> Vec<Cha
 /// and rest geometry; between twins (two arms alike), their targets in the body's frame
 /// (`inverse` takes the world into it), so that a mirrored body orders its chains as the
 /// plain one does.
-fn order_chains(paths: &mut [ChainPath], reader: &BodyReader, inverse: &Affine3A) {
+///
+/// Returns whether twins stand in the order their spawning gave, undecided, because one of
+/// them has no target yet: the body is then measured again each time, so that their order
+/// is decided when their targets come, whatever order they were spawned in.
+fn order_chains(paths: &mut [ChainPath], reader: &BodyReader, inverse: &Affine3A) -> bool {
     let key = |path: &ChainPath| {
         let mut k: Vec<u64> = Vec::new();
         let mut tie = [0u64; 2];
@@ -396,6 +414,21 @@ fn order_chains(paths: &mut [ChainPath], reader: &BodyReader, inverse: &Affine3A
         k
     };
     paths.sort_by_cached_key(key);
+    // Twins: the same key but for the target's two entries.
+    let keys: Vec<Vec<u64>> = paths.iter().map(key).collect();
+    keys.windows(2).zip(paths.windows(2)).any(|(k, p)| {
+        let n = k[0].len().min(k[1].len()).saturating_sub(2);
+        k[0][..n] == k[1][..n]
+            && !(has_target(reader, p[0].chain) && has_target(reader, p[1].chain))
+    })
+}
+
+/// Whether `chain` has a target that can be read.
+fn has_target(reader: &BodyReader, chain: Entity) -> bool {
+    reader
+        .chains
+        .get(chain)
+        .is_ok_and(|(ik, ..)| reader.target(ik).is_some())
 }
 
 /// The body's joints, each once, root first along each chain in the chains' order.

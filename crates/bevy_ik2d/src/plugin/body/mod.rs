@@ -34,6 +34,7 @@ use crate::solver::{self, BodyGoal, BodyRun};
 
 pub(super) mod build;
 mod solve;
+mod watch;
 
 /// The root of a body: every [`IkChain`] below this entity is solved with the others, in one
 /// run over the joints they share.
@@ -256,6 +257,9 @@ pub struct IkBodySolver {
     /// whether a speed held the shown pose back (the statuses are then measured on it).
     started: bool,
     held: Option<bool>,
+    /// When the body was last measured (or found unchanged), and last wrote its joints.
+    checked: bevy::ecs::change_detection::Tick,
+    wrote: bevy::ecs::change_detection::Tick,
 }
 
 impl IkBodySolver {

@@ -1,10 +1,13 @@
 //! A body's run each tick and each frame, the shown pose following it, and the joints and
 //! statuses written from the pose shown.
 
+use bevy::ecs::change_detection::Tick;
+use bevy::ecs::system::SystemChangeTick;
 use bevy::math::Affine3A;
 use bevy::prelude::*;
 
 use super::build::{self, BodyReader, BodyShape};
+use super::watch::Watch;
 use super::{IkBody, IkBodyChains, IkBodyRest, IkBodySolver, IkSlider};
 use crate::plugin::components::{
     IkChain, IkGoal, IkInvalid, IkJoint, IkRunEnded, IkState, IkStatus, IkTarget,
@@ -15,7 +18,7 @@ use crate::plugin::resources::IkControl;
 use crate::plugin::settings::IkSettings;
 use crate::plugin::solve::read::set_invalid;
 use crate::plugin::solve::space::{SolveSpace, aim_direction, checked_target};
-use crate::plugin::state::{IkJointRest, IkJointShown};
+use crate::plugin::state::{IkJointRest, IkJointShown, later};
 use crate::solver::{self, EndReason, GoalTarget, Point, RunStatus};
 
 impl BodyShape {
@@ -37,12 +40,19 @@ impl BodyShape {
 /// write. Returns whether the solver must start a new run.
 fn refresh(
     commands: &mut Commands,
-    root: Entity,
-    members: &[Entity],
-    reader: &BodyReader,
+    (root, members): (Entity, &[Entity]),
+    (reader, watch, now): Sight,
     solver: &mut IkBodySolver,
 ) -> bool {
-    let shape = build::measure(root, members, reader, &solver.shape);
+    // Unchanged since it was last measured or wrote its joints (the body's own writes are
+    // not changes): nothing to measure, no edit to take.
+    let since = later(solver.checked, solver.wrote, now);
+    let measured = !solver.shape.chains.is_empty() || !solver.shape.joints.is_empty();
+    solver.checked = now;
+    if measured && solver.shape.read.holds(members, watch, (since, now)) {
+        return false;
+    }
+    let shape = build::measure(root, members, (reader, watch), &solver.shape);
     if !shape.same_shape(&solver.shape)
         && let Some(from) = reordering(&solver.shape, &shape)
     {
@@ -437,20 +447,15 @@ pub(super) fn warn_ignored_settings(
 /// Each tick: every body measured, its goals read, and its run taken on (while paused, by
 /// the steps [`IkControl`] allows, which the lone chains then spend too).
 pub(super) fn solve_bodies(
-    commands: ParallelCommands,
+    (commands, ticks): (ParallelCommands, SystemChangeTick),
     control: Res<IkControl>,
     mut bodies: Query<BodyItem>,
-    reader: BodyReader,
+    (reader, watch): (BodyReader, Watch),
     mut statuses: Query<&mut IkStatus>,
 ) {
     let budget = |body: &IkBody| budget(body, &control, control.steps);
-    take_on_all(
-        &commands,
-        &mut bodies,
-        (&reader, &mut statuses),
-        budget,
-        None,
-    );
+    let sight = (&reader, &watch, ticks.this_run());
+    take_on_all(&commands, &mut bodies, (sight, &mut statuses), budget, None);
     tell_all(&mut bodies, &mut statuses);
 }
 
@@ -458,23 +463,28 @@ pub(super) fn solve_bodies(
 /// pose moved towards the solver's best under the speed limits in the frame's time, and
 /// every chain's status measured on the pose shown.
 pub(super) fn show_bodies(
-    commands: ParallelCommands,
+    (commands, ticks): (ParallelCommands, SystemChangeTick),
     (time, control): (Res<Time>, Res<IkControl>),
     mut bodies: Query<BodyItem>,
-    reader: BodyReader,
+    (reader, watch): (BodyReader, Watch),
     mut statuses: Query<&mut IkStatus>,
 ) {
     let dt = time.delta_secs_f64();
     let budget = |body: &IkBody| budget(body, &control, 0);
+    let sight = (&reader, &watch, ticks.this_run());
     take_on_all(
         &commands,
         &mut bodies,
-        (&reader, &mut statuses),
+        (sight, &mut statuses),
         budget,
         Some(dt),
     );
     tell_all(&mut bodies, &mut statuses);
 }
+
+/// How a body is seen: the hierarchy, the change ticks of what its measure reads, and the
+/// tick now.
+type Sight<'a, 'w, 's> = (&'a BodyReader<'w, 's>, &'a Watch<'w, 's>, Tick);
 
 /// What the tick's and the frame's systems take of a body.
 type BodyItem = (
@@ -490,7 +500,7 @@ type BodyItem = (
 fn take_on_all(
     commands: &ParallelCommands,
     bodies: &mut Query<BodyItem>,
-    (reader, statuses): (&BodyReader, &mut Query<&mut IkStatus>),
+    (sight, statuses): (Sight, &mut Query<&mut IkStatus>),
     budget: impl Fn(&IkBody) -> u32 + Sync,
     follow_for: Option<f64>,
 ) {
@@ -499,7 +509,7 @@ fn take_on_all(
         .for_each(|(root, body, members, solver)| {
             if let Some(mut solver) = solver {
                 commands.command_scope(|mut commands| {
-                    let on = (reader, budget(body), follow_for);
+                    let on = (sight, budget(body), follow_for);
                     take_on(&mut commands, (root, body, members), &mut solver, on);
                 });
             }
@@ -510,7 +520,7 @@ fn take_on_all(
         }
         let mut solver = IkBodySolver::default();
         commands.command_scope(|mut commands| {
-            let on = (reader, budget(body), follow_for);
+            let on = (sight, budget(body), follow_for);
             take_on(&mut commands, (root, body, members), &mut solver, on);
             tell(&mut solver, statuses);
             commands.entity(root).insert(solver);
@@ -546,10 +556,10 @@ fn take_on(
     commands: &mut Commands,
     (root, body, members): (Entity, &IkBody, &IkBodyChains),
     solver: &mut IkBodySolver,
-    (reader, budget, follow_for): (&BodyReader, u32, Option<f64>),
+    (sight, budget, follow_for): (Sight, u32, Option<f64>),
 ) {
-    let reshaped = refresh(commands, root, members.collection(), reader, solver);
-    let moved = read_goals(root, reader, solver);
+    let reshaped = refresh(commands, (root, members.collection()), sight, solver);
+    let moved = read_goals(root, sight.0, solver);
     if advance(solver, body, (reshaped, moved), budget) {
         solver.started = true;
     }
@@ -679,12 +689,14 @@ type Written = (
 /// The shown values written to the joints: `IkJoint::angle` / `IkSlider::position` and each
 /// joint's `Transform` over its rest; joints the body let go of given back their rest.
 pub(super) fn write_bodies(
-    mut commands: Commands,
+    (mut commands, ticks): (Commands, SystemChangeTick),
     mut bodies: Query<&mut IkBodySolver>,
     mut joints: Query<Written>,
 ) {
     for mut solver in &mut bodies {
         let solver = &mut *solver;
+        // What this writes is the body's own: no edit for its next measure.
+        solver.wrote = ticks.this_run();
         for joint in solver.dropped.drain(..) {
             if let Ok((mut transform, _, _, Some(rest))) = joints.get_mut(joint) {
                 transform.rotation = rest.rotation;
