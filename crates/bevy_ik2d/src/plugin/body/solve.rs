@@ -10,16 +10,16 @@ use super::build::{self, BodyReader, BodyShape};
 use super::watch::Watch;
 use super::{IkBody, IkBodyChains, IkBodyRest, IkBodySolver, IkSlider};
 use crate::plugin::components::{
-    IkChain, IkGoal, IkInvalid, IkJoint, IkRunEnded, IkState, IkStatus, IkTarget,
+    IkChain, IkInvalid, IkJoint, IkRunEnded, IkState, IkStatus, IkTarget,
 };
 use crate::plugin::display::{blended, z_angle};
 use crate::plugin::goals::IkAim;
 use crate::plugin::resources::IkControl;
 use crate::plugin::settings::IkSettings;
-use crate::plugin::solve::read::set_invalid;
+use crate::plugin::solve::read::{run_state, set_invalid};
 use crate::plugin::solve::space::{SolveSpace, aim_direction, checked_target};
 use crate::plugin::state::{IkJointRest, IkJointShown, later};
-use crate::solver::{self, EndReason, GoalTarget, Point, RunStatus};
+use crate::solver::{self, GoalTarget, Point, RunStatus};
 
 impl BodyShape {
     /// Whether `other` is the same body: joints, chains, tree and goals (not the values).
@@ -658,22 +658,7 @@ fn write_statuses(solver: &IkBodySolver, held: bool, statuses: &mut Query<&mut I
             .held_by
             .and_then(|h| solver.goal_chain.get(h))
             .map(|&hc| solver.shape.chains[hc]);
-        next.state = match run_status {
-            _ if held => IkState::Moving,
-            Some(RunStatus::Moving) | None => IkState::Moving,
-            _ if met => IkState::Reached,
-            Some(end) => IkState::BestEffort {
-                reason: match end {
-                    RunStatus::BestEffort(reason) => reason,
-                    _ => EndReason::Stalled,
-                },
-                given_up: if distance <= goal.threshold {
-                    IkGoal::Angle
-                } else {
-                    IkGoal::Position
-                },
-            },
-        };
+        next.state = run_state(run_status, held, met, distance <= goal.threshold);
         status.set_if_neq(next);
     }
 }

@@ -21,7 +21,7 @@ use crate::plugin::state::{
     Hierarchy, IkChainSolver, IkJointRest, IkWritten, MeasuredChains, ShownRotations,
     changed_since, later, watched_affine,
 };
-use crate::solver::{self, Point, RunStatus, Solve};
+use crate::solver::{self, EndReason, Point, RunStatus, Solve};
 
 /// The joints edited since the plugin last wrote them, for the prepare stage.
 #[derive(SystemParam)]
@@ -479,6 +479,34 @@ pub(in crate::plugin) fn set_invalid(status: &mut IkStatus, chain: Entity, cause
     status.state = IkState::Invalid(cause);
 }
 
+/// A chain's state from its run (lone or a body's): moving while the run goes on (or has
+/// none yet) or the pose shown is `behind` it; reached where its goals are `met`; else best
+/// effort, for the run's reason, having given up the angle where the position was met
+/// (`position_met`), else the position.
+pub(in crate::plugin) fn run_state(
+    run: Option<RunStatus>,
+    behind: bool,
+    met: bool,
+    position_met: bool,
+) -> IkState {
+    let given_up = if position_met {
+        IkGoal::Angle
+    } else {
+        IkGoal::Position
+    };
+    match run {
+        _ if behind => IkState::Moving,
+        None | Some(RunStatus::Moving) => IkState::Moving,
+        _ if met => IkState::Reached,
+        Some(RunStatus::BestEffort(reason)) => IkState::BestEffort { reason, given_up },
+        // Ended reached, but the pose shown does not meet the goals (a body's lower goal).
+        Some(RunStatus::Reached) => IkState::BestEffort {
+            reason: EndReason::Stalled,
+            given_up,
+        },
+    }
+}
+
 /// `status` of `chain` from its run, which stands at `run_status`, and its shown pose. A
 /// run whose shown pose has not caught up with the solver's (`caught_up` false: the speed
 /// limit holds it back) is still moving.
@@ -492,21 +520,10 @@ pub(in crate::plugin) fn write_status(
     // The chain's threshold, world units.
     let threshold = solver.settings.threshold;
     let run = &solver.run;
-    status.state = match run_status {
-        _ if !caught_up => IkState::Moving,
-        RunStatus::Moving => IkState::Moving,
-        RunStatus::Reached => IkState::Reached,
-        // The position first: its best pose short of the threshold gave up the position;
-        // else, with an aim, the angle.
-        RunStatus::BestEffort(reason) => IkState::BestEffort {
-            reason,
-            given_up: if solver.scale * run.best_distance() <= threshold && solver.aim.is_some() {
-                IkGoal::Angle
-            } else {
-                IkGoal::Position
-            },
-        },
-    };
+    // The position first: a best pose within the threshold gave up, with an aim, the angle.
+    let position_met = solver.scale * run.best_distance() <= threshold && solver.aim.is_some();
+    let met = run_status == RunStatus::Reached;
+    status.state = run_state(Some(run_status), !caught_up, met, position_met);
     status.speed_limited = speed_limited;
     status.iterations = run.iterations();
     status.restarts = run.restarts();
