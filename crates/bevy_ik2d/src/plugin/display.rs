@@ -31,6 +31,18 @@ pub(super) fn blended(base: f32, ik: f64, weight: f32) -> f64 {
     }
 }
 
+/// The angle from rest of the pose someone else (an `AnimationPlayer`, game code) gave a
+/// joint, which the IK is blended over: `kept` (the base blended over last) while the
+/// joint's `rotation` is still the one the plugin `written` last, else what `rotation`
+/// turns from `rest`. One rule for a chain's joints and a body's.
+pub(super) fn animated_base(rotation: Quat, written: Option<Quat>, kept: f32, rest: Quat) -> f32 {
+    if written == Some(rotation) {
+        kept
+    } else {
+        z_angle(rotation * rest.inverse())
+    }
+}
+
 /// What a joint's display reads and writes.
 type Shown<'a> = (
     &'a IkJointOf,
@@ -142,11 +154,12 @@ fn show_joint(
     let Some(&now) = solver.shown.get(i) else {
         return;
     };
-    let base = if transform.rotation == kept.written {
-        kept.base
-    } else {
-        z_angle(transform.rotation * rest.rotation.inverse())
-    };
+    let base = animated_base(
+        transform.rotation,
+        Some(kept.written),
+        kept.base,
+        rest.rotation,
+    );
     let ik = now - rest.offset;
     let shown = blended(base, ik, solver.weight);
     let rotation = Quat::from_rotation_z(shown as f32) * rest.rotation;

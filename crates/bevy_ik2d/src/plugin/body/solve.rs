@@ -12,7 +12,7 @@ use super::{IkBody, IkBodyChains, IkBodyRest, IkBodySolver, IkSlider};
 use crate::plugin::components::{
     IkChain, IkInvalid, IkJoint, IkRunEnded, IkState, IkStatus, IkTarget,
 };
-use crate::plugin::display::{blended, z_angle};
+use crate::plugin::display::{animated_base, blended};
 use crate::plugin::goals::IkAim;
 use crate::plugin::resources::IkControl;
 use crate::plugin::settings::IkSettings;
@@ -698,8 +698,13 @@ pub(super) fn write_bodies(
             let weight = solver.shape.weights.get(i).copied().unwrap_or(1.0);
             // The animated pose: the rotation found, where it is not the one written last.
             let base = match rest.as_deref() {
-                Some(r) if r.written.is_some_and(|(w, _)| w == transform.rotation) => r.base,
-                _ => z_angle(transform.rotation * rest_pose.0.inverse()),
+                Some(r) => animated_base(
+                    transform.rotation,
+                    r.written.map(|(w, _)| w),
+                    r.base,
+                    rest_pose.0,
+                ),
+                None => animated_base(transform.rotation, None, 0.0, rest_pose.0),
             };
             let (rotation, translation) = match slider {
                 None if weight < 1.0 => {
