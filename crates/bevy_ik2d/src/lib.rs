@@ -21,9 +21,10 @@ pub mod plugin;
 pub mod prelude {
     pub use crate::plugin::{
         IkAim, IkAimDirection, IkBend, IkBody, IkBodyChains, IkBodySolver, IkChain, IkChainJoints,
-        IkChainOf, IkChainSolver, IkControl, IkDisplay, IkGoal, IkInvalid, IkJoint, IkJointOf,
-        IkLanes, IkPlugin, IkPosture, IkPriority, IkRunEnded, IkSettings, IkSlider, IkSoftReach,
-        IkSpeedLimit, IkState, IkStatus, IkSystems, IkTarget, IkWeight,
+        IkChainOf, IkChainSolver, IkControl, IkDisplay, IkGoal, IkGround, IkGroundContact,
+        IkGroundHit, IkGroundProbe, IkInvalid, IkJoint, IkJointOf, IkLanes, IkLeg, IkPlugin,
+        IkPosture, IkPriority, IkRunEnded, IkSettings, IkSlider, IkSoftReach, IkSpeedLimit,
+        IkState, IkStatus, IkStep, IkSystems, IkTarget, IkWalkSystems, IkWeight,
     };
     #[cfg(feature = "gizmos")]
     pub use crate::plugin::{IkGizmos, IkGizmosPlugin};

@@ -81,6 +81,7 @@ mod settings;
 mod sleep;
 mod solve;
 mod state;
+mod walk;
 
 pub use body::{IkBody, IkBodyChains, IkBodySolver, IkChainOf, IkPriority, IkSlider};
 pub use components::{
@@ -94,6 +95,9 @@ pub use resources::{IkControl, IkDisplay, IkLanes};
 pub use sets::IkSystems;
 pub use settings::IkSettings;
 pub use state::{IkChainSolver, SolverView};
+pub use walk::{
+    IkGround, IkGroundContact, IkGroundHit, IkGroundProbe, IkLeg, IkStep, IkWalkSystems,
+};
 
 /// Solves every [`IkChain`] in the world each tick of `schedule`.
 pub struct IkPlugin {
@@ -159,5 +163,6 @@ impl Plugin for IkPlugin {
         frame::plugin(app);
         display::plugin(app);
         body::plugin(app, self.schedule);
+        walk::plugin(app, self.schedule);
     }
 }

@@ -17,12 +17,12 @@ use super::sleep::phase::{Due, Phase};
 use crate::solver::{self, ChainRun, Point, Solve};
 
 /// The solver's state for one chain, on the chain's entity (inserted by the plugin): a
-/// read-only view for game code and tools, beside [`IkStatus`](super::components::IkStatus).
+/// read-only view for game code and tools, beside [`IkStatus`].
 ///
 /// The chain is solved in the frame of its root joint's parent (the world if the root joint
 /// has none), so that a moving body carries its chains with it: targets are taken into that
 /// frame each tick, and again in a frame when they moved since. Angles here are the solver's: the rest offset of each joint (its
-/// direction at rest relative to its parent link) plus the [`IkJoint::angle`](super::components::IkJoint).
+/// direction at rest relative to its parent link) plus the [`IkJoint::angle`].
 ///
 /// Reflected as an opaque value: the world inspector shows it, nothing edits it.
 #[derive(Component, Debug, Clone, Reflect)]
@@ -149,7 +149,7 @@ impl IkChainSolver {
 
     /// The current run's distance to its target in the solver's pose, as its latest
     /// iterations (the tick's or the frame's) left it, in the chain's frame
-    /// ([`IkStatus::distance`](super::components::IkStatus) has the shown pose's, in world units).
+    /// ([`IkStatus::distance`] has the shown pose's, in world units).
     pub fn distance(&self) -> f32 {
         self.run.distance() as f32
     }

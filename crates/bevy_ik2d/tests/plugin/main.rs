@@ -19,3 +19,4 @@ mod harness;
 mod lanes;
 mod motion;
 mod sleep;
+mod walk;

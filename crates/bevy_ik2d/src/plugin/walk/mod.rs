@@ -1,0 +1,57 @@
+//! Creatures that walk on any ground: [`IkLeg`]s that find the ground under them and step by
+//! themselves, in gait groups ([`legs`]), over ground from any source ([`ground`]). Each
+//! tick, before the IK's own stages, in [`IkWalkSystems`] order: the legs' probes planned,
+//! the ground found along them, the legs' steps taken.
+
+pub(super) mod ground;
+pub(super) mod legs;
+
+use bevy::ecs::intern::Interned;
+use bevy::ecs::schedule::ScheduleLabel;
+use bevy::prelude::*;
+
+pub use ground::{IkGround, IkGroundContact, IkGroundHit, IkGroundProbe};
+pub use legs::{IkLeg, IkStep};
+
+use crate::plugin::sets::IkSystems;
+
+/// The walking stages of a tick, chained before [`IkSystems::Prepare`] in the plugin's
+/// schedule.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum IkWalkSystems {
+    /// Each leg's probe placed: the ray along which the ground is looked for this tick
+    /// ([`IkGroundProbe`]).
+    Plan,
+    /// The ground found along each probe ([`IkGroundHit`]): the plugin's [`IkGround`]s,
+    /// and a game's own ground (a physics engine's ray cast) in a system of its own here.
+    Probe,
+    /// Each leg's step taken on or started, its chain's target set ([`IkStep`]).
+    Step,
+}
+
+/// The walking stages in `schedule`.
+pub(super) fn plugin(app: &mut App, schedule: Interned<dyn ScheduleLabel>) {
+    app.register_type::<IkGround>()
+        .register_type::<IkGroundProbe>()
+        .register_type::<IkGroundHit>()
+        .register_type::<IkLeg>()
+        .register_type::<IkStep>()
+        .configure_sets(
+            schedule,
+            (
+                IkWalkSystems::Plan,
+                IkWalkSystems::Probe,
+                IkWalkSystems::Step,
+            )
+                .chain()
+                .before(IkSystems::Prepare),
+        )
+        .add_systems(
+            schedule,
+            (
+                legs::plan_probes.in_set(IkWalkSystems::Plan),
+                ground::probe_polylines.in_set(IkWalkSystems::Probe),
+                legs::step_legs.in_set(IkWalkSystems::Step),
+            ),
+        );
+}

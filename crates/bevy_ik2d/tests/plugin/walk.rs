@@ -1,0 +1,278 @@
+//! Legs that step by themselves over a polyline ground, as a game uses them through the
+//! prelude: a two-legged body the game carries along at a steady speed, then stops; every
+//! drawn frame measured from the `GlobalTransform`s Bevy propagated, at 30, 60 and 144
+//! frames a second over the 64 Hz tick.
+
+use std::f32::consts::PI;
+
+use crate::harness::{app_drawing, drawn_tip};
+use bevy::prelude::*;
+use bevy_ik2d::prelude::*;
+
+/// The hills: 6 high, 50 across, sampled every 10 units.
+fn ground_y(x: f32) -> f32 {
+    6.0 * (x / 50.0).sin()
+}
+
+/// The ground's polyline, as an [`IkGround`] samples it.
+fn ground_points() -> Vec<Vec2> {
+    (-40..=200)
+        .map(|k| {
+            let x = k as f32 * 10.0;
+            Vec2::new(x, ground_y(x))
+        })
+        .collect()
+}
+
+/// The polyline's height at `x` (between its points, a straight line).
+fn line_y(x: f32) -> f32 {
+    let k = (x / 10.0).floor();
+    let (x0, x1) = (k * 10.0, k * 10.0 + 10.0);
+    let t = (x - x0) / 10.0;
+    ground_y(x0) * (1.0 - t) + ground_y(x1) * t
+}
+
+/// How the creature's root is carried: this fast until `stop` seconds.
+#[derive(Resource, Clone, Copy)]
+struct Carry {
+    root: Entity,
+    speed: f32,
+    stop: f32,
+}
+
+fn carry(time: Res<Time>, carry: Res<Carry>, mut transforms: Query<&mut Transform>) {
+    if time.elapsed_secs() < carry.stop
+        && let Ok(mut transform) = transforms.get_mut(carry.root)
+    {
+        transform.translation.x += carry.speed * time.delta_secs();
+    }
+}
+
+/// A body 80 above the ground with two legs (hip ±1.4, knee −2.4 to 0; 45 and 45) spawned
+/// straight, alternating gait groups; its feet's chains. With `foot`, each leg ends in an
+/// ankle (±1) at the shin's end and a foot that long pointing forward (+x), kept flat.
+fn spawn_walker(world: &mut World, x: f32, foot: Option<f32>) -> (Entity, [Entity; 2]) {
+    let root = world
+        .spawn((Transform::from_xyz(x, 80.0, 0.0), IkBody::default()))
+        .id();
+    let mut feet = [Entity::PLACEHOLDER; 2];
+    for (k, side) in [-12.0f32, 12.0].into_iter().enumerate() {
+        let hip = world
+            .spawn((
+                Transform::from_xyz(side, 0.0, 0.0).with_rotation(Quat::from_rotation_z(PI)),
+                IkJoint::new().with_limits(-1.4, 1.4),
+                ChildOf(root),
+            ))
+            .id();
+        let knee = world
+            .spawn((
+                Transform::from_xyz(0.0, 45.0, 0.0),
+                IkJoint::new().with_limits(-2.4, 0.0),
+                ChildOf(hip),
+            ))
+            .id();
+        let (end, at, flat) = match foot {
+            None => (knee, Vec3::new(0.0, 45.0, 0.0), None),
+            Some(length) => {
+                let ankle = world
+                    .spawn((
+                        Transform::from_xyz(0.0, 45.0, 0.0)
+                            .with_rotation(Quat::from_rotation_z(PI / 2.0)),
+                        IkJoint::new().with_limits(-1.0, 1.0),
+                        ChildOf(knee),
+                    ))
+                    .id();
+                (ankle, Vec3::new(0.0, length, 0.0), Some(0.0))
+            }
+        };
+        feet[k] = world
+            .spawn((
+                Transform::from_translation(at),
+                IkChain::new(IkTarget::None).with_settings(IkSettings {
+                    threshold: 0.005,
+                    ..IkSettings::default()
+                }),
+                IkSpeedLimit(f32::INFINITY),
+                IkLeg {
+                    rest: Vec2::new(side, -80.0),
+                    stride: 30.0,
+                    step_height: 10.0,
+                    step_time: 0.25,
+                    group: k as u8,
+                    flat,
+                    ..IkLeg::default()
+                },
+                ChildOf(end),
+            ))
+            .id();
+    }
+    (root, feet)
+}
+
+fn step_of(app: &App, foot: Entity) -> IkStep {
+    *app.world().get::<IkStep>(foot).unwrap()
+}
+
+#[test]
+fn planted_feet_hold_still_on_the_ground_and_the_gait_alternates_at_30_60_and_144_fps() {
+    for fps in [30.0, 60.0, 144.0] {
+        let mut app = app_drawing(fps, ());
+        app.world_mut().spawn(IkGround::new(ground_points()));
+        let (root, feet) = spawn_walker(app.world_mut(), 0.0, None);
+        app.insert_resource(Carry {
+            root,
+            speed: 60.0,
+            stop: 3.0,
+        });
+        app.add_systems(FixedUpdate, carry.before(IkWalkSystems::Plan));
+        let frames = (4.0 * fps) as usize;
+        let (mut slide, mut below, mut off_ground, mut both_up, mut steps) =
+            (0.0f32, 0.0f32, 0.0f32, 0, 0);
+        let mut last: [Option<IkStep>; 2] = [None, None];
+        let mut last_step_at = 0.0f32;
+        for frame in 0..frames {
+            app.update();
+            let t = (frame + 1) as f32 / fps as f32;
+            let now = feet.map(|f| step_of(&app, f));
+            if now.iter().all(IkStep::in_the_air) {
+                both_up += 1;
+            }
+            // Half a second to stand on the ground from spawning straight.
+            for (k, &foot) in feet.iter().enumerate() {
+                let tip = drawn_tip(&app, foot);
+                if t > 0.5 {
+                    below = below.max(line_y(tip.x) - tip.y);
+                }
+                if let IkStep::Planted { at, .. } = now[k] {
+                    slide = slide.max(tip.distance(at));
+                    if !matches!(last[k], Some(IkStep::Planted { .. })) {
+                        steps += 1;
+                        off_ground = off_ground.max((at.y - line_y(at.x)).abs());
+                    }
+                }
+                if now[k].in_the_air() {
+                    last_step_at = t;
+                }
+            }
+            last = now.map(Some);
+        }
+        assert_eq!(both_up, 0, "{fps} fps: both feet in the air together");
+        assert!(steps >= 8, "{fps} fps: only {steps} steps in 180 units");
+        assert!(
+            slide <= 0.01,
+            "{fps} fps: a planted foot is drawn {slide} from its plant"
+        );
+        assert!(
+            below <= 0.01,
+            "{fps} fps: a foot is drawn {below} below the ground"
+        );
+        assert!(
+            off_ground <= 0.01,
+            "{fps} fps: a foot landed {off_ground} off the ground"
+        );
+        assert!(
+            last_step_at <= 3.5,
+            "{fps} fps: still stepping {last_step_at} s in, half a second after the root stopped"
+        );
+        for &foot in &feet {
+            assert!(matches!(step_of(&app, foot), IkStep::Planted { .. }));
+        }
+    }
+}
+
+#[test]
+fn a_planted_foot_lies_along_the_ground_within_a_degree() {
+    for fps in [30.0, 60.0, 144.0] {
+        let mut app = app_drawing(fps, ());
+        app.world_mut().spawn(IkGround::new(ground_points()));
+        let (root, feet) = spawn_walker(app.world_mut(), 0.0, Some(12.0));
+        app.insert_resource(Carry {
+            root,
+            speed: 40.0,
+            stop: 3.0,
+        });
+        app.add_systems(FixedUpdate, carry.before(IkWalkSystems::Plan));
+        let (mut worst, mut planted) = (0.0f32, 0);
+        for frame in 0..(4.0 * fps) as usize {
+            app.update();
+            if ((frame + 1) as f32) < fps as f32 {
+                continue;
+            }
+            for &foot in &feet {
+                let IkStep::Planted { normal, .. } = step_of(&app, foot) else {
+                    continue;
+                };
+                // The drawn foot: from the ankle to the chain's end.
+                let ankle = app.world().get::<ChildOf>(foot).unwrap().parent();
+                let from = app
+                    .world()
+                    .get::<GlobalTransform>(ankle)
+                    .unwrap()
+                    .translation()
+                    .truncate();
+                let along = drawn_tip(&app, foot) - from;
+                let surface = Vec2::new(normal.y, -normal.x);
+                let off = along.angle_to(surface).abs().to_degrees();
+                worst = worst.max(off);
+                planted += 1;
+            }
+        }
+        assert!(planted > 0, "{fps} fps: no foot planted");
+        assert!(
+            worst <= 1.0,
+            "{fps} fps: a planted foot is {worst}° off the ground's surface"
+        );
+    }
+}
+
+/// A game's own ground, flat at y = 0, as a physics engine's ray cast would give it.
+fn flat_ground(mut legs: Query<(&IkGroundProbe, &mut IkGroundHit)>) {
+    for (probe, mut hit) in &mut legs {
+        let (from, to) = (probe.from, probe.to);
+        let contact = (from.y >= 0.0 && to.y <= 0.0 && from.y != to.y).then(|| {
+            let t = from.y / (from.y - to.y);
+            IkGroundContact {
+                point: from.lerp(to, t),
+                normal: Vec2::Y,
+            }
+        });
+        hit.0 = contact;
+    }
+}
+
+#[test]
+fn a_games_own_ground_fills_the_probes_and_the_legs_walk_on_it() {
+    let mut app = app_drawing(60.0, ());
+    let (root, feet) = spawn_walker(app.world_mut(), 0.0, None);
+    app.insert_resource(Carry {
+        root,
+        speed: 60.0,
+        stop: 2.0,
+    });
+    app.add_systems(FixedUpdate, carry.before(IkWalkSystems::Plan));
+    app.add_systems(FixedUpdate, flat_ground.in_set(IkWalkSystems::Probe));
+    let (mut planted_at, mut slide) = ([None, None], 0.0f32);
+    let mut plants = 0;
+    for _ in 0..180 {
+        app.update();
+        for (k, &foot) in feet.iter().enumerate() {
+            match step_of(&app, foot) {
+                IkStep::Planted { at, normal } => {
+                    assert_eq!(normal, Vec2::Y);
+                    assert!(at.y.abs() < 1e-4, "planted at {at}, off the ground");
+                    if planted_at[k] != Some(at) {
+                        plants += 1;
+                        planted_at[k] = Some(at);
+                    }
+                    slide = slide.max(drawn_tip(&app, foot).distance(at));
+                }
+                _ => planted_at[k] = None,
+            }
+        }
+    }
+    assert!(plants >= 6, "{plants} plants in 120 units");
+    assert!(
+        slide <= 0.01,
+        "a planted foot is drawn {slide} from its plant"
+    );
+}
