@@ -19,6 +19,8 @@ pub mod plugin;
 /// sets and event, and the solver settings they carry.
 #[cfg(feature = "bevy")]
 pub mod prelude {
+    #[cfg(feature = "avian")]
+    pub use crate::plugin::IkAvianGround;
     pub use crate::plugin::{
         IkAim, IkAimDirection, IkBend, IkBody, IkBodyChains, IkBodySolver, IkChain, IkChainJoints,
         IkChainOf, IkChainSolver, IkControl, IkDisplay, IkGoal, IkGround, IkGroundContact,

@@ -95,6 +95,8 @@ pub use resources::{IkControl, IkDisplay, IkLanes};
 pub use sets::IkSystems;
 pub use settings::IkSettings;
 pub use state::{IkChainSolver, SolverView};
+#[cfg(feature = "avian")]
+pub use walk::IkAvianGround;
 pub use walk::{
     IkGround, IkGroundContact, IkGroundHit, IkGroundProbe, IkLeg, IkStep, IkWalkSystems,
 };

@@ -276,3 +276,72 @@ fn a_games_own_ground_fills_the_probes_and_the_legs_walk_on_it() {
         "a planted foot is drawn {slide} from its plant"
     );
 }
+
+/// The plants each foot made walking 120 units over the hills, with the ground an
+/// [`IkGround`] or (with `avian`) the same polyline as an avian2d collider.
+#[cfg(feature = "avian")]
+fn plants(avian: bool) -> Vec<[Option<Vec2>; 2]> {
+    use avian2d::prelude::*;
+    let mut app = crate::harness::app_framed(IkPlugin::default(), 60.0);
+    app.add_plugins(PhysicsPlugins::default());
+    // What `App::run` would do: avian finishes its set-up here.
+    app.finish();
+    app.cleanup();
+    app.update();
+    if avian {
+        app.world_mut()
+            .spawn((RigidBody::Static, Collider::polyline(ground_points(), None)));
+    } else {
+        app.world_mut().spawn(IkGround::new(ground_points()));
+    }
+    // The physics world takes its collider in at its first step.
+    app.update();
+    let (root, feet) = spawn_walker(app.world_mut(), 0.0, None);
+    if avian {
+        for &foot in &feet {
+            app.world_mut()
+                .entity_mut(foot)
+                .insert(IkAvianGround::default());
+        }
+    }
+    app.insert_resource(Carry {
+        root,
+        speed: 60.0,
+        stop: 2.0,
+    });
+    app.add_systems(FixedUpdate, carry.before(IkWalkSystems::Plan));
+    (0..150)
+        .map(|_| {
+            app.update();
+            feet.map(|f| match step_of(&app, f) {
+                IkStep::Planted { at, .. } => Some(at),
+                _ => None,
+            })
+        })
+        .collect()
+}
+
+#[cfg(feature = "avian")]
+#[test]
+fn avian_colliders_give_the_steps_a_polyline_of_the_same_shape_gives() {
+    let (line, avian) = (plants(false), plants(true));
+    let mut steps = 0;
+    for (frame, (a, b)) in line.iter().zip(&avian).enumerate() {
+        for (p, q) in a.iter().zip(b) {
+            match (p, q) {
+                (Some(p), Some(q)) => {
+                    assert!(
+                        p.distance(*q) < 1e-3,
+                        "frame {frame}: planted at {p} and {q}"
+                    );
+                }
+                (None, None) => {}
+                _ => panic!("frame {frame}: {p:?} on the polyline, {q:?} on avian's"),
+            }
+        }
+        if frame > 0 && a != &line[frame - 1] {
+            steps += 1;
+        }
+    }
+    assert!(steps >= 6, "{steps} changes of plant");
+}

@@ -3,6 +3,8 @@
 //! tick, before the IK's own stages, in [`IkWalkSystems`] order: the legs' probes planned,
 //! the ground found along them, the legs' steps taken.
 
+#[cfg(feature = "avian")]
+pub(super) mod avian;
 pub(super) mod ground;
 pub(super) mod legs;
 
@@ -10,6 +12,8 @@ use bevy::ecs::intern::Interned;
 use bevy::ecs::schedule::ScheduleLabel;
 use bevy::prelude::*;
 
+#[cfg(feature = "avian")]
+pub use avian::IkAvianGround;
 pub use ground::{IkGround, IkGroundContact, IkGroundHit, IkGroundProbe};
 pub use legs::{IkLeg, IkStep};
 
@@ -23,7 +27,8 @@ pub enum IkWalkSystems {
     /// ([`IkGroundProbe`]).
     Plan,
     /// The ground found along each probe ([`IkGroundHit`]): the plugin's [`IkGround`]s,
-    /// and a game's own ground (a physics engine's ray cast) in a system of its own here.
+    /// avian2d's colliders for a leg with `IkAvianGround` (feature `avian`), and a game's
+    /// own ground (another engine's ray cast) in a system of its own here.
     Probe,
     /// Each leg's step taken on or started, its chain's target set ([`IkStep`]).
     Step,
@@ -54,4 +59,12 @@ pub(super) fn plugin(app: &mut App, schedule: Interned<dyn ScheduleLabel>) {
                 legs::step_legs.in_set(IkWalkSystems::Step),
             ),
         );
+    // After the polylines: an avian leg's hit is its colliders'.
+    #[cfg(feature = "avian")]
+    app.add_systems(
+        schedule,
+        avian::probe_colliders
+            .in_set(IkWalkSystems::Probe)
+            .after(ground::probe_polylines),
+    );
 }
