@@ -277,6 +277,49 @@ fn a_games_own_ground_fills_the_probes_and_the_legs_walk_on_it() {
     );
 }
 
+/// Carries the walker of `root` and `feet` 120 units at `speed` (then stops) for 150
+/// frames, and gives each frame's plants, each through `seen`.
+fn carried_plants(
+    app: &mut App,
+    (root, feet): (Entity, [Entity; 2]),
+    speed: f32,
+    seen: impl Fn(Vec2) -> Vec2,
+) -> Vec<[Option<Vec2>; 2]> {
+    app.insert_resource(Carry {
+        root,
+        speed,
+        stop: 2.0,
+    });
+    app.add_systems(FixedUpdate, carry.before(IkWalkSystems::Plan));
+    (0..150)
+        .map(|_| {
+            app.update();
+            feet.map(|f| match step_of(app, f) {
+                IkStep::Planted { at, .. } => Some(seen(at)),
+                _ => None,
+            })
+        })
+        .collect()
+}
+
+/// That two walks made the same plants, frame by frame, and at least six changes of them.
+fn assert_same_plants(a: &[[Option<Vec2>; 2]], b: &[[Option<Vec2>; 2]], what: &str) {
+    let mut changes = 0;
+    for (frame, (x, y)) in a.iter().zip(b).enumerate() {
+        for (p, q) in x.iter().zip(y) {
+            match (p, q) {
+                (Some(p), Some(q)) => {
+                    assert!(p.distance(*q) < 1e-3, "{what}, frame {frame}: {p} and {q}")
+                }
+                (None, None) => {}
+                _ => panic!("{what}, frame {frame}: {p:?} and {q:?}"),
+            }
+        }
+        changes += usize::from(frame > 0 && x != &a[frame - 1]);
+    }
+    assert!(changes >= 6, "{what}: {changes} changes of plant");
+}
+
 /// The plants each foot made walking 120 units over the hills, with the ground an
 /// [`IkGround`] or (with `avian`) the same polyline as an avian2d collider.
 #[cfg(feature = "avian")]
@@ -304,44 +347,38 @@ fn plants(avian: bool) -> Vec<[Option<Vec2>; 2]> {
                 .insert(IkAvianGround::default());
         }
     }
-    app.insert_resource(Carry {
-        root,
-        speed: 60.0,
-        stop: 2.0,
-    });
-    app.add_systems(FixedUpdate, carry.before(IkWalkSystems::Plan));
-    (0..150)
-        .map(|_| {
-            app.update();
-            feet.map(|f| match step_of(&app, f) {
-                IkStep::Planted { at, .. } => Some(at),
-                _ => None,
-            })
-        })
-        .collect()
+    carried_plants(&mut app, (root, feet), 60.0, |at| at)
 }
 
 #[cfg(feature = "avian")]
 #[test]
 fn avian_colliders_give_the_steps_a_polyline_of_the_same_shape_gives() {
-    let (line, avian) = (plants(false), plants(true));
-    let mut steps = 0;
-    for (frame, (a, b)) in line.iter().zip(&avian).enumerate() {
-        for (p, q) in a.iter().zip(b) {
-            match (p, q) {
-                (Some(p), Some(q)) => {
-                    assert!(
-                        p.distance(*q) < 1e-3,
-                        "frame {frame}: planted at {p} and {q}"
-                    );
-                }
-                (None, None) => {}
-                _ => panic!("frame {frame}: {p:?} on the polyline, {q:?} on avian's"),
-            }
-        }
-        if frame > 0 && a != &line[frame - 1] {
-            steps += 1;
-        }
+    assert_same_plants(&plants(false), &plants(true), "polyline and avian");
+}
+
+/// Each frame's plants of a walker carried 120 units over the hills, mirrored (`scale.x`
+/// −1, carried the other way over the mirrored hills) or not.
+fn walk_plants(mirrored: bool) -> Vec<[Option<Vec2>; 2]> {
+    let sign = if mirrored { -1.0 } else { 1.0 };
+    let mut app = app_drawing(60.0, ());
+    let points = ground_points()
+        .into_iter()
+        .map(|p| Vec2::new(sign * p.x, p.y));
+    app.world_mut().spawn(IkGround::new(points));
+    let (root, feet) = spawn_walker(app.world_mut(), 0.0, None);
+    if mirrored {
+        app.world_mut().get_mut::<Transform>(root).unwrap().scale.x = -1.0;
     }
-    assert!(steps >= 6, "{steps} changes of plant");
+    carried_plants(&mut app, (root, feet), 60.0 * sign, |at| {
+        Vec2::new(sign * at.x, at.y)
+    })
+}
+
+#[test]
+fn a_mirrored_walker_makes_the_mirrored_steps() {
+    assert_same_plants(
+        &walk_plants(false),
+        &walk_plants(true),
+        "plain and mirrored",
+    );
 }
