@@ -918,7 +918,8 @@ fn attainable_goal_sets_are_met_by_a_figure_spawned_with_straight_limbs() {
             }
         }
     }
-    assert!(met >= sets * 99 / 100, "{met} of {sets} goal sets met");
+    // 59 of the 60 here; the body bench's 1,000 sets from the same straight rest meet 99.7 %.
+    assert!(met >= sets - 1, "{met} of {sets} goal sets met");
 }
 
 #[test]
