@@ -34,6 +34,7 @@ use super::components::{IkState, IkStatus};
 use super::goals::IkSoftReach;
 use super::sets::IkSystems;
 use super::state::IkChainSolver;
+use super::walk::{IkGroundHit, IkGroundProbe, IkLeg, IkStep};
 use crate::solver::{self, Point, Solve};
 
 /// The config group of the IK's debug gizmos, with what to draw (all on by default). Toggle
@@ -53,6 +54,10 @@ pub struct IkGizmos {
     /// The reach: a circle around the root joint as long as the straightened chain.
     /// Default: `true`.
     pub reach: bool,
+    /// Each leg's ground probe (a faint ray, its hit as a short line along the normal) and
+    /// its foothold: a ring where it is planted, the arc's landing while it steps, coloured
+    /// by its gait group. Default: `true`.
+    pub legs: bool,
 }
 
 impl Default for IkGizmos {
@@ -62,6 +67,7 @@ impl Default for IkGizmos {
             limits: true,
             targets: true,
             reach: true,
+            legs: true,
         }
     }
 }
@@ -76,8 +82,39 @@ impl Plugin for IkGizmosPlugin {
             .register_type::<IkGizmos>()
             .add_systems(
                 PostUpdate,
-                (draw_chains, draw_bodies).after(IkSystems::Display),
+                (draw_chains, draw_bodies, draw_legs).after(IkSystems::Display),
             );
+    }
+}
+
+/// Draws each leg's probe, its hit and its foothold (see [`IkGizmos::legs`]).
+fn draw_legs(
+    mut gizmos: Gizmos<IkGizmos>,
+    legs: Query<(&IkLeg, &IkGroundProbe, &IkGroundHit, &IkStep)>,
+) {
+    if !gizmos.config_ext.legs {
+        return;
+    }
+    for (leg, probe, hit, step) in &legs {
+        let colour = Color::hsl(40.0 + 137.5 * f32::from(leg.group), 0.8, 0.6);
+        gizmos.line_2d(probe.from, probe.to, colour.with_alpha(0.2));
+        if let Some(contact) = hit.0 {
+            gizmos.line_2d(contact.point, contact.point + contact.normal * 12.0, colour);
+        }
+        match *step {
+            IkStep::Planted { at, .. } => {
+                gizmos.circle_2d(Isometry2d::from_translation(at), 6.0, colour);
+            }
+            IkStep::Stepping { from, to, .. } => {
+                gizmos.line_2d(from, to, colour.with_alpha(0.35));
+                gizmos.circle_2d(
+                    Isometry2d::from_translation(to),
+                    4.0,
+                    colour.with_alpha(0.6),
+                );
+            }
+            IkStep::Lifted => {}
+        }
     }
 }
 

@@ -52,11 +52,22 @@ fn carry(time: Res<Time>, carry: Res<Carry>, mut transforms: Query<&mut Transfor
 /// straight, alternating gait groups; its feet's chains. With `foot`, each leg ends in an
 /// ankle (±1) at the shin's end and a foot that long pointing forward (+x), kept flat.
 fn spawn_walker(world: &mut World, x: f32, foot: Option<f32>) -> (Entity, [Entity; 2]) {
+    spawn_walker_in(world, x, foot, [0, 1])
+}
+
+/// [`spawn_walker`] with its legs spawned in `order` (left 0, right 1).
+fn spawn_walker_in(
+    world: &mut World,
+    x: f32,
+    foot: Option<f32>,
+    order: [usize; 2],
+) -> (Entity, [Entity; 2]) {
     let root = world
         .spawn((Transform::from_xyz(x, 80.0, 0.0), IkBody::default()))
         .id();
     let mut feet = [Entity::PLACEHOLDER; 2];
-    for (k, side) in [-12.0f32, 12.0].into_iter().enumerate() {
+    for k in order {
+        let side = [-12.0f32, 12.0][k];
         let hip = world
             .spawn((
                 Transform::from_xyz(side, 0.0, 0.0).with_rotation(Quat::from_rotation_z(PI)),
@@ -380,5 +391,29 @@ fn a_mirrored_walker_makes_the_mirrored_steps() {
         &walk_plants(false),
         &walk_plants(true),
         "plain and mirrored",
+    );
+}
+
+#[test]
+fn a_walker_steps_the_same_bit_for_bit_whatever_its_legs_spawn_order() {
+    let walk = |order: [usize; 2], unrelated: usize| {
+        let mut app = app_drawing(60.0, ());
+        for i in 0..unrelated {
+            let e = app
+                .world_mut()
+                .spawn(Transform::from_xyz(i as f32, 0.0, 0.0))
+                .id();
+            app.world_mut().despawn(e);
+        }
+        app.world_mut().spawn(IkGround::new(ground_points()));
+        let walker = spawn_walker_in(app.world_mut(), 0.0, None, order);
+        carried_plants(&mut app, walker, 60.0, |at| at)
+    };
+    let first = walk([0, 1], 0);
+    assert_eq!(walk([1, 0], 5), first, "legs spawned right first");
+    assert_eq!(
+        walk([1, 0], 0),
+        first,
+        "legs spawned right first, nothing before"
     );
 }
