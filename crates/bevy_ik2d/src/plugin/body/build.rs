@@ -383,10 +383,11 @@ fn chain_paths(root: Entity, members: &[Entity], reader: &BodyReader) -> Vec<Cha
 /// Returns whether twins stand in the order their spawning gave, undecided, because one of
 /// them has no target yet: the body is then measured again each time, so that their order
 /// is decided when their targets come, whatever order they were spawned in.
-fn order_chains(paths: &mut [ChainPath], reader: &BodyReader, inverse: &Affine3A) -> bool {
+fn order_chains(paths: &mut Vec<ChainPath>, reader: &BodyReader, inverse: &Affine3A) -> bool {
+    // Each chain's key, and whether it has a target.
     let key = |path: &ChainPath| {
         let mut k: Vec<u64> = Vec::new();
-        let mut tie = [0u64; 2];
+        let mut tie = None;
         if let Ok((ik, priority, ..)) = reader.chains.get(path.chain) {
             k.push(u64::from(priority.map_or(0, |p| p.level)));
             k.extend([
@@ -394,9 +395,7 @@ fn order_chains(paths: &mut [ChainPath], reader: &BodyReader, inverse: &Affine3A
                 u64::from(ik.offset.y.to_bits()),
             ]);
             k.push(ik.max_joints.map_or(0, |m| u64::from(m.get())));
-            if let Some(t) = reader.target(ik).map(|t| inverse.transform_point3(t)) {
-                tie = [u64::from(t.x.to_bits()), u64::from(t.y.to_bits())];
-            }
+            tie = reader.target(ik).map(|t| inverse.transform_point3(t));
         }
         for &j in path.joints.iter().rev() {
             if let Some((a, _)) = reader.local(j) {
@@ -410,25 +409,21 @@ fn order_chains(paths: &mut [ChainPath], reader: &BodyReader, inverse: &Affine3A
                 }
             }
         }
-        k.extend(tie);
-        k
+        let t = tie.unwrap_or(Vec3::ZERO);
+        k.extend([u64::from(t.x.to_bits()), u64::from(t.y.to_bits())]);
+        (k, tie.is_some())
     };
-    paths.sort_by_cached_key(key);
+    let mut keyed: Vec<_> = paths.drain(..).map(|path| (key(&path), path)).collect();
+    // Stable: chains alike in every key keep the members' order.
+    keyed.sort_by(|a, b| a.0.0.cmp(&b.0.0));
     // Twins: the same key but for the target's two entries.
-    let keys: Vec<Vec<u64>> = paths.iter().map(key).collect();
-    keys.windows(2).zip(paths.windows(2)).any(|(k, p)| {
-        let n = k[0].len().min(k[1].len()).saturating_sub(2);
-        k[0][..n] == k[1][..n]
-            && !(has_target(reader, p[0].chain) && has_target(reader, p[1].chain))
-    })
-}
-
-/// Whether `chain` has a target that can be read.
-fn has_target(reader: &BodyReader, chain: Entity) -> bool {
-    reader
-        .chains
-        .get(chain)
-        .is_ok_and(|(ik, ..)| reader.target(ik).is_some())
+    let undecided = keyed.windows(2).any(|w| {
+        let ((k0, t0), (k1, t1)) = (&w[0].0, &w[1].0);
+        let n = k0.len().min(k1.len()).saturating_sub(2);
+        k0[..n] == k1[..n] && !(*t0 && *t1)
+    });
+    paths.extend(keyed.into_iter().map(|(_, path)| path));
+    undecided
 }
 
 /// The body's joints, each once, root first along each chain in the chains' order.

@@ -257,6 +257,9 @@ pub struct IkBodySolver {
     /// whether a speed held the shown pose back (the statuses are then measured on it).
     started: bool,
     held: Option<bool>,
+    /// The poses a frame measures its statuses on (the one shown, the run's best), kept so
+    /// that no frame allocates them.
+    poses: [solver::BodyPose; 2],
     /// When the body was last measured (or found unchanged), and last wrote its joints.
     checked: bevy::ecs::change_detection::Tick,
     wrote: bevy::ecs::change_detection::Tick,

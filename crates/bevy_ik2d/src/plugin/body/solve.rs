@@ -608,10 +608,24 @@ fn follow(solver: &mut IkBodySolver, dt: f64) -> bool {
 
 /// Every chain's status from the pose shown (`held`: a speed held it short of the
 /// solver's best).
-fn write_statuses(solver: &IkBodySolver, held: bool, statuses: &mut Query<&mut IkStatus>) {
-    let pose = solver.shape.body.pose(&solver.shown);
-    let best = (solver.run.best().len() == solver.shape.body.joints.len())
-        .then(|| solver.shape.body.pose(solver.run.best()));
+fn write_statuses(solver: &mut IkBodySolver, held: bool, statuses: &mut Query<&mut IkStatus>) {
+    let [mut pose, mut best_pose] = std::mem::take(&mut solver.poses);
+    pose.set(&solver.shape.body, &solver.shown);
+    let best = (solver.run.best().len() == solver.shape.body.joints.len()).then(|| {
+        best_pose.set(&solver.shape.body, solver.run.best());
+        &best_pose
+    });
+    write_statuses_at(solver, (&pose, best), held, statuses);
+    solver.poses = [pose, best_pose];
+}
+
+/// [`write_statuses`] with the poses measured: the one shown and the run's best.
+fn write_statuses_at(
+    solver: &IkBodySolver,
+    (pose, best): (&solver::BodyPose, Option<&solver::BodyPose>),
+    held: bool,
+    statuses: &mut Query<&mut IkStatus>,
+) {
     let run_status = solver.run.status();
     let outcomes = solver.run.outcomes();
     for (c, &chain) in solver.shape.chains.iter().enumerate() {
@@ -643,7 +657,7 @@ fn write_statuses(solver: &IkBodySolver, held: bool, statuses: &mut Query<&mut I
         let distance = effector.distance(target);
         next.distance = (distance * solver.scale) as f32;
         // The run's best pose is the best for every goal of it (level by level).
-        let best_distance = best.as_ref().map_or(distance, |best| {
+        let best_distance = best.map_or(distance, |best| {
             let (effector, target) = best.goal_ends(goal);
             effector.distance(target)
         });

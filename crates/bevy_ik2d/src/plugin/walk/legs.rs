@@ -111,11 +111,12 @@ impl IkStep {
 }
 
 /// What a leg keeps between ticks: its rest spot's last place in the world (for the body's
-/// velocity), and where its search for ground is.
+/// velocity), the body's up this tick, and where its search for ground is.
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
 pub(super) struct LegTrack {
     rest_at: Option<Vec2>,
     velocity: Vec2,
+    up: Vec2,
     search: u8,
 }
 
@@ -162,6 +163,7 @@ pub(super) fn plan_probes(
     let dt = time.delta_secs();
     for (leg, of, step, mut probe, mut track) in &mut legs {
         let Some((rest, up)) = rest_in_world(&places, of.0, leg) else {
+            track.up = Vec2::ZERO;
             continue;
         };
         if let Some(was) = track.rest_at
@@ -170,6 +172,7 @@ pub(super) fn plan_probes(
             track.velocity = (rest - was) / dt;
         }
         track.rest_at = Some(rest);
+        track.up = up;
         let side = Vec2::new(up.y, -up.x);
         let at = match *step {
             IkStep::Stepping {
@@ -187,6 +190,15 @@ pub(super) fn plan_probes(
         };
         probe.set_if_neq(next);
     }
+}
+
+/// What [`step_legs`] decides a tick from: per body the group in the air, each leg's
+/// [`Want`], and per body the group it lets lift and how far that group's foot strayed.
+#[derive(Default)]
+pub(super) struct Gait {
+    in_air: HashMap<Entity, u8>,
+    wants: HashMap<Entity, Want>,
+    lifting: HashMap<Entity, (u8, f32)>,
 }
 
 /// What a leg asks for this tick: a step to the ground it found, and how far it strayed.
@@ -218,11 +230,19 @@ pub(super) fn step_legs(
     time: Res<Time>,
     places: Places,
     mut legs: Query<LegItem>,
+    mut kept: Local<Gait>,
 ) {
     let dt = time.delta_secs();
-    // The groups in the air, per body, and the steps asked for.
-    let mut in_air: HashMap<Entity, u8> = HashMap::default();
-    let mut wants: HashMap<Entity, Want> = HashMap::default();
+    // The groups in the air, per body, and the steps asked for; then the group each body
+    // lets lift (kept between ticks, so that no tick allocates them).
+    let Gait {
+        in_air,
+        wants,
+        lifting,
+    } = &mut *kept;
+    in_air.clear();
+    wants.clear();
+    lifting.clear();
     for (entity, leg, of, hit, status, step, ..) in &legs {
         if step.in_the_air() {
             in_air.insert(of.0, leg.group);
@@ -239,7 +259,6 @@ pub(super) fn step_legs(
         }
     }
     // The group each body lets lift: the one in the air, else the furthest strayed.
-    let mut lifting: HashMap<Entity, (u8, f32)> = HashMap::default();
     for want in wants.values() {
         if let Some(&group) = in_air.get(&want.body) {
             lifting.insert(want.body, (group, f32::INFINITY));
@@ -255,7 +274,12 @@ pub(super) fn step_legs(
             && lifting
                 .get(&of.0)
                 .is_some_and(|&(group, _)| group == leg.group);
-        let up = rest_in_world(&places, of.0, leg).map_or(Vec2::Y, |(_, up)| up);
+        // The body's up as the probe's planning found it (none yet: the world's).
+        let up = if track.up == Vec2::ZERO {
+            Vec2::Y
+        } else {
+            track.up
+        };
         let foot = foot_in_world(&places, entity, &chain);
         let next = next_step(leg, *step, hit.0, (may_lift, foot, dt));
         if hit.0.is_none() && !next.in_the_air() {

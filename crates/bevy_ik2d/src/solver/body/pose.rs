@@ -62,9 +62,9 @@ impl Body {
 
     /// Every joint's frame at `values`, for asking of it several points and headings.
     pub fn pose(&self, values: &[f64]) -> BodyPose {
-        let mut frames = vec![Frame::default(); self.joints.len()];
-        self.frames(values, &mut frames);
-        BodyPose { frames }
+        let mut pose = BodyPose::default();
+        pose.set(self, values);
+        pose
     }
 
     /// Where each joint's origin is at `values`, in the body's frame.
@@ -84,12 +84,20 @@ impl Body {
 }
 
 /// A body's joints' frames at one pose ([`Body::pose`]).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct BodyPose {
     frames: Vec<Frame>,
 }
 
 impl BodyPose {
+    /// The frames of `body` at `values`, in place (no allocation once it has held a body of
+    /// as many joints).
+    pub fn set(&mut self, body: &Body, values: &[f64]) {
+        self.frames.clear();
+        self.frames.resize(body.joints.len(), Frame::default());
+        body.frames(values, &mut self.frames);
+    }
+
     /// Where `point` of `joint`'s frame is, in the body's frame.
     pub fn point(&self, joint: usize, point: Point) -> Point {
         world(&self.frames, joint, point)
