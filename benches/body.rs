@@ -30,6 +30,8 @@
 
 use std::time::Instant;
 
+#[path = "../crates/bevy_ik2d/tests/plugin/harness/mod.rs"]
+mod harness;
 #[path = "body/plugin.rs"]
 mod plugin;
 

@@ -2,17 +2,19 @@
 //! game runs them, against the floor: the same world without the IK, its joints turned a
 //! little each tick by a plain system.
 //!
-//! Each figure is the bench's 13 degrees of freedom (`solver::figure::figure`) spawned as
-//! games spawn one, elbows and knees straight on their one-way limits: its feet planted
-//! where they stand, its hands after goals going round circles of 15 at 15 units a second
-//! (one fixed tick of 1/64 s an update). After two seconds to settle, 200 updates each,
-//! the two worlds alternating in blocks of 50; medians.
+//! Each figure is the bench's 13 degrees of freedom (`solver::figure::figure`), spawned as
+//! the bodies' tests spawn it (`tests/plugin/harness/figure.rs`), elbows and knees straight
+//! on their one-way limits: its feet planted where they stand, its hands after goals going
+//! round circles of 15 at 15 units a second (one fixed tick of 1/64 s an update). After two
+//! seconds to settle, 200 updates each, the two worlds alternating in blocks of 50; medians.
 
 use std::time::Instant;
 
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_ik2d::prelude::*;
+
+use crate::harness::figure;
 
 /// The circle each hand's goal goes round: its centre in the figure's frame (left, right).
 const CENTRES: [Vec2; 2] = [Vec2::new(-25.0, 110.0), Vec2::new(25.0, 110.0)];
@@ -27,100 +29,22 @@ struct Hand {
     phase: f32,
 }
 
-fn joint(min: f32, max: f32, stiffness: f32) -> IkJoint {
-    IkJoint::new()
-        .with_limits(min, max)
-        .with_preferred(0.0, stiffness)
-}
-
-/// One figure at `at`, as `solver::figure::figure` builds it: a pelvis 90 up sliding −60 to
-/// +5, two spine joints, two arms (shoulder ±2.6, elbow 0 to 2.6, wrist ±0.8) and two legs
-/// (hip ±1.4, knee −2.4 to 0), every limb straight.
+/// One figure at `at` (the harness's, as the bodies' tests spawn it: every limb straight),
+/// its hands after their circles, its feet planted where they stand.
 fn spawn_figure(world: &mut World, at: Vec2, phase: f32) {
-    let root = world
-        .spawn((
-            Transform::from_translation(at.extend(0.0)),
-            IkBody::default(),
-        ))
-        .id();
-    let pelvis = world
-        .spawn((
-            Transform::from_xyz(0.0, 90.0, 0.0),
-            IkSlider::new(Vec2::Y)
-                .with_limits(-60.0, 5.0)
-                .with_stiffness(2.0),
-            ChildOf(root),
-        ))
-        .id();
-    let lower = world
-        .spawn((Transform::default(), joint(-0.5, 0.5, 1.0), ChildOf(pelvis)))
-        .id();
-    let upper = world
-        .spawn((
-            Transform::from_xyz(0.0, 30.0, 0.0),
-            joint(-0.5, 0.5, 1.0),
-            ChildOf(lower),
-        ))
-        .id();
-    let settings = IkSettings {
-        threshold: 0.01,
-        ..IkSettings::default()
+    let figure = figure::spawn_figure(world, at, Vec3::ONE, [0, 1, 2, 3]);
+    let target = |world: &mut World, chain: Entity, p: Vec2| {
+        world.get_mut::<IkChain>(chain).expect("a chain").target = IkTarget::Point(p);
     };
-    for (side, centre) in CENTRES.into_iter().enumerate() {
-        let shoulder = world
-            .spawn((
-                Transform::from_xyz(0.0, 30.0, 0.0)
-                    .with_rotation(Quat::from_rotation_z(std::f32::consts::PI)),
-                joint(-2.6, 2.6, 0.0),
-                ChildOf(upper),
-            ))
-            .id();
-        let elbow = world
-            .spawn((
-                Transform::from_xyz(0.0, 30.0, 0.0),
-                joint(0.0, 2.6, 0.0),
-                ChildOf(shoulder),
-            ))
-            .id();
-        let wrist = world
-            .spawn((
-                Transform::from_xyz(0.0, 28.0, 0.0),
-                joint(-0.8, 0.8, 0.0),
-                ChildOf(elbow),
-            ))
-            .id();
-        world.spawn((
-            Transform::from_xyz(0.0, 10.0, 0.0),
-            IkChain::to_point(at + centre).with_settings(settings),
-            IkPriority::level(1),
-            Hand {
-                centre: at + centre,
-                phase: phase + side as f32,
-            },
-            ChildOf(wrist),
-        ));
+    for (side, (&hand, centre)) in figure.hands.iter().zip(CENTRES).enumerate() {
+        world.entity_mut(hand).insert(Hand {
+            centre: at + centre,
+            phase: phase + side as f32,
+        });
+        target(world, hand, at + centre);
     }
-    for x in [-12.0, 12.0] {
-        let hip = world
-            .spawn((
-                Transform::from_xyz(x, 0.0, 0.0)
-                    .with_rotation(Quat::from_rotation_z(std::f32::consts::PI)),
-                joint(-1.4, 1.4, 0.0),
-                ChildOf(pelvis),
-            ))
-            .id();
-        let knee = world
-            .spawn((
-                Transform::from_xyz(0.0, 45.0, 0.0),
-                joint(-2.4, 0.0, 0.0),
-                ChildOf(hip),
-            ))
-            .id();
-        world.spawn((
-            Transform::from_xyz(0.0, 45.0, 0.0),
-            IkChain::to_point(at + Vec2::new(x, 0.0)).with_settings(settings),
-            ChildOf(knee),
-        ));
+    for (&foot, x) in figure.feet.iter().zip([-12.0, 12.0]) {
+        target(world, foot, at + Vec2::new(x, 0.0));
     }
 }
 

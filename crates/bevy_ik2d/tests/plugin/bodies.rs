@@ -2,153 +2,20 @@
 //! together, priorities, limits on shared joints, a sliding pelvis, a mirrored body, goals
 //! on what the body holds, and the same angles whatever the spawn order.
 //!
-//! The figure: a root ([`IkBody`]) with a pelvis 90 up that slides (−60 to +5, stiffness 2),
-//! two spine joints (±0.5 rad, stiffness 1), two arms (shoulder ±2.6, elbow 0 to 2.6, wrist
-//! ±0.8; links 30, 30, 28 and a hand of 10) hanging from the top of the spine, and two legs
-//! (hip ±1.4, knee −2.4 to 0; 45 and 45) from the pelvis at x = ∓12. Every measure is of the
-//! `GlobalTransform`s Bevy propagated, as a renderer draws them.
+//! The figure is the harness's ([`crate::harness::figure`]), spawned straight. Every
+//! measure is of the `GlobalTransform`s Bevy propagated, as a renderer draws them.
 
 use std::f32::consts::PI;
 
+use crate::harness::figure::{
+    FIGURE_THRESHOLD as THRESHOLD, Figure, spawn_figure, spawn_figure_on,
+};
 use crate::harness::{
-    Lcg, app_drawing, create_app, drawn_tip, in_a_process_with_threads, status, threads_asked,
-    tick, world_point,
+    Lcg, app_drawing, app_in_threads_asked, create_app, drawn_tip, in_a_process_with_threads,
+    status, threads_asked, tick, world_point,
 };
 use bevy::prelude::*;
 use bevy_ik2d::prelude::*;
-
-const THRESHOLD: f32 = 0.01;
-
-/// The figure's entities.
-struct Figure {
-    root: Entity,
-    pelvis: Entity,
-    joints: Vec<Entity>,
-    hands: [Entity; 2],
-    feet: [Entity; 2],
-    /// The hands' and feet's chain entities' parents (the wrists and knees).
-    wrists: [Entity; 2],
-}
-
-/// A joint's limits and stiffness, as spawned.
-fn joint(min: f32, max: f32, stiffness: f32) -> IkJoint {
-    IkJoint::new()
-        .with_limits(min, max)
-        .with_preferred(0.0, stiffness)
-}
-
-/// Spawns the figure at `at` (scale `scale` on the root), its limbs in `order` (a
-/// permutation of 0..4: left arm, right arm, left leg, right leg).
-fn spawn_figure(world: &mut World, at: Vec2, scale: Vec3, order: [usize; 4]) -> Figure {
-    let root = world
-        .spawn((
-            Transform::from_translation(at.extend(0.0)).with_scale(scale),
-            IkBody::default(),
-        ))
-        .id();
-    spawn_figure_on(world, root, order)
-}
-
-/// The figure's joints and chains below `root` (which may not be an [`IkBody`] yet).
-fn spawn_figure_on(world: &mut World, root: Entity, order: [usize; 4]) -> Figure {
-    let settings = IkSettings {
-        threshold: THRESHOLD,
-        ..IkSettings::default()
-    };
-    let pelvis = world
-        .spawn((
-            Transform::from_xyz(0.0, 90.0, 0.0),
-            IkSlider::new(Vec2::Y)
-                .with_limits(-60.0, 5.0)
-                .with_stiffness(2.0),
-            ChildOf(root),
-        ))
-        .id();
-    let lower = world
-        .spawn((Transform::default(), joint(-0.5, 0.5, 1.0), ChildOf(pelvis)))
-        .id();
-    let upper = world
-        .spawn((
-            Transform::from_xyz(0.0, 30.0, 0.0),
-            joint(-0.5, 0.5, 1.0),
-            ChildOf(lower),
-        ))
-        .id();
-    let mut joints = vec![pelvis, lower, upper];
-    let mut hands = [Entity::PLACEHOLDER; 2];
-    let mut wrists = [Entity::PLACEHOLDER; 2];
-    let mut feet = [Entity::PLACEHOLDER; 2];
-    for limb in order {
-        if limb < 2 {
-            let shoulder = world
-                .spawn((
-                    Transform::from_xyz(0.0, 30.0, 0.0).with_rotation(Quat::from_rotation_z(PI)),
-                    joint(-2.6, 2.6, 0.0),
-                    ChildOf(upper),
-                ))
-                .id();
-            let elbow = world
-                .spawn((
-                    Transform::from_xyz(0.0, 30.0, 0.0),
-                    joint(0.0, 2.6, 0.0),
-                    ChildOf(shoulder),
-                ))
-                .id();
-            let wrist = world
-                .spawn((
-                    Transform::from_xyz(0.0, 28.0, 0.0),
-                    joint(-0.8, 0.8, 0.0),
-                    ChildOf(elbow),
-                ))
-                .id();
-            let hand = world
-                .spawn((
-                    Transform::from_xyz(0.0, 10.0, 0.0),
-                    IkChain::new(IkTarget::None).with_settings(settings),
-                    IkPriority::level(1),
-                    ChildOf(wrist),
-                ))
-                .id();
-            joints.extend([shoulder, elbow, wrist]);
-            hands[limb] = hand;
-            wrists[limb] = wrist;
-        } else {
-            let x = if limb == 2 { -12.0 } else { 12.0 };
-            let hip = world
-                .spawn((
-                    Transform::from_xyz(x, 0.0, 0.0).with_rotation(Quat::from_rotation_z(PI)),
-                    joint(-1.4, 1.4, 0.0),
-                    ChildOf(pelvis),
-                ))
-                .id();
-            let knee = world
-                .spawn((
-                    Transform::from_xyz(0.0, 45.0, 0.0),
-                    joint(-2.4, 0.0, 0.0),
-                    ChildOf(hip),
-                ))
-                .id();
-            let foot = world
-                .spawn((
-                    Transform::from_xyz(0.0, 45.0, 0.0),
-                    IkChain::new(IkTarget::None).with_settings(settings),
-                    IkPriority::level(0),
-                    ChildOf(knee),
-                ))
-                .id();
-            joints.extend([hip, knee]);
-            feet[limb - 2] = foot;
-        }
-    }
-    Figure {
-        root,
-        pelvis,
-        joints,
-        hands,
-        feet,
-        wrists,
-    }
-}
 
 fn drawn(app: &App, e: Entity) -> Vec2 {
     world_point(app, e)
@@ -184,6 +51,27 @@ fn random_ends(rng: &mut Lcg, at: Vec2) -> ([Vec2; 2], [Vec2; 2]) {
     (hands, feet)
 }
 
+/// Sets the hands' and feet's targets and runs up to two seconds at 64 ticks (speed limits
+/// included) until every chain is `Reached`; whether they all were.
+fn reach_ends(app: &mut App, figure: &Figure, (hands, feet): ([Vec2; 2], [Vec2; 2])) -> bool {
+    let ends = figure
+        .hands
+        .iter()
+        .zip(hands)
+        .chain(figure.feet.iter().zip(feet));
+    for (chain, target) in ends {
+        set_target(app, *chain, target);
+    }
+    (0..128).any(|_| {
+        app.update();
+        figure
+            .hands
+            .iter()
+            .chain(&figure.feet)
+            .all(|&c| status(app, c).state == IkState::Reached)
+    })
+}
+
 #[test]
 fn attainable_goal_sets_are_met_by_both_hands_and_both_feet() {
     let mut app = create_app();
@@ -198,28 +86,7 @@ fn attainable_goal_sets_are_met_by_both_hands_and_both_feet() {
     let sets = 40;
     for set in 0..sets {
         let (hands, feet) = random_ends(&mut rng, Vec2::new(100.0, -50.0));
-        for (chain, target) in figure
-            .hands
-            .iter()
-            .zip(hands)
-            .chain(figure.feet.iter().zip(feet))
-        {
-            set_target(&mut app, *chain, target);
-        }
-        // Up to two seconds at 64 ticks, speed limits included.
-        let mut all = false;
-        for _ in 0..128 {
-            app.update();
-            all = figure
-                .hands
-                .iter()
-                .chain(&figure.feet)
-                .all(|&c| status(&app, c).state == IkState::Reached);
-            if all {
-                break;
-            }
-        }
-        if all {
+        if reach_ends(&mut app, &figure, (hands, feet)) {
             met += 1;
             for (chain, target) in figure
                 .hands
@@ -408,21 +275,29 @@ fn a_mirrored_body_reaches_the_mirrored_goals() {
 
 /// Bevy's task pools are made once a process, by the first app that asks: the thread count
 /// is set in a process of its own ([`in_a_process_with_threads`]), which prints its bits.
+/// The figure's values, bits, named by role rather than by spawn order: the pelvis's
+/// slide, then each limb's joints from its end up (hands, then feet).
+fn bits_by_role(app: &App, figure: &Figure) -> Vec<u32> {
+    let pelvis = app.world().get::<IkSlider>(figure.pelvis).unwrap();
+    let mut out = vec![pelvis.position.to_bits()];
+    for &end in figure.hands.iter().chain(&figure.feet) {
+        let mut at = Some(end);
+        while let Some(a) = at {
+            if let Some(j) = app.world().get::<IkJoint>(a) {
+                out.push(j.angle.to_bits());
+            }
+            at = app.world().get::<ChildOf>(a).map(ChildOf::parent);
+        }
+    }
+    out
+}
+
 #[test]
 fn the_same_angles_bit_for_bit_whatever_the_spawn_order_and_threads() {
     const NAME: &str = "bodies::the_same_angles_bit_for_bit_whatever_the_spawn_order_and_threads";
     let solve = |order: [usize; 4]| {
-        let mut app = App::new();
-        app.add_plugins((
-            MinimalPlugins.set(TaskPoolPlugin {
-                task_pool_options: TaskPoolOptions::with_num_threads(threads_asked().unwrap_or(1)),
-            }),
-            TransformPlugin,
-            IkPlugin::default(),
-        ));
-        let step = app.world().resource::<Time<Fixed>>().timestep();
-        app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(step));
-        app.update();
+        // One fixed tick an update.
+        let mut app = app_in_threads_asked(Time::<Fixed>::default().timestep());
         let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, order);
         let [lh, rh] = figure.hands;
         let [lf, rf] = figure.feet;
@@ -431,30 +306,7 @@ fn the_same_angles_bit_for_bit_whatever_the_spawn_order_and_threads() {
         set_target(&mut app, lf, Vec2::new(-18.0, 4.0));
         set_target(&mut app, rf, Vec2::new(22.0, 0.0));
         tick(&mut app, 60);
-        // Named by role, not by spawn order: pelvis, spine, then each limb's joints.
-        let mut bits = vec![
-            app.world()
-                .get::<IkSlider>(figure.pelvis)
-                .unwrap()
-                .position
-                .to_bits(),
-        ];
-        let by_role = |e: Entity| {
-            let mut out = Vec::new();
-            let mut at = Some(e);
-            while let Some(a) = at {
-                if let Some(j) = app.world().get::<IkJoint>(a) {
-                    out.push(j.angle.to_bits());
-                }
-                at = app.world().get::<ChildOf>(a).map(ChildOf::parent);
-            }
-            out
-        };
-        for e in [lh, rh, lf, rf] {
-            bits.extend(by_role(e));
-        }
-        let _ = figure.wrists;
-        bits
+        bits_by_role(&app, &figure)
     };
     let orders = [[0, 1, 2, 3], [3, 1, 0, 2], [1, 0, 3, 2]];
     let bits: Vec<Vec<u32>> = orders.iter().map(|&order| solve(order)).collect();
@@ -472,14 +324,19 @@ fn the_same_angles_bit_for_bit_whatever_the_spawn_order_and_threads() {
     assert_eq!(in_four, in_one, "four threads");
 }
 
-#[test]
-fn an_off_hand_holds_a_sword_the_main_hand_carries() {
-    let mut app = create_app();
-    let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
+/// The figure's main arm alone: the feet's and the off hand's chains removed.
+fn main_arm_alone(app: &mut App, figure: &Figure) {
+    for &chain in figure.feet.iter().chain(&figure.hands[..1]) {
+        app.world_mut().entity_mut(chain).remove::<IkChain>();
+    }
+}
+
+/// The figure's arms alone (its feet's chains removed) with a sword: its grip 15 past the
+/// main hand along its wrist, the off hand on the grip at level 2. Returns the grip.
+fn arms_with_a_sword(app: &mut App, figure: &Figure) -> Entity {
     for &foot in &figure.feet {
         app.world_mut().entity_mut(foot).remove::<IkChain>();
     }
-    // The sword's grip, 15 past the main hand along its wrist.
     let grip = app
         .world_mut()
         .spawn((
@@ -494,6 +351,14 @@ fn an_off_hand_holds_a_sword_the_main_hand_carries() {
             ..IkSettings::default()
         }))
         .insert(IkPriority::level(2));
+    grip
+}
+
+#[test]
+fn an_off_hand_holds_a_sword_the_main_hand_carries() {
+    let mut app = create_app();
+    let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
+    let grip = arms_with_a_sword(&mut app, &figure);
     for frame in 0..300 {
         let t = frame as f32 / 60.0;
         set_target(
@@ -670,9 +535,7 @@ fn a_limbs_bend_side_holds_inside_a_body() {
 fn a_soft_reach_eases_a_hand_in_short_of_full_stretch_inside_a_body() {
     let mut app = create_app();
     let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
-    for &chain in figure.feet.iter().chain(&figure.hands[..1]) {
-        app.world_mut().entity_mut(chain).remove::<IkChain>();
-    }
+    main_arm_alone(&mut app, &figure);
     // The arm alone (its three joints): its shoulder stays at (0, 150), 68 from full stretch.
     let hand = figure.hands[1];
     app.world_mut().entity_mut(hand).insert(
@@ -794,9 +657,7 @@ fn shown_angle(app: &App, joint: Entity, rest: Quat) -> f32 {
 fn an_ik_weight_blends_a_body_over_its_animated_pose_without_new_runs() {
     let mut app = create_app();
     let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
-    for &chain in figure.feet.iter().chain(&figure.hands[..1]) {
-        app.world_mut().entity_mut(chain).remove::<IkChain>();
-    }
+    main_arm_alone(&mut app, &figure);
     let hand = figure.hands[1];
     let target = Vec2::new(50.0, 170.0);
     set_target(&mut app, hand, target);
@@ -890,27 +751,7 @@ fn attainable_goal_sets_are_met_by_a_figure_spawned_with_straight_limbs() {
         let at = Vec2::new(100.0, -50.0);
         let figure = spawn_figure(app.world_mut(), at, Vec3::ONE, [0, 1, 2, 3]);
         let (hands, feet) = random_ends(&mut rng, at);
-        for (chain, target) in figure
-            .hands
-            .iter()
-            .zip(hands)
-            .chain(figure.feet.iter().zip(feet))
-        {
-            set_target(&mut app, *chain, target);
-        }
-        let mut all = false;
-        for _ in 0..128 {
-            app.update();
-            all = figure
-                .hands
-                .iter()
-                .chain(&figure.feet)
-                .all(|&c| status(&app, c).state == IkState::Reached);
-            if all {
-                break;
-            }
-        }
-        if all {
+        if reach_ends(&mut app, &figure, (hands, feet)) {
             met += 1;
             for (chain, target) in figure.hands.iter().zip(hands) {
                 let d = drawn(&app, *chain).distance(target);
@@ -930,24 +771,7 @@ fn straight_arms_bend_to_track_a_cursor_and_a_grip_at_30_60_and_144_fps() {
     for fps in [30.0, 60.0, 144.0] {
         let mut app = app_drawing(fps, ());
         let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
-        for &foot in &figure.feet {
-            app.world_mut().entity_mut(foot).remove::<IkChain>();
-        }
-        let grip = app
-            .world_mut()
-            .spawn((
-                Transform::from_xyz(0.0, 25.0, 0.0),
-                ChildOf(figure.wrists[1]),
-            ))
-            .id();
-        let settings = IkSettings {
-            threshold: THRESHOLD,
-            ..IkSettings::default()
-        };
-        app.world_mut()
-            .entity_mut(figure.hands[0])
-            .insert(IkChain::following(grip).with_settings(settings))
-            .insert(IkPriority::level(2));
+        let grip = arms_with_a_sword(&mut app, &figure);
         for &hand in &figure.hands {
             app.world_mut()
                 .entity_mut(hand)
@@ -1056,9 +880,7 @@ fn a_leg_spawned_straight_crouches_when_the_hips_are_asked_down() {
 fn a_bodys_own_iterations_and_restarts_count_and_its_statuses_show_them() {
     let mut app = create_app();
     let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
-    for &chain in figure.feet.iter().chain(&figure.hands[..1]) {
-        app.world_mut().entity_mut(chain).remove::<IkChain>();
-    }
+    main_arm_alone(&mut app, &figure);
     let hand = figure.hands[1];
     // One iteration a run: a goal the shoulder turns more than a step for ends at the cap.
     app.world_mut()
@@ -1113,18 +935,7 @@ fn alike_limbs_without_targets_then_with_give_the_same_frames_in_any_spawn_order
     // Every drawn frame's joint values, by role, for the figure spawned in `order` after
     // `unrelated` entities spawned and despawned, its IkBody inserted last, five frames on.
     let frames = |order: [usize; 4], unrelated: usize| {
-        let mut app = App::new();
-        app.add_plugins((
-            MinimalPlugins.set(TaskPoolPlugin {
-                task_pool_options: TaskPoolOptions::with_num_threads(threads_asked().unwrap_or(1)),
-            }),
-            TransformPlugin,
-            IkPlugin::default(),
-        ));
-        app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(
-            std::time::Duration::from_secs_f64(1.0 / 60.0),
-        ));
-        app.update();
+        let mut app = app_in_threads_asked(std::time::Duration::from_secs_f64(1.0 / 60.0));
         let junk: Vec<Entity> = (0..unrelated)
             .map(|i| {
                 app.world_mut()
@@ -1137,28 +948,6 @@ fn alike_limbs_without_targets_then_with_give_the_same_frames_in_any_spawn_order
         }
         let root = app.world_mut().spawn(Transform::default()).id();
         let figure = spawn_figure_on(app.world_mut(), root, order);
-        let roles: Vec<Entity> = figure.joints.clone();
-        let by_role = |app: &App, figure: &Figure| {
-            // Pelvis, spine, then each limb's joints by role (not by spawn order).
-            let mut out = vec![
-                app.world()
-                    .get::<IkSlider>(figure.pelvis)
-                    .unwrap()
-                    .position
-                    .to_bits(),
-            ];
-            for &end in figure.hands.iter().chain(&figure.feet) {
-                let mut at = Some(end);
-                while let Some(a) = at {
-                    if let Some(j) = app.world().get::<IkJoint>(a) {
-                        out.push(j.angle.to_bits());
-                    }
-                    at = app.world().get::<ChildOf>(a).map(ChildOf::parent);
-                }
-            }
-            out
-        };
-        let _ = roles;
         let mut all = Vec::new();
         for frame in 0..90 {
             // The body made a body only after its limbs have been lone chains a while.
@@ -1175,7 +964,7 @@ fn alike_limbs_without_targets_then_with_give_the_same_frames_in_any_spawn_order
                 set_target(&mut app, figure.hands[1], Vec2::new(50.0, 120.0));
             }
             app.update();
-            all.push(by_role(&app, &figure));
+            all.push(bits_by_role(&app, &figure));
         }
         all
     };
@@ -1211,9 +1000,7 @@ fn alike_limbs_without_targets_then_with_give_the_same_frames_in_any_spawn_order
 fn a_tracking_body_takes_edits_to_its_limits_links_and_chains_at_once() {
     let mut app = create_app();
     let figure = spawn_figure(app.world_mut(), Vec2::ZERO, Vec3::ONE, [0, 1, 2, 3]);
-    for &chain in figure.feet.iter().chain(&figure.hands[..1]) {
-        app.world_mut().entity_mut(chain).remove::<IkChain>();
-    }
+    main_arm_alone(&mut app, &figure);
     let hand = figure.hands[1];
     let wrist = figure.wrists[1];
     let elbow = parent(&app, wrist);

@@ -4,6 +4,7 @@
 // Each test module, and the benchmarks that include this harness, use part of it.
 #![allow(dead_code)]
 
+pub mod figure;
 pub mod frames;
 
 use std::process::Command;
@@ -65,6 +66,23 @@ pub fn app_framed(ik: IkPlugin, fps: f64) -> App {
 pub fn app_drawing<M>(fps: f64, plugins: impl bevy::app::Plugins<M>) -> App {
     let mut app = app_framed(IkPlugin::default(), fps);
     app.add_plugins(plugins);
+    app.update();
+    app
+}
+
+/// `MinimalPlugins` (their task pools of the [`threads_asked`], one without), `TransformPlugin`
+/// and `IkPlugin`, each `app.update()` `frame` long, past the first frame: an app whose
+/// results a test compares across thread counts.
+pub fn app_in_threads_asked(frame: Duration) -> App {
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins.set(TaskPoolPlugin {
+            task_pool_options: TaskPoolOptions::with_num_threads(threads_asked().unwrap_or(1)),
+        }),
+        TransformPlugin,
+        IkPlugin::default(),
+    ));
+    app.insert_resource(TimeUpdateStrategy::ManualDuration(frame));
     app.update();
     app
 }
