@@ -25,7 +25,7 @@ pub mod prelude {
         IkAim, IkAimDirection, IkBend, IkBody, IkBodyChains, IkBodySolver, IkChain, IkChainJoints,
         IkChainOf, IkChainSolver, IkControl, IkDisplay, IkGoal, IkGround, IkGroundContact,
         IkGroundHit, IkGroundProbe, IkInvalid, IkJoint, IkJointOf, IkLanes, IkLeg, IkPlugin,
-        IkPosture, IkPriority, IkRunEnded, IkSettings, IkSlider, IkSoftReach, IkSpeedLimit,
+        IkPosture, IkPriority, IkRide, IkRunEnded, IkSettings, IkSlider, IkSoftReach, IkSpeedLimit,
         IkState, IkStatus, IkStep, IkSystems, IkTarget, IkWalkSystems, IkWeight,
     };
     #[cfg(feature = "gizmos")]

@@ -98,7 +98,7 @@ pub use state::{IkChainSolver, SolverView};
 #[cfg(feature = "avian")]
 pub use walk::IkAvianGround;
 pub use walk::{
-    IkGround, IkGroundContact, IkGroundHit, IkGroundProbe, IkLeg, IkStep, IkWalkSystems,
+    IkGround, IkGroundContact, IkGroundHit, IkGroundProbe, IkLeg, IkRide, IkStep, IkWalkSystems,
 };
 
 /// Solves every [`IkChain`] in the world each tick of `schedule`.

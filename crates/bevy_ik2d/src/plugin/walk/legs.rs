@@ -7,12 +7,12 @@
 
 use std::f32::consts::PI;
 
-use bevy::platform::collections::HashMap;
+use bevy::platform::collections::{HashMap, HashSet};
 use bevy::prelude::*;
 
 use super::ground::{IkGroundContact, IkGroundHit, IkGroundProbe};
 use crate::plugin::body::IkChainOf;
-use crate::plugin::components::{IkChain, IkState, IkStatus, IkTarget};
+use crate::plugin::components::{IkChain, IkJoint, IkState, IkStatus, IkTarget};
 use crate::plugin::goals::{IkAim, IkAimDirection};
 use crate::plugin::state::walk_up;
 
@@ -45,7 +45,8 @@ pub struct IkLeg {
     /// How high, world units, a step's arc rises above the line from lift-off to landing.
     /// Default: 15.
     pub step_height: f32,
-    /// Seconds a step takes, > 0. Default: 0.25.
+    /// Seconds a step takes, > 0: at most this, and as the body goes faster less, so that
+    /// two steps' time carries it a stride (down to a quarter of this). Default: 0.25.
     pub step_time: f32,
     /// The gait group: legs of one body in different groups are never in the air together
     /// (alternating for two legs: groups 0 and 1; diagonals for four; tripods for six).
@@ -55,9 +56,9 @@ pub struct IkLeg {
     /// Default: 120.
     pub probe: f32,
     /// A planted foot's last link along the ground: its angle, radians counter-clockwise,
-    /// from the surface's direction (the ground's normal turned a quarter clockwise), kept
-    /// by an [`IkAim`] the leg writes; `None` leaves the foot's angle free. Default:
-    /// `None`.
+    /// from the surface's direction (the ground's normal turned a quarter clockwise, the
+    /// body's forward; on a mirrored body both turn over with it), kept by an [`IkAim`] the
+    /// leg writes; `None` leaves the foot's angle free. Default: `None`.
     pub flat: Option<f32>,
 }
 
@@ -117,7 +118,13 @@ pub(super) struct LegTrack {
     rest_at: Option<Vec2>,
     velocity: Vec2,
     up: Vec2,
+    /// Whether the body is mirrored (its world x turned over): a flat foot points the
+    /// other way along the ground.
+    mirrored: bool,
     search: u8,
+    /// The plant a frame's pose did not hold (where, the ground's normal): the foot's target
+    /// still, and its plant again once its chain holds it there.
+    lost: Option<(Vec2, Vec2)>,
 }
 
 /// Where the search for ground goes when the spot ahead has none, strides along the body's
@@ -125,25 +132,32 @@ pub(super) struct LegTrack {
 const SEARCH: [f32; 5] = [0.0, -0.25, 0.25, -0.5, 0.5];
 
 /// Local transforms and parents, to place a leg's body and foot as they stand this tick.
-type Places<'w, 's> = Query<'w, 's, (&'static Transform, Option<&'static ChildOf>)>;
+type Places<'w, 's> = Query<'w, 's, (&'static Transform, Option<&'static ChildOf>, Has<IkJoint>)>;
 
 /// The world affine of `e` as the `Transform`s stand now (not last frame's propagation).
 fn world_of(places: &Places, e: Entity) -> Option<bevy::math::Affine3A> {
     walk_up(e, None, |at| {
-        let (transform, parent) = places.get(at).ok()?;
+        let (transform, parent, _) = places.get(at).ok()?;
         Some((transform.compute_affine(), parent.map(ChildOf::parent)))
     })
 }
 
-/// A leg's body frame this tick: its rest spot in the world and the body's up.
-fn rest_in_world(places: &Places, body: Entity, leg: &IkLeg) -> Option<(Vec2, Vec2)> {
+/// A leg's body frame this tick: its rest spot in the world, the body's up, and whether it
+/// is mirrored.
+fn rest_in_world(places: &Places, body: Entity, leg: &IkLeg) -> Option<(Vec2, Vec2, bool)> {
     let root = world_of(places, body)?;
+    let mirrored = root
+        .matrix3
+        .x_axis
+        .truncate()
+        .perp_dot(root.matrix3.y_axis.truncate())
+        < 0.0;
     let rest = root.transform_point3(leg.rest.extend(0.0)).truncate();
     let up = root
         .transform_vector3(Vec3::Y)
         .truncate()
         .normalize_or_zero();
-    (rest.is_finite() && up != Vec2::ZERO).then_some((rest, up))
+    (rest.is_finite() && up != Vec2::ZERO).then_some((rest, up, mirrored))
 }
 
 /// Each leg's probe for this tick: under its foot mid-step; else ahead of its rest spot by
@@ -162,7 +176,7 @@ pub(super) fn plan_probes(
 ) {
     let dt = time.delta_secs();
     for (leg, of, step, mut probe, mut track) in &mut legs {
-        let Some((rest, up)) = rest_in_world(&places, of.0, leg) else {
+        let Some((rest, up, mirrored)) = rest_in_world(&places, of.0, leg) else {
             track.up = Vec2::ZERO;
             continue;
         };
@@ -173,14 +187,15 @@ pub(super) fn plan_probes(
         }
         track.rest_at = Some(rest);
         track.up = up;
+        track.mirrored = mirrored;
         let side = Vec2::new(up.y, -up.x);
         let at = match *step {
             IkStep::Stepping {
                 from, to, progress, ..
-            } => from.lerp(to, progress.min(1.0)),
+            } => arc_point(leg, (from, to), progress.min(1.0), up),
             _ => {
                 let offset = SEARCH[usize::from(track.search) % SEARCH.len()] * leg.stride;
-                rest + track.velocity * leg.step_time + side * offset
+                rest + track.velocity * step_time(leg, track.velocity) + side * offset
             }
         };
         let reach = leg.probe.max(0.0);
@@ -199,6 +214,11 @@ pub(super) struct Gait {
     in_air: HashMap<Entity, u8>,
     wants: HashMap<Entity, Want>,
     lifting: HashMap<Entity, (u8, f32)>,
+    /// Per body, the group that lifted last (kept from tick to tick, for the bodies that
+    /// still have legs): another group that wants to lift goes before it.
+    last: HashMap<Entity, u8>,
+    /// The bodies with legs this tick.
+    seen: HashSet<Entity>,
 }
 
 /// What a leg asks for this tick: a step to the ground it found, and how far it strayed.
@@ -222,9 +242,10 @@ type LegItem = (
 );
 
 /// Each leg's step taken on, planted feet held, and new steps started where the gait lets
-/// them: per body, only the group already in the air may lift more feet; with none in the
-/// air, the group whose foot strayed furthest (the lowest group among equals), so that the
-/// order legs were spawned in decides nothing.
+/// them: per body, no foot lifts while one is in the air; with none in the air, the feet
+/// that want to of one group: another than the one that lifted last, then the group whose
+/// foot strayed furthest (a foot its chain does not hold first), then the lowest, so that
+/// the order legs were spawned in decides nothing.
 pub(super) fn step_legs(
     mut commands: Commands,
     time: Res<Time>,
@@ -239,15 +260,30 @@ pub(super) fn step_legs(
         in_air,
         wants,
         lifting,
+        last,
+        seen,
     } = &mut *kept;
+    seen.clear();
     in_air.clear();
     wants.clear();
     lifting.clear();
-    for (entity, leg, of, hit, status, step, ..) in &legs {
+    for (entity, leg, of, hit, status, step, track, chain, _) in &legs {
+        let hit = foothold(hit, track.up);
+        seen.insert(of.0);
         if step.in_the_air() {
             in_air.insert(of.0, leg.group);
         }
-        if let Some(stray) = wants_to_step(leg, hit, status, step) {
+        // Out of reach (within a share of it) before another step could land, at the
+        // body's speed.
+        let margin = track.velocity.length() * step_time(leg, track.velocity);
+        let stretched = match (*step, reach_of(&places, (entity, chain), status.joints)) {
+            (IkStep::Planted { at, .. }, Some((top, length))) => {
+                top.distance(at) > STRETCHED * length - margin
+            }
+            _ => false,
+        };
+        let held = holds(status, chain) && !stretched;
+        if let Some(stray) = wants_to_step(leg, hit, held, step) {
             wants.insert(
                 entity,
                 Want {
@@ -258,18 +294,25 @@ pub(super) fn step_legs(
             );
         }
     }
-    // The group each body lets lift: the one in the air, else the furthest strayed.
+    // The group each body lets lift: none while a foot is in the air (a group lifts
+    // together, and the other has its turn when it is down), else the furthest strayed.
     for want in wants.values() {
-        if let Some(&group) = in_air.get(&want.body) {
-            lifting.insert(want.body, (group, f32::INFINITY));
+        if in_air.contains_key(&want.body) {
             continue;
         }
+        let again = |group| last.get(&want.body) == Some(&group);
         let best = lifting.entry(want.body).or_insert((want.group, want.stray));
-        if want.stray > best.1 || (want.stray == best.1 && want.group < best.0) {
+        let key = |(group, stray): (u8, f32)| (again(group), -stray, group);
+        if key((want.group, want.stray)) < key(*best) {
             *best = (want.group, want.stray);
         }
     }
-    for (entity, leg, of, hit, _, mut step, mut track, mut chain, aim) in &mut legs {
+    last.retain(|body, _| seen.contains(body));
+    for (&body, &(group, _)) in lifting.iter() {
+        last.insert(body, group);
+    }
+    for (entity, leg, of, hit, status, mut step, mut track, mut chain, aim) in &mut legs {
+        let hit = foothold(hit, track.up);
         let may_lift = wants.contains_key(&entity)
             && lifting
                 .get(&of.0)
@@ -281,22 +324,49 @@ pub(super) fn step_legs(
             track.up
         };
         let foot = foot_in_world(&places, entity, &chain);
-        let next = next_step(leg, *step, hit.0, (may_lift, foot, dt));
-        if hit.0.is_none() && !next.in_the_air() {
+        let took = dt / step_time(leg, track.velocity);
+        let landed = match *step {
+            // Its chain reached for the arc's end last tick.
+            IkStep::Stepping { progress, .. } => progress >= 1.0 && run_ended(status),
+            _ => false,
+        };
+        let next = next_step(
+            *step,
+            hit,
+            (may_lift, foot),
+            (took, landed, holds(status, &chain)),
+        );
+        if hit.is_none() && !next.in_the_air() {
             track.search = track.search.wrapping_add(1);
-        } else if hit.0.is_some() {
+        } else if hit.is_some() {
             track.search = 0;
         }
         step.set_if_neq(next);
-        let target = target_of(leg, &next, hit.0, up);
+        if !matches!(next, IkStep::Lifted) {
+            track.lost = None;
+        }
+        let target = match next {
+            // In the air: within its reach, so that the feet on the ground keep the body's
+            // solve.
+            IkStep::Stepping { .. } => target_of(leg, &next, hit, up)
+                .map(|arc| within_reach(arc, reach_of(&places, (entity, &chain), status.joints))),
+            _ => target_of(leg, &next, hit, up),
+        };
         if let Some(target) = target
             && chain.target != IkTarget::Point(target)
         {
             chain.target = IkTarget::Point(target);
         }
-        // A planted foot along the ground.
-        if let (Some(angle), IkStep::Planted { normal, .. }) = (leg.flat, next) {
-            let along = Vec2::new(normal.y, -normal.x).to_angle() + angle;
+        // A planted foot along the ground, and a landing one coming down along it.
+        let flat_on = match next {
+            IkStep::Planted { normal, .. } => Some(normal),
+            IkStep::Stepping {
+                normal, progress, ..
+            } if progress >= 0.75 => Some(normal),
+            _ => None,
+        };
+        if let (Some(angle), Some(normal)) = (leg.flat, flat_on) {
+            let along = flat_angle(normal, angle, track.mirrored);
             let wanted = IkAimDirection::Angle(along);
             match aim {
                 Some(mut aim) if aim.direction != wanted => aim.direction = wanted,
@@ -309,24 +379,82 @@ pub(super) fn step_legs(
     }
 }
 
+/// The world angle a flat foot's last link points along: `angle` from the surface's
+/// direction (the normal turned a quarter clockwise; mirrored, the other way and the angle
+/// too).
+fn flat_angle(normal: Vec2, angle: f32, mirrored: bool) -> f32 {
+    let surface = Vec2::new(normal.y, -normal.x);
+    if mirrored {
+        (-surface).to_angle() - angle
+    } else {
+        surface.to_angle() + angle
+    }
+}
+
 /// How far a planted foot strayed, if it is to step: beyond a stride from the ground found
-/// ahead, not held by its chain, or with no ground found; a foot not yet on the ground as
-/// soon as there is ground.
-fn wants_to_step(leg: &IkLeg, hit: &IkGroundHit, status: &IkStatus, step: &IkStep) -> Option<f32> {
+/// ahead, not `held` by its chain (or near the end of its reach), or with no
+/// ground found; a foot not yet on the ground as soon as there is ground.
+fn wants_to_step(
+    leg: &IkLeg,
+    hit: Option<IkGroundContact>,
+    held: bool,
+    step: &IkStep,
+) -> Option<f32> {
     match *step {
         IkStep::Stepping { .. } => None,
-        IkStep::Lifted => hit.0.map(|_| f32::INFINITY),
+        IkStep::Lifted => hit.map(|_| f32::INFINITY),
         IkStep::Planted { at, .. } => {
-            let held = !matches!(status.state, IkState::BestEffort { .. });
-            match hit.0 {
+            match hit {
+                // A foot its chain does not hold goes first.
                 Some(ground) => {
                     let stray = at.distance(ground.point);
-                    (stray > leg.stride.max(0.0) || !held).then_some(stray)
+                    if !held {
+                        Some(stray + 2.0 * leg.stride.max(0.0))
+                    } else {
+                        (stray > leg.stride.max(0.0)).then_some(stray)
+                    }
                 }
                 None => Some(leg.stride),
             }
         }
     }
+}
+
+/// The share of its reach a stretched leg's plant is beyond, from its top joint, and the
+/// most of it a foot in the air reaches for.
+const STRETCHED: f32 = 0.97;
+
+/// `point`, brought in towards the top joint to [`STRETCHED`] of the chain's reach where it
+/// lies beyond.
+fn within_reach(point: Vec2, reach: Option<(Vec2, f32)>) -> Vec2 {
+    match reach {
+        Some((top, length)) if top.distance(point) > STRETCHED * length => {
+            top + (point - top).normalize_or_zero() * STRETCHED * length
+        }
+        _ => point,
+    }
+}
+
+/// Where the top joint of the chain on `entity` (of `joints` joints) stands, and how far
+/// its links reach from there, as the chain's entities stand now.
+fn reach_of(
+    places: &Places,
+    (entity, chain): (Entity, &IkChain),
+    joints: u32,
+) -> Option<(Vec2, f32)> {
+    let mut below = foot_in_world(places, entity, chain)?;
+    let (mut length, mut counted, mut here) = (0.0, 0, Some(entity));
+    while let Some(e) = here
+        && counted < joints
+    {
+        let point = world_of(places, e)?.translation.truncate();
+        length += below.distance(point);
+        below = point;
+        let (_, parent, joint) = places.get(e).ok()?;
+        counted += u32::from(joint);
+        here = parent.map(ChildOf::parent);
+    }
+    (counted == joints && joints > 0).then_some((below, length))
 }
 
 /// Where the foot's chain ends now, in the world (its offset on its entity).
@@ -335,14 +463,81 @@ fn foot_in_world(places: &Places, entity: Entity, chain: &IkChain) -> Option<Vec
     Some(world.transform_point3(chain.offset.extend(0.0)).truncate())
 }
 
-/// A leg's step after this tick: a step goes on (landing once done); a planted foot lifts
+/// How long a step of `leg` takes with its body going at `velocity`: its `step_time`, or
+/// less, so that two steps carry the body a stride, down to a quarter of it.
+fn step_time(leg: &IkLeg, velocity: Vec2) -> f32 {
+    let most = leg.step_time.max(1e-3);
+    let speed = velocity.length();
+    if speed * most * 2.0 <= leg.stride || !speed.is_finite() {
+        most
+    } else {
+        (leg.stride.max(0.0) / (2.0 * speed)).max(most / 4.0)
+    }
+}
+
+/// The steepest ground a foot lands on: a hit of a steeper normal (a wall, a step's riser)
+/// is no foothold, and the search for ground goes on.
+const MAX_SLOPE: f32 = 0.9;
+
+/// The probe's hit, where a foot may stand on it (no steeper than [`MAX_SLOPE`] for the
+/// body's `up`, the world's before the body is placed).
+fn foothold(hit: &IkGroundHit, up: Vec2) -> Option<IkGroundContact> {
+    let up = if up == Vec2::ZERO { Vec2::Y } else { up };
+    hit.0.filter(|g| g.normal.dot(up) >= MAX_SLOPE.cos())
+}
+
+/// Whether a chain's last run (or the frame's pose) holds its end effector on its target:
+/// within twice its threshold of it (or not run yet).
+fn holds(status: &IkStatus, chain: &IkChain) -> bool {
+    matches!(status.state, IkState::Idle) || status.distance <= 2.0 * chain.settings.threshold
+}
+
+/// After each frame's step: a plant its chain did not hold in the pose shown is no plant
+/// (the foot is off the ground, and steps as soon as its group may), so that no drawn
+/// frame calls a foot planted away from its plant; a foot that reached its lost plant again
+/// is planted there.
+pub(super) fn settle_plants(
+    mut legs: Query<(&mut IkStep, &mut LegTrack, &IkStatus, &IkChain), With<IkLeg>>,
+) {
+    for (mut step, mut track, status, chain) in &mut legs {
+        let held = holds(status, chain);
+        match *step {
+            IkStep::Planted { at, normal } if !held => {
+                *step = IkStep::Lifted;
+                track.lost = Some((at, normal));
+            }
+            IkStep::Lifted if held => {
+                if let Some((at, normal)) = track.lost
+                    && chain.target == IkTarget::Point(at)
+                {
+                    *step = IkStep::Planted { at, normal };
+                    track.lost = None;
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
+/// Whether a chain's last run ended: on its goal, or holding the best pose it found (a
+/// foot that lands short of its spot is not held, and steps again).
+fn run_ended(status: &IkStatus) -> bool {
+    matches!(
+        status.state,
+        IkState::Reached | IkState::BestEffort { .. } | IkState::Invalid(_)
+    )
+}
+
+/// A leg's step after this tick (`took`: the share of a step this tick takes; a step at its
+/// end lands once its chain has `landed`, its last run on the landing spot ended, where it
+/// `held` the foot there; a plant it no longer holds is lifted): a step goes on (landing once done); a planted foot lifts
 /// where it `may_lift` and there is ground to land on; a foot not on the ground yet steps
 /// from where it is (`foot`).
 fn next_step(
-    leg: &IkLeg,
     step: IkStep,
     hit: Option<IkGroundContact>,
-    (may_lift, foot, dt): (bool, Option<Vec2>, f32),
+    (may_lift, foot): (bool, Option<Vec2>),
+    (took, landed, held): (f32, bool, bool),
 ) -> IkStep {
     match step {
         IkStep::Stepping {
@@ -351,9 +546,14 @@ fn next_step(
             normal,
             progress,
         } => {
-            let progress = progress + dt / leg.step_time.max(1e-3);
-            if progress >= 1.0 {
-                IkStep::Planted { at: to, normal }
+            let progress = (progress + took).min(1.0);
+            if progress >= 1.0 && landed {
+                // Down where the chain holds it; short of the ground, not on it.
+                if held {
+                    IkStep::Planted { at: to, normal }
+                } else {
+                    IkStep::Lifted
+                }
             } else {
                 IkStep::Stepping {
                     from,
@@ -363,6 +563,9 @@ fn next_step(
                 }
             }
         }
+        // A plant its chain no longer holds (the body carried it out of reach): the foot
+        // is off the ground, and steps as soon as its group may.
+        IkStep::Planted { .. } if !held => IkStep::Lifted,
         _ if !may_lift => step,
         IkStep::Planted { at, .. } => hit.map_or(step, |ground| IkStep::Stepping {
             from: at,
@@ -382,20 +585,42 @@ fn next_step(
     }
 }
 
+/// The point `progress` of the way along a step's arc from `from` to `to`: across (along
+/// the body's side) slow out and slow in; up, `step_height` over the line between them and
+/// the climb early on a step up, the drop late on a step down, so that the foot clears the
+/// edge of a step it goes over.
+fn arc_point(leg: &IkLeg, (from, to): (Vec2, Vec2), progress: f32, up: Vec2) -> Vec2 {
+    let p = progress.clamp(0.0, 1.0);
+    let side = Vec2::new(up.y, -up.x);
+    let across = p * p * (3.0 - 2.0 * p);
+    let (a, b) = (from.dot(up), to.dot(up));
+    let climb = if b > a {
+        (0.5 * PI * p).sin()
+    } else {
+        1.0 - (0.5 * PI * p).cos()
+    };
+    let height = a + (b - a) * climb + leg.step_height * (PI * p).sin();
+    side * (from.dot(side) + (to - from).dot(side) * across) + up * height
+}
+
 /// Where the foot's chain reaches this tick: its plant, or the point of its arc (never below
 /// the ground the probe found under it); none while it has not found the ground.
 fn target_of(leg: &IkLeg, step: &IkStep, hit: Option<IkGroundContact>, up: Vec2) -> Option<Vec2> {
     match *step {
+        // Where it reached for last (a lost plant, which it is planted on again once its
+        // chain holds it there).
         IkStep::Lifted => None,
         IkStep::Planted { at, .. } => Some(at),
         IkStep::Stepping {
             from, to, progress, ..
         } => {
-            let arc = from.lerp(to, progress) + up * (leg.step_height * (PI * progress).sin());
-            // Above the ground under it (a hill between lift-off and landing).
+            let arc = arc_point(leg, (from, to), progress, up);
+            // Above the ground under it (a hill between lift-off and landing, a step's
+            // edge), by a share of the step's height mid-swing.
+            let clear = 0.5 * leg.step_height * (PI * progress.clamp(0.0, 1.0)).sin();
             Some(match hit {
-                Some(ground) if (ground.point - arc).dot(up) > 0.0 => {
-                    arc + up * (ground.point - arc).dot(up)
+                Some(ground) if (ground.point - arc).dot(up) + clear > 0.0 => {
+                    arc + up * ((ground.point - arc).dot(up) + clear)
                 }
                 _ => arc,
             })

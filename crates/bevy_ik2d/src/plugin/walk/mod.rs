@@ -1,12 +1,13 @@
 //! Creatures that walk on any ground: [`IkLeg`]s that find the ground under them and step by
 //! themselves, in gait groups ([`legs`]), over ground from any source ([`ground`]). Each
 //! tick, before the IK's own stages, in [`IkWalkSystems`] order: the legs' probes planned,
-//! the ground found along them, the legs' steps taken.
+//! the ground found along them, the legs' steps taken, the bodies eased over their feet.
 
 #[cfg(feature = "avian")]
 pub(super) mod avian;
 pub(super) mod ground;
 pub(super) mod legs;
+pub(super) mod ride;
 
 use bevy::ecs::intern::Interned;
 use bevy::ecs::schedule::ScheduleLabel;
@@ -16,6 +17,7 @@ use bevy::prelude::*;
 pub use avian::IkAvianGround;
 pub use ground::{IkGround, IkGroundContact, IkGroundHit, IkGroundProbe};
 pub use legs::{IkLeg, IkStep};
+pub use ride::IkRide;
 
 use crate::plugin::sets::IkSystems;
 
@@ -32,6 +34,8 @@ pub enum IkWalkSystems {
     Probe,
     /// Each leg's step taken on or started, its chain's target set ([`IkStep`]).
     Step,
+    /// Each riding body ([`IkRide`]) eased towards the line through its feet.
+    Ride,
 }
 
 /// The walking stages in `schedule`.
@@ -41,12 +45,14 @@ pub(super) fn plugin(app: &mut App, schedule: Interned<dyn ScheduleLabel>) {
         .register_type::<IkGroundHit>()
         .register_type::<IkLeg>()
         .register_type::<IkStep>()
+        .register_type::<IkRide>()
         .configure_sets(
             schedule,
             (
                 IkWalkSystems::Plan,
                 IkWalkSystems::Probe,
                 IkWalkSystems::Step,
+                IkWalkSystems::Ride,
             )
                 .chain()
                 .before(IkSystems::Prepare),
@@ -57,8 +63,16 @@ pub(super) fn plugin(app: &mut App, schedule: Interned<dyn ScheduleLabel>) {
                 legs::plan_probes.in_set(IkWalkSystems::Plan),
                 ground::probe_polylines.in_set(IkWalkSystems::Probe),
                 legs::step_legs.in_set(IkWalkSystems::Step),
+                ride::ride.in_set(IkWalkSystems::Ride),
             ),
         );
+    // What each frame shows: no foot called planted that its chain does not hold there.
+    app.add_systems(
+        PostUpdate,
+        legs::settle_plants
+            .after(IkSystems::Frame)
+            .before(TransformSystems::Propagate),
+    );
     // After the polylines: an avian leg's hit is its colliders'.
     #[cfg(feature = "avian")]
     app.add_systems(

@@ -6,6 +6,7 @@
 
 pub mod figure;
 pub mod frames;
+pub mod walker;
 
 use std::process::Command;
 use std::time::Duration;
