@@ -34,6 +34,8 @@ use std::time::Instant;
 mod harness;
 #[path = "body/plugin.rs"]
 mod plugin;
+#[path = "common/updates.rs"]
+mod updates;
 
 use bevy_ik2d::solver::figure::{self, Figure};
 use bevy_ik2d::solver::{BodyGoal, BodyRun, BodySettings, GoalTarget, Point, SplitMix64};

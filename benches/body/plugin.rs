@@ -8,13 +8,12 @@
 //! round circles of 15 at 15 units a second (one fixed tick of 1/64 s an update). After two
 //! seconds to settle, 200 updates each, the two worlds alternating in blocks of 50; medians.
 
-use std::time::Instant;
-
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_ik2d::prelude::*;
 
 use crate::harness::figure;
+use crate::updates::side_by_side;
 
 /// The circle each hand's goal goes round: its centre in the figure's frame (left, right).
 const CENTRES: [Vec2; 2] = [Vec2::new(-25.0, 110.0), Vec2::new(25.0, 110.0)];
@@ -84,22 +83,6 @@ fn app(figures: usize, ik: bool) -> App {
     app
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
-/// `updates` timed updates, ms each.
-fn timed(app: &mut App, updates: usize) -> Vec<f64> {
-    (0..updates)
-        .map(|_| {
-            let start = Instant::now();
-            app.update();
-            start.elapsed().as_secs_f64() * 1e3
-        })
-        .collect()
-}
-
 /// The plugin rows, for each count of `figures`.
 pub fn rows(figures: &[usize]) {
     println!(
@@ -111,15 +94,8 @@ pub fn rows(figures: &[usize]) {
     );
     for &n in figures {
         let (mut with, mut floor) = (app(n, true), app(n, false));
-        // Two seconds to settle, then side by side: the two alternate in blocks of 50.
-        timed(&mut with, 128);
-        timed(&mut floor, 128);
-        let (mut ik, mut bare) = (Vec::new(), Vec::new());
-        for _ in 0..4 {
-            ik.extend(timed(&mut with, 50));
-            bare.extend(timed(&mut floor, 50));
-        }
-        let (ik, bare) = (median(ik), median(bare));
+        // Two seconds to settle, then side by side.
+        let (ik, bare) = side_by_side(&mut with, &mut floor, 128);
         let mut statuses = with.world_mut().query::<&IkStatus>();
         let chains = statuses.iter(with.world()).count();
         let reached = statuses

@@ -94,51 +94,103 @@ fn cross_segment(from: Vec2, ray: Vec2, a: Vec2, b: Vec2) -> Option<(f32, Vec2)>
 
 /// The nearest place along the probe's ray where `points` (a polyline, world units) meet
 /// it.
-pub(super) fn polyline_hit(
-    probe: &IkGroundProbe,
-    points: &[Vec2],
-) -> Option<(f32, IkGroundContact)> {
-    let ray = probe.to - probe.from;
-    points
-        .windows(2)
-        .filter_map(|w| cross_segment(probe.from, ray, w[0], w[1]))
-        .min_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(t, normal)| {
-            (
-                t,
-                IkGroundContact {
-                    point: probe.from + ray * t,
-                    normal,
-                },
-            )
-        })
+#[cfg(test)]
+fn polyline_hit(probe: &IkGroundProbe, points: &[Vec2]) -> Option<IkGroundContact> {
+    Segments::of([points]).hit(probe)
 }
 
-/// Every leg's probe cast against every [`IkGround`]: the nearest hit, or none.
+/// The segments of every [`IkGround`] in the world, sorted by their least x, with the
+/// greatest x of each and of all before it: a probe's ray tests only the segments whose x
+/// span meets its own.
+#[derive(Default)]
+pub(super) struct Segments {
+    /// Each segment's ends, world units, by their least x.
+    ends: Vec<(Vec2, Vec2)>,
+    /// Each segment's least x, and the greatest x of it and every segment before it.
+    least: Vec<f32>,
+    greatest_so_far: Vec<f32>,
+}
+
+impl Segments {
+    /// The segments of `lines` (polylines, world units).
+    fn of<'a>(lines: impl IntoIterator<Item = &'a [Vec2]>) -> Self {
+        let mut ends: Vec<(Vec2, Vec2)> = lines
+            .into_iter()
+            .flat_map(|points| points.windows(2).map(|w| (w[0], w[1])))
+            .filter(|(a, b)| a.is_finite() && b.is_finite())
+            .collect();
+        ends.sort_by(|p, q| p.0.x.min(p.1.x).total_cmp(&q.0.x.min(q.1.x)));
+        let least = ends.iter().map(|(a, b)| a.x.min(b.x)).collect();
+        let greatest_so_far = ends
+            .iter()
+            .scan(f32::NEG_INFINITY, |most, (a, b)| {
+                *most = most.max(a.x.max(b.x));
+                Some(*most)
+            })
+            .collect();
+        Self {
+            ends,
+            least,
+            greatest_so_far,
+        }
+    }
+
+    /// The nearest place along the probe's ray where a segment meets it.
+    fn hit(&self, probe: &IkGroundProbe) -> Option<IkGroundContact> {
+        let ray = probe.to - probe.from;
+        let (lo, hi) = (probe.from.x.min(probe.to.x), probe.from.x.max(probe.to.x));
+        // The segments starting at or before the ray's right end, back to the first whose
+        // span (and every one's before it) ends left of the ray's left end.
+        let end = self.least.partition_point(|&x| x <= hi);
+        (0..end)
+            .rev()
+            .take_while(|&i| self.greatest_so_far[i] >= lo)
+            .filter_map(|i| {
+                let (a, b) = self.ends[i];
+                cross_segment(probe.from, ray, a, b)
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(t, normal)| IkGroundContact {
+                point: probe.from + ray * t,
+                normal,
+            })
+    }
+}
+
+/// Every leg's probe cast against every [`IkGround`]: the nearest hit, or none. The grounds'
+/// segments are gathered again only when a ground changed, moved, came or went.
 pub(super) fn probe_polylines(
-    grounds: Query<(&IkGround, &GlobalTransform)>,
+    grounds: Query<(Ref<IkGround>, Ref<GlobalTransform>)>,
+    mut removed: RemovedComponents<IkGround>,
     mut legs: Query<(&IkGroundProbe, &mut IkGroundHit)>,
+    mut kept: Local<(Segments, usize)>,
 ) {
-    if grounds.is_empty() {
+    let gone = removed.read().count() > 0;
+    let (segments, count) = &mut *kept;
+    let changed = grounds
+        .iter()
+        .any(|(ground, at)| ground.is_changed() || at.is_changed());
+    let rebuilt = changed || gone || *count != grounds.iter().len();
+    if rebuilt {
+        let lines: Vec<Vec<Vec2>> = grounds
+            .iter()
+            .map(|(ground, at)| {
+                ground
+                    .points
+                    .iter()
+                    .map(|p| at.transform_point(p.extend(0.0)).truncate())
+                    .collect()
+            })
+            .collect();
+        *segments = Segments::of(lines.iter().map(Vec::as_slice));
+        *count = grounds.iter().len();
+    }
+    // No grounds (nor did the last just go): a game's own ground writes the hits.
+    if *count == 0 && !rebuilt {
         return;
     }
-    let lines: Vec<Vec<Vec2>> = grounds
-        .iter()
-        .map(|(ground, at)| {
-            ground
-                .points
-                .iter()
-                .map(|p| at.transform_point(p.extend(0.0)).truncate())
-                .collect()
-        })
-        .collect();
     for (probe, mut hit) in &mut legs {
-        let nearest = lines
-            .iter()
-            .filter_map(|points| polyline_hit(probe, points))
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .map(|(_, contact)| contact);
-        hit.set_if_neq(IkGroundHit(nearest));
+        hit.set_if_neq(IkGroundHit(segments.hit(probe)));
     }
 }
 
@@ -157,7 +209,7 @@ mod tests {
             from: Vec2::new(5.0, 50.0),
             to: Vec2::new(5.0, -50.0),
         };
-        let (_, hit) = polyline_hit(&probe, &points).unwrap();
+        let hit = polyline_hit(&probe, &points).unwrap();
         assert!((hit.point - Vec2::new(5.0, 5.0)).length() < 1e-4, "{hit:?}");
         let up = Vec2::new(1.0, 1.0).normalize();
         assert!((hit.normal - up).length() < 1e-4, "{hit:?}");
@@ -166,5 +218,35 @@ mod tests {
             to: Vec2::new(20.0, -50.0),
         };
         assert!(polyline_hit(&beside, &points).is_none());
+    }
+
+    #[test]
+    fn the_sorted_segments_find_what_every_segment_tried_finds() {
+        // A tangled line (overhangs, going back on itself) and slanted rays.
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let points: Vec<Vec2> = (0..60)
+            .map(|_| Vec2::new(next() * 400.0 - 200.0, next() * 100.0))
+            .collect();
+        let segments = Segments::of([points.as_slice()]);
+        for _ in 0..500 {
+            let from = Vec2::new(next() * 500.0 - 250.0, 150.0);
+            let probe = IkGroundProbe {
+                from,
+                to: from + Vec2::new(next() * 200.0 - 100.0, -200.0),
+            };
+            let ray = probe.to - probe.from;
+            let every = points
+                .windows(2)
+                .filter_map(|w| cross_segment(probe.from, ray, w[0], w[1]))
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .map(|(t, _)| probe.from + ray * t);
+            assert_eq!(segments.hit(&probe).map(|h| h.point), every, "{probe:?}");
+        }
     }
 }
