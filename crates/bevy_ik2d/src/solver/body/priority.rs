@@ -109,6 +109,12 @@ impl BodyRun {
         let n = body.joints.len();
         self.weigh(body);
         self.reset_projector(n);
+        // Whether the posture pulls any joint (a stiff one the goals use, or any): the
+        // projector past the last level serves only its step.
+        let pulls = settings.posture > 0.0
+            && body.joints.iter().enumerate().any(|(j, joint)| {
+                (self.used[j] || settings.posture_everywhere) && joint.stiffness > 0.0
+            });
         for l in 0..self.levels.len() {
             let start = self.levels[l];
             let end = *self.levels.get(l + 1).unwrap_or(&self.order.len());
@@ -126,10 +132,12 @@ impl BodyRun {
                 // The last pass held a joint: the rows again, projected anew.
                 m = self.rows(body, goals, start, end);
             }
-            self.narrow(n, m, fresh);
+            if pulls || l + 1 < self.levels.len() {
+                self.narrow(n, m, fresh);
+            }
             self.after[l * n..(l + 1) * n].copy_from_slice(&self.dz);
         }
-        if settings.posture > 0.0 {
+        if pulls {
             // As a level's: as far as the limits allow, a joint that stops held, the rest
             // of the pull taken again without it.
             for _ in 0..=n {
@@ -491,10 +499,15 @@ pub(super) fn cholesky(g: &mut [f64], m: usize, shift: f64) {
 }
 
 /// Solves L Lᵀ x = b in place with the factor [`cholesky`] left (0 along a dropped pivot).
+/// Each sum runs only over the span of `b` that is not zero yet (a term of a zero entry
+/// takes nothing off): a body's legs that share no joint give block-diagonal factors and
+/// sparse columns, whose solves this keeps to their own block.
 pub(super) fn cholesky_solve(l: &[f64], m: usize, b: &mut [f64]) {
+    // The span [lo, hi) of b's entries so far that are not zero.
+    let (mut lo, mut hi) = (m, 0);
     for i in 0..m {
         let mut s = b[i];
-        for k in 0..i {
+        for k in lo..hi.min(i) {
             s -= l[i * m + k] * b[k];
         }
         b[i] = if l[i * m + i] > 0.0 {
@@ -502,10 +515,17 @@ pub(super) fn cholesky_solve(l: &[f64], m: usize, b: &mut [f64]) {
         } else {
             0.0
         };
+        if b[i] != 0.0 {
+            lo = lo.min(i);
+            hi = i + 1;
+        }
     }
-    for i in (0..m).rev() {
+    // Back from the last entry that is not zero (past it every entry stays zero), each sum
+    // over the entries above `i` from the lowest that is not zero.
+    let top = hi;
+    for i in (0..top).rev() {
         let mut s = b[i];
-        for k in (i + 1)..m {
+        for k in lo.max(i + 1)..top {
             s -= l[k * m + i] * b[k];
         }
         b[i] = if l[i * m + i] > 0.0 {
@@ -513,5 +533,8 @@ pub(super) fn cholesky_solve(l: &[f64], m: usize, b: &mut [f64]) {
         } else {
             0.0
         };
+        if b[i] != 0.0 {
+            lo = i;
+        }
     }
 }

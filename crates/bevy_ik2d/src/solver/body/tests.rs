@@ -392,3 +392,60 @@ fn a_straight_elbow_bends_to_the_side_its_limits_open_most() {
         values[elbow]
     );
 }
+
+#[test]
+fn the_sparse_cholesky_solve_gives_the_dense_ones_bits() {
+    use super::priority::{cholesky, cholesky_solve};
+    // Every term of both sums, as the solve was before it kept to the spans not zero.
+    fn dense(l: &[f64], m: usize, b: &mut [f64]) {
+        let divide = |s: f64, d: f64| if d > 0.0 { s / d } else { 0.0 };
+        for i in 0..m {
+            let mut s = b[i];
+            for k in 0..i {
+                s -= l[i * m + k] * b[k];
+            }
+            b[i] = divide(s, l[i * m + i]);
+        }
+        for i in (0..m).rev() {
+            let mut s = b[i];
+            for k in (i + 1)..m {
+                s -= l[k * m + i] * b[k];
+            }
+            b[i] = divide(s, l[i * m + i]);
+        }
+    }
+    let mut rng = SplitMix64::new(11);
+    for (m, block) in [(6, 6), (16, 2), (12, 3), (9, 1)] {
+        // G = A Aᵀ of rows that touch only their block's columns (or every column).
+        let n = m;
+        let a: Vec<f64> = (0..m * n)
+            .map(|i| {
+                let (r, c) = (i / n, i % n);
+                if r / block == c / block {
+                    rng.next_f64() - 0.5
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let mut g = vec![0.0; m * m];
+        for r in 0..m {
+            for s in 0..m {
+                g[r * m + s] = (0..n).map(|j| a[r * n + j] * a[s * n + j]).sum();
+            }
+        }
+        cholesky(&mut g, m, 1e-9);
+        for j in 0..n {
+            let mut sparse: Vec<f64> = (0..m).map(|r| a[r * n + j]).collect();
+            let mut every = sparse.clone();
+            cholesky_solve(&g, m, &mut sparse);
+            dense(&g, m, &mut every);
+            for (s, e) in sparse.iter().zip(&every) {
+                assert!(
+                    s == e || (s.abs() == 0.0 && e.abs() == 0.0),
+                    "{m}/{block}: {s} and {e}"
+                );
+            }
+        }
+    }
+}
