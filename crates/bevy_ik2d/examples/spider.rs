@@ -1,37 +1,48 @@
 //! A spider of eight legs walking after the cursor over hilly ground: each leg an
 //! [`IkLeg`] that finds the ground with its probe and steps by itself, the legs in two gait
 //! groups that alternate (each one's neighbours in the other). The game moves only the
-//! spider's body, towards the cursor, its height over the ground under it; the legs do the
-//! rest; the camera keeps it in the middle. G turns the IK's gizmos on and off.
+//! spider's body along x, towards the cursor; [`IkRide`] raises, lowers and tilts it over
+//! its feet; the legs do the rest; the camera keeps it in the middle. G turns the IK's
+//! gizmos on and off (the probes, the ground they found and the footholds, coloured by
+//! gait group).
 //!
-//! `cargo run --release --example spider`
+//! With the `avian` feature the ground is an avian2d collider, and the legs find it by
+//! avian's ray casts (`IkAvianGround`) instead of the polyline.
+//!
+//! `cargo run --release -p bevy_ik2d --example spider [--features avian]`
 
 use std::f32::consts::PI;
 
 use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 use bevy_ik2d::prelude::*;
+use walk::{Followed, follow_camera, spawn_ground_sprites, toggle_gizmos};
+
+mod walk;
 
 fn main() {
-    App::new()
-        .add_plugins((
-            // No files to load, so no file watcher (the workspace builds Bevy with one, for
-            // the playground's hot reload).
-            DefaultPlugins.set(AssetPlugin {
-                watch_for_changes_override: Some(false),
-                ..default()
-            }),
-            IkPlugin::default(),
-            IkGizmosPlugin,
-        ))
-        .add_systems(Startup, spawn)
-        .add_systems(Update, toggle_gizmos)
-        .add_systems(
-            PostUpdate,
-            follow_camera.before(TransformSystems::Propagate),
-        )
-        .add_systems(FixedUpdate, crawl.before(IkWalkSystems::Plan))
-        .run();
+    let mut app = App::new();
+    app.add_plugins((
+        // No files to load, so no file watcher (the workspace builds Bevy with one, for
+        // the playground's hot reload).
+        DefaultPlugins.set(AssetPlugin {
+            watch_for_changes_override: Some(false),
+            ..default()
+        }),
+        IkPlugin::default(),
+        IkGizmosPlugin,
+    ))
+    .add_systems(Startup, (spawn, setup_ground))
+    .add_systems(Update, toggle_gizmos)
+    .add_systems(
+        PostUpdate,
+        follow_camera.before(TransformSystems::Propagate),
+    )
+    .add_systems(FixedUpdate, crawl.before(IkWalkSystems::Plan));
+    // The physics world the legs' rays are cast in.
+    #[cfg(feature = "avian")]
+    app.add_plugins(avian2d::prelude::PhysicsPlugins::default());
+    app.run();
 }
 
 /// The hills' height at `x`.
@@ -43,46 +54,31 @@ fn hills(x: f32) -> f32 {
 #[derive(Component)]
 struct Spider;
 
-/// How high the body rides over the ground under it.
+/// How high the body rides over its feet.
 const RIDE: f32 = 90.0;
 /// Its speed along the ground, pixels a second.
 const SPEED: f32 = 140.0;
-
-fn toggle_gizmos(keys: Res<ButtonInput<KeyCode>>, mut store: ResMut<GizmoConfigStore>) {
-    if keys.just_pressed(KeyCode::KeyG) {
-        let (config, _) = store.config_mut::<IkGizmos>();
-        config.enabled = !config.enabled;
-    }
-}
 
 fn spawn(mut commands: Commands, mut store: ResMut<GizmoConfigStore>) {
     commands.spawn(Camera2d);
     // The gizmos off to start with: G shows the legs' bones and targets.
     store.config_mut::<IkGizmos>().0.enabled = false;
-    // The ground: a polyline the legs stand on, and a sprite a segment for the eye.
-    let points: Vec<Vec2> = (-120..=120)
-        .map(|k| {
-            let x = k as f32 * 10.0;
-            Vec2::new(x, hills(x))
-        })
-        .collect();
-    for pair in points.windows(2) {
-        let (a, b) = (pair[0], pair[1]);
-        let mid = (a + b) / 2.0;
-        commands.spawn((
-            Sprite::from_color(
-                Color::srgb(0.3, 0.42, 0.25),
-                Vec2::new(a.distance(b) + 1.0, 6.0),
-            ),
-            Transform::from_translation(mid.extend(-1.0))
-                .with_rotation(Quat::from_rotation_z((b - a).to_angle())),
-        ));
-    }
-    commands.spawn(IkGround::new(points));
+    // The ground: sprites along it for the eye (`setup_ground` gives the legs its shape).
+    spawn_ground_sprites(
+        &mut commands,
+        &ground_points(),
+        Color::srgb(0.3, 0.42, 0.25),
+    );
     let body = commands
         .spawn((
             Spider,
+            Followed,
             IkBody::default(),
+            IkRide {
+                height: RIDE,
+                tilt: 0.6,
+                ..IkRide::default()
+            },
             Transform::from_xyz(0.0, hills(0.0) + RIDE, 0.0),
             Visibility::default(),
             children![(
@@ -91,11 +87,11 @@ fn spawn(mut commands: Commands, mut store: ResMut<GizmoConfigStore>) {
             )],
         ))
         .id();
-    // Eight legs along the body, their feet spread wide in front of and behind it;
-    // neighbours in different gait groups.
+    // Eight legs along the body, their feet spread in front of and behind it; neighbours
+    // in different gait groups.
     for i in 0..8 {
         let hip = Vec2::new(-42.0 + 12.0 * i as f32, -4.0);
-        let foot = -190.0 + 54.0 * i as f32;
+        let foot = -150.0 + 300.0 / 7.0 * i as f32;
         spawn_leg(&mut commands, body, (hip, foot), (i % 2) as u8);
     }
 }
@@ -146,14 +142,39 @@ fn spawn_leg(commands: &mut Commands, body: Entity, (hip, foot): (Vec2, f32), gr
             probe: 200.0,
             ..IkLeg::default()
         },
-        IkSpeedLimit(40.0),
         Transform::from_xyz(0.0, shin, 0.0),
         ChildOf(knee),
+        #[cfg(feature = "avian")]
+        IkAvianGround::default(),
     ));
 }
 
-/// The game's part: the body goes after the cursor along the ground, riding at its height
-/// over the ground under it.
+/// The ground's points: the hills every 10 across.
+fn ground_points() -> Vec<Vec2> {
+    (-120..=120)
+        .map(|k| {
+            let x = k as f32 * 10.0;
+            Vec2::new(x, hills(x))
+        })
+        .collect()
+}
+
+/// The ground the legs stand on: a polyline ([`IkGround`]).
+#[cfg(not(feature = "avian"))]
+fn setup_ground(mut commands: Commands) {
+    commands.spawn(IkGround::new(ground_points()));
+}
+
+/// The ground the legs stand on: an avian2d collider of the same shape, which the legs'
+/// `IkAvianGround` finds by ray casts.
+#[cfg(feature = "avian")]
+fn setup_ground(mut commands: Commands) {
+    use avian2d::prelude::*;
+    commands.spawn((RigidBody::Static, Collider::polyline(ground_points(), None)));
+}
+
+/// The game's part: the body goes after the cursor along x; its height and tilt are the
+/// ride's.
 fn crawl(
     time: Res<Time>,
     window: Single<&Window, With<PrimaryWindow>>,
@@ -165,25 +186,11 @@ fn crawl(
         .cursor_position()
         .and_then(|c| camera.viewport_to_world_2d(view, c).ok());
     let x = spider.translation.x;
-    if let Some(cursor) = cursor {
+    if let Some(cursor) = cursor
+        && (cursor.x - x).abs() > 4.0
+    {
         let way = (cursor.x - x).clamp(-1.0, 1.0);
-        if (cursor.x - x).abs() > 4.0 {
-            spider.translation.x += way * SPEED * time.delta_secs();
-        }
+        // The hills end at ±1,200.
+        spider.translation.x = (x + way * SPEED * time.delta_secs()).clamp(-1000.0, 1000.0);
     }
-    // The hills end at ±1,200.
-    spider.translation.x = spider.translation.x.clamp(-1000.0, 1000.0);
-    let x = spider.translation.x;
-    // Its tilt along the slope under it, its height over the ground there.
-    let slope = (hills(x + 30.0) - hills(x - 30.0)) / 60.0;
-    spider.rotation = Quat::from_rotation_z(slope.atan() * 0.6);
-    spider.translation.y = hills(x) + RIDE;
-}
-
-/// The camera keeps the spider in the middle of the window.
-fn follow_camera(
-    spider: Single<&Transform, (With<Spider>, Without<Camera2d>)>,
-    mut camera: Single<&mut Transform, With<Camera2d>>,
-) {
-    camera.translation.x = spider.translation.x;
 }
