@@ -1,7 +1,12 @@
 //! A character as one body (`IkBody`): five chains on a pelvis that slides, a stiff spine,
-//! two arms and two legs, solved together by priority (`IkPriority`).
+//! two arms and two legs, solved together by priority (`IkPriority`), walking to and fro
+//! over bumps, stairs and a slope.
 //!
-//! - level 0: the feet, stepping as it walks, planted while it crouches;
+//! - level 0: the feet. They step by themselves (`IkLeg`): each finds the ground under its
+//!   rest spot, stays planted until it strays a stride, steps along an arc to the ground
+//!   ahead, and stands flat on it (an ankle turns the foot along the ground); the body
+//!   rides on them (`IkRide`: the game moves only its x). **P** switches to the walking
+//!   clip's own steps, scripted by the game, and back;
 //! - level 1: the hips, while crouching (**C**): a goal on the pelvis (`IkSlider`), which
 //!   lowers with the feet where they stand;
 //! - level 2: the main hand on a two-handed sword, reaching towards the cursor with the
@@ -23,9 +28,11 @@ use bevy::prelude::*;
 use bevy::window::PrimaryWindow;
 use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
 use bevy_ik2d::prelude::*;
-use rig::{HIPS, Limb, Pelvis, SHOULDERS, chain, spawn_rig};
+use rig::{FOOT, HIPS, Limb, Pelvis, SHOULDERS, chain, spawn_rig};
+use walk::spawn_ground_sprites;
 
 mod rig;
+mod walk;
 
 fn main() {
     App::new()
@@ -51,7 +58,16 @@ fn main() {
         .add_systems(Startup, spawn_character)
         .add_systems(
             Update,
-            (keys, face_cursor, walk, reach, crouch, fade_arm_weight).chain(),
+            (
+                keys,
+                switch_feet,
+                face_cursor,
+                walk,
+                reach,
+                crouch,
+                fade_arm_weight,
+            )
+                .chain(),
         )
         .add_systems(EguiPrimaryContextPass, show_status)
         .run();
@@ -62,6 +78,8 @@ fn main() {
 struct Pose {
     crouching: bool,
     reaching_high: bool,
+    /// The feet stepping by themselves (`IkLeg`), or by the clip's script.
+    procedural: bool,
     weight_wanted: f32,
     weight: f32,
 }
@@ -71,6 +89,7 @@ impl Default for Pose {
         Self {
             crouching: false,
             reaching_high: false,
+            procedural: true,
             weight_wanted: 1.0,
             weight: 1.0,
         }
@@ -80,6 +99,7 @@ impl Default for Pose {
 const FADE_PER_SECOND: f32 = 1.5;
 /// Seconds a walking cycle takes (a step of each leg; the arms swing once).
 const CYCLE: f32 = TAU / 3.0;
+/// The ground's height at its left end; the bumps, stairs and slope start from there.
 const GROUND: f32 = -265.0;
 /// The hips' height over the ground while crouching (the rig's `HIPS` at rest).
 const CROUCHED: f32 = 115.0;
@@ -101,12 +121,59 @@ struct ArmChain;
 #[derive(Component)]
 struct Apple;
 
-/// A leg's chain: its hip's x in the body's frame and its step's phase.
+/// A leg's chain: its hip's x in the body's frame, its step's phase in the clip's walk,
+/// and its gait group when it steps by itself.
 #[derive(Component)]
 struct Leg {
     x: f32,
     phase: f32,
+    group: u8,
 }
+
+/// The ground: bumps on the left, three stairs up, a landing, a slope down, and flat.
+fn ground_points() -> Vec<Vec2> {
+    // Bumps 16 high, 90 apart, from -760 to -130.
+    let mut points: Vec<Vec2> = (0..=42)
+        .map(|k| {
+            let x = -760.0 + 15.0 * k as f32;
+            let phase = std::f32::consts::TAU * (x + 760.0) / 90.0;
+            Vec2::new(x, GROUND + 8.0 * (1.0 - phase.cos()))
+        })
+        .collect();
+    // Stairs of 18 up, 60 deep, from x -100.
+    let mut y = GROUND;
+    points.push(Vec2::new(-100.0, y));
+    for step in 0..3 {
+        let x = -100.0 + 60.0 * step as f32;
+        y += 18.0;
+        points.push(Vec2::new(x, y));
+        points.push(Vec2::new(x + 60.0, y));
+    }
+    // The landing, the slope down (about 17°), flat to the right end.
+    points.push(Vec2::new(200.0, y));
+    points.push(Vec2::new(380.0, GROUND));
+    points.push(Vec2::new(800.0, GROUND));
+    points
+}
+
+/// The ground's top at `x` (a riser's top at its x).
+fn ground_at(points: &[Vec2], x: f32) -> f32 {
+    points
+        .windows(2)
+        .filter(|w| w[0].x <= x && x <= w[1].x)
+        .map(|w| {
+            if w[1].x == w[0].x {
+                w[0].y.max(w[1].y)
+            } else {
+                w[0].y + (w[1].y - w[0].y) * (x - w[0].x) / (w[1].x - w[0].x)
+            }
+        })
+        .fold(GROUND, f32::max)
+}
+
+/// The ground's points, for the clip's scripted feet.
+#[derive(Resource)]
+struct Ground(Vec<Vec2>);
 
 /// A rotation curve over one walking cycle: `angle(phase)` radians about z, sampled.
 fn swing(angle: impl Fn(f32) -> f32) -> UnevenSampleAutoCurve<Quat> {
@@ -143,10 +210,10 @@ fn spawn_character(
     let (graph, walking) = AnimationGraph::from_clip(clips.add(walking_clip()));
     let mut player = AnimationPlayer::default();
     player.play(walking).repeat();
-    commands.spawn((
-        Sprite::from_color(Color::srgb(0.2, 0.28, 0.2), Vec2::new(2000.0, 12.0)),
-        Transform::from_xyz(0.0, GROUND - 6.0, -1.0),
-    ));
+    let points = ground_points();
+    spawn_ground_sprites(&mut commands, &points, Color::srgb(0.3, 0.4, 0.3));
+    commands.spawn(IkGround::new(points.iter().copied()));
+    commands.insert_resource(Ground(points));
     // The branch and its apple, where R reaches (placed by `reach`).
     commands.spawn((
         Apple,
@@ -184,12 +251,49 @@ fn spawn_character(
         IkAim::angle(0.0).with_threshold(0.02),
     ));
     commands.entity(rig.hands[1]).insert(ArmChain);
-    // The feet step by the walk (`walk`), each half a cycle after the other.
-    for (foot, (x, phase)) in rig.feet.into_iter().zip([(-24.0, 0.0), (24.0, PI)]) {
-        commands.entity(foot).insert((
-            Leg { x, phase },
-            chain(IkTarget::Point(Vec2::new(x, GROUND))),
-        ));
+    // The feet step by themselves, in alternating groups (or, with P, by the clip's walk,
+    // each half a cycle after the other).
+    for (group, (foot, (x, phase))) in rig
+        .feet
+        .into_iter()
+        .zip([(-24.0, 0.0), (24.0, PI)])
+        .enumerate()
+    {
+        let leg = Leg {
+            x,
+            phase,
+            group: group as u8,
+        };
+        commands
+            .entity(foot)
+            .insert((leg_of(&leg), chain(IkTarget::None), leg));
+    }
+    commands.entity(body).insert(RIDE);
+}
+
+/// The body rides on its feet: its root (the ground's level, between the feet) a little
+/// under the line through them, so that the knees bend as it walks; upright.
+const RIDE: IkRide = IkRide {
+    height: -12.0,
+    tilt: 0.0,
+    max_tilt: 0.8,
+    ease: 0.12,
+    max_speed: 400.0,
+    max_turn: 3.0,
+    clearance: 0.0,
+};
+
+/// A foot that steps by itself: resting under its hip (the toe a foot ahead of the ankle),
+/// flat on the ground.
+fn leg_of(leg: &Leg) -> IkLeg {
+    IkLeg {
+        rest: Vec2::new(leg.x + FOOT, 0.0),
+        stride: 40.0,
+        step_height: 22.0,
+        step_time: 0.35,
+        group: leg.group,
+        probe: 220.0,
+        flat: Some(0.0),
     }
 }
 
@@ -200,8 +304,9 @@ fn cursor_world(window: &Window, camera: (&Camera, &GlobalTransform)) -> Option<
         .and_then(|c| camera.viewport_to_world_2d(view, c).ok())
 }
 
-/// C crouches, R reaches high (one or the other, or neither: walking), W flips the arms'
-/// wanted weight, G the gizmos.
+/// C crouches, R reaches high (one or the other, or neither: walking), P switches the
+/// feet between stepping by themselves and the clip's steps, W flips the arms' wanted
+/// weight, G the gizmos.
 fn keys(
     keys: Res<ButtonInput<KeyCode>>,
     mut pose: ResMut<Pose>,
@@ -214,6 +319,9 @@ fn keys(
     if keys.just_pressed(KeyCode::KeyR) {
         pose.reaching_high = !pose.reaching_high;
         pose.crouching = false;
+    }
+    if keys.just_pressed(KeyCode::KeyP) {
+        pose.procedural = !pose.procedural;
     }
     if keys.just_pressed(KeyCode::KeyW) {
         pose.weight_wanted = 1.0 - pose.weight_wanted;
@@ -249,43 +357,76 @@ fn face_cursor(
     }
 }
 
-/// The body drifts to and fro and each foot steps on the ground below its hip, half a step
-/// out of phase with the other; crouching or reaching high, it stands, its feet where they
-/// are.
+/// The feet's mode, as P asked: the legs and the ride on, or off (and the flat feet's
+/// aims, which the legs wrote).
+fn switch_feet(
+    mut commands: Commands,
+    pose: Res<Pose>,
+    body: Single<(Entity, Has<IkRide>), With<Body>>,
+    legs: Query<(Entity, &Leg)>,
+) {
+    let (body, rides) = *body;
+    if pose.procedural == rides {
+        return;
+    }
+    for (foot, leg) in &legs {
+        if pose.procedural {
+            commands.entity(foot).insert(leg_of(leg));
+        } else {
+            commands.entity(foot).remove::<(IkLeg, IkAim)>();
+        }
+    }
+    if pose.procedural {
+        commands.entity(body).insert(RIDE);
+    } else {
+        commands.entity(body).remove::<IkRide>();
+    }
+}
+
+/// The body drifts to and fro over the ground (the game moves its x). Its feet step by
+/// themselves (`IkLeg`) and it rides on them; or, with P, each foot steps on the ground
+/// below its hip half a step out of phase with the other, the clip's walk, and the body
+/// keeps to the ground under it. Crouching or reaching high, it stands, its feet where
+/// they are.
 fn walk(
     time: Res<Time>,
     pose: Res<Pose>,
+    ground: Res<Ground>,
     mut walked: Local<f32>,
     mut player: Single<&mut AnimationPlayer>,
     mut body: Single<&mut Transform, With<Body>>,
-    mut legs: Query<(&mut IkChain, &Leg)>,
+    mut legs: Query<(&mut IkChain, &Leg, Has<IkLeg>)>,
 ) {
     let standing = pose.crouching || pose.reaching_high;
     for (_, animation) in player.playing_animations_mut() {
         animation.set_speed(if standing { 0.0 } else { 1.0 });
     }
-    if standing {
-        // Both feet down where they stepped.
-        for (mut chain, _) in &mut legs {
-            if let IkTarget::Point(p) = chain.target
-                && p.y != GROUND
-            {
-                chain.target = IkTarget::Point(Vec2::new(p.x, GROUND));
-            }
-        }
+    if !standing {
+        *walked += time.delta_secs();
+        body.translation.x = 320.0 * (0.2 * *walked).sin();
+    }
+    if pose.procedural {
         return;
     }
-    *walked += time.delta_secs();
-    let t = *walked;
-    body.translation.x = 80.0 * (0.3 * t).sin();
-    for (mut chain, leg) in &mut legs {
-        let s = 3.0 * t + leg.phase;
-        let hip = body.translation.x + leg.x * body.scale.x;
-        let foot = Vec2::new(
-            hip + 30.0 * s.sin() * body.scale.x,
-            GROUND + 20.0 * s.cos().max(0.0),
-        );
-        let target = IkTarget::Point(foot);
+    // The clip's walk: the body on the ground under it, the feet scripted.
+    let at = |x: f32| ground_at(&ground.0, x);
+    body.translation.y = at(body.translation.x);
+    for (mut chain, leg, has_leg) in &mut legs {
+        if has_leg {
+            continue;
+        }
+        let target = if standing {
+            // Both feet down where they stepped.
+            match chain.target {
+                IkTarget::Point(p) => IkTarget::Point(Vec2::new(p.x, at(p.x))),
+                other => other,
+            }
+        } else {
+            let s = 3.0 * *walked + leg.phase;
+            let toe = body.translation.x + (leg.x + FOOT) * body.scale.x;
+            let x = toe + 30.0 * s.sin() * body.scale.x;
+            IkTarget::Point(Vec2::new(x, at(x) + 20.0 * s.cos().max(0.0)))
+        };
         if chain.target != target {
             chain.target = target;
         }
@@ -399,13 +540,14 @@ fn show_status(
     names: Query<&Limb>,
 ) -> Result {
     egui::Window::new("character").show(contexts.ctx_mut()?, |ui| {
-        ui.label("C crouch, R reach for the apple, W arms' IK weight, G gizmos");
+        ui.label("C crouch, R reach for the apple, P feet: own steps / clip, W arms' IK weight, G gizmos");
         ui.label(format!(
             "{}; arms' IK weight {:.2} over the walking clip",
             match (pose.crouching, pose.reaching_high) {
                 (true, _) => "crouching",
                 (false, true) => "reaching for the apple",
-                (false, false) => "walking",
+                (false, false) if pose.procedural => "walking, the feet stepping by themselves",
+                (false, false) => "walking, the feet on the clip's steps",
             },
             pose.weight
         ));

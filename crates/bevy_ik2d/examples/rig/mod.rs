@@ -15,11 +15,14 @@ pub const SKIN: Color = Color::srgb(0.93, 0.76, 0.62);
 pub const SHIRT: Color = Color::srgb(0.25, 0.45, 0.8);
 pub const TROUSERS: Color = Color::srgb(0.3, 0.3, 0.38);
 pub const STEEL: Color = Color::srgb(0.85, 0.87, 0.92);
+pub const SHOE: Color = Color::srgb(0.35, 0.22, 0.15);
 
 /// The hips above the body's root, at rest.
 pub const HIPS: f32 = 180.0;
 /// The shoulders above the hips: the spine's two links.
 pub const SHOULDERS: f32 = 120.0;
+/// A foot, from the ankle to the toe (the feet's chains end at the toes).
+pub const FOOT: f32 = 26.0;
 
 /// The pelvis, which slides down 120 and up 10.
 #[derive(Component)]
@@ -77,7 +80,7 @@ pub fn joint(
 }
 
 /// Spawns the figure on `body` (an entity with [`IkBody`]): joints named `main shoulder`,
-/// `main elbow`, `main wrist`, `off …`, `back hip`, `back knee`, `front …`, `lower spine`
+/// `main elbow`, `main wrist`, `off …`, `back hip`, `back knee`, `back ankle`, `front …`, `lower spine`
 /// and `upper spine`; the hands at levels 2 (main) and 3 (off, on the sword's grip), the
 /// feet at level 0, with no target yet.
 pub fn spawn_rig(commands: &mut Commands, body: Entity) -> Rig {
@@ -188,7 +191,8 @@ pub fn spawn_rig(commands: &mut Commands, body: Entity) -> Rig {
     commands
         .entity(hands[1])
         .insert(chain(IkTarget::Entity(grip)));
-    // Two legs from the pelvis: hip, knee (bends forward), foot.
+    // Two legs from the pelvis: hip, knee (bends forward), ankle, and the foot forward of
+    // it to the toe, the chain's end.
     let mut feet = [Entity::PLACEHOLDER; 2];
     for (k, (name, limb, x)) in [("back", "back foot", -24.0), ("front", "front foot", 24.0)]
         .into_iter()
@@ -208,19 +212,29 @@ pub fn spawn_rig(commands: &mut Commands, body: Entity) -> Rig {
             IkJoint::new().with_limits(-2.4, 0.0),
             (90.0, TROUSERS),
         );
+        // The foot turned forward, a quarter turn from the shin, as it rests: a shoe along
+        // it, its sole on the line from the ankle to the toe.
+        let ankle = commands
+            .spawn((
+                Name::new(format!("{name} ankle")),
+                IkJoint::new().with_limits(-0.9, 0.9),
+                Transform::from_xyz(0.0, 90.0, 0.1).with_rotation(Quat::from_rotation_z(PI / 2.0)),
+                Visibility::default(),
+                ChildOf(knee),
+                children![(
+                    Sprite::from_color(SHOE, Vec2::new(12.0, FOOT + 8.0)),
+                    Transform::from_xyz(-6.0, FOOT / 2.0 - 4.0, 0.0),
+                )],
+            ))
+            .id();
         feet[k] = commands
             .spawn((
                 Name::new(limb),
                 Limb(limb),
                 chain(IkTarget::None),
                 IkPriority::level(0),
-                Transform::from_xyz(0.0, 90.0, 0.0),
-                Visibility::default(),
-                ChildOf(knee),
-                children![(
-                    Sprite::from_color(TROUSERS, Vec2::new(26.0, 12.0)),
-                    Transform::default(),
-                )],
+                Transform::from_xyz(0.0, FOOT, 0.0),
+                ChildOf(ankle),
             ))
             .id();
     }
