@@ -424,6 +424,7 @@ fn a_walker_steps_the_same_bit_for_bit_whatever_its_legs_spawn_order() {
 mod creatures {
     use crate::harness::walker::{Course, Creature, Walked, biped, centipede, spider, walk};
     use bevy::prelude::*;
+    use bevy_ik2d::prelude::*;
 
     type Make = fn(&mut World, f32, f32) -> Creature;
 
@@ -538,5 +539,84 @@ mod creatures {
                 walked.violations
             );
         }
+    }
+
+    /// The biped walking the hills plainly, or mirrored (`scale.x` −1, carried the other
+    /// way over the mirrored hills): each frame's plants, mirrored back, and the worst
+    /// angle of a planted foot to the ground.
+    fn biped_walk(mirrored: bool) -> (Vec<Vec<Option<Vec2>>>, f32) {
+        use crate::harness::walker::{Carry, carry};
+        use crate::harness::{app_drawing, world_point};
+        let sign = if mirrored { -1.0 } else { 1.0 };
+        let hills = Course::hills(3, (-1200.0, 1200.0));
+        let course = Course {
+            pieces: hills
+                .pieces
+                .iter()
+                .map(|p| p.iter().map(|q| Vec2::new(sign * q.x, q.y)).rev().collect())
+                .collect(),
+        };
+        let mut app = app_drawing(60.0, ());
+        course.spawn(app.world_mut());
+        let creature = biped(app.world_mut(), 0.0, course.height(0.0).unwrap());
+        if mirrored {
+            let body = creature.bodies[0];
+            app.world_mut().get_mut::<Transform>(body).unwrap().scale.x = -1.0;
+        }
+        app.insert_resource(Carry {
+            speed: 90.0 * sign,
+            stop: 4.0,
+        });
+        app.add_systems(FixedUpdate, carry.before(IkWalkSystems::Plan));
+        let (mut plants, mut worst) = (Vec::new(), 0.0f32);
+        for _ in 0..300 {
+            app.update();
+            let mut frame = Vec::new();
+            for &foot in &creature.feet[0] {
+                match *app.world().get::<IkStep>(foot).unwrap() {
+                    IkStep::Planted { at, normal } => {
+                        frame.push(Some(Vec2::new(sign * at.x, at.y)));
+                        let ankle = app.world().get::<ChildOf>(foot).unwrap().parent();
+                        let along =
+                            crate::harness::drawn_tip(&app, foot) - world_point(&app, ankle);
+                        // Forward is −x on the mirrored body: the foot along the surface
+                        // the other way.
+                        let surface = sign * Vec2::new(normal.y, -normal.x);
+                        worst = worst.max(along.angle_to(surface).abs().to_degrees());
+                    }
+                    _ => frame.push(None),
+                }
+            }
+            plants.push(frame);
+        }
+        (plants, worst)
+    }
+
+    #[test]
+    fn a_mirrored_biped_steps_the_mirrored_steps_with_its_feet_flat() {
+        let (plain, plain_flat) = biped_walk(false);
+        let (mirrored, mirrored_flat) = biped_walk(true);
+        let mut changes = 0;
+        for (frame, (a, b)) in plain.iter().zip(&mirrored).enumerate() {
+            for (p, q) in a.iter().zip(b) {
+                match (p, q) {
+                    (Some(p), Some(q)) => {
+                        assert!(p.distance(*q) < 1e-2, "frame {frame}: {p} and {q}")
+                    }
+                    (None, None) => {}
+                    _ => panic!("frame {frame}: {p:?} and {q:?}"),
+                }
+            }
+            changes += usize::from(frame > 0 && a != &plain[frame - 1]);
+        }
+        assert!(changes >= 6, "{changes} changes of plant");
+        assert!(
+            plain_flat <= 1.0,
+            "a plain foot {plain_flat}° off the ground"
+        );
+        assert!(
+            mirrored_flat <= 1.0,
+            "a mirrored foot {mirrored_flat}° off the ground"
+        );
     }
 }
