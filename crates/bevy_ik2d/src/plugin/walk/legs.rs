@@ -251,78 +251,14 @@ pub(super) fn step_legs(
     time: Res<Time>,
     places: Places,
     mut legs: Query<LegItem>,
-    mut kept: Local<Gait>,
+    mut gait: Local<Gait>,
 ) {
     let dt = time.delta_secs();
-    // The groups in the air, per body, and the steps asked for; then the group each body
-    // lets lift (kept between ticks, so that no tick allocates them).
-    let Gait {
-        in_air,
-        wants,
-        lifting,
-        last,
-        seen,
-    } = &mut *kept;
-    seen.clear();
-    in_air.clear();
-    wants.clear();
-    lifting.clear();
-    for (entity, leg, of, hit, status, step, track, chain, _) in &legs {
-        let hit = foothold(hit, track.up);
-        seen.insert(of.0);
-        if step.in_the_air() {
-            in_air.insert(of.0, leg.group);
-        }
-        // Out of reach (within a share of it) before another step could land, at the
-        // body's speed.
-        let margin = track.velocity.length() * step_time(leg, track.velocity);
-        let stretched = match (*step, reach_of(&places, (entity, chain), status.joints)) {
-            (IkStep::Planted { at, .. }, Some((top, length))) => {
-                top.distance(at) > STRETCHED * length - margin
-            }
-            _ => false,
-        };
-        let held = holds(status, chain) && !stretched;
-        if let Some(stray) = wants_to_step(leg, hit, held, step) {
-            wants.insert(
-                entity,
-                Want {
-                    body: of.0,
-                    group: leg.group,
-                    stray,
-                },
-            );
-        }
-    }
-    // The group each body lets lift: none while a foot is in the air (a group lifts
-    // together, and the other has its turn when it is down), else the furthest strayed.
-    for want in wants.values() {
-        if in_air.contains_key(&want.body) {
-            continue;
-        }
-        let again = |group| last.get(&want.body) == Some(&group);
-        let best = lifting.entry(want.body).or_insert((want.group, want.stray));
-        let key = |(group, stray): (u8, f32)| (again(group), -stray, group);
-        if key((want.group, want.stray)) < key(*best) {
-            *best = (want.group, want.stray);
-        }
-    }
-    last.retain(|body, _| seen.contains(body));
-    for (&body, &(group, _)) in lifting.iter() {
-        last.insert(body, group);
-    }
+    gait.ask(&legs, &places);
+    gait.choose();
     for (entity, leg, of, hit, status, mut step, mut track, mut chain, aim) in &mut legs {
         let hit = foothold(hit, track.up);
-        let may_lift = wants.contains_key(&entity)
-            && lifting
-                .get(&of.0)
-                .is_some_and(|&(group, _)| group == leg.group);
-        // The body's up as the probe's planning found it (none yet: the world's).
-        let up = if track.up == Vec2::ZERO {
-            Vec2::Y
-        } else {
-            track.up
-        };
+        let may_lift = gait.may_lift(entity, of.0, leg.group);
         let foot = foot_in_world(&places, entity, &chain);
         let took = dt / step_time(leg, track.velocity);
         let landed = match *step {
@@ -345,38 +281,127 @@ pub(super) fn step_legs(
         if !matches!(next, IkStep::Lifted) {
             track.lost = None;
         }
-        let target = match next {
-            // In the air: within its reach, so that the feet on the ground keep the body's
-            // solve.
-            IkStep::Stepping { .. } => target_of(leg, &next, hit, up)
-                .map(|arc| within_reach(arc, reach_of(&places, (entity, &chain), status.joints))),
-            _ => target_of(leg, &next, hit, up),
-        };
-        if let Some(target) = target
+        let reach = next
+            .in_the_air()
+            .then(|| reach_of(&places, (entity, &chain), status.joints))
+            .flatten();
+        if let Some(target) = reach_for(leg, &next, hit, (track.up, reach))
             && chain.target != IkTarget::Point(target)
         {
             chain.target = IkTarget::Point(target);
         }
-        // A planted foot along the ground, and a landing one coming down along it.
-        let flat_on = match next {
-            IkStep::Planted { normal, .. } => Some(normal),
-            IkStep::Stepping {
-                normal, progress, ..
-            } if progress >= 0.75 => Some(normal),
-            _ => None,
-        };
-        if let (Some(angle), Some(normal)) = (leg.flat, flat_on) {
-            let along = flat_angle(normal, angle, track.mirrored);
-            let wanted = IkAimDirection::Angle(along);
-            match aim {
-                Some(mut aim) if aim.direction != wanted => aim.direction = wanted,
-                Some(_) => {}
-                None => {
-                    commands.entity(entity).insert(IkAim::angle(along));
+        let wanted = flat_aim(leg, &next, track.mirrored);
+        match (wanted, aim) {
+            (Some(wanted), Some(mut aim)) if aim.direction != wanted => aim.direction = wanted,
+            (Some(IkAimDirection::Angle(along)), None) => {
+                commands.entity(entity).insert(IkAim::angle(along));
+            }
+            _ => {}
+        }
+    }
+}
+
+impl Gait {
+    /// Each leg's [`Want`] this tick, the group each body has in the air, and the bodies
+    /// seen.
+    fn ask(&mut self, legs: &Query<LegItem>, places: &Places) {
+        self.seen.clear();
+        self.in_air.clear();
+        self.wants.clear();
+        for (entity, leg, of, hit, status, step, track, chain, _) in legs {
+            let hit = foothold(hit, track.up);
+            self.seen.insert(of.0);
+            if step.in_the_air() {
+                self.in_air.insert(of.0, leg.group);
+            }
+            // Out of reach (within a share of it) before another step could land, at the
+            // body's speed.
+            let margin = track.velocity.length() * step_time(leg, track.velocity);
+            let stretched = match (*step, reach_of(places, (entity, chain), status.joints)) {
+                (IkStep::Planted { at, .. }, Some((top, length))) => {
+                    top.distance(at) > STRETCHED * length - margin
                 }
+                _ => false,
+            };
+            let held = holds(status, chain) && !stretched;
+            if let Some(stray) = wants_to_step(leg, hit, held, step) {
+                self.wants.insert(
+                    entity,
+                    Want {
+                        body: of.0,
+                        group: leg.group,
+                        stray,
+                    },
+                );
             }
         }
     }
+
+    /// The group each body lets lift: none while a foot is in the air (a group lifts
+    /// together, and the other has its turn when it is down); else another than the one
+    /// that lifted last, then the furthest strayed, then the lowest.
+    fn choose(&mut self) {
+        let Self {
+            in_air,
+            wants,
+            lifting,
+            last,
+            seen,
+        } = self;
+        lifting.clear();
+        for want in wants.values() {
+            if in_air.contains_key(&want.body) {
+                continue;
+            }
+            let again = |group| last.get(&want.body) == Some(&group);
+            let best = lifting.entry(want.body).or_insert((want.group, want.stray));
+            let key = |(group, stray): (u8, f32)| (again(group), -stray, group);
+            if key((want.group, want.stray)) < key(*best) {
+                *best = (want.group, want.stray);
+            }
+        }
+        last.retain(|body, _| seen.contains(body));
+        for (&body, &(group, _)) in lifting.iter() {
+            last.insert(body, group);
+        }
+    }
+
+    /// Whether the leg on `entity`, of `body` and gait `group`, may lift this tick.
+    fn may_lift(&self, entity: Entity, body: Entity, group: u8) -> bool {
+        self.wants.contains_key(&entity)
+            && self.lifting.get(&body).is_some_and(|&(g, _)| g == group)
+    }
+}
+
+/// Where the foot's chain reaches this tick (`up`: the body's, none yet the world's); in
+/// the air within its `reach`, so that the feet on the ground keep the body's solve.
+fn reach_for(
+    leg: &IkLeg,
+    step: &IkStep,
+    hit: Option<IkGroundContact>,
+    (up, reach): (Vec2, Option<(Vec2, f32)>),
+) -> Option<Vec2> {
+    let up = if up == Vec2::ZERO { Vec2::Y } else { up };
+    let target = target_of(leg, step, hit, up)?;
+    Some(match step {
+        IkStep::Stepping { .. } => within_reach(target, reach),
+        _ => target,
+    })
+}
+
+/// The aim a flat foot keeps: planted, along the ground; landing (the last quarter of its
+/// step), along the ground it lands on; else none.
+fn flat_aim(leg: &IkLeg, step: &IkStep, mirrored: bool) -> Option<IkAimDirection> {
+    let normal = match *step {
+        IkStep::Planted { normal, .. } => normal,
+        IkStep::Stepping {
+            normal, progress, ..
+        } if progress >= 0.75 => normal,
+        _ => return None,
+    };
+    Some(IkAimDirection::Angle(flat_angle(
+        normal, leg.flat?, mirrored,
+    )))
 }
 
 /// The world angle a flat foot's last link points along: `angle` from the surface's
