@@ -263,6 +263,28 @@ impl ChainGoalsItem<'_, '_> {
             || self.weight.as_ref().is_some_and(Ref::is_changed)
     }
 
+    /// Whether a goal was added or edited after `tick` (as `this_run` sees it).
+    pub(super) fn changed_after(
+        &self,
+        tick: bevy::ecs::change_detection::Tick,
+        this_run: bevy::ecs::change_detection::Tick,
+    ) -> bool {
+        let after =
+            |changed: bevy::ecs::change_detection::Tick| changed.is_newer_than(tick, this_run);
+        self.bend.as_ref().is_some_and(|g| after(g.last_changed()))
+            || self.aim.as_ref().is_some_and(|g| after(g.last_changed()))
+            || self
+                .posture
+                .as_ref()
+                .is_some_and(|g| after(g.last_changed()))
+            || self.speed.as_ref().is_some_and(|g| after(g.last_changed()))
+            || self.soft.as_ref().is_some_and(|g| after(g.last_changed()))
+            || self
+                .weight
+                .as_ref()
+                .is_some_and(|g| after(g.last_changed()))
+    }
+
     /// The goals of `chain` as they stand, each value out of its range refused ([`take`]):
     /// the chain keeps the value `last` (its goals at the last tick) holds for it, or the
     /// default for a goal it did not have. A refused value is warned of only when `loud`

@@ -312,3 +312,97 @@ fn a_crowd_in_lanes_keeps_solving_through_despawns_edits_and_switches() {
         "no chain in lanes after switching them on"
     );
 }
+
+/// The arms of [`jumping_and_drifting`] and where their targets go.
+#[derive(Resource)]
+struct Jumping {
+    arms: Vec<(Vec2, Entity)>,
+    rng: Lcg,
+    tick: usize,
+}
+
+/// Each arm's target a little further, or (every 40th time) jumped to a new reachable
+/// point.
+fn jump_and_drift(mut jumping: ResMut<Jumping>, mut chains: Query<&mut IkChain>) {
+    let Jumping { arms, rng, tick } = &mut *jumping;
+    for (k, &(at, chain)) in arms.iter().enumerate() {
+        let mut chain = chains.get_mut(chain).expect("an arm's chain");
+        let IkTarget::Point(p) = chain.target else {
+            unreachable!("the arms go after points")
+        };
+        chain.target = IkTarget::Point(if *tick % 40 == 39 {
+            reachable_point(at, 4, 2.0, rng)
+        } else {
+            p + 0.7 * Vec2::from_angle(0.05 * *tick as f32 + k as f32)
+        });
+    }
+    *tick += 1;
+}
+
+/// Every joint's angle of `n` arms of one shape (four joints, ±2 rad), one fixed tick an
+/// update, after targets that jump to a new reachable point every 40 ticks and drift a
+/// little every tick between, moved in `FixedUpdate` before the IK or (`in_update`) in
+/// `Update`, after the tick and before the frame; with the lanes on or off: the angles'
+/// bits, update by update.
+fn jumping_and_drifting(n: usize, (lanes, in_update): (bool, bool), ticks: usize) -> Vec<Vec<u32>> {
+    let mut app = crate::harness::create_app();
+    app.world_mut().resource_mut::<IkLanes>().enabled = lanes;
+    let mut rng = Lcg(0x5eed + n as u64);
+    let arms: Vec<_> = (0..n)
+        .map(|k| {
+            let at = Vec2::new(400.0 * (k % 10) as f32, 400.0 * (k / 10) as f32);
+            let target = reachable_point(at, 4, 2.0, &mut rng);
+            let parts = Arm::new(&[60.0; 3], 40.0)
+                .at(at)
+                .limit(2.0)
+                .spawn(app.world_mut(), IkTarget::Point(target));
+            (at, parts)
+        })
+        .collect();
+    app.insert_resource(Jumping {
+        arms: arms.iter().map(|(at, parts)| (*at, parts.chain)).collect(),
+        rng,
+        tick: 0,
+    });
+    if in_update {
+        app.add_systems(Update, jump_and_drift);
+    } else {
+        app.add_systems(FixedUpdate, jump_and_drift.before(IkSystems::Prepare));
+    }
+    (0..ticks)
+        .map(|_| {
+            app.update();
+            arms.iter()
+                .flat_map(|(_, parts)| crate::harness::angles(&app, &parts.joints))
+                .map(f32::to_bits)
+                .collect()
+        })
+        .collect()
+}
+
+/// The same game with the lanes on and off gives the same angles, bit for bit, update by
+/// update, whatever block of lanes each chain falls in (1 to 100 arms of one shape: a
+/// partial block, one full, one and one more, several), with the targets moved before the
+/// tick or between the tick and the frame.
+#[test]
+fn the_same_game_gives_the_same_angles_bit_for_bit_with_the_lanes_on_and_off() {
+    for in_update in [false, true] {
+        for n in [1, 2, 3, 4, 5, 8, 9, 16, 17, 33, 100] {
+            let ticks = if n > 20 { 120 } else { 200 };
+            let on = jumping_and_drifting(n, (true, in_update), ticks);
+            let off = jumping_and_drifting(n, (false, in_update), ticks);
+            for (tick, (a, b)) in on.iter().zip(&off).enumerate() {
+                if let Some(i) = (0..a.len()).find(|&i| a[i] != b[i]) {
+                    panic!(
+                        "{n} arms (moved in Update: {in_update}), update {tick}: arm {}, joint {}: \
+                         {} with the lanes, {} without",
+                        i / 4,
+                        i % 4,
+                        f32::from_bits(a[i]),
+                        f32::from_bits(b[i])
+                    );
+                }
+            }
+        }
+    }
+}

@@ -1,6 +1,7 @@
 //! The frame's step, in `PostUpdate` before the display: each awake chain is brought from
 //! its tick's solution to its goals as they stand in this frame (read again if anything it
-//! depends on moved since, and a full-step run iterated once more, warm), and its shown
+//! depends on moved or was edited since it was last read, and a full-step run iterated
+//! once more, warm: what the tick read is not solved again), and its shown
 //! pose follows under the speed limits in the frame's own time. Its status then describes
 //! the pose the frame draws.
 //!
@@ -102,9 +103,11 @@ impl FrameStep {
             }
             return;
         }
-        let due = read_due(&chain, &goals, &solver, self.wake, || {
-            reader.watched_moved(&solver)
-        }) || (level > 0 && reader.shown.keys().any(|e| solver.watch.contains(e)));
+        // Edited since the chain was last read (at the tick, or by an earlier frame): an
+        // edit the tick took is not solved again.
+        let edited = reader.edited_since_read(&chain, &goals, &solver);
+        let due = read_due(edited, &solver, self.wake, || reader.watched_moved(&solver))
+            || (level > 0 && reader.shown.keys().any(|e| solver.watch.contains(e)));
         if solver.phase.sleeping() && !due {
             return;
         }

@@ -12,7 +12,7 @@ use bevy::prelude::*;
 
 use crate::plugin::components::{IkChain, IkJoint};
 use crate::plugin::goals::{
-    ChainGoalsItem, GoalChanged, IkAim, IkBend, IkPosture, IkSoftReach, IkSpeedLimit, IkWeight,
+    GoalChanged, IkAim, IkBend, IkPosture, IkSoftReach, IkSpeedLimit, IkWeight,
 };
 use crate::plugin::state::{IkChainSolver, IkJointShown, changed_since, later};
 
@@ -265,16 +265,10 @@ pub(in crate::plugin) fn plugin(app: &mut App) {
 /// (a sleeping chain, or one still moving towards a target that stands still) would find
 /// what it found then.
 pub(in crate::plugin) fn read_due(
-    chain: &Ref<IkChain>,
-    goals: &ChainGoalsItem,
+    edited: bool,
     solver: &IkChainSolver,
     wake: Wake,
     watched_moved: impl FnOnce() -> bool,
 ) -> bool {
-    solver.due.edited
-        || solver.due.read
-        || wake.all
-        || chain.is_changed()
-        || goals.is_changed()
-        || (wake.moved && watched_moved())
+    solver.due.edited || solver.due.read || wake.all || edited || (wake.moved && watched_moved())
 }

@@ -68,9 +68,8 @@ pub(in crate::plugin) fn solve_chains(
         Mut<IkChainSolver>,
         Mut<IkStatus>,
     )| {
-        let due = read_due(&chain, &goals, &solver, wake, || {
-            reader.watched_moved(&solver)
-        });
+        let edited = chain.is_changed() || goals.is_changed();
+        let due = read_due(edited, &solver, wake, || reader.watched_moved(&solver));
         if solver.phase.sleeping() && !due {
             return;
         }

@@ -92,6 +92,20 @@ pub(in crate::plugin) struct JointReader<'w, 's> {
 }
 
 impl JointReader<'_, '_> {
+    /// Whether `chain` or one of its goals was edited since the chain was last read.
+    pub(in crate::plugin) fn edited_since_read(
+        &self,
+        chain: &Ref<IkChain>,
+        goals: &ChainGoalsItem,
+        solver: &IkChainSolver,
+    ) -> bool {
+        let this_run = self.ticks.this_run();
+        chain
+            .last_changed()
+            .is_newer_than(solver.read_tick, this_run)
+            || goals.changed_after(solver.read_tick, this_run)
+    }
+
     /// Whether an entity `solver` watches moved, was reparented or is gone since its last
     /// read.
     pub(in crate::plugin) fn watched_moved(&self, solver: &IkChainSolver) -> bool {
