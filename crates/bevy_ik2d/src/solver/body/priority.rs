@@ -335,8 +335,10 @@ impl BodyRun {
     pub(super) fn project_rows(&mut self, n: usize, m: usize) {
         for r in 0..m {
             let row = &self.jq[r * n..(r + 1) * n];
+            // The joints the row moves: the terms of the others add nothing.
+            let (lo, hi) = span(row);
             let mut moved = 0.0;
-            for j in 0..n {
+            for j in lo..hi {
                 moved += row[j] * self.c[j] * self.dz[j];
             }
             self.e[r] -= moved;
@@ -347,7 +349,7 @@ impl BodyRun {
             } else {
                 for j in 0..n {
                     let mut s = 0.0;
-                    for k in 0..n {
+                    for k in lo..hi {
                         s += row[k] * self.c[k] * self.p[k * n + j];
                     }
                     self.a[r * n + j] = s;
@@ -355,9 +357,16 @@ impl BodyRun {
             }
         }
         for r in 0..m {
+            self.span_a[r] = span(&self.a[r * n..(r + 1) * n]);
+        }
+        // Each sum over the columns where both rows are not zero: the terms outside add
+        // nothing, and rows of chains that share no joint give 0.
+        for r in 0..m {
+            let (lo_r, hi_r) = self.span_a[r];
             for s in 0..=r {
+                let (lo_s, hi_s) = self.span_a[s];
                 let mut sum = 0.0;
-                for j in 0..n {
+                for j in lo_r.max(lo_s)..hi_r.min(hi_s) {
                     sum += self.a[r * n + j] * self.a[s * n + j];
                 }
                 self.g[r * m + s] = sum;
@@ -391,12 +400,25 @@ impl BodyRun {
                 self.jq[r * n + j] = self.y[r];
             }
         }
+        for r in 0..m {
+            self.span_w[r] = span(&self.jq[r * n..(r + 1) * n]);
+        }
+        // P ← P − Aᵀ W: each entry of Aᵀ W summed in the rows' order, over the columns of
+        // each row's spans alone (the other terms add nothing).
+        let taken = &mut self.taken[..n * n];
+        taken.fill(0.0);
+        for r in 0..m {
+            let ((lo_a, hi_a), (lo_w, hi_w)) = (self.span_a[r], self.span_w[r]);
+            for j in lo_a..hi_a {
+                let x = self.a[r * n + j];
+                for k in j.max(lo_w)..hi_w {
+                    taken[j * n + k] += x * self.jq[r * n + k];
+                }
+            }
+        }
         for j in 0..n {
             for k in j..n {
-                let mut s = 0.0;
-                for r in 0..m {
-                    s += self.a[r * n + j] * self.jq[r * n + k];
-                }
+                let s = taken[j * n + k];
                 self.p[j * n + k] -= s;
                 if k != j {
                     self.p[k * n + j] -= s;
@@ -471,6 +493,17 @@ impl BodyRun {
             total += s * s;
         }
         total.sqrt()
+    }
+}
+
+/// The span `lo..hi` of `row`'s entries that are not zero (`0..0` for none).
+fn span(row: &[f64]) -> (usize, usize) {
+    match row.iter().position(|&v| v != 0.0) {
+        Some(lo) => (
+            lo,
+            row.iter().rposition(|&v| v != 0.0).map_or(lo, |hi| hi + 1),
+        ),
+        None => (0, 0),
     }
 }
 

@@ -27,6 +27,12 @@ pub struct BodyRun {
     pub(super) e: Vec<f64>,
     /// The same rows projected into the null space of the levels above (rows × n).
     pub(super) a: Vec<f64>,
+    /// Each row of `a`, and of `jq` once narrowing has put G⁻¹ A there: the span of its
+    /// entries that are not zero, `lo..hi` (a chain moves only its own joints).
+    pub(super) span_a: Vec<(usize, usize)>,
+    pub(super) span_w: Vec<(usize, usize)>,
+    /// What narrowing takes off the projector, Aᵀ W (n × n, its upper triangle).
+    pub(super) taken: Vec<f64>,
     /// A Aᵀ and its eigenvectors (rows × rows).
     pub(super) g: Vec<f64>,
     pub(super) v: Vec<f64>,
@@ -148,10 +154,15 @@ impl BodyRun {
         };
         sized(&mut self.jq, most * n);
         sized(&mut self.a, most * n);
+        self.span_a.clear();
+        self.span_a.resize(most, (0, 0));
+        self.span_w.clear();
+        self.span_w.resize(most, (0, 0));
         sized(&mut self.e, most);
         sized(&mut self.g, most * most);
         sized(&mut self.v, most * most);
         sized(&mut self.p, n * n);
+        sized(&mut self.taken, n * n);
         sized(&mut self.dz, n);
         sized(&mut self.dq, n);
         sized(&mut self.c, n);
