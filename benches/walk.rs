@@ -37,7 +37,7 @@ use bevy_ik2d::prelude::*;
 use harness::walker::{
     Carried, Carry, Course, Creature, Walked, biped, carry, centipede, spider, walk,
 };
-use updates::side_by_side;
+use updates::{side_by_side, turn_joints};
 
 type Make = fn(&mut World, f32, f32) -> Creature;
 
@@ -74,14 +74,6 @@ fn walk_row(make: Make, share: f32, course: &Course) -> String {
         "walk {} {speed:.0} px/s: slide max {slide:.4} px, penetration max {penetration:.4} px, off-ground touch-downs {off_ground}, gait violations {violations}",
         creature.name
     )
-}
-
-/// The floor's stand-in for the IK and the legs: every joint turned a little each tick.
-fn turn_joints(time: Res<Time>, mut joints: Query<&mut Transform, With<IkJoint>>) {
-    let a = 0.1 * (time.elapsed_secs()).sin();
-    for mut transform in &mut joints {
-        transform.rotation = Quat::from_rotation_z(a);
-    }
 }
 
 /// An app of `spiders` spiders walking the course side by side, 60 apart, at the spider's

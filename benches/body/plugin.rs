@@ -13,7 +13,7 @@ use bevy::time::TimeUpdateStrategy;
 use bevy_ik2d::prelude::*;
 
 use crate::harness::figure;
-use crate::updates::side_by_side;
+use crate::updates::{side_by_side, turn_joints};
 
 /// The circle each hand's goal goes round: its centre in the figure's frame (left, right).
 const CENTRES: [Vec2; 2] = [Vec2::new(-25.0, 110.0), Vec2::new(25.0, 110.0)];
@@ -53,14 +53,6 @@ fn move_goals(time: Res<Time>, mut hands: Query<(&Hand, &mut IkChain)>) {
     for (hand, mut chain) in &mut hands {
         let a = hand.phase + SPEED / RADIUS * t;
         chain.target = IkTarget::Point(hand.centre + RADIUS * Vec2::from_angle(a));
-    }
-}
-
-/// The floor's stand-in for the IK: every joint turned a little each tick.
-fn turn_joints(time: Res<Time>, mut joints: Query<&mut Transform, With<IkJoint>>) {
-    let a = 0.1 * (time.elapsed_secs()).sin();
-    for mut transform in &mut joints {
-        transform.rotation = Quat::from_rotation_z(a);
     }
 }
 

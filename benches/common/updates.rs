@@ -1,9 +1,19 @@
 //! What the benches that time whole `app.update()`s share: the timed updates, side by side
-//! with a floor (the same world without the IK), and their medians.
+//! with a floor (the same world without the IK), their medians, and the floor's stand-in for
+//! the IK.
 
 use std::time::Instant;
 
 use bevy::prelude::*;
+use bevy_ik2d::prelude::*;
+
+/// The floor's stand-in for the IK: every joint turned a little each tick.
+pub fn turn_joints(time: Res<Time>, mut joints: Query<&mut Transform, With<IkJoint>>) {
+    let a = 0.1 * (time.elapsed_secs()).sin();
+    for mut transform in &mut joints {
+        transform.rotation = Quat::from_rotation_z(a);
+    }
+}
 
 /// The median of `v` (NaN for none).
 pub fn median(mut v: Vec<f64>) -> f64 {

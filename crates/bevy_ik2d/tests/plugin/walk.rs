@@ -5,6 +5,7 @@
 
 use std::f32::consts::PI;
 
+use crate::harness::walker::{LegShape, spawn_leg};
 use crate::harness::{app_drawing, drawn_tip};
 use bevy::prelude::*;
 use bevy_ik2d::prelude::*;
@@ -68,54 +69,26 @@ fn spawn_walker_in(
     let mut feet = [Entity::PLACEHOLDER; 2];
     for k in order {
         let side = [-12.0f32, 12.0][k];
-        let hip = world
-            .spawn((
-                Transform::from_xyz(side, 0.0, 0.0).with_rotation(Quat::from_rotation_z(PI)),
-                IkJoint::new().with_limits(-1.4, 1.4),
-                ChildOf(root),
-            ))
-            .id();
-        let knee = world
-            .spawn((
-                Transform::from_xyz(0.0, 45.0, 0.0),
-                IkJoint::new().with_limits(-2.4, 0.0),
-                ChildOf(hip),
-            ))
-            .id();
-        let (end, at, flat) = match foot {
-            None => (knee, Vec3::new(0.0, 45.0, 0.0), None),
-            Some(length) => {
-                let ankle = world
-                    .spawn((
-                        Transform::from_xyz(0.0, 45.0, 0.0)
-                            .with_rotation(Quat::from_rotation_z(PI / 2.0)),
-                        IkJoint::new().with_limits(-1.0, 1.0),
-                        ChildOf(knee),
-                    ))
-                    .id();
-                (ankle, Vec3::new(0.0, length, 0.0), Some(0.0))
-            }
-        };
-        feet[k] = world
-            .spawn((
-                Transform::from_translation(at),
-                IkChain::new(IkTarget::None).with_settings(IkSettings {
-                    threshold: 0.005,
-                    ..IkSettings::default()
-                }),
-                IkSpeedLimit(f32::INFINITY),
-                IkLeg {
+        feet[k] = spawn_leg(
+            world,
+            root,
+            LegShape {
+                hip: Vec2::new(side, 0.0),
+                turn: PI,
+                hip_limits: (-1.4, 1.4),
+                links: [45.0, 45.0],
+                knee_limits: (-2.4, 0.0),
+                foot,
+                leg: IkLeg {
                     rest: Vec2::new(side, -80.0),
                     stride: 30.0,
                     step_height: 10.0,
                     step_time: 0.25,
                     group: k as u8,
-                    flat,
                     ..IkLeg::default()
                 },
-                ChildOf(end),
-            ))
-            .id();
+            },
+        );
     }
     (root, feet)
 }

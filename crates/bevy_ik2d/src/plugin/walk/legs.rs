@@ -259,7 +259,10 @@ pub(super) fn step_legs(
     for (entity, leg, of, hit, status, mut step, mut track, mut chain, aim) in &mut legs {
         let hit = foothold(hit, track.up);
         let may_lift = gait.may_lift(entity, of.0, leg.group);
-        let foot = foot_in_world(&places, entity, &chain);
+        // Where the foot is, for a step from where it stands (a foot not on the ground).
+        let foot = matches!(*step, IkStep::Lifted)
+            .then(|| foot_in_world(&places, entity, &chain))
+            .flatten();
         let took = dt / step_time(leg, track.velocity);
         let landed = match *step {
             // Its chain reached for the arc's end last tick.
@@ -317,10 +320,9 @@ impl Gait {
             // Out of reach (within a share of it) before another step could land, at the
             // body's speed.
             let margin = track.velocity.length() * step_time(leg, track.velocity);
-            let stretched = match (*step, reach_of(places, (entity, chain), status.joints)) {
-                (IkStep::Planted { at, .. }, Some((top, length))) => {
-                    top.distance(at) > STRETCHED * length - margin
-                }
+            let stretched = match *step {
+                IkStep::Planted { at, .. } => reach_of(places, (entity, chain), status.joints)
+                    .is_some_and(|(top, length)| top.distance(at) > STRETCHED * length - margin),
                 _ => false,
             };
             let held = holds(status, chain) && !stretched;
