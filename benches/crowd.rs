@@ -720,10 +720,35 @@ fn where_bytes_go(world: &World, n: usize, bytes: f64, bare_tables: (usize, usiz
         .collect();
     own.sort_by(|a, b| b.1.total_cmp(&a.1));
     let listed: Vec<String> = own.iter().map(|(c, b)| format!("{c} {b:.0}")).collect();
+    // The IK's sparse sets (not the resources, one row each): their dense columns at their
+    // length (their capacity is not public), each row a component, its ticks and its
+    // entity, beside an index as long as the world's entities.
+    let entities = world.entities().len() as usize;
+    let mut sparse: Vec<(String, f64)> = world
+        .storages()
+        .sparse_sets
+        .iter()
+        .filter_map(|(id, set)| {
+            let info = world.components().get_info(id)?;
+            let name = info.name().to_string();
+            if !name.starts_with("bevy_ik2d") || set.len() <= 1 {
+                return None;
+            }
+            let short = name.rsplit("::").next().unwrap_or(&name).to_string();
+            let row = info.layout().size() + TICKS + std::mem::size_of::<Entity>();
+            let held = set.len() * row + entities * std::mem::size_of::<u32>();
+            Some((short, held as f64 / n as f64))
+        })
+        .filter(|(_, b)| *b > 0.0)
+        .collect();
+    sparse.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let in_sparse: f64 = sparse.iter().map(|(_, b)| b).sum();
+    let sparse: Vec<String> = sparse.iter().map(|(c, b)| format!("{c} {b:.0}")).collect();
     println!(
-        "  where a chain's {bytes:.0} bytes go at {n} chains: {tables:.0} in the ECS tables' growth (columns at capacity, change ticks included; {empty:.0} of it in tables the entities left when the plugin's components were inserted; the IK's columns, in every table that has them: {}), {:.0} elsewhere (the heap behind the components, the lanes); IkChainSolver is {} bytes inline",
+        "  where a chain's {bytes:.0} bytes go at {n} chains: {tables:.0} in the ECS tables' growth (columns at capacity, change ticks included; {empty:.0} of it in tables the entities left when the plugin's components were inserted; the IK's columns, in every table that has them: {}), about {in_sparse:.0} in sparse sets (at their length: {}), {:.0} elsewhere (the heap behind the components, the lanes); IkChainSolver is {} bytes inline",
         listed.join(", "),
-        bytes - tables,
+        sparse.join(", "),
+        bytes - tables - in_sparse,
         std::mem::size_of::<IkChainSolver>()
     );
 }

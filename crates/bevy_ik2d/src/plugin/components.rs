@@ -7,6 +7,7 @@ use bevy::prelude::*;
 
 use super::goals::IkSpeedLimit;
 use super::settings::IkSettings;
+use super::state::IkJointShown;
 use crate::solver::{self, EndReason, RunStatus};
 
 /// A revolute joint at this entity's origin, turning it about its parent's z axis.
@@ -35,7 +36,7 @@ use crate::solver::{self, EndReason, RunStatus};
 /// ```
 #[derive(Component, Debug, Clone, Copy, PartialEq, Reflect)]
 #[reflect(Component, Debug, Clone, PartialEq)]
-#[require(Transform)]
+#[require(Transform, IkJointShown)]
 pub struct IkJoint {
     /// Angle from the rest pose, radians, counter-clockwise positive. Default: 0.
     pub angle: f32,
@@ -318,6 +319,7 @@ impl IkChain {
 #[derive(Component, Debug, Clone, Copy, PartialEq, Eq, Reflect)]
 #[reflect(Component, Debug, PartialEq)]
 #[relationship(relationship_target = IkChainJoints, allow_self_referential)]
+#[component(storage = "SparseSet")]
 pub struct IkJointOf(#[entities] pub Entity);
 
 /// The joints of a chain (on the chain's entity), in no particular order: the solver
@@ -325,6 +327,7 @@ pub struct IkJointOf(#[entities] pub Entity);
 #[derive(Component, Debug, Default, PartialEq, Eq, Reflect)]
 #[reflect(Component, Debug)]
 #[relationship_target(relationship = IkJointOf)]
+#[component(storage = "SparseSet")]
 pub struct IkChainJoints(Vec<Entity>);
 
 /// Where a chain's current run stands.

@@ -45,7 +45,7 @@ pub(super) fn animated_base(rotation: Quat, written: Option<Quat>, kept: f32, re
 
 /// What a joint's display reads and writes.
 type Shown<'a> = (
-    &'a IkJointOf,
+    Ref<'a, IkJointOf>,
     &'a IkJointRest,
     Mut<'a, IkJointShown>,
     &'a IkShape,
@@ -58,7 +58,7 @@ type DisplayQuery<'w, 's, F = ()> = Query<
     'w,
     's,
     (
-        &'static IkJointOf,
+        Ref<'static, IkJointOf>,
         &'static IkJointRest,
         &'static mut IkJointShown,
         &'static IkShape,
@@ -68,13 +68,13 @@ type DisplayQuery<'w, 's, F = ()> = Query<
     F,
 >;
 
-/// Set when a joint gets its display state (its chain was measured), until the display
+/// Set when a joint is linked to a chain (its chain was measured), until the display
 /// looks: an observer sees it without a pass over every joint's change ticks.
 #[derive(Resource, Debug, Default)]
 pub(super) struct IkNewJoints(bool);
 
 /// Notes a joint new to the display ([`IkNewJoints`]).
-pub(super) fn note_joint_to_show(_: On<Add, IkJointShown>, mut new: ResMut<IkNewJoints>) {
+pub(super) fn note_joint_to_show(_: On<Add, IkJointOf>, mut new: ResMut<IkNewJoints>) {
     new.0 = true;
 }
 
@@ -117,11 +117,8 @@ pub(super) fn display_joints(
         .par_iter_mut()
         .batching_strategy(joint_batches())
         .for_each(|item| {
-            let (_, _, kept, _, transform, joint) = &item;
-            if display.is_changed()
-                || transform.is_changed()
-                || kept.is_added()
-                || joint.is_changed()
+            let (of, _, _, _, transform, joint) = &item;
+            if display.is_changed() || transform.is_changed() || of.is_added() || joint.is_changed()
             {
                 show(item);
             }

@@ -28,6 +28,7 @@ use crate::solver::{self, ChainRun, Point, Solve};
 #[derive(Component, Debug, Clone, Reflect)]
 #[reflect(Component, Debug, Clone, opaque)]
 #[require(IkChainShown)]
+#[component(storage = "SparseSet")]
 pub struct IkChainSolver {
     /// The joints, root first.
     pub(super) joints: Vec<Entity>,
@@ -271,7 +272,14 @@ const INLINE_JOINTS: usize = 6;
 /// the chain beside its [`IkChainSolver`]: copied from the solver at the end of the chain's
 /// solve, so that each joint finds it in one small component of its chain, the angles
 /// inline, rather than behind the solver's buffers.
+///
+/// The components the plugin inserts when it measures a chain (this, [`IkChainSolver`],
+/// [`IkJointRest`], [`IkShape`], and the [`IkJointOf`] relationship) are sparse-set: no
+/// entity moves table when a chain forms, so no table is left at the capacity of a crowd
+/// that moved out. [`IkJointShown`], which the per-frame scans filter by, is a joint's from
+/// its spawn ([`IkJoint`] requires it).
 #[derive(Component, Debug, Clone, Default)]
+#[component(storage = "SparseSet")]
 pub(super) struct IkChainShown {
     pub(super) sleeping: bool,
     /// Its joints are to be shown again though no angle changed.
@@ -296,6 +304,7 @@ impl IkChainShown {
 /// again after the solver has turned it.
 #[derive(Component, Debug, Clone, Copy, Reflect)]
 #[reflect(Component, Debug, Clone)]
+#[component(storage = "SparseSet")]
 pub(super) struct IkJointRest {
     pub(super) rotation: Quat,
     /// The joint's place in its chain, 0 at the root.
@@ -330,6 +339,7 @@ impl Default for IkJointShown {
 /// What a chain's measure took from an entity between its end and its root joint: a change
 /// to any of it is a new shape, measured again.
 #[derive(Component, Debug, Clone, Copy, PartialEq)]
+#[component(storage = "SparseSet")]
 pub(super) struct IkShape {
     pub(super) chain: Entity,
     pub(super) parent: Option<Entity>,
@@ -528,7 +538,7 @@ pub(super) fn changed_since<T: Component, F: ArchetypeFilter>(
 ) -> bool {
     match query.contiguous_iter() {
         Ok(mut tables) => tables.any(|table| any_newer(table.changed_ticks_slice(), since, now)),
-        // Never for the plugin's queries (their components are in tables): one by one.
+        // Never for the plugin's queries (they filter by table components alone): one by one.
         Err(_) => query
             .iter()
             .any(|item| item.last_changed().is_newer_than(since, now)),

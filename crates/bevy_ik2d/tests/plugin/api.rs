@@ -478,6 +478,28 @@ fn chain_membership_is_a_relationship_bevy_keeps() {
 }
 
 #[test]
+fn a_chain_forms_without_moving_an_entity_out_of_its_table() {
+    // A crowd's entities moving table when their chains form would leave the tables they
+    // were spawned in at the crowd's capacity, empty.
+    let mut app = create_app();
+    let (joints, chain) = spawn_skeleton(&mut app, IkTarget::Point(Vec2::new(3.0, 2.0)));
+    let table = |app: &App, e: Entity| app.world().entity(e).location().table_id;
+    let mut entities = joints.clone();
+    entities.push(chain);
+    let before: Vec<_> = entities.iter().map(|&e| table(&app, e)).collect();
+    for _ in 0..3 {
+        app.update();
+    }
+    assert!(
+        app.world().get::<IkChainJoints>(chain).is_some(),
+        "measured"
+    );
+    assert!(status(&app, chain).runs > 0, "solved");
+    let after: Vec<_> = entities.iter().map(|&e| table(&app, e)).collect();
+    assert_eq!(before, after, "the joints' and the chain's tables");
+}
+
+#[test]
 fn every_component_is_registered_for_reflection() {
     use bevy::ecs::reflect::ReflectComponent;
     use std::any::TypeId;

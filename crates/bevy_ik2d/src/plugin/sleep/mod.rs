@@ -10,11 +10,11 @@ use bevy::ecs::change_detection::Tick;
 use bevy::ecs::system::{SystemChangeTick, SystemParam};
 use bevy::prelude::*;
 
-use crate::plugin::components::{IkChain, IkJoint};
+use crate::plugin::components::{IkChain, IkJoint, IkJointOf};
 use crate::plugin::goals::{
     GoalChanged, IkAim, IkBend, IkPosture, IkSoftReach, IkSpeedLimit, IkWeight,
 };
-use crate::plugin::state::{IkChainSolver, IkJointShown, changed_since, later};
+use crate::plugin::state::{IkChainSolver, changed_since, later};
 
 /// What happened in the hierarchy since the last tick looked, as observers saw it: an
 /// entity given a parent (`ChildOf` is immutable, so every new parent is an insert) and a
@@ -95,8 +95,11 @@ pub(in crate::plugin) struct Wakers<'w, 's> {
 #[derive(SystemParam)]
 pub(in crate::plugin) struct FrameWakers<'w, 's> {
     /// The entities whose moves wake chains: all but the joints the display turns (it notes
-    /// those).
-    transforms: Query<'w, 's, Ref<'static, Transform>, Without<IkJointShown>>,
+    /// those). Those that are not joints, in their tables...
+    transforms: Query<'w, 's, Ref<'static, Transform>, Without<IkJoint>>,
+    /// ...and the joints of no chain (a body's, or free): the few entities of the
+    /// archetypes with [`IkJoint`] and without [`IkJointOf`].
+    free_joints: Query<'w, 's, Ref<'static, Transform>, (With<IkJoint>, Without<IkJointOf>)>,
     ticks: SystemChangeTick,
     /// What says whether a measured chain was edited, read as change ticks alone.
     edits: ChainEdits<'w, 's>,
@@ -123,7 +126,8 @@ impl FrameWakers<'_, '_> {
 
     /// Whether an entity other than a joint moved after `since`: reads change ticks alone.
     fn moved(&self, since: Tick) -> bool {
-        changed_since(&self.transforms, since, self.ticks.this_run())
+        let now = self.ticks.this_run();
+        changed_since(&self.transforms, since, now) || changed_since(&self.free_joints, since, now)
     }
 
     /// Whether a parent or a transform was removed (an entity despawned, say).

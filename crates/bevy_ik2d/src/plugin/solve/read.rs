@@ -18,7 +18,7 @@ use crate::plugin::sleep::IkAwake;
 use crate::plugin::sleep::phase::Phase;
 use crate::plugin::solve::space::{SolveSpace, aim_direction, checked_target};
 use crate::plugin::state::{
-    Hierarchy, IkChainSolver, IkJointRest, IkWritten, MeasuredChains, ShownRotations,
+    Hierarchy, IkChainSolver, IkJointRest, IkJointShown, IkWritten, MeasuredChains, ShownRotations,
     changed_since, later, watched_affine,
 };
 use crate::solver::{self, EndReason, Point, RunStatus, Solve};
@@ -40,8 +40,9 @@ pub(in crate::plugin) struct JointEdits<'w, 's> {
         ),
         Changed<IkJoint>,
     >,
-    /// The same joints' change ticks, scanned before the pass.
-    ticks_of: Query<'w, 's, Ref<'static, IkJoint>, (With<IkJointOf>, With<IkJointRest>)>,
+    /// The joints' change ticks (a body's aside), scanned before the pass: every chain's
+    /// joints, in their tables.
+    ticks_of: Query<'w, 's, Ref<'static, IkJoint>, With<IkJointShown>>,
 }
 
 impl JointEdits<'_, '_> {
