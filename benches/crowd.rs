@@ -6,11 +6,15 @@
 //!
 //! - **sleeping**: every ball still and every chain at rest on it;
 //! - **tracking**: every ball moving a little each tick (along a small circle);
+//! - **reaching**: every ball jumping between two reachable points, each staying put for
+//!   half a second (32 ticks), a chain's jumps at its own ticks: each jump a full-step run
+//!   of several iterations in one tick;
 //! - **searching**: every chain on a new target from the rest pose at the report's 1/100
 //!   step, eight iterations a tick (so that every chain is still searching).
 //!
-//! Every case runs with the plugin's SIMD lanes on (`IkLanes::enabled`); tracking runs
-//! again in the same world with them off (`tracking*`, the default), side by side.
+//! Every case runs with the plugin's SIMD lanes on (`IkLanes::enabled`); tracking and
+//! reaching run again in the same world with them off (`tracking*`, `reaching*`, the
+//! default), side by side. Reaching's bare loop is one run a chain either way.
 //!
 //! Beside each, the **bare loop**: the same runs and the same following of the shown pose
 //! in plain vectors split over every core, without the ECS. Where the row's runs are in
@@ -23,9 +27,9 @@
 //! world without the IK, its joints turned a little each tick by a plain system. Bytes per
 //! chain: the heap the world holds with the IK, less the same world without it, a chain.
 //!
-//! Last, the frame step's own row: 10,000 three-joint arms after balls moved in `Update` at
-//! 60 frames a second over the 64 Hz fixed clock, ms a tick and ms a frame (the scenes of
-//! `crates/bevy_ik2d/tests/plugin/harness/frames.rs`).
+//! Last, the frame step's own rows: 100 to 100,000 three-joint arms after balls moved in
+//! `Update` at 60 frames a second over the 64 Hz fixed clock, ms a tick and ms a frame (the
+//! scenes of `crates/bevy_ik2d/tests/plugin/harness/frames.rs`).
 //!
 //! `ARM_IK_CROWD_MAX=N` stops at N chains, `ARM_IK_CROWD_ONLY=1000,10000` runs those counts
 //! alone, `ARM_IK_CROWD_CASES=sleeping,tracking` those cases (`frame`: the frame step's row); `ARM_IK_CROWD_TICKS=N`
@@ -66,6 +70,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 enum Case {
     Sleeping,
     Tracking,
+    Reaching,
     Searching,
 }
 
@@ -74,6 +79,7 @@ impl Case {
         match self {
             Case::Sleeping => "sleeping",
             Case::Tracking => "tracking",
+            Case::Reaching => "reaching",
             Case::Searching => "searching",
         }
     }
@@ -84,21 +90,36 @@ impl Case {
 const TRACK_RADIUS: f64 = 0.15;
 const TRACK_TURN: f64 = 0.15;
 
-/// A chain's body, its target in the body's frame and its phase.
+/// Ticks a reaching chain's target stays put before it jumps (half a second at 64 Hz).
+const REACH_TICKS: u32 = 32;
+
+/// A chain's body, its target in the body's frame, the other target it reaches for and its
+/// phase.
 #[derive(Clone, Copy)]
 struct Seat {
     body: Transform,
     target: Point,
+    other: Point,
     phase: f64,
 }
 
 impl Seat {
     fn target_at(&self, tick: u32, case: Case) -> Point {
-        if case == Case::Tracking {
-            let a = self.phase + TRACK_TURN * f64::from(tick);
-            self.target + Point::new(a.cos(), a.sin()) * TRACK_RADIUS
-        } else {
-            self.target
+        match case {
+            Case::Tracking => {
+                let a = self.phase + TRACK_TURN * f64::from(tick);
+                self.target + Point::new(a.cos(), a.sin()) * TRACK_RADIUS
+            }
+            Case::Reaching => {
+                // Each chain jumps at its own tick, so that every tick has its share.
+                let offset = (self.phase / std::f64::consts::TAU * f64::from(REACH_TICKS)) as u32;
+                if ((tick + offset) / REACH_TICKS).is_multiple_of(2) {
+                    self.target
+                } else {
+                    self.other
+                }
+            }
+            _ => self.target,
         }
     }
 
@@ -113,19 +134,26 @@ fn seats(chain: &Chain, n: usize) -> Vec<Seat> {
     let side = (n as f64).sqrt().ceil() as usize;
     (0..n)
         .map(|i| {
-            let pose = solver::random_pose(chain, &mut rng);
             // Inside the reach by more than the tracking circle, so that the circle can be
             // followed.
-            let mut target = chain.tip(&pose);
-            let from_base = target - chain.base;
-            let room = chain.reach() - TRACK_RADIUS - 0.05;
-            if from_base.length() > room {
-                target = chain.base + from_base * (room / from_base.length());
-            }
+            let mut reachable = || {
+                let pose = solver::random_pose(chain, &mut rng);
+                let target = chain.tip(&pose);
+                let from_base = target - chain.base;
+                let room = chain.reach() - TRACK_RADIUS - 0.05;
+                if from_base.length() > room {
+                    chain.base + from_base * (room / from_base.length())
+                } else {
+                    target
+                }
+            };
+            let target = reachable();
+            let other = reachable();
             Seat {
                 body: Transform::from_xyz((i % side) as f32 * 10.0, (i / side) as f32 * 10.0, 0.0)
                     .with_rotation(Quat::from_rotation_z(0.3 + 0.01 * (i % 97) as f32)),
                 target,
+                other,
                 phase: rng.range(0.0, std::f64::consts::TAU),
             }
         })
@@ -145,13 +173,18 @@ struct Crowd {
 
 fn move_balls(mut crowd: ResMut<Crowd>, mut balls: Query<(&Ball, &mut Transform)>) {
     crowd.tick += 1;
-    if crowd.case != Case::Tracking {
+    let case = crowd.case;
+    if !matches!(case, Case::Tracking | Case::Reaching) {
         return;
     }
     let crowd = &*crowd;
     balls.par_iter_mut().for_each(|(ball, mut transform)| {
         let seat = &crowd.seats[ball.0];
-        transform.translation = seat.world(seat.target_at(crowd.tick, Case::Tracking));
+        // Written only when it moves, as a game's would be.
+        let at = seat.world(seat.target_at(crowd.tick, case));
+        if transform.translation != at {
+            transform.translation = at;
+        }
     });
 }
 
@@ -399,11 +432,12 @@ fn bare_loop(chain: &Chain, seats: &[Seat], case: Case, ticks: usize) -> (f64, f
                 scope.spawn(move || {
                     let mut done = 0;
                     for (b, seat) in part.iter_mut().zip(seats) {
-                        if case == Case::Tracking {
+                        let target = seat.target_at(tick, case);
+                        if case == Case::Tracking
+                            || (case == Case::Reaching && target != b.run.target())
+                        {
                             solver::resume_from_best(&b.run, &mut b.solved);
-                            let _ =
-                                b.run
-                                    .start(chain, &b.solved, seat.target_at(tick, case), settings);
+                            let _ = b.run.start(chain, &b.solved, target, settings);
                             b.settled = false;
                         }
                         if b.settled {
@@ -624,6 +658,22 @@ fn main() {
                 row("tracking*", n, &m, bare(), bytes, bare_update);
             }
         }
+        if wanted(Case::Reaching) {
+            // Targets that jump: a run of several iterations in one tick for each jump, the
+            // lanes on and then off in the same world, beside one run a chain.
+            let bare = bare_loop(&chain, &seats, Case::Reaching, ticks);
+            // Past the first jumps, which come all at once for the chains whose other target
+            // is due.
+            measure(&mut app, Case::Reaching, REACH_TICKS as usize);
+            for (on, name) in [(true, "reaching"), (false, "reaching*")] {
+                if lanes_wanted(on) {
+                    app.world_mut().resource_mut::<IkLanes>().enabled = on;
+                    let m = measure(&mut app, Case::Reaching, ticks);
+                    row(name, n, &m, bare, bytes, bare_update);
+                }
+            }
+            app.world_mut().resource_mut::<IkLanes>().enabled = lanes_wanted(true);
+        }
         drop(app);
         if !wanted(Case::Searching) {
             continue;
@@ -645,8 +695,13 @@ fn main() {
     limits(&chain, largest_bytes, searching);
     let frames_wanted =
         std::env::var("ARM_IK_CROWD_CASES").map_or(true, |v| v.split(',').any(|c| c == "frame"));
-    if max >= 10_000 && frames_wanted {
-        harness::frames::print_frame_costs(10_000);
+    if frames_wanted {
+        // The frame step's rows at the counts of the rows above.
+        let counts: Vec<usize> = [100, 1_000, 10_000, 100_000]
+            .into_iter()
+            .filter(|&n| n <= max && (only.is_empty() || only.contains(&n)))
+            .collect();
+        harness::frames::print_frame_costs(&counts);
     }
 }
 

@@ -94,5 +94,5 @@ fn main() {
         }
     }
     println!();
-    frames::print_frame_costs(10_000);
+    frames::print_frame_costs(&[10_000]);
 }

@@ -325,15 +325,21 @@ pub fn crowd_costs(n: usize, fps: f64, frames: usize, still: bool) -> (f64, f64)
     (median(ticks), median(shown))
 }
 
-/// Prints the frame step's cost for `n` arms at 60 fps over 64 Hz, tracking and sleeping.
-pub fn print_frame_costs(n: usize) {
+/// Prints the frame step's cost for each count of arms at 60 fps over 64 Hz, tracking and
+/// sleeping.
+pub fn print_frame_costs(counts: &[usize]) {
     println!(
-        "the frame step: {n} three-joint arms after their own balls (moved in Update) at 60 fps over 64 Hz, ms (medians of 120 frames; {} logical CPUs)",
+        "the frame step: three-joint arms after their own balls (moved in Update) at 60 fps over 64 Hz, ms (medians of 120 frames; {} logical CPUs)",
         std::thread::available_parallelism().map_or(1, |p| p.get())
     );
-    println!("  {:<10} {:>12} {:>18}", "case", "a tick", "a frame's step");
-    for (name, still) in [("tracking", false), ("sleeping", true)] {
-        let (tick, frame) = crowd_costs(n, 60.0, 120, still);
-        println!("  {name:<10} {tick:>12.3} {frame:>18.3}");
+    println!(
+        "  {:<10} {:>8} {:>12} {:>18}",
+        "case", "arms", "a tick", "a frame's step"
+    );
+    for &n in counts {
+        for (name, still) in [("tracking", false), ("sleeping", true)] {
+            let (tick, frame) = crowd_costs(n, 60.0, 120, still);
+            println!("  {name:<10} {n:>8} {tick:>12.3} {frame:>18.3}");
+        }
     }
 }
