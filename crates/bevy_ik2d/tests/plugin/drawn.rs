@@ -237,3 +237,47 @@ fn chains_that_hold_each_others_targets_are_shown_in_the_hierarchys_order() {
         }
     }
 }
+
+/// Fixed ticks run so far.
+#[derive(Resource, Default)]
+struct Ticks(usize);
+
+fn count_tick(mut ticks: ResMut<Ticks>) {
+    ticks.0 += 1;
+}
+
+#[test]
+fn a_tracking_chain_starts_one_run_for_each_move_of_its_target() {
+    // A target moved at every tick starts its run at the tick, and the frames between ticks
+    // see it where the tick did (no second run); one moved in every frame starts its run in
+    // the frame, and the ticks between frames see it where the frame did.
+    for (case, per) in [(Case::Fixed, "tick"), (Case::Cursor, "frame")] {
+        for fps in FRAME_RATES {
+            let mut app = app_for(case, fps);
+            app.init_resource::<Ticks>()
+                .add_systems(FixedUpdate, count_tick);
+            for _ in 0..(WARM_UP_S * fps).round() as usize {
+                app.update();
+            }
+            let chain = app.world().resource::<frames::Measured>().chain;
+            let runs = |app: &App| app.world().get::<IkStatus>(chain).unwrap().runs;
+            let ticks = |app: &App| app.world().resource::<Ticks>().0;
+            let (runs0, ticks0) = (runs(&app), ticks(&app));
+            let frames = (MEASURED_S * fps).round() as usize;
+            for _ in 0..frames {
+                app.update();
+            }
+            let moves = match case {
+                Case::Fixed => ticks(&app) - ticks0,
+                _ => frames,
+            };
+            assert_eq!(
+                (runs(&app) - runs0) as usize,
+                moves,
+                "{} at {fps} fps: the runs started against the target's moves (one a {per}; {} ticks in {frames} frames)",
+                case.name(),
+                ticks(&app) - ticks0,
+            );
+        }
+    }
+}
