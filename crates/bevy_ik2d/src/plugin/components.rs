@@ -7,7 +7,6 @@ use bevy::prelude::*;
 
 use super::goals::IkSpeedLimit;
 use super::settings::IkSettings;
-use super::state::IkJointShown;
 use crate::solver::{self, EndReason, RunStatus};
 
 /// A revolute joint at this entity's origin, turning it about its parent's z axis.
@@ -36,7 +35,7 @@ use crate::solver::{self, EndReason, RunStatus};
 /// ```
 #[derive(Component, Debug, Clone, Copy, PartialEq, Reflect)]
 #[reflect(Component, Debug, Clone, PartialEq)]
-#[require(Transform, IkJointShown)]
+#[require(Transform)]
 pub struct IkJoint {
     /// Angle from the rest pose, radians, counter-clockwise positive. Default: 0.
     pub angle: f32,

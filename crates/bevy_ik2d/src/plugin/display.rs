@@ -172,9 +172,11 @@ fn show_joint(
 }
 
 /// The display stage, in `PostUpdate`: the joints' `Transform`s turned to their shown
-/// angles; a new joint noted for its first display.
+/// angles; a new joint noted for its first display. Every joint has its display state from
+/// its spawn (required by [`IkJoint`]), so that it moves no table when its chain forms.
 pub(super) fn plugin(app: &mut App) {
-    app.init_resource::<IkNewJoints>()
+    app.register_required_components::<IkJoint, IkJointShown>()
+        .init_resource::<IkNewJoints>()
         .add_observer(note_joint_to_show)
         .add_systems(PostUpdate, display_joints.in_set(IkSystems::Display));
 }

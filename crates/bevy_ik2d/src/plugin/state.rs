@@ -277,7 +277,7 @@ const INLINE_JOINTS: usize = 6;
 /// [`IkJointRest`], [`IkShape`], and the [`IkJointOf`] relationship) are sparse-set: no
 /// entity moves table when a chain forms, so no table is left at the capacity of a crowd
 /// that moved out. [`IkJointShown`], which the per-frame scans filter by, is a joint's from
-/// its spawn ([`IkJoint`] requires it).
+/// its spawn (the plugin makes [`IkJoint`] require it).
 #[derive(Component, Debug, Clone, Default)]
 #[component(storage = "SparseSet")]
 pub(super) struct IkChainShown {
