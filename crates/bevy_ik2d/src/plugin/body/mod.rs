@@ -371,6 +371,8 @@ pub(super) fn plugin(
             )
                 .chain()
                 .in_set(IkSystems::Solve)
+                // A game without bodies pays nothing for them.
+                .run_if(any_with_component::<IkBody>)
                 // Before the lone chains spend the steps a pause allows.
                 .before(crate::plugin::solve::solve_chains),
         )
@@ -384,6 +386,7 @@ pub(super) fn plugin(
             )
                 .chain()
                 .in_set(IkSystems::Frame)
+                .run_if(any_with_component::<IkBodySolver>)
                 .before(crate::plugin::frame::show_chains),
         );
 }

@@ -59,17 +59,27 @@ pub(super) fn plugin(app: &mut App, schedule: Interned<dyn ScheduleLabel>) {
         )
         .add_systems(
             schedule,
+            // A game without legs, probes or riding bodies pays nothing for them.
             (
-                legs::plan_probes.in_set(IkWalkSystems::Plan),
-                ground::probe_polylines.in_set(IkWalkSystems::Probe),
-                legs::step_legs.in_set(IkWalkSystems::Step),
-                ride::ride.in_set(IkWalkSystems::Ride),
+                legs::plan_probes
+                    .in_set(IkWalkSystems::Plan)
+                    .run_if(any_with_component::<IkLeg>),
+                ground::probe_polylines
+                    .in_set(IkWalkSystems::Probe)
+                    .run_if(any_with_component::<IkGroundProbe>),
+                legs::step_legs
+                    .in_set(IkWalkSystems::Step)
+                    .run_if(any_with_component::<IkLeg>),
+                ride::ride
+                    .in_set(IkWalkSystems::Ride)
+                    .run_if(any_with_component::<IkRide>),
             ),
         );
     // What each frame shows: no foot called planted that its chain does not hold there.
     app.add_systems(
         PostUpdate,
         legs::settle_plants
+            .run_if(any_with_component::<IkLeg>)
             .after(IkSystems::Frame)
             .before(TransformSystems::Propagate),
     );
@@ -79,6 +89,7 @@ pub(super) fn plugin(app: &mut App, schedule: Interned<dyn ScheduleLabel>) {
         schedule,
         avian::probe_colliders
             .in_set(IkWalkSystems::Probe)
+            .run_if(any_with_component::<IkGroundProbe>)
             .after(ground::probe_polylines),
     );
 }
