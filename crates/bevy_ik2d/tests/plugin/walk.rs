@@ -592,4 +592,214 @@ mod creatures {
             "a mirrored foot {mirrored_flat}° off the ground"
         );
     }
+
+    /// When the body of [`turn_round`] turns, seconds in.
+    #[derive(Resource)]
+    struct Turn(f32);
+
+    /// The point a hand reaches for, circling in its body's frame.
+    #[derive(Component)]
+    struct Circling;
+
+    fn circle(time: Res<Time>, mut balls: Query<&mut Transform, With<Circling>>) {
+        let a = 3.0 * time.elapsed_secs();
+        for mut ball in &mut balls {
+            ball.translation = Vec3::new(60.0 + 15.0 * a.cos(), 220.0 + 15.0 * a.sin(), 0.0);
+        }
+    }
+
+    /// Seconds the biped of [`a_biped_that_turns_around_mid_stride_walks_on`] walks before
+    /// it turns (but where a case says otherwise), and stops after.
+    const TURN: f32 = 1.5;
+    const STOP: f32 = 3.5;
+
+    /// The game's walk for a biped that turns round: along +x at 90 a second, then at its
+    /// [`Turn`] mirrored (`scale.x` −1) and back along −x, stopped at [`STOP`].
+    fn turn_round(
+        time: Res<Time>,
+        turn: Res<Turn>,
+        mut bodies: Query<&mut Transform, With<crate::harness::walker::Carried>>,
+    ) {
+        let turn = turn.0;
+        let t = time.elapsed_secs().min(STOP);
+        for mut body in &mut bodies {
+            let (x, facing) = if t < turn {
+                (90.0 * t, 1.0)
+            } else {
+                (90.0 * (2.0 * turn - t), -1.0)
+            };
+            body.translation.x = x;
+            body.scale.x = facing;
+        }
+    }
+
+    /// The `character` example's legs: a biped whose root stands on the ground and rides
+    /// `height` off the line through its feet (below it: the knees bend), its hips 180 up on
+    /// legs of 180 and feet of 26, stepping 40 in 0.35 s, under the default speed limit and
+    /// a threshold of 0.1; with a hand on the body reaching for a point that circles (so
+    /// that the body's run never ends).
+    fn tall_biped(world: &mut World, x: f32, ground: f32, height: f32) -> Creature {
+        use crate::harness::walker::{Carried, LegShape, spawn_leg};
+        use std::f32::consts::PI;
+        let body = world
+            .spawn((
+                Transform::from_xyz(x, ground, 0.0),
+                IkBody::default(),
+                IkRide {
+                    height,
+                    tilt: 0.0,
+                    max_tilt: 0.8,
+                    ease: 0.12,
+                    max_speed: 400.0,
+                    max_turn: 3.0,
+                    // Its origin on the ground: free to sink below the highest ground its
+                    // probes find, so that the lower foot reaches down a slope.
+                    clearance: -60.0,
+                },
+                Carried,
+            ))
+            .id();
+        let feet = [-24.0f32, 24.0]
+            .into_iter()
+            .enumerate()
+            .map(|(k, side)| {
+                spawn_leg(
+                    world,
+                    body,
+                    LegShape {
+                        hip: Vec2::new(side, 180.0),
+                        turn: PI,
+                        hip_limits: (-1.4, 1.4),
+                        links: [90.0, 90.0],
+                        knee_limits: (-2.4, 0.0),
+                        foot: Some(26.0),
+                        leg: IkLeg {
+                            rest: Vec2::new(side + 26.0, 0.0),
+                            stride: 40.0,
+                            step_height: 22.0,
+                            step_time: 0.35,
+                            group: k as u8,
+                            probe: 220.0,
+                            flat: Some(0.0),
+                        },
+                    },
+                )
+            })
+            .collect::<Vec<_>>();
+        for &foot in &feet {
+            world.entity_mut(foot).insert(IkSpeedLimit::DEFAULT);
+            world.get_mut::<IkChain>(foot).unwrap().settings.threshold = 0.1;
+        }
+        let ball = world
+            .spawn((
+                Circling,
+                Transform::from_xyz(60.0, 40.0, 0.0),
+                ChildOf(body),
+            ))
+            .id();
+        let shoulder = world
+            .spawn((
+                Transform::from_xyz(0.0, 240.0, 0.0).with_rotation(Quat::from_rotation_z(-1.0)),
+                IkJoint::new().with_limits(-2.5, 2.5),
+                ChildOf(body),
+            ))
+            .id();
+        let elbow = world
+            .spawn((
+                Transform::from_xyz(0.0, 50.0, 0.0),
+                IkJoint::new().with_limits(-2.5, 0.0),
+                ChildOf(shoulder),
+            ))
+            .id();
+        world.spawn((
+            Transform::from_xyz(0.0, 50.0, 0.0),
+            IkChain::new(IkTarget::Entity(ball)),
+            IkPriority {
+                level: 1,
+                weight: 1.0,
+            },
+            ChildOf(elbow),
+        ));
+        Creature {
+            name: "tall biped",
+            speed: 64.0,
+            bodies: vec![body],
+            feet: vec![feet],
+            ride: 180.0 + height,
+        }
+    }
+
+    #[test]
+    fn a_biped_that_turns_around_mid_stride_walks_on() {
+        // Turning a character round (its `scale.x` to −1) mirrors its legs while a foot is
+        // in the air: each foot is down again within a second and a half (both feet step
+        // again), and both stand where the body stops, at 30, 60 and 144 fps.
+        for (fps, height, turn) in [
+            (30.0, -30.0, TURN),
+            (60.0, -30.0, TURN),
+            (144.0, -30.0, TURN),
+            // Turned during its first steps from straight legs, and mid-stride.
+            (60.0, -30.0, 0.3),
+            (60.0, -30.0, 0.5),
+            (60.0, -30.0, 0.8),
+            (30.0, -30.0, 0.5),
+            (144.0, -30.0, 0.5),
+        ] {
+            let course = Course::hills(5, (-600.0, 600.0));
+            let mut app = crate::harness::app_drawing(fps, ());
+            course.spawn(app.world_mut());
+            let ground = course.height(0.0).unwrap();
+            let creature = tall_biped(app.world_mut(), 0.0, ground, height);
+            // As the `character` example does: the game walks its body in `Update`.
+            app.insert_resource(Turn(turn))
+                .add_systems(Update, turn_round)
+                .add_systems(FixedUpdate, circle.before(IkWalkSystems::Plan));
+            let feet = creature.feet[0].clone();
+            // Each foot's first touch-down after the turn (none while it has not left the
+            // ground since), and whether it stands at the end.
+            let mut down_after: Vec<Option<f32>> = vec![None; feet.len()];
+            let mut up_after = vec![false; feet.len()];
+            let frames = ((STOP + 1.5) as f64 * fps) as usize;
+            for frame in 0..frames {
+                app.update();
+                let t = ((frame + 1) as f64 / fps) as f32;
+                for (k, &foot) in feet.iter().enumerate() {
+                    let planted = matches!(
+                        app.world().get::<IkStep>(foot),
+                        Some(IkStep::Planted { .. })
+                    );
+                    if t <= turn {
+                        continue;
+                    }
+                    if !planted {
+                        up_after[k] = true;
+                    } else if up_after[k] && down_after[k].is_none() {
+                        down_after[k] = Some(t - turn);
+                    }
+                }
+            }
+            for (k, &foot) in feet.iter().enumerate() {
+                let what = format!("{fps} fps, riding {height}, turned at {turn} s, foot {k}");
+                let down = down_after[k]
+                    .or((!up_after[k]).then_some(0.0))
+                    .unwrap_or_else(|| {
+                        panic!(
+                            "{what}: never down again after the turn ({:?}, {:?})",
+                            app.world().get::<IkStep>(foot),
+                            app.world().get::<IkStatus>(foot)
+                        )
+                    });
+                assert!(down <= 1.5, "{what}: down again {down} s after the turn");
+                let status = app.world().get::<IkStatus>(foot).unwrap();
+                assert!(
+                    matches!(
+                        app.world().get::<IkStep>(foot),
+                        Some(IkStep::Planted { .. })
+                    ),
+                    "{what}: not standing {} s after the body stopped ({status:?})",
+                    1.5
+                );
+            }
+        }
+    }
 }

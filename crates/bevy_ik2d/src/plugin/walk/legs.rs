@@ -125,7 +125,15 @@ pub(super) struct LegTrack {
     /// The plant a frame's pose did not hold (where, the ground's normal): the foot's target
     /// still, and its plant again once its chain holds it there.
     lost: Option<(Vec2, Vec2)>,
+    /// The share of a step a step at its end has waited for its chain to land it.
+    waited: f32,
 }
+
+/// The most of a step's time a step at its end waits for its chain's run on the landing
+/// spot to end (a body whose other goals keep moving, or that the game moves every frame,
+/// keeps its runs going): then it lands where the chain holds the foot, or the foot is off
+/// the ground and steps again, from where it is.
+const LANDING_WAIT: f32 = 0.5;
 
 /// Where the search for ground goes when the spot ahead has none, strides along the body's
 /// x: the spot itself, then nearer and further.
@@ -265,9 +273,16 @@ pub(super) fn step_legs(
             .flatten();
         let took = dt / step_time(leg, track.velocity);
         let landed = match *step {
-            // Its chain reached for the arc's end last tick.
-            IkStep::Stepping { progress, .. } => progress >= 1.0 && run_ended(status),
-            _ => false,
+            // Its chain reached for the arc's end last tick: landed once its run there ended,
+            // or it holds the foot there, or it has waited long enough.
+            IkStep::Stepping { progress, .. } if progress >= 1.0 => {
+                track.waited += took;
+                run_ended(status) || holds(status, &chain) || track.waited >= LANDING_WAIT
+            }
+            _ => {
+                track.waited = 0.0;
+                false
+            }
         };
         let next = next_step(
             *step,
