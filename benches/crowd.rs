@@ -131,13 +131,14 @@ impl Seat {
 
 fn seats(chain: &Chain, n: usize) -> Vec<Seat> {
     let mut rng = Rng::new(0xC80D_2026 ^ n as u64);
+    let mut others = Rng::new(0x07E2_2026 ^ n as u64);
     let side = (n as f64).sqrt().ceil() as usize;
     (0..n)
         .map(|i| {
             // Inside the reach by more than the tracking circle, so that the circle can be
             // followed.
-            let mut reachable = || {
-                let pose = solver::random_pose(chain, &mut rng);
+            let reachable = |rng: &mut Rng| {
+                let pose = solver::random_pose(chain, rng);
                 let target = chain.tip(&pose);
                 let from_base = target - chain.base;
                 let room = chain.reach() - TRACK_RADIUS - 0.05;
@@ -147,8 +148,9 @@ fn seats(chain: &Chain, n: usize) -> Vec<Seat> {
                     target
                 }
             };
-            let target = reachable();
-            let other = reachable();
+            let target = reachable(&mut rng);
+            // From a stream of its own, so that the other cases' seats stay as they were.
+            let other = reachable(&mut others);
             Seat {
                 body: Transform::from_xyz((i % side) as f32 * 10.0, (i / side) as f32 * 10.0, 0.0)
                     .with_rotation(Quat::from_rotation_z(0.3 + 0.01 * (i % 97) as f32)),
