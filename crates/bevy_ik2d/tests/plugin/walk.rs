@@ -640,7 +640,6 @@ mod creatures {
     /// that the body's run never ends).
     fn tall_biped(world: &mut World, x: f32, ground: f32, height: f32) -> Creature {
         use crate::harness::walker::{Carried, LegShape, spawn_leg};
-        use std::f32::consts::PI;
         let body = world
             .spawn((
                 Transform::from_xyz(x, ground, 0.0),
@@ -648,13 +647,10 @@ mod creatures {
                 IkRide {
                     height,
                     tilt: 0.0,
-                    max_tilt: 0.8,
-                    ease: 0.12,
-                    max_speed: 400.0,
-                    max_turn: 3.0,
                     // Its origin on the ground: free to sink below the highest ground its
                     // probes find, so that the lower foot reaches down a slope.
                     clearance: -60.0,
+                    ..IkRide::default()
                 },
                 Carried,
             ))
@@ -666,14 +662,10 @@ mod creatures {
                 spawn_leg(
                     world,
                     body,
-                    LegShape {
-                        hip: Vec2::new(side, 180.0),
-                        turn: PI,
-                        hip_limits: (-1.4, 1.4),
-                        links: [90.0, 90.0],
-                        knee_limits: (-2.4, 0.0),
-                        foot: Some(26.0),
-                        leg: IkLeg {
+                    LegShape::human(
+                        Vec2::new(side, 180.0),
+                        26.0,
+                        IkLeg {
                             rest: Vec2::new(side + 26.0, 0.0),
                             stride: 40.0,
                             step_height: 22.0,
@@ -682,7 +674,7 @@ mod creatures {
                             probe: 220.0,
                             flat: Some(0.0),
                         },
-                    },
+                    ),
                 )
             })
             .collect::<Vec<_>>();

@@ -280,7 +280,9 @@ pub(super) fn step_legs(
                 run_ended(status) || holds(status, &chain) || track.waited >= LANDING_WAIT
             }
             _ => {
-                track.waited = 0.0;
+                if track.waited != 0.0 {
+                    track.waited = 0.0;
+                }
                 false
             }
         };

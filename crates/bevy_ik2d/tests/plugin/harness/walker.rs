@@ -115,6 +115,22 @@ pub struct LegShape {
     pub leg: IkLeg,
 }
 
+impl LegShape {
+    /// A human leg from a hip at `hip` in its body's frame: hanging down, a thigh and a shin
+    /// of 90 that bend forward, a foot `foot` long kept flat, stepping as `leg` says.
+    pub fn human(hip: Vec2, foot: f32, leg: IkLeg) -> Self {
+        Self {
+            hip,
+            turn: PI,
+            hip_limits: (-1.4, 1.4),
+            links: [90.0, 90.0],
+            knee_limits: (-2.4, 0.0),
+            foot: Some(foot),
+            leg,
+        }
+    }
+}
+
 /// A leg of `shape` on `body`; its foot's chain.
 pub fn spawn_leg(world: &mut World, body: Entity, shape: LegShape) -> Entity {
     let hip = world
@@ -325,14 +341,10 @@ pub fn biped(world: &mut World, x: f32, ground: f32) -> Creature {
             spawn_leg(
                 world,
                 body,
-                LegShape {
-                    hip: Vec2::new(side, 0.0),
-                    turn: PI,
-                    hip_limits: (-1.4, 1.4),
-                    links: [90.0, 90.0],
-                    knee_limits: (-2.4, 0.0),
-                    foot: Some(24.0),
-                    leg: IkLeg {
+                LegShape::human(
+                    Vec2::new(side, 0.0),
+                    24.0,
+                    IkLeg {
                         rest: Vec2::new(side + 12.0, -ride),
                         stride: 45.0,
                         step_height: 18.0,
@@ -341,7 +353,7 @@ pub fn biped(world: &mut World, x: f32, ground: f32) -> Creature {
                         probe: 240.0,
                         ..IkLeg::default()
                     },
-                },
+                ),
             )
         })
         .collect();
