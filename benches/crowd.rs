@@ -27,6 +27,12 @@
 //! world without the IK, its joints turned a little each tick by a plain system. Bytes per
 //! chain: the heap the world holds with the IK, less the same world without it, a chain.
 //!
+//! Below each tracking and reaching row, its **stages**: the same case again with
+//! `IkDiagnosticsPlugin`'s stage clock on, each stage's CPU time a tick over the threads
+//! (a tick's gather, start and iterate, then a frame's gather, start, iterate, follow and
+//! write; means over the measured ticks) and its share of their sum, beside the IK's time
+//! with the clock on (which reads the clock a few times a chain).
+//!
 //! Last, the frame step's own rows: 100 to 100,000 three-joint arms after balls moved in
 //! `Update` at 60 frames a second over the 64 Hz fixed clock, ms a tick and ms a frame (the
 //! scenes of `crates/bevy_ik2d/tests/plugin/harness/frames.rs`).
@@ -43,6 +49,7 @@ use std::time::Instant;
 
 use arm_ik::arm_file::ArmFile;
 use arm_ik::scene::{SCENE_ITERATIONS_PER_TICK, scene_settings};
+use bevy::diagnostic::DiagnosticsStore;
 use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_ik2d::plugin::IkSystems;
@@ -234,7 +241,9 @@ fn world(file: &ArmFile, crowd: Crowd, ik: bool) -> App {
     let mut app = App::new();
     app.add_plugins((MinimalPlugins.set(arm_ik::task_pools()), TransformPlugin));
     if ik {
-        app.add_plugins(IkPlugin::default());
+        // The stage diagnostics, off but for the rows that ask for them (`stages`).
+        app.add_plugins((IkPlugin::default(), IkDiagnosticsPlugin));
+        set_stage_clock(&mut app, false);
         // `ARM_IK_CROWD_LANES=off`: the whole world without lanes, its bytes too.
         app.world_mut().resource_mut::<IkLanes>().enabled = lanes_wanted(true);
     }
@@ -651,6 +660,9 @@ fn main() {
                     bare()
                 };
                 row(case.name(), n, &m, beside, bytes, bare_update);
+                if case == Case::Tracking {
+                    stages(&mut app, case, ticks);
+                }
             }
             if case == Case::Tracking && lanes_wanted(false) {
                 // The same world on, every chain on its own.
@@ -658,6 +670,7 @@ fn main() {
                 let m = measure(&mut app, case, ticks);
                 app.world_mut().resource_mut::<IkLanes>().enabled = lanes_wanted(true);
                 row("tracking*", n, &m, bare(), bytes, bare_update);
+                stages(&mut app, case, ticks);
             }
         }
         if wanted(Case::Reaching) {
@@ -672,6 +685,7 @@ fn main() {
                     app.world_mut().resource_mut::<IkLanes>().enabled = on;
                     let m = measure(&mut app, Case::Reaching, ticks);
                     row(name, n, &m, bare, bytes, bare_update);
+                    stages(&mut app, Case::Reaching, ticks);
                 }
             }
             app.world_mut().resource_mut::<IkLanes>().enabled = lanes_wanted(true);
@@ -915,6 +929,49 @@ fn lanes_wanted(on: bool) -> bool {
 /// Whether `ARM_IK_CROWD_CASES` (a comma-separated list; all when unset) asks for `case`.
 fn wanted(case: Case) -> bool {
     std::env::var("ARM_IK_CROWD_CASES").map_or(true, |v| v.split(',').any(|c| c == case.name()))
+}
+
+/// Enables (or disables) every one of the IK's stage diagnostics: the plugin's stage clock
+/// runs from the next update while one is enabled.
+fn set_stage_clock(app: &mut App, on: bool) {
+    let mut store = app.world_mut().resource_mut::<DiagnosticsStore>();
+    for path in IkDiagnosticsPlugin::paths() {
+        if let Some(diagnostic) = store.get_mut(&path) {
+            diagnostic.is_enabled = on;
+            diagnostic.clear_history();
+        }
+    }
+}
+
+/// `case` measured again with the stage clock on, printed below its row: the IK's time with
+/// the clock (which adds to it), and each stage's mean CPU time a tick over the threads
+/// (the tick's stages, then the frame's) with its share of their sum.
+fn stages(app: &mut App, case: Case, ticks: usize) {
+    set_stage_clock(app, true);
+    // The clock comes on during this update: the measured ones are timed whole.
+    app.update();
+    set_stage_clock(app, true);
+    let m = measure(app, case, ticks);
+    let store = app.world().resource::<DiagnosticsStore>();
+    let times: Vec<(String, f64)> = IkDiagnosticsPlugin::paths()
+        .map(|path| {
+            let d = store.get(&path).expect("registered");
+            let ms = d.values().sum::<f64>() / d.history_len().max(1) as f64;
+            (path.to_string().replace("ik/", ""), ms)
+        })
+        .collect();
+    let total: f64 = times.iter().map(|(_, ms)| ms).sum();
+    let parts: Vec<String> = times
+        .iter()
+        .map(|(name, ms)| format!("{name} {ms:.3} ({:.0} %)", 100.0 * ms / total))
+        .collect();
+    println!(
+        "  {:<18} IK {:.3} ms with the clock on; CPU ms a tick: {}, sum {total:.3}",
+        "  stages",
+        m.ik_ms,
+        parts.join(", "),
+    );
+    set_stage_clock(app, false);
 }
 
 fn row(

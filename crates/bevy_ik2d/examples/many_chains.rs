@@ -4,7 +4,9 @@
 //! Keys: **Up** / **Down** double or halve the number of chains (or the panel's buttons),
 //! **Space** stops the targets (the chains come to rest and sleep) or sets them circling
 //! again, **G** the IK's debug gizmos (every chain drawn: slow with many). The panel plots
-//! the last 120 frames' times beside the IK's own in them. The first
+//! the last 120 frames' times beside the IK's own in them, and `IkDiagnosticsPlugin`'s
+//! stages (where that time goes: reading the chains, starting runs, iterating, following
+//! under the speed limits, writing the joints), CPU time over every thread. The first
 //! argument is the starting count (default 2,000).
 //!
 //! `cargo run --release --example many_chains -- 5000`
@@ -12,6 +14,7 @@
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
+use bevy::diagnostic::DiagnosticsStore;
 use bevy::prelude::*;
 use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
 use bevy_ik2d::plugin::IkSystems;
@@ -33,6 +36,7 @@ fn main() {
             }),
             EguiPlugin::default(),
             IkPlugin::default(),
+            IkDiagnosticsPlugin,
             IkGizmosPlugin,
         ))
         .insert_gizmo_config(
@@ -289,6 +293,7 @@ fn readout(
     mut crowd: ResMut<Crowd>,
     mut frames: Local<VecDeque<f32>>,
     statuses: Query<&IkStatus>,
+    diagnostics: Res<DiagnosticsStore>,
 ) -> Result {
     frames.push_back(time.delta_secs() * 1000.0);
     if frames.len() > 120 {
@@ -339,6 +344,16 @@ fn readout(
             "frame: median {frame_median:.1} ms, worst {frame_worst:.1} ms (last 120)"
         ));
         times_plot(ui, &frames, &clock.frames);
+        ui.collapsing(
+            "where the IK's time goes (CPU ms a tick or a frame, all threads)",
+            |ui| {
+                for path in IkDiagnosticsPlugin::paths() {
+                    if let Some(ms) = diagnostics.get(&path).and_then(|d| d.smoothed()) {
+                        ui.label(format!("{path}: {ms:.3} ms"));
+                    }
+                }
+            },
+        );
         ui.weak("Up / Down: ×2 / ÷2 chains · Space: stop or circle the targets · G: gizmos");
     });
     Ok(())

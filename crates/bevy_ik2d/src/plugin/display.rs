@@ -7,6 +7,7 @@ use bevy::ecs::system::SystemChangeTick;
 use bevy::prelude::*;
 
 use super::components::{IkJoint, IkJointOf};
+use super::diagnostics::{Stage, StageClock};
 use super::resources::IkDisplay;
 use super::sleep::IkJointsMoved;
 use super::state::{
@@ -97,6 +98,7 @@ pub(super) fn display_joints(
     (written, mut new, moved): (Res<IkWritten>, ResMut<IkNewJoints>, Res<IkJointsMoved>),
     chains: Query<&IkChainShown>,
     ticks: SystemChangeTick,
+    clock: Res<StageClock>,
     mut joints: ParamSet<(
         DisplayQuery,
         DisplayQuery<Changed<Transform>>,
@@ -107,6 +109,7 @@ pub(super) fn display_joints(
     let new_joints = std::mem::take(&mut new.0);
     if !(written.shown || display.is_changed() || new_joints) {
         // Read as change ticks alone first: most frames, no joint was moved by anyone.
+        let _showing = clock.span(Stage::Write);
         if changed_since(&joints.p2(), ticks.last_run(), ticks.this_run()) {
             joints.p1().iter_mut().for_each(show);
         }
@@ -116,13 +119,19 @@ pub(super) fn display_joints(
         .p0()
         .par_iter_mut()
         .batching_strategy(joint_batches())
-        .for_each(|item| {
-            let (of, _, _, _, transform, joint) = &item;
-            if display.is_changed() || transform.is_changed() || of.is_added() || joint.is_changed()
-            {
-                show(item);
-            }
-        });
+        .for_each_init(
+            || clock.span(Stage::Write),
+            |_, item| {
+                let (of, _, _, _, transform, joint) = &item;
+                if display.is_changed()
+                    || transform.is_changed()
+                    || of.is_added()
+                    || joint.is_changed()
+                {
+                    show(item);
+                }
+            },
+        );
 }
 
 /// One joint's part of [`display_joints`].

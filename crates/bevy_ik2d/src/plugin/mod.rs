@@ -69,6 +69,7 @@ use bevy::prelude::*;
 
 mod body;
 mod components;
+mod diagnostics;
 mod display;
 mod frame;
 #[cfg(feature = "gizmos")]
@@ -88,6 +89,7 @@ pub use components::{
     IkChain, IkChainJoints, IkGoal, IkInvalid, IkJoint, IkJointOf, IkRunEnded, IkState, IkStatus,
     IkTarget,
 };
+pub use diagnostics::IkDiagnosticsPlugin;
 #[cfg(feature = "gizmos")]
 pub use gizmos::{IkGizmos, IkGizmosPlugin, status_color};
 pub use goals::{IkAim, IkAimDirection, IkBend, IkPosture, IkSoftReach, IkSpeedLimit, IkWeight};
@@ -164,6 +166,7 @@ impl Plugin for IkPlugin {
         sleep::plugin(app);
         frame::plugin(app);
         display::plugin(app);
+        diagnostics::plugin(app, self.schedule);
         body::plugin(app, self.schedule);
         walk::plugin(app, self.schedule);
     }

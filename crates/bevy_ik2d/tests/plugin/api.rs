@@ -1341,3 +1341,81 @@ fn odd_goal_values_give_a_finite_pose_or_a_clear_status() {
         }
     }
 }
+
+/// The latest measurement of each of `IkDiagnosticsPlugin`'s paths, by path.
+fn stage_times(app: &App) -> Vec<(String, f64)> {
+    let store = app.world().resource::<bevy::diagnostic::DiagnosticsStore>();
+    IkDiagnosticsPlugin::paths()
+        .map(|path| {
+            let ms = store
+                .get_measurement(&path)
+                .unwrap_or_else(|| panic!("{path} measured"))
+                .value;
+            (path.to_string(), ms)
+        })
+        .collect()
+}
+
+#[test]
+fn the_diagnostics_time_each_stage_while_chains_move_and_nothing_while_they_rest() {
+    // Added before the IK's plugin or after it.
+    for first in [true, false] {
+        let mut app = App::new();
+        app.add_plugins((MinimalPlugins, TransformPlugin));
+        if first {
+            app.add_plugins((IkDiagnosticsPlugin, IkPlugin::default()));
+        } else {
+            app.add_plugins((IkPlugin::default(), IkDiagnosticsPlugin));
+        }
+        let step = app.world().resource::<Time<Fixed>>().timestep();
+        app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(step));
+        app.update();
+        let arm = crate::harness::Arm::new(&[1.0, 1.0, 1.0], 0.5)
+            .spawn(app.world_mut(), IkTarget::Point(Vec2::new(1.5, 1.5)));
+        // A target that moves each tick: each stage has work.
+        for i in 0..20 {
+            let a = i as f32 * 0.2;
+            set_target(
+                &mut app,
+                arm.chain,
+                IkTarget::Point(Vec2::new(1.5, 1.5) + 0.3 * Vec2::from_angle(a)),
+            );
+            app.update();
+        }
+        for (path, ms) in stage_times(&app) {
+            // A frame reads again only what moved since the tick: nothing here.
+            if path.starts_with("ik/frame/gather")
+                || path.starts_with("ik/frame/start")
+                || path.starts_with("ik/frame/iterate")
+            {
+                continue;
+            }
+            assert!(ms > 0.0 && ms < 1e3, "{path}: {ms} ms while tracking");
+        }
+        // At rest: no run starts, iterates or follows.
+        for _ in 0..200 {
+            app.update();
+        }
+        assert_eq!(status(&app, arm.chain).state, IkState::Reached);
+        for (path, ms) in stage_times(&app) {
+            if path.ends_with("start") || path.ends_with("iterate") || path.ends_with("follow") {
+                assert_eq!(ms, 0.0, "{path} at rest");
+            }
+        }
+        // A target moved in `Update` is read, started and solved again in the frame.
+        app.add_systems(Update, move |mut chains: Query<&mut IkChain>| {
+            if let Ok(mut chain) = chains.get_mut(arm.chain) {
+                chain.target = IkTarget::Point(Vec2::new(-1.0, 1.8));
+            }
+        });
+        app.update();
+        let times: std::collections::HashMap<_, _> = stage_times(&app).into_iter().collect();
+        for path in ["ik/frame/gather", "ik/frame/start", "ik/frame/iterate"] {
+            assert!(
+                times[path] > 0.0,
+                "{path}: {} ms after a move in Update",
+                times[path]
+            );
+        }
+    }
+}

@@ -18,6 +18,7 @@ use crate::plugin::sets::IkSystems;
 use bevy::prelude::*;
 
 use crate::plugin::components::{IkChain, IkJointOf, IkStatus};
+use crate::plugin::diagnostics::Stage;
 use crate::plugin::display::blended;
 use crate::plugin::goals::{ChainGoals, ChainGoalsItem, Goals};
 use crate::plugin::resources::{IkControl, IkDisplay};
@@ -92,6 +93,7 @@ impl FrameStep {
         found: &Found,
         (entity, chain, goals, mut solver, mut status, mut chain_shown): ShownItem<'w, 's>,
     ) {
+        reader.clock.begin();
         let own = if solver.below_joints {
             levels.get(&entity).copied().unwrap_or(1)
         } else {
@@ -101,6 +103,7 @@ impl FrameStep {
             if own > 0 {
                 Found::note(&found.hanging);
             }
+            reader.clock.end(Stage::Gather);
             return;
         }
         // Edited since the chain was last read (at the tick, or by an earlier frame): an
@@ -109,6 +112,7 @@ impl FrameStep {
         let due = read_due(edited, &solver, self.wake, || reader.watched_moved(&solver))
             || (level > 0 && reader.shown.keys().any(|e| solver.watch.contains(e)));
         if solver.phase.sleeping() && !due {
+            reader.clock.end(Stage::Gather);
             return;
         }
         Found::note(&found.looked);
@@ -122,11 +126,13 @@ impl FrameStep {
             due,
             ReadAt::Frame,
         );
+        reader.clock.lap(Stage::Gather);
         // A warm final solve towards the goals as they stand: a full-step run goes on from
         // where the tick left it (a paced run keeps the ticks' pace).
         if due && !solver.phase.sleeping() && solver.settings.step_fraction >= 1.0 {
             iterate_chain(&mut solver, self.allowance);
         }
+        reader.clock.lap(Stage::Iterate);
         if !solver.phase.sleeping() {
             let goals = solver.goals;
             show_chain(&goals, &mut solver, &mut next, self.dt, self.blend);
@@ -135,7 +141,9 @@ impl FrameStep {
             }
         }
         status.set_if_neq(next);
+        reader.clock.lap(Stage::Follow);
         chain_shown.copy_from(&solver);
+        reader.clock.end(Stage::Write);
     }
 }
 

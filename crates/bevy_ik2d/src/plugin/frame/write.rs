@@ -6,6 +6,7 @@ use bevy::ecs::system::SystemChangeTick;
 use bevy::prelude::*;
 
 use crate::plugin::components::{IkJoint, IkJointOf, IkRunEnded, IkStatus};
+use crate::plugin::diagnostics::{Stage, StageClock};
 use crate::plugin::state::{
     IkChainShown, IkChainSolver, IkJointRest, IkWritten, MIN_JOINT_BATCH, joint_batches,
 };
@@ -51,6 +52,7 @@ fn write_joint<'a>(
 /// each finding its angle in its chain's [`IkChainShown`] by its place in the chain.
 pub(in crate::plugin) fn write_joints(
     written: Res<IkWritten>,
+    clock: Res<StageClock>,
     now: SystemChangeTick,
     chains: Query<&IkChainShown>,
     mut joints: Query<(&IkJointOf, &IkJointRest, &mut IkJoint)>,
@@ -73,17 +75,19 @@ pub(in crate::plugin) fn write_joints(
     let ticks = (since, this_run);
     // A few joints are written faster in place than by tasks on other threads.
     if joints.iter().len() <= MIN_JOINT_BATCH {
+        let _writing = clock.span(Stage::Write);
         let mut last = None;
         for (of, rest, joint) in &mut joints {
             write_joint(chains, &mut last, ticks, of, rest, joint);
         }
     } else {
+        // Each batch's time, for the diagnostics, from its start to its end.
         joints
             .par_iter_mut()
             .batching_strategy(joint_batches())
             .for_each_init(
-                || None,
-                |last, (of, rest, joint)| write_joint(chains, last, ticks, of, rest, joint),
+                || (None, clock.span(Stage::Write)),
+                |(last, _), (of, rest, joint)| write_joint(chains, last, ticks, of, rest, joint),
             );
     }
 }
@@ -93,6 +97,7 @@ pub(in crate::plugin) fn write_joints(
 pub(in crate::plugin) fn end_frames(
     mut commands: Commands,
     ticks: SystemChangeTick,
+    clock: Res<StageClock>,
     mut written: ResMut<IkWritten>,
     mut chains: Query<(Entity, &mut IkChainSolver, &mut IkChainShown, &IkStatus)>,
 ) {
@@ -100,6 +105,7 @@ pub(in crate::plugin) fn end_frames(
     if !written.shown {
         return;
     }
+    let _ending = clock.span(Stage::Write);
     for (entity, mut solver, mut shown, status) in &mut chains {
         if solver.phase.sleeping() && !solver.due.shown {
             continue;

@@ -27,6 +27,7 @@ use bevy::tasks::ComputeTaskPool;
 use bevy::utils::Parallel;
 
 use crate::plugin::components::IkChain;
+use crate::plugin::diagnostics::{Stage, StageClock};
 use crate::plugin::solve::read::{frame_settings, iterate_chain};
 use crate::plugin::state::{IkChainSolver, LaneSlot};
 use crate::solver::lanes::{LaneStatus, Lanes, MAX_LANE_JOINTS};
@@ -185,7 +186,13 @@ impl LaneShards {
     /// The solve stage's second pass: the noted runs start in their slots (homeless chains
     /// given slots first, through `chains`), and every shard with a chain due iterates up
     /// to its group's budget (no more than `allowance`), shards in parallel.
-    pub(in crate::plugin) fn run(&mut self, allowance: u32, chains: &mut Query<LanedChain>) {
+    pub(in crate::plugin) fn run(
+        &mut self,
+        allowance: u32,
+        chains: &mut Query<LanedChain>,
+        clock: &StageClock,
+    ) {
+        let starting = clock.span(Stage::Start);
         for (entity, slot) in self.halted.drain() {
             if let Some(shard) = self
                 .groups
@@ -243,6 +250,7 @@ impl LaneShards {
             );
         }
         self.started = started;
+        drop(starting);
         let mut due = Vec::new();
         for group in &mut self.groups {
             let budget = group.shape.budget.min(allowance);
@@ -254,11 +262,12 @@ impl LaneShards {
         }
         self.due = !due.is_empty();
         if let [(lanes, budget)] = due.as_mut_slice() {
-            lanes.iterate(*budget);
+            clock.time(Stage::Iterate, || lanes.iterate(*budget));
         } else if !due.is_empty() {
             ComputeTaskPool::get().scope(|scope| {
                 for (lanes, budget) in due {
-                    scope.spawn(async move { lanes.iterate(budget) });
+                    scope
+                        .spawn(async move { clock.time(Stage::Iterate, || lanes.iterate(budget)) });
                 }
             });
         }

@@ -16,6 +16,7 @@ use bevy::prelude::*;
 use crate::plugin::sets::IkSystems;
 
 use crate::plugin::components::{IkChain, IkStatus};
+use crate::plugin::diagnostics::Stage;
 use crate::plugin::goals::{ChainGoals, ChainGoalsItem};
 use crate::plugin::resources::{IkControl, IkLanes};
 use crate::plugin::sleep::read_due;
@@ -68,9 +69,11 @@ pub(in crate::plugin) fn solve_chains(
         Mut<IkChainSolver>,
         Mut<IkStatus>,
     )| {
+        reader.clock.begin();
         let edited = chain.is_changed() || goals.is_changed();
         let due = read_due(edited, &solver, wake, || reader.watched_moved(&solver));
         if solver.phase.sleeping() && !due {
+            reader.clock.end(Stage::Gather);
             return;
         }
         let next = read_if_due(
@@ -83,6 +86,7 @@ pub(in crate::plugin) fn solve_chains(
             due,
             ReadAt::Tick { lanes: in_lanes },
         );
+        reader.clock.lap(Stage::Gather);
         if !solver.phase.sleeping() {
             if !awake.load(Ordering::Relaxed) {
                 awake.store(true, Ordering::Relaxed);
@@ -93,14 +97,17 @@ pub(in crate::plugin) fn solve_chains(
             }
         }
         status.set_if_neq(next);
+        reader.clock.end(Stage::Iterate);
     };
     for_each_chain(&mut chains.p0(), step);
-    lanes.run(allowance, &mut chains.p1());
+    let clock = &*reader.clock;
+    lanes.run(allowance, &mut chains.p1(), clock);
     if lanes.ran() {
         let laned = &*lanes;
         for_each_chain(&mut chains.p1(), |(_, mut solver)| {
             // Looked at without a change for the chains that are not in lanes.
             if solver.bypass_change_detection().lanes_ran() {
+                let _taking = clock.span(Stage::Iterate);
                 laned.take(&mut solver, allowance);
             }
         });

@@ -12,6 +12,7 @@ use bevy::prelude::*;
 use crate::plugin::components::{
     IkChain, IkGoal, IkInvalid, IkJoint, IkJointOf, IkState, IkStatus, IkTarget,
 };
+use crate::plugin::diagnostics::{Stage, StageClock};
 use crate::plugin::goals::{ChainGoalsItem, Goals, IkAim, IkBend};
 use crate::plugin::settings;
 use crate::plugin::sleep::IkAwake;
@@ -90,6 +91,8 @@ pub(in crate::plugin) struct JointReader<'w, 's> {
     watched: Query<'w, 's, (Ref<'static, Transform>, Option<Ref<'static, ChildOf>>)>,
     /// The frame's second pass: the joints the first pass moved, at their new rotations.
     pub(in crate::plugin) shown: Local<'s, ShownRotations>,
+    /// Times each chain's stages for the diagnostics.
+    pub(in crate::plugin) clock: Res<'w, StageClock>,
 }
 
 impl JointReader<'_, '_> {
@@ -379,6 +382,21 @@ fn read_goals(
 /// A new run towards `wanted` from the current pose (from the last run's best, unless the
 /// chain was `edited`); in lanes, with `lanes`, if it fits them.
 fn start_run(
+    solver: &mut IkChainSolver,
+    status: &mut IkStatus,
+    reader: &JointReader,
+    wanted: Wanted,
+    edited: bool,
+    lanes: bool,
+) -> Result<(), IkInvalid> {
+    reader.clock.lap(Stage::Gather);
+    let started = start_run_now(solver, status, reader, wanted, edited, lanes);
+    reader.clock.lap(Stage::Start);
+    started
+}
+
+/// [`start_run`]'s work.
+fn start_run_now(
     solver: &mut IkChainSolver,
     status: &mut IkStatus,
     reader: &JointReader,
