@@ -27,7 +27,7 @@
 //! world without the IK, its joints turned a little each tick by a plain system. Bytes per
 //! chain: the heap the world holds with the IK, less the same world without it, a chain.
 //!
-//! Below each tracking and reaching row, its **stages**: the same case again with
+//! After each count's rows, the **stages** of tracking and reaching: each case again with
 //! `IkDiagnosticsPlugin`'s stage clock on, each stage's CPU time a tick over the threads
 //! (a tick's gather, start and iterate, then a frame's gather, start, iterate, follow and
 //! write; means over the measured ticks) and its share of their sum, beside the IK's time
@@ -660,9 +660,6 @@ fn main() {
                     bare()
                 };
                 row(case.name(), n, &m, beside, bytes, bare_update);
-                if case == Case::Tracking {
-                    stages(&mut app, case, ticks);
-                }
             }
             if case == Case::Tracking && lanes_wanted(false) {
                 // The same world on, every chain on its own.
@@ -670,7 +667,6 @@ fn main() {
                 let m = measure(&mut app, case, ticks);
                 app.world_mut().resource_mut::<IkLanes>().enabled = lanes_wanted(true);
                 row("tracking*", n, &m, bare(), bytes, bare_update);
-                stages(&mut app, case, ticks);
             }
         }
         if wanted(Case::Reaching) {
@@ -685,10 +681,18 @@ fn main() {
                     app.world_mut().resource_mut::<IkLanes>().enabled = on;
                     let m = measure(&mut app, Case::Reaching, ticks);
                     row(name, n, &m, bare, bytes, bare_update);
-                    stages(&mut app, Case::Reaching, ticks);
                 }
             }
             app.world_mut().resource_mut::<IkLanes>().enabled = lanes_wanted(true);
+        }
+        // After the rows, so that each row's world is the one the builds before measured.
+        for case in [Case::Tracking, Case::Reaching] {
+            for (on, star) in [(true, ""), (false, "*")] {
+                if wanted(case) && lanes_wanted(on) {
+                    app.world_mut().resource_mut::<IkLanes>().enabled = on;
+                    stages(&mut app, &format!("{}{star}", case.name()), case, ticks);
+                }
+            }
         }
         drop(app);
         if !wanted(Case::Searching) {
@@ -946,7 +950,7 @@ fn set_stage_clock(app: &mut App, on: bool) {
 /// `case` measured again with the stage clock on, printed below its row: the IK's time with
 /// the clock (which adds to it), and each stage's mean CPU time a tick over the threads
 /// (the tick's stages, then the frame's) with its share of their sum.
-fn stages(app: &mut App, case: Case, ticks: usize) {
+fn stages(app: &mut App, name: &str, case: Case, ticks: usize) {
     set_stage_clock(app, true);
     // The clock comes on during this update: the measured ones are timed whole.
     app.update();
@@ -966,8 +970,7 @@ fn stages(app: &mut App, case: Case, ticks: usize) {
         .map(|(name, ms)| format!("{name} {ms:.3} ({:.0} %)", 100.0 * ms / total))
         .collect();
     println!(
-        "  {:<18} IK {:.3} ms with the clock on; CPU ms a tick: {}, sum {total:.3}",
-        "  stages",
+        "    stages of {name:<10} IK {:.3} ms with the clock on; CPU ms a tick: {}, sum {total:.3}",
         m.ik_ms,
         parts.join(", "),
     );
