@@ -27,8 +27,8 @@
 //! world without the IK, its joints turned a little each tick by a plain system. Bytes per
 //! chain: the heap the world holds with the IK, less the same world without it, a chain.
 //!
-//! After each count's rows, the **stages** of tracking and reaching: each case again with
-//! `IkDiagnosticsPlugin`'s stage clock on, each stage's CPU time a tick over the threads
+//! After each count's rows, the **stages** of tracking and reaching: each case again, in a
+//! world of its own with `IkDiagnosticsPlugin` and its stage clock on, each stage's CPU time a tick over the threads
 //! (a tick's gather, start and iterate, then a frame's gather, start, iterate, follow and
 //! write; means over the measured ticks) and its share of their sum, beside the IK's time
 //! with the clock on (which reads the clock a few times a chain).
@@ -236,14 +236,22 @@ fn settings_for(case: Case) -> (SolverSettings, u32) {
 /// The world for `n` chains (or none: the same hierarchy without the IK), ticked until
 /// every chain sleeps for the sleeping and tracking cases.
 fn world(file: &ArmFile, crowd: Crowd, ik: bool) -> App {
+    world_with(file, crowd, ik, false)
+}
+
+/// [`world`], with `IkDiagnosticsPlugin` (its stage clock off until [`stages`] turns it on)
+/// if `diagnostics`.
+fn world_with(file: &ArmFile, crowd: Crowd, ik: bool, diagnostics: bool) -> App {
     let chain = file.chain();
     let case = crowd.case;
     let mut app = App::new();
     app.add_plugins((MinimalPlugins.set(arm_ik::task_pools()), TransformPlugin));
     if ik {
-        // The stage diagnostics, off but for the rows that ask for them (`stages`).
-        app.add_plugins((IkPlugin::default(), IkDiagnosticsPlugin));
-        set_stage_clock(&mut app, false);
+        app.add_plugins(IkPlugin::default());
+        if diagnostics {
+            app.add_plugins(IkDiagnosticsPlugin);
+            set_stage_clock(&mut app, false);
+        }
         // `ARM_IK_CROWD_LANES=off`: the whole world without lanes, its bytes too.
         app.world_mut().resource_mut::<IkLanes>().enabled = lanes_wanted(true);
     }
@@ -685,16 +693,25 @@ fn main() {
             }
             app.world_mut().resource_mut::<IkLanes>().enabled = lanes_wanted(true);
         }
-        // After the rows, so that each row's world is the one the builds before measured.
-        for case in [Case::Tracking, Case::Reaching] {
-            for (on, star) in [(true, ""), (false, "*")] {
-                if wanted(case) && lanes_wanted(on) {
-                    app.world_mut().resource_mut::<IkLanes>().enabled = on;
-                    stages(&mut app, &format!("{}{star}", case.name()), case, ticks);
+        drop(app);
+        // In a world of their own, the diagnostics' systems in it: the rows' worlds are
+        // those of a game without them.
+        if wanted(Case::Tracking) || wanted(Case::Reaching) {
+            let crowd = Crowd {
+                seats: seats.clone(),
+                case: Case::Sleeping,
+                tick: 0,
+            };
+            let mut app = world_with(&file, crowd, true, true);
+            for case in [Case::Tracking, Case::Reaching] {
+                for (on, star) in [(true, ""), (false, "*")] {
+                    if wanted(case) && lanes_wanted(on) {
+                        app.world_mut().resource_mut::<IkLanes>().enabled = on;
+                        stages(&mut app, &format!("{}{star}", case.name()), case, ticks);
+                    }
                 }
             }
         }
-        drop(app);
         if !wanted(Case::Searching) {
             continue;
         }

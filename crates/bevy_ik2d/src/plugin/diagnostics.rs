@@ -62,18 +62,33 @@ pub(in crate::plugin) struct StageClock {
 impl StageClock {
     /// Starts timing one chain's work on this thread: what follows up to the next
     /// [`lap`](Self::lap) is that lap's stage.
+    #[inline]
     pub(in crate::plugin) fn begin(&self) {
         if self.on {
-            self.laps.scope(|laps| laps.since = Some(Instant::now()));
+            self.begin_on();
         }
+    }
+
+    // The clock's work is out of line, so that the chains' loops stay as small as they are
+    // without it.
+    #[cold]
+    #[inline(never)]
+    fn begin_on(&self) {
+        self.laps.scope(|laps| laps.since = Some(Instant::now()));
     }
 
     /// The time since the last lap (or [`begin`](Self::begin)) goes to `stage`. Outside a
     /// begun chain, nothing.
+    #[inline]
     pub(in crate::plugin) fn lap(&self, stage: Stage) {
-        if !self.on {
-            return;
+        if self.on {
+            self.lap_on(stage);
         }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn lap_on(&self, stage: Stage) {
         self.laps.scope(|laps| {
             if let Some(since) = laps.since {
                 let now = Instant::now();
@@ -85,33 +100,36 @@ impl StageClock {
 
     /// The last lap of a chain's work: the time since the last lap goes to `stage`, and the
     /// thread times nothing more until the next [`begin`](Self::begin).
+    #[inline]
     pub(in crate::plugin) fn end(&self, stage: Stage) {
-        if !self.on {
-            return;
+        if self.on {
+            self.end_on(stage);
         }
-        self.lap(stage);
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn end_on(&self, stage: Stage) {
+        self.lap_on(stage);
         self.laps.scope(|laps| laps.since = None);
     }
 
     /// Runs `f`, its time going to `stage` (a block of work, not a chain's: a shard's
     /// iterations, say).
     pub(in crate::plugin) fn time<R>(&self, stage: Stage, f: impl FnOnce() -> R) -> R {
-        if !self.on {
-            return f();
-        }
-        let from = Instant::now();
+        let span = self.span(stage);
         let out = f();
-        let to = Instant::now();
-        self.laps.scope(|laps| laps.add(stage, from, to));
+        drop(span);
         out
     }
 
     /// A guard whose life (a parallel batch's, say) goes to `stage` when it drops.
+    #[inline]
     pub(in crate::plugin) fn span(&self, stage: Stage) -> Span<'_> {
         Span {
             clock: self,
             stage,
-            from: self.on.then(Instant::now),
+            from: if self.on { Some(now()) } else { None },
         }
     }
 
@@ -138,13 +156,27 @@ pub(in crate::plugin) struct Span<'a> {
 }
 
 impl Drop for Span<'_> {
+    #[inline]
     fn drop(&mut self) {
         if let Some(from) = self.from {
-            let to = Instant::now();
-            let stage = self.stage;
-            self.clock.laps.scope(|laps| laps.add(stage, from, to));
+            self.clock.add_since(self.stage, from);
         }
     }
+}
+
+impl StageClock {
+    #[cold]
+    #[inline(never)]
+    fn add_since(&self, stage: Stage, from: Instant) {
+        let to = Instant::now();
+        self.laps.scope(|laps| laps.add(stage, from, to));
+    }
+}
+
+#[cold]
+#[inline(never)]
+fn now() -> Instant {
+    Instant::now()
 }
 
 /// Reports where the lone chains' time goes, stage by stage, as Bevy diagnostics: CPU
@@ -216,9 +248,12 @@ impl Plugin for IkDiagnosticsPlugin {
         for path in Self::paths() {
             app.register_diagnostic(Diagnostic::new(path).with_suffix("ms"));
         }
-        // The IK's plugin reports them, before or after this one.
         app.init_resource::<StageClock>();
         app.world_mut().resource_mut::<StageClock>().on = true;
+        // Where the IK's plugin was added first; else it adds them when it is.
+        if let Some(schedule) = app.world().get_resource::<IkSchedule>().map(|s| s.0) {
+            add_reports(app, schedule);
+        }
     }
 }
 
@@ -263,11 +298,23 @@ fn report_frame(mut clock: ResMut<StageClock>, store: Option<ResMut<DiagnosticsS
     report(&mut clock, store, &IkDiagnosticsPlugin::FRAME);
 }
 
-/// The stage clock, and its reports after the tick's solve and the frame's display (which
-/// do nothing without an [`IkDiagnosticsPlugin`]).
+/// The stage clock (off), and its reports where an [`IkDiagnosticsPlugin`] was added first:
+/// a game without one runs none of its systems.
 pub(in crate::plugin) fn plugin(app: &mut App, schedule: Interned<dyn ScheduleLabel>) {
     app.init_resource::<StageClock>()
-        .add_systems(schedule, report_tick.after(IkSystems::Solve))
+        .insert_resource(IkSchedule(schedule));
+    if app.is_plugin_added::<IkDiagnosticsPlugin>() {
+        add_reports(app, schedule);
+    }
+}
+
+/// The schedule the IK's plugin solves in, for an [`IkDiagnosticsPlugin`] added after it.
+#[derive(Resource, Clone, Copy)]
+struct IkSchedule(Interned<dyn ScheduleLabel>);
+
+/// The clock's reports, after the tick's solve in `schedule` and after the frame's display.
+fn add_reports(app: &mut App, schedule: Interned<dyn ScheduleLabel>) {
+    app.add_systems(schedule, report_tick.after(IkSystems::Solve))
         .add_systems(
             PostUpdate,
             report_frame
