@@ -194,7 +194,8 @@ fn now() -> Instant {
 ///     .run();
 /// ```
 ///
-/// The stages are timed on the threads that run them, a few clock reads a chain: their
+/// Add it beside [`IkPlugin`](super::IkPlugin), before or after it. The stages are timed
+/// on the threads that run them, a few clock reads a chain: their
 /// sum is more than the systems' wall time when threads overlap, and timing adds to it.
 /// Disabling every one of its diagnostics (`Diagnostic::is_enabled`) turns the clock off
 /// from the next frame. A body's chains ([`IkBody`](super::IkBody)) are not timed.
