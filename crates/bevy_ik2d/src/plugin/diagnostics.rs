@@ -82,18 +82,19 @@ impl StageClock {
     #[inline]
     pub(in crate::plugin) fn lap(&self, stage: Stage) {
         if self.on {
-            self.lap_on(stage);
+            self.lap_on(stage, true);
         }
     }
 
+    /// The time since the last lap goes to `stage`; the next lap starts now if `go_on`.
     #[cold]
     #[inline(never)]
-    fn lap_on(&self, stage: Stage) {
+    fn lap_on(&self, stage: Stage, go_on: bool) {
         self.laps.scope(|laps| {
             if let Some(since) = laps.since {
                 let now = Instant::now();
                 laps.add(stage, since, now);
-                laps.since = Some(now);
+                laps.since = go_on.then_some(now);
             }
         });
     }
@@ -103,15 +104,8 @@ impl StageClock {
     #[inline]
     pub(in crate::plugin) fn end(&self, stage: Stage) {
         if self.on {
-            self.end_on(stage);
+            self.lap_on(stage, false);
         }
-    }
-
-    #[cold]
-    #[inline(never)]
-    fn end_on(&self, stage: Stage) {
-        self.lap_on(stage);
-        self.laps.scope(|laps| laps.since = None);
     }
 
     /// Runs `f`, its time going to `stage` (a block of work, not a chain's: a shard's
@@ -131,6 +125,14 @@ impl StageClock {
             stage,
             from: if self.on { Some(now()) } else { None },
         }
+    }
+
+    /// The time since `from` goes to `stage` (a [`Span`]'s end).
+    #[cold]
+    #[inline(never)]
+    fn add_since(&self, stage: Stage, from: Instant) {
+        let to = Instant::now();
+        self.laps.scope(|laps| laps.add(stage, from, to));
     }
 
     /// The time each stage took since the last drain, milliseconds over every thread; the
@@ -161,15 +163,6 @@ impl Drop for Span<'_> {
         if let Some(from) = self.from {
             self.clock.add_since(self.stage, from);
         }
-    }
-}
-
-impl StageClock {
-    #[cold]
-    #[inline(never)]
-    fn add_since(&self, stage: Stage, from: Instant) {
-        let to = Instant::now();
-        self.laps.scope(|laps| laps.add(stage, from, to));
     }
 }
 

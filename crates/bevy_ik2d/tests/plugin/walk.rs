@@ -639,45 +639,34 @@ mod creatures {
     /// a threshold of 0.1; with a hand on the body reaching for a point that circles (so
     /// that the body's run never ends).
     fn tall_biped(world: &mut World, x: f32, ground: f32, height: f32) -> Creature {
-        use crate::harness::walker::{Carried, LegShape, spawn_leg};
-        let body = world
-            .spawn((
-                Transform::from_xyz(x, ground, 0.0),
-                IkBody::default(),
-                IkRide {
-                    height,
-                    tilt: 0.0,
-                    // Its origin on the ground: free to sink below the highest ground its
-                    // probes find, so that the lower foot reaches down a slope.
-                    clearance: -60.0,
-                    ..IkRide::default()
-                },
-                Carried,
-            ))
-            .id();
-        let feet = [-24.0f32, 24.0]
-            .into_iter()
-            .enumerate()
-            .map(|(k, side)| {
-                spawn_leg(
-                    world,
-                    body,
-                    LegShape::human(
-                        Vec2::new(side, 180.0),
-                        26.0,
-                        IkLeg {
-                            rest: Vec2::new(side + 26.0, 0.0),
-                            stride: 40.0,
-                            step_height: 22.0,
-                            step_time: 0.35,
-                            group: k as u8,
-                            probe: 220.0,
-                            flat: Some(0.0),
-                        },
-                    ),
-                )
-            })
-            .collect::<Vec<_>>();
+        use crate::harness::walker::{human_legs, spawn_body};
+        let body = spawn_body(
+            world,
+            Vec2::new(x, ground),
+            IkRide {
+                height,
+                tilt: 0.0,
+                // Its origin on the ground: free to sink below the highest ground its
+                // probes find, so that the lower foot reaches down a slope.
+                clearance: -60.0,
+                ..IkRide::default()
+            },
+        );
+        let feet = human_legs(
+            world,
+            body,
+            ([-24.0, 24.0], 180.0),
+            26.0,
+            Vec2::new(26.0, 0.0),
+            IkLeg {
+                stride: 40.0,
+                step_height: 22.0,
+                step_time: 0.35,
+                probe: 220.0,
+                flat: Some(0.0),
+                ..IkLeg::default()
+            },
+        );
         for &foot in &feet {
             world.entity_mut(foot).insert(IkSpeedLimit::DEFAULT);
             world.get_mut::<IkChain>(foot).unwrap().settings.threshold = 0.1;

@@ -267,7 +267,10 @@ fn read_and_start(
         return Ok(());
     };
     if edited || wanted.differs(solver) {
-        start_run(solver, status, reader, wanted, edited, lanes)?;
+        reader.clock.lap(Stage::Gather);
+        let started = start_run(solver, status, reader, wanted, edited, lanes);
+        reader.clock.lap(Stage::Start);
+        started?;
     }
     Ok(())
 }
@@ -382,21 +385,6 @@ fn read_goals(
 /// A new run towards `wanted` from the current pose (from the last run's best, unless the
 /// chain was `edited`); in lanes, with `lanes`, if it fits them.
 fn start_run(
-    solver: &mut IkChainSolver,
-    status: &mut IkStatus,
-    reader: &JointReader,
-    wanted: Wanted,
-    edited: bool,
-    lanes: bool,
-) -> Result<(), IkInvalid> {
-    reader.clock.lap(Stage::Gather);
-    let started = start_run_now(solver, status, reader, wanted, edited, lanes);
-    reader.clock.lap(Stage::Start);
-    started
-}
-
-/// [`start_run`]'s work.
-fn start_run_now(
     solver: &mut IkChainSolver,
     status: &mut IkStatus,
     reader: &JointReader,

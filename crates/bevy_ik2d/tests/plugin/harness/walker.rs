@@ -205,7 +205,7 @@ impl Creature {
 }
 
 /// A riding body at `at`: carried along x by [`carry`], its y and tilt the ride's.
-fn spawn_body(world: &mut World, at: Vec2, ride: IkRide) -> Entity {
+pub fn spawn_body(world: &mut World, at: Vec2, ride: IkRide) -> Entity {
     world
         .spawn((
             Transform::from_translation(at.extend(0.0)),
@@ -334,29 +334,20 @@ pub fn biped(world: &mut World, x: f32, ground: f32) -> Creature {
             ..IkRide::default()
         },
     );
-    let feet = [-10.0f32, 10.0]
-        .into_iter()
-        .enumerate()
-        .map(|(k, side)| {
-            spawn_leg(
-                world,
-                body,
-                LegShape::human(
-                    Vec2::new(side, 0.0),
-                    24.0,
-                    IkLeg {
-                        rest: Vec2::new(side + 12.0, -ride),
-                        stride: 45.0,
-                        step_height: 18.0,
-                        step_time: 0.3,
-                        group: k as u8,
-                        probe: 240.0,
-                        ..IkLeg::default()
-                    },
-                ),
-            )
-        })
-        .collect();
+    let feet = human_legs(
+        world,
+        body,
+        ([-10.0, 10.0], 0.0),
+        24.0,
+        Vec2::new(12.0, -ride),
+        IkLeg {
+            stride: 45.0,
+            step_height: 18.0,
+            step_time: 0.3,
+            probe: 240.0,
+            ..IkLeg::default()
+        },
+    );
     Creature {
         name: "biped",
         speed: 90.0,
@@ -364,6 +355,36 @@ pub fn biped(world: &mut World, x: f32, ground: f32) -> Creature {
         feet: vec![feet],
         ride,
     }
+}
+
+/// A biped's two legs below `body` ([`LegShape::human`]): hips at `hips` (their x, then
+/// their y), each foot `foot` long and at rest `rest` from below its hip's x, in gait groups 0
+/// and 1, the rest of each leg as `leg`.
+pub fn human_legs(
+    world: &mut World,
+    body: Entity,
+    hips: ([f32; 2], f32),
+    foot: f32,
+    rest: Vec2,
+    leg: IkLeg,
+) -> Vec<Entity> {
+    let (sides, hip) = hips;
+    sides
+        .into_iter()
+        .enumerate()
+        .map(|(k, side)| {
+            let leg = IkLeg {
+                rest: Vec2::new(side, 0.0) + rest,
+                group: k as u8,
+                ..leg
+            };
+            spawn_leg(
+                world,
+                body,
+                LegShape::human(Vec2::new(side, hip), foot, leg),
+            )
+        })
+        .collect()
 }
 
 /// A body the game carries along x.
