@@ -17,8 +17,8 @@ use crate::solver::{self, EndReason, RunStatus};
 /// `Transform::rotate_z` count them: `max` is how far the joint may turn counter-clockwise
 /// and `min` (usually negative) how far clockwise.
 ///
-/// The plugin writes `angle` in each drawn frame whose pose moved ([`IkSystems::Frame`](super::IkSystems::Frame)):
-/// the angle that frame shows. A game may write it, or the limits, at any time and the
+/// The plugin writes `angle` in each drawn frame whose pose moved (by the end of
+/// [`IkSystems::Display`](super::IkSystems::Display)): the angle that frame shows. A game may write it, or the limits, at any time and the
 /// chain picks the edit up at its next tick (starting a new run from there).
 ///
 /// ```

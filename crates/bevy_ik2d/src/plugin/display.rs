@@ -1,18 +1,21 @@
 //! In `PostUpdate`, after the frame's step and Bevy's animation and before transform
-//! propagation: each joint's `Transform` turned to its shown angle, over the pose the
-//! hierarchy already has by its chain's [`IkWeight`](super::IkWeight).
+//! propagation: each joint's [`IkJoint`] angle written from its chain's shown pose and its
+//! `Transform` turned to it, over the pose the hierarchy already has by its chain's
+//! [`IkWeight`](super::IkWeight), in one pass over the joints; then the events of the runs
+//! that ended.
 
 use super::sets::IkSystems;
+use bevy::ecs::change_detection::Tick;
 use bevy::ecs::system::SystemChangeTick;
 use bevy::prelude::*;
 
-use super::components::{IkJoint, IkJointOf};
+use super::components::{IkJoint, IkJointOf, IkRunEnded, IkStatus};
 use super::diagnostics::{Stage, StageClock};
 use super::resources::IkDisplay;
 use super::sleep::IkJointsMoved;
 use super::state::{
-    IkChainShown, IkJointRest, IkJointShown, IkReshaped, IkShape, IkWritten, changed_since,
-    joint_batches,
+    IkChainShown, IkChainSolver, IkJointRest, IkJointShown, IkReshaped, IkShape, IkWritten,
+    changed_since, joint_batches,
 };
 use crate::solver::wrap_angle;
 
@@ -51,7 +54,7 @@ type Shown<'a> = (
     Mut<'a, IkJointShown>,
     &'a IkShape,
     Mut<'a, Transform>,
-    Ref<'a, IkJoint>,
+    Mut<'a, IkJoint>,
 );
 
 /// The joints as the display sees them.
@@ -64,7 +67,7 @@ type DisplayQuery<'w, 's, F = ()> = Query<
         &'static mut IkJointShown,
         &'static IkShape,
         &'static mut Transform,
-        Ref<'static, IkJoint>,
+        &'static mut IkJoint,
     ),
     F,
 >;
@@ -79,16 +82,37 @@ pub(super) fn note_joint_to_show(_: On<Add, IkJointOf>, mut new: ResMut<IkNewJoi
     new.0 = true;
 }
 
-/// Turns each joint's `Transform` to its shown angle, over the hierarchy's own pose by its
-/// chain's weight; joints in parallel. A rotation found other than the one
-/// written last was set by someone else (an `AnimationPlayer`, game code): it is the pose
-/// blended over until it is set again. A joint found moved along its parent or rescaled
-/// since its chain was measured queues the chain to be measured again ([`IkReshaped`]).
+/// What every joint of one display pass shares.
+struct Pass<'a, 'w, 's> {
+    chains: &'a Query<'w, 's, &'static IkChainShown>,
+    reshaped: &'a IkReshaped,
+    moved: &'a IkJointsMoved,
+    /// The frame's step looked at a chain: its angles are written to the joints.
+    writes: bool,
+    /// The display's settings changed: every joint is turned again.
+    everything: bool,
+    /// The later of the plugin's last write and the last tick's taking of edits, and now:
+    /// an [`IkJoint`] changed between them was edited by someone else since, and is left
+    /// as they wrote it for the next tick to take.
+    edits: (Tick, Tick),
+}
+
+/// Writes each joint's angle from its chain's shown pose to its [`IkJoint`] and turns its
+/// `Transform` to it, over the hierarchy's own pose by its chain's weight: one pass over
+/// the joints, in parallel, each finding its chain's [`IkChainShown`] (kept from the joint
+/// before it, whose chain is mostly the same: a chain's joints are mostly spawned together)
+/// and its angle there by its place in the chain.
 ///
-/// Only joints that may show something new are turned: those whose angle the frame changed,
-/// whose `Transform` someone else changed, or that are new. When the frame's step looked at
-/// no chain and no joint is new, only the second kind can be, and Bevy's change detection
-/// finds them without a pass over the rest.
+/// A rotation found other than the one written last was set by someone else (an
+/// `AnimationPlayer`, game code): it is the pose blended over until it is set again. An
+/// [`IkJoint`] someone else edited since the plugin's last write keeps their angle, for the
+/// next tick to take. A joint found moved along its parent or rescaled since its chain was
+/// measured queues the chain to be measured again ([`IkReshaped`]).
+///
+/// Only joints that may show something new are turned: those whose angle the frame
+/// changed, whose `Transform` or `IkJoint` someone else changed, or that are new. When the
+/// frame's step looked at no chain and no joint is new, only the second kind can be, and
+/// Bevy's change detection finds them without a pass over the rest.
 #[allow(clippy::type_complexity)]
 pub(super) fn display_joints(
     display: Res<IkDisplay>,
@@ -96,7 +120,7 @@ pub(super) fn display_joints(
     // Whether any chain is awake, whether a joint is new since the last frame, and where to
     // note the joints that moved (for the next tick's wake-up check).
     (written, mut new, moved): (Res<IkWritten>, ResMut<IkNewJoints>, Res<IkJointsMoved>),
-    chains: Query<&IkChainShown>,
+    chains: Query<&'static IkChainShown>,
     ticks: SystemChangeTick,
     clock: Res<StageClock>,
     mut joints: ParamSet<(
@@ -105,13 +129,31 @@ pub(super) fn display_joints(
         Query<Ref<Transform>, With<IkJointShown>>,
     )>,
 ) {
-    let show = |item: Shown| show_joint(item, &chains, &reshaped, &moved);
+    let this_run = ticks.this_run();
+    // Edits up to the later of the last write and the last tick's taking of edits are the
+    // solver's now.
+    let since = if written.taken.is_newer_than(written.last, this_run) {
+        written.taken
+    } else {
+        written.last
+    };
+    let pass = Pass {
+        chains: &chains,
+        reshaped: &reshaped,
+        moved: &moved,
+        writes: written.shown,
+        everything: display.is_changed(),
+        edits: (since, this_run),
+    };
     let new_joints = std::mem::take(&mut new.0);
-    if !(written.shown || display.is_changed() || new_joints) {
+    if !(written.shown || pass.everything || new_joints) {
         // Read as change ticks alone first: most frames, no joint was moved by anyone.
         let _showing = clock.span(Stage::Write);
-        if changed_since(&joints.p2(), ticks.last_run(), ticks.this_run()) {
-            joints.p1().iter_mut().for_each(show);
+        if changed_since(&joints.p2(), ticks.last_run(), this_run) {
+            let mut last = None;
+            for item in &mut joints.p1() {
+                pass.show(&mut last, item);
+            }
         }
         return;
     }
@@ -120,72 +162,116 @@ pub(super) fn display_joints(
         .par_iter_mut()
         .batching_strategy(joint_batches())
         .for_each_init(
-            || clock.span(Stage::Write),
-            |_, item| {
-                let (of, _, _, _, transform, joint) = &item;
-                if display.is_changed()
-                    || transform.is_changed()
-                    || of.is_added()
-                    || joint.is_changed()
-                {
-                    show(item);
-                }
-            },
+            || (None, clock.span(Stage::Write)),
+            |(last, _), item| pass.show(last, item),
         );
 }
 
-/// One joint's part of [`display_joints`].
-fn show_joint(
-    (of, rest, mut kept, shape, mut transform, _): Shown,
-    chains: &Query<&IkChainShown>,
-    reshaped: &IkReshaped,
-    moved: &IkJointsMoved,
-) {
-    // Changed since the display last ran (its own writes are not newer than that): someone
-    // else moved it, perhaps along its parent.
-    if transform.is_changed() {
-        moved.note();
-        if transform.translation != shape.translation || transform.scale != shape.scale {
-            reshaped
-                .0
-                .lock()
-                .unwrap_or_else(std::sync::PoisonError::into_inner)
-                .push(of.0);
+impl<'a> Pass<'a, '_, '_> {
+    /// One joint's part of [`display_joints`] (`last`: the chain looked up last).
+    fn show(&self, last: &mut Option<(Entity, &'a IkChainShown)>, item: Shown) {
+        let (of, rest, mut kept, shape, mut transform, mut joint) = item;
+        // Changed since the display last ran (its own writes are not newer than that):
+        // someone else moved it, perhaps along its parent.
+        if transform.is_changed() {
+            self.moved.note();
+            if transform.translation != shape.translation || transform.scale != shape.scale {
+                self.reshaped
+                    .0
+                    .lock()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner)
+                    .push(of.0);
+            }
         }
-    }
-    let Ok(solver) = chains.get(of.0) else {
-        return;
-    };
-    let i = rest.index;
-    let Some(&now) = solver.shown.get(i) else {
-        return;
-    };
-    let base = animated_base(
-        transform.rotation,
-        Some(kept.written),
-        kept.base,
-        rest.rotation,
-    );
-    let ik = now - rest.offset;
-    let shown = blended(base, ik, solver.weight);
-    let rotation = Quat::from_rotation_z(shown as f32) * rest.rotation;
-    if transform.rotation != rotation {
-        transform.rotation = rotation;
-        moved.note();
-    }
-    if kept.written != rotation || kept.base != base {
-        let kept = &mut *kept;
-        kept.written = rotation;
-        kept.base = base;
+        let mut turn =
+            self.everything || transform.is_changed() || of.is_added() || joint.is_changed();
+        let chain = match *last {
+            Some((chain, shown)) if chain == of.0 => shown,
+            _ => match self.chains.get(of.0) {
+                Ok(shown) => last.insert((of.0, shown)).1,
+                Err(_) => return,
+            },
+        };
+        let i = rest.index;
+        let Some(&now) = chain.shown.get(i) else {
+            return;
+        };
+        let ik = now - rest.offset;
+        if self.writes
+            && (!chain.sleeping || chain.shown_again)
+            && !joint
+                .last_changed()
+                .is_newer_than(self.edits.0, self.edits.1)
+        {
+            let angle = ik as f32;
+            if joint.angle != angle {
+                joint.angle = angle;
+                turn = true;
+            } else if chain.shown_again {
+                turn = true;
+            }
+        }
+        if !turn {
+            return;
+        }
+        let base = animated_base(
+            transform.rotation,
+            Some(kept.written),
+            kept.base,
+            rest.rotation,
+        );
+        let shown = blended(base, ik, chain.weight);
+        let rotation = Quat::from_rotation_z(shown as f32) * rest.rotation;
+        if transform.rotation != rotation {
+            transform.rotation = rotation;
+            self.moved.note();
+        }
+        if kept.written != rotation || kept.base != base {
+            let kept = &mut *kept;
+            kept.written = rotation;
+            kept.base = base;
+        }
     }
 }
 
-/// The display stage, in `PostUpdate`: the joints' `Transform`s turned to their shown
-/// angles; a new joint noted for its first display. Every joint has its display state from
+/// Notes the tick of the write (so that later edits tell from it) and sends [`IkRunEnded`]
+/// for the runs that ended this frame.
+pub(super) fn end_frames(
+    mut commands: Commands,
+    ticks: SystemChangeTick,
+    clock: Res<StageClock>,
+    mut written: ResMut<IkWritten>,
+    mut chains: Query<(Entity, &mut IkChainSolver, &mut IkChainShown, &IkStatus)>,
+) {
+    written.last = ticks.this_run();
+    if !written.shown {
+        return;
+    }
+    let _ending = clock.span(Stage::Write);
+    for (entity, mut solver, mut shown, status) in &mut chains {
+        if solver.phase.sleeping() && !solver.due.shown {
+            continue;
+        }
+        let solver = solver.bypass_change_detection();
+        solver.due.shown = false;
+        shown.bypass_change_detection().shown_again = false;
+        if solver.phase.take_news() {
+            commands.trigger(IkRunEnded::of(entity, status));
+        }
+    }
+}
+
+/// The display stage, in `PostUpdate`: the joints' angles and `Transform`s turned to their
+/// shown angles, the runs' ends sent; a new joint noted for its first display. Every joint has its display state from
 /// its spawn (required by [`IkJoint`]), so that it moves no table when its chain forms.
 pub(super) fn plugin(app: &mut App) {
     app.register_required_components::<IkJoint, IkJointShown>()
         .init_resource::<IkNewJoints>()
         .add_observer(note_joint_to_show)
-        .add_systems(PostUpdate, display_joints.in_set(IkSystems::Display));
+        .add_systems(
+            PostUpdate,
+            (display_joints, end_frames)
+                .chain()
+                .in_set(IkSystems::Display),
+        );
 }

@@ -42,10 +42,10 @@
 //! (`AnimationSystems`), [`IkSystems::Frame`] reads again each chain whose target, frame or
 //! goals moved since (in `Update`, or in the schedule after the IK), solves a full-step run
 //! on from where the tick left it, and moves the pose shown towards the solver's no faster
-//! than its [`IkSpeedLimit`] allows in the frame's time; the shown angles are written to the
-//! joints, [`IkStatus`] is updated from the pose shown and [`IkRunEnded`] is sent for runs
-//! that ended. Then, before transform propagation, each joint's `Transform` is turned to
-//! its shown angle over the animated pose by [`IkWeight`]. A paced run (a step fraction
+//! than its [`IkSpeedLimit`] allows in the frame's time, and [`IkStatus`] is updated from
+//! the pose shown. Then, in [`IkSystems::Display`] before transform propagation, each
+//! joint's angle is written to its [`IkJoint`] and its `Transform` turned to it over the
+//! animated pose by [`IkWeight`], and [`IkRunEnded`] is sent for runs that ended. A paced run (a step fraction
 //! below 1) iterates only at ticks and is shown between its last two ticks' poses
 //! ([`IkDisplay`]).
 //!

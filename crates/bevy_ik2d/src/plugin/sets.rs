@@ -15,11 +15,13 @@ pub enum IkSystems {
     Solve,
     /// In `PostUpdate`, after `AnimationSystems`: each awake chain brought to its goals as
     /// they stand in this frame, its shown pose followed under the speed limits in the
-    /// frame's time, the angles written to the [`IkJoint`](super::IkJoint)s, [`IkStatus`](super::IkStatus) updated from the
-    /// pose shown, [`IkRunEnded`](super::IkRunEnded) sent.
+    /// frame's time, [`IkStatus`](super::IkStatus) updated from the pose shown. A body's
+    /// joints are written here (the chains below them read them), and its runs' ends sent.
     Frame,
     /// In `PostUpdate`, after [`IkSystems::Frame`] and before `TransformSystems::Propagate`:
-    /// the joints' `Transform`s turned to their shown angles, over the animated pose by each
-    /// chain's [`IkWeight`](super::IkWeight).
+    /// the lone chains' joints written in one pass, each [`IkJoint`](super::IkJoint)'s angle
+    /// and its `Transform` turned to it over the animated pose by the chain's
+    /// [`IkWeight`](super::IkWeight); [`IkRunEnded`](super::IkRunEnded) sent. After it, every
+    /// joint shows the frame's pose.
     Display,
 }

@@ -518,7 +518,7 @@ pub(super) fn for_each_chain<D, F>(
 }
 
 /// The fewest joints a parallel task takes: joints cost less each than chains.
-pub(super) const MIN_JOINT_BATCH: usize = 256;
+const MIN_JOINT_BATCH: usize = 256;
 
 /// How the parallel systems over joints split their work: as [`batches`], but no batch
 /// under [`MIN_JOINT_BATCH`] joints.

@@ -10,8 +10,6 @@
 //! between the last two ticks' by the fixed clock's overstep, so that it does not step at
 //! a low tick rate.
 
-pub(in crate::plugin) mod write;
-
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::plugin::sets::IkSystems;
@@ -331,13 +329,8 @@ fn show_chain(
     solver.phase = Phase::of_run(run_status.is_finished(), caught_up, news);
 }
 
-/// The frame stage, in `PostUpdate`: the lone chains' frame step (the bodies' goes first),
-/// their joints written and their runs' ends sent.
+/// The frame stage, in `PostUpdate`: the lone chains' frame step (the bodies' goes first).
+/// The display writes their joints and sends their runs' ends.
 pub(in crate::plugin) fn plugin(app: &mut App) {
-    app.add_systems(
-        PostUpdate,
-        (show_chains, write::write_joints, write::end_frames)
-            .chain()
-            .in_set(IkSystems::Frame),
-    );
+    app.add_systems(PostUpdate, show_chains.in_set(IkSystems::Frame));
 }
