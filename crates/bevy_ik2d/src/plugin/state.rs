@@ -409,7 +409,7 @@ pub(super) fn relative_affine(
     entity: Entity,
     at_rest: bool,
 ) -> Option<Affine3A> {
-    walk_affine(hierarchy, ancestor, entity, at_rest, |_| (), |_| None)
+    walk_affine(hierarchy, ancestor, entity, at_rest, |_, _| (), |_| None)
 }
 
 /// The rotations this frame shows of joints whose chains the frame has already moved,
@@ -418,19 +418,22 @@ pub(super) type ShownRotations = bevy::platform::collections::HashMap<Entity, Qu
 
 /// The world affine of `entity`, as [`relative_affine`] gives it (each joint in `shown` at
 /// its rotation there), pushing every entity it depends on (`entity` and its ancestors)
-/// onto `watch`.
+/// onto `watch`; `joints` is set if one of them is a joint.
 pub(super) fn watched_affine(
     hierarchy: &Hierarchy,
     shown: &ShownRotations,
     entity: Entity,
-    watch: &mut Vec<Entity>,
+    (watch, joints): (&mut Vec<Entity>, &mut bool),
 ) -> Option<Affine3A> {
     walk_affine(
         hierarchy,
         None,
         entity,
         false,
-        |e| watch.push(e),
+        |e, joint| {
+            watch.push(e);
+            *joints |= joint;
+        },
         |e| shown.get(&e).copied(),
     )
 }
@@ -441,13 +444,16 @@ fn walk_affine(
     ancestor: Option<Entity>,
     entity: Entity,
     at_rest: bool,
-    mut note: impl FnMut(Entity),
+    mut note: impl FnMut(Entity, bool),
     shown: impl Fn(Entity) -> Option<Quat>,
 ) -> Option<Affine3A> {
     walk_up(entity, ancestor, |at| {
-        note(at);
-        // A broken link: `at` is not a transform entity.
-        let (transform, parent, rest, joint) = hierarchy.get(at).ok()?;
+        // A broken link: `at` is not a transform entity (and is watched still, for one).
+        let Ok((transform, parent, rest, joint)) = hierarchy.get(at) else {
+            note(at, false);
+            return None;
+        };
+        note(at, joint);
         let mut local = *transform;
         if at_rest
             && joint

@@ -208,17 +208,15 @@ pub(in crate::plugin) fn read_chain(
 ) {
     solver.read_tick = reader.ticks.this_run();
     solver.due.read = false;
+    // Watched afresh, each entity as a read walks it, and whether one is a joint.
     solver.watch.clear();
+    solver.below_joints = false;
     if let Err(cause) = read_and_start(entity, chain, goals, solver, status, reader, lanes) {
         // The one way a chain stops: it holds its pose and says why; its entities are
         // watched, so mending the cause wakes it and a new run starts.
         solver.phase.stop();
         set_invalid(status, entity, cause);
     }
-    solver.below_joints = solver
-        .watch
-        .iter()
-        .any(|&e| reader.hierarchy.get(e).is_ok_and(|(_, _, _, joint)| joint));
 }
 
 /// What a read asks of the run, in the chain's frame: a new run starts when any of it
@@ -283,7 +281,12 @@ fn read_frame(
     reader: &JointReader,
 ) -> Result<Option<SolveSpace>, IkInvalid> {
     let frame = match solver.parent {
-        Some(parent) => watched_affine(&reader.hierarchy, &reader.shown, parent, &mut solver.watch),
+        Some(parent) => watched_affine(
+            &reader.hierarchy,
+            &reader.shown,
+            parent,
+            (&mut solver.watch, &mut solver.below_joints),
+        ),
         None => Some(Affine3A::IDENTITY),
     };
     let Some(frame) = frame else {
@@ -336,7 +339,8 @@ fn read_goals(
     solver: &mut IkChainSolver,
     reader: &JointReader,
 ) -> Result<Option<Wanted>, IkInvalid> {
-    let world_point = |e: Entity, watch: &mut Vec<Entity>| {
+    let world_point = |e: Entity, solver: &mut IkChainSolver| {
+        let watch = (&mut solver.watch, &mut solver.below_joints);
         watched_affine(&reader.hierarchy, &reader.shown, e, watch)
             .map(|a| Vec3::from(a.translation).truncate())
     };
@@ -344,7 +348,7 @@ fn read_goals(
         IkTarget::None => return Ok(None),
         IkTarget::Point(p) => p,
         // Despawned, or never a transform entity.
-        IkTarget::Entity(e) => world_point(e, &mut solver.watch).ok_or(IkInvalid::TargetGone)?,
+        IkTarget::Entity(e) => world_point(e, solver).ok_or(IkInvalid::TargetGone)?,
     };
     let to_frame = |world: Vec2| space.point(world);
     solver.goal = checked_target(to_frame(target_world), Some(target_world))?;
@@ -365,15 +369,17 @@ fn read_goals(
         Some(IkBend::CounterClockwise) => solver::Bend::CounterClockwise,
         Some(IkBend::Clockwise) => solver::Bend::Clockwise,
         Some(IkBend::TowardPoint(p)) => solver::Bend::Toward(to_frame(p)),
-        Some(IkBend::TowardEntity(e)) => world_point(e, &mut solver.watch)
-            .map_or(solver::Bend::Free, |p| solver::Bend::Toward(to_frame(p))),
+        Some(IkBend::TowardEntity(e)) => {
+            world_point(e, solver).map_or(solver::Bend::Free, |p| solver::Bend::Toward(to_frame(p)))
+        }
     };
     if let solver::Bend::Toward(pole) = bend
         && !pole.is_finite()
     {
         return Err(IkInvalid::PoleNotFinite);
     }
-    let aim = aim_in_frame(goals.aim, space, reader, &mut solver.watch)?;
+    let watch = (&mut solver.watch, &mut solver.below_joints);
+    let aim = aim_in_frame(goals.aim, space, reader, watch)?;
     Ok(Some(Wanted {
         goal,
         bend,
@@ -458,12 +464,19 @@ fn aim_in_frame(
     aim: Option<IkAim>,
     space: &SolveSpace,
     reader: &JointReader,
-    watch: &mut Vec<Entity>,
+    (watch, joints): (&mut Vec<Entity>, &mut bool),
 ) -> Result<Option<solver::Aim>, IkInvalid> {
     let Some(aim) = aim else {
         return Ok(None);
     };
-    let world = |e| watched_affine(&reader.hierarchy, &reader.shown, e, watch);
+    let world = |e| {
+        watched_affine(
+            &reader.hierarchy,
+            &reader.shown,
+            e,
+            (&mut *watch, &mut *joints),
+        )
+    };
     let Some(direction) = aim_direction(aim.direction, world) else {
         return Ok(None);
     };
