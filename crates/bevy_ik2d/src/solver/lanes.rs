@@ -544,9 +544,10 @@ impl Lanes {
 
     /// Runs every moving lane on, up to `budget` iterations each (fewer where a run ends).
     ///
-    /// A group of lanes runs as long as its longest run, so after a first round of
-    /// [`FIRST_ROUND`] iterations the lanes still moving are gathered into full groups
-    /// (their state copied, then copied back), as long as that leaves fewer groups to run.
+    /// A group of lanes runs as long as its longest run, so the lanes still moving are
+    /// gathered into full groups (their state copied, then copied back) wherever that
+    /// leaves fewer groups to run: at once, and else after a first round of
+    /// [`FIRST_ROUND`] iterations.
     pub fn iterate(&mut self, budget: u32) {
         self.iterate_with(budget, true);
     }
@@ -559,25 +560,33 @@ impl Lanes {
 
     fn iterate_with(&mut self, budget: u32, vectors: bool) {
         let group = if vectors { Self::group_lanes() } else { PAIR };
-        let first = budget.min(FIRST_ROUND);
-        self.run(Blocks::Own, first, vectors);
-        let mut left = budget - first;
-        if left == 0 {
-            return;
-        }
-        if !self.gather(group) {
-            // Nothing to gain: the rest in place.
-            self.run(Blocks::Own, left, vectors);
-            return;
-        }
+        let mut left = budget;
         let mut round = FIRST_ROUND;
+        // Most of the group at rest (runs that ended at earlier ticks, a few under way):
+        // the moving lanes gathered at once. Else a first round in place, where the runs
+        // that end at once end.
+        if !self.gather(group) {
+            let first = budget.min(FIRST_ROUND);
+            self.run(Blocks::Own, first, vectors);
+            left -= first;
+            if left == 0 {
+                return;
+            }
+            if !self.gather(group) {
+                // Nothing to gain: the rest in place.
+                self.run(Blocks::Own, left, vectors);
+                return;
+            }
+            round *= 2;
+        }
         while left > 0 && !self.home.is_empty() {
-            round = (round * 2).min(left);
-            self.run(Blocks::Spill, round, vectors);
-            left -= round;
+            let this = round.min(left);
+            self.run(Blocks::Spill, this, vectors);
+            left -= this;
             if left > 0 {
                 self.compact_spill();
             }
+            round *= 2;
         }
         self.scatter_all();
     }

@@ -174,10 +174,6 @@ fn solved_in_lanes(
             lanes.iterate_scalar(budget);
         }
     }
-    // Only past the first round are the moving lanes gathered into full groups (and back).
-    if budget <= FIRST_ROUND {
-        assert!(lanes.spill.is_empty(), "budget {budget}");
-    }
     assert!(lanes.home.is_empty());
     let gathered = !lanes.spill.is_empty();
     let outcomes = slots
@@ -199,6 +195,8 @@ fn solved_in_lanes(
 fn lanes_run_the_single_chain_solvers_runs_bit_for_bit() {
     let settings = SolverSettings::default();
     let mut gathered = 0;
+    // Gathered within a call's first round: a call that found most lanes at rest.
+    let mut at_once = 0;
     // The joint counts the kernel unrolls (3 to 6), and others.
     for (n, count) in [(5, 400), (3, 400), (4, 100), (6, 100), (2, 200), (7, 200)] {
         let cases = cases(n, count, 17 + n as u64);
@@ -206,6 +204,7 @@ fn lanes_run_the_single_chain_solvers_runs_bit_for_bit() {
         for (vectors, budget) in [(true, 1000), (true, 3), (false, 7), (true, 2)] {
             let (lanes, spilled) = solved_in_lanes(&cases, &settings, budget, vectors);
             gathered += usize::from(spilled);
+            at_once += usize::from(spilled && budget <= FIRST_ROUND);
             let mut searched = 0;
             for (i, ((want, restarts), got)) in alone.iter().zip(&lanes).enumerate() {
                 let case = format!("{n} joints, case {i}, vectors {vectors}, budget {budget}");
@@ -242,8 +241,12 @@ fn lanes_run_the_single_chain_solvers_runs_bit_for_bit() {
             );
         }
     }
-    // The gathered lanes were among those compared.
-    assert!(gathered >= 6, "gathered in {gathered} of 12 runs");
+    // The gathered lanes were among those compared, those gathered at once too.
+    assert!(gathered >= 6, "gathered in {gathered} of 24 runs");
+    assert!(
+        at_once >= 3,
+        "gathered at once in {at_once} of 6 runs at budget 2"
+    );
 }
 
 #[test]
