@@ -236,8 +236,23 @@ enum Blocks {
     Spill,
 }
 
-/// Iterations every lane runs before the lanes still moving are gathered.
+/// Iterations of a call's first round, in place or gathered.
 pub const FIRST_ROUND: u32 = 2;
+
+/// The most iterations of a round: each round doubles the one before up to this, and the
+/// lanes still moving are gathered (or closed up) between rounds, so that a group does
+/// not run long for one slow lane.
+const MAX_ROUND: u32 = 32;
+
+/// What [`Lanes::gather`] found.
+enum Gather {
+    /// The moving lanes are in the spill.
+    Gathered,
+    /// Gathering would not halve the groups to run: they run in place.
+    InPlace,
+    /// No lane moves.
+    Idle,
+}
 
 /// A group of chains of one shape in lanes: `n` joints each, one [`SolverSettings`] (a
 /// chain's own threshold beside it). Each chain has a slot, `block * BLOCK + lane`.
@@ -544,10 +559,10 @@ impl Lanes {
 
     /// Runs every moving lane on, up to `budget` iterations each (fewer where a run ends).
     ///
-    /// A group of lanes runs as long as its longest run, so the lanes still moving are
-    /// gathered into full groups (their state copied, then copied back) wherever that
-    /// leaves fewer groups to run: at once, and else after a first round of
-    /// [`FIRST_ROUND`] iterations.
+    /// A group of lanes runs as long as its longest run, so the iterations go in rounds
+    /// ([`FIRST_ROUND`], doubling, to a cap), and the lanes still moving are gathered into
+    /// full groups (their state copied, then copied back) as soon as that halves the
+    /// groups to run, and closed up between later rounds.
     pub fn iterate(&mut self, budget: u32) {
         self.iterate_with(budget, true);
     }
@@ -562,22 +577,22 @@ impl Lanes {
         let group = if vectors { Self::group_lanes() } else { PAIR };
         let mut left = budget;
         let mut round = FIRST_ROUND;
-        // Most of the group at rest (runs that ended at earlier ticks, a few under way):
-        // the moving lanes gathered at once. Else a first round in place, where the runs
-        // that end at once end.
-        if !self.gather(group) {
-            let first = budget.min(FIRST_ROUND);
-            self.run(Blocks::Own, first, vectors);
-            left -= first;
+        // In place, round by round, while most lanes move; the lanes still moving gathered
+        // as soon as that halves the groups to run (at once, where most of the group is at
+        // rest).
+        loop {
             if left == 0 {
                 return;
             }
-            if !self.gather(group) {
-                // Nothing to gain: the rest in place.
-                self.run(Blocks::Own, left, vectors);
-                return;
+            match self.gather(group) {
+                Gather::Gathered => break,
+                Gather::Idle => return,
+                Gather::InPlace => {}
             }
-            round *= 2;
+            let this = round.min(left);
+            self.run(Blocks::Own, this, vectors);
+            left -= this;
+            round = round.saturating_mul(2).min(MAX_ROUND);
         }
         while left > 0 && !self.home.is_empty() {
             let this = round.min(left);
@@ -586,7 +601,7 @@ impl Lanes {
             if left > 0 {
                 self.compact_spill();
             }
-            round *= 2;
+            round = round.saturating_mul(2).min(MAX_ROUND);
         }
         self.scatter_all();
     }
@@ -623,9 +638,11 @@ impl Lanes {
         self.ran
     }
 
-    /// Gathers the moving lanes of the group's own blocks into the spill, where that
-    /// leaves fewer groups (of `group` lanes) to run: returns whether it gathered.
-    fn gather(&mut self, group: usize) -> bool {
+    /// Gathers the moving lanes of the group's own blocks into the spill, where that at
+    /// least halves the groups (of `group` lanes) to run: the lanes copied there and back
+    /// cost less than the groups they spare, and the spill, kept between calls, stays
+    /// within half the group's blocks.
+    fn gather(&mut self, group: usize) -> Gather {
         let (mut count, mut groups) = (0, 0);
         for block in &self.blocks {
             for lanes in block.runs.status.chunks(group) {
@@ -634,8 +651,11 @@ impl Lanes {
                 groups += usize::from(m > 0);
             }
         }
-        if count.div_ceil(group) >= groups {
-            return false;
+        if count == 0 {
+            return Gather::Idle;
+        }
+        if 2 * count.div_ceil(group) > groups {
+            return Gather::InPlace;
         }
         self.home.clear();
         let mut at = 0;
@@ -653,7 +673,7 @@ impl Lanes {
             }
         }
         self.close_spill(at);
-        true
+        Gather::Gathered
     }
 
     /// The spill's lanes that ended go home; the moving ones close up at its front.
