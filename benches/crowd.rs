@@ -887,12 +887,6 @@ fn limits(chain: &Chain, largest: Option<(usize, f64)>, searching: Option<(usize
     println!(
         "  one run alone, in cache, on one core: {iteration:.1} ns an iteration of limit-aware at full steps, of which forward kinematics and the Jacobian {jacobian:.1} ns (medians of 5; each iteration waits on the one before, so one run leaves most of a core's lanes idle)"
     );
-    let (simd, scalar, used) = lanes_in_cache(chain);
-    println!(
-        "  the lanes' kernel alone, in cache, on one core: {simd:.1} ns a chain-iteration in {} lanes, {scalar:.1} ns in its scalar reference; {:.0} % of the lane-iterations moved a chain ({LANE_CHAINS} report arms from rest to seeded in-limit targets, every run to its end, medians of 5)",
-        Lanes::instructions().0,
-        100.0 * used,
-    );
     if let Some((n, (bare_ms, iterations))) = searching
         && iterations > 0.0
     {
@@ -945,59 +939,6 @@ fn one_run_in_cache(chain: &Chain) -> (f64, f64) {
         jacobian.push(t0.elapsed().as_secs_f64() * 1e9 / (100.0 * poses.len() as f64));
     }
     (median(iteration), median(jacobian))
-}
-
-/// Chains the kernel-alone figure runs side by side: one of the plugin's shards.
-const LANE_CHAINS: usize = 256;
-
-/// The lanes' kernel alone on the report's arm: [`LANE_CHAINS`] chains from the rest pose
-/// to seeded in-limit targets, every run to its end (or to its hand-over, where it would
-/// restart), on one core with everything in cache. Returns the ns a chain-iteration with the
-/// CPU's lanes and with the kernel's scalar reference (medians of 5 rounds), and the share
-/// of the lane-iterations the kernel ran that moved a chain.
-fn lanes_in_cache(chain: &Chain) -> (f64, f64, f64) {
-    const STARTS: usize = 20;
-    let settings = SolverSettings::default();
-    let mut rng = Rng::new(0x1A_2026);
-    let targets: Vec<Point> = (0..LANE_CHAINS)
-        .map(|_| chain.tip(&solver::random_pose(chain, &mut rng)))
-        .collect();
-    let rest = chain.rest_pose(settings.constraints);
-    let mut lanes = Lanes::new(chain.len(), settings).expect("the report's arm fits the lanes");
-    let slots: Vec<usize> = (0..LANE_CHAINS)
-        .map(|_| lanes.insert(chain).expect("a free slot"))
-        .collect();
-    let mut time = |vectors: bool| {
-        let (mut ns, mut used) = (Vec::new(), Vec::new());
-        for _ in 0..5 {
-            let (mut iterations, mut seconds) = (0u64, 0.0);
-            let ran = lanes.lane_iterations();
-            for _ in 0..STARTS {
-                for (&slot, &target) in slots.iter().zip(&targets) {
-                    lanes
-                        .start(slot, &rest, target, settings.threshold)
-                        .expect("a finite target in a slot of the group");
-                }
-                let t0 = Instant::now();
-                if vectors {
-                    lanes.iterate(settings.max_iterations);
-                } else {
-                    lanes.iterate_scalar(settings.max_iterations);
-                }
-                seconds += t0.elapsed().as_secs_f64();
-                iterations += slots
-                    .iter()
-                    .map(|&slot| u64::from(lanes.iterations(slot)))
-                    .sum::<u64>();
-            }
-            ns.push(seconds * 1e9 / iterations.max(1) as f64);
-            used.push(iterations as f64 / (lanes.lane_iterations() - ran).max(1) as f64);
-        }
-        (median(ns), median(used))
-    };
-    let (simd, used) = time(true);
-    let (scalar, _) = time(false);
-    (simd, scalar, used)
 }
 
 /// Whether `ARM_IK_CROWD_LANES` (`on`, `off`; both when unset) asks for tracking with the
