@@ -7,7 +7,9 @@
 //! - **tracking**: every target moves a little each tick (along a small circle); each tick
 //!   every chain starts a run from where it stands and iterates to its end;
 //! - **searching**: every chain on a new random target (a random pose's tip, reachable)
-//!   from the rest pose, 8 iterations a tick, so that most are still searching.
+//!   from the rest pose, 8 iterations a tick, so that most are still searching;
+//! - **reaching**: the same targets, each tick's runs to their end, so that a group's runs
+//!   end at very different iterations.
 //!
 //! Three ways, side by side at 1, 100, 1,000, 10,000 and 100,000 chains: **alone** (a
 //! `Run` a chain, as the plugin holds them), **lanes** (dispatched: the widest vectors this
@@ -250,7 +252,7 @@ fn main() {
             "| case | chains | way | ms a tick | ns a chain-iteration | kernel ns a chain-iteration | lane use | start / kernel / search | iterations a tick | heap bytes a chain |"
         );
         println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
-        for case in ["tracking", "searching"] {
+        for case in ["tracking", "searching", "reaching"] {
             if !only("ARM_IK_LANES_CASES", case) {
                 continue;
             }
@@ -281,7 +283,7 @@ fn main() {
                     })
                     .collect();
                 let target = |tick: usize, i: usize| {
-                    if case == "searching" {
+                    if case != "tracking" {
                         return searched[tick][i];
                     }
                     let a = phases[i] + 0.02 * tick as f64;
@@ -311,11 +313,12 @@ fn main() {
                             *t = target(tick, i);
                         }
                         // Tracking: each chain from where it stands to its moved target, to
-                        // the run's end. Searching: from rest, 8 iterations a tick.
-                        let (budget, fresh) = if case == "searching" {
-                            (8, true)
-                        } else {
-                            (30, false)
+                        // the run's end. Searching: from rest, 8 iterations a tick. Reaching:
+                        // from rest, each run to its end (its first attempt's, in lanes).
+                        let (budget, fresh) = match case {
+                            "searching" => (8, true),
+                            "reaching" => (10_000, true),
+                            _ => (30, false),
                         };
                         let t = crowd.tick(&chain, &targets, &settings, budget, fresh);
                         let seconds = t.seconds();
