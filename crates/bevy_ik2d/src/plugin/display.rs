@@ -15,7 +15,7 @@ use super::resources::IkDisplay;
 use super::sleep::IkJointsMoved;
 use super::state::{
     IkChainShown, IkChainSolver, IkJointRest, IkJointShown, IkReshaped, IkShape, IkWritten,
-    changed_since, joint_batches,
+    changed_since, joint_batches, later,
 };
 use crate::solver::wrap_angle;
 
@@ -132,11 +132,7 @@ pub(super) fn display_joints(
     let this_run = ticks.this_run();
     // Edits up to the later of the last write and the last tick's taking of edits are the
     // solver's now.
-    let since = if written.taken.is_newer_than(written.last, this_run) {
-        written.taken
-    } else {
-        written.last
-    };
+    let since = later(written.taken, written.last, this_run);
     let pass = Pass {
         chains: &chains,
         reshaped: &reshaped,

@@ -259,6 +259,12 @@ pub(super) struct LaneSlot {
 }
 
 impl IkChainSolver {
+    /// What a read fills in as it walks the hierarchy ([`watched_affine`]): the entities
+    /// watched, and whether one of them is a joint.
+    pub(super) fn watching(&mut self) -> (&mut Vec<Entity>, &mut bool) {
+        (&mut self.watch, &mut self.below_joints)
+    }
+
     /// Whether the chain's run iterated in lanes at this tick: the third pass takes it.
     pub(super) fn lanes_ran(&self) -> bool {
         self.lane.moving && self.run.in_lanes()

@@ -579,31 +579,29 @@ impl Lanes {
         let mut round = FIRST_ROUND;
         // In place, round by round, while most lanes move; the lanes still moving gathered
         // as soon as that halves the groups to run (at once, where most of the group is at
-        // rest).
-        loop {
-            if left == 0 {
-                return;
-            }
-            match self.gather(group) {
-                Gather::Gathered => break,
-                Gather::Idle => return,
-                Gather::InPlace => {}
+        // rest), then run in the spill, closed up between rounds.
+        let mut which = Blocks::Own;
+        while left > 0 {
+            match which {
+                Blocks::Own => match self.gather(group) {
+                    Gather::Gathered => which = Blocks::Spill,
+                    Gather::Idle => return,
+                    Gather::InPlace => {}
+                },
+                Blocks::Spill if self.home.is_empty() => break,
+                Blocks::Spill => {}
             }
             let this = round.min(left);
-            self.run(Blocks::Own, this, vectors);
+            self.run(which, this, vectors);
             left -= this;
             round = round.saturating_mul(2).min(MAX_ROUND);
-        }
-        while left > 0 && !self.home.is_empty() {
-            let this = round.min(left);
-            self.run(Blocks::Spill, this, vectors);
-            left -= this;
-            if left > 0 {
+            if left > 0 && matches!(which, Blocks::Spill) {
                 self.compact_spill();
             }
-            round = round.saturating_mul(2).min(MAX_ROUND);
         }
-        self.scatter_all();
+        if matches!(which, Blocks::Spill) {
+            self.scatter_all();
+        }
     }
 
     /// Up to `budget` iterations of every moving lane of `which` blocks.

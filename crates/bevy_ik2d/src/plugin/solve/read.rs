@@ -281,12 +281,7 @@ fn read_frame(
     reader: &JointReader,
 ) -> Result<Option<SolveSpace>, IkInvalid> {
     let frame = match solver.parent {
-        Some(parent) => watched_affine(
-            &reader.hierarchy,
-            &reader.shown,
-            parent,
-            (&mut solver.watch, &mut solver.below_joints),
-        ),
+        Some(parent) => watched_affine(&reader.hierarchy, &reader.shown, parent, solver.watching()),
         None => Some(Affine3A::IDENTITY),
     };
     let Some(frame) = frame else {
@@ -340,8 +335,7 @@ fn read_goals(
     reader: &JointReader,
 ) -> Result<Option<Wanted>, IkInvalid> {
     let world_point = |e: Entity, solver: &mut IkChainSolver| {
-        let watch = (&mut solver.watch, &mut solver.below_joints);
-        watched_affine(&reader.hierarchy, &reader.shown, e, watch)
+        watched_affine(&reader.hierarchy, &reader.shown, e, solver.watching())
             .map(|a| Vec3::from(a.translation).truncate())
     };
     let target_world = match chain.target {
@@ -378,8 +372,7 @@ fn read_goals(
     {
         return Err(IkInvalid::PoleNotFinite);
     }
-    let watch = (&mut solver.watch, &mut solver.below_joints);
-    let aim = aim_in_frame(goals.aim, space, reader, watch)?;
+    let aim = aim_in_frame(goals.aim, space, reader, solver.watching())?;
     Ok(Some(Wanted {
         goal,
         bend,
