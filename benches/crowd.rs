@@ -12,9 +12,10 @@
 //! - **searching**: every chain on a new target from the rest pose at the report's 1/100
 //!   step, eight iterations a tick (so that every chain is still searching).
 //!
-//! Every case runs with the plugin's SIMD lanes on (`IkLanes::enabled`); tracking and
-//! reaching run again in the same world with them off (`tracking*`, `reaching*`, the
-//! default), side by side. Reaching's bare loop is one run a chain either way.
+//! Every case runs with the plugin's SIMD lanes on (`IkLanes::ON`); tracking and reaching
+//! run again in the same world with them off (`tracking*`, `reaching*`) and as the plugin
+//! chooses by default (`tracking~`, `reaching~`: `IkLaneMode::Auto`), side by side.
+//! Reaching's bare loop is one run a chain either way.
 //!
 //! Beside each, the **bare loop**: the same runs and the same following of the shown pose
 //! in plain vectors split over every core, without the ECS. Where the row's runs are in
@@ -37,10 +38,11 @@
 //! `Update` at 60 frames a second over the 64 Hz fixed clock, ms a tick and ms a frame (the
 //! scenes of `crates/bevy_ik2d/tests/plugin/harness/frames.rs`).
 //!
-//! `ARM_IK_CROWD_MAX=N` stops at N chains, `ARM_IK_CROWD_ONLY=1000,10000` runs those counts
-//! alone, `ARM_IK_CROWD_CASES=sleeping,tracking` those cases (`frame`: the frame step's row); `ARM_IK_CROWD_TICKS=N`
-//! measures N ticks a case; `ARM_IK_CROWD_LANES=on` (or `off`) runs every case with the
-//! lanes on (or off) alone, its bytes a chain included.
+//! `ARM_IK_CROWD_MAX=N` stops at N chains, `ARM_IK_CROWD_ONLY=1000,3000` runs those counts
+//! alone (any counts), `ARM_IK_CROWD_CASES=sleeping,tracking` those cases (`frame`: the
+//! frame step's row); `ARM_IK_CROWD_TICKS=N` measures N ticks a case;
+//! `ARM_IK_CROWD_LANES=on` (`off`, `auto`) runs every case in that lane mode alone, its
+//! bytes a chain included.
 
 #[path = "../crates/bevy_ik2d/tests/plugin/harness/mod.rs"]
 mod harness;
@@ -252,8 +254,8 @@ fn world_with(file: &ArmFile, crowd: Crowd, ik: bool, diagnostics: bool) -> App 
             app.add_plugins(IkDiagnosticsPlugin);
             set_stage_clock(&mut app, false);
         }
-        // `ARM_IK_CROWD_LANES=off`: the whole world without lanes, its bytes too.
-        app.world_mut().resource_mut::<IkLanes>().enabled = lanes_wanted(true);
+        // `ARM_IK_CROWD_LANES=off` (or `auto`): the whole world in that mode, its bytes too.
+        app.insert_resource(first_lanes());
     }
     app.init_resource::<Stamps>();
     let before_prepare = (move_balls, stamp::<0>).chain();
@@ -594,7 +596,7 @@ fn main() {
         "  (IK ms: the plugin's systems, Prepare + Solve (a tick's) + Frame and Display (the frame's), whose medians follow each row;"
     );
     println!(
-        "   IkLanes::enabled on ({}); tracking*: the same world again with it off, every chain solved on its own; bare ms: the same runs without the ECS, in lanes where the row's are)",
+        "   IkLanes::ON ({}); tracking*: the same world again with them off, every chain solved on its own; tracking~: the plugin's default choice, IkLaneMode::Auto; bare ms: the same runs without the ECS, in lanes where the row's are)",
         solver::lanes::Lanes::instructions().0
     );
     // A first world, dropped: what the first one leaves allocated for good (thread pools,
@@ -615,12 +617,14 @@ fn main() {
     // The largest count's bytes a chain, and the bare loop's searching (n, ms, iterations).
     let mut largest_bytes = None;
     let mut searching = None;
-    for n in [1, 100, 1_000, 10_000, 100_000] {
+    let counts = if only.is_empty() {
+        vec![1, 100, 1_000, 10_000, 100_000]
+    } else {
+        only.clone()
+    };
+    for n in counts {
         if n > max {
             break;
-        }
-        if !only.is_empty() && !only.contains(&n) {
-            continue;
         }
         let seats = seats(&chain, n);
         // The same hierarchy without the IK: the heap it holds and its update's time.
@@ -659,7 +663,7 @@ fn main() {
                 continue;
             }
             let bare = || bare_loop(&chain, &seats, case, ticks);
-            if case != Case::Tracking || lanes_wanted(true) {
+            if case != Case::Tracking || lanes_wanted(IkLaneMode::On) {
                 let m = measure(&mut app, case, ticks);
                 // Beside the bare loop that runs as the row's chains do: tracking's in lanes.
                 let beside = if case == Case::Tracking {
@@ -669,13 +673,21 @@ fn main() {
                 };
                 row(case.name(), n, &m, beside, bytes, bare_update);
             }
-            if case == Case::Tracking && lanes_wanted(false) {
-                // The same world on, every chain on its own.
-                app.world_mut().resource_mut::<IkLanes>().enabled = false;
-                let m = measure(&mut app, case, ticks);
-                app.world_mut().resource_mut::<IkLanes>().enabled = lanes_wanted(true);
-                row("tracking*", n, &m, bare(), bytes, bare_update);
+            if case != Case::Tracking {
+                continue;
             }
+            // The same world on, every chain on its own, then as the plugin chooses.
+            for (mode, name) in [
+                (IkLaneMode::Off, "tracking*"),
+                (IkLaneMode::Auto, "tracking~"),
+            ] {
+                if lanes_wanted(mode) {
+                    app.world_mut().resource_mut::<IkLanes>().mode = mode;
+                    let m = measure(&mut app, case, ticks);
+                    row(name, n, &m, bare(), bytes, bare_update);
+                }
+            }
+            app.insert_resource(first_lanes());
         }
         if wanted(Case::Reaching) {
             // Targets that jump: a run of several iterations in one tick for each jump, the
@@ -684,14 +696,18 @@ fn main() {
             // Past the first jumps, which come all at once for the chains whose other target
             // is due.
             measure(&mut app, Case::Reaching, REACH_TICKS as usize);
-            for (on, name) in [(true, "reaching"), (false, "reaching*")] {
-                if lanes_wanted(on) {
-                    app.world_mut().resource_mut::<IkLanes>().enabled = on;
+            for (mode, name) in [
+                (IkLaneMode::On, "reaching"),
+                (IkLaneMode::Off, "reaching*"),
+                (IkLaneMode::Auto, "reaching~"),
+            ] {
+                if lanes_wanted(mode) {
+                    app.world_mut().resource_mut::<IkLanes>().mode = mode;
                     let m = measure(&mut app, Case::Reaching, ticks);
                     row(name, n, &m, bare, bytes, bare_update);
                 }
             }
-            app.world_mut().resource_mut::<IkLanes>().enabled = lanes_wanted(true);
+            app.insert_resource(first_lanes());
         }
         drop(app);
         // In a world of their own, the diagnostics' systems in it: the rows' worlds are
@@ -704,9 +720,9 @@ fn main() {
             };
             let mut app = world_with(&file, crowd, true, true);
             for case in [Case::Tracking, Case::Reaching] {
-                for (on, star) in [(true, ""), (false, "*")] {
-                    if wanted(case) && lanes_wanted(on) {
-                        app.world_mut().resource_mut::<IkLanes>().enabled = on;
+                for (mode, star) in [(IkLaneMode::On, ""), (IkLaneMode::Off, "*")] {
+                    if wanted(case) && lanes_wanted(mode) {
+                        app.world_mut().resource_mut::<IkLanes>().mode = mode;
                         stages(&mut app, &format!("{}{star}", case.name()), case, ticks);
                     }
                 }
@@ -941,10 +957,27 @@ fn one_run_in_cache(chain: &Chain) -> (f64, f64) {
     (median(iteration), median(jacobian))
 }
 
-/// Whether `ARM_IK_CROWD_LANES` (`on`, `off`; both when unset) asks for tracking with the
-/// lanes `on`.
-fn lanes_wanted(on: bool) -> bool {
-    std::env::var("ARM_IK_CROWD_LANES").map_or(true, |v| v == if on { "on" } else { "off" })
+/// Whether `ARM_IK_CROWD_LANES` (`on`, `off`, `auto`; all when unset) asks for the lanes in
+/// `mode`.
+fn lanes_wanted(mode: IkLaneMode) -> bool {
+    let name = match mode {
+        IkLaneMode::On => "on",
+        IkLaneMode::Off => "off",
+        IkLaneMode::Auto => "auto",
+    };
+    std::env::var("ARM_IK_CROWD_LANES").map_or(true, |v| v == name)
+}
+
+/// The lanes a world starts with: on, unless `ARM_IK_CROWD_LANES` names another mode.
+fn first_lanes() -> IkLanes {
+    let mode = [IkLaneMode::On, IkLaneMode::Off, IkLaneMode::Auto]
+        .into_iter()
+        .find(|&mode| lanes_wanted(mode))
+        .unwrap_or(IkLaneMode::On);
+    IkLanes {
+        mode,
+        ..IkLanes::default()
+    }
 }
 
 /// Whether `ARM_IK_CROWD_CASES` (a comma-separated list; all when unset) asks for `case`.

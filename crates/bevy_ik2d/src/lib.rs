@@ -24,9 +24,10 @@ pub mod prelude {
     pub use crate::plugin::{
         IkAim, IkAimDirection, IkBend, IkBody, IkBodyChains, IkBodySolver, IkChain, IkChainJoints,
         IkChainOf, IkChainSolver, IkControl, IkDiagnosticsPlugin, IkDisplay, IkGoal, IkGround,
-        IkGroundContact, IkGroundHit, IkGroundProbe, IkInvalid, IkJoint, IkJointOf, IkLanes, IkLeg,
-        IkPlugin, IkPosture, IkPriority, IkRide, IkRunEnded, IkSettings, IkSlider, IkSoftReach,
-        IkSpeedLimit, IkState, IkStatus, IkStep, IkSystems, IkTarget, IkWalkSystems, IkWeight,
+        IkGroundContact, IkGroundHit, IkGroundProbe, IkInvalid, IkJoint, IkJointOf, IkLaneMode,
+        IkLanes, IkLeg, IkPlugin, IkPosture, IkPriority, IkRide, IkRunEnded, IkSettings, IkSlider,
+        IkSoftReach, IkSpeedLimit, IkState, IkStatus, IkStep, IkSystems, IkTarget, IkWalkSystems,
+        IkWeight,
     };
     #[cfg(feature = "gizmos")]
     pub use crate::plugin::{IkGizmos, IkGizmosPlugin};

@@ -93,7 +93,7 @@ pub use diagnostics::IkDiagnosticsPlugin;
 #[cfg(feature = "gizmos")]
 pub use gizmos::{IkGizmos, IkGizmosPlugin, status_color};
 pub use goals::{IkAim, IkAimDirection, IkBend, IkPosture, IkSoftReach, IkSpeedLimit, IkWeight};
-pub use resources::{IkControl, IkDisplay, IkLanes};
+pub use resources::{IkControl, IkDisplay, IkLaneMode, IkLanes};
 pub use sets::IkSystems;
 pub use settings::IkSettings;
 pub use state::{IkChainSolver, SolverView};
@@ -138,6 +138,7 @@ impl Plugin for IkPlugin {
             .register_type::<IkControl>()
             .register_type::<IkDisplay>()
             .register_type::<IkLanes>()
+            .register_type::<IkLaneMode>()
             .register_type::<IkBend>()
             .register_type::<IkAim>()
             .register_type::<IkPosture>()

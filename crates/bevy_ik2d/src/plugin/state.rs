@@ -172,7 +172,7 @@ impl IkChainSolver {
     }
 
     /// Whether the current run is solved in SIMD lanes beside other chains of its shape
-    /// ([`IkLanes::enabled`](super::resources::IkLanes::enabled)) rather than on its own.
+    /// ([`IkLanes`](super::resources::IkLanes)) rather than on its own.
     pub fn in_lanes(&self) -> bool {
         self.run.in_lanes()
     }

@@ -1,6 +1,7 @@
 //! Crowds in SIMD lanes, as a game meets them, through the prelude only: a crowd with
-//! [`IkLanes::enabled`] on draws the frames it draws with it off, and chains despawned,
-//! spawned, retuned or given goals the lanes do not run keep solving correctly.
+//! [`IkLanes`] on, or chosen shape by shape ([`IkLaneMode::Auto`]), draws the frames it
+//! draws with them off, and chains despawned, spawned, retuned or given goals the lanes do
+//! not run keep solving correctly.
 
 use bevy::prelude::*;
 use bevy_ik2d::prelude::*;
@@ -73,10 +74,10 @@ fn limit_of(k: usize) -> f32 {
 /// after fixed points within reach, beyond it, and where their limits make the first
 /// attempt fall short (a search); a third under bodies of their own, turned, half of those
 /// mirrored; a few with a bend, which the lanes do not run.
-fn crowd(lanes: bool) -> (App, Vec<Entity>) {
+fn crowd(lanes: IkLanes) -> (App, Vec<Entity>) {
     // Frames at 60 a second over the 64 Hz fixed clock.
     let mut app = app_framed(IkPlugin::default(), 60.0);
-    app.world_mut().resource_mut::<IkLanes>().enabled = lanes;
+    app.insert_resource(lanes);
     app.add_systems(FixedUpdate, orbit.before(IkSystems::Prepare));
     let mut rng = Lcg(7);
     let world = app.world_mut();
@@ -173,44 +174,78 @@ fn in_lanes(app: &App, chains: &[Entity]) -> usize {
 /// Lanes run the single-chain solver's iterations bit for bit, and hand a run that would
 /// restart from other poses over to it where it would restart, so a crowd draws the same
 /// frames with them as without: every chain's drawn end effector and status, in every
-/// frame, are the same, bit for bit.
+/// frame, are the same, bit for bit. So it does with the lanes chosen shape by shape: at a
+/// crowd the orbiting shape's runs reach at every tick (they go in lanes), and at one they
+/// never reach (each chain's first run goes in lanes, the rest on their own while their
+/// lanes may still be moving).
 #[test]
 fn a_crowd_in_lanes_draws_the_frames_it_draws_one_chain_at_a_time() {
-    let (mut laned, chains) = crowd(true);
-    let (mut alone, same) = crowd(false);
-    assert_eq!(chains, same);
-    let mut most_in_lanes = 0;
-    let mut restarted = vec![false; ARMS];
-    for frame in 0..240 {
-        laned.update();
-        alone.update();
-        most_in_lanes = most_in_lanes.max(in_lanes(&laned, &chains));
-        assert_eq!(
-            in_lanes(&alone, &chains),
-            0,
-            "lanes off, yet a run in lanes"
-        );
-        for (k, &chain) in chains.iter().enumerate() {
-            let (a, b) = (drawn(&laned, chain), drawn(&alone, chain));
-            assert_eq!(a, b, "arm {k}, frame {frame}: in lanes vs alone");
-            restarted[k] |= a.restarts > 0;
+    let auto = |crowd| IkLanes {
+        mode: IkLaneMode::Auto,
+        crowd,
+    };
+    for lanes in [IkLanes::ON, auto(100), auto(ARMS as u32)] {
+        let (mut laned, chains) = crowd(lanes);
+        let (mut alone, same) = crowd(IkLanes::OFF);
+        assert_eq!(chains, same);
+        // The orbiting third (a shape of its own, but for the bent ones), which starts a run
+        // at every tick.
+        let orbiting: Vec<Entity> = (0..ARMS)
+            .filter(|&k| k % 3 == 0 && k % 16 != 5)
+            .map(|k| chains[k])
+            .collect();
+        let mut most_in_lanes = 0;
+        let mut least_in_lanes = ARMS;
+        let mut restarted = vec![false; ARMS];
+        for frame in 0..240 {
+            laned.update();
+            alone.update();
+            most_in_lanes = most_in_lanes.max(in_lanes(&laned, &chains));
+            if frame >= 60 {
+                least_in_lanes = least_in_lanes.min(in_lanes(&laned, &orbiting));
+            }
+            assert_eq!(
+                in_lanes(&alone, &chains),
+                0,
+                "lanes off, yet a run in lanes"
+            );
+            for (k, &chain) in chains.iter().enumerate() {
+                let (a, b) = (drawn(&laned, chain), drawn(&alone, chain));
+                assert_eq!(a, b, "{lanes:?}: arm {k}, frame {frame}: in lanes vs alone");
+                restarted[k] |= a.restarts > 0;
+            }
         }
-    }
-    // Not a vacuous match: most chains ran in lanes, and some were handed over.
-    assert!(
-        most_in_lanes * 2 > ARMS,
-        "at most {most_in_lanes} of {ARMS} chains in lanes"
-    );
-    let searched = restarted.iter().filter(|&&r| r).count();
-    assert!(
-        searched >= 20,
-        "{searched} restarted: the hand-over is untested"
-    );
-    for (k, &chain) in chains.iter().enumerate() {
-        let fixed = k % 6 != 0 && k % 6 != 3;
-        if fixed {
-            let end = drawn(&laned, chain);
-            assert!(end.state.is_finished(), "arm {k}: {end:?}");
+        // Not a vacuous match: most chains ran in lanes, and some were handed over.
+        assert!(
+            most_in_lanes * 2 > ARMS,
+            "{lanes:?}: at most {most_in_lanes} of {ARMS} chains in lanes"
+        );
+        let searched = restarted.iter().filter(|&&r| r).count();
+        assert!(
+            searched >= 20,
+            "{searched} restarted: the hand-over is untested"
+        );
+        // The orbiting chains run in lanes while their shape's crowd is reached, on their
+        // own where it never is.
+        if lanes.mode == IkLaneMode::Auto && lanes.crowd as usize > orbiting.len() {
+            assert_eq!(
+                least_in_lanes, 0,
+                "{lanes:?}: orbiting chains left in lanes"
+            );
+        } else {
+            // All but the runs handed over to a search of their own.
+            assert!(
+                least_in_lanes * 2 >= orbiting.len(),
+                "{lanes:?}: {least_in_lanes} of {} orbiting chains in lanes at the least",
+                orbiting.len()
+            );
+        }
+        for (k, &chain) in chains.iter().enumerate() {
+            let fixed = k % 6 != 0 && k % 6 != 3;
+            if fixed {
+                let end = drawn(&laned, chain);
+                assert!(end.state.is_finished(), "arm {k}: {end:?}");
+            }
         }
     }
 }
@@ -221,7 +256,7 @@ fn a_crowd_in_lanes_draws_the_frames_it_draws_one_chain_at_a_time() {
 /// reachable fixed target ends `Reached`, its drawn end effector on the target.
 #[test]
 fn a_crowd_in_lanes_keeps_solving_through_despawns_edits_and_switches() {
-    let (mut app, mut chains) = crowd(true);
+    let (mut app, mut chains) = crowd(IkLanes::ON);
     let mut rng = Lcg(11);
     let reachable = |k: usize| k % 6 == 1;
     let target_of =
@@ -261,7 +296,7 @@ fn a_crowd_in_lanes_keeps_solving_through_despawns_edits_and_switches() {
                     .entity_mut(chains[37])
                     .insert(IkBend::CounterClockwise);
             }
-            60 => app.world_mut().resource_mut::<IkLanes>().enabled = false,
+            60 => app.world_mut().resource_mut::<IkLanes>().mode = IkLaneMode::Off,
             // Each arm after a fixed point gets a new one, so that runs start again.
             61 | 120 => {
                 for k in (0..ARMS).filter(|&k| reachable(k)) {
@@ -273,7 +308,7 @@ fn a_crowd_in_lanes_keeps_solving_through_despawns_edits_and_switches() {
                         .target = IkTarget::Point(target);
                 }
             }
-            100 => app.world_mut().resource_mut::<IkLanes>().enabled = true,
+            100 => app.world_mut().resource_mut::<IkLanes>().mode = IkLaneMode::On,
             _ => {}
         }
         app.update();
@@ -344,9 +379,13 @@ fn jump_and_drift(mut jumping: ResMut<Jumping>, mut chains: Query<&mut IkChain>)
 /// little every tick between, moved in `FixedUpdate` before the IK or (`in_update`) in
 /// `Update`, after the tick and before the frame; with the lanes on or off: the angles'
 /// bits, update by update.
-fn jumping_and_drifting(n: usize, (lanes, in_update): (bool, bool), ticks: usize) -> Vec<Vec<u32>> {
+fn jumping_and_drifting(
+    n: usize,
+    (lanes, in_update): (IkLanes, bool),
+    ticks: usize,
+) -> Vec<Vec<u32>> {
     let mut app = crate::harness::create_app();
-    app.world_mut().resource_mut::<IkLanes>().enabled = lanes;
+    app.insert_resource(lanes);
     let mut rng = Lcg(0x5eed + n as u64);
     let arms: Vec<_> = (0..n)
         .map(|k| {
@@ -389,18 +428,26 @@ fn the_same_game_gives_the_same_angles_bit_for_bit_with_the_lanes_on_and_off() {
     for in_update in [false, true] {
         for n in [1, 2, 3, 4, 5, 8, 9, 16, 17, 33, 100] {
             let ticks = if n > 20 { 120 } else { 200 };
-            let on = jumping_and_drifting(n, (true, in_update), ticks);
-            let off = jumping_and_drifting(n, (false, in_update), ticks);
-            for (tick, (a, b)) in on.iter().zip(&off).enumerate() {
-                if let Some(i) = (0..a.len()).find(|&i| a[i] != b[i]) {
-                    panic!(
-                        "{n} arms (moved in Update: {in_update}), update {tick}: arm {}, joint {}: \
-                         {} with the lanes, {} without",
-                        i / 4,
-                        i % 4,
-                        f32::from_bits(a[i]),
-                        f32::from_bits(b[i])
-                    );
+            let off = jumping_and_drifting(n, (IkLanes::OFF, in_update), ticks);
+            // Always in lanes; chosen at a crowd that every tick's starts reach, and at one
+            // that they never reach (every arm's first run in lanes, the rest alone).
+            let auto = |crowd| IkLanes {
+                mode: IkLaneMode::Auto,
+                crowd,
+            };
+            for lanes in [IkLanes::ON, auto(n as u32), auto(n as u32 + 1)] {
+                let on = jumping_and_drifting(n, (lanes, in_update), ticks);
+                for (tick, (a, b)) in on.iter().zip(&off).enumerate() {
+                    if let Some(i) = (0..a.len()).find(|&i| a[i] != b[i]) {
+                        panic!(
+                            "{n} arms (moved in Update: {in_update}, {lanes:?}), update {tick}: \
+                             arm {}, joint {}: {} with the lanes, {} without",
+                            i / 4,
+                            i % 4,
+                            f32::from_bits(a[i]),
+                            f32::from_bits(b[i])
+                        );
+                    }
                 }
             }
         }

@@ -2,12 +2,14 @@
 //! ([`solver::lanes`](crate::solver::lanes)) run there, chains of one shape side by side in SIMD lanes, instead
 //! of one chain at a time.
 //!
-//! With [`IkLanes::enabled`](crate::plugin::IkLanes::enabled) on, a chain goes in lanes when its
-//! run starts at a tick with `limit-aware` at full steps,
-//! its limits on, three to [`MAX_LANE_JOINTS`] joints and no bend, aim or posture; every
+//! A run goes in lanes when it starts at a tick with `limit-aware` at full steps, its limits
+//! on, three to [`MAX_LANE_JOINTS`] joints and no bend, aim or posture, and
+//! [`IkLanes`](crate::plugin::IkLanes) lets it: always, or under
+//! [`IkLaneMode::Auto`](crate::plugin::IkLaneMode::Auto) where enough runs of its shape
+//! started at the last tick ([`LaneGate`]; the runs it turns away are counted too). Every
 //! other run (and every run the frame starts, which solves one chain warm) is the chain's
-//! own [`ChainRun`](crate::solver::ChainRun)'s. Its group is its shape (joint count, settings,
-//! iterations a tick), split in shards of [`SHARD`] chains that run in parallel.
+//! own [`ChainRun`](crate::solver::ChainRun)'s. Its group is its shape (joint count,
+//! settings, iterations a tick), split in shards of [`SHARD`] chains that run in parallel.
 //!
 //! The solve stage goes over the chains three times:
 //! 1. in parallel, each chain read as before; a run started in lanes is noted with its
@@ -28,6 +30,7 @@ use bevy::utils::Parallel;
 
 use crate::plugin::components::IkChain;
 use crate::plugin::diagnostics::{Stage, StageClock};
+use crate::plugin::resources::{IkLaneMode, IkLanes};
 use crate::plugin::solve::read::{frame_settings, iterate_chain};
 use crate::plugin::state::{IkChainSolver, LaneSlot};
 use crate::solver::lanes::{LaneStatus, Lanes, MAX_LANE_JOINTS};
@@ -83,6 +86,41 @@ struct Start {
     angles: [f64; MAX_LANE_JOINTS],
 }
 
+/// Whether a tick's read starts a run that fits the lanes in them.
+#[derive(Clone, Copy)]
+pub(in crate::plugin) struct LaneGate<'a> {
+    mode: IkLaneMode,
+    /// Under [`IkLaneMode::Auto`], each group's choice ([`LaneShards::paying`]) and where
+    /// the runs it turns away are counted ([`LaneShards::declined`]).
+    auto: Option<(&'a [bool], &'a Parallel<Vec<u32>>)>,
+}
+
+impl LaneGate<'_> {
+    /// No run in lanes (a frame's read).
+    pub(in crate::plugin) const CLOSED: LaneGate<'static> = LaneGate {
+        mode: IkLaneMode::Off,
+        auto: None,
+    };
+
+    /// Whether a run that fits the lanes, of a chain that holds `slot`, goes in them (a
+    /// run turned away is counted towards its shape's crowd). A chain without a slot is
+    /// not counted yet: its run goes in lanes, which give it one.
+    pub(in crate::plugin) fn admits(&self, slot: Option<LaneSlot>) -> bool {
+        match (self.mode, self.auto, slot) {
+            (IkLaneMode::Off, ..) => false,
+            (IkLaneMode::Auto, Some((paying, declined)), Some(slot)) => {
+                let group = slot.group as usize;
+                let admitted = paying.get(group).copied().unwrap_or(true);
+                if !admitted {
+                    declined.scope(|declined| declined.push(slot.group));
+                }
+                admitted
+            }
+            _ => true,
+        }
+    }
+}
+
 /// What the lanes' passes read and write of a chain.
 pub(in crate::plugin) type LanedChain = (&'static IkChain, &'static mut IkChainSolver);
 
@@ -93,6 +131,15 @@ pub(in crate::plugin) struct LaneShards {
     slots: EntityHashMap<LaneSlot>,
     /// The runs started at this tick in the slots their chains hold, noted in parallel.
     starts: Parallel<Vec<Start>>,
+    /// The groups of runs that fit the lanes but started on their own at this tick, one
+    /// entry a run, noted in parallel.
+    declined: Parallel<Vec<u32>>,
+    /// Each group's choice for the next tick under [`IkLaneMode::Auto`]: whether enough
+    /// runs of its shape started at this one.
+    paying: Vec<bool>,
+    /// Each group's runs started at this tick, in lanes or on their own (kept between
+    /// ticks, so that its memory is reused).
+    counted: Vec<u32>,
     /// Chains whose runs started in lanes without a slot that fits (new chains, a new
     /// shape, new links): given one before the others start.
     homeless: Parallel<Vec<Entity>>,
@@ -106,6 +153,14 @@ pub(in crate::plugin) struct LaneShards {
 }
 
 impl LaneShards {
+    /// What this tick's reads are told of the lanes under `lanes`.
+    pub(in crate::plugin) fn gate(&self, lanes: &IkLanes) -> LaneGate<'_> {
+        LaneGate {
+            mode: lanes.mode,
+            auto: (lanes.mode == IkLaneMode::Auto).then_some((&*self.paying, &self.declined)),
+        }
+    }
+
     /// The solve stage's first pass, for one awake chain: notes a run started in lanes for
     /// its slot to take; returns whether its run is in lanes, or was taken out of them and
     /// iterated (else the chain iterates on its own, and its lane, if it still ran, is
@@ -189,10 +244,19 @@ impl LaneShards {
     pub(in crate::plugin) fn run(
         &mut self,
         allowance: u32,
+        crowd: u32,
         chains: &mut Query<LanedChain>,
         clock: &StageClock,
     ) {
         let starting = clock.span(Stage::Start);
+        let mut counted = std::mem::take(&mut self.counted);
+        counted.clear();
+        counted.resize(self.groups.len(), 0);
+        for group in self.declined.drain() {
+            if let Some(count) = counted.get_mut(group as usize) {
+                *count += 1;
+            }
+        }
         for (entity, slot) in self.halted.drain() {
             if let Some(shard) = self
                 .groups
@@ -221,6 +285,8 @@ impl LaneShards {
             };
             solver.lane.slot = Some(slot);
             solver.lane.reshaped = false;
+            counted.resize(self.groups.len(), 0);
+            counted[slot.group as usize] += 1;
             let target = solver.run.target();
             let lanes = &mut self.shard(slot).lanes;
             let started = lanes
@@ -239,6 +305,7 @@ impl LaneShards {
         started.clear();
         self.starts.drain_into(&mut started);
         for start in &started {
+            counted[start.slot.group as usize] += 1;
             let shard = self.shard(start.slot);
             *shard.due.get_mut() = true;
             // Never refused: the slot is the chain's and its run took the target.
@@ -250,6 +317,10 @@ impl LaneShards {
             );
         }
         self.started = started;
+        self.paying.clear();
+        self.paying
+            .extend(counted.iter().map(|&count| count >= crowd));
+        self.counted = counted;
         drop(starting);
         let mut due = Vec::new();
         for group in &mut self.groups {

@@ -60,8 +60,8 @@ pub(in crate::plugin) fn solve_chains(
     // Set (once, so that the threads do not fight over it) when a chain is awake.
     let awake = AtomicBool::new(false);
     let wake = found.wake;
-    let in_lanes = switch.enabled;
     let laned = &*lanes;
+    let gate = laned.gate(&switch);
     let step = |(entity, chain, goals, mut solver, mut status): (
         Entity,
         Ref<IkChain>,
@@ -84,7 +84,7 @@ pub(in crate::plugin) fn solve_chains(
             &status,
             &reader,
             due,
-            ReadAt::Tick { lanes: in_lanes },
+            ReadAt::Tick { lanes: gate },
         );
         reader.clock.lap(Stage::Gather);
         if !solver.phase.sleeping() {
@@ -101,7 +101,7 @@ pub(in crate::plugin) fn solve_chains(
     };
     for_each_chain(&mut chains.p0(), step);
     let clock = &*reader.clock;
-    lanes.run(allowance, &mut chains.p1(), clock);
+    lanes.run(allowance, switch.crowd, &mut chains.p1(), clock);
     if lanes.ran() {
         let laned = &*lanes;
         for_each_chain(&mut chains.p1(), |(_, mut solver)| {

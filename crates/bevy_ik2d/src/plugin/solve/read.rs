@@ -17,6 +17,7 @@ use crate::plugin::goals::{ChainGoalsItem, Goals, IkAim, IkBend};
 use crate::plugin::settings;
 use crate::plugin::sleep::IkAwake;
 use crate::plugin::sleep::phase::Phase;
+use crate::plugin::solve::lanes::LaneGate;
 use crate::plugin::solve::space::{SolveSpace, aim_direction, checked_target};
 use crate::plugin::state::{
     Hierarchy, IkChainSolver, IkJointRest, IkJointShown, IkWritten, MeasuredChains, ShownRotations,
@@ -160,10 +161,10 @@ fn take_joint(solver: &mut IkChainSolver, i: usize, joint: &IkJoint, constraints
 
 /// Where a chain is read: at a tick, which warns of bad goal values and may start its run in
 /// lanes, or in a frame, which does neither.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(in crate::plugin) enum ReadAt {
-    /// At a tick; `lanes`: a run it starts goes in lanes if it fits them.
-    Tick { lanes: bool },
+#[derive(Clone, Copy)]
+pub(in crate::plugin) enum ReadAt<'a> {
+    /// At a tick; `lanes`: whether a run it starts that fits them goes in lanes.
+    Tick { lanes: LaneGate<'a> },
     /// In a frame's step.
     Frame,
 }
@@ -188,15 +189,17 @@ pub(in crate::plugin) fn read_if_due(
     let goals = goals.read(entity, &solver.goals, tick);
     solver.goals = goals;
     if due {
-        let lanes = matches!(at, ReadAt::Tick { lanes: true });
+        let lanes = match at {
+            ReadAt::Tick { lanes } => lanes,
+            ReadAt::Frame => LaneGate::CLOSED,
+        };
         read_chain(entity, chain, &goals, solver, &mut next, reader, lanes);
     }
     next
 }
 
 /// Reads one chain (see the module's documentation), its status written to `status`. A
-/// run started with `lanes` (at a tick, lanes on) goes in lanes if it fits them
-/// ([`fits_lanes`]).
+/// run it starts goes in lanes if it fits them ([`fits_lanes`]) and `lanes` lets it.
 pub(in crate::plugin) fn read_chain(
     entity: Entity,
     chain: &IkChain,
@@ -204,7 +207,7 @@ pub(in crate::plugin) fn read_chain(
     solver: &mut IkChainSolver,
     status: &mut IkStatus,
     reader: &JointReader,
-    lanes: bool,
+    lanes: LaneGate,
 ) {
     solver.read_tick = reader.ticks.this_run();
     solver.due.read = false;
@@ -249,7 +252,7 @@ fn read_and_start(
     solver: &mut IkChainSolver,
     status: &mut IkStatus,
     reader: &JointReader,
-    lanes: bool,
+    lanes: LaneGate,
 ) -> Result<(), IkInvalid> {
     let Some(frame) = read_frame(solver, reader)? else {
         return Ok(());
@@ -382,14 +385,14 @@ fn read_goals(
 }
 
 /// A new run towards `wanted` from the current pose (from the last run's best, unless the
-/// chain was `edited`); in lanes, with `lanes`, if it fits them.
+/// chain was `edited`); in lanes, if it fits them and `lanes` lets it.
 fn start_run(
     solver: &mut IkChainSolver,
     status: &mut IkStatus,
     reader: &JointReader,
     wanted: Wanted,
     edited: bool,
-    lanes: bool,
+    lanes: LaneGate,
 ) -> Result<(), IkInvalid> {
     solver.bend = wanted.bend;
     solver.aim = wanted.aim;
@@ -404,7 +407,7 @@ fn start_run(
         x: e.x as f32,
         y: e.y as f32,
     };
-    let run_status = if lanes && fits_lanes(solver, &settings) {
+    let run_status = if fits_lanes(solver, &settings) && lanes.admits(solver.lane.slot) {
         // Started in its slot after this pass; moving until the lanes say otherwise.
         solver
             .run
