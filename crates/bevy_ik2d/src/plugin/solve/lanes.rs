@@ -70,6 +70,32 @@ struct Shard {
     owners: Vec<Entity>,
     /// Whether a chain of the shard runs at this tick (noted in parallel).
     due: AtomicBool,
+    /// The runs to start in the shard at this tick: indices into [`LaneShards::started`]
+    /// (kept between ticks, so that their memory is reused).
+    starting: Vec<u32>,
+}
+
+impl Shard {
+    /// Starts the shard's runs noted at this tick (its indices into `started`), then
+    /// iterates its lanes up to `budget`.
+    fn start_and_iterate(&mut self, started: &[Start], budget: u32, clock: &StageClock) {
+        let starting = clock.span(Stage::Start);
+        for &i in &self.starting {
+            let start = &started[i as usize];
+            // Never refused: the slot is the chain's and its run took the target.
+            let _ = self.lanes.start(
+                start.slot.slot as usize,
+                &start.angles[..start.joints],
+                start.target,
+                start.threshold,
+            );
+        }
+        self.starting.clear();
+        drop(starting);
+        if budget > 0 {
+            clock.time(Stage::Iterate, || self.lanes.iterate(budget));
+        }
+    }
 }
 
 struct Group {
@@ -304,19 +330,13 @@ impl LaneShards {
         let mut started = std::mem::take(&mut self.started);
         started.clear();
         self.starts.drain_into(&mut started);
-        for start in &started {
+        // Each run is started by its shard's task, below.
+        for (i, start) in started.iter().enumerate() {
             counted[start.slot.group as usize] += 1;
             let shard = self.shard(start.slot);
             *shard.due.get_mut() = true;
-            // Never refused: the slot is the chain's and its run took the target.
-            let _ = shard.lanes.start(
-                start.slot.slot as usize,
-                &start.angles[..start.joints],
-                start.target,
-                start.threshold,
-            );
+            shard.starting.push(i as u32);
         }
-        self.started = started;
         self.paying.clear();
         self.paying
             .extend(counted.iter().map(|&count| count >= crowd));
@@ -326,22 +346,23 @@ impl LaneShards {
         for group in &mut self.groups {
             let budget = group.shape.budget.min(allowance);
             for shard in &mut group.shards {
-                if std::mem::take(shard.due.get_mut()) && budget > 0 {
-                    due.push((&mut shard.lanes, budget));
+                if std::mem::take(shard.due.get_mut()) {
+                    due.push((shard, budget));
                 }
             }
         }
-        self.due = !due.is_empty();
-        if let [(lanes, budget)] = due.as_mut_slice() {
-            clock.time(Stage::Iterate, || lanes.iterate(*budget));
+        self.due = due.iter().any(|&(_, budget)| budget > 0);
+        let runs = &started;
+        if let [(shard, budget)] = due.as_mut_slice() {
+            shard.start_and_iterate(runs, *budget, clock);
         } else if !due.is_empty() {
             ComputeTaskPool::get().scope(|scope| {
-                for (lanes, budget) in due {
-                    scope
-                        .spawn(async move { clock.time(Stage::Iterate, || lanes.iterate(budget)) });
+                for (shard, budget) in due {
+                    scope.spawn(async move { shard.start_and_iterate(runs, budget, clock) });
                 }
             });
         }
+        self.started = started;
     }
 
     /// Whether the last [`run`](Self::run) iterated a lane: a third pass has work.
@@ -418,6 +439,7 @@ impl LaneShards {
                     lanes: Lanes::new(shape.joints, shape.settings).ok()?,
                     owners: Vec::new(),
                     due: AtomicBool::new(false),
+                    starting: Vec::new(),
                 });
                 g.shards.len() - 1
             }
