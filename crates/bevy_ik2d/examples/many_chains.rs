@@ -6,8 +6,11 @@
 //! again, **G** the IK's debug gizmos (every chain drawn: slow with many). The panel plots
 //! the last 120 frames' times beside the IK's own in them, and `IkDiagnosticsPlugin`'s
 //! stages (where that time goes: reading the chains, starting runs, iterating, following
-//! under the speed limits, writing the joints), CPU time over every thread. The first
-//! argument is the starting count (default 2,000).
+//! under the speed limits, writing the joints), CPU time over every thread. Its lanes
+//! buttons choose where the runs go ([`IkLanes`]): SIMD lanes off, always on, or (the
+//! plugin's default) chosen for a shape with at least 4,096 runs starting at once, which
+//! this crowd reaches at 8,000 chains; the panel counts the chains whose runs are in lanes.
+//! The first argument is the starting count (default 2,000).
 //!
 //! `cargo run --release --example many_chains -- 5000`
 
@@ -291,8 +294,9 @@ fn readout(
     time: Res<Time>,
     clock: Res<IkClock>,
     mut crowd: ResMut<Crowd>,
+    mut lanes: ResMut<IkLanes>,
     mut frames: Local<VecDeque<f32>>,
-    statuses: Query<&IkStatus>,
+    statuses: Query<(&IkStatus, &IkChainSolver)>,
     diagnostics: Res<DiagnosticsStore>,
 ) -> Result {
     frames.push_back(time.delta_secs() * 1000.0);
@@ -302,10 +306,11 @@ fn readout(
     let (frame_median, frame_worst) = median_and_worst(frames.iter().copied());
     let (ik_median, ik_worst) = median_and_worst(clock.frames.iter().copied());
     let (ticks_median, _) = median_and_worst(clock.ticks.iter().copied());
-    let (mut reached, mut moving) = (0, 0);
-    for s in &statuses {
+    let (mut reached, mut moving, mut in_lanes) = (0, 0, 0);
+    for (s, solver) in &statuses {
         reached += usize::from(s.state == IkState::Reached);
         moving += usize::from(s.state == IkState::Moving);
+        in_lanes += usize::from(solver.in_lanes());
     }
     let chains = statuses.iter().len();
     egui::Window::new("many chains").show(contexts.ctx_mut()?, |ui| {
@@ -327,6 +332,14 @@ fn readout(
             }
         });
         ui.label(format!("{reached} at their targets, {moving} moving"));
+        ui.horizontal(|ui| {
+            ui.label("SIMD lanes:");
+            let mode = &mut lanes.mode;
+            ui.selectable_value(mode, IkLaneMode::Off, "off");
+            ui.selectable_value(mode, IkLaneMode::Auto, "auto");
+            ui.selectable_value(mode, IkLaneMode::On, "on");
+            ui.label(format!("{in_lanes} chains' runs in lanes"));
+        });
         ui.label(format!(
             "IK: median {ik_median:.2} ms a frame, worst {ik_worst:.2} ms"
         ));
