@@ -8,13 +8,12 @@ use bevy::ecs::change_detection::Tick;
 use bevy::ecs::query::{ArchetypeFilter, ArchetypeQueryData, IterQueryData};
 use bevy::math::Affine3A;
 use bevy::prelude::*;
-use smallvec::SmallVec;
 
 use super::components::{IkChain, IkJoint, IkJointOf, IkStatus};
 use super::goals::Goals;
 use super::settings::IkSettings;
 use super::sleep::phase::{Due, Phase};
-use crate::solver::{self, ChainRun, Point, Solve};
+use crate::solver::{self, ChainRun, PerJoint, Point, Solve};
 
 /// The solver's state for one chain, on the chain's entity (inserted by the plugin): a
 /// read-only view for game code and tools, beside [`IkStatus`].
@@ -37,22 +36,22 @@ pub struct IkChainSolver {
     /// The root joint's parent: the frame the chain is solved in.
     pub(super) parent: Option<Entity>,
     /// Each joint's direction at rest relative to its parent link, radians.
-    pub(super) rest: Vec<f64>,
+    pub(super) rest: PerJoint<f64>,
     pub(super) chain: solver::Chain,
     /// The solver's pose: where its runs start and what they move.
-    pub(super) solved: Vec<f64>,
+    pub(super) solved: PerJoint<f64>,
     /// The pose shown (written to the joints): the solver's, followed under the speed
     /// limits.
-    pub(super) shown: Vec<f64>,
+    pub(super) shown: PerJoint<f64>,
     /// The pose the shown one followed at the tick before (the solver's, or its run's
     /// best): a paced run is shown between it and the current one by the fixed clock's
     /// overstep.
-    pub(super) before: Vec<f64>,
+    pub(super) before: PerJoint<f64>,
     /// Where the frame's shown pose heads for, between `before` and the solver's (kept so
     /// that no frame allocates).
-    pub(super) heading: Vec<f64>,
+    pub(super) heading: PerJoint<f64>,
     /// Each joint's own speed limit, radians per second (infinite: none).
-    pub(super) speeds: Vec<f64>,
+    pub(super) speeds: PerJoint<f64>,
     /// Where the chain stands between ticks: its run, and whether it sleeps.
     pub(super) phase: Phase,
     /// What the chain is due for at its next tick.
@@ -271,8 +270,6 @@ impl IkChainSolver {
     }
 }
 
-/// Joints a chain's [`IkChainShown`] holds inline.
-const INLINE_JOINTS: usize = 6;
 
 /// What the stages that go joint by joint (the writeback, the display) read of a chain, on
 /// the chain beside its [`IkChainSolver`]: copied from the solver at the end of the chain's
@@ -292,7 +289,7 @@ pub(super) struct IkChainShown {
     pub(super) shown_again: bool,
     pub(super) weight: f32,
     /// The solver's shown angles.
-    pub(super) shown: SmallVec<[f64; INLINE_JOINTS]>,
+    pub(super) shown: PerJoint<f64>,
 }
 
 impl IkChainShown {

@@ -60,3 +60,10 @@ pub use restart::{SplitMix64, random_pose};
 pub use run::{POSTURE_SETTLED, Run, out_of_reach};
 pub use settings::{ANIMATED_STALL_SHARE, Method, STALL_IMPROVEMENT, STILL_MOTION, SolverSettings};
 pub use status::{BadTarget, EndReason, RunStatus};
+
+/// Joints a run's per-joint buffers hold inline, without a heap allocation of their own:
+/// a crowd's chains then keep each run's state together in memory.
+pub(crate) const INLINE_JOINTS: usize = 6;
+
+/// A run's per-joint buffer: inline up to [`INLINE_JOINTS`] joints, on the heap beyond.
+pub(crate) type PerJoint<T> = smallvec::SmallVec<[T; INLINE_JOINTS]>;

@@ -23,6 +23,7 @@ use super::settings::{
     SolverSettings,
 };
 use super::status::{BadTarget, EndReason, RunStatus};
+use super::PerJoint;
 use attempt::mirror_across;
 
 /// A first attempt of a run (no aim, bend or posture) made elsewhere, in lanes, as
@@ -49,7 +50,7 @@ pub struct Run {
     /// The pose's error at the last evaluation, and the best pose's.
     error: Error,
     best: Error,
-    best_angles: Vec<f64>,
+    best_angles: PerJoint<f64>,
     status: RunStatus,
     window_best: f64,
     window_iterations: u32,
@@ -58,12 +59,12 @@ pub struct Run {
     attempt_rule: Method,
     attempt_iterations: u32,
     attempt_best: f64,
-    start_angles: Vec<f64>,
+    start_angles: PerJoint<f64>,
     boost: f64,
     accepted_error: Error,
-    accepted: Vec<f64>,
-    pivots: Vec<Point>,
-    columns: Vec<Point>,
+    accepted: PerJoint<f64>,
+    pivots: PerJoint<Point>,
+    columns: PerJoint<Point>,
     scratch: Scratch,
     out_of_reach: f64,
     attempt_start_best: f64,
@@ -98,8 +99,8 @@ pub struct Run {
     /// that a start from that very pose (a chain tracking a moving target starts each tick
     /// where the last run reached) does not evaluate it again.
     reached_tip: Option<Point>,
-    reached_angles: Vec<f64>,
-    reached_lengths: Vec<f64>,
+    reached_angles: PerJoint<f64>,
+    reached_lengths: PerJoint<f64>,
 }
 
 impl Default for Run {
@@ -109,7 +110,7 @@ impl Default for Run {
             iterations: 0,
             error: Error::ZERO,
             best: Error::ZERO,
-            best_angles: Vec::new(),
+            best_angles: PerJoint::new(),
             status: RunStatus::Reached,
             window_best: 0.0,
             window_iterations: 0,
@@ -118,12 +119,12 @@ impl Default for Run {
             attempt_rule: Method::LimitAware,
             attempt_iterations: 0,
             attempt_best: 0.0,
-            start_angles: Vec::new(),
+            start_angles: PerJoint::new(),
             boost: 0.0,
             accepted_error: Error::WORST,
-            accepted: Vec::new(),
-            pivots: Vec::new(),
-            columns: Vec::new(),
+            accepted: PerJoint::new(),
+            pivots: PerJoint::new(),
+            columns: PerJoint::new(),
             scratch: Scratch::default(),
             out_of_reach: 0.0,
             attempt_start_best: 0.0,
@@ -141,8 +142,8 @@ impl Default for Run {
             narrow: false,
             start_tip: None,
             reached_tip: None,
-            reached_angles: Vec::new(),
-            reached_lengths: Vec::new(),
+            reached_angles: PerJoint::new(),
+            reached_lengths: PerJoint::new(),
         }
     }
 }

@@ -19,6 +19,7 @@ mod two_bone;
 use super::chain::{Chain, Link, Normal, Point};
 use super::goals::{Aim, Posture};
 use super::settings::{MAX_JOINT_STEP, MAX_TASK_STEP, Method, SINGULAR_REGION, SolverSettings};
+use super::PerJoint;
 
 /// One iteration as a step rule sees it.
 pub(super) struct Step<'a> {
@@ -81,18 +82,18 @@ impl Step<'_> {
 #[derive(Clone, Debug, Default)]
 pub(super) struct Scratch {
     /// `LimitAware`: the joints held at a limit.
-    held: Vec<bool>,
+    held: PerJoint<bool>,
     /// Per-joint changes or a pose being built.
-    deltas: Vec<f64>,
+    deltas: PerJoint<f64>,
     /// FABRIK's joint positions, the tip's included.
-    points: Vec<Point>,
+    points: PerJoint<Point>,
     /// λ² of the last iteration that used damping, world units².
     damping2: f64,
     /// The aim's turn: the joints held at a limit, and the pivots and Jacobian at the pose
     /// the rule's step left.
-    aim_held: Vec<bool>,
-    aim_pivots: Vec<Point>,
-    aim_columns: Vec<Point>,
+    aim_held: PerJoint<bool>,
+    aim_pivots: PerJoint<Point>,
+    aim_columns: PerJoint<Point>,
     /// The largest change the posture's pull made in the last iteration, radians.
     posture_motion: f64,
 }
