@@ -36,22 +36,22 @@ pub struct IkChainSolver {
     /// The root joint's parent: the frame the chain is solved in.
     pub(super) parent: Option<Entity>,
     /// Each joint's direction at rest relative to its parent link, radians.
-    pub(super) rest: PerJoint<f64>,
+    pub(super) rest: Vec<f64>,
     pub(super) chain: solver::Chain,
     /// The solver's pose: where its runs start and what they move.
-    pub(super) solved: PerJoint<f64>,
+    pub(super) solved: Vec<f64>,
     /// The pose shown (written to the joints): the solver's, followed under the speed
     /// limits.
-    pub(super) shown: PerJoint<f64>,
+    pub(super) shown: Vec<f64>,
     /// The pose the shown one followed at the tick before (the solver's, or its run's
     /// best): a paced run is shown between it and the current one by the fixed clock's
     /// overstep.
-    pub(super) before: PerJoint<f64>,
+    pub(super) before: Vec<f64>,
     /// Where the frame's shown pose heads for, between `before` and the solver's (kept so
     /// that no frame allocates).
-    pub(super) heading: PerJoint<f64>,
+    pub(super) heading: Vec<f64>,
     /// Each joint's own speed limit, radians per second (infinite: none).
-    pub(super) speeds: PerJoint<f64>,
+    pub(super) speeds: Vec<f64>,
     /// Where the chain stands between ticks: its run, and whether it sleeps.
     pub(super) phase: Phase,
     /// What the chain is due for at its next tick.
@@ -269,7 +269,6 @@ impl IkChainSolver {
         self.lane.moving && self.run.in_lanes()
     }
 }
-
 
 /// What the stages that go joint by joint (the writeback, the display) read of a chain, on
 /// the chain beside its [`IkChainSolver`]: copied from the solver at the end of the chain's

@@ -19,7 +19,6 @@ use super::lanes::{LaneStatus, Lanes};
 use super::run::{Attempt, Run, carried_restarts, check_target};
 use super::settings::SolverSettings;
 use super::status::{BadTarget, EndReason, RunStatus};
-use super::PerJoint;
 
 /// While gliding to a pose found by the search, no joint turns more than this per iteration,
 /// radians (at 8 iterations a tick, 64 ticks a second: about 10 rad/s).
@@ -51,7 +50,7 @@ pub struct ChainRun {
     search: Option<Box<Run>>,
     /// The search's restarts, as it last left them (read without touching its memory).
     search_restarts: u32,
-    search_angles: PerJoint<f64>,
+    search_angles: Vec<f64>,
     phase: Phase,
     /// Iterations of the search and the glide, beyond the visible run's.
     extra_iterations: u32,
@@ -60,13 +59,13 @@ pub struct ChainRun {
     /// than the visible run's, which are read from it while it steps.
     own: bool,
     best_distance: f64,
-    best_angles: PerJoint<f64>,
+    best_angles: Vec<f64>,
     distance: f64,
     /// A run solved in [`Lanes`] rather than by `run`: its target and iterations, as the
     /// lanes last gave them (its distances and best pose are the own figures above).
     lanes: Option<InLanes>,
     /// The pose a run in lanes started from.
-    lane_start: PerJoint<f64>,
+    lane_start: Vec<f64>,
 }
 
 /// A chain's single-chain [`Run`], allocated by the first call that changes it: a chain
@@ -107,16 +106,16 @@ impl Default for ChainRun {
             run: LazyRun::default(),
             search: None,
             search_restarts: 0,
-            search_angles: PerJoint::new(),
+            search_angles: Vec::new(),
             phase: Phase::Stepping,
             extra_iterations: 0,
             status: RunStatus::Reached,
             own: false,
             best_distance: 0.0,
-            best_angles: PerJoint::new(),
+            best_angles: Vec::new(),
             distance: 0.0,
             lanes: None,
-            lane_start: PerJoint::new(),
+            lane_start: Vec::new(),
         }
     }
 }

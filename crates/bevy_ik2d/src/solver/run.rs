@@ -13,6 +13,7 @@
 //! A run that ends short of the threshold leaves the chain in the best pose it saw. No
 //! iteration allocates: the scratch buffers are sized when a run starts.
 
+use super::PerJoint;
 use super::angle::wrap_angle;
 use super::chain::{Chain, MAX_COORDINATE, Point};
 use super::goals::{Aim, Bend, Posture, on_side};
@@ -23,7 +24,6 @@ use super::settings::{
     SolverSettings,
 };
 use super::status::{BadTarget, EndReason, RunStatus};
-use super::PerJoint;
 use attempt::mirror_across;
 
 /// A first attempt of a run (no aim, bend or posture) made elsewhere, in lanes, as

@@ -21,7 +21,7 @@ use crate::plugin::state::{
     Hierarchy, IkChainShown, IkChainSolver, IkJointRest, IkJointShown, IkReshaped, IkShape,
     MeasuredChains, relative_affine, unlink_path,
 };
-use crate::solver::{self, ChainRun, PerJoint, Point, wrap_angle};
+use crate::solver::{self, ChainRun, Point, wrap_angle};
 
 /// The hierarchy as measuring sees it.
 #[derive(SystemParam)]
@@ -523,12 +523,12 @@ fn new_solver(end: Entity, chain: &IkChain, measured: MeasuredChain) -> IkChainS
         joints: members.to_vec(),
         path: Vec::new(),
         parent,
-        rest: rest.into(),
+        rest,
         chain: chain_geometry,
-        before: angles.as_slice().into(),
-        heading: PerJoint::with_capacity(angles.len()),
-        shown: angles.as_slice().into(),
-        speeds: speeds.into(),
+        before: angles.clone(),
+        heading: Vec::with_capacity(angles.len()),
+        shown: angles.clone(),
+        speeds,
         phase: Phase::Stopped,
         due: Due {
             read: true,
@@ -542,7 +542,7 @@ fn new_solver(end: Entity, chain: &IkChain, measured: MeasuredChain) -> IkChainS
         // The chain's read, due at once, takes its weight.
         weight: 1.0,
         goal: solver::Point::ZERO,
-        solved: angles.into(),
+        solved: angles,
         run: ChainRun::default(),
         scale: 1.0,
         frame: Affine3A::IDENTITY,

@@ -16,10 +16,10 @@ mod sdls;
 mod transpose;
 mod two_bone;
 
+use super::PerJoint;
 use super::chain::{Chain, Link, Normal, Point};
 use super::goals::{Aim, Posture};
 use super::settings::{MAX_JOINT_STEP, MAX_TASK_STEP, Method, SINGULAR_REGION, SolverSettings};
-use super::PerJoint;
 
 /// One iteration as a step rule sees it.
 pub(super) struct Step<'a> {
