@@ -596,7 +596,7 @@ fn main() {
         "  (IK ms: the plugin's systems, Prepare + Solve (a tick's) + Frame and Display (the frame's), whose medians follow each row;"
     );
     println!(
-        "   IkLanes::ON ({}); tracking*: the same world again with them off, every chain solved on its own; tracking~: the plugin's default choice, IkLaneMode::Auto; bare ms: the same runs without the ECS, in lanes where the row's are)",
+        "   IkLanes::ON ({}); tracking*: the same world again with them off, every chain solved on its own; tracking~: the plugin's default choice, IkLaneMode::Auto, with the chains it put in lanes below it; bare ms: the same runs without the ECS, in lanes where the row's are)",
         solver::lanes::Lanes::instructions().0
     );
     // A first world, dropped: what the first one leaves allocated for good (thread pools,
@@ -684,7 +684,18 @@ fn main() {
                 if lanes_wanted(mode) {
                     app.world_mut().resource_mut::<IkLanes>().mode = mode;
                     let m = measure(&mut app, case, ticks);
-                    row(name, n, &m, bare(), bytes, bare_update);
+                    // Auto's bare loop runs as its chains do: in lanes where most of them are.
+                    let laned = (mode == IkLaneMode::Auto).then(|| in_lanes(&mut app));
+                    let beside = match laned {
+                        Some(laned) if laned * 2 > n => bare_lanes(&chain, &seats, ticks),
+                        _ => bare(),
+                    };
+                    row(name, n, &m, beside, bytes, bare_update);
+                    if let Some(laned) = laned {
+                        println!(
+                            "    {name}: {laned} of {n} chains' runs in lanes (Auto's choice)"
+                        );
+                    }
                 }
             }
             app.insert_resource(first_lanes());
@@ -705,6 +716,12 @@ fn main() {
                     app.world_mut().resource_mut::<IkLanes>().mode = mode;
                     let m = measure(&mut app, Case::Reaching, ticks);
                     row(name, n, &m, bare, bytes, bare_update);
+                    if mode == IkLaneMode::Auto {
+                        let laned = in_lanes(&mut app);
+                        println!(
+                            "    {name}: {laned} of {n} chains' runs in lanes (Auto's choice)"
+                        );
+                    }
                 }
             }
             app.insert_resource(first_lanes());
@@ -966,6 +983,17 @@ fn lanes_wanted(mode: IkLaneMode) -> bool {
         IkLaneMode::Auto => "auto",
     };
     std::env::var("ARM_IK_CROWD_LANES").map_or(true, |v| v == name)
+}
+
+/// How many chains' runs are in lanes after the last tick (what [`IkLaneMode::Auto`]
+/// chose).
+fn in_lanes(app: &mut App) -> usize {
+    let world = app.world_mut();
+    world
+        .query::<&IkChainSolver>()
+        .iter(world)
+        .filter(|solver| solver.in_lanes())
+        .count()
 }
 
 /// The lanes a world starts with: on, unless `ARM_IK_CROWD_LANES` names another mode.

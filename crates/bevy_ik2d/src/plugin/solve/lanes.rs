@@ -4,8 +4,8 @@
 //!
 //! A run goes in lanes when it starts at a tick with `limit-aware` at full steps, its limits
 //! on, three to [`MAX_LANE_JOINTS`] joints and no bend, aim or posture, and
-//! [`IkLanes`](crate::plugin::IkLanes) lets it: always, or under
-//! [`IkLaneMode::Auto`](crate::plugin::IkLaneMode::Auto) where enough runs of its shape
+//! [`IkLanes`] lets it: always, or under
+//! [`IkLaneMode::Auto`] where enough runs of its shape
 //! started at the last tick ([`LaneGate`]; the runs it turns away are counted too). Every
 //! other run (and every run the frame starts, which solves one chain warm) is the chain's
 //! own [`ChainRun`](crate::solver::ChainRun)'s. Its group is its shape (joint count,
