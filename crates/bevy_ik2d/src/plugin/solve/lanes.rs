@@ -31,7 +31,7 @@ use bevy::utils::Parallel;
 use crate::plugin::components::IkChain;
 use crate::plugin::diagnostics::{Stage, StageClock};
 use crate::plugin::resources::{IkLaneMode, IkLanes};
-use crate::plugin::solve::read::{frame_settings, iterate_chain};
+use crate::plugin::solve::read::{LaneGate, frame_settings, iterate_chain};
 use crate::plugin::state::{IkChainSolver, LaneSlot};
 use crate::solver::lanes::{LaneStatus, Lanes, MAX_LANE_JOINTS};
 use crate::solver::{Point, Solve, SolverSettings};
@@ -112,41 +112,6 @@ struct Start {
     angles: [f64; MAX_LANE_JOINTS],
 }
 
-/// Whether a tick's read starts a run that fits the lanes in them.
-#[derive(Clone, Copy)]
-pub(in crate::plugin) struct LaneGate<'a> {
-    mode: IkLaneMode,
-    /// Under [`IkLaneMode::Auto`], each group's choice ([`LaneShards::paying`]) and where
-    /// the runs it turns away are counted ([`LaneShards::declined`]).
-    auto: Option<(&'a [bool], &'a Parallel<Vec<u32>>)>,
-}
-
-impl LaneGate<'_> {
-    /// No run in lanes (a frame's read).
-    pub(in crate::plugin) const CLOSED: LaneGate<'static> = LaneGate {
-        mode: IkLaneMode::Off,
-        auto: None,
-    };
-
-    /// Whether a run that fits the lanes, of a chain that holds `slot`, goes in them (a
-    /// run turned away is counted towards its shape's crowd). A chain without a slot is
-    /// not counted yet: its run goes in lanes, which give it one.
-    pub(in crate::plugin) fn admits(&self, slot: Option<LaneSlot>) -> bool {
-        match (self.mode, self.auto, slot) {
-            (IkLaneMode::Off, ..) => false,
-            (IkLaneMode::Auto, Some((paying, declined)), Some(slot)) => {
-                let group = slot.group as usize;
-                let admitted = paying.get(group).copied().unwrap_or(true);
-                if !admitted {
-                    declined.scope(|declined| declined.push(slot.group));
-                }
-                admitted
-            }
-            _ => true,
-        }
-    }
-}
-
 /// What the lanes' passes read and write of a chain.
 pub(in crate::plugin) type LanedChain = (&'static IkChain, &'static mut IkChainSolver);
 
@@ -181,10 +146,8 @@ pub(in crate::plugin) struct LaneShards {
 impl LaneShards {
     /// What this tick's reads are told of the lanes under `lanes`.
     pub(in crate::plugin) fn gate(&self, lanes: &IkLanes) -> LaneGate<'_> {
-        LaneGate {
-            mode: lanes.mode,
-            auto: (lanes.mode == IkLaneMode::Auto).then_some((&*self.paying, &self.declined)),
-        }
+        let auto = (lanes.mode == IkLaneMode::Auto).then_some((&*self.paying, &self.declined));
+        LaneGate::new(lanes.mode, auto)
     }
 
     /// The solve stage's first pass, for one awake chain: notes a run started in lanes for

@@ -8,20 +8,21 @@
 use bevy::ecs::system::{SystemChangeTick, SystemParam};
 use bevy::math::Affine3A;
 use bevy::prelude::*;
+use bevy::utils::Parallel;
 
 use crate::plugin::components::{
     IkChain, IkGoal, IkInvalid, IkJoint, IkJointOf, IkState, IkStatus, IkTarget,
 };
 use crate::plugin::diagnostics::{Stage, StageClock};
 use crate::plugin::goals::{ChainGoalsItem, Goals, IkAim, IkBend};
+use crate::plugin::resources::IkLaneMode;
 use crate::plugin::settings;
 use crate::plugin::sleep::IkAwake;
 use crate::plugin::sleep::phase::Phase;
-use crate::plugin::solve::lanes::LaneGate;
 use crate::plugin::solve::space::{SolveSpace, aim_direction, checked_target};
 use crate::plugin::state::{
-    Hierarchy, IkChainSolver, IkJointRest, IkJointShown, IkWritten, MeasuredChains, ShownRotations,
-    changed_since, later, watched_affine,
+    Hierarchy, IkChainSolver, IkJointRest, IkJointShown, IkWritten, LaneSlot, MeasuredChains,
+    ShownRotations, changed_since, later, watched_affine,
 };
 use crate::solver::{self, EndReason, Point, RunStatus, Solve};
 
@@ -157,6 +158,50 @@ fn take_joint(solver: &mut IkChainSolver, i: usize, joint: &IkJoint, constraints
     // An edit is a pose the game asked for: shown at once, not followed.
     solver.shown[i] = solver.solved[i];
     solver.speeds[i] = joint.speed_limit();
+}
+
+/// Whether a tick's read starts a run that fits the lanes in them.
+#[derive(Clone, Copy)]
+pub(in crate::plugin) struct LaneGate<'a> {
+    mode: IkLaneMode,
+    /// Under [`IkLaneMode::Auto`], each group's choice (the lanes' shards' `paying`) and
+    /// where the runs it turns away are counted.
+    auto: Option<(&'a [bool], &'a Parallel<Vec<u32>>)>,
+}
+
+impl<'a> LaneGate<'a> {
+    /// What a tick's read is told under `mode`; under [`IkLaneMode::Auto`], `auto` is each
+    /// group's choice and where the runs it turns away are counted.
+    pub(in crate::plugin) fn new(
+        mode: IkLaneMode,
+        auto: Option<(&'a [bool], &'a Parallel<Vec<u32>>)>,
+    ) -> Self {
+        Self { mode, auto }
+    }
+
+    /// No run in lanes (a frame's read).
+    pub(in crate::plugin) const CLOSED: LaneGate<'static> = LaneGate {
+        mode: IkLaneMode::Off,
+        auto: None,
+    };
+
+    /// Whether a run that fits the lanes, of a chain that holds `slot`, goes in them (a
+    /// run turned away is counted towards its shape's crowd). A chain without a slot is
+    /// not counted yet: its run goes in lanes, which give it one.
+    pub(in crate::plugin) fn admits(&self, slot: Option<LaneSlot>) -> bool {
+        match (self.mode, self.auto, slot) {
+            (IkLaneMode::Off, ..) => false,
+            (IkLaneMode::Auto, Some((paying, declined)), Some(slot)) => {
+                let group = slot.group as usize;
+                let admitted = paying.get(group).copied().unwrap_or(true);
+                if !admitted {
+                    declined.scope(|declined| declined.push(slot.group));
+                }
+                admitted
+            }
+            _ => true,
+        }
+    }
 }
 
 /// Where a chain is read: at a tick, which warns of bad goal values and may start its run in
