@@ -692,9 +692,7 @@ fn main() {
                     };
                     row(name, n, &m, beside, bytes, bare_update);
                     if let Some(laned) = laned {
-                        println!(
-                            "    {name}: {laned} of {n} chains' runs in lanes (Auto's choice)"
-                        );
+                        print_in_lanes(name, laned, n);
                     }
                 }
             }
@@ -717,10 +715,7 @@ fn main() {
                     let m = measure(&mut app, Case::Reaching, ticks);
                     row(name, n, &m, bare, bytes, bare_update);
                     if mode == IkLaneMode::Auto {
-                        let laned = in_lanes(&mut app);
-                        println!(
-                            "    {name}: {laned} of {n} chains' runs in lanes (Auto's choice)"
-                        );
+                        print_in_lanes(name, in_lanes(&mut app), n);
                     }
                 }
             }
@@ -994,6 +989,11 @@ fn in_lanes(app: &mut App) -> usize {
         .iter(world)
         .filter(|solver| solver.in_lanes())
         .count()
+}
+
+/// The line below an Auto row: how many of its `n` chains it put in lanes.
+fn print_in_lanes(name: &str, laned: usize, n: usize) {
+    println!("    {name}: {laned} of {n} chains' runs in lanes (Auto's choice)");
 }
 
 /// The lanes a world starts with: on, unless `ARM_IK_CROWD_LANES` names another mode.

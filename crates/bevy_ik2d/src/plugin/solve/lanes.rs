@@ -79,7 +79,7 @@ impl Shard {
     /// Starts the shard's runs noted at this tick (its indices into `started`), then
     /// iterates its lanes up to `budget`.
     fn start_and_iterate(&mut self, started: &[Start], budget: u32, clock: &StageClock) {
-        let starting = clock.span(Stage::Start);
+        let span = clock.span(Stage::Start);
         for &i in &self.starting {
             let start = &started[i as usize];
             // Never refused: the slot is the chain's and its run took the target.
@@ -91,7 +91,7 @@ impl Shard {
             );
         }
         self.starting.clear();
-        drop(starting);
+        drop(span);
         if budget > 0 {
             clock.time(Stage::Iterate, || self.lanes.iterate(budget));
         }
@@ -125,11 +125,8 @@ pub(in crate::plugin) struct LaneShards {
     /// The groups of runs that fit the lanes but started on their own at this tick, one
     /// entry a run, noted in parallel.
     declined: Parallel<Vec<u32>>,
-    /// Each group's choice for the next tick under [`IkLaneMode::Auto`]: whether enough
-    /// runs of its shape started at this one.
-    paying: Vec<bool>,
-    /// Each group's runs started at this tick, in lanes or on their own (kept between
-    /// ticks, so that its memory is reused).
+    /// Each group's runs started at the last tick, in lanes or on their own: what
+    /// [`IkLaneMode::Auto`] chooses by at the next.
     counted: Vec<u32>,
     /// Chains whose runs started in lanes without a slot that fits (new chains, a new
     /// shape, new links): given one before the others start.
@@ -146,8 +143,15 @@ pub(in crate::plugin) struct LaneShards {
 impl LaneShards {
     /// What this tick's reads are told of the lanes under `lanes`.
     pub(in crate::plugin) fn gate(&self, lanes: &IkLanes) -> LaneGate<'_> {
-        let auto = (lanes.mode == IkLaneMode::Auto).then_some((&*self.paying, &self.declined));
-        LaneGate::new(lanes.mode, auto)
+        match lanes.mode {
+            IkLaneMode::Off => LaneGate::Closed,
+            IkLaneMode::On => LaneGate::Open,
+            IkLaneMode::Auto => LaneGate::Auto {
+                counted: &self.counted,
+                crowd: lanes.crowd,
+                declined: &self.declined,
+            },
+        }
     }
 
     /// The solve stage's first pass, for one awake chain: notes a run started in lanes for
@@ -233,11 +237,12 @@ impl LaneShards {
     pub(in crate::plugin) fn run(
         &mut self,
         allowance: u32,
-        crowd: u32,
         chains: &mut Query<LanedChain>,
         clock: &StageClock,
     ) {
         let starting = clock.span(Stage::Start);
+        // This tick's count, in place of the last one's: the reads that chose by it are
+        // done.
         let mut counted = std::mem::take(&mut self.counted);
         counted.clear();
         counted.resize(self.groups.len(), 0);
@@ -300,9 +305,6 @@ impl LaneShards {
             *shard.due.get_mut() = true;
             shard.starting.push(i as u32);
         }
-        self.paying.clear();
-        self.paying
-            .extend(counted.iter().map(|&count| count >= crowd));
         self.counted = counted;
         drop(starting);
         let mut due = Vec::new();

@@ -101,7 +101,7 @@ pub(in crate::plugin) fn solve_chains(
     };
     for_each_chain(&mut chains.p0(), step);
     let clock = &*reader.clock;
-    lanes.run(allowance, switch.crowd, &mut chains.p1(), clock);
+    lanes.run(allowance, &mut chains.p1(), clock);
     if lanes.ran() {
         let laned = &*lanes;
         for_each_chain(&mut chains.p1(), |(_, mut solver)| {

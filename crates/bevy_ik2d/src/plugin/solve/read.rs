@@ -15,7 +15,6 @@ use crate::plugin::components::{
 };
 use crate::plugin::diagnostics::{Stage, StageClock};
 use crate::plugin::goals::{ChainGoalsItem, Goals, IkAim, IkBend};
-use crate::plugin::resources::IkLaneMode;
 use crate::plugin::settings;
 use crate::plugin::sleep::IkAwake;
 use crate::plugin::sleep::phase::Phase;
@@ -162,38 +161,39 @@ fn take_joint(solver: &mut IkChainSolver, i: usize, joint: &IkJoint, constraints
 
 /// Whether a tick's read starts a run that fits the lanes in them.
 #[derive(Clone, Copy)]
-pub(in crate::plugin) struct LaneGate<'a> {
-    mode: IkLaneMode,
-    /// Under [`IkLaneMode::Auto`], each group's choice (the lanes' shards' `paying`) and
-    /// where the runs it turns away are counted.
-    auto: Option<(&'a [bool], &'a Parallel<Vec<u32>>)>,
+pub(in crate::plugin) enum LaneGate<'a> {
+    /// No run in lanes (lanes off, or a frame's read).
+    Closed,
+    /// Every run that fits them in lanes.
+    Open,
+    /// [`IkLaneMode::Auto`](crate::plugin::IkLaneMode::Auto): in lanes where at least
+    /// `crowd` runs of the chain's group started at the last tick (`counted`, by group);
+    /// a run turned away is noted in `declined`, to be counted at this one.
+    Auto {
+        counted: &'a [u32],
+        crowd: u32,
+        declined: &'a Parallel<Vec<u32>>,
+    },
 }
 
-impl<'a> LaneGate<'a> {
-    /// What a tick's read is told under `mode`; under [`IkLaneMode::Auto`], `auto` is each
-    /// group's choice and where the runs it turns away are counted.
-    pub(in crate::plugin) fn new(
-        mode: IkLaneMode,
-        auto: Option<(&'a [bool], &'a Parallel<Vec<u32>>)>,
-    ) -> Self {
-        Self { mode, auto }
-    }
-
-    /// No run in lanes (a frame's read).
-    pub(in crate::plugin) const CLOSED: LaneGate<'static> = LaneGate {
-        mode: IkLaneMode::Off,
-        auto: None,
-    };
-
+impl LaneGate<'_> {
     /// Whether a run that fits the lanes, of a chain that holds `slot`, goes in them (a
     /// run turned away is counted towards its shape's crowd). A chain without a slot is
     /// not counted yet: its run goes in lanes, which give it one.
     pub(in crate::plugin) fn admits(&self, slot: Option<LaneSlot>) -> bool {
-        match (self.mode, self.auto, slot) {
-            (IkLaneMode::Off, ..) => false,
-            (IkLaneMode::Auto, Some((paying, declined)), Some(slot)) => {
-                let group = slot.group as usize;
-                let admitted = paying.get(group).copied().unwrap_or(true);
+        match (*self, slot) {
+            (LaneGate::Closed, _) => false,
+            (
+                LaneGate::Auto {
+                    counted,
+                    crowd,
+                    declined,
+                },
+                Some(slot),
+            ) => {
+                let admitted = counted
+                    .get(slot.group as usize)
+                    .is_none_or(|&count| count >= crowd);
                 if !admitted {
                     declined.scope(|declined| declined.push(slot.group));
                 }
@@ -236,7 +236,7 @@ pub(in crate::plugin) fn read_if_due(
     if due {
         let lanes = match at {
             ReadAt::Tick { lanes } => lanes,
-            ReadAt::Frame => LaneGate::CLOSED,
+            ReadAt::Frame => LaneGate::Closed,
         };
         read_chain(entity, chain, &goals, solver, &mut next, reader, lanes);
     }
