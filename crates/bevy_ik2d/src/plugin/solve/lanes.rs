@@ -79,19 +79,19 @@ impl Shard {
     /// Starts the shard's runs noted at this tick (its indices into `started`), then
     /// iterates its lanes up to `budget`.
     fn start_and_iterate(&mut self, started: &[Start], budget: u32, clock: &StageClock) {
-        let span = clock.span(Stage::Start);
-        for &i in &self.starting {
-            let start = &started[i as usize];
-            // Never refused: the slot is the chain's and its run took the target.
-            let _ = self.lanes.start(
-                start.slot.slot as usize,
-                &start.angles[..start.joints],
-                start.target,
-                start.threshold,
-            );
-        }
-        self.starting.clear();
-        drop(span);
+        clock.time(Stage::Start, || {
+            for &i in &self.starting {
+                let start = &started[i as usize];
+                // Never refused: the slot is the chain's and its run took the target.
+                let _ = self.lanes.start(
+                    start.slot.slot as usize,
+                    &start.angles[..start.joints],
+                    start.target,
+                    start.threshold,
+                );
+            }
+            self.starting.clear();
+        });
         if budget > 0 {
             clock.time(Stage::Iterate, || self.lanes.iterate(budget));
         }
